@@ -1,0 +1,104 @@
+//! Error types of the library. Each variant carries the numbers needed to act on it, and its
+//! `Display` is one line: what went wrong, where, and why.
+
+use thiserror::Error;
+
+/// A model file that cannot be used.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ModelError {
+    /// The file could not be read.
+    #[error("{source_name}: cannot read model file: {message}")]
+    Io {
+        /// File name.
+        source_name: String,
+        /// Operating-system message.
+        message: String,
+    },
+    /// The TOML is malformed, or a key is unknown, missing or of the wrong type.
+    #[error("{source_name}{}: {message}", line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    Parse {
+        /// File name.
+        source_name: String,
+        /// 1-based line of the offending key, when known.
+        line: Option<usize>,
+        /// What the parser found.
+        message: String,
+    },
+    /// A value is out of its physical range.
+    #[error("{source_name}: {key} = {value} {why}")]
+    Invalid {
+        /// File name.
+        source_name: String,
+        /// Dotted key, e.g. `geometry.lower_link_length`.
+        key: String,
+        /// The offending value.
+        value: f64,
+        /// The rule it breaks.
+        why: String,
+    },
+    /// The geometry cannot be assembled in any pose.
+    #[error("{source_name}: geometry assembles nowhere: {detail}")]
+    NoAssembly {
+        /// File name.
+        source_name: String,
+        /// The lengths that make it impossible.
+        detail: String,
+    },
+}
+
+/// A pose or joint state that the kinematics cannot use.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum KinematicsError {
+    /// An input is NaN or infinite.
+    #[error("{name} = {value} is not a finite number")]
+    NotFinite {
+        /// Name of the input.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The tilt is so large that cos ψx + cos ψy ≤ 0 and ψz is undefined (SPEC §2.2).
+    #[error("tilt out of range: cos(psi_x) + cos(psi_y) = {sum:.3e} <= 0, psi_z is undefined")]
+    TiltOutOfRange {
+        /// cos ψx + cos ψy.
+        sum: f64,
+    },
+    /// Leg `leg` (1-based) cannot reach its sphere centre.
+    #[error("pose unreachable: leg {leg} {} by {shortfall:.6} m (sphere at {distance:.6} m from the active axis, reach {min_reach:.6}..{max_reach:.6} m)", if *too_far { "falls short" } else { "cannot fold close enough" })]
+    OutOfReach {
+        /// Leg number, 1-based.
+        leg: usize,
+        /// How far outside the reachable annulus the sphere centre lies (m, > 0).
+        shortfall: f64,
+        /// Distance of the sphere centre from the active axis in the leg plane (m).
+        distance: f64,
+        /// |l1 − l2| (m).
+        min_reach: f64,
+        /// l1 + l2 (m).
+        max_reach: f64,
+        /// True when the sphere is beyond l1 + l2, false when it is within |l1 − l2|.
+        too_far: bool,
+    },
+    /// No assembly mode of the platform exists for the given active joint angles.
+    #[error("no real assembly mode for theta = ({:.4}, {:.4}, {:.4}) deg: the three spheres cannot form the platform triangle", .theta[0].to_degrees(), .theta[1].to_degrees(), .theta[2].to_degrees())]
+    NoAssembly {
+        /// The active joint angles (rad).
+        theta: [f64; 3],
+    },
+    /// A requested working mode does not exist at this pose, or the mode string is malformed.
+    #[error("working mode '{mode}': {why}")]
+    BadMode {
+        /// The mode as given.
+        mode: String,
+        /// Why it cannot be used.
+        why: String,
+    },
+    /// A velocity or acceleration map is singular at this configuration.
+    #[error("{kind} singularity: {detail}")]
+    Singular {
+        /// "serial (leg)" or "parallel (platform)".
+        kind: &'static str,
+        /// Which leg or which measure, with its value.
+        detail: String,
+    },
+}

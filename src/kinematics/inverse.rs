@@ -1,0 +1,362 @@
+//! Inverse position kinematics: every leg solution of a platform pose (SPEC §3.1).
+//!
+//! In the plane of leg i, with ρ_i = r_i − b the radial offset of the sphere centre from the
+//! active axis and z_i its height, the lower link reaches the elbow E = l1·(cos θ, −sin θ)
+//! and the upper link must span |S − E| = l2:
+//!
+//! ```text
+//!   A cos θ + B sin θ + C = 0,   A = −2 l1 ρ,  B = 2 l1 z,  C = ρ² + z² + l1² − l2²
+//! ```
+//!
+//! Writing (A, B) = R·(cos γ, sin γ): R cos(θ − γ) = −C, so θ = γ ∓ δ with δ = acos(−C/R).
+//! This form has no division by C − A. The sign of the elbow,
+//! sin(θ − φ) ∝ z cos θ + ρ sin θ = ±R sin δ / (2 l1), shows that θ = γ − δ is always the
+//! elbow-out solution ('o', sin(φ − θ) < 0) and θ = γ + δ the elbow-in one ('i').
+//! Then φ = atan2(−z − l1 sin θ, ρ − l1 cos θ).
+
+use std::f64::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector3;
+
+use crate::error::KinematicsError;
+use crate::model::Model;
+use crate::pose::{leg_plane_coordinates, sphere_centres_of, Pose, Scalar};
+
+/// Below this |sin(φ − θ)| a leg is reported as singular (stretched or folded).
+pub const LEG_SINGULAR_TOL: f64 = 1e-9;
+
+/// The working mode of one leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LegMode {
+    /// Elbow-out: sin(φ − θ) < 0.
+    Out,
+    /// Elbow-in: sin(φ − θ) > 0.
+    In,
+}
+
+impl LegMode {
+    /// The mode of a leg with angles θ, φ (rad); `None` exactly at a leg singularity.
+    pub fn of(theta: f64, phi: f64) -> Option<LegMode> {
+        let s = (phi - theta).sin();
+        if s < 0.0 {
+            Some(LegMode::Out)
+        } else if s > 0.0 {
+            Some(LegMode::In)
+        } else {
+            None
+        }
+    }
+    /// 'o' or 'i'.
+    pub fn letter(self) -> char {
+        match self {
+            LegMode::Out => 'o',
+            LegMode::In => 'i',
+        }
+    }
+}
+
+/// A working mode: one [`LegMode`] per leg, written as three letters such as "ooo".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct WorkingMode(pub [LegMode; 3]);
+
+impl WorkingMode {
+    /// The default mode of the IZTECH machine, "ooo".
+    pub const OOO: WorkingMode = WorkingMode([LegMode::Out; 3]);
+
+    /// All eight modes in the order ooo, ooi, oio, oii, ioo, ioi, iio, iii.
+    pub fn all() -> [WorkingMode; 8] {
+        std::array::from_fn(WorkingMode::from_index)
+    }
+
+    /// The mode of index k ∈ 0..8 (bit 2 leg 1, bit 1 leg 2, bit 0 leg 3; set bit = 'i').
+    pub fn from_index(k: usize) -> WorkingMode {
+        WorkingMode(std::array::from_fn(|i| {
+            if (k >> (2 - i)) & 1 == 1 {
+                LegMode::In
+            } else {
+                LegMode::Out
+            }
+        }))
+    }
+
+    /// The index of this mode in [`WorkingMode::all`].
+    pub fn index(self) -> usize {
+        (0..3).fold(0, |k, i| (k << 1) | usize::from(self.0[i] == LegMode::In))
+    }
+
+    /// The mode of a configuration (θ, φ) (rad); `None` if some leg is exactly singular.
+    pub fn of(theta: &[f64; 3], phi: &[f64; 3]) -> Option<WorkingMode> {
+        let m0 = LegMode::of(theta[0], phi[0])?;
+        let m1 = LegMode::of(theta[1], phi[1])?;
+        let m2 = LegMode::of(theta[2], phi[2])?;
+        Some(WorkingMode([m0, m1, m2]))
+    }
+}
+
+impl fmt::Display for WorkingMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for m in self.0 {
+            write!(f, "{}", m.letter())?;
+        }
+        Ok(())
+    }
+}
+
+impl FromStr for WorkingMode {
+    type Err = KinematicsError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = |why: &str| KinematicsError::BadMode {
+            mode: s.to_string(),
+            why: why.to_string(),
+        };
+        let chars: Vec<char> = s.chars().collect();
+        if chars.len() != 3 {
+            return Err(bad("expected three letters, each 'o' (elbow-out) or 'i' (elbow-in), e.g. ooo"));
+        }
+        let mut legs = [LegMode::Out; 3];
+        for (leg, c) in legs.iter_mut().zip(chars) {
+            *leg = match c {
+                'o' | 'O' => LegMode::Out,
+                'i' | 'I' => LegMode::In,
+                _ => return Err(bad("each letter must be 'o' (elbow-out) or 'i' (elbow-in)")),
+            };
+        }
+        Ok(WorkingMode(legs))
+    }
+}
+
+/// Both solutions of one leg for a given sphere centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegSolutions {
+    /// θ of the elbow-out and elbow-in solutions, wrapped to (−π, π] (rad).
+    pub theta: [f64; 2],
+    /// φ of the same two solutions, in (−π, π] (rad).
+    pub phi: [f64; 2],
+    /// |sin(φ − θ)| of the leg (equal for both solutions): 0 at a leg singularity, 1 when the
+    /// links are perpendicular.
+    pub elbow_sine: f64,
+}
+
+impl LegSolutions {
+    /// Whether the leg is at (or within [`LEG_SINGULAR_TOL`] of) a serial singularity.
+    pub fn singular(&self) -> bool {
+        self.elbow_sine < LEG_SINGULAR_TOL
+    }
+    /// (θ, φ) of the requested mode (rad).
+    pub fn get(&self, mode: LegMode) -> (f64, f64) {
+        let k = usize::from(mode == LegMode::In);
+        (self.theta[k], self.phi[k])
+    }
+}
+
+/// One inverse-kinematics solution of a pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkSolution {
+    /// Its working mode.
+    pub mode: WorkingMode,
+    /// Active joint angles θ_i (rad), in (−π, π].
+    pub theta: [f64; 3],
+    /// Upper link angles φ_i (rad), in (−π, π].
+    pub phi: [f64; 3],
+    /// Per leg, whether it is at a serial singularity.
+    pub leg_singular: [bool; 3],
+}
+
+/// Wraps an angle to (−π, π].
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor();
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}
+
+/// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame).
+pub fn solve_leg(model: &Model, leg: usize, s: &Vector3<f64>) -> Result<LegSolutions, KinematicsError> {
+    let (rho, z) = leg_plane_coordinates(model, leg, s);
+    let (l1, l2) = (model.l1(), model.l2());
+    let a = -2.0 * l1 * rho;
+    let b = 2.0 * l1 * z;
+    let c = rho * rho + z * z + l1 * l1 - l2 * l2;
+    let r = a.hypot(b);
+    let d = rho.hypot(z);
+    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
+    // |C| ≤ R ⟺ |l1 − l2| ≤ d ≤ l1 + l2; compare lengths for a shortfall in metres, and
+    // accept round-off at the boundary (a leg exactly stretched or folded).
+    let tol = 1e-12 * max_reach;
+    if d > max_reach + tol || d < min_reach - tol || r == 0.0 {
+        let too_far = d > max_reach || r == 0.0 && d < min_reach;
+        let shortfall = if d > max_reach { d - max_reach } else { min_reach - d };
+        return Err(KinematicsError::OutOfReach {
+            leg: leg + 1,
+            shortfall,
+            distance: d,
+            min_reach,
+            max_reach,
+            too_far,
+        });
+    }
+    let gamma = b.atan2(a);
+    let delta = (-c / r).clamp(-1.0, 1.0).acos();
+    let mut theta = [0.0; 2];
+    let mut phi = [0.0; 2];
+    for (k, sign) in [(0, -1.0), (1, 1.0)] {
+        let t = wrap_angle(gamma + sign * delta);
+        let (st, ct) = t.sin_cos();
+        theta[k] = t;
+        phi[k] = (-z - l1 * st).atan2(rho - l1 * ct);
+    }
+    Ok(LegSolutions {
+        theta,
+        phi,
+        elbow_sine: (phi[0] - theta[0]).sin().abs(),
+    })
+}
+
+/// All eight inverse-kinematics solutions of a pose, in the mode order of
+/// [`WorkingMode::all`]. Coincident solutions of a singular leg are kept (and flagged), so
+/// the array always has eight entries.
+pub fn inverse_kinematics(model: &Model, pose: &Pose) -> Result<[IkSolution; 8], KinematicsError> {
+    let s = pose.sphere_centres();
+    let legs = [
+        solve_leg(model, 0, &s[0])?,
+        solve_leg(model, 1, &s[1])?,
+        solve_leg(model, 2, &s[2])?,
+    ];
+    Ok(WorkingMode::all().map(|mode| assemble(&legs, mode)))
+}
+
+/// The inverse-kinematics solution of one working mode.
+pub fn inverse_kinematics_mode(
+    model: &Model,
+    pose: &Pose,
+    mode: WorkingMode,
+) -> Result<IkSolution, KinematicsError> {
+    let s = pose.sphere_centres();
+    let legs = [
+        solve_leg(model, 0, &s[0])?,
+        solve_leg(model, 1, &s[1])?,
+        solve_leg(model, 2, &s[2])?,
+    ];
+    Ok(assemble(&legs, mode))
+}
+
+fn assemble(legs: &[LegSolutions; 3], mode: WorkingMode) -> IkSolution {
+    let mut theta = [0.0; 3];
+    let mut phi = [0.0; 3];
+    for i in 0..3 {
+        (theta[i], phi[i]) = legs[i].get(mode.0[i]);
+    }
+    IkSolution {
+        mode,
+        theta,
+        phi,
+        leg_singular: std::array::from_fn(|i| legs[i].singular()),
+    }
+}
+
+/// θ and φ (rad) of every leg in one mode as functions of the task coordinates, generic over
+/// [`Scalar`] for automatic differentiation. Angles are not wrapped (the wrap is a constant
+/// shift); the caller guarantees that the pose is reachable.
+pub fn joint_angles_generic<T: Scalar>(
+    model: &Model,
+    mode: WorkingMode,
+    z: T,
+    psi_x: T,
+    psi_y: T,
+) -> ([T; 3], [T; 3]) {
+    let s = sphere_centres_of(model.p(), z, psi_x, psi_y);
+    let (l1, l2) = (model.l1(), model.l2());
+    let mut theta = [T::zero(); 3];
+    let mut phi = [T::zero(); 3];
+    for i in 0..3 {
+        let (sn, c) = crate::model::ALPHA[i].sin_cos();
+        let rho = s[i][0] * c + s[i][1] * sn - model.b();
+        let zi = s[i][2];
+        let a = rho * (-2.0 * l1);
+        let b = zi * (2.0 * l1);
+        let cc = rho * rho + zi * zi + l1 * l1 - l2 * l2;
+        let r = (a * a + b * b).sqrt();
+        let gamma = b.atan2(a);
+        let delta = (-cc / r).acos();
+        let sign = if mode.0[i] == LegMode::Out { -1.0 } else { 1.0 };
+        let t = gamma + delta * sign;
+        let (st, ct) = t.sin_cos();
+        theta[i] = t;
+        phi[i] = (-zi - st * l1).atan2(rho - ct * l1);
+    }
+    (theta, phi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn worked_example_of_spec() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+        let sol = inverse_kinematics_mode(&m, &pose, WorkingMode::OOO).unwrap();
+        let deg = sol.theta.map(f64::to_degrees);
+        // SPEC prints (−27.83, −32.40, −43.99); the exact third angle is −43.9955°, so the
+        // printed values agree to within 0.006° (the last one is truncated, not rounded).
+        for (got, want) in deg.iter().zip([-27.83, -32.40, -43.99]) {
+            assert!((got - want).abs() < 0.006, "{deg:?}");
+        }
+        assert_eq!(WorkingMode::of(&sol.theta, &sol.phi), Some(WorkingMode::OOO));
+    }
+
+    #[test]
+    fn every_solution_closes_every_leg_in_its_mode() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 1.0, 0.2, -0.1).unwrap();
+        let s = pose.sphere_centres();
+        for sol in inverse_kinematics(&m, &pose).unwrap() {
+            assert_eq!(WorkingMode::of(&sol.theta, &sol.phi), Some(sol.mode));
+            for i in 0..3 {
+                let u = m.radial(i);
+                let (st, ct) = sol.theta[i].sin_cos();
+                let (sp, cp) = sol.phi[i].sin_cos();
+                let leg = m.base_joint(i)
+                    + u * (m.l1() * ct + m.l2() * cp)
+                    + Vector3::z() * (-m.l1() * st - m.l2() * sp);
+                assert!((leg - s[i]).norm() < 1e-14, "{}", (leg - s[i]).norm());
+            }
+        }
+    }
+
+    #[test]
+    fn mode_strings_round_trip() {
+        for (k, mode) in WorkingMode::all().iter().enumerate() {
+            assert_eq!(mode.index(), k);
+            assert_eq!(mode.to_string().parse::<WorkingMode>().unwrap(), *mode);
+        }
+        assert_eq!(WorkingMode::from_index(1).to_string(), "ooi");
+        assert!("oox".parse::<WorkingMode>().is_err());
+        assert!("oo".parse::<WorkingMode>().is_err());
+    }
+
+    #[test]
+    fn unreachable_pose_names_leg_and_shortfall() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 3.0, 0.0, 0.0).unwrap();
+        match inverse_kinematics(&m, &pose).unwrap_err() {
+            KinematicsError::OutOfReach { leg, shortfall, .. } => {
+                assert_eq!(leg, 1);
+                assert!((shortfall - (3.0 - 1.475)).abs() < 1e-12);
+            }
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn wrap_is_half_open() {
+        assert_eq!(wrap_angle(PI), PI);
+        assert_eq!(wrap_angle(-PI), PI);
+        assert!((wrap_angle(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
+    }
+}

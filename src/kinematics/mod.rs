@@ -1,0 +1,3 @@
+//! Position, velocity and acceleration kinematics (SPEC §3).
+
+pub mod inverse;

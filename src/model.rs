@@ -1,0 +1,441 @@
+//! The manipulator model: geometry, inertial parameters and the load case (SPEC §2.1, §2.3, §6).
+//!
+//! A [`Model`] is validated once, when it is built, and is immutable afterwards: every
+//! algorithm of the crate takes `&Model` and trusts its invariants (positive lengths, masses
+//! and inertias; a geometry that can be assembled somewhere).
+//!
+//! The TOML file format is the one of SPEC §6; `payload` and `external_load` are optional.
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::path::Path;
+
+use crate::error::ModelError;
+
+/// The model of SPEC §2.3 (the IZTECH manipulator and the paper's load case), as TOML.
+pub const DEFAULT_MODEL_TOML: &str = include_str!("default_model.toml");
+
+/// Leg angles α_i about the base z axis (rad): 0°, 120°, 240°.
+pub const ALPHA: [f64; 3] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
+
+/// Lengths of the mechanism (m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Geometry {
+    /// b: circumradius of the base triangle of active-joint centres B_i (m).
+    pub base_radius: f64,
+    /// p: circumradius of the platform triangle of sphere centres S_i (m).
+    pub platform_radius: f64,
+    /// l1: lower link, active axis to elbow axis (m).
+    pub lower_link_length: f64,
+    /// l2: upper link, elbow axis to sphere centre (m).
+    pub upper_link_length: f64,
+}
+
+/// A leg link turning about an axis parallel to the joint axes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Link {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Distance of the centre of mass from the link's proximal axis, along the link (m).
+    pub com_distance: f64,
+    /// Moment of inertia about the axis through the centre of mass parallel to the joint axes (kg·m²).
+    pub inertia: f64,
+}
+
+/// A rigid body fixed to the platform frame O7-uvw with its centre of mass on the w axis.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlatformBody {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Distance of the centre of mass from O7 along w (m); may be negative or zero.
+    pub com_offset: f64,
+    /// Principal moments of inertia about the centre of mass, along u, v, w (kg·m²).
+    pub inertia: [f64; 3],
+}
+
+/// A constant external force applied at O7.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExternalLoad {
+    /// Force in the base frame (N).
+    pub force: [f64; 3],
+}
+
+/// The file form of a model, exactly the TOML of SPEC §6.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    gravity: f64,
+    geometry: Geometry,
+    lower_link: Link,
+    upper_link: Link,
+    platform: PlatformBody,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    payload: Option<PlatformBody>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    external_load: Option<ExternalLoad>,
+}
+
+/// A validated, immutable 3-RRS model. Build it with [`Model::from_toml_str`],
+/// [`Model::from_file`], [`Model::new`] or take [`Model::default`] (SPEC §2.3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    file: ModelFile,
+}
+
+impl Default for Model {
+    /// The IZTECH manipulator with the paper's load case (SPEC §2.3).
+    fn default() -> Self {
+        Model::from_toml_str(DEFAULT_MODEL_TOML, "<default model>")
+            .expect("the embedded default model is valid")
+    }
+}
+
+impl Model {
+    /// Builds and validates a model from its parts.
+    pub fn new(
+        gravity: f64,
+        geometry: Geometry,
+        lower_link: Link,
+        upper_link: Link,
+        platform: PlatformBody,
+        payload: Option<PlatformBody>,
+        external_load: Option<ExternalLoad>,
+    ) -> Result<Model, ModelError> {
+        let model = Model {
+            file: ModelFile {
+                gravity,
+                geometry,
+                lower_link,
+                upper_link,
+                platform,
+                payload,
+                external_load,
+            },
+        };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Parses and validates a model from TOML text; `source` names it in error messages.
+    pub fn from_toml_str(text: &str, source: &str) -> Result<Model, ModelError> {
+        let file: ModelFile = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            ModelError::Parse {
+                source_name: source.to_string(),
+                line,
+                message: e.message().trim().replace('\n', " "),
+            }
+        })?;
+        let model = Model { file };
+        model.validate(source)?;
+        Ok(model)
+    }
+
+    /// Reads, parses and validates a model file.
+    pub fn from_file(path: &Path) -> Result<Model, ModelError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
+            source_name: name.clone(),
+            message: e.to_string(),
+        })?;
+        Model::from_toml_str(&text, &name)
+    }
+
+    /// The model as TOML text in the file format of SPEC §6.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.file).expect("a model always serializes")
+    }
+
+    /// Returns a copy with the given payload (or none); validated again.
+    pub fn with_payload(&self, payload: Option<PlatformBody>) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.payload = payload;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with the given external load (or none); validated again.
+    pub fn with_external_load(&self, load: Option<ExternalLoad>) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.external_load = load;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with gravity g (m/s², magnitude, acting along −z); validated again.
+    pub fn with_gravity(&self, gravity: f64) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.gravity = gravity;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with every mass and inertia multiplied by `factor` (> 0).
+    pub fn with_scaled_inertia(&self, factor: f64) -> Result<Model, ModelError> {
+        let mut f = self.file.clone();
+        for link in [&mut f.lower_link, &mut f.upper_link] {
+            link.mass *= factor;
+            link.inertia *= factor;
+        }
+        for body in std::iter::once(&mut f.platform).chain(f.payload.as_mut()) {
+            body.mass *= factor;
+            body.inertia.iter_mut().for_each(|i| *i *= factor);
+        }
+        let model = Model { file: f };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Gravitational acceleration magnitude g (m/s²); gravity acts along −z of the base frame.
+    pub fn gravity(&self) -> f64 {
+        self.file.gravity
+    }
+    /// The geometry (m).
+    pub fn geometry(&self) -> &Geometry {
+        &self.file.geometry
+    }
+    /// b: base circumradius (m).
+    pub fn b(&self) -> f64 {
+        self.file.geometry.base_radius
+    }
+    /// p: platform circumradius (m).
+    pub fn p(&self) -> f64 {
+        self.file.geometry.platform_radius
+    }
+    /// l1: lower link length (m).
+    pub fn l1(&self) -> f64 {
+        self.file.geometry.lower_link_length
+    }
+    /// l2: upper link length (m).
+    pub fn l2(&self) -> f64 {
+        self.file.geometry.upper_link_length
+    }
+    /// The lower links (m1, d1, I1).
+    pub fn lower_link(&self) -> &Link {
+        &self.file.lower_link
+    }
+    /// The upper links (m2, d2, I2).
+    pub fn upper_link(&self) -> &Link {
+        &self.file.upper_link
+    }
+    /// The platform (mp, dp, Ip).
+    pub fn platform(&self) -> &PlatformBody {
+        &self.file.platform
+    }
+    /// The payload fixed to the platform, if any.
+    pub fn payload(&self) -> Option<&PlatformBody> {
+        self.file.payload.as_ref()
+    }
+    /// The external force at O7 in the base frame (N); zero when the model has none.
+    pub fn external_force(&self) -> Vector3<f64> {
+        self.file
+            .external_load
+            .map(|l| Vector3::from(l.force))
+            .unwrap_or_else(Vector3::zeros)
+    }
+    /// The external load section, if any.
+    pub fn external_load(&self) -> Option<&ExternalLoad> {
+        self.file.external_load.as_ref()
+    }
+    /// The bodies fixed to the platform frame: the platform itself, then the payload if any.
+    pub fn platform_bodies(&self) -> impl Iterator<Item = &PlatformBody> {
+        std::iter::once(&self.file.platform).chain(self.file.payload.as_ref())
+    }
+    /// The position B_i of active joint i in the base frame (m).
+    pub fn base_joint(&self, leg: usize) -> Vector3<f64> {
+        let (s, c) = ALPHA[leg].sin_cos();
+        Vector3::new(self.b() * c, self.b() * s, 0.0)
+    }
+    /// The sphere centre of leg i in the platform frame uvw (m).
+    pub fn platform_joint(&self, leg: usize) -> Vector3<f64> {
+        let (s, c) = ALPHA[leg].sin_cos();
+        Vector3::new(self.p() * c, self.p() * s, 0.0)
+    }
+    /// The unit joint axis of leg i, Z(α_i)·(0, 1, 0), in the base frame.
+    pub fn joint_axis(&self, leg: usize) -> Vector3<f64> {
+        let (s, c) = ALPHA[leg].sin_cos();
+        Vector3::new(-s, c, 0.0)
+    }
+    /// The unit radial direction of leg i, Z(α_i)·(1, 0, 0), in the base frame.
+    pub fn radial(&self, leg: usize) -> Vector3<f64> {
+        let (s, c) = ALPHA[leg].sin_cos();
+        Vector3::new(c, s, 0.0)
+    }
+
+    fn validate(&self, source: &str) -> Result<(), ModelError> {
+        let f = &self.file;
+        let err = |key: &str, value: f64, why: &str| ModelError::Invalid {
+            source_name: source.to_string(),
+            key: key.to_string(),
+            value,
+            why: why.to_string(),
+        };
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(err(key, v, "must be a finite number > 0"))
+            }
+        };
+        let finite = |key: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(err(key, v, "must be a finite number"))
+            }
+        };
+        if !(f.gravity.is_finite() && f.gravity >= 0.0) {
+            return Err(err("gravity", f.gravity, "must be a finite number >= 0"));
+        }
+        let g = &f.geometry;
+        positive("geometry.base_radius", g.base_radius)?;
+        positive("geometry.platform_radius", g.platform_radius)?;
+        positive("geometry.lower_link_length", g.lower_link_length)?;
+        positive("geometry.upper_link_length", g.upper_link_length)?;
+        for (name, link) in [("lower_link", &f.lower_link), ("upper_link", &f.upper_link)] {
+            positive(&format!("{name}.mass"), link.mass)?;
+            positive(&format!("{name}.inertia"), link.inertia)?;
+            finite(&format!("{name}.com_distance"), link.com_distance)?;
+        }
+        let bodies = std::iter::once(("platform", &f.platform))
+            .chain(f.payload.as_ref().map(|p| ("payload", p)));
+        for (name, body) in bodies {
+            positive(&format!("{name}.mass"), body.mass)?;
+            finite(&format!("{name}.com_offset"), body.com_offset)?;
+            for (k, &i) in body.inertia.iter().enumerate() {
+                positive(&format!("{name}.inertia[{k}]"), i)?;
+            }
+            let [a, b, c] = body.inertia;
+            if a + b < c || b + c < a || c + a < b {
+                return Err(err(
+                    &format!("{name}.inertia"),
+                    a.max(b).max(c),
+                    "violates the triangle inequality of principal moments (no rigid body has it)",
+                ));
+            }
+        }
+        if let Some(load) = &f.external_load {
+            for (k, &v) in load.force.iter().enumerate() {
+                finite(&format!("external_load.force[{k}]"), v)?;
+            }
+        }
+        if !self.assembles_somewhere() {
+            return Err(ModelError::NoAssembly {
+                source_name: source.to_string(),
+                detail: format!(
+                    "no pose is reachable by all three legs (|p - b| = {:.6} m, l1 + l2 = {:.6} m, |l1 - l2| = {:.6} m)",
+                    (g.platform_radius - g.base_radius).abs(),
+                    g.lower_link_length + g.upper_link_length,
+                    (g.lower_link_length - g.upper_link_length).abs()
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Whether some pose can be reached by all three legs. The level pose (ψx = ψy = 0) puts
+    /// every sphere at radial offset p − b from its active axis, so it is reachable at some
+    /// height exactly when |p − b| ≤ l1 + l2; otherwise a grid of tilted and lifted poses is
+    /// searched before the geometry is declared unassemblable.
+    fn assembles_somewhere(&self) -> bool {
+        let (b, p, l1, l2) = (self.b(), self.p(), self.l1(), self.l2());
+        if (p - b).abs() <= l1 + l2 {
+            return true;
+        }
+        let reach = l1 + l2;
+        let n = 24;
+        for iz in 0..=2 * n {
+            let z = -reach + 2.0 * reach * iz as f64 / (2 * n) as f64;
+            for ix in 0..=n {
+                let psi_x = -1.45 + 2.9 * ix as f64 / n as f64;
+                for iy in 0..=n {
+                    let psi_y = -1.45 + 2.9 * iy as f64 / n as f64;
+                    if let Ok(pose) = crate::pose::Pose::new(self, z, psi_x, psi_y) {
+                        let s = pose.sphere_centres();
+                        let ok = (0..3).all(|i| {
+                            let (rho, zz) = crate::pose::leg_plane_coordinates(self, i, &s[i]);
+                            let d = (rho * rho + zz * zz).sqrt();
+                            d <= l1 + l2 && d >= (l1 - l2).abs()
+                        });
+                        if ok {
+                            return true;
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_model_round_trips_through_toml() {
+        let m = Model::default();
+        assert_eq!(m.l1(), 0.700);
+        assert_eq!(m.payload().unwrap().mass, 50.0);
+        let again = Model::from_toml_str(&m.to_toml(), "again").unwrap();
+        assert_eq!(m, again);
+    }
+
+    #[test]
+    fn unknown_key_is_named_with_file_and_line() {
+        let text = DEFAULT_MODEL_TOML.replace("mass = 28.55", "mass = 28.55\ncolour = 1");
+        let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+        assert!(e.contains("m.toml") && e.contains("colour"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+
+    #[test]
+    fn missing_key_is_named() {
+        let text = DEFAULT_MODEL_TOML.replace("com_distance = 0.200\n", "");
+        let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+        assert!(e.contains("com_distance"), "{e}");
+    }
+
+    #[test]
+    fn non_positive_values_are_rejected_by_key() {
+        for (from, to, key) in [
+            ("lower_link_length = 0.700", "lower_link_length = 0.0", "geometry.lower_link_length"),
+            ("mass = 35.87", "mass = -1.0", "platform.mass"),
+            ("inertia = 2.09", "inertia = 0.0", "upper_link.inertia"),
+            ("inertia = [1.0, 0.7, 1.3]", "inertia = [1.0, -0.7, 1.3]", "payload.inertia[1]"),
+        ] {
+            let text = DEFAULT_MODEL_TOML.replace(from, to);
+            let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+            assert!(e.contains(key), "{e}");
+        }
+    }
+
+    #[test]
+    fn unassemblable_geometry_is_rejected() {
+        let text = DEFAULT_MODEL_TOML.replace("base_radius = 0.544", "base_radius = 5.0");
+        let e = Model::from_toml_str(&text, "m.toml").unwrap_err();
+        assert!(matches!(e, ModelError::NoAssembly { .. }), "{e}");
+    }
+
+    #[test]
+    fn optional_sections_may_be_absent() {
+        let text: String = DEFAULT_MODEL_TOML
+            .split("[payload]")
+            .next()
+            .unwrap()
+            .to_string();
+        let m = Model::from_toml_str(&text, "m.toml").unwrap();
+        assert!(m.payload().is_none());
+        assert_eq!(m.external_force(), Vector3::zeros());
+    }
+}

@@ -1,0 +1,184 @@
+//! Platform pose and the three constraint equations of the 3-RRS (SPEC §2.2).
+//!
+//! The independent task coordinates are x = (O7z, ψx, ψy). Requiring each platform sphere
+//! centre S_i = O7 + R·(p cos α_i, p sin α_i, 0) to lie in its leg plane
+//! (−sin α_i·S_ix + cos α_i·S_iy = 0) fixes the other three:
+//!
+//! ```text
+//!   O7x = p (R11 − R22) / 2,   O7y = −p R21,   R21 = R12  ⇒  ψz = atan(−sin ψx sin ψy / (cos ψx + cos ψy))
+//! ```
+//!
+//! with R = X(ψx)·Y(ψy)·Z(ψz). The position-level functions are generic over
+//! [`Scalar`] so that automatic differentiation (num-dual) can check the analytic Jacobians.
+
+use nalgebra::{Matrix3, Vector3};
+use num_dual::DualNum;
+
+use crate::error::KinematicsError;
+use crate::model::{Model, ALPHA};
+
+/// A real number or a dual number over f64: what the position-level code is generic over.
+pub trait Scalar: DualNum<Primitive = f64> + Copy {}
+impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
+
+/// ψz (rad) from ψx, ψy (rad): the condition R21 = R12 (SPEC §2.2). Valid while
+/// cos ψx + cos ψy > 0, which [`Pose::new`] checks.
+#[inline]
+pub fn psi_z_of<T: Scalar>(psi_x: T, psi_y: T) -> T {
+    (-(psi_x.sin() * psi_y.sin()) / (psi_x.cos() + psi_y.cos())).atan()
+}
+
+/// R = X(ψx)·Y(ψy)·Z(ψz), rows then columns: `r[j][k]` is R_(j+1)(k+1).
+#[inline]
+pub fn rotation_xyz<T: Scalar>(psi_x: T, psi_y: T, psi_z: T) -> [[T; 3]; 3] {
+    let (sa, ca) = psi_x.sin_cos();
+    let (sb, cb) = psi_y.sin_cos();
+    let (sc, cc) = psi_z.sin_cos();
+    [
+        [cb * cc, -(cb * sc), sb],
+        [sa * sb * cc + ca * sc, ca * cc - sa * sb * sc, -(sa * cb)],
+        [sa * sc - ca * sb * cc, ca * sb * sc + sa * cc, ca * cb],
+    ]
+}
+
+/// The dependent coordinates (O7x, O7y, ψz) (m, m, rad) and R of a task pose, generic.
+#[inline]
+pub fn dependent_coordinates<T: Scalar>(p: f64, psi_x: T, psi_y: T) -> (T, T, T, [[T; 3]; 3]) {
+    let psi_z = psi_z_of(psi_x, psi_y);
+    let r = rotation_xyz(psi_x, psi_y, psi_z);
+    let o7x = (r[0][0] - r[1][1]) * (0.5 * p);
+    let o7y = -(r[1][0] * p);
+    (o7x, o7y, psi_z, r)
+}
+
+/// The sphere centres S_i (m, base frame) of a task pose (O7z, ψx, ψy), generic.
+#[inline]
+pub fn sphere_centres_of<T: Scalar>(p: f64, z: T, psi_x: T, psi_y: T) -> [[T; 3]; 3] {
+    let (o7x, o7y, _, r) = dependent_coordinates(p, psi_x, psi_y);
+    let o7 = [o7x, o7y, z];
+    std::array::from_fn(|i| {
+        let (s, c) = ALPHA[i].sin_cos();
+        let (u, v) = (p * c, p * s);
+        std::array::from_fn(|j| o7[j] + r[j][0] * u + r[j][1] * v)
+    })
+}
+
+/// (ρ_i, z_i) of a point in the plane of leg i: ρ = radial coordinate − b, z = height (m).
+#[inline]
+pub fn leg_plane_coordinates(model: &Model, leg: usize, s: &Vector3<f64>) -> (f64, f64) {
+    let (sn, c) = ALPHA[leg].sin_cos();
+    (c * s.x + sn * s.y - model.b(), s.z)
+}
+
+/// A full platform pose satisfying the constraints of SPEC §2.2.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// O7, the platform centre in the base frame (m).
+    pub o7: Vector3<f64>,
+    /// ψx (rad).
+    pub psi_x: f64,
+    /// ψy (rad).
+    pub psi_y: f64,
+    /// ψz (rad), dependent.
+    pub psi_z: f64,
+    /// R = X(ψx)·Y(ψy)·Z(ψz): platform frame uvw in the base frame (columns u, v, w).
+    pub rotation: Matrix3<f64>,
+    /// Platform radius p (m), kept to place the sphere centres.
+    p: f64,
+}
+
+impl Pose {
+    /// The pose of task coordinates x = (O7z, ψx, ψy) (m, rad, rad) on `model`.
+    pub fn new(model: &Model, z: f64, psi_x: f64, psi_y: f64) -> Result<Pose, KinematicsError> {
+        for (name, value) in [("z", z), ("psi_x", psi_x), ("psi_y", psi_y)] {
+            if !value.is_finite() {
+                return Err(KinematicsError::NotFinite { name, value });
+            }
+        }
+        let sum = psi_x.cos() + psi_y.cos();
+        if sum <= 1e-9 {
+            return Err(KinematicsError::TiltOutOfRange { sum });
+        }
+        let (o7x, o7y, psi_z, r) = dependent_coordinates(model.p(), psi_x, psi_y);
+        Ok(Pose {
+            o7: Vector3::new(o7x, o7y, z),
+            psi_x,
+            psi_y,
+            psi_z,
+            rotation: Matrix3::from_fn(|j, k| r[j][k]),
+            p: model.p(),
+        })
+    }
+
+    /// A pose from a platform placement found otherwise (forward kinematics): O7 (m) and the
+    /// rotation R (orthonormal, det +1). The Euler angles are extracted with ψy ∈ [−90°, 90°].
+    pub fn from_placement(model: &Model, o7: Vector3<f64>, rotation: Matrix3<f64>) -> Pose {
+        let r = &rotation;
+        let psi_y = r[(0, 2)].clamp(-1.0, 1.0).asin();
+        let psi_x = (-r[(1, 2)]).atan2(r[(2, 2)]);
+        let psi_z = (-r[(0, 1)]).atan2(r[(0, 0)]);
+        Pose {
+            o7,
+            psi_x,
+            psi_y,
+            psi_z,
+            rotation,
+            p: model.p(),
+        }
+    }
+
+    /// The task coordinates x = (O7z, ψx, ψy) (m, rad, rad).
+    pub fn task(&self) -> Vector3<f64> {
+        Vector3::new(self.o7.z, self.psi_x, self.psi_y)
+    }
+
+    /// The sphere centres S_i = O7 + R·(p cos α_i, p sin α_i, 0) in the base frame (m).
+    pub fn sphere_centres(&self) -> [Vector3<f64>; 3] {
+        std::array::from_fn(|i| {
+            let (s, c) = ALPHA[i].sin_cos();
+            self.o7 + self.rotation * Vector3::new(self.p * c, self.p * s, 0.0)
+        })
+    }
+
+    /// The platform normal w (third column of R), base frame.
+    pub fn w(&self) -> Vector3<f64> {
+        self.rotation.column(2).into_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spheres_lie_in_their_leg_planes() {
+        let m = Model::default();
+        for &(z, a, b) in &[(0.9, -0.17, 0.26), (1.1, 0.4, -0.3), (0.7, 0.0, 0.5)] {
+            let pose = Pose::new(&m, z, a, b).unwrap();
+            for (i, s) in pose.sphere_centres().iter().enumerate() {
+                let (sn, c) = ALPHA[i].sin_cos();
+                assert!((-sn * s.x + c * s.y).abs() < 1e-15, "leg {i}: {s}");
+            }
+            let r = pose.rotation;
+            assert!((r[(1, 0)] - r[(0, 1)]).abs() < 1e-15);
+            assert!((r.determinant() - 1.0).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn placement_round_trip() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 0.9, -0.3, 0.2).unwrap();
+        let back = Pose::from_placement(&m, pose.o7, pose.rotation);
+        assert!((back.psi_x - pose.psi_x).abs() < 1e-14);
+        assert!((back.psi_y - pose.psi_y).abs() < 1e-14);
+        assert!((back.psi_z - pose.psi_z).abs() < 1e-14);
+    }
+
+    #[test]
+    fn level_pose_is_centred() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 1.0, 0.0, 0.0).unwrap();
+        assert!(pose.o7.x.abs() < 1e-16 && pose.o7.y.abs() < 1e-16 && pose.psi_z == 0.0);
+    }
+}

@@ -20,6 +20,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod error;
 pub mod kinematics;
 pub mod model;

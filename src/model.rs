@@ -394,7 +394,9 @@ mod tests {
     #[test]
     fn unknown_key_is_named_with_file_and_line() {
         let text = DEFAULT_MODEL_TOML.replace("mass = 28.55", "mass = 28.55\ncolour = 1");
-        let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+        let e = Model::from_toml_str(&text, "m.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("m.toml") && e.contains("colour"), "{e}");
         assert!(!e.contains('\n'), "{e}");
     }
@@ -402,20 +404,32 @@ mod tests {
     #[test]
     fn missing_key_is_named() {
         let text = DEFAULT_MODEL_TOML.replace("com_distance = 0.200\n", "");
-        let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+        let e = Model::from_toml_str(&text, "m.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("com_distance"), "{e}");
     }
 
     #[test]
     fn non_positive_values_are_rejected_by_key() {
         for (from, to, key) in [
-            ("lower_link_length = 0.700", "lower_link_length = 0.0", "geometry.lower_link_length"),
+            (
+                "lower_link_length = 0.700",
+                "lower_link_length = 0.0",
+                "geometry.lower_link_length",
+            ),
             ("mass = 35.87", "mass = -1.0", "platform.mass"),
             ("inertia = 2.09", "inertia = 0.0", "upper_link.inertia"),
-            ("inertia = [1.0, 0.7, 1.3]", "inertia = [1.0, -0.7, 1.3]", "payload.inertia[1]"),
+            (
+                "inertia = [1.0, 0.7, 1.3]",
+                "inertia = [1.0, -0.7, 1.3]",
+                "payload.inertia[1]",
+            ),
         ] {
             let text = DEFAULT_MODEL_TOML.replace(from, to);
-            let e = Model::from_toml_str(&text, "m.toml").unwrap_err().to_string();
+            let e = Model::from_toml_str(&text, "m.toml")
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(key), "{e}");
         }
     }

@@ -113,7 +113,9 @@ impl FromStr for WorkingMode {
         };
         let chars: Vec<char> = s.chars().collect();
         if chars.len() != 3 {
-            return Err(bad("expected three letters, each 'o' (elbow-out) or 'i' (elbow-in), e.g. ooo"));
+            return Err(bad(
+                "expected three letters, each 'o' (elbow-out) or 'i' (elbow-in), e.g. ooo",
+            ));
         }
         let mut legs = [LegMode::Out; 3];
         for (leg, c) in legs.iter_mut().zip(chars) {
@@ -176,7 +178,11 @@ pub fn wrap_angle(a: f64) -> f64 {
 }
 
 /// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame).
-pub fn solve_leg(model: &Model, leg: usize, s: &Vector3<f64>) -> Result<LegSolutions, KinematicsError> {
+pub fn solve_leg(
+    model: &Model,
+    leg: usize,
+    s: &Vector3<f64>,
+) -> Result<LegSolutions, KinematicsError> {
     let (rho, z) = leg_plane_coordinates(model, leg, s);
     let (l1, l2) = (model.l1(), model.l2());
     let a = -2.0 * l1 * rho;
@@ -190,7 +196,11 @@ pub fn solve_leg(model: &Model, leg: usize, s: &Vector3<f64>) -> Result<LegSolut
     let tol = 1e-12 * max_reach;
     if d > max_reach + tol || d < min_reach - tol || r == 0.0 {
         let too_far = d > max_reach || r == 0.0 && d < min_reach;
-        let shortfall = if d > max_reach { d - max_reach } else { min_reach - d };
+        let shortfall = if d > max_reach {
+            d - max_reach
+        } else {
+            min_reach - d
+        };
         return Err(KinematicsError::OutOfReach {
             leg: leg + 1,
             shortfall,
@@ -307,7 +317,10 @@ mod tests {
         for (got, want) in deg.iter().zip([-27.83, -32.40, -43.99]) {
             assert!((got - want).abs() < 0.006, "{deg:?}");
         }
-        assert_eq!(WorkingMode::of(&sol.theta, &sol.phi), Some(WorkingMode::OOO));
+        assert_eq!(
+            WorkingMode::of(&sol.theta, &sol.phi),
+            Some(WorkingMode::OOO)
+        );
     }
 
     #[test]

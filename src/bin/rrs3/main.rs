@@ -1,1 +1,62 @@
-fn main(){}
+//! `rrs3`: the command-line front end. It parses arguments, calls the library and formats
+//! the results; no mechanics lives here. Angles on the terminal are in degrees; files and
+//! `--json` output are SI (m, rad, N, N·m).
+
+mod cmd_bench;
+mod cmd_ik;
+mod cmd_model;
+mod common;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Kinematic and dynamic analysis of 3-RRS spatial parallel manipulators.
+///
+/// Every command works on the embedded default model (the IZTECH manipulator with the
+/// paper's load case) unless --model FILE names a TOML model file; `rrs3 model` prints the
+/// default as a template. Angles typed on the command line and printed in tables are in
+/// degrees; --json output and every file are in SI units (m, rad, N, N·m).
+#[derive(Parser)]
+#[command(name = "rrs3", version, propagate_version = true)]
+struct Cli {
+    /// TOML model file (default: the embedded IZTECH model; see `rrs3 model`).
+    #[arg(long, global = true, value_name = "FILE")]
+    model: Option<std::path::PathBuf>,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the model in use as TOML (a template for --model files).
+    Model(cmd_model::Args),
+    /// Inverse kinematics: the joint angles of every working mode for a platform pose.
+    Ik(cmd_ik::Args),
+    /// Time the library's hot paths on this machine (ns per call, median of batches).
+    Bench(cmd_bench::Args),
+}
+
+fn main() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        eprintln!("rrs3: internal error: {msg} (please report this with the command line)");
+    }));
+    let cli = Cli::parse();
+    let result = common::load_model(cli.model.as_deref()).and_then(|model| match cli.command {
+        Command::Model(a) => cmd_model::run(&model, a),
+        Command::Ik(a) => cmd_ik::run(&model, a),
+        Command::Bench(a) => cmd_bench::run(&model, a),
+    });
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rrs3: error: {}", common::one_line(&e));
+            ExitCode::from(2)
+        }
+    }
+}

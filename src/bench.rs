@@ -1,0 +1,106 @@
+//! Self-timing of the hot paths, as `rrs3 bench` prints them (like MuJoCo's `testspeed`).
+//!
+//! Each entry runs its operation in batches, times every batch with [`std::time::Instant`]
+//! and reports the median time per call. The model and inputs are prepared outside the timed
+//! loop; [`std::hint::black_box`] keeps the optimiser from removing the work.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use crate::kinematics::inverse::inverse_kinematics;
+use crate::{Model, Pose};
+
+/// How long to measure.
+#[derive(Debug, Clone, Copy)]
+pub struct BenchConfig {
+    /// Number of timed batches; the median over them is reported.
+    pub batches: usize,
+    /// Target duration of one batch (s).
+    pub batch_seconds: f64,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        BenchConfig {
+            batches: 21,
+            batch_seconds: 0.02,
+        }
+    }
+}
+
+impl BenchConfig {
+    /// A shorter run for smoke tests.
+    pub fn quick() -> Self {
+        BenchConfig {
+            batches: 5,
+            batch_seconds: 0.002,
+        }
+    }
+}
+
+/// One measured entry.
+#[derive(Debug, Clone)]
+pub struct BenchResult {
+    /// JSON key, e.g. `ik_ns`.
+    pub key: &'static str,
+    /// Median value in the unit the key names (ns or ms).
+    pub value: f64,
+    /// What was timed.
+    pub what: &'static str,
+}
+
+/// Median seconds per call of `f`, over `cfg.batches` batches sized to `cfg.batch_seconds`.
+pub fn time_per_call<R>(cfg: &BenchConfig, mut f: impl FnMut() -> R) -> f64 {
+    // Calibrate the batch size on a warm-up run.
+    let mut n = 1usize;
+    loop {
+        let t = Instant::now();
+        for _ in 0..n {
+            black_box(f());
+        }
+        let dt = t.elapsed().as_secs_f64();
+        if dt > cfg.batch_seconds / 4.0 || n > (1 << 30) {
+            n = ((n as f64) * cfg.batch_seconds / dt.max(1e-9))
+                .ceil()
+                .max(1.0) as usize;
+            break;
+        }
+        n *= 4;
+    }
+    let mut per_call: Vec<f64> = (0..cfg.batches.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..n {
+                black_box(f());
+            }
+            t.elapsed().as_secs_f64() / n as f64
+        })
+        .collect();
+    per_call.sort_by(f64::total_cmp);
+    per_call[per_call.len() / 2]
+}
+
+/// Runs every entry on `model`.
+pub fn run_all(
+    model: &Model,
+    cfg: &BenchConfig,
+) -> Result<Vec<BenchResult>, crate::KinematicsError> {
+    let mut out = Vec::new();
+    let pose = Pose::new(model, 0.9, (-10f64).to_radians(), 15f64.to_radians())?;
+    inverse_kinematics(model, &pose)?;
+    out.push(BenchResult {
+        key: "ik_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                let p = Pose::new(
+                    model,
+                    black_box(0.9),
+                    black_box(-0.17453),
+                    black_box(0.261799),
+                );
+                p.and_then(|p| inverse_kinematics(model, &p))
+            }),
+        what: "IK of one pose, all 8 solutions (pose constraints included)",
+    });
+    Ok(out)
+}

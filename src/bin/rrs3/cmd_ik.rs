@@ -1,0 +1,67 @@
+//! `rrs3 ik`: inverse kinematics of a pose.
+
+use anyhow::Result;
+use rrs3::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use rrs3::{Model, Pose};
+use serde_json::json;
+
+use crate::common::{cols, deg3, pose_json, pose_line, print_json};
+
+/// Arguments of `rrs3 ik`.
+#[derive(clap::Args)]
+#[command(after_help = "Example: rrs3 ik --z 0.9 --psi-x -10 --psi-y 15 --mode ooo")]
+pub struct Args {
+    /// Platform centre height O7z (m).
+    #[arg(long, allow_hyphen_values = true)]
+    pub z: f64,
+    /// Platform rotation psi_x about x (deg).
+    #[arg(long = "psi-x", allow_hyphen_values = true)]
+    pub psi_x: f64,
+    /// Platform rotation psi_y about y (deg).
+    #[arg(long = "psi-y", allow_hyphen_values = true)]
+    pub psi_y: f64,
+    /// Only this working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg (e.g. ooo).
+    #[arg(long)]
+    pub mode: Option<WorkingMode>,
+    /// Print JSON in SI units instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
+    let all = inverse_kinematics(model, &pose)?;
+    let chosen: Vec<_> = all
+        .iter()
+        .filter(|s| a.mode.is_none_or(|m| m == s.mode))
+        .collect();
+    if a.json {
+        let sols: Vec<_> = chosen
+            .iter()
+            .map(|s| {
+                json!({"mode": s.mode.to_string(), "theta": s.theta, "phi": s.phi,
+                       "leg_singular": s.leg_singular})
+            })
+            .collect();
+        return print_json(&json!({"pose": pose_json(&pose), "solutions": sols}));
+    }
+    println!("pose: {}", pose_line(&pose));
+    println!(
+        "{:<5} {:>29}   {:>29}",
+        "mode", "theta_1..3 (deg)", "phi_1..3 (deg)"
+    );
+    for s in chosen {
+        let flag = if s.leg_singular.iter().any(|&b| b) {
+            "  leg singular"
+        } else {
+            ""
+        };
+        println!(
+            "{:<5} {}   {}{flag}",
+            s.mode.to_string(),
+            cols(&deg3(s.theta), 9, 4),
+            cols(&deg3(s.phi), 9, 4)
+        );
+    }
+    Ok(())
+}

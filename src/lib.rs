@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod model;

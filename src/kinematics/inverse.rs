@@ -330,14 +330,14 @@ mod tests {
         let s = pose.sphere_centres();
         for sol in inverse_kinematics(&m, &pose).unwrap() {
             assert_eq!(WorkingMode::of(&sol.theta, &sol.phi), Some(sol.mode));
-            for i in 0..3 {
+            for (i, s_i) in s.iter().enumerate() {
                 let u = m.radial(i);
                 let (st, ct) = sol.theta[i].sin_cos();
                 let (sp, cp) = sol.phi[i].sin_cos();
                 let leg = m.base_joint(i)
                     + u * (m.l1() * ct + m.l2() * cp)
                     + Vector3::z() * (-m.l1() * st - m.l2() * sp);
-                assert!((leg - s[i]).norm() < 1e-14, "{}", (leg - s[i]).norm());
+                assert!((leg - s_i).norm() < 1e-14, "{}", (leg - s_i).norm());
             }
         }
     }

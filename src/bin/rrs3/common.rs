@@ -39,11 +39,6 @@ pub fn parse_triple(text: &str, what: &str) -> Result<[f64; 3]> {
     Ok(out)
 }
 
-/// Degrees → radians for a triple.
-pub fn rad3(deg: [f64; 3]) -> [f64; 3] {
-    deg.map(f64::to_radians)
-}
-
 /// Radians → degrees for a triple.
 pub fn deg3(rad: [f64; 3]) -> [f64; 3] {
     rad.map(f64::to_degrees)

@@ -36,6 +36,35 @@ enum Command {
     Bench(cmd_bench::Args),
 }
 
+/// Help and version go to stdout as clap writes them; a usage error becomes one line.
+fn usage_error(e: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if matches!(
+        e.kind(),
+        ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+    ) {
+        let _ = e.print();
+        return if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+            ExitCode::from(2)
+        } else {
+            ExitCode::SUCCESS
+        };
+    }
+    let text = e.render().to_string();
+    // The message runs up to the first blank line; the rest is clap's usage block.
+    let message: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let message = message.join(" ");
+    let message = message.strip_prefix("error: ").unwrap_or(&message);
+    eprintln!("rrs3: usage error: {message} (see rrs3 --help)");
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
     std::panic::set_hook(Box::new(|info| {
         let msg = info
@@ -46,7 +75,10 @@ fn main() -> ExitCode {
             .unwrap_or_default();
         eprintln!("rrs3: internal error: {msg} (please report this with the command line)");
     }));
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(e),
+    };
     let result = common::load_model(cli.model.as_deref()).and_then(|model| match cli.command {
         Command::Model(a) => cmd_model::run(&model, a),
         Command::Ik(a) => cmd_ik::run(&model, a),

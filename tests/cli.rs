@@ -1,0 +1,152 @@
+//! The command line end to end: output formats, SI JSON, and bad input (exit status, one
+//! line on stderr, no panic).
+
+use assert_cmd::Command;
+use serde_json::Value;
+
+fn rrs3() -> Command {
+    Command::cargo_bin("rrs3").unwrap()
+}
+
+/// Runs `args`, expects failure, and returns stderr, checked to be one line without a panic.
+fn fails(args: &[&str]) -> String {
+    let out = rrs3().args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        !err.contains("panicked") && !err.contains("internal error"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    err
+}
+
+#[test]
+fn model_prints_the_default_as_loadable_toml() {
+    let out = rrs3().arg("model").output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let m = rrs3::Model::from_toml_str(&text, "stdout").unwrap();
+    assert_eq!(m, rrs3::Model::default());
+}
+
+#[test]
+fn ik_json_is_si_and_matches_the_worked_example() {
+    let out = rrs3()
+        .args([
+            "ik", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15", "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["pose"]["z"].as_f64().unwrap(), 0.9);
+    assert!((v["pose"]["psi_x"].as_f64().unwrap() - (-10f64).to_radians()).abs() < 1e-15);
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 8);
+    let ooo = sols.iter().find(|s| s["mode"] == "ooo").unwrap();
+    let theta: Vec<f64> = ooo["theta"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t.as_f64().unwrap().to_degrees())
+        .collect();
+    for (got, want) in theta.iter().zip([-27.83, -32.40, -43.99]) {
+        assert!((got - want).abs() < 0.006, "{theta:?}");
+    }
+}
+
+#[test]
+fn ik_one_mode_and_equals_sign_forms() {
+    let out = rrs3()
+        .args([
+            "ik",
+            "--z=0.9",
+            "--psi-x=-10",
+            "--psi-y=15",
+            "--mode",
+            "ioi",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 1);
+    assert_eq!(sols[0]["mode"], "ioi");
+}
+
+#[test]
+fn ik_table_is_in_degrees() {
+    let out = rrs3()
+        .args(["ik", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("-27.8279") && text.contains("ooo"), "{text}");
+}
+
+#[test]
+fn bad_inputs_fail_with_one_clear_line() {
+    let e = fails(&["ik", "--z", "3", "--psi-x", "0", "--psi-y", "0"]);
+    assert!(e.contains("leg 1") && e.contains("1.525"), "{e}");
+    let e = fails(&[
+        "ik", "--z", "0.9", "--psi-x", "0", "--psi-y", "0", "--mode", "oxo",
+    ]);
+    assert!(e.contains("oxo"), "{e}");
+    let e = fails(&["--model", "/nonexistent/m.toml", "model"]);
+    assert!(e.contains("/nonexistent/m.toml"), "{e}");
+}
+
+#[test]
+fn bad_model_files_are_named_with_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    let text = rrs3::model::DEFAULT_MODEL_TOML.replace("mass = 25.32", "mass = 25.32\ncolor = 3");
+    std::fs::write(&path, text).unwrap();
+    let e = fails(&["--model", path.to_str().unwrap(), "model"]);
+    assert!(e.contains("bad.toml") && e.contains("color"), "{e}");
+    let text = rrs3::model::DEFAULT_MODEL_TOML.replace("mass = 25.32", "mass = 0");
+    std::fs::write(&path, text).unwrap();
+    let e = fails(&[
+        "--model",
+        path.to_str().unwrap(),
+        "ik",
+        "--z",
+        "1",
+        "--psi-x",
+        "0",
+        "--psi-y",
+        "0",
+    ]);
+    assert!(e.contains("upper_link.mass"), "{e}");
+}
+
+#[test]
+fn other_geometry_through_a_model_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("wide.toml");
+    let text = rrs3::model::DEFAULT_MODEL_TOML.replace("base_radius = 0.544", "base_radius = 0.8");
+    std::fs::write(&path, text).unwrap();
+    let out = rrs3()
+        .args([
+            "--model",
+            path.to_str().unwrap(),
+            "ik",
+            "--z",
+            "1.0",
+            "--psi-x",
+            "5",
+            "--psi-y",
+            "-5",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -1,0 +1,120 @@
+//! Kinetic and potential energy of the whole mechanism, body by body (SPEC §4.2).
+//!
+//! These functions are the *direct* definitions: every body's centre-of-mass velocity and
+//! angular velocity are formed in the base frame from the generalized coordinates
+//! q = (θ1..3, φ1..3, O7x, O7y, O7z, ψx, ψy, ψz) and their rates, and ½ m v² + ½ ωᵀ I_w ω is
+//! summed. They are generic over [`Scalar`] so that tests can differentiate them with
+//! num-dual; the Lagrange solver ([`super::lagrange`]) does not call them in its hot path but
+//! uses hand-derived closed forms that the tests check against these definitions.
+//!
+//! Leg i lies in the vertical plane of the radial unit vector u_i = Z(α_i)·(1, 0, 0); with
+//! e_z = (0, 0, 1) and the absolute link angles of SPEC §2.1:
+//!
+//! ```text
+//!   lower link COM   G1 = B_i + d1 (cos θ u_i − sin θ e_z)          ω1 = θ̇ n_i
+//!   upper link COM   G2 = E_i + d2 (cos φ u_i − sin φ e_z)          ω2 = φ̇ n_i
+//!   platform body k  Gk = O7 + h_k w,  w = R e_z = (sin ψy, −sin ψx cos ψy, cos ψx cos ψy)
+//!   ω (base frame) = (ψ̇x + sin ψy ψ̇z, cos ψx ψ̇y − sin ψx cos ψy ψ̇z, sin ψx ψ̇y + cos ψx cos ψy ψ̇z)
+//! ```
+//!
+//! with n_i the joint axis. Potential energy is m·g·z_G for every body (z up).
+
+use crate::model::{Model, ALPHA};
+use crate::pose::{rotation_xyz, Scalar};
+
+/// Index of θ_1 in q (θ_i is at `THETA + i`).
+pub const THETA: usize = 0;
+/// Index of φ_1 in q (φ_i is at `PHI + i`).
+pub const PHI: usize = 3;
+/// Index of O7x in q (O7y, O7z follow).
+pub const O7: usize = 6;
+/// Index of ψx in q (ψy, ψz follow).
+pub const PSI: usize = 9;
+
+#[inline]
+fn dot3<T: Scalar>(a: &[T; 3], b: &[T; 3]) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The platform's angular velocity ω (rad/s, base frame) from ψ and ψ̇ (SPEC §3.3).
+#[inline]
+pub fn angular_velocity<T: Scalar>(psi: [T; 3], psi_dot: [T; 3]) -> [T; 3] {
+    let (sx, cx) = psi[0].sin_cos();
+    let (sy, cy) = psi[1].sin_cos();
+    let [dx, dy, dz] = psi_dot;
+    [
+        dx + sy * dz,
+        cx * dy - sx * cy * dz,
+        sx * dy + cx * cy * dz,
+    ]
+}
+
+/// Total kinetic energy T (J) of the three legs, the platform and the payload for the
+/// generalized coordinates `q` (rad, m) and rates `q_dot` (rad/s, m/s), computed body by
+/// body as ½ m v_G² + ½ ωᵀ I_w ω with I_w = R I Rᵀ.
+pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) -> T {
+    let (l1, ll, ul) = (model.l1(), model.lower_link(), model.upper_link());
+    let mut t = T::zero();
+    for (i, alpha) in ALPHA.iter().enumerate() {
+        let (sa, ca) = alpha.sin_cos();
+        let (st, ct) = q[THETA + i].sin_cos();
+        let (sp, cp) = q[PHI + i].sin_cos();
+        let (td, pd) = (q_dot[THETA + i], q_dot[PHI + i]);
+        // d/dt (cos θ u − sin θ e_z) = θ̇ (−sin θ u − cos θ e_z), u = (cos α, sin α, 0).
+        let dir_t = [-(st * ca), -(st * sa), -ct];
+        let dir_p = [-(sp * ca), -(sp * sa), -cp];
+        let v1: [T; 3] = std::array::from_fn(|k| dir_t[k] * td * ll.com_distance);
+        let v2: [T; 3] =
+            std::array::from_fn(|k| dir_t[k] * td * l1 + dir_p[k] * pd * ul.com_distance);
+        t += dot3(&v1, &v1) * (0.5 * ll.mass) + td * td * (0.5 * ll.inertia);
+        t += dot3(&v2, &v2) * (0.5 * ul.mass) + pd * pd * (0.5 * ul.inertia);
+    }
+    let psi = [q[PSI], q[PSI + 1], q[PSI + 2]];
+    let psi_dot = [q_dot[PSI], q_dot[PSI + 1], q_dot[PSI + 2]];
+    let r = rotation_xyz(psi[0], psi[1], psi[2]);
+    let omega = angular_velocity(psi, psi_dot);
+    let w = [r[0][2], r[1][2], r[2][2]];
+    // ẇ = ω × w.
+    let w_dot = [
+        omega[1] * w[2] - omega[2] * w[1],
+        omega[2] * w[0] - omega[0] * w[2],
+        omega[0] * w[1] - omega[1] * w[0],
+    ];
+    // Rᵀ ω: ω in uvw, so that ωᵀ R I Rᵀ ω = Σ_k I_k (Rᵀω)_k².
+    let omega_uvw: [T; 3] =
+        std::array::from_fn(|k| r[0][k] * omega[0] + r[1][k] * omega[1] + r[2][k] * omega[2]);
+    for body in model.platform_bodies() {
+        let v: [T; 3] =
+            std::array::from_fn(|k| q_dot[O7 + k] + w_dot[k] * body.com_offset);
+        t += dot3(&v, &v) * (0.5 * body.mass);
+        for k in 0..3 {
+            t += omega_uvw[k] * omega_uvw[k] * (0.5 * body.inertia[k]);
+        }
+    }
+    t
+}
+
+/// Total potential energy V = Σ m g z_G (J) of the mechanism for the generalized
+/// coordinates `q` (rad, m); zero at the height of the active joints.
+pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
+    let (l1, ll, ul, g) = (
+        model.l1(),
+        model.lower_link(),
+        model.upper_link(),
+        model.gravity(),
+    );
+    let mut v = T::zero();
+    for i in 0..3 {
+        let st = q[THETA + i].sin();
+        let sp = q[PHI + i].sin();
+        // z_G1 = −d1 sin θ,  z_G2 = −l1 sin θ − d2 sin φ.
+        v -= st * (ll.mass * ll.com_distance * g);
+        v -= (st * l1 + sp * ul.com_distance) * (ul.mass * g);
+    }
+    // z_Gk = O7z + h_k cos ψx cos ψy.
+    let wz = q[PSI].cos() * q[PSI + 1].cos();
+    for body in model.platform_bodies() {
+        v += (q[O7 + 2] + wz * body.com_offset) * (body.mass * g);
+    }
+    v
+}

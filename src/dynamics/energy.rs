@@ -42,11 +42,7 @@ pub fn angular_velocity<T: Scalar>(psi: [T; 3], psi_dot: [T; 3]) -> [T; 3] {
     let (sx, cx) = psi[0].sin_cos();
     let (sy, cy) = psi[1].sin_cos();
     let [dx, dy, dz] = psi_dot;
-    [
-        dx + sy * dz,
-        cx * dy - sx * cy * dz,
-        sx * dy + cx * cy * dz,
-    ]
+    [dx + sy * dz, cx * dy - sx * cy * dz, sx * dy + cx * cy * dz]
 }
 
 /// Total kinetic energy T (J) of the three legs, the platform and the payload for the
@@ -84,8 +80,7 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
     let omega_uvw: [T; 3] =
         std::array::from_fn(|k| r[0][k] * omega[0] + r[1][k] * omega[1] + r[2][k] * omega[2]);
     for body in model.platform_bodies() {
-        let v: [T; 3] =
-            std::array::from_fn(|k| q_dot[O7 + k] + w_dot[k] * body.com_offset);
+        let v: [T; 3] = std::array::from_fn(|k| q_dot[O7 + k] + w_dot[k] * body.com_offset);
         t += dot3(&v, &v) * (0.5 * body.mass);
         for k in 0..3 {
             t += omega_uvw[k] * omega_uvw[k] * (0.5 * body.inertia[k]);

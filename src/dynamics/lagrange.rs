@@ -159,7 +159,11 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
     // Passive equations: Γ_Pᵀ λ = (LHS − Q)_P, P = (φ, O7, ψ) = columns 3..12.
     let gp_t: SMatrix<f64, 9, 9> = gq.fixed_columns::<9>(PHI).transpose();
     let lu = gp_t.lu();
-    check_pivots(&lu.u(), "parallel (platform)", "passive-coordinate constraint Jacobian")?;
+    check_pivots(
+        &lu.u(),
+        "parallel (platform)",
+        "passive-coordinate constraint Jacobian",
+    )?;
     let lambda = lu
         .solve(&rhs.fixed_rows::<9>(PHI).into_owned())
         .ok_or_else(|| singular("parallel (platform)", "passive Jacobian", 0.0))?;
@@ -221,7 +225,11 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let gq = constraint_jacobian(model, &q);
     let a_dep = SMatrix::<f64, 9, 9>::from_fn(|r, c| gq[(r, DEP[c])]);
     let lu = a_dep.lu();
-    check_pivots(&lu.u(), "serial (leg)", "dependent-coordinate constraint Jacobian")?;
+    check_pivots(
+        &lu.u(),
+        "serial (leg)",
+        "dependent-coordinate constraint Jacobian",
+    )?;
     let ind_times = |v: &Vector3<f64>| -> SVector<f64, 9> {
         SVector::<f64, 9>::from_fn(|r, _| (0..3).map(|k| gq[(r, IND[k])] * v[k]).sum())
     };
@@ -501,9 +509,9 @@ fn check_pivots(
     what: &str,
 ) -> Result<(), KinematicsError> {
     let d = u.diagonal();
-    let (lo, hi) = d
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| (lo.min(x.abs()), hi.max(x.abs())));
+    let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
+        (lo.min(x.abs()), hi.max(x.abs()))
+    });
     let ratio = lo / hi;
     if ratio.is_finite() && ratio >= PIVOT_RATIO_TOL {
         Ok(())

@@ -7,7 +7,8 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use crate::kinematics::inverse::inverse_kinematics;
+use crate::dynamics::{lagrange, TaskState};
+use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
 use crate::{Model, Pose};
 
 /// How long to measure.
@@ -101,6 +102,21 @@ pub fn run_all(
                 p.and_then(|p| inverse_kinematics(model, &p))
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
+    });
+    let state = TaskState {
+        x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: nalgebra::Vector3::new(0.1, 0.2, -0.3),
+        x_ddot: nalgebra::Vector3::new(0.5, -1.0, 1.5),
+        mode: WorkingMode::OOO,
+    };
+    lagrange::inverse_dynamics(model, &state)?;
+    out.push(BenchResult {
+        key: "id_lagrange_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                lagrange::inverse_dynamics(model, black_box(&state))
+            }),
+        what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
     Ok(out)
 }

@@ -415,8 +415,8 @@ fn sphere_forces_balance_the_platform_at_rest() {
                 let pose = Pose::new(m, s.x[0], s.x[1], s.x[2]).unwrap();
                 let spheres = pose.sphere_centres();
                 let mut moment = Vector3::zeros();
-                for i in 0..3 {
-                    moment += (spheres[i] - pose.o7).cross(&sol.sphere_forces[i]);
+                for (s_i, f_i) in spheres.iter().zip(&sol.sphere_forces) {
+                    moment += (s_i - pose.o7).cross(f_i);
                 }
                 for b in m.platform_bodies() {
                     moment += (pose.w() * b.com_offset).cross(&Vector3::new(

@@ -82,8 +82,8 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
     for body in model.platform_bodies() {
         let v: [T; 3] = std::array::from_fn(|k| q_dot[O7 + k] + w_dot[k] * body.com_offset);
         t += dot3(&v, &v) * (0.5 * body.mass);
-        for k in 0..3 {
-            t += omega_uvw[k] * omega_uvw[k] * (0.5 * body.inertia[k]);
+        for (om, inertia) in omega_uvw.iter().zip(body.inertia) {
+            t += *om * *om * (0.5 * inertia);
         }
     }
     t

@@ -1,0 +1,124 @@
+//! Singularities of the velocity maps (SPEC §3.3) and normalised measures of closeness to
+//! them. Both measures are dimensionless, 0 exactly at the singularity and 1 at best.
+//!
+//! The leg closure at velocity level is A ẋ = B θ̇ (see [`crate::kinematics::velocity`],
+//! eq. V5), with A_i = e(φ_i)ᵀ J_S_i the rate of sphere centre i along its upper link per unit
+//! ẋ and B = diag(l1 sin(φ_i − θ_i)).
+//!
+//! - **Serial (leg) singularity**: B is singular, i.e. some leg is stretched (φ = θ) or
+//!   folded (φ = θ + π). The task → joint map θ̇ = B⁻¹A ẋ is unbounded there (the leg
+//!   cannot move its sphere along the link); the joint → task map loses rank but exists.
+//!   Measure: `serial = min_i |sin(φ_i − θ_i)|`, the sine of the angle between the two
+//!   links of the worst leg (1 when they are perpendicular).
+//! - **Parallel (platform) singularity**: A is singular, i.e. some ẋ ≠ 0 keeps every sphere's
+//!   rate along its upper link at zero, so the platform moves while the actuators are locked.
+//!   The full passive constraint Jacobian (in x and φ) has determinant ±l2³ det A, so this is
+//!   exactly the singularity of the passive-coordinate constraints. The joint → task map
+//!   ẋ = A⁻¹ B θ̇ does not exist there. Measure: `parallel = σ_min(Â) / σ_max(Â)`, the
+//!   inverse condition number of Â = A·diag(1, 1/p, 1/p), A made dimensionless by expressing
+//!   the rotation rates as rim speeds p·ψ̇ of the platform (p the platform radius). It is 1
+//!   when the platform's sphere-along-link rates respond isotropically to (Ȯ7z, pψ̇x, pψ̇y).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::KinematicsError;
+use crate::kinematics::inverse::{IkSolution, LEG_SINGULAR_TOL};
+use crate::kinematics::velocity::LegConstraints;
+use crate::model::Model;
+use crate::pose::Pose;
+
+/// Below this serial measure min |sin(φ_i − θ_i)| the task → joint maps report
+/// [`KinematicsError::Singular`] (serial).
+pub const SERIAL_TOL: f64 = LEG_SINGULAR_TOL;
+
+/// Below this parallel measure 1/κ(Â) the joint → task maps report
+/// [`KinematicsError::Singular`] (parallel). A κ of 1e9 would cost nine of sixteen digits.
+pub const PARALLEL_TOL: f64 = 1e-9;
+
+/// The `kind` of a serial singularity error.
+pub const SERIAL_KIND: &str = "serial (leg)";
+/// The `kind` of a parallel singularity error.
+pub const PARALLEL_KIND: &str = "parallel (platform)";
+
+/// Closeness of a configuration to the two kinds of singularity (0 = singular, 1 = best).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingularityMeasures {
+    /// min_i |sin(φ_i − θ_i)| ∈ [0, 1].
+    pub serial: f64,
+    /// The leg (1-based) that attains `serial`.
+    pub serial_leg: usize,
+    /// |sin(φ_i − θ_i)| of each leg.
+    pub leg_sines: [f64; 3],
+    /// σ_min(Â)/σ_max(Â) ∈ [0, 1], Â = A·diag(1, 1/p, 1/p).
+    pub parallel: f64,
+}
+
+impl SingularityMeasures {
+    /// The measures of a leg closure A ẋ = B θ̇.
+    #[must_use]
+    pub fn from_constraints(model: &Model, c: &LegConstraints) -> SingularityMeasures {
+        let leg_sines: [f64; 3] = std::array::from_fn(|i| (c.b[i] / model.l1()).abs());
+        let serial_leg = (0..3)
+            .min_by(|&i, &k| leg_sines[i].total_cmp(&leg_sines[k]))
+            .unwrap_or(0);
+        SingularityMeasures {
+            serial: leg_sines[serial_leg],
+            serial_leg: serial_leg + 1,
+            leg_sines,
+            parallel: parallel_measure(model, &c.a),
+        }
+    }
+}
+
+/// Both measures at a pose and one of its IK solutions.
+#[must_use]
+pub fn singularity_measures(model: &Model, pose: &Pose, joints: &IkSolution) -> SingularityMeasures {
+    SingularityMeasures::from_constraints(model, &LegConstraints::new(model, pose, joints))
+}
+
+/// 1/κ of Â = A·diag(1, 1/p, 1/p); 0 for a zero or non-finite A.
+fn parallel_measure(model: &Model, a: &Matrix3<f64>) -> f64 {
+    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / model.p(), 1.0 / model.p()));
+    let sv = (a * scale).singular_values();
+    let (lo, hi) = (sv.min(), sv.max());
+    if hi > 0.0 && hi.is_finite() && lo.is_finite() {
+        lo / hi
+    } else {
+        0.0
+    }
+}
+
+/// Ok unless some leg of `joints` is within [`SERIAL_TOL`] of a serial singularity.
+pub fn check_serial(joints: &IkSolution) -> Result<(), KinematicsError> {
+    for i in 0..3 {
+        let d = joints.phi[i] - joints.theta[i];
+        let s = d.sin();
+        if !(s.abs() >= SERIAL_TOL) {
+            let shape = if d.cos() > 0.0 { "stretched" } else { "folded" };
+            return Err(KinematicsError::Singular {
+                kind: SERIAL_KIND,
+                detail: format!(
+                    "leg {} is {shape}: |sin(phi - theta)| = {:.3e} < {SERIAL_TOL:.0e}, the joint rates of a task motion are unbounded",
+                    i + 1,
+                    s.abs()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// A⁻¹, unless A is within [`PARALLEL_TOL`] of a parallel singularity.
+pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>, KinematicsError> {
+    let measure = parallel_measure(model, &c.a);
+    let singular = || KinematicsError::Singular {
+        kind: PARALLEL_KIND,
+        detail: format!(
+            "inverse condition number of the normalised constraint Jacobian = {measure:.3e} < {PARALLEL_TOL:.0e}: the platform can move with the actuators locked, so the task rates of a joint motion are undefined"
+        ),
+    };
+    if !(measure >= PARALLEL_TOL) {
+        return Err(singular());
+    }
+    c.a.try_inverse().ok_or_else(singular)
+}

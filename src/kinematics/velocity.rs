@@ -1,0 +1,482 @@
+//! Velocity analysis: analytic Jacobians of every rate of the mechanism with respect to the
+//! task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) (SPEC §3.3), in both directions (task → joint and
+//! joint → task).
+//!
+//! All vectors are in the base frame O0-xyz; lengths in m, angles in rad, rates in m/s and
+//! rad/s. A Jacobian J of a quantity q maps ẋ to q̇ = J ẋ; its columns are ∂q/∂O7z (unit of q
+//! per m) and ∂q/∂ψx, ∂q/∂ψy (unit of q per rad). The acceleration-level terms (J̇ẋ) are
+//! derived in [`crate::kinematics::acceleration`]; [`KinematicState`] holds both.
+//!
+//! # Derivation (first order)
+//!
+//! **Dependent coordinates.** With s_a, c_a = sin, cos ψx and s_b, c_b = sin, cos ψy,
+//! ψz = atan(f), f = −s_a s_b / (c_a + c_b) (SPEC §2.2). Then
+//!
+//! ```text
+//!   ∂ψz/∂ψx = (D ∂N/∂ψx − N ∂D/∂ψx) / (D² + N²),   N = −s_a s_b,  D = c_a + c_b,
+//! ```
+//!
+//! and D² + N² = c_a² + c_b² + 2 c_a c_b + (1 − c_a²)(1 − c_b²) = (1 + c_a c_b)² =: K², so
+//!
+//! ```text
+//!   ∂ψz/∂ψx = −s_b / K,   ∂ψz/∂ψy = −s_a / K,   K = 1 + cos ψx cos ψy.          (V1)
+//! ```
+//!
+//! **Angular velocity.** R = X(ψx)·Y(ψy)·Z(ψz), so ω = ψ̇x·x̂ + ψ̇y·X(ψx)ŷ + ψ̇z·X(ψx)Y(ψy)ẑ,
+//! and X(ψx)Y(ψy)ẑ = w (the third column of R). This is the formula of SPEC §3.3 written
+//! with columns; with ψ̇z from (V1):
+//!
+//! ```text
+//!   J_ω = [ 0 | x̂ + w ∂ψz/∂ψx | (0, c_a, s_a) + w ∂ψz/∂ψy ].                     (V2)
+//! ```
+//!
+//! **Platform centre.** Ṙ = [ω]× R, so column k of ∂R/∂x is ω_k × (columns of R), with ω_k
+//! the k-th column of J_ω. From O7x = p (R11 − R22)/2 and O7y = −p R21:
+//!
+//! ```text
+//!   ∂O7x/∂x_k = p/2 [ (ω_k × u)_x − (ω_k × v)_y ],   ∂O7y/∂x_k = −p (ω_k × u)_y,   (V3)
+//! ```
+//!
+//! and ∂O7z/∂x = (1, 0, 0). A point fixed to the platform at base-frame offset q = R·r from
+//! O7 (a sphere centre, a centre of mass) moves with Ṗ = Ȯ7 + ω × q, so
+//! J_P = J_O7 − [q]× J_ω.                                                            (V4)
+//!
+//! **Legs.** Leg i lives in the plane spanned by its radial unit vector u_i and ẑ. Let
+//! e(β) = cos β·u_i − sin β·ẑ be the unit direction of a link at absolute angle β and
+//! e′(β) = de/dβ = −sin β·u_i − cos β·ẑ = a_i × e(β), where a_i = ẑ × u_i is the joint
+//! axis. The closure is S_i = B_i + l1 e(θ_i) + l2 e(φ_i) with S_i from the platform. Its
+//! rate is Ṡ_i = l1 θ̇_i e′(θ_i) + l2 φ̇_i e′(φ_i). Project it on the upper link e(φ) (which
+//! is ⊥ e′(φ)) and on e′(φ), using e(φ)·e′(θ) = sin(φ − θ) and e′(φ)·e′(θ) = cos(φ − θ):
+//!
+//! ```text
+//!   e(φ)·Ṡ  = l1 sin(φ − θ) θ̇                       ⇒  θ̇_i = A_i ẋ / B_i,           (V5)
+//!   e′(φ)·Ṡ = l1 cos(φ − θ) θ̇ + l2 φ̇               ⇒  φ̇_i = (e′(φ)·Ṡ − l1 cos(φ − θ) θ̇)/l2,
+//! ```
+//!
+//! with the rows A_i = e(φ_i)ᵀ J_S_i (the "direct", parallel Jacobian: A ẋ = B θ̇) and the
+//! diagonal B_ii = l1 sin(φ_i − θ_i) (the "inverse", serial Jacobian). So J_θ = B⁻¹A and,
+//! given θ̇, ẋ = A⁻¹ B θ̇. B is singular when a leg is stretched or folded (serial
+//! singularity); A is singular when the platform can move with the actuators locked
+//! (parallel singularity). See [`crate::kinematics::singularity`].
+//!
+//! **Link centres of mass.** Lower link: G = B_i + d1 e(θ), Ġ = d1 θ̇ e′(θ). Upper link:
+//! G = B_i + l1 e(θ) + d2 e(φ), Ġ = l1 θ̇ e′(θ) + d2 φ̇ e′(φ). Angular velocities θ̇ a_i and
+//! φ̇ a_i (a positive angle about a_i turns the link downwards, as e′ = a × e shows).   (V6)
+//! Platform and payload: G = O7 + d·w (d the body's com_offset), through (V4).
+
+use nalgebra::{Matrix3, RowVector3, Vector3};
+
+use crate::error::KinematicsError;
+use crate::kinematics::inverse::{inverse_kinematics_mode, IkSolution, WorkingMode};
+use crate::kinematics::singularity::{check_parallel, check_serial};
+use crate::model::Model;
+use crate::pose::Pose;
+
+/// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
+/// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskMap {
+    /// J = ∂q̇/∂ẋ. Columns: per m/s of Ȯ7z, per rad/s of ψ̇x, per rad/s of ψ̇y.
+    pub j: Matrix3<f64>,
+    /// J̇ẋ: the acceleration of q when ẍ = 0, quadratic in the ẋ the state was built with
+    /// (unit of q per s²).
+    pub jdot_xdot: Vector3<f64>,
+}
+
+impl TaskMap {
+    /// q̇ = J ẋ.
+    #[inline]
+    #[must_use]
+    pub fn rate(&self, x_dot: &Vector3<f64>) -> Vector3<f64> {
+        self.j * x_dot
+    }
+    /// q̈ = J ẍ + J̇ẋ (J̇ẋ for the ẋ the state was built with).
+    #[inline]
+    #[must_use]
+    pub fn acceleration(&self, x_ddot: &Vector3<f64>) -> Vector3<f64> {
+        self.j * x_ddot + self.jdot_xdot
+    }
+}
+
+/// The motion maps of one rigid body: its centre of mass and its angular velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyMaps {
+    /// Velocity of the centre of mass (m/s, base frame): J_v and the COM acceleration's
+    /// second-order term (m/s²).
+    pub v: TaskMap,
+    /// Angular velocity (rad/s, base frame): J_ω and the angular acceleration's second-order
+    /// term (rad/s²).
+    pub omega: TaskMap,
+}
+
+/// The velocity closure of the three legs, A ẋ = B θ̇ (SPEC §3.3, eq. V5 of this module).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegConstraints {
+    /// A (parallel / direct Jacobian): row i = e(φ_i)ᵀ J_S_i, the rate of the sphere centre
+    /// along the upper link per unit ẋ (columns: m/s per m/s, m/s per rad/s, m/s per rad/s).
+    pub a: Matrix3<f64>,
+    /// The diagonal of B (serial / inverse Jacobian): B_ii = l1 sin(φ_i − θ_i) (m/rad).
+    pub b: Vector3<f64>,
+}
+
+impl LegConstraints {
+    /// A and B at a pose and its inverse-kinematics solution.
+    #[must_use]
+    pub fn new(model: &Model, pose: &Pose, joints: &IkSolution) -> LegConstraints {
+        let frame = PlatformFrame::new(model, pose);
+        let (j_omega, _, j_o7) = frame.jacobians(model.p());
+        let mut a = Matrix3::zeros();
+        let mut b = Vector3::zeros();
+        for i in 0..3 {
+            let leg = LegTrig::new(model, i, joints.theta[i], joints.phi[i]);
+            let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+            a.set_row(i, &(leg.e_phi.transpose() * j_s));
+            b[i] = model.l1() * leg.sin_pt;
+        }
+        LegConstraints { a, b }
+    }
+}
+
+/// Every velocity Jacobian of one state, and the second-order terms of its accelerations:
+/// what the virtual-work inverse dynamics (SPEC §4.1) needs, computed in one pass with no
+/// allocation. Built by [`KinematicState::new`] (a pose and its IK solution) or
+/// [`KinematicState::from_task`] (task coordinates and a working mode).
+///
+/// Every field is a [`TaskMap`] (J, J̇ẋ) or a pair of them per body; frames are the base
+/// frame, units SI. The second-order terms belong to the stored [`KinematicState::x_dot`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KinematicState {
+    /// The platform pose (task and dependent coordinates).
+    pub pose: Pose,
+    /// Working mode and joint angles θ, φ (rad) of the state.
+    pub joints: IkSolution,
+    /// The task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) (m/s, rad/s, rad/s) the second-order terms are for.
+    pub x_dot: Vector3<f64>,
+    /// Dependent coordinates (O7x, O7y, ψz) (m, m, rad).
+    pub dependent: TaskMap,
+    /// Platform centre O7 (m).
+    pub o7: TaskMap,
+    /// Platform angular velocity ω (rad/s) and its acceleration term (rad/s²).
+    pub omega: TaskMap,
+    /// Sphere centres S_i (m).
+    pub spheres: [TaskMap; 3],
+    /// Active joint angles θ (rad): J_θ with θ̇ = J_θ ẋ, and θ̈'s second-order term.
+    pub theta: TaskMap,
+    /// Upper link angles φ (rad).
+    pub phi: TaskMap,
+    /// Lower links: centre of mass at d1 from B_i along the link; ω = θ̇_i a_i.
+    pub lower: [BodyMaps; 3],
+    /// Upper links: centre of mass at d2 from the elbow E_i along the link; ω = φ̇_i a_i.
+    pub upper: [BodyMaps; 3],
+    /// The platform: centre of mass at O7 + dp·w.
+    pub platform: BodyMaps,
+    /// The payload, if the model has one: centre of mass at O7 + offset·w.
+    pub payload: Option<BodyMaps>,
+    /// The leg velocity closure A ẋ = B θ̇.
+    pub constraints: LegConstraints,
+    /// Intermediate values shared with the acceleration level.
+    pub(crate) frame: PlatformFrame,
+    pub(crate) legs: [LegTrig; 3],
+}
+
+/// The rates and accelerations of one state, as the CLI prints them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Motion {
+    /// θ̇ (rad/s).
+    pub theta_dot: Vector3<f64>,
+    /// θ̈ (rad/s²).
+    pub theta_ddot: Vector3<f64>,
+    /// φ̇ (rad/s).
+    pub phi_dot: Vector3<f64>,
+    /// φ̈ (rad/s²).
+    pub phi_ddot: Vector3<f64>,
+    /// (Ȯ7x, Ȯ7y, ψ̇z) (m/s, m/s, rad/s).
+    pub dependent_dot: Vector3<f64>,
+    /// (Ö7x, Ö7y, ψ̈z) (m/s², m/s², rad/s²).
+    pub dependent_ddot: Vector3<f64>,
+    /// Platform angular velocity ω (rad/s, base frame).
+    pub omega: Vector3<f64>,
+    /// Platform angular acceleration α (rad/s², base frame).
+    pub alpha: Vector3<f64>,
+}
+
+impl KinematicState {
+    /// All maps of the state (pose, joints, ẋ). `joints` must be the inverse-kinematics
+    /// solution of `pose` (any working mode). Fails with [`KinematicsError::Singular`]
+    /// (serial) when a leg is stretched or folded, since J_θ does not exist there.
+    pub fn new(
+        model: &Model,
+        pose: &Pose,
+        joints: &IkSolution,
+        x_dot: &Vector3<f64>,
+    ) -> Result<KinematicState, KinematicsError> {
+        for (name, value) in [
+            ("z_dot", x_dot.x),
+            ("psi_x_dot", x_dot.y),
+            ("psi_y_dot", x_dot.z),
+        ] {
+            if !value.is_finite() {
+                return Err(KinematicsError::NotFinite { name, value });
+            }
+        }
+        check_serial(joints)?;
+        let mut state = first_order(model, pose, joints);
+        state.x_dot = *x_dot;
+        state.add_second_order(model);
+        Ok(state)
+    }
+
+    /// The state from task coordinates x = (O7z, ψx, ψy) (m, rad, rad), task rates ẋ and a
+    /// working mode: pose constraints, inverse kinematics and every map.
+    pub fn from_task(
+        model: &Model,
+        x: &Vector3<f64>,
+        x_dot: &Vector3<f64>,
+        mode: WorkingMode,
+    ) -> Result<KinematicState, KinematicsError> {
+        let pose = Pose::new(model, x.x, x.y, x.z)?;
+        let joints = inverse_kinematics_mode(model, &pose, mode)?;
+        KinematicState::new(model, &pose, &joints, x_dot)
+    }
+
+    /// The bodies fixed to the platform in the order of [`Model::platform_bodies`]: the
+    /// platform, then the payload if any.
+    pub fn platform_bodies(&self) -> impl Iterator<Item = &BodyMaps> {
+        std::iter::once(&self.platform).chain(self.payload.as_ref())
+    }
+
+    /// The rates of the stored ẋ and the accelerations of `x_ddot` (m/s², rad/s²).
+    #[must_use]
+    pub fn motion(&self, x_ddot: &Vector3<f64>) -> Motion {
+        let xd = &self.x_dot;
+        Motion {
+            theta_dot: self.theta.rate(xd),
+            theta_ddot: self.theta.acceleration(x_ddot),
+            phi_dot: self.phi.rate(xd),
+            phi_ddot: self.phi.acceleration(x_ddot),
+            dependent_dot: self.dependent.rate(xd),
+            dependent_ddot: self.dependent.acceleration(x_ddot),
+            omega: self.omega.rate(xd),
+            alpha: self.omega.acceleration(x_ddot),
+        }
+    }
+}
+
+/// Joint → task at velocity level: ẋ = A⁻¹ B θ̇ (eq. V5) at a pose and its IK solution
+/// (from forward kinematics, one assembly mode). θ̇ in rad/s, ẋ in (m/s, rad/s, rad/s).
+/// Valid at serial singularities; fails with [`KinematicsError::Singular`] (parallel) when A
+/// is singular.
+pub fn task_rates(
+    model: &Model,
+    pose: &Pose,
+    joints: &IkSolution,
+    theta_dot: &Vector3<f64>,
+) -> Result<Vector3<f64>, KinematicsError> {
+    let c = LegConstraints::new(model, pose, joints);
+    let a_inv = check_parallel(model, &c)?;
+    Ok(a_inv * c.b.component_mul(theta_dot))
+}
+
+/// Unit direction e(β) = cos β·u − sin β·ẑ of a link at absolute angle β (sin, cos given) in
+/// the plane of a leg with radial unit vector u.
+#[inline]
+fn link_dir(u: &Vector3<f64>, s: f64, c: f64) -> Vector3<f64> {
+    Vector3::new(c * u.x, c * u.y, -s)
+}
+
+/// e′(β) = de/dβ = −sin β·u − cos β·ẑ.
+#[inline]
+fn link_dir_prime(u: &Vector3<f64>, s: f64, c: f64) -> Vector3<f64> {
+    Vector3::new(-s * u.x, -s * u.y, -c)
+}
+
+/// Trigonometry of the platform pose shared by both derivative orders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PlatformFrame {
+    pub(crate) sin_x: f64,
+    pub(crate) cos_x: f64,
+    pub(crate) sin_y: f64,
+    pub(crate) cos_y: f64,
+    /// K = 1 + cos ψx cos ψy (V1).
+    pub(crate) k: f64,
+    /// ∂ψz/∂ψx, ∂ψz/∂ψy (V1).
+    pub(crate) dpsi_z: [f64; 2],
+    /// Columns u, v, w of R.
+    pub(crate) u: Vector3<f64>,
+    pub(crate) v: Vector3<f64>,
+    pub(crate) w: Vector3<f64>,
+    /// Offsets R·(p cos α_i, p sin α_i, 0) of the sphere centres from O7 (m).
+    pub(crate) spheres: [Vector3<f64>; 3],
+}
+
+impl PlatformFrame {
+    pub(crate) fn new(model: &Model, pose: &Pose) -> PlatformFrame {
+        let (sin_x, cos_x) = pose.psi_x.sin_cos();
+        let (sin_y, cos_y) = pose.psi_y.sin_cos();
+        let k = 1.0 + cos_x * cos_y;
+        let r = &pose.rotation;
+        let u = r.column(0).into_owned();
+        let v = r.column(1).into_owned();
+        let w = r.column(2).into_owned();
+        let spheres = std::array::from_fn(|i| {
+            let pj = model.platform_joint(i);
+            u * pj.x + v * pj.y
+        });
+        PlatformFrame {
+            sin_x,
+            cos_x,
+            sin_y,
+            cos_y,
+            k,
+            dpsi_z: [-sin_y / k, -sin_x / k],
+            u,
+            v,
+            w,
+            spheres,
+        }
+    }
+
+    /// J_ω (V2), J of (O7x, O7y, ψz) (V1, V3) and J_O7.
+    #[inline]
+    pub(crate) fn jacobians(&self, p: f64) -> (Matrix3<f64>, Matrix3<f64>, Matrix3<f64>) {
+        let om_x = Vector3::x() + self.w * self.dpsi_z[0];
+        let om_y = Vector3::new(0.0, self.cos_x, self.sin_x) + self.w * self.dpsi_z[1];
+        let dox = |om: &Vector3<f64>| 0.5 * p * (om.cross(&self.u).x - om.cross(&self.v).y);
+        let doy = |om: &Vector3<f64>| -p * om.cross(&self.u).y;
+        let (ox_x, ox_y, oy_x, oy_y) = (dox(&om_x), dox(&om_y), doy(&om_x), doy(&om_y));
+        let j_omega = Matrix3::from_columns(&[Vector3::zeros(), om_x, om_y]);
+        #[rustfmt::skip]
+        let j_dep = Matrix3::new(
+            0.0, ox_x, ox_y,
+            0.0, oy_x, oy_y,
+            0.0, self.dpsi_z[0], self.dpsi_z[1],
+        );
+        #[rustfmt::skip]
+        let j_o7 = Matrix3::new(
+            0.0, ox_x, ox_y,
+            0.0, oy_x, oy_y,
+            1.0, 0.0, 0.0,
+        );
+        (j_omega, j_dep, j_o7)
+    }
+}
+
+/// J_P = J_O7 − [q]× J_ω of a point at base-frame offset q from O7 fixed to the platform (V4).
+#[inline]
+pub(crate) fn point_jacobian(
+    j_o7: &Matrix3<f64>,
+    j_omega: &Matrix3<f64>,
+    q: &Vector3<f64>,
+) -> Matrix3<f64> {
+    let mut j = *j_o7;
+    for k in 1..3 {
+        let om = j_omega.column(k).into_owned();
+        let mut col = j.column_mut(k);
+        col += om.cross(q);
+    }
+    j
+}
+
+/// Trigonometry of one leg shared by both derivative orders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LegTrig {
+    /// Joint axis a_i.
+    pub(crate) axis: Vector3<f64>,
+    /// e(θ), e′(θ), e(φ), e′(φ).
+    pub(crate) e_theta: Vector3<f64>,
+    pub(crate) de_theta: Vector3<f64>,
+    pub(crate) e_phi: Vector3<f64>,
+    pub(crate) de_phi: Vector3<f64>,
+    /// sin(φ − θ), cos(φ − θ).
+    pub(crate) sin_pt: f64,
+    pub(crate) cos_pt: f64,
+}
+
+impl LegTrig {
+    #[inline]
+    pub(crate) fn new(model: &Model, leg: usize, theta: f64, phi: f64) -> LegTrig {
+        let u = model.radial(leg);
+        let (st, ct) = theta.sin_cos();
+        let (sp, cp) = phi.sin_cos();
+        LegTrig {
+            axis: model.joint_axis(leg),
+            e_theta: link_dir(&u, st, ct),
+            de_theta: link_dir_prime(&u, st, ct),
+            e_phi: link_dir(&u, sp, cp),
+            de_phi: link_dir_prime(&u, sp, cp),
+            sin_pt: sp * ct - cp * st,
+            cos_pt: cp * ct + sp * st,
+        }
+    }
+}
+
+/// Every first-order map (second-order terms zero, ẋ = 0). The caller has checked that no
+/// leg is singular.
+fn first_order(model: &Model, pose: &Pose, joints: &IkSolution) -> KinematicState {
+    let (l1, l2) = (model.l1(), model.l2());
+    let (d1, d2) = (model.lower_link().com_distance, model.upper_link().com_distance);
+    let frame = PlatformFrame::new(model, pose);
+    let (j_omega, j_dep, j_o7) = frame.jacobians(model.p());
+    let map = |j: Matrix3<f64>| TaskMap {
+        j,
+        jdot_xdot: Vector3::zeros(),
+    };
+    let omega = map(j_omega);
+    let body = |d: f64| BodyMaps {
+        v: map(point_jacobian(&j_o7, &j_omega, &(frame.w * d))),
+        omega,
+    };
+    let legs: [LegTrig; 3] =
+        std::array::from_fn(|i| LegTrig::new(model, i, joints.theta[i], joints.phi[i]));
+    let mut a = Matrix3::zeros();
+    let mut b = Vector3::zeros();
+    let mut j_theta = Matrix3::zeros();
+    let mut j_phi = Matrix3::zeros();
+    let mut spheres = [map(Matrix3::zeros()); 3];
+    let mut lower = [BodyMaps {
+        v: map(Matrix3::zeros()),
+        omega: map(Matrix3::zeros()),
+    }; 3];
+    let mut upper = lower;
+    for (i, leg) in legs.iter().enumerate() {
+        let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+        // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
+        // φ̇ = (e′(φ)ᵀ J_S ẋ − l1 cos(φ − θ) θ̇) / l2.
+        let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
+        let b_i = l1 * leg.sin_pt;
+        let jt = a_i / b_i;
+        let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
+        a.set_row(i, &a_i);
+        b[i] = b_i;
+        j_theta.set_row(i, &jt);
+        j_phi.set_row(i, &jp);
+        spheres[i] = map(j_s);
+        // (V6).
+        lower[i] = BodyMaps {
+            v: map(leg.de_theta * (jt * d1)),
+            omega: map(leg.axis * jt),
+        };
+        upper[i] = BodyMaps {
+            v: map(leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2)),
+            omega: map(leg.axis * jp),
+        };
+    }
+    KinematicState {
+        pose: *pose,
+        joints: *joints,
+        x_dot: Vector3::zeros(),
+        dependent: map(j_dep),
+        o7: map(j_o7),
+        omega,
+        spheres,
+        theta: map(j_theta),
+        phi: map(j_phi),
+        lower,
+        upper,
+        platform: body(model.platform().com_offset),
+        payload: model.payload().map(|p| body(p.com_offset)),
+        constraints: LegConstraints { a, b },
+        frame,
+        legs,
+    }
+}

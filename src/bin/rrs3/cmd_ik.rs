@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use rrs3::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use rrs3::kinematics::singularity::singularity_measures;
 use rrs3::{Model, Pose};
 use serde_json::json;
 
@@ -39,16 +40,20 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         let sols: Vec<_> = chosen
             .iter()
             .map(|s| {
+                let m = singularity_measures(model, &pose, s);
                 json!({"mode": s.mode.to_string(), "theta": s.theta, "phi": s.phi,
-                       "leg_singular": s.leg_singular})
+                       "leg_singular": s.leg_singular,
+                       "singularity": {"serial": m.serial, "serial_leg": m.serial_leg,
+                                       "parallel": m.parallel}})
             })
             .collect();
         return print_json(&json!({"pose": pose_json(&pose), "solutions": sols}));
     }
     println!("pose: {}", pose_line(&pose));
+    println!("{}", crate::cmd_velocity::MEASURES_HELP);
     println!(
-        "{:<5} {:>29}   {:>29}",
-        "mode", "theta_1..3 (deg)", "phi_1..3 (deg)"
+        "{:<5} {:>29}   {:>29}   {:>6} {:>8}",
+        "mode", "theta_1..3 (deg)", "phi_1..3 (deg)", "serial", "parallel"
     );
     for s in chosen {
         let flag = if s.leg_singular.iter().any(|&b| b) {
@@ -56,11 +61,14 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         } else {
             ""
         };
+        let m = singularity_measures(model, &pose, s);
         println!(
-            "{:<5} {}   {}{flag}",
+            "{:<5} {}   {}   {:>6.4} {:>8.4}{flag}",
             s.mode.to_string(),
             cols(&deg3(s.theta), 9, 4),
-            cols(&deg3(s.phi), 9, 4)
+            cols(&deg3(s.phi), 9, 4),
+            m.serial,
+            m.parallel
         );
     }
     Ok(())

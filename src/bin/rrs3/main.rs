@@ -5,6 +5,7 @@
 mod cmd_bench;
 mod cmd_ik;
 mod cmd_model;
+mod cmd_velocity;
 mod common;
 
 use clap::{Parser, Subcommand};
@@ -32,6 +33,8 @@ enum Command {
     Model(cmd_model::Args),
     /// Inverse kinematics: the joint angles of every working mode for a platform pose.
     Ik(cmd_ik::Args),
+    /// Velocity and acceleration analysis: joint rates from task rates, or the reverse.
+    Velocity(cmd_velocity::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -50,6 +53,7 @@ fn main() -> ExitCode {
     let result = common::load_model(cli.model.as_deref()).and_then(|model| match cli.command {
         Command::Model(a) => cmd_model::run(&model, a),
         Command::Ik(a) => cmd_ik::run(&model, a),
+        Command::Velocity(a) => cmd_velocity::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
     });
     match result {

@@ -1,0 +1,201 @@
+//! `rrs3 velocity`: velocity and acceleration analysis of one state, task → joint (from
+//! --rates/--accels) or joint → task (from --theta-rates/--theta-accels at a given pose).
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Vector3;
+use rrs3::kinematics::acceleration::task_accelerations;
+use rrs3::kinematics::inverse::{inverse_kinematics_mode, IkSolution, WorkingMode};
+use rrs3::kinematics::singularity::{SingularityMeasures, SERIAL_KIND};
+use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
+use rrs3::{KinematicsError, Model, Pose};
+use serde_json::json;
+
+use crate::common::{cols, parse_triple, pose_json, pose_line, print_json};
+
+/// What the two singularity measures mean, for the tables of `ik` and `velocity`.
+pub const MEASURES_HELP: &str = "singularity measures (0 = singular, 1 = best): serial = min over legs of |sin(phi - theta)|; \
+parallel = inverse condition number of the leg constraint Jacobian A (A x_dot = B theta_dot) with rotations scaled by the platform radius";
+
+/// Arguments of `rrs3 velocity`.
+#[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("rates_in").required(true).args(["rates", "theta_rates"])))]
+#[command(after_help = "Examples:\n  \
+    rrs3 velocity --z 0.9 --psi-x -10 --psi-y 15 --rates 0.1,20,-10 --accels 0.5,-50,80\n  \
+    rrs3 velocity --z 0.9 --psi-x -10 --psi-y 15 --theta-rates 5,-3,2 --theta-accels 10,0,-20\n\n\
+    The second form gives the task rates and accelerations of actuator motions at a known pose and mode.\n\
+    Singularity measures, 0 = singular, 1 = best: serial = min over legs of |sin(phi - theta)|\n\
+    (a stretched or folded leg); parallel = inverse condition number of the leg constraint\n\
+    Jacobian A (A x_dot = B theta_dot), rotations scaled by the platform radius (the platform\n\
+    can move with the actuators locked when it is 0).")]
+pub struct Args {
+    /// Platform centre height O7z (m).
+    #[arg(long, allow_hyphen_values = true)]
+    pub z: f64,
+    /// Platform rotation psi_x about x (deg).
+    #[arg(long = "psi-x", allow_hyphen_values = true)]
+    pub psi_x: f64,
+    /// Platform rotation psi_y about y (deg).
+    #[arg(long = "psi-y", allow_hyphen_values = true)]
+    pub psi_y: f64,
+    /// Task rates O7z_dot,psi_x_dot,psi_y_dot (m/s, deg/s, deg/s): task -> joint analysis.
+    #[arg(long, allow_hyphen_values = true, value_name = "ZD,PXD,PYD")]
+    pub rates: Option<String>,
+    /// Task accelerations O7z_ddot,psi_x_ddot,psi_y_ddot (m/s^2, deg/s^2, deg/s^2); default 0.
+    #[arg(long, allow_hyphen_values = true, requires = "rates", value_name = "ZDD,PXDD,PYDD")]
+    pub accels: Option<String>,
+    /// Actuator rates theta_dot_1..3 (deg/s): joint -> task analysis at the given pose.
+    #[arg(long = "theta-rates", allow_hyphen_values = true, value_name = "T1,T2,T3")]
+    pub theta_rates: Option<String>,
+    /// Actuator accelerations theta_ddot_1..3 (deg/s^2); default 0.
+    #[arg(
+        long = "theta-accels",
+        allow_hyphen_values = true,
+        requires = "theta_rates",
+        value_name = "T1,T2,T3"
+    )]
+    pub theta_accels: Option<String>,
+    /// Working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg.
+    #[arg(long, default_value = "ooo")]
+    pub mode: WorkingMode,
+    /// Print JSON in SI units (m, rad, s) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
+    let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
+    let measures = SingularityMeasures::from_constraints(
+        model,
+        &LegConstraints::new(model, &pose, &joints),
+    );
+    let (x_dot, x_ddot) = match (&a.rates, &a.theta_rates) {
+        (Some(r), _) => {
+            let r = parse_triple(r, "--rates")?;
+            let acc = match &a.accels {
+                Some(s) => parse_triple(s, "--accels")?,
+                None => [0.0; 3],
+            };
+            (task_si(r), task_si(acc))
+        }
+        (None, Some(t)) => {
+            let td = Vector3::from(parse_triple(t, "--theta-rates")?.map(f64::to_radians));
+            let tdd = match &a.theta_accels {
+                Some(s) => Vector3::from(parse_triple(s, "--theta-accels")?.map(f64::to_radians)),
+                None => Vector3::zeros(),
+            };
+            task_accelerations(model, &pose, &joints, &td, &tdd)
+                .context("joint -> task map at this pose")?
+        }
+        (None, None) => bail!("give the task rates with --rates or the actuator rates with --theta-rates"),
+    };
+    // Task → joint for every other rate. In the joint → task direction a serial singularity
+    // leaves ẋ, ẍ defined but not the maps from ẋ; report the task rates alone then.
+    let motion = match KinematicState::new(model, &pose, &joints, &x_dot) {
+        Ok(state) => Some(state.motion(&x_ddot)),
+        Err(KinematicsError::Singular { kind, .. }) if kind == SERIAL_KIND && a.rates.is_none() => {
+            None
+        }
+        Err(e) => return Err(e).context("task -> joint map at this pose"),
+    };
+    if a.json {
+        print_json(&to_json(&pose, &joints, &x_dot, &x_ddot, motion.as_ref(), &measures))
+    } else {
+        print_table(&pose, &joints, &x_dot, &x_ddot, motion.as_ref(), &measures);
+        Ok(())
+    }
+}
+
+/// (m/s, deg/s, deg/s)-type triple → SI vector.
+fn task_si(v: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(v[0], v[1].to_radians(), v[2].to_radians())
+}
+
+fn arr(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn to_json(
+    pose: &Pose,
+    joints: &IkSolution,
+    x_dot: &Vector3<f64>,
+    x_ddot: &Vector3<f64>,
+    motion: Option<&Motion>,
+    m: &SingularityMeasures,
+) -> serde_json::Value {
+    let field = |f: fn(&Motion) -> Vector3<f64>| motion.map(|mo| arr(&f(mo)));
+    json!({
+        "mode": joints.mode.to_string(),
+        "pose": pose_json(pose),
+        "theta": joints.theta,
+        "phi": joints.phi,
+        "x_dot": arr(x_dot),
+        "x_ddot": arr(x_ddot),
+        "theta_dot": field(|mo| mo.theta_dot),
+        "theta_ddot": field(|mo| mo.theta_ddot),
+        "phi_dot": field(|mo| mo.phi_dot),
+        "phi_ddot": field(|mo| mo.phi_ddot),
+        "dependent_dot": field(|mo| mo.dependent_dot),
+        "dependent_ddot": field(|mo| mo.dependent_ddot),
+        "omega": field(|mo| mo.omega),
+        "alpha": field(|mo| mo.alpha),
+        "singularity": {"serial": m.serial, "serial_leg": m.serial_leg, "parallel": m.parallel},
+    })
+}
+
+fn print_table(
+    pose: &Pose,
+    joints: &IkSolution,
+    x_dot: &Vector3<f64>,
+    x_ddot: &Vector3<f64>,
+    motion: Option<&Motion>,
+    m: &SingularityMeasures,
+) {
+    let deg = |v: Vector3<f64>| [v.x.to_degrees(), v.y.to_degrees(), v.z.to_degrees()];
+    let task = |v: &Vector3<f64>| [v.x, v.y.to_degrees(), v.z.to_degrees()];
+    println!("pose: {}   mode {}", pose_line(pose), joints.mode);
+    println!(
+        "{:<20} {:>32}   {:>32}   unit",
+        "", "rate 1..3", "acceleration 1..3"
+    );
+    let row = |name: &str, r: [f64; 3], acc: [f64; 3], unit: &str| {
+        println!(
+            "{name:<20} {}   {}   {unit}",
+            cols(&r, 10, 5),
+            cols(&acc, 10, 5)
+        );
+    };
+    row(
+        "O7z, psi_x, psi_y",
+        task(x_dot),
+        task(x_ddot),
+        "m, deg, deg per s, s^2",
+    );
+    match motion {
+        Some(mo) => {
+            let per = "deg per s, s^2";
+            row("theta_1..3", deg(mo.theta_dot), deg(mo.theta_ddot), per);
+            row("phi_1..3", deg(mo.phi_dot), deg(mo.phi_ddot), per);
+            row(
+                "O7x, O7y, psi_z",
+                task_last(&mo.dependent_dot),
+                task_last(&mo.dependent_ddot),
+                "m, m, deg per s, s^2",
+            );
+            row("omega, alpha (base)", deg(mo.omega), deg(mo.alpha), per);
+        }
+        None => println!(
+            "(a leg is at a serial singularity: the other rates are not functions of the task rates here)"
+        ),
+    }
+    println!(
+        "singularity: serial {:.4} (leg {}), parallel {:.4}",
+        m.serial, m.serial_leg, m.parallel
+    );
+    println!("{MEASURES_HELP}");
+}
+
+/// (m, m, rad)-type vector → (m, m, deg).
+fn task_last(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z.to_degrees()]
+}

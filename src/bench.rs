@@ -7,7 +7,8 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use crate::kinematics::inverse::inverse_kinematics;
+use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use crate::kinematics::velocity::KinematicState;
 use crate::{Model, Pose};
 
 /// How long to measure.
@@ -101,6 +102,26 @@ pub fn run_all(
                 p.and_then(|p| inverse_kinematics(model, &p))
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
+    });
+    let (x, x_dot, x_ddot) = (
+        nalgebra::Vector3::new(0.9, -0.17453, 0.261799),
+        nalgebra::Vector3::new(0.1, 0.349, -0.1745),
+        nalgebra::Vector3::new(0.5, -0.873, 1.396),
+    );
+    KinematicState::from_task(model, &x, &x_dot, WorkingMode::OOO)?;
+    out.push(BenchResult {
+        key: "velocity_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                KinematicState::from_task(
+                    model,
+                    &black_box(x),
+                    &black_box(x_dot),
+                    WorkingMode::OOO,
+                )
+                .map(|s| s.motion(&black_box(x_ddot)))
+            }),
+        what: "task -> joint velocity + acceleration maps of one state, all bodies (pose, IK included)",
     });
     Ok(out)
 }

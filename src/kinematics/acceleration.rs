@@ -58,26 +58,25 @@ use nalgebra::Vector3;
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::IkSolution;
 use crate::kinematics::singularity::check_parallel;
-use crate::kinematics::velocity::{
-    point_jacobian, KinematicState, LegConstraints, LegTrig, PlatformFrame,
-};
+use crate::kinematics::velocity::{point_jacobian, LegConstraints, LegTrig, PlatformFrame};
 use crate::model::Model;
 use crate::pose::Pose;
 
 /// The platform's second-order terms for task rates ẋ.
-struct PlatformSecondOrder {
+pub(crate) struct PlatformSecondOrder {
     /// ω = J_ω ẋ (rad/s).
-    omega: Vector3<f64>,
+    pub(crate) omega: Vector3<f64>,
     /// α₂ (A2) (rad/s²).
-    alpha2: Vector3<f64>,
+    pub(crate) alpha2: Vector3<f64>,
     /// (O7x, O7y, ψz) second-order terms (A1, A3).
-    dep2: Vector3<f64>,
+    pub(crate) dep2: Vector3<f64>,
     /// O7 second-order term (A3) (m/s²).
-    o72: Vector3<f64>,
+    pub(crate) o72: Vector3<f64>,
 }
 
 impl PlatformSecondOrder {
-    fn new(
+    #[inline]
+    pub(crate) fn new(
         frame: &PlatformFrame,
         p: f64,
         j_omega: &nalgebra::Matrix3<f64>,
@@ -109,55 +108,32 @@ impl PlatformSecondOrder {
 
     /// P₂ of a point at offset q from O7 fixed to the platform (A4).
     #[inline]
-    fn point(&self, q: &Vector3<f64>) -> Vector3<f64> {
+    pub(crate) fn point(&self, q: &Vector3<f64>) -> Vector3<f64> {
         self.o72 + self.alpha2.cross(q) + self.omega.cross(&self.omega.cross(q))
     }
 }
 
 /// (θ̈ e′ − θ̇² e)-type term of a link at rate `rate` and second-order angle term `second`.
 #[inline]
-fn link_accel(e: &Vector3<f64>, de: &Vector3<f64>, rate: f64, second: f64) -> Vector3<f64> {
+pub(crate) fn link_accel(e: &Vector3<f64>, de: &Vector3<f64>, rate: f64, second: f64) -> Vector3<f64> {
     de * second - e * (rate * rate)
 }
 
-impl KinematicState {
-    /// Fills every J̇ẋ for the stored ẋ (A1–A6).
-    pub(crate) fn add_second_order(&mut self, model: &Model) {
-        let (l1, l2) = (model.l1(), model.l2());
-        let (d1, d2) = (model.lower_link().com_distance, model.upper_link().com_distance);
-        let xd = self.x_dot;
-        let pl = PlatformSecondOrder::new(&self.frame, model.p(), &self.omega.j, &xd);
-        self.dependent.jdot_xdot = pl.dep2;
-        self.o7.jdot_xdot = pl.o72;
-        self.omega.jdot_xdot = pl.alpha2;
-        self.platform.omega.jdot_xdot = pl.alpha2;
-        self.platform.v.jdot_xdot = pl.point(&(self.frame.w * model.platform().com_offset));
-        if let (Some(b), Some(m)) = (self.payload.as_mut(), model.payload()) {
-            b.omega.jdot_xdot = pl.alpha2;
-            b.v.jdot_xdot = pl.point(&(self.frame.w * m.com_offset));
-        }
-        let theta_dot = self.theta.j * xd;
-        let phi_dot = self.phi.j * xd;
-        for i in 0..3 {
-            let leg = &self.legs[i];
-            let s2 = pl.point(&self.frame.spheres[i]);
-            let (td, pd) = (theta_dot[i], phi_dot[i]);
-            // (A5)
-            let c = leg.e_phi.dot(&s2) + l1 * leg.cos_pt * td * td + l2 * pd * pd;
-            let t2 = c / (l1 * leg.sin_pt);
-            let p2 = (leg.de_phi.dot(&s2) - l1 * leg.cos_pt * t2 - l1 * leg.sin_pt * td * td) / l2;
-            self.spheres[i].jdot_xdot = s2;
-            self.theta.jdot_xdot[i] = t2;
-            self.phi.jdot_xdot[i] = p2;
-            // (A6)
-            let lower_acc = link_accel(&leg.e_theta, &leg.de_theta, td, t2);
-            let upper_acc = link_accel(&leg.e_phi, &leg.de_phi, pd, p2);
-            self.lower[i].v.jdot_xdot = lower_acc * d1;
-            self.lower[i].omega.jdot_xdot = leg.axis * t2;
-            self.upper[i].v.jdot_xdot = lower_acc * l1 + upper_acc * d2;
-            self.upper[i].omega.jdot_xdot = leg.axis * p2;
-        }
-    }
+/// θ₂ and φ₂ of one leg (A5) from the sphere's second-order term S₂ and the rates θ̇, φ̇.
+#[inline]
+pub(crate) fn leg_second_order(
+    leg: &LegTrig,
+    l1: f64,
+    l2: f64,
+    s2: &Vector3<f64>,
+    theta_dot: f64,
+    phi_dot: f64,
+) -> (f64, f64) {
+    let td2 = theta_dot * theta_dot;
+    let c = leg.e_phi.dot(s2) + l1 * leg.cos_pt * td2 + l2 * phi_dot * phi_dot;
+    let t2 = c / (l1 * leg.sin_pt);
+    let p2 = (leg.de_phi.dot(s2) - l1 * leg.cos_pt * t2 - l1 * leg.sin_pt * td2) / l2;
+    (t2, p2)
 }
 
 /// Joint → task at acceleration level: (ẋ, ẍ) from θ̇ (rad/s) and θ̈ (rad/s²) at a pose and
@@ -180,7 +156,7 @@ pub fn task_accelerations(
     let frame = PlatformFrame::new(model, pose);
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
     let legs: [LegTrig; 3] =
-        std::array::from_fn(|i| LegTrig::new(model, i, joints.theta[i], joints.phi[i]));
+        std::array::from_fn(|i| LegTrig::new(i, joints.theta[i], joints.phi[i]));
     let mut a = nalgebra::Matrix3::zeros();
     let mut j_s = [nalgebra::Matrix3::zeros(); 3];
     for i in 0..3 {
@@ -199,6 +175,7 @@ pub fn task_accelerations(
         let pd = (leg.de_phi.dot(&(j_s[i] * x_dot)) - l1 * leg.cos_pt * td) / l2;
         let s2 = pl.point(&frame.spheres[i]);
         let c = leg.e_phi.dot(&s2) + l1 * leg.cos_pt * td * td + l2 * pd * pd;
+        // A ẍ = B θ̈ − c (A5).
         rhs[i] = b[i] * theta_ddot[i] - c;
     }
     Ok((x_dot, a_inv * rhs))

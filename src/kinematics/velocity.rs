@@ -64,13 +64,25 @@
 //! φ̇ a_i (a positive angle about a_i turns the link downwards, as e′ = a × e shows).   (V6)
 //! Platform and payload: G = O7 + d·w (d the body's com_offset), through (V4).
 
+use std::sync::LazyLock;
+
 use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::{inverse_kinematics_mode, IkSolution, WorkingMode};
-use crate::kinematics::singularity::{check_parallel, check_serial};
-use crate::model::Model;
+use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
+use crate::kinematics::inverse::{inverse_kinematics_mode, IkSolution, LegMode, WorkingMode};
+use crate::kinematics::singularity::{check_parallel, check_serial, SERIAL_TOL};
+use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
+
+/// (cos α_i, sin α_i) of the three legs, the values of [`Model::radial`] computed once
+/// (the maps are evaluated in hot loops; a sine costs as much as a 3×3 product).
+static LEG_DIRECTIONS: LazyLock<[(f64, f64); 3]> = LazyLock::new(|| {
+    ALPHA.map(|a| {
+        let (s, c) = a.sin_cos();
+        (c, s)
+    })
+});
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -84,6 +96,11 @@ pub struct TaskMap {
 }
 
 impl TaskMap {
+    /// The zero map.
+    pub const ZERO: TaskMap = TaskMap {
+        j: Matrix3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        jdot_xdot: Vector3::new(0.0, 0.0, 0.0),
+    };
     /// q̇ = J ẋ.
     #[inline]
     #[must_use]
@@ -128,7 +145,7 @@ impl LegConstraints {
         let mut a = Matrix3::zeros();
         let mut b = Vector3::zeros();
         for i in 0..3 {
-            let leg = LegTrig::new(model, i, joints.theta[i], joints.phi[i]);
+            let leg = LegTrig::new(i, joints.theta[i], joints.phi[i]);
             let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
             a.set_row(i, &(leg.e_phi.transpose() * j_s));
             b[i] = model.l1() * leg.sin_pt;
@@ -174,9 +191,6 @@ pub struct KinematicState {
     pub payload: Option<BodyMaps>,
     /// The leg velocity closure A ẋ = B θ̇.
     pub constraints: LegConstraints,
-    /// Intermediate values shared with the acceleration level.
-    pub(crate) frame: PlatformFrame,
-    pub(crate) legs: [LegTrig; 3],
 }
 
 /// The rates and accelerations of one state, as the CLI prints them.
@@ -210,20 +224,25 @@ impl KinematicState {
         joints: &IkSolution,
         x_dot: &Vector3<f64>,
     ) -> Result<KinematicState, KinematicsError> {
-        for (name, value) in [
-            ("z_dot", x_dot.x),
-            ("psi_x_dot", x_dot.y),
-            ("psi_y_dot", x_dot.z),
-        ] {
-            if !value.is_finite() {
-                return Err(KinematicsError::NotFinite { name, value });
-            }
-        }
+        check_rates(x_dot)?;
         check_serial(joints)?;
-        let mut state = first_order(model, pose, joints);
-        state.x_dot = *x_dot;
-        state.add_second_order(model);
-        Ok(state)
+        Ok(compute_from_angles(model, pose, joints, x_dot))
+    }
+
+    /// Recomputes this state in place for another (pose, joints, ẋ), as
+    /// [`KinematicState::new`] does; for loops that keep one state as a workspace. On error
+    /// the state is left unchanged.
+    pub fn update(
+        &mut self,
+        model: &Model,
+        pose: &Pose,
+        joints: &IkSolution,
+        x_dot: &Vector3<f64>,
+    ) -> Result<(), KinematicsError> {
+        check_rates(x_dot)?;
+        check_serial(joints)?;
+        *self = compute_from_angles(model, pose, joints, x_dot);
+        Ok(())
     }
 
     /// The state from task coordinates x = (O7z, ψx, ψy) (m, rad, rad), task rates ẋ and a
@@ -234,9 +253,18 @@ impl KinematicState {
         x_dot: &Vector3<f64>,
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
+        check_rates(x_dot)?;
         let pose = Pose::new(model, x.x, x.y, x.z)?;
-        let joints = inverse_kinematics_mode(model, &pose, mode)?;
-        KinematicState::new(model, &pose, &joints, x_dot)
+        let frame = PlatformFrame::new(model, &pose);
+        match leg_closure_of_mode(model, &pose, &frame, mode) {
+            Some((joints, legs)) => Ok(compute(model, &pose, &frame, &joints, &legs, x_dot)),
+            // Near the edge of a leg's reach, or at a leg singularity: the reference inverse
+            // kinematics decides (and names the error).
+            None => {
+                let joints = inverse_kinematics_mode(model, &pose, mode)?;
+                KinematicState::new(model, &pose, &joints, x_dot)
+            }
+        }
     }
 
     /// The bodies fixed to the platform in the order of [`Model::platform_bodies`]: the
@@ -260,6 +288,20 @@ impl KinematicState {
             alpha: self.omega.acceleration(x_ddot),
         }
     }
+}
+
+/// Ok if every task rate is finite.
+fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
+    for (name, value) in [
+        ("z_dot", x_dot.x),
+        ("psi_x_dot", x_dot.y),
+        ("psi_y_dot", x_dot.z),
+    ] {
+        if !value.is_finite() {
+            return Err(KinematicsError::NotFinite { name, value });
+        }
+    }
+    Ok(())
 }
 
 /// Joint → task at velocity level: ẋ = A⁻¹ B θ̇ (eq. V5) at a pose and its IK solution
@@ -318,10 +360,9 @@ impl PlatformFrame {
         let u = r.column(0).into_owned();
         let v = r.column(1).into_owned();
         let w = r.column(2).into_owned();
-        let spheres = std::array::from_fn(|i| {
-            let pj = model.platform_joint(i);
-            u * pj.x + v * pj.y
-        });
+        let dirs = &*LEG_DIRECTIONS;
+        let p = model.p();
+        let spheres = std::array::from_fn(|i| u * (p * dirs[i].0) + v * (p * dirs[i].1));
         PlatformFrame {
             sin_x,
             cos_x,
@@ -393,13 +434,31 @@ pub(crate) struct LegTrig {
 }
 
 impl LegTrig {
+    const ZERO: LegTrig = LegTrig {
+        axis: Vector3::new(0.0, 0.0, 0.0),
+        e_theta: Vector3::new(0.0, 0.0, 0.0),
+        de_theta: Vector3::new(0.0, 0.0, 0.0),
+        e_phi: Vector3::new(0.0, 0.0, 0.0),
+        de_phi: Vector3::new(0.0, 0.0, 0.0),
+        sin_pt: 0.0,
+        cos_pt: 0.0,
+    };
+
+    /// The trigonometry of leg `leg` at angles θ, φ (rad).
     #[inline]
-    pub(crate) fn new(model: &Model, leg: usize, theta: f64, phi: f64) -> LegTrig {
-        let u = model.radial(leg);
+    pub(crate) fn new(leg: usize, theta: f64, phi: f64) -> LegTrig {
         let (st, ct) = theta.sin_cos();
         let (sp, cp) = phi.sin_cos();
+        LegTrig::from_sin_cos(leg, st, ct, sp, cp)
+    }
+
+    /// The same from sin θ, cos θ, sin φ, cos φ.
+    #[inline]
+    pub(crate) fn from_sin_cos(leg: usize, st: f64, ct: f64, sp: f64, cp: f64) -> LegTrig {
+        let (c, s) = LEG_DIRECTIONS[leg];
+        let u = Vector3::new(c, s, 0.0);
         LegTrig {
-            axis: model.joint_axis(leg),
+            axis: Vector3::new(-s, c, 0.0),
             e_theta: link_dir(&u, st, ct),
             de_theta: link_dir_prime(&u, st, ct),
             e_phi: link_dir(&u, sp, cp),
@@ -410,34 +469,128 @@ impl LegTrig {
     }
 }
 
-/// Every first-order map (second-order terms zero, ẋ = 0). The caller has checked that no
-/// leg is singular.
-fn first_order(model: &Model, pose: &Pose, joints: &IkSolution) -> KinematicState {
+/// [`compute`] with the leg trigonometry taken from the joint angles.
+#[inline(always)]
+fn compute_from_angles(
+    model: &Model,
+    pose: &Pose,
+    joints: &IkSolution,
+    x_dot: &Vector3<f64>,
+) -> KinematicState {
+    let frame = PlatformFrame::new(model, pose);
+    let legs = std::array::from_fn(|i| LegTrig::new(i, joints.theta[i], joints.phi[i]));
+    compute(model, pose, &frame, joints, &legs, x_dot)
+}
+
+/// Below this |sin δ| (δ the half-opening of a leg's two solutions) [`leg_closure_of_mode`]
+/// leaves the leg to the reference inverse kinematics.
+const CLOSURE_MARGIN: f64 = 1e-6;
+
+/// The legs of one working mode solved in vector form, for [`KinematicState::from_task`]:
+/// the same solution as [`inverse_kinematics_mode`] (SPEC §3.1) but with the link directions
+/// e(θ), e(φ) obtained without trigonometric functions, since the maps need only those
+/// (angles are formed with one atan2 each for [`IkSolution`]).
+///
+/// In the leg plane let (ρ, ζ) be the sphere centre relative to B_i and d = |(ρ, ζ)|. In the
+/// notation of the inverse-kinematics module, cos γ = −ρ/d, sin γ = ζ/d and
+/// cos δ = −C/(2 l1 d) with C = d² + l1² − l2², sin δ = √(1 − cos²δ) ≥ 0, and
+/// θ = γ + σδ with σ = −1 elbow-out and +1 elbow-in, so
+///
+/// ```text
+///   cos θ = cos γ cos δ − σ sin γ sin δ,   sin θ = sin γ cos δ + σ cos γ sin δ,
+///   e(φ) = (S − B − l1 e(θ)) / |S − B − l1 e(θ)|.
+/// ```
+///
+/// Returns `None` when some leg is within [`CLOSURE_MARGIN`] of the edge of its reach (or at
+/// a singularity), where the reference solver's tolerances and errors apply instead.
+#[inline(always)]
+fn leg_closure_of_mode(
+    model: &Model,
+    pose: &Pose,
+    frame: &PlatformFrame,
+    mode: WorkingMode,
+) -> Option<(IkSolution, [LegTrig; 3])> {
+    let (b, l1, l2) = (model.b(), model.l1(), model.l2());
+    let mut theta = [0.0; 3];
+    let mut phi = [0.0; 3];
+    let mut legs = [LegTrig::ZERO; 3];
+    for i in 0..3 {
+        let (ca, sa) = LEG_DIRECTIONS[i];
+        let s = pose.o7 + frame.spheres[i];
+        let rho = ca * s.x + sa * s.y - b;
+        let zeta = s.z;
+        let d = (rho * rho + zeta * zeta).sqrt();
+        let cos_d = -(d * d + l1 * l1 - l2 * l2) / (2.0 * l1 * d);
+        let sin_d2 = 1.0 - cos_d * cos_d;
+        if !(sin_d2 >= CLOSURE_MARGIN * CLOSURE_MARGIN) {
+            return None;
+        }
+        let sin_d = sin_d2.sqrt();
+        let (cos_g, sin_g) = (-rho / d, zeta / d);
+        let sigma = if mode.0[i] == LegMode::Out { -1.0 } else { 1.0 };
+        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
+        let st = sin_g * cos_d + sigma * cos_g * sin_d;
+        let (px, pz) = (rho - l1 * ct, -zeta - l1 * st);
+        let len = (px * px + pz * pz).sqrt();
+        let (cp, sp) = (px / len, pz / len);
+        theta[i] = st.atan2(ct);
+        phi[i] = sp.atan2(cp);
+        legs[i] = LegTrig::from_sin_cos(i, st, ct, sp, cp);
+        if !(legs[i].sin_pt.abs() >= SERIAL_TOL) {
+            return None;
+        }
+    }
+    let joints = IkSolution {
+        mode,
+        theta,
+        phi,
+        leg_singular: [false; 3],
+    };
+    Some((joints, legs))
+}
+
+/// Every map of the state in one pass: first-order maps (V1–V6) and, right after each, its
+/// second-order term (A1–A6 of [`crate::kinematics::acceleration`]). The caller has checked
+/// that no leg is singular. Inlined so that the state is built in its destination.
+#[inline(always)]
+fn compute(
+    model: &Model,
+    pose: &Pose,
+    frame: &PlatformFrame,
+    joints: &IkSolution,
+    legs: &[LegTrig; 3],
+    x_dot: &Vector3<f64>,
+) -> KinematicState {
     let (l1, l2) = (model.l1(), model.l2());
     let (d1, d2) = (model.lower_link().com_distance, model.upper_link().com_distance);
-    let frame = PlatformFrame::new(model, pose);
     let (j_omega, j_dep, j_o7) = frame.jacobians(model.p());
-    let map = |j: Matrix3<f64>| TaskMap {
-        j,
-        jdot_xdot: Vector3::zeros(),
+    let pl = PlatformSecondOrder::new(frame, model.p(), &j_omega, x_dot);
+    let omega = TaskMap {
+        j: j_omega,
+        jdot_xdot: pl.alpha2,
     };
-    let omega = map(j_omega);
-    let body = |d: f64| BodyMaps {
-        v: map(point_jacobian(&j_o7, &j_omega, &(frame.w * d))),
-        omega,
+    // Platform-fixed bodies: G = O7 + d·w (V4, A4).
+    let body = |d: f64| {
+        let q = frame.w * d;
+        BodyMaps {
+            v: TaskMap {
+                j: point_jacobian(&j_o7, &j_omega, &q),
+                jdot_xdot: pl.point(&q),
+            },
+            omega,
+        }
     };
-    let legs: [LegTrig; 3] =
-        std::array::from_fn(|i| LegTrig::new(model, i, joints.theta[i], joints.phi[i]));
-    let mut a = Matrix3::zeros();
-    let mut b = Vector3::zeros();
-    let mut j_theta = Matrix3::zeros();
-    let mut j_phi = Matrix3::zeros();
-    let mut spheres = [map(Matrix3::zeros()); 3];
-    let mut lower = [BodyMaps {
-        v: map(Matrix3::zeros()),
-        omega: map(Matrix3::zeros()),
-    }; 3];
-    let mut upper = lower;
+    let zero_body = BodyMaps {
+        v: TaskMap::ZERO,
+        omega: TaskMap::ZERO,
+    };
+    let mut constraints = LegConstraints {
+        a: Matrix3::zeros(),
+        b: Vector3::zeros(),
+    };
+    let (mut theta, mut phi) = (TaskMap::ZERO, TaskMap::ZERO);
+    let mut spheres = [TaskMap::ZERO; 3];
+    let (mut lower, mut upper) = ([zero_body; 3], [zero_body; 3]);
     for (i, leg) in legs.iter().enumerate() {
         let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
         // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
@@ -446,37 +599,64 @@ fn first_order(model: &Model, pose: &Pose, joints: &IkSolution) -> KinematicStat
         let b_i = l1 * leg.sin_pt;
         let jt = a_i / b_i;
         let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
-        a.set_row(i, &a_i);
-        b[i] = b_i;
-        j_theta.set_row(i, &jt);
-        j_phi.set_row(i, &jp);
-        spheres[i] = map(j_s);
-        // (V6).
+        constraints.a.set_row(i, &a_i);
+        constraints.b[i] = b_i;
+        // (A5) at the rates θ̇_i, φ̇_i of this ẋ.
+        let s2 = pl.point(&frame.spheres[i]);
+        let (td, pd) = ((jt * x_dot).x, (jp * x_dot).x);
+        let (t2, p2) = leg_second_order(leg, l1, l2, &s2, td, pd);
+        theta.j.set_row(i, &jt);
+        theta.jdot_xdot[i] = t2;
+        phi.j.set_row(i, &jp);
+        phi.jdot_xdot[i] = p2;
+        spheres[i] = TaskMap {
+            j: j_s,
+            jdot_xdot: s2,
+        };
+        // (V6, A6).
+        let lower_acc = link_accel(&leg.e_theta, &leg.de_theta, td, t2);
+        let upper_acc = link_accel(&leg.e_phi, &leg.de_phi, pd, p2);
         lower[i] = BodyMaps {
-            v: map(leg.de_theta * (jt * d1)),
-            omega: map(leg.axis * jt),
+            v: TaskMap {
+                j: leg.de_theta * (jt * d1),
+                jdot_xdot: lower_acc * d1,
+            },
+            omega: TaskMap {
+                j: leg.axis * jt,
+                jdot_xdot: leg.axis * t2,
+            },
         };
         upper[i] = BodyMaps {
-            v: map(leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2)),
-            omega: map(leg.axis * jp),
+            v: TaskMap {
+                j: leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2),
+                jdot_xdot: lower_acc * l1 + upper_acc * d2,
+            },
+            omega: TaskMap {
+                j: leg.axis * jp,
+                jdot_xdot: leg.axis * p2,
+            },
         };
     }
     KinematicState {
         pose: *pose,
         joints: *joints,
-        x_dot: Vector3::zeros(),
-        dependent: map(j_dep),
-        o7: map(j_o7),
+        x_dot: *x_dot,
+        dependent: TaskMap {
+            j: j_dep,
+            jdot_xdot: pl.dep2,
+        },
+        o7: TaskMap {
+            j: j_o7,
+            jdot_xdot: pl.o72,
+        },
         omega,
         spheres,
-        theta: map(j_theta),
-        phi: map(j_phi),
+        theta,
+        phi,
         lower,
         upper,
         platform: body(model.platform().com_offset),
         payload: model.payload().map(|p| body(p.com_offset)),
-        constraints: LegConstraints { a, b },
-        frame,
-        legs,
+        constraints,
     }
 }

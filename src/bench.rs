@@ -7,8 +7,9 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use crate::dynamics::{lagrange, TaskState};
+use crate::dynamics::{lagrange, virtual_work, TaskState};
 use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use crate::kinematics::velocity::KinematicState;
 use crate::{Model, Pose};
 
 /// How long to measure.
@@ -103,19 +104,33 @@ pub fn run_all(
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
     });
+    // One moving state of the worked-example pose, shared by the entries below.
     let state = TaskState {
         x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: nalgebra::Vector3::new(0.1, 0.2, -0.3),
-        x_ddot: nalgebra::Vector3::new(0.5, -1.0, 1.5),
+        x_dot: nalgebra::Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
+        x_ddot: nalgebra::Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians()),
         mode: WorkingMode::OOO,
     };
+    KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
+    out.push(BenchResult {
+        key: "velocity_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                let s = black_box(&state);
+                KinematicState::from_task(model, &s.x, &s.x_dot, s.mode).map(|k| k.motion(&s.x_ddot))
+            }),
+        what: "task -> joint velocity + acceleration maps of one state, all bodies (pose, IK included)",
+    });
+    virtual_work::inverse_dynamics(model, &state)?;
+    out.push(BenchResult {
+        key: "id_virtual_work_ns",
+        value: 1e9 * time_per_call(cfg, || virtual_work::inverse_dynamics(model, black_box(&state))),
+        what: "inverse dynamics by virtual work, (x, x_dot, x_ddot) -> tau (kinematics included)",
+    });
     lagrange::inverse_dynamics(model, &state)?;
     out.push(BenchResult {
         key: "id_lagrange_ns",
-        value: 1e9
-            * time_per_call(cfg, || {
-                lagrange::inverse_dynamics(model, black_box(&state))
-            }),
+        value: 1e9 * time_per_call(cfg, || lagrange::inverse_dynamics(model, black_box(&state))),
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
     Ok(out)

@@ -25,6 +25,7 @@ pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod model;
+pub mod multibody;
 pub mod pose;
 
 pub use error::{KinematicsError, ModelError};

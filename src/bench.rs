@@ -118,5 +118,6 @@ pub fn run_all(
             }),
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
+    out.push(crate::multibody::rrs3::bench_inverse_dynamics(model, cfg)?);
     Ok(out)
 }

@@ -152,9 +152,9 @@ pub(crate) fn body_driver_row(d: &Driver, c: &BodyMotion) -> Option<Row> {
 /// The body a body-fixed driver acts on.
 pub(crate) fn driver_body(d: &Driver) -> Option<BodyId> {
     match d {
-        Driver::PointCoordinate { body, .. } | Driver::EulerX { body } | Driver::EulerY { body } => {
-            Some(BodyId::Body(*body))
-        }
+        Driver::PointCoordinate { body, .. }
+        | Driver::EulerX { body }
+        | Driver::EulerY { body } => Some(BodyId::Body(*body)),
         Driver::JointAngle { .. } => None,
     }
 }

@@ -143,7 +143,13 @@ impl System {
                     }
                 }
                 torques(t + c * h, &fw.stage, &mut fw.torques);
-                self.forward_accelerations(&mut fw.ws, &fw.stage, &fw.torques, &mut fw.acc, &mut fw.lambda)?;
+                self.forward_accelerations(
+                    &mut fw.ws,
+                    &fw.stage,
+                    &fw.torques,
+                    &mut fw.acc,
+                    &mut fw.lambda,
+                )?;
                 for k in 0..nb {
                     let v = fw.stage.vel.fixed_rows::<3>(6 * k).into_owned();
                     let w = fw.stage.vel.fixed_rows::<3>(6 * k + 3).into_owned();
@@ -154,8 +160,10 @@ impl System {
             }
             // y ← y + h/6 (k1 + 2 k2 + 2 k3 + k4).
             for k in 0..nb {
-                let dr = (fw.k_r[0][k] + fw.k_r[1][k] * 2.0 + fw.k_r[2][k] * 2.0 + fw.k_r[3][k]) * (h / 6.0);
-                let dq = (fw.k_q[0][k] + fw.k_q[1][k] * 2.0 + fw.k_q[2][k] * 2.0 + fw.k_q[3][k]) * (h / 6.0);
+                let dr = (fw.k_r[0][k] + fw.k_r[1][k] * 2.0 + fw.k_r[2][k] * 2.0 + fw.k_r[3][k])
+                    * (h / 6.0);
+                let dq = (fw.k_q[0][k] + fw.k_q[1][k] * 2.0 + fw.k_q[2][k] * 2.0 + fw.k_q[3][k])
+                    * (h / 6.0);
                 let p = &mut state.pos[k];
                 p.r += dr;
                 p.q = UnitQuaternion::new_normalize(p.q.quaternion() + dq);

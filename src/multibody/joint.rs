@@ -208,8 +208,14 @@ impl Joint {
             } => {
                 let ha = unit(parent_axis, "parent axis")?;
                 let hc = unit(child_axis, "child axis")?;
-                let xp = unit(&(parent_ref - ha * ha.dot(parent_ref)), "parent reference ⊥ axis")?;
-                let xc = unit(&(child_ref - hc * hc.dot(child_ref)), "child reference ⊥ axis")?;
+                let xp = unit(
+                    &(parent_ref - ha * ha.dot(parent_ref)),
+                    "parent reference ⊥ axis",
+                )?;
+                let xc = unit(
+                    &(child_ref - hc * hc.dot(child_ref)),
+                    "child reference ⊥ axis",
+                )?;
                 JointKind::Revolute {
                     parent_point: *parent_point,
                     child_point: *child_point,
@@ -244,7 +250,11 @@ impl Joint {
 
     /// The joint's constraint rows at the given motions of parent and child (see the module
     /// docs); returns the rows and how many are used.
-    pub fn constraint_rows(&self, p: &BodyMotion, c: &BodyMotion) -> ([Row; MAX_JOINT_ROWS], usize) {
+    pub fn constraint_rows(
+        &self,
+        p: &BodyMotion,
+        c: &BodyMotion,
+    ) -> ([Row; MAX_JOINT_ROWS], usize) {
         let mut rows = [Row {
             value: 0.0,
             jp: Default::default(),

@@ -108,7 +108,11 @@ pub(crate) fn lu_solve_transpose(a: &DMatrix<f64>, n: usize, piv: &[usize], b: &
 /// Cholesky A = L Lᵀ of a symmetric positive definite matrix (lower triangle used and
 /// overwritten by L). Fails with (relative pivot, column) when a pivot² is below `rel_tol`
 /// times the largest diagonal entry (rank deficiency: redundant constraints).
-pub(crate) fn cholesky_factor(a: &mut DMatrix<f64>, n: usize, rel_tol: f64) -> Result<(), (f64, usize)> {
+pub(crate) fn cholesky_factor(
+    a: &mut DMatrix<f64>,
+    n: usize,
+    rel_tol: f64,
+) -> Result<(), (f64, usize)> {
     let scale = (0..n).map(|i| a[(i, i)].abs()).fold(0.0, f64::max);
     if scale == 0.0 || !scale.is_finite() {
         return Err((0.0, 0));

@@ -90,7 +90,9 @@ pub enum MultibodyError {
         cols: usize,
     },
     /// A linear system is singular: the configuration is singular for the given drivers.
-    #[error("{what} is singular: pivot {pivot:.3e} at column {column} (relative to the largest entry)")]
+    #[error(
+        "{what} is singular: pivot {pivot:.3e} at column {column} (relative to the largest entry)"
+    )]
     Singular {
         /// Which matrix.
         what: &'static str,

@@ -261,11 +261,7 @@ pub(crate) mod tests {
             let sa = Vector3::new(0.3, -0.2, 0.5);
             let sb = Vector3::new(-0.1, 0.4, 0.2);
             let e = Vector3::new(0.36, 0.48, 0.8);
-            check(
-                |p, c| Row::dot(&(p.rot * sa), &(c.rot * sb), p, c),
-                &p,
-                &c,
-            );
+            check(|p, c| Row::dot(&(p.rot * sa), &(c.rot * sb), p, c), &p, &c);
             check(
                 |p, c| Row::point_difference(&e, &(p.rot * sa), p, &(c.rot * sb), c),
                 &p,

@@ -187,7 +187,8 @@ pub struct Rrs3Sample {
 }
 
 fn rot_zy(alpha: f64, angle: f64) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), alpha) * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle)
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), alpha)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle)
 }
 
 fn map_err(kind: &'static str) -> impl Fn(MultibodyError) -> KinematicsError {
@@ -214,11 +215,16 @@ impl Rrs3 {
     }
 
     /// Builds the mechanism of `model` with the given unobservable link moments.
-    pub fn with_link_inertia(model: &Model, choice: LinkInertiaChoice) -> Result<Rrs3, MultibodyError> {
+    pub fn with_link_inertia(
+        model: &Model,
+        choice: LinkInertiaChoice,
+    ) -> Result<Rrs3, MultibodyError> {
         let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -model.gravity()));
         let (l1, l2) = (model.l1(), model.l2());
         let (lo, up) = (model.lower_link(), model.upper_link());
-        let link_inertia = |i: f64| Matrix3::from_diagonal(&Vector3::new(choice.axial * i, i, choice.transverse * i));
+        let link_inertia = |i: f64| {
+            Matrix3::from_diagonal(&Vector3::new(choice.axial * i, i, choice.transverse * i))
+        };
         let body_index = |id: BodyId| match id {
             BodyId::Body(k) => k,
             BodyId::Ground => unreachable!("add_body returns a body"),
@@ -226,14 +232,30 @@ impl Rrs3 {
         let mut lower = [0; 3];
         let mut upper = [0; 3];
         for i in 0..3 {
-            lower[i] = body_index(b.add_body(Body::new(&format!("lower link {}", i + 1), lo.mass, link_inertia(lo.inertia))));
-            upper[i] = body_index(b.add_body(Body::new(&format!("upper link {}", i + 1), up.mass, link_inertia(up.inertia))));
+            lower[i] = body_index(b.add_body(Body::new(
+                &format!("lower link {}", i + 1),
+                lo.mass,
+                link_inertia(lo.inertia),
+            )));
+            upper[i] = body_index(b.add_body(Body::new(
+                &format!("upper link {}", i + 1),
+                up.mass,
+                link_inertia(up.inertia),
+            )));
         }
         let pl = model.platform();
         let dp = pl.com_offset;
-        let platform = body_index(b.add_body(Body::new("platform", pl.mass, Matrix3::from_diagonal(&Vector3::from(pl.inertia)))));
+        let platform = body_index(b.add_body(Body::new(
+            "platform",
+            pl.mass,
+            Matrix3::from_diagonal(&Vector3::from(pl.inertia)),
+        )));
         let payload = model.payload().map(|py| {
-            body_index(b.add_body(Body::new("payload", py.mass, Matrix3::from_diagonal(&Vector3::from(py.inertia)))))
+            body_index(b.add_body(Body::new(
+                "payload",
+                py.mass,
+                Matrix3::from_diagonal(&Vector3::from(py.inertia)),
+            )))
         });
         let (ex, ey) = (Vector3::x(), Vector3::y());
         let mut base_joint = [0; 3];
@@ -381,7 +403,14 @@ impl Rrs3 {
 
     /// Places every body from the leg angles (θ_i, φ_i) (rad) and a platform placement (O7 in m,
     /// R): the map from the SPEC's coordinates to the bodies, used for initial guesses.
-    pub fn placements(&self, theta: &[f64; 3], phi: &[f64; 3], o7: &Vector3<f64>, rot: &Matrix3<f64>, pos: &mut [Placement]) {
+    pub fn placements(
+        &self,
+        theta: &[f64; 3],
+        phi: &[f64; 3],
+        o7: &Vector3<f64>,
+        rot: &Matrix3<f64>,
+        pos: &mut [Placement],
+    ) {
         let (lo, up) = (self.model.lower_link(), self.model.upper_link());
         for i in 0..3 {
             let ql = rot_zy(ALPHA[i], theta[i]);
@@ -405,16 +434,30 @@ impl Rrs3 {
     }
 
     /// Writes the inverse-kinematics initial guess of a task state into `data`.
-    pub fn initial_guess(&self, data: &mut Rrs3Data, state: &TaskState) -> Result<(), KinematicsError> {
+    pub fn initial_guess(
+        &self,
+        data: &mut Rrs3Data,
+        state: &TaskState,
+    ) -> Result<(), KinematicsError> {
         let pose = Pose::new(&self.model, state.x[0], state.x[1], state.x[2])?;
         let ik = inverse_kinematics_mode(&self.model, &pose, state.mode)?;
-        self.placements(&ik.theta, &ik.phi, &pose.o7, &pose.rotation, &mut data.state.pos);
+        self.placements(
+            &ik.theta,
+            &ik.phi,
+            &pose.o7,
+            &pose.rotation,
+            &mut data.state.pos,
+        );
         Ok(())
     }
 
     /// Assembles from the placements already in `data` and solves the driven velocities and
     /// accelerations for the task state (steps 1 and 2 of the module docs, without the guess).
-    pub fn solve_motion_from_current(&self, data: &mut Rrs3Data, state: &TaskState) -> Result<Rrs3Motion, KinematicsError> {
+    pub fn solve_motion_from_current(
+        &self,
+        data: &mut Rrs3Data,
+        state: &TaskState,
+    ) -> Result<Rrs3Motion, KinematicsError> {
         for (name, v) in [("x_dot", &state.x_dot), ("x_ddot", &state.x_ddot)] {
             if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
                 return Err(KinematicsError::NotFinite { name, value });
@@ -429,7 +472,11 @@ impl Rrs3 {
     }
 
     /// Steps 1 and 2: the motion of every body for a task state.
-    pub fn solve_motion(&self, data: &mut Rrs3Data, state: &TaskState) -> Result<Rrs3Motion, KinematicsError> {
+    pub fn solve_motion(
+        &self,
+        data: &mut Rrs3Data,
+        state: &TaskState,
+    ) -> Result<Rrs3Motion, KinematicsError> {
         self.initial_guess(data, state)?;
         self.solve_motion_from_current(data, state)
     }
@@ -437,7 +484,9 @@ impl Rrs3 {
     fn read_motion(&self, data: &Rrs3Data, iterations: usize) -> Rrs3Motion {
         let sys = &self.system;
         let st = &data.state;
-        let hinge = self.hinge_driver.map(|d| sys.driver_motion(d, st, Some(&data.acc)));
+        let hinge = self
+            .hinge_driver
+            .map(|d| sys.driver_motion(d, st, Some(&data.acc)));
         let k = self.platform;
         let pl = st.pos[k];
         let rot = pl.q.to_rotation_matrix().into_inner();
@@ -463,13 +512,24 @@ impl Rrs3 {
 
     /// Step 3 on the motion already in `data` (from [`Rrs3::solve_motion`]): actuator torques
     /// and joint reactions.
-    pub fn dynamics_of_current(&self, data: &mut Rrs3Data, motion: Rrs3Motion) -> Result<Rrs3Dynamics, KinematicsError> {
+    pub fn dynamics_of_current(
+        &self,
+        data: &mut Rrs3Data,
+        motion: Rrs3Motion,
+    ) -> Result<Rrs3Dynamics, KinematicsError> {
         let hinge: [Prescribed; 3] = std::array::from_fn(|i| Prescribed {
             driver: self.hinge_driver[i],
             motion: Motion::new(motion.theta[i], motion.theta_dot[i], motion.theta_ddot[i]),
         });
         self.system
-            .multipliers(&mut data.ws, &data.state, &data.acc, &hinge, &[0.0; 3], &mut data.lambda)
+            .multipliers(
+                &mut data.ws,
+                &data.state,
+                &data.acc,
+                &hinge,
+                &[0.0; 3],
+                &mut data.lambda,
+            )
             .map_err(map_err("parallel (platform)"))?;
         let m = self.system.joint_rows();
         let tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
@@ -490,14 +550,21 @@ impl Rrs3 {
     }
 
     /// Inverse dynamics of a task state: torques, reactions and motion (module docs).
-    pub fn inverse_dynamics(&self, data: &mut Rrs3Data, state: &TaskState) -> Result<Rrs3Dynamics, KinematicsError> {
+    pub fn inverse_dynamics(
+        &self,
+        data: &mut Rrs3Data,
+        state: &TaskState,
+    ) -> Result<Rrs3Dynamics, KinematicsError> {
         let motion = self.solve_motion(data, state)?;
         self.dynamics_of_current(data, motion)
     }
 
     /// Kinetic and potential energy (J) of the state in `data`.
     pub fn energies(&self, state: &State) -> (f64, f64) {
-        (self.system.kinetic_energy(state), self.system.potential_energy(&state.pos))
+        (
+            self.system.kinetic_energy(state),
+            self.system.potential_energy(&state.pos),
+        )
     }
 
     /// A sample of a state: task coordinates and hinge angles read through the drivers.
@@ -559,8 +626,38 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
 
 /// Actuator torques, every joint reaction (force and couple exerted by the parent body on the
 /// child, base frame, N and N·m) and the motion of a task state by the multibody module.
-pub fn inverse_dynamics_with_reactions(model: &Model, state: &TaskState) -> Result<Rrs3Dynamics, KinematicsError> {
+pub fn inverse_dynamics_with_reactions(
+    model: &Model,
+    state: &TaskState,
+) -> Result<Rrs3Dynamics, KinematicsError> {
     let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
     let mut data = mb.data();
     mb.inverse_dynamics(&mut data, state)
+}
+
+/// The `id_multibody_ns` entry of `rrs3 bench`: one task state (x, ẋ, ẍ) → τ by the
+/// multibody module, with the mechanism and its data prepared outside the timed loop.
+pub fn bench_inverse_dynamics(
+    model: &Model,
+    cfg: &crate::bench::BenchConfig,
+) -> Result<crate::bench::BenchResult, KinematicsError> {
+    use std::hint::black_box;
+    let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
+    let mut data = mb.data();
+    let state = TaskState {
+        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: Vector3::new(0.1, 0.3, -0.2),
+        x_ddot: Vector3::new(0.5, -1.0, 0.8),
+        mode: crate::kinematics::inverse::WorkingMode::OOO,
+    };
+    mb.inverse_dynamics(&mut data, &state)?;
+    let seconds = crate::bench::time_per_call(cfg, || {
+        mb.inverse_dynamics(&mut data, black_box(&state))
+            .map(|d| d.tau)
+    });
+    Ok(crate::bench::BenchResult {
+        key: "id_multibody_ns",
+        value: 1e9 * seconds,
+        what: "multibody inverse dynamics of one state (assembly, velocity, acceleration, torques and reactions)",
+    })
 }

@@ -125,9 +125,15 @@ impl System {
     }
 
     /// Copies the square Jacobian into the LU buffer and factors it.
-    fn factor_jacobian(&self, ws: &mut Workspace, what: &'static str) -> Result<(), MultibodyError> {
+    fn factor_jacobian(
+        &self,
+        ws: &mut Workspace,
+        what: &'static str,
+    ) -> Result<(), MultibodyError> {
         let n = self.n();
-        ws.lu.view_mut((0, 0), (n, n)).copy_from(&ws.jac.view((0, 0), (n, n)));
+        ws.lu
+            .view_mut((0, 0), (n, n))
+            .copy_from(&ws.jac.view((0, 0), (n, n)));
         lu_factor(&mut ws.lu, n, &mut ws.piv, PIVOT_TOL).map_err(singular(what))
     }
 
@@ -242,7 +248,12 @@ impl System {
     /// about the child's COM), the moment then taken about the joint point P:
     /// M_P = M_G − (P − r_c) × F. If the child is the ground, the parent side is used with the
     /// opposite sign (the two are equal and opposite).
-    pub fn joint_reaction(&self, pos: &[Placement], j: usize, lambda: &DVector<f64>) -> JointReaction {
+    pub fn joint_reaction(
+        &self,
+        pos: &[Placement],
+        j: usize,
+        lambda: &DVector<f64>,
+    ) -> JointReaction {
         let joint = &self.joints[j];
         let p = motion_of(pos, None, joint.parent);
         let c = motion_of(pos, None, joint.child);
@@ -281,7 +292,11 @@ impl System {
                 for c in 0..3 {
                     ws.minv_jt[(6 * k + c, i)] = ws.jac[(i, 6 * k + c)] * inv_m;
                 }
-                let w = Vector3::new(ws.jac[(i, 6 * k + 3)], ws.jac[(i, 6 * k + 4)], ws.jac[(i, 6 * k + 5)]);
+                let w = Vector3::new(
+                    ws.jac[(i, 6 * k + 3)],
+                    ws.jac[(i, 6 * k + 4)],
+                    ws.jac[(i, 6 * k + 5)],
+                );
                 let iw = inv_i * w;
                 for c in 0..3 {
                     ws.minv_jt[(6 * k + 3 + c, i)] = iw[c];
@@ -355,7 +370,11 @@ impl System {
 
     /// Projects a state onto the joint constraint manifold in the mass metric (module docs):
     /// Newton iterations on the positions until |Φ| ≤ [`ASSEMBLY_TOL`], then the velocities.
-    pub fn project(&self, ws: &mut Workspace, state: &mut State) -> Result<ProjectionReport, MultibodyError> {
+    pub fn project(
+        &self,
+        ws: &mut Workspace,
+        state: &mut State,
+    ) -> Result<ProjectionReport, MultibodyError> {
         let n = self.n();
         let mut position_before = f64::NAN;
         let mut position_after = f64::NAN;
@@ -377,7 +396,8 @@ impl System {
             }
             self.mass_terms(ws);
             self.schur_complement(ws, m);
-            cholesky_factor(&mut ws.schur, m, 1e-13).map_err(singular("J M⁻¹ Jᵀ (joint equations)"))?;
+            cholesky_factor(&mut ws.schur, m, 1e-13)
+                .map_err(singular("J M⁻¹ Jᵀ (joint equations)"))?;
             ws.tmp_m.rows_mut(0, m).copy_from(&ws.phi.rows(0, m));
             cholesky_solve(&ws.schur, m, &mut ws.tmp_m.as_mut_slice()[..m]);
             for c in 0..n {
@@ -389,7 +409,11 @@ impl System {
             }
             for (k, p) in state.pos.iter_mut().enumerate() {
                 let dr = Vector3::new(ws.tmp_n[6 * k], ws.tmp_n[6 * k + 1], ws.tmp_n[6 * k + 2]);
-                let dth = Vector3::new(ws.tmp_n[6 * k + 3], ws.tmp_n[6 * k + 4], ws.tmp_n[6 * k + 5]);
+                let dth = Vector3::new(
+                    ws.tmp_n[6 * k + 3],
+                    ws.tmp_n[6 * k + 4],
+                    ws.tmp_n[6 * k + 5],
+                );
                 p.displace(&dr, &dth);
             }
         }

@@ -25,7 +25,9 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::body::{Body, BodyId, Placement};
-use super::driver::{body_driver_row, driver_body, is_angle, Actuator, Driver, Motion, PointForce, Prescribed};
+use super::driver::{
+    body_driver_row, driver_body, is_angle, Actuator, Driver, Motion, PointForce, Prescribed,
+};
 use super::joint::{Joint, JointKind};
 use super::row::{BodyMotion, Row};
 use super::MultibodyError;
@@ -150,7 +152,9 @@ impl SystemBuilder {
             if joint.parent == joint.child {
                 return Err(invalid(what, "joins a body to itself"));
             }
-            let normalised = joint.normalised().map_err(|why| invalid(what.clone(), &why))?;
+            let normalised = joint
+                .normalised()
+                .map_err(|why| invalid(what.clone(), &why))?;
             joint_row_start.push(rows);
             rows += normalised.rows();
             joints.push(normalised);
@@ -176,8 +180,14 @@ impl SystemBuilder {
                     direction,
                 } => {
                     let n = direction.norm();
-                    if *body >= nb || !(n.is_finite() && n > 1e-12) || !point.iter().all(|x| x.is_finite()) {
-                        return Err(invalid(what, "needs an existing body, a finite point and a non-zero direction"));
+                    if *body >= nb
+                        || !(n.is_finite() && n > 1e-12)
+                        || !point.iter().all(|x| x.is_finite())
+                    {
+                        return Err(invalid(
+                            what,
+                            "needs an existing body, a finite point and a non-zero direction",
+                        ));
                     }
                     *direction /= n;
                 }
@@ -195,8 +205,17 @@ impl SystemBuilder {
             }
         }
         for (f, force) in self.forces.iter().enumerate() {
-            if force.body >= nb || !force.force.iter().chain(force.point.iter()).all(|x| x.is_finite()) {
-                return Err(invalid(format!("point force {f}"), "needs an existing body and finite numbers"));
+            if force.body >= nb
+                || !force
+                    .force
+                    .iter()
+                    .chain(force.point.iter())
+                    .all(|x| x.is_finite())
+            {
+                return Err(invalid(
+                    format!("point force {f}"),
+                    "needs an existing body and finite numbers",
+                ));
             }
         }
         Ok(System {
@@ -386,7 +405,12 @@ impl System {
     }
 
     /// Fills `ws.motion` from the state.
-    pub(crate) fn load_motion(&self, ws: &mut Workspace, pos: &[Placement], vel: Option<&DVector<f64>>) {
+    pub(crate) fn load_motion(
+        &self,
+        ws: &mut Workspace,
+        pos: &[Placement],
+        vel: Option<&DVector<f64>>,
+    ) {
         for k in 0..self.bodies.len() {
             ws.motion[k] = motion_of(pos, vel, BodyId::Body(k));
         }
@@ -537,12 +561,20 @@ impl System {
                 let jt = &self.joints[*joint];
                 let p = motion_of(&state.pos, Some(&state.vel), jt.parent);
                 let c = motion_of(&state.pos, Some(&state.vel), jt.child);
-                (jt.angle_row(&p, &c).expect("validated: revolute"), jt.parent, jt.child)
+                (
+                    jt.angle_row(&p, &c).expect("validated: revolute"),
+                    jt.parent,
+                    jt.child,
+                )
             }
             _ => {
                 let body = driver_body(driver).expect("body driver");
                 let c = motion_of(&state.pos, Some(&state.vel), body);
-                (body_driver_row(driver, &c).expect("body driver"), BodyId::Ground, body)
+                (
+                    body_driver_row(driver, &c).expect("body driver"),
+                    BodyId::Ground,
+                    body,
+                )
             }
         };
         let accel = acc.map_or(0.0, |a| {

@@ -530,11 +530,15 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
     let mb = Rrs3::new(&model).unwrap();
     let start = TaskState {
         x: Vector3::new(1.0, 5.0 * DEG, -4.0 * DEG),
-        x_dot: Vector3::new(0.05, 0.3, -0.2),
+        x_dot: Vector3::new(0.1, 0.8, -0.6),
         x_ddot: Vector3::zeros(),
         mode: WorkingMode::OOO,
     };
-    for (dt, project, tol) in [(1e-3, true, 1e-8), (2e-3, true, 1e-7), (1e-3, false, 1e-7)] {
+    for (dt, project, tol) in [
+        (1e-3, true, 1e-11),
+        (2e-3, true, 1e-10),
+        (1e-3, false, 1e-11),
+    ] {
         let mut e0 = None;
         let mut worst = 0.0f64;
         let mut moved = 0.0f64;
@@ -617,4 +621,171 @@ fn a_state_built_by_hand_has_every_body_at_rest() {
     assert_eq!(s.pos.len(), 8);
     assert_eq!(s.vel.len(), 48);
     assert_eq!(mb.system().joint_rows(), 45);
+}
+
+#[test]
+fn body_energies_match_the_energy_expressions_of_spec_4_2() {
+    // Test-only use of the SPEC §4.2 expressions with θ̇ and φ̇ as the module finds them:
+    // lower ½(I1 + m1 d1²)θ̇², upper ½[m2 l1² θ̇² + (I2 + m2 d2²)φ̇² + 2 m2 l1 d2 cos(θ − φ) θ̇ φ̇],
+    // V = Σ m g z_G.
+    let model = Model::default();
+    let mb = Rrs3::new(&model).unwrap();
+    let mut data = mb.data();
+    let (lo, up) = (model.lower_link(), model.upper_link());
+    let (l1, g) = (model.l1(), model.gravity());
+    for (st, d) in samples(14, 3, &model) {
+        mb.solve_motion(&mut data, &st).unwrap();
+        let s = data.state();
+        let mut t_legs = 0.0;
+        let mut v_legs = 0.0;
+        for i in 0..3 {
+            let k = mb.upper_links()[i];
+            let x_axis = s.pos[k].q * Vector3::x();
+            let phi = (-x_axis.z).atan2(x_axis.dot(&model.radial(i)));
+            let phi_dot = s.vel.fixed_rows::<3>(6 * k + 3).dot(&model.joint_axis(i));
+            let (th, th_dot) = (d.motion.theta[i], d.motion.theta_dot[i]);
+            t_legs += 0.5 * (lo.inertia + lo.mass * lo.com_distance.powi(2)) * th_dot * th_dot;
+            t_legs += 0.5
+                * (up.mass * l1 * l1 * th_dot * th_dot
+                    + (up.inertia + up.mass * up.com_distance.powi(2)) * phi_dot * phi_dot
+                    + 2.0 * up.mass * l1 * up.com_distance * (th - phi).cos() * th_dot * phi_dot);
+            v_legs += lo.mass * g * (-lo.com_distance * th.sin());
+            v_legs += up.mass * g * (-l1 * th.sin() - up.com_distance * phi.sin());
+        }
+        let (t_all, v_all) = mb.energies(s);
+        let mut t_plat = 0.0;
+        let mut v_plat = 0.0;
+        let (sx, cx) = st.x[1].sin_cos();
+        let cy = st.x[2].cos();
+        let _ = sx;
+        for (k, b) in [Some(mb.platform()), mb.payload()]
+            .into_iter()
+            .flatten()
+            .zip(model.platform_bodies())
+        {
+            let body = &mb.system().bodies()[k];
+            let v = s.vel.fixed_rows::<3>(6 * k).into_owned();
+            let w = s.vel.fixed_rows::<3>(6 * k + 3).into_owned();
+            let rot = s.pos[k].q.to_rotation_matrix().into_inner();
+            t_plat +=
+                0.5 * b.mass * v.norm_squared() + 0.5 * w.dot(&(body.inertia_world(&rot) * w));
+            v_plat += b.mass * g * (st.x[0] + b.com_offset * cx * cy);
+        }
+        let (te, ve) = (t_legs + t_plat, v_legs + v_plat);
+        assert!(
+            (te - t_all).abs() < 1e-12 * t_all.max(1.0),
+            "T {te} vs {t_all}"
+        );
+        assert!(
+            (ve - v_all).abs() < 1e-12 * v_all.abs().max(1.0),
+            "V {ve} vs {v_all}"
+        );
+    }
+}
+
+#[test]
+fn rk4_with_projection_converges_at_fourth_order() {
+    // Partly unbalanced torques (80 % of the static ones) let the mechanism sag; the final
+    // task coordinates at dt, dt/2 ... are compared with a run at a quarter of the finest step.
+    let model = Model::default();
+    let mb = Rrs3::new(&model).unwrap();
+    let start = TaskState::at_rest(Vector3::new(1.0, 6.0 * DEG, -9.0 * DEG), WorkingMode::OOO);
+    let tau = inverse_dynamics(&model, &start).unwrap() * 0.8;
+    let duration = 0.3;
+    let run = |dt: f64| {
+        let mut last = None;
+        let steps = (duration / dt).round() as usize;
+        mb.simulate(
+            &start,
+            steps,
+            &ForwardOptions { dt, project: true },
+            |_| tau,
+            |s| last = Some(*s),
+        )
+        .unwrap();
+        last.unwrap()
+    };
+    let reference = run(3.75e-4);
+    assert!(
+        (reference.x - start.x).abs().max() > 0.02,
+        "the mechanism should sag"
+    );
+    let errors: Vec<f64> = [1.2e-2, 6e-3, 3e-3]
+        .iter()
+        .map(|&dt| {
+            let end = run(dt);
+            assert!((end.t - reference.t).abs() < 1e-12);
+            (end.x - reference.x).abs().max()
+        })
+        .collect();
+    let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+    println!("RK4 errors {errors:?}, observed orders {orders:?}");
+    for p in orders {
+        assert!((3.5..4.6).contains(&p), "order {p}");
+    }
+}
+
+#[test]
+fn a_generic_driven_pendulum_has_the_textbook_torque() {
+    // One link on a revolute joint about the ground y axis, COM at d along its x axis, a full
+    // inertia tensor with products of inertia: τ = (I_yy + m d²) θ̈ − m g d cos θ
+    // (gravity's moment about y of the COM at d (cos θ, 0, −sin θ)). A second body welded to it
+    // adds its mass and inertia as a rigid composite.
+    use rrs3::multibody::{Body, BodyId, Driver, Joint, SystemBuilder};
+    let (m, d, g) = (3.0, 0.4, 9.81);
+    let inertia = Matrix3::new(0.2, 0.01, -0.02, 0.01, 0.15, 0.03, -0.02, 0.03, 0.25);
+    let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -g));
+    let link = b.add_body(Body::new("link", m, inertia));
+    let hinge = b.add_joint(Joint::revolute(
+        "hinge",
+        BodyId::Ground,
+        link,
+        Vector3::zeros(),
+        Vector3::new(-d, 0.0, 0.0),
+        Vector3::y(),
+        Vector3::y(),
+        Vector3::x(),
+        Vector3::x(),
+    ));
+    // Weld a point mass-like body (m2, small inertia I2 about its COM) at 0.3 further along x.
+    let (m2, i2) = (1.5, 0.01);
+    let tip = b.add_body(Body::new("tip", m2, Matrix3::identity() * i2));
+    b.add_joint(Joint::fixed(
+        "weld",
+        link,
+        tip,
+        Vector3::new(0.3, 0.0, 0.0),
+        Vector3::zeros(),
+        Matrix3::identity(),
+        Matrix3::identity(),
+    ));
+    let angle = b.add_driver(Driver::JointAngle { joint: hinge });
+    let sys = b.build().unwrap();
+    let mut ws = Workspace::new(&sys);
+    let mut state = State::new(&sys);
+    let mut acc = DVector::zeros(sys.n());
+    let mut lambda = DVector::zeros(sys.n());
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    for _ in 0..20 {
+        let th = rng.random_range(-3.0..3.0);
+        let motion = Motion::new(th, rng.random_range(-2.0..2.0), rng.random_range(-5.0..5.0));
+        let pr = [Prescribed {
+            driver: angle,
+            motion,
+        }];
+        sys.kinematics(&mut ws, &mut state, &mut acc, &pr).unwrap();
+        sys.multipliers(&mut ws, &state, &acc, &pr, &[], &mut lambda)
+            .unwrap();
+        let tau = lambda[sys.joint_rows()];
+        let dt = d + 0.3;
+        let i_axis = inertia[(1, 1)] + m * d * d + i2 + m2 * dt * dt;
+        let want = i_axis * motion.accel - (m * d + m2 * dt) * g * th.cos();
+        assert!(
+            (tau - want).abs() < 1e-11 * want.abs().max(1.0),
+            "{tau} vs {want}"
+        );
+        // The hinge's couple holds the products of inertia: perpendicular to the axis.
+        let r = sys.joint_reaction(&state.pos, hinge, &lambda);
+        assert!(r.moment.y.abs() < 1e-11);
+    }
 }

@@ -102,7 +102,7 @@ impl System {
         mut torques: impl FnMut(f64, &State, &mut [f64]),
         mut observe: impl FnMut(f64, &State),
     ) -> Result<DriftReport, MultibodyError> {
-        if !(opts.dt.is_finite() && opts.dt > 0.0) || !t0.is_finite() {
+        if !(opts.dt.is_finite() && opts.dt > 0.0 && t0.is_finite()) {
             return Err(MultibodyError::NotFinite {
                 what: "time step or start time",
             });

@@ -233,7 +233,8 @@ impl Joint {
             } => {
                 for (f, what) in [(parent_frame, "parent frame"), (child_frame, "child frame")] {
                     let err = (f.transpose() * f - Matrix3::identity()).abs().max();
-                    if !(err < 1e-9) || (f.determinant() - 1.0).abs() > 1e-9 {
+                    let det_err = (f.determinant() - 1.0).abs();
+                    if err.is_nan() || err >= 1e-9 || det_err.is_nan() || det_err > 1e-9 {
                         return Err(format!("{what} is not a rotation matrix"));
                     }
                 }

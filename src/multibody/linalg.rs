@@ -31,7 +31,7 @@ pub(crate) fn lu_factor(
                 p = i;
             }
         }
-        if !(best > rel_tol * scale) {
+        if best.is_nan() || best <= rel_tol * scale {
             return Err((best / scale, k));
         }
         piv[k] = p;
@@ -59,8 +59,8 @@ pub(crate) fn lu_factor(
 
 /// Solves A x = b in place with the factors of [`lu_factor`].
 pub(crate) fn lu_solve(a: &DMatrix<f64>, n: usize, piv: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, piv[k]);
+    for (k, &p) in piv.iter().enumerate().take(n) {
+        b.swap(k, p);
     }
     // L y = P b (unit lower), column-oriented.
     for j in 0..n {
@@ -122,7 +122,7 @@ pub(crate) fn cholesky_factor(
         for k in 0..j {
             d -= a[(j, k)] * a[(j, k)];
         }
-        if !(d > rel_tol * scale) {
+        if d.is_nan() || d <= rel_tol * scale {
             return Err((d / scale, j));
         }
         let d = d.sqrt();

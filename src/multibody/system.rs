@@ -132,7 +132,7 @@ impl SystemBuilder {
             }
             let sym = (b.inertia - b.inertia.transpose()).abs().max();
             let chol = b.inertia.cholesky();
-            if !(sym <= 1e-12 * b.inertia.abs().max()) || chol.is_none() {
+            if sym.is_nan() || sym > 1e-12 * b.inertia.abs().max() || chol.is_none() {
                 return Err(invalid(what, "inertia must be symmetric positive definite"));
             }
             inv_inertia.push(chol.map(|c| c.inverse()).unwrap_or_else(Matrix3::identity));

@@ -76,7 +76,7 @@ impl Placement {
         self.r + self.q * s
     }
 
-    /// Moves the placement by a small displacement: r ← r + dr and R ← exp([dθ]×) R, with the
+    /// Moves the placement by a small displacement: r ← r + dr and R ← exp(skew(dθ)) R, with the
     /// rotation vector dθ in the base frame (the increment that matches the velocity
     /// coordinates (v, ω)).
     #[inline]

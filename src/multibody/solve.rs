@@ -6,7 +6,7 @@
 //!
 //! With k prescribed drivers and joint equations such that m = rows = n (J square), the
 //! configuration solves Φ(q) = 0 (joints) and q_d(q) = s (drivers) by Newton's method in the
-//! velocity coordinates: J Δ = −Φ, then r ← r + Δr, R ← exp([Δθ]×) R for every body. At the
+//! velocity coordinates: J Δ = −Φ, then r ← r + Δr, R ← exp(skew(Δθ)) R for every body. At the
 //! solution,
 //!
 //! ```text

@@ -4,7 +4,7 @@
 //!
 //! # Assembly
 //!
-//! [`System::evaluate`] stacks, for the joints in order and then for the prescribed drivers in
+//! `System::evaluate` stacks, for the joints in order and then for the prescribed drivers in
 //! the order given, the residuals Φ, the Jacobian J (one [`Row`] per equation scattered into
 //! the columns (v, ω) of its parent and child) and the quadratic terms, so that
 //!
@@ -12,7 +12,7 @@
 //!   J v = −Φ_t,     J a = γ = −quad + s̈   (s̈ only on driver rows)
 //! ```
 //!
-//! [`System::dynamics_terms`] forms, per body k, the block M_k = diag(m_k·1, I_w,k) of the
+//! `System::dynamics_terms` forms, per body k, the block M_k = diag(m_k·1, I_w,k) of the
 //! mass matrix and the generalized applied force
 //!
 //! ```text

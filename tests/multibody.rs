@@ -789,3 +789,44 @@ fn a_generic_driven_pendulum_has_the_textbook_torque() {
         assert!(r.moment.y.abs() < 1e-11);
     }
 }
+
+#[test]
+fn multibody_agrees_with_lagranges_equations() {
+    // Two independent formulations: maximal coordinates with generic joints versus the
+    // twelve-coordinate Lagrange equations of SPEC §4.2. Torques and sphere-joint forces
+    // (upper link on platform, base frame) must agree to 1e-8 relative, every working mode,
+    // with and without payload and external load.
+    use rrs3::dynamics::lagrange;
+    let full = Model::default();
+    let bare = model_without_load(&full).with_payload(None).unwrap();
+    let mut worst = (0.0f64, 0.0f64);
+    for (seed, model) in [(17, &full), (18, &bare)] {
+        for (st, d) in samples(seed, 6, model) {
+            let lag = lagrange::solve(model, &st).unwrap();
+            let scale = lag.tau.abs().max();
+            let err = (d.tau - lag.tau).abs().max() / scale;
+            worst.0 = worst.0.max(err);
+            assert!(
+                err < 1e-8,
+                "{}: {} vs {} ({err:.2e})",
+                st.mode,
+                d.tau,
+                lag.tau
+            );
+            let fscale = lag
+                .sphere_forces
+                .iter()
+                .map(|f| f.norm())
+                .fold(0.0, f64::max);
+            for i in 0..3 {
+                let e = (d.reactions.sphere[i].force - lag.sphere_forces[i]).norm() / fscale;
+                worst.1 = worst.1.max(e);
+                assert!(e < 1e-8, "{} leg {i}: {e:.2e}", st.mode);
+            }
+        }
+    }
+    println!(
+        "multibody vs Lagrange: worst relative torque difference {:.2e}, sphere force {:.2e}",
+        worst.0, worst.1
+    );
+}

@@ -830,3 +830,37 @@ fn multibody_agrees_with_lagranges_equations() {
         worst.0, worst.1
     );
 }
+
+#[test]
+fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
+    // No torque, no external force: T + V is constant while the platform drops. The motion is
+    // large (tens of centimetres), so the relative measure is against the kinetic energy gained.
+    let model = model_without_load(&Model::default());
+    let mb = Rrs3::new(&model).unwrap();
+    let start = TaskState::at_rest(Vector3::new(1.1, 5.0 * DEG, -4.0 * DEG), WorkingMode::OOO);
+    let mut e0 = None;
+    let mut worst = 0.0f64;
+    let mut gained = 0.0f64;
+    let mut dropped = 0.0f64;
+    let opts = ForwardOptions::default();
+    let drift = mb
+        .simulate(
+            &start,
+            200,
+            &opts,
+            |_| Vector3::zeros(),
+            |s| {
+                let e = s.kinetic + s.potential;
+                let e0 = *e0.get_or_insert(e);
+                worst = worst.max((e - e0).abs());
+                gained = gained.max(s.kinetic);
+                dropped = dropped.max(start.x[0] - s.x[0]);
+            },
+        )
+        .unwrap();
+    println!(
+        "free fall 0.2 s: drop {dropped:.3} m, kinetic energy gained {gained:.1} J, |Δ(T+V)| {worst:.2e} J, {drift:?}"
+    );
+    assert!(dropped > 0.05 && gained > 10.0);
+    assert!(worst < 1e-11 * gained, "{worst:.3e}");
+}

@@ -44,12 +44,18 @@ pub(crate) fn lu_factor(
         for i in k + 1..n {
             a[(i, k)] *= inv;
         }
-        for j in k + 1..n {
-            let akj = a[(k, j)];
+        // Rank-one update of the trailing block, column by column on contiguous slices
+        // (column-major storage with leading dimension `lda`).
+        let lda = a.nrows();
+        let data = a.as_mut_slice();
+        let (left, right) = data.split_at_mut((k + 1) * lda);
+        let lk = &left[k * lda + k + 1..k * lda + n];
+        for j in 0..n - k - 1 {
+            let col = &mut right[j * lda..j * lda + n];
+            let akj = col[k];
             if akj != 0.0 {
-                for i in k + 1..n {
-                    let l = a[(i, k)];
-                    a[(i, j)] -= l * akj;
+                for (x, &l) in col[k + 1..n].iter_mut().zip(lk) {
+                    *x -= l * akj;
                 }
             }
         }

@@ -133,5 +133,6 @@ pub fn run_all(
         value: 1e9 * time_per_call(cfg, || lagrange::inverse_dynamics(model, black_box(&state))),
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
+    out.push(crate::multibody::rrs3::bench_inverse_dynamics(model, cfg)?);
     Ok(out)
 }

@@ -28,7 +28,14 @@ fn velocity(c: &mut Criterion) {
         })
     });
     c.bench_function("task_to_joint_state_from_pose_and_ik", |b| {
-        b.iter(|| KinematicState::new(&model, black_box(&pose), black_box(&joints), black_box(&x_dot)))
+        b.iter(|| {
+            KinematicState::new(
+                &model,
+                black_box(&pose),
+                black_box(&joints),
+                black_box(&x_dot),
+            )
+        })
     });
     c.bench_function("joint_to_task_accelerations", |b| {
         b.iter(|| {

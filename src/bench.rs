@@ -124,7 +124,10 @@ pub fn run_all(
     virtual_work::inverse_dynamics(model, &state)?;
     out.push(BenchResult {
         key: "id_virtual_work_ns",
-        value: 1e9 * time_per_call(cfg, || virtual_work::inverse_dynamics(model, black_box(&state))),
+        value: 1e9
+            * time_per_call(cfg, || {
+                virtual_work::inverse_dynamics(model, black_box(&state))
+            }),
         what: "inverse dynamics by virtual work, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
     lagrange::inverse_dynamics(model, &state)?;

@@ -27,6 +27,7 @@ pub mod kinematics;
 pub mod model;
 pub mod multibody;
 pub mod pose;
+pub mod simulate;
 
 pub use error::{KinematicsError, ModelError};
 pub use model::Model;

@@ -275,7 +275,11 @@ fn jacobians_match_automatic_differentiation() {
                 let (j_theta, j_phi) = (ad[5], ad[6]);
                 let mut pairs = vec![
                     ("platform omega".to_string(), st.omega.j, j_omega),
-                    ("platform body omega".to_string(), st.platform.omega.j, j_omega),
+                    (
+                        "platform body omega".to_string(),
+                        st.platform.omega.j,
+                        j_omega,
+                    ),
                 ];
                 for i in 0..3 {
                     let a = model.joint_axis(i);
@@ -299,7 +303,10 @@ fn jacobians_match_automatic_differentiation() {
             }
         }
     }
-    println!("worst relative Jacobian error vs AD: {:.3e} ({})", worst.0, worst.1);
+    println!(
+        "worst relative Jacobian error vs AD: {:.3e} ({})",
+        worst.0, worst.1
+    );
     assert!(worst.0 < AD_TOL, "{:.3e}: {}", worst.0, worst.1);
 }
 
@@ -345,7 +352,12 @@ fn second_order_terms_match_automatic_differentiation() {
                 let psi_scale = s.x_dot.y.powi(2) + s.x_dot.z.powi(2);
                 let (ts, ps) = (scale[5], scale[6]);
                 let mut pairs = vec![
-                    ("platform alpha".to_string(), st.omega.jdot_xdot, alpha, psi_scale),
+                    (
+                        "platform alpha".to_string(),
+                        st.omega.jdot_xdot,
+                        alpha,
+                        psi_scale,
+                    ),
                     (
                         "platform body alpha".to_string(),
                         st.platform.omega.jdot_xdot,
@@ -371,14 +383,20 @@ fn second_order_terms_match_automatic_differentiation() {
                 for (what, got, want, floor) in pairs {
                     let e = rel_vec(&got, &want, floor);
                     if e > worst.0 {
-                        worst = (e, format!("{name} {mode} {what} at x = {:?}: {got:?} vs {want:?}", s.x));
+                        worst = (
+                            e,
+                            format!("{name} {mode} {what} at x = {:?}: {got:?} vs {want:?}", s.x),
+                        );
                     }
                 }
             }
         }
     }
     println!("worst relative rate error vs AD: {worst_rate:.3e}");
-    println!("worst relative second-order error vs AD: {:.3e} ({})", worst.0, worst.1);
+    println!(
+        "worst relative second-order error vs AD: {:.3e} ({})",
+        worst.0, worst.1
+    );
     assert!(worst_rate < AD_TOL, "{worst_rate:.3e}");
     assert!(worst.0 < AD_TOL, "{:.3e}: {}", worst.0, worst.1);
 }

@@ -7,10 +7,12 @@
 
 pub mod energy;
 pub mod lagrange;
+pub mod virtual_work;
 
 use nalgebra::Vector3;
 
 use crate::kinematics::inverse::WorkingMode;
+use crate::{KinematicsError, Model};
 
 /// A task-space state: x = (O7z, ψx, ψy) (m, rad, rad), its first and second time
 /// derivatives (m/s, rad/s; m/s², rad/s²), and the working mode that selects the legs' branch.
@@ -36,4 +38,81 @@ impl TaskState {
             mode,
         }
     }
+}
+
+/// The inverse-dynamics methods, all with the signature `(model, state) -> τ`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The principle of virtual work over the analytic Jacobians (SPEC §4.1).
+    VirtualWork,
+    /// Lagrange's equations with 9 multipliers over 12 coordinates (SPEC §4.2).
+    Lagrange,
+    /// The independent rigid multibody formulation (SPEC §5).
+    Multibody,
+}
+
+impl Method {
+    /// Every method, in the order above.
+    pub const ALL: [Method; 3] = [Method::VirtualWork, Method::Lagrange, Method::Multibody];
+
+    /// The name used on the command line: `virtual-work`, `lagrange`, `multibody`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::VirtualWork => "virtual-work",
+            Method::Lagrange => "lagrange",
+            Method::Multibody => "multibody",
+        }
+    }
+
+    /// The actuator torques τ (N·m) of `state` by this method.
+    pub fn inverse_dynamics(
+        self,
+        model: &Model,
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        match self {
+            Method::VirtualWork => virtual_work::inverse_dynamics(model, state),
+            Method::Lagrange => lagrange::inverse_dynamics(model, state),
+            Method::Multibody => crate::multibody::rrs3::inverse_dynamics(model, state),
+        }
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method '{s}': expected virtual-work, lagrange or multibody")
+            })
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// τ for every state of a batch, in parallel (rayon); one result per state, in order.
+pub fn inverse_dynamics_batch(
+    model: &Model,
+    method: Method,
+    states: &[TaskState],
+    progress: impl Fn(usize) + Sync,
+) -> Vec<Result<Vector3<f64>, KinematicsError>> {
+    use rayon::prelude::*;
+    states
+        .par_chunks(256)
+        .flat_map_iter(|chunk| {
+            let out: Vec<_> = chunk
+                .iter()
+                .map(|s| method.inverse_dynamics(model, s))
+                .collect();
+            progress(chunk.len());
+            out
+        })
+        .collect()
 }

@@ -115,7 +115,12 @@ impl PlatformSecondOrder {
 
 /// (θ̈ e′ − θ̇² e)-type term of a link at rate `rate` and second-order angle term `second`.
 #[inline]
-pub(crate) fn link_accel(e: &Vector3<f64>, de: &Vector3<f64>, rate: f64, second: f64) -> Vector3<f64> {
+pub(crate) fn link_accel(
+    e: &Vector3<f64>,
+    de: &Vector3<f64>,
+    rate: f64,
+    second: f64,
+) -> Vector3<f64> {
     de * second - e * (rate * rate)
 }
 

@@ -72,7 +72,11 @@ impl SingularityMeasures {
 
 /// Both measures at a pose and one of its IK solutions.
 #[must_use]
-pub fn singularity_measures(model: &Model, pose: &Pose, joints: &IkSolution) -> SingularityMeasures {
+pub fn singularity_measures(
+    model: &Model,
+    pose: &Pose,
+    joints: &IkSolution,
+) -> SingularityMeasures {
     SingularityMeasures::from_constraints(model, &LegConstraints::new(model, pose, joints))
 }
 
@@ -111,11 +115,13 @@ pub fn check_serial(joints: &IkSolution) -> Result<(), KinematicsError> {
 /// A⁻¹, unless A is within [`PARALLEL_TOL`] of a parallel singularity.
 pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>, KinematicsError> {
     let measure = parallel_measure(model, &c.a);
-    let singular = || KinematicsError::Singular {
+    let singular = || {
+        KinematicsError::Singular {
         kind: PARALLEL_KIND,
         detail: format!(
             "inverse condition number of the normalised constraint Jacobian = {measure:.3e} < {PARALLEL_TOL:.0e}: the platform can move with the actuators locked, so the task rates of a joint motion are undefined"
         ),
+    }
     };
     if !(measure >= PARALLEL_TOL) {
         return Err(singular());

@@ -562,7 +562,10 @@ fn compute(
     x_dot: &Vector3<f64>,
 ) -> KinematicState {
     let (l1, l2) = (model.l1(), model.l2());
-    let (d1, d2) = (model.lower_link().com_distance, model.upper_link().com_distance);
+    let (d1, d2) = (
+        model.lower_link().com_distance,
+        model.upper_link().com_distance,
+    );
     let (j_omega, j_dep, j_o7) = frame.jacobians(model.p());
     let pl = PlatformSecondOrder::new(frame, model.p(), &j_omega, x_dot);
     let omega = TaskMap {

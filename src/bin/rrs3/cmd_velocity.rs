@@ -41,10 +41,19 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true, value_name = "ZD,PXD,PYD")]
     pub rates: Option<String>,
     /// Task accelerations O7z_ddot,psi_x_ddot,psi_y_ddot (m/s^2, deg/s^2, deg/s^2); default 0.
-    #[arg(long, allow_hyphen_values = true, requires = "rates", value_name = "ZDD,PXDD,PYDD")]
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        requires = "rates",
+        value_name = "ZDD,PXDD,PYDD"
+    )]
     pub accels: Option<String>,
     /// Actuator rates theta_dot_1..3 (deg/s): joint -> task analysis at the given pose.
-    #[arg(long = "theta-rates", allow_hyphen_values = true, value_name = "T1,T2,T3")]
+    #[arg(
+        long = "theta-rates",
+        allow_hyphen_values = true,
+        value_name = "T1,T2,T3"
+    )]
     pub theta_rates: Option<String>,
     /// Actuator accelerations theta_ddot_1..3 (deg/s^2); default 0.
     #[arg(
@@ -65,10 +74,8 @@ pub struct Args {
 pub fn run(model: &Model, a: Args) -> Result<()> {
     let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
     let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
-    let measures = SingularityMeasures::from_constraints(
-        model,
-        &LegConstraints::new(model, &pose, &joints),
-    );
+    let measures =
+        SingularityMeasures::from_constraints(model, &LegConstraints::new(model, &pose, &joints));
     let (x_dot, x_ddot) = match (&a.rates, &a.theta_rates) {
         (Some(r), _) => {
             let r = parse_triple(r, "--rates")?;
@@ -87,7 +94,9 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             task_accelerations(model, &pose, &joints, &td, &tdd)
                 .context("joint -> task map at this pose")?
         }
-        (None, None) => bail!("give the task rates with --rates or the actuator rates with --theta-rates"),
+        (None, None) => {
+            bail!("give the task rates with --rates or the actuator rates with --theta-rates")
+        }
     };
     // Task → joint for every other rate. In the joint → task direction a serial singularity
     // leaves ẋ, ẍ defined but not the maps from ẋ; report the task rates alone then.
@@ -99,7 +108,14 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         Err(e) => return Err(e).context("task -> joint map at this pose"),
     };
     if a.json {
-        print_json(&to_json(&pose, &joints, &x_dot, &x_ddot, motion.as_ref(), &measures))
+        print_json(&to_json(
+            &pose,
+            &joints,
+            &x_dot,
+            &x_ddot,
+            motion.as_ref(),
+            &measures,
+        ))
     } else {
         print_table(&pose, &joints, &x_dot, &x_ddot, motion.as_ref(), &measures);
         Ok(())

@@ -3,6 +3,7 @@
 //! `--json` output are SI (m, rad, N, N·m).
 
 mod cmd_bench;
+mod cmd_dynamics;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_velocity;
@@ -35,6 +36,8 @@ enum Command {
     Ik(cmd_ik::Args),
     /// Velocity and acceleration analysis: joint rates from task rates, or the reverse.
     Velocity(cmd_velocity::Args),
+    /// Inverse dynamics: actuator torques of task-space states (CSV file or one state).
+    Dynamics(cmd_dynamics::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -86,6 +89,7 @@ fn main() -> ExitCode {
         Command::Model(a) => cmd_model::run(&model, a),
         Command::Ik(a) => cmd_ik::run(&model, a),
         Command::Velocity(a) => cmd_velocity::run(&model, a),
+        Command::Dynamics(a) => cmd_dynamics::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
     });
     match result {

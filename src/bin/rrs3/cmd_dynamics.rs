@@ -1,0 +1,263 @@
+//! `rrs3 dynamics`: actuator torques of task-space states, from a CSV file or for one state.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context, Result};
+use nalgebra::Vector3;
+use rrs3::dynamics::{inverse_dynamics_batch, Method, TaskState};
+use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::Model;
+use serde_json::json;
+
+use crate::common::{parse_triple, print_json, write_atomic};
+
+/// The input columns of a states file (SPEC §6), SI units.
+pub const STATE_COLUMNS: [&str; 9] = [
+    "z",
+    "psi_x",
+    "psi_y",
+    "z_dot",
+    "psi_x_dot",
+    "psi_y_dot",
+    "z_ddot",
+    "psi_x_ddot",
+    "psi_y_ddot",
+];
+
+/// Arguments of `rrs3 dynamics`.
+#[derive(clap::Args)]
+#[command(after_help = "\
+Examples:
+  rrs3 dynamics --states states.csv --out torques.csv --method lagrange
+  rrs3 dynamics --z 0.9 --psi-x -10 --psi-y 15 --rates 0.1,20,-10 --accels 0.5,-50,80
+
+A states file has the header z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_x_ddot,psi_y_ddot
+(m, rad, m/s, rad/s, m/s^2, rad/s^2); the output repeats those columns and adds tau1,tau2,tau3 (N m).
+On the command line (--z, --psi-x, --psi-y, --rates, --accels) angles are in degrees.")]
+pub struct Args {
+    /// CSV file of task-space states (SI units), one state per row.
+    #[arg(long, value_name = "IN.csv", requires = "out", conflicts_with_all = ["z", "psi_x", "psi_y"])]
+    pub states: Option<PathBuf>,
+    /// Output CSV file: the input columns plus tau1,tau2,tau3 (N·m).
+    #[arg(long, value_name = "OUT.csv", requires = "states")]
+    pub out: Option<PathBuf>,
+    /// Inverse-dynamics method [default: virtual-work; for one state on the terminal: all].
+    #[arg(long, value_parser = parse_method)]
+    pub method: Option<Method>,
+    /// Working mode of the legs (three letters 'o'/'i').
+    #[arg(long, default_value = "ooo")]
+    pub mode: WorkingMode,
+    /// One state: platform centre height O7z (m).
+    #[arg(long, allow_hyphen_values = true, requires_all = ["psi_x", "psi_y"])]
+    pub z: Option<f64>,
+    /// One state: psi_x (deg).
+    #[arg(long = "psi-x", allow_hyphen_values = true)]
+    pub psi_x: Option<f64>,
+    /// One state: psi_y (deg).
+    #[arg(long = "psi-y", allow_hyphen_values = true)]
+    pub psi_y: Option<f64>,
+    /// One state: rates (m/s, deg/s, deg/s), e.g. 0.1,20,-10 [default: 0,0,0].
+    #[arg(long, allow_hyphen_values = true)]
+    pub rates: Option<String>,
+    /// One state: accelerations (m/s^2, deg/s^2, deg/s^2) [default: 0,0,0].
+    #[arg(long, allow_hyphen_values = true)]
+    pub accels: Option<String>,
+    /// One state: print JSON in SI units.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_method(s: &str) -> Result<Method, String> {
+    s.parse()
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    match (&a.states, &a.out) {
+        (Some(input), Some(out)) => run_file(
+            model,
+            input,
+            out,
+            a.method.unwrap_or(Method::VirtualWork),
+            a.mode,
+        ),
+        _ => run_one(model, &a),
+    }
+}
+
+fn run_one(model: &Model, a: &Args) -> Result<()> {
+    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, a.psi_x, a.psi_y) else {
+        bail!(
+            "give either --states IN.csv --out OUT.csv, or one state with --z, --psi-x and --psi-y"
+        );
+    };
+    let rates = a
+        .rates
+        .as_deref()
+        .map(|r| parse_triple(r, "--rates"))
+        .transpose()?
+        .unwrap_or([0.0; 3]);
+    let accels = a
+        .accels
+        .as_deref()
+        .map(|r| parse_triple(r, "--accels"))
+        .transpose()?
+        .unwrap_or([0.0; 3]);
+    let state = TaskState {
+        x: Vector3::new(z, psi_x.to_radians(), psi_y.to_radians()),
+        x_dot: Vector3::new(rates[0], rates[1].to_radians(), rates[2].to_radians()),
+        x_ddot: Vector3::new(accels[0], accels[1].to_radians(), accels[2].to_radians()),
+        mode: a.mode,
+    };
+    let methods: Vec<Method> = match a.method {
+        Some(m) => vec![m],
+        None => Method::ALL.to_vec(),
+    };
+    let mut results = Vec::new();
+    for m in &methods {
+        results.push((*m, m.inverse_dynamics(model, &state)?));
+    }
+    let forces = rrs3::dynamics::lagrange::solve(model, &state)?.sphere_forces;
+    if a.json {
+        let mut map = serde_json::Map::new();
+        for (m, tau) in &results {
+            map.insert(m.name().to_string(), json!([tau.x, tau.y, tau.z]));
+        }
+        let sf: Vec<_> = forces.iter().map(|f| json!([f.x, f.y, f.z])).collect();
+        return print_json(&json!({"mode": a.mode.to_string(), "tau": map, "sphere_forces": sf}));
+    }
+    println!(
+        "state: z = {z} m, psi = ({psi_x}, {psi_y}) deg; rates ({}, {}, {}) m/s, deg/s; accels ({}, {}, {}) m/s^2, deg/s^2; mode {}",
+        rates[0], rates[1], rates[2], accels[0], accels[1], accels[2], a.mode
+    );
+    println!(
+        "{:<14} {:>16} {:>16} {:>16}",
+        "method", "tau1 (N m)", "tau2 (N m)", "tau3 (N m)"
+    );
+    for (m, tau) in &results {
+        println!(
+            "{:<14} {:>16.9} {:>16.9} {:>16.9}",
+            m.name(),
+            tau.x,
+            tau.y,
+            tau.z
+        );
+    }
+    if results.len() > 1 {
+        let base = results[0].1;
+        for (m, tau) in &results[1..] {
+            let rel = (tau - base).norm() / base.norm().max(1e-300);
+            println!(
+                "{:<14} relative difference from {}: {rel:.2e}",
+                m.name(),
+                results[0].0.name()
+            );
+        }
+    }
+    println!(
+        "spherical-joint forces on the platform (N, base frame; from the Lagrange multipliers):"
+    );
+    for (i, f) in forces.iter().enumerate() {
+        println!(
+            "  S{}: ({:>12.4}, {:>12.4}, {:>12.4})",
+            i + 1,
+            f.x,
+            f.y,
+            f.z
+        );
+    }
+    Ok(())
+}
+
+/// Reads a states CSV; errors name the file, the row (1-based, after the header) and the column.
+pub fn read_states(path: &std::path::Path, mode: WorkingMode) -> Result<Vec<TaskState>> {
+    let name = path.display();
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| format!("{name}: cannot open states file"))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("{name}: cannot read the header"))?
+        .clone();
+    let mut index = [0usize; 9];
+    for (k, col) in STATE_COLUMNS.iter().enumerate() {
+        index[k] = headers.iter().position(|h| h == *col).with_context(|| {
+            format!(
+                "{name}: header lacks column '{col}' (expected {})",
+                STATE_COLUMNS.join(",")
+            )
+        })?;
+    }
+    if let Some(extra) = headers.iter().find(|h| !STATE_COLUMNS.contains(h)) {
+        bail!(
+            "{name}: unknown column '{extra}' (expected {})",
+            STATE_COLUMNS.join(",")
+        );
+    }
+    let mut states = Vec::new();
+    for (row, record) in reader.records().enumerate() {
+        let row = row + 1;
+        let record = record.with_context(|| format!("{name}, row {row}: malformed CSV"))?;
+        let mut v = [0.0; 9];
+        for (k, col) in STATE_COLUMNS.iter().enumerate() {
+            let field = record.get(index[k]).unwrap_or("");
+            v[k] = field
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .with_context(|| {
+                    format!("{name}, row {row}, column {col}: '{field}' is not a finite number")
+                })?;
+        }
+        states.push(TaskState {
+            x: Vector3::new(v[0], v[1], v[2]),
+            x_dot: Vector3::new(v[3], v[4], v[5]),
+            x_ddot: Vector3::new(v[6], v[7], v[8]),
+            mode,
+        });
+    }
+    if states.is_empty() {
+        bail!("{name}: no states after the header");
+    }
+    Ok(states)
+}
+
+fn run_file(
+    model: &Model,
+    input: &std::path::Path,
+    out: &std::path::Path,
+    method: Method,
+    mode: WorkingMode,
+) -> Result<()> {
+    let states = read_states(input, mode)?;
+    let bar = if states.len() >= 20_000 {
+        indicatif::ProgressBar::new(states.len() as u64)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} rows ({eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("{method}"));
+    let torques = inverse_dynamics_batch(model, method, &states, |n| bar.inc(n as u64));
+    bar.finish_and_clear();
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<&str> = STATE_COLUMNS.to_vec();
+    header.extend(["tau1", "tau2", "tau3"]);
+    w.write_record(&header)?;
+    for (row, (s, tau)) in states.iter().zip(torques).enumerate() {
+        let tau = tau.with_context(|| format!("{}, row {}", input.display(), row + 1))?;
+        let values = [s.x, s.x_dot, s.x_ddot, tau];
+        w.write_record(values.iter().flat_map(|v| v.iter()).map(|x| x.to_string()))?;
+    }
+    let bytes = w.into_inner().context("cannot finish the CSV")?;
+    write_atomic(out, &bytes)?;
+    eprintln!(
+        "rrs3: wrote {} rows of torques ({method}) to {}",
+        states.len(),
+        out.display()
+    );
+    Ok(())
+}

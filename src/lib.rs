@@ -27,7 +27,9 @@ pub mod kinematics;
 pub mod model;
 pub mod multibody;
 pub mod pose;
+pub mod report;
 pub mod simulate;
+pub mod trajectory;
 
 pub use error::{KinematicsError, ModelError};
 pub use model::Model;

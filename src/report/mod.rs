@@ -1,1 +1,141 @@
-//! Plots, drawings and HTML reports.
+//! Pictures and documents: time-series plots ([`plot`]), line drawings of the mechanism
+//! ([`drawing`]) and self-contained HTML reports ([`html`]).
+//!
+//! Everything renders to SVG and PNG with plotters and the embedded DejaVu Sans font
+//! ([`font`]); no system font, no network. Files are written atomically: to a temporary file
+//! beside the target, then renamed, so a failed run never leaves half a file.
+
+pub mod drawing;
+pub mod font;
+pub mod html;
+pub mod plot;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use thiserror::Error;
+
+/// A picture or document that could not be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ReportError {
+    /// A file could not be written.
+    #[error("{path}: cannot write: {message}")]
+    Io {
+        /// The target file.
+        path: String,
+        /// Operating-system message.
+        message: String,
+    },
+    /// The drawing backend failed.
+    #[error("cannot render {what}: {message}")]
+    Render {
+        /// What was being drawn.
+        what: String,
+        /// The backend's message.
+        message: String,
+    },
+    /// The embedded font could not be registered.
+    #[error("the embedded DejaVu Sans font could not be loaded")]
+    FontUnavailable,
+    /// The input cannot be drawn (no data, sizes out of range).
+    #[error("cannot render {what}: {why}")]
+    BadInput {
+        /// What was being drawn.
+        what: String,
+        /// Why.
+        why: String,
+    },
+}
+
+static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
+
+/// A temporary path beside `path`, unique in this process, keeping the extension (the
+/// bitmap encoder picks the format from it).
+pub(crate) fn temp_path_for(path: &Path) -> PathBuf {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    dir.join(format!(".{stem}.{}-{n}.tmp{ext}", std::process::id()))
+}
+
+fn io_error(path: &Path, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Moves a finished temporary file onto `path`, removing it on failure.
+pub(crate) fn commit_temp(tmp: &Path, path: &Path) -> Result<(), ReportError> {
+    std::fs::rename(tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(tmp);
+        io_error(path, e)
+    })
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same directory, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
+    let tmp = temp_path_for(path);
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_error(path, e));
+    }
+    commit_temp(&tmp, path)
+}
+
+/// Supersampling factor of PNG output: pictures are drawn at this multiple of their size
+/// and averaged down, which anti-aliases lines and text (the bitmap backend draws aliased).
+pub const SUPERSAMPLE: u32 = 2;
+
+/// Averages `factor`×`factor` blocks of an RGB buffer of `(w·factor) × (h·factor)` pixels
+/// into a `w × h` image, and encodes it as PNG.
+pub(crate) fn downsample_to_png(
+    big: &[u8],
+    (w, h): (u32, u32),
+    factor: u32,
+    what: &str,
+) -> Result<Vec<u8>, ReportError> {
+    let (w, h, f) = (w as usize, h as usize, factor as usize);
+    let big_w = w * f;
+    let mut small = vec![0u8; 3 * w * h];
+    let norm = (f * f) as u32;
+    for y in 0..h {
+        for x in 0..w {
+            let mut acc = [0u32; 3];
+            for dy in 0..f {
+                let row = (y * f + dy) * big_w;
+                for dx in 0..f {
+                    let k = 3 * (row + x * f + dx);
+                    for c in 0..3 {
+                        acc[c] += u32::from(big[k + c]);
+                    }
+                }
+            }
+            let k = 3 * (y * w + x);
+            for c in 0..3 {
+                small[k + c] = ((acc[c] + norm / 2) / norm) as u8;
+            }
+        }
+    }
+    let image = image::RgbImage::from_raw(w as u32, h as u32, small).ok_or_else(|| {
+        ReportError::Render {
+            what: what.to_string(),
+            message: "pixel buffer of the wrong size".to_string(),
+        }
+    })?;
+    let mut out = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| ReportError::Render {
+            what: what.to_string(),
+            message: e.to_string(),
+        })?;
+    Ok(out.into_inner())
+}

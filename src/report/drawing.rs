@@ -1,1 +1,592 @@
-//! Drawings.
+//! Line drawings of the mechanism: a 3D sketch of a configuration, seen along a chosen view
+//! direction with an orthographic projection, and sheets of several configurations drawn
+//! at one common scale (every assembly mode of a forward-kinematics problem, every working
+//! mode of an inverse one, key frames of a trajectory).
+//!
+//! A sketch shows the base circle and triangle B₁B₂B₃ with the base-frame axes, each leg's
+//! lower link B_i → E_i and upper link E_i → S_i (in different colours), the joints as dots,
+//! the platform triangle S₁S₂S₃ lightly filled, and the platform normal w at O7. With
+//! radial_i = Z(α_i)·(1, 0, 0) (SPEC §2.1):
+//!
+//! ```text
+//!   E_i = B_i + l1 (cos θ_i radial_i − sin θ_i ẑ),   S_i = E_i + l2 (cos φ_i radial_i − sin φ_i ẑ)
+//! ```
+//!
+//! Projection: the viewer looks from azimuth a (about z, from x) and elevation e (above the
+//! xy plane), i.e. from the direction d = (cos e cos a, cos e sin a, sin e). The screen axes
+//! are right = (−sin a, cos a, 0) and up = d × right... written out,
+//! up = (−sin e cos a, −sin e sin a, cos e); a point P is drawn at (P·right, P·up) and
+//! P·d is its nearness, used to draw far parts first.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use super::font::{ensure_fonts, FAMILY};
+use super::plot::Scale;
+use super::{downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE};
+use crate::kinematics::inverse::WorkingMode;
+use crate::model::Model;
+use crate::pose::Pose;
+
+/// A complete configuration of the mechanism: active angles θ, upper-link angles φ (rad)
+/// and the platform pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Configuration {
+    /// θ_i (rad).
+    pub theta: [f64; 3],
+    /// φ_i (rad).
+    pub phi: [f64; 3],
+    /// The platform pose.
+    pub pose: Pose,
+}
+
+impl Configuration {
+    /// The elbow E_i and leg-side sphere centre S_i of every leg (m, base frame).
+    pub fn leg_points(&self, model: &Model) -> [[Vector3<f64>; 3]; 3] {
+        std::array::from_fn(|i| {
+            let b = model.base_joint(i);
+            let radial = model.radial(i);
+            let (st, ct) = self.theta[i].sin_cos();
+            let (sp, cp) = self.phi[i].sin_cos();
+            let e = b + (radial * ct - Vector3::z() * st) * model.l1();
+            let s = e + (radial * cp - Vector3::z() * sp) * model.l2();
+            [b, e, s]
+        })
+    }
+
+    /// The largest distance between a leg-side sphere centre (from θ, φ) and the
+    /// platform-side one (from the pose) (m): zero for a consistent configuration.
+    pub fn closure_error(&self, model: &Model) -> f64 {
+        let legs = self.leg_points(model);
+        let s = self.pose.sphere_centres();
+        (0..3).map(|i| (legs[i][2] - s[i]).norm()).fold(0.0, f64::max)
+    }
+}
+
+/// A configuration's usual label: "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)".
+pub fn pose_label(config: &Configuration) -> String {
+    let p = &config.pose;
+    let mode = WorkingMode::of(&config.theta, &config.phi)
+        .map(|m| m.to_string())
+        .unwrap_or_else(|| "singular".to_string());
+    let deg = |a: f64| signed(a.to_degrees(), 1);
+    format!(
+        "mode {mode}, z = {} m, ψ = ({}°, {}°, {}°)",
+        signed(p.o7.z, 3),
+        deg(p.psi_x),
+        deg(p.psi_y),
+        deg(p.psi_z)
+    )
+}
+
+/// A number with `decimals` and a true minus sign.
+fn signed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        s[1..].to_string()
+    } else {
+        s.replacen('-', "\u{2212}", 1)
+    }
+}
+
+/// The direction the mechanism is seen from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    /// Azimuth about the base z axis, from x (rad).
+    pub azimuth: f64,
+    /// Elevation above the base xy plane (rad).
+    pub elevation: f64,
+}
+
+impl Default for View {
+    /// Azimuth 30°, elevation 20°.
+    fn default() -> Self {
+        View {
+            azimuth: 30f64.to_radians(),
+            elevation: 20f64.to_radians(),
+        }
+    }
+}
+
+impl View {
+    /// (right, up, towards the viewer) unit vectors of the screen, in the base frame.
+    pub fn axes(&self) -> [Vector3<f64>; 3] {
+        let (sa, ca) = self.azimuth.sin_cos();
+        let (se, ce) = self.elevation.sin_cos();
+        [
+            Vector3::new(-sa, ca, 0.0),
+            Vector3::new(-se * ca, -se * sa, ce),
+            Vector3::new(ce * ca, ce * sa, se),
+        ]
+    }
+}
+
+/// Colours of the sketch.
+mod ink {
+    use plotters::style::RGBColor;
+    pub const LOWER: RGBColor = RGBColor(31, 119, 180);
+    pub const UPPER: RGBColor = RGBColor(230, 115, 0);
+    pub const PLATFORM: RGBColor = RGBColor(44, 140, 44);
+    pub const NORMAL: RGBColor = RGBColor(148, 60, 189);
+    pub const BASE: RGBColor = RGBColor(120, 120, 120);
+    pub const JOINT: RGBColor = RGBColor(40, 40, 40);
+    pub const SPHERE: RGBColor = RGBColor(200, 30, 30);
+    pub const AXIS: [RGBColor; 3] = [
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(31, 80, 200),
+    ];
+}
+
+/// Layout sizes (px at scale 1).
+mod size {
+    pub const TITLE_HEIGHT: f64 = 46.0;
+    pub const TITLE_FONT: f64 = 22.0;
+    pub const LABEL_FONT: f64 = 14.0;
+    pub const LABEL_LINE: f64 = 19.0;
+    pub const LEGEND_HEIGHT: f64 = 34.0;
+    pub const MARGIN: f64 = 22.0;
+    pub const LOWER_WIDTH: f64 = 4.0;
+    pub const UPPER_WIDTH: f64 = 3.0;
+}
+
+/// A sheet of sketches of one model, one per cell, at a common scale.
+#[derive(Debug, Clone)]
+pub struct Sheet<'a> {
+    model: &'a Model,
+    title: String,
+    cells: Vec<(String, Configuration)>,
+    view: View,
+    columns: usize,
+    cell_size: (u32, u32),
+}
+
+/// The 3D primitives of one sketch.
+struct Scene {
+    legs: [[Vector3<f64>; 3]; 3],
+    platform: [Vector3<f64>; 3],
+    o7: Vector3<f64>,
+    normal_tip: Vector3<f64>,
+}
+
+impl<'a> Sheet<'a> {
+    /// An empty sheet for `model`, viewed from [`View::default`], 4 columns of 420×400 px.
+    pub fn new(model: &'a Model, title: &str) -> Sheet<'a> {
+        Sheet {
+            model,
+            title: title.to_string(),
+            cells: Vec::new(),
+            view: View::default(),
+            columns: 4,
+            cell_size: (420, 400),
+        }
+    }
+    /// Adds a cell; `label` may have several lines separated by '\n'.
+    pub fn cell(mut self, label: &str, config: Configuration) -> Sheet<'a> {
+        self.cells.push((label.to_string(), config));
+        self
+    }
+    /// Sets the view direction.
+    pub fn view(mut self, view: View) -> Sheet<'a> {
+        self.view = view;
+        self
+    }
+    /// Sets the number of columns (at most the number of cells is used).
+    pub fn columns(mut self, n: usize) -> Sheet<'a> {
+        self.columns = n.max(1);
+        self
+    }
+    /// Sets the size of one cell (px).
+    pub fn cell_size(mut self, width: u32, height: u32) -> Sheet<'a> {
+        self.cell_size = (width, height);
+        self
+    }
+
+    fn grid(&self) -> (usize, usize) {
+        let cols = self.columns.min(self.cells.len()).max(1);
+        (self.cells.len().div_ceil(cols).max(1), cols)
+    }
+
+    /// Width and height of the sheet (px).
+    pub fn dimensions(&self) -> (u32, u32) {
+        let (rows, cols) = self.grid();
+        (
+            cols as u32 * self.cell_size.0,
+            (size::TITLE_HEIGHT + size::LEGEND_HEIGHT) as u32 + rows as u32 * self.cell_size.1,
+        )
+    }
+
+    fn check(&self) -> Result<(), ReportError> {
+        let bad = |why: String| ReportError::BadInput {
+            what: format!("sheet '{}'", self.title),
+            why,
+        };
+        if self.cells.is_empty() {
+            return Err(bad("it has no configurations".to_string()));
+        }
+        let (w, h) = self.cell_size;
+        if !(150..=4000).contains(&w) || !(150..=4000).contains(&h) || self.cells.len() > 400 {
+            return Err(bad(format!(
+                "{} cells of {w}x{h} px is out of range",
+                self.cells.len()
+            )));
+        }
+        for (k, (label, c)) in self.cells.iter().enumerate() {
+            let finite = c.theta.iter().chain(&c.phi).all(|v| v.is_finite())
+                && c.pose.o7.iter().all(|v| v.is_finite());
+            let gap = c.closure_error(self.model);
+            if !finite || !(gap <= 1e-6) {
+                return Err(bad(format!(
+                    "cell {} ('{label}'): the legs do not close on the platform (gap {gap:.3e} m)",
+                    k + 1
+                )));
+            }
+        }
+        ensure_fonts()
+    }
+
+    fn scenes(&self) -> Vec<Scene> {
+        self.cells
+            .iter()
+            .map(|(_, c)| Scene {
+                legs: c.leg_points(self.model),
+                platform: c.pose.sphere_centres(),
+                o7: c.pose.o7,
+                normal_tip: c.pose.o7 + c.pose.w() * self.arrow_length(),
+            })
+            .collect()
+    }
+
+    fn arrow_length(&self) -> f64 {
+        0.5 * self.model.p()
+    }
+
+    fn axis_length(&self) -> f64 {
+        0.6 * self.model.b()
+    }
+
+    /// Every 3D point that must fit in a cell (for the common scale).
+    fn extent_points(&self, scene: &Scene) -> Vec<Vector3<f64>> {
+        let mut pts: Vec<Vector3<f64>> = scene.legs.iter().flatten().copied().collect();
+        pts.extend(scene.platform);
+        pts.push(scene.normal_tip);
+        let a = self.axis_length() * 1.15;
+        pts.extend([Vector3::x() * a, Vector3::y() * a, Vector3::z() * a]);
+        for k in 0..16 {
+            let t = k as f64 * std::f64::consts::TAU / 16.0;
+            pts.push(Vector3::new(t.cos(), t.sin(), 0.0) * self.model.b());
+        }
+        pts
+    }
+
+    /// The sheet as SVG text.
+    pub fn to_svg_string(&self) -> Result<String, ReportError> {
+        self.check()?;
+        let (w, h) = self.dimensions();
+        let f = SVG_SCALE;
+        let mut buf = String::new();
+        {
+            let root = SVGBackend::with_string(&mut buf, (w * f, h * f)).into_drawing_area();
+            self.draw(&root, Scale(f64::from(f), false))
+                .map_err(|m| self.render_error(m))?;
+        }
+        Ok(svg_at_nominal_size(buf, (w, h), f))
+    }
+
+    /// Writes the sheet as SVG (atomically).
+    pub fn save_svg(&self, path: &Path) -> Result<(), ReportError> {
+        write_atomic(path, self.to_svg_string()?.as_bytes())
+    }
+
+    /// The sheet as PNG bytes (anti-aliased by supersampling).
+    pub fn to_png_bytes(&self) -> Result<Vec<u8>, ReportError> {
+        self.check()?;
+        let (w, h) = self.dimensions();
+        let f = SUPERSAMPLE;
+        let mut buf = vec![0u8; 3 * (w * f) as usize * (h * f) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (w * f, h * f)).into_drawing_area();
+            self.draw(&root, Scale(f64::from(f), true))
+                .map_err(|m| self.render_error(m))?;
+        }
+        downsample_to_png(&buf, (w, h), f, &format!("sheet '{}'", self.title))
+    }
+
+    /// Writes the sheet as PNG (atomically).
+    pub fn save_png(&self, path: &Path) -> Result<(), ReportError> {
+        write_atomic(path, &self.to_png_bytes()?)
+    }
+
+    fn render_error(&self, message: String) -> ReportError {
+        ReportError::Render {
+            what: format!("sheet '{}'", self.title),
+            message,
+        }
+    }
+
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        sc: Scale,
+    ) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let (w, _) = root.dim_in_pixel();
+        let title_style = TextStyle::from((FAMILY, sc.f(size::TITLE_FONT)).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Center))
+            .color(&BLACK);
+        root.draw_text(
+            &self.title,
+            &title_style,
+            (w as i32 / 2, sc.i(size::TITLE_HEIGHT / 2.0 + 2.0)),
+        )
+        .map_err(e)?;
+        let (_, body) = root.split_vertically(sc.i(size::TITLE_HEIGHT));
+        let (body_w, body_h) = body.dim_in_pixel();
+        let (grid, legend) = body.split_vertically(body_h as i32 - sc.i(size::LEGEND_HEIGHT));
+        let _ = body_w;
+        let (rows, cols) = self.grid();
+        let cells = grid.split_evenly((rows, cols));
+
+        // One scale for all cells: fit the largest projected extent of any configuration.
+        let [right, up, _] = self.view.axes();
+        let scenes = self.scenes();
+        let label_lines = self
+            .cells
+            .iter()
+            .map(|(l, _)| l.lines().count())
+            .max()
+            .unwrap_or(1) as f64;
+        let label_h = sc.f(size::LABEL_LINE * label_lines + 10.0);
+        let margin = sc.f(size::MARGIN);
+        let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for s in &scenes {
+            for p in self.extent_points(s) {
+                let (u, v) = (p.dot(&right), p.dot(&up));
+                u0 = u0.min(u);
+                u1 = u1.max(u);
+                v0 = v0.min(v);
+                v1 = v1.max(v);
+            }
+        }
+        let (cw, ch) = cells[0].dim_in_pixel();
+        let avail_w = f64::from(cw) - 2.0 * margin;
+        let avail_h = f64::from(ch) - 2.0 * margin - label_h;
+        let scale = (avail_w / (u1 - u0)).min(avail_h / (v1 - v0));
+        let centre = ((u0 + u1) / 2.0, (v0 + v1) / 2.0);
+
+        for ((label, _), (scene, cell)) in self.cells.iter().zip(scenes.iter().zip(&cells)) {
+            let (cw, ch) = cell.dim_in_pixel();
+            let cx = f64::from(cw) / 2.0;
+            let cy = label_h + (f64::from(ch) - label_h) / 2.0;
+            let to_px = |p: &Vector3<f64>| -> (i32, i32) {
+                let (u, v) = (p.dot(&right), p.dot(&up));
+                (
+                    (cx + (u - centre.0) * scale).round() as i32,
+                    (cy - (v - centre.1) * scale).round() as i32,
+                )
+            };
+            cell.draw(&Rectangle::new(
+                [(sc.i(3.0), sc.i(3.0)), (cw as i32 - sc.i(3.0), ch as i32 - sc.i(3.0))],
+                RGBColor(215, 215, 215).stroke_width(sc.u(1.0)),
+            ))
+            .map_err(e)?;
+            let label_style = TextStyle::from((FAMILY, sc.f(size::LABEL_FONT)).into_font())
+                .pos(Pos::new(HPos::Center, VPos::Top))
+                .color(&BLACK);
+            for (k, line) in label.lines().enumerate() {
+                cell.draw_text(
+                    line,
+                    &label_style,
+                    (
+                        cw as i32 / 2,
+                        sc.i(10.0) + (k as f64 * sc.f(size::LABEL_LINE)) as i32,
+                    ),
+                )
+                .map_err(e)?;
+            }
+            self.draw_scene(cell, scene, &to_px, sc).map_err(e)?;
+        }
+        self.draw_legend(&legend, sc).map_err(e)?;
+        root.present().map_err(e)
+    }
+
+    fn draw_scene<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        scene: &Scene,
+        to_px: &dyn Fn(&Vector3<f64>) -> (i32, i32),
+        sc: Scale,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let [_, _, towards] = self.view.axes();
+        let b = self.model.b();
+        // Base circle and triangle.
+        let circle: Vec<(i32, i32)> = (0..=72)
+            .map(|k| {
+                let t = k as f64 * std::f64::consts::TAU / 72.0;
+                to_px(&Vector3::new(b * t.cos(), b * t.sin(), 0.0))
+            })
+            .collect();
+        area.draw(&PathElement::new(
+            circle,
+            ink::BASE.mix(0.6).stroke_width(sc.u(1.0)),
+        ))?;
+        let base: Vec<(i32, i32)> = (0..4).map(|k| to_px(&scene.legs[k % 3][0])).collect();
+        area.draw(&PathElement::new(base, ink::BASE.stroke_width(sc.u(1.5))))?;
+        // Base-frame axes with their names.
+        let small = TextStyle::from((FAMILY, sc.f(12.0)).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Center));
+        let origin = to_px(&Vector3::zeros());
+        for (k, name) in ["x", "y", "z"].iter().enumerate() {
+            let dir = Vector3::ith(k, 1.0);
+            let tip = dir * self.axis_length();
+            arrow(area, &to_px(&Vector3::zeros()), &to_px(&tip), ink::AXIS[k], sc, 1.5)?;
+            let at = to_px(&(dir * self.axis_length() * 1.13));
+            area.draw_text(name, &small.color(&ink::AXIS[k]), at)?;
+        }
+        area.draw(&Circle::new(origin, sc.i(2.0), ink::BASE.filled()))?;
+
+        // Far parts first: legs and the platform ordered by nearness to the viewer.
+        let mut items: Vec<(f64, Option<usize>)> = (0..3)
+            .map(|i| {
+                let mid = (scene.legs[i][0] + scene.legs[i][1] + scene.legs[i][2]) / 3.0;
+                (mid.dot(&towards), Some(i))
+            })
+            .collect();
+        items.push((scene.o7.dot(&towards), None));
+        items.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let leg_font = TextStyle::from((FAMILY, sc.f(12.0)).into_font())
+            .pos(Pos::new(HPos::Center, VPos::Center))
+            .color(&ink::JOINT);
+        for (_, item) in items {
+            match item {
+                Some(i) => {
+                    let [bp, ep, sp] = scene.legs[i].map(|p| to_px(&p));
+                    area.draw(&PathElement::new(
+                        vec![bp, ep],
+                        ink::LOWER.stroke_width(sc.u(size::LOWER_WIDTH)),
+                    ))?;
+                    area.draw(&PathElement::new(
+                        vec![ep, sp],
+                        ink::UPPER.stroke_width(sc.u(size::UPPER_WIDTH)),
+                    ))?;
+                    area.draw(&Rectangle::new(
+                        [
+                            (bp.0 - sc.i(4.0), bp.1 - sc.i(4.0)),
+                            (bp.0 + sc.i(4.0), bp.1 + sc.i(4.0)),
+                        ],
+                        ink::JOINT.filled(),
+                    ))?;
+                    area.draw(&Circle::new(ep, sc.i(4.0), WHITE.filled()))?;
+                    area.draw(&Circle::new(
+                        ep,
+                        sc.i(4.0),
+                        ink::JOINT.stroke_width(sc.u(1.5)),
+                    ))?;
+                    area.draw(&Circle::new(sp, sc.i(4.0), ink::SPHERE.filled()))?;
+                    // Leg number just outside its base joint.
+                    let out = self.model.base_joint(i) * 1.28 - Vector3::z() * (0.04 * b);
+                    area.draw_text(&format!("{}", i + 1), &leg_font, to_px(&out))?;
+                }
+                None => {
+                    let tri: Vec<(i32, i32)> = scene.platform.iter().map(to_px).collect();
+                    area.draw(&Polygon::new(tri.clone(), ink::PLATFORM.mix(0.22).filled()))?;
+                    let mut edge = tri.clone();
+                    edge.push(tri[0]);
+                    area.draw(&PathElement::new(
+                        edge,
+                        ink::PLATFORM.stroke_width(sc.u(2.0)),
+                    ))?;
+                    for p in &tri {
+                        area.draw(&Circle::new(*p, sc.i(4.0), ink::SPHERE.filled()))?;
+                    }
+                    let o = to_px(&scene.o7);
+                    arrow(area, &o, &to_px(&scene.normal_tip), ink::NORMAL, sc, 2.0)?;
+                    area.draw(&Circle::new(o, sc.i(3.0), ink::NORMAL.filled()))?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn draw_legend<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        sc: Scale,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        let (w, h) = area.dim_in_pixel();
+        let y = h as i32 / 2;
+        let text = TextStyle::from((FAMILY, sc.f(13.0)).into_font())
+            .pos(Pos::new(HPos::Left, VPos::Center))
+            .color(&BLACK);
+        let entries: [(&str, RGBColor, u8); 7] = [
+            ("lower link", ink::LOWER, 0),
+            ("upper link", ink::UPPER, 0),
+            ("platform", ink::PLATFORM, 0),
+            ("normal w", ink::NORMAL, 0),
+            ("active joint", ink::JOINT, 1),
+            ("elbow", ink::JOINT, 2),
+            ("sphere", ink::SPHERE, 3),
+        ];
+        // Measure, then centre the row.
+        let widths: Vec<i32> = entries
+            .iter()
+            .map(|(name, _, _)| {
+                area.estimate_text_size(name, &text)
+                    .map(|(tw, _)| tw as i32 + sc.i(60.0))
+            })
+            .collect::<Result<_, _>>()?;
+        let total: i32 = widths.iter().sum();
+        let mut x = (w as i32 - total) / 2;
+        for ((name, colour, kind), width) in entries.iter().zip(widths) {
+            let c = (x + sc.i(14.0), y);
+            match kind {
+                0 => area.draw(&PathElement::new(
+                    vec![(x, y), (x + sc.i(28.0), y)],
+                    colour.stroke_width(sc.u(3.0)),
+                ))?,
+                1 => area.draw(&Rectangle::new(
+                    [
+                        (c.0 - sc.i(4.0), c.1 - sc.i(4.0)),
+                        (c.0 + sc.i(4.0), c.1 + sc.i(4.0)),
+                    ],
+                    colour.filled(),
+                ))?,
+                2 => area.draw(&Circle::new(c, sc.i(4.0), colour.stroke_width(sc.u(1.5))))?,
+                _ => area.draw(&Circle::new(c, sc.i(4.0), colour.filled()))?,
+            }
+            area.draw_text(name, &text, (x + sc.i(36.0), y))?;
+            x += width;
+        }
+        Ok(())
+    }
+}
+
+/// A line from `a` to `b` (px) with an arrowhead at `b`.
+fn arrow<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    a: &(i32, i32),
+    b: &(i32, i32),
+    colour: RGBColor,
+    sc: Scale,
+    width: f64,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let style = colour.stroke_width(sc.u(width));
+    area.draw(&PathElement::new(vec![*a, *b], style))?;
+    let (dx, dy) = (f64::from(b.0 - a.0), f64::from(b.1 - a.1));
+    let len = dx.hypot(dy);
+    if len < 1.0 {
+        return Ok(());
+    }
+    let (ux, uy) = (dx / len, dy / len);
+    let head = sc.f(9.0).min(0.5 * len);
+    let half = 0.45 * head;
+    let base = (f64::from(b.0) - ux * head, f64::from(b.1) - uy * head);
+    let left = ((base.0 - uy * half) as i32, (base.1 + ux * half) as i32);
+    let right = ((base.0 + uy * half) as i32, (base.1 - ux * half) as i32);
+    area.draw(&Polygon::new(vec![*b, left, right], colour.filled()))
+}

@@ -139,3 +139,15 @@ pub(crate) fn downsample_to_png(
         })?;
     Ok(out.into_inner())
 }
+
+/// Drawing scale of SVG output. The SVG backend writes integer coordinates; drawing at this
+/// multiple of the size and declaring the nominal size with the larger viewBox gives
+/// sub-pixel positions (smooth curves) at the same apparent size.
+pub const SVG_SCALE: u32 = 4;
+
+/// Rewrites the root element of an SVG drawn at `factor` × `(w, h)` to display at `(w, h)`.
+pub(crate) fn svg_at_nominal_size(svg: String, (w, h): (u32, u32), factor: u32) -> String {
+    let drawn = format!("<svg width=\"{}\" height=\"{}\"", w * factor, h * factor);
+    let nominal = format!("<svg width=\"{w}\" height=\"{h}\"");
+    svg.replacen(&drawn, &nominal, 1)
+}

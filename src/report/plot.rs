@@ -25,7 +25,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
-use super::{downsample_to_png, write_atomic, ReportError, SUPERSAMPLE};
+use super::{downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE};
 
 /// Series longer than this are thinned (min/max per bucket) before drawing.
 pub const MAX_DRAWN_POINTS: usize = 4000;
@@ -192,9 +192,10 @@ mod layout {
     pub const Y_LABEL_AREA: f64 = 82.0;
 }
 
-/// Multiplies layout sizes by the drawing scale (1 for SVG, [`SUPERSAMPLE`] for PNG).
+/// Multiplies layout sizes by the drawing scale ([`SVG_SCALE`] for SVG, [`SUPERSAMPLE`] for
+/// PNG); the flag is true for the bitmap backend.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Scale(pub f64);
+pub(crate) struct Scale(pub f64, pub bool);
 
 impl Scale {
     pub(crate) fn i(self, v: f64) -> i32 {
@@ -271,13 +272,15 @@ impl Figure {
     /// The figure as SVG text (for embedding in HTML).
     pub fn to_svg_string(&self) -> Result<String, ReportError> {
         self.check()?;
+        let (w, h) = self.dimensions();
+        let f = SVG_SCALE;
         let mut buf = String::new();
         {
-            let root = SVGBackend::with_string(&mut buf, self.dimensions()).into_drawing_area();
-            self.draw(&root, Scale(1.0))
+            let root = SVGBackend::with_string(&mut buf, (w * f, h * f)).into_drawing_area();
+            self.draw(&root, Scale(f64::from(f), false))
                 .map_err(|m| self.render_error(m))?;
         }
-        Ok(buf)
+        Ok(svg_at_nominal_size(buf, (w, h), f))
     }
 
     /// Writes the figure as SVG to `path` (atomically).
@@ -321,7 +324,7 @@ impl Figure {
         let mut buf = vec![0u8; 3 * w as usize * h as usize];
         {
             let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            self.draw(&root, Scale(f64::from(factor)))
+            self.draw(&root, Scale(f64::from(factor), true))
                 .map_err(|m| self.render_error(m))?;
         }
         Ok(buf)
@@ -568,6 +571,7 @@ where
         .set_all_tick_mark_size(sc.i(5.0))
         .bold_line_style(RGBColor(222, 222, 222).stroke_width(sc.u(1.0)))
         .light_line_style(RGBColor(244, 244, 244).stroke_width(sc.u(1.0)))
+        .max_light_lines(4)
         .axis_style(RGBColor(110, 110, 110).stroke_width(sc.u(1.0)))
         .draw()
         .map_err(err)?;
@@ -575,7 +579,7 @@ where
         let colour = PALETTE[series.colour.unwrap_or(k) % PALETTE.len()];
         let style = colour.stroke_width(sc.u(layout::LINE_WIDTH));
         match series.style {
-            SeriesStyle::Line if sc.0 > 1.0 => {
+            SeriesStyle::Line if sc.1 => {
                 // The bitmap backend joins thick polylines with unlimited miters, which shoot
                 // spikes out of sharp turns (a log plot's dips). Draw the segments apart and
                 // fill round joins instead.

@@ -173,6 +173,31 @@ struct Scene {
     normal_tip: Vector3<f64>,
 }
 
+/// The projection shared by the cells of a sheet.
+struct Fit {
+    right: Vector3<f64>,
+    up: Vector3<f64>,
+    /// Pixels per metre.
+    scale: f64,
+    /// Screen coordinates (m) drawn at the centre of a cell's drawing area.
+    centre: (f64, f64),
+    /// Height of the label band at the top of a cell (px).
+    label_h: f64,
+}
+
+impl Fit {
+    /// Pixel position of `p` within a cell of `cell` px.
+    fn to_cell(&self, p: &Vector3<f64>, cell: (f64, f64)) -> (f64, f64) {
+        let (u, v) = (p.dot(&self.right), p.dot(&self.up));
+        let cx = cell.0 / 2.0;
+        let cy = self.label_h + (cell.1 - self.label_h) / 2.0;
+        (
+            cx + (u - self.centre.0) * self.scale,
+            cy - (v - self.centre.1) * self.scale,
+        )
+    }
+}
+
 impl<'a> Sheet<'a> {
     /// An empty sheet for `model`, viewed from [`View::default`], 4 columns of 420×400 px.
     pub fn new(model: &'a Model, title: &str) -> Sheet<'a> {
@@ -283,6 +308,55 @@ impl<'a> Sheet<'a> {
         pts
     }
 
+    /// The common projection of every cell: one scale that fits the largest projected
+    /// extent of any configuration into a cell of `cell` px (at drawing scale `sc`).
+    fn fit(&self, scenes: &[Scene], sc: Scale, cell: (f64, f64)) -> Fit {
+        let [right, up, _] = self.view.axes();
+        let label_lines = self
+            .cells
+            .iter()
+            .map(|(l, _)| l.lines().count())
+            .max()
+            .unwrap_or(1) as f64;
+        let label_h = sc.f(size::LABEL_LINE * label_lines + 10.0);
+        let margin = sc.f(size::MARGIN);
+        let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for s in scenes {
+            for p in self.extent_points(s) {
+                let (u, v) = (p.dot(&right), p.dot(&up));
+                u0 = u0.min(u);
+                u1 = u1.max(u);
+                v0 = v0.min(v);
+                v1 = v1.max(v);
+            }
+        }
+        let avail_w = cell.0 - 2.0 * margin;
+        let avail_h = cell.1 - 2.0 * margin - label_h;
+        Fit {
+            right,
+            up,
+            scale: (avail_w / (u1 - u0)).min(avail_h / (v1 - v0)),
+            centre: ((u0 + u1) / 2.0, (v0 + v1) / 2.0),
+            label_h,
+        }
+    }
+
+    /// Where the base-frame point `p` (m) is drawn in cell `cell` (0-based), in pixels of the
+    /// SVG sheet from its top-left corner; `None` if there is no such cell or the sheet
+    /// cannot be drawn. Every cell shares one scale and centring, so a point fixed to the
+    /// base (B_i) falls at the same place within every cell.
+    pub fn project(&self, cell: usize, p: &Vector3<f64>) -> Option<(f64, f64)> {
+        if cell >= self.cells.len() || self.check().is_err() {
+            return None;
+        }
+        let (_, cols) = self.grid();
+        let (cw, ch) = (f64::from(self.cell_size.0), f64::from(self.cell_size.1));
+        let fit = self.fit(&self.scenes(), Scale(1.0, false), (cw, ch));
+        let (x, y) = fit.to_cell(p, (cw, ch));
+        let (col, row) = ((cell % cols) as f64, (cell / cols) as f64);
+        Some((col * cw + x, size::TITLE_HEIGHT + row * ch + y))
+    }
+
     /// The sheet as SVG text.
     pub fn to_svg_string(&self) -> Result<String, ReportError> {
         self.check()?;
@@ -346,49 +420,20 @@ impl<'a> Sheet<'a> {
         )
         .map_err(e)?;
         let (_, body) = root.split_vertically(sc.i(size::TITLE_HEIGHT));
-        let (body_w, body_h) = body.dim_in_pixel();
+        let (_, body_h) = body.dim_in_pixel();
         let (grid, legend) = body.split_vertically(body_h as i32 - sc.i(size::LEGEND_HEIGHT));
-        let _ = body_w;
         let (rows, cols) = self.grid();
         let cells = grid.split_evenly((rows, cols));
 
-        // One scale for all cells: fit the largest projected extent of any configuration.
-        let [right, up, _] = self.view.axes();
         let scenes = self.scenes();
-        let label_lines = self
-            .cells
-            .iter()
-            .map(|(l, _)| l.lines().count())
-            .max()
-            .unwrap_or(1) as f64;
-        let label_h = sc.f(size::LABEL_LINE * label_lines + 10.0);
-        let margin = sc.f(size::MARGIN);
-        let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for s in &scenes {
-            for p in self.extent_points(s) {
-                let (u, v) = (p.dot(&right), p.dot(&up));
-                u0 = u0.min(u);
-                u1 = u1.max(u);
-                v0 = v0.min(v);
-                v1 = v1.max(v);
-            }
-        }
         let (cw, ch) = cells[0].dim_in_pixel();
-        let avail_w = f64::from(cw) - 2.0 * margin;
-        let avail_h = f64::from(ch) - 2.0 * margin - label_h;
-        let scale = (avail_w / (u1 - u0)).min(avail_h / (v1 - v0));
-        let centre = ((u0 + u1) / 2.0, (v0 + v1) / 2.0);
+        let fit = self.fit(&scenes, sc, (f64::from(cw), f64::from(ch)));
 
         for ((label, _), (scene, cell)) in self.cells.iter().zip(scenes.iter().zip(&cells)) {
             let (cw, ch) = cell.dim_in_pixel();
-            let cx = f64::from(cw) / 2.0;
-            let cy = label_h + (f64::from(ch) - label_h) / 2.0;
             let to_px = |p: &Vector3<f64>| -> (i32, i32) {
-                let (u, v) = (p.dot(&right), p.dot(&up));
-                (
-                    (cx + (u - centre.0) * scale).round() as i32,
-                    (cy - (v - centre.1) * scale).round() as i32,
-                )
+                let (x, y) = fit.to_cell(p, (f64::from(cw), f64::from(ch)));
+                (x.round() as i32, y.round() as i32)
             };
             cell.draw(&Rectangle::new(
                 [(sc.i(3.0), sc.i(3.0)), (cw as i32 - sc.i(3.0), ch as i32 - sc.i(3.0))],

@@ -300,3 +300,23 @@ fn html_report_is_self_contained() {
     assert!(html.contains("[geometry]"));
     assert!(html.len() > 100_000);
 }
+
+#[test]
+fn trajectory_key_frames_sheet() {
+    let model = Model::default();
+    let traj = Trajectory::default();
+    let sheet = rrs3::report::drawing::trajectory_sheet(
+        &model,
+        &traj,
+        rrs3::kinematics::inverse::WorkingMode::OOO,
+        "Key frames of the default trajectory",
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("frames.svg");
+    sheet.save_svg(&path).unwrap();
+    check_svg(&path, &["t = 0.00 s", "t = 7.60 s", "t = 9.00 s", "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)"], 20_000);
+    sheet.save_png(&dir.path().join("frames.png")).unwrap();
+    check_png(&dir.path().join("frames.png"), sheet.dimensions());
+    assert_eq!(sheet.dimensions(), (4 * 420, 46 + 34 + 2 * 400));
+}

@@ -14,9 +14,9 @@
 //!
 //! Projection: the viewer looks from azimuth a (about z, from x) and elevation e (above the
 //! xy plane), i.e. from the direction d = (cos e cos a, cos e sin a, sin e). The screen axes
-//! are right = (−sin a, cos a, 0) and up = d × right... written out,
-//! up = (−sin e cos a, −sin e sin a, cos e); a point P is drawn at (P·right, P·up) and
-//! P·d is its nearness, used to draw far parts first.
+//! are right = (−sin a, cos a, 0) and up = d × right = (−sin e cos a, −sin e sin a, cos e);
+//! a point P is drawn at (P·right, P·up) and P·d is its nearness to the viewer, used to draw
+//! far parts first.
 
 use std::path::Path;
 
@@ -28,9 +28,11 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::font::{ensure_fonts, FAMILY};
 use super::plot::Scale;
 use super::{downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE};
-use crate::kinematics::inverse::WorkingMode;
+use crate::error::KinematicsError;
+use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use crate::model::Model;
 use crate::pose::Pose;
+use crate::trajectory::Trajectory;
 
 /// A complete configuration of the mechanism: active angles θ, upper-link angles φ (rad)
 /// and the platform pose.
@@ -634,4 +636,36 @@ fn arrow<DB: DrawingBackend>(
     let left = ((base.0 - uy * half) as i32, (base.1 + ux * half) as i32);
     let right = ((base.0 + uy * half) as i32, (base.1 - ux * half) as i32);
     area.draw(&Polygon::new(vec![*b, left, right], colour.filled()))
+}
+
+/// The configuration of task coordinates x = (O7z, ψx, ψy) (m, rad, rad) in working mode
+/// `mode`, by inverse kinematics.
+pub fn configuration_at(
+    model: &Model,
+    x: &Vector3<f64>,
+    mode: WorkingMode,
+) -> Result<Configuration, KinematicsError> {
+    let pose = Pose::new(model, x[0], x[1], x[2])?;
+    let sol = inverse_kinematics_mode(model, &pose, mode)?;
+    Ok(Configuration {
+        theta: sol.theta,
+        phi: sol.phi,
+        pose,
+    })
+}
+
+/// A sheet of a trajectory's key frames, one cell per waypoint, labelled with the time and
+/// the pose (e.g. "t = 2.20 s" over [`pose_label`]).
+pub fn trajectory_sheet<'a>(
+    model: &'a Model,
+    trajectory: &Trajectory,
+    mode: WorkingMode,
+    title: &str,
+) -> Result<Sheet<'a>, KinematicsError> {
+    let mut sheet = Sheet::new(model, title);
+    for w in trajectory.waypoints() {
+        let c = configuration_at(model, &w.x, mode)?;
+        sheet = sheet.cell(&format!("t = {:.2} s\n{}", w.t, pose_label(&c)), c);
+    }
+    Ok(sheet)
 }

@@ -137,5 +137,16 @@ pub fn run_all(
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
     out.push(crate::multibody::rrs3::bench_inverse_dynamics(model, cfg)?);
+    let trajectory = crate::trajectory::Trajectory::default();
+    let mut t = 0.0;
+    out.push(BenchResult {
+        key: "trajectory_eval_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                t = if t > 9.0 { 0.0 } else { t + 1.37e-3 };
+                trajectory.eval(black_box(t))
+            }),
+        what: "default trajectory (8 waypoints): x, x_dot, x_ddot and jerk at one time",
+    });
     Ok(out)
 }

@@ -118,8 +118,12 @@ fn grid_layout_and_raw_buffer() {
     let xs: Vec<f64> = (0..200).map(|k| k as f64 * 0.05).collect();
     let mut fig = Figure::new("Grid").columns(2).size(900, 260);
     for k in 0..3 {
-        let ys: Vec<f64> = xs.iter().map(|x| (x * (k + 1) as f64).sin() * 1e6).collect();
-        fig = fig.panel(Panel::new(&format!("panel {k}"), "x (m)", "y (N)").series("sin", &xs, &ys));
+        let ys: Vec<f64> = xs
+            .iter()
+            .map(|x| (x * (k + 1) as f64).sin() * 1e6)
+            .collect();
+        fig =
+            fig.panel(Panel::new(&format!("panel {k}"), "x (m)", "y (N)").series("sin", &xs, &ys));
     }
     assert_eq!(fig.dimensions(), (900, 46 + 2 * 260));
     let rgb = fig.render_rgb().unwrap();
@@ -137,16 +141,28 @@ fn bad_figures_are_errors_and_leave_no_files() {
     let empty = Figure::new("empty");
     let e = empty.save_png(&dir.path().join("e.png")).unwrap_err();
     assert!(matches!(e, ReportError::BadInput { .. }), "{e}");
-    assert_eq!(e.to_string(), "cannot render figure 'empty': it has no panels");
+    assert_eq!(
+        e.to_string(),
+        "cannot render figure 'empty': it has no panels"
+    );
     let fig = trajectory_figure();
     let missing = dir.path().join("no/such/dir/f.svg");
     let e = fig.save_svg(&missing).unwrap_err();
-    assert!(e.to_string().starts_with(&missing.display().to_string()), "{e}");
-    let e = Figure::new("huge").size(50_000, 300).panel(Panel::new("p", "x", "y"));
+    assert!(
+        e.to_string().starts_with(&missing.display().to_string()),
+        "{e}"
+    );
+    let e = Figure::new("huge")
+        .size(50_000, 300)
+        .panel(Panel::new("p", "x", "y"));
     assert!(e.to_svg_string().is_err());
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     // A panel with no finite data still renders (empty axes).
-    let nan = Figure::new("nan").panel(Panel::new("p", "x", "y").series("s", &[0.0, 1.0], &[f64::NAN, f64::INFINITY]));
+    let nan = Figure::new("nan").panel(Panel::new("p", "x", "y").series(
+        "s",
+        &[0.0, 1.0],
+        &[f64::NAN, f64::INFINITY],
+    ));
     assert!(nan.to_svg_string().is_ok());
 }
 
@@ -221,10 +237,15 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
         for cell in 0..3 {
             let (x, y) = sheet.project(cell, &b).unwrap();
             assert!((x - x0 - cw * cell as f64).abs() < 1e-9 && (y - y0).abs() < 1e-9);
-            assert!(x > cw * cell as f64 && x < cw * (cell + 1) as f64 && y > 46.0 && y < 46.0 + ch);
+            assert!(
+                x > cw * cell as f64 && x < cw * (cell + 1) as f64 && y > 46.0 && y < 46.0 + ch
+            );
             // The joint's dark square marker is at that pixel.
             let p = img.get_pixel(x.round() as u32, y.round() as u32).0;
-            assert!(p.iter().all(|&c| c < 90), "cell {cell} leg {i}: pixel {p:?}");
+            assert!(
+                p.iter().all(|&c| c < 90),
+                "cell {cell} leg {i}: pixel {p:?}"
+            );
         }
     }
     // The platforms differ: sphere 1 of the high pose is drawn well above that of the low one.
@@ -248,12 +269,21 @@ fn inconsistent_configuration_is_rejected() {
     };
     bad.phi[1] += 0.1;
     let e = Sheet::new(&model, "bad")
-        .cell("fine", Configuration { phi: sol.phi, ..bad })
+        .cell(
+            "fine",
+            Configuration {
+                phi: sol.phi,
+                ..bad
+            },
+        )
         .cell("broken", bad)
         .to_svg_string()
         .unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("cell 2 ('broken')") && msg.contains("do not close"), "{msg}");
+    assert!(
+        msg.contains("cell 2 ('broken')") && msg.contains("do not close"),
+        "{msg}"
+    );
     assert!(Sheet::new(&model, "none").to_svg_string().is_err());
 }
 
@@ -287,13 +317,25 @@ fn html_report_is_self_contained() {
     let html = std::fs::read_to_string(&path).unwrap();
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.trim_end().ends_with("</html>"));
-    for bad in ["src=\"http", "href=\"http", "src='http", "href='http", "url(http", "<script", "<link", "@import"] {
+    for bad in [
+        "src=\"http",
+        "href=\"http",
+        "src='http",
+        "href='http",
+        "url(http",
+        "<script",
+        "<link",
+        "@import",
+    ] {
         assert!(!html.contains(bad), "external reference: {bad}");
     }
     assert!(html.contains("<title>rrs3 analysis &lt;test&gt;</title>"));
     assert!(html.contains("<a href=\"#s1\">Trajectory</a>") && html.contains("id=\"s2\""));
     assert_eq!(html.matches("<svg ").count(), 1);
-    assert!(html.contains("data:image/png;base64,iVBORw0KGgo"), "PNG data URI");
+    assert!(
+        html.contains("data:image/png;base64,iVBORw0KGgo"),
+        "PNG data URI"
+    );
     assert!(html.contains("<b>Figure 2.</b> All working modes."));
     assert!(html.contains("<td class=\"num\">−412.30</td><td>ooo</td>"));
     assert!(html.contains("Rest-to-rest septic blends &amp; waypoints."));
@@ -315,7 +357,16 @@ fn trajectory_key_frames_sheet() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("frames.svg");
     sheet.save_svg(&path).unwrap();
-    check_svg(&path, &["t = 0.00 s", "t = 7.60 s", "t = 9.00 s", "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)"], 20_000);
+    check_svg(
+        &path,
+        &[
+            "t = 0.00 s",
+            "t = 7.60 s",
+            "t = 9.00 s",
+            "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)",
+        ],
+        20_000,
+    );
     sheet.save_png(&dir.path().join("frames.png")).unwrap();
     check_png(&dir.path().join("frames.png"), sheet.dimensions());
     assert_eq!(sheet.dimensions(), (4 * 420, 46 + 34 + 2 * 400));

@@ -6,8 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, solve_leg, WorkingMode};
 use rrs3::trajectory::{
-    validate, validate_with, Trajectory, TrajectoryError, Waypoint, WorkspaceLimits,
-    MIN_ELBOW_SINE,
+    validate, validate_with, Trajectory, TrajectoryError, Waypoint, WorkspaceLimits, MIN_ELBOW_SINE,
 };
 use rrs3::{Model, Pose};
 
@@ -22,14 +21,21 @@ fn continuous_through_every_waypoint_and_at_rest_there() {
     for w in traj.waypoints() {
         let at = traj.eval(w.t);
         assert_eq!(at.x, w.x, "position at waypoint t = {}", w.t);
-        assert_eq!(max_abs(at.x_dot) + max_abs(at.x_ddot) + max_abs(at.x_jerk), 0.0);
+        assert_eq!(
+            max_abs(at.x_dot) + max_abs(at.x_ddot) + max_abs(at.x_jerk),
+            0.0
+        );
         for side in [-eps, eps] {
             let p = traj.eval(w.t + side);
             // Left and right limits: the septic leaves a waypoint as τ⁴, τ³, τ², τ for x, ẋ,
             // ẍ and jerk; with τ ≤ 1e-9 and |Δx|/T ≤ 1 every bound below has margin ≥ 10.
             assert!(max_abs(p.x - w.x) < 1e-14, "x jumps at t = {}", w.t);
             assert!(max_abs(p.x_dot) < 1e-14, "velocity jumps at t = {}", w.t);
-            assert!(max_abs(p.x_ddot) < 1e-12, "acceleration jumps at t = {}", w.t);
+            assert!(
+                max_abs(p.x_ddot) < 1e-12,
+                "acceleration jumps at t = {}",
+                w.t
+            );
             assert!(max_abs(p.x_jerk) < 1e-5, "jerk jumps at t = {}", w.t);
         }
     }
@@ -85,9 +91,24 @@ fn derivatives_match_central_differences() {
         worst[2] = worst[2].max(max_abs(fd_j - c.x_jerk));
     }
     assert!(tol[2] < 1e-7, "tolerances stay tight: {tol:?}");
-    assert!(worst[0] < tol[0], "velocity vs FD of position: {} > {}", worst[0], tol[0]);
-    assert!(worst[1] < tol[1], "acceleration vs FD of velocity: {} > {}", worst[1], tol[1]);
-    assert!(worst[2] < tol[2], "jerk vs FD of acceleration: {} > {}", worst[2], tol[2]);
+    assert!(
+        worst[0] < tol[0],
+        "velocity vs FD of position: {} > {}",
+        worst[0],
+        tol[0]
+    );
+    assert!(
+        worst[1] < tol[1],
+        "acceleration vs FD of velocity: {} > {}",
+        worst[1],
+        tol[1]
+    );
+    assert!(
+        worst[2] < tol[2],
+        "jerk vs FD of acceleration: {} > {}",
+        worst[2],
+        tol[2]
+    );
 }
 
 #[test]
@@ -115,7 +136,10 @@ fn default_trajectory_exercises_all_coordinates_and_is_reachable() {
     assert_eq!(traj.mode(), Some(WorkingMode::OOO));
     assert!((8.0..=10.0).contains(&traj.duration()));
     assert!((6..=8).contains(&traj.waypoints().len()));
-    let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    let (mut lo, mut hi) = (
+        Vector3::repeat(f64::INFINITY),
+        Vector3::repeat(f64::NEG_INFINITY),
+    );
     for t in traj.sample_times(1e-2).unwrap() {
         let x = traj.eval(t).x;
         lo = lo.inf(&x);
@@ -124,7 +148,10 @@ fn default_trajectory_exercises_all_coordinates_and_is_reachable() {
         // keep a margin from their serial singularities.
         let pose = Pose::new(&model, x[0], x[1], x[2]).unwrap();
         let sol = inverse_kinematics_mode(&model, &pose, WorkingMode::OOO).unwrap();
-        assert_eq!(WorkingMode::of(&sol.theta, &sol.phi), Some(WorkingMode::OOO));
+        assert_eq!(
+            WorkingMode::of(&sol.theta, &sol.phi),
+            Some(WorkingMode::OOO)
+        );
         assert!(!sol.leg_singular.iter().any(|&s| s));
     }
     assert!(lo[0] <= 0.85 && hi[0] >= 1.05, "heave range {lo} {hi}");
@@ -144,7 +171,9 @@ fn sample_times_cover_the_interval() {
     assert_eq!(ts.len(), 9001);
     assert_eq!(ts[0], traj.start_time());
     assert_eq!(*ts.last().unwrap(), traj.end_time());
-    assert!(ts.windows(2).all(|w| w[1] > w[0] && w[1] - w[0] <= 1e-3 + 1e-14));
+    assert!(ts
+        .windows(2)
+        .all(|w| w[1] > w[0] && w[1] - w[0] <= 1e-3 + 1e-14));
     assert_eq!(traj.sample_times(0.7).unwrap().len(), 14); // 9 s / 0.7 → 13 steps
     assert!(matches!(
         traj.sample_times(0.0),
@@ -202,11 +231,18 @@ fn bad_files_give_one_line_errors() {
     let text = format!("{TWO}[[waypoint]]\nt = 1.0\nz = 1.0\npsi_x = inf\npsi_y = 0.0\n");
     assert!(parse_err(&text).contains("waypoint 2: psi_x = inf is not a finite number"));
     // Unknown key inside a waypoint and at the top.
-    let text = format!("{TWO}[[waypoint]]\nt = 1.0\nz = 1.0\npsi_x = 0.0\npsi_y = 0.0\npsi_z = 0.1\n");
+    let text =
+        format!("{TWO}[[waypoint]]\nt = 1.0\nz = 1.0\npsi_x = 0.0\npsi_y = 0.0\npsi_z = 0.1\n");
     let msg = parse_err(&text);
-    assert!(msg.contains("line 12") && msg.contains("unknown field `psi_z`"), "{msg}");
+    assert!(
+        msg.contains("line 12") && msg.contains("unknown field `psi_z`"),
+        "{msg}"
+    );
     let msg = parse_err(&format!("speed = 2\n{TWO}{TWO}"));
-    assert!(msg.contains("line 1") && msg.contains("unknown field `speed`"), "{msg}");
+    assert!(
+        msg.contains("line 1") && msg.contains("unknown field `speed`"),
+        "{msg}"
+    );
     // Missing key, wrong type, bad TOML.
     let msg = parse_err("[[waypoint]]\nt = 0.0\nz = 0.9\npsi_x = 0.0\n");
     assert!(msg.contains("missing field `psi_y`"), "{msg}");
@@ -216,10 +252,15 @@ fn bad_files_give_one_line_errors() {
     assert!(msg.contains("line 1"), "{msg}");
     // Bad mode.
     let msg = parse_err(&format!("mode = \"oox\"\n{TWO}"));
-    assert!(msg.starts_with("traj.toml: mode: working mode 'oox'"), "{msg}");
+    assert!(
+        msg.starts_with("traj.toml: mode: working mode 'oox'"),
+        "{msg}"
+    );
     // Unreadable file.
     let e = Trajectory::from_file(std::path::Path::new("/nonexistent/traj.toml")).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/traj.toml: cannot read trajectory file"));
+    assert!(e
+        .to_string()
+        .starts_with("/nonexistent/traj.toml: cannot read trajectory file"));
 }
 
 #[test]
@@ -242,10 +283,16 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
     let err = validate_with(&model, &traj, WorkingMode::OOO, dt, &limits).unwrap_err();
     let msg = err.to_string();
     assert!(!msg.contains('\n'));
-    let TrajectoryError::OutOfWorkspace { t, leg: Some(leg), .. } = err else {
+    let TrajectoryError::OutOfWorkspace {
+        t, leg: Some(leg), ..
+    } = err
+    else {
         panic!("{msg}");
     };
-    assert!(msg.contains(&format!("t = {t:.4} s")) && msg.contains(&format!("leg {leg}")), "{msg}");
+    assert!(
+        msg.contains(&format!("t = {t:.4} s")) && msg.contains(&format!("leg {leg}")),
+        "{msg}"
+    );
     // Independent check: at t the named leg cannot reach, one step earlier all legs can.
     let reach = |t: f64| -> [bool; 3] {
         let x = traj.eval(t).x;
@@ -254,7 +301,10 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
         std::array::from_fn(|i| solve_leg(&model, i, &s[i]).is_ok())
     };
     assert!(!reach(t)[leg - 1]);
-    assert!(reach(t - dt).iter().all(|&r| r), "t = {t}: not the first failure");
+    assert!(
+        reach(t - dt).iter().all(|&r| r),
+        "t = {t}: not the first failure"
+    );
     assert!(t > 0.5 && t < 2.0);
 
     // With the default limits the same motion is stopped earlier, at a leg nearly stretched.
@@ -271,7 +321,10 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
         panic!("{msg}");
     };
     assert!(stretched && ts < t && elbow_sine < MIN_ELBOW_SINE, "{msg}");
-    assert!(msg.contains(&format!("leg {leg} nearly stretched")), "{msg}");
+    assert!(
+        msg.contains(&format!("leg {leg} nearly stretched")),
+        "{msg}"
+    );
     let x = traj.eval(ts).x;
     let pose = Pose::new(&model, x[0], x[1], x[2]).unwrap();
     let l = solve_leg(&model, leg - 1, &pose.sphere_centres()[leg - 1]).unwrap();
@@ -309,7 +362,10 @@ fn folded_leg_and_tilt_limit_are_rejected() {
     )
     .unwrap();
     let err = validate(&model, &tilt, WorkingMode::OOO, 1e-2).unwrap_err();
-    assert!(matches!(err, TrajectoryError::OutOfWorkspace { .. }), "{err}");
+    assert!(
+        matches!(err, TrajectoryError::OutOfWorkspace { .. }),
+        "{err}"
+    );
 }
 
 #[test]

@@ -27,7 +27,9 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
 use super::plot::Scale;
-use super::{downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE};
+use super::{
+    downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE,
+};
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use crate::model::Model;
@@ -65,7 +67,9 @@ impl Configuration {
     pub fn closure_error(&self, model: &Model) -> f64 {
         let legs = self.leg_points(model);
         let s = self.pose.sphere_centres();
-        (0..3).map(|i| (legs[i][2] - s[i]).norm()).fold(0.0, f64::max)
+        (0..3)
+            .map(|i| (legs[i][2] - s[i]).norm())
+            .fold(0.0, f64::max)
     }
 }
 
@@ -266,7 +270,7 @@ impl<'a> Sheet<'a> {
             let finite = c.theta.iter().chain(&c.phi).all(|v| v.is_finite())
                 && c.pose.o7.iter().all(|v| v.is_finite());
             let gap = c.closure_error(self.model);
-            if !finite || !(gap <= 1e-6) {
+            if !finite || gap.is_nan() || gap > 1e-6 {
                 return Err(bad(format!(
                     "cell {} ('{label}'): the legs do not close on the platform (gap {gap:.3e} m)",
                     k + 1
@@ -438,7 +442,10 @@ impl<'a> Sheet<'a> {
                 (x.round() as i32, y.round() as i32)
             };
             cell.draw(&Rectangle::new(
-                [(sc.i(3.0), sc.i(3.0)), (cw as i32 - sc.i(3.0), ch as i32 - sc.i(3.0))],
+                [
+                    (sc.i(3.0), sc.i(3.0)),
+                    (cw as i32 - sc.i(3.0), ch as i32 - sc.i(3.0)),
+                ],
                 RGBColor(215, 215, 215).stroke_width(sc.u(1.0)),
             ))
             .map_err(e)?;
@@ -491,7 +498,14 @@ impl<'a> Sheet<'a> {
         for (k, name) in ["x", "y", "z"].iter().enumerate() {
             let dir = Vector3::ith(k, 1.0);
             let tip = dir * self.axis_length();
-            arrow(area, &to_px(&Vector3::zeros()), &to_px(&tip), ink::AXIS[k], sc, 1.5)?;
+            arrow(
+                area,
+                &to_px(&Vector3::zeros()),
+                &to_px(&tip),
+                ink::AXIS[k],
+                sc,
+                1.5,
+            )?;
             let at = to_px(&(dir * self.axis_length() * 1.13));
             area.draw_text(name, &small.color(&ink::AXIS[k]), at)?;
         }

@@ -46,7 +46,7 @@ pub struct Table {
 
 fn looks_numeric(cell: &str) -> bool {
     let t = cell.trim().replace('\u{2212}', "-");
-    let t = t.trim_end_matches(|c: char| c == '%' || c == '°');
+    let t = t.trim_end_matches(['%', '°']);
     !t.is_empty() && t.parse::<f64>().is_ok()
 }
 

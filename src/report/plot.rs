@@ -25,7 +25,9 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
-use super::{downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE};
+use super::{
+    downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE,
+};
 
 /// Series longer than this are thinned (min/max per bucket) before drawing.
 pub const MAX_DRAWN_POINTS: usize = 4000;
@@ -493,9 +495,7 @@ fn draw_panel<DB: DrawingBackend>(
         .collect();
     let (xr, yr) = {
         let xs = thinned.iter().flatten().map(|p| p.0);
-        let x = panel
-            .x_range
-            .unwrap_or_else(|| fit_range(xs, 0.0, false));
+        let x = panel.x_range.unwrap_or_else(|| fit_range(xs, 0.0, false));
         let ys = thinned.iter().flatten().map(|p| p.1);
         let y = panel
             .y_range
@@ -592,11 +592,7 @@ where
                     .map_err(err)?;
                 let r = (f64::from(style.stroke_width) / 2.0).floor() as i32;
                 chart
-                    .draw_series(
-                        points
-                            .iter()
-                            .map(|&p| Circle::new(p, r, colour.filled())),
-                    )
+                    .draw_series(points.iter().map(|&p| Circle::new(p, r, colour.filled())))
                     .map_err(err)?;
             }
             SeriesStyle::Line => {
@@ -617,11 +613,7 @@ where
             SeriesStyle::Markers => {
                 let r = sc.i(3.0);
                 chart
-                    .draw_series(
-                        points
-                            .iter()
-                            .map(|&p| Circle::new(p, r, colour.filled())),
-                    )
+                    .draw_series(points.iter().map(|&p| Circle::new(p, r, colour.filled())))
                     .map_err(err)?;
             }
         }
@@ -644,7 +636,10 @@ fn draw_legend<DB: DrawingBackend>(
     let top = sc.i(34.0);
     let n = panel.series.len() as i32;
     area.draw(&Rectangle::new(
-        [(sc.i(2.0), top - sc.i(8.0)), (w as i32 - sc.i(8.0), top + n * row - sc.i(2.0))],
+        [
+            (sc.i(2.0), top - sc.i(8.0)),
+            (w as i32 - sc.i(8.0), top + n * row - sc.i(2.0)),
+        ],
         RGBColor(200, 200, 200).stroke_width(sc.u(1.0)),
     ))
     .map_err(err)?;

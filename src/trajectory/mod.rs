@@ -307,7 +307,12 @@ impl Trajectory {
                 waypoint: k + 1,
                 why,
             };
-            for (name, v) in [("t", w.t), ("z", w.x[0]), ("psi_x", w.x[1]), ("psi_y", w.x[2])] {
+            for (name, v) in [
+                ("t", w.t),
+                ("z", w.x[0]),
+                ("psi_x", w.x[1]),
+                ("psi_y", w.x[2]),
+            ] {
                 if !v.is_finite() {
                     return Err(bad(format!("{name} = {v} is not a finite number")));
                 }
@@ -601,14 +606,13 @@ pub fn validate_with(
     for t in times {
         let x = trajectory.eval(t).x;
         let xa = [x[0], x[1], x[2]];
-        let pose = Pose::new(model, x[0], x[1], x[2]).map_err(|e| {
-            TrajectoryError::OutOfWorkspace {
+        let pose =
+            Pose::new(model, x[0], x[1], x[2]).map_err(|e| TrajectoryError::OutOfWorkspace {
                 t,
                 x: xa,
                 leg: None,
                 why: e.to_string(),
-            }
-        })?;
+            })?;
         let s = pose.sphere_centres();
         for (i, s_i) in s.iter().enumerate() {
             let leg = solve_leg(model, i, s_i).map_err(|e| TrajectoryError::OutOfWorkspace {

@@ -477,7 +477,7 @@ fn format_tick(v: f64, decimals: usize, scientific: bool) -> String {
     if negative_zero {
         s[1..].to_string()
     } else {
-        s.replacen('-', "\u{2212}", 1)
+        s.replace('-', "\u{2212}")
     }
 }
 
@@ -687,7 +687,7 @@ mod tests {
         let t = thin(&pts, false);
         assert!(t.len() <= MAX_DRAWN_POINTS);
         assert!(t.windows(2).all(|w| w[1].0 > w[0].0));
-        assert!(t.iter().any(|p| p.1 > 5.0), "the spike survives");
+        assert!(t.contains(&pts[54_321]), "the spike survives");
         assert_eq!(t[0], pts[0]);
         assert_eq!(*t.last().unwrap(), *pts.last().unwrap());
     }
@@ -699,7 +699,7 @@ mod tests {
         assert_eq!(decimals_for(&[0.25, 0.5]), 2);
         assert_eq!(format_tick(-2.5, 1, false), "\u{2212}2.5");
         assert_eq!(format_tick(-0.0001, 2, false), "0.00");
-        assert_eq!(format_tick(1e-7, 0, true), "1e-7");
+        assert_eq!(format_tick(-1e-7, 0, true), "\u{2212}1e\u{2212}7");
     }
 
     #[test]

@@ -145,9 +145,14 @@ pub(crate) fn downsample_to_png(
 /// sub-pixel positions (smooth curves) at the same apparent size.
 pub const SVG_SCALE: u32 = 4;
 
-/// Rewrites the root element of an SVG drawn at `factor` × `(w, h)` to display at `(w, h)`.
+/// Finishes an SVG drawn at `factor` × `(w, h)`: the root element displays it at `(w, h)`,
+/// and text asks for DejaVu Sans (the font its layout was measured with) or the fonts of
+/// closest metrics before the viewer's generic sans-serif.
 pub(crate) fn svg_at_nominal_size(svg: String, (w, h): (u32, u32), factor: u32) -> String {
     let drawn = format!("<svg width=\"{}\" height=\"{}\"", w * factor, h * factor);
     let nominal = format!("<svg width=\"{w}\" height=\"{h}\"");
-    svg.replacen(&drawn, &nominal, 1)
+    svg.replacen(&drawn, &nominal, 1).replace(
+        "font-family=\"sans-serif\"",
+        "font-family=\"DejaVu Sans, Bitstream Vera Sans, Verdana, sans-serif\"",
+    )
 }

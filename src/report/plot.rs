@@ -51,7 +51,7 @@ pub const PALETTE: [RGBColor; 10] = [
 pub enum SeriesStyle {
     /// A solid line.
     Line,
-    /// A dashed line (e.g. a second method over the first).
+    /// A dashed line in a darker shade of its colour (e.g. a second method over the first).
     Dashed,
     /// Dots at the points, no line.
     Markers,
@@ -576,7 +576,7 @@ where
         .draw()
         .map_err(err)?;
     for (k, (series, points)) in panel.series.iter().zip(thinned).enumerate() {
-        let colour = PALETTE[series.colour.unwrap_or(k) % PALETTE.len()];
+        let colour = series_colour(series, k);
         let style = colour.stroke_width(sc.u(layout::LINE_WIDTH));
         match series.style {
             SeriesStyle::Line if sc.1 => {
@@ -621,6 +621,20 @@ where
     Ok(())
 }
 
+/// The colour of series number `k`: its palette entry, darkened for dashed lines so that a
+/// dashed series drawn over a solid one of the same colour (two methods that agree) stays
+/// visible.
+fn series_colour(series: &Series, k: usize) -> RGBColor {
+    let c = PALETTE[series.colour.unwrap_or(k) % PALETTE.len()];
+    match series.style {
+        SeriesStyle::Dashed => {
+            let dark = |v: u8| (f64::from(v) * 0.5).round() as u8;
+            RGBColor(dark(c.0), dark(c.1), dark(c.2))
+        }
+        _ => c,
+    }
+}
+
 fn draw_legend<DB: DrawingBackend>(
     panel: &Panel,
     area: &DrawingArea<DB, Shift>,
@@ -645,7 +659,7 @@ fn draw_legend<DB: DrawingBackend>(
     .map_err(err)?;
     let text_style = style.pos(Pos::new(HPos::Left, VPos::Center));
     for (k, s) in panel.series.iter().enumerate() {
-        let colour = PALETTE[s.colour.unwrap_or(k) % PALETTE.len()];
+        let colour = series_colour(s, k);
         let y = top + k as i32 * row + row / 2 - sc.i(5.0);
         let (x0, x1) = (sc.i(10.0), sc.i(10.0) + sw);
         let line = colour.stroke_width(sc.u(layout::LINE_WIDTH));

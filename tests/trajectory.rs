@@ -5,8 +5,10 @@ use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, solve_leg, WorkingMode};
+use rrs3::kinematics::singularity::singularity_measures;
 use rrs3::trajectory::{
-    validate, validate_with, Trajectory, TrajectoryError, Waypoint, WorkspaceLimits, MIN_ELBOW_SINE,
+    validate, validate_with, Trajectory, TrajectoryError, Waypoint, WorkspaceLimits,
+    MIN_ELBOW_SINE, MIN_PARALLEL_MEASURE,
 };
 use rrs3::{Model, Pose};
 
@@ -162,6 +164,7 @@ fn default_trajectory_exercises_all_coordinates_and_is_reachable() {
     let report = validate(&model, &traj, WorkingMode::OOO, 1e-3).unwrap();
     assert!(report.samples > 9000);
     assert!(report.min_elbow_sine.0 >= MIN_ELBOW_SINE);
+    assert!(report.min_parallel.0 >= MIN_PARALLEL_MEASURE);
 }
 
 #[test]
@@ -278,6 +281,7 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
     .unwrap();
     let limits = WorkspaceLimits {
         min_elbow_sine: 0.0,
+        min_parallel: 0.0,
     };
     let dt = 1e-3;
     let err = validate_with(&model, &traj, WorkingMode::OOO, dt, &limits).unwrap_err();
@@ -361,7 +365,12 @@ fn folded_leg_and_tilt_limit_are_rejected() {
         None,
     )
     .unwrap();
-    let err = validate(&model, &tilt, WorkingMode::OOO, 1e-2).unwrap_err();
+    // (Its parallel measure drops below the default limit first, at ~24°: switch that off.)
+    let limits = WorkspaceLimits {
+        min_elbow_sine: 0.0,
+        min_parallel: 0.0,
+    };
+    let err = validate_with(&model, &tilt, WorkingMode::OOO, 1e-2, &limits).unwrap_err();
     assert!(
         matches!(err, TrajectoryError::OutOfWorkspace { .. }),
         "{err}"
@@ -388,4 +397,57 @@ fn evaluation_is_exact_on_a_single_segment() {
     assert_eq!(state.x_dot, p.x_dot);
     let s = traj.to_string();
     assert!(s.contains("2 waypoints over 2.000 s, mode ooo"), "{s}");
+}
+
+#[test]
+fn trajectory_through_a_parallel_singularity_is_rejected() {
+    // On the default model, mode "ooo", the parallel measure falls to ~0.01 near 30° of
+    // combined tilt at z = 0.7 m. Tilt towards the worst of 16 directions.
+    let model = Model::default();
+    let parallel = |x: Vector3<f64>| {
+        let pose = Pose::new(&model, x[0], x[1], x[2]).unwrap();
+        let sol = inverse_kinematics_mode(&model, &pose, WorkingMode::OOO).unwrap();
+        singularity_measures(&model, &pose, &sol).parallel
+    };
+    let tilt = 30f64.to_radians();
+    let end = (0..16)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::PI / 8.0;
+            Vector3::new(0.7, tilt * a.cos(), tilt * a.sin())
+        })
+        .min_by(|a, b| parallel(*a).total_cmp(&parallel(*b)))
+        .unwrap();
+    assert!(parallel(end) < 0.03, "{}", parallel(end));
+    let traj = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 0.7, 0.0, 0.0),
+            Waypoint::new(2.0, end[0], end[1], end[2]),
+        ],
+        None,
+    )
+    .unwrap();
+    let dt = 1e-3;
+    let err = validate(&model, &traj, WorkingMode::OOO, dt).unwrap_err();
+    let msg = err.to_string();
+    assert!(!msg.contains('\n'));
+    let TrajectoryError::ParallelSingular { t, measure, .. } = err else {
+        panic!("{msg}");
+    };
+    assert!(
+        msg.contains("parallel (platform) singularity") && msg.contains(&format!("t = {t:.4} s")),
+        "{msg}"
+    );
+    assert!(measure < MIN_PARALLEL_MEASURE);
+    assert!(parallel(traj.eval(t).x) < MIN_PARALLEL_MEASURE);
+    assert!(
+        parallel(traj.eval(t - dt).x) >= MIN_PARALLEL_MEASURE,
+        "not the first failure"
+    );
+    // With the check switched off the legs themselves are fine all the way.
+    let limits = WorkspaceLimits {
+        min_parallel: 0.0,
+        ..WorkspaceLimits::default()
+    };
+    let report = validate_with(&model, &traj, WorkingMode::OOO, dt, &limits).unwrap();
+    assert!(report.min_parallel.0 < 0.03 && report.min_parallel.1 > 1.9);
 }

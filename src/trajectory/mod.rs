@@ -62,7 +62,8 @@
 //! so position, velocity, acceleration and jerk are continuous and the path is the straight
 //! line between the waypoints. ψz, O7x and O7y follow from the constraints. Before use the
 //! trajectory is sampled densely and rejected, with the time and the leg, if any pose is
-//! out of reach or closer to a leg singularity than |sin(φ − θ)| = 0.2.
+//! out of reach, closer to a leg singularity than |sin(φ − θ)| = 0.2, or closer to a
+//! parallel (platform) singularity than an inverse condition number of 0.05.
 //! ```
 //!
 //! Errors are one line naming the file, the line and the waypoint (1-based), e.g.
@@ -76,7 +77,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::dynamics::TaskState;
-use crate::kinematics::inverse::{solve_leg, WorkingMode};
+use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
+use crate::kinematics::singularity::singularity_measures;
 use crate::model::Model;
 use crate::pose::Pose;
 
@@ -86,6 +88,13 @@ pub const DEFAULT_TRAJECTORY_TOML: &str = include_str!("default_trajectory.toml"
 /// Default lower bound of |sin(φ_i − θ_i)| along a trajectory: below it a leg is too close to
 /// a serial singularity (stretched or folded; 0.2 is 11.5° from it).
 pub const MIN_ELBOW_SINE: f64 = 0.2;
+
+/// Default lower bound of the parallel-singularity measure along a trajectory (the inverse
+/// condition number of the normalised constraint Jacobian, see
+/// [`crate::kinematics::singularity`]): below it the platform is close to gaining freedom
+/// with the actuators locked. On the default model in mode "ooo" it falls below 0.05 only
+/// around 30° of combined tilt; the default trajectory keeps it above 0.19.
+pub const MIN_PARALLEL_MEASURE: f64 = 0.05;
 
 /// A trajectory that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -169,6 +178,18 @@ pub enum TrajectoryError {
         threshold: f64,
         /// True when the links are nearly aligned (cos(φ − θ) > 0), false when folded.
         stretched: bool,
+    },
+    /// The platform comes closer to a parallel singularity than allowed.
+    #[error("trajectory comes too close to a parallel (platform) singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): measure 1/cond = {measure:.4} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees())]
+    ParallelSingular {
+        /// Time (s).
+        t: f64,
+        /// Task coordinates there (m, rad, rad).
+        x: [f64; 3],
+        /// The parallel measure there.
+        measure: f64,
+        /// The threshold it fell below.
+        threshold: f64,
     },
 }
 
@@ -550,12 +571,15 @@ pub fn septic(tau: f64) -> [f64; 4] {
 pub struct WorkspaceLimits {
     /// Smallest allowed |sin(φ_i − θ_i)| of any leg (default [`MIN_ELBOW_SINE`]).
     pub min_elbow_sine: f64,
+    /// Smallest allowed parallel-singularity measure (default [`MIN_PARALLEL_MEASURE`]).
+    pub min_parallel: f64,
 }
 
 impl Default for WorkspaceLimits {
     fn default() -> Self {
         WorkspaceLimits {
             min_elbow_sine: MIN_ELBOW_SINE,
+            min_parallel: MIN_PARALLEL_MEASURE,
         }
     }
 }
@@ -567,14 +591,17 @@ pub struct WorkspaceReport {
     pub samples: usize,
     /// The smallest |sin(φ_i − θ_i)| met, with its time (s) and leg (1-based).
     pub min_elbow_sine: (f64, f64, usize),
+    /// The smallest parallel-singularity measure met, with its time (s).
+    pub min_parallel: (f64, f64),
     /// Per leg, the range [min, max] of θ_i met in the working mode (rad).
     pub theta_range: [[f64; 2]; 3],
 }
 
 /// Samples the trajectory every ≤ `dt` seconds (and at every waypoint) and checks each pose in
 /// working mode `mode` against the workspace of `model`: it must be reachable by inverse
-/// kinematics, and every leg must keep |sin(φ − θ)| ≥ [`MIN_ELBOW_SINE`]. The first failure
-/// is returned with its time and leg.
+/// kinematics, every leg must keep |sin(φ − θ)| ≥ [`MIN_ELBOW_SINE`] (serial singularity),
+/// and the platform's parallel measure must stay ≥ [`MIN_PARALLEL_MEASURE`]. The first
+/// failure is returned with its time (and leg).
 pub fn validate(
     model: &Model,
     trajectory: &Trajectory,
@@ -601,6 +628,7 @@ pub fn validate_with(
     let mut report = WorkspaceReport {
         samples: 0,
         min_elbow_sine: (f64::INFINITY, trajectory.start_time(), 1),
+        min_parallel: (f64::INFINITY, trajectory.start_time()),
         theta_range: [[f64::INFINITY, f64::NEG_INFINITY]; 3],
     };
     for t in times {
@@ -614,6 +642,12 @@ pub fn validate_with(
                 why: e.to_string(),
             })?;
         let s = pose.sphere_centres();
+        let mut joints = IkSolution {
+            mode,
+            theta: [0.0; 3],
+            phi: [0.0; 3],
+            leg_singular: [false; 3],
+        };
         for (i, s_i) in s.iter().enumerate() {
             let leg = solve_leg(model, i, s_i).map_err(|e| TrajectoryError::OutOfWorkspace {
                 t,
@@ -635,13 +669,25 @@ pub fn validate_with(
             if leg.elbow_sine < report.min_elbow_sine.0 {
                 report.min_elbow_sine = (leg.elbow_sine, t, i + 1);
             }
-            let (theta, _) = leg.get(mode.0[i]);
+            let (theta, phi) = leg.get(mode.0[i]);
+            (joints.theta[i], joints.phi[i]) = (theta, phi);
+            joints.leg_singular[i] = leg.singular();
             let r = &mut report.theta_range[i];
             r[0] = r[0].min(theta);
             r[1] = r[1].max(theta);
         }
-        // Parallel (platform) singularity: when a closeness measure of the passive-coordinate
-        // constraint Jacobian is available (kinematics::singularity), check it here too.
+        let measure = singularity_measures(model, &pose, &joints).parallel;
+        if measure.is_nan() || measure < limits.min_parallel {
+            return Err(TrajectoryError::ParallelSingular {
+                t,
+                x: xa,
+                measure,
+                threshold: limits.min_parallel,
+            });
+        }
+        if measure < report.min_parallel.0 {
+            report.min_parallel = (measure, t);
+        }
         report.samples += 1;
     }
     Ok(report)

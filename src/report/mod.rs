@@ -6,8 +6,10 @@
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
 pub mod drawing;
+pub mod figures;
 pub mod font;
 pub mod html;
+pub mod outputs;
 pub mod plot;
 
 use std::path::{Path, PathBuf};
@@ -37,6 +39,10 @@ pub enum ReportError {
     /// The embedded font could not be registered.
     #[error("the embedded DejaVu Sans font could not be loaded")]
     FontUnavailable,
+    /// The analysis behind a report failed (a trajectory out of the workspace, a singular
+    /// state); the message says where and why.
+    #[error("{0}")]
+    Analysis(String),
     /// The input cannot be drawn (no data, sizes out of range).
     #[error("cannot render {what}: {why}")]
     BadInput {

@@ -69,6 +69,8 @@
 //! Errors are one line naming the file, the line and the waypoint (1-based), e.g.
 //! `traj.toml, line 14: waypoint 3: t = 1 s is not after waypoint 2 (t = 2 s)`.
 
+pub mod samples;
+
 use std::fmt;
 use std::path::Path;
 

@@ -6,6 +6,7 @@ mod cmd_bench;
 mod cmd_dynamics;
 mod cmd_ik;
 mod cmd_model;
+mod cmd_trajectory;
 mod cmd_velocity;
 mod common;
 
@@ -38,6 +39,8 @@ enum Command {
     Velocity(cmd_velocity::Args),
     /// Inverse dynamics: actuator torques of task-space states (CSV file or one state).
     Dynamics(cmd_dynamics::Args),
+    /// Analyse a trajectory: samples CSV, torques by both methods, plots and key frames.
+    Trajectory(cmd_trajectory::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -90,6 +93,7 @@ fn main() -> ExitCode {
         Command::Ik(a) => cmd_ik::run(&model, a),
         Command::Velocity(a) => cmd_velocity::run(&model, a),
         Command::Dynamics(a) => cmd_dynamics::run(&model, a),
+        Command::Trajectory(a) => cmd_trajectory::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
     });
     match result {

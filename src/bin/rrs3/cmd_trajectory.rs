@@ -1,0 +1,67 @@
+//! `rrs3 trajectory`: analyse a trajectory and write its samples, plots and key frames.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::report::outputs::write_trajectory_outputs;
+use rrs3::trajectory::samples::actuator_summary;
+use rrs3::trajectory::Trajectory;
+use rrs3::Model;
+
+/// Arguments of `rrs3 trajectory`.
+#[derive(clap::Args)]
+#[command(after_help = "\
+Example: rrs3 trajectory --out out/trajectory --rate 1000
+
+Writes trajectory.csv (time, task and dependent coordinates, theta, phi and their rates,
+torques by virtual work and by Lagrange, sphere-joint forces, power residual; SI units),
+actuators.csv, and the figures platform, joints, torques, power, singularity and keyframes
+as SVG and PNG. Without --file the embedded default trajectory is used.")]
+pub struct Args {
+    /// Trajectory file (TOML, SI units; see the README) [default: the embedded trajectory].
+    #[arg(long, value_name = "T.toml")]
+    pub file: Option<PathBuf>,
+    /// Sampling rate (Hz).
+    #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+    pub rate: f64,
+    /// Working mode (overrides the file's).
+    #[arg(long)]
+    pub mode: Option<WorkingMode>,
+    /// Output directory (created if needed).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
+        anyhow::bail!("--rate {}: must be a rate in Hz in (0, 1e6]", a.rate);
+    }
+    let traj = match &a.file {
+        Some(p) => Trajectory::from_file(p)?,
+        None => Trajectory::default(),
+    };
+    let mode = a.mode.or(traj.mode()).unwrap_or(WorkingMode::OOO);
+    let out = write_trajectory_outputs(model, &traj, mode, a.rate, &a.out)?;
+    println!(
+        "trajectory: {traj}; {} samples at {} Hz in mode {mode}",
+        out.samples.len(),
+        a.rate
+    );
+    println!(
+        "{:<9} {:>15} {:>13} {:>16} {:>15}",
+        "actuator", "peak |tau| N m", "RMS tau N m", "peak |dtheta| d/s", "peak power W"
+    );
+    for (i, s) in actuator_summary(&out.samples).iter().enumerate() {
+        println!(
+            "{:<9} {:>15.2} {:>13.2} {:>16.2} {:>15.2}",
+            i + 1,
+            s.peak_torque,
+            s.rms_torque,
+            s.peak_speed.to_degrees(),
+            s.peak_power
+        );
+    }
+    println!("wrote {} files to {}", out.files.len(), a.out.display());
+    Ok(())
+}

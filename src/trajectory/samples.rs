@@ -1,0 +1,257 @@
+//! A trajectory sampled with its complete kinematics and dynamics: task and dependent
+//! coordinates, joint angles and rates, the actuator torques by both analytic methods, the
+//! spherical-joint forces, and the power balance as a running check.
+//!
+//! Each sample is independent, so sampling runs in parallel (rayon). Per sample: one
+//! [`KinematicState`] feeds the virtual-work torques; the Lagrange path runs on its own
+//! (its coordinates and rates come from its own constraint Jacobian) and gives the
+//! multipliers. The power residual
+//!
+//! ```text
+//!   r(t) = Σ τ_i θ̇_i + F·Ȯ7 − d/dt (T + V)
+//! ```
+//!
+//! uses the virtual-work τ and the energies of [`crate::dynamics::energy`] differentiated
+//! exactly by a dual number along (q, q̇) → (q̇, q̈) of the Lagrange path.
+
+use nalgebra::Vector3;
+use num_dual::Dual64;
+use rayon::prelude::*;
+
+use super::Trajectory;
+use crate::dynamics::energy::{kinetic_energy, potential_energy, O7};
+use crate::dynamics::{lagrange, virtual_work, TaskState};
+use crate::kinematics::inverse::WorkingMode;
+use crate::kinematics::singularity::SingularityMeasures;
+use crate::kinematics::velocity::KinematicState;
+use crate::{KinematicsError, Model};
+
+/// One instant of an analysed trajectory. SI units, base frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// Task coordinates x = (O7z, ψx, ψy) (m, rad, rad), ẋ and ẍ.
+    pub x: [Vector3<f64>; 3],
+    /// Dependent coordinates (O7x, O7y, ψz) (m, m, rad) and their rates and accelerations.
+    pub dependent: [Vector3<f64>; 3],
+    /// θ (rad), θ̇ (rad/s), θ̈ (rad/s²).
+    pub theta: [Vector3<f64>; 3],
+    /// φ (rad), φ̇ (rad/s), φ̈ (rad/s²).
+    pub phi: [Vector3<f64>; 3],
+    /// Actuator torques by virtual work (N·m).
+    pub tau_virtual_work: Vector3<f64>,
+    /// Actuator torques by Lagrange's equations (N·m).
+    pub tau_lagrange: Vector3<f64>,
+    /// Force of upper link i on the platform at S_i (N, base frame), from the multipliers.
+    pub sphere_forces: [Vector3<f64>; 3],
+    /// Σ τ_i θ̇_i (W), virtual-work τ.
+    pub actuator_power: f64,
+    /// Σ τ_i θ̇_i + F·Ȯ7 − d/dt(T + V) (W): zero up to round-off.
+    pub power_residual: f64,
+    /// d/dt(T + V) (W), the scale of the residual.
+    pub energy_rate: f64,
+    /// Closeness to singularities (1 good, 0 singular).
+    pub singularity: SingularityMeasures,
+}
+
+/// A sample that could not be analysed, with its time.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("t = {t:.4} s: {error}")]
+pub struct SampleError {
+    /// Time of the sample (s).
+    pub t: f64,
+    /// What went wrong there.
+    pub error: KinematicsError,
+}
+
+/// Analyses one state at time `t`.
+pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, KinematicsError> {
+    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
+    let motion = ks.motion(&state.x_ddot);
+    let tau_vw = virtual_work::torques(model, &ks, &state.x_ddot)?;
+    let lag = lagrange::solve(model, state)?;
+    let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(lag.q[j], lag.q_dot[j]));
+    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(lag.q_dot[j], lag.q_ddot[j]));
+    let energy_rate = kinetic_energy(model, &q, &qd).eps + potential_energy(model, &q).eps;
+    let actuator_power = tau_vw.dot(&motion.theta_dot);
+    let o7_dot = Vector3::new(lag.q_dot[O7], lag.q_dot[O7 + 1], lag.q_dot[O7 + 2]);
+    let power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
+    let d = ks.pose;
+    Ok(Sample {
+        t,
+        x: [state.x, state.x_dot, state.x_ddot],
+        dependent: [
+            Vector3::new(d.o7.x, d.o7.y, d.psi_z),
+            motion.dependent_dot,
+            motion.dependent_ddot,
+        ],
+        theta: [
+            Vector3::from(ks.joints.theta),
+            motion.theta_dot,
+            motion.theta_ddot,
+        ],
+        phi: [
+            Vector3::from(ks.joints.phi),
+            motion.phi_dot,
+            motion.phi_ddot,
+        ],
+        tau_virtual_work: tau_vw,
+        tau_lagrange: lag.tau,
+        sphere_forces: lag.sphere_forces,
+        actuator_power,
+        power_residual,
+        energy_rate,
+        singularity: SingularityMeasures::from_constraints(model, &ks.constraints),
+    })
+}
+
+/// Samples `trajectory` at `rate_hz` (first and last instants included) in working mode
+/// `mode`, in parallel. The first failing instant is returned as the error.
+pub fn sample_trajectory(
+    model: &Model,
+    trajectory: &Trajectory,
+    mode: WorkingMode,
+    rate_hz: f64,
+) -> Result<Vec<Sample>, SampleError> {
+    let times: Vec<f64> = trajectory
+        .sample_times(1.0 / rate_hz)
+        .map_err(|_| SampleError {
+            t: trajectory.start_time(),
+            error: KinematicsError::NotFinite {
+                name: "rate",
+                value: rate_hz,
+            },
+        })?
+        .collect();
+    times
+        .par_iter()
+        .with_min_len(512)
+        .map(|&t| {
+            analyse(model, t, &trajectory.state(t, mode)).map_err(|error| SampleError { t, error })
+        })
+        .collect()
+}
+
+/// The column names of [`write_csv`], in order.
+pub fn csv_header() -> Vec<String> {
+    let mut h = vec!["t".to_string()];
+    let triple = |h: &mut Vec<String>, names: [&str; 3], suffix: &str| {
+        h.extend(names.iter().map(|n| format!("{n}{suffix}")));
+    };
+    for suffix in ["", "_dot", "_ddot"] {
+        triple(&mut h, ["z", "psi_x", "psi_y"], suffix);
+    }
+    for suffix in ["", "_dot", "_ddot"] {
+        triple(&mut h, ["x", "y", "psi_z"], suffix);
+    }
+    for name in ["theta", "phi"] {
+        for suffix in ["", "_dot", "_ddot"] {
+            triple(
+                &mut h,
+                [1, 2, 3]
+                    .map(|i| format!("{name}{i}"))
+                    .each_ref()
+                    .map(|s| s.as_str()),
+                suffix,
+            );
+        }
+    }
+    triple(&mut h, ["tau1", "tau2", "tau3"], "_virtual_work");
+    triple(&mut h, ["tau1", "tau2", "tau3"], "_lagrange");
+    for i in 1..=3 {
+        triple(
+            &mut h,
+            ["x", "y", "z"]
+                .map(|c| format!("f{i}{c}"))
+                .each_ref()
+                .map(|s| s.as_str()),
+            "",
+        );
+    }
+    h.extend(
+        [
+            "actuator_power",
+            "power_residual",
+            "serial_measure",
+            "parallel_measure",
+        ]
+        .map(String::from),
+    );
+    h
+}
+
+/// The samples as CSV text (SI units), with the header of [`csv_header`].
+pub fn write_csv(samples: &[Sample]) -> String {
+    let mut out = csv_header().join(",");
+    out.push('\n');
+    let mut row: Vec<f64> = Vec::with_capacity(64);
+    for s in samples {
+        row.clear();
+        row.push(s.t);
+        for group in [&s.x, &s.dependent, &s.theta, &s.phi] {
+            for v in group.iter() {
+                row.extend(v.iter());
+            }
+        }
+        row.extend(s.tau_virtual_work.iter());
+        row.extend(s.tau_lagrange.iter());
+        for f in &s.sphere_forces {
+            row.extend(f.iter());
+        }
+        row.extend([
+            s.actuator_power,
+            s.power_residual,
+            s.singularity.serial,
+            s.singularity.parallel,
+        ]);
+        let text: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+        out.push_str(&text.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+/// Peak and RMS figures of one actuator over a sampled trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorSummary {
+    /// max |τ| (N·m).
+    pub peak_torque: f64,
+    /// RMS τ over time (N·m), trapezoidal in time.
+    pub rms_torque: f64,
+    /// max |θ̇| (rad/s).
+    pub peak_speed: f64,
+    /// max |τ θ̇| (W).
+    pub peak_power: f64,
+}
+
+/// The actuator summary of a sampled trajectory (virtual-work torques).
+pub fn actuator_summary(samples: &[Sample]) -> [ActuatorSummary; 3] {
+    std::array::from_fn(|i| {
+        let mut s = ActuatorSummary {
+            peak_torque: 0.0,
+            rms_torque: 0.0,
+            peak_speed: 0.0,
+            peak_power: 0.0,
+        };
+        let mut integral = 0.0;
+        for (k, p) in samples.iter().enumerate() {
+            let tau = p.tau_virtual_work[i];
+            let speed = p.theta[1][i];
+            s.peak_torque = s.peak_torque.max(tau.abs());
+            s.peak_speed = s.peak_speed.max(speed.abs());
+            s.peak_power = s.peak_power.max((tau * speed).abs());
+            if k > 0 {
+                let q = &samples[k - 1];
+                integral += 0.5 * (tau * tau + q.tau_virtual_work[i].powi(2)) * (p.t - q.t);
+            }
+        }
+        let duration = samples.last().map_or(0.0, |l| l.t) - samples.first().map_or(0.0, |f| f.t);
+        s.rms_torque = if duration > 0.0 {
+            (integral / duration).sqrt()
+        } else {
+            s.peak_torque
+        };
+        s
+    })
+}

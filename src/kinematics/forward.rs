@@ -1,0 +1,822 @@
+//! Forward position kinematics: every real assembly mode of the platform for given active
+//! joint angles θ (SPEC §3.2).
+//!
+//! # The three distance equations
+//!
+//! With θ known, sphere centre i moves on a circle in the plane of leg i. In that plane it has
+//! radial coordinate r_i = R_i + l2 cos φ_i and height z_i = H_i − l2 sin φ_i, where
+//! R_i = b + l1 cos θ_i and H_i = −l1 sin θ_i. The leg planes are 120° apart, so
+//!
+//! ```text
+//!   |S_i − S_k|² = r_i² + r_k² − 2 r_i r_k cos 120° + (z_i − z_k)² = r_i² + r_k² + r_i r_k + (z_i − z_k)².
+//! ```
+//!
+//! Expanding with c = cos φ, s = sin φ and c² + s² = 1, the condition |S_i − S_k|² = 3p² is
+//! bilinear in v_i = (1, c_i, s_i) and v_k = (1, c_k, s_k):
+//!
+//! ```text
+//!   E_ik = v_iᵀ G_ik v_k = 0,   G_ik = | K    a_k  b_k   |
+//!                                      | a_i  l2²  0     |
+//!                                      | b_i  0    −2l2² |
+//!   K   = R_i² + H_i² + R_k² + H_k² + 2 l2² + R_i R_k − 2 H_i H_k − 3p²
+//!   a_i = l2 (2R_i + R_k),  b_i = 2 l2 (H_k − H_i),  a_k = l2 (2R_k + R_i),  b_k = 2 l2 (H_i − H_k)
+//! ```
+//!
+//! (r_i² + z_i² gives R_i² + H_i² + l2² + 2 l2 (R_i c_i − H_i s_i); r_i r_k gives
+//! R_i R_k + l2 (R_i c_k + R_k c_i) + l2² c_i c_k; −2 z_i z_k gives
+//! −2 H_i H_k + 2 l2 (H_i s_k + H_k s_i) − 2 l2² s_i s_k.) The three equations are E12, E23, E31.
+//!
+//! # Elimination to one polynomial of degree 16
+//!
+//! With t = tan(φ/2), (1 + t²)·v = T·(1, t, t²) where T has rows (1, 0, 1), (1, 0, −1),
+//! (0, 2, 0), so (1 + t_i²)(1 + t_k²)·E_ik = Σ M_ik[m][n] t_i^m t_k^n with M = Tᵀ G T: a
+//! biquadratic. Write E12 = A t1² + B t1 + C with A, B, C quadratics in t2, and
+//! E31 = A′ t1² + B′ t1 + C′ with A′, B′, C′ quadratics in t3. Their resultant in t1 (the
+//! Bézout form for two quadratics, exact also for roots at t1 = ∞) is
+//!
+//! ```text
+//!   Q(t2, t3) = (A C′ − A′ C)² − (A B′ − A′ B)(B C′ − B′ C),   degree 4 in t2 and 4 in t3.
+//! ```
+//!
+//! Write Q = Σ_j q_j(t3) t2^j and E23 = a t2² + b t2 + c (a, b, c quadratics in t3). With r1, r2
+//! the roots of E23 in t2, e2 = r1 r2 = c/a and the power sums P_m = a^m (r1^m + r2^m):
+//!
+//! ```text
+//!   P1 = −b,  P2 = b² − 2ac,  P3 = −b³ + 3abc,  P4 = b⁴ − 4ab²c + 2a²c²
+//!   Res(t3) = a⁴ Q(r1) Q(r2) = Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j)
+//! ```
+//!
+//! a polynomial of degree 16 in t3 built from fixed-size products without division
+//! ([`elimination_polynomial`]). It equals the 6×6 Sylvester determinant of Q and E23 in t2 (a
+//! unit test checks this), so each of its real roots is the φ3 of a (real or complex) solution
+//! of the three equations.
+//!
+//! # Real roots without t3 → ∞
+//!
+//! φ3 near ±180° sends t3 to infinity, so two charts are used, each on [−1 − δ, 1 + δ] with
+//! a small overlap δ: the polynomial in t3 (|φ3| ≤ 90°) and its coefficient reversal
+//! s^16·Res(1/s) in s = cot(φ3/2) (|φ3| ≥ 90°). Reversal is exact, so both charts are equally
+//! well conditioned. Real roots are isolated by the derivative cascade of
+//! [`crate::kinematics::poly::real_roots`] (no eigenvalues); near-double roots come back as
+//! touching candidates.
+//!
+//! # Back substitution and refinement on the original equations
+//!
+//! For each candidate φ3, E31 reads α c1 + β s1 + γ = 0 in φ1 and E23 the same in φ2 (chart
+//! free): with ρ² = α² + β², (c, s) = (−γ (α, β) ± √(ρ² − γ²) (−β, α)) / ρ². Of the 2 × 2
+//! pairs the one with the smallest |E12| is kept (and any other with |E12| small too), then
+//! Newton's method on (E12, E23, E31) in (φ1, φ2, φ3) with the analytic Jacobian
+//! ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k refines it. A solution is accepted when
+//! max|(|S_i − S_k|² − 3p²)|, evaluated on the sphere centres in the base frame, is at most
+//! [`ACCEPT_RESIDUAL`]·3p². Duplicates (from the chart overlap, or two candidates refining to
+//! the same mode) are merged.
+//!
+//! All of the above is done in lengths divided by L = max(b, p, l1, l2), so thresholds do not
+//! depend on the size of the machine.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::KinematicsError;
+use crate::kinematics::inverse::{wrap_angle, WorkingMode};
+use crate::kinematics::poly::{self, mul, mul_add, mul_sub, real_roots, RootList};
+use crate::model::Model;
+use crate::pose::Pose;
+
+/// The most assembly modes a θ can have: the degree of the elimination polynomial.
+pub const MAX_ASSEMBLY_MODES: usize = 16;
+
+/// A solution is accepted when its residual max|(|S_i − S_k|² − 3p²)| ≤ `ACCEPT_RESIDUAL`·3p²
+/// (relative; 8.9e-13 m² for the default machine). Refined solutions are typically at 1e-16.
+pub const ACCEPT_RESIDUAL: f64 = 1e-12;
+
+/// Two solutions whose upper-link angles all agree within this (rad) are the same mode.
+pub const DUPLICATE_TOL: f64 = 1e-7;
+
+/// Overlap of the two charts beyond |t| = 1 (t = tan(φ3/2) and s = cot(φ3/2)).
+const CHART_OVERLAP: f64 = 1e-3;
+
+/// Pairs (φ1, φ2) other than the best are refined too when |E12| (non-dimensional) is below this.
+const PAIR_TOL: f64 = 1e-6;
+
+/// Newton iterations allowed (they converge in 1–3 except next to a double root).
+const MAX_NEWTON: usize = 60;
+
+/// The pairs (i, k) of the distance equations E12, E23, E31 (0-based legs).
+const PAIRS: [(usize, usize); 3] = [(0, 1), (1, 2), (2, 0)];
+
+/// One assembly mode of the platform.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FkSolution {
+    /// The platform pose: O7 is the centroid of the three sphere centres, u points from O7 to
+    /// S_1, w = (S_2 − S_1) × (S_3 − S_1) normalised (base frame, m and rad).
+    pub pose: Pose,
+    /// Upper link angles φ_i (rad), wrapped to (−π, π].
+    pub phi: [f64; 3],
+    /// max over the three pairs of |(|S_i − S_k|² − 3p²)| (m²), on the refined sphere centres.
+    pub residual: f64,
+    /// The working mode of the legs; `None` only if a leg is exactly stretched or folded.
+    pub mode: Option<WorkingMode>,
+}
+
+/// The assembly modes of one θ: a fixed-capacity, allocation-free list, sorted by O7z
+/// descending, then ψx, ψy, ψz ascending.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FkSolutions {
+    items: [FkSolution; MAX_ASSEMBLY_MODES],
+    len: usize,
+}
+
+impl FkSolutions {
+    /// The solutions as a slice.
+    pub fn as_slice(&self) -> &[FkSolution] {
+        &self.items[..self.len]
+    }
+    /// Number of real assembly modes.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Whether there is none (never the case for a successful [`forward_kinematics`]).
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Iterates over the solutions.
+    pub fn iter(&self) -> std::slice::Iter<'_, FkSolution> {
+        self.as_slice().iter()
+    }
+}
+
+impl std::ops::Deref for FkSolutions {
+    type Target = [FkSolution];
+    fn deref(&self) -> &[FkSolution] {
+        self.as_slice()
+    }
+}
+
+impl<'a> IntoIterator for &'a FkSolutions {
+    type Item = &'a FkSolution;
+    type IntoIter = std::slice::Iter<'a, FkSolution>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+/// The three distance equations of one θ in non-dimensional form (lengths / L).
+#[derive(Debug, Clone, Copy)]
+struct DistanceEquations {
+    /// G_12, G_23, G_31 (see the module documentation).
+    g: [[[f64; 3]; 3]; 3],
+}
+
+/// (1, c, s) of a unit vector (c, s).
+#[inline]
+fn v3(cs: [f64; 2]) -> [f64; 3] {
+    [1.0, cs[0], cs[1]]
+}
+
+/// d(1, c, s)/dφ = (0, −s, c).
+#[inline]
+fn dv3(cs: [f64; 2]) -> [f64; 3] {
+    [0.0, -cs[1], cs[0]]
+}
+
+/// xᵀ G y.
+#[inline]
+fn bilinear(x: &[f64; 3], g: &[[f64; 3]; 3], y: &[f64; 3]) -> f64 {
+    let mut acc = 0.0;
+    for p in 0..3 {
+        acc += x[p] * (g[p][0] * y[0] + g[p][1] * y[1] + g[p][2] * y[2]);
+    }
+    acc
+}
+
+impl DistanceEquations {
+    fn new(model: &Model, theta: &[f64; 3], length: f64) -> DistanceEquations {
+        let b = model.b() / length;
+        let p = model.p() / length;
+        let l1 = model.l1() / length;
+        let l2 = model.l2() / length;
+        // R_i = b + l1 cos θ_i, H_i = −l1 sin θ_i: elbow position in the plane of leg i.
+        let mut rr = [0.0; 3];
+        let mut hh = [0.0; 3];
+        for i in 0..3 {
+            let (s, c) = theta[i].sin_cos();
+            rr[i] = b + l1 * c;
+            hh[i] = -l1 * s;
+        }
+        let l22 = l2 * l2;
+        let g = PAIRS.map(|(i, k)| {
+            let (ri, hi, rk, hk) = (rr[i], hh[i], rr[k], hh[k]);
+            let kk = ri * ri + hi * hi + rk * rk + hk * hk + 2.0 * l22 + ri * rk
+                - 2.0 * hi * hk
+                - 3.0 * p * p;
+            let a_i = l2 * (2.0 * ri + rk);
+            let b_i = 2.0 * l2 * (hk - hi);
+            let a_k = l2 * (2.0 * rk + ri);
+            let b_k = 2.0 * l2 * (hi - hk);
+            [[kk, a_k, b_k], [a_i, l22, 0.0], [b_i, 0.0, -2.0 * l22]]
+        });
+        DistanceEquations { g }
+    }
+
+    /// (E12, E23, E31) at unit vectors (c_i, s_i).
+    #[inline]
+    fn residuals(&self, cs: &[[f64; 2]; 3]) -> [f64; 3] {
+        let v = cs.map(v3);
+        std::array::from_fn(|q| {
+            let (i, k) = PAIRS[q];
+            bilinear(&v[i], &self.g[q], &v[k])
+        })
+    }
+
+    /// The Jacobian ∂(E12, E23, E31)/∂(φ1, φ2, φ3).
+    #[inline]
+    fn jacobian(&self, cs: &[[f64; 2]; 3]) -> Matrix3<f64> {
+        let v = cs.map(v3);
+        let dv = cs.map(dv3);
+        let mut j = Matrix3::zeros();
+        for (q, &(i, k)) in PAIRS.iter().enumerate() {
+            j[(q, i)] = bilinear(&dv[i], &self.g[q], &v[k]);
+            j[(q, k)] = bilinear(&v[i], &self.g[q], &dv[k]);
+        }
+        j
+    }
+
+    /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n.
+    fn half_angle(&self, q: usize) -> [[f64; 3]; 3] {
+        // Rows of T: coefficients of (1 + t²), (1 − t²), 2t over (1, t, t²).
+        const T: [[f64; 3]; 3] = [[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]];
+        let g = &self.g[q];
+        let mut m = [[0.0; 3]; 3];
+        for (mi, row) in m.iter_mut().enumerate() {
+            for (ni, out) in row.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for p in 0..3 {
+                    for r in 0..3 {
+                        acc += T[p][mi] * g[p][r] * T[r][ni];
+                    }
+                }
+                *out = acc;
+            }
+        }
+        m
+    }
+
+    /// Res(t3), ascending coefficients (module documentation, "Elimination").
+    fn polynomial(&self) -> [f64; 17] {
+        let m12 = self.half_angle(0);
+        let m23 = self.half_angle(1);
+        let m31 = self.half_angle(2);
+        // E12 = A t1² + B t1 + C, coefficients over t2.
+        let (ca, cb, cc) = (m12[2], m12[1], m12[0]);
+        // E31 = A′ t1² + B′ t1 + C′, coefficients over t3 (t1 is the second index of M31).
+        let col = |n: usize| [m31[0][n], m31[1][n], m31[2][n]];
+        let (pa, pb, pc) = (col(2), col(1), col(0));
+        // X = A C′ − A′ C, Y = A B′ − A′ B, Z = B C′ − B′ C as [t2 power][t3 power].
+        let outer = |f: &[f64; 3], g: &[f64; 3], h: &[f64; 3], k: &[f64; 3]| {
+            let mut o = [[0.0; 3]; 3];
+            for j in 0..3 {
+                for l in 0..3 {
+                    o[j][l] = f[j] * g[l] - h[j] * k[l];
+                }
+            }
+            o
+        };
+        let x = outer(&ca, &pc, &cc, &pa);
+        let y = outer(&ca, &pb, &cb, &pa);
+        let z = outer(&cb, &pc, &cc, &pb);
+        // Q = X² − Y Z, bivariate of degree 4 × 4: q[j] is the coefficient of t2^j over t3.
+        let mut q = [[0.0; 5]; 5];
+        for j1 in 0..3 {
+            for j2 in 0..3 {
+                mul_add(&mut q[j1 + j2], &x[j1], &x[j2]);
+                mul_sub(&mut q[j1 + j2], &y[j1], &z[j2]);
+            }
+        }
+        // E23 = a t2² + b t2 + c, coefficients over t3.
+        let (a, b, c) = (m23[2], m23[1], m23[0]);
+        // Powers a^m and c^n (m, n ≤ 4), padded to degree 8.
+        let mut pa9 = [[0.0; 9]; 5];
+        let mut pc9 = [[0.0; 9]; 5];
+        pa9[0][0] = 1.0;
+        pc9[0][0] = 1.0;
+        for m in 1..5 {
+            pa9[m] = mul_padded(&pa9[m - 1], &a);
+            pc9[m] = mul_padded(&pc9[m - 1], &c);
+        }
+        // Power sums P_m = a^m (r1^m + r2^m), padded to degree 8.
+        let b2: [f64; 5] = mul(&b, &b);
+        let ac: [f64; 5] = mul(&a, &c);
+        let mut pw = [[0.0; 9]; 5];
+        for (k, v) in b.iter().enumerate() {
+            pw[1][k] = -v;
+        }
+        for k in 0..5 {
+            pw[2][k] = b2[k] - 2.0 * ac[k];
+        }
+        // P3 = −b³ + 3abc = b (3ac − b²)
+        let mut t5 = [0.0; 5];
+        for k in 0..5 {
+            t5[k] = 3.0 * ac[k] - b2[k];
+        }
+        let p3: [f64; 7] = mul(&b, &t5);
+        pw[3][..7].copy_from_slice(&p3);
+        // P4 = b⁴ − 4ab²c + 2a²c² = (b²)² − 4 (ac) b² + 2 (ac)²
+        let mut p4: [f64; 9] = mul(&b2, &b2);
+        let acb2: [f64; 9] = mul(&ac, &b2);
+        let ac2: [f64; 9] = mul(&ac, &ac);
+        for k in 0..9 {
+            p4[k] += -4.0 * acb2[k] + 2.0 * ac2[k];
+        }
+        pw[4] = p4;
+        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk, W_kk = a^(4−k) c^k, W_jk = a^(4−k) c^j P_(k−j).
+        let mut res = [0.0; 17];
+        for k in 0..5 {
+            let mut inner = [0.0; 13];
+            for j in 0..=k {
+                let ack = mul_padded(&pa9[4 - k], &pc9[j]);
+                let w = if j == k {
+                    ack
+                } else {
+                    mul_padded(&ack, &pw[k - j])
+                };
+                mul_add(&mut inner, &q[j], &w);
+            }
+            mul_add(&mut res, &q[k], &inner);
+        }
+        res
+    }
+}
+
+/// x·y for padded polynomials whose product is known to fit in N coefficients.
+#[inline]
+fn mul_padded<const N: usize, const M: usize>(x: &[f64; N], y: &[f64; M]) -> [f64; N] {
+    let nx = poly::degree(x).map_or(0, |d| d + 1);
+    let ny = poly::degree(y).map_or(0, |d| d + 1);
+    let mut out = [0.0; N];
+    for i in 0..nx {
+        for j in 0..ny.min(N - i) {
+            out[i + j] += x[i] * y[j];
+        }
+    }
+    out
+}
+
+/// The characteristic length L = max(b, p, l1, l2) (m) used to make the equations dimensionless.
+fn characteristic_length(model: &Model) -> f64 {
+    model.b().max(model.p()).max(model.l1()).max(model.l2())
+}
+
+/// The elimination polynomial of θ: ascending coefficients in t3 = tan(φ3/2) of the degree-16
+/// resultant whose real roots are the φ3 of the assembly modes (module documentation). Its
+/// scale is arbitrary (lengths are divided by L = max(b, p, l1, l2)); a root at φ3 = 180° shows
+/// as a vanishing leading coefficient. Exposed for cross-checks (e.g. a companion eigen-solve).
+pub fn elimination_polynomial(model: &Model, theta: &[f64; 3]) -> [f64; 17] {
+    DistanceEquations::new(model, theta, characteristic_length(model)).polynomial()
+}
+
+/// Unit vector (c, s) solving h0 + h1 c + h2 s = 0, both solutions; `None` if there is no
+/// real one (beyond a round-off margin at tangency).
+#[inline]
+fn solve_angle(h: &[f64; 3]) -> Option<[[f64; 2]; 2]> {
+    let rho2 = h[1] * h[1] + h[2] * h[2];
+    if rho2 == 0.0 {
+        return None;
+    }
+    let mut disc = rho2 - h[0] * h[0];
+    if disc < 0.0 {
+        if disc < -1e-8 * rho2 {
+            return None;
+        }
+        disc = 0.0;
+    }
+    let sq = disc.sqrt();
+    let (c0, s0) = (-h[0] * h[1] / rho2, -h[0] * h[2] / rho2);
+    let (dc, ds) = (-h[2] * sq / rho2, h[1] * sq / rho2);
+    Some([[c0 + dc, s0 + ds], [c0 - dc, s0 - ds]])
+}
+
+/// Newton's method on (E12, E23, E31) in (φ1, φ2, φ3). Each step turns (c_i, s_i) by δ_i along
+/// the tangent and renormalises (the angle moves by atan δ_i, which keeps the quadratic rate).
+/// Returns the final max|E| (non-dimensional).
+fn refine(eq: &DistanceEquations, cs: &mut [[f64; 2]; 3]) -> f64 {
+    let mut fmax = f64::INFINITY;
+    for _ in 0..MAX_NEWTON {
+        let f = eq.residuals(cs);
+        fmax = f[0].abs().max(f[1].abs()).max(f[2].abs());
+        if fmax <= 1e-16 {
+            break;
+        }
+        let Some(delta) = eq
+            .jacobian(cs)
+            .lu()
+            .solve(&Vector3::new(-f[0], -f[1], -f[2]))
+        else {
+            break;
+        };
+        if !delta.iter().all(|d| d.is_finite()) {
+            break;
+        }
+        for i in 0..3 {
+            let d = delta[i];
+            let (c, s) = (cs[i][0] - d * cs[i][1], cs[i][1] + d * cs[i][0]);
+            let n = c.hypot(s);
+            cs[i] = [c / n, s / n];
+        }
+        if delta.amax() <= 1e-15 {
+            fmax = eq.residuals(cs).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            break;
+        }
+    }
+    fmax
+}
+
+/// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
+struct Found {
+    cs: [[[f64; 2]; 3]; MAX_ASSEMBLY_MODES],
+    residual: [f64; MAX_ASSEMBLY_MODES],
+    len: usize,
+}
+
+/// Base-frame sphere centres (m) of θ and unit (c_i, s_i) of φ_i (SPEC §2.1).
+fn sphere_centres(model: &Model, theta: &[f64; 3], cs: &[[f64; 2]; 3]) -> [Vector3<f64>; 3] {
+    std::array::from_fn(|i| {
+        let (st, ct) = theta[i].sin_cos();
+        let radial = model.b() + model.l1() * ct + model.l2() * cs[i][0];
+        let height = -model.l1() * st - model.l2() * cs[i][1];
+        model.radial(i) * radial + Vector3::z() * height
+    })
+}
+
+/// max over pairs of |(|S_i − S_k|² − 3p²)| (m²).
+fn distance_residual(model: &Model, s: &[Vector3<f64>; 3]) -> f64 {
+    let side2 = 3.0 * model.p() * model.p();
+    PAIRS
+        .iter()
+        .map(|&(i, k)| ((s[i] - s[k]).norm_squared() - side2).abs())
+        .fold(0.0, f64::max)
+}
+
+impl Found {
+    /// Refines a start and keeps it if it converges to a new mode.
+    fn try_add(
+        &mut self,
+        model: &Model,
+        theta: &[f64; 3],
+        eq: &DistanceEquations,
+        mut cs: [[f64; 2]; 3],
+    ) {
+        refine(eq, &mut cs);
+        let s = sphere_centres(model, theta, &cs);
+        let residual = distance_residual(model, &s);
+        if !(residual <= ACCEPT_RESIDUAL * 3.0 * model.p() * model.p()) {
+            return;
+        }
+        for m in 0..self.len {
+            let same = (0..3).all(|i| {
+                let d = [cs[i][0] - self.cs[m][i][0], cs[i][1] - self.cs[m][i][1]];
+                d[0].hypot(d[1]) < DUPLICATE_TOL
+            });
+            if same {
+                if residual < self.residual[m] {
+                    self.cs[m] = cs;
+                    self.residual[m] = residual;
+                }
+                return;
+            }
+        }
+        if self.len < MAX_ASSEMBLY_MODES {
+            self.cs[self.len] = cs;
+            self.residual[self.len] = residual;
+            self.len += 1;
+        } else if let Some(worst) =
+            (0..self.len).max_by(|&a, &b| self.residual[a].total_cmp(&self.residual[b]))
+        {
+            // More than 16 distinct modes can only be round-off near a continuum: keep the
+            // 16 with the smallest residuals.
+            if residual < self.residual[worst] {
+                self.cs[worst] = cs;
+                self.residual[worst] = residual;
+            }
+        }
+    }
+
+    /// Back substitution from a candidate (c3, s3): φ1 from E31, φ2 from E23, then refinement
+    /// of the best pair (and of any other nearly as good).
+    fn from_phi3(
+        &mut self,
+        model: &Model,
+        theta: &[f64; 3],
+        eq: &DistanceEquations,
+        cs3: [f64; 2],
+    ) {
+        let v = v3(cs3);
+        // E31 = v3ᵀ G31 v1: coefficients of (1, c1, s1) are G31ᵀ v3.
+        let g31 = &eq.g[2];
+        let h1: [f64; 3] =
+            std::array::from_fn(|q| v[0] * g31[0][q] + v[1] * g31[1][q] + v[2] * g31[2][q]);
+        // E23 = v2ᵀ G23 v3: coefficients of (1, c2, s2) are G23 v3.
+        let g23 = &eq.g[1];
+        let h2: [f64; 3] =
+            std::array::from_fn(|p| g23[p][0] * v[0] + g23[p][1] * v[1] + g23[p][2] * v[2]);
+        let (Some(phi1), Some(phi2)) = (solve_angle(&h1), solve_angle(&h2)) else {
+            return;
+        };
+        let g12 = &eq.g[0];
+        let mut e = [[0.0; 2]; 2];
+        let mut best = (0, 0, f64::INFINITY);
+        for (a, c1) in phi1.iter().enumerate() {
+            for (b, c2) in phi2.iter().enumerate() {
+                e[a][b] = bilinear(&v3(*c1), g12, &v3(*c2)).abs();
+                if e[a][b] < best.2 {
+                    best = (a, b, e[a][b]);
+                }
+            }
+        }
+        for a in 0..2 {
+            for b in 0..2 {
+                if (a, b) == (best.0, best.1) || e[a][b] <= PAIR_TOL {
+                    self.try_add(model, theta, eq, [phi1[a], phi2[b], cs3]);
+                }
+            }
+        }
+    }
+}
+
+/// (c3, s3) of a root of chart `reversed` (false: t = tan(φ3/2); true: s = cot(φ3/2)).
+#[inline]
+fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
+    let d = 1.0 + x * x;
+    let c = (1.0 - x * x) / d;
+    let s = 2.0 * x / d;
+    if reversed {
+        [-c, s]
+    } else {
+        [c, s]
+    }
+}
+
+/// Every real assembly mode of the platform for active joint angles θ (rad), refined on the
+/// distance equations; sorted by O7z descending, then ψx, ψy, ψz ascending. Allocation-free.
+///
+/// Errors: [`KinematicsError::NotFinite`] for a NaN/infinite θ,
+/// [`KinematicsError::NoAssembly`] when no real mode exists, and
+/// [`KinematicsError::Singular`] in the degenerate case where the elimination polynomial
+/// vanishes identically (a continuum of assembly modes).
+///
+/// ```
+/// use rrs3::{Model, Pose};
+/// use rrs3::kinematics::{forward::forward_kinematics, inverse::{inverse_kinematics_mode, WorkingMode}};
+/// let model = Model::default();
+/// let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+/// let ik = inverse_kinematics_mode(&model, &pose, WorkingMode::OOO).unwrap();
+/// let fk = forward_kinematics(&model, &ik.theta).unwrap();
+/// assert!(fk.iter().any(|s| (s.pose.o7 - pose.o7).norm() < 1e-9 && s.mode == Some(WorkingMode::OOO)));
+/// assert!(fk.iter().all(|s| s.residual <= 1e-12));
+/// ```
+pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
+    const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
+    for (name, &value) in NAMES.iter().zip(theta) {
+        if !value.is_finite() {
+            return Err(KinematicsError::NotFinite { name, value });
+        }
+    }
+    let eq = DistanceEquations::new(model, theta, characteristic_length(model));
+    let res = eq.polynomial();
+    let mut found = Found {
+        cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
+        residual: [0.0; MAX_ASSEMBLY_MODES],
+        len: 0,
+    };
+    let mut reversed_res = res;
+    reversed_res.reverse();
+    let lim = 1.0 + CHART_OVERLAP;
+    for (coeffs, reversed) in [(&res, false), (&reversed_res, true)] {
+        let iso = real_roots(coeffs, -lim, lim);
+        if iso.identically_zero {
+            return Err(KinematicsError::Singular {
+                kind: "parallel (platform)",
+                detail: "forward kinematics degenerate: the elimination polynomial vanishes identically (a continuum of assembly modes)".to_string(),
+            });
+        }
+        for &x in iso.roots.as_slice() {
+            found.from_phi3(model, theta, &eq, chart_point(x, reversed));
+        }
+        for &x in iso.touching.as_slice() {
+            for start in touching_starts(coeffs, x).as_slice() {
+                found.from_phi3(model, theta, &eq, chart_point(*start, reversed));
+            }
+        }
+    }
+    if found.len == 0 {
+        return Err(KinematicsError::NoAssembly { theta: *theta });
+    }
+    Ok(assemble(model, theta, &found))
+}
+
+/// Starts around a touching candidate x_c of P (a local extremum with |P| tiny): x_c itself and
+/// x_c ± h with h = 2·√(2 (|P(x_c)| + ε Σ|c_j||x_c|^j) / |P''(x_c)|), the distance at which a pair
+/// of real roots hidden by the rounding ε of P could lie. Newton from outside such a pair
+/// converges monotonically to its nearer member.
+fn touching_starts(c: &[f64], x: f64) -> RootList {
+    let mut d2 = [0.0; 15];
+    for j in 0..15 {
+        d2[j] = c[j + 2] * ((j + 2) * (j + 1)) as f64;
+    }
+    let p2 = poly::eval(&d2, x).abs();
+    let p = poly::eval(c, x).abs() + 1e-13 * poly::eval_abs(c, x);
+    let mut out = RootList::new();
+    out.push(x);
+    if p2 > 0.0 {
+        let h = 2.0 * (2.0 * p / p2).sqrt();
+        if h.is_finite() && h < 0.5 {
+            out.push(x - h);
+            out.push(x + h);
+        }
+    }
+    out
+}
+
+/// Builds the reported solutions from the refined (c_i, s_i), sorted.
+fn assemble(model: &Model, theta: &[f64; 3], found: &Found) -> FkSolutions {
+    let placeholder = FkSolution {
+        pose: Pose::from_placement(model, Vector3::zeros(), Matrix3::identity()),
+        phi: [0.0; 3],
+        residual: 0.0,
+        mode: None,
+    };
+    let mut out = FkSolutions {
+        items: [placeholder; MAX_ASSEMBLY_MODES],
+        len: 0,
+    };
+    for m in 0..found.len {
+        let cs = &found.cs[m];
+        let s = sphere_centres(model, theta, cs);
+        let o7 = (s[0] + s[1] + s[2]) / 3.0;
+        let u = (s[0] - o7).normalize();
+        let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
+        let v = w.cross(&u);
+        let rotation = Matrix3::from_columns(&[u, v, w]);
+        let phi = cs.map(|c| wrap_angle(c[1].atan2(c[0])));
+        out.items[m] = FkSolution {
+            pose: Pose::from_placement(model, o7, rotation),
+            phi,
+            residual: distance_residual(model, &s),
+            mode: WorkingMode::of(theta, &phi),
+        };
+    }
+    out.len = found.len;
+    let key = |s: &FkSolution| (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z);
+    let items = &mut out.items[..out.len];
+    // Insertion sort: at most 16 items, and no allocation.
+    for i in 1..items.len() {
+        let mut j = i;
+        while j > 0 && cmp_key(key(&items[j]), key(&items[j - 1])) == std::cmp::Ordering::Less {
+            items.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    out
+}
+
+fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0)
+        .then(a.1.total_cmp(&b.1))
+        .then(a.2.total_cmp(&b.2))
+        .then(a.3.total_cmp(&b.3))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse::inverse_kinematics;
+    use nalgebra::DMatrix;
+
+    /// Resultant of f (degree 4) and g (degree 2) as the 6×6 Sylvester determinant.
+    fn sylvester_4_2(f: &[f64; 5], g: &[f64; 3]) -> f64 {
+        let mut m = DMatrix::zeros(6, 6);
+        // Rows 0..2: shifts of f (descending coefficients); rows 2..6: shifts of g.
+        for r in 0..2 {
+            for j in 0..5 {
+                m[(r, r + j)] = f[4 - j];
+            }
+        }
+        for r in 0..4 {
+            for j in 0..3 {
+                m[(2 + r, r + j)] = g[2 - j];
+            }
+        }
+        m.determinant()
+    }
+
+    /// Resultant of two quadratics as the 4×4 Sylvester determinant.
+    fn sylvester_2_2(f: &[f64; 3], g: &[f64; 3]) -> f64 {
+        let mut m = DMatrix::zeros(4, 4);
+        for r in 0..2 {
+            for j in 0..3 {
+                m[(r, r + j)] = f[2 - j];
+                m[(2 + r, r + j)] = g[2 - j];
+            }
+        }
+        m.determinant()
+    }
+
+    fn eval2(m: &[[f64; 3]; 3], x: f64, y: f64) -> f64 {
+        let mut acc = 0.0;
+        for (i, row) in m.iter().enumerate() {
+            for (j, v) in row.iter().enumerate() {
+                acc += v * x.powi(i as i32) * y.powi(j as i32);
+            }
+        }
+        acc
+    }
+
+    #[test]
+    fn bilinear_form_is_the_squared_distance() {
+        // E_ik + 3p² (in L units) must equal |S_i − S_k|² / L² for arbitrary angles.
+        let m = Model::default();
+        let theta = [0.3, -0.7, 1.1];
+        let l = characteristic_length(&m);
+        let eq = DistanceEquations::new(&m, &theta, l);
+        for phi in [[0.1, 2.0, -1.0], [3.0, -3.0, 0.5], [-1.2, 0.4, 2.9]] {
+            let cs = phi.map(|p: f64| [p.cos(), p.sin()]);
+            let s = sphere_centres(&m, &theta, &cs);
+            let e = eq.residuals(&cs);
+            for (q, &(i, k)) in PAIRS.iter().enumerate() {
+                let want = ((s[i] - s[k]).norm_squared() - 3.0 * m.p() * m.p()) / (l * l);
+                assert!((e[q] - want).abs() < 1e-14, "{} {}", e[q], want);
+            }
+            // Half-angle form: (1 + t_i²)(1 + t_k²) E_ik.
+            let t = phi.map(|p: f64| (p / 2.0).tan());
+            for (q, &(i, k)) in PAIRS.iter().enumerate() {
+                let mm = eq.half_angle(q);
+                let want = (1.0 + t[i] * t[i]) * (1.0 + t[k] * t[k]) * e[q];
+                assert!((eval2(&mm, t[i], t[k]) - want).abs() < 1e-12 * (1.0 + want.abs()));
+            }
+        }
+    }
+
+    #[test]
+    fn polynomial_equals_the_sylvester_resultants() {
+        let m = Model::default();
+        for theta in [[0.3, -0.7, 1.1], [-0.49, -0.57, -0.77], [1.5, 0.1, -2.0]] {
+            let eq = DistanceEquations::new(&m, &theta, characteristic_length(&m));
+            let res = eq.polynomial();
+            let m12 = eq.half_angle(0);
+            let m23 = eq.half_angle(1);
+            let m31 = eq.half_angle(2);
+            for &t3 in &[-1.7f64, -0.4, 0.0, 0.35, 1.2, 3.0] {
+                // Q(t2, t3) at five t2 → its t2 coefficients by interpolation would be another
+                // route; instead compare the nested resultant directly: for fixed t3, Q(·, t3)
+                // is the Sylvester resultant in t1 of E12(·, t2) and E31(t3, ·).
+                let q_at = |t2: f64| {
+                    let f = [0, 1, 2]
+                        .map(|mi| (0..3).map(|n| m12[mi][n] * t2.powi(n as i32)).sum::<f64>());
+                    let g = [0, 1, 2].map(|n| {
+                        (0..3)
+                            .map(|mi| m31[mi][n] * t3.powi(mi as i32))
+                            .sum::<f64>()
+                    });
+                    sylvester_2_2(&f, &g)
+                };
+                // Q(t2) is a quartic in t2: recover its coefficients from 5 samples (Vandermonde).
+                let nodes = [-2.0f64, -1.0, 0.0, 1.0, 2.0];
+                let v = DMatrix::from_fn(5, 5, |r, c| nodes[r].powi(c as i32));
+                let rhs = nalgebra::DVector::from_fn(5, |r, _| q_at(nodes[r]));
+                let qc = v.lu().solve(&rhs).unwrap();
+                let qc = [qc[0], qc[1], qc[2], qc[3], qc[4]];
+                let e23 =
+                    [0, 1, 2].map(|mi| (0..3).map(|n| m23[mi][n] * t3.powi(n as i32)).sum::<f64>());
+                let want = sylvester_4_2(&qc, &e23);
+                let got = poly::eval(&res, t3);
+                let scale = poly::eval_abs(&res, t3);
+                assert!(
+                    (got - want).abs() <= 1e-10 * scale,
+                    "theta {theta:?} t3 {t3}: {got} vs {want} (scale {scale})"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn polynomial_vanishes_at_known_assembly_modes() {
+        let m = Model::default();
+        let pose = Pose::new(&m, 0.9, -0.17, 0.26).unwrap();
+        for sol in inverse_kinematics(&m, &pose).unwrap() {
+            let res = elimination_polynomial(&m, &sol.theta);
+            let t3 = (sol.phi[2] / 2.0).tan();
+            let v = poly::eval(&res, t3);
+            assert!(v.abs() < 1e-11 * poly::eval_abs(&res, t3), "{v}");
+        }
+    }
+
+    #[test]
+    fn angle_solutions_satisfy_their_equation() {
+        for h in [[0.3, 1.0, -0.5], [-0.9, 0.2, 1.0], [0.0, 0.0, 2.0]] {
+            for cs in solve_angle(&h).unwrap() {
+                assert!((cs[0].hypot(cs[1]) - 1.0).abs() < 1e-15);
+                assert!((h[0] + h[1] * cs[0] + h[2] * cs[1]).abs() < 1e-15);
+            }
+        }
+        assert!(solve_angle(&[2.0, 1.0, 1.0]).is_none());
+    }
+}

@@ -7,7 +7,8 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use crate::kinematics::inverse::inverse_kinematics;
+use crate::kinematics::forward::forward_kinematics;
+use crate::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
 use crate::{Model, Pose};
 
 /// How long to measure.
@@ -101,6 +102,13 @@ pub fn run_all(
                 p.and_then(|p| inverse_kinematics(model, &p))
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
+    });
+    let theta = inverse_kinematics_mode(model, &pose, WorkingMode::OOO)?.theta;
+    forward_kinematics(model, &theta)?;
+    out.push(BenchResult {
+        key: "fk_ns",
+        value: 1e9 * time_per_call(cfg, || forward_kinematics(model, black_box(&theta))),
+        what: "FK of the worked-example theta, every real assembly mode, refined",
     });
     Ok(out)
 }

@@ -189,20 +189,38 @@ fn bilinear(x: &[f64; 3], g: &[[f64; 3]; 3], y: &[f64; 3]) -> f64 {
     acc
 }
 
+/// x·y for polynomials given as slices of their exact lengths, added into `out`.
+#[inline]
+fn mul_into(out: &mut [f64], x: &[f64], y: &[f64]) {
+    for (i, &xi) in x.iter().enumerate() {
+        for (o, &yj) in out[i..].iter_mut().zip(y) {
+            *o += xi * yj;
+        }
+    }
+}
+
+/// x·q for a quadratic q, x padded to 9 coefficients (degree ≤ 6 on input).
+#[inline]
+fn mul_quadratic(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
+    let mut out = [0.0; 9];
+    for i in 0..7 {
+        out[i] += x[i] * q[0];
+        out[i + 1] += x[i] * q[1];
+        out[i + 2] += x[i] * q[2];
+    }
+    out
+}
+
 impl DistanceEquations {
-    fn new(model: &Model, theta: &[f64; 3], length: f64) -> DistanceEquations {
+    /// `cs_theta[i]` = (cos θ_i, sin θ_i); `length` = L.
+    fn new(model: &Model, cs_theta: &[[f64; 2]; 3], length: f64) -> DistanceEquations {
         let b = model.b() / length;
         let p = model.p() / length;
         let l1 = model.l1() / length;
         let l2 = model.l2() / length;
         // R_i = b + l1 cos θ_i, H_i = −l1 sin θ_i: elbow position in the plane of leg i.
-        let mut rr = [0.0; 3];
-        let mut hh = [0.0; 3];
-        for i in 0..3 {
-            let (s, c) = theta[i].sin_cos();
-            rr[i] = b + l1 * c;
-            hh[i] = -l1 * s;
-        }
+        let rr = cs_theta.map(|[c, _]| b + l1 * c);
+        let hh = cs_theta.map(|[_, s]| -l1 * s);
         let l22 = l2 * l2;
         let g = PAIRS.map(|(i, k)| {
             let (ri, hi, rk, hk) = (rr[i], hh[i], rr[k], hh[k]);
@@ -226,19 +244,6 @@ impl DistanceEquations {
             let (i, k) = PAIRS[q];
             bilinear(&v[i], &self.g[q], &v[k])
         })
-    }
-
-    /// The Jacobian ∂(E12, E23, E31)/∂(φ1, φ2, φ3).
-    #[inline]
-    fn jacobian(&self, cs: &[[f64; 2]; 3]) -> Matrix3<f64> {
-        let v = cs.map(v3);
-        let dv = cs.map(dv3);
-        let mut j = Matrix3::zeros();
-        for (q, &(i, k)) in PAIRS.iter().enumerate() {
-            j[(q, i)] = bilinear(&dv[i], &self.g[q], &v[k]);
-            j[(q, k)] = bilinear(&v[i], &self.g[q], &dv[k]);
-        }
-        j
     }
 
     /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n.
@@ -294,21 +299,13 @@ impl DistanceEquations {
         }
         // E23 = a t2² + b t2 + c, coefficients over t3.
         let (a, b, c) = (m23[2], m23[1], m23[0]);
-        // Powers a^m and c^n (m, n ≤ 4), padded to degree 8.
-        let mut pa9 = [[0.0; 9]; 5];
-        let mut pc9 = [[0.0; 9]; 5];
-        pa9[0][0] = 1.0;
-        pc9[0][0] = 1.0;
-        for m in 1..5 {
-            pa9[m] = mul_padded(&pa9[m - 1], &a);
-            pc9[m] = mul_padded(&pc9[m - 1], &c);
-        }
-        // Power sums P_m = a^m (r1^m + r2^m), padded to degree 8.
+        // Power sums P_m = a^m (r1^m + r2^m), with P_0 := 1 for the diagonal terms below.
         let b2: [f64; 5] = mul(&b, &b);
         let ac: [f64; 5] = mul(&a, &c);
         let mut pw = [[0.0; 9]; 5];
-        for (k, v) in b.iter().enumerate() {
-            pw[1][k] = -v;
+        pw[0][0] = 1.0;
+        for k in 0..3 {
+            pw[1][k] = -b[k];
         }
         for k in 0..5 {
             pw[2][k] = b2[k] - 2.0 * ac[k];
@@ -328,37 +325,38 @@ impl DistanceEquations {
             p4[k] += -4.0 * acb2[k] + 2.0 * ac2[k];
         }
         pw[4] = p4;
-        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk, W_kk = a^(4−k) c^k, W_jk = a^(4−k) c^j P_(k−j).
+        // a^i c^j for i + j = 4 − m, padded to degree 8: acp[i][j].
+        let mut acp = [[[0.0; 9]; 5]; 5];
+        acp[0][0][0] = 1.0;
+        for i in 0..5 {
+            for j in 0..5 - i {
+                if i + j == 0 {
+                    continue;
+                }
+                acp[i][j] = if j > 0 {
+                    mul_quadratic(&acp[i][j - 1], &c)
+                } else {
+                    mul_quadratic(&acp[i - 1][j], &a)
+                };
+            }
+        }
+        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
+        // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
         let mut res = [0.0; 17];
         for k in 0..5 {
             let mut inner = [0.0; 13];
             for j in 0..=k {
-                let ack = mul_padded(&pa9[4 - k], &pc9[j]);
-                let w = if j == k {
-                    ack
-                } else {
-                    mul_padded(&ack, &pw[k - j])
-                };
+                let m = k - j;
+                let lac = 2 * (4 - m) + 1;
+                let lp = 2 * m + 1;
+                let mut w = [0.0; 9];
+                mul_into(&mut w, &acp[4 - k][j][..lac], &pw[m][..lp]);
                 mul_add(&mut inner, &q[j], &w);
             }
             mul_add(&mut res, &q[k], &inner);
         }
         res
     }
-}
-
-/// x·y for padded polynomials whose product is known to fit in N coefficients.
-#[inline]
-fn mul_padded<const N: usize, const M: usize>(x: &[f64; N], y: &[f64; M]) -> [f64; N] {
-    let nx = poly::degree(x).map_or(0, |d| d + 1);
-    let ny = poly::degree(y).map_or(0, |d| d + 1);
-    let mut out = [0.0; N];
-    for i in 0..nx {
-        for j in 0..ny.min(N - i) {
-            out[i + j] += x[i] * y[j];
-        }
-    }
-    out
 }
 
 /// The characteristic length L = max(b, p, l1, l2) (m) used to make the equations dimensionless.
@@ -371,7 +369,8 @@ fn characteristic_length(model: &Model) -> f64 {
 /// scale is arbitrary (lengths are divided by L = max(b, p, l1, l2)); a root at φ3 = 180° shows
 /// as a vanishing leading coefficient. Exposed for cross-checks (e.g. a companion eigen-solve).
 pub fn elimination_polynomial(model: &Model, theta: &[f64; 3]) -> [f64; 17] {
-    DistanceEquations::new(model, theta, characteristic_length(model)).polynomial()
+    let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
+    DistanceEquations::new(model, &cs_theta, characteristic_length(model)).polynomial()
 }
 
 /// Unit vector (c, s) solving h0 + h1 c + h2 s = 0, both solutions; `None` if there is no
@@ -395,39 +394,97 @@ fn solve_angle(h: &[f64; 3]) -> Option<[[f64; 2]; 2]> {
     Some([[c0 + dc, s0 + ds], [c0 - dc, s0 - ds]])
 }
 
-/// Newton's method on (E12, E23, E31) in (φ1, φ2, φ3). Each step turns (c_i, s_i) by δ_i along
-/// the tangent and renormalises (the angle moves by atan δ_i, which keeps the quadratic rate).
-/// Returns the final max|E| (non-dimensional).
-fn refine(eq: &DistanceEquations, cs: &mut [[f64; 2]; 3]) -> f64 {
-    let mut fmax = f64::INFINITY;
-    for _ in 0..MAX_NEWTON {
-        let f = eq.residuals(cs);
-        fmax = f[0].abs().max(f[1].abs()).max(f[2].abs());
-        if fmax <= 1e-16 {
-            break;
-        }
-        let Some(delta) = eq
-            .jacobian(cs)
-            .lu()
-            .solve(&Vector3::new(-f[0], -f[1], -f[2]))
-        else {
-            break;
-        };
-        if !delta.iter().all(|d| d.is_finite()) {
-            break;
-        }
-        for i in 0..3 {
-            let d = delta[i];
-            let (c, s) = (cs[i][0] - d * cs[i][1], cs[i][1] + d * cs[i][0]);
-            let n = c.hypot(s);
-            cs[i] = [c / n, s / n];
-        }
-        if delta.amax() <= 1e-15 {
-            fmax = eq.residuals(cs).iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            break;
+/// One θ: the distance equations and the base-frame geometry of the legs.
+struct Legs<'a> {
+    model: &'a Model,
+    theta: [f64; 3],
+    eq: DistanceEquations,
+    /// Elbows E_i in the base frame (m).
+    elbow: [Vector3<f64>; 3],
+    /// Acceptance threshold on the residual (m²).
+    accept: f64,
+}
+
+impl<'a> Legs<'a> {
+    fn new(model: &'a Model, theta: &[f64; 3]) -> Legs<'a> {
+        let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
+        let elbow = std::array::from_fn(|i| {
+            let [c, s] = cs_theta[i];
+            model.radial(i) * (model.b() + model.l1() * c) - Vector3::z() * (model.l1() * s)
+        });
+        Legs {
+            model,
+            theta: *theta,
+            eq: DistanceEquations::new(model, &cs_theta, characteristic_length(model)),
+            elbow,
+            accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
         }
     }
-    fmax
+
+    /// Base-frame sphere centres S_i = E_i + Z(α_i)·(l2 cos φ_i, 0, −l2 sin φ_i) (m).
+    fn sphere_centres(&self, cs: &[[f64; 2]; 3]) -> [Vector3<f64>; 3] {
+        let l2 = self.model.l2();
+        std::array::from_fn(|i| {
+            self.elbow[i] + self.model.radial(i) * (l2 * cs[i][0]) - Vector3::z() * (l2 * cs[i][1])
+        })
+    }
+
+    /// max over pairs of |(|S_i − S_k|² − 3p²)| (m²).
+    fn residual(&self, s: &[Vector3<f64>; 3]) -> f64 {
+        let side2 = 3.0 * self.model.p() * self.model.p();
+        PAIRS
+            .iter()
+            .map(|&(i, k)| ((s[i] - s[k]).norm_squared() - side2).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Newton's method on (E12, E23, E31) in (φ1, φ2, φ3), with the analytic Jacobian
+    /// ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k, ∂E_ik/∂φ_k = v_iᵀ G_ik (0, −s_k, c_k). Its pattern
+    /// is cyclic,
+    ///
+    /// ```text
+    ///   J = | j11 j12  0  |     det J = j11 j22 j33 + j12 j23 j31,
+    ///       |  0  j22 j23 |     δ = adj(J)·(−E) / det J (written out below).
+    ///       | j31  0  j33 |
+    /// ```
+    ///
+    /// Each step turns (c_i, s_i) by δ_i along the tangent and renormalises (the angle moves
+    /// by atan δ_i, which keeps the quadratic rate).
+    fn refine(&self, cs: &mut [[f64; 2]; 3]) {
+        let g = &self.eq.g;
+        for _ in 0..MAX_NEWTON {
+            let v = cs.map(v3);
+            let dv = cs.map(dv3);
+            let f = self.eq.residuals(cs);
+            if f[0].abs().max(f[1].abs()).max(f[2].abs()) <= 1e-16 {
+                return;
+            }
+            let j11 = bilinear(&dv[0], &g[0], &v[1]);
+            let j12 = bilinear(&v[0], &g[0], &dv[1]);
+            let j22 = bilinear(&dv[1], &g[1], &v[2]);
+            let j23 = bilinear(&v[1], &g[1], &dv[2]);
+            let j33 = bilinear(&dv[2], &g[2], &v[0]);
+            let j31 = bilinear(&v[2], &g[2], &dv[0]);
+            let det = j11 * j22 * j33 + j12 * j23 * j31;
+            let r = [-f[0], -f[1], -f[2]];
+            let d = [
+                (j22 * j33 * r[0] - j12 * j33 * r[1] + j12 * j23 * r[2]) / det,
+                (j23 * j31 * r[0] + j11 * j33 * r[1] - j11 * j23 * r[2]) / det,
+                (-j22 * j31 * r[0] + j12 * j31 * r[1] + j11 * j22 * r[2]) / det,
+            ];
+            if !d.iter().all(|x| x.is_finite()) {
+                return;
+            }
+            for i in 0..3 {
+                let (c, s) = (cs[i][0] - d[i] * cs[i][1], cs[i][1] + d[i] * cs[i][0]);
+                let n = (c * c + s * s).sqrt();
+                cs[i] = [c / n, s / n];
+            }
+            if d[0].abs().max(d[1].abs()).max(d[2].abs()) <= 1e-15 {
+                return;
+            }
+        }
+    }
 }
 
 /// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
@@ -437,44 +494,18 @@ struct Found {
     len: usize,
 }
 
-/// Base-frame sphere centres (m) of θ and unit (c_i, s_i) of φ_i (SPEC §2.1).
-fn sphere_centres(model: &Model, theta: &[f64; 3], cs: &[[f64; 2]; 3]) -> [Vector3<f64>; 3] {
-    std::array::from_fn(|i| {
-        let (st, ct) = theta[i].sin_cos();
-        let radial = model.b() + model.l1() * ct + model.l2() * cs[i][0];
-        let height = -model.l1() * st - model.l2() * cs[i][1];
-        model.radial(i) * radial + Vector3::z() * height
-    })
-}
-
-/// max over pairs of |(|S_i − S_k|² − 3p²)| (m²).
-fn distance_residual(model: &Model, s: &[Vector3<f64>; 3]) -> f64 {
-    let side2 = 3.0 * model.p() * model.p();
-    PAIRS
-        .iter()
-        .map(|&(i, k)| ((s[i] - s[k]).norm_squared() - side2).abs())
-        .fold(0.0, f64::max)
-}
-
 impl Found {
     /// Refines a start and keeps it if it converges to a new mode.
-    fn try_add(
-        &mut self,
-        model: &Model,
-        theta: &[f64; 3],
-        eq: &DistanceEquations,
-        mut cs: [[f64; 2]; 3],
-    ) {
-        refine(eq, &mut cs);
-        let s = sphere_centres(model, theta, &cs);
-        let residual = distance_residual(model, &s);
-        if !(residual <= ACCEPT_RESIDUAL * 3.0 * model.p() * model.p()) {
+    fn try_add(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) {
+        legs.refine(&mut cs);
+        let residual = legs.residual(&legs.sphere_centres(&cs));
+        if !(residual <= legs.accept) {
             return;
         }
         for m in 0..self.len {
             let same = (0..3).all(|i| {
                 let d = [cs[i][0] - self.cs[m][i][0], cs[i][1] - self.cs[m][i][1]];
-                d[0].hypot(d[1]) < DUPLICATE_TOL
+                d[0] * d[0] + d[1] * d[1] < DUPLICATE_TOL * DUPLICATE_TOL
             });
             if same {
                 if residual < self.residual[m] {
@@ -502,31 +533,23 @@ impl Found {
 
     /// Back substitution from a candidate (c3, s3): φ1 from E31, φ2 from E23, then refinement
     /// of the best pair (and of any other nearly as good).
-    fn from_phi3(
-        &mut self,
-        model: &Model,
-        theta: &[f64; 3],
-        eq: &DistanceEquations,
-        cs3: [f64; 2],
-    ) {
+    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2]) {
+        let g = &legs.eq.g;
         let v = v3(cs3);
-        // E31 = v3ᵀ G31 v1: coefficients of (1, c1, s1) are G31ᵀ v3.
-        let g31 = &eq.g[2];
+        // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3.
         let h1: [f64; 3] =
-            std::array::from_fn(|q| v[0] * g31[0][q] + v[1] * g31[1][q] + v[2] * g31[2][q]);
-        // E23 = v2ᵀ G23 v3: coefficients of (1, c2, s2) are G23 v3.
-        let g23 = &eq.g[1];
+            std::array::from_fn(|q| v[0] * g[2][0][q] + v[1] * g[2][1][q] + v[2] * g[2][2][q]);
+        // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
         let h2: [f64; 3] =
-            std::array::from_fn(|p| g23[p][0] * v[0] + g23[p][1] * v[1] + g23[p][2] * v[2]);
+            std::array::from_fn(|p| g[1][p][0] * v[0] + g[1][p][1] * v[1] + g[1][p][2] * v[2]);
         let (Some(phi1), Some(phi2)) = (solve_angle(&h1), solve_angle(&h2)) else {
             return;
         };
-        let g12 = &eq.g[0];
         let mut e = [[0.0; 2]; 2];
         let mut best = (0, 0, f64::INFINITY);
         for (a, c1) in phi1.iter().enumerate() {
             for (b, c2) in phi2.iter().enumerate() {
-                e[a][b] = bilinear(&v3(*c1), g12, &v3(*c2)).abs();
+                e[a][b] = bilinear(&v3(*c1), &g[0], &v3(*c2)).abs();
                 if e[a][b] < best.2 {
                     best = (a, b, e[a][b]);
                 }
@@ -535,7 +558,7 @@ impl Found {
         for a in 0..2 {
             for b in 0..2 {
                 if (a, b) == (best.0, best.1) || e[a][b] <= PAIR_TOL {
-                    self.try_add(model, theta, eq, [phi1[a], phi2[b], cs3]);
+                    self.try_add(legs, [phi1[a], phi2[b], cs3]);
                 }
             }
         }
@@ -573,15 +596,18 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 /// assert!(fk.iter().any(|s| (s.pose.o7 - pose.o7).norm() < 1e-9 && s.mode == Some(WorkingMode::OOO)));
 /// assert!(fk.iter().all(|s| s.residual <= 1e-12));
 /// ```
-pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
+pub fn forward_kinematics(
+    model: &Model,
+    theta: &[f64; 3],
+) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
             return Err(KinematicsError::NotFinite { name, value });
         }
     }
-    let eq = DistanceEquations::new(model, theta, characteristic_length(model));
-    let res = eq.polynomial();
+    let legs = Legs::new(model, theta);
+    let res = legs.eq.polynomial();
     let mut found = Found {
         cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
         residual: [0.0; MAX_ASSEMBLY_MODES],
@@ -595,22 +621,24 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
         if iso.identically_zero {
             return Err(KinematicsError::Singular {
                 kind: "parallel (platform)",
-                detail: "forward kinematics degenerate: the elimination polynomial vanishes identically (a continuum of assembly modes)".to_string(),
+                detail: "forward kinematics degenerate: the elimination polynomial vanishes \
+                         identically (a continuum of assembly modes)"
+                    .to_string(),
             });
         }
         for &x in iso.roots.as_slice() {
-            found.from_phi3(model, theta, &eq, chart_point(x, reversed));
+            found.from_phi3(&legs, chart_point(x, reversed));
         }
         for &x in iso.touching.as_slice() {
             for start in touching_starts(coeffs, x).as_slice() {
-                found.from_phi3(model, theta, &eq, chart_point(*start, reversed));
+                found.from_phi3(&legs, chart_point(*start, reversed));
             }
         }
     }
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(model, theta, &found))
+    Ok(assemble(&legs, &found))
 }
 
 /// Starts around a touching candidate x_c of P (a local extremum with |P| tiny): x_c itself and
@@ -637,7 +665,8 @@ fn touching_starts(c: &[f64], x: f64) -> RootList {
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.
-fn assemble(model: &Model, theta: &[f64; 3], found: &Found) -> FkSolutions {
+fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
+    let model = legs.model;
     let placeholder = FkSolution {
         pose: Pose::from_placement(model, Vector3::zeros(), Matrix3::identity()),
         phi: [0.0; 3],
@@ -650,7 +679,8 @@ fn assemble(model: &Model, theta: &[f64; 3], found: &Found) -> FkSolutions {
     };
     for m in 0..found.len {
         let cs = &found.cs[m];
-        let s = sphere_centres(model, theta, cs);
+        let s = legs.sphere_centres(cs);
+        // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
         let o7 = (s[0] + s[1] + s[2]) / 3.0;
         let u = (s[0] - o7).normalize();
         let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
@@ -660,8 +690,8 @@ fn assemble(model: &Model, theta: &[f64; 3], found: &Found) -> FkSolutions {
         out.items[m] = FkSolution {
             pose: Pose::from_placement(model, o7, rotation),
             phi,
-            residual: distance_residual(model, &s),
-            mode: WorkingMode::of(theta, &phi),
+            residual: found.residual[m],
+            mode: WorkingMode::of(&legs.theta, &phi),
         };
     }
     out.len = found.len;
@@ -736,10 +766,11 @@ mod tests {
         let m = Model::default();
         let theta = [0.3, -0.7, 1.1];
         let l = characteristic_length(&m);
-        let eq = DistanceEquations::new(&m, &theta, l);
+        let legs = Legs::new(&m, &theta);
+        let eq = legs.eq;
         for phi in [[0.1, 2.0, -1.0], [3.0, -3.0, 0.5], [-1.2, 0.4, 2.9]] {
             let cs = phi.map(|p: f64| [p.cos(), p.sin()]);
-            let s = sphere_centres(&m, &theta, &cs);
+            let s = legs.sphere_centres(&cs);
             let e = eq.residuals(&cs);
             for (q, &(i, k)) in PAIRS.iter().enumerate() {
                 let want = ((s[i] - s[k]).norm_squared() - 3.0 * m.p() * m.p()) / (l * l);
@@ -759,7 +790,7 @@ mod tests {
     fn polynomial_equals_the_sylvester_resultants() {
         let m = Model::default();
         for theta in [[0.3, -0.7, 1.1], [-0.49, -0.57, -0.77], [1.5, 0.1, -2.0]] {
-            let eq = DistanceEquations::new(&m, &theta, characteristic_length(&m));
+            let eq = Legs::new(&m, &theta).eq;
             let res = eq.polynomial();
             let m12 = eq.half_angle(0);
             let m23 = eq.half_angle(1);

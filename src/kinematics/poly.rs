@@ -5,7 +5,28 @@
 //! products are written into arrays whose size the caller fixes at compile time, and root
 //! lists have a fixed capacity of [`MAX_DEGREE`].
 //!
-//! # Root isolation (the derivative cascade)
+//! # Root isolation by Bernstein subdivision ([`real_roots`], the hot path)
+//!
+//! On an interval [a, a + w], P(a + w u) = Σ_i b_i B_i(u) with the Bernstein polynomials
+//! B_i(u) = C(n, i) u^i (1 − u)^(n−i), u ∈ [0, 1]. Two facts make the coefficients b_i a
+//! certificate:
+//! - convex hull: P on the interval lies between min b_i and max b_i (the B_i are ≥ 0 and sum
+//!   to 1), so if every b_i has the same sign and |b_i| exceeds the rounding scale, P has no
+//!   root there and does not even come close to touching zero;
+//! - Descartes' rule in the Bernstein basis: the number of roots in the open interval is at
+//!   most the number V of sign changes of (b_0, …, b_n), and has its parity; V = 1 with
+//!   P(a)·P(a + w) < 0 means exactly one root.
+//!
+//! Anything else is split at the midpoint by de Casteljau's algorithm (averages only, hence
+//! numerically benign), until each piece is discarded, holds exactly one root (then found by
+//! safeguarded Newton from the crossing of the control polygon), or is narrower than a
+//! resolution limit: a near-double root, a cluster, or a near miss of the axis, returned as a
+//! *touching* candidate for the caller to confirm on the equations the polynomial came from.
+//! To start from exact Bernstein coefficients, an interval containing 0 is split there, so
+//! that the conversion from the power basis on [0, w] is a scaling followed by a sum of
+//! positive multiples (no Taylor shift, no cancellation beyond that of P itself).
+//!
+//! # The derivative cascade ([`real_roots_cascade`], a cross-check)
 //!
 //! Between two consecutive real roots of P' the polynomial P is strictly monotone, so each such
 //! interval holds at most one root of P, and exactly one when P changes sign across it. The
@@ -13,13 +34,11 @@
 //! P^(n). Going from P^(n−1) (linear) up to P, every level needs only sign tests and one
 //! safeguarded Newton/bisection solve per sign change: no deflation, no eigenvalues, and no
 //! root can be lost between two sign tests, since each interval is monotone by construction.
-//!
-//! The only failure of sign tests is a root of even multiplicity (P touches zero without
-//! crossing), or two roots closer than the rounding error of P can separate. Those show up as
-//! a local extremum of P (a root of P') where |P| is tiny compared with the rounding scale
-//! Σ|c_j||x|^j; they are returned as *touching* candidates, for the caller to confirm on the
-//! equations the polynomial came from. At the inner levels such points are kept as extra
-//! split points, which never hides a root (splitting a monotone interval is harmless).
+//! Local extrema of P where |P| is tiny compared with the rounding scale Σ|c_j||x|^j are
+//! returned as touching candidates; at the inner levels such points are kept as extra split
+//! points, which never hides a root (splitting a monotone interval is harmless). It is exact in
+//! principle but solves O(n²) small root problems, several times slower than the subdivision,
+//! and is kept as an independent cross-check.
 
 /// The largest degree handled by [`real_roots`].
 pub const MAX_DEGREE: usize = 16;
@@ -170,6 +189,8 @@ pub struct Isolation {
     pub touching: RootList,
     /// True when P is identically zero (every x is a root; nothing is listed).
     pub identically_zero: bool,
+    /// Number of Bernstein pieces examined (a cost measure; 0 for the cascade).
+    pub pieces: usize,
 }
 
 /// Safeguarded Newton iteration for the single root of a monotone P on [a, b] with
@@ -217,7 +238,7 @@ fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64, tol: f64) -> f64 {
 /// Every real root of P = Σ c_j x^j (degree ≤ [`MAX_DEGREE`]) in [lo, hi], by the derivative
 /// cascade described in the module documentation. Roots are accurate to a few ulps of x
 /// when simple; touching candidates are reported separately.
-pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
+pub fn real_roots_cascade(c: &[f64], lo: f64, hi: f64) -> Isolation {
     let mut out = Isolation::default();
     let Some(n) = degree(c) else {
         out.identically_zero = true;
@@ -287,6 +308,369 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         }
         crit = next;
     }
+    out
+}
+
+/// C(i, j) / C(n, j) for j ≤ i ≤ n = [`MAX_DEGREE`]: b_i = Σ_j C(i, j)/C(n, j) q_j converts the
+/// power coefficients q of P(w u) to its Bernstein coefficients on u ∈ [0, 1].
+const fn power_to_bernstein() -> [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] {
+    let mut t = [[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1];
+    let mut i = 0;
+    while i <= MAX_DEGREE {
+        let mut j = 0;
+        while j <= i {
+            t[i][j] = BINOM[i][j] / BINOM[MAX_DEGREE][j];
+            j += 1;
+        }
+        i += 1;
+    }
+    t
+}
+const P2B: [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] = power_to_bernstein();
+
+/// Pieces narrower than this fraction of their domain that still hold V ≥ 2 sign changes are
+/// clusters (roots closer than the double-precision resolution of the polynomial).
+const CLUSTER_WIDTH: f64 = 1e-12;
+/// Pieces narrower than this fraction of their domain whose coefficients have one sign but come
+/// within the rounding scale of zero are reported as touching candidates.
+const TOUCH_WIDTH: f64 = 1e-6;
+/// Relative accuracy of the roots returned by [`real_roots`] (in the unit parameter of the
+/// domain): they are starting points for a refinement on the original equations.
+pub const ROOT_TOL: f64 = 1e-12;
+/// Recursion depth limit of the subdivision (the width limits above stop it at about 40).
+const STACK: usize = 64;
+/// A bound on the pieces examined per domain, against pathological input (a polynomial that
+/// is rounding noise over a wide range); beyond it every piece is terminal.
+const MAX_NODES: usize = 4096;
+
+type Coeffs = [f64; MAX_DEGREE + 1];
+
+/// Powers 2^(−r), r = 0..=16.
+const HALVES: [f64; MAX_DEGREE + 1] = {
+    let mut s = [1.0; MAX_DEGREE + 1];
+    let mut i = 1;
+    while i <= MAX_DEGREE {
+        s[i] = s[i - 1] * 0.5;
+        i += 1;
+    }
+    s
+};
+
+/// Splits Bernstein coefficients on [0, 1] at u = 1/2 (de Casteljau). The averages
+/// (t_i + t_(i+1))/2 are formed as plain sums and the power of two is applied when a
+/// coefficient is read off (the same roundings, one operation fewer per step). Each of the 16
+/// rounds is written out with a constant length so that every value stays in registers
+/// (a loop with a shrinking bound ran four times slower).
+#[inline]
+fn de_casteljau_half(b: &Coeffs) -> (Coeffs, Coeffs) {
+    let mut left = [0.0; MAX_DEGREE + 1];
+    let mut right = [0.0; MAX_DEGREE + 1];
+    let mut t = *b;
+    left[0] = t[0];
+    right[MAX_DEGREE] = t[MAX_DEGREE];
+    macro_rules! round {
+        ($($r:literal)*) => {$({
+            let mut n = [0.0; MAX_DEGREE + 1];
+            let mut i = 0;
+            while i < MAX_DEGREE + 1 - $r {
+                n[i] = t[i] + t[i + 1];
+                i += 1;
+            }
+            t = n;
+            left[$r] = t[0] * HALVES[$r];
+            right[MAX_DEGREE - $r] = t[MAX_DEGREE - $r] * HALVES[$r];
+        })*};
+    }
+    round!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    (left, right)
+}
+
+/// Safeguarded Newton for the single root of P in [lo, hi], P(lo) having sign `s_lo` and
+/// P(hi) the opposite, from the guess x0 ∈ [lo, hi]. A Newton step that leaves the bracket,
+/// or that fails to halve |P| twice in a row, is replaced by bisection.
+fn newton_in_bracket(c: &[f64], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    let mut x = x0;
+    let mut f_prev = f64::INFINITY;
+    let mut slow = 0;
+    for _ in 0..200 {
+        let (f, df) = eval_with_derivative(c, x);
+        if f == 0.0 {
+            return x;
+        }
+        if f.signum() == s_lo {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        if f.abs() > 0.5 * f_prev {
+            slow += 1;
+        }
+        f_prev = f.abs();
+        let xn = x - f / df;
+        let xn = if (xn - lo) * (xn - hi) < 0.0 && slow < 2 {
+            xn
+        } else {
+            slow = 0;
+            0.5 * (lo + hi)
+        };
+        if (xn - x).abs() <= tol || (hi - lo).abs() <= tol {
+            return xn;
+        }
+        x = xn;
+    }
+    x
+}
+
+/// Subdivision on x = a0 + σ·w·u, u ∈ [0, 1]: `q` are the power coefficients of P(a0 + σ w u)
+/// in u and `b` its Bernstein coefficients on [0, 1]. Found roots and candidates are pushed
+/// as x.
+fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isolation) {
+    // P′(u) = Σ dq_j u^j, to locate the bottom of a dip.
+    let mut dq = [0.0; MAX_DEGREE];
+    for j in 0..MAX_DEGREE {
+        dq[j] = (j + 1) as f64 * q[j + 1];
+    }
+    let domain = Domain {
+        q,
+        dq: &dq,
+        tau_max: TOUCH_TOL * eval_abs(q, 1.0),
+        a0,
+        sigma,
+        w,
+    };
+    let start = out.pieces;
+    piece(&domain, &b, 0.0, 1.0, 0, start, out);
+}
+
+/// One domain of [`subdivide`]: x = a0 + σ·w·u, u ∈ [0, 1], with P(x) = Σ q_j u^j.
+struct Domain<'a> {
+    q: &'a Coeffs,
+    dq: &'a [f64; MAX_DEGREE],
+    /// TOUCH_TOL·Σ|q_j|: the largest rounding threshold on the domain.
+    tau_max: f64,
+    a0: f64,
+    sigma: f64,
+    w: f64,
+}
+
+/// Examines the piece [u0, u0 + du] with Bernstein coefficients b; recursion depth ≤ `STACK`.
+fn piece(d: &Domain, b: &Coeffs, u0: f64, du: f64, depth: usize, start: usize, out: &mut Isolation) {
+    let to_x = |u: f64| d.a0 + d.sigma * d.w * u;
+    let q = d.q;
+    out.pieces += 1;
+    // V: sign changes of b (bounds the roots); V′: of the differences b_(i+1) − b_i, the
+    // Bernstein coefficients of P′ up to a positive factor (bounds the extrema). A zero
+    // counts with the sign of its sign bit, which can only over-count (split more).
+    let neg = |x: f64| x.is_sign_negative();
+    let mut v = 0u32;
+    let mut vd = 0u32;
+    for i in 0..MAX_DEGREE {
+        v += u32::from(neg(b[i]) != neg(b[i + 1]));
+    }
+    for i in 0..MAX_DEGREE - 1 {
+        vd += u32::from(neg(b[i + 1] - b[i]) != neg(b[i + 2] - b[i + 1]));
+    }
+    let (s0, s1) = (neg(b[0]), neg(b[MAX_DEGREE]));
+    if v == 0 && vd == 0 {
+        // One sign and monotone: no root, no dip.
+        return;
+    }
+    if out.pieces - start > MAX_NODES || depth >= STACK {
+        // Budget exhausted (pathological input): finish this piece by the cascade.
+        let iso = real_roots_cascade(q, u0, u0 + du);
+        for &u in iso.roots.as_slice() {
+            out.roots.push(to_x(u));
+        }
+        for &u in iso.touching.as_slice() {
+            out.touching.push(to_x(u));
+        }
+        return;
+    }
+    if v == 0 {
+        // No root. A candidate only if |P| comes within the rounding scale of zero at an
+        // interior minimum of |P|; the rounding scale Σ|q_j|u^j is largest at u = 1.
+        let (min_at, min_abs) = b
+            .iter()
+            .enumerate()
+            .fold((0, f64::INFINITY), |m, (i, x)| if x.abs() < m.1 { (i, x.abs()) } else { m });
+        if min_abs > d.tau_max || min_abs > TOUCH_TOL * eval_abs(q, u0 + du) {
+            return;
+        }
+        if vd == 1 {
+            let d0 = b[1] - b[0];
+            let dn = b[MAX_DEGREE] - b[MAX_DEGREE - 1];
+            if d0 != 0.0 && dn != 0.0 {
+                let s = b[0].signum();
+                if s * d0 < 0.0 && s * dn > 0.0 {
+                    // One interior minimum of |P|: the root of P′ in the piece.
+                    let guess = u0 + du * min_at as f64 / MAX_DEGREE as f64;
+                    let um = newton_in_bracket(d.dq, u0, u0 + du, d0.signum(), guess, 1e-15);
+                    if eval(q, um).abs() <= TOUCH_TOL * eval_abs(q, um) {
+                        out.touching.push(to_x(um));
+                    }
+                }
+                // Otherwise a maximum of |P|: no candidate.
+                return;
+            }
+        }
+        if du < TOUCH_WIDTH {
+            out.touching
+                .push(to_x(u0 + du * min_at as f64 / MAX_DEGREE as f64));
+            return;
+        }
+    } else if v == 1 && s0 != s1 && (vd <= 1 || du < TOUCH_WIDTH) {
+        // Exactly one root, and at most one extremum, which then cannot be a dip towards
+        // zero (module documentation). Start Newton at the zero of the control polygon.
+        let i = (0..MAX_DEGREE)
+            .find(|&i| neg(b[i]) != neg(b[i + 1]))
+            .unwrap_or(0);
+        let frac = if b[i + 1] != b[i] {
+            (b[i] / (b[i] - b[i + 1])).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let guess = u0 + du * (i as f64 + frac) / MAX_DEGREE as f64;
+        let sign_lo = if s0 { -1.0 } else { 1.0 };
+        let u = newton_in_bracket(q, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
+        out.roots.push(to_x(u));
+        return;
+    } else if du < CLUSTER_WIDTH {
+        // Roots closer than the resolution: an odd cluster still contains a sign change.
+        let mid = u0 + 0.5 * du;
+        if s0 != s1 {
+            out.roots.push(to_x(mid));
+        }
+        out.touching.push(to_x(mid));
+        return;
+    }
+    let (left, right) = de_casteljau_half(b);
+    let half = 0.5 * du;
+    piece(d, &left, u0, half, depth + 1, start, out);
+    if left[MAX_DEGREE] == 0.0 {
+        // An exact root at the split point.
+        out.roots.push(to_x(u0 + half));
+    }
+    piece(d, &right, u0 + half, half, depth + 1, start, out);
+}
+
+/// Bernstein coefficients on u ∈ [0, 1] of P(σ w u) (σ = ±1), and its power coefficients q.
+fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
+    let mut q = [0.0; MAX_DEGREE + 1];
+    let mut f = 1.0;
+    for j in 0..=MAX_DEGREE {
+        q[j] = c[j] * f;
+        f *= sigma * w;
+    }
+    let mut b = [0.0; MAX_DEGREE + 1];
+    for i in 0..=MAX_DEGREE {
+        let mut acc = 0.0;
+        for j in 0..=i {
+            acc += P2B[i][j] * q[j];
+        }
+        b[i] = acc;
+    }
+    (q, b)
+}
+
+/// The power coefficients of P(x + a) (Taylor shift by repeated synthetic division).
+fn taylor_shift(c: &Coeffs, a: f64) -> Coeffs {
+    let mut d = *c;
+    for k in 0..MAX_DEGREE {
+        for j in (k..MAX_DEGREE).rev() {
+            d[j] += a * d[j + 1];
+        }
+    }
+    d
+}
+
+/// Every real root of P = Σ c_j x^j (degree ≤ [`MAX_DEGREE`]) in [lo, hi], by Bernstein
+/// subdivision (module documentation). Simple roots are refined by Newton to steps below
+/// [`ROOT_TOL`] (so to near machine precision, Newton being quadratic)
+/// in the polynomial's own rounding; near-double roots and clusters come back as touching
+/// candidates (a sign-changing cluster also as one root). Roots are ascending and distinct.
+pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
+    let mut out = Isolation::default();
+    let n = c.len().min(MAX_DEGREE + 1);
+    let mut p = [0.0; MAX_DEGREE + 1];
+    p[..n].copy_from_slice(&c[..n]);
+    if degree(&p).is_none() {
+        out.identically_zero = true;
+        return out;
+    }
+    if !(lo < hi) {
+        return out;
+    }
+    if lo < 0.0 && hi > 0.0 {
+        // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions.
+        let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
+        let mut left = Isolation::default();
+        subdivide(&q, b, 0.0, -1.0, -lo, &mut left);
+        if p[0] == 0.0 {
+            out.roots.push(0.0);
+        }
+        let (q, b) = bernstein_from_origin(&p, 1.0, hi);
+        let mut right = Isolation::default();
+        subdivide(&q, b, 0.0, 1.0, hi, &mut right);
+        out.pieces = left.pieces + right.pieces;
+        // The left piece was walked from 0 outwards: reverse it to ascending order.
+        for list in [
+            (&left.roots, &right.roots, &mut out.roots),
+            (&left.touching, &right.touching, &mut out.touching),
+        ] {
+            let (l, r, o) = list;
+            let mut merged = RootList::new();
+            for &x in l.as_slice().iter().rev() {
+                merged.push(x);
+            }
+            for &x in o.as_slice() {
+                merged.push(x);
+            }
+            for &x in r.as_slice() {
+                merged.push(x);
+            }
+            *o = merged;
+        }
+    } else {
+        // Shift to the end nearer 0 and walk away from it.
+        let (a0, sigma) = if lo >= 0.0 { (lo, 1.0) } else { (hi, -1.0) };
+        let shifted = taylor_shift(&p, a0);
+        let (q, b) = bernstein_from_origin(&shifted, sigma, hi - lo);
+        subdivide(&q, b, a0, sigma, hi - lo, &mut out);
+        if sigma < 0.0 {
+            for list in [&mut out.roots, &mut out.touching] {
+                let mut rev = RootList::new();
+                for &x in list.as_slice().iter().rev() {
+                    rev.push(x);
+                }
+                *list = rev;
+            }
+        }
+    }
+    // The right end of a domain is a root when b_n = 0; subdivide sees it only as a zero
+    // end coefficient, so add it here.
+    if eval(&p, hi) == 0.0 {
+        out.roots.push(hi);
+    }
+    if eval(&p, lo) == 0.0 {
+        let mut with = RootList::new();
+        with.push(lo);
+        for &x in out.roots.as_slice() {
+            with.push(x);
+        }
+        out.roots = with;
+    }
+    // An exact zero on a split point or an end can be reported twice.
+    let mut unique = RootList::new();
+    for &x in out.roots.as_slice() {
+        if unique
+            .as_slice()
+            .last()
+            .is_none_or(|&y| (x - y).abs() > 1e-13 * (1.0 + x.abs()))
+        {
+            unique.push(x);
+        }
+    }
+    out.roots = unique;
     out
 }
 
@@ -374,12 +758,20 @@ mod tests {
                 iso.roots.as_slice()
             );
             for (g, w) in iso.roots.as_slice().iter().zip(&want) {
-                // Forward error (limited by the rounding of the product's coefficients for
-                // clustered roots) and backward error (a root of the computed polynomial).
+                // Forward error (the Newton stopping step, or the rounding of the product's
+                // coefficients for clustered roots) and backward error (a root of the
+                // computed polynomial).
                 // The condition number of a simple root bounds the forward error.
                 let cond = eval_abs(&c, *w) / eval_with_derivative(&c, *w).1.abs();
-                assert!((g - w).abs() < 1e-14 + 1e3 * f64::EPSILON * cond, "{g} vs {w}");
-                assert!(eval(&c, *g).abs() <= 1e-13 * eval_abs(&c, *g), "{g}");
+                assert!(
+                    (g - w).abs() < 2.0 * ROOT_TOL + 1e3 * f64::EPSILON * cond,
+                    "{g} vs {w}"
+                );
+                let slope = eval_with_derivative(&c, *g).1.abs();
+                assert!(
+                    eval(&c, *g).abs() <= 1e-13 * eval_abs(&c, *g) + 2.0 * ROOT_TOL * slope,
+                    "{g}"
+                );
             }
             cases += 1;
         }

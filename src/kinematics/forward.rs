@@ -77,7 +77,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::{wrap_angle, WorkingMode};
+use crate::kinematics::inverse::{wrap_angle, LegMode, WorkingMode};
 use crate::kinematics::poly::{self, mul, mul_add, mul_sub, real_roots, RootList};
 use crate::model::Model;
 use crate::pose::Pose;
@@ -397,7 +397,8 @@ fn solve_angle(h: &[f64; 3]) -> Option<[[f64; 2]; 2]> {
 /// One θ: the distance equations and the base-frame geometry of the legs.
 struct Legs<'a> {
     model: &'a Model,
-    theta: [f64; 3],
+    /// (cos θ_i, sin θ_i).
+    cs_theta: [[f64; 2]; 3],
     eq: DistanceEquations,
     /// Elbows E_i in the base frame (m).
     elbow: [Vector3<f64>; 3],
@@ -414,7 +415,7 @@ impl<'a> Legs<'a> {
         });
         Legs {
             model,
-            theta: *theta,
+            cs_theta,
             eq: DistanceEquations::new(model, &cs_theta, characteristic_length(model)),
             elbow,
             accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
@@ -667,17 +668,7 @@ fn touching_starts(c: &[f64], x: f64) -> RootList {
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.
 fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
     let model = legs.model;
-    let placeholder = FkSolution {
-        pose: Pose::from_placement(model, Vector3::zeros(), Matrix3::identity()),
-        phi: [0.0; 3],
-        residual: 0.0,
-        mode: None,
-    };
-    let mut out = FkSolutions {
-        items: [placeholder; MAX_ASSEMBLY_MODES],
-        len: 0,
-    };
-    for m in 0..found.len {
+    let build = |m: usize| {
         let cs = &found.cs[m];
         let s = legs.sphere_centres(cs);
         // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
@@ -686,15 +677,19 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
         let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
         let v = w.cross(&u);
         let rotation = Matrix3::from_columns(&[u, v, w]);
-        let phi = cs.map(|c| wrap_angle(c[1].atan2(c[0])));
-        out.items[m] = FkSolution {
+        let phi = [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])));
+        FkSolution {
             pose: Pose::from_placement(model, o7, rotation),
             phi,
             residual: found.residual[m],
-            mode: WorkingMode::of(&legs.theta, &phi),
-        };
-    }
-    out.len = found.len;
+            mode: mode_of(&legs.cs_theta, cs),
+        }
+    };
+    let first = build(0);
+    let mut out = FkSolutions {
+        items: std::array::from_fn(|m| if m > 0 && m < found.len { build(m) } else { first }),
+        len: found.len,
+    };
     let key = |s: &FkSolution| (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z);
     let items = &mut out.items[..out.len];
     // Insertion sort: at most 16 items, and no allocation.
@@ -706,6 +701,22 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
         }
     }
     out
+}
+
+/// [`WorkingMode::of`] from unit vectors: leg i is elbow-out when
+/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i < 0, elbow-in when > 0 (SPEC §3.1).
+fn mode_of(cs_theta: &[[f64; 2]; 3], cs_phi: &[[f64; 2]; 3]) -> Option<WorkingMode> {
+    let leg = |i: usize| {
+        let sine = cs_phi[i][1] * cs_theta[i][0] - cs_phi[i][0] * cs_theta[i][1];
+        if sine < 0.0 {
+            Some(LegMode::Out)
+        } else if sine > 0.0 {
+            Some(LegMode::In)
+        } else {
+            None
+        }
+    };
+    Some(WorkingMode([leg(0)?, leg(1)?, leg(2)?]))
 }
 
 fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Ordering {

@@ -157,6 +157,34 @@ pub fn eval_abs(c: &[f64], x: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, &cj| acc * ax + cj.abs())
 }
 
+/// P(x) for exactly 17 coefficients by Estrin's scheme: pairs c_2k + c_2k+1·x, then pairs of
+/// those with x², x⁴, x⁸. Its dependency chain is 5 multiply-adds long instead of Horner's 16,
+/// which is what the root polisher of [`real_roots`] waits on.
+#[inline]
+pub fn eval17(c: &[f64; 17], x: f64) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let q0 = (c[0] + c[1] * x) + (c[2] + c[3] * x) * x2;
+    let q1 = (c[4] + c[5] * x) + (c[6] + c[7] * x) * x2;
+    let q2 = (c[8] + c[9] * x) + (c[10] + c[11] * x) * x2;
+    let q3 = (c[12] + c[13] * x) + (c[14] + c[15] * x) * x2;
+    (q0 + q1 * x4) + ((q2 + q3 * x4) + c[16] * x8) * x8
+}
+
+/// P(x) for exactly 16 coefficients by Estrin's scheme (see [`eval17`]).
+#[inline]
+pub fn eval16(c: &[f64; 16], x: f64) -> f64 {
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let q0 = (c[0] + c[1] * x) + (c[2] + c[3] * x) * x2;
+    let q1 = (c[4] + c[5] * x) + (c[6] + c[7] * x) * x2;
+    let q2 = (c[8] + c[9] * x) + (c[10] + c[11] * x) * x2;
+    let q3 = (c[12] + c[13] * x) + (c[14] + c[15] * x) * x2;
+    (q0 + q1 * x4) + (q2 + q3 * x4) * x8
+}
+
 /// The degree of P: the index of the last non-zero coefficient; `None` for P ≡ 0.
 pub fn degree(c: &[f64]) -> Option<usize> {
     c.iter().rposition(|&v| v != 0.0)
@@ -336,7 +364,7 @@ const CLUSTER_WIDTH: f64 = 1e-12;
 const TOUCH_WIDTH: f64 = 1e-6;
 /// Relative accuracy of the roots returned by [`real_roots`] (in the unit parameter of the
 /// domain): they are starting points for a refinement on the original equations.
-pub const ROOT_TOL: f64 = 1e-12;
+pub const ROOT_TOL: f64 = 1e-8;
 /// Recursion depth limit of the subdivision (the width limits above stop it at about 40).
 const STACK: usize = 64;
 /// A bound on the pieces examined per domain, against pathological input (a polynomial that
@@ -394,6 +422,42 @@ fn newton_in_bracket(c: &[f64], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, to
     let mut slow = 0;
     for _ in 0..200 {
         let (f, df) = eval_with_derivative(c, x);
+        if f == 0.0 {
+            return x;
+        }
+        if f.signum() == s_lo {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        if f.abs() > 0.5 * f_prev {
+            slow += 1;
+        }
+        f_prev = f.abs();
+        let xn = x - f / df;
+        let xn = if (xn - lo) * (xn - hi) < 0.0 && slow < 2 {
+            xn
+        } else {
+            slow = 0;
+            0.5 * (lo + hi)
+        };
+        if (xn - x).abs() <= tol || (hi - lo).abs() <= tol {
+            return xn;
+        }
+        x = xn;
+    }
+    x
+}
+
+/// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated by
+/// Estrin's scheme.
+fn newton17(q: &Coeffs, dq: &[f64; 16], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    let mut x = x0;
+    let mut f_prev = f64::INFINITY;
+    let mut slow = 0;
+    for _ in 0..200 {
+        let f = eval17(q, x);
+        let df = eval16(dq, x);
         if f == 0.0 {
             return x;
         }
@@ -531,7 +595,7 @@ fn piece(d: &Domain, b: &Coeffs, u0: f64, du: f64, depth: usize, start: usize, o
         };
         let guess = u0 + du * (i as f64 + frac) / MAX_DEGREE as f64;
         let sign_lo = if s0 { -1.0 } else { 1.0 };
-        let u = newton_in_bracket(q, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
+        let u = newton17(q, d.dq, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
         out.roots.push(to_x(u));
         return;
     } else if du < CLUSTER_WIDTH {

@@ -191,7 +191,9 @@ impl Legs {
 }
 
 fn angle_dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    (0..3).map(|i| wrap_angle(a[i] - b[i]).abs()).fold(0.0, f64::max)
+    (0..3)
+        .map(|i| wrap_angle(a[i] - b[i]).abs())
+        .fold(0.0, f64::max)
 }
 
 fn push_distinct(v: &mut Vec<[f64; 3]>, r: [f64; 3]) {
@@ -286,7 +288,10 @@ fn check_against_reference(model: &Model, theta: &[f64; 3], stats: &mut Stats) {
     // Distinct.
     for (i, a) in fk_list.iter().enumerate() {
         for b in &fk_list[..i] {
-            assert!(angle_dist(&a.phi, &b.phi) > 1e-7, "theta {theta:?}: duplicate");
+            assert!(
+                angle_dist(&a.phi, &b.phi) > 1e-7,
+                "theta {theta:?}: duplicate"
+            );
         }
     }
     // A case is near-singular if some root has a nearly singular Jacobian (a double root
@@ -346,6 +351,9 @@ fn counts_certified_by_multistart_and_sweep() {
     assert!(stats.near_singular * 20 <= stats.cases, "{stats:?}");
     assert!(stats.no_assembly > 10, "{stats:?}");
     // Cases with fewer than 8 modes and with more are both present.
-    assert!(stats.histogram[1..8].iter().sum::<usize>() > 20, "{stats:?}");
+    assert!(
+        stats.histogram[1..8].iter().sum::<usize>() > 20,
+        "{stats:?}"
+    );
     assert!(stats.histogram[9..].iter().sum::<usize>() > 0, "{stats:?}");
 }

@@ -597,10 +597,7 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 /// assert!(fk.iter().any(|s| (s.pose.o7 - pose.o7).norm() < 1e-9 && s.mode == Some(WorkingMode::OOO)));
 /// assert!(fk.iter().all(|s| s.residual <= 1e-12));
 /// ```
-pub fn forward_kinematics(
-    model: &Model,
-    theta: &[f64; 3],
-) -> Result<FkSolutions, KinematicsError> {
+pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
@@ -687,7 +684,13 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
     };
     let first = build(0);
     let mut out = FkSolutions {
-        items: std::array::from_fn(|m| if m > 0 && m < found.len { build(m) } else { first }),
+        items: std::array::from_fn(|m| {
+            if m > 0 && m < found.len {
+                build(m)
+            } else {
+                first
+            }
+        }),
         len: found.len,
     };
     let key = |s: &FkSolution| (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z);

@@ -451,7 +451,15 @@ fn newton_in_bracket(c: &[f64], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, to
 
 /// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated by
 /// Estrin's scheme.
-fn newton17(q: &Coeffs, dq: &[f64; 16], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+fn newton17(
+    q: &Coeffs,
+    dq: &[f64; 16],
+    mut lo: f64,
+    mut hi: f64,
+    s_lo: f64,
+    x0: f64,
+    tol: f64,
+) -> f64 {
     let mut x = x0;
     let mut f_prev = f64::INFINITY;
     let mut slow = 0;
@@ -518,7 +526,15 @@ struct Domain<'a> {
 }
 
 /// Examines the piece [u0, u0 + du] with Bernstein coefficients b; recursion depth ≤ `STACK`.
-fn piece(d: &Domain, b: &Coeffs, u0: f64, du: f64, depth: usize, start: usize, out: &mut Isolation) {
+fn piece(
+    d: &Domain,
+    b: &Coeffs,
+    u0: f64,
+    du: f64,
+    depth: usize,
+    start: usize,
+    out: &mut Isolation,
+) {
     let to_x = |u: f64| d.a0 + d.sigma * d.w * u;
     let q = d.q;
     out.pieces += 1;
@@ -553,10 +569,13 @@ fn piece(d: &Domain, b: &Coeffs, u0: f64, du: f64, depth: usize, start: usize, o
     if v == 0 {
         // No root. A candidate only if |P| comes within the rounding scale of zero at an
         // interior minimum of |P|; the rounding scale Σ|q_j|u^j is largest at u = 1.
-        let (min_at, min_abs) = b
-            .iter()
-            .enumerate()
-            .fold((0, f64::INFINITY), |m, (i, x)| if x.abs() < m.1 { (i, x.abs()) } else { m });
+        let (min_at, min_abs) = b.iter().enumerate().fold((0, f64::INFINITY), |m, (i, x)| {
+            if x.abs() < m.1 {
+                (i, x.abs())
+            } else {
+                m
+            }
+        });
         if min_abs > d.tau_max || min_abs > TOUCH_TOL * eval_abs(q, u0 + du) {
             return;
         }

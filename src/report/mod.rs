@@ -10,6 +10,7 @@ pub mod figures;
 pub mod font;
 pub mod html;
 pub mod outputs;
+pub mod paper;
 pub mod plot;
 
 use std::path::{Path, PathBuf};

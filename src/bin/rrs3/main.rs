@@ -6,6 +6,7 @@ mod cmd_bench;
 mod cmd_dynamics;
 mod cmd_ik;
 mod cmd_model;
+mod cmd_paper;
 mod cmd_trajectory;
 mod cmd_velocity;
 mod common;
@@ -41,6 +42,8 @@ enum Command {
     Dynamics(cmd_dynamics::Args),
     /// Analyse a trajectory: samples CSV, torques by both methods, plots and key frames.
     Trajectory(cmd_trajectory::Args),
+    /// The main job: the whole analysis of the model as an HTML report with CSV and figures.
+    Paper(cmd_paper::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -94,6 +97,7 @@ fn main() -> ExitCode {
         Command::Velocity(a) => cmd_velocity::run(&model, a),
         Command::Dynamics(a) => cmd_dynamics::run(&model, a),
         Command::Trajectory(a) => cmd_trajectory::run(&model, a),
+        Command::Paper(a) => cmd_paper::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
     });
     match result {

@@ -274,7 +274,7 @@ fn fk_section(
             pose: s.pose,
         };
         sheet = sheet.cell(
-            &format!("#{} mode {mode}\n{}", k + 1, pose_label(&config)),
+            &format!("assembly mode #{}\n{}", k + 1, pose_label(&config)),
             config,
         );
     }

@@ -119,9 +119,9 @@ fn positions<T: Scalar>(model: &Model, mode: WorkingMode, x: [T; 3]) -> Vec<[T; 
     out.extend(s);
     out.push(theta);
     out.push(phi);
-    for i in 0..3 {
+    for (i, &t) in theta.iter().enumerate() {
         let b = model.base_joint(i);
-        let e = link(i, theta[i]);
+        let e = link(i, t);
         out.push(std::array::from_fn(|k| e[k] * d1 + b[k]));
     }
     for i in 0..3 {
@@ -399,4 +399,504 @@ fn second_order_terms_match_automatic_differentiation() {
     );
     assert!(worst_rate < AD_TOL, "{worst_rate:.3e}");
     assert!(worst.0 < AD_TOL, "{:.3e}: {}", worst.0, worst.1);
+}
+
+/// Relative difference of two states over every map (max over fields of rel_mat / rel_vec).
+fn state_difference(a: &KinematicState, b: &KinematicState) -> f64 {
+    let (ma, mb) = (analytic_maps(a), analytic_maps(b));
+    let mut worst: f64 = 0.0;
+    for ((_, x), (_, y)) in ma.iter().zip(&mb) {
+        worst = worst.max(rel_mat(&x.j, &y.j));
+        worst = worst.max(rel_vec(&x.jdot_xdot, &y.jdot_xdot, 1e-12));
+    }
+    worst = worst.max(rel_mat(&a.omega.j, &b.omega.j));
+    worst.max(rel_vec(&a.omega.jdot_xdot, &b.omega.jdot_xdot, 1e-12))
+}
+
+/// Angle difference modulo 2π (rad).
+fn angle_gap(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    d.min(std::f64::consts::TAU - d)
+}
+
+#[test]
+fn state_from_task_agrees_with_the_reference_inverse_kinematics() {
+    // `from_task` solves the legs in vector form; `new` takes the angles of
+    // `inverse_kinematics_mode`. Both must give the same joints and maps.
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0003);
+    for (_, model) in models() {
+        for mode in WorkingMode::all() {
+            for s in samples(&model, mode, &mut rng, 40) {
+                let fast = KinematicState::from_task(&model, &s.x, &s.x_dot, mode).unwrap();
+                let reference = KinematicState::new(&model, &s.pose, &s.joints, &s.x_dot).unwrap();
+                assert_eq!(fast.joints.mode, mode);
+                assert_eq!(fast.joints.leg_singular, s.joints.leg_singular);
+                for i in 0..3 {
+                    assert!(angle_gap(fast.joints.theta[i], s.joints.theta[i]) < 1e-14);
+                    assert!(angle_gap(fast.joints.phi[i], s.joints.phi[i]) < 1e-14);
+                }
+                let d = state_difference(&fast, &reference);
+                assert!(d < 1e-12, "{mode} at {:?}: {d:.3e}", s.x);
+                // The in-place update gives the same state again.
+                let mut w = reference;
+                w.update(&model, &s.pose, &s.joints, &s.x_dot).unwrap();
+                assert_eq!(w, reference);
+            }
+        }
+    }
+}
+
+#[test]
+fn angular_velocity_is_the_formula_of_the_spec() {
+    // ω = (ψ̇x + sin ψy ψ̇z, cos ψx ψ̇y − sin ψx cos ψy ψ̇z, sin ψx ψ̇y + cos ψx cos ψy ψ̇z)
+    // with ψ̇z from AD of ψz(ψx, ψy).
+    let model = Model::default();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0004);
+    for s in samples(&model, WorkingMode::OOO, &mut rng, 200) {
+        let st = KinematicState::new(&model, &s.pose, &s.joints, &s.x_dot).unwrap();
+        let psi_z_dot = ad_along(&model, WorkingMode::OOO, &s.x, &s.x_dot)[0].0.z;
+        let (a, b) = (s.x.y, s.x.z);
+        let (ad, bd) = (s.x_dot.y, s.x_dot.z);
+        let want = Vector3::new(
+            ad + b.sin() * psi_z_dot,
+            a.cos() * bd - a.sin() * b.cos() * psi_z_dot,
+            a.sin() * bd + a.cos() * b.cos() * psi_z_dot,
+        );
+        let got = st.omega.rate(&s.x_dot);
+        assert!(rel_vec(&got, &want, 1e-12) < 1e-13, "{got} vs {want}");
+    }
+}
+
+#[test]
+fn task_joint_task_round_trip_in_every_mode() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0005);
+    let mut worst: f64 = 0.0;
+    for (_, model) in models() {
+        for mode in WorkingMode::all() {
+            for s in samples(&model, mode, &mut rng, STATES_PER_MODE) {
+                let st = KinematicState::from_task(&model, &s.x, &s.x_dot, mode).unwrap();
+                let m = st.motion(&s.x_ddot);
+                // θ̇ and θ̈ satisfy the leg closure A ẋ = B θ̇ at both orders ...
+                let c = st.constraints;
+                let lhs = c.a * s.x_dot;
+                assert!(rel_vec(&lhs, &c.b.component_mul(&m.theta_dot), 1e-9) < 1e-13);
+                // ... and the joint → task maps give ẋ, ẍ back.
+                let xd = task_rates(&model, &s.pose, &s.joints, &m.theta_dot).unwrap();
+                let (xd2, xdd) =
+                    task_accelerations(&model, &s.pose, &s.joints, &m.theta_dot, &m.theta_ddot)
+                        .unwrap();
+                assert_eq!(xd, xd2);
+                let e = rel_vec(&xd, &s.x_dot, 1e-9).max(rel_vec(&xdd, &s.x_ddot, 1e-9));
+                worst = worst.max(e);
+                assert!(e < 1e-11, "{mode} at {:?}: {e:.3e}", s.x);
+                // Joint → task → joint: θ̈ back from the ẍ found.
+                let back = KinematicState::new(&model, &s.pose, &s.joints, &xd).unwrap();
+                let tdd = back.theta.acceleration(&xdd);
+                assert!(rel_vec(&tdd, &m.theta_ddot, 1e-9) < 1e-11);
+            }
+        }
+    }
+    println!("worst round-trip relative error: {worst:.3e}");
+}
+
+#[test]
+fn measures_are_normalised_and_match_the_leg_solution() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0006);
+    let model = Model::default();
+    for mode in WorkingMode::all() {
+        for _ in 0..200 {
+            let x = Vector3::new(
+                rng.random_range(0.3..1.45),
+                rng.random_range(-0.8..0.8),
+                rng.random_range(-0.8..0.8),
+            );
+            let Ok(pose) = Pose::new(&model, x.x, x.y, x.z) else {
+                continue;
+            };
+            let Ok(j) = inverse_kinematics_mode(&model, &pose, mode) else {
+                continue;
+            };
+            let m = singularity_measures(&model, &pose, &j);
+            assert!((0.0..=1.0).contains(&m.serial) && (0.0..=1.0).contains(&m.parallel));
+            let sines: [f64; 3] = std::array::from_fn(|i| (j.phi[i] - j.theta[i]).sin().abs());
+            for (got, want) in m.leg_sines.iter().zip(sines) {
+                assert!((got - want).abs() < 1e-14);
+            }
+            assert_eq!(m.serial, m.leg_sines[m.serial_leg - 1]);
+            assert!(m.leg_sines.iter().all(|&v| v >= m.serial));
+        }
+    }
+}
+
+fn singular_kind(e: &KinematicsError) -> &'static str {
+    match e {
+        KinematicsError::Singular { kind, .. } => kind,
+        other => panic!("expected a singularity error, got: {other}"),
+    }
+}
+
+/// The largest height of the tilted pose (ψx, ψy) = (−10°, 15°) that the legs of "ooo" can
+/// reach, by bisection on the success of inverse kinematics: there one leg is exactly
+/// stretched.
+fn stretched_pose(model: &Model) -> (Pose, IkSolution) {
+    let (psi_x, psi_y) = ((-10f64).to_radians(), 15f64.to_radians());
+    let ik = |z: f64| {
+        let pose = Pose::new(model, z, psi_x, psi_y).unwrap();
+        inverse_kinematics_mode(model, &pose, WorkingMode::OOO).map(|j| (pose, j))
+    };
+    let (mut lo, mut hi) = (0.9, 2.0);
+    assert!(ik(lo).is_ok() && ik(hi).is_err());
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if ik(mid).is_ok() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    ik(lo).unwrap()
+}
+
+#[test]
+fn serial_singularity_is_reported_by_the_task_to_joint_maps() {
+    let model = Model::default();
+    let (pose, joints) = stretched_pose(&model);
+    let singular: Vec<usize> = (0..3).filter(|&i| joints.leg_singular[i]).collect();
+    assert_eq!(singular.len(), 1, "{joints:?}");
+    let leg = singular[0] + 1;
+    let m = singularity_measures(&model, &pose, &joints);
+    assert!(m.serial < 1e-12, "{m:?}");
+    assert_eq!(m.serial_leg, leg);
+    assert!(m.parallel > 0.05, "{m:?}");
+    let xd = Vector3::new(0.1, 0.2, -0.3);
+    for e in [
+        KinematicState::new(&model, &pose, &joints, &xd).unwrap_err(),
+        KinematicState::from_task(&model, &pose.task(), &xd, WorkingMode::OOO).unwrap_err(),
+    ] {
+        assert_eq!(singular_kind(&e), SERIAL_KIND);
+        let text = e.to_string();
+        assert!(
+            text.starts_with("serial") && text.contains(&format!("leg {leg}")),
+            "{text}"
+        );
+    }
+    // The joint → task maps still exist there: the stretched leg's actuator cannot move its
+    // sphere along the link, so that leg's θ̇ drops out of ẋ = A⁻¹ B θ̇.
+    let mut td = Vector3::new(0.3, -0.2, 0.5);
+    let xd = task_rates(&model, &pose, &joints, &td).unwrap();
+    td[leg - 1] += 10.0;
+    let xd_other = task_rates(&model, &pose, &joints, &td).unwrap();
+    assert!((xd - xd_other).amax() < 1e-12 * xd.amax().max(1.0) * 10.0);
+    // All three legs stretched: the level pose at z = l1 + l2.
+    let level = Pose::new(&model, model.l1() + model.l2(), 0.0, 0.0).unwrap();
+    let j = inverse_kinematics_mode(&model, &level, WorkingMode::OOO).unwrap();
+    let e = KinematicState::new(&model, &level, &j, &Vector3::zeros()).unwrap_err();
+    assert_eq!(singular_kind(&e), SERIAL_KIND);
+}
+
+/// det A along ψx at z = 1.25 m, ψy = −22.5° in mode "ooo".
+fn parallel_path(model: &Model, psi_x: f64) -> (Pose, IkSolution) {
+    let pose = Pose::new(model, 1.25, psi_x, (-22.5f64).to_radians()).unwrap();
+    let joints = inverse_kinematics_mode(model, &pose, WorkingMode::OOO).unwrap();
+    (pose, joints)
+}
+
+/// A parallel singularity of the default model: the root of det A on the path above between
+/// ψx = −29° and −28° (a scan of the workspace finds det A changing sign there), by bisection.
+fn parallel_singular_psi_x(model: &Model) -> f64 {
+    let det = |psi_x: f64| {
+        let (pose, joints) = parallel_path(model, psi_x);
+        rrs3::kinematics::velocity::LegConstraints::new(model, &pose, &joints)
+            .a
+            .determinant()
+    };
+    let (mut lo, mut hi) = ((-29f64).to_radians(), (-28f64).to_radians());
+    let f_lo = det(lo);
+    assert!(f_lo * det(hi) < 0.0, "no sign change of det A on the path");
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if det(mid) * f_lo > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+#[test]
+fn parallel_singularity_measure_vanishes_and_joint_to_task_maps_fail() {
+    let model = Model::default();
+    let root = parallel_singular_psi_x(&model);
+    // Approaching the root the measure vanishes linearly (a simple root of det A).
+    let mut ratios = Vec::new();
+    for h in [1e-2, 1e-4, 1e-6, 1e-8] {
+        let (pose, joints) = parallel_path(&model, root + h);
+        let m = singularity_measures(&model, &pose, &joints);
+        assert!(m.serial > 0.2, "{m:?}");
+        ratios.push(m.parallel / h);
+    }
+    let (rmin, rmax) = ratios
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    println!("parallel measure / distance from the singularity (1/rad): {ratios:?}");
+    assert!(rmax / rmin < 1.5, "measure / distance: {ratios:?}");
+    // Away from it the joint → task map works ...
+    let (pose, joints) = parallel_path(&model, root + 1e-4);
+    task_rates(&model, &pose, &joints, &Vector3::new(0.1, 0.2, 0.3)).unwrap();
+    // ... at it both joint → task maps fail, naming the kind.
+    let (pose, joints) = parallel_path(&model, root);
+    let m = singularity_measures(&model, &pose, &joints);
+    assert!(m.parallel < 1e-12, "{m:?}");
+    let td = Vector3::new(0.1, 0.2, 0.3);
+    for e in [
+        task_rates(&model, &pose, &joints, &td).unwrap_err(),
+        task_accelerations(&model, &pose, &joints, &td, &td).unwrap_err(),
+    ] {
+        assert_eq!(singular_kind(&e), PARALLEL_KIND);
+        assert!(e.to_string().starts_with("parallel"), "{e}");
+    }
+    // The task → joint maps exist, and the platform motion along the null vector of A needs
+    // no actuator motion: it is free while the actuators are locked.
+    let st = KinematicState::new(&model, &pose, &joints, &Vector3::zeros()).unwrap();
+    let svd = st.constraints.a.svd(false, true);
+    let k = svd.singular_values.imin();
+    let null: Vector3<f64> = svd.v_t.unwrap().row(k).transpose();
+    let td_null = st.theta.rate(&null);
+    assert!(td_null.amax() < 1e-12 * st.theta.j.amax(), "{td_null}");
+}
+
+// ---------------------------------------------------------------------------------------
+// The `rrs3 velocity` command.
+
+fn rrs3() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("rrs3").unwrap()
+}
+
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = rrs3().args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn vec3(v: &serde_json::Value, key: &str) -> Vector3<f64> {
+    let a = v[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"));
+    assert_eq!(a.len(), 3, "{key}");
+    Vector3::from_fn(|i, _| a[i].as_f64().unwrap())
+}
+
+/// Runs `args`, expects failure with exactly one line on stderr, and returns it.
+fn one_line_error(args: &[&str]) -> String {
+    let out = rrs3().args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} succeeded");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(err.starts_with("rrs3: error:"), "{err}");
+    err
+}
+
+#[test]
+fn cli_task_to_joint_json_matches_the_library() {
+    let model = Model::default();
+    for mode in ["ooo", "ioi"] {
+        let v = json_of(&[
+            "velocity",
+            "--z",
+            "0.9",
+            "--psi-x",
+            "-10",
+            "--psi-y",
+            "15",
+            "--rates",
+            "0.1,20,-10",
+            "--accels",
+            "0.5,-50,80",
+            "--mode",
+            mode,
+            "--json",
+        ]);
+        let x = Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians());
+        let xd = Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians());
+        let xdd = Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians());
+        let st = KinematicState::from_task(&model, &x, &xd, mode.parse().unwrap()).unwrap();
+        let m = st.motion(&xdd);
+        for (key, want) in [
+            ("theta_dot", m.theta_dot),
+            ("theta_ddot", m.theta_ddot),
+            ("phi_dot", m.phi_dot),
+            ("phi_ddot", m.phi_ddot),
+            ("omega", m.omega),
+            ("alpha", m.alpha),
+            ("dependent_dot", m.dependent_dot),
+            ("dependent_ddot", m.dependent_ddot),
+            ("x_dot", xd),
+            ("x_ddot", xdd),
+        ] {
+            let got = vec3(&v, key);
+            assert!(
+                rel_vec(&got, &want, 1e-12) < 1e-14,
+                "{key}: {got} vs {want}"
+            );
+        }
+        assert_eq!(v["mode"], mode);
+        let par = v["singularity"]["parallel"].as_f64().unwrap();
+        assert!(par > 0.0 && par <= 1.0);
+    }
+}
+
+#[test]
+fn cli_table_prints_the_joint_rates_in_degrees() {
+    let out = rrs3()
+        .args([
+            "velocity",
+            "--z",
+            "0.9",
+            "--psi-x",
+            "-10",
+            "--psi-y",
+            "15",
+            "--rates",
+            "0.1,20,-10",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let model = Model::default();
+    let st = KinematicState::from_task(
+        &model,
+        &Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        &Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
+        WorkingMode::OOO,
+    )
+    .unwrap();
+    let td = st.theta.rate(&st.x_dot).map(f64::to_degrees);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("theta_1..3"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let numbers: Vec<f64> = line
+        .split_whitespace()
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    for i in 0..3 {
+        assert!((numbers[i] - td[i]).abs() < 1e-5, "{line} vs {td}");
+    }
+}
+
+#[test]
+fn cli_joint_to_task_recovers_the_task_rates() {
+    let model = Model::default();
+    let x = Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians());
+    let xd = Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians());
+    let xdd = Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians());
+    let st = KinematicState::from_task(&model, &x, &xd, WorkingMode::OOO).unwrap();
+    let m = st.motion(&xdd);
+    let deg = |v: Vector3<f64>| {
+        format!(
+            "{:?},{:?},{:?}",
+            v.x.to_degrees(),
+            v.y.to_degrees(),
+            v.z.to_degrees()
+        )
+    };
+    let (td, tdd) = (deg(m.theta_dot), deg(m.theta_ddot));
+    let v = json_of(&[
+        "velocity",
+        "--z",
+        "0.9",
+        "--psi-x",
+        "-10",
+        "--psi-y",
+        "15",
+        "--theta-rates",
+        &td,
+        "--theta-accels",
+        &tdd,
+        "--json",
+    ]);
+    assert!(rel_vec(&vec3(&v, "x_dot"), &xd, 1e-9) < 1e-12);
+    assert!(rel_vec(&vec3(&v, "x_ddot"), &xdd, 1e-9) < 1e-12);
+    assert!(rel_vec(&vec3(&v, "theta_dot"), &m.theta_dot, 1e-9) < 1e-12);
+    assert!(rel_vec(&vec3(&v, "alpha"), &m.alpha, 1e-9) < 1e-11);
+}
+
+#[test]
+fn cli_errors_are_one_line() {
+    let pose = ["velocity", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15"];
+    let with = |extra: &[&'static str]| -> Vec<&'static str> {
+        pose.iter().chain(extra).copied().collect()
+    };
+    let e = one_line_error(&with(&["--rates", "0.1,20"]));
+    assert!(e.contains("--rates"), "{e}");
+    let e = one_line_error(&with(&["--rates", "0.1,x,3"]));
+    assert!(e.contains("'x'"), "{e}");
+    let e = one_line_error(&with(&["--rates", "0,0,0", "--accels", "1,nan,0"]));
+    assert!(e.contains("--accels"), "{e}");
+    let e = one_line_error(&with(&["--theta-rates", "1,2,inf"]));
+    assert!(e.contains("--theta-rates"), "{e}");
+    let e = one_line_error(&[
+        "velocity", "--z", "3", "--psi-x", "0", "--psi-y", "0", "--rates", "0,0,0",
+    ]);
+    assert!(e.contains("unreachable"), "{e}");
+    // A stretched leg: the task → joint map is singular.
+    let e = one_line_error(&[
+        "velocity", "--z", "1.475", "--psi-x", "0", "--psi-y", "0", "--rates", "0.1,0,0",
+    ]);
+    assert!(e.contains("serial"), "{e}");
+}
+
+#[test]
+fn cli_joint_to_task_fails_at_a_parallel_singularity() {
+    let model = Model::default();
+    let psi_x = format!("{:?}", parallel_singular_psi_x(&model).to_degrees());
+    let e = one_line_error(&[
+        "velocity",
+        "--z",
+        "1.25",
+        "--psi-x",
+        &psi_x,
+        "--psi-y",
+        "-22.5",
+        "--theta-rates",
+        "1,2,3",
+    ]);
+    assert!(e.contains("parallel"), "{e}");
+    // The task → joint direction is fine there and reports the measure near zero.
+    let v = json_of(&[
+        "velocity", "--z", "1.25", "--psi-x", &psi_x, "--psi-y", "-22.5", "--rates", "0,1,1",
+        "--json",
+    ]);
+    assert!(v["singularity"]["parallel"].as_f64().unwrap() < 1e-9, "{v}");
+}
+
+#[test]
+fn cli_ik_reports_singularity_measures() {
+    let v = json_of(&[
+        "ik", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15", "--json",
+    ]);
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 8);
+    let model = Model::default();
+    let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+    for s in sols {
+        let mode: WorkingMode = s["mode"].as_str().unwrap().parse().unwrap();
+        let j = inverse_kinematics_mode(&model, &pose, mode).unwrap();
+        let m = singularity_measures(&model, &pose, &j);
+        assert_eq!(s["singularity"]["serial"].as_f64().unwrap(), m.serial);
+        assert_eq!(s["singularity"]["parallel"].as_f64().unwrap(), m.parallel);
+        assert!(s["theta"].is_array() && s["phi"].is_array());
+    }
 }

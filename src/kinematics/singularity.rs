@@ -97,7 +97,7 @@ pub fn check_serial(joints: &IkSolution) -> Result<(), KinematicsError> {
     for i in 0..3 {
         let d = joints.phi[i] - joints.theta[i];
         let s = d.sin();
-        if !(s.abs() >= SERIAL_TOL) {
+        if s.is_nan() || s.abs() < SERIAL_TOL {
             let shape = if d.cos() > 0.0 { "stretched" } else { "folded" };
             return Err(KinematicsError::Singular {
                 kind: SERIAL_KIND,
@@ -123,7 +123,7 @@ pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>,
         ),
     }
     };
-    if !(measure >= PARALLEL_TOL) {
+    if measure.is_nan() || measure < PARALLEL_TOL {
         return Err(singular());
     }
     c.a.try_inverse().ok_or_else(singular)

@@ -522,7 +522,7 @@ fn leg_closure_of_mode(
         let d = (rho * rho + zeta * zeta).sqrt();
         let cos_d = -(d * d + l1 * l1 - l2 * l2) / (2.0 * l1 * d);
         let sin_d2 = 1.0 - cos_d * cos_d;
-        if !(sin_d2 >= CLOSURE_MARGIN * CLOSURE_MARGIN) {
+        if sin_d2.is_nan() || sin_d2 < CLOSURE_MARGIN * CLOSURE_MARGIN {
             return None;
         }
         let sin_d = sin_d2.sqrt();
@@ -536,7 +536,7 @@ fn leg_closure_of_mode(
         theta[i] = st.atan2(ct);
         phi[i] = sp.atan2(cp);
         legs[i] = LegTrig::from_sin_cos(i, st, ct, sp, cp);
-        if !(legs[i].sin_pt.abs() >= SERIAL_TOL) {
+        if legs[i].sin_pt.is_nan() || legs[i].sin_pt.abs() < SERIAL_TOL {
             return None;
         }
     }

@@ -10,7 +10,7 @@ use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
 use rrs3::{KinematicsError, Model, Pose};
 use serde_json::json;
 
-use crate::common::{cols, parse_triple, pose_json, pose_line, print_json, rad3};
+use crate::common::{cols, parse_triple, pose_json, pose_line, print_json};
 
 /// What the two singularity measures mean, for the tables of `ik` and `velocity`.
 pub const MEASURES_HELP: &str = "singularity measures (0 = singular, 1 = best): serial = min over legs of |sin(phi - theta)|; \
@@ -86,9 +86,9 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             (task_si(r), task_si(acc))
         }
         (None, Some(t)) => {
-            let td = Vector3::from(rad3(parse_triple(t, "--theta-rates")?));
+            let td = Vector3::from(parse_triple(t, "--theta-rates")?.map(f64::to_radians));
             let tdd = match &a.theta_accels {
-                Some(s) => Vector3::from(rad3(parse_triple(s, "--theta-accels")?)),
+                Some(s) => Vector3::from(parse_triple(s, "--theta-accels")?.map(f64::to_radians)),
                 None => Vector3::zeros(),
             };
             task_accelerations(model, &pose, &joints, &td, &tdd)

@@ -22,7 +22,7 @@
 //!   α = J_ω ẍ + α₂,   α₂ = c₂ w + ψ̇x ψ̇y (0, −s_a, c_a) + ψ̇z (ω × w).              (A2)
 //! ```
 //!
-//! **Platform points.** R̈ = [α]× R + [ω]×[ω]× R; its ẍ-free part applied to a column c of R is
+//! **Platform points.** R̈ = \[α\]× R + \[ω\]×\[ω\]× R; its ẍ-free part applied to a column c of R is
 //! α₂ × c + ω × (ω × c). From O7x = p (R11 − R22)/2, O7y = −p R21 (with Ö7z = z̈):
 //!
 //! ```text

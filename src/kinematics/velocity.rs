@@ -30,7 +30,7 @@
 //!   J_ω = [ 0 | x̂ + w ∂ψz/∂ψx | (0, c_a, s_a) + w ∂ψz/∂ψy ].                     (V2)
 //! ```
 //!
-//! **Platform centre.** Ṙ = [ω]× R, so column k of ∂R/∂x is ω_k × (columns of R), with ω_k
+//! **Platform centre.** Ṙ = \[ω\]× R, so column k of ∂R/∂x is ω_k × (columns of R), with ω_k
 //! the k-th column of J_ω. From O7x = p (R11 − R22)/2 and O7y = −p R21:
 //!
 //! ```text
@@ -39,7 +39,7 @@
 //!
 //! and ∂O7z/∂x = (1, 0, 0). A point fixed to the platform at base-frame offset q = R·r from
 //! O7 (a sphere centre, a centre of mass) moves with Ṗ = Ȯ7 + ω × q, so
-//! J_P = J_O7 − [q]× J_ω.                                                            (V4)
+//! J_P = J_O7 − \[q\]× J_ω.                                                            (V4)
 //!
 //! **Legs.** Leg i lives in the plane spanned by its radial unit vector u_i and ẑ. Let
 //! e(β) = cos β·u_i − sin β·ẑ be the unit direction of a link at absolute angle β and
@@ -246,7 +246,11 @@ impl KinematicState {
     }
 
     /// The state from task coordinates x = (O7z, ψx, ψy) (m, rad, rad), task rates ẋ and a
-    /// working mode: pose constraints, inverse kinematics and every map.
+    /// working mode: pose constraints, inverse kinematics and every map. The legs are solved
+    /// in vector form (see `leg_closure_of_mode` in the source: the link directions without
+    /// trigonometric functions), which agrees with
+    /// [`inverse_kinematics_mode`] to rounding; within 1e-6 of the edge of a leg's reach, or
+    /// at a singularity, `inverse_kinematics_mode` itself is used and its errors returned.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
@@ -332,7 +336,8 @@ fn link_dir_prime(u: &Vector3<f64>, s: f64, c: f64) -> Vector3<f64> {
     Vector3::new(-s * u.x, -s * u.y, -c)
 }
 
-/// Trigonometry of the platform pose shared by both derivative orders.
+/// Trigonometry of the platform pose shared by both derivative orders. K = 1 + cos ψx cos ψy
+/// is > 0 for every pose of [`Pose::new`] (it vanishes only with the platform upside down).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PlatformFrame {
     pub(crate) sin_x: f64,

@@ -150,3 +150,58 @@ fn other_geometry_through_a_model_file() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn velocity_from_joint_rates_covers_every_assembly_mode_and_round_trips() {
+    let out = rrs3()
+        .args([
+            "velocity",
+            "--theta",
+            "-27.83,-32.40,-43.99",
+            "--theta-rates",
+            "5,-3,2",
+            "--theta-accels",
+            "10,0,-20",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sols = v["solutions"].as_array().unwrap();
+    let fk = rrs3::kinematics::forward::forward_kinematics(
+        &rrs3::Model::default(),
+        &[
+            -27.83f64.to_radians(),
+            -32.40f64.to_radians(),
+            -43.99f64.to_radians(),
+        ],
+    )
+    .unwrap();
+    assert_eq!(sols.len(), fk.len());
+    for s in sols {
+        // Task -> joint of the task rates found must give back the actuator rates.
+        let td: Vec<f64> = s["theta_dot"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let tdd: Vec<f64> = s["theta_ddot"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        for (got, want) in td.iter().zip([5.0, -3.0, 2.0]) {
+            assert!((got - f64::to_radians(want)).abs() < 1e-10, "{td:?}");
+        }
+        for (got, want) in tdd.iter().zip([10.0, 0.0, -20.0]) {
+            assert!((got - f64::to_radians(want)).abs() < 1e-9, "{tdd:?}");
+        }
+    }
+}

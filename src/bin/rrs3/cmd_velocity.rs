@@ -4,7 +4,10 @@
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use rrs3::kinematics::acceleration::task_accelerations;
-use rrs3::kinematics::inverse::{inverse_kinematics_mode, IkSolution, WorkingMode};
+use rrs3::kinematics::forward::forward_kinematics;
+use rrs3::kinematics::inverse::{
+    inverse_kinematics_mode, IkSolution, WorkingMode, LEG_SINGULAR_TOL,
+};
 use rrs3::kinematics::singularity::{SingularityMeasures, SERIAL_KIND};
 use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
 use rrs3::{KinematicsError, Model, Pose};
@@ -29,14 +32,18 @@ parallel = inverse condition number of the leg constraint Jacobian A (A x_dot = 
     can move with the actuators locked when it is 0).")]
 pub struct Args {
     /// Platform centre height O7z (m).
-    #[arg(long, allow_hyphen_values = true)]
-    pub z: f64,
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "theta", requires_all = ["psi_x", "psi_y"])]
+    pub z: Option<f64>,
     /// Platform rotation psi_x about x (deg).
     #[arg(long = "psi-x", allow_hyphen_values = true)]
-    pub psi_x: f64,
+    pub psi_x: Option<f64>,
     /// Platform rotation psi_y about y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true)]
-    pub psi_y: f64,
+    pub psi_y: Option<f64>,
+    /// Active joint angles theta_1..3 (deg) instead of a pose: forward kinematics finds every
+    /// assembly mode and each is analysed (joint -> task; needs --theta-rates).
+    #[arg(long, allow_hyphen_values = true, value_name = "T1,T2,T3", conflicts_with_all = ["z", "rates"], requires = "theta_rates")]
+    pub theta: Option<String>,
     /// Task rates O7z_dot,psi_x_dot,psi_y_dot (m/s, deg/s, deg/s): task -> joint analysis.
     #[arg(long, allow_hyphen_values = true, value_name = "ZD,PXD,PYD")]
     pub rates: Option<String>,
@@ -63,17 +70,116 @@ pub struct Args {
         value_name = "T1,T2,T3"
     )]
     pub theta_accels: Option<String>,
-    /// Working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg.
-    #[arg(long, default_value = "ooo")]
-    pub mode: WorkingMode,
+    /// Working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg [default: ooo; with
+    /// --theta: every assembly mode].
+    #[arg(long)]
+    pub mode: Option<WorkingMode>,
     /// Print JSON in SI units (m, rad, s) instead of a table.
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
-    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
-    let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
+    if let Some(theta) = &a.theta {
+        return run_assembly_modes(model, &a, theta);
+    }
+    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, a.psi_x, a.psi_y) else {
+        bail!("give a pose with --z, --psi-x and --psi-y, or active joint angles with --theta");
+    };
+    let pose = Pose::new(model, z, psi_x.to_radians(), psi_y.to_radians())?;
+    let joints = inverse_kinematics_mode(model, &pose, a.mode.unwrap_or(WorkingMode::OOO))?;
+    analyse(model, &a, &pose, &joints, a.json)
+}
+
+/// Joint → task for every assembly mode of --theta (or the one of --mode).
+fn run_assembly_modes(model: &Model, a: &Args, theta: &str) -> Result<()> {
+    let theta = parse_triple(theta, "--theta")?.map(f64::to_radians);
+    let sols = forward_kinematics(model, &theta)?;
+    let mut json_solutions = Vec::new();
+    let mut shown = 0;
+    for sol in sols.iter().filter(|s| a.mode.is_none() || s.mode == a.mode) {
+        let joints = IkSolution {
+            mode: sol.mode.unwrap_or(WorkingMode::OOO),
+            theta,
+            phi: sol.phi,
+            leg_singular: std::array::from_fn(|i| {
+                (sol.phi[i] - theta[i]).sin().abs() < LEG_SINGULAR_TOL
+            }),
+        };
+        shown += 1;
+        if a.json {
+            let mut out = Vec::new();
+            analyse_into(model, a, &sol.pose, &joints, &mut out)?;
+            json_solutions.extend(out);
+        } else {
+            println!(
+                "== assembly mode {shown}: working mode {}",
+                sol.mode.map_or("singular".to_string(), |m| m.to_string())
+            );
+            analyse(model, a, &sol.pose, &joints, false)?;
+            println!();
+        }
+    }
+    if shown == 0 {
+        bail!(
+            "no assembly mode of theta = ({:.4}, {:.4}, {:.4}) deg is in working mode {}",
+            theta[0].to_degrees(),
+            theta[1].to_degrees(),
+            theta[2].to_degrees(),
+            a.mode.map_or(String::new(), |m| m.to_string())
+        );
+    }
+    if a.json {
+        print_json(&serde_json::json!({"theta": theta, "solutions": json_solutions}))?;
+    }
+    Ok(())
+}
+
+fn analyse_into(
+    model: &Model,
+    a: &Args,
+    pose: &Pose,
+    joints: &IkSolution,
+    out: &mut Vec<serde_json::Value>,
+) -> Result<()> {
+    let (x_dot, x_ddot, motion, measures) = compute(model, a, pose, joints)?;
+    out.push(to_json(
+        pose,
+        joints,
+        &x_dot,
+        &x_ddot,
+        motion.as_ref(),
+        &measures,
+    ));
+    Ok(())
+}
+
+type Computed = (
+    Vector3<f64>,
+    Vector3<f64>,
+    Option<Motion>,
+    SingularityMeasures,
+);
+
+fn analyse(model: &Model, a: &Args, pose: &Pose, joints: &IkSolution, json: bool) -> Result<()> {
+    let (x_dot, x_ddot, motion, measures) = compute(model, a, pose, joints)?;
+    if json {
+        print_json(&to_json(
+            pose,
+            joints,
+            &x_dot,
+            &x_ddot,
+            motion.as_ref(),
+            &measures,
+        ))
+    } else {
+        print_table(pose, joints, &x_dot, &x_ddot, motion.as_ref(), &measures);
+        Ok(())
+    }
+}
+
+fn compute(model: &Model, a: &Args, pose: &Pose, joints: &IkSolution) -> Result<Computed> {
+    let (pose, joints) = (*pose, *joints);
     let measures =
         SingularityMeasures::from_constraints(model, &LegConstraints::new(model, &pose, &joints));
     let (x_dot, x_ddot) = match (&a.rates, &a.theta_rates) {
@@ -107,19 +213,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         }
         Err(e) => return Err(e).context("task -> joint map at this pose"),
     };
-    if a.json {
-        print_json(&to_json(
-            &pose,
-            &joints,
-            &x_dot,
-            &x_ddot,
-            motion.as_ref(),
-            &measures,
-        ))
-    } else {
-        print_table(&pose, &joints, &x_dot, &x_ddot, motion.as_ref(), &measures);
-        Ok(())
-    }
+    Ok((x_dot, x_ddot, motion, measures))
 }
 
 /// (m/s, deg/s, deg/s)-type triple → SI vector.

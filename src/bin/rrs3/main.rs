@@ -4,6 +4,7 @@
 
 mod cmd_bench;
 mod cmd_dynamics;
+mod cmd_export_mjcf;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_paper;
@@ -46,6 +47,8 @@ enum Command {
     Paper(cmd_paper::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
+    /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
+    ExportMjcf(cmd_export_mjcf::Args),
 }
 
 /// Help and version go to stdout as clap writes them; a usage error becomes one line.
@@ -99,6 +102,7 @@ fn main() -> ExitCode {
         Command::Trajectory(a) => cmd_trajectory::run(&model, a),
         Command::Paper(a) => cmd_paper::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
+        Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {
         Ok(()) => ExitCode::SUCCESS,

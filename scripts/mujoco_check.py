@@ -1,0 +1,738 @@
+#!/usr/bin/env python3
+"""Cross-check of rrs3 against MuJoCo (SPEC §5).
+
+The mechanism is exported by `rrs3 export-mjcf` and loaded by the `mujoco` Python package;
+everything MuJoCo computes below comes from its own model of the mechanism (its kinematic
+tree, constraint Jacobian, mass matrix and bias forces), never from rrs3's analytic code.
+
+Checks (each prints one line; the script exits non-zero if any fails):
+
+(a) assembly: the exported keyframe, and the inverse-kinematics configuration of every random
+    state of (b), close MuJoCo's `connect` constraints to <= 1e-9 m.
+(b) inverse dynamics: for seeded random task states (x, x_dot, x_ddot), MuJoCo's torques agree
+    with `rrs3 dynamics --method lagrange` to <= 1e-8 relative (max-norm over the three
+    actuators, divided by the max-norm of rrs3's torques). MuJoCo's torques: qpos from
+    `rrs3 ik`, then qvel and qacc from MuJoCo's own constraint Jacobian J (the efc_J rows of
+    the connect constraints) and the prescribed task rates,
+        J qvel = 0,  J qacc = -Jdot qvel,
+    and the actuator torques tau and constraint forces lambda from the 12x12 linear system
+        M qacc + c(q, qvel) = B^T tau + J^T lambda + J_O7^T F_ext.
+    The off-axis moments of the leg links (chosen by the exporter) are scaled by 3 and the
+    torques must not move (<= 1e-12 relative): the hinge dynamics see only the axial moment.
+(c) forward simulation: MuJoCo's own integrator (RK4), driven open loop by rrs3's torques along
+    a smooth trajectory, must follow the trajectory. See `SIM_TOLERANCE` for the bound and why.
+
+A JSON summary is written to out/mujoco_check.json (or --json PATH).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+try:
+    import mujoco
+except ImportError:  # pragma: no cover - reported to the user
+    sys.exit("mujoco_check: the 'mujoco' Python package is not installed (see scripts/requirements.txt)")
+
+REPO = Path(__file__).resolve().parent.parent
+SEED = 20261201
+ASSEMBLY_TOL = 1e-9  # m, check (a)
+TORQUE_REL_TOL = 1e-8  # check (b)
+OFFAXIS_REL_TOL = 1e-12  # check (b), off-axis inertia of the leg links
+STATE_COLUMNS = ["z", "psi_x", "psi_y", "z_dot", "psi_x_dot", "psi_y_dot",
+                 "z_ddot", "psi_x_ddot", "psi_y_ddot"]
+
+
+class CheckFailed(Exception):
+    """An rrs3 command failed or produced output the check cannot use."""
+
+
+# --------------------------------------------------------------------------------------------
+# rrs3 command line
+
+
+class Rrs3:
+    """Runs the rrs3 binary."""
+
+    def __init__(self, binary: Path, model: Path | None):
+        self.binary = binary
+        self.model_args = ["--model", str(model)] if model else []
+
+    def run(self, *args: str) -> str:
+        cmd = [str(self.binary), *self.model_args, *args]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise CheckFailed(f"`{' '.join(cmd)}` failed: {proc.stderr.strip()}")
+        return proc.stdout
+
+    def has_command(self, name: str) -> bool:
+        proc = subprocess.run([str(self.binary), name, "--help"], capture_output=True, text=True)
+        return proc.returncode == 0
+
+    def export_mjcf(self, path: Path, timestep: float | None = None) -> None:
+        args = ["export-mjcf", "--out", str(path)]
+        if timestep is not None:
+            args += ["--timestep", repr(timestep)]
+        self.run(*args)
+
+    def ik(self, x: np.ndarray, mode: str) -> dict:
+        """Pose and joint angles (SI) of task pose x = (z, psi_x, psi_y) (m, rad) in `mode`."""
+        out = self.run("ik", "--json", "--mode", mode, "--z", repr(float(x[0])),
+                       "--psi-x", repr(math.degrees(x[1])), "--psi-y", repr(math.degrees(x[2])))
+        v = json.loads(out)
+        if len(v["solutions"]) != 1:
+            raise CheckFailed(f"rrs3 ik: expected one solution of mode {mode}, got {len(v['solutions'])}")
+        return {"pose": v["pose"], "theta": v["solutions"][0]["theta"],
+                "phi": v["solutions"][0]["phi"]}
+
+    def dynamics(self, states: np.ndarray, mode: str, method: str = "lagrange") -> np.ndarray:
+        """Actuator torques (N m) of task states (rows of STATE_COLUMNS, SI)."""
+        with tempfile.TemporaryDirectory() as tmp:
+            src, dst = Path(tmp, "states.csv"), Path(tmp, "torques.csv")
+            with open(src, "w", newline="") as f:
+                w = csv.writer(f)
+                w.writerow(STATE_COLUMNS)
+                for s in states:
+                    w.writerow([repr(float(v)) for v in s])
+            self.run("dynamics", "--states", str(src), "--out", str(dst),
+                     "--method", method, "--mode", mode)
+            rows = list(csv.DictReader(open(dst, newline="")))
+        if len(rows) != len(states):
+            raise CheckFailed(f"rrs3 dynamics: {len(rows)} rows out for {len(states)} in")
+        tau = np.array([[float(r[f"tau{k}"]) for k in (1, 2, 3)] for r in rows])
+        back = np.array([[float(r[c]) for c in STATE_COLUMNS] for r in rows])
+        if np.max(np.abs(back - states)) > 1e-12 * (1 + np.max(np.abs(states))):
+            raise CheckFailed("rrs3 dynamics: the output does not repeat the input states")
+        return tau
+
+
+# --------------------------------------------------------------------------------------------
+# Rotations (SPEC §2.1, §3.3)
+
+
+def rot_xyz(psi_x: float, psi_y: float, psi_z: float) -> np.ndarray:
+    """R = X(psi_x) Y(psi_y) Z(psi_z)."""
+    cx, sx = math.cos(psi_x), math.sin(psi_x)
+    cy, sy = math.cos(psi_y), math.sin(psi_y)
+    cz, sz = math.cos(psi_z), math.sin(psi_z)
+    X = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Y = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Z = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return X @ Y @ Z
+
+
+def euler_rate_map(psi_x: float, psi_y: float) -> np.ndarray:
+    """E with omega_world = E (psi_x_dot, psi_y_dot, psi_z_dot) for R = X Y Z (SPEC §3.3)."""
+    cx, sx = math.cos(psi_x), math.sin(psi_x)
+    cy, sy = math.cos(psi_y), math.sin(psi_y)
+    return np.array([[1.0, 0.0, sy], [0.0, cx, -sx * cy], [0.0, sx, cx * cy]])
+
+
+def euler_rate_map_dot_times(psi_x: float, psi_y: float, rate: np.ndarray) -> np.ndarray:
+    """Edot psi_dot: the time derivative of E along psi_dot = rate, applied to rate."""
+    cx, sx = math.cos(psi_x), math.sin(psi_x)
+    cy, sy = math.cos(psi_y), math.sin(psi_y)
+    xd, yd, zd = rate
+    return np.array([
+        cy * yd * zd,
+        -sx * xd * yd - (cx * cy * xd - sx * sy * yd) * zd,
+        cx * xd * yd + (-sx * cy * xd - cx * sy * yd) * zd,
+    ])
+
+
+def quat_of(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, R.reshape(-1))
+    return q
+
+
+def mat_of(q: np.ndarray) -> np.ndarray:
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, q)
+    return R.reshape(3, 3)
+
+
+def psi_of(R: np.ndarray) -> tuple[float, float, float]:
+    """(psi_x, psi_y, psi_z) of R = X Y Z, psi_y in [-90, 90] deg."""
+    return (math.atan2(-R[1, 2], R[2, 2]), math.asin(max(-1.0, min(1.0, R[0, 2]))),
+            math.atan2(-R[0, 1], R[0, 0]))
+
+
+# --------------------------------------------------------------------------------------------
+# The exported mechanism in MuJoCo
+
+
+class Mechanism:
+    """The exported MJCF model with the index bookkeeping of its joints, sites and rows."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.m = mujoco.MjModel.from_xml_path(str(path))
+        self.d = mujoco.MjData(self.m)
+        m = self.m
+        if (m.nq, m.nv, m.nu, m.neq) != (13, 12, 3, 3):
+            raise CheckFailed(f"{path}: expected nq, nv, nu, neq = 13, 12, 3, 3; got "
+                              f"{m.nq}, {m.nv}, {m.nu}, {m.neq}")
+        jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)
+        self.theta_q = [m.jnt_qposadr[jid(f"theta_{i}")] for i in (1, 2, 3)]
+        self.elbow_q = [m.jnt_qposadr[jid(f"elbow_{i}")] for i in (1, 2, 3)]
+        self.theta_v = [m.jnt_dofadr[jid(f"theta_{i}")] for i in (1, 2, 3)]
+        free = jid("platform")
+        self.free_q, self.free_v = m.jnt_qposadr[free], m.jnt_dofadr[free]
+        self.platform = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "platform")
+        self.leg_lower = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"lower_link_{i}") for i in (1, 2, 3)]
+        self.leg_upper = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"upper_link_{i}") for i in (1, 2, 3)]
+        sid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
+        self.site_leg = [sid(f"sphere_leg_{i}") for i in (1, 2, 3)]
+        self.site_platform = [sid(f"sphere_platform_{i}") for i in (1, 2, 3)]
+        self.site_o7 = sid("o7")
+        nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, "external_force")
+        if nid < 0:
+            raise CheckFailed(f"{path}: no <numeric name=\"external_force\">")
+        adr = m.numeric_adr[nid]
+        self.force = np.array(m.numeric_data[adr:adr + 3], dtype=float)
+
+    # -- state ---------------------------------------------------------------------------
+
+    def qpos_from_ik(self, ik: dict) -> np.ndarray:
+        """MuJoCo qpos of an rrs3 IK solution: hinge theta_i = theta_i, hinge elbow_i =
+        phi_i - theta_i, free joint = (O7, quaternion of R(psi))."""
+        q = np.zeros(self.m.nq)
+        for i in range(3):
+            q[self.theta_q[i]] = ik["theta"][i]
+            q[self.elbow_q[i]] = ik["phi"][i] - ik["theta"][i]
+        p = ik["pose"]
+        q[self.free_q:self.free_q + 3] = (p["x"], p["y"], p["z"])
+        q[self.free_q + 3:self.free_q + 7] = quat_of(rot_xyz(p["psi_x"], p["psi_y"], p["psi_z"]))
+        return q
+
+    def forward(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None:
+        d = self.d
+        d.qpos[:] = qpos
+        d.qvel[:] = 0.0 if qvel is None else qvel
+        d.ctrl[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+        d.qfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.m, d)
+
+    def eq_rows(self) -> np.ndarray:
+        d = self.d
+        rows = np.nonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)[0]
+        if len(rows) != 9:
+            raise CheckFailed(f"expected 9 equality constraint rows, found {len(rows)}")
+        return rows
+
+    def constraint_residual(self) -> float:
+        """Largest |leg-side sphere centre - platform-side sphere centre| (m), from site positions."""
+        d = self.d
+        return max(float(np.linalg.norm(d.site_xpos[a] - d.site_xpos[b]))
+                   for a, b in zip(self.site_leg, self.site_platform))
+
+    def constraint_jacobian(self) -> np.ndarray:
+        """MuJoCo's dense Jacobian of the 9 connect constraint rows (efc_J)."""
+        rows = self.eq_rows()
+        J = np.array(self.d.efc_J[:self.d.nefc * self.m.nv]).reshape(self.d.nefc, self.m.nv)
+        return J[rows]
+
+    def constraint_jdot_qvel(self) -> np.ndarray:
+        """Jdot qvel of the connect rows: the relative acceleration of the two sites of each
+        sphere joint at zero qacc, from MuJoCo's recursive accelerations (mj_rnePostConstraint
+        with qacc = 0; gravity's uniform offset cancels in the difference). Requires forward()."""
+        m, d = self.m, self.d
+        saved = d.qacc.copy()
+        d.qacc[:] = 0.0
+        mujoco.mj_rnePostConstraint(m, d)
+        out = np.zeros(9)
+        acc = np.zeros(6)
+        for i in range(3):
+            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.site_leg[i], acc, 0)
+            a1 = acc[3:].copy()
+            mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_SITE, self.site_platform[i], acc, 0)
+            out[3 * i:3 * i + 3] = a1 - acc[3:]
+        d.qacc[:] = saved
+        return out
+
+    def constraint_jdot_qvel_fd(self, qpos: np.ndarray, qvel: np.ndarray, eps: float = 1e-4) -> np.ndarray:
+        """The same by a 4th-order central difference of J(q + s qvel) qvel in s."""
+        vals = {}
+        for k in (-2, -1, 1, 2):
+            q = qpos.copy()
+            mujoco.mj_integratePos(self.m, q, qvel, k * eps)
+            self.forward(q)
+            vals[k] = self.constraint_jacobian() @ qvel
+        self.forward(qpos, qvel)
+        return (vals[-2] - 8 * vals[-1] + 8 * vals[1] - vals[2]) / (12 * eps)
+
+    def task_rates(self, qvel: np.ndarray) -> np.ndarray:
+        """(O7z_dot, psi_x_dot, psi_y_dot, psi_z_dot) of a qvel at the current qpos."""
+        d, v0 = self.d, self.free_v
+        R = mat_of(d.qpos[self.free_q + 3:self.free_q + 7])
+        px, py, _ = psi_of(R)
+        psi_dot = np.linalg.solve(euler_rate_map(px, py), R @ qvel[v0 + 3:v0 + 6])
+        return np.concatenate([[qvel[v0 + 2]], psi_dot])
+
+    def solve_qvel(self, qpos: np.ndarray, x_dot: np.ndarray) -> tuple[np.ndarray, float]:
+        """qvel with J qvel = 0 and the prescribed (O7z_dot, psi_x_dot, psi_y_dot); also psi_z_dot.
+
+        Unknowns (qvel, psi_z_dot), 13 equations: the 9 constraint rows, O7z_dot = qvel_z of the
+        free joint (world frame), and R omega_local = E(psi) psi_dot (SPEC §3.3; MuJoCo's free
+        joint angular velocity is in the body frame)."""
+        self.forward(qpos)
+        nv, v0 = self.m.nv, self.free_v
+        R = mat_of(qpos[self.free_q + 3:self.free_q + 7])
+        px, py, _ = psi_of(R)
+        E = euler_rate_map(px, py)
+        A = np.zeros((13, 13))
+        rhs = np.zeros(13)
+        A[:9, :nv] = self.constraint_jacobian()
+        A[9, v0 + 2] = 1.0
+        rhs[9] = x_dot[0]
+        A[10:13, v0 + 3:v0 + 6] = R
+        A[10:13, 12] = -E[:, 2]
+        rhs[10:13] = E[:, :2] @ x_dot[1:3]
+        u = np.linalg.solve(A, rhs)
+        return u[:nv], u[12]
+
+    def solve_qacc(self, qpos: np.ndarray, qvel: np.ndarray, psi_z_dot: float,
+                   x_dot: np.ndarray, x_ddot: np.ndarray) -> np.ndarray:
+        """qacc with J qacc = -Jdot qvel and the prescribed task accelerations.
+
+        omega_world = E psi_dot, so omega_world_dot = E psi_ddot + Edot psi_dot, and the free
+        joint's qacc (angular part) is d/dt omega_local = R^T omega_world_dot."""
+        self.forward(qpos, qvel)
+        nv, v0 = self.m.nv, self.free_v
+        R = mat_of(qpos[self.free_q + 3:self.free_q + 7])
+        px, py, _ = psi_of(R)
+        E = euler_rate_map(px, py)
+        psi_dot = np.array([x_dot[1], x_dot[2], psi_z_dot])
+        A = np.zeros((13, 13))
+        rhs = np.zeros(13)
+        A[:9, :nv] = self.constraint_jacobian()
+        rhs[:9] = -self.constraint_jdot_qvel()
+        A[9, v0 + 2] = 1.0
+        rhs[9] = x_ddot[0]
+        A[10:13, v0 + 3:v0 + 6] = R
+        A[10:13, 12] = -E[:, 2]
+        rhs[10:13] = E[:, :2] @ x_ddot[1:3] + euler_rate_map_dot_times(px, py, psi_dot)
+        return np.linalg.solve(A, rhs)[:nv]
+
+    def actuator_matrix(self) -> np.ndarray:
+        """B^T (nv x nu): qfrc_actuator = B^T ctrl, from MuJoCo's actuator moments."""
+        m, d = self.m, self.d
+        dense = np.zeros((m.nu, m.nv))
+        mujoco.mju_sparse2dense(dense, d.actuator_moment, d.moment_rownnz, d.moment_rowadr,
+                                d.moment_colind)
+        # Motors: actuator force = gain * ctrl with gain 1.
+        return dense.T * m.actuator_gainprm[:, 0]
+
+    def inverse_dynamics(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Actuator torques tau (N m) and connect forces lambda (N) that produce qacc:
+        M qacc + c = B^T tau + J^T lambda + J_O7^T F_ext + qfrc_passive (12 x 12 solve)."""
+        m, d = self.m, self.d
+        self.forward(qpos, qvel)
+        J = self.constraint_jacobian()
+        Bt = self.actuator_matrix()
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jac(m, d, jacp, None, d.xpos[self.platform], self.platform)
+        d.qacc[:] = qacc
+        lhs = np.zeros(m.nv)
+        mujoco.mj_rne(m, d, 1, lhs)  # M qacc + c(q, qvel), gravity included
+        rhs = lhs - jacp.T @ self.force - d.qfrc_passive
+        A = np.hstack([Bt, J.T])
+        sol = np.linalg.solve(A, rhs)
+        return sol[:3], sol[3:]
+
+    def torques_for_task_state(self, ik: dict, state: np.ndarray) -> tuple[np.ndarray, dict]:
+        qpos = self.qpos_from_ik(ik)
+        qvel, psi_z_dot = self.solve_qvel(qpos, state[3:6])
+        qacc = self.solve_qacc(qpos, qvel, psi_z_dot, state[3:6], state[6:9])
+        tau, lam = self.inverse_dynamics(qpos, qvel, qacc)
+        return tau, {"qpos": qpos, "qvel": qvel, "qacc": qacc}
+
+    def apply_external_force(self) -> None:
+        """xfrc_applied of the platform: F at O7 = F at the body's centre of mass plus the
+        moment (O7 - COM) x F (MuJoCo applies xfrc_applied at xipos)."""
+        d = self.d
+        d.xfrc_applied[self.platform, :3] = self.force
+        d.xfrc_applied[self.platform, 3:] = np.cross(d.xpos[self.platform] - d.xipos[self.platform], self.force)
+
+
+# --------------------------------------------------------------------------------------------
+# Checks
+
+
+def random_states(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Task states (STATE_COLUMNS) spread over the working region of the default machine."""
+    s = np.zeros((n, 9))
+    s[:, 0] = rng.uniform(0.75, 1.05, n)
+    s[:, 1:3] = rng.uniform(-0.35, 0.35, (n, 2))
+    s[:, 3] = rng.uniform(-0.5, 0.5, n)
+    s[:, 4:6] = rng.uniform(-1.5, 1.5, (n, 2))
+    s[:, 6] = rng.uniform(-3.0, 3.0, n)
+    s[:, 7:9] = rng.uniform(-8.0, 8.0, (n, 2))
+    return s
+
+
+def check_assembly(mech: Mechanism) -> dict:
+    m, d = mech.m, mech.d
+    key = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "ik_pose")
+    if key < 0:
+        raise CheckFailed("the exported model has no keyframe 'ik_pose'")
+    mujoco.mj_resetDataKeyframe(m, d, key)
+    mujoco.mj_forward(m, d)
+    rows = mech.eq_rows()
+    efc = float(np.max(np.abs(d.efc_pos[rows])))
+    sites = mech.constraint_residual()
+    total_mass = float(np.sum(m.body_mass))
+    return {"keyframe_efc_pos_max_m": efc, "keyframe_site_gap_max_m": sites,
+            "total_mass_kg": total_mass, "passed": max(efc, sites) <= ASSEMBLY_TOL}
+
+
+def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int, ours=None) -> dict:
+    """Check (b); `ours(states, mode)` overrides rrs3 dynamics (development only)."""
+    ours = ours or rrs3.dynamics
+    modes = ["ooo"] * (n - n // 4) + [rng.choice(["ooi", "oio", "ioo", "iii"]) for _ in range(n // 4)]
+    rows = []
+    for mode in modes:
+        while True:
+            s = random_states(rng, 1)[0]
+            try:
+                ik = rrs3.ik(s[:3], mode)
+            except CheckFailed:
+                continue  # unreachable pose: draw again
+            rows.append((mode, s, ik))
+            break
+    worst_gap = 0.0
+    worst_rel = 0.0
+    worst_jdot = 0.0
+    worst_offaxis = 0.0
+    per_mode = {}
+    for mode in sorted(set(r[0] for r in rows)):
+        sel = [r for r in rows if r[0] == mode]
+        states = np.array([r[1] for r in sel])
+        tau_ours = ours(states, mode)
+        for (_, s, ik), t_ours in zip(sel, tau_ours):
+            tau_mj, st = mech.torques_for_task_state(ik, s)
+            mech.forward(st["qpos"])
+            worst_gap = max(worst_gap, mech.constraint_residual())
+            rel = float(np.max(np.abs(tau_mj - t_ours)) / np.max(np.abs(t_ours)))
+            worst_rel = max(worst_rel, rel)
+            per_mode[mode] = max(per_mode.get(mode, 0.0), rel)
+    # Jdot qvel by MuJoCo's recursive accelerations against a finite difference, and the
+    # independence of the torques from the leg links' off-axis moments, on a few states.
+    inertia = mech.m.body_inertia.copy()
+    for mode, s, ik in rows[:5]:
+        qpos = mech.qpos_from_ik(ik)
+        qvel, _ = mech.solve_qvel(qpos, s[3:6])
+        mech.forward(qpos, qvel)
+        exact = mech.constraint_jdot_qvel()
+        fd = mech.constraint_jdot_qvel_fd(qpos, qvel)
+        worst_jdot = max(worst_jdot, float(np.max(np.abs(exact - fd)) / max(np.max(np.abs(exact)), 1e-300)))
+        t0, _ = mech.torques_for_task_state(ik, s)
+        for b in mech.leg_lower + mech.leg_upper:
+            mech.m.body_inertia[b, 0] *= 3.0
+            mech.m.body_inertia[b, 2] *= 3.0
+        t1, _ = mech.torques_for_task_state(ik, s)
+        mech.m.body_inertia[:] = inertia
+        worst_offaxis = max(worst_offaxis, float(np.max(np.abs(t1 - t0)) / np.max(np.abs(t0))))
+    return {"states": len(rows), "modes": sorted(per_mode), "seed": SEED,
+            "torque_rel_err_max": worst_rel, "torque_rel_err_by_mode": per_mode,
+            "ik_assembly_gap_max_m": worst_gap,
+            "jdot_qvel_vs_finite_difference_rel": worst_jdot,
+            "offaxis_inertia_effect_rel": worst_offaxis,
+            "passed": (worst_rel <= TORQUE_REL_TOL and worst_gap <= ASSEMBLY_TOL
+                       and worst_offaxis <= OFFAXIS_REL_TOL and worst_jdot <= 1e-6)}
+
+
+# --------------------------------------------------------------------------------------------
+# Check (c): forward simulation
+#
+# MuJoCo's connect constraints are soft. Its solver imposes, on the constraint rows,
+#     J qacc = aref - R f,   aref = -b J qvel - k r,   R = (1 - d)/d * diag(J M^-1 J^T),
+#     b = 2/(dmax tc),   k = d/(dmax^2 tc^2 zeta^2)
+# (solref = (tc, zeta), solimp impedance d). So the loops stay open by r ~ R f / k, i.e. by an
+# amount of first order in eps = (1 - d) tc^2: about 1e-8 m with the stiffest settings MuJoCo
+# accepts (d = 0.9999, tc = 2 h at time step h; the gap is measured and reported). That opening
+# moves the platform, and the open-loop mechanism driven by prescribed torques is unstable
+# (a saddle: MuJoCo's own linearization of the default machine has real eigenvalues up to
+# about +12 /s), so any deviation grows like exp(lambda t). Hence:
+#
+#   * the simulation is restarted from the reference state every WINDOW seconds (qpos from
+#     rrs3 ik, qvel from MuJoCo's constraint Jacobian as in (b)); growth within a window is
+#     at most exp(12 * 0.2) ~ 11;
+#   * it is run twice, at (h, tc = 2h) and (h/2, tc = h): eps drops 4-fold, and so must the
+#     deviation (ratio in RATIO_RANGE), which shows that it comes from the constraint softness;
+#   * the first-order term is eliminated (Richardson): e_hard = (4 e(h/2) - e(h)) / 3 is the
+#     deviation a rigid-loop MuJoCo would show; it must be <= HARD_TOL. A relative torque
+#     error delta would leave about delta * |x_ddot| * WINDOW^2 / 2 ~ delta * 0.1 (m or rad)
+#     in it, so HARD_TOL = 1e-8 detects torque mismatches of about 1e-7 relative;
+#   * the raw deviation at (h/2, tc = h) must be <= RAW_TOL = 1e-6 (m and rad): the soft floor
+#     times the window growth, with a margin of about 10.
+#   The uninterrupted open-loop run over the whole trajectory is reported too (no bound: it
+#   grows like exp(lambda t) from the same 1e-8 seed).
+
+WINDOW = 0.2  # s
+RAW_TOL = 1e-6  # m, rad
+HARD_TOL = 1e-8  # m, rad
+RATIO_RANGE = (3.0, 5.5)
+SIM_TIMESTEP = 1e-3  # s
+
+
+def hermite5(t: np.ndarray, times: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """Quintic Hermite interpolation of task states (x, x_dot, x_ddot) sampled at `times`:
+    on each interval the unique quintic matching x, x_dot, x_ddot at both ends (error
+    O(dt^6)), evaluated with its own first and second derivatives."""
+    t = np.asarray(t, dtype=float)
+    j = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+    dt = times[j + 1] - times[j]
+    s = ((t - times[j]) / dt)[:, None]
+    p0, v0, a0 = states[j, 0:3], states[j, 3:6], states[j, 6:9]
+    p1, v1, a1 = states[j + 1, 0:3], states[j + 1, 3:6], states[j + 1, 6:9]
+    D = dt[:, None]
+    # Basis polynomials in s and their s-derivatives.
+    s2, s3, s4, s5 = s**2, s**3, s**4, s**5
+    h0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
+    h1 = s - 6 * s3 + 8 * s4 - 3 * s5
+    h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5
+    h4 = -4 * s3 + 7 * s4 - 3 * s5
+    h5 = 0.5 * s3 - s4 + 0.5 * s5
+    d0 = -30 * s2 + 60 * s3 - 30 * s4
+    d1 = 1 - 18 * s2 + 32 * s3 - 15 * s4
+    d2 = s - 4.5 * s2 + 6 * s3 - 2.5 * s4
+    d4 = -12 * s2 + 28 * s3 - 15 * s4
+    d5 = 1.5 * s2 - 4 * s3 + 2.5 * s4
+    e0 = -60 * s + 180 * s2 - 120 * s3
+    e1 = -36 * s + 96 * s2 - 60 * s3
+    e2 = 1 - 9 * s + 18 * s2 - 10 * s3
+    e4 = -24 * s + 84 * s2 - 60 * s3
+    e5 = 3 * s - 12 * s2 + 10 * s3
+    x = h0 * p0 + D * h1 * v0 + D**2 * h2 * a0 + (1 - h0) * p1 + D * h4 * v1 + D**2 * h5 * a1
+    xd = (d0 * (p0 - p1)) / D + d1 * v0 + D * d2 * a0 + d4 * v1 + D * d5 * a1
+    xdd = (e0 * (p0 - p1)) / D**2 + e1 * v0 / D + e2 * a0 + e4 * v1 / D + e5 * a1
+    return np.hstack([x, xd, xdd])
+
+
+class Trajectory:
+    """A reference task trajectory: either analytic or sampled (t, states) from rrs3."""
+
+    def __init__(self, name: str, duration: float, mode: str, fn=None, times=None, states=None,
+                 torques=None):
+        self.name, self.duration, self.mode = name, duration, mode
+        self.fn, self.times, self.samples, self.torques = fn, times, states, torques
+
+    def states(self, t: np.ndarray) -> np.ndarray:
+        if self.fn is not None:
+            return self.fn(np.asarray(t, dtype=float))
+        return hermite5(t, self.times, self.samples)
+
+
+def builtin_trajectory() -> Trajectory:
+    """From the worked-example pose (0.9 m, -10 deg, 15 deg) to (1.0 m, 8 deg, -6 deg) and back in
+    2 s: x(t) = x0 + dx (1 - cos(2 pi t / T)) / 2, at rest at both ends."""
+    T = 2.0
+    x0 = np.array([0.9, math.radians(-10.0), math.radians(15.0)])
+    dx = np.array([1.0, math.radians(8.0), math.radians(-6.0)]) - x0
+    w = 2 * math.pi / T
+
+    def fn(t):
+        t = t[:, None]
+        return np.hstack([x0 + dx * (1 - np.cos(w * t)) / 2, dx * w * np.sin(w * t) / 2,
+                          dx * w * w * np.cos(w * t) / 2])
+    return Trajectory("built-in (worked-example pose, 2 s cosine there and back)", T, "ooo", fn=fn)
+
+
+def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory | None:
+    """The default trajectory of `rrs3 trajectory --out DIR`, if that command exists."""
+    if not rrs3.has_command("trajectory"):
+        return None
+    out = workdir / "trajectory"
+    rrs3.run("trajectory", "--out", str(out))
+    needed = ["t"] + STATE_COLUMNS
+    for path in sorted(out.rglob("*.csv")):
+        rows = list(csv.DictReader(open(path, newline="")))
+        if rows and all(c in rows[0] for c in needed):
+            times = np.array([float(r["t"]) for r in rows])
+            states = np.array([[float(r[c]) for c in STATE_COLUMNS] for r in rows])
+            tcols = [c for c in ("tau1_vw", "tau2_vw", "tau3_vw") if c in rows[0]]
+            torques = np.array([[float(r[c]) for c in tcols] for r in rows]) if len(tcols) == 3 else None
+            mode = rows[0].get("mode", "ooo") or "ooo"
+            return Trajectory(f"rrs3 trajectory ({path.name})", float(times[-1] - times[0]), mode,
+                              times=times - times[0], states=states, torques=torques)
+    raise CheckFailed(f"rrs3 trajectory: no CSV in {out} with columns {','.join(needed)}")
+
+
+def task_of(mech: Mechanism) -> np.ndarray:
+    """(O7z, psi_x, psi_y) of MuJoCo's current state."""
+    q = mech.d.qpos
+    px, py, _ = psi_of(mat_of(q[mech.free_q + 3:mech.free_q + 7]))
+    return np.array([q[mech.free_q + 2], px, py])
+
+
+def simulate(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, tau_grid: np.ndarray, h: float,
+             window: float | None) -> dict:
+    """Runs MuJoCo (mj_step, RK4, time step h) driven by tau_grid (torques at t = k h / 2, the
+    RK4 stage times) and the external force, restarting from the reference every `window`
+    seconds (None: never). Returns the task deviation at every step and the largest loop gap."""
+    m, d = mech.m, mech.d
+    m.opt.timestep = h
+    m.eq_solref[:, 0] = 2 * h
+    n = int(round(traj.duration / h))
+    per_window = n if window is None else max(1, int(round(window / h)))
+
+    def control(m_, d_):
+        k = int(round(d_.time / (0.5 * h)))
+        d_.ctrl[:] = tau_grid[min(k, len(tau_grid) - 1)]
+        mech.apply_external_force()
+
+    ref = traj.states(np.arange(n + 1) * h)
+    dev = np.zeros((n + 1, 3))
+    gap = 0.0
+    mujoco.set_mjcb_control(control)
+    try:
+        for k in range(n):
+            if k % per_window == 0:
+                ik = rrs3.ik(ref[k, :3], traj.mode)
+                qpos = mech.qpos_from_ik(ik)
+                qvel, _ = mech.solve_qvel(qpos, ref[k, 3:6])
+                mujoco.mj_resetData(m, d)
+                d.qpos[:], d.qvel[:], d.time = qpos, qvel, k * h
+            mujoco.mj_step(m, d)
+            dev[k + 1] = task_of(mech) - ref[k + 1, :3]
+            gap = max(gap, mech.constraint_residual())
+            if not np.all(np.isfinite(d.qpos)):
+                dev[k + 1:] = np.inf
+                break
+    finally:
+        mujoco.set_mjcb_control(None)
+    return {"times": np.arange(n + 1) * h, "deviation": dev, "gap": gap}
+
+
+def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, ours=None) -> dict:
+    """Check (c); `ours(states, mode)` overrides rrs3 dynamics (development only)."""
+    ours = ours or rrs3.dynamics
+    h1, h2 = SIM_TIMESTEP, SIM_TIMESTEP / 2
+    n2 = int(round(traj.duration / h2))
+    # Torques on the stage grid of the finer run (t = k h2 / 2); the coarse run uses every
+    # other one.
+    grid_t = np.arange(2 * n2 + 1) * (0.5 * h2)
+    tau_fine = ours(traj.states(grid_t), traj.mode)
+    tau_coarse = tau_fine[::2]
+    info = {"trajectory": traj.name, "duration_s": traj.duration, "mode": traj.mode,
+            "window_s": WINDOW, "timesteps_s": [h1, h2]}
+    if traj.torques is not None:
+        # rrs3's own torques of the trajectory (virtual work) against rrs3 dynamics (Lagrange)
+        # at the samples: information on the driving torques, not a MuJoCo check.
+        lag = ours(traj.samples, traj.mode)
+        info["trajectory_torques_vs_dynamics_rel"] = float(
+            np.max(np.abs(lag - traj.torques)) / np.max(np.abs(lag)))
+    coarse = simulate(mech, rrs3, traj, tau_coarse, h1, WINDOW)
+    fine = simulate(mech, rrs3, traj, tau_fine, h2, WINDOW)
+    e1 = coarse["deviation"]
+    e2 = fine["deviation"][::2][:len(e1)]
+    hard = (4 * e2 - e1) / 3
+    raw_max = np.max(np.abs(e2), axis=0)
+    coarse_max = np.max(np.abs(e1), axis=0)
+    hard_max = np.max(np.abs(hard), axis=0)
+    ratio = float(np.max(coarse_max) / np.max(raw_max))
+    full = simulate(mech, rrs3, traj, tau_fine, h2, None)
+    full_dev = np.max(np.abs(full["deviation"]), axis=0)
+    mech.m.opt.timestep = h1
+    mech.m.eq_solref[:, 0] = 2 * h1
+    names = ["z_m", "psi_x_rad", "psi_y_rad"]
+    info.update({
+        "windowed_deviation_max_h": dict(zip(names, map(float, coarse_max))),
+        "windowed_deviation_max_h_half": dict(zip(names, map(float, raw_max))),
+        "softness_ratio": ratio,
+        "rigid_limit_deviation_max": dict(zip(names, map(float, hard_max))),
+        "loop_gap_max_m": [coarse["gap"], fine["gap"]],
+        "open_loop_full_run_deviation_max": dict(zip(names, map(float, full_dev))),
+        "raw_tol": RAW_TOL, "rigid_limit_tol": HARD_TOL, "ratio_range": list(RATIO_RANGE),
+    })
+    info["passed"] = bool(np.max(raw_max) <= RAW_TOL and np.max(hard_max) <= HARD_TOL
+                          and RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1])
+    return info
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def main(argv=None, ours=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rrs3", type=Path, default=REPO / "target" / "release" / "rrs3",
+                    help="the rrs3 binary (default: target/release/rrs3)")
+    ap.add_argument("--model", type=Path, default=None, help="TOML model file (default: embedded)")
+    ap.add_argument("--json", type=Path, default=REPO / "out" / "mujoco_check.json",
+                    help="JSON summary (default: out/mujoco_check.json)")
+    ap.add_argument("--states", type=int, default=200, help="random states of check (b)")
+    ap.add_argument("--seed", type=int, default=SEED)
+    args = ap.parse_args(argv)
+    start = time.monotonic()
+    rrs3 = Rrs3(args.rrs3, args.model)
+    summary = {"mujoco_version": mujoco.__version__, "seed": args.seed, "checks": {}}
+    ok = True
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            xml = Path(tmp, "rrs3.xml")
+            rrs3.export_mjcf(xml)
+            mech = Mechanism(xml)
+            a = check_assembly(mech)
+            summary["checks"]["a_assembly"] = a
+            print(f"(a) assembly at the keyframe: max |efc_pos| = {a['keyframe_efc_pos_max_m']:.2e} m, "
+                  f"site gap {a['keyframe_site_gap_max_m']:.2e} m (tol {ASSEMBLY_TOL:.0e}); "
+                  f"total mass {a['total_mass_kg']:.4f} kg: {'ok' if a['passed'] else 'FAILED'}")
+            rng = np.random.default_rng(args.seed)
+            b = check_torques(mech, rrs3, rng, args.states, ours)
+            summary["checks"]["b_inverse_dynamics"] = b
+            print(f"(b) torques, {b['states']} random states, modes {','.join(b['modes'])}: "
+                  f"max rel. difference {b['torque_rel_err_max']:.2e} (tol {TORQUE_REL_TOL:.0e}); "
+                  f"IK assembly gap {b['ik_assembly_gap_max_m']:.1e} m; "
+                  f"off-axis leg inertia effect {b['offaxis_inertia_effect_rel']:.1e}; "
+                  f"Jdot qvel vs finite difference {b['jdot_qvel_vs_finite_difference_rel']:.1e}: "
+                  f"{'ok' if b['passed'] else 'FAILED'}")
+            traj = trajectory_from_rrs3(rrs3, Path(tmp)) or builtin_trajectory()
+            c = check_simulation(mech, rrs3, traj, ours)
+            summary["checks"]["c_simulation"] = c
+            w, hl = c["windowed_deviation_max_h_half"], c["rigid_limit_deviation_max"]
+            print(f"(c) simulation, {c['trajectory']}, {c['duration_s']:.2f} s, {WINDOW} s windows: "
+                  f"max deviation z {w['z_m']:.1e} m, psi {max(w['psi_x_rad'], w['psi_y_rad']):.1e} rad "
+                  f"(tol {RAW_TOL:.0e}); h -> h/2 ratio {c['softness_ratio']:.2f}; rigid limit "
+                  f"{max(hl.values()):.1e} (tol {HARD_TOL:.0e}); open loop over the whole run "
+                  f"{max(c['open_loop_full_run_deviation_max'].values()):.1e}: "
+                  f"{'ok' if c['passed'] else 'FAILED'}")
+            ok = a["passed"] and b["passed"] and c["passed"]
+    except (CheckFailed, OSError, ValueError) as e:
+        print(f"mujoco_check: {e}", file=sys.stderr)
+        summary["error"] = str(e)
+        ok = False
+    summary["passed"] = bool(ok)
+    summary["runtime_s"] = time.monotonic() - start
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    tmp_json = args.json.with_suffix(".json.tmp")
+    tmp_json.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    os.replace(tmp_json, args.json)
+    print(f"mujoco_check: {'passed' if ok else 'FAILED'} in {summary['runtime_s']:.1f} s; summary in {args.json}")
+    return 0 if ok else 1
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,64 @@
+//! `rrs3 export-mjcf`: the mechanism as a MuJoCo MJCF model with an assembled keyframe.
+
+use anyhow::{Context, Result};
+use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
+use rrs3::mjcf::{export_mjcf, MjcfOptions};
+use rrs3::{Model, Pose};
+
+use crate::common::{pose_line, write_atomic};
+
+/// Arguments of `rrs3 export-mjcf`.
+#[derive(clap::Args)]
+#[command(
+    long_about = "Write the mechanism as a MuJoCo MJCF model (SPEC §5): each leg a hinge chain \
+(hinge theta_i at B_i, hinge elbow_i at the elbow), the platform a free body with the payload \
+welded to it, the spherical joints as equality <connect> constraints between sites, motors \
+(gear 1) on the three active hinges, explicit masses and inertias, gravity, no contacts. The \
+keyframe 'ik_pose' is the inverse-kinematics solution of the given pose, so the model loads \
+assembled. MuJoCo's qpos of hinge theta_i is theta_i; that of hinge elbow_i is phi_i - theta_i \
+(phi is an absolute angle). The external force at O7 is stored as <numeric \
+name=\"external_force\"> for a script to apply through xfrc_applied.",
+    after_help = "Example: rrs3 export-mjcf --out rrs3.xml --z 0.9 --psi-x -10 --psi-y 15 --mode ooo"
+)]
+pub struct Args {
+    /// Output MJCF file (written atomically).
+    #[arg(long, value_name = "FILE.xml")]
+    pub out: std::path::PathBuf,
+    /// Keyframe: platform centre height O7z (m).
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.9)]
+    pub z: f64,
+    /// Keyframe: platform rotation psi_x about x (deg).
+    #[arg(long = "psi-x", allow_hyphen_values = true, default_value_t = -10.0)]
+    pub psi_x: f64,
+    /// Keyframe: platform rotation psi_y about y (deg).
+    #[arg(long = "psi-y", allow_hyphen_values = true, default_value_t = 15.0)]
+    pub psi_y: f64,
+    /// Keyframe working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg.
+    #[arg(long, default_value = "ooo")]
+    pub mode: WorkingMode,
+    /// Simulation time step written to <option timestep> (s).
+    #[arg(long, default_value_t = MjcfOptions::default().timestep)]
+    pub timestep: f64,
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
+    let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
+    let defaults = MjcfOptions::default();
+    let options = MjcfOptions {
+        timestep: a.timestep,
+        // The stiffest stabilisation MuJoCo accepts at this step (it raises smaller ones).
+        constraint_timeconst: 2.0 * a.timestep,
+        ..defaults
+    };
+    let xml = export_mjcf(model, &pose, &joints, &options)?;
+    write_atomic(&a.out, xml.as_bytes())
+        .with_context(|| format!("export-mjcf: {}", a.out.display()))?;
+    println!(
+        "wrote {} (MJCF; keyframe ik_pose, mode {}: {})",
+        a.out.display(),
+        joints.mode,
+        pose_line(&pose)
+    );
+    Ok(())
+}

@@ -237,7 +237,11 @@ fn link_inertial(x: &mut String, indent: &str, link: &Link) -> std::fmt::Result 
         "{indent}<inertial pos=\"{} 0 0\" mass=\"{}\" diaginertia=\"{}\"/>",
         num(link.com_distance),
         num(link.mass),
-        nums(&[AXIAL_INERTIA_RATIO * link.inertia, link.inertia, link.inertia])
+        nums(&[
+            AXIAL_INERTIA_RATIO * link.inertia,
+            link.inertia,
+            link.inertia
+        ])
     )
 }
 

@@ -7,17 +7,20 @@ use rrs3::{Model, Pose};
 
 use crate::common::{pose_line, write_atomic};
 
+/// The long help of `rrs3 export-mjcf --help`.
+pub const LONG_ABOUT: &str = "Write the mechanism as a MuJoCo MJCF model (SPEC §5): each leg a \
+hinge chain (hinge theta_i at B_i, hinge elbow_i at the elbow), the platform a free body with the \
+payload welded to it, the spherical joints as equality <connect> constraints between sites, \
+motors (gear 1) on the three active hinges, explicit masses and inertias, gravity, no contacts. \
+The keyframe 'ik_pose' is the inverse-kinematics solution of the given pose, so the model loads \
+assembled. MuJoCo's qpos of hinge theta_i is theta_i; that of hinge elbow_i is phi_i - theta_i \
+(phi is an absolute angle); the platform's free joint holds O7 and the quaternion of R. The \
+external force at O7 is stored as <numeric name=\"external_force\"> for a script to apply \
+through xfrc_applied.";
+
 /// Arguments of `rrs3 export-mjcf`.
 #[derive(clap::Args)]
 #[command(
-    long_about = "Write the mechanism as a MuJoCo MJCF model (SPEC §5): each leg a hinge chain \
-(hinge theta_i at B_i, hinge elbow_i at the elbow), the platform a free body with the payload \
-welded to it, the spherical joints as equality <connect> constraints between sites, motors \
-(gear 1) on the three active hinges, explicit masses and inertias, gravity, no contacts. The \
-keyframe 'ik_pose' is the inverse-kinematics solution of the given pose, so the model loads \
-assembled. MuJoCo's qpos of hinge theta_i is theta_i; that of hinge elbow_i is phi_i - theta_i \
-(phi is an absolute angle). The external force at O7 is stored as <numeric \
-name=\"external_force\"> for a script to apply through xfrc_applied.",
     after_help = "Example: rrs3 export-mjcf --out rrs3.xml --z 0.9 --psi-x -10 --psi-y 15 --mode ooo"
 )]
 pub struct Args {

@@ -48,6 +48,7 @@ enum Command {
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
+    #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
 }
 

@@ -19,8 +19,10 @@ Checks (each prints one line; the script exits non-zero if any fails):
         M qacc + c(q, qvel) = B^T tau + J^T lambda + J_O7^T F_ext.
     The off-axis moments of the leg links (chosen by the exporter) are scaled by 3 and the
     torques must not move (<= 1e-12 relative): the hinge dynamics see only the axial moment.
-(c) forward simulation: MuJoCo's own integrator (RK4), driven open loop by rrs3's torques along
-    a smooth trajectory, must follow the trajectory. See `SIM_TOLERANCE` for the bound and why.
+(c) forward simulation: MuJoCo's own integrator (RK4), driven open loop by rrs3's torques
+    (`rrs3 dynamics` along the trajectory of `rrs3 trajectory`, or a built-in one while that
+    command does not exist) and the external force, must follow the trajectory: see the
+    comment above WINDOW for the bounds and why they are what they are.
 
 A JSON summary is written to out/mujoco_check.json (or --json PATH).
 """
@@ -400,9 +402,8 @@ def check_assembly(mech: Mechanism) -> dict:
             "total_mass_kg": total_mass, "passed": max(efc, sites) <= ASSEMBLY_TOL}
 
 
-def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int, ours=None) -> dict:
-    """Check (b); `ours(states, mode)` overrides rrs3 dynamics (development only)."""
-    ours = ours or rrs3.dynamics
+def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int) -> dict:
+    """Check (b)."""
     modes = ["ooo"] * (n - n // 4) + [rng.choice(["ooi", "oio", "ioo", "iii"]) for _ in range(n // 4)]
     rows = []
     for mode in modes:
@@ -422,7 +423,7 @@ def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int,
     for mode in sorted(set(r[0] for r in rows)):
         sel = [r for r in rows if r[0] == mode]
         states = np.array([r[1] for r in sel])
-        tau_ours = ours(states, mode)
+        tau_ours = rrs3.dynamics(states, mode)
         for (_, s, ik), t_ours in zip(sel, tau_ours):
             tau_mj, st = mech.torques_for_task_state(ik, s)
             mech.forward(st["qpos"])
@@ -459,73 +460,73 @@ def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int,
 # --------------------------------------------------------------------------------------------
 # Check (c): forward simulation
 #
-# MuJoCo's connect constraints are soft. Its solver imposes, on the constraint rows,
+# Why a bound, and which. MuJoCo's connect constraints are soft. On the constraint rows its
+# solver imposes
 #     J qacc = aref - R f,   aref = -b J qvel - k r,   R = (1 - d)/d * diag(J M^-1 J^T),
 #     b = 2/(dmax tc),   k = d/(dmax^2 tc^2 zeta^2)
-# (solref = (tc, zeta), solimp impedance d). So the loops stay open by r ~ R f / k, i.e. by an
-# amount of first order in eps = (1 - d) tc^2: about 1e-8 m with the stiffest settings MuJoCo
-# accepts (d = 0.9999, tc = 2 h at time step h; the gap is measured and reported). That opening
-# moves the platform, and the open-loop mechanism driven by prescribed torques is unstable
-# (a saddle: MuJoCo's own linearization of the default machine has real eigenvalues up to
-# about +12 /s), so any deviation grows like exp(lambda t). Hence:
+# (solref = (tc, zeta), solimp impedance d), so the loops stay open by r ~ R f / k: first order
+# in eps = (1 - d) tc^2, about 1e-8 m at the stiffest settings MuJoCo accepts (d = 0.9999,
+# tc = 2h at time step h; the largest gap is measured and reported). That opening moves the
+# platform, and the open-loop mechanism driven by prescribed torques is unstable: a saddle
+# whose fastest mode grows like exp(lambda t), lambda up to about 15 /s on the default machine
+# (measured here from MuJoCo's own linearization, mjd_transitionFD, at every window start).
+# An uninterrupted open-loop run therefore drifts away from any trajectory whatever the
+# accuracy of the torques; its drift is reported (the time until it exceeds 1e-6 and 1e-3),
+# not bounded. The check itself:
 #
-#   * the simulation is restarted from the reference state every WINDOW seconds (qpos from
-#     rrs3 ik, qvel from MuJoCo's constraint Jacobian as in (b)); growth within a window is
-#     at most exp(12 * 0.2) ~ 11;
-#   * it is run twice, at (h, tc = 2h) and (h/2, tc = h): eps drops 4-fold, and so must the
-#     deviation (ratio in RATIO_RANGE), which shows that it comes from the constraint softness;
-#   * the first-order term is eliminated (Richardson): e_hard = (4 e(h/2) - e(h)) / 3 is the
-#     deviation a rigid-loop MuJoCo would show; it must be <= HARD_TOL. A relative torque
-#     error delta would leave about delta * |x_ddot| * WINDOW^2 / 2 ~ delta * 0.1 (m or rad)
-#     in it, so HARD_TOL = 1e-8 detects torque mismatches of about 1e-7 relative;
-#   * the raw deviation at (h/2, tc = h) must be <= RAW_TOL = 1e-6 (m and rad): the soft floor
-#     times the window growth, with a margin of about 10.
-#   The uninterrupted open-loop run over the whole trajectory is reported too (no bound: it
-#   grows like exp(lambda t) from the same 1e-8 seed).
+#   * restarts the simulation from the reference state every WINDOW seconds (qpos from
+#     rrs3 ik, qvel from MuJoCo's constraint Jacobian as in (b)); the growth within a window is
+#     at most exp(lambda WINDOW), about 20 for lambda = 15 /s;
+#   * runs it twice, at (h, tc = 2h) and (h/2, tc = h): eps falls 4-fold, and so must the
+#     deviation (ratio within RATIO_RANGE), which shows that the deviation is MuJoCo's
+#     constraint softness and not a difference between the two models;
+#   * removes the first-order term (Richardson): e_rigid = (4 e(h/2) - e(h)) / 3 is the
+#     deviation a rigid-loop MuJoCo would show; it must be <= RIGID_TOL = 1e-8 (m and rad).
+#     A relative torque error delta would add about delta |x_ddot| WINDOW^2 / 2 ~ 0.1 delta
+#     to it (|x_ddot| of a few rad/s^2 to 10), so RIGID_TOL detects torque errors of ~1e-7;
+#   * bounds the raw deviation at (h/2, tc = h) by RAW_TOL = 1e-6 (m and rad): the softness
+#     floor r/p ~ 1e-8 rad amplified by exp(lambda WINDOW) ~ 20, with a margin of about 5.
 
 WINDOW = 0.2  # s
 RAW_TOL = 1e-6  # m, rad
-HARD_TOL = 1e-8  # m, rad
+RIGID_TOL = 1e-8  # m, rad
 RATIO_RANGE = (3.0, 5.5)
-SIM_TIMESTEP = 1e-3  # s
+SIM_TIMESTEP = 1e-3  # s, the coarse step h (or the largest step <= it that divides the samples)
+OPEN_LOOP_STOP = 1e-2  # m or rad: the uninterrupted run stops when it has drifted this far
 
 
 def hermite5(t: np.ndarray, times: np.ndarray, states: np.ndarray) -> np.ndarray:
     """Quintic Hermite interpolation of task states (x, x_dot, x_ddot) sampled at `times`:
-    on each interval the unique quintic matching x, x_dot, x_ddot at both ends (error
-    O(dt^6)), evaluated with its own first and second derivatives."""
+    on each interval the unique quintic matching x, x_dot, x_ddot at both ends, evaluated with
+    its own first and second derivatives (so the interpolated states are consistent)."""
     t = np.asarray(t, dtype=float)
     j = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
-    dt = times[j + 1] - times[j]
-    s = ((t - times[j]) / dt)[:, None]
+    D = (times[j + 1] - times[j])[:, None]
+    s = (t[:, None] - times[j][:, None]) / D
     p0, v0, a0 = states[j, 0:3], states[j, 3:6], states[j, 6:9]
     p1, v1, a1 = states[j + 1, 0:3], states[j + 1, 3:6], states[j + 1, 6:9]
-    D = dt[:, None]
-    # Basis polynomials in s and their s-derivatives.
     s2, s3, s4, s5 = s**2, s**3, s**4, s**5
+    # Basis: x(s) = h0 p0 + D h1 v0 + D^2 h2 a0 + (1 - h0) p1 + D h4 v1 + D^2 h5 a1.
     h0 = 1 - 10 * s3 + 15 * s4 - 6 * s5
     h1 = s - 6 * s3 + 8 * s4 - 3 * s5
     h2 = 0.5 * s2 - 1.5 * s3 + 1.5 * s4 - 0.5 * s5
     h4 = -4 * s3 + 7 * s4 - 3 * s5
     h5 = 0.5 * s3 - s4 + 0.5 * s5
-    d0 = -30 * s2 + 60 * s3 - 30 * s4
-    d1 = 1 - 18 * s2 + 32 * s3 - 15 * s4
-    d2 = s - 4.5 * s2 + 6 * s3 - 2.5 * s4
-    d4 = -12 * s2 + 28 * s3 - 15 * s4
-    d5 = 1.5 * s2 - 4 * s3 + 2.5 * s4
-    e0 = -60 * s + 180 * s2 - 120 * s3
-    e1 = -36 * s + 96 * s2 - 60 * s3
-    e2 = 1 - 9 * s + 18 * s2 - 10 * s3
-    e4 = -24 * s + 84 * s2 - 60 * s3
-    e5 = 3 * s - 12 * s2 + 10 * s3
+    # First and second derivatives of the basis in s.
+    d0, e0 = -30 * s2 + 60 * s3 - 30 * s4, -60 * s + 180 * s2 - 120 * s3
+    d1, e1 = 1 - 18 * s2 + 32 * s3 - 15 * s4, -36 * s + 96 * s2 - 60 * s3
+    d2, e2 = s - 4.5 * s2 + 6 * s3 - 2.5 * s4, 1 - 9 * s + 18 * s2 - 10 * s3
+    d4, e4 = -12 * s2 + 28 * s3 - 15 * s4, -24 * s + 84 * s2 - 60 * s3
+    d5, e5 = 1.5 * s2 - 4 * s3 + 2.5 * s4, 3 * s - 12 * s2 + 10 * s3
     x = h0 * p0 + D * h1 * v0 + D**2 * h2 * a0 + (1 - h0) * p1 + D * h4 * v1 + D**2 * h5 * a1
-    xd = (d0 * (p0 - p1)) / D + d1 * v0 + D * d2 * a0 + d4 * v1 + D * d5 * a1
-    xdd = (e0 * (p0 - p1)) / D**2 + e1 * v0 / D + e2 * a0 + e4 * v1 / D + e5 * a1
+    xd = d0 * (p0 - p1) / D + d1 * v0 + D * d2 * a0 + d4 * v1 + D * d5 * a1
+    xdd = e0 * (p0 - p1) / D**2 + e1 * v0 / D + e2 * a0 + e4 * v1 / D + e5 * a1
     return np.hstack([x, xd, xdd])
 
 
 class Trajectory:
-    """A reference task trajectory: either analytic or sampled (t, states) from rrs3."""
+    """A reference task trajectory on [0, duration]: analytic (fn) or sampled (times, states,
+    interpolated by hermite5), with the working mode of the legs."""
 
     def __init__(self, name: str, duration: float, mode: str, fn=None, times=None, states=None,
                  torques=None):
@@ -536,6 +537,17 @@ class Trajectory:
         if self.fn is not None:
             return self.fn(np.asarray(t, dtype=float))
         return hermite5(t, self.times, self.samples)
+
+    def timestep(self) -> float:
+        """The coarse step h: SIM_TIMESTEP, or for uniform samples the largest step <= it that
+        divides the sample spacing (RK4 steps then never straddle a sample, where the
+        interpolant's third derivative jumps)."""
+        if self.times is None:
+            return SIM_TIMESTEP
+        dt = np.diff(self.times)
+        if np.max(dt) - np.min(dt) > 1e-9 * np.max(dt):
+            return SIM_TIMESTEP
+        return float(dt[0] / math.ceil(dt[0] / SIM_TIMESTEP - 1e-9))
 
 
 def builtin_trajectory() -> Trajectory:
@@ -550,27 +562,31 @@ def builtin_trajectory() -> Trajectory:
         t = t[:, None]
         return np.hstack([x0 + dx * (1 - np.cos(w * t)) / 2, dx * w * np.sin(w * t) / 2,
                           dx * w * w * np.cos(w * t) / 2])
-    return Trajectory("built-in (worked-example pose, 2 s cosine there and back)", T, "ooo", fn=fn)
+    return Trajectory("built-in cosine motion from the worked-example pose, 2 s", T, "ooo", fn=fn)
 
 
 def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory | None:
-    """The default trajectory of `rrs3 trajectory --out DIR`, if that command exists."""
+    """The default trajectory written by `rrs3 trajectory --out DIR` (a CSV with columns t and
+    STATE_COLUMNS, SI, optionally tau1_vw..tau3_vw and mode), if that command exists."""
     if not rrs3.has_command("trajectory"):
         return None
     out = workdir / "trajectory"
     rrs3.run("trajectory", "--out", str(out))
     needed = ["t"] + STATE_COLUMNS
     for path in sorted(out.rglob("*.csv")):
-        rows = list(csv.DictReader(open(path, newline="")))
-        if rows and all(c in rows[0] for c in needed):
+        with open(path, newline="") as f:
+            rows = list(csv.DictReader(f))
+        if len(rows) > 1 and all(c in rows[0] for c in needed):
             times = np.array([float(r["t"]) for r in rows])
             states = np.array([[float(r[c]) for c in STATE_COLUMNS] for r in rows])
-            tcols = [c for c in ("tau1_vw", "tau2_vw", "tau3_vw") if c in rows[0]]
-            torques = np.array([[float(r[c]) for c in tcols] for r in rows]) if len(tcols) == 3 else None
-            mode = rows[0].get("mode", "ooo") or "ooo"
-            return Trajectory(f"rrs3 trajectory ({path.name})", float(times[-1] - times[0]), mode,
-                              times=times - times[0], states=states, torques=torques)
-    raise CheckFailed(f"rrs3 trajectory: no CSV in {out} with columns {','.join(needed)}")
+            tcols = ["tau1_vw", "tau2_vw", "tau3_vw"]
+            torques = (np.array([[float(r[c]) for c in tcols] for r in rows])
+                       if all(c in rows[0] for c in tcols) else None)
+            mode = rows[0].get("mode") or "ooo"
+            return Trajectory(f"rrs3 trajectory ({path.name}, {len(rows)} samples)",
+                              float(times[-1] - times[0]), mode, times=times - times[0],
+                              states=states, torques=torques)
+    raise CheckFailed(f"rrs3 trajectory: no CSV in {out} with the columns {','.join(needed)}")
 
 
 def task_of(mech: Mechanism) -> np.ndarray:
@@ -580,11 +596,26 @@ def task_of(mech: Mechanism) -> np.ndarray:
     return np.array([q[mech.free_q + 2], px, py])
 
 
+def growth_rate(mech: Mechanism) -> float:
+    """Largest real part (1/s) of the eigenvalues of MuJoCo's linearized dynamics at the current
+    state and controls (mjd_transitionFD of one semi-implicit Euler step: ln|mu| / h)."""
+    m, d = mech.m, mech.d
+    integrator = m.opt.integrator
+    m.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    try:
+        A = np.zeros((2 * m.nv, 2 * m.nv))
+        mujoco.mjd_transitionFD(m, d, 1e-7, 1, A, None, None, None)
+    finally:
+        m.opt.integrator = integrator
+    return float(np.max(np.log(np.abs(np.linalg.eigvals(A)))) / m.opt.timestep)
+
+
 def simulate(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, tau_grid: np.ndarray, h: float,
-             window: float | None) -> dict:
-    """Runs MuJoCo (mj_step, RK4, time step h) driven by tau_grid (torques at t = k h / 2, the
-    RK4 stage times) and the external force, restarting from the reference every `window`
-    seconds (None: never). Returns the task deviation at every step and the largest loop gap."""
+             window: float | None, rates: list | None = None) -> dict:
+    """MuJoCo's mj_step (RK4, step h, connect solref tc = 2h) driven by tau_grid (rrs3 torques at
+    t = k h/2, the RK4 stage times) and the external force at O7, restarted from the reference
+    state every `window` seconds (None: never; the run then stops once it has drifted
+    OPEN_LOOP_STOP away). Returns the task deviation after every step and the largest loop gap."""
     m, d = mech.m, mech.d
     m.opt.timestep = h
     m.eq_solref[:, 0] = 2 * h
@@ -597,70 +628,81 @@ def simulate(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, tau_grid: np.ndarray
         mech.apply_external_force()
 
     ref = traj.states(np.arange(n + 1) * h)
-    dev = np.zeros((n + 1, 3))
+    dev = np.full((n + 1, 3), np.nan)
+    dev[0] = 0.0
     gap = 0.0
     mujoco.set_mjcb_control(control)
     try:
         for k in range(n):
             if k % per_window == 0:
-                ik = rrs3.ik(ref[k, :3], traj.mode)
-                qpos = mech.qpos_from_ik(ik)
+                qpos = mech.qpos_from_ik(rrs3.ik(ref[k, :3], traj.mode))
                 qvel, _ = mech.solve_qvel(qpos, ref[k, 3:6])
                 mujoco.mj_resetData(m, d)
                 d.qpos[:], d.qvel[:], d.time = qpos, qvel, k * h
+                if rates is not None:
+                    mujoco.mj_forward(m, d)
+                    rates.append(growth_rate(mech))
             mujoco.mj_step(m, d)
             dev[k + 1] = task_of(mech) - ref[k + 1, :3]
             gap = max(gap, mech.constraint_residual())
-            if not np.all(np.isfinite(d.qpos)):
-                dev[k + 1:] = np.inf
+            if window is None and not np.max(np.abs(dev[k + 1])) < OPEN_LOOP_STOP:
                 break
     finally:
         mujoco.set_mjcb_control(None)
     return {"times": np.arange(n + 1) * h, "deviation": dev, "gap": gap}
 
 
-def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, ours=None) -> dict:
-    """Check (c); `ours(states, mode)` overrides rrs3 dynamics (development only)."""
-    ours = ours or rrs3.dynamics
-    h1, h2 = SIM_TIMESTEP, SIM_TIMESTEP / 2
+def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
+    """Check (c)."""
+    h1 = traj.timestep()
+    h2 = h1 / 2
     n2 = int(round(traj.duration / h2))
-    # Torques on the stage grid of the finer run (t = k h2 / 2); the coarse run uses every
+    # rrs3 torques on the stage grid of the finer run (t = k h2/2); the coarse run takes every
     # other one.
-    grid_t = np.arange(2 * n2 + 1) * (0.5 * h2)
-    tau_fine = ours(traj.states(grid_t), traj.mode)
-    tau_coarse = tau_fine[::2]
+    tau_fine = rrs3.dynamics(traj.states(np.arange(2 * n2 + 1) * (0.5 * h2)), traj.mode)
     info = {"trajectory": traj.name, "duration_s": traj.duration, "mode": traj.mode,
-            "window_s": WINDOW, "timesteps_s": [h1, h2]}
+            "window_s": WINDOW, "timesteps_s": [h1, h2],
+            "solref_timeconst_s": [2 * h1, 2 * h2],
+            "solimp_impedance": float(mech.m.eq_solimp[0, 0])}
     if traj.torques is not None:
-        # rrs3's own torques of the trajectory (virtual work) against rrs3 dynamics (Lagrange)
-        # at the samples: information on the driving torques, not a MuJoCo check.
-        lag = ours(traj.samples, traj.mode)
+        # The trajectory's own torques (virtual work) against rrs3 dynamics (Lagrange) at the
+        # samples: a look at the driving torques, not a MuJoCo check.
+        lag = rrs3.dynamics(traj.samples, traj.mode)
         info["trajectory_torques_vs_dynamics_rel"] = float(
             np.max(np.abs(lag - traj.torques)) / np.max(np.abs(lag)))
-    coarse = simulate(mech, rrs3, traj, tau_coarse, h1, WINDOW)
+    rates = []
+    coarse = simulate(mech, rrs3, traj, tau_fine[::2], h1, WINDOW, rates)
     fine = simulate(mech, rrs3, traj, tau_fine, h2, WINDOW)
     e1 = coarse["deviation"]
     e2 = fine["deviation"][::2][:len(e1)]
-    hard = (4 * e2 - e1) / 3
-    raw_max = np.max(np.abs(e2), axis=0)
+    rigid = (4 * e2 - e1) / 3
     coarse_max = np.max(np.abs(e1), axis=0)
-    hard_max = np.max(np.abs(hard), axis=0)
-    ratio = float(np.max(coarse_max) / np.max(raw_max))
+    fine_max = np.max(np.abs(e2), axis=0)
+    rigid_max = np.max(np.abs(rigid), axis=0)
+    ratio = float(np.max(coarse_max) / np.max(fine_max))
+    # The uninterrupted open-loop run.
     full = simulate(mech, rrs3, traj, tau_fine, h2, None)
-    full_dev = np.max(np.abs(full["deviation"]), axis=0)
+    drift = np.max(np.abs(full["deviation"]), axis=1)
+    t_full = full["times"]
+
+    def first_time_over(level):
+        over = np.nonzero(~(drift <= level))[0]
+        return float(t_full[over[0]]) if len(over) else None
     mech.m.opt.timestep = h1
     mech.m.eq_solref[:, 0] = 2 * h1
     names = ["z_m", "psi_x_rad", "psi_y_rad"]
     info.update({
         "windowed_deviation_max_h": dict(zip(names, map(float, coarse_max))),
-        "windowed_deviation_max_h_half": dict(zip(names, map(float, raw_max))),
+        "windowed_deviation_max_h_half": dict(zip(names, map(float, fine_max))),
         "softness_ratio": ratio,
-        "rigid_limit_deviation_max": dict(zip(names, map(float, hard_max))),
+        "rigid_limit_deviation_max": dict(zip(names, map(float, rigid_max))),
         "loop_gap_max_m": [coarse["gap"], fine["gap"]],
-        "open_loop_full_run_deviation_max": dict(zip(names, map(float, full_dev))),
-        "raw_tol": RAW_TOL, "rigid_limit_tol": HARD_TOL, "ratio_range": list(RATIO_RANGE),
+        "growth_rate_max_per_s": max(rates),
+        "open_loop_time_to_1e-6_s": first_time_over(1e-6),
+        "open_loop_time_to_1e-3_s": first_time_over(1e-3),
+        "raw_tol": RAW_TOL, "rigid_limit_tol": RIGID_TOL, "ratio_range": list(RATIO_RANGE),
     })
-    info["passed"] = bool(np.max(raw_max) <= RAW_TOL and np.max(hard_max) <= HARD_TOL
+    info["passed"] = bool(np.max(fine_max) <= RAW_TOL and np.max(rigid_max) <= RIGID_TOL
                           and RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1])
     return info
 
@@ -668,7 +710,7 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, ours=None) -
 # --------------------------------------------------------------------------------------------
 
 
-def main(argv=None, ours=None) -> int:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rrs3", type=Path, default=REPO / "target" / "release" / "rrs3",
                     help="the rrs3 binary (default: target/release/rrs3)")
@@ -681,6 +723,11 @@ def main(argv=None, ours=None) -> int:
     start = time.monotonic()
     rrs3 = Rrs3(args.rrs3, args.model)
     summary = {"mujoco_version": mujoco.__version__, "seed": args.seed, "checks": {}}
+    try:
+        summary["rrs3_version"] = rrs3.run("--version").strip()
+    except (CheckFailed, OSError) as e:
+        print(f"mujoco_check: {e}", file=sys.stderr)
+        return 1
     ok = True
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -693,7 +740,7 @@ def main(argv=None, ours=None) -> int:
                   f"site gap {a['keyframe_site_gap_max_m']:.2e} m (tol {ASSEMBLY_TOL:.0e}); "
                   f"total mass {a['total_mass_kg']:.4f} kg: {'ok' if a['passed'] else 'FAILED'}")
             rng = np.random.default_rng(args.seed)
-            b = check_torques(mech, rrs3, rng, args.states, ours)
+            b = check_torques(mech, rrs3, rng, args.states)
             summary["checks"]["b_inverse_dynamics"] = b
             print(f"(b) torques, {b['states']} random states, modes {','.join(b['modes'])}: "
                   f"max rel. difference {b['torque_rel_err_max']:.2e} (tol {TORQUE_REL_TOL:.0e}); "
@@ -702,15 +749,18 @@ def main(argv=None, ours=None) -> int:
                   f"Jdot qvel vs finite difference {b['jdot_qvel_vs_finite_difference_rel']:.1e}: "
                   f"{'ok' if b['passed'] else 'FAILED'}")
             traj = trajectory_from_rrs3(rrs3, Path(tmp)) or builtin_trajectory()
-            c = check_simulation(mech, rrs3, traj, ours)
+            c = check_simulation(mech, rrs3, traj)
             summary["checks"]["c_simulation"] = c
-            w, hl = c["windowed_deviation_max_h_half"], c["rigid_limit_deviation_max"]
-            print(f"(c) simulation, {c['trajectory']}, {c['duration_s']:.2f} s, {WINDOW} s windows: "
-                  f"max deviation z {w['z_m']:.1e} m, psi {max(w['psi_x_rad'], w['psi_y_rad']):.1e} rad "
-                  f"(tol {RAW_TOL:.0e}); h -> h/2 ratio {c['softness_ratio']:.2f}; rigid limit "
-                  f"{max(hl.values()):.1e} (tol {HARD_TOL:.0e}); open loop over the whole run "
-                  f"{max(c['open_loop_full_run_deviation_max'].values()):.1e}: "
-                  f"{'ok' if c['passed'] else 'FAILED'}")
+            w, rl = c["windowed_deviation_max_h_half"], c["rigid_limit_deviation_max"]
+            drift = c["open_loop_time_to_1e-6_s"], c["open_loop_time_to_1e-3_s"]
+            drift_text = ", ".join(f"{lvl} after {t:.2f} s" if t is not None else f"never {lvl}"
+                                   for lvl, t in zip((">1e-6", ">1e-3"), drift))
+            print(f"(c) simulation, {c['trajectory']}, {c['duration_s']:.2f} s in {WINDOW} s windows: "
+                  f"max deviation {max(w.values()):.1e} m|rad (tol {RAW_TOL:.0e}); "
+                  f"h -> h/2 ratio {c['softness_ratio']:.2f} (expected 4); rigid-loop limit "
+                  f"{max(rl.values()):.1e} (tol {RIGID_TOL:.0e}); loop gap {max(c['loop_gap_max_m']):.1e} m; "
+                  f"open-loop growth rate up to {c['growth_rate_max_per_s']:.1f} /s, uninterrupted "
+                  f"run drifts {drift_text}: {'ok' if c['passed'] else 'FAILED'}")
             ok = a["passed"] and b["passed"] and c["passed"]
     except (CheckFailed, OSError, ValueError) as e:
         print(f"mujoco_check: {e}", file=sys.stderr)

@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import io
 import json
 import math
 import os
@@ -407,14 +406,18 @@ def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int)
     modes = ["ooo"] * (n - n // 4) + [rng.choice(["ooi", "oio", "ioo", "iii"]) for _ in range(n // 4)]
     rows = []
     for mode in modes:
-        while True:
+        for _ in range(100):
             s = random_states(rng, 1)[0]
             try:
                 ik = rrs3.ik(s[:3], mode)
-            except CheckFailed:
-                continue  # unreachable pose: draw again
+            except CheckFailed as e:
+                if "unreachable" in str(e):
+                    continue  # out of reach: draw again
+                raise
             rows.append((mode, s, ik))
             break
+        else:
+            raise CheckFailed(f"no reachable random pose in mode {mode} after 100 draws")
     worst_gap = 0.0
     worst_rel = 0.0
     worst_jdot = 0.0

@@ -11,7 +11,8 @@ Checks (each prints one line; the script exits non-zero if any fails):
     state of (b), close MuJoCo's `connect` constraints to <= 1e-9 m.
 (b) inverse dynamics: for seeded random task states (x, x_dot, x_ddot), MuJoCo's torques agree
     with `rrs3 dynamics --method lagrange` to <= 1e-8 relative (max-norm over the three
-    actuators, divided by the max-norm of rrs3's torques). MuJoCo's torques: qpos from
+    actuators, divided by the max-norm of rrs3's torques), and so do the virtual-work and
+    multibody methods. MuJoCo's torques: qpos from
     `rrs3 ik`, then qvel and qacc from MuJoCo's own constraint Jacobian J (the efc_J rows of
     the connect constraints) and the prescribed task rates,
         J qvel = 0,  J qacc = -Jdot qvel,
@@ -52,6 +53,10 @@ SEED = 20261201
 ASSEMBLY_TOL = 1e-9  # m, check (a)
 TORQUE_REL_TOL = 1e-8  # check (b)
 OFFAXIS_REL_TOL = 1e-12  # check (b), off-axis inertia of the leg links
+JDOT_FD_TOL = 1e-8  # check (b), Jdot qvel against its 4th-order finite difference (step 1e-4)
+# Check (b) compares MuJoCo with every inverse-dynamics method of `rrs3 dynamics`; the
+# Lagrange one is the reference of the summary line.
+METHODS = ("lagrange", "virtual-work", "multibody")
 STATE_COLUMNS = ["z", "psi_x", "psi_y", "z_dot", "psi_x_dot", "psi_y_dot",
                  "z_ddot", "psi_x_ddot", "psi_y_ddot"]
 
@@ -403,7 +408,7 @@ def check_assembly(mech: Mechanism) -> dict:
 
 def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int) -> dict:
     """Check (b)."""
-    modes = ["ooo"] * (n - n // 4) + [rng.choice(["ooi", "oio", "ioo", "iii"]) for _ in range(n // 4)]
+    modes = ["ooo"] * (n - n // 4) + [str(rng.choice(["ooi", "oio", "ioo", "iii"])) for _ in range(n // 4)]
     rows = []
     for mode in modes:
         for _ in range(100):
@@ -419,21 +424,23 @@ def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int)
         else:
             raise CheckFailed(f"no reachable random pose in mode {mode} after 100 draws")
     worst_gap = 0.0
-    worst_rel = 0.0
     worst_jdot = 0.0
     worst_offaxis = 0.0
     per_mode = {}
+    per_method = {m: 0.0 for m in METHODS}
     for mode in sorted(set(r[0] for r in rows)):
         sel = [r for r in rows if r[0] == mode]
         states = np.array([r[1] for r in sel])
-        tau_ours = rrs3.dynamics(states, mode)
-        for (_, s, ik), t_ours in zip(sel, tau_ours):
+        ours = {m: rrs3.dynamics(states, mode, m) for m in METHODS}
+        for k, (_, s, ik) in enumerate(sel):
             tau_mj, st = mech.torques_for_task_state(ik, s)
             mech.forward(st["qpos"])
             worst_gap = max(worst_gap, mech.constraint_residual())
-            rel = float(np.max(np.abs(tau_mj - t_ours)) / np.max(np.abs(t_ours)))
-            worst_rel = max(worst_rel, rel)
-            per_mode[mode] = max(per_mode.get(mode, 0.0), rel)
+            for method, tau in ours.items():
+                rel = float(np.max(np.abs(tau_mj - tau[k])) / np.max(np.abs(tau[k])))
+                per_method[method] = max(per_method[method], rel)
+                if method == "lagrange":
+                    per_mode[mode] = max(per_mode.get(mode, 0.0), rel)
     # Jdot qvel by MuJoCo's recursive accelerations against a finite difference, and the
     # independence of the torques from the leg links' off-axis moments, on a few states.
     inertia = mech.m.body_inertia.copy()
@@ -451,13 +458,14 @@ def check_torques(mech: Mechanism, rrs3: Rrs3, rng: np.random.Generator, n: int)
         t1, _ = mech.torques_for_task_state(ik, s)
         mech.m.body_inertia[:] = inertia
         worst_offaxis = max(worst_offaxis, float(np.max(np.abs(t1 - t0)) / np.max(np.abs(t0))))
-    return {"states": len(rows), "modes": sorted(per_mode), "seed": SEED,
-            "torque_rel_err_max": worst_rel, "torque_rel_err_by_mode": per_mode,
+    return {"states": len(rows), "modes": sorted(per_mode),
+            "torque_rel_err_max": per_method["lagrange"], "torque_rel_err_by_mode": per_mode,
+            "torque_rel_err_by_method": per_method,
             "ik_assembly_gap_max_m": worst_gap,
             "jdot_qvel_vs_finite_difference_rel": worst_jdot,
             "offaxis_inertia_effect_rel": worst_offaxis,
-            "passed": (worst_rel <= TORQUE_REL_TOL and worst_gap <= ASSEMBLY_TOL
-                       and worst_offaxis <= OFFAXIS_REL_TOL and worst_jdot <= 1e-6)}
+            "passed": (max(per_method.values()) <= TORQUE_REL_TOL and worst_gap <= ASSEMBLY_TOL
+                       and worst_offaxis <= OFFAXIS_REL_TOL and worst_jdot <= JDOT_FD_TOL)}
 
 
 # --------------------------------------------------------------------------------------------
@@ -746,7 +754,9 @@ def main(argv=None) -> int:
             b = check_torques(mech, rrs3, rng, args.states)
             summary["checks"]["b_inverse_dynamics"] = b
             print(f"(b) torques, {b['states']} random states, modes {','.join(b['modes'])}: "
-                  f"max rel. difference {b['torque_rel_err_max']:.2e} (tol {TORQUE_REL_TOL:.0e}); "
+                  f"max rel. difference {b['torque_rel_err_max']:.2e} (Lagrange; virtual work "
+                  f"{b['torque_rel_err_by_method']['virtual-work']:.2e}, multibody "
+                  f"{b['torque_rel_err_by_method']['multibody']:.2e}; tol {TORQUE_REL_TOL:.0e}); "
                   f"IK assembly gap {b['ik_assembly_gap_max_m']:.1e} m; "
                   f"off-axis leg inertia effect {b['offaxis_inertia_effect_rel']:.1e}; "
                   f"Jdot qvel vs finite difference {b['jdot_qvel_vs_finite_difference_rel']:.1e}: "

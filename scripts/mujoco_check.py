@@ -536,44 +536,48 @@ def hermite5(t: np.ndarray, times: np.ndarray, states: np.ndarray) -> np.ndarray
 
 
 class Trajectory:
-    """A reference task trajectory on [0, duration]: analytic (fn) or sampled (times, states,
-    interpolated by hermite5), with the working mode of the legs."""
+    """A reference task trajectory sampled at `times` (from 0 to duration) as rows of
+    STATE_COLUMNS, interpolated by hermite5, with the working mode of the legs and, if the
+    source has them, rrs3's torques at the samples."""
 
-    def __init__(self, name: str, duration: float, mode: str, fn=None, times=None, states=None,
-                 torques=None):
-        self.name, self.duration, self.mode = name, duration, mode
-        self.fn, self.times, self.samples, self.torques = fn, times, states, torques
+    def __init__(self, name: str, mode: str, times: np.ndarray, states: np.ndarray,
+                 torques: np.ndarray | None = None):
+        self.name, self.mode = name, mode
+        self.times, self.samples, self.torques = times - times[0], states, torques
+        self.duration = float(self.times[-1])
 
     def states(self, t: np.ndarray) -> np.ndarray:
-        if self.fn is not None:
-            return self.fn(np.asarray(t, dtype=float))
         return hermite5(t, self.times, self.samples)
 
     def timestep(self) -> float:
-        """The coarse step h: SIM_TIMESTEP, or for uniform samples the largest step <= it that
-        divides the sample spacing (RK4 steps then never straddle a sample, where the
-        interpolant's third derivative jumps)."""
-        if self.times is None:
-            return SIM_TIMESTEP
+        """The coarse step h: for uniform samples the largest step <= SIM_TIMESTEP that divides
+        the sample spacing (RK4 steps then never straddle a sample, where the interpolant's
+        third derivative may jump), else SIM_TIMESTEP."""
         dt = np.diff(self.times)
         if np.max(dt) - np.min(dt) > 1e-9 * np.max(dt):
             return SIM_TIMESTEP
         return float(dt[0] / math.ceil(dt[0] / SIM_TIMESTEP - 1e-9))
 
 
-def builtin_trajectory() -> Trajectory:
+def builtin_trajectory() -> tuple[Trajectory, float]:
     """From the worked-example pose (0.9 m, -10 deg, 15 deg) to (1.0 m, 8 deg, -6 deg) and back in
-    2 s: x(t) = x0 + dx (1 - cos(2 pi t / T)) / 2, at rest at both ends."""
-    T = 2.0
+    2 s, x(t) = x0 + dx (1 - cos(2 pi t / T)) / 2 (at rest at both ends), sampled every 5 ms like
+    a trajectory file. Also returns the largest error of the interpolant halfway between
+    samples (a test of hermite5: O(dt^6))."""
+    T, dt = 2.0, 0.005
     x0 = np.array([0.9, math.radians(-10.0), math.radians(15.0)])
     dx = np.array([1.0, math.radians(8.0), math.radians(-6.0)]) - x0
     w = 2 * math.pi / T
 
-    def fn(t):
+    def exact(t):
         t = t[:, None]
         return np.hstack([x0 + dx * (1 - np.cos(w * t)) / 2, dx * w * np.sin(w * t) / 2,
                           dx * w * w * np.cos(w * t) / 2])
-    return Trajectory("built-in cosine motion from the worked-example pose, 2 s", T, "ooo", fn=fn)
+    times = np.arange(int(round(T / dt)) + 1) * dt
+    traj = Trajectory("built-in cosine motion from the worked-example pose", "ooo", times,
+                      exact(times))
+    mid = times[:-1] + dt / 2
+    return traj, float(np.max(np.abs(traj.states(mid) - exact(mid))))
 
 
 def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory | None:
@@ -594,9 +598,8 @@ def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory | None:
             torques = (np.array([[float(r[c]) for c in tcols] for r in rows])
                        if all(c in rows[0] for c in tcols) else None)
             mode = rows[0].get("mode") or "ooo"
-            return Trajectory(f"rrs3 trajectory ({path.name}, {len(rows)} samples)",
-                              float(times[-1] - times[0]), mode, times=times - times[0],
-                              states=states, torques=torques)
+            return Trajectory(f"rrs3 trajectory ({path.name}, {len(rows)} samples)", mode,
+                              times, states, torques)
     raise CheckFailed(f"rrs3 trajectory: no CSV in {out} with the columns {','.join(needed)}")
 
 
@@ -761,8 +764,13 @@ def main(argv=None) -> int:
                   f"off-axis leg inertia effect {b['offaxis_inertia_effect_rel']:.1e}; "
                   f"Jdot qvel vs finite difference {b['jdot_qvel_vs_finite_difference_rel']:.1e}: "
                   f"{'ok' if b['passed'] else 'FAILED'}")
-            traj = trajectory_from_rrs3(rrs3, Path(tmp)) or builtin_trajectory()
+            traj, interpolation_error = trajectory_from_rrs3(rrs3, Path(tmp)), None
+            if traj is None:
+                traj, interpolation_error = builtin_trajectory()
             c = check_simulation(mech, rrs3, traj)
+            if interpolation_error is not None:
+                c["interpolation_error_max"] = interpolation_error
+                c["passed"] = c["passed"] and interpolation_error <= 1e-9
             summary["checks"]["c_simulation"] = c
             w, rl = c["windowed_deviation_max_h_half"], c["rigid_limit_deviation_max"]
             drift = c["open_loop_time_to_1e-6_s"], c["open_loop_time_to_1e-3_s"]

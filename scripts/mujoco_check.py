@@ -12,9 +12,10 @@ Checks (each prints one line; the script exits non-zero if any fails):
 (b) inverse dynamics: for seeded random task states (x, x_dot, x_ddot), MuJoCo's torques agree
     with `rrs3 dynamics --method lagrange` to <= 1e-8 relative (max-norm over the three
     actuators, divided by the max-norm of rrs3's torques), and so do the virtual-work and
-    multibody methods. MuJoCo's torques: qpos from
-    `rrs3 ik`, then qvel and qacc from MuJoCo's own constraint Jacobian J (the efc_J rows of
-    the connect constraints) and the prescribed task rates,
+    multibody methods. MuJoCo's torques: qpos from `rrs3 ik`, then qvel and qacc from
+    MuJoCo's own constraint Jacobian J (the efc_J rows of the connect constraints) and the
+    prescribed task rates (Jdot qvel from MuJoCo's recursive accelerations, checked against a
+    finite difference of J along qvel),
         J qvel = 0,  J qacc = -Jdot qvel,
     and the actuator torques tau and constraint forces lambda from the 12x12 linear system
         M qacc + c(q, qvel) = B^T tau + J^T lambda + J_O7^T F_ext.
@@ -25,7 +26,9 @@ Checks (each prints one line; the script exits non-zero if any fails):
     command does not exist) and the external force, must follow the trajectory: see the
     comment above WINDOW for the bounds and why they are what they are.
 
-A JSON summary is written to out/mujoco_check.json (or --json PATH).
+A JSON summary is written to out/mujoco_check.json (or --json PATH). Run it through
+scripts/mujoco_check.sh, which builds rrs3 and installs the pinned mujoco package
+(scripts/requirements.txt) in .venv-mujoco.
 """
 
 from __future__ import annotations
@@ -87,11 +90,8 @@ class Rrs3:
         proc = subprocess.run([str(self.binary), name, "--help"], capture_output=True, text=True)
         return proc.returncode == 0
 
-    def export_mjcf(self, path: Path, timestep: float | None = None) -> None:
-        args = ["export-mjcf", "--out", str(path)]
-        if timestep is not None:
-            args += ["--timestep", repr(timestep)]
-        self.run(*args)
+    def export_mjcf(self, path: Path) -> None:
+        self.run("export-mjcf", "--out", str(path))
 
     def ik(self, x: np.ndarray, mode: str) -> dict:
         """Pose and joint angles (SI) of task pose x = (z, psi_x, psi_y) (m, rad) in `mode`."""
@@ -114,7 +114,8 @@ class Rrs3:
                     w.writerow([repr(float(v)) for v in s])
             self.run("dynamics", "--states", str(src), "--out", str(dst),
                      "--method", method, "--mode", mode)
-            rows = list(csv.DictReader(open(dst, newline="")))
+            with open(dst, newline="") as f:
+                rows = list(csv.DictReader(f))
         if len(rows) != len(states):
             raise CheckFailed(f"rrs3 dynamics: {len(rows)} rows out for {len(states)} in")
         tau = np.array([[float(r[f"tau{k}"]) for k in (1, 2, 3)] for r in rows])

@@ -47,12 +47,11 @@
 //! (d, 0, 0) of the link frame, principal axes along the link frame, with
 //! `diaginertia = (I/10, I, I)`: the moment about the joint-axis direction y is the model's I
 //! (about the centre of mass, SPEC §2.1). The other two are not given by the model and cannot
-//! matter: a leg link's angular velocity is always along the fixed direction y, which is a
-//! principal axis, so the link's angular momentum about its centre of mass is I ω ŷ and the
-//! gyroscopic term ω × (I_c ω) vanishes; the moments about x and z would only shape the
-//! reaction moments that the hinges carry, which reduced coordinates never compute. They are
-//! chosen as those of a slender body, I about the other transverse axis and I/10 about the
-//! long axis, which satisfies the triangle inequality of principal moments. Platform and
+//! matter: a leg link's angular velocity and acceleration are always along the fixed direction
+//! y, a principal axis, so Euler's equations I_c ω̇ + ω × (I_c ω) = I ω̇ ŷ involve no other
+//! moment (the check script verifies that MuJoCo's torques do not move when they change).
+//! They are chosen as those of a slender body, I about the other transverse axis and I/10
+//! about the long axis, which satisfies the triangle inequality of principal moments. Platform and
 //! payload: mass at (0, 0, offset) along w with their principal moments along u, v, w.
 //!
 //! # Loads and solver settings
@@ -176,7 +175,7 @@ pub fn keyframe_qpos(pose: &Pose, joints: &IkSolution) -> [f64; NQ] {
 
 /// The unit quaternion (w, x, y, z) of the platform rotation R, with w ≥ 0.
 fn rotation_quaternion(pose: &Pose) -> [f64; 4] {
-    let rot = Rotation3::from_matrix(&pose.rotation);
+    let rot = Rotation3::from_matrix_unchecked(pose.rotation);
     let uq = UnitQuaternion::from_rotation_matrix(&rot);
     let (w, v) = (uq.w, uq.imag());
     let s = if w < 0.0 { -1.0 } else { 1.0 };

@@ -22,9 +22,8 @@ Checks (each prints one line; the script exits non-zero if any fails):
     The off-axis moments of the leg links (chosen by the exporter) are scaled by 3 and the
     torques must not move (<= 1e-12 relative): the hinge dynamics see only the axial moment.
 (c) forward simulation: MuJoCo's own integrator (RK4), driven open loop by rrs3's torques
-    (`rrs3 dynamics` along the trajectory of `rrs3 trajectory`, or a built-in one while that
-    command does not exist) and the external force, must follow the trajectory: see the
-    comment above WINDOW for the bounds and why they are what they are.
+    (`rrs3 dynamics` along the default trajectory of `rrs3 trajectory`) and the external force,
+    must follow the trajectory: see the comment above WINDOW for the bounds and why.
 
 A JSON summary is written to out/mujoco_check.json (or --json PATH). Run it through
 scripts/mujoco_check.sh, which builds rrs3 and installs the pinned mujoco package
@@ -85,10 +84,6 @@ class Rrs3:
         if proc.returncode != 0:
             raise CheckFailed(f"`{' '.join(cmd)}` failed: {proc.stderr.strip()}")
         return proc.stdout
-
-    def has_command(self, name: str) -> bool:
-        proc = subprocess.run([str(self.binary), name, "--help"], capture_output=True, text=True)
-        return proc.returncode == 0
 
     def export_mjcf(self, path: Path) -> None:
         self.run("export-mjcf", "--out", str(path))
@@ -504,6 +499,7 @@ RAW_TOL = 1e-6  # m, rad
 RIGID_TOL = 1e-8  # m, rad
 RATIO_RANGE = (3.0, 5.5)
 SIM_TIMESTEP = 1e-3  # s, the coarse step h (or the largest step <= it that divides the samples)
+INTERPOLATION_TOL = 1e-8  # max |error| of x, x_dot, x_ddot (SI) at doubled sample spacing
 OPEN_LOOP_STOP = 1e-2  # m or rad: the uninterrupted run stops when it has drifted this far
 
 
@@ -560,44 +556,26 @@ class Trajectory:
         return float(dt[0] / math.ceil(dt[0] / SIM_TIMESTEP - 1e-9))
 
 
-def builtin_trajectory() -> tuple[Trajectory, float]:
-    """From the worked-example pose (0.9 m, -10 deg, 15 deg) to (1.0 m, 8 deg, -6 deg) and back in
-    2 s, x(t) = x0 + dx (1 - cos(2 pi t / T)) / 2 (at rest at both ends), sampled every 5 ms like
-    a trajectory file. Also returns the largest error of the interpolant halfway between
-    samples (a test of hermite5: O(dt^6))."""
-    T, dt = 2.0, 0.005
-    x0 = np.array([0.9, math.radians(-10.0), math.radians(15.0)])
-    dx = np.array([1.0, math.radians(8.0), math.radians(-6.0)]) - x0
-    w = 2 * math.pi / T
-
-    def exact(t):
-        t = t[:, None]
-        return np.hstack([x0 + dx * (1 - np.cos(w * t)) / 2, dx * w * np.sin(w * t) / 2,
-                          dx * w * w * np.cos(w * t) / 2])
-    times = np.arange(int(round(T / dt)) + 1) * dt
-    traj = Trajectory("built-in cosine motion from the worked-example pose", "ooo", times,
-                      exact(times))
-    mid = times[:-1] + dt / 2
-    return traj, float(np.max(np.abs(traj.states(mid) - exact(mid))))
-
-
-def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory | None:
-    """The default trajectory written by `rrs3 trajectory --out DIR` (a CSV with columns t and
-    STATE_COLUMNS, SI, optionally tau1_vw..tau3_vw and mode), if that command exists."""
-    if not rrs3.has_command("trajectory"):
-        return None
+def trajectory_from_rrs3(rrs3: Rrs3, workdir: Path) -> Trajectory:
+    """The default trajectory written by `rrs3 trajectory --out DIR` (trajectory.csv: columns t
+    and STATE_COLUMNS, SI, and tau1_virtual_work..tau3_virtual_work)."""
     out = workdir / "trajectory"
     rrs3.run("trajectory", "--out", str(out))
     needed = ["t"] + STATE_COLUMNS
-    for path in sorted(out.rglob("*.csv")):
+    candidates = [out / "trajectory.csv"] + sorted(p for p in out.rglob("*.csv") if p.name != "trajectory.csv")
+    for path in (p for p in candidates if p.exists()):
         with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
         if len(rows) > 1 and all(c in rows[0] for c in needed):
             times = np.array([float(r["t"]) for r in rows])
             states = np.array([[float(r[c]) for c in STATE_COLUMNS] for r in rows])
-            tcols = ["tau1_vw", "tau2_vw", "tau3_vw"]
-            torques = (np.array([[float(r[c]) for c in tcols] for r in rows])
-                       if all(c in rows[0] for c in tcols) else None)
+            torques = None
+            for suffix in ("virtual_work", "vw"):
+                tcols = [f"tau{k}_{suffix}" for k in (1, 2, 3)]
+                if all(c in rows[0] for c in tcols):
+                    torques = np.array([[float(r[c]) for c in tcols] for r in rows])
+                    break
+            # The default trajectory is in mode ooo (the file has no mode column).
             mode = rows[0].get("mode") or "ooo"
             return Trajectory(f"rrs3 trajectory ({path.name}, {len(rows)} samples)", mode,
                               times, states, torques)
@@ -685,6 +663,14 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
         lag = rrs3.dynamics(traj.samples, traj.mode)
         info["trajectory_torques_vs_dynamics_rel"] = float(
             np.max(np.abs(lag - traj.torques)) / np.max(np.abs(lag)))
+    # The interpolant between samples: rebuilt from every other sample, it must reproduce the
+    # samples in between (error O(dt^6) in x, O(dt^4) in x_ddot).
+    if len(traj.times) >= 5:
+        half = hermite5(traj.times[1:-1:2], traj.times[::2], traj.samples[::2])
+        err = float(np.max(np.abs(half - traj.samples[1:-1:2])))
+        info["interpolation_error_max"] = err
+    else:
+        err = 0.0
     rates = []
     coarse = simulate(mech, rrs3, traj, tau_fine[::2], h1, WINDOW, rates)
     fine = simulate(mech, rrs3, traj, tau_fine, h2, WINDOW)
@@ -718,7 +704,8 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
         "raw_tol": RAW_TOL, "rigid_limit_tol": RIGID_TOL, "ratio_range": list(RATIO_RANGE),
     })
     info["passed"] = bool(np.max(fine_max) <= RAW_TOL and np.max(rigid_max) <= RIGID_TOL
-                          and RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1])
+                          and RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1]
+                          and err <= INTERPOLATION_TOL)
     return info
 
 
@@ -765,13 +752,8 @@ def main(argv=None) -> int:
                   f"off-axis leg inertia effect {b['offaxis_inertia_effect_rel']:.1e}; "
                   f"Jdot qvel vs finite difference {b['jdot_qvel_vs_finite_difference_rel']:.1e}: "
                   f"{'ok' if b['passed'] else 'FAILED'}")
-            traj, interpolation_error = trajectory_from_rrs3(rrs3, Path(tmp)), None
-            if traj is None:
-                traj, interpolation_error = builtin_trajectory()
+            traj = trajectory_from_rrs3(rrs3, Path(tmp))
             c = check_simulation(mech, rrs3, traj)
-            if interpolation_error is not None:
-                c["interpolation_error_max"] = interpolation_error
-                c["passed"] = c["passed"] and interpolation_error <= 1e-9
             summary["checks"]["c_simulation"] = c
             w, rl = c["windowed_deviation_max_h_half"], c["rigid_limit_deviation_max"]
             drift = c["open_loop_time_to_1e-6_s"], c["open_loop_time_to_1e-3_s"]

@@ -480,10 +480,10 @@ fn verification_section(
                 serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", p.display())))?;
             let mut t = Table::new(&["quantity", "value"])
                 .caption(&format!("MuJoCo cross-check ({})", p.display()));
-            if let Some(map) = summary.as_object() {
-                for (k, v) in map {
-                    t.push_row(&[k.clone(), v.to_string()]);
-                }
+            let mut rows = Vec::new();
+            flatten_json("", &summary, &mut rows);
+            for (k, v) in rows {
+                t.push_row(&[k, v]);
             }
             doc.paragraph("The exported MJCF model (rrs3 export-mjcf) was loaded in MuJoCo; torques from MuJoCo's own recursive Newton–Euler and constraint Jacobian, and a MuJoCo simulation driven by our torques, were compared with ours by scripts/mujoco_check.sh.");
             doc.table(&t);
@@ -493,4 +493,22 @@ fn verification_section(
         }
     }
     Ok(())
+}
+
+/// Flattens nested JSON objects into ("a.b.c", value) rows; arrays and scalars are shown as
+/// JSON text.
+fn flatten_json(prefix: &str, v: &serde_json::Value, rows: &mut Vec<(String, String)>) {
+    match v.as_object() {
+        Some(map) => {
+            for (k, child) in map {
+                let key = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten_json(&key, child, rows);
+            }
+        }
+        None => rows.push((prefix.to_string(), v.to_string())),
+    }
 }

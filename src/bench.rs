@@ -156,5 +156,34 @@ pub fn run_all(
             }),
         what: "default trajectory (8 waypoints): x, x_dot, x_ddot and jerk at one time",
     });
+    // The default trajectory stretched to 10 s, sampled at 10 kHz with the kinematics, both
+    // analytic inverse-dynamics methods and the power balance (100 001 samples, rayon).
+    let base = crate::trajectory::Trajectory::default();
+    let scale = 10.0 / base.duration();
+    let t0 = base.start_time();
+    let stretched = crate::trajectory::Trajectory::new(
+        base.waypoints()
+            .iter()
+            .map(|w| crate::trajectory::Waypoint {
+                t: t0 + (w.t - t0) * scale,
+                x: w.x,
+            })
+            .collect(),
+        base.mode(),
+    )
+    .expect("a time-scaled valid trajectory is valid");
+    let run = || {
+        crate::trajectory::samples::sample_trajectory(model, &stretched, WorkingMode::OOO, 10_000.0)
+    };
+    run().map_err(|e| e.error)?;
+    let slow = BenchConfig {
+        batches: cfg.batches.min(7),
+        batch_seconds: 0.0,
+    };
+    out.push(BenchResult {
+        key: "trajectory_10khz_10s_ms",
+        value: 1e3 * time_per_call(&slow, || run().map(|v| v.len())),
+        what: "10 s trajectory at 10 kHz: kinematics, virtual work, Lagrange and power balance (all cores)",
+    });
     Ok(out)
 }

@@ -19,6 +19,14 @@ pub const DEFAULT_MODEL_TOML: &str = include_str!("default_model.toml");
 /// Leg angles α_i about the base z axis (rad): 0°, 120°, 240°.
 pub const ALPHA: [f64; 3] = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0];
 
+/// (cos α_i, sin α_i) of the three legs, exact to the last bit (hot loops use these instead of
+/// evaluating sines).
+pub const LEG_DIRECTIONS: [(f64, f64); 3] = [
+    (1.0, 0.0),
+    (-0.5, 0.866_025_403_784_438_6),
+    (-0.5, -0.866_025_403_784_438_6),
+];
+
 /// Lengths of the mechanism (m).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -253,22 +261,22 @@ impl Model {
     }
     /// The position B_i of active joint i in the base frame (m).
     pub fn base_joint(&self, leg: usize) -> Vector3<f64> {
-        let (s, c) = ALPHA[leg].sin_cos();
+        let (c, s) = LEG_DIRECTIONS[leg];
         Vector3::new(self.b() * c, self.b() * s, 0.0)
     }
     /// The sphere centre of leg i in the platform frame uvw (m).
     pub fn platform_joint(&self, leg: usize) -> Vector3<f64> {
-        let (s, c) = ALPHA[leg].sin_cos();
+        let (c, s) = LEG_DIRECTIONS[leg];
         Vector3::new(self.p() * c, self.p() * s, 0.0)
     }
     /// The unit joint axis of leg i, Z(α_i)·(0, 1, 0), in the base frame.
     pub fn joint_axis(&self, leg: usize) -> Vector3<f64> {
-        let (s, c) = ALPHA[leg].sin_cos();
+        let (c, s) = LEG_DIRECTIONS[leg];
         Vector3::new(-s, c, 0.0)
     }
     /// The unit radial direction of leg i, Z(α_i)·(1, 0, 0), in the base frame.
     pub fn radial(&self, leg: usize) -> Vector3<f64> {
-        let (s, c) = ALPHA[leg].sin_cos();
+        let (c, s) = LEG_DIRECTIONS[leg];
         Vector3::new(c, s, 0.0)
     }
 

@@ -15,7 +15,7 @@ use nalgebra::{Matrix3, Vector3};
 use num_dual::DualNum;
 
 use crate::error::KinematicsError;
-use crate::model::{Model, ALPHA};
+use crate::model::{Model, LEG_DIRECTIONS};
 
 /// A real number or a dual number over f64: what the position-level code is generic over.
 pub trait Scalar: DualNum<Primitive = f64> + Copy {}
@@ -57,7 +57,7 @@ pub fn sphere_centres_of<T: Scalar>(p: f64, z: T, psi_x: T, psi_y: T) -> [[T; 3]
     let (o7x, o7y, _, r) = dependent_coordinates(p, psi_x, psi_y);
     let o7 = [o7x, o7y, z];
     std::array::from_fn(|i| {
-        let (s, c) = ALPHA[i].sin_cos();
+        let (c, s) = LEG_DIRECTIONS[i];
         let (u, v) = (p * c, p * s);
         std::array::from_fn(|j| o7[j] + r[j][0] * u + r[j][1] * v)
     })
@@ -66,7 +66,7 @@ pub fn sphere_centres_of<T: Scalar>(p: f64, z: T, psi_x: T, psi_y: T) -> [[T; 3]
 /// (ρ_i, z_i) of a point in the plane of leg i: ρ = radial coordinate − b, z = height (m).
 #[inline]
 pub fn leg_plane_coordinates(model: &Model, leg: usize, s: &Vector3<f64>) -> (f64, f64) {
-    let (sn, c) = ALPHA[leg].sin_cos();
+    let (c, sn) = LEG_DIRECTIONS[leg];
     (c * s.x + sn * s.y - model.b(), s.z)
 }
 
@@ -99,14 +99,33 @@ impl Pose {
         if sum <= 1e-9 {
             return Err(KinematicsError::TiltOutOfRange { sum });
         }
-        let (o7x, o7y, psi_z, r) = dependent_coordinates(model.p(), psi_x, psi_y);
+        // The f64 path of `dependent_coordinates` with one sine-cosine pair per angle: from
+        // tan ψz = −sin ψx sin ψy / (cos ψx + cos ψy) and |ψz| < 90° (the denominator is
+        // positive), cos ψz = 1/√(1 + tan²ψz) and sin ψz = tan ψz · cos ψz.
+        let (sa, ca) = psi_x.sin_cos();
+        let (sb, cb) = psi_y.sin_cos();
+        let tan_c = -(sa * sb) / sum;
+        let cc = 1.0 / (1.0 + tan_c * tan_c).sqrt();
+        let sc = tan_c * cc;
+        let r = Matrix3::new(
+            cb * cc,
+            -(cb * sc),
+            sb,
+            sa * sb * cc + ca * sc,
+            ca * cc - sa * sb * sc,
+            -(sa * cb),
+            sa * sc - ca * sb * cc,
+            ca * sb * sc + sa * cc,
+            ca * cb,
+        );
+        let p = model.p();
         Ok(Pose {
-            o7: Vector3::new(o7x, o7y, z),
+            o7: Vector3::new(0.5 * p * (r[(0, 0)] - r[(1, 1)]), -(p * r[(1, 0)]), z),
             psi_x,
             psi_y,
-            psi_z,
-            rotation: Matrix3::from_fn(|j, k| r[j][k]),
-            p: model.p(),
+            psi_z: tan_c.atan(),
+            rotation: r,
+            p,
         })
     }
 
@@ -135,7 +154,7 @@ impl Pose {
     /// The sphere centres S_i = O7 + R·(p cos α_i, p sin α_i, 0) in the base frame (m).
     pub fn sphere_centres(&self) -> [Vector3<f64>; 3] {
         std::array::from_fn(|i| {
-            let (s, c) = ALPHA[i].sin_cos();
+            let (c, s) = LEG_DIRECTIONS[i];
             self.o7 + self.rotation * Vector3::new(self.p * c, self.p * s, 0.0)
         })
     }
@@ -155,8 +174,12 @@ mod tests {
         let m = Model::default();
         for &(z, a, b) in &[(0.9, -0.17, 0.26), (1.1, 0.4, -0.3), (0.7, 0.0, 0.5)] {
             let pose = Pose::new(&m, z, a, b).unwrap();
+            let generic = sphere_centres_of(m.p(), z, a, b);
             for (i, s) in pose.sphere_centres().iter().enumerate() {
-                let (sn, c) = ALPHA[i].sin_cos();
+                for k in 0..3 {
+                    assert!((s[k] - generic[i][k]).abs() < 1e-15);
+                }
+                let (c, sn) = LEG_DIRECTIONS[i];
                 assert!((-sn * s.x + c * s.y).abs() < 1e-15, "leg {i}: {s}");
             }
             let r = pose.rotation;

@@ -188,8 +188,10 @@ pub fn solve_leg(
     let a = -2.0 * l1 * rho;
     let b = 2.0 * l1 * z;
     let c = rho * rho + z * z + l1 * l1 - l2 * l2;
-    let r = a.hypot(b);
-    let d = rho.hypot(z);
+    // Lengths of a few metres: no overflow, so plain square roots (hypot is several times
+    // slower).
+    let d = (rho * rho + z * z).sqrt();
+    let r = 2.0 * l1 * d;
     let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
     // |C| ≤ R ⟺ |l1 − l2| ≤ d ≤ l1 + l2; compare lengths for a shortfall in metres, and
     // accept round-off at the boundary (a leg exactly stretched or folded).
@@ -210,20 +212,32 @@ pub fn solve_leg(
             too_far,
         });
     }
-    let gamma = b.atan2(a);
-    let delta = (-c / r).clamp(-1.0, 1.0).acos();
+    // Vector form of θ = γ ∓ δ (one atan2 per angle, no other trigonometry):
+    // cos γ = A/R = −ρ/d, sin γ = B/R = z/d, cos δ = −C/R, sin δ = √(1 − cos²δ) ≥ 0, and
+    // cos θ = cos γ cos δ − σ sin γ sin δ, sin θ = sin γ cos δ + σ cos γ sin δ, σ = ∓1.
+    let (cos_g, sin_g) = (a / r, b / r);
+    let cos_d = (-c / r).clamp(-1.0, 1.0);
+    // R² − C² factored like Heron's formula, (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d),
+    // keeps sin δ accurate near a stretched or folded leg, where 1 − cos²δ cancels.
+    let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+    let sin_d = disc.max(0.0).sqrt() / r;
     let mut theta = [0.0; 2];
     let mut phi = [0.0; 2];
-    for (k, sign) in [(0, -1.0), (1, 1.0)] {
-        let t = wrap_angle(gamma + sign * delta);
-        let (st, ct) = t.sin_cos();
-        theta[k] = t;
-        phi[k] = (-z - l1 * st).atan2(rho - l1 * ct);
+    let mut elbow_sine = 0.0;
+    for (k, sigma) in [(0, -1.0), (1, 1.0)] {
+        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
+        let st = sin_g * cos_d + sigma * cos_g * sin_d;
+        theta[k] = wrap_angle(st.atan2(ct));
+        // The upper link spans (ρ − l1 cos θ, −z − l1 sin θ) = l2 (cos φ, sin φ).
+        let (px, pz) = (rho - l1 * ct, -z - l1 * st);
+        phi[k] = wrap_angle(pz.atan2(px));
+        // |sin(φ − θ)| = |sin φ cos θ − cos φ sin θ| with (cos φ, sin φ) = (px, pz)/|.|.
+        elbow_sine = ((pz * ct - px * st) / (px * px + pz * pz).sqrt()).abs();
     }
     Ok(LegSolutions {
         theta,
         phi,
-        elbow_sine: (phi[0] - theta[0]).sin().abs(),
+        elbow_sine,
     })
 }
 
@@ -284,7 +298,7 @@ pub fn joint_angles_generic<T: Scalar>(
     let mut theta = [T::zero(); 3];
     let mut phi = [T::zero(); 3];
     for i in 0..3 {
-        let (sn, c) = crate::model::ALPHA[i].sin_cos();
+        let (c, sn) = crate::model::LEG_DIRECTIONS[i];
         let rho = s[i][0] * c + s[i][1] * sn - model.b();
         let zi = s[i][2];
         let a = rho * (-2.0 * l1);

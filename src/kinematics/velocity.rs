@@ -64,25 +64,14 @@
 //! φ̇ a_i (a positive angle about a_i turns the link downwards, as e′ = a × e shows).   (V6)
 //! Platform and payload: G = O7 + d·w (d the body's com_offset), through (V4).
 
-use std::sync::LazyLock;
-
 use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
 use crate::kinematics::inverse::{inverse_kinematics_mode, IkSolution, LegMode, WorkingMode};
 use crate::kinematics::singularity::{check_parallel, check_serial, SERIAL_TOL};
-use crate::model::{Model, ALPHA};
+use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::Pose;
-
-/// (cos α_i, sin α_i) of the three legs, the values of [`Model::radial`] computed once
-/// (the maps are evaluated in hot loops; a sine costs as much as a 3×3 product).
-static LEG_DIRECTIONS: LazyLock<[(f64, f64); 3]> = LazyLock::new(|| {
-    ALPHA.map(|a| {
-        let (s, c) = a.sin_cos();
-        (c, s)
-    })
-});
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -365,7 +354,7 @@ impl PlatformFrame {
         let u = r.column(0).into_owned();
         let v = r.column(1).into_owned();
         let w = r.column(2).into_owned();
-        let dirs = &*LEG_DIRECTIONS;
+        let dirs = &LEG_DIRECTIONS;
         let p = model.p();
         let spheres = std::array::from_fn(|i| u * (p * dirs[i].0) + v * (p * dirs[i].1));
         PlatformFrame {
@@ -526,7 +515,10 @@ fn leg_closure_of_mode(
         let zeta = s.z;
         let d = (rho * rho + zeta * zeta).sqrt();
         let cos_d = -(d * d + l1 * l1 - l2 * l2) / (2.0 * l1 * d);
-        let sin_d2 = 1.0 - cos_d * cos_d;
+        // 1 − cos²δ in the factored (Heron) form of the inverse kinematics, accurate near a
+        // stretched or folded leg.
+        let sin_d2 =
+            (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) / (2.0 * l1 * d).powi(2);
         if sin_d2.is_nan() || sin_d2 < CLOSURE_MARGIN * CLOSURE_MARGIN {
             return None;
         }

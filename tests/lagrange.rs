@@ -3,108 +3,27 @@
 //! potential energy, scaling laws, and the sphere-joint forces against Newton–Euler for the
 //! platform. Every random state is drawn from a seeded ChaCha8 generator.
 
+mod common;
+
 use nalgebra::{Matrix3, SVector, Vector3};
 use num_dual::{Dual2_64, Dual64, HyperDual64};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
+use common::{coordinates_by_ad, models, random_state, rel_err, static_torques_from_potential};
 use rrs3::dynamics::energy::{angular_velocity, kinetic_energy, potential_energy, O7, PSI};
 use rrs3::dynamics::lagrange::{
     constraint_bias, constraint_jacobian, coordinates, equations_of_motion_lhs, inverse_dynamics,
     mass_matrix, solve, Coordinates,
 };
 use rrs3::dynamics::TaskState;
-use rrs3::kinematics::inverse::{inverse_kinematics_mode, joint_angles_generic, WorkingMode};
-use rrs3::model::{ExternalLoad, Geometry, ALPHA};
-use rrs3::pose::{dependent_coordinates, rotation_xyz, Scalar};
+use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::model::{ExternalLoad, ALPHA};
+use rrs3::pose::{rotation_xyz, Scalar};
 use rrs3::{KinematicsError, Model, Pose};
 
 const SEED: u64 = 0x1a9_2a6e;
-
-/// The model variants every physics check runs on.
-fn models() -> Vec<(&'static str, Model)> {
-    let d = Model::default();
-    let geometry = Geometry {
-        base_radius: 0.62,
-        platform_radius: 0.38,
-        ..*d.geometry()
-    };
-    let unequal = Model::new(
-        d.gravity(),
-        geometry,
-        *d.lower_link(),
-        *d.upper_link(),
-        *d.platform(),
-        d.payload().copied(),
-        d.external_load().copied(),
-    )
-    .unwrap();
-    vec![
-        ("default", d.clone()),
-        ("b != p", unequal),
-        ("no payload", d.with_payload(None).unwrap()),
-        ("no external load", d.with_external_load(None).unwrap()),
-    ]
-}
-
-/// A random state with z ∈ [0.8, 1.2] m, |ψx|, |ψy| ≤ 20°, |ż| ≤ 0.5 m/s, |ψ̇| ≤ 1 rad/s,
-/// |z̈| ≤ 2 m/s², |ψ̈| ≤ 4 rad/s², whose legs in `mode` are far from singular
-/// (|sin(φ − θ)| ≥ 0.1). Drawn until one fits.
-fn random_state(rng: &mut ChaCha8Rng, model: &Model, mode: WorkingMode) -> TaskState {
-    let lim = 20f64.to_radians();
-    for _ in 0..1000 {
-        let x = Vector3::new(
-            rng.random_range(0.8..1.2),
-            rng.random_range(-lim..lim),
-            rng.random_range(-lim..lim),
-        );
-        let Ok(pose) = Pose::new(model, x[0], x[1], x[2]) else {
-            continue;
-        };
-        let Ok(ik) = inverse_kinematics_mode(model, &pose, mode) else {
-            continue;
-        };
-        if (0..3).any(|i| (ik.phi[i] - ik.theta[i]).sin().abs() < 0.1) {
-            continue;
-        }
-        let state = TaskState {
-            x,
-            x_dot: Vector3::new(
-                rng.random_range(-0.5..0.5),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ),
-            x_ddot: Vector3::new(
-                rng.random_range(-2.0..2.0),
-                rng.random_range(-4.0..4.0),
-                rng.random_range(-4.0..4.0),
-            ),
-            mode,
-        };
-        if solve(model, &state).is_ok() {
-            return state;
-        }
-    }
-    panic!("no admissible state found for mode {mode}");
-}
-
-/// q(x) for one working mode, generic: θ, φ from the generic inverse kinematics, O7x, O7y,
-/// ψz from the pose constraints (position-level code only).
-fn q_of_x<T: Scalar>(model: &Model, mode: WorkingMode, z: T, psi_x: T, psi_y: T) -> [T; 12] {
-    let (theta, phi) = joint_angles_generic(model, mode, z, psi_x, psi_y);
-    let (o7x, o7y, psi_z, _) = dependent_coordinates(model.p(), psi_x, psi_y);
-    [
-        theta[0], theta[1], theta[2], phi[0], phi[1], phi[2], o7x, o7y, z, psi_x, psi_y, psi_z,
-    ]
-}
-
-/// q, q̇, q̈ at t = 0 along x(t) = x + ẋ t + ½ ẍ t², by second-order forward AD of q(x(t)).
-fn coordinates_by_ad(model: &Model, s: &TaskState) -> ([f64; 12], [f64; 12], [f64; 12]) {
-    let xt: [Dual2_64; 3] = std::array::from_fn(|k| Dual2_64::new(s.x[k], s.x_dot[k], s.x_ddot[k]));
-    let q = q_of_x(model, s.mode, xt[0], xt[1], xt[2]);
-    (q.map(|v| v.re), q.map(|v| v.v1), q.map(|v| v.v2))
-}
 
 /// Γ(q) (9) written from its definition: leg-side minus platform-side sphere centres.
 fn gamma<T: Scalar>(model: &Model, q: &[T; 12]) -> [T; 9] {
@@ -128,10 +47,6 @@ fn gamma<T: Scalar>(model: &Model, q: &[T; 12]) -> [T; 9] {
 
 fn random_coords(rng: &mut ChaCha8Rng, scale: f64) -> Coordinates {
     Coordinates::from_fn(|_, _| rng.random_range(-scale..scale))
-}
-
-fn rel_err(a: f64, b: f64, scale: f64) -> f64 {
-    (a - b).abs() / scale.max(f64::MIN_POSITIVE)
 }
 
 #[test]
@@ -293,30 +208,6 @@ fn power_balance_holds_in_every_mode_and_model() {
     }
     eprintln!("power balance, worst relative error: {worst:.2e}");
     assert!(worst < 1e-11, "worst relative power error {worst:.3e}");
-}
-
-/// τ at rest from the principle of virtual work on V: for every admissible δx,
-/// τ·δθ + F·δO7 = δV, i.e. J_θᵀ τ = ∇_x V − J_O7ᵀ F, with J_θ, J_O7 and ∇_x V by AD.
-fn static_torques_from_potential(
-    model: &Model,
-    x: Vector3<f64>,
-    mode: WorkingMode,
-) -> Vector3<f64> {
-    let mut j_theta = Matrix3::zeros();
-    let mut rhs = Vector3::zeros();
-    let f = model.external_force();
-    for k in 0..3 {
-        let xk: [Dual64; 3] =
-            std::array::from_fn(|j| Dual64::new(x[j], if j == k { 1.0 } else { 0.0 }));
-        let q = q_of_x(model, mode, xk[0], xk[1], xk[2]);
-        for i in 0..3 {
-            j_theta[(i, k)] = q[i].eps;
-        }
-        let dv = potential_energy(model, &q).eps;
-        let d_o7 = Vector3::new(q[O7].eps, q[O7 + 1].eps, q[O7 + 2].eps);
-        rhs[k] = dv - f.dot(&d_o7);
-    }
-    j_theta.transpose().lu().solve(&rhs).unwrap()
 }
 
 #[test]

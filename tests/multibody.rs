@@ -4,9 +4,13 @@
 //! States are seeded random (ChaCha8), over every working mode, z ∈ [0.8, 1.2] m,
 //! |ψx|, |ψy| ≤ 20°.
 
+mod common;
+
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use common::{along, derivatives};
 
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
@@ -70,30 +74,6 @@ fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Rrs3Dynami
         }
     }
     out
-}
-
-/// First and second derivatives at 0 by 8th-order central differences.
-fn derivatives(mut f: impl FnMut(f64) -> f64, h: f64) -> (f64, f64) {
-    let c1 = [4.0 / 5.0, -1.0 / 5.0, 4.0 / 105.0, -1.0 / 280.0];
-    let c2 = [8.0 / 5.0, -1.0 / 5.0, 8.0 / 315.0, -1.0 / 560.0];
-    let (mut d1, mut d2) = (0.0, -205.0 / 72.0 * f(0.0));
-    for k in 0..4 {
-        let t = (k + 1) as f64 * h;
-        let (fp, fm) = (f(t), f(-t));
-        d1 += c1[k] * (fp - fm);
-        d2 += c2[k] * (fp + fm);
-    }
-    (d1 / h, d2 / (h * h))
-}
-
-/// The state at time t of x(t) = x + ẋ t + ½ ẍ t² (ẋ(t) = ẋ + ẍ t, ẍ(t) = ẍ).
-fn along(st: &TaskState, t: f64) -> TaskState {
-    TaskState {
-        x: st.x + st.x_dot * t + st.x_ddot * (0.5 * t * t),
-        x_dot: st.x_dot + st.x_ddot * t,
-        x_ddot: st.x_ddot,
-        mode: st.mode,
-    }
 }
 
 fn model_without_load(model: &Model) -> Model {

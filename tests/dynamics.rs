@@ -8,7 +8,7 @@
 mod common;
 
 use nalgebra::{Matrix3, Vector3};
-use num_dual::Dual64;
+use num_dual::{Dual, Dual64, HyperDual64};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -102,6 +102,82 @@ fn static_torques_by_finite_differences(
         rhs[k] = dv - f.dot(&d_o7);
     }
     j_theta.transpose().lu().solve(&rhs).unwrap()
+}
+
+/// The reduced Lagrangian L̃(x, ẋ) = T(q(x), q̇) − V(q(x)) with q̇ = (∂q/∂x) ẋ (J), generic for
+/// AD. q(x) (position code only) parametrizes the constraint manifold, so L̃ needs no
+/// multipliers; q̇ comes from an inner dual number along ẋ.
+fn reduced_lagrangian<T: rrs3::pose::Scalar>(
+    model: &Model,
+    mode: WorkingMode,
+    x: [T; 3],
+    x_dot: [T; 3],
+) -> T {
+    let xe: [Dual<T>; 3] = std::array::from_fn(|k| Dual::new(x[k], x_dot[k]));
+    let q = common::q_of_x(model, mode, xe[0], xe[1], xe[2]);
+    let (q, q_dot) = (q.map(|v| v.re), q.map(|v| v.eps));
+    kinetic_energy(model, &q, &q_dot) - potential_energy(model, &q)
+}
+
+/// τ from Lagrange's equations in the independent coordinates x, every derivative by AD:
+///
+/// ```text
+///   d/dt(∂L̃/∂ẋ_k) − ∂L̃/∂x_k = Σ_i τ_i ∂θ_i/∂x_k + F·∂O7/∂x_k      (k = 1, 2, 3)
+/// ```
+///
+/// d/dt(∂L̃/∂ẋ_k) is the mixed second derivative of L̃ along the motion (x, ẋ) → (ẋ, ẍ) and
+/// the seed ẋ_k (hyper-dual); ∂L̃/∂x_k, J_θ and J_O7 are first derivatives. This is a third
+/// derivation of the inverse dynamics, sharing nothing with the methods but the direct
+/// energies and the position code. Unlike the power balance it checks all three components,
+/// so it also sees powerless terms (the gyroscopic ω × I_w ω, for one).
+fn torques_by_reduced_lagrangian(model: &Model, s: &TaskState) -> Vector3<f64> {
+    let mut g = Vector3::zeros();
+    let mut j_theta = Matrix3::zeros();
+    let f = model.external_force();
+    for k in 0..3 {
+        let seed = |j: usize| if j == k { 1.0 } else { 0.0 };
+        let x: [HyperDual64; 3] =
+            std::array::from_fn(|j| HyperDual64::new(s.x[j], s.x_dot[j], 0.0, 0.0));
+        let xd: [HyperDual64; 3] =
+            std::array::from_fn(|j| HyperDual64::new(s.x_dot[j], s.x_ddot[j], seed(j), 0.0));
+        let ddt_dl_dxd = reduced_lagrangian(model, s.mode, x, xd).eps1eps2;
+        let x: [Dual64; 3] = std::array::from_fn(|j| Dual64::new(s.x[j], seed(j)));
+        let xd: [Dual64; 3] = std::array::from_fn(|j| Dual64::from_re(s.x_dot[j]));
+        let dl_dx = reduced_lagrangian(model, s.mode, x, xd).eps;
+        let q = common::q_of_x(model, s.mode, x[0], x[1], x[2]);
+        for i in 0..3 {
+            j_theta[(i, k)] = q[i].eps;
+        }
+        let d_o7 = Vector3::new(q[O7].eps, q[O7 + 1].eps, q[O7 + 2].eps);
+        g[k] = ddt_dl_dxd - dl_dx - f.dot(&d_o7);
+    }
+    j_theta.transpose().lu().solve(&g).unwrap()
+}
+
+#[test]
+fn every_method_equals_the_torques_of_the_reduced_lagrangian() {
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED + 11);
+    let mut worst = [0.0f64; 3];
+    for (name, model) in models_with_zero_gravity() {
+        for mode in WorkingMode::all() {
+            for _ in 0..8 {
+                let s = random_state(&mut rng, &model, mode);
+                let want = torques_by_reduced_lagrangian(&model, &s);
+                for (k, method) in Method::ALL.into_iter().enumerate() {
+                    let tau = method.inverse_dynamics(&model, &s).unwrap();
+                    let e = rel(&tau, &want);
+                    assert!(
+                        e <= 1e-9,
+                        "{method} {name} {mode} {s:?}: {tau} vs {want} ({e:.2e})"
+                    );
+                    worst[k] = worst[k].max(e);
+                }
+            }
+        }
+    }
+    for (method, w) in Method::ALL.iter().zip(worst) {
+        eprintln!("reduced Lagrangian by AD, {method}: worst relative {w:.2e}");
+    }
 }
 
 #[test]

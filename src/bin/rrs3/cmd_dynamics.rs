@@ -179,6 +179,12 @@ pub fn read_states(path: &std::path::Path, mode: WorkingMode) -> Result<Vec<Task
         .headers()
         .with_context(|| format!("{name}: cannot read the header"))?
         .clone();
+    if headers.is_empty() {
+        bail!(
+            "{name}: empty file (expected the header {})",
+            STATE_COLUMNS.join(",")
+        );
+    }
     let mut index = [0usize; 9];
     for (k, col) in STATE_COLUMNS.iter().enumerate() {
         index[k] = headers.iter().position(|h| h == *col).with_context(|| {
@@ -193,6 +199,12 @@ pub fn read_states(path: &std::path::Path, mode: WorkingMode) -> Result<Vec<Task
             "{name}: unknown column '{extra}' (expected {})",
             STATE_COLUMNS.join(",")
         );
+    }
+    if let Some(twice) = STATE_COLUMNS
+        .iter()
+        .find(|c| headers.iter().filter(|h| h == *c).count() > 1)
+    {
+        bail!("{name}: column '{twice}' appears more than once in the header");
     }
     let mut states = Vec::new();
     for (row, record) in reader.records().enumerate() {

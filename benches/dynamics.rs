@@ -1,13 +1,17 @@
 //! Criterion benchmarks of the inverse-dynamics methods: one task state (x, ẋ, ẍ) to the
-//! actuator torques τ, kinematics included. The model and state are built outside the timed
-//! loop. Run with `cargo bench --bench dynamics`.
+//! actuator torques τ, kinematics included. The model, the state and (for the multibody
+//! module) the mechanism and its workspace are built outside the timed loop. Run with
+//! `cargo bench --bench dynamics`; `rrs3 bench` times the same calls (`id_virtual_work_ns`,
+//! `id_lagrange_ns`, `id_multibody_ns`).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
-use rrs3::dynamics::{lagrange, TaskState};
+use rrs3::dynamics::{lagrange, virtual_work, Method, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::kinematics::velocity::KinematicState;
+use rrs3::multibody::rrs3::Rrs3;
 use rrs3::Model;
 
 fn state() -> TaskState {
@@ -17,6 +21,19 @@ fn state() -> TaskState {
         x_ddot: Vector3::new(0.5, -1.0, 1.5),
         mode: WorkingMode::OOO,
     }
+}
+
+fn bench_virtual_work(c: &mut Criterion) {
+    let model = Model::default();
+    let s = state();
+    c.bench_function("virtual_work_inverse_dynamics", |b| {
+        b.iter(|| virtual_work::inverse_dynamics(&model, black_box(&s)))
+    });
+    // The loads and the J_θᵀ solve alone, on a prepared kinematic state.
+    let ks = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode).unwrap();
+    c.bench_function("virtual_work_torques_of_kinematic_state", |b| {
+        b.iter(|| virtual_work::torques(&model, black_box(&ks), black_box(&s.x_ddot)))
+    });
 }
 
 fn bench_lagrange(c: &mut Criterion) {
@@ -30,5 +47,19 @@ fn bench_lagrange(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_lagrange);
+fn bench_multibody(c: &mut Criterion) {
+    let model = Model::default();
+    let s = state();
+    let mb = Rrs3::new(&model).unwrap();
+    let mut data = mb.data();
+    c.bench_function("multibody_inverse_dynamics_prepared", |b| {
+        b.iter(|| mb.inverse_dynamics(&mut data, black_box(&s)).map(|d| d.tau))
+    });
+    // Through the dispatch, which builds the mechanism on every call.
+    c.bench_function("multibody_inverse_dynamics_with_build", |b| {
+        b.iter(|| Method::Multibody.inverse_dynamics(&model, black_box(&s)))
+    });
+}
+
+criterion_group!(benches, bench_virtual_work, bench_lagrange, bench_multibody);
 criterion_main!(benches);

@@ -1,10 +1,17 @@
-//! The checks of SPEC §4.3 across every inverse-dynamics method ([`Method::ALL`]): agreement
-//! of virtual work with Lagrange's equations and with the independent multibody module, power
-//! balance with d(T + V)/dt by automatic differentiation, statics from the potential energy
-//! (by AD and by finite differences), the zero and scaling laws, and the errors of states the
-//! methods cannot handle. Every random state comes from a ChaCha8 generator with a fixed seed,
-//! in the workspace of [`common::random_state`] and in every working mode.
-
+//! The checks of SPEC §4.3 across every inverse-dynamics method ([`Method::ALL`]):
+//!
+//! - agreement of virtual work with Lagrange's equations (≤ 1e-9) and with the independent
+//!   multibody module (≤ 1e-8), in the workspace, over a much wider one, and approaching a
+//!   serial singularity (within the conditioning there);
+//! - torques equal to those of Lagrange's equations in the three independent coordinates with
+//!   every derivative by automatic differentiation (a third derivation);
+//! - power balance Σ τ_i θ̇_i + F·Ȯ7 = d(T + V)/dt with the rates and the derivative by AD;
+//! - statics from the potential energy, by AD and by finite differences;
+//! - zero torque without gravity, load or motion; torques doubling with masses and inertias;
+//! - errors, never panics, for singular, unreachable and non-finite states.
+//!
+//! Every random state comes from a ChaCha8 generator with a fixed seed, in every working mode,
+//! on the model variants of [`common::models_with_zero_gravity`].
 mod common;
 
 use nalgebra::{Matrix3, Vector3};
@@ -246,10 +253,8 @@ fn wide_state(rng: &mut ChaCha8Rng, model: &Model, mode: WorkingMode) -> (TaskSt
 
 #[test]
 fn the_methods_agree_over_the_whole_reachable_workspace() {
-    // Where a method declines a state (a singularity within its tolerance) the others must
-    // not return wildly different numbers; where all answer, they agree. The relative
-    // agreement is measured against the conditioning: near a singularity the torques grow
-    // like 1/|sin(φ − θ)| and so does the round-off.
+    // Random states far wider than random_state's, with no margin from the singularities:
+    // either every method declines a state, or every method answers and they agree.
     let mut rng = ChaCha8Rng::seed_from_u64(SEED + 10);
     let (mut worst_lag, mut worst_mb, mut declined, mut n) = (0.0f64, 0.0f64, 0, 0);
     let mut least_sine = f64::INFINITY;
@@ -263,8 +268,11 @@ fn the_methods_agree_over_the_whole_reachable_workspace() {
                 let lag = lagrange::inverse_dynamics(&model, &s);
                 let mbd = mb.inverse_dynamics(&mut data, &s).map(|d| d.tau);
                 let (Ok(vw), Ok(lag), Ok(mbd)) = (&vw, &lag, &mbd) else {
+                    assert!(
+                        vw.is_err() && lag.is_err() && mbd.is_err(),
+                        "{name} {mode} sine {sine:.2e}: {vw:?} {lag:?} {mbd:?}"
+                    );
                     declined += 1;
-                    eprintln!("{name} {mode} sine {sine:.2e}: {vw:?} {lag:?} {mbd:?}");
                     continue;
                 };
                 n += 1;

@@ -83,13 +83,39 @@ pub fn singularity_measures(
 /// 1/κ of Â = A·diag(1, 1/p, 1/p); 0 for a zero or non-finite A.
 fn parallel_measure(model: &Model, a: &Matrix3<f64>) -> f64 {
     let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / model.p(), 1.0 / model.p()));
-    let sv = (a * scale).singular_values();
-    let (lo, hi) = (sv.min(), sv.max());
-    if hi > 0.0 && hi.is_finite() && lo.is_finite() {
-        lo / hi
-    } else {
-        0.0
+    inverse_condition(&(a * scale))
+}
+
+/// σ_min(M)/σ_max(M) of a 3×3 matrix without an iterative SVD (this runs at every sample of a
+/// trajectory). The eigenvalues λ1 ≥ λ2 ≥ λ3 of G = MᵀM follow in closed form (the
+/// trigonometric solution of the characteristic cubic); λ1 and λ2 are well conditioned, while
+/// λ3 would lose all its digits near a singularity, so σ3 is taken from the determinant
+/// instead: σ1 σ2 σ3 = |det M|, σ3 = |det M| / √(λ1 λ2).
+pub fn inverse_condition(m: &Matrix3<f64>) -> f64 {
+    let g = m.transpose() * m;
+    let q = g.trace() / 3.0;
+    let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
+    let dev =
+        (g[(0, 0)] - q).powi(2) + (g[(1, 1)] - q).powi(2) + (g[(2, 2)] - q).powi(2) + 2.0 * off;
+    let pp = (dev / 6.0).sqrt();
+    if !(q.is_finite() && pp.is_finite()) || q <= 0.0 {
+        return 0.0;
     }
+    if pp <= 1e-15 * q {
+        return 1.0;
+    }
+    let b = (g - Matrix3::identity() * q) / pp;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let angle = r.acos() / 3.0;
+    let l1 = q + 2.0 * pp * angle.cos();
+    let l3 = q + 2.0 * pp * (angle + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let l2 = 3.0 * q - l1 - l3;
+    let s12 = (l1 * l2.max(0.0)).sqrt();
+    let s1 = l1.sqrt();
+    if s12 <= 0.0 {
+        return 0.0;
+    }
+    (m.determinant().abs() / s12 / s1).clamp(0.0, 1.0)
 }
 
 /// Ok unless some leg of `joints` is within [`SERIAL_TOL`] of a serial singularity.
@@ -127,4 +153,40 @@ pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>,
         return Err(singular());
     }
     c.a.try_inverse().ok_or_else(singular)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed form against nalgebra's SVD, on matrices from well to badly conditioned.
+    #[test]
+    fn inverse_condition_matches_the_svd() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..2000 {
+            let mut m = Matrix3::from_fn(|_, _| next());
+            // Push a third of the cases towards singularity: shrink one singular value.
+            if k % 3 == 0 {
+                let svd = m.svd(true, true);
+                let mut s = svd.singular_values;
+                s[2] *= 10f64.powi(-(k % 12) as i32);
+                m = svd.u.unwrap() * Matrix3::from_diagonal(&s) * svd.v_t.unwrap();
+            }
+            let sv = m.singular_values();
+            let want = sv.min() / sv.max();
+            let got = inverse_condition(&m);
+            assert!(
+                (got - want).abs() <= 1e-12 * want.max(1e-300) + 1e-15,
+                "{got} vs {want}"
+            );
+        }
+        assert_eq!(inverse_condition(&Matrix3::identity()), 1.0);
+        assert_eq!(inverse_condition(&Matrix3::zeros()), 0.0);
+    }
 }

@@ -107,10 +107,31 @@ pub fn inverse_dynamics_batch(
     states
         .par_chunks(256)
         .flat_map_iter(|chunk| {
-            let out: Vec<_> = chunk
-                .iter()
-                .map(|s| method.inverse_dynamics(model, s))
-                .collect();
+            let out: Vec<_> = match method {
+                // The multibody mechanism is built once per chunk and its workspace reused.
+                Method::Multibody => match crate::multibody::rrs3::Rrs3::new(model) {
+                    Ok(mb) => {
+                        let mut data = mb.data();
+                        chunk
+                            .iter()
+                            .map(|s| mb.inverse_dynamics(&mut data, s).map(|d| d.tau))
+                            .collect()
+                    }
+                    Err(e) => chunk
+                        .iter()
+                        .map(|_| {
+                            Err(KinematicsError::Singular {
+                                kind: "multibody assembly",
+                                detail: e.to_string(),
+                            })
+                        })
+                        .collect(),
+                },
+                _ => chunk
+                    .iter()
+                    .map(|s| method.inverse_dynamics(model, s))
+                    .collect(),
+            };
             progress(chunk.len());
             out
         })

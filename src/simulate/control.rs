@@ -1,15 +1,45 @@
-//! Closed-loop simulation of the reduced model: computed-torque and PD control, with model
-//! mismatch, actuator torque limits and sensor noise as options.
+//! Controllers of the reduced model: computed-torque control in task space and PD control
+//! in joint space with gravity compensation, both from the controller's own (possibly
+//! mismatched) model of the machine.
 //!
-//! The plant is a [`ReducedModel`] of the true machine. The controller runs at a fixed rate
-//! and holds its torque between updates (zero-order hold); the plant is integrated with
-//! classical RK4 over each control period. Measurements are the true state plus seeded
-//! Gaussian noise.
+//! Both read a measured task state (x, ẋ) = ((O7z, ψx, ψy), rates) and a desired motion
+//! ([`Reference`]) and return actuator torques τ (N·m, conjugate to θ_i, SPEC §4).
+//!
+//! **Computed torque** ([`ComputedTorque`]). With the controller's equations of motion
+//! τ = M̂(x) ẍ + ĥ(x, ẋ) (module [`super::reduced`], eq. R3):
+//!
+//! ```text
+//!   τ = M̂(x) (ẍ_d + K_d (ẋ_d − ẋ) + K_p (x_d − x)) + ĥ(x, ẋ)
+//! ```
+//!
+//! With a perfect model the closed loop is ë + K_d ė + K_p e = 0 for e = x_d − x, per task
+//! coordinate; K_p = ω_n², K_d = 2ζω_n place both poles at −ζω_n ± ω_n√(ζ² − 1)
+//! ([`ComputedTorqueGains`]). A model error leaves a forcing term M̂⁻¹ (M − M̂) ẍ + ... that
+//! the loop attenuates by 1/ω_n².
+//!
+//! **Joint-space PD** ([`JointPd`]). θ is the inverse kinematics of the measured pose (in the
+//! controller's working mode) and θ̇ = J_θ ẋ (the joint-rate map of
+//! [`crate::kinematics::velocity::KinematicState`]); θ_d, θ̇_d likewise from x_d, ẋ_d:
+//!
+//! ```text
+//!   τ = ĝ(x) + K_p (θ_d − θ) + K_d (θ̇_d − θ̇)      (K_p, K_d diagonal, per joint)
+//! ```
+//!
+//! ĝ(x) = ID(x, 0, 0) are the static torques of gravity and the external load at the
+//! measured pose ([`super::reduced::static_torques`]). The inertia and velocity torques are
+//! not compensated: they are what the gains must reject, and the tracking error is of the
+//! order of (M_θ θ̈) / K_p. [`PdGains::from_bandwidth`] sizes K_p = ω² m_i and
+//! K_d = 2ζω m_i on the diagonal m_i of the joint-space inertia
+//! M_θ = J_θ⁻ᵀ M_x J_θ⁻¹ at a pose, so that each joint alone would be a second-order system
+//! of natural frequency ω.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
-use super::reduced::{rk4_step, ReducedModel, ReducedState};
-use crate::KinematicsError;
+use super::reduced::{static_torques, Formulation, ReducedModel, ReducedState, TaskDynamics};
+use crate::kinematics::inverse::{wrap_angle, WorkingMode};
+use crate::kinematics::velocity::KinematicState;
+use crate::trajectory::Trajectory;
+use crate::{KinematicsError, Model};
 
 /// A desired motion: x_d(t), ẋ_d(t), ẍ_d(t) (m, rad; m/s, rad/s; m/s², rad/s²).
 pub trait Reference {
@@ -17,9 +47,26 @@ pub trait Reference {
     fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>);
 }
 
-impl<F: Fn(f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>)> Reference for F {
+/// A reference from a function t ↦ (x_d, ẋ_d, ẍ_d).
+#[derive(Debug, Clone, Copy)]
+pub struct FnReference<F>(pub F);
+
+impl<F: Fn(f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>)> Reference for FnReference<F> {
     fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
-        self(t)
+        (self.0)(t)
+    }
+}
+
+impl<R: Reference + ?Sized> Reference for &R {
+    fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        (**self).at(t)
+    }
+}
+
+impl Reference for Trajectory {
+    fn at(&self, t: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let p = self.eval(t);
+        (p.x, p.x_dot, p.x_ddot)
     }
 }
 
@@ -29,11 +76,41 @@ pub trait Controller {
     fn torque(&mut self, t: f64, measured: &ReducedState) -> Result<Vector3<f64>, KinematicsError>;
 }
 
-/// Computed-torque control in task space:
-/// τ = M̂(x)·(ẍ_d + K_d (ẋ_d − ẋ) + K_p (x_d − x)) + ĥ(x, ẋ), where M̂, ĥ come from the
-/// controller's own (possibly mismatched) model.
+/// Gains of [`ComputedTorque`] from the natural frequency and damping ratio of the error
+/// dynamics ë + 2ζω_n ė + ω_n² e = 0, the same for the three task coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComputedTorqueGains {
+    /// ω_n (rad/s).
+    pub omega_n: f64,
+    /// ζ (1 = critically damped).
+    pub zeta: f64,
+}
+
+impl Default for ComputedTorqueGains {
+    /// ω_n = 25 rad/s, ζ = 1: a settling time 4/(ζω_n) = 0.16 s, well below the 1–1.4 s
+    /// segments of the default trajectory and 40 times slower than a 1 kHz loop.
+    fn default() -> Self {
+        ComputedTorqueGains {
+            omega_n: 25.0,
+            zeta: 1.0,
+        }
+    }
+}
+
+impl ComputedTorqueGains {
+    /// (K_p, K_d) = (ω_n², 2ζω_n) per task coordinate (1/s², 1/s).
+    pub fn kp_kd(&self) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            Vector3::repeat(self.omega_n * self.omega_n),
+            Vector3::repeat(2.0 * self.zeta * self.omega_n),
+        )
+    }
+}
+
+/// Computed-torque control in task space (module docs), from the controller's own model.
+#[derive(Debug, Clone)]
 pub struct ComputedTorque<'a, R: Reference> {
-    /// The controller's model of the machine.
+    /// The controller's model of the machine (may differ from the plant's).
     pub model: ReducedModel<'a>,
     /// The desired motion.
     pub reference: R,
@@ -43,189 +120,164 @@ pub struct ComputedTorque<'a, R: Reference> {
     pub kd: Vector3<f64>,
 }
 
+impl<'a, R: Reference> ComputedTorque<'a, R> {
+    /// A controller on `model` tracking `reference` with `gains`.
+    pub fn new(model: ReducedModel<'a>, reference: R, gains: ComputedTorqueGains) -> Self {
+        let (kp, kd) = gains.kp_kd();
+        ComputedTorque {
+            model,
+            reference,
+            kp,
+            kd,
+        }
+    }
+}
+
 impl<R: Reference> Controller for ComputedTorque<'_, R> {
     fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, KinematicsError> {
         let (xd, vd, ad) = self.reference.at(t);
         let command =
             ad + self.kd.component_mul(&(vd - s.x_dot)) + self.kp.component_mul(&(xd - s.x));
-        let (m, h) = self.model.mass_and_bias(&s.x, &s.x_dot)?;
-        Ok(m * command + h)
+        match self.model.formulation {
+            Formulation::Analytic => {
+                let ks = self.model.kinematics(&s.x, &s.x_dot)?;
+                TaskDynamics::new(self.model.model, &ks).torques(&command)
+            }
+            Formulation::Evaluated(_) => {
+                let (m, h) = self.model.mass_and_bias(&s.x, &s.x_dot)?;
+                Ok(m * command + h)
+            }
+        }
     }
 }
 
-/// Task-space PD control with feed-forward of the static (gravity and load) torques of the
-/// controller's model at the measured pose: τ = ĥ(x, 0) + K_p (x_d − x) + K_d (ẋ_d − ẋ), gains
-/// in N·m per unit of x and ẋ, applied through the actuators one-to-one (the three task
-/// coordinates are steered by the torque pattern of the diagonal gain).
-pub struct Pd<'a, R: Reference> {
-    /// The controller's model (used only for the static feed-forward).
-    pub model: ReducedModel<'a>,
+/// Per-joint gains of [`JointPd`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PdGains {
+    /// K_p (N·m/rad), per actuator.
+    pub kp: Vector3<f64>,
+    /// K_d (N·m·s/rad), per actuator.
+    pub kd: Vector3<f64>,
+}
+
+impl PdGains {
+    /// K_p,i = ω² m_i, K_d,i = 2ζω m_i with m_i the i-th diagonal entry of the joint-space
+    /// inertia M_θ = J_θ⁻ᵀ M_x J_θ⁻¹ (kg·m²) of `model` at the pose x (m, rad, rad) in
+    /// working mode `mode` (module docs). ω in rad/s, ζ dimensionless.
+    pub fn from_bandwidth(
+        model: &Model,
+        mode: WorkingMode,
+        x: &Vector3<f64>,
+        omega: f64,
+        zeta: f64,
+    ) -> Result<PdGains, KinematicsError> {
+        let m = joint_inertia(model, mode, x)?;
+        let diag = m.diagonal();
+        Ok(PdGains {
+            kp: diag * (omega * omega),
+            kd: diag * (2.0 * zeta * omega),
+        })
+    }
+}
+
+/// The joint-space inertia M_θ = J_θ⁻ᵀ M_x J_θ⁻¹ (kg·m²) at the pose x: the kinetic energy is
+/// ½ θ̇ᵀ M_θ θ̇.
+pub fn joint_inertia(
+    model: &Model,
+    mode: WorkingMode,
+    x: &Vector3<f64>,
+) -> Result<Matrix3<f64>, KinematicsError> {
+    let ks = KinematicState::from_task(model, x, &Vector3::zeros(), mode)?;
+    let td = TaskDynamics::new(model, &ks);
+    let j_inv = ks
+        .theta
+        .j
+        .try_inverse()
+        .ok_or_else(|| KinematicsError::Singular {
+            kind: crate::kinematics::singularity::PARALLEL_KIND,
+            detail: "J_theta is singular".to_string(),
+        })?;
+    Ok(j_inv.transpose() * td.mass * j_inv)
+}
+
+/// Joint-space PD control with gravity compensation (module docs).
+#[derive(Debug, Clone)]
+pub struct JointPd<'a, R: Reference> {
+    /// The controller's model (kinematics and the static feed-forward ĝ).
+    pub model: &'a Model,
+    /// The working mode whose inverse kinematics gives θ.
+    pub mode: WorkingMode,
     /// The desired motion.
     pub reference: R,
-    /// Proportional gain matrix (N·m per m or rad), maps x error to τ.
-    pub kp: nalgebra::Matrix3<f64>,
-    /// Derivative gain matrix (N·m per m/s or rad/s).
-    pub kd: nalgebra::Matrix3<f64>,
+    /// The gains.
+    pub gains: PdGains,
 }
 
-impl<R: Reference> Controller for Pd<'_, R> {
+impl<R: Reference> Controller for JointPd<'_, R> {
     fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, KinematicsError> {
         let (xd, vd, _) = self.reference.at(t);
-        let (_, g) = self.model.mass_and_bias(&s.x, &Vector3::zeros())?;
-        Ok(g + self.kp * (xd - s.x) + self.kd * (vd - s.x_dot))
+        let measured = KinematicState::from_task(self.model, &s.x, &s.x_dot, self.mode)?;
+        let desired = KinematicState::from_task(self.model, &xd, &vd, self.mode)?;
+        let theta = Vector3::from(measured.joints.theta);
+        let theta_d = Vector3::from(desired.joints.theta);
+        let e = (theta_d - theta).map(wrap_angle);
+        let e_dot = desired.theta.rate(&vd) - measured.theta.rate(&s.x_dot);
+        let g = static_torques(self.model, &measured)?;
+        Ok(g + self.gains.kp.component_mul(&e) + self.gains.kd.component_mul(&e_dot))
     }
-}
-
-/// A seeded Gaussian noise source (SplitMix64 + Box–Muller), reproducible across runs.
-#[derive(Debug, Clone)]
-pub struct Noise {
-    state: u64,
-    spare: Option<f64>,
-}
-
-impl Noise {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Noise {
-        Noise {
-            state: seed,
-            spare: None,
-        }
-    }
-    fn uniform(&mut self) -> f64 {
-        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
-    }
-    /// A standard normal sample.
-    pub fn normal(&mut self) -> f64 {
-        if let Some(s) = self.spare.take() {
-            return s;
-        }
-        let (u, v) = (self.uniform(), self.uniform());
-        let r = (-2.0 * u.ln()).sqrt();
-        let (s, c) = (2.0 * std::f64::consts::PI * v).sin_cos();
-        self.spare = Some(r * s);
-        r * c
-    }
-}
-
-/// Options of a closed-loop run.
-#[derive(Debug, Clone, Copy)]
-pub struct SimOptions {
-    /// Controller rate (Hz); the torque is held between updates.
-    pub rate_hz: f64,
-    /// Duration (s).
-    pub duration: f64,
-    /// Symmetric actuator limit |τ_i| ≤ limit (N·m); `None` for no limit.
-    pub torque_limit: Option<f64>,
-    /// Standard deviation of the measurement noise on (O7z, ψx, ψy) (m, rad) and on their
-    /// rates (m/s, rad/s); zero for perfect sensors.
-    pub noise_std: (Vector3<f64>, Vector3<f64>),
-    /// Seed of the noise.
-    pub seed: u64,
-}
-
-/// One sample of a run, at a controller update.
-#[derive(Debug, Clone, Copy)]
-pub struct SimSample {
-    /// Time (s).
-    pub t: f64,
-    /// True state.
-    pub state: ReducedState,
-    /// Desired x_d and ẋ_d.
-    pub reference: ReducedState,
-    /// Applied torques (after the limit) (N·m).
-    pub tau: Vector3<f64>,
-    /// Whether a limit clipped some torque at this update.
-    pub saturated: bool,
-}
-
-/// Runs `controller` on `plant` from `start` (the true initial state).
-pub fn run_closed_loop(
-    plant: &ReducedModel<'_>,
-    controller: &mut dyn Controller,
-    reference: &dyn Reference,
-    start: ReducedState,
-    opts: &SimOptions,
-) -> Result<Vec<SimSample>, KinematicsError> {
-    let dt = 1.0 / opts.rate_hz;
-    let steps = (opts.duration * opts.rate_hz).round() as usize;
-    let mut noise = Noise::new(opts.seed);
-    let mut s = start;
-    let mut out = Vec::with_capacity(steps + 1);
-    for k in 0..=steps {
-        let t = k as f64 * dt;
-        let measured = ReducedState {
-            x: s.x + Vector3::from_fn(|i, _| opts.noise_std.0[i] * noise.normal()),
-            x_dot: s.x_dot + Vector3::from_fn(|i, _| opts.noise_std.1[i] * noise.normal()),
-        };
-        let raw = controller.torque(t, &measured)?;
-        let tau = match opts.torque_limit {
-            Some(l) => raw.map(|v| v.clamp(-l, l)),
-            None => raw,
-        };
-        let (xd, vd, _) = reference.at(t);
-        out.push(SimSample {
-            t,
-            state: s,
-            reference: ReducedState { x: xd, x_dot: vd },
-            tau,
-            saturated: tau != raw,
-        });
-        if k < steps {
-            s = rk4_step(plant, t, &s, dt, &mut |_, _| tau)?;
-        }
-    }
-    Ok(out)
-}
-
-/// Runs the plant open loop with torques τ(t) evaluated at every RK4 stage, `substeps` RK4
-/// steps per `1/rate_hz`; returns the states at the sample instants.
-pub fn run_open_loop(
-    plant: &ReducedModel<'_>,
-    tau: &mut impl FnMut(f64) -> Vector3<f64>,
-    start: ReducedState,
-    rate_hz: f64,
-    substeps: usize,
-    duration: f64,
-) -> Result<Vec<(f64, ReducedState)>, KinematicsError> {
-    let steps = (duration * rate_hz).round() as usize;
-    let h = 1.0 / (rate_hz * substeps as f64);
-    let mut s = start;
-    let mut out = Vec::with_capacity(steps + 1);
-    out.push((0.0, s));
-    for k in 0..steps {
-        for j in 0..substeps {
-            let t = (k * substeps + j) as f64 * h;
-            s = rk4_step(plant, t, &s, h, &mut |t, _| tau(t))?;
-        }
-        out.push(((k + 1) as f64 / rate_hz, s));
-    }
-    Ok(out)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// M_θ is the joint-space form of the kinetic energy: ½ θ̇ᵀ M_θ θ̇ = ½ ẋᵀ M_x ẋ.
     #[test]
-    fn noise_is_standard_normal_and_reproducible() {
-        let mut a = Noise::new(7);
-        let mut b = Noise::new(7);
-        let xs: Vec<f64> = (0..200_000).map(|_| a.normal()).collect();
-        assert_eq!(
-            xs[..10],
-            (0..10).map(|_| b.normal()).collect::<Vec<_>>()[..]
+    fn joint_inertia_preserves_the_kinetic_energy() {
+        let model = Model::default();
+        let x = Vector3::new(0.9, -0.17, 0.26);
+        let x_dot = Vector3::new(0.2, -0.4, 0.3);
+        let m_theta = joint_inertia(&model, WorkingMode::OOO, &x).unwrap();
+        let ks = KinematicState::from_task(&model, &x, &x_dot, WorkingMode::OOO).unwrap();
+        let td = TaskDynamics::new(&model, &ks);
+        let theta_dot = ks.theta.rate(&x_dot);
+        let t_joint = 0.5 * theta_dot.dot(&(m_theta * theta_dot));
+        let t_task = 0.5 * x_dot.dot(&(td.mass * x_dot));
+        assert!((t_joint - t_task).abs() < 1e-12 * t_task, "{t_joint} {t_task}");
+        assert!((m_theta - m_theta.transpose()).norm() < 1e-9 * m_theta.norm());
+    }
+
+    /// At the reference with zero error, PD gives exactly the static torques and computed
+    /// torque the inverse dynamics of the reference.
+    #[test]
+    fn controllers_at_zero_error() {
+        let model = Model::default();
+        let traj = Trajectory::default();
+        let mode = WorkingMode::OOO;
+        let t = 2.7;
+        let p = traj.eval(t);
+        let s = ReducedState {
+            x: p.x,
+            x_dot: p.x_dot,
+        };
+        let gains = PdGains::from_bandwidth(&model, mode, &p.x, 30.0, 1.0).unwrap();
+        let mut pd = JointPd {
+            model: &model,
+            mode,
+            reference: &traj,
+            gains,
+        };
+        let ks = KinematicState::from_task(&model, &p.x, &p.x_dot, mode).unwrap();
+        let g = static_torques(&model, &ks).unwrap();
+        assert!((pd.torque(t, &s).unwrap() - g).norm() < 1e-9 * g.norm());
+        let mut ct = ComputedTorque::new(
+            ReducedModel::new(&model, mode),
+            &traj,
+            ComputedTorqueGains::default(),
         );
-        let mean = xs.iter().sum::<f64>() / xs.len() as f64;
-        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / xs.len() as f64;
-        // Standard errors: mean 1/sqrt(n) = 0.0022, variance sqrt(2/n) = 0.0032.
-        assert!(
-            mean.abs() < 0.01 && (var - 1.0).abs() < 0.015,
-            "{mean} {var}"
-        );
+        let id = crate::dynamics::Method::Lagrange
+            .inverse_dynamics(&model, &p.state(mode))
+            .unwrap();
+        assert!((ct.torque(t, &s).unwrap() - id).norm() < 1e-9 * id.norm());
     }
 }

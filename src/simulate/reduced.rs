@@ -1,51 +1,214 @@
 //! Forward dynamics of the reduced 3-DOF model in the task coordinates x = (O7z, ψx, ψy).
 //!
-//! Every inverse-dynamics method of this crate gives τ = ID(x, ẋ, ẍ), and τ is affine in ẍ
-//! (the equations of motion are linear in the accelerations):
+//! # Equations of motion
+//!
+//! The principle of virtual work (SPEC §4.1, [`crate::dynamics::virtual_work`]) reads
+//! J_θᵀ τ + L(ẍ) = 0, where L is the task-space generalized load of everything but the
+//! actuators: gravity, the external force, and the inertia (D'Alembert) loads. Every body
+//! velocity is a Jacobian times ẋ (v_G = J_v ẋ, ω = J_ω ẋ), and its acceleration is
+//! a_G = J_v ẍ + J̇_v ẋ, α = J_ω ẍ + J̇_ω ẋ, so L is affine in ẍ:
 //!
 //! ```text
-//!   τ = M(x) ẍ + h(x, ẋ),   h(x, ẋ) = ID(x, ẋ, 0),   M(x) e_k = ID(x, 0, e_k) − ID(x, 0, 0)
+//!   L(ẍ) = L(0) − M_x ẍ,      M_x = Σ_bodies ( m J_vᵀ J_v + J_ωᵀ I_w J_ω )             (R1)
 //! ```
 //!
-//! M (3×3, the task-space inertia seen through the actuators, N·m per unit ẍ) and h (gravity,
-//! payload, external force and velocity terms, N·m) are obtained from four ID evaluations;
-//! forward dynamics is then ẍ = M⁻¹ (τ − h). M is symmetric only after multiplying by J_θᵀ,
-//! which is not needed here: a plain LU solve is used.
+//! (for a leg link I_w is the scalar moment about its centre-of-mass axis, parallel to the
+//! joint axis; for the platform and payload I_w = R·diag(I)·Rᵀ). M_x is the task-space mass
+//! matrix: the kinetic energy is T = ½ ẋᵀ M_x ẋ, so M_x is symmetric positive definite
+//! wherever the velocity maps exist. L(0) collects gravity, the external force, J̇ẋ terms and
+//! the gyroscopic terms ω × I_w ω. The equations of motion and their actuator-space form:
+//!
+//! ```text
+//!   M_x ẍ = J_θᵀ τ + L(0)                                                             (R2)
+//!   τ = M ẍ + h,    M = J_θ⁻ᵀ M_x,    h = −J_θ⁻ᵀ L(0)                                  (R3)
+//! ```
+//!
+//! Forward dynamics (R2) needs one [`KinematicState`] and one 3×3 Cholesky solve
+//! ([`Formulation::Analytic`], the default). Any inverse-dynamics method of the crate gives
+//! the same M and h from four evaluations, because τ = ID(x, ẋ, ẍ) is affine in ẍ:
+//!
+//! ```text
+//!   h = ID(x, ẋ, 0),    M e_k = ID(x, 0, e_k) − ID(x, 0, 0)                             (R4)
+//! ```
+//!
+//! ([`Formulation::Evaluated`]); (R4) is exact up to round-off (no finite differences), and
+//! the tests check that both formulations agree, that ½ ẋᵀ M_x ẋ is the kinetic energy of
+//! [`crate::dynamics::energy`], and that an open-loop run of the inverse-dynamics torques
+//! reproduces the trajectory they came from.
+//!
+//! # Integration
+//!
+//! Classical fixed-step RK4 on the first-order system (x, ẋ)' = (ẋ, ẍ(x, ẋ, τ)) with
+//! torques τ(t, state) evaluated at every stage ([`rk4_step`]). Everything is fixed-size; no
+//! step allocates.
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::dynamics::virtual_work::generalized_loads;
 use crate::dynamics::{Method, TaskState};
 use crate::kinematics::inverse::WorkingMode;
+use crate::kinematics::singularity::PARALLEL_KIND;
+use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
-/// The reduced model of one machine: a model, the legs' working mode and the ID method.
+/// How a [`ReducedModel`] forms its equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// The task-space mass matrix (R1) and bias load of one [`KinematicState`]; ẍ from
+    /// (R2) by a Cholesky solve. The default and the fastest (about one velocity analysis
+    /// per evaluation).
+    Analytic,
+    /// M and h from four evaluations (R4) of an inverse-dynamics method (three when ẋ = 0);
+    /// ẍ = M⁻¹ (τ − h) by LU. Slower; lets the plant be built on Lagrange's equations or on
+    /// the multibody module instead of the virtual-work maps.
+    Evaluated(Method),
+}
+
+/// The reduced model of one machine: a model, the legs' working mode and the formulation.
 #[derive(Debug, Clone, Copy)]
 pub struct ReducedModel<'a> {
     /// The mechanism and load case (kg, m, N).
     pub model: &'a Model,
     /// Working mode of the legs.
     pub mode: WorkingMode,
-    /// Inverse-dynamics method the model is built from.
-    pub method: Method,
+    /// How M and h are formed.
+    pub formulation: Formulation,
+}
+
+/// The task-space equations of motion (R2) at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskDynamics {
+    /// M_x (R1): symmetric positive definite task-space mass matrix, T = ½ ẋᵀ M_x ẋ
+    /// (units: kg for the O7z entry, kg·m per rad for the mixed ones, kg·m² per rad² for the
+    /// angle ones).
+    pub mass: Matrix3<f64>,
+    /// L(0): generalized load of gravity, the external force and the velocity terms at
+    /// ẍ = 0 (N for the O7z row, N·m for the ψ rows).
+    pub bias: Vector3<f64>,
+    /// J_θ (θ̇ = J_θ ẋ; rad per m, rad per rad).
+    pub j_theta: Matrix3<f64>,
+}
+
+impl TaskDynamics {
+    /// M_x (R1), L(0) and J_θ of a prepared kinematic state (whose ẋ is used).
+    #[must_use]
+    pub fn new(model: &Model, ks: &KinematicState) -> TaskDynamics {
+        // (R1) body by body. Leg links: I_w is the scalar moment about the COM axis
+        // parallel to the joints, and J_ω maps onto that axis (ω = θ̇ a_i or φ̇ a_i).
+        let mut mass = Matrix3::zeros();
+        for (link, maps) in [
+            (model.lower_link(), &ks.lower),
+            (model.upper_link(), &ks.upper),
+        ] {
+            for body in maps.iter() {
+                mass += body.v.j.transpose() * body.v.j * link.mass
+                    + body.omega.j.transpose() * body.omega.j * link.inertia;
+            }
+        }
+        let r = ks.pose.rotation;
+        for (body, maps) in model.platform_bodies().zip(ks.platform_bodies()) {
+            let i_w = r * Matrix3::from_diagonal(&Vector3::from(body.inertia)) * r.transpose();
+            mass += maps.v.j.transpose() * maps.v.j * body.mass
+                + maps.omega.j.transpose() * i_w * maps.omega.j;
+        }
+        // Symmetrise: the products above are symmetric up to round-off only.
+        let mass = (mass + mass.transpose()) * 0.5;
+        TaskDynamics {
+            mass,
+            bias: generalized_loads(model, ks, &Vector3::zeros()),
+            j_theta: ks.theta.j,
+        }
+    }
+
+    /// ẍ = M_x⁻¹ (J_θᵀ τ + L(0)) (R2) for actuator torques τ (N·m).
+    pub fn acceleration(&self, tau: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+        let rhs = self.j_theta.transpose() * tau + self.bias;
+        self.mass
+            .cholesky()
+            .map(|c| c.solve(&rhs))
+            .ok_or_else(|| KinematicsError::Singular {
+                kind: PARALLEL_KIND,
+                detail: "the task-space mass matrix is not positive definite".to_string(),
+            })
+    }
+
+    /// τ = J_θ⁻ᵀ (M_x ẍ − L(0)) (R2 solved for τ): the inverse dynamics of this state.
+    pub fn torques(&self, x_ddot: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+        solve_jt(&self.j_theta, &(self.mass * x_ddot - self.bias))
+    }
+
+    /// (M, h) of the actuator-space form τ = M ẍ + h (R3).
+    pub fn actuator_form(&self) -> Result<(Matrix3<f64>, Vector3<f64>), KinematicsError> {
+        let lu = self.j_theta.transpose().lu();
+        let m = lu.solve(&self.mass).ok_or_else(j_theta_singular)?;
+        let h = lu.solve(&(-self.bias)).ok_or_else(j_theta_singular)?;
+        Ok((m, h))
+    }
+}
+
+fn j_theta_singular() -> KinematicsError {
+    KinematicsError::Singular {
+        kind: PARALLEL_KIND,
+        detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
+    }
+}
+
+/// y with J_θᵀ y = b.
+fn solve_jt(j_theta: &Matrix3<f64>, b: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    j_theta
+        .transpose()
+        .lu()
+        .solve(b)
+        .ok_or_else(j_theta_singular)
+}
+
+/// The static actuator torques (N·m) that hold the state's pose against gravity and the
+/// external force: τ_g = −J_θ⁻ᵀ (Σ_bodies m J_vᵀ g⃗ + J_O7ᵀ F), g⃗ = (0, 0, −g). Only the
+/// Jacobians of `ks` are used (not its ẋ), so this is the inverse dynamics at rest, ID(x, 0, 0).
+pub fn static_torques(model: &Model, ks: &KinematicState) -> Result<Vector3<f64>, KinematicsError> {
+    let g = Vector3::new(0.0, 0.0, -model.gravity());
+    let mut load = ks.o7.j.transpose() * model.external_force();
+    for (link, maps) in [
+        (model.lower_link(), &ks.lower),
+        (model.upper_link(), &ks.upper),
+    ] {
+        for body in maps.iter() {
+            load += body.v.j.transpose() * (g * link.mass);
+        }
+    }
+    for (body, maps) in model.platform_bodies().zip(ks.platform_bodies()) {
+        load += maps.v.j.transpose() * (g * body.mass);
+    }
+    solve_jt(&ks.theta.j, &(-load))
 }
 
 impl<'a> ReducedModel<'a> {
-    /// A reduced model over `model` in `mode` using the virtual-work method.
+    /// A reduced model over `model` in `mode` with the [`Formulation::Analytic`] equations.
     pub fn new(model: &'a Model, mode: WorkingMode) -> Self {
         ReducedModel {
             model,
             mode,
-            method: Method::VirtualWork,
+            formulation: Formulation::Analytic,
+        }
+    }
+
+    /// A reduced model whose M and h come from four evaluations (R4) of `method`.
+    pub fn evaluated(model: &'a Model, mode: WorkingMode, method: Method) -> Self {
+        ReducedModel {
+            model,
+            mode,
+            formulation: Formulation::Evaluated(method),
         }
     }
 
     fn id(
         &self,
+        method: Method,
         x: Vector3<f64>,
         x_dot: Vector3<f64>,
         x_ddot: Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        self.method.inverse_dynamics(
+        method.inverse_dynamics(
             self.model,
             &TaskState {
                 x,
@@ -56,38 +219,58 @@ impl<'a> ReducedModel<'a> {
         )
     }
 
-    /// (M(x), h(x, ẋ)) with τ = M ẍ + h.
+    /// The kinematic state (every Jacobian) of (x, ẋ) in this model's working mode.
+    pub fn kinematics(
+        &self,
+        x: &Vector3<f64>,
+        x_dot: &Vector3<f64>,
+    ) -> Result<KinematicState, KinematicsError> {
+        KinematicState::from_task(self.model, x, x_dot, self.mode)
+    }
+
+    /// (M(x), h(x, ẋ)) of the actuator-space form τ = M ẍ + h (R3; R4 when evaluated).
+    /// M in N·m per (m/s², rad/s², rad/s²), h in N·m.
     pub fn mass_and_bias(
         &self,
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
     ) -> Result<(Matrix3<f64>, Vector3<f64>), KinematicsError> {
-        let h = self.id(*x, *x_dot, Vector3::zeros())?;
+        let method = match self.formulation {
+            Formulation::Analytic => {
+                return TaskDynamics::new(self.model, &self.kinematics(x, x_dot)?).actuator_form()
+            }
+            Formulation::Evaluated(m) => m,
+        };
+        let h = self.id(method, *x, *x_dot, Vector3::zeros())?;
         let h0 = if x_dot.iter().all(|v| *v == 0.0) {
             h
         } else {
-            self.id(*x, Vector3::zeros(), Vector3::zeros())?
+            self.id(method, *x, Vector3::zeros(), Vector3::zeros())?
         };
         let mut m = Matrix3::zeros();
         for k in 0..3 {
-            let col = self.id(*x, Vector3::zeros(), Vector3::ith(k, 1.0))? - h0;
+            let col = self.id(method, *x, Vector3::zeros(), Vector3::ith(k, 1.0))? - h0;
             m.set_column(k, &col);
         }
         Ok((m, h))
     }
 
-    /// ẍ = M⁻¹ (τ − h) for actuator torques τ (N·m).
+    /// ẍ (m/s², rad/s², rad/s²) under actuator torques τ (N·m): (R2), or M⁻¹ (τ − h) when
+    /// evaluated.
     pub fn acceleration(
         &self,
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
         tau: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
+        if self.formulation == Formulation::Analytic {
+            return TaskDynamics::new(self.model, &self.kinematics(x, x_dot)?).acceleration(tau);
+        }
         let (m, h) = self.mass_and_bias(x, x_dot)?;
         m.lu()
             .solve(&(tau - h))
             .ok_or_else(|| KinematicsError::Singular {
-                kind: "parallel (platform)",
+                kind: PARALLEL_KIND,
                 detail: format!(
                     "the reduced mass matrix is singular at x = ({:.6} m, {:.4} deg, {:.4} deg)",
                     x.x,
@@ -107,31 +290,171 @@ pub struct ReducedState {
     pub x_dot: Vector3<f64>,
 }
 
-/// One classical Runge–Kutta step of length `dt` (s) with torques τ(t, state) (N·m).
+impl ReducedState {
+    /// The state at rest at x.
+    pub fn at_rest(x: Vector3<f64>) -> ReducedState {
+        ReducedState {
+            x,
+            x_dot: Vector3::zeros(),
+        }
+    }
+}
+
+/// One classical Runge–Kutta step of length `dt` (s) from time `t` (s) with torques
+/// τ(t, state) (N·m) evaluated at each of the four stages:
+///
+/// ```text
+///   k1 = f(t, y),  k2 = f(t + h/2, y + h/2 k1),  k3 = f(t + h/2, y + h/2 k2),
+///   k4 = f(t + h, y + h k3),   y ← y + h/6 (k1 + 2 k2 + 2 k3 + k4),
+///   y = (x, ẋ),  f = (ẋ, ẍ(x, ẋ, τ(t, y))).
+/// ```
+///
+/// For a torque held constant over the step (a zero-order hold), pass `|_, _| Ok(tau)`. An
+/// error of the torque function or of the dynamics (a pose out of reach, a singularity)
+/// ends the step.
 pub fn rk4_step(
     plant: &ReducedModel<'_>,
     t: f64,
     s: &ReducedState,
     dt: f64,
-    tau: &mut impl FnMut(f64, &ReducedState) -> Vector3<f64>,
+    tau: &mut impl FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError>,
 ) -> Result<ReducedState, KinematicsError> {
-    let f = |t: f64,
-             s: &ReducedState,
-             tau: &mut dyn FnMut(f64, &ReducedState) -> Vector3<f64>|
-     -> Result<(Vector3<f64>, Vector3<f64>), KinematicsError> {
-        let u = tau(t, s);
-        Ok((s.x_dot, plant.acceleration(&s.x, &s.x_dot, &u)?))
+    let mut f = |t: f64, s: &ReducedState| -> Result<ReducedState, KinematicsError> {
+        let u = tau(t, s)?;
+        Ok(ReducedState {
+            x: s.x_dot,
+            x_dot: plant.acceleration(&s.x, &s.x_dot, &u)?,
+        })
     };
-    let add = |s: &ReducedState, k: &(Vector3<f64>, Vector3<f64>), h: f64| ReducedState {
-        x: s.x + k.0 * h,
-        x_dot: s.x_dot + k.1 * h,
+    let add = |s: &ReducedState, k: &ReducedState, h: f64| ReducedState {
+        x: s.x + k.x * h,
+        x_dot: s.x_dot + k.x_dot * h,
     };
-    let k1 = f(t, s, tau)?;
-    let k2 = f(t + 0.5 * dt, &add(s, &k1, 0.5 * dt), tau)?;
-    let k3 = f(t + 0.5 * dt, &add(s, &k2, 0.5 * dt), tau)?;
-    let k4 = f(t + dt, &add(s, &k3, dt), tau)?;
+    let k1 = f(t, s)?;
+    let k2 = f(t + 0.5 * dt, &add(s, &k1, 0.5 * dt))?;
+    let k3 = f(t + 0.5 * dt, &add(s, &k2, 0.5 * dt))?;
+    let k4 = f(t + dt, &add(s, &k3, dt))?;
     Ok(ReducedState {
-        x: s.x + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt / 6.0),
-        x_dot: s.x_dot + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt / 6.0),
+        x: s.x + (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x) * (dt / 6.0),
+        x_dot: s.x_dot + (k1.x_dot + 2.0 * k2.x_dot + 2.0 * k3.x_dot + k4.x_dot) * (dt / 6.0),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::energy::kinetic_energy;
+    use crate::dynamics::lagrange;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Random states inside the workspace of the default model in mode "ooo".
+    fn states(n: usize) -> Vec<TaskState> {
+        let mut rng = ChaCha8Rng::seed_from_u64(41);
+        (0..n)
+            .map(|_| TaskState {
+                x: Vector3::new(
+                    rng.random_range(0.82..1.05),
+                    rng.random_range(-0.25..0.25),
+                    rng.random_range(-0.25..0.25),
+                ),
+                x_dot: Vector3::from_fn(|_, _| rng.random_range(-0.6..0.6)),
+                x_ddot: Vector3::from_fn(|_, _| rng.random_range(-3.0..3.0)),
+                mode: WorkingMode::OOO,
+            })
+            .collect()
+    }
+
+    /// (R1): ½ ẋᵀ M_x ẋ equals the body-by-body kinetic energy of the energy module, which
+    /// is built from the 12 generalized coordinates of the Lagrange path, not from the maps.
+    #[test]
+    fn task_mass_matrix_gives_the_kinetic_energy() {
+        let model = Model::default();
+        for s in states(200) {
+            let ks = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode).unwrap();
+            let td = TaskDynamics::new(&model, &ks);
+            let lag = lagrange::solve(&model, &s).unwrap();
+            let q: [f64; 12] = lag.q.into();
+            let q_dot: [f64; 12] = lag.q_dot.into();
+            let t_ref = kinetic_energy(&model, &q, &q_dot);
+            let t = 0.5 * s.x_dot.dot(&(td.mass * s.x_dot));
+            assert!((t - t_ref).abs() <= 1e-12 * t_ref.max(1.0), "{t} {t_ref}");
+            assert!(td.mass.cholesky().is_some());
+        }
+    }
+
+    /// (R3) from the maps against (R4) from Lagrange's equations (independent code), and the
+    /// torques of (R2) against the virtual-work inverse dynamics.
+    #[test]
+    fn analytic_and_evaluated_forms_agree() {
+        let model = Model::default();
+        let analytic = ReducedModel::new(&model, WorkingMode::OOO);
+        let evaluated = ReducedModel::evaluated(&model, WorkingMode::OOO, Method::Lagrange);
+        for s in states(100) {
+            let (m_a, h_a) = analytic.mass_and_bias(&s.x, &s.x_dot).unwrap();
+            let (m_e, h_e) = evaluated.mass_and_bias(&s.x, &s.x_dot).unwrap();
+            assert!((m_a - m_e).norm() <= 1e-9 * m_e.norm(), "{m_a} {m_e}");
+            assert!((h_a - h_e).norm() <= 1e-9 * h_e.norm(), "{h_a} {h_e}");
+            let ks = analytic.kinematics(&s.x, &s.x_dot).unwrap();
+            let tau = TaskDynamics::new(&model, &ks).torques(&s.x_ddot).unwrap();
+            let tau_ref = Method::VirtualWork.inverse_dynamics(&model, &s).unwrap();
+            assert!((tau - tau_ref).norm() <= 1e-10 * tau_ref.norm());
+        }
+    }
+
+    /// Forward of inverse: ẍ(ID(x, ẋ, ẍ)) = ẍ in both formulations.
+    #[test]
+    fn acceleration_inverts_the_inverse_dynamics() {
+        let model = Model::default();
+        let plants = [
+            ReducedModel::new(&model, WorkingMode::OOO),
+            ReducedModel::evaluated(&model, WorkingMode::OOO, Method::VirtualWork),
+        ];
+        for s in states(100) {
+            let tau = Method::Lagrange.inverse_dynamics(&model, &s).unwrap();
+            for plant in &plants {
+                let a = plant.acceleration(&s.x, &s.x_dot, &tau).unwrap();
+                assert!((a - s.x_ddot).norm() <= 1e-9 * s.x_ddot.norm().max(1.0), "{a} {}", s.x_ddot);
+            }
+        }
+    }
+
+    #[test]
+    fn static_torques_are_the_inverse_dynamics_at_rest() {
+        let model = Model::default();
+        for s in states(100) {
+            // A moving state: static_torques must ignore its ẋ.
+            let ks = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode).unwrap();
+            let tau = static_torques(&model, &ks).unwrap();
+            let rest = TaskState::at_rest(s.x, s.mode);
+            let tau_ref = Method::Lagrange.inverse_dynamics(&model, &rest).unwrap();
+            assert!((tau - tau_ref).norm() <= 1e-10 * tau_ref.norm(), "{tau} {tau_ref}");
+        }
+    }
+
+    /// RK4 is fourth order: halving the step divides the error of a free (τ = static torque
+    /// at the start) motion over 0.2 s by about 16.
+    #[test]
+    fn rk4_converges_at_fourth_order() {
+        let model = Model::default();
+        let plant = ReducedModel::new(&model, WorkingMode::OOO);
+        let x0 = Vector3::new(0.95, 0.1, -0.05);
+        let ks = plant.kinematics(&x0, &Vector3::zeros()).unwrap();
+        // Hold 90 % of the static torque: the platform sags and swings.
+        let tau = static_torques(&model, &ks).unwrap() * 0.9;
+        let run = |n: usize| {
+            let h = 0.2 / n as f64;
+            let mut s = ReducedState::at_rest(x0);
+            for k in 0..n {
+                s = rk4_step(&plant, k as f64 * h, &s, h, &mut |_, _| Ok(tau)).unwrap();
+            }
+            s.x
+        };
+        let reference = run(1600);
+        let e1 = (run(25) - reference).norm();
+        let e2 = (run(50) - reference).norm();
+        let ratio = e1 / e2;
+        assert!((12.0..20.0).contains(&ratio), "{e1} {e2} {ratio}");
+        assert!((run(25) - x0).norm() > 1e-3, "the platform should move");
+    }
 }

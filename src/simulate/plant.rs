@@ -1,0 +1,201 @@
+//! Plants: the simulated machine, behind one interface so that open- and closed-loop runs
+//! can use either engine.
+//!
+//! - [`ReducedPlant`]: the reduced 3-DOF model of [`super::reduced`] (task coordinates x, ẋ),
+//!   RK4 with `substeps` steps per advance.
+//! - [`MultibodyPlant`]: the independent multibody module ([`crate::multibody`], maximal
+//!   coordinates, index-1 KKT, RK4 with projection onto the constraint manifold after every
+//!   step). Its task coordinates are read from the platform through the task drivers; the
+//!   constraint drift over the run is kept.
+//!
+//! Both take actuator torques τ (N·m, conjugate to θ_i, SPEC §4) as a function of the time
+//! and of the plant's own state at every RK4 stage; a zero-order hold is the constant
+//! function.
+
+use nalgebra::Vector3;
+
+use super::reduced::{rk4_step, ReducedModel, ReducedState};
+use crate::dynamics::TaskState;
+use crate::kinematics::inverse::WorkingMode;
+use crate::multibody::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
+use crate::multibody::rrs3::Rrs3;
+use crate::multibody::State;
+use crate::KinematicsError;
+
+/// Torques τ(t, state) (N·m) of the stages of one advance; an error stops the run.
+pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError> + 'f;
+
+/// A simulated machine.
+pub trait Plant {
+    /// The current state in task coordinates x = (O7z, ψx, ψy) and ẋ (m, rad; m/s, rad/s).
+    fn state(&self) -> ReducedState;
+    /// Integrates from time `t` to `t + dt` (s) under the torques `tau(t, state)`, evaluated
+    /// at every integrator stage.
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError>;
+    /// The constraint drift so far, for plants that have constraints to drift from.
+    fn drift(&self) -> Option<DriftReport> {
+        None
+    }
+    /// A short name for legends and tables, e.g. "reduced".
+    fn name(&self) -> &'static str;
+}
+
+/// The reduced model as a plant: RK4 with `substeps` equal steps per advance.
+#[derive(Debug, Clone, Copy)]
+pub struct ReducedPlant<'a> {
+    /// The equations of motion.
+    pub model: ReducedModel<'a>,
+    /// The current state.
+    pub state: ReducedState,
+    /// RK4 steps per advance (≥ 1).
+    pub substeps: usize,
+}
+
+impl<'a> ReducedPlant<'a> {
+    /// A plant at `state` integrating with `substeps` RK4 steps per advance (0 is taken as 1).
+    pub fn new(model: ReducedModel<'a>, state: ReducedState, substeps: usize) -> Self {
+        ReducedPlant {
+            model,
+            state,
+            substeps: substeps.max(1),
+        }
+    }
+}
+
+impl Plant for ReducedPlant<'_> {
+    fn state(&self) -> ReducedState {
+        self.state
+    }
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError> {
+        let h = dt / self.substeps as f64;
+        let mut s = self.state;
+        let mut f = &mut *tau;
+        for j in 0..self.substeps {
+            s = rk4_step(&self.model, t + j as f64 * h, &s, h, &mut f)?;
+        }
+        self.state = s;
+        Ok(())
+    }
+    fn name(&self) -> &'static str {
+        "reduced"
+    }
+}
+
+/// The multibody module as a plant: RK4 in maximal coordinates with projection after every
+/// step, `substeps` steps per advance.
+pub struct MultibodyPlant<'a> {
+    mechanism: &'a Rrs3,
+    workspace: ForwardWorkspace,
+    body_state: State,
+    current: ReducedState,
+    options: ForwardOptions,
+    substeps: usize,
+    drift: DriftReport,
+}
+
+impl<'a> MultibodyPlant<'a> {
+    /// Assembles `mechanism` at the task state `start` (x, ẋ) in working mode `mode`;
+    /// `substeps` RK4 steps per advance (0 is taken as 1), projection on if `project`.
+    pub fn new(
+        mechanism: &'a Rrs3,
+        start: &ReducedState,
+        mode: WorkingMode,
+        substeps: usize,
+        project: bool,
+    ) -> Result<Self, KinematicsError> {
+        let mut data = mechanism.data();
+        mechanism.solve_motion(
+            &mut data,
+            &TaskState {
+                x: start.x,
+                x_dot: start.x_dot,
+                x_ddot: Vector3::zeros(),
+                mode,
+            },
+        )?;
+        let body_state = data.state().clone();
+        let current = read_task(mechanism, 0.0, &body_state);
+        Ok(MultibodyPlant {
+            mechanism,
+            workspace: ForwardWorkspace::new(mechanism.system()),
+            body_state,
+            current,
+            options: ForwardOptions { dt: 1e-3, project },
+            substeps: substeps.max(1),
+            drift: DriftReport::default(),
+        })
+    }
+
+    /// The state of every body (positions, quaternions, twists).
+    pub fn body_state(&self) -> &State {
+        &self.body_state
+    }
+}
+
+fn read_task(mechanism: &Rrs3, t: f64, s: &State) -> ReducedState {
+    let sample = mechanism.sample(t, s);
+    ReducedState {
+        x: sample.x,
+        x_dot: sample.x_dot,
+    }
+}
+
+impl Plant for MultibodyPlant<'_> {
+    fn state(&self) -> ReducedState {
+        self.current
+    }
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError> {
+        let opts = ForwardOptions {
+            dt: dt / self.substeps as f64,
+            ..self.options
+        };
+        let mech = self.mechanism;
+        // The integrator's torque callback cannot fail: keep the first error and report it
+        // after the step (the torques of a failed stage are zero and never used).
+        let mut failure: Option<KinematicsError> = None;
+        let report = mech
+            .system()
+            .simulate(
+                &mut self.workspace,
+                &mut self.body_state,
+                t,
+                self.substeps,
+                &opts,
+                |ts, s, out| {
+                    if failure.is_some() {
+                        out.fill(0.0);
+                        return;
+                    }
+                    match tau(ts, &read_task(mech, ts, s)) {
+                        Ok(u) => out.copy_from_slice(u.as_slice()),
+                        Err(e) => {
+                            failure = Some(e);
+                            out.fill(0.0);
+                        }
+                    }
+                },
+                |_, _| {},
+            )
+            .map_err(|e| KinematicsError::Singular {
+                kind: "parallel (platform)",
+                detail: format!("multibody forward dynamics: {e}"),
+            })?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let d = &mut self.drift;
+        d.steps += report.steps;
+        d.max_position_drift = d.max_position_drift.max(report.max_position_drift);
+        d.max_velocity_drift = d.max_velocity_drift.max(report.max_velocity_drift);
+        d.max_position_residual = d.max_position_residual.max(report.max_position_residual);
+        d.max_velocity_residual = d.max_velocity_residual.max(report.max_velocity_residual);
+        self.current = read_task(mech, t + dt, &self.body_state);
+        Ok(())
+    }
+    fn drift(&self) -> Option<DriftReport> {
+        Some(self.drift)
+    }
+    fn name(&self) -> &'static str {
+        "multibody"
+    }
+}

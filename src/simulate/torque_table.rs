@@ -1,0 +1,258 @@
+//! Actuator torques as a table of time samples, linearly interpolated: the input of an
+//! open-loop simulation (`rrs3 simulate --torques FILE`).
+//!
+//! The CSV has a header row and one row per time sample, SI units (s, N·m). Columns:
+//! `t` and either `tau1,tau2,tau3` or, as in the `trajectory.csv` that `rrs3 trajectory`
+//! writes, `tau1_virtual_work,tau2_virtual_work,tau3_virtual_work`. Other columns are ignored.
+//! Times must increase strictly. Between rows τ(t) is interpolated linearly; outside the
+//! table it is held at the first or last row.
+
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// A torque table that cannot be used. Rows are counted from 1 after the header.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum TorqueTableError {
+    /// The CSV itself is malformed.
+    #[error("{source_name}, row {row}: malformed CSV: {message}")]
+    Csv {
+        /// File name.
+        source_name: String,
+        /// Row (1-based after the header; 0 for the header).
+        row: usize,
+        /// The parser's message.
+        message: String,
+    },
+    /// The header lacks the needed columns.
+    #[error("{source_name}: header lacks {missing} (need t and tau1,tau2,tau3, or the tau1_virtual_work.. columns of rrs3 trajectory)")]
+    MissingColumns {
+        /// File name.
+        source_name: String,
+        /// What is missing.
+        missing: String,
+    },
+    /// A field is not a finite number.
+    #[error("{source_name}, row {row}, column {column}: '{text}' is not a finite number")]
+    BadNumber {
+        /// File name.
+        source_name: String,
+        /// Row (1-based after the header).
+        row: usize,
+        /// Column name.
+        column: String,
+        /// The field.
+        text: String,
+    },
+    /// Times do not increase.
+    #[error("{source_name}, row {row}: t = {t} s is not after the previous row (t = {previous} s); times must increase strictly")]
+    NotIncreasing {
+        /// File name.
+        source_name: String,
+        /// Row (1-based after the header).
+        row: usize,
+        /// Its time (s).
+        t: f64,
+        /// The previous row's time (s).
+        previous: f64,
+    },
+    /// Fewer than two rows.
+    #[error("{source_name}: need at least 2 rows of torques, found {rows}")]
+    TooFewRows {
+        /// File name.
+        source_name: String,
+        /// Rows found.
+        rows: usize,
+    },
+}
+
+/// Torques τ(t) (N·m) at increasing times t (s), linearly interpolated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TorqueTable {
+    t: Vec<f64>,
+    tau: Vec<Vector3<f64>>,
+}
+
+impl TorqueTable {
+    /// A table from times (s, strictly increasing, at least two) and torques (N·m).
+    pub fn new(t: Vec<f64>, tau: Vec<Vector3<f64>>) -> Result<TorqueTable, TorqueTableError> {
+        let source_name = "<torque table>".to_string();
+        if t.len() < 2 || t.len() != tau.len() {
+            return Err(TorqueTableError::TooFewRows {
+                source_name,
+                rows: t.len().min(tau.len()),
+            });
+        }
+        for (k, w) in t.windows(2).enumerate() {
+            if !(w[1] > w[0]) || !w[1].is_finite() || !w[0].is_finite() {
+                return Err(TorqueTableError::NotIncreasing {
+                    source_name,
+                    row: k + 2,
+                    t: w[1],
+                    previous: w[0],
+                });
+            }
+        }
+        Ok(TorqueTable { t, tau })
+    }
+
+    /// Parses CSV text (module docs); `source` names it in errors.
+    pub fn from_csv_str(text: &str, source: &str) -> Result<TorqueTable, TorqueTableError> {
+        let name = || source.to_string();
+        let mut reader = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(text.as_bytes());
+        let headers = reader
+            .headers()
+            .map_err(|e| TorqueTableError::Csv {
+                source_name: name(),
+                row: 0,
+                message: e.to_string(),
+            })?
+            .clone();
+        let find = |c: &str| headers.iter().position(|h| h == c);
+        let t_col = find("t").ok_or_else(|| TorqueTableError::MissingColumns {
+            source_name: name(),
+            missing: "column 't'".to_string(),
+        })?;
+        let plain = ["tau1", "tau2", "tau3"];
+        let vw = ["tau1_virtual_work", "tau2_virtual_work", "tau3_virtual_work"];
+        let (names, cols) = if let [Some(a), Some(b), Some(c)] = plain.map(find) {
+            (plain, [a, b, c])
+        } else if let [Some(a), Some(b), Some(c)] = vw.map(find) {
+            (vw, [a, b, c])
+        } else {
+            return Err(TorqueTableError::MissingColumns {
+                source_name: name(),
+                missing: "torque columns".to_string(),
+            });
+        };
+        let mut t = Vec::new();
+        let mut tau = Vec::new();
+        for (k, record) in reader.records().enumerate() {
+            let row = k + 1;
+            let record = record.map_err(|e| TorqueTableError::Csv {
+                source_name: name(),
+                row,
+                message: e.to_string(),
+            })?;
+            let field = |col: usize, column: &str| -> Result<f64, TorqueTableError> {
+                let text = record.get(col).unwrap_or("");
+                text.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| TorqueTableError::BadNumber {
+                        source_name: name(),
+                        row,
+                        column: column.to_string(),
+                        text: text.to_string(),
+                    })
+            };
+            let time = field(t_col, "t")?;
+            if let Some(&previous) = t.last() {
+                if time <= previous {
+                    return Err(TorqueTableError::NotIncreasing {
+                        source_name: name(),
+                        row,
+                        t: time,
+                        previous,
+                    });
+                }
+            }
+            t.push(time);
+            tau.push(Vector3::new(
+                field(cols[0], names[0])?,
+                field(cols[1], names[1])?,
+                field(cols[2], names[2])?,
+            ));
+        }
+        if t.len() < 2 {
+            return Err(TorqueTableError::TooFewRows {
+                source_name: name(),
+                rows: t.len(),
+            });
+        }
+        Ok(TorqueTable { t, tau })
+    }
+
+    /// First and last time (s).
+    pub fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Always false: a table has at least two rows.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// τ(t) (N·m): linear interpolation between the rows around t, held outside the table.
+    pub fn at(&self, t: f64) -> Vector3<f64> {
+        let n = self.t.len();
+        if !(t > self.t[0]) {
+            return self.tau[0];
+        }
+        if t >= self.t[n - 1] {
+            return self.tau[n - 1];
+        }
+        // k: the last row with t_k ≤ t (1 ≤ k + 1 ≤ n − 1 here).
+        let k = self.t.partition_point(|&tk| tk <= t) - 1;
+        let s = (t - self.t[k]) / (self.t[k + 1] - self.t[k]);
+        self.tau[k] * (1.0 - s) + self.tau[k + 1] * s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolates_and_holds() {
+        let csv = "t, tau1, tau2, tau3, other\n0, 0, 10, -2, x\n1, 1, 20, -4, y\n3, 5, 0, 0, z\n";
+        let tt = TorqueTable::from_csv_str(csv, "a.csv").unwrap();
+        assert_eq!(tt.span(), (0.0, 3.0));
+        assert_eq!(tt.at(-1.0), Vector3::new(0.0, 10.0, -2.0));
+        assert_eq!(tt.at(0.5), Vector3::new(0.5, 15.0, -3.0));
+        assert_eq!(tt.at(1.0), Vector3::new(1.0, 20.0, -4.0));
+        assert_eq!(tt.at(2.0), Vector3::new(3.0, 10.0, -2.0));
+        assert_eq!(tt.at(9.0), Vector3::new(5.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn reads_trajectory_csv_columns() {
+        let csv = "t,tau1_virtual_work,tau2_virtual_work,tau3_virtual_work,tau1_lagrange\n0,1,2,3,9\n1,2,3,4,9\n";
+        let tt = TorqueTable::from_csv_str(csv, "trajectory.csv").unwrap();
+        assert_eq!(tt.at(0.5), Vector3::new(1.5, 2.5, 3.5));
+    }
+
+    #[test]
+    fn errors_name_the_row() {
+        let e = TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,3\n1,1,nan,3\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(e, "f.csv, row 2, column tau2: 'nan' is not a finite number");
+        let e = TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,3\n0,1,2,3\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("f.csv, row 2: t = 0 s is not after"), "{e}");
+        let e = TorqueTable::from_csv_str("time,tau1,tau2,tau3\n0,1,2,3\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lacks column 't'"), "{e}");
+        let e = TorqueTable::from_csv_str("t,tau1,tau2\n0,1,2\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("torque columns"), "{e}");
+        let e = TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,3\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("at least 2 rows"), "{e}");
+        let e = TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,3\n1,2,3\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("f.csv, row 2: malformed CSV"), "{e}");
+    }
+}

@@ -185,5 +185,6 @@ pub fn run_all(
         value: 1e3 * time_per_call(&slow, || run().map(|v| v.len())),
         what: "10 s trajectory at 10 kHz: kinematics, virtual work, Lagrange and power balance (all cores)",
     });
+    out.push(crate::simulate::studies::bench_reduced(model, cfg)?);
     Ok(out)
 }

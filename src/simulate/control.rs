@@ -243,7 +243,10 @@ mod tests {
         let theta_dot = ks.theta.rate(&x_dot);
         let t_joint = 0.5 * theta_dot.dot(&(m_theta * theta_dot));
         let t_task = 0.5 * x_dot.dot(&(td.mass * x_dot));
-        assert!((t_joint - t_task).abs() < 1e-12 * t_task, "{t_joint} {t_task}");
+        assert!(
+            (t_joint - t_task).abs() < 1e-12 * t_task,
+            "{t_joint} {t_task}"
+        );
         assert!((m_theta - m_theta.transpose()).norm() < 1e-9 * m_theta.norm());
     }
 

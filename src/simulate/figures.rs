@@ -74,7 +74,10 @@ pub fn tracking_figure(study: &OpenLoopStudy) -> Figure {
         "error (m; ° for ψ)",
     )
     .log_y()
-    .x_range(r.samples.first().map_or(0.0, |s| s.t), t.last().copied().unwrap_or(1.0))
+    .x_range(
+        r.samples.first().map_or(0.0, |s| s.t),
+        t.last().copied().unwrap_or(1.0),
+    )
     .with(Series::from_xy("|O7z − O7z,d| (m)", &tc, &error_of(c, 0, 1.0, true)).colour(0))
     .with(Series::from_xy("|ψx − ψx,d| (°)", &tc, &error_of(c, 1, DEG, true)).colour(1))
     .with(Series::from_xy("|ψy − ψy,d| (°)", &tc, &error_of(c, 2, DEG, true)).colour(2));
@@ -101,8 +104,12 @@ pub fn error_figure(title: &str, runs: &[(&str, &SimRun)]) -> Figure {
     for (label, run) in runs {
         let t = times(run);
         z_panels.push(
-            Panel::new(&format!("{label}: height error"), "t (s)", "O7z − O7z,d (mm)")
-                .series("O7z", &t, &error_of(run, 0, 1e3, false)),
+            Panel::new(
+                &format!("{label}: height error"),
+                "t (s)",
+                "O7z − O7z,d (mm)",
+            )
+            .series("O7z", &t, &error_of(run, 0, 1e3, false)),
         );
         psi_panels.push(
             Panel::new(&format!("{label}: tilt errors"), "t (s)", "ψ − ψd (°)")
@@ -128,8 +135,16 @@ pub fn torque_figure(title: &str, runs: &[(&str, &SimRun)], limit: Option<f64>) 
         }
         if let (Some(l), Some(t0), Some(t1)) = (limit, t.first(), t.last()) {
             p = p
-                .with(Series::new("limit", vec![(*t0, l), (*t1, l)]).colour(7).dashed())
-                .with(Series::new("−limit", vec![(*t0, -l), (*t1, -l)]).colour(7).dashed());
+                .with(
+                    Series::new("limit", vec![(*t0, l), (*t1, l)])
+                        .colour(7)
+                        .dashed(),
+                )
+                .with(
+                    Series::new("−limit", vec![(*t0, -l), (*t1, -l)])
+                        .colour(7)
+                        .dashed(),
+                );
         }
         fig = fig.panel(p);
     }
@@ -142,7 +157,10 @@ pub fn control_figures(study: &ControlStudy) -> Vec<Figure> {
     let o = &study.options;
     let mut conditions = Vec::new();
     if o.payload_error != 0.0 {
-        conditions.push(format!("payload mass {:+.0} % in the controller", 100.0 * o.payload_error));
+        conditions.push(format!(
+            "payload mass {:+.0} % in the controller",
+            100.0 * o.payload_error
+        ));
     }
     if let Some(l) = o.torque_limit {
         conditions.push(format!("|τ| ≤ {l} N·m"));

@@ -414,7 +414,11 @@ mod tests {
             let tau = Method::Lagrange.inverse_dynamics(&model, &s).unwrap();
             for plant in &plants {
                 let a = plant.acceleration(&s.x, &s.x_dot, &tau).unwrap();
-                assert!((a - s.x_ddot).norm() <= 1e-9 * s.x_ddot.norm().max(1.0), "{a} {}", s.x_ddot);
+                assert!(
+                    (a - s.x_ddot).norm() <= 1e-9 * s.x_ddot.norm().max(1.0),
+                    "{a} {}",
+                    s.x_ddot
+                );
             }
         }
     }
@@ -428,7 +432,10 @@ mod tests {
             let tau = static_torques(&model, &ks).unwrap();
             let rest = TaskState::at_rest(s.x, s.mode);
             let tau_ref = Method::Lagrange.inverse_dynamics(&model, &rest).unwrap();
-            assert!((tau - tau_ref).norm() <= 1e-10 * tau_ref.norm(), "{tau} {tau_ref}");
+            assert!(
+                (tau - tau_ref).norm() <= 1e-10 * tau_ref.norm(),
+                "{tau} {tau_ref}"
+            );
         }
     }
 

@@ -165,13 +165,21 @@ impl SimOptions {
             return bad("start time", self.start_time, "must be finite");
         }
         if !(self.duration.is_finite() && self.duration >= 0.0) {
-            return bad("duration", self.duration, "must be a finite number of seconds >= 0");
+            return bad(
+                "duration",
+                self.duration,
+                "must be a finite number of seconds >= 0",
+            );
         }
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1e7) {
             return bad("rate", self.rate_hz, "must be a rate in Hz in (0, 1e7]");
         }
         if self.duration * self.rate_hz > 1e8 {
-            return bad("duration", self.duration, "more than 1e8 samples at this rate");
+            return bad(
+                "duration",
+                self.duration,
+                "more than 1e8 samples at this rate",
+            );
         }
         if let Some(l) = self.torque_limit {
             if !(l.is_finite() && l > 0.0) {
@@ -279,10 +287,9 @@ impl SimRun {
     /// Root mean square of x_i − x_d,i over the samples (m, rad, rad).
     pub fn rms_error(&self) -> Vector3<f64> {
         let n = self.samples.len().max(1) as f64;
-        let sum = self
-            .samples
-            .iter()
-            .fold(Vector3::zeros(), |a, s| a + s.error().component_mul(&s.error()));
+        let sum = self.samples.iter().fold(Vector3::zeros(), |a, s| {
+            a + s.error().component_mul(&s.error())
+        });
         (sum / n).map(f64::sqrt)
     }
 
@@ -521,10 +528,7 @@ mod tests {
         let ok = SimOptions::default();
         assert!(ok.validate().is_ok());
         for bad in [
-            SimOptions {
-                rate_hz: 0.0,
-                ..ok
-            },
+            SimOptions { rate_hz: 0.0, ..ok },
             SimOptions {
                 duration: f64::NAN,
                 ..ok

@@ -35,7 +35,9 @@ use nalgebra::Vector3;
 use super::control::{ComputedTorque, ComputedTorqueGains, JointPd, PdGains};
 use super::plant::{MultibodyPlant, Plant, ReducedPlant};
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
-use super::run::{run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun};
+use super::run::{
+    run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun,
+};
 use crate::dynamics::Method;
 use crate::kinematics::inverse::WorkingMode;
 use crate::model::PlatformBody;
@@ -252,8 +254,11 @@ impl OpenLoopStudy {
     }
 }
 
-/// Piecewise open-loop run: restart from the reference at every waypoint.
-fn piecewise(
+/// Open-loop replay of the trajectory's inverse-dynamics torques on `engine`, restarted
+/// from the reference state at every waypoint (see [`OpenLoopStudy::reduced`] for how the
+/// segments are joined), sampled at `rate_hz` with `substeps` RK4 steps per sample interval.
+/// The drift of a multibody run is the worst over all segments.
+pub fn replay_piecewise(
     model: &Model,
     trajectory: &Trajectory,
     mode: WorkingMode,
@@ -290,7 +295,8 @@ fn piecewise(
         match &mut out {
             None => out = Some(run),
             Some(acc) => {
-                acc.samples.extend_from_slice(&run.samples[1.min(run.samples.len())..]);
+                acc.samples
+                    .extend_from_slice(&run.samples[1.min(run.samples.len())..]);
                 if acc.stopped.is_none() {
                     acc.stopped = run.stopped;
                 }
@@ -320,10 +326,15 @@ pub fn perturbation_growth(
     let (t_start, t_end) = (trajectory.start_time(), trajectory.end_time());
     let per = (interval / dt).round().max(1.0) as usize;
     let blocks = ((t_end - t_start) / (per as f64 * dt)).floor() as usize;
-    let norm = |dx: Vector3<f64>, dv: Vector3<f64>| (dx.norm_squared() + T_C * T_C * dv.norm_squared()).sqrt();
+    let norm = |dx: Vector3<f64>, dv: Vector3<f64>| {
+        (dx.norm_squared() + T_C * T_C * dv.norm_squared()).sqrt()
+    };
     let reference = |t: f64| {
         let p = trajectory.eval(t);
-        ReducedState { x: p.x, x_dot: p.x_dot }
+        ReducedState {
+            x: p.x,
+            x_dot: p.x_dot,
+        }
     };
     let mut dir = (Vector3::new(1.0, 1.0, 1.0) / 3f64.sqrt(), Vector3::zeros());
     let mut log_a = 0.0;
@@ -366,7 +377,7 @@ pub fn open_loop(
             why: "must be a positive number of seconds",
         });
     }
-    let reduced = piecewise(
+    let reduced = replay_piecewise(
         model,
         trajectory,
         mode,
@@ -376,7 +387,16 @@ pub fn open_loop(
     )?;
     let multibody = options
         .multibody_substeps
-        .map(|n| piecewise(model, trajectory, mode, Engine::Multibody, options.rate_hz, n))
+        .map(|n| {
+            replay_piecewise(
+                model,
+                trajectory,
+                mode,
+                Engine::Multibody,
+                options.rate_hz,
+                n,
+            )
+        })
         .transpose()?;
     let opts = SimOptions {
         start_time: trajectory.start_time(),
@@ -598,7 +618,13 @@ pub fn control(
     Ok(ControlStudy {
         options: *options,
         pd_gains: pd_gains(&ctrl_model, trajectory, mode, &options.pd)?,
-        computed_torque: control_run(model, trajectory, mode, ControllerKind::ComputedTorque, options)?,
+        computed_torque: control_run(
+            model,
+            trajectory,
+            mode,
+            ControllerKind::ComputedTorque,
+            options,
+        )?,
         pd: control_run(model, trajectory, mode, ControllerKind::Pd, options)?,
     })
 }

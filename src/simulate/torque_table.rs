@@ -115,7 +115,11 @@ impl TorqueTable {
             missing: "column 't'".to_string(),
         })?;
         let plain = ["tau1", "tau2", "tau3"];
-        let vw = ["tau1_virtual_work", "tau2_virtual_work", "tau3_virtual_work"];
+        let vw = [
+            "tau1_virtual_work",
+            "tau2_virtual_work",
+            "tau3_virtual_work",
+        ];
         let (names, cols) = if let [Some(a), Some(b), Some(c)] = plain.map(find) {
             (plain, [a, b, c])
         } else if let [Some(a), Some(b), Some(c)] = vw.map(find) {

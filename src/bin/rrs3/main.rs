@@ -8,6 +8,7 @@ mod cmd_export_mjcf;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_paper;
+mod cmd_simulate;
 mod cmd_trajectory;
 mod cmd_velocity;
 mod common;
@@ -45,6 +46,8 @@ enum Command {
     Trajectory(cmd_trajectory::Args),
     /// The main job: the whole analysis of the model as an HTML report with CSV and figures.
     Paper(cmd_paper::Args),
+    /// Forward dynamics of a trajectory: open loop from torques, or computed-torque/PD control.
+    Simulate(cmd_simulate::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
@@ -102,6 +105,7 @@ fn main() -> ExitCode {
         Command::Dynamics(a) => cmd_dynamics::run(&model, a),
         Command::Trajectory(a) => cmd_trajectory::run(&model, a),
         Command::Paper(a) => cmd_paper::run(&model, a),
+        Command::Simulate(a) => cmd_simulate::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });

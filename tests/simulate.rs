@@ -577,6 +577,8 @@ fn cli_errors_are_one_line_and_leave_no_output() {
         o,
     ]);
     assert!(err.contains("usage"), "{err}");
+    let err = fails(&["simulate", "--stop-error", "0.01", "--out", o]);
+    assert!(err.contains("usage"), "{err}");
     let err = fails(&["simulate", "--controller", "lqr", "--out", o]);
     assert!(err.contains("lqr"), "{err}");
     let err = fails(&["simulate", "--file", t, "--torque-limit", "-5", "--out", o]);

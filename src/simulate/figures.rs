@@ -69,7 +69,7 @@ pub fn tracking_figure(study: &OpenLoopStudy) -> Figure {
     let c = &study.continuous;
     let tc = times(c);
     let single = Panel::new(
-        "One replay from t = 0, no restarts (stopped at 1 mm or 1 mrad)",
+        "Single replay from t = 0, no restarts",
         "t (s)",
         "error (m; ° for ψ)",
     )
@@ -95,9 +95,19 @@ pub fn tracking_figure(study: &OpenLoopStudy) -> Figure {
         .panel(growth)
 }
 
-/// Tracking errors (O7z in mm, ψx and ψy in degrees) of closed-loop runs, one pair of panels
-/// per run, each labelled.
+/// "what" alone for a single run, "label: what" when runs are compared.
+fn panel_title(label: &str, what: &str, many: bool) -> String {
+    if many {
+        format!("{label}: {what}")
+    } else {
+        what.to_string()
+    }
+}
+
+/// Tracking errors (O7z in mm, ψx and ψy in degrees) of runs, one pair of panels per run
+/// (side by side when there are several, each titled with its label).
 pub fn error_figure(title: &str, runs: &[(&str, &SimRun)]) -> Figure {
+    let many = runs.len() > 1;
     let mut fig = Figure::new(title).columns(runs.len().clamp(1, 2));
     let mut z_panels = Vec::new();
     let mut psi_panels = Vec::new();
@@ -105,16 +115,20 @@ pub fn error_figure(title: &str, runs: &[(&str, &SimRun)]) -> Figure {
         let t = times(run);
         z_panels.push(
             Panel::new(
-                &format!("{label}: height error"),
+                &panel_title(label, "height error", many),
                 "t (s)",
                 "O7z − O7z,d (mm)",
             )
             .series("O7z", &t, &error_of(run, 0, 1e3, false)),
         );
         psi_panels.push(
-            Panel::new(&format!("{label}: tilt errors"), "t (s)", "ψ − ψd (°)")
-                .series("ψx", &t, &error_of(run, 1, DEG, false))
-                .series("ψy", &t, &error_of(run, 2, DEG, false)),
+            Panel::new(
+                &panel_title(label, "tilt errors", many),
+                "t (s)",
+                "ψ − ψd (°)",
+            )
+            .series("ψx", &t, &error_of(run, 1, DEG, false))
+            .series("ψy", &t, &error_of(run, 2, DEG, false)),
         );
     }
     for p in z_panels.into_iter().chain(psi_panels) {
@@ -125,10 +139,15 @@ pub fn error_figure(title: &str, runs: &[(&str, &SimRun)]) -> Figure {
 
 /// Actuator torques of runs, one panel per run; ± the limit as dashed lines if given (N·m).
 pub fn torque_figure(title: &str, runs: &[(&str, &SimRun)], limit: Option<f64>) -> Figure {
+    let many = runs.len() > 1;
     let mut fig = Figure::new(title).columns(runs.len().clamp(1, 2));
     for (label, run) in runs {
         let t = times(run);
-        let mut p = Panel::new(&format!("{label}: actuator torques"), "t (s)", "τ (N·m)");
+        let mut p = Panel::new(
+            &panel_title(label, "actuator torques", many),
+            "t (s)",
+            "τ (N·m)",
+        );
         for i in 0..3 {
             let tau: Vec<f64> = run.samples.iter().map(|s| s.tau[i]).collect();
             p = p.with(Series::from_xy(&format!("τ{}", i + 1), &t, &tau).colour(i));

@@ -16,7 +16,7 @@
 //! let run = control_run(&model, &traj, WorkingMode::OOO, ControllerKind::ComputedTorque,
 //!                       &ControlOptions::default()).unwrap();
 //! assert!(run.completed());
-//! assert!(run.max_abs_error().x < 1e-6); // m
+//! assert!(run.max_abs_error().x < 1e-5); // m: the 1 kHz zero-order hold leaves about 5 µm
 //! ```
 
 pub mod control;

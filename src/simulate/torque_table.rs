@@ -83,7 +83,7 @@ impl TorqueTable {
             });
         }
         for (k, w) in t.windows(2).enumerate() {
-            if !(w[1] > w[0]) || !w[1].is_finite() || !w[0].is_finite() {
+            if !(w[0].is_finite() && w[1].is_finite() && w[1] > w[0]) {
                 return Err(TorqueTableError::NotIncreasing {
                     source_name,
                     row: k + 2,
@@ -193,10 +193,11 @@ impl TorqueTable {
         false
     }
 
-    /// τ(t) (N·m): linear interpolation between the rows around t, held outside the table.
+    /// τ(t) (N·m): linear interpolation between the rows around t, held outside the table
+    /// (and the first row for a NaN time).
     pub fn at(&self, t: f64) -> Vector3<f64> {
         let n = self.t.len();
-        if !(t > self.t[0]) {
+        if t.is_nan() || t <= self.t[0] {
             return self.tau[0];
         }
         if t >= self.t[n - 1] {

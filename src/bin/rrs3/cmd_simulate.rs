@@ -23,8 +23,8 @@ use rrs3::Model;
 Examples:
   rrs3 simulate --out out/sim
       computed-torque control of the default trajectory on the reduced model, 1 kHz
-  rrs3 simulate --controller pd --payload-error 0.2 --torque-limit 1100 --out out/pd
-      PD control whose model has the payload 20 % too heavy, torques clipped at 1100 N m
+  rrs3 simulate --controller pd --payload-error 0.2 --torque-limit 1220 --out out/pd
+      PD control whose model has the payload 20 % too heavy, torques clipped at 1220 N m
   rrs3 simulate --controller computed-torque --noise-z 1e-5 --noise-psi 0.001 --seed 7 --out out/noisy
   rrs3 trajectory --out out/traj && rrs3 simulate --torques out/traj/trajectory.csv --engine multibody --out out/open
       open loop: replay the inverse-dynamics torques on the multibody module
@@ -34,8 +34,9 @@ simulated over the trajectory's duration. With --controller (default computed-to
 controller runs at --rate and holds its torque between updates; it tracks the trajectory
 using its own model of the machine (--payload-error makes that model wrong). With --torques
 the torques come from a table instead (open loop, no feedback). This machine is open-loop
-unstable: a replay of exact torques drifts away after a few seconds, and the run stops where
-the motion leaves the workspace (the files then hold the motion up to there).
+unstable: a replay of exact torques drifts away after a few seconds; the run stops where the
+error passes --stop-error or the motion leaves the workspace (the files then hold the motion
+up to there).
 
 Torque table (CSV, SI): a header and one row per time, columns t,tau1,tau2,tau3 (s, N m),
 or the trajectory.csv written by `rrs3 trajectory` (its tau1_virtual_work,tau2_virtual_work,
@@ -61,6 +62,15 @@ pub struct Args {
         "seed", "bandwidth",
     ])]
     pub torques: Option<PathBuf>,
+    /// Open loop: stop once some |x_i - x_ref,i| passes this (m for O7z, rad for the
+    /// angles) [default: 0.05].
+    #[arg(
+        long,
+        value_name = "M_OR_RAD",
+        requires = "torques",
+        allow_hyphen_values = true
+    )]
+    pub stop_error: Option<f64>,
     /// Controller: computed-torque (task space, model-based) or pd (joint space, gravity
     /// compensated) [default: computed-torque].
     #[arg(long, value_parser = parse_controller)]
@@ -229,6 +239,10 @@ fn open_loop(
     a: &Args,
     path: &std::path::Path,
 ) -> Result<(SimRun, String)> {
+    let stop = a.stop_error.unwrap_or(0.05);
+    if !(stop.is_finite() && stop > 0.0) {
+        bail!("--stop-error {stop}: must be a positive error (m or rad)");
+    }
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{name}: cannot read the torque table"))?;
@@ -258,7 +272,7 @@ fn open_loop(
         &mut |t| Ok(table.at(t)),
         &opts,
         a.substeps,
-        None,
+        Some(stop),
     )?;
     let file = path
         .file_name()

@@ -61,8 +61,10 @@ fn open_loop_replay_on_the_reduced_model_tracks_the_whole_trajectory() {
 }
 
 /// Why the replay is restarted: a single run from t = 0 stays within 1e-6 m / 1e-5 rad only
-/// until 3.59 s and passes 1 mm at 4.12 s, as the growth of a perturbation along the
-/// reference predicts (10^36.2 over the 9 s: no 16-digit arithmetic can track 9 s open loop).
+/// for about 4 s (3.6 s to 4.0 s measured: the moment depends on round-off at the 1e-15 level,
+/// which changes with any reordering of the arithmetic) and then passes 1 mm, as the growth of
+/// a perturbation along the reference predicts (10^36.2 over the 9 s: no 16-digit arithmetic
+/// can track 9 s open loop).
 #[test]
 fn a_single_open_loop_run_diverges_as_the_instability_predicts() {
     let model = Model::default();
@@ -73,27 +75,35 @@ fn a_single_open_loop_run_diverges_as_the_instability_predicts() {
     };
     let study = open_loop(&model, &traj, MODE, &opts).unwrap();
     let until = study.tracked_until(1e-6, 1e-5);
-    assert!((3.2..4.0).contains(&until), "tracked until {until} s");
+    assert!((3.0..5.0).contains(&until), "tracked until {until} s");
     match study.continuous.stopped {
-        Some(Stop::Diverged { t, .. }) => assert!((3.7..4.6).contains(&t), "diverged at {t}"),
+        Some(Stop::Diverged { t, .. }) => {
+            assert!(t > until && t < until + 1.5, "diverged at {t}")
+        }
         ref other => panic!("expected divergence, got {other:?}"),
     }
     let (t_end, log_a) = *study.growth.last().unwrap();
     assert_eq!(t_end, 9.0);
     assert!((33.0..40.0).contains(&log_a), "log10 amplification {log_a}");
-    // The growth estimate explains the single run: from 2 s to the divergence the error of
-    // the single run grows by about as many decades as the perturbation does.
+    // The growth estimate explains the single run: over the second before it leaves the
+    // tolerance, its error grows by about as many decades as the perturbation does.
     let at = |t: f64| {
         let s = &study.continuous.samples;
-        s[s.partition_point(|x| x.t < t)].error().abs().max()
+        s[s.partition_point(|x| x.t < t).min(s.len() - 1)]
+            .error()
+            .abs()
+            .max()
     };
     let growth_at = |t: f64| {
         let g = &study.growth;
-        g[g.partition_point(|p| p.0 < t - 1e-9)].1
+        g[g.partition_point(|p| p.0 < t - 1e-9).min(g.len() - 1)].1
     };
-    let observed = (at(4.0) / at(2.5)).log10();
-    let predicted = growth_at(4.0) - growth_at(2.5);
-    assert!((observed - predicted).abs() < 1.0, "{observed} {predicted}");
+    let observed = (at(until) / at(until - 1.0)).log10();
+    let predicted = growth_at(until) - growth_at(until - 1.0);
+    assert!(
+        observed > 2.0 && (observed - predicted).abs() < 1.0,
+        "{observed} {predicted}"
+    );
     // The piecewise replay of the study meets the requirement with its 0.25 ms steps.
     let e = study.reduced.max_abs_error();
     assert!(e.x <= 1e-8 && e.y.max(e.z) <= 1e-7, "{e}");

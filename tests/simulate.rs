@@ -110,9 +110,8 @@ fn a_single_open_loop_run_diverges_as_the_instability_predicts() {
 }
 
 /// The same piecewise replay on the independent multibody module (projection on), 1 ms
-/// steps. Measured: 4.4e-8 m, 5.6e-6 rad, position drift before projection 1.0e-13 m,
-/// velocity drift 5e-16 m/s; and the two engines' trajectories differ by less than the
-/// error of either.
+/// steps. Measured: 4.4e-8 m, 5.6e-6 rad, drift per step before projection 1.0e-13 m and
+/// 1.0e-13 m/s; and the two engines' trajectories differ by less than the error of either.
 #[test]
 fn open_loop_replay_on_the_multibody_module() {
     let model = Model::default();

@@ -8,7 +8,7 @@
 //! (zero-order hold) while the plant integrates. With [`Sampling::Continuous`] the controller
 //! is evaluated at every integrator stage instead (an analogue controller): the closed loop
 //! is then one smooth ODE and its tracking error with a perfect model is the integration
-//! error alone.
+//! error alone (with noise, every evaluation after the first of a period measures anew).
 //!
 //! **Noise.** Each measurement adds independent zero-mean Gaussian noise of the given
 //! standard deviations to (O7z, ψx, ψy) and to (Ȯ7z, ψ̇x, ψ̇y). The generator ([`Noise`]) is

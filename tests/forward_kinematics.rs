@@ -17,6 +17,7 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rrs3::kinematics::forward::{elimination_polynomial, forward_kinematics, FkSolution};
+use rrs3::kinematics::poly;
 use rrs3::kinematics::inverse::{inverse_kinematics, wrap_angle, WorkingMode};
 use rrs3::model::Geometry;
 use rrs3::{KinematicsError, Model, Pose};
@@ -307,7 +308,8 @@ fn check_against_reference(model: &Model, theta: &[f64; 3], stats: &mut Stats) {
         let hit = fk_phi.iter().any(|p| angle_dist(p, r) < 1e-6);
         assert!(
             hit || (singular && legs.sigma_min(r) < 1e-3 * scale),
-            "theta {theta:?}: reference root {r:?} missing from FK ({} vs {} roots)\nFK: {fk_phi:?}\nref: {reference:?}",
+            "theta {theta:?} {:?}: reference root {r:?} missing from FK ({} vs {} roots)\nFK: {fk_phi:?}\nref: {reference:?}",
+            model.geometry(),
             fk_phi.len(),
             reference.len()
         );
@@ -333,7 +335,7 @@ fn counts_certified_by_multistart_and_sweep() {
     let mut rng = ChaCha8Rng::seed_from_u64(2024);
     let mut stats = Stats::default();
     for model in geometries() {
-        for k in 0..80 {
+        for k in 0..130 {
             let theta = if k % 4 == 3 {
                 // Uniform θ: often no assembly at all, or few modes.
                 [0, 1, 2].map(|_| rng.random_range(-PI..PI))
@@ -347,7 +349,7 @@ fn counts_certified_by_multistart_and_sweep() {
         }
     }
     eprintln!("{stats:?}");
-    assert!(stats.certified >= 300, "{stats:?}");
+    assert!(stats.certified >= 500, "{stats:?}");
     assert!(stats.near_singular * 20 <= stats.cases, "{stats:?}");
     assert!(stats.no_assembly > 10, "{stats:?}");
     // Cases with fewer than 8 modes and with more are both present.
@@ -356,4 +358,450 @@ fn counts_certified_by_multistart_and_sweep() {
         "{stats:?}"
     );
     assert!(stats.histogram[9..].iter().sum::<usize>() > 0, "{stats:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The root isolation against a companion-matrix eigen-solve of the same polynomial
+// ---------------------------------------------------------------------------------------------
+
+/// Real roots in [−lim, lim] of Σ c_j x^j from the eigenvalues of its companion matrix, and
+/// the smallest |Im| among the non-real eigenvalues whose real part lies in that range (a
+/// measure of how ambiguous the real count is).
+fn companion_real_roots(c: &[f64; 17], lim: f64) -> Option<(Vec<f64>, f64)> {
+    let n = 16;
+    let lead = c[16];
+    let scale = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if lead.abs() < 1e-12 * scale {
+        return None;
+    }
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    for i in 1..n {
+        m[(i, i - 1)] = 1.0;
+    }
+    for i in 0..n {
+        m[(i, n - 1)] = -c[i] / lead;
+    }
+    balance(&mut m);
+    let schur = nalgebra::linalg::Schur::try_new(m, 1e-15, 10_000)?;
+    let eig = schur.complex_eigenvalues();
+    let mut real = Vec::new();
+    let mut min_im = f64::INFINITY;
+    for z in eig.iter() {
+        if z.re.abs() > lim + 1e-6 {
+            continue;
+        }
+        if z.im.abs() <= 1e-9 * (1.0 + z.re.abs()) {
+            // A few Newton steps on the polynomial polish the eigenvalue (which for a close
+            // pair is only accurate to about √ε).
+            let mut x = z.re;
+            for _ in 0..8 {
+                let (mut p, mut dp) = (0.0, 0.0);
+                for &cj in c.iter().rev() {
+                    dp = dp * x + p;
+                    p = p * x + cj;
+                }
+                if dp != 0.0 {
+                    x -= p / dp;
+                }
+            }
+            real.push(if (x - z.re).abs() < 1e-3 { x } else { z.re });
+        } else {
+            min_im = min_im.min(z.im.abs());
+        }
+    }
+    Some((real, min_im))
+}
+
+/// Diagonal similarity scaling by powers of 2 that equalises row and column norms
+/// (Parlett–Reinsch balancing, as LAPACK's gebal): companion matrices of polynomials whose
+/// coefficients span many orders of magnitude need it for accurate eigenvalues.
+fn balance(m: &mut DMatrix<f64>) {
+    let n = m.nrows();
+    loop {
+        let mut done = true;
+        for i in 0..n {
+            let c: f64 = (0..n).filter(|&j| j != i).map(|j| m[(j, i)].abs()).sum();
+            let r: f64 = (0..n).filter(|&j| j != i).map(|j| m[(i, j)].abs()).sum();
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let mut f = 1.0;
+            let (mut cc, mut rr) = (c, r);
+            while cc < rr / 2.0 {
+                cc *= 2.0;
+                rr /= 2.0;
+                f *= 2.0;
+            }
+            while cc > rr * 2.0 {
+                cc /= 2.0;
+                rr *= 2.0;
+                f /= 2.0;
+            }
+            if (cc + rr) < 0.95 * (c + r) {
+                done = false;
+                for j in 0..n {
+                    m[(i, j)] /= f;
+                    m[(j, i)] *= f;
+                }
+            }
+        }
+        if done {
+            return;
+        }
+    }
+}
+
+/// φ3 (rad) from roots in the t-chart (|t| ≤ 1) and the s-chart (|s| < 1); a root within
+/// round-off of |t| = 1 could be seen by both, and is then merged.
+fn phi3_of_chart_roots(t_roots: &[f64], s_roots: &[f64]) -> Vec<f64> {
+    let mut phi3: Vec<f64> = t_roots
+        .iter()
+        .filter(|t| t.abs() <= 1.0)
+        .map(|t| 2.0 * t.atan())
+        .collect();
+    for s in s_roots.iter().filter(|s| s.abs() < 1.0) {
+        let p = wrap_angle(PI - 2.0 * s.atan());
+        let twin =
+            (s.abs() - 1.0).abs() < 1e-6 && phi3.iter().any(|q| wrap_angle(q - p).abs() < 1e-6);
+        if !twin {
+            phi3.push(p);
+        }
+    }
+    phi3.sort_by(f64::total_cmp);
+    phi3
+}
+
+/// The largest difference between two sorted angle lists of equal length, over every cyclic
+/// shift (the wrap at ±π).
+fn angle_list_distance(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len();
+    if n == 0 {
+        return 0.0;
+    }
+    (0..n)
+        .map(|shift| {
+            (0..n)
+                .map(|i| wrap_angle(a[(i + shift) % n] - b[i]).abs())
+                .fold(0.0, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn isolation_agrees_with_companion_eigenvalues() {
+    // The real roots that `poly::real_roots` isolates (Bernstein subdivision) must be exactly
+    // the real eigenvalues of the companion matrices of the same polynomial (t-chart) and of
+    // its reversal (s-chart); and the φ3 of the FK solutions must be those roots. Where the
+    // polynomial cannot resolve a tight cluster of φ3 (several modes within ~0.02 rad: its
+    // values there are at the rounding level of double precision), FK finds more modes than
+    // the polynomial has real roots, by its sweep on the original equations; those cases must
+    // then pass the independent multistart/sweep certification instead.
+    let mut rng = ChaCha8Rng::seed_from_u64(77);
+    let (mut certified, mut ambiguous, mut unresolved) = (0, 0, 0);
+    for model in geometries() {
+        for _ in 0..200 {
+            let theta = match random_theta_from_pose(&model, &mut rng) {
+                Some((t, _)) => t,
+                None => continue,
+            };
+            let c = elimination_polynomial(&model, &theta);
+            let mut r = c;
+            r.reverse();
+            let (Some((t_eig, im_t)), Some((s_eig, im_s))) =
+                (companion_real_roots(&c, 1.0), companion_real_roots(&r, 1.0))
+            else {
+                ambiguous += 1;
+                continue;
+            };
+            // Nearly real pairs make the count ambiguous for any floating-point method.
+            if im_t.min(im_s) < 1e-3 {
+                ambiguous += 1;
+                continue;
+            }
+            let eig = phi3_of_chart_roots(&t_eig, &s_eig);
+            let iso_t = poly::real_roots(&c, -1.0, 1.0);
+            let iso_s = poly::real_roots(&r, -1.0, 1.0);
+            let iso = phi3_of_chart_roots(iso_t.roots.as_slice(), iso_s.roots.as_slice());
+            // The forward error bound ε Σ|c_j||x|^j / |P′(x)| of each isolated root: above 1e-6
+            // the polynomial does not locate that root (a tight cluster), only counts it.
+            let cond = |coeffs: &[f64; 17], roots: &[f64]| {
+                roots
+                    .iter()
+                    .map(|&x| {
+                        f64::EPSILON * poly::eval_abs(coeffs, x)
+                            / poly::eval_with_derivative(coeffs, x).1.abs()
+                    })
+                    .fold(0.0, f64::max)
+            };
+            let resolved = cond(&c, iso_t.roots.as_slice()).max(cond(&r, iso_s.roots.as_slice())) < 1e-6;
+            assert_eq!(iso.len(), eig.len(), "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}");
+            assert!(
+                !resolved || angle_list_distance(&iso, &eig) < 1e-3,
+                "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}"
+            );
+            let fk = forward_kinematics(&model, &theta).unwrap();
+            let mut fk_phi3: Vec<f64> = fk.iter().map(|s| s.phi[2]).collect();
+            fk_phi3.sort_by(f64::total_cmp);
+            if resolved && fk_phi3.len() == eig.len() {
+                // Eigenvalues of close pairs are accurate only to about √ε relative.
+                assert!(
+                    angle_list_distance(&fk_phi3, &eig) < 1e-3,
+                    "theta {theta:?} {:?}: FK phi3 {fk_phi3:?} vs eigen {eig:?}",
+                    model.geometry()
+                );
+                certified += 1;
+            } else {
+                assert!(
+                    !resolved || fk_phi3.len() > eig.len(),
+                    "theta {theta:?} {:?}: FK phi3 {fk_phi3:?} vs eigen {eig:?}",
+                    model.geometry()
+                );
+                let mut stats = Stats::default();
+                check_against_reference(&model, &theta, &mut stats);
+                assert_eq!(stats.certified, 1, "theta {theta:?}: {stats:?}");
+                unresolved += 1;
+            }
+        }
+    }
+    eprintln!(
+        "companion check: {certified} certified, {unresolved} beyond the polynomial's resolution, {ambiguous} ambiguous"
+    );
+    assert!(certified >= 650, "{certified}");
+    assert!((ambiguous + unresolved) * 10 <= certified, "{ambiguous} {unresolved}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// φ near ±180°, double roots, no assembly, bad input
+// ---------------------------------------------------------------------------------------------
+
+/// A geometry and θ for which the pose `pose_of(model)` is assembled with leg `k`'s upper link
+/// at angle `phi_k`: the elbow is placed at S_k − l2·(cos φ_k, −sin φ_k) in the leg plane and
+/// l1 is chosen as its distance from the active axis.
+fn configuration_with_phi(
+    k: usize,
+    phi_k: f64,
+    b: f64,
+    p: f64,
+    l2: f64,
+    task: (f64, f64, f64),
+) -> Option<(Model, [f64; 3], Pose)> {
+    let probe = model_with(b, p, 1.0, l2)?;
+    let pose = Pose::new(&probe, task.0, task.1, task.2).ok()?;
+    let s = pose.sphere_centres()[k];
+    let alpha = [0.0, 2.0 * PI / 3.0, 4.0 * PI / 3.0][k];
+    let r = alpha.cos() * s.x + alpha.sin() * s.y;
+    let (er, ez) = (r - l2 * phi_k.cos(), s.z + l2 * phi_k.sin());
+    let l1 = (er - b).hypot(ez);
+    let model = model_with(b, p, l1, l2)?;
+    let pose = Pose::new(&model, task.0, task.1, task.2).ok()?;
+    let ik = inverse_kinematics(&model, &pose).ok()?;
+    let mut theta = ik[0].theta;
+    theta[k] = (-ez).atan2(er - b);
+    Some((model, theta, pose))
+}
+
+#[test]
+fn upper_link_angle_near_180_degrees() {
+    let mut cases = 0;
+    for k in 0..3 {
+        for phi_k in [
+            PI,
+            -PI,
+            PI - 1e-12,
+            -PI + 1e-12,
+            PI - 1e-8,
+            -PI + 1e-8,
+            PI - 1e-4,
+            -PI + 1e-3,
+        ] {
+            for task in [(0.45, 0.1, -0.2), (0.3, -0.25, 0.15)] {
+                let Some((model, theta, pose)) = configuration_with_phi(k, phi_k, 0.6, 0.35, 0.5, task)
+                else {
+                    panic!("construction failed for leg {k}, phi {phi_k}");
+                };
+                let fk = forward_kinematics(&model, &theta).unwrap();
+                let hit = fk
+                    .iter()
+                    .find(|s| {
+                        (s.pose.o7 - pose.o7).norm() < 1e-9
+                            && (s.pose.rotation - pose.rotation).norm() < 1e-9
+                    })
+                    .unwrap_or_else(|| panic!("leg {k} phi {phi_k}: pose not found in {fk:?}"));
+                assert!(wrap_angle(hit.phi[k] - phi_k).abs() < 1e-9, "{} vs {phi_k}", hit.phi[k]);
+                assert!(hit.phi[k] > -PI && hit.phi[k] <= PI);
+                // And the whole set is certified by the independent reference.
+                let mut stats = Stats::default();
+                check_against_reference(&model, &theta, &mut stats);
+                cases += 1;
+            }
+        }
+    }
+    assert_eq!(cases, 48);
+}
+
+#[test]
+fn near_double_root_where_two_modes_merge() {
+    // Along θ1 from the worked-example θ, two assembly modes merge between +0.03 and +0.04
+    // rad (8 modes become 6). Bisection on the count finds the fold λ*; on the 8-mode side,
+    // ever closer to it, FK must keep finding both merging modes, and they must approach
+    // each other like √(λ* − λ) at a configuration whose Jacobian becomes singular.
+    let model = Model::default();
+    let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+    let theta0 = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    let at = |l: f64| [theta0[0] + l, theta0[1], theta0[2]];
+    let count = |l: f64| forward_kinematics(&model, &at(l)).map_or(0, |s| s.len());
+    let (mut lo, mut hi) = (0.03, 0.04);
+    assert_eq!((count(lo), count(hi)), (8, 6));
+    while hi - lo > 1e-13 {
+        let mid = 0.5 * (lo + hi);
+        if count(mid) == 8 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let far = forward_kinematics(&model, &at(hi + 1e-3)).unwrap();
+    let mut last_gap = f64::INFINITY;
+    for d in [1e-4, 1e-6, 1e-8, 1e-10] {
+        let theta = at(lo - d);
+        let fk = forward_kinematics(&model, &theta).unwrap();
+        assert_eq!(fk.len(), 8, "at lambda* - {d}");
+        // The two solutions that have no counterpart on the 6-mode side are the merging pair.
+        let pair: Vec<&FkSolution> = fk
+            .iter()
+            .filter(|s| !far.iter().any(|f| angle_dist(&f.phi, &s.phi) < 0.05))
+            .collect();
+        assert_eq!(pair.len(), 2, "at lambda* - {d}: {:?}", fk_phis(&fk));
+        let gap = angle_dist(&pair[0].phi, &pair[1].phi);
+        let legs = Legs::new(&model, &theta);
+        for s in &pair {
+            assert!(legs.f(&s.phi).amax() <= 1e-12 && s.residual <= 1e-12);
+        }
+        // √ law: the gap shrinks by about 10 per factor 100 in d.
+        assert!(gap < last_gap / 5.0 && gap < 50.0 * d.sqrt(), "d {d}: gap {gap}");
+        last_gap = gap;
+        // A fold of the assembly: the constraint Jacobian is nearly singular there.
+        let mid: [f64; 3] = std::array::from_fn(|i| pair[0].phi[i] + 0.5 * wrap_angle(pair[1].phi[i] - pair[0].phi[i]));
+        let scale = legs.jac(&pair[0].phi).norm();
+        assert!(legs.sigma_min(&mid) < 1e-2 * scale * gap.max(1e-6).sqrt().max(gap), "d {d}");
+        if d >= 1e-6 {
+            // Independent certification of all 8 while the pair is still resolvable.
+            let mut stats = Stats::default();
+            check_against_reference(&model, &theta, &mut stats);
+        }
+    }
+    // Just past the fold the pair is gone and nothing spurious appears.
+    for d in [1e-10, 1e-6] {
+        assert_eq!(count(hi + d), 6, "at lambda* + {d}");
+    }
+}
+
+#[test]
+fn no_real_assembly_is_an_error() {
+    // b + l1 − l2 = 0.4 > p = 0.3: with θ = 0 every sphere has radial coordinate ≥ 0.4, so
+    // |S_i − S_k|² = r_i² + r_k² + r_i r_k + Δz² ≥ 3·0.4² > 3p²: no assembly can exist.
+    let model = model_with(0.8, 0.3, 0.5, 0.9).unwrap();
+    let theta = [0.0, 0.0, 0.0];
+    match forward_kinematics(&model, &theta) {
+        Err(KinematicsError::NoAssembly { theta: t }) => assert_eq!(t, theta),
+        other => panic!("{other:?}"),
+    }
+    let legs = Legs::new(&model, &theta);
+    assert!(legs.reference().is_empty());
+    let msg = forward_kinematics(&model, &theta).unwrap_err().to_string();
+    assert!(msg.contains("no real assembly mode") && !msg.contains('\n'), "{msg}");
+    // The geometry is not degenerate: other θ assemble.
+    let pose = Pose::new(&model, 0.3, 0.1, 0.0).unwrap();
+    let t = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    assert!(!forward_kinematics(&model, &t).unwrap().is_empty());
+}
+
+#[test]
+fn non_finite_theta_is_rejected() {
+    let model = Model::default();
+    for bad in [[f64::NAN, 0.0, 0.0], [0.0, f64::INFINITY, 0.0], [0.0, 0.0, f64::NEG_INFINITY]] {
+        assert!(matches!(
+            forward_kinematics(&model, &bad),
+            Err(KinematicsError::NotFinite { .. })
+        ));
+    }
+}
+
+#[test]
+fn solutions_are_sorted_wrapped_and_consistent() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let model = model_with(0.7, 0.45, 0.6, 0.8).unwrap();
+    for _ in 0..200 {
+        let Some((theta, _)) = random_theta_from_pose(&model, &mut rng) else {
+            continue;
+        };
+        let fk = forward_kinematics(&model, &theta).unwrap();
+        for w in fk.windows(2) {
+            assert!(w[0].pose.o7.z >= w[1].pose.o7.z);
+        }
+        for s in fk.iter() {
+            assert!(s.phi.iter().all(|p| *p > -PI && *p <= PI));
+            assert_eq!(s.mode, WorkingMode::of(&theta, &s.phi));
+            // The pose is a proper placement satisfying the leg-plane constraints (SPEC §2.2).
+            let r = s.pose.rotation;
+            assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
+            assert!((r.determinant() - 1.0).abs() < 1e-12);
+            assert!((r[(1, 0)] - r[(0, 1)]).abs() < 1e-12);
+            let o7x = model.p() * (r[(0, 0)] - r[(1, 1)]) / 2.0;
+            assert!((s.pose.o7.x - o7x).abs() < 1e-12 && (s.pose.o7.y + model.p() * r[(1, 0)]).abs() < 1e-12);
+            // Its sphere centres are the legs' ones.
+            let legs = Legs::new(&model, &theta);
+            for (i, c) in s.pose.sphere_centres().iter().enumerate() {
+                assert!((c - legs.sphere(i, s.phi[i])).norm() < 1e-12);
+            }
+        }
+        // Deterministic: the same call gives the same bits.
+        assert_eq!(fk, forward_kinematics(&model, &theta).unwrap());
+    }
+}
+#[test]
+fn two_modes_with_nearly_equal_phi3() {
+    // Found by the companion cross-check: two assembly modes on different branches (φ1, φ2
+    // far apart) whose φ3 differ by only 3.8e-7 rad, so that the polynomial roots of both lie
+    // closer to each other than to the true φ3. Both must be found.
+    let model = model_with(0.05, 0.08, 0.1, 0.12).unwrap();
+    let theta = [-2.7637811387741786, -2.3073831479116444, -0.04026810540599013];
+    let legs = Legs::new(&model, &theta);
+    let reference = legs.reference();
+    let close: Vec<_> = reference
+        .iter()
+        .filter(|p| (p[2] + 2.48937).abs() < 1e-5)
+        .collect();
+    assert_eq!(close.len(), 2, "{reference:?}");
+    assert!((close[0][2] - close[1][2]).abs() < 1e-6);
+    let fk = forward_kinematics(&model, &theta).unwrap();
+    for r in &close {
+        assert!(fk.iter().any(|s| angle_dist(&s.phi, r) < 1e-9), "{r:?} missing");
+    }
+    let mut stats = Stats::default();
+    check_against_reference(&model, &theta, &mut stats);
+    assert_eq!(fk.len(), 12);
+}
+
+#[test]
+fn random_geometries_certified() {
+    // A fresh random geometry for every case, b/p from 0.2 to 5, links from 0.3 to 3 times p.
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let mut stats = Stats::default();
+    let n: usize = std::env::var("RRS3_FK_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(300);
+    while stats.cases < n {
+        let p = rng.random_range(0.1..1.0);
+        let b = p * rng.random_range(0.2f64..5.0);
+        let l1 = p * rng.random_range(0.3..3.0);
+        let l2 = p * rng.random_range(0.3..3.0);
+        let Some(model) = model_with(b, p, l1, l2) else {
+            continue;
+        };
+        let Some((theta, _)) = random_theta_from_pose(&model, &mut rng) else {
+            continue;
+        };
+        check_against_reference(&model, &theta, &mut stats);
+    }
+    eprintln!("{stats:?}");
+    assert!(stats.near_singular * 20 <= stats.cases, "{stats:?}");
 }

@@ -74,11 +74,13 @@
 //! All of the above is done in lengths divided by L = max(b, p, l1, l2), so thresholds do not
 //! depend on the size of the machine.
 
+use std::f64::consts::PI;
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::{wrap_angle, LegMode, WorkingMode};
-use crate::kinematics::poly::{self, mul, mul_add, mul_sub, real_roots, RootList};
+use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
 
@@ -97,6 +99,17 @@ const CHART_OVERLAP: f64 = 1e-3;
 
 /// Pairs (φ1, φ2) other than the best are refined too when |E12| (non-dimensional) is below this.
 const PAIR_TOL: f64 = 1e-6;
+
+/// When the best pair fails or repeats a known mode, other pairs with |E12| (non-dimensional)
+/// below this are tried.
+const RETRY_TOL: f64 = 1e-3;
+
+/// Half-width (rad) of the window of φ3 searched on the original equations around a touching
+/// candidate or an unexplained root, and its number of steps (a step of 4.7e-4 rad).
+const LOCAL_SWEEP_HALF_WIDTH: f64 = 0.03;
+const LOCAL_SWEEP: usize = 128;
+/// Steps of the whole-circle search after a parity failure (3.1e-3 rad).
+const GLOBAL_SWEEP: usize = 2048;
 
 /// Newton iterations allowed (they converge in 1–3 except next to a double root).
 const MAX_NEWTON: usize = 60;
@@ -497,11 +510,11 @@ struct Found {
 
 impl Found {
     /// Refines a start and keeps it if it converges to a new mode.
-    fn try_add(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) {
+    fn try_add(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) -> Outcome {
         legs.refine(&mut cs);
         let residual = legs.residual(&legs.sphere_centres(&cs));
         if !(residual <= legs.accept) {
-            return;
+            return Outcome::Rejected;
         }
         for m in 0..self.len {
             let same = (0..3).all(|i| {
@@ -513,7 +526,7 @@ impl Found {
                     self.cs[m] = cs;
                     self.residual[m] = residual;
                 }
-                return;
+                return Outcome::Duplicate;
             }
         }
         if self.len < MAX_ASSEMBLY_MODES {
@@ -530,39 +543,141 @@ impl Found {
                 self.residual[worst] = residual;
             }
         }
+        Outcome::New
     }
 
-    /// Back substitution from a candidate (c3, s3): φ1 from E31, φ2 from E23, then refinement
-    /// of the best pair (and of any other nearly as good).
-    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2]) {
-        let g = &legs.eq.g;
-        let v = v3(cs3);
-        // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3.
-        let h1: [f64; 3] =
-            std::array::from_fn(|q| v[0] * g[2][0][q] + v[1] * g[2][1][q] + v[2] * g[2][2][q]);
-        // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
-        let h2: [f64; 3] =
-            std::array::from_fn(|p| g[1][p][0] * v[0] + g[1][p][1] * v[1] + g[1][p][2] * v[2]);
-        let (Some(phi1), Some(phi2)) = (solve_angle(&h1), solve_angle(&h2)) else {
-            return;
+    /// Back substitution from a candidate (c3, s3): φ1 from E31 and φ2 from E23 (two each),
+    /// then refinement of the pair with the smallest |E12|, and of any other with |E12| below
+    /// [`PAIR_TOL`]. When the best pair refines to a mode already found (or fails), the next
+    /// pairs are tried as long as |E12| ≤ [`RETRY_TOL`]: two modes on different branches can
+    /// have φ3 closer than the polynomial separates them (seen: 4e-7 rad), and then both
+    /// candidates would otherwise pick the same branch.
+    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2]) -> bool {
+        let Some(bs) = back_substitute(legs, cs3) else {
+            return false;
         };
-        let mut e = [[0.0; 2]; 2];
-        let mut best = (0, 0, f64::INFINITY);
-        for (a, c1) in phi1.iter().enumerate() {
-            for (b, c2) in phi2.iter().enumerate() {
-                e[a][b] = bilinear(&v3(*c1), &g[0], &v3(*c2)).abs();
-                if e[a][b] < best.2 {
-                    best = (a, b, e[a][b]);
-                }
+        // The four pairs sorted by |E12|.
+        let mut pairs: [(usize, f64); 4] = std::array::from_fn(|k| (k, bs.e12[k].abs()));
+        for i in 1..4 {
+            let mut j = i;
+            while j > 0 && pairs[j].1 < pairs[j - 1].1 {
+                pairs.swap(j, j - 1);
+                j -= 1;
             }
         }
-        for a in 0..2 {
-            for b in 0..2 {
-                if (a, b) == (best.0, best.1) || e[a][b] <= PAIR_TOL {
-                    self.try_add(legs, [phi1[a], phi2[b], cs3]);
-                }
+        let mut found_new = false;
+        let mut explained = false;
+        for (rank, &(k, e)) in pairs.iter().enumerate() {
+            if rank == 0 || e <= PAIR_TOL || (!found_new && e <= RETRY_TOL) {
+                let outcome = self.try_add(legs, bs.start(k, cs3));
+                found_new |= outcome == Outcome::New;
+                explained |= outcome != Outcome::Rejected;
             }
         }
+        explained
+    }
+
+    /// Sweep of the four branch functions E12(φ1(φ3), φ2(φ3)) over φ3 ∈ [lo, hi] (rad) with
+    /// `n` steps: every sign change between two samples where the branch exists is a root of
+    /// the original equations, refined by Newton from the interpolated crossing. This works on
+    /// the distance equations directly, without the polynomial, and is the fallback where the
+    /// polynomial cannot separate its roots (below).
+    fn sweep(&mut self, legs: &Legs, lo: f64, hi: f64, n: usize) {
+        let at = |x: f64| {
+            let cs3 = [x.cos(), x.sin()];
+            back_substitute(legs, cs3).map(|b| (x, cs3, b))
+        };
+        let mut prev = at(lo);
+        for k in 1..=n {
+            let cur = at(lo + (hi - lo) * k as f64 / n as f64);
+            match (&prev, &cur) {
+                (Some((x0, _, b0)), Some((x1, _, b1))) => {
+                    for br in 0..4 {
+                        let (e0, e1) = (b0.e12[br], b1.e12[br]);
+                        if e0 * e1 <= 0.0 && e0 != e1 {
+                            let xm = x0 + (x1 - x0) * e0 / (e0 - e1);
+                            if let Some((_, cs3, bm)) = at(xm) {
+                                self.try_add(legs, bm.start(br, cs3));
+                            }
+                        }
+                    }
+                }
+                // A branch pair ends between the samples (φ1 or φ2 loses its real solutions):
+                // there the two solutions of φ1 (or φ2) merge and the curve E31 = 0 (or
+                // E23 = 0) turns back, so E12 on one branch continues as E12 on the other.
+                // Opposite signs on the two branches at the last sample bracket a root on
+                // that turn.
+                (Some((_, cs3, b)), None) | (None, Some((_, cs3, b))) => {
+                    for (k0, k1) in [(0, 2), (1, 3), (0, 1), (2, 3)] {
+                        if b.e12[k0] * b.e12[k1] <= 0.0 {
+                            self.try_add(legs, b.start(k0, *cs3));
+                            self.try_add(legs, b.start(k1, *cs3));
+                        }
+                    }
+                }
+                (None, None) => {}
+            }
+            prev = cur;
+        }
+    }
+}
+
+/// φ1 and φ2 from a given φ3 (module documentation, "Back substitution"), with E12 signed on
+/// the four branches k = 2a + b (a: solution of φ1, b: solution of φ2).
+struct BackSubstitution {
+    phi1: [[f64; 2]; 2],
+    phi2: [[f64; 2]; 2],
+    e12: [f64; 4],
+}
+
+impl BackSubstitution {
+    /// The start (c_i, s_i) of branch k.
+    fn start(&self, k: usize, cs3: [f64; 2]) -> [[f64; 2]; 3] {
+        [self.phi1[k / 2], self.phi2[k % 2], cs3]
+    }
+}
+
+fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
+    let g = &legs.eq.g;
+    let v = v3(cs3);
+    // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3.
+    let h1: [f64; 3] =
+        std::array::from_fn(|q| v[0] * g[2][0][q] + v[1] * g[2][1][q] + v[2] * g[2][2][q]);
+    // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
+    let h2: [f64; 3] =
+        std::array::from_fn(|p| g[1][p][0] * v[0] + g[1][p][1] * v[1] + g[1][p][2] * v[2]);
+    let phi1 = solve_angle(&h1)?;
+    let phi2 = solve_angle(&h2)?;
+    let e12 = std::array::from_fn(|k| bilinear(&v3(phi1[k / 2]), &g[0], &v3(phi2[k % 2])));
+    Some(BackSubstitution { phi1, phi2, e12 })
+}
+
+/// What became of a refined start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Outcome {
+    /// A new assembly mode.
+    New,
+    /// A mode already found.
+    Duplicate,
+    /// No convergence to a residual within tolerance.
+    Rejected,
+}
+
+/// φ3 (rad) of a root of chart `reversed` (false: t = tan(φ3/2); true: s = cot(φ3/2)).
+#[inline]
+fn chart_angle(x: f64, reversed: bool) -> f64 {
+    if reversed {
+        wrap_angle(PI - 2.0 * x.atan())
+    } else {
+        2.0 * x.atan()
+    }
+}
+
+impl Found {
+    /// [`Found::sweep`] over φ3 ± [`LOCAL_SWEEP_HALF_WIDTH`].
+    fn sweep_around(&mut self, legs: &Legs, phi3: f64) {
+        let w = LOCAL_SWEEP_HALF_WIDTH;
+        self.sweep(legs, phi3 - w, phi3 + w, LOCAL_SWEEP);
     }
 }
 
@@ -625,41 +740,27 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             });
         }
         for &x in iso.roots.as_slice() {
-            found.from_phi3(&legs, chart_point(x, reversed));
-        }
-        for &x in iso.touching.as_slice() {
-            for start in touching_starts(coeffs, x).as_slice() {
-                found.from_phi3(&legs, chart_point(*start, reversed));
+            if !found.from_phi3(&legs, chart_point(x, reversed)) {
+                // A root with no solution near it: the polynomial is unreliable here.
+                found.sweep_around(&legs, chart_angle(x, reversed));
             }
         }
+        for &x in iso.touching.as_slice() {
+            // |P| nearly touches zero: real roots may hide here (module documentation).
+            found.from_phi3(&legs, chart_point(x, reversed));
+            found.sweep_around(&legs, chart_angle(x, reversed));
+        }
+    }
+    if found.len % 2 == 1 {
+        // Real roots of the degree-16 polynomial come in even number (with multiplicity):
+        // an odd count of distinct modes means one was missed, unless exactly at a double
+        // root. Search the whole circle on the original equations.
+        found.sweep(&legs, -PI, PI, GLOBAL_SWEEP);
     }
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
     Ok(assemble(&legs, &found))
-}
-
-/// Starts around a touching candidate x_c of P (a local extremum with |P| tiny): x_c itself and
-/// x_c ± h with h = 2·√(2 (|P(x_c)| + ε Σ|c_j||x_c|^j) / |P''(x_c)|), the distance at which a pair
-/// of real roots hidden by the rounding ε of P could lie. Newton from outside such a pair
-/// converges monotonically to its nearer member.
-fn touching_starts(c: &[f64], x: f64) -> RootList {
-    let mut d2 = [0.0; 15];
-    for j in 0..15 {
-        d2[j] = c[j + 2] * ((j + 2) * (j + 1)) as f64;
-    }
-    let p2 = poly::eval(&d2, x).abs();
-    let p = poly::eval(c, x).abs() + 1e-13 * poly::eval_abs(c, x);
-    let mut out = RootList::new();
-    out.push(x);
-    if p2 > 0.0 {
-        let h = 2.0 * (2.0 * p / p2).sqrt();
-        if h.is_finite() && h < 0.5 {
-            out.push(x - h);
-            out.push(x + h);
-        }
-    }
-    out
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.

@@ -805,3 +805,123 @@ fn random_geometries_certified() {
     eprintln!("{stats:?}");
     assert!(stats.near_singular * 20 <= stats.cases, "{stats:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Command line
+// ---------------------------------------------------------------------------------------------
+
+fn rrs3() -> assert_cmd::Command {
+    assert_cmd::Command::cargo_bin("rrs3").unwrap()
+}
+
+#[test]
+fn cli_fk_json_recovers_the_worked_example() {
+    let out = rrs3()
+        .args(["fk", "--theta", "-27.83,-32.40,-43.99", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let theta: Vec<f64> = serde_json::from_value(v["theta"].clone()).unwrap();
+    for (t, d) in theta.iter().zip([-27.83f64, -32.40, -43.99]) {
+        assert!((t - d.to_radians()).abs() < 1e-15);
+    }
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 8);
+    for s in sols {
+        assert!(s["residual"].as_f64().unwrap() <= 1e-12);
+        assert_eq!(s["phi"].as_array().unwrap().len(), 3);
+        for key in ["x", "y", "z", "psi_x", "psi_y", "psi_z"] {
+            assert!(s["pose"][key].as_f64().is_some(), "{key}");
+        }
+    }
+    // SPEC §3.1: x = (0.9 m, −10°, 15°) in mode "ooo" gives θ ≈ (−27.83, −32.40, −43.99)°; the
+    // θ on the command line is rounded to 0.01°, hence the tolerances.
+    let hit = sols.iter().find(|s| {
+        let p = &s["pose"];
+        (p["z"].as_f64().unwrap() - 0.9).abs() < 1e-3
+            && (p["psi_x"].as_f64().unwrap().to_degrees() + 10.0).abs() < 0.05
+            && (p["psi_y"].as_f64().unwrap().to_degrees() - 15.0).abs() < 0.05
+    });
+    assert_eq!(hit.expect("worked-example pose")["mode"], "ooo");
+}
+
+#[test]
+fn cli_fk_table_and_equals_form() {
+    let out = rrs3().args(["fk", "--theta=-27.83,-32.40,-43.99"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("8 assembly modes"), "{text}");
+    let rows: Vec<&str> = text.lines().filter(|l| l.trim_end().ends_with("ooo")).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    // Row 1 (highest O7z) is the worked example: z in m and ψ in degrees.
+    assert!(rows[0].contains("0.900020") && rows[0].contains("-9.9917") && rows[0].contains("14.9966"), "{text}");
+}
+
+#[test]
+fn cli_fk_bad_input_is_one_line_on_stderr() {
+    for args in [
+        vec!["fk", "--theta", "1,2"],
+        vec!["fk", "--theta", "1,x,3"],
+        vec!["fk", "--theta", "nan,0,0"],
+        vec!["fk", "--theta", "1,2,3,4"],
+    ] {
+        let out = rrs3().args(&args).output().unwrap();
+        assert!(!out.status.success(), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains("--theta") && !err.contains("panicked"), "{err}");
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn cli_fk_no_assembly_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.toml");
+    let text = Model::default()
+        .to_toml()
+        .replace("base_radius = 0.544", "base_radius = 0.8")
+        .replace("platform_radius = 0.544", "platform_radius = 0.3")
+        .replace("lower_link_length = 0.7", "lower_link_length = 0.5")
+        .replace("upper_link_length = 0.775", "upper_link_length = 0.9");
+    assert!(text.contains("base_radius = 0.8") && text.contains("upper_link_length = 0.9"), "{text}");
+    std::fs::write(&path, text).unwrap();
+    let out = rrs3()
+        .args(["fk", "--theta", "0,0,0", "--model", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("no real assembly mode"), "{err}");
+}
+
+#[test]
+fn equal_joint_angles_give_multiple_roots() {
+    // θ1 = θ2 = θ3: the 120° symmetry maps assembly modes onto modes with permuted φ, so
+    // several modes share one φ3 and the polynomial has exact multiple roots there (a triple
+    // root for the default model at θ = 0). Every mode must still be found, and certified.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut stats = Stats::default();
+    let mut shared = 0;
+    for model in geometries() {
+        for k in 0..30 {
+            let t = if k == 0 { 0.0 } else { rng.random_range(-PI..PI) };
+            let theta = [t, t, t];
+            check_against_reference(&model, &theta, &mut stats);
+            if let Ok(fk) = forward_kinematics(&model, &theta) {
+                for (i, a) in fk.iter().enumerate() {
+                    shared += fk[..i]
+                        .iter()
+                        .filter(|b| wrap_angle(a.phi[2] - b.phi[2]).abs() < 1e-9)
+                        .count();
+                }
+            }
+        }
+    }
+    eprintln!("{stats:?}, {shared} pairs of modes sharing phi3");
+    assert!(shared > 100);
+    assert!(stats.certified + stats.near_singular == stats.cases);
+    assert!(stats.near_singular * 10 <= stats.cases, "{stats:?}");
+}

@@ -98,7 +98,7 @@ pub const DUPLICATE_TOL: f64 = 1e-7;
 const CHART_OVERLAP: f64 = 1e-3;
 
 /// Pairs (φ1, φ2) other than the best are refined too when |E12| (non-dimensional) is below this.
-const PAIR_TOL: f64 = 1e-6;
+const PAIR_TOL: f64 = 1e-4;
 
 /// When the best pair fails or repeats a known mode, other pairs with |E12| (non-dimensional)
 /// below this are tried.
@@ -108,6 +108,10 @@ const RETRY_TOL: f64 = 1e-3;
 /// candidate or an unexplained root, and its number of steps (a step of 4.7e-4 rad).
 const LOCAL_SWEEP_HALF_WIDTH: f64 = 0.03;
 const LOCAL_SWEEP: usize = 128;
+/// Two refined modes whose φ3 agree within this (rad) explain a multiple root of the
+/// polynomial within [`NEAR_PHI3`] (rad) of them.
+const SHARED_PHI3_TOL: f64 = 1e-9;
+const NEAR_PHI3: f64 = 1e-4;
 /// Steps of the whole-circle search after a parity failure (3.1e-3 rad).
 const GLOBAL_SWEEP: usize = 2048;
 
@@ -551,8 +555,9 @@ impl Found {
     /// [`PAIR_TOL`]. When the best pair refines to a mode already found (or fails), the next
     /// pairs are tried as long as |E12| ≤ [`RETRY_TOL`]: two modes on different branches can
     /// have φ3 closer than the polynomial separates them (seen: 4e-7 rad), and then both
-    /// candidates would otherwise pick the same branch.
-    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2]) -> bool {
+    /// candidates would otherwise pick the same branch. With `exhaustive` (a multiple root,
+    /// located only to about ε^(1/m)), every pair with |E12| ≤ [`RETRY_TOL`] is refined.
+    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> bool {
         let Some(bs) = back_substitute(legs, cs3) else {
             return false;
         };
@@ -568,7 +573,7 @@ impl Found {
         let mut found_new = false;
         let mut explained = false;
         for (rank, &(k, e)) in pairs.iter().enumerate() {
-            if rank == 0 || e <= PAIR_TOL || (!found_new && e <= RETRY_TOL) {
+            if rank == 0 || e <= PAIR_TOL || ((exhaustive || !found_new) && e <= RETRY_TOL) {
                 let outcome = self.try_add(legs, bs.start(k, cs3));
                 found_new |= outcome == Outcome::New;
                 explained |= outcome != Outcome::Rejected;
@@ -674,6 +679,21 @@ fn chart_angle(x: f64, reversed: bool) -> f64 {
 }
 
 impl Found {
+    /// Whether two modes found near (c3, s3) (within [`NEAR_PHI3`]) have the same φ3 to
+    /// [`SHARED_PHI3_TOL`]: then the polynomial has a multiple root there because distinct
+    /// modes project onto one φ3 (refined modes share it to round-off), not because it fails
+    /// to separate roots.
+    fn explains_multiple_root(&self, cs3: [f64; 2]) -> bool {
+        let d2 = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2);
+        let near = |m: usize| d2(self.cs[m][2], cs3) < NEAR_PHI3 * NEAR_PHI3;
+        (0..self.len).any(|a| {
+            near(a)
+                && (0..a).any(|b| {
+                    near(b) && d2(self.cs[a][2], self.cs[b][2]) < SHARED_PHI3_TOL * SHARED_PHI3_TOL
+                })
+        })
+    }
+
     /// [`Found::sweep`] over φ3 ± [`LOCAL_SWEEP_HALF_WIDTH`].
     fn sweep_around(&mut self, legs: &Legs, phi3: f64) {
         let w = LOCAL_SWEEP_HALF_WIDTH;
@@ -740,15 +760,21 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             });
         }
         for &x in iso.roots.as_slice() {
-            if !found.from_phi3(&legs, chart_point(x, reversed)) {
+            if !found.from_phi3(&legs, chart_point(x, reversed), false) {
                 // A root with no solution near it: the polynomial is unreliable here.
                 found.sweep_around(&legs, chart_angle(x, reversed));
             }
         }
         for &x in iso.touching.as_slice() {
-            // |P| nearly touches zero: real roots may hide here (module documentation).
-            found.from_phi3(&legs, chart_point(x, reversed));
-            found.sweep_around(&legs, chart_angle(x, reversed));
+            // |P| nearly touches zero: a root of even multiplicity, or real roots that the
+            // polynomial cannot separate. A multiple root is explained when at least two
+            // modes share its φ3 (as for θ1 = θ2 = θ3, where the 120° symmetry maps modes
+            // onto modes with equal φ3); otherwise search around it on the original equations.
+            let cs3 = chart_point(x, reversed);
+            found.from_phi3(&legs, cs3, true);
+            if !found.explains_multiple_root(cs3) {
+                found.sweep_around(&legs, chart_angle(x, reversed));
+            }
         }
     }
     if found.len % 2 == 1 {

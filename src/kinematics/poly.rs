@@ -185,6 +185,15 @@ pub fn eval16(c: &[f64; 16], x: f64) -> f64 {
     (q0 + q1 * x4) + (q2 + q3 * x4) * x8
 }
 
+/// The coefficients of P′ (same length, last one zero).
+fn derivative(c: &Coeffs) -> Coeffs {
+    let mut d = [0.0; MAX_DEGREE + 1];
+    for j in 0..MAX_DEGREE {
+        d[j] = (j + 1) as f64 * c[j + 1];
+    }
+    d
+}
+
 /// The degree of P: the index of the last non-zero coefficient; `None` for P ≡ 0.
 pub fn degree(c: &[f64]) -> Option<usize> {
     c.iter().rposition(|&v| v != 0.0)
@@ -358,7 +367,7 @@ const P2B: [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] = power_to_bernstein();
 
 /// Pieces narrower than this fraction of their domain that still hold V ≥ 2 sign changes are
 /// clusters (roots closer than the double-precision resolution of the polynomial).
-const CLUSTER_WIDTH: f64 = 1e-12;
+const CLUSTER_WIDTH: f64 = 1e-9;
 /// Pieces narrower than this fraction of their domain whose coefficients have one sign but come
 /// within the rounding scale of zero are reported as touching candidates.
 const TOUCH_WIDTH: f64 = 1e-6;
@@ -695,6 +704,24 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         let mut right = Isolation::default();
         subdivide(&q, b, 0.0, 1.0, hi, &mut right);
         out.pieces = left.pieces + right.pieces;
+        // The split point 0 is a piece boundary, where the tests inside `subdivide` cannot
+        // see a minimum of |P| (both neighbours are monotone). Symmetric inputs put double
+        // roots exactly there, so look for a nearby minimum of |P| directly: Newton on P′
+        // from 0, and a candidate if |P| there is tiny against the size of P.
+        if p[0] != 0.0 {
+            let mut x = 0.0;
+            for _ in 0..3 {
+                let (d1, d2) = eval_with_derivative(&derivative(&p), x);
+                if d2 != 0.0 {
+                    x -= d1 / d2;
+                }
+            }
+            let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let near = x.abs() <= 1e-3 * (hi - lo);
+            if near && eval(&p, x).abs() <= TOUCH_TOL * size && !right.touching.as_slice().contains(&x) {
+                out.touching.push(x);
+            }
+        }
         // The left piece was walked from 0 outwards: reverse it to ascending order.
         for list in [
             (&left.roots, &right.roots, &mut out.roots),

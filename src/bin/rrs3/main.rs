@@ -5,6 +5,7 @@
 mod cmd_bench;
 mod cmd_dynamics;
 mod cmd_export_mjcf;
+mod cmd_fk;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_paper;
@@ -48,6 +49,8 @@ enum Command {
     Paper(cmd_paper::Args),
     /// Forward dynamics of a trajectory: open loop from torques, or computed-torque/PD control.
     Simulate(cmd_simulate::Args),
+    /// Forward kinematics: every real assembly mode of the platform for active joint angles.
+    Fk(cmd_fk::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
@@ -106,6 +109,7 @@ fn main() -> ExitCode {
         Command::Trajectory(a) => cmd_trajectory::run(&model, a),
         Command::Paper(a) => cmd_paper::run(&model, a),
         Command::Simulate(a) => cmd_simulate::run(&model, a),
+        Command::Fk(a) => cmd_fk::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });

@@ -1,0 +1,59 @@
+//! `rrs3 fk`: forward kinematics, every real assembly mode of the active joint angles.
+
+use anyhow::Result;
+use rrs3::kinematics::forward::forward_kinematics;
+use rrs3::Model;
+use serde_json::json;
+
+use crate::common::{cols, deg3, parse_triple, pose_json, print_json, rad3};
+
+/// Arguments of `rrs3 fk`.
+#[derive(clap::Args)]
+#[command(after_help = "Example: rrs3 fk --theta -27.83,-32.40,-43.99")]
+pub struct Args {
+    /// Active joint angles theta_1,theta_2,theta_3 (deg), comma-separated.
+    #[arg(long, allow_hyphen_values = true, value_name = "T1,T2,T3")]
+    pub theta: String,
+    /// Print JSON in SI units instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(model: &Model, a: Args) -> Result<()> {
+    let theta = rad3(parse_triple(&a.theta, "--theta")?);
+    let sols = forward_kinematics(model, &theta)?;
+    if a.json {
+        // A leg exactly stretched or folded has no mode: "mode" is then null.
+        let list: Vec<_> = sols
+            .iter()
+            .map(|s| {
+                json!({"pose": pose_json(&s.pose), "phi": s.phi, "residual": s.residual,
+                       "mode": s.mode.map(|m| m.to_string())})
+            })
+            .collect();
+        return print_json(&json!({"theta": theta, "solutions": list}));
+    }
+    let [t1, t2, t3] = deg3(theta);
+    println!(
+        "theta = ({t1:.4}, {t2:.4}, {t3:.4}) deg: {} assembly mode{}",
+        sols.len(),
+        if sols.len() == 1 { "" } else { "s" }
+    );
+    println!(
+        "{:>2} {:>32}   {:>29}   {:>29}  {:>9}  mode",
+        "#", "O7 x, y, z (m)", "psi_x, psi_y, psi_z (deg)", "phi_1..3 (deg)", "residual"
+    );
+    for (k, s) in sols.iter().enumerate() {
+        let psi = [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z];
+        println!(
+            "{:>2} {}   {}   {}  {:>9.1e}  {}",
+            k + 1,
+            cols(&[s.pose.o7.x, s.pose.o7.y, s.pose.o7.z], 10, 6),
+            cols(&deg3(psi), 9, 4),
+            cols(&deg3(s.phi), 9, 4),
+            s.residual,
+            s.mode.map_or_else(|| "-".to_string(), |m| m.to_string())
+        );
+    }
+    Ok(())
+}

@@ -797,8 +797,13 @@ fn random_geometries_certified() {
         let Some(model) = model_with(b, p, l1, l2) else {
             continue;
         };
-        let Some((theta, _)) = random_theta_from_pose(&model, &mut rng) else {
-            continue;
+        let theta = if stats.cases % 3 == 2 {
+            [0, 1, 2].map(|_| rng.random_range(-PI..PI))
+        } else {
+            let Some((theta, _)) = random_theta_from_pose(&model, &mut rng) else {
+                continue;
+            };
+            theta
         };
         check_against_reference(&model, &theta, &mut stats);
     }
@@ -906,9 +911,16 @@ fn equal_joint_angles_give_multiple_roots() {
     let mut stats = Stats::default();
     let mut shared = 0;
     for model in geometries() {
-        for k in 0..30 {
+        for k in 0..60 {
+            // θ1 = θ2 = θ3, then pairs of equal angles (a mirror symmetry exchanges the two
+            // legs, so modes pair up with equal φ of the third leg).
             let t = if k == 0 { 0.0 } else { rng.random_range(-PI..PI) };
-            let theta = [t, t, t];
+            let u = rng.random_range(-PI..PI);
+            let theta = match k % 4 {
+                0 | 1 => [t, t, t],
+                2 => [t, t, u],
+                _ => [u, t, t],
+            };
             check_against_reference(&model, &theta, &mut stats);
             if let Ok(fk) = forward_kinematics(&model, &theta) {
                 for (i, a) in fk.iter().enumerate() {
@@ -919,6 +931,26 @@ fn equal_joint_angles_give_multiple_roots() {
                 }
             }
         }
+    }
+    let n: usize = std::env::var("RRS3_FK_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    for _ in 0..n {
+        let p = rng.random_range(0.1..1.0);
+        let Some(model) = model_with(
+            p * rng.random_range(0.2f64..5.0),
+            p,
+            p * rng.random_range(0.3..3.0),
+            p * rng.random_range(0.3..3.0),
+        ) else {
+            continue;
+        };
+        let (t, u) = (rng.random_range(-PI..PI), rng.random_range(-PI..PI));
+        let theta = match rng.random_range(0..4) {
+            0 => [t, t, t],
+            1 => [t, t, u],
+            2 => [u, t, t],
+            _ => [t, u, t],
+        };
+        check_against_reference(&model, &theta, &mut stats);
     }
     eprintln!("{stats:?}, {shared} pairs of modes sharing phi3");
     assert!(shared > 100);

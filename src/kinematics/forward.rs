@@ -108,6 +108,8 @@ const RETRY_TOL: f64 = 1e-3;
 /// candidate or an unexplained root, and its number of steps (a step of 4.7e-4 rad).
 const LOCAL_SWEEP_HALF_WIDTH: f64 = 0.03;
 const LOCAL_SWEEP: usize = 128;
+/// A refined φ3 farther than this (rad) from its polynomial root marks a poorly located root.
+const MOVED_TOL: f64 = 1e-7;
 /// Two refined modes whose φ3 agree within this (rad) explain a multiple root of the
 /// polynomial within [`NEAR_PHI3`] (rad) of them.
 const SHARED_PHI3_TOL: f64 = 1e-9;
@@ -514,8 +516,17 @@ struct Found {
 
 impl Found {
     /// Refines a start and keeps it if it converges to a new mode.
-    fn try_add(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) -> Outcome {
+    fn try_add(&mut self, legs: &Legs, cs: [[f64; 2]; 3]) -> Outcome {
+        self.try_add_refined(legs, cs).0
+    }
+
+    /// [`Found::try_add`], also returning the refined (c_i, s_i).
+    fn try_add_refined(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) -> (Outcome, [[f64; 2]; 3]) {
         legs.refine(&mut cs);
+        (self.add_refined(legs, cs), cs)
+    }
+
+    fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3]) -> Outcome {
         let residual = legs.residual(&legs.sphere_centres(&cs));
         if !(residual <= legs.accept) {
             return Outcome::Rejected;
@@ -557,9 +568,13 @@ impl Found {
     /// have φ3 closer than the polynomial separates them (seen: 4e-7 rad), and then both
     /// candidates would otherwise pick the same branch. With `exhaustive` (a multiple root,
     /// located only to about ε^(1/m)), every pair with |E12| ≤ [`RETRY_TOL`] is refined.
-    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> bool {
+    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> Attempt {
+        let mut attempt = Attempt {
+            explained: false,
+            moved: None,
+        };
         let Some(bs) = back_substitute(legs, cs3) else {
-            return false;
+            return attempt;
         };
         // The four pairs sorted by |E12|.
         let mut pairs: [(usize, f64); 4] = std::array::from_fn(|k| (k, bs.e12[k].abs()));
@@ -571,15 +586,20 @@ impl Found {
             }
         }
         let mut found_new = false;
-        let mut explained = false;
         for (rank, &(k, e)) in pairs.iter().enumerate() {
             if rank == 0 || e <= PAIR_TOL || ((exhaustive || !found_new) && e <= RETRY_TOL) {
-                let outcome = self.try_add(legs, bs.start(k, cs3));
+                let (outcome, refined) = self.try_add_refined(legs, bs.start(k, cs3));
                 found_new |= outcome == Outcome::New;
-                explained |= outcome != Outcome::Rejected;
+                if outcome != Outcome::Rejected {
+                    attempt.explained = true;
+                    let d = [refined[2][0] - cs3[0], refined[2][1] - cs3[1]];
+                    if rank == 0 && d[0] * d[0] + d[1] * d[1] > MOVED_TOL * MOVED_TOL {
+                        attempt.moved = Some(refined[2]);
+                    }
+                }
             }
         }
-        explained
+        attempt
     }
 
     /// Sweep of the four branch functions E12(φ1(φ3), φ2(φ3)) over φ3 ∈ [lo, hi] (rad) with
@@ -655,6 +675,16 @@ fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
     let phi2 = solve_angle(&h2)?;
     let e12 = std::array::from_fn(|k| bilinear(&v3(phi1[k / 2]), &g[0], &v3(phi2[k % 2])));
     Some(BackSubstitution { phi1, phi2, e12 })
+}
+
+/// What became of a candidate φ3.
+#[derive(Debug, Clone, Copy)]
+struct Attempt {
+    /// Some pair refined to a mode (new or known).
+    explained: bool,
+    /// The refined φ3 of the best pair, when it lies farther than [`MOVED_TOL`] from the
+    /// candidate: the polynomial located that root poorly (a multiple root or a cluster).
+    moved: Option<[f64; 2]>,
 }
 
 /// What became of a refined start.
@@ -760,9 +790,17 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             });
         }
         for &x in iso.roots.as_slice() {
-            if !found.from_phi3(&legs, chart_point(x, reversed), false) {
+            let attempt = found.from_phi3(&legs, chart_point(x, reversed), false);
+            if !attempt.explained {
                 // A root with no solution near it: the polynomial is unreliable here.
                 found.sweep_around(&legs, chart_angle(x, reversed));
+            } else if let Some(cs3) = attempt.moved {
+                // A poorly located root: a multiple root (several modes sharing φ3, found
+                // from the refined φ3 on all branches) or a cluster (searched around).
+                found.from_phi3(&legs, cs3, true);
+                if !found.explains_multiple_root(cs3) {
+                    found.sweep_around(&legs, cs3[1].atan2(cs3[0]));
+                }
             }
         }
         for &x in iso.touching.as_slice() {
@@ -770,8 +808,11 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             // polynomial cannot separate. A multiple root is explained when at least two
             // modes share its φ3 (as for θ1 = θ2 = θ3, where the 120° symmetry maps modes
             // onto modes with equal φ3); otherwise search around it on the original equations.
-            let cs3 = chart_point(x, reversed);
-            found.from_phi3(&legs, cs3, true);
+            let mut cs3 = chart_point(x, reversed);
+            if let Some(refined) = found.from_phi3(&legs, cs3, true).moved {
+                cs3 = refined;
+                found.from_phi3(&legs, cs3, true);
+            }
             if !found.explains_multiple_root(cs3) {
                 found.sweep_around(&legs, chart_angle(x, reversed));
             }

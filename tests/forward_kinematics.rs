@@ -17,8 +17,8 @@ use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rrs3::kinematics::forward::{elimination_polynomial, forward_kinematics, FkSolution};
-use rrs3::kinematics::poly;
 use rrs3::kinematics::inverse::{inverse_kinematics, wrap_angle, WorkingMode};
+use rrs3::kinematics::poly;
 use rrs3::model::Geometry;
 use rrs3::{KinematicsError, Model, Pose};
 
@@ -533,8 +533,13 @@ fn isolation_agrees_with_companion_eigenvalues() {
                     })
                     .fold(0.0, f64::max)
             };
-            let resolved = cond(&c, iso_t.roots.as_slice()).max(cond(&r, iso_s.roots.as_slice())) < 1e-6;
-            assert_eq!(iso.len(), eig.len(), "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}");
+            let resolved =
+                cond(&c, iso_t.roots.as_slice()).max(cond(&r, iso_s.roots.as_slice())) < 1e-6;
+            assert_eq!(
+                iso.len(),
+                eig.len(),
+                "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}"
+            );
             assert!(
                 !resolved || angle_list_distance(&iso, &eig) < 1e-3,
                 "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}"
@@ -567,7 +572,10 @@ fn isolation_agrees_with_companion_eigenvalues() {
         "companion check: {certified} certified, {unresolved} beyond the polynomial's resolution, {ambiguous} ambiguous"
     );
     assert!(certified >= 650, "{certified}");
-    assert!((ambiguous + unresolved) * 10 <= certified, "{ambiguous} {unresolved}");
+    assert!(
+        (ambiguous + unresolved) * 10 <= certified,
+        "{ambiguous} {unresolved}"
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -615,7 +623,8 @@ fn upper_link_angle_near_180_degrees() {
             -PI + 1e-3,
         ] {
             for task in [(0.45, 0.1, -0.2), (0.3, -0.25, 0.15)] {
-                let Some((model, theta, pose)) = configuration_with_phi(k, phi_k, 0.6, 0.35, 0.5, task)
+                let Some((model, theta, pose)) =
+                    configuration_with_phi(k, phi_k, 0.6, 0.35, 0.5, task)
                 else {
                     panic!("construction failed for leg {k}, phi {phi_k}");
                 };
@@ -627,7 +636,11 @@ fn upper_link_angle_near_180_degrees() {
                             && (s.pose.rotation - pose.rotation).norm() < 1e-9
                     })
                     .unwrap_or_else(|| panic!("leg {k} phi {phi_k}: pose not found in {fk:?}"));
-                assert!(wrap_angle(hit.phi[k] - phi_k).abs() < 1e-9, "{} vs {phi_k}", hit.phi[k]);
+                assert!(
+                    wrap_angle(hit.phi[k] - phi_k).abs() < 1e-9,
+                    "{} vs {phi_k}",
+                    hit.phi[k]
+                );
                 assert!(hit.phi[k] > -PI && hit.phi[k] <= PI);
                 // And the whole set is certified by the independent reference.
                 let mut stats = Stats::default();
@@ -678,12 +691,20 @@ fn near_double_root_where_two_modes_merge() {
             assert!(legs.f(&s.phi).amax() <= 1e-12 && s.residual <= 1e-12);
         }
         // √ law: the gap shrinks by about 10 per factor 100 in d.
-        assert!(gap < last_gap / 5.0 && gap < 50.0 * d.sqrt(), "d {d}: gap {gap}");
+        assert!(
+            gap < last_gap / 5.0 && gap < 50.0 * d.sqrt(),
+            "d {d}: gap {gap}"
+        );
         last_gap = gap;
         // A fold of the assembly: the constraint Jacobian is nearly singular there.
-        let mid: [f64; 3] = std::array::from_fn(|i| pair[0].phi[i] + 0.5 * wrap_angle(pair[1].phi[i] - pair[0].phi[i]));
+        let mid: [f64; 3] = std::array::from_fn(|i| {
+            pair[0].phi[i] + 0.5 * wrap_angle(pair[1].phi[i] - pair[0].phi[i])
+        });
         let scale = legs.jac(&pair[0].phi).norm();
-        assert!(legs.sigma_min(&mid) < 1e-2 * scale * gap.max(1e-6).sqrt().max(gap), "d {d}");
+        assert!(
+            legs.sigma_min(&mid) < 1e-2 * scale * gap.max(1e-6).sqrt().max(gap),
+            "d {d}"
+        );
         if d >= 1e-6 {
             // Independent certification of all 8 while the pair is still resolvable.
             let mut stats = Stats::default();
@@ -709,7 +730,10 @@ fn no_real_assembly_is_an_error() {
     let legs = Legs::new(&model, &theta);
     assert!(legs.reference().is_empty());
     let msg = forward_kinematics(&model, &theta).unwrap_err().to_string();
-    assert!(msg.contains("no real assembly mode") && !msg.contains('\n'), "{msg}");
+    assert!(
+        msg.contains("no real assembly mode") && !msg.contains('\n'),
+        "{msg}"
+    );
     // The geometry is not degenerate: other θ assemble.
     let pose = Pose::new(&model, 0.3, 0.1, 0.0).unwrap();
     let t = inverse_kinematics(&model, &pose).unwrap()[0].theta;
@@ -719,7 +743,11 @@ fn no_real_assembly_is_an_error() {
 #[test]
 fn non_finite_theta_is_rejected() {
     let model = Model::default();
-    for bad in [[f64::NAN, 0.0, 0.0], [0.0, f64::INFINITY, 0.0], [0.0, 0.0, f64::NEG_INFINITY]] {
+    for bad in [
+        [f64::NAN, 0.0, 0.0],
+        [0.0, f64::INFINITY, 0.0],
+        [0.0, 0.0, f64::NEG_INFINITY],
+    ] {
         assert!(matches!(
             forward_kinematics(&model, &bad),
             Err(KinematicsError::NotFinite { .. })
@@ -748,7 +776,10 @@ fn solutions_are_sorted_wrapped_and_consistent() {
             assert!((r.determinant() - 1.0).abs() < 1e-12);
             assert!((r[(1, 0)] - r[(0, 1)]).abs() < 1e-12);
             let o7x = model.p() * (r[(0, 0)] - r[(1, 1)]) / 2.0;
-            assert!((s.pose.o7.x - o7x).abs() < 1e-12 && (s.pose.o7.y + model.p() * r[(1, 0)]).abs() < 1e-12);
+            assert!(
+                (s.pose.o7.x - o7x).abs() < 1e-12
+                    && (s.pose.o7.y + model.p() * r[(1, 0)]).abs() < 1e-12
+            );
             // Its sphere centres are the legs' ones.
             let legs = Legs::new(&model, &theta);
             for (i, c) in s.pose.sphere_centres().iter().enumerate() {
@@ -765,7 +796,11 @@ fn two_modes_with_nearly_equal_phi3() {
     // far apart) whose φ3 differ by only 3.8e-7 rad, so that the polynomial roots of both lie
     // closer to each other than to the true φ3. Both must be found.
     let model = model_with(0.05, 0.08, 0.1, 0.12).unwrap();
-    let theta = [-2.7637811387741786, -2.3073831479116444, -0.04026810540599013];
+    let theta = [
+        -2.7637811387741786,
+        -2.3073831479116444,
+        -0.04026810540599013,
+    ];
     let legs = Legs::new(&model, &theta);
     let reference = legs.reference();
     let close: Vec<_> = reference
@@ -776,7 +811,10 @@ fn two_modes_with_nearly_equal_phi3() {
     assert!((close[0][2] - close[1][2]).abs() < 1e-6);
     let fk = forward_kinematics(&model, &theta).unwrap();
     for r in &close {
-        assert!(fk.iter().any(|s| angle_dist(&s.phi, r) < 1e-9), "{r:?} missing");
+        assert!(
+            fk.iter().any(|s| angle_dist(&s.phi, r) < 1e-9),
+            "{r:?} missing"
+        );
     }
     let mut stats = Stats::default();
     check_against_reference(&model, &theta, &mut stats);
@@ -788,7 +826,10 @@ fn random_geometries_certified() {
     // A fresh random geometry for every case, b/p from 0.2 to 5, links from 0.3 to 3 times p.
     let mut rng = ChaCha8Rng::seed_from_u64(99);
     let mut stats = Stats::default();
-    let n: usize = std::env::var("RRS3_FK_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(300);
+    let n: usize = std::env::var("RRS3_FK_STRESS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(300);
     while stats.cases < n {
         let p = rng.random_range(0.1..1.0);
         let b = p * rng.random_range(0.2f64..5.0);
@@ -825,7 +866,11 @@ fn cli_fk_json_recovers_the_worked_example() {
         .args(["fk", "--theta", "-27.83,-32.40,-43.99", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let theta: Vec<f64> = serde_json::from_value(v["theta"].clone()).unwrap();
     for (t, d) in theta.iter().zip([-27.83f64, -32.40, -43.99]) {
@@ -853,14 +898,23 @@ fn cli_fk_json_recovers_the_worked_example() {
 
 #[test]
 fn cli_fk_table_and_equals_form() {
-    let out = rrs3().args(["fk", "--theta=-27.83,-32.40,-43.99"]).output().unwrap();
+    let out = rrs3()
+        .args(["fk", "--theta=-27.83,-32.40,-43.99"])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(text.contains("8 assembly modes"), "{text}");
-    let rows: Vec<&str> = text.lines().filter(|l| l.trim_end().ends_with("ooo")).collect();
+    let rows: Vec<&str> = text
+        .lines()
+        .filter(|l| l.trim_end().ends_with("ooo"))
+        .collect();
     assert_eq!(rows.len(), 4, "{text}");
     // Row 1 (highest O7z) is the worked example: z in m and ψ in degrees.
-    assert!(rows[0].contains("0.900020") && rows[0].contains("-9.9917") && rows[0].contains("14.9966"), "{text}");
+    assert!(
+        rows[0].contains("0.900020") && rows[0].contains("-9.9917") && rows[0].contains("14.9966"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -875,7 +929,10 @@ fn cli_fk_bad_input_is_one_line_on_stderr() {
         assert!(!out.status.success(), "{args:?}");
         let err = String::from_utf8(out.stderr).unwrap();
         assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
-        assert!(err.contains("--theta") && !err.contains("panicked"), "{err}");
+        assert!(
+            err.contains("--theta") && !err.contains("panicked"),
+            "{err}"
+        );
         assert!(out.stdout.is_empty());
     }
 }
@@ -890,7 +947,10 @@ fn cli_fk_no_assembly_is_an_error() {
         .replace("platform_radius = 0.544", "platform_radius = 0.3")
         .replace("lower_link_length = 0.7", "lower_link_length = 0.5")
         .replace("upper_link_length = 0.775", "upper_link_length = 0.9");
-    assert!(text.contains("base_radius = 0.8") && text.contains("upper_link_length = 0.9"), "{text}");
+    assert!(
+        text.contains("base_radius = 0.8") && text.contains("upper_link_length = 0.9"),
+        "{text}"
+    );
     std::fs::write(&path, text).unwrap();
     let out = rrs3()
         .args(["fk", "--theta", "0,0,0", "--model", path.to_str().unwrap()])
@@ -914,7 +974,11 @@ fn equal_joint_angles_give_multiple_roots() {
         for k in 0..60 {
             // θ1 = θ2 = θ3, then pairs of equal angles (a mirror symmetry exchanges the two
             // legs, so modes pair up with equal φ of the third leg).
-            let t = if k == 0 { 0.0 } else { rng.random_range(-PI..PI) };
+            let t = if k == 0 {
+                0.0
+            } else {
+                rng.random_range(-PI..PI)
+            };
             let u = rng.random_range(-PI..PI);
             let theta = match k % 4 {
                 0 | 1 => [t, t, t],
@@ -932,7 +996,10 @@ fn equal_joint_angles_give_multiple_roots() {
             }
         }
     }
-    let n: usize = std::env::var("RRS3_FK_STRESS").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    let n: usize = std::env::var("RRS3_FK_STRESS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
     for _ in 0..n {
         let p = rng.random_range(0.1..1.0);
         let Some(model) = model_with(

@@ -95,12 +95,16 @@ fn ik_then_fk_contains_the_pose_in_every_mode() {
                 let hit = fk
                     .iter()
                     .min_by(|a, b| {
-                        let da = (a.pose.o7 - pose.o7).norm() + (a.pose.rotation - pose.rotation).norm();
-                        let db = (b.pose.o7 - pose.o7).norm() + (b.pose.rotation - pose.rotation).norm();
+                        let da =
+                            (a.pose.o7 - pose.o7).norm() + (a.pose.rotation - pose.rotation).norm();
+                        let db =
+                            (b.pose.o7 - pose.o7).norm() + (b.pose.rotation - pose.rotation).norm();
                         da.total_cmp(&db)
                     })
                     .unwrap();
-                let err = (hit.pose.o7 - pose.o7).norm().max((hit.pose.rotation - pose.rotation).norm());
+                let err = (hit.pose.o7 - pose.o7)
+                    .norm()
+                    .max((hit.pose.rotation - pose.rotation).norm());
                 assert!(
                     err < 1e-9,
                     "{:?} mode {} theta {:?}: pose missing (closest off by {err:e})",

@@ -528,7 +528,7 @@ impl Found {
 
     fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3]) -> Outcome {
         let residual = legs.residual(&legs.sphere_centres(&cs));
-        if !(residual <= legs.accept) {
+        if residual.is_nan() || residual > legs.accept {
             return Outcome::Rejected;
         }
         for m in 0..self.len {
@@ -568,7 +568,7 @@ impl Found {
     /// have φ3 closer than the polynomial separates them (seen: 4e-7 rad), and then both
     /// candidates would otherwise pick the same branch. With `exhaustive` (a multiple root,
     /// located only to about ε^(1/m)), every pair with |E12| ≤ [`RETRY_TOL`] is refined.
-    fn from_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> Attempt {
+    fn try_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> Attempt {
         let mut attempt = Attempt {
             explained: false,
             moved: None,
@@ -790,14 +790,14 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             });
         }
         for &x in iso.roots.as_slice() {
-            let attempt = found.from_phi3(&legs, chart_point(x, reversed), false);
+            let attempt = found.try_phi3(&legs, chart_point(x, reversed), false);
             if !attempt.explained {
                 // A root with no solution near it: the polynomial is unreliable here.
                 found.sweep_around(&legs, chart_angle(x, reversed));
             } else if let Some(cs3) = attempt.moved {
                 // A poorly located root: a multiple root (several modes sharing φ3, found
                 // from the refined φ3 on all branches) or a cluster (searched around).
-                found.from_phi3(&legs, cs3, true);
+                found.try_phi3(&legs, cs3, true);
                 if !found.explains_multiple_root(cs3) {
                     found.sweep_around(&legs, cs3[1].atan2(cs3[0]));
                 }
@@ -809,9 +809,9 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             // modes share its φ3 (as for θ1 = θ2 = θ3, where the 120° symmetry maps modes
             // onto modes with equal φ3); otherwise search around it on the original equations.
             let mut cs3 = chart_point(x, reversed);
-            if let Some(refined) = found.from_phi3(&legs, cs3, true).moved {
+            if let Some(refined) = found.try_phi3(&legs, cs3, true).moved {
                 cs3 = refined;
-                found.from_phi3(&legs, cs3, true);
+                found.try_phi3(&legs, cs3, true);
             }
             if !found.explains_multiple_root(cs3) {
                 found.sweep_around(&legs, chart_angle(x, reversed));
@@ -901,6 +901,7 @@ fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Orderi
 mod tests {
     use super::*;
     use crate::kinematics::inverse::inverse_kinematics;
+    use crate::kinematics::poly;
     use nalgebra::DMatrix;
 
     /// Resultant of f (degree 4) and g (degree 2) as the 6×6 Sylvester determinant.

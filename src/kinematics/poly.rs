@@ -689,7 +689,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         out.identically_zero = true;
         return out;
     }
-    if !(lo < hi) {
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
         return out;
     }
     if lo < 0.0 && hi > 0.0 {
@@ -718,7 +718,10 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
             }
             let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let near = x.abs() <= 1e-3 * (hi - lo);
-            if near && eval(&p, x).abs() <= TOUCH_TOL * size && !right.touching.as_slice().contains(&x) {
+            if near
+                && eval(&p, x).abs() <= TOUCH_TOL * size
+                && !right.touching.as_slice().contains(&x)
+            {
                 out.touching.push(x);
             }
         }

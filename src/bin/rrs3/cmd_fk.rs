@@ -5,7 +5,7 @@ use rrs3::kinematics::forward::forward_kinematics;
 use rrs3::Model;
 use serde_json::json;
 
-use crate::common::{cols, deg3, parse_triple, pose_json, print_json, rad3};
+use crate::common::{cols, deg3, parse_triple, pose_json, print_json};
 
 /// Arguments of `rrs3 fk`.
 #[derive(clap::Args)]
@@ -20,7 +20,7 @@ pub struct Args {
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
-    let theta = rad3(parse_triple(&a.theta, "--theta")?);
+    let theta = parse_triple(&a.theta, "--theta")?.map(f64::to_radians);
     let sols = forward_kinematics(model, &theta)?;
     if a.json {
         // A leg exactly stretched or folded has no mode: "mode" is then null.

@@ -29,7 +29,7 @@
 //! # Elimination to one polynomial of degree 16
 //!
 //! With t = tan(φ/2), (1 + t²)·v = T·(1, t, t²) where T has rows (1, 0, 1), (1, 0, −1),
-//! (0, 2, 0), so (1 + t_i²)(1 + t_k²)·E_ik = Σ M_ik[m][n] t_i^m t_k^n with M = Tᵀ G T: a
+//! (0, 2, 0), so (1 + t_i²)(1 + t_k²)·E_ik = Σ M_ik(m, n) t_i^m t_k^n with M = Tᵀ G T: a
 //! biquadratic. Write E12 = A t1² + B t1 + C with A, B, C quadratics in t2, and
 //! E31 = A′ t1² + B′ t1 + C′ with A′, B′, C′ quadratics in t3. Their resultant in t1 (the
 //! Bézout form for two quadratics, exact also for roots at t1 = ∞) is
@@ -56,20 +56,43 @@
 //! φ3 near ±180° sends t3 to infinity, so two charts are used, each on [−1 − δ, 1 + δ] with
 //! a small overlap δ: the polynomial in t3 (|φ3| ≤ 90°) and its coefficient reversal
 //! s^16·Res(1/s) in s = cot(φ3/2) (|φ3| ≥ 90°). Reversal is exact, so both charts are equally
-//! well conditioned. Real roots are isolated by the derivative cascade of
-//! [`crate::kinematics::poly::real_roots`] (no eigenvalues); near-double roots come back as
-//! touching candidates.
+//! well conditioned. Real roots are isolated by Bernstein subdivision
+//! ([`crate::kinematics::poly::real_roots`]: convex-hull and Descartes certificates, no
+//! eigenvalues); a near-double root or an unresolved cluster comes back as a *touching*
+//! candidate.
 //!
 //! # Back substitution and refinement on the original equations
 //!
 //! For each candidate φ3, E31 reads α c1 + β s1 + γ = 0 in φ1 and E23 the same in φ2 (chart
 //! free): with ρ² = α² + β², (c, s) = (−γ (α, β) ± √(ρ² − γ²) (−β, α)) / ρ². Of the 2 × 2
-//! pairs the one with the smallest |E12| is kept (and any other with |E12| small too), then
+//! pairs the one with the smallest |E12| is refined (and any other with |E12| small too), by
 //! Newton's method on (E12, E23, E31) in (φ1, φ2, φ3) with the analytic Jacobian
-//! ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k refines it. A solution is accepted when
+//! ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k. A solution is accepted when
 //! max|(|S_i − S_k|² − 3p²)|, evaluated on the sphere centres in the base frame, is at most
 //! [`ACCEPT_RESIDUAL`]·3p². Duplicates (from the chart overlap, or two candidates refining to
 //! the same mode) are merged.
+//!
+//! # Where the polynomial is not enough
+//!
+//! The polynomial is exact in principle, but in double precision it cannot separate roots
+//! that are too close: several modes whose φ3 lie within ~0.02 rad make its values there as
+//! small as the rounding of its coefficients (they differ in φ1, φ2 and are well separated
+//! as solutions of the original equations). Symmetric inputs (θ1 = θ2 = θ3, or two equal
+//! angles) give exact multiple roots, modes that share one φ3. The random and symmetric
+//! tests found each of these; they are handled by checks that cost nothing in the generic
+//! case:
+//! - a pair that refines to a mode already found (or fails) makes the next pairs, in order of
+//!   |E12|, be tried (up to |E12| = 1e-3): two modes on different branches with nearly equal φ3;
+//! - a root whose refined φ3 moved by more than 1e-7 rad was poorly located (a multiple
+//!   root or a cluster): every pair is refined again from the refined φ3;
+//! - a touching candidate, a root that refines to nothing, or a poorly located root not
+//!   explained by two modes sharing its φ3 starts a *sweep* on the original equations over
+//!   φ3 ± 0.03 rad: the four branch functions E12(φ1(φ3), φ2(φ3)) are sampled and every sign
+//!   change (and every turn of a branch where φ1 or φ2 stops being real) is refined;
+//! - real roots of the polynomial come in even number with multiplicity, so an odd count of
+//!   modes (other than at an exact double root) triggers a sweep of the whole circle.
+//!
+//! The residual test accepts only true solutions whichever way they were found.
 //!
 //! All of the above is done in lengths divided by L = max(b, p, l1, l2), so thresholds do not
 //! depend on the size of the machine.

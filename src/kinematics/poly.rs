@@ -653,13 +653,13 @@ fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
         q[j] = c[j] * f;
         f *= sigma * w;
     }
+    // b = P2B·q, column by column over the full width (the table is zero above the
+    // diagonal): fixed-length loops the compiler vectorises, in the same order of sums.
     let mut b = [0.0; MAX_DEGREE + 1];
-    for i in 0..=MAX_DEGREE {
-        let mut acc = 0.0;
-        for j in 0..=i {
-            acc += P2B[i][j] * q[j];
+    for (j, &qj) in q.iter().enumerate() {
+        for (bi, row) in b.iter_mut().zip(&P2B) {
+            *bi += row[j] * qj;
         }
-        b[i] = acc;
     }
     (q, b)
 }
@@ -708,15 +708,19 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         // see a minimum of |P| (both neighbours are monotone). Symmetric inputs put double
         // roots exactly there, so look for a nearby minimum of |P| directly: Newton on P′
         // from 0, and a candidate if |P| there is tiny against the size of P.
-        if p[0] != 0.0 {
+        // Near 0, P ≈ c0 + c1 x + c2 x², whose extremum value c0 − c1²/(4 c2) can only be
+        // tiny with |x| ≤ 2e-3 if |c0| ≤ 1e-5 max|c_j|: a test that screens out nearly every
+        // input at once.
+        let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if p[0] != 0.0 && p[0].abs() <= 1e-5 * size {
+            let dp = derivative(&p);
             let mut x = 0.0;
             for _ in 0..3 {
-                let (d1, d2) = eval_with_derivative(&derivative(&p), x);
+                let (d1, d2) = eval_with_derivative(&dp, x);
                 if d2 != 0.0 {
                     x -= d1 / d2;
                 }
             }
-            let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let near = x.abs() <= 1e-3 * (hi - lo);
             if near
                 && eval(&p, x).abs() <= TOUCH_TOL * size
@@ -917,6 +921,28 @@ mod tests {
         assert_eq!(iso.roots.len(), 1);
         assert_eq!(iso.touching.len(), 1);
         assert!((iso.touching.as_slice()[0] - 0.4).abs() < 1e-6);
+    }
+
+    #[test]
+    fn subdivision_and_cascade_agree() {
+        // Two independent isolation methods on random degree-16 polynomials with random
+        // coefficients (not built from roots): the same roots, to the Newton tolerance.
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        let mut total = 0;
+        for _ in 0..2000 {
+            let c: Vec<f64> = (0..17).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let a = real_roots(&c, -1.0, 1.0);
+            let b = real_roots_cascade(&c, -1.0, 1.0);
+            if !a.touching.is_empty() || !b.touching.is_empty() {
+                continue;
+            }
+            assert_eq!(a.roots.len(), b.roots.len(), "{c:?}: {a:?} vs {b:?}");
+            for (x, y) in a.roots.as_slice().iter().zip(b.roots.as_slice()) {
+                assert!((x - y).abs() < 1e-7, "{x} vs {y}");
+            }
+            total += a.roots.len();
+        }
+        assert!(total > 1000, "{total}");
     }
 
     #[test]

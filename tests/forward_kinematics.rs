@@ -10,6 +10,9 @@
 //!
 //! and, for the root-isolation step alone, by a companion-matrix eigen-solve (nalgebra Schur)
 //! of the same degree-16 polynomial.
+//!
+//! `RRS3_FK_STRESS=N cargo test --test forward_kinematics` raises the number of random
+//! geometries (default 300) and adds N symmetric-θ cases: 6000 and 3000 have been run clean.
 
 use std::f64::consts::PI;
 

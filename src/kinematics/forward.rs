@@ -594,6 +594,7 @@ impl Found {
     fn try_phi3(&mut self, legs: &Legs, cs3: [f64; 2], exhaustive: bool) -> Attempt {
         let mut attempt = Attempt {
             explained: false,
+            near: false,
             moved: None,
         };
         let Some(bs) = back_substitute(legs, cs3) else {
@@ -616,9 +617,11 @@ impl Found {
                 if outcome != Outcome::Rejected {
                     attempt.explained = true;
                     let d = [refined[2][0] - cs3[0], refined[2][1] - cs3[1]];
-                    if rank == 0 && d[0] * d[0] + d[1] * d[1] > MOVED_TOL * MOVED_TOL {
+                    let d2 = d[0] * d[0] + d[1] * d[1];
+                    if rank == 0 && d2 > MOVED_TOL * MOVED_TOL {
                         attempt.moved = Some(refined[2]);
                     }
+                    attempt.near |= d2 < LOCAL_SWEEP_HALF_WIDTH * LOCAL_SWEEP_HALF_WIDTH;
                 }
             }
         }
@@ -705,6 +708,8 @@ fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
 struct Attempt {
     /// Some pair refined to a mode (new or known).
     explained: bool,
+    /// Some pair refined to a mode whose φ3 lies within the local sweep window.
+    near: bool,
     /// The refined φ3 of the best pair, when it lies farther than [`MOVED_TOL`] from the
     /// candidate: the polynomial located that root poorly (a multiple root or a cluster).
     moved: Option<[f64; 2]>,
@@ -832,11 +837,14 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
             // modes share its φ3 (as for θ1 = θ2 = θ3, where the 120° symmetry maps modes
             // onto modes with equal φ3); otherwise search around it on the original equations.
             let mut cs3 = chart_point(x, reversed);
-            if let Some(refined) = found.try_phi3(&legs, cs3, true).moved {
+            let attempt = found.try_phi3(&legs, cs3, true);
+            if let Some(refined) = attempt.moved {
                 cs3 = refined;
                 found.try_phi3(&legs, cs3, true);
             }
-            if !found.explains_multiple_root(cs3) {
+            // Nothing real refines to a mode near here (typically φ1 or φ2 is not even real at
+            // this φ3): the dip is a pair of complex modes sharing a real φ3, not hidden roots.
+            if attempt.near && !found.explains_multiple_root(cs3) {
                 found.sweep_around(&legs, chart_angle(x, reversed));
             }
         }

@@ -175,7 +175,7 @@ mod tests {
             if k % 3 == 0 {
                 let svd = m.svd(true, true);
                 let mut s = svd.singular_values;
-                s[2] *= 10f64.powi(-(k % 12) as i32);
+                s[2] *= 10f64.powi(-(k % 12));
                 m = svd.u.unwrap() * Matrix3::from_diagonal(&s) * svd.v_t.unwrap();
             }
             let sv = m.singular_values();

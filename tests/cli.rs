@@ -205,3 +205,36 @@ fn velocity_from_joint_rates_covers_every_assembly_mode_and_round_trips() {
         }
     }
 }
+
+#[test]
+fn fk_draws_every_assembly_mode_on_one_sheet() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["modes.svg", "modes.png"] {
+        let path = dir.path().join(name);
+        let out = rrs3()
+            .args([
+                "fk",
+                "--theta",
+                "-27.83,-32.40,-43.99",
+                "--draw",
+                path.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let bytes = std::fs::read(&path).unwrap();
+        if name.ends_with(".png") {
+            assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+            assert!(bytes.len() > 50_000, "{} bytes", bytes.len());
+        } else {
+            let svg = String::from_utf8(bytes).unwrap();
+            // One labelled cell per assembly mode (8 for this theta).
+            assert_eq!(svg.matches("assembly mode #").count(), 8, "cells");
+            assert!(svg.contains("</svg>"));
+        }
+    }
+}

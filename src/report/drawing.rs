@@ -683,3 +683,26 @@ pub fn trajectory_sheet<'a>(
     }
     Ok(sheet)
 }
+
+/// A sheet of every assembly mode of the active joint angles `theta` (rad), one cell per
+/// forward-kinematics solution, labelled with its number and pose ([`pose_label`]).
+pub fn assembly_modes_sheet<'a>(
+    model: &'a Model,
+    theta: &[f64; 3],
+    solutions: &crate::kinematics::forward::FkSolutions,
+    title: &str,
+) -> Sheet<'a> {
+    let mut sheet = Sheet::new(model, title).columns(4.min(solutions.len().max(1)));
+    for (k, s) in solutions.iter().enumerate() {
+        let config = Configuration {
+            theta: *theta,
+            phi: s.phi,
+            pose: s.pose,
+        };
+        sheet = sheet.cell(
+            &format!("assembly mode #{}\n{}", k + 1, pose_label(&config)),
+            config,
+        );
+    }
+    sheet
+}

@@ -13,7 +13,7 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-use super::drawing::{pose_label, Configuration, Sheet};
+use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
 use super::figures::actuator_table;
 use super::html::{HtmlDocument, Table};
 use super::outputs::{ensure_dir, save_figure, write_trajectory_outputs};
@@ -248,8 +248,6 @@ fn fk_section(
     ])
     .caption("Every real assembly mode");
     let mut csv = String::from("mode,x,y,z,psi_x,psi_y,psi_z,phi1,phi2,phi3,residual\n");
-    let mut sheet = Sheet::new(model, "Forward kinematics: every real assembly mode")
-        .columns(4.min(sols.len().max(1)));
     for (k, s) in sols.iter().enumerate() {
         let mode = s.mode.map_or("singular".to_string(), |m| m.to_string());
         let p = &s.pose;
@@ -277,16 +275,13 @@ fn fk_section(
             s.phi[2],
             s.residual
         ));
-        let config = Configuration {
-            theta: *theta,
-            phi: s.phi,
-            pose: s.pose,
-        };
-        sheet = sheet.cell(
-            &format!("assembly mode #{}\n{}", k + 1, pose_label(&config)),
-            config,
-        );
     }
+    let sheet = assembly_modes_sheet(
+        model,
+        theta,
+        &sols,
+        "Forward kinematics: every real assembly mode",
+    );
     headlines.push(format!(
         "FK of that theta: {} real assembly modes, worst residual {:.1e} m^2",
         sols.len(),

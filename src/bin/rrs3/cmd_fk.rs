@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use rrs3::kinematics::forward::forward_kinematics;
+use rrs3::report::drawing::assembly_modes_sheet;
 use rrs3::Model;
 use serde_json::json;
 
@@ -9,7 +10,9 @@ use crate::common::{cols, deg3, parse_triple, pose_json, print_json};
 
 /// Arguments of `rrs3 fk`.
 #[derive(clap::Args)]
-#[command(after_help = "Example: rrs3 fk --theta -27.83,-32.40,-43.99")]
+#[command(
+    after_help = "Examples:\n  rrs3 fk --theta -27.83,-32.40,-43.99\n  rrs3 fk --theta -27.83,-32.40,-43.99 --draw modes.svg   (all assembly modes on one sheet; .png for a bitmap)"
+)]
 pub struct Args {
     /// Active joint angles theta_1,theta_2,theta_3 (deg), comma-separated.
     #[arg(long, allow_hyphen_values = true, value_name = "T1,T2,T3")]
@@ -17,11 +20,33 @@ pub struct Args {
     /// Print JSON in SI units instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also draw every assembly mode on one sheet, labelled with its pose (SVG, or PNG when
+    /// the name ends in .png).
+    #[arg(long, value_name = "FILE.svg")]
+    pub draw: Option<std::path::PathBuf>,
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
     let theta = parse_triple(&a.theta, "--theta")?.map(f64::to_radians);
     let sols = forward_kinematics(model, &theta)?;
+    if let Some(path) = &a.draw {
+        let [t1, t2, t3] = deg3(theta);
+        let title = format!("Assembly modes of theta = ({t1:.2}°, {t2:.2}°, {t3:.2}°)");
+        let sheet = assembly_modes_sheet(model, &theta, &sols, &title);
+        let png = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        if png {
+            sheet.save_png(path)?;
+        } else {
+            sheet.save_svg(path)?;
+        }
+        eprintln!(
+            "rrs3: drew {} assembly modes to {}",
+            sols.len(),
+            path.display()
+        );
+    }
     if a.json {
         // A leg exactly stretched or folded has no mode: "mode" is then null.
         let list: Vec<_> = sols

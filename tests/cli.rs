@@ -1,25 +1,9 @@
 //! The command line end to end: output formats, SI JSON, and bad input (exit status, one
 //! line on stderr, no panic).
 
-use assert_cmd::Command;
+mod common;
+use common::cli::{fails, rrs3};
 use serde_json::Value;
-
-fn rrs3() -> Command {
-    Command::cargo_bin("rrs3").unwrap()
-}
-
-/// Runs `args`, expects failure, and returns stderr, checked to be one line without a panic.
-fn fails(args: &[&str]) -> String {
-    let out = rrs3().args(args).output().unwrap();
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(
-        !err.contains("panicked") && !err.contains("internal error"),
-        "{err}"
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    err
-}
 
 #[test]
 fn model_prints_the_default_as_loadable_toml() {

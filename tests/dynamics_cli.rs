@@ -4,9 +4,9 @@
 
 mod common;
 
+use common::cli::{fails, rrs3};
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -31,23 +31,6 @@ const COLUMNS: [&str; 9] = [
     "psi_x_ddot",
     "psi_y_ddot",
 ];
-
-fn rrs3() -> Command {
-    Command::cargo_bin("rrs3").unwrap()
-}
-
-/// Runs `args`, expects failure, and returns stderr, checked to be one line without a panic.
-fn fails(args: &[&str]) -> String {
-    let out = rrs3().args(args).output().unwrap();
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(
-        !err.contains("panicked") && !err.contains("internal error"),
-        "{err}"
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    err
-}
 
 /// The nine numbers of a state in the column order of [`COLUMNS`].
 fn values(s: &TaskState) -> [f64; 9] {

@@ -5,7 +5,8 @@
 //! Figures measured on the default model and trajectory are quoted beside each assertion;
 //! the bounds leave a margin over them.
 
-use assert_cmd::Command;
+mod common;
+use common::cli::{fails, rrs3};
 use nalgebra::Vector3;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::simulate::control::{joint_inertia, ComputedTorqueGains};
@@ -394,23 +395,6 @@ fn a_controller_model_error_needs_a_payload() {
 }
 
 // ---------------------------------------------------------------- command line
-
-fn rrs3() -> Command {
-    Command::cargo_bin("rrs3").unwrap()
-}
-
-/// Runs `args`, expects failure, returns stderr checked to be one line without a panic.
-fn fails(args: &[&str]) -> String {
-    let out = rrs3().args(args).output().unwrap();
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(
-        !err.contains("panicked") && !err.contains("internal error"),
-        "{err}"
-    );
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    err
-}
 
 fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<Vec<f64>>) {
     let text = std::fs::read_to_string(path).unwrap();

@@ -6,6 +6,8 @@
 //! Each test crate uses a subset of these, hence the `dead_code` allowance.
 #![allow(dead_code)]
 
+pub mod cli;
+
 use nalgebra::{Matrix3, Vector3};
 use num_dual::{Dual2_64, Dual64};
 use rand::Rng;

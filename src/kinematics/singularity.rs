@@ -41,7 +41,7 @@ pub const SERIAL_KIND: &str = "serial (leg)";
 pub const PARALLEL_KIND: &str = "parallel (platform)";
 
 /// Closeness of a configuration to the two kinds of singularity (0 = singular, 1 = best).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SingularityMeasures {
     /// min_i |sin(φ_i − θ_i)| ∈ [0, 1].
     pub serial: f64,

@@ -27,7 +27,7 @@ use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
 /// One instant of an analysed trajectory. SI units, base frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Sample {
     /// Time (s).
     pub t: f64,
@@ -124,13 +124,26 @@ pub fn sample_trajectory(
             },
         })?
         .collect();
-    times
-        .par_iter()
+    let sample = |t: f64| {
+        analyse(model, t, &trajectory.state(t, mode)).map_err(|error| SampleError { t, error })
+    };
+    // Written in place: one allocation, no per-thread buffers to concatenate.
+    let mut samples = vec![Sample::default(); times.len()];
+    let filled: Result<(), SampleError> = samples
+        .par_iter_mut()
+        .zip(times.par_iter())
         .with_min_len(512)
-        .map(|&t| {
-            analyse(model, t, &trajectory.state(t, mode)).map_err(|error| SampleError { t, error })
-        })
-        .collect()
+        .try_for_each(|(slot, &t)| {
+            *slot = sample(t)?;
+            Ok(())
+        });
+    if filled.is_err() {
+        // Threads stop at whichever failure they meet first: report the earliest instant.
+        if let Some(e) = times.iter().find_map(|&t| sample(t).err()) {
+            return Err(e);
+        }
+    }
+    Ok(samples)
 }
 
 /// The column names of [`write_csv`], in order.

@@ -177,6 +177,18 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
+/// Wraps an angle within (−3π, 3π) to (−π, π] with one comparison chain (no division).
+#[inline]
+fn wrap_near(a: f64) -> f64 {
+    if a > PI {
+        a - 2.0 * PI
+    } else if a <= -PI {
+        a + 2.0 * PI
+    } else {
+        a
+    }
+}
+
 /// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame).
 pub fn solve_leg(
     model: &Model,
@@ -221,19 +233,23 @@ pub fn solve_leg(
     // keeps sin δ accurate near a stretched or folded leg, where 1 − cos²δ cancels.
     let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
     let sin_d = disc.max(0.0).sqrt() / r;
+    // The elbow angle β = |φ − θ| ∈ [0, π] is the same for both solutions (the triangle of
+    // sides l1, l2, d): cos β = (d² − l1² − l2²)/(2 l1 l2) and, from Heron's formula for its
+    // area, sin β = √disc / (2 l1 l2). Elbow-out has φ = θ − β (sin(φ − θ) < 0), elbow-in
+    // φ = θ + β.
+    let sin_b = disc.max(0.0).sqrt() / (2.0 * l1 * l2);
+    let cos_b = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    let beta = sin_b.atan2(cos_b);
     let mut theta = [0.0; 2];
     let mut phi = [0.0; 2];
-    let mut elbow_sine = 0.0;
     for (k, sigma) in [(0, -1.0), (1, 1.0)] {
         let ct = cos_g * cos_d - sigma * sin_g * sin_d;
         let st = sin_g * cos_d + sigma * cos_g * sin_d;
-        theta[k] = wrap_angle(st.atan2(ct));
-        // The upper link spans (ρ − l1 cos θ, −z − l1 sin θ) = l2 (cos φ, sin φ).
-        let (px, pz) = (rho - l1 * ct, -z - l1 * st);
-        phi[k] = wrap_angle(pz.atan2(px));
-        // |sin(φ − θ)| = |sin φ cos θ − cos φ sin θ| with (cos φ, sin φ) = (px, pz)/|.|.
-        elbow_sine = ((pz * ct - px * st) / (px * px + pz * pz).sqrt()).abs();
+        let t = st.atan2(ct);
+        theta[k] = wrap_near(t);
+        phi[k] = wrap_near(t + sigma * beta);
     }
+    let elbow_sine = sin_b.min(1.0);
     Ok(LegSolutions {
         theta,
         phi,
@@ -385,5 +401,50 @@ mod tests {
         assert_eq!(wrap_angle(PI), PI);
         assert_eq!(wrap_angle(-PI), PI);
         assert!((wrap_angle(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
+    }
+
+    /// Against the half-angle formula of SPEC §3.1, θ = 2 atan2(−B ± √(A² + B² − C²), C − A),
+    /// on poses spread over the workspace (away from C − A = 0, where it divides by zero).
+    #[test]
+    fn agrees_with_the_half_angle_formula() {
+        let m = Model::default();
+        let mut n = 0;
+        for iz in 0..12 {
+            for ia in -4..=4 {
+                for ib in -4..=4 {
+                    let z = 0.5 + 0.07 * iz as f64;
+                    let Ok(pose) = Pose::new(&m, z, 0.08 * ia as f64, 0.08 * ib as f64) else {
+                        continue;
+                    };
+                    let s = pose.sphere_centres();
+                    for (i, s_i) in s.iter().enumerate() {
+                        let Ok(leg) = solve_leg(&m, i, s_i) else {
+                            continue;
+                        };
+                        let (rho, zz) = leg_plane_coordinates(&m, i, s_i);
+                        let (a, b) = (-2.0 * m.l1() * rho, 2.0 * m.l1() * zz);
+                        let c = rho * rho + zz * zz + m.l1().powi(2) - m.l2().powi(2);
+                        let root = (a * a + b * b - c * c).sqrt();
+                        if (c - a).abs() < 1e-3 {
+                            continue;
+                        }
+                        let mut spec = [
+                            2.0 * (-b + root).atan2(c - a),
+                            2.0 * (-b - root).atan2(c - a),
+                        ]
+                        .map(wrap_angle);
+                        spec.sort_by(f64::total_cmp);
+                        let mut ours = leg.theta;
+                        ours.sort_by(f64::total_cmp);
+                        for k in 0..2 {
+                            let d = wrap_angle(ours[k] - spec[k]).abs();
+                            assert!(d < 1e-12, "leg {i} at z = {z}: {ours:?} vs {spec:?}");
+                        }
+                        n += 1;
+                    }
+                }
+            }
+        }
+        assert!(n > 1000, "only {n} legs compared");
     }
 }

@@ -35,27 +35,27 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: the whole analysis of the model as an HTML report with CSV and figures.
+    Paper(cmd_paper::Args),
     /// Print the model in use as TOML (a template for --model files).
     Model(cmd_model::Args),
     /// Inverse kinematics: the joint angles of every working mode for a platform pose.
     Ik(cmd_ik::Args),
+    /// Forward kinematics: every real assembly mode of the platform for active joint angles.
+    Fk(cmd_fk::Args),
     /// Velocity and acceleration analysis: joint rates from task rates, or the reverse.
     Velocity(cmd_velocity::Args),
     /// Inverse dynamics: actuator torques of task-space states (CSV file or one state).
     Dynamics(cmd_dynamics::Args),
     /// Analyse a trajectory: samples CSV, torques by both methods, plots and key frames.
     Trajectory(cmd_trajectory::Args),
-    /// The main job: the whole analysis of the model as an HTML report with CSV and figures.
-    Paper(cmd_paper::Args),
     /// Forward dynamics of a trajectory: open loop from torques, or computed-torque/PD control.
     Simulate(cmd_simulate::Args),
-    /// Forward kinematics: every real assembly mode of the platform for active joint angles.
-    Fk(cmd_fk::Args),
-    /// Time the library's hot paths on this machine (ns per call, median of batches).
-    Bench(cmd_bench::Args),
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
     #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
+    /// Time the library's hot paths on this machine (ns per call, median of batches).
+    Bench(cmd_bench::Args),
 }
 
 /// Help and version go to stdout as clap writes them; a usage error becomes one line.

@@ -27,9 +27,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
 use super::plot::Scale;
-use super::{
-    downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE,
-};
+use super::{render_png, render_svg, write_atomic, Render, ReportError};
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use crate::model::Model;
@@ -365,16 +363,7 @@ impl<'a> Sheet<'a> {
 
     /// The sheet as SVG text.
     pub fn to_svg_string(&self) -> Result<String, ReportError> {
-        self.check()?;
-        let (w, h) = self.dimensions();
-        let f = SVG_SCALE;
-        let mut buf = String::new();
-        {
-            let root = SVGBackend::with_string(&mut buf, (w * f, h * f)).into_drawing_area();
-            self.draw(&root, Scale(f64::from(f), false))
-                .map_err(|m| self.render_error(m))?;
-        }
-        Ok(svg_at_nominal_size(buf, (w, h), f))
+        render_svg(self)
     }
 
     /// Writes the sheet as SVG (atomically).
@@ -384,28 +373,12 @@ impl<'a> Sheet<'a> {
 
     /// The sheet as PNG bytes (anti-aliased by supersampling).
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, ReportError> {
-        self.check()?;
-        let (w, h) = self.dimensions();
-        let f = SUPERSAMPLE;
-        let mut buf = vec![0u8; 3 * (w * f) as usize * (h * f) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (w * f, h * f)).into_drawing_area();
-            self.draw(&root, Scale(f64::from(f), true))
-                .map_err(|m| self.render_error(m))?;
-        }
-        downsample_to_png(&buf, (w, h), f, &format!("sheet '{}'", self.title))
+        render_png(self)
     }
 
     /// Writes the sheet as PNG (atomically).
     pub fn save_png(&self, path: &Path) -> Result<(), ReportError> {
         write_atomic(path, &self.to_png_bytes()?)
-    }
-
-    fn render_error(&self, message: String) -> ReportError {
-        ReportError::Render {
-            what: format!("sheet '{}'", self.title),
-            message,
-        }
     }
 
     fn draw<DB: DrawingBackend>(
@@ -705,4 +678,23 @@ pub fn assembly_modes_sheet<'a>(
         );
     }
     sheet
+}
+
+impl Render for Sheet<'_> {
+    fn label(&self) -> String {
+        format!("sheet '{}'", self.title)
+    }
+    fn size(&self) -> (u32, u32) {
+        self.dimensions()
+    }
+    fn validate(&self) -> Result<(), ReportError> {
+        self.check()
+    }
+    fn paint<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        scale: Scale,
+    ) -> Result<(), String> {
+        self.draw(root, scale)
+    }
 }

@@ -163,3 +163,65 @@ pub(crate) fn svg_at_nominal_size(svg: String, (w, h): (u32, u32), factor: u32) 
         "font-family=\"DejaVu Sans, Bitstream Vera Sans, Verdana, sans-serif\"",
     )
 }
+
+/// A picture drawn with plotters at any scale: what figures and sheets share, so that their
+/// SVG and PNG output is written once ([`render_svg`], [`render_rgb`], [`render_png`]).
+pub(crate) trait Render {
+    /// What it is, for error messages, e.g. "figure 'Actuator torques'".
+    fn label(&self) -> String;
+    /// Width and height at scale 1 (px).
+    fn size(&self) -> (u32, u32);
+    /// Validates the picture (and registers the fonts) before drawing.
+    fn validate(&self) -> Result<(), ReportError>;
+    /// Draws onto `root` with every layout size multiplied by `scale`.
+    fn paint<DB: plotters::prelude::DrawingBackend>(
+        &self,
+        root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+        scale: plot::Scale,
+    ) -> Result<(), String>;
+}
+
+fn render_error<R: Render>(r: &R, message: String) -> ReportError {
+    ReportError::Render {
+        what: r.label(),
+        message,
+    }
+}
+
+/// The picture as SVG text at its nominal size (drawn at [`SVG_SCALE`] inside a `viewBox`).
+pub(crate) fn render_svg<R: Render>(r: &R) -> Result<String, ReportError> {
+    use plotters::prelude::IntoDrawingArea;
+    r.validate()?;
+    let (w, h) = r.size();
+    let f = SVG_SCALE;
+    let mut buf = String::new();
+    {
+        let root = plotters::prelude::SVGBackend::with_string(&mut buf, (w * f, h * f))
+            .into_drawing_area();
+        r.paint(&root, plot::Scale(f64::from(f), false))
+            .map_err(|m| render_error(r, m))?;
+    }
+    Ok(svg_at_nominal_size(buf, (w, h), f))
+}
+
+/// The picture as an RGB buffer (3 bytes per pixel, row-major) at `factor` times its size.
+pub(crate) fn render_rgb<R: Render>(r: &R, factor: u32) -> Result<Vec<u8>, ReportError> {
+    use plotters::prelude::IntoDrawingArea;
+    r.validate()?;
+    let (w, h) = r.size();
+    let (w, h) = (w * factor, h * factor);
+    let mut buf = vec![0u8; 3 * w as usize * h as usize];
+    {
+        let root =
+            plotters::prelude::BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        r.paint(&root, plot::Scale(f64::from(factor), true))
+            .map_err(|m| render_error(r, m))?;
+    }
+    Ok(buf)
+}
+
+/// The picture as PNG bytes, anti-aliased by drawing at [`SUPERSAMPLE`] times its size.
+pub(crate) fn render_png<R: Render>(r: &R) -> Result<Vec<u8>, ReportError> {
+    let big = render_rgb(r, SUPERSAMPLE)?;
+    downsample_to_png(&big, r.size(), SUPERSAMPLE, &r.label())
+}

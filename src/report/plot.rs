@@ -25,9 +25,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
-use super::{
-    downsample_to_png, svg_at_nominal_size, write_atomic, ReportError, SUPERSAMPLE, SVG_SCALE,
-};
+use super::{render_png, render_rgb, render_svg, write_atomic, Render, ReportError};
 
 /// Series longer than this are thinned (min/max per bucket) before drawing.
 pub const MAX_DRAWN_POINTS: usize = 4000;
@@ -273,16 +271,7 @@ impl Figure {
 
     /// The figure as SVG text (for embedding in HTML).
     pub fn to_svg_string(&self) -> Result<String, ReportError> {
-        self.check()?;
-        let (w, h) = self.dimensions();
-        let f = SVG_SCALE;
-        let mut buf = String::new();
-        {
-            let root = SVGBackend::with_string(&mut buf, (w * f, h * f)).into_drawing_area();
-            self.draw(&root, Scale(f64::from(f), false))
-                .map_err(|m| self.render_error(m))?;
-        }
-        Ok(svg_at_nominal_size(buf, (w, h), f))
+        render_svg(self)
     }
 
     /// Writes the figure as SVG to `path` (atomically).
@@ -293,13 +282,7 @@ impl Figure {
 
     /// The figure as PNG bytes (anti-aliased by supersampling), e.g. for a data URI.
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, ReportError> {
-        let big = self.render_rgb_scaled(SUPERSAMPLE)?;
-        downsample_to_png(
-            &big,
-            self.dimensions(),
-            SUPERSAMPLE,
-            &format!("figure '{}'", self.title),
-        )
+        render_png(self)
     }
 
     /// Writes the figure as PNG to `path` (atomically).
@@ -316,27 +299,7 @@ impl Figure {
     /// Renders into an RGB buffer (3 bytes per pixel, row-major) of [`Figure::dimensions`],
     /// without anti-aliasing.
     pub fn render_rgb(&self) -> Result<Vec<u8>, ReportError> {
-        self.render_rgb_scaled(1)
-    }
-
-    fn render_rgb_scaled(&self, factor: u32) -> Result<Vec<u8>, ReportError> {
-        self.check()?;
-        let (w, h) = self.dimensions();
-        let (w, h) = (w * factor, h * factor);
-        let mut buf = vec![0u8; 3 * w as usize * h as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-            self.draw(&root, Scale(f64::from(factor), true))
-                .map_err(|m| self.render_error(m))?;
-        }
-        Ok(buf)
-    }
-
-    fn render_error(&self, message: String) -> ReportError {
-        ReportError::Render {
-            what: format!("figure '{}'", self.title),
-            message,
-        }
+        render_rgb(self, 1)
     }
 
     fn draw<DB: DrawingBackend>(
@@ -684,6 +647,25 @@ fn draw_legend<DB: DrawingBackend>(
             .map_err(err)?;
     }
     Ok(())
+}
+
+impl Render for Figure {
+    fn label(&self) -> String {
+        format!("figure '{}'", self.title)
+    }
+    fn size(&self) -> (u32, u32) {
+        self.dimensions()
+    }
+    fn validate(&self) -> Result<(), ReportError> {
+        self.check()
+    }
+    fn paint<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        scale: Scale,
+    ) -> Result<(), String> {
+        self.draw(root, scale)
+    }
 }
 
 #[cfg(test)]

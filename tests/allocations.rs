@@ -1,0 +1,111 @@
+//! The hot paths allocate nothing: a counting global allocator (this test binary only) checks
+//! that inverse and forward kinematics, the velocity maps, both analytic inverse-dynamics
+//! methods, the prepared multibody solve and trajectory evaluation make no heap allocation once
+//! their inputs are prepared.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::Vector3;
+use rrs3::dynamics::{lagrange, virtual_work, TaskState};
+use rrs3::kinematics::forward::forward_kinematics;
+use rrs3::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use rrs3::kinematics::velocity::KinematicState;
+use rrs3::{Model, Pose};
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Counts the allocations of the current thread and forwards everything to the system
+/// allocator.
+struct Counting;
+
+// SAFETY: every method forwards its arguments unchanged to `System`, which upholds the
+// `GlobalAlloc` contract; the only addition is a thread-local counter, which never allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by `System` through `alloc` above with this layout.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations made by `f` on this thread.
+fn allocations<R>(f: impl FnOnce() -> R) -> usize {
+    let before = ALLOCATIONS.with(Cell::get);
+    std::hint::black_box(f());
+    ALLOCATIONS.with(Cell::get) - before
+}
+
+#[test]
+fn hot_paths_allocate_nothing() {
+    let model = Model::default();
+    let state = TaskState {
+        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: Vector3::new(0.1, 0.35, -0.17),
+        x_ddot: Vector3::new(0.5, -0.87, 1.4),
+        mode: WorkingMode::OOO,
+    };
+    let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
+    let theta = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    let trajectory = rrs3::trajectory::Trajectory::default();
+    let mb = rrs3::multibody::rrs3::Rrs3::new(&model).unwrap();
+    let mut data = mb.data();
+    // Warm up once (lazily initialised statics, if any, are not the hot path).
+    mb.inverse_dynamics(&mut data, &state).unwrap();
+
+    let checks: [(&str, usize); 8] = [
+        (
+            "pose",
+            allocations(|| Pose::new(&model, 0.95, 0.1, -0.2).unwrap()),
+        ),
+        (
+            "inverse kinematics",
+            allocations(|| inverse_kinematics(&model, &pose).unwrap()),
+        ),
+        (
+            "forward kinematics",
+            allocations(|| forward_kinematics(&model, &theta).unwrap()),
+        ),
+        (
+            "velocity maps",
+            allocations(|| {
+                KinematicState::from_task(&model, &state.x, &state.x_dot, state.mode).unwrap()
+            }),
+        ),
+        (
+            "virtual work",
+            allocations(|| virtual_work::inverse_dynamics(&model, &state).unwrap()),
+        ),
+        (
+            "Lagrange",
+            allocations(|| lagrange::inverse_dynamics(&model, &state).unwrap()),
+        ),
+        (
+            "trajectory evaluation",
+            allocations(|| trajectory.eval(3.3)),
+        ),
+        (
+            "multibody, prepared",
+            allocations(|| mb.inverse_dynamics(&mut data, &state).unwrap()),
+        ),
+    ];
+    // The counter itself works: a Vec allocates.
+    assert!(allocations(|| vec![1u8; 16]) >= 1);
+    for (name, n) in checks {
+        assert_eq!(n, 0, "{name} made {n} heap allocations");
+    }
+}

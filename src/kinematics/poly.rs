@@ -425,44 +425,20 @@ fn de_casteljau_half(b: &Coeffs) -> (Coeffs, Coeffs) {
 /// Safeguarded Newton for the single root of P in [lo, hi], P(lo) having sign `s_lo` and
 /// P(hi) the opposite, from the guess x0 ∈ [lo, hi]. A Newton step that leaves the bracket,
 /// or that fails to halve |P| twice in a row, is replaced by bisection.
-fn newton_in_bracket(c: &[f64], mut lo: f64, mut hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
-    let mut x = x0;
-    let mut f_prev = f64::INFINITY;
-    let mut slow = 0;
-    for _ in 0..200 {
-        let (f, df) = eval_with_derivative(c, x);
-        if f == 0.0 {
-            return x;
-        }
-        if f.signum() == s_lo {
-            lo = x;
-        } else {
-            hi = x;
-        }
-        if f.abs() > 0.5 * f_prev {
-            slow += 1;
-        }
-        f_prev = f.abs();
-        let xn = x - f / df;
-        let xn = if (xn - lo) * (xn - hi) < 0.0 && slow < 2 {
-            xn
-        } else {
-            slow = 0;
-            0.5 * (lo + hi)
-        };
-        if (xn - x).abs() <= tol || (hi - lo).abs() <= tol {
-            return xn;
-        }
-        x = xn;
-    }
-    x
+fn newton_in_bracket(c: &[f64], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    safeguarded_newton(|x| eval_with_derivative(c, x), lo, hi, s_lo, x0, tol)
 }
 
 /// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated by
 /// Estrin's scheme.
-fn newton17(
-    q: &Coeffs,
-    dq: &[f64; 16],
+fn newton17(q: &Coeffs, dq: &[f64; 16], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    safeguarded_newton(|x| (eval17(q, x), eval16(dq, x)), lo, hi, s_lo, x0, tol)
+}
+
+/// The iteration of [`newton_in_bracket`] for any evaluation x ↦ (P(x), P′(x)).
+#[inline(always)]
+fn safeguarded_newton(
+    eval: impl Fn(f64) -> (f64, f64),
     mut lo: f64,
     mut hi: f64,
     s_lo: f64,
@@ -473,8 +449,7 @@ fn newton17(
     let mut f_prev = f64::INFINITY;
     let mut slow = 0;
     for _ in 0..200 {
-        let f = eval17(q, x);
-        let df = eval16(dq, x);
+        let (f, df) = eval(x);
         if f == 0.0 {
             return x;
         }

@@ -148,39 +148,24 @@ pub fn sample_trajectory(
 
 /// The column names of [`write_csv`], in order.
 pub fn csv_header() -> Vec<String> {
-    let mut h = vec!["t".to_string()];
-    let triple = |h: &mut Vec<String>, names: [&str; 3], suffix: &str| {
-        h.extend(names.iter().map(|n| format!("{n}{suffix}")));
+    // Each group: three names, each with the suffixes of its derivatives.
+    let group = |names: [String; 3], suffixes: &[&str]| -> Vec<String> {
+        suffixes
+            .iter()
+            .flat_map(|sfx| names.iter().map(move |n| format!("{n}{sfx}")))
+            .collect()
     };
-    for suffix in ["", "_dot", "_ddot"] {
-        triple(&mut h, ["z", "psi_x", "psi_y"], suffix);
-    }
-    for suffix in ["", "_dot", "_ddot"] {
-        triple(&mut h, ["x", "y", "psi_z"], suffix);
-    }
-    for name in ["theta", "phi"] {
-        for suffix in ["", "_dot", "_ddot"] {
-            triple(
-                &mut h,
-                [1, 2, 3]
-                    .map(|i| format!("{name}{i}"))
-                    .each_ref()
-                    .map(|s| s.as_str()),
-                suffix,
-            );
-        }
-    }
-    triple(&mut h, ["tau1", "tau2", "tau3"], "_virtual_work");
-    triple(&mut h, ["tau1", "tau2", "tau3"], "_lagrange");
+    let numbered = |name: &str| [1, 2, 3].map(|i| format!("{name}{i}"));
+    let plain = |names: [&str; 3]| names.map(String::from);
+    let rates = ["", "_dot", "_ddot"];
+    let mut h = vec!["t".to_string()];
+    h.extend(group(plain(["z", "psi_x", "psi_y"]), &rates));
+    h.extend(group(plain(["x", "y", "psi_z"]), &rates));
+    h.extend(group(numbered("theta"), &rates));
+    h.extend(group(numbered("phi"), &rates));
+    h.extend(group(numbered("tau"), &["_virtual_work", "_lagrange"]));
     for i in 1..=3 {
-        triple(
-            &mut h,
-            ["x", "y", "z"]
-                .map(|c| format!("f{i}{c}"))
-                .each_ref()
-                .map(|s| s.as_str()),
-            "",
-        );
+        h.extend(group(["x", "y", "z"].map(|c| format!("f{i}{c}")), &[""]));
     }
     h.extend(
         [

@@ -1,11 +1,8 @@
 //! The main job and the trajectory command end to end: every file is written, valid and
 //! non-trivial, the report is self-contained, and the headline checks hold.
 
-use assert_cmd::Command;
-
-fn rrs3() -> Command {
-    Command::cargo_bin("rrs3").unwrap()
-}
+mod common;
+use common::cli::{fails, rrs3};
 
 #[test]
 fn paper_writes_a_self_contained_report_with_its_files() {
@@ -188,4 +185,53 @@ fn trajectory_of_a_file_writes_samples_at_the_rate() {
     assert_eq!(csv.lines().count(), 1 + 201);
     let summary = std::fs::read_to_string(out.join("actuators.csv")).unwrap();
     assert_eq!(summary.lines().count(), 4);
+}
+
+#[test]
+fn paper_runs_on_another_geometry_with_its_own_trajectory() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("small.toml");
+    let text = rrs3::model::DEFAULT_MODEL_TOML
+        .replace("base_radius = 0.544", "base_radius = 0.62")
+        .replace("platform_radius = 0.544", "platform_radius = 0.40");
+    std::fs::write(&model, text).unwrap();
+    let traj = dir.path().join("t.toml");
+    std::fs::write(
+        &traj,
+        "[[waypoint]]\nt = 0.0\nz = 0.9\npsi_x = 0.0\npsi_y = 0.0\n\
+         [[waypoint]]\nt = 1.5\nz = 1.0\npsi_x = 0.15\npsi_y = -0.1\n\
+         [[waypoint]]\nt = 3.0\nz = 0.9\npsi_x = 0.0\npsi_y = 0.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("paper");
+    let m = model.to_str().unwrap();
+    // The embedded trajectory leaves this model's workspace: one line says so and what to do.
+    let err = fails(&[
+        "--model",
+        m,
+        "paper",
+        "--out",
+        out.to_str().unwrap(),
+        "--mujoco",
+        "/none.json",
+    ]);
+    assert!(err.contains("--trajectory"), "{err}");
+    let run = rrs3()
+        .args([
+            "--model",
+            m,
+            "paper",
+            "--trajectory",
+            traj.to_str().unwrap(),
+        ])
+        .args(["--out", out.to_str().unwrap(), "--mujoco", "/none.json"])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("base_radius = 0.62") && html.contains("platform_radius = 0.4"));
 }

@@ -46,6 +46,8 @@ pub struct PaperOptions {
     pub multibody_rate_hz: f64,
     /// A MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py), if any.
     pub mujoco_summary: Option<PathBuf>,
+    /// The trajectory to analyse (default: the embedded one, made for the default model).
+    pub trajectory: Option<Trajectory>,
 }
 
 impl PaperOptions {
@@ -57,6 +59,7 @@ impl PaperOptions {
             rate_hz: 1000.0,
             multibody_rate_hz: 100.0,
             mujoco_summary: Some(PathBuf::from("out/mujoco_check.json")),
+            trajectory: None,
         }
     }
 }
@@ -93,9 +96,17 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
     model_section(&mut doc, model);
     let ooo_theta = ik_section(&mut doc, model, dir, &mut files, &mut headlines)?;
     fk_section(&mut doc, model, &ooo_theta, dir, &mut files, &mut headlines)?;
-    let traj = Trajectory::default();
+    let traj = opts.trajectory.clone().unwrap_or_default();
     let mode = traj.mode().unwrap_or(WorkingMode::OOO);
-    let outputs = write_trajectory_outputs(model, &traj, mode, opts.rate_hz, dir)?;
+    let outputs =
+        write_trajectory_outputs(model, &traj, mode, opts.rate_hz, dir).map_err(|e| match e {
+            ReportError::Analysis(m) if opts.trajectory.is_none() => {
+                ReportError::Analysis(format!(
+            "the embedded trajectory does not fit this model: {m} (give one with --trajectory FILE)"
+        ))
+            }
+            e => e,
+        })?;
     files.extend(outputs.files.iter().cloned());
     trajectory_section(&mut doc, &traj, mode, opts.rate_hz, &outputs.samples, dir)?;
     checks_section(&mut doc, &outputs.samples, dir, &mut headlines)?;

@@ -23,6 +23,10 @@ pub struct Args {
     /// Sampling rate of the trajectory analysis (Hz).
     #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
     pub rate: f64,
+    /// Trajectory file to analyse (TOML, SI; see the README) [default: the embedded one, made
+    /// for the default model's workspace].
+    #[arg(long, value_name = "T.toml")]
+    pub trajectory: Option<PathBuf>,
     /// MuJoCo cross-check summary to include (written by scripts/mujoco_check.sh).
     #[arg(long, value_name = "FILE", default_value = "out/mujoco_check.json")]
     pub mujoco: PathBuf,
@@ -35,6 +39,11 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     let mut opts = PaperOptions::new(&a.out);
     opts.rate_hz = a.rate;
     opts.mujoco_summary = Some(a.mujoco);
+    opts.trajectory = a
+        .trajectory
+        .as_deref()
+        .map(rrs3::trajectory::Trajectory::from_file)
+        .transpose()?;
     let started = std::time::Instant::now();
     let out = write_paper(model, &opts)?;
     for line in &out.headlines {

@@ -30,6 +30,7 @@ pub mod multibody;
 pub mod pose;
 pub mod report;
 pub mod simulate;
+pub mod state;
 pub mod trajectory;
 
 pub use error::{KinematicsError, ModelError};

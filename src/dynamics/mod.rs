@@ -11,34 +11,8 @@ pub mod virtual_work;
 
 use nalgebra::Vector3;
 
-use crate::kinematics::inverse::WorkingMode;
+pub use crate::state::TaskState;
 use crate::{KinematicsError, Model};
-
-/// A task-space state: x = (O7z, ψx, ψy) (m, rad, rad), its first and second time
-/// derivatives (m/s, rad/s; m/s², rad/s²), and the working mode that selects the legs' branch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TaskState {
-    /// x = (O7z, ψx, ψy) (m, rad, rad).
-    pub x: Vector3<f64>,
-    /// ẋ (m/s, rad/s, rad/s).
-    pub x_dot: Vector3<f64>,
-    /// ẍ (m/s², rad/s², rad/s²).
-    pub x_ddot: Vector3<f64>,
-    /// Working mode of the legs.
-    pub mode: WorkingMode,
-}
-
-impl TaskState {
-    /// A state at rest (ẋ = ẍ = 0).
-    pub fn at_rest(x: Vector3<f64>, mode: WorkingMode) -> TaskState {
-        TaskState {
-            x,
-            x_dot: Vector3::zeros(),
-            x_ddot: Vector3::zeros(),
-            mode,
-        }
-    }
-}
 
 /// The inverse-dynamics methods, all with the signature `(model, state) -> τ`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

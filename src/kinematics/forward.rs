@@ -102,7 +102,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::{wrap_angle, LegMode, WorkingMode};
+use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
@@ -908,17 +908,9 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
 /// [`WorkingMode::of`] from unit vectors: leg i is elbow-out when
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i < 0, elbow-in when > 0 (SPEC §3.1).
 fn mode_of(cs_theta: &[[f64; 2]; 3], cs_phi: &[[f64; 2]; 3]) -> Option<WorkingMode> {
-    let leg = |i: usize| {
-        let sine = cs_phi[i][1] * cs_theta[i][0] - cs_phi[i][0] * cs_theta[i][1];
-        if sine < 0.0 {
-            Some(LegMode::Out)
-        } else if sine > 0.0 {
-            Some(LegMode::In)
-        } else {
-            None
-        }
-    };
-    Some(WorkingMode([leg(0)?, leg(1)?, leg(2)?]))
+    WorkingMode::of_elbow_sines(std::array::from_fn(|i| {
+        cs_phi[i][1] * cs_theta[i][0] - cs_phi[i][0] * cs_theta[i][1]
+    }))
 }
 
 fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Ordering {

@@ -14,120 +14,17 @@
 //! elbow-out solution ('o', sin(φ − θ) < 0) and θ = γ + δ the elbow-in one ('i').
 //! Then φ = atan2(−z − l1 sin θ, ρ − l1 cos θ).
 
-use std::f64::consts::PI;
-use std::fmt;
-use std::str::FromStr;
-
 use nalgebra::Vector3;
+use std::f64::consts::PI;
 
 use crate::error::KinematicsError;
 use crate::model::Model;
 use crate::pose::{leg_plane_coordinates, sphere_centres_of, Pose, Scalar};
+pub use crate::state::{JointConfiguration, LegMode, WorkingMode, LEG_SINGULAR_TOL};
 
-/// Below this |sin(φ − θ)| a leg is reported as singular (stretched or folded).
-pub const LEG_SINGULAR_TOL: f64 = 1e-9;
-
-/// The working mode of one leg.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum LegMode {
-    /// Elbow-out: sin(φ − θ) < 0.
-    Out,
-    /// Elbow-in: sin(φ − θ) > 0.
-    In,
-}
-
-impl LegMode {
-    /// The mode of a leg with angles θ, φ (rad); `None` exactly at a leg singularity.
-    pub fn of(theta: f64, phi: f64) -> Option<LegMode> {
-        let s = (phi - theta).sin();
-        if s < 0.0 {
-            Some(LegMode::Out)
-        } else if s > 0.0 {
-            Some(LegMode::In)
-        } else {
-            None
-        }
-    }
-    /// 'o' or 'i'.
-    pub fn letter(self) -> char {
-        match self {
-            LegMode::Out => 'o',
-            LegMode::In => 'i',
-        }
-    }
-}
-
-/// A working mode: one [`LegMode`] per leg, written as three letters such as "ooo".
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct WorkingMode(pub [LegMode; 3]);
-
-impl WorkingMode {
-    /// The default mode of the IZTECH machine, "ooo".
-    pub const OOO: WorkingMode = WorkingMode([LegMode::Out; 3]);
-
-    /// All eight modes in the order ooo, ooi, oio, oii, ioo, ioi, iio, iii.
-    pub fn all() -> [WorkingMode; 8] {
-        std::array::from_fn(WorkingMode::from_index)
-    }
-
-    /// The mode of index k ∈ 0..8 (bit 2 leg 1, bit 1 leg 2, bit 0 leg 3; set bit = 'i').
-    pub fn from_index(k: usize) -> WorkingMode {
-        WorkingMode(std::array::from_fn(|i| {
-            if (k >> (2 - i)) & 1 == 1 {
-                LegMode::In
-            } else {
-                LegMode::Out
-            }
-        }))
-    }
-
-    /// The index of this mode in [`WorkingMode::all`].
-    pub fn index(self) -> usize {
-        (0..3).fold(0, |k, i| (k << 1) | usize::from(self.0[i] == LegMode::In))
-    }
-
-    /// The mode of a configuration (θ, φ) (rad); `None` if some leg is exactly singular.
-    pub fn of(theta: &[f64; 3], phi: &[f64; 3]) -> Option<WorkingMode> {
-        let m0 = LegMode::of(theta[0], phi[0])?;
-        let m1 = LegMode::of(theta[1], phi[1])?;
-        let m2 = LegMode::of(theta[2], phi[2])?;
-        Some(WorkingMode([m0, m1, m2]))
-    }
-}
-
-impl fmt::Display for WorkingMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for m in self.0 {
-            write!(f, "{}", m.letter())?;
-        }
-        Ok(())
-    }
-}
-
-impl FromStr for WorkingMode {
-    type Err = KinematicsError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = |why: &str| KinematicsError::BadMode {
-            mode: s.to_string(),
-            why: why.to_string(),
-        };
-        let chars: Vec<char> = s.chars().collect();
-        if chars.len() != 3 {
-            return Err(bad(
-                "expected three letters, each 'o' (elbow-out) or 'i' (elbow-in), e.g. ooo",
-            ));
-        }
-        let mut legs = [LegMode::Out; 3];
-        for (leg, c) in legs.iter_mut().zip(chars) {
-            *leg = match c {
-                'o' | 'O' => LegMode::Out,
-                'i' | 'I' => LegMode::In,
-                _ => return Err(bad("each letter must be 'o' (elbow-out) or 'i' (elbow-in)")),
-            };
-        }
-        Ok(WorkingMode(legs))
-    }
-}
+/// The result of inverse kinematics: a [`JointConfiguration`] (the name kept for readers of
+/// the inverse-kinematics API).
+pub type IkSolution = JointConfiguration;
 
 /// Both solutions of one leg for a given sphere centre.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -151,19 +48,6 @@ impl LegSolutions {
         let k = usize::from(mode == LegMode::In);
         (self.theta[k], self.phi[k])
     }
-}
-
-/// One inverse-kinematics solution of a pose.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IkSolution {
-    /// Its working mode.
-    pub mode: WorkingMode,
-    /// Active joint angles θ_i (rad), in (−π, π].
-    pub theta: [f64; 3],
-    /// Upper link angles φ_i (rad), in (−π, π].
-    pub phi: [f64; 3],
-    /// Per leg, whether it is at a serial singularity.
-    pub leg_singular: [bool; 3],
 }
 
 /// Wraps an angle to (−π, π].
@@ -291,12 +175,12 @@ fn assemble(legs: &[LegSolutions; 3], mode: WorkingMode) -> IkSolution {
     for i in 0..3 {
         (theta[i], phi[i]) = legs[i].get(mode.0[i]);
     }
-    IkSolution {
+    JointConfiguration::solved(
         mode,
         theta,
         phi,
-        leg_singular: std::array::from_fn(|i| legs[i].singular()),
-    }
+        std::array::from_fn(|i| legs[i].singular()),
+    )
 }
 
 /// θ and φ (rad) of every leg in one mode as functions of the task coordinates, generic over

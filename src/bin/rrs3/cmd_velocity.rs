@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 use rrs3::kinematics::acceleration::task_accelerations;
 use rrs3::kinematics::forward::forward_kinematics;
 use rrs3::kinematics::inverse::{
-    inverse_kinematics_mode, IkSolution, WorkingMode, LEG_SINGULAR_TOL,
+    inverse_kinematics_mode, IkSolution, JointConfiguration, WorkingMode,
 };
 use rrs3::kinematics::singularity::{SingularityMeasures, SERIAL_KIND};
 use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
@@ -98,14 +98,7 @@ fn run_assembly_modes(model: &Model, a: &Args, theta: &str) -> Result<()> {
     let mut json_solutions = Vec::new();
     let mut shown = 0;
     for sol in sols.iter().filter(|s| a.mode.is_none() || s.mode == a.mode) {
-        let joints = IkSolution {
-            mode: sol.mode.unwrap_or(WorkingMode::OOO),
-            theta,
-            phi: sol.phi,
-            leg_singular: std::array::from_fn(|i| {
-                (sol.phi[i] - theta[i]).sin().abs() < LEG_SINGULAR_TOL
-            }),
-        };
+        let joints = JointConfiguration::from_angles(theta, sol.phi);
         shown += 1;
         if a.json {
             let mut out = Vec::new();

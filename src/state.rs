@@ -1,0 +1,227 @@
+//! The state layer: what a configuration of the mechanism is, independent of how it was found.
+//!
+//! - [`TaskState`]: task coordinates x = (O7z, ψx, ψy), ẋ, ẍ and the working mode;
+//! - [`JointConfiguration`]: the joint angles θ, φ with their [`WorkingMode`] and the
+//!   per-leg serial-singularity flags (the elbow sign test and the leg-singularity test are
+//!   written here once);
+//! - [`Pose`]: the full platform pose (module [`crate::pose`], part of this layer).
+//!
+//! Inverse kinematics returns a [`JointConfiguration`], forward kinematics returns poses with
+//! their [`JointConfiguration`] and residual, and every velocity, acceleration, singularity
+//! and inverse-dynamics map takes these types. This layer depends only on [`crate::model`]
+//! and [`crate::error`].
+
+use std::fmt;
+use std::str::FromStr;
+
+use nalgebra::Vector3;
+
+use crate::error::KinematicsError;
+pub use crate::pose::Pose;
+
+/// Below this |sin(φ − θ)| a leg is reported as singular (stretched or folded).
+pub const LEG_SINGULAR_TOL: f64 = 1e-9;
+
+/// The working mode of one leg.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LegMode {
+    /// Elbow-out: sin(φ − θ) < 0.
+    Out,
+    /// Elbow-in: sin(φ − θ) > 0.
+    In,
+}
+
+impl LegMode {
+    /// The mode of a leg with angles θ, φ (rad); `None` exactly at a leg singularity.
+    pub fn of(theta: f64, phi: f64) -> Option<LegMode> {
+        LegMode::of_elbow_sine((phi - theta).sin())
+    }
+    /// The mode of a leg from its signed elbow sine s = sin(φ − θ): elbow-out when s < 0,
+    /// elbow-in when s > 0, `None` exactly at s = 0 (or NaN). The one place the sign test is
+    /// written.
+    #[inline]
+    pub fn of_elbow_sine(s: f64) -> Option<LegMode> {
+        if s < 0.0 {
+            Some(LegMode::Out)
+        } else if s > 0.0 {
+            Some(LegMode::In)
+        } else {
+            None
+        }
+    }
+    /// 'o' or 'i'.
+    pub fn letter(self) -> char {
+        match self {
+            LegMode::Out => 'o',
+            LegMode::In => 'i',
+        }
+    }
+}
+
+/// A working mode: one [`LegMode`] per leg, written as three letters such as "ooo".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct WorkingMode(pub [LegMode; 3]);
+
+impl WorkingMode {
+    /// The default mode of the IZTECH machine, "ooo".
+    pub const OOO: WorkingMode = WorkingMode([LegMode::Out; 3]);
+
+    /// All eight modes in the order ooo, ooi, oio, oii, ioo, ioi, iio, iii.
+    pub fn all() -> [WorkingMode; 8] {
+        std::array::from_fn(WorkingMode::from_index)
+    }
+
+    /// The mode of index k ∈ 0..8 (bit 2 leg 1, bit 1 leg 2, bit 0 leg 3; set bit = 'i').
+    pub fn from_index(k: usize) -> WorkingMode {
+        WorkingMode(std::array::from_fn(|i| {
+            if (k >> (2 - i)) & 1 == 1 {
+                LegMode::In
+            } else {
+                LegMode::Out
+            }
+        }))
+    }
+
+    /// The index of this mode in [`WorkingMode::all`].
+    pub fn index(self) -> usize {
+        (0..3).fold(0, |k, i| (k << 1) | usize::from(self.0[i] == LegMode::In))
+    }
+
+    /// The mode of a configuration (θ, φ) (rad); `None` if some leg is exactly singular.
+    pub fn of(theta: &[f64; 3], phi: &[f64; 3]) -> Option<WorkingMode> {
+        let m0 = LegMode::of(theta[0], phi[0])?;
+        let m1 = LegMode::of(theta[1], phi[1])?;
+        let m2 = LegMode::of(theta[2], phi[2])?;
+        Some(WorkingMode([m0, m1, m2]))
+    }
+
+    /// The mode of three signed elbow sines sin(φ_i − θ_i); `None` if one is exactly 0.
+    pub fn of_elbow_sines(sines: [f64; 3]) -> Option<WorkingMode> {
+        let m0 = LegMode::of_elbow_sine(sines[0])?;
+        let m1 = LegMode::of_elbow_sine(sines[1])?;
+        let m2 = LegMode::of_elbow_sine(sines[2])?;
+        Some(WorkingMode([m0, m1, m2]))
+    }
+}
+
+impl fmt::Display for WorkingMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for m in self.0 {
+            write!(f, "{}", m.letter())?;
+        }
+        Ok(())
+    }
+}
+
+impl FromStr for WorkingMode {
+    type Err = KinematicsError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = |why: &str| KinematicsError::BadMode {
+            mode: s.to_string(),
+            why: why.to_string(),
+        };
+        let chars: Vec<char> = s.chars().collect();
+        if chars.len() != 3 {
+            return Err(bad(
+                "expected three letters, each 'o' (elbow-out) or 'i' (elbow-in), e.g. ooo",
+            ));
+        }
+        let mut legs = [LegMode::Out; 3];
+        for (leg, c) in legs.iter_mut().zip(chars) {
+            *leg = match c {
+                'o' | 'O' => LegMode::Out,
+                'i' | 'I' => LegMode::In,
+                _ => return Err(bad("each letter must be 'o' (elbow-out) or 'i' (elbow-in)")),
+            };
+        }
+        Ok(WorkingMode(legs))
+    }
+}
+
+/// A task-space state: x = (O7z, ψx, ψy) (m, rad, rad), its first and second time
+/// derivatives (m/s, rad/s; m/s², rad/s²), and the working mode that selects the legs' branch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TaskState {
+    /// x = (O7z, ψx, ψy) (m, rad, rad).
+    pub x: Vector3<f64>,
+    /// ẋ (m/s, rad/s, rad/s).
+    pub x_dot: Vector3<f64>,
+    /// ẍ (m/s², rad/s², rad/s²).
+    pub x_ddot: Vector3<f64>,
+    /// Working mode of the legs.
+    pub mode: WorkingMode,
+}
+
+impl TaskState {
+    /// A state at rest (ẋ = ẍ = 0).
+    pub fn at_rest(x: Vector3<f64>, mode: WorkingMode) -> TaskState {
+        TaskState {
+            x,
+            x_dot: Vector3::zeros(),
+            x_ddot: Vector3::zeros(),
+            mode,
+        }
+    }
+}
+
+/// A joint configuration: the active angles θ, the upper-link angles φ, the working mode they
+/// belong to and, per leg, whether it is at a serial singularity. Built by inverse kinematics
+/// (which knows the requested mode), by forward kinematics, or from given angles with
+/// [`JointConfiguration::from_angles`]; never field by field outside the crate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct JointConfiguration {
+    /// Its working mode. At a leg that is exactly singular both letters describe the same
+    /// angles; [`JointConfiguration::from_angles`] labels such a leg 'o'.
+    pub mode: WorkingMode,
+    /// Active joint angles θ_i (rad), in (−π, π].
+    pub theta: [f64; 3],
+    /// Upper link angles φ_i (rad), in (−π, π].
+    pub phi: [f64; 3],
+    /// Per leg, whether it is at a serial singularity (|sin(φ_i − θ_i)| below
+    /// [`LEG_SINGULAR_TOL`]).
+    pub leg_singular: [bool; 3],
+}
+
+impl JointConfiguration {
+    /// The configuration of the angles θ, φ (rad): each leg's mode by the elbow sign test
+    /// ([`LegMode::of`]; 'o' for an exactly singular leg), each leg singular when
+    /// |sin(φ_i − θ_i)| < [`LEG_SINGULAR_TOL`] (see [`leg_is_singular`]).
+    pub fn from_angles(theta: [f64; 3], phi: [f64; 3]) -> JointConfiguration {
+        JointConfiguration {
+            mode: WorkingMode(std::array::from_fn(|i| {
+                LegMode::of(theta[i], phi[i]).unwrap_or(LegMode::Out)
+            })),
+            theta,
+            phi,
+            leg_singular: std::array::from_fn(|i| leg_is_singular(theta[i], phi[i])),
+        }
+    }
+
+    /// A configuration whose mode and singular flags a solver has established.
+    pub(crate) fn solved(
+        mode: WorkingMode,
+        theta: [f64; 3],
+        phi: [f64; 3],
+        leg_singular: [bool; 3],
+    ) -> JointConfiguration {
+        JointConfiguration {
+            mode,
+            theta,
+            phi,
+            leg_singular,
+        }
+    }
+
+    /// Whether some leg is at a serial singularity.
+    pub fn any_leg_singular(&self) -> bool {
+        self.leg_singular.iter().any(|&s| s)
+    }
+}
+
+/// The serial-singularity test of one leg with angles θ, φ (rad): |sin(φ − θ)| <
+/// [`LEG_SINGULAR_TOL`] (stretched or folded).
+#[inline]
+pub fn leg_is_singular(theta: f64, phi: f64) -> bool {
+    (phi - theta).sin().abs() < LEG_SINGULAR_TOL
+}

@@ -8,67 +8,18 @@
 //!   O7x = p (R11 − R22) / 2,   O7y = −p R21,   R21 = R12  ⇒  ψz = atan(−sin ψx sin ψy / (cos ψx + cos ψy))
 //! ```
 //!
-//! with R = X(ψx)·Y(ψy)·Z(ψz). The position-level functions are generic over
-//! [`Scalar`] so that automatic differentiation (num-dual) can check the analytic Jacobians.
+//! with R = X(ψx)·Y(ψy)·Z(ψz). The position-level functions (defined on the model parameters in
+//! [`crate::model`] and re-exported here) are generic over [`Scalar`] so that automatic
+//! differentiation (num-dual) can check the analytic Jacobians. This module is part of the
+//! state layer ([`crate::state`]).
 
 use nalgebra::{Matrix3, Vector3};
-use num_dual::DualNum;
 
 use crate::error::KinematicsError;
+pub use crate::model::{
+    dependent_coordinates, leg_plane_coordinates, psi_z_of, rotation_xyz, sphere_centres_of, Scalar,
+};
 use crate::model::{Model, LEG_DIRECTIONS};
-
-/// A real number or a dual number over f64: what the position-level code is generic over.
-pub trait Scalar: DualNum<Primitive = f64> + Copy {}
-impl<T: DualNum<Primitive = f64> + Copy> Scalar for T {}
-
-/// ψz (rad) from ψx, ψy (rad): the condition R21 = R12 (SPEC §2.2). Valid while
-/// cos ψx + cos ψy > 0, which [`Pose::new`] checks.
-#[inline]
-pub fn psi_z_of<T: Scalar>(psi_x: T, psi_y: T) -> T {
-    (-(psi_x.sin() * psi_y.sin()) / (psi_x.cos() + psi_y.cos())).atan()
-}
-
-/// R = X(ψx)·Y(ψy)·Z(ψz), rows then columns: `r[j][k]` is R_(j+1)(k+1).
-#[inline]
-pub fn rotation_xyz<T: Scalar>(psi_x: T, psi_y: T, psi_z: T) -> [[T; 3]; 3] {
-    let (sa, ca) = psi_x.sin_cos();
-    let (sb, cb) = psi_y.sin_cos();
-    let (sc, cc) = psi_z.sin_cos();
-    [
-        [cb * cc, -(cb * sc), sb],
-        [sa * sb * cc + ca * sc, ca * cc - sa * sb * sc, -(sa * cb)],
-        [sa * sc - ca * sb * cc, ca * sb * sc + sa * cc, ca * cb],
-    ]
-}
-
-/// The dependent coordinates (O7x, O7y, ψz) (m, m, rad) and R of a task pose, generic.
-#[inline]
-pub fn dependent_coordinates<T: Scalar>(p: f64, psi_x: T, psi_y: T) -> (T, T, T, [[T; 3]; 3]) {
-    let psi_z = psi_z_of(psi_x, psi_y);
-    let r = rotation_xyz(psi_x, psi_y, psi_z);
-    let o7x = (r[0][0] - r[1][1]) * (0.5 * p);
-    let o7y = -(r[1][0] * p);
-    (o7x, o7y, psi_z, r)
-}
-
-/// The sphere centres S_i (m, base frame) of a task pose (O7z, ψx, ψy), generic.
-#[inline]
-pub fn sphere_centres_of<T: Scalar>(p: f64, z: T, psi_x: T, psi_y: T) -> [[T; 3]; 3] {
-    let (o7x, o7y, _, r) = dependent_coordinates(p, psi_x, psi_y);
-    let o7 = [o7x, o7y, z];
-    std::array::from_fn(|i| {
-        let (c, s) = LEG_DIRECTIONS[i];
-        let (u, v) = (p * c, p * s);
-        std::array::from_fn(|j| o7[j] + r[j][0] * u + r[j][1] * v)
-    })
-}
-
-/// (ρ_i, z_i) of a point in the plane of leg i: ρ = radial coordinate − b, z = height (m).
-#[inline]
-pub fn leg_plane_coordinates(model: &Model, leg: usize, s: &Vector3<f64>) -> (f64, f64) {
-    let (c, sn) = LEG_DIRECTIONS[leg];
-    (c * s.x + sn * s.y - model.b(), s.z)
-}
 
 /// A full platform pose satisfying the constraints of SPEC §2.2.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -71,9 +71,10 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, IkSolution, WorkingMode};
+use crate::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, WorkingMode};
 use crate::model::{Link, Model, PlatformBody, ALPHA};
 use crate::pose::Pose;
+use crate::state::JointConfiguration;
 
 /// Number of generalized position coordinates of the exported model: 6 hinges + a free joint
 /// (3 position + 4 quaternion).
@@ -161,7 +162,7 @@ impl MjcfOptions {
 /// The keyframe qpos of a pose and its joint angles, in the exported model's order:
 /// (θ_1, φ_1 − θ_1, θ_2, φ_2 − θ_2, θ_3, φ_3 − θ_3, O7x, O7y, O7z, qw, qx, qy, qz)
 /// (rad, m, unit quaternion of R).
-pub fn keyframe_qpos(pose: &Pose, joints: &IkSolution) -> [f64; NQ] {
+pub fn keyframe_qpos(pose: &Pose, joints: &JointConfiguration) -> [f64; NQ] {
     let mut q = [0.0; NQ];
     for i in 0..3 {
         q[2 * i] = joints.theta[i];
@@ -203,7 +204,7 @@ fn nums(xs: &[f64]) -> String {
 pub fn export_mjcf(
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     options: &MjcfOptions,
 ) -> Result<String, MjcfError> {
     options.validate()?;
@@ -258,7 +259,7 @@ fn write_mjcf(
     x: &mut String,
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     o: &MjcfOptions,
 ) -> std::fmt::Result {
     let (l1, l2, p, b) = (model.l1(), model.l2(), model.p(), model.b());

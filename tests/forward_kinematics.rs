@@ -253,7 +253,7 @@ fn random_theta_from_pose(model: &Model, rng: &mut ChaCha8Rng) -> Option<([f64; 
 }
 
 fn fk_phis(fk: &[FkSolution]) -> Vec<[f64; 3]> {
-    fk.iter().map(|s| s.phi).collect()
+    fk.iter().map(|s| s.joints.phi).collect()
 }
 
 #[derive(Default, Debug)]
@@ -281,7 +281,7 @@ fn check_against_reference(model: &Model, theta: &[f64; 3], stats: &mut Stats) {
     let side2 = 3.0 * model.p() * model.p();
     // Every FK solution is real: residual recomputed here, and the reported one, are tiny.
     for s in &fk_list {
-        let f = legs.f(&s.phi).amax();
+        let f = legs.f(&s.joints.phi).amax();
         assert!(
             f <= 1e-12 * side2 && s.residual <= 1e-12 * side2,
             "theta {theta:?}: residual {f} / {}",
@@ -293,7 +293,7 @@ fn check_against_reference(model: &Model, theta: &[f64; 3], stats: &mut Stats) {
     for (i, a) in fk_list.iter().enumerate() {
         for b in &fk_list[..i] {
             assert!(
-                angle_dist(&a.phi, &b.phi) > 1e-7,
+                angle_dist(&a.joints.phi, &b.joints.phi) > 1e-7,
                 "theta {theta:?}: duplicate"
             );
         }
@@ -548,7 +548,7 @@ fn isolation_agrees_with_companion_eigenvalues() {
                 "theta {theta:?}: isolation {iso:?} vs eigen {eig:?}"
             );
             let fk = forward_kinematics(&model, &theta).unwrap();
-            let mut fk_phi3: Vec<f64> = fk.iter().map(|s| s.phi[2]).collect();
+            let mut fk_phi3: Vec<f64> = fk.iter().map(|s| s.joints.phi[2]).collect();
             fk_phi3.sort_by(f64::total_cmp);
             if resolved && fk_phi3.len() == eig.len() {
                 // Eigenvalues of close pairs are accurate only to about √ε relative.
@@ -640,11 +640,11 @@ fn upper_link_angle_near_180_degrees() {
                     })
                     .unwrap_or_else(|| panic!("leg {k} phi {phi_k}: pose not found in {fk:?}"));
                 assert!(
-                    wrap_angle(hit.phi[k] - phi_k).abs() < 1e-9,
+                    wrap_angle(hit.joints.phi[k] - phi_k).abs() < 1e-9,
                     "{} vs {phi_k}",
-                    hit.phi[k]
+                    hit.joints.phi[k]
                 );
-                assert!(hit.phi[k] > -PI && hit.phi[k] <= PI);
+                assert!(hit.joints.phi[k] > -PI && hit.joints.phi[k] <= PI);
                 // And the whole set is certified by the independent reference.
                 let mut stats = Stats::default();
                 check_against_reference(&model, &theta, &mut stats);
@@ -685,13 +685,16 @@ fn near_double_root_where_two_modes_merge() {
         // The two solutions that have no counterpart on the 6-mode side are the merging pair.
         let pair: Vec<&FkSolution> = fk
             .iter()
-            .filter(|s| !far.iter().any(|f| angle_dist(&f.phi, &s.phi) < 0.05))
+            .filter(|s| {
+                !far.iter()
+                    .any(|f| angle_dist(&f.joints.phi, &s.joints.phi) < 0.05)
+            })
             .collect();
         assert_eq!(pair.len(), 2, "at lambda* - {d}: {:?}", fk_phis(&fk));
-        let gap = angle_dist(&pair[0].phi, &pair[1].phi);
+        let gap = angle_dist(&pair[0].joints.phi, &pair[1].joints.phi);
         let legs = Legs::new(&model, &theta);
         for s in &pair {
-            assert!(legs.f(&s.phi).amax() <= 1e-12 && s.residual <= 1e-12);
+            assert!(legs.f(&s.joints.phi).amax() <= 1e-12 && s.residual <= 1e-12);
         }
         // √ law: the gap shrinks by about 10 per factor 100 in d.
         assert!(
@@ -701,9 +704,9 @@ fn near_double_root_where_two_modes_merge() {
         last_gap = gap;
         // A fold of the assembly: the constraint Jacobian is nearly singular there.
         let mid: [f64; 3] = std::array::from_fn(|i| {
-            pair[0].phi[i] + 0.5 * wrap_angle(pair[1].phi[i] - pair[0].phi[i])
+            pair[0].joints.phi[i] + 0.5 * wrap_angle(pair[1].joints.phi[i] - pair[0].joints.phi[i])
         });
-        let scale = legs.jac(&pair[0].phi).norm();
+        let scale = legs.jac(&pair[0].joints.phi).norm();
         assert!(
             legs.sigma_min(&mid) < 1e-2 * scale * gap.max(1e-6).sqrt().max(gap),
             "d {d}"
@@ -771,8 +774,8 @@ fn solutions_are_sorted_wrapped_and_consistent() {
             assert!(w[0].pose.o7.z >= w[1].pose.o7.z);
         }
         for s in fk.iter() {
-            assert!(s.phi.iter().all(|p| *p > -PI && *p <= PI));
-            assert_eq!(s.mode, WorkingMode::of(&theta, &s.phi));
+            assert!(s.joints.phi.iter().all(|p| *p > -PI && *p <= PI));
+            assert_eq!(s.mode, WorkingMode::of(&theta, &s.joints.phi));
             // The pose is a proper placement satisfying the leg-plane constraints (SPEC §2.2).
             let r = s.pose.rotation;
             assert!((r.transpose() * r - Matrix3::identity()).norm() < 1e-12);
@@ -786,7 +789,7 @@ fn solutions_are_sorted_wrapped_and_consistent() {
             // Its sphere centres are the legs' ones.
             let legs = Legs::new(&model, &theta);
             for (i, c) in s.pose.sphere_centres().iter().enumerate() {
-                assert!((c - legs.sphere(i, s.phi[i])).norm() < 1e-12);
+                assert!((c - legs.sphere(i, s.joints.phi[i])).norm() < 1e-12);
             }
         }
         // Deterministic: the same call gives the same bits.
@@ -815,7 +818,7 @@ fn two_modes_with_nearly_equal_phi3() {
     let fk = forward_kinematics(&model, &theta).unwrap();
     for r in &close {
         assert!(
-            fk.iter().any(|s| angle_dist(&s.phi, r) < 1e-9),
+            fk.iter().any(|s| angle_dist(&s.joints.phi, r) < 1e-9),
             "{r:?} missing"
         );
     }
@@ -993,7 +996,7 @@ fn equal_joint_angles_give_multiple_roots() {
                 for (i, a) in fk.iter().enumerate() {
                     shared += fk[..i]
                         .iter()
-                        .filter(|b| wrap_angle(a.phi[2] - b.phi[2]).abs() < 1e-9)
+                        .filter(|b| wrap_angle(a.joints.phi[2] - b.joints.phi[2]).abs() < 1e-9)
                         .count();
                 }
             }

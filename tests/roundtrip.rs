@@ -113,7 +113,7 @@ fn ik_then_fk_contains_the_pose_in_every_mode() {
                     sol.theta
                 );
                 for i in 0..3 {
-                    assert!(wrap_angle(hit.phi[i] - sol.phi[i]).abs() < 1e-9);
+                    assert!(wrap_angle(hit.joints.phi[i] - sol.phi[i]).abs() < 1e-9);
                 }
                 assert!((hit.pose.psi_x - pose.psi_x).abs() < 1e-9);
                 assert!((hit.pose.psi_y - pose.psi_y).abs() < 1e-9);
@@ -176,7 +176,7 @@ fn fk_then_ik_returns_theta() {
                         model.geometry(),
                         back.theta
                     );
-                    assert!(wrap_angle(back.phi[i] - s.phi[i]).abs() < 1e-9);
+                    assert!(wrap_angle(back.phi[i] - s.joints.phi[i]).abs() < 1e-9);
                 }
                 trips += 1;
             }

@@ -56,11 +56,11 @@
 use nalgebra::Vector3;
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::IkSolution;
 use crate::kinematics::singularity::check_parallel;
 use crate::kinematics::velocity::{point_jacobian, LegConstraints, LegTrig, PlatformFrame};
 use crate::model::Model;
 use crate::pose::Pose;
+use crate::state::JointConfiguration;
 
 /// The platform's second-order terms for task rates ẋ.
 pub(crate) struct PlatformSecondOrder {
@@ -148,7 +148,7 @@ pub(crate) fn leg_second_order(
 pub fn task_accelerations(
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     theta_dot: &Vector3<f64>,
     theta_ddot: &Vector3<f64>,
 ) -> Result<(Vector3<f64>, Vector3<f64>), KinematicsError> {

@@ -106,6 +106,7 @@ use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
+use crate::state::JointConfiguration;
 
 /// The most assembly modes a θ can have: the degree of the elimination polynomial.
 pub const MAX_ASSEMBLY_MODES: usize = 16;
@@ -152,11 +153,13 @@ pub struct FkSolution {
     /// The platform pose: O7 is the centroid of the three sphere centres, u points from O7 to
     /// S_1, w = (S_2 − S_1) × (S_3 − S_1) normalised (base frame, m and rad).
     pub pose: Pose,
-    /// Upper link angles φ_i (rad), wrapped to (−π, π].
-    pub phi: [f64; 3],
+    /// The joints: the given θ and the upper link angles φ_i (rad), wrapped to (−π, π], with
+    /// each leg's mode and serial-singularity flag ([`JointConfiguration::from_angles`]).
+    pub joints: JointConfiguration,
     /// max over the three pairs of |(|S_i − S_k|² − 3p²)| (m²), on the refined sphere centres.
     pub residual: f64,
-    /// The working mode of the legs; `None` only if a leg is exactly stretched or folded.
+    /// The working mode of the legs by the sign of sin(φ_i − θ_i) formed from unit vectors;
+    /// `None` only if a leg is exactly stretched or folded.
     pub mode: Option<WorkingMode>,
 }
 
@@ -858,11 +861,11 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(&legs, &found))
+    Ok(assemble(&legs, &found, theta))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.
-fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
+fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
         let cs = &found.cs[m];
@@ -876,7 +879,7 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
         let phi = [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])));
         FkSolution {
             pose: Pose::from_placement(model, o7, rotation),
-            phi,
+            joints: JointConfiguration::from_angles(*theta, phi),
             residual: found.residual[m],
             mode: mode_of(&legs.cs_theta, cs),
         }

@@ -27,7 +27,7 @@ pub use crate::state::{JointConfiguration, LegMode, WorkingMode, LEG_SINGULAR_TO
 pub type IkSolution = JointConfiguration;
 
 /// Both solutions of one leg for a given sphere centre.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegSolutions {
     /// θ of the elbow-out and elbow-in solutions, wrapped to (−π, π] (rad).
     pub theta: [f64; 2],
@@ -144,14 +144,17 @@ pub fn solve_leg(
 /// All eight inverse-kinematics solutions of a pose, in the mode order of
 /// [`WorkingMode::all`]. Coincident solutions of a singular leg are kept (and flagged), so
 /// the array always has eight entries.
-pub fn inverse_kinematics(model: &Model, pose: &Pose) -> Result<[IkSolution; 8], KinematicsError> {
+pub fn inverse_kinematics(
+    model: &Model,
+    pose: &Pose,
+) -> Result<[JointConfiguration; 8], KinematicsError> {
     let s = pose.sphere_centres();
     let legs = [
         solve_leg(model, 0, &s[0])?,
         solve_leg(model, 1, &s[1])?,
         solve_leg(model, 2, &s[2])?,
     ];
-    Ok(WorkingMode::all().map(|mode| assemble(&legs, mode)))
+    Ok(WorkingMode::all().map(|mode| configuration_of_mode(&legs, mode)))
 }
 
 /// The inverse-kinematics solution of one working mode.
@@ -159,17 +162,18 @@ pub fn inverse_kinematics_mode(
     model: &Model,
     pose: &Pose,
     mode: WorkingMode,
-) -> Result<IkSolution, KinematicsError> {
+) -> Result<JointConfiguration, KinematicsError> {
     let s = pose.sphere_centres();
     let legs = [
         solve_leg(model, 0, &s[0])?,
         solve_leg(model, 1, &s[1])?,
         solve_leg(model, 2, &s[2])?,
     ];
-    Ok(assemble(&legs, mode))
+    Ok(configuration_of_mode(&legs, mode))
 }
 
-fn assemble(legs: &[LegSolutions; 3], mode: WorkingMode) -> IkSolution {
+/// The joint configuration of one working mode from the solutions of the three legs.
+pub fn configuration_of_mode(legs: &[LegSolutions; 3], mode: WorkingMode) -> JointConfiguration {
     let mut theta = [0.0; 3];
     let mut phi = [0.0; 3];
     for i in 0..3 {

@@ -22,10 +22,10 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::{IkSolution, LEG_SINGULAR_TOL};
 use crate::kinematics::velocity::LegConstraints;
 use crate::model::Model;
 use crate::pose::Pose;
+use crate::state::{JointConfiguration, LEG_SINGULAR_TOL};
 
 /// Below this serial measure min |sin(φ_i − θ_i)| the task → joint maps report
 /// [`KinematicsError::Singular`] (serial).
@@ -75,7 +75,7 @@ impl SingularityMeasures {
 pub fn singularity_measures(
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
 ) -> SingularityMeasures {
     SingularityMeasures::from_constraints(model, &LegConstraints::new(model, pose, joints))
 }
@@ -119,7 +119,7 @@ pub fn inverse_condition(m: &Matrix3<f64>) -> f64 {
 }
 
 /// Ok unless some leg of `joints` is within [`SERIAL_TOL`] of a serial singularity.
-pub fn check_serial(joints: &IkSolution) -> Result<(), KinematicsError> {
+pub fn check_serial(joints: &JointConfiguration) -> Result<(), KinematicsError> {
     for i in 0..3 {
         let d = joints.phi[i] - joints.theta[i];
         let s = d.sin();

@@ -68,10 +68,11 @@ use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
-use crate::kinematics::inverse::{inverse_kinematics_mode, IkSolution, LegMode, WorkingMode};
+use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::kinematics::singularity::{check_parallel, check_serial, SERIAL_TOL};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::Pose;
+use crate::state::{JointConfiguration, LegMode, WorkingMode};
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -128,7 +129,7 @@ pub struct LegConstraints {
 impl LegConstraints {
     /// A and B at a pose and its inverse-kinematics solution.
     #[must_use]
-    pub fn new(model: &Model, pose: &Pose, joints: &IkSolution) -> LegConstraints {
+    pub fn new(model: &Model, pose: &Pose, joints: &JointConfiguration) -> LegConstraints {
         let frame = PlatformFrame::new(model, pose);
         let (j_omega, _, j_o7) = frame.jacobians(model.p());
         let mut a = Matrix3::zeros();
@@ -155,7 +156,7 @@ pub struct KinematicState {
     /// The platform pose (task and dependent coordinates).
     pub pose: Pose,
     /// Working mode and joint angles θ, φ (rad) of the state.
-    pub joints: IkSolution,
+    pub joints: JointConfiguration,
     /// The task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) (m/s, rad/s, rad/s) the second-order terms are for.
     pub x_dot: Vector3<f64>,
     /// Dependent coordinates (O7x, O7y, ψz) (m, m, rad).
@@ -210,7 +211,7 @@ impl KinematicState {
     pub fn new(
         model: &Model,
         pose: &Pose,
-        joints: &IkSolution,
+        joints: &JointConfiguration,
         x_dot: &Vector3<f64>,
     ) -> Result<KinematicState, KinematicsError> {
         check_rates(x_dot)?;
@@ -225,7 +226,7 @@ impl KinematicState {
         &mut self,
         model: &Model,
         pose: &Pose,
-        joints: &IkSolution,
+        joints: &JointConfiguration,
         x_dot: &Vector3<f64>,
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
@@ -304,7 +305,7 @@ fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
 pub fn task_rates(
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     theta_dot: &Vector3<f64>,
 ) -> Result<Vector3<f64>, KinematicsError> {
     let c = LegConstraints::new(model, pose, joints);
@@ -468,7 +469,7 @@ impl LegTrig {
 fn compute_from_angles(
     model: &Model,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     x_dot: &Vector3<f64>,
 ) -> KinematicState {
     let frame = PlatformFrame::new(model, pose);
@@ -483,7 +484,7 @@ const CLOSURE_MARGIN: f64 = 1e-6;
 /// The legs of one working mode solved in vector form, for [`KinematicState::from_task`]:
 /// the same solution as [`inverse_kinematics_mode`] (SPEC §3.1) but with the link directions
 /// e(θ), e(φ) obtained without trigonometric functions, since the maps need only those
-/// (angles are formed with one atan2 each for [`IkSolution`]).
+/// (angles are formed with one atan2 each for [`JointConfiguration`]).
 ///
 /// In the leg plane let (ρ, ζ) be the sphere centre relative to B_i and d = |(ρ, ζ)|. In the
 /// notation of the inverse-kinematics module, cos γ = −ρ/d, sin γ = ζ/d and
@@ -503,7 +504,7 @@ fn leg_closure_of_mode(
     pose: &Pose,
     frame: &PlatformFrame,
     mode: WorkingMode,
-) -> Option<(IkSolution, [LegTrig; 3])> {
+) -> Option<(JointConfiguration, [LegTrig; 3])> {
     let (b, l1, l2) = (model.b(), model.l1(), model.l2());
     let mut theta = [0.0; 3];
     let mut phi = [0.0; 3];
@@ -537,12 +538,7 @@ fn leg_closure_of_mode(
             return None;
         }
     }
-    let joints = IkSolution {
-        mode,
-        theta,
-        phi,
-        leg_singular: [false; 3],
-    };
+    let joints = JointConfiguration::solved(mode, theta, phi, [false; 3]);
     Some((joints, legs))
 }
 
@@ -554,7 +550,7 @@ fn compute(
     model: &Model,
     pose: &Pose,
     frame: &PlatformFrame,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     legs: &[LegTrig; 3],
     x_dot: &Vector3<f64>,
 ) -> KinematicState {

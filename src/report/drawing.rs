@@ -669,7 +669,7 @@ pub fn assembly_modes_sheet<'a>(
     for (k, s) in solutions.iter().enumerate() {
         let config = Configuration {
             theta: *theta,
-            phi: s.phi,
+            phi: s.joints.phi,
             pose: s.pose,
         };
         sheet = sheet.cell(

@@ -281,9 +281,9 @@ fn fk_section(
             p.psi_x,
             p.psi_y,
             p.psi_z,
-            s.phi[0],
-            s.phi[1],
-            s.phi[2],
+            s.joints.phi[0],
+            s.joints.phi[1],
+            s.joints.phi[2],
             s.residual
         ));
     }

@@ -79,7 +79,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::dynamics::TaskState;
-use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
+use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions, WorkingMode};
 use crate::kinematics::singularity::singularity_measures;
 use crate::model::Model;
 use crate::pose::Pose;
@@ -644,12 +644,7 @@ pub fn validate_with(
                 why: e.to_string(),
             })?;
         let s = pose.sphere_centres();
-        let mut joints = IkSolution {
-            mode,
-            theta: [0.0; 3],
-            phi: [0.0; 3],
-            leg_singular: [false; 3],
-        };
+        let mut legs = [LegSolutions::default(); 3];
         for (i, s_i) in s.iter().enumerate() {
             let leg = solve_leg(model, i, s_i).map_err(|e| TrajectoryError::OutOfWorkspace {
                 t,
@@ -671,13 +666,13 @@ pub fn validate_with(
             if leg.elbow_sine < report.min_elbow_sine.0 {
                 report.min_elbow_sine = (leg.elbow_sine, t, i + 1);
             }
-            let (theta, phi) = leg.get(mode.0[i]);
-            (joints.theta[i], joints.phi[i]) = (theta, phi);
-            joints.leg_singular[i] = leg.singular();
+            let (theta, _) = leg.get(mode.0[i]);
+            legs[i] = leg;
             let r = &mut report.theta_range[i];
             r[0] = r[0].min(theta);
             r[1] = r[1].max(theta);
         }
+        let joints = configuration_of_mode(&legs, mode);
         let measure = singularity_measures(model, &pose, &joints).parallel;
         if measure.is_nan() || measure < limits.min_parallel {
             return Err(TrajectoryError::ParallelSingular {

@@ -52,7 +52,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         let list: Vec<_> = sols
             .iter()
             .map(|s| {
-                json!({"pose": pose_json(&s.pose), "phi": s.phi, "residual": s.residual,
+                json!({"pose": pose_json(&s.pose), "phi": s.joints.phi, "residual": s.residual,
                        "mode": s.mode.map(|m| m.to_string())})
             })
             .collect();
@@ -75,7 +75,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             k + 1,
             cols(&[s.pose.o7.x, s.pose.o7.y, s.pose.o7.z], 10, 6),
             cols(&deg3(psi), 9, 4),
-            cols(&deg3(s.phi), 9, 4),
+            cols(&deg3(s.joints.phi), 9, 4),
             s.residual,
             s.mode.map_or_else(|| "-".to_string(), |m| m.to_string())
         );

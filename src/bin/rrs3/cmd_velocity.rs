@@ -5,9 +5,7 @@ use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use rrs3::kinematics::acceleration::task_accelerations;
 use rrs3::kinematics::forward::forward_kinematics;
-use rrs3::kinematics::inverse::{
-    inverse_kinematics_mode, IkSolution, JointConfiguration, WorkingMode,
-};
+use rrs3::kinematics::inverse::{inverse_kinematics_mode, JointConfiguration, WorkingMode};
 use rrs3::kinematics::singularity::{SingularityMeasures, SERIAL_KIND};
 use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
 use rrs3::{KinematicsError, Model, Pose};
@@ -98,7 +96,7 @@ fn run_assembly_modes(model: &Model, a: &Args, theta: &str) -> Result<()> {
     let mut json_solutions = Vec::new();
     let mut shown = 0;
     for sol in sols.iter().filter(|s| a.mode.is_none() || s.mode == a.mode) {
-        let joints = JointConfiguration::from_angles(theta, sol.phi);
+        let joints = sol.joints;
         shown += 1;
         if a.json {
             let mut out = Vec::new();
@@ -132,7 +130,7 @@ fn analyse_into(
     model: &Model,
     a: &Args,
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     out: &mut Vec<serde_json::Value>,
 ) -> Result<()> {
     let (x_dot, x_ddot, motion, measures) = compute(model, a, pose, joints)?;
@@ -154,7 +152,13 @@ type Computed = (
     SingularityMeasures,
 );
 
-fn analyse(model: &Model, a: &Args, pose: &Pose, joints: &IkSolution, json: bool) -> Result<()> {
+fn analyse(
+    model: &Model,
+    a: &Args,
+    pose: &Pose,
+    joints: &JointConfiguration,
+    json: bool,
+) -> Result<()> {
     let (x_dot, x_ddot, motion, measures) = compute(model, a, pose, joints)?;
     if json {
         print_json(&to_json(
@@ -171,7 +175,7 @@ fn analyse(model: &Model, a: &Args, pose: &Pose, joints: &IkSolution, json: bool
     }
 }
 
-fn compute(model: &Model, a: &Args, pose: &Pose, joints: &IkSolution) -> Result<Computed> {
+fn compute(model: &Model, a: &Args, pose: &Pose, joints: &JointConfiguration) -> Result<Computed> {
     let (pose, joints) = (*pose, *joints);
     let measures =
         SingularityMeasures::from_constraints(model, &LegConstraints::new(model, &pose, &joints));
@@ -220,7 +224,7 @@ fn arr(v: &Vector3<f64>) -> [f64; 3] {
 
 fn to_json(
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     x_dot: &Vector3<f64>,
     x_ddot: &Vector3<f64>,
     motion: Option<&Motion>,
@@ -248,7 +252,7 @@ fn to_json(
 
 fn print_table(
     pose: &Pose,
-    joints: &IkSolution,
+    joints: &JointConfiguration,
     x_dot: &Vector3<f64>,
     x_ddot: &Vector3<f64>,
     motion: Option<&Motion>,

@@ -93,12 +93,52 @@ pub enum KinematicsError {
         /// Why it cannot be used.
         why: String,
     },
-    /// A velocity or acceleration map is singular at this configuration.
+    /// A velocity, acceleration or dynamics map is singular at this configuration.
     #[error("{kind} singularity: {detail}")]
     Singular {
-        /// "serial (leg)" or "parallel (platform)".
-        kind: &'static str,
-        /// Which leg or which measure, with its value.
+        /// Which kind of singularity.
+        kind: SingularityKind,
+        /// The leg (1-based) at fault, when one is named.
+        leg: Option<usize>,
+        /// The measure that crossed its threshold (|sin(φ − θ)|, inverse condition number or
+        /// pivot ratio; dimensionless), when there is one.
+        measure: Option<f64>,
+        /// The rest of the message: which leg or which measure, with its value.
         detail: String,
     },
+}
+
+/// The kind of a [`KinematicsError::Singular`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SingularityKind {
+    /// A leg is stretched or folded: the task → joint maps are unbounded.
+    Serial,
+    /// The platform can move with the actuators locked: the joint → task maps are undefined.
+    Parallel,
+    /// The multibody mechanism cannot be assembled.
+    MultibodyAssembly,
+    /// The multibody mechanism cannot be built.
+    MultibodyModel,
+    /// A simulation failed.
+    Simulation,
+}
+
+impl SingularityKind {
+    /// The name used in messages: "serial (leg)", "parallel (platform)", "multibody
+    /// assembly", "multibody model", "simulation".
+    pub fn name(self) -> &'static str {
+        match self {
+            SingularityKind::Serial => "serial (leg)",
+            SingularityKind::Parallel => "parallel (platform)",
+            SingularityKind::MultibodyAssembly => "multibody assembly",
+            SingularityKind::MultibodyModel => "multibody model",
+            SingularityKind::Simulation => "simulation",
+        }
+    }
+}
+
+impl std::fmt::Display for SingularityKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }

@@ -33,6 +33,6 @@ pub mod simulate;
 pub mod state;
 pub mod trajectory;
 
-pub use error::{KinematicsError, ModelError};
+pub use error::{KinematicsError, ModelError, SingularityKind};
 pub use model::Model;
 pub use pose::Pose;

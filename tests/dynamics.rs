@@ -444,7 +444,7 @@ fn every_method_doubles_the_torques_when_masses_and_inertias_double() {
 /// folded (`Singular`), or round-off put the sphere just outside the reach (`OutOfReach`).
 fn is_serial_error(r: &Result<Vector3<f64>, KinematicsError>) -> bool {
     match r {
-        Err(KinematicsError::Singular { kind, .. }) => *kind == "serial (leg)",
+        Err(KinematicsError::Singular { kind, .. }) => *kind == rrs3::SingularityKind::Serial,
         Err(KinematicsError::OutOfReach { .. }) => true,
         _ => false,
     }

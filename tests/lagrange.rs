@@ -420,7 +420,9 @@ fn singular_and_invalid_states_are_errors_not_panics() {
     // z = l1 + l2 every leg is stretched.
     let s = TaskState::at_rest(Vector3::new(m.l1() + m.l2(), 0.0, 0.0), WorkingMode::OOO);
     match solve(&m, &s) {
-        Err(KinematicsError::Singular { kind, .. }) => assert_eq!(kind, "serial (leg)"),
+        Err(KinematicsError::Singular { kind, .. }) => {
+            assert_eq!(kind, rrs3::SingularityKind::Serial)
+        }
         other => panic!("{other:?}"),
     }
     let mut s = TaskState::at_rest(Vector3::new(0.9, 0.1, 0.1), WorkingMode::OOO);

@@ -528,9 +528,9 @@ fn measures_are_normalised_and_match_the_leg_solution() {
     }
 }
 
-fn singular_kind(e: &KinematicsError) -> &'static str {
+fn singular_kind(e: &KinematicsError) -> rrs3::SingularityKind {
     match e {
-        KinematicsError::Singular { kind, .. } => kind,
+        KinematicsError::Singular { kind, .. } => *kind,
         other => panic!("expected a singularity error, got: {other}"),
     }
 }

@@ -96,6 +96,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use super::energy::{O7, PHI, PSI, THETA};
 use super::TaskState;
 use crate::error::KinematicsError;
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::Model;
 use crate::pose::{rotation_xyz, Pose};
@@ -161,12 +162,12 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
     let lu = gp_t.lu();
     check_pivots(
         &lu.u(),
-        "parallel (platform)",
+        SingularityKind::Parallel,
         "passive-coordinate constraint Jacobian",
     )?;
     let lambda = lu
         .solve(&rhs.fixed_rows::<9>(PHI).into_owned())
-        .ok_or_else(|| singular("parallel (platform)", "passive Jacobian", 0.0))?;
+        .ok_or_else(|| singular(SingularityKind::Parallel, "passive Jacobian", 0.0))?;
 
     // Active equations: τ_i = LHS_θi − (∂Γ/∂θ_i)ᵀ λ (only leg i's block is non-zero).
     let tau = Vector3::from_fn(|i, _| {
@@ -205,7 +206,9 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     if let Some(leg) = ik.leg_singular.iter().position(|&s| s) {
         let e = (ik.phi[leg] - ik.theta[leg]).sin().abs();
         return Err(KinematicsError::Singular {
-            kind: "serial (leg)",
+            kind: SingularityKind::Serial,
+            leg: Some(leg + 1),
+            measure: Some(e),
             detail: format!("leg {}: |sin(phi - theta)| = {e:.3e}", leg + 1),
         });
     }
@@ -227,7 +230,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let lu = a_dep.lu();
     check_pivots(
         &lu.u(),
-        "serial (leg)",
+        SingularityKind::Serial,
         "dependent-coordinate constraint Jacobian",
     )?;
     let ind_times = |v: &Vector3<f64>| -> SVector<f64, 9> {
@@ -238,7 +241,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let mut qd = Coordinates::zeros();
     let dep_rate = lu
         .solve(&(-ind_times(&state.x_dot)))
-        .ok_or_else(|| singular("serial (leg)", "dependent Jacobian", 0.0))?;
+        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
     for (k, &j) in DEP.iter().enumerate() {
         qd[j] = dep_rate[k];
     }
@@ -251,7 +254,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let mut qdd = Coordinates::zeros();
     let dep_acc = lu
         .solve(&(-c - ind_times(&state.x_ddot)))
-        .ok_or_else(|| singular("serial (leg)", "dependent Jacobian", 0.0))?;
+        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
     for (k, &j) in DEP.iter().enumerate() {
         qdd[j] = dep_acc[k];
     }
@@ -495,9 +498,11 @@ fn rotation(q: &Coordinates) -> Matrix3<f64> {
     Matrix3::from_fn(|j, k| r[j][k])
 }
 
-fn singular(kind: &'static str, what: &str, value: f64) -> KinematicsError {
+fn singular(kind: SingularityKind, what: &str, value: f64) -> KinematicsError {
     KinematicsError::Singular {
         kind,
+        leg: None,
+        measure: Some(value),
         detail: format!("{what} = {value:.3e}"),
     }
 }
@@ -505,7 +510,7 @@ fn singular(kind: &'static str, what: &str, value: f64) -> KinematicsError {
 /// Rejects an LU factor whose smallest pivot is below [`PIVOT_RATIO_TOL`] times the largest.
 fn check_pivots(
     u: &SMatrix<f64, 9, 9>,
-    kind: &'static str,
+    kind: SingularityKind,
     what: &str,
 ) -> Result<(), KinematicsError> {
     let d = u.diagonal();

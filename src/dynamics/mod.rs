@@ -11,6 +11,7 @@ pub mod virtual_work;
 
 use nalgebra::Vector3;
 
+use crate::error::SingularityKind;
 pub use crate::state::TaskState;
 use crate::{KinematicsError, Model};
 
@@ -95,7 +96,9 @@ pub fn inverse_dynamics_batch(
                         .iter()
                         .map(|_| {
                             Err(KinematicsError::Singular {
-                                kind: "multibody assembly",
+                                kind: SingularityKind::MultibodyAssembly,
+                                leg: None,
+                                measure: None,
                                 detail: e.to_string(),
                             })
                         })

@@ -16,6 +16,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::TaskState;
+use crate::error::SingularityKind;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
@@ -50,7 +51,9 @@ pub fn torques(
         .lu()
         .solve(&(-rhs))
         .ok_or_else(|| KinematicsError::Singular {
-            kind: "parallel (platform)",
+            kind: SingularityKind::Parallel,
+            leg: None,
+            measure: None,
             detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
         })
 }

@@ -102,6 +102,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
@@ -814,7 +815,9 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
         let iso = real_roots(coeffs, -lim, lim);
         if iso.identically_zero {
             return Err(KinematicsError::Singular {
-                kind: "parallel (platform)",
+                kind: SingularityKind::Parallel,
+                leg: None,
+                measure: None,
                 detail: "forward kinematics degenerate: the elimination polynomial vanishes \
                          identically (a continuum of assembly modes)"
                     .to_string(),

@@ -22,6 +22,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
+use crate::error::SingularityKind;
 use crate::kinematics::velocity::LegConstraints;
 use crate::model::Model;
 use crate::pose::Pose;
@@ -36,9 +37,9 @@ pub const SERIAL_TOL: f64 = LEG_SINGULAR_TOL;
 pub const PARALLEL_TOL: f64 = 1e-9;
 
 /// The `kind` of a serial singularity error.
-pub const SERIAL_KIND: &str = "serial (leg)";
+pub const SERIAL_KIND: SingularityKind = SingularityKind::Serial;
 /// The `kind` of a parallel singularity error.
-pub const PARALLEL_KIND: &str = "parallel (platform)";
+pub const PARALLEL_KIND: SingularityKind = SingularityKind::Parallel;
 
 /// Closeness of a configuration to the two kinds of singularity (0 = singular, 1 = best).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -126,7 +127,9 @@ pub fn check_serial(joints: &JointConfiguration) -> Result<(), KinematicsError> 
         if s.is_nan() || s.abs() < SERIAL_TOL {
             let shape = if d.cos() > 0.0 { "stretched" } else { "folded" };
             return Err(KinematicsError::Singular {
-                kind: SERIAL_KIND,
+                kind: SingularityKind::Serial,
+                leg: Some(i + 1),
+                measure: Some(s.abs()),
                 detail: format!(
                     "leg {} is {shape}: |sin(phi - theta)| = {:.3e} < {SERIAL_TOL:.0e}, the joint rates of a task motion are unbounded",
                     i + 1,
@@ -143,7 +146,9 @@ pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>,
     let measure = parallel_measure(model, &c.a);
     let singular = || {
         KinematicsError::Singular {
-        kind: PARALLEL_KIND,
+        kind: SingularityKind::Parallel,
+        leg: None,
+        measure: Some(measure),
         detail: format!(
             "inverse condition number of the normalised constraint Jacobian = {measure:.3e} < {PARALLEL_TOL:.0e}: the platform can move with the actuators locked, so the task rates of a joint motion are undefined"
         ),
@@ -158,6 +163,29 @@ pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>,
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
+
+    /// The serial error carries the leg and the measure as numbers, and its message is
+    /// the one-line text printed by the command line.
+    #[test]
+    fn serial_error_carries_leg_and_measure() {
+        let joints = JointConfiguration::from_angles([0.1, 0.2, 0.3], [-0.5, 0.2 + PI, 0.9]);
+        assert_eq!(joints.leg_singular, [false, true, false]);
+        let e = check_serial(&joints).unwrap_err();
+        let KinematicsError::Singular {
+            kind, leg, measure, ..
+        } = &e
+        else {
+            panic!("{e}");
+        };
+        assert_eq!((*kind, *leg), (SingularityKind::Serial, Some(2)));
+        let m = measure.unwrap();
+        assert!(m < 1e-15, "{m}");
+        assert_eq!(
+            e.to_string(),
+            format!("serial (leg) singularity: leg 2 is folded: |sin(phi - theta)| = {m:.3e} < 1e-9, the joint rates of a task motion are unbounded")
+        );
+    }
 
     /// The closed form against nalgebra's SVD, on matrices from well to badly conditioned.
     #[test]

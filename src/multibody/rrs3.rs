@@ -49,6 +49,7 @@ use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
 use crate::dynamics::TaskState;
 use crate::error::KinematicsError;
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
@@ -191,10 +192,12 @@ fn rot_zy(alpha: f64, angle: f64) -> UnitQuaternion<f64> {
         * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle)
 }
 
-fn map_err(kind: &'static str) -> impl Fn(MultibodyError) -> KinematicsError {
+fn map_err(kind: SingularityKind) -> impl Fn(MultibodyError) -> KinematicsError {
     move |e| match e {
         MultibodyError::Singular { .. } => KinematicsError::Singular {
             kind,
+            leg: None,
+            measure: None,
             detail: format!("multibody: {e}"),
         },
         MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
@@ -202,7 +205,9 @@ fn map_err(kind: &'static str) -> impl Fn(MultibodyError) -> KinematicsError {
             value: f64::NAN,
         },
         _ => KinematicsError::Singular {
-            kind: "multibody assembly",
+            kind: SingularityKind::MultibodyAssembly,
+            leg: None,
+            measure: None,
             detail: e.to_string(),
         },
     }
@@ -467,7 +472,7 @@ impl Rrs3 {
         let report = self
             .system
             .kinematics(&mut data.ws, &mut data.state, &mut data.acc, &task)
-            .map_err(map_err("serial (leg)"))?;
+            .map_err(map_err(SingularityKind::Serial))?;
         Ok(self.read_motion(data, report.iterations))
     }
 
@@ -530,7 +535,7 @@ impl Rrs3 {
                 &[0.0; 3],
                 &mut data.lambda,
             )
-            .map_err(map_err("parallel (platform)"))?;
+            .map_err(map_err(SingularityKind::Parallel))?;
         let m = self.system.joint_rows();
         let tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
         let pos = &data.state.pos;
@@ -613,7 +618,7 @@ impl Rrs3 {
                 |t, _, out| out.copy_from_slice(torques(t).as_slice()),
                 |t, s| observe(&self.sample(t, s)),
             )
-            .map_err(map_err("parallel (platform)"))
+            .map_err(map_err(SingularityKind::Parallel))
     }
 }
 
@@ -630,7 +635,7 @@ pub fn inverse_dynamics_with_reactions(
     model: &Model,
     state: &TaskState,
 ) -> Result<Rrs3Dynamics, KinematicsError> {
-    let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
+    let mb = Rrs3::new(model).map_err(map_err(SingularityKind::MultibodyModel))?;
     let mut data = mb.data();
     mb.inverse_dynamics(&mut data, state)
 }
@@ -642,7 +647,7 @@ pub fn bench_inverse_dynamics(
     cfg: &crate::bench::BenchConfig,
 ) -> Result<crate::bench::BenchResult, KinematicsError> {
     use std::hint::black_box;
-    let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
+    let mb = Rrs3::new(model).map_err(map_err(SingularityKind::MultibodyModel))?;
     let mut data = mb.data();
     let state = TaskState {
         x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),

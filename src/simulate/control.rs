@@ -36,6 +36,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::reduced::{static_torques, Formulation, ReducedModel, ReducedState, TaskDynamics};
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::velocity::KinematicState;
 use crate::trajectory::Trajectory;
@@ -194,7 +195,9 @@ pub fn joint_inertia(
         .j
         .try_inverse()
         .ok_or_else(|| KinematicsError::Singular {
-            kind: crate::kinematics::singularity::PARALLEL_KIND,
+            kind: SingularityKind::Parallel,
+            leg: None,
+            measure: None,
             detail: "J_theta is singular".to_string(),
         })?;
     Ok(j_inv.transpose() * td.mass * j_inv)

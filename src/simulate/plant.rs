@@ -16,6 +16,7 @@ use nalgebra::Vector3;
 
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use crate::dynamics::TaskState;
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::WorkingMode;
 use crate::multibody::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
 use crate::multibody::rrs3::Rrs3;
@@ -177,7 +178,9 @@ impl Plant for MultibodyPlant<'_> {
                 |_, _| {},
             )
             .map_err(|e| KinematicsError::Singular {
-                kind: "parallel (platform)",
+                kind: SingularityKind::Parallel,
+                leg: None,
+                measure: None,
                 detail: format!("multibody forward dynamics: {e}"),
             })?;
         if let Some(e) = failure {

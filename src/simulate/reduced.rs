@@ -46,8 +46,8 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::dynamics::virtual_work::generalized_loads;
 use crate::dynamics::{Method, TaskState};
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::WorkingMode;
-use crate::kinematics::singularity::PARALLEL_KIND;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
@@ -127,7 +127,9 @@ impl TaskDynamics {
             .cholesky()
             .map(|c| c.solve(&rhs))
             .ok_or_else(|| KinematicsError::Singular {
-                kind: PARALLEL_KIND,
+                kind: SingularityKind::Parallel,
+                leg: None,
+                measure: None,
                 detail: "the task-space mass matrix is not positive definite".to_string(),
             })
     }
@@ -148,7 +150,9 @@ impl TaskDynamics {
 
 fn j_theta_singular() -> KinematicsError {
     KinematicsError::Singular {
-        kind: PARALLEL_KIND,
+        kind: SingularityKind::Parallel,
+        leg: None,
+        measure: None,
         detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
     }
 }
@@ -270,7 +274,9 @@ impl<'a> ReducedModel<'a> {
         m.lu()
             .solve(&(tau - h))
             .ok_or_else(|| KinematicsError::Singular {
-                kind: PARALLEL_KIND,
+                kind: SingularityKind::Parallel,
+                leg: None,
+                measure: None,
                 detail: format!(
                     "the reduced mass matrix is singular at x = ({:.6} m, {:.4} deg, {:.4} deg)",
                     x.x,

@@ -39,6 +39,7 @@ use super::run::{
     run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun,
 };
 use crate::dynamics::Method;
+use crate::error::SingularityKind;
 use crate::kinematics::inverse::WorkingMode;
 use crate::model::PlatformBody;
 use crate::multibody::forward::DriftReport;
@@ -156,7 +157,9 @@ fn make_plant<'a>(
         Engine::Multibody => {
             let mech = slot.insert(Rrs3::new(model).map_err(|e| {
                 SimError::Start(KinematicsError::Singular {
-                    kind: "multibody assembly",
+                    kind: SingularityKind::MultibodyAssembly,
+                    leg: None,
+                    measure: None,
                     detail: e.to_string(),
                 })
             })?);
@@ -651,7 +654,9 @@ pub fn bench_reduced(
         );
         let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim).map_err(|e| {
             KinematicsError::Singular {
-                kind: "simulation",
+                kind: SingularityKind::Simulation,
+                leg: None,
+                measure: None,
                 detail: e.to_string(),
             }
         })?;

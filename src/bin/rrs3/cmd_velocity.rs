@@ -6,9 +6,9 @@ use nalgebra::Vector3;
 use rrs3::kinematics::acceleration::task_accelerations;
 use rrs3::kinematics::forward::forward_kinematics;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, JointConfiguration, WorkingMode};
-use rrs3::kinematics::singularity::{SingularityMeasures, SERIAL_KIND};
+use rrs3::kinematics::singularity::SingularityMeasures;
 use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
-use rrs3::{KinematicsError, Model, Pose};
+use rrs3::{KinematicsError, Model, Pose, SingularityKind};
 use serde_json::json;
 
 use crate::common::{cols, parse_triple, pose_json, pose_line, print_json};
@@ -205,7 +205,9 @@ fn compute(model: &Model, a: &Args, pose: &Pose, joints: &JointConfiguration) ->
     // leaves ẋ, ẍ defined but not the maps from ẋ; report the task rates alone then.
     let motion = match KinematicState::new(model, &pose, &joints, &x_dot) {
         Ok(state) => Some(state.motion(&x_ddot)),
-        Err(KinematicsError::Singular { kind, .. }) if kind == SERIAL_KIND && a.rates.is_none() => {
+        Err(KinematicsError::Singular { kind, .. })
+            if kind == SingularityKind::Serial && a.rates.is_none() =>
+        {
             None
         }
         Err(e) => return Err(e).context("task -> joint map at this pose"),

@@ -44,7 +44,7 @@
 pub const MAX_DEGREE: usize = 16;
 
 /// |P(x)| ≤ `TOUCH_TOL`·Σ|c_j||x|^j at a local extremum marks a touching (double) root candidate.
-pub const TOUCH_TOL: f64 = 1e-9;
+pub(crate) const TOUCH_TOL: f64 = 1e-9;
 
 /// A fixed-capacity, sorted list of real numbers (roots), allocation-free.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -96,7 +96,7 @@ impl RootList {
 /// The product of two polynomials, c = a·b, with the output size fixed by the caller;
 /// `C = A + B − 1` is checked at compile time.
 #[inline]
-pub fn mul<const A: usize, const B: usize, const C: usize>(a: &[f64; A], b: &[f64; B]) -> [f64; C] {
+pub(crate) fn mul<const A: usize, const B: usize, const C: usize>(a: &[f64; A], b: &[f64; B]) -> [f64; C] {
     let mut c = [0.0; C];
     mul_add(&mut c, a, b);
     c
@@ -104,7 +104,7 @@ pub fn mul<const A: usize, const B: usize, const C: usize>(a: &[f64; A], b: &[f6
 
 /// acc += a·b, with `C = A + B − 1` checked at compile time.
 #[inline]
-pub fn mul_add<const A: usize, const B: usize, const C: usize>(
+pub(crate) fn mul_add<const A: usize, const B: usize, const C: usize>(
     acc: &mut [f64; C],
     a: &[f64; A],
     b: &[f64; B],
@@ -119,7 +119,7 @@ pub fn mul_add<const A: usize, const B: usize, const C: usize>(
 
 /// acc −= a·b, with `C = A + B − 1` checked at compile time.
 #[inline]
-pub fn mul_sub<const A: usize, const B: usize, const C: usize>(
+pub(crate) fn mul_sub<const A: usize, const B: usize, const C: usize>(
     acc: &mut [f64; C],
     a: &[f64; A],
     b: &[f64; B],
@@ -161,7 +161,7 @@ pub fn eval_abs(c: &[f64], x: f64) -> f64 {
 /// those with x², x⁴, x⁸. Its dependency chain is 5 multiply-adds long instead of Horner's 16,
 /// which is what the root polisher of [`real_roots`] waits on.
 #[inline]
-pub fn eval17(c: &[f64; 17], x: f64) -> f64 {
+pub(crate) fn eval17(c: &[f64; 17], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -174,7 +174,7 @@ pub fn eval17(c: &[f64; 17], x: f64) -> f64 {
 
 /// P(x) for exactly 16 coefficients by Estrin's scheme (see [`eval17`]).
 #[inline]
-pub fn eval16(c: &[f64; 16], x: f64) -> f64 {
+pub(crate) fn eval16(c: &[f64; 16], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -195,7 +195,7 @@ fn derivative(c: &Coeffs) -> Coeffs {
 }
 
 /// The degree of P: the index of the last non-zero coefficient; `None` for P ≡ 0.
-pub fn degree(c: &[f64]) -> Option<usize> {
+pub(crate) fn degree(c: &[f64]) -> Option<usize> {
     c.iter().rposition(|&v| v != 0.0)
 }
 
@@ -275,7 +275,7 @@ fn bracketed_root(c: &[f64], mut a: f64, mut b: f64, fa: f64, tol: f64) -> f64 {
 /// Every real root of P = Σ c_j x^j (degree ≤ [`MAX_DEGREE`]) in [lo, hi], by the derivative
 /// cascade described in the module documentation. Roots are accurate to a few ulps of x
 /// when simple; touching candidates are reported separately.
-pub fn real_roots_cascade(c: &[f64], lo: f64, hi: f64) -> Isolation {
+pub(crate) fn real_roots_cascade(c: &[f64], lo: f64, hi: f64) -> Isolation {
     let mut out = Isolation::default();
     let Some(n) = degree(c) else {
         out.identically_zero = true;
@@ -373,7 +373,7 @@ const CLUSTER_WIDTH: f64 = 1e-9;
 const TOUCH_WIDTH: f64 = 1e-6;
 /// Relative accuracy of the roots returned by [`real_roots`] (in the unit parameter of the
 /// domain): they are starting points for a refinement on the original equations.
-pub const ROOT_TOL: f64 = 1e-8;
+pub(crate) const ROOT_TOL: f64 = 1e-8;
 /// Recursion depth limit of the subdivision (the width limits above stop it at about 40).
 const STACK: usize = 64;
 /// A bound on the pieces examined per domain, against pathological input (a polynomial that

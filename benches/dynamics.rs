@@ -11,7 +11,7 @@ use std::hint::black_box;
 use rrs3::dynamics::{lagrange, virtual_work, Method, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::velocity::KinematicState;
-use rrs3::multibody::rrs3::Rrs3;
+use rrs3::multibody::manipulator::Manipulator;
 use rrs3::Model;
 
 fn state() -> TaskState {
@@ -50,7 +50,7 @@ fn bench_lagrange(c: &mut Criterion) {
 fn bench_multibody(c: &mut Criterion) {
     let model = Model::default();
     let s = state();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     c.bench_function("multibody_inverse_dynamics_prepared", |b| {
         b.iter(|| mb.inverse_dynamics(&mut data, black_box(&s)).map(|d| d.tau))

@@ -13,7 +13,7 @@ use rrs3::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use rrs3::simulate::plant::ReducedPlant;
 use rrs3::simulate::reduced::{rk4_step, ReducedModel, ReducedState};
 use rrs3::simulate::run::{run_closed_loop, SimOptions};
-use rrs3::simulate::studies::start_state;
+use rrs3::simulate::tracking::start_state;
 use rrs3::trajectory::Trajectory;
 use rrs3::Model;
 

@@ -144,7 +144,7 @@ pub fn run_all(
         value: 1e9 * time_per_call(cfg, || lagrange::inverse_dynamics(model, black_box(&state))),
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
-    out.push(crate::multibody::rrs3::bench_inverse_dynamics(model, cfg)?);
+    out.push(crate::multibody::manipulator::bench_inverse_dynamics(model, cfg)?);
     let trajectory = crate::trajectory::Trajectory::default();
     let mut t = 0.0;
     out.push(BenchResult {
@@ -185,6 +185,6 @@ pub fn run_all(
         value: 1e3 * time_per_call(&slow, || run().map(|v| v.len())),
         what: "10 s trajectory at 10 kHz: kinematics, virtual work, Lagrange and power balance (all cores)",
     });
-    out.push(crate::simulate::studies::bench_reduced(model, cfg)?);
+    out.push(crate::simulate::tracking::bench_reduced(model, cfg)?);
     Ok(out)
 }

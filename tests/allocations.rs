@@ -62,7 +62,7 @@ fn hot_paths_allocate_nothing() {
     let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
     let theta = inverse_kinematics(&model, &pose).unwrap()[0].theta;
     let trajectory = rrs3::trajectory::Trajectory::default();
-    let mb = rrs3::multibody::rrs3::Rrs3::new(&model).unwrap();
+    let mb = rrs3::multibody::manipulator::Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     // Warm up once (lazily initialised statics, if any, are not the hot path).
     mb.inverse_dynamics(&mut data, &state).unwrap();

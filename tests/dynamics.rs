@@ -26,7 +26,7 @@ use common::{
 use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
 use rrs3::dynamics::{lagrange, virtual_work, Method, TaskState};
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, WorkingMode};
-use rrs3::multibody::rrs3::Rrs3;
+use rrs3::multibody::manipulator::Manipulator;
 use rrs3::pose::dependent_coordinates;
 use rrs3::{KinematicsError, Model, Pose};
 
@@ -193,7 +193,7 @@ fn virtual_work_agrees_with_lagrange_and_multibody() {
     let (mut worst_lag, mut worst_mb) = (0.0f64, 0.0f64);
     let mut count = 0;
     for (name, model) in models_with_zero_gravity() {
-        let mb = Rrs3::new(&model).unwrap();
+        let mb = Manipulator::new(&model).unwrap();
         let mut data = mb.data();
         for mode in WorkingMode::all() {
             for _ in 0..20 {
@@ -259,7 +259,7 @@ fn the_methods_agree_over_the_whole_reachable_workspace() {
     let (mut worst_lag, mut worst_mb, mut declined, mut n) = (0.0f64, 0.0f64, 0, 0);
     let mut least_sine = f64::INFINITY;
     for (name, model) in models_with_zero_gravity() {
-        let mb = Rrs3::new(&model).unwrap();
+        let mb = Manipulator::new(&model).unwrap();
         let mut data = mb.data();
         for mode in WorkingMode::all() {
             for _ in 0..60 {
@@ -589,7 +589,7 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
     // to expect. Every method answers, or every method declines with a serial singularity:
     // none returns numbers where another finds the leg singular.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut answered = 0;
     for (px, py) in [(0.1, 0.05), (-0.2, 0.15), (0.05, -0.25)] {

@@ -15,9 +15,9 @@ use common::{along, derivatives};
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use rrs3::model::ExternalLoad;
-use rrs3::multibody::forward::ForwardOptions;
-use rrs3::multibody::rrs3::{
-    inverse_dynamics, inverse_dynamics_with_reactions, LinkInertiaChoice, Rrs3, Rrs3Dynamics,
+use rrs3::multibody::forward_dynamics::ForwardOptions;
+use rrs3::multibody::manipulator::{
+    inverse_dynamics, inverse_dynamics_with_reactions, LinkInertiaChoice, Manipulator, ManipulatorDynamics,
 };
 use rrs3::multibody::{Motion, Prescribed, State, Workspace};
 use rrs3::{Model, Pose};
@@ -48,9 +48,9 @@ fn random_state(rng: &mut ChaCha8Rng, mode: WorkingMode) -> TaskState {
 
 /// `count` random states per working mode, with their multibody inverse dynamics; states
 /// whose IK fails (unreachable in that mode) are redrawn.
-fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Rrs3Dynamics)> {
+fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, ManipulatorDynamics)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mb = Rrs3::new(model).unwrap();
+    let mb = Manipulator::new(model).unwrap();
     let mut data = mb.data();
     let mut out = Vec::new();
     for mode in WorkingMode::all() {
@@ -83,7 +83,7 @@ fn model_without_load(model: &Model) -> Model {
 #[test]
 fn assembled_configuration_is_consistent_and_matches_the_pose() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut worst = 0.0f64;
@@ -121,7 +121,7 @@ fn constraint_solve_finds_the_dependent_coordinates_from_a_crude_guess() {
     // Start with ψz = 0, O7 on the z axis and every leg off by ~0.05 rad: the dependent
     // coordinates come out of the multibody constraint solve alone, and agree with SPEC §2.2.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     for mode in WorkingMode::all() {
@@ -164,7 +164,7 @@ fn constraint_solve_finds_the_dependent_coordinates_from_a_crude_guess() {
 #[test]
 fn static_equilibrium_reactions_balance_weight_and_load() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let g = Vector3::new(0.0, 0.0, -model.gravity());
@@ -219,7 +219,7 @@ fn static_equilibrium_reactions_balance_weight_and_load() {
 fn momentum_balance_of_the_whole_mechanism_in_motion() {
     // Σ external forces = Σ m a_G and Σ external moments about O0 = Σ (r × m a + I_w α + ω × I_w ω).
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let g = Vector3::new(0.0, 0.0, -model.gravity());
@@ -264,7 +264,7 @@ fn power_balance_along_a_motion() {
     // Σ τ_i θ̇_i + F·Ȯ7 = d/dt (T + V), T and V from the module's own bodies, the derivative
     // by 8th-order central differences of T + V along x(t) = x + ẋ t + ½ ẍ t².
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let f_ext = model.external_force();
     let mut worst = 0.0f64;
@@ -293,7 +293,7 @@ fn power_balance_along_a_motion() {
 fn kinetic_energy_is_half_v_m_v() {
     // ½ vᵀ M v with the assembled mass matrix equals the body-by-body kinetic energy.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     for (st, _) in samples(6, 2, &model) {
         mb.solve_motion(&mut data, &st).unwrap();
@@ -339,7 +339,7 @@ fn doubling_masses_and_inertias_doubles_the_torques() {
 #[test]
 fn the_link_moments_the_model_does_not_give_change_nothing() {
     let model = Model::default();
-    let other = Rrs3::with_link_inertia(
+    let other = Manipulator::with_link_inertia(
         &model,
         LinkInertiaChoice {
             axial: 0.7,
@@ -398,7 +398,7 @@ fn reduced_solves_match_the_full_kkt_system() {
     // The slow, obviously right reference: [M Jᵀ; J 0][a; −λ] = [f; γ] written out densely with
     // the hinge angles prescribed, solved by nalgebra's LU.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let sys = mb.system();
     for (st, d) in samples(11, 2, &model) {
@@ -445,7 +445,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
     // Driven by the torques inverse dynamics found, the free mechanism has the accelerations
     // that were prescribed.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let sys = mb.system();
     let mut ws = Workspace::new(sys);
@@ -472,7 +472,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
 #[test]
 fn static_torques_hold_the_mechanism_at_rest() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(0.95, -8.0 * DEG, 12.0 * DEG), WorkingMode::OOO);
     let tau = inverse_dynamics(&model, &start).unwrap();
     let mut worst_x = 0.0f64;
@@ -507,7 +507,7 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
     let model = model_without_load(&Model::default())
         .with_gravity(0.0)
         .unwrap();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState {
         x: Vector3::new(1.0, 5.0 * DEG, -4.0 * DEG),
         x_dot: Vector3::new(0.1, 0.8, -0.6),
@@ -550,7 +550,7 @@ fn forward_dynamics_tracks_the_motion_inverse_dynamics_was_computed_for() {
     // τ(t) from the multibody inverse dynamics of x(t) = x + ẋ t + ½ ẍ t²; the forward
     // simulation from (x, ẋ) must follow x(t).
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let st = TaskState {
         x: Vector3::new(0.95, 4.0 * DEG, -6.0 * DEG),
         x_dot: Vector3::new(0.05, 0.2, 0.1),
@@ -596,7 +596,7 @@ fn external_force_only_shifts_the_torques_linearly() {
 #[test]
 fn a_state_built_by_hand_has_every_body_at_rest() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let s = State::new(mb.system());
     assert_eq!(s.pos.len(), 8);
     assert_eq!(s.vel.len(), 48);
@@ -609,7 +609,7 @@ fn body_energies_match_the_energy_expressions_of_spec_4_2() {
     // lower ½(I1 + m1 d1²)θ̇², upper ½[m2 l1² θ̇² + (I2 + m2 d2²)φ̇² + 2 m2 l1 d2 cos(θ − φ) θ̇ φ̇],
     // V = Σ m g z_G.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let (lo, up) = (model.lower_link(), model.upper_link());
     let (l1, g) = (model.l1(), model.gravity());
@@ -668,7 +668,7 @@ fn rk4_with_projection_converges_at_fourth_order() {
     // Partly unbalanced torques (80 % of the static ones) let the mechanism sag; the final
     // task coordinates at dt, dt/2 ... are compared with a run at a quarter of the finest step.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(1.0, 6.0 * DEG, -9.0 * DEG), WorkingMode::OOO);
     let tau = inverse_dynamics(&model, &start).unwrap() * 0.8;
     let duration = 0.3;
@@ -816,7 +816,7 @@ fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
     // No torque, no external force: T + V is constant while the platform drops. The motion is
     // large (tens of centimetres), so the relative measure is against the kinetic energy gained.
     let model = model_without_load(&Model::default());
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(1.1, 5.0 * DEG, -4.0 * DEG), WorkingMode::OOO);
     let mut e0 = None;
     let mut worst = 0.0f64;

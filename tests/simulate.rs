@@ -12,7 +12,7 @@ use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::simulate::control::{joint_inertia, ComputedTorqueGains};
 use rrs3::simulate::reduced::{static_torques, ReducedModel};
 use rrs3::simulate::run::{NoiseStd, Sampling, SimRun, Stop};
-use rrs3::simulate::studies::{
+use rrs3::simulate::tracking::{
     control_run, controller_model, open_loop, replay_piecewise, start_state, trajectory_torques,
     ControlOptions, ControllerKind, Engine, OpenLoopOptions, PdBandwidth,
 };

@@ -73,7 +73,7 @@ impl Method {
         match self {
             Method::VirtualWork => virtual_work::inverse_dynamics(model, state),
             Method::Lagrange => lagrange::inverse_dynamics(model, state),
-            Method::Multibody => crate::multibody::rrs3::inverse_dynamics(model, state),
+            Method::Multibody => crate::multibody::manipulator::inverse_dynamics(model, state),
         }
     }
 }
@@ -109,7 +109,7 @@ pub fn inverse_dynamics_batch(
         .flat_map_iter(|chunk| {
             let out: Vec<_> = match method {
                 // The multibody mechanism is built once per chunk and its workspace reused.
-                Method::Multibody => match crate::multibody::rrs3::Rrs3::new(model) {
+                Method::Multibody => match crate::multibody::manipulator::Manipulator::new(model) {
                     Ok(mb) => {
                         let mut data = mb.data();
                         chunk

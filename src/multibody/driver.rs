@@ -1,7 +1,7 @@
 //! Drivers and loads: prescribed-motion equations, joint torque actuators and point forces.
 //!
 //! A [`Driver`] is one scalar coordinate q_d(q) of the mechanism. Prescribing it adds the
-//! equation Φ_d = q_d(q) − s(t) = 0, so that (see [`super::row`])
+//! equation Φ_d = q_d(q) − s(t) = 0, so that (see [`super::constraint_row`])
 //!
 //! ```text
 //!   J_d v = ṡ(t),        J_d a = s̈(t) − quad_d
@@ -17,7 +17,7 @@
 use nalgebra::Vector3;
 
 use super::body::BodyId;
-use super::row::{BodyMotion, Row};
+use super::constraint_row::{BodyMotion, Row};
 
 /// A scalar coordinate that can be prescribed.
 #[derive(Debug, Clone, PartialEq)]

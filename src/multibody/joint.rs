@@ -19,7 +19,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::body::BodyId;
-use super::row::{BodyMotion, Row};
+use super::constraint_row::{BodyMotion, Row};
 
 /// The kind of a joint and its geometry, in the parent's and the child's body frames.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,7 +5,7 @@
 //! of rigid [bodies](body::Body) joined by [joints](joint::Joint) (revolute, spherical, fixed),
 //! closed loops allowed, with [prescribed-motion drivers](driver::Driver), joint
 //! [torque actuators](driver::Actuator) and constant [point forces](driver::PointForce), under
-//! a uniform gravity field. [`rrs3`] builds the 3-RRS manipulator out of these parts from a
+//! a uniform gravity field. [`manipulator`] builds the 3-RRS manipulator out of these parts from a
 //! [`Model`](crate::Model) and measures actuator torques and joint reactions.
 //!
 //! # Coordinates and equations
@@ -44,7 +44,7 @@
 //! that row; the multiplier of a joint-angle driver is the torque the driver applies to the
 //! child body about the joint axis (see [`solve`]).
 //!
-//! The analysis paths, all in [`solve`] and [`forward`]:
+//! The analysis paths, all in [`solve`] and [`forward_dynamics`]:
 //! - *Kinematically driven* (as many driver equations as degrees of freedom, J square):
 //!   Newton on Φ = 0 for the positions, J v = −Φ_t, J a = γ.
 //! - *Inverse dynamics*: with the motion known, the multipliers follow from Jᵀλ = M a − f
@@ -54,11 +54,11 @@
 
 pub mod body;
 pub mod driver;
-pub mod forward;
+pub mod forward_dynamics;
 pub mod joint;
 mod linalg;
-pub mod row;
-pub mod rrs3;
+pub mod constraint_row;
+pub mod manipulator;
 pub mod solve;
 pub mod system;
 

@@ -29,7 +29,7 @@ use super::driver::{
     body_driver_row, driver_body, is_angle, Actuator, Driver, Motion, PointForce, Prescribed,
 };
 use super::joint::{Joint, JointKind};
-use super::row::{BodyMotion, Row};
+use super::constraint_row::{BodyMotion, Row};
 use super::MultibodyError;
 
 /// Wraps an angle to (−π, π].

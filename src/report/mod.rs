@@ -6,12 +6,13 @@
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
 pub mod drawing;
-pub mod figures;
 pub mod font;
 pub mod html;
-pub mod outputs;
 pub mod paper;
 pub mod plot;
+pub mod simulation_figures;
+pub mod trajectory_figures;
+pub mod trajectory_files;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

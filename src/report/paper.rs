@@ -14,16 +14,16 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
-use super::figures::actuator_table;
+use super::trajectory_figures::actuator_table;
 use super::html::{HtmlDocument, Table};
-use super::outputs::{ensure_dir, save_figure, write_trajectory_outputs};
+use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_outputs};
 use super::plot::{Figure, Panel, Series};
 use super::{write_atomic, ReportError};
 use crate::dynamics::{Method, TaskState};
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
 use crate::kinematics::singularity::singularity_measures;
-use crate::multibody::rrs3::Rrs3;
+use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
 use crate::{Model, Pose};
@@ -434,7 +434,7 @@ fn verification_section(
 ) -> Result<(), ReportError> {
     doc.section("Verification against the multibody formulation");
     doc.paragraph("The multibody module knows only bodies (centre of mass, mass, inertia), revolute, spherical and fixed joints, and drivers. It writes Newton–Euler equations in maximal coordinates with Lagrange multipliers and finds velocities and accelerations with its own constraint Jacobians; none of the analytic kinematics or dynamics is used. Driven by the trajectory, its driver multipliers are the actuator torques.");
-    let mb = Rrs3::new(model).map_err(err)?;
+    let mb = Manipulator::new(model).map_err(err)?;
     let mut data = mb.data();
     let times: Vec<f64> = traj
         .sample_times(1.0 / opts.multibody_rate_hz)
@@ -537,8 +537,8 @@ fn simulation_section(
     files: &mut Vec<PathBuf>,
     headlines: &mut Vec<String>,
 ) -> Result<(), ReportError> {
-    use crate::simulate::figures::{control_figures, tracking_figure};
-    use crate::simulate::studies::{control, open_loop, ControlOptions, OpenLoopOptions};
+    use crate::report::simulation_figures::{control_figures, tracking_figure};
+    use crate::simulate::tracking::{control, open_loop, ControlOptions, OpenLoopOptions};
     doc.section("Forward dynamics and control");
     let study = open_loop(model, traj, mode, &OpenLoopOptions::default()).map_err(err)?;
     let e = study.reduced.max_abs_error();

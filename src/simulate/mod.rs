@@ -1,12 +1,13 @@
 //! Forward dynamics and control: the reduced 3-DOF equations of motion ([`reduced`]), plants
 //! on either the reduced model or the multibody module ([`plant`]), computed-torque and PD
 //! controllers ([`control`]), open- and closed-loop runs with torque limits and sensor noise
-//! ([`run`]), torque tables for open-loop input ([`torque_table`]), and the studies and
-//! figures a report embeds ([`studies`], [`figures`]).
+//! ([`run`]), torque tables for open-loop input ([`torque_table`]), and the open- and
+//! closed-loop tracking studies a report embeds ([`tracking`]; their figures are in
+//! [`crate::report::simulation_figures`]).
 //!
 //! ```
 //! use rrs3::kinematics::inverse::WorkingMode;
-//! use rrs3::simulate::studies::{control_run, ControlOptions, ControllerKind};
+//! use rrs3::simulate::tracking::{control_run, ControlOptions, ControllerKind};
 //! use rrs3::trajectory::Trajectory;
 //! use rrs3::Model;
 //!
@@ -20,9 +21,8 @@
 //! ```
 
 pub mod control;
-pub mod figures;
 pub mod plant;
 pub mod reduced;
 pub mod run;
-pub mod studies;
 pub mod torque_table;
+pub mod tracking;

@@ -17,8 +17,8 @@ use nalgebra::Vector3;
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use crate::dynamics::TaskState;
 use crate::kinematics::inverse::WorkingMode;
-use crate::multibody::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
-use crate::multibody::rrs3::Rrs3;
+use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
+use crate::multibody::manipulator::Manipulator;
 use crate::multibody::State;
 use crate::KinematicsError;
 
@@ -84,7 +84,7 @@ impl Plant for ReducedPlant<'_> {
 /// The multibody module as a plant: RK4 in maximal coordinates with projection after every
 /// step, `substeps` steps per advance.
 pub struct MultibodyPlant<'a> {
-    mechanism: &'a Rrs3,
+    mechanism: &'a Manipulator,
     workspace: ForwardWorkspace,
     body_state: State,
     current: ReducedState,
@@ -97,7 +97,7 @@ impl<'a> MultibodyPlant<'a> {
     /// Assembles `mechanism` at the task state `start` (x, ẋ) in working mode `mode`;
     /// `substeps` RK4 steps per advance (0 is taken as 1), projection on if `project`.
     pub fn new(
-        mechanism: &'a Rrs3,
+        mechanism: &'a Manipulator,
         start: &ReducedState,
         mode: WorkingMode,
         substeps: usize,
@@ -132,7 +132,7 @@ impl<'a> MultibodyPlant<'a> {
     }
 }
 
-fn read_task(mechanism: &Rrs3, t: f64, s: &State) -> ReducedState {
+fn read_task(mechanism: &Manipulator, t: f64, s: &State) -> ReducedState {
     let sample = mechanism.sample(t, s);
     ReducedState {
         x: sample.x,

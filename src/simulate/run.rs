@@ -20,7 +20,7 @@ use thiserror::Error;
 use super::control::{Controller, Reference};
 use super::plant::Plant;
 use super::reduced::ReducedState;
-use crate::multibody::forward::DriftReport;
+use crate::multibody::forward_dynamics::DriftReport;
 use crate::KinematicsError;
 
 /// A seeded Gaussian noise source (SplitMix64 uniform numbers and the Box–Muller transform),
@@ -435,7 +435,7 @@ pub fn run_closed_loop(
 /// stage and clipped to `opts.torque_limit`, sampling at `opts.rate_hz` (noise and sampling
 /// options are not used). If `stop_error` is given (m or rad), the run stops once some
 /// |x_i − x_d,i| exceeds it (an open-loop motion of this machine diverges exponentially,
-/// see [`super::studies`]).
+/// see [`super::tracking`]).
 pub fn run_open_loop(
     plant: &mut dyn Plant,
     tau: &mut dyn FnMut(f64) -> Result<Vector3<f64>, KinematicsError>,

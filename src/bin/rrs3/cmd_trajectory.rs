@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::report::outputs::write_trajectory_outputs;
+use rrs3::report::trajectory_files::write_trajectory_outputs;
 use rrs3::trajectory::samples::actuator_summary;
 use rrs3::trajectory::Trajectory;
 use rrs3::Model;

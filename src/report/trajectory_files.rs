@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use super::drawing::trajectory_sheet;
-use super::figures::{
+use super::trajectory_figures::{
     actuator_csv, joints_figure, platform_figure, power_figure, singularity_figure, torques_figure,
 };
 use super::plot::Figure;

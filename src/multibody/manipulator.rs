@@ -42,7 +42,7 @@ use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
 
 use super::body::{Body, BodyId, Placement};
 use super::driver::{Actuator, Driver, Motion, PointForce, Prescribed};
-use super::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
+use super::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
 use super::joint::Joint;
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
@@ -75,7 +75,7 @@ impl Default for LinkInertiaChoice {
 
 /// The 3-RRS as a multibody [`System`], with the indices of its parts.
 #[derive(Debug, Clone)]
-pub struct Rrs3 {
+pub struct Manipulator {
     model: Model,
     system: System,
     lower: [usize; 3],
@@ -90,16 +90,16 @@ pub struct Rrs3 {
     task_driver: [usize; 3],
 }
 
-/// Per-call data of [`Rrs3`]: the solver workspace and the last state solved.
+/// Per-call data of [`Manipulator`]: the solver workspace and the last state solved.
 #[derive(Debug, Clone)]
-pub struct Rrs3Data {
+pub struct ManipulatorData {
     ws: Workspace,
     state: State,
     acc: DVector<f64>,
     lambda: DVector<f64>,
 }
 
-impl Rrs3Data {
+impl ManipulatorData {
     /// The positions and velocities of every body after the last successful solve.
     pub fn state(&self) -> &State {
         &self.state
@@ -116,7 +116,7 @@ impl Rrs3Data {
 
 /// The motion of the mechanism for a task state, as the multibody module finds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Motion {
+pub struct ManipulatorMotion {
     /// Active joint angles θ_i (rad), rates (rad/s) and accelerations (rad/s²).
     pub theta: Vector3<f64>,
     /// θ̇ (rad/s).
@@ -145,7 +145,7 @@ pub struct Rrs3Motion {
 /// child, base frame (see [`JointReaction`]). Parents: ground → lower link (base hinge), lower →
 /// upper link (elbow), upper link → platform (sphere), platform → payload (weld).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Reactions {
+pub struct ManipulatorReactions {
     /// Base hinges B_i (couple ⊥ axis; the actuator torque is in τ).
     pub base: [JointReaction; 3],
     /// Elbows E_i (couple ⊥ axis).
@@ -158,18 +158,18 @@ pub struct Rrs3Reactions {
 
 /// Inverse dynamics by the multibody module: torques, reactions and the motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Dynamics {
+pub struct ManipulatorDynamics {
     /// τ_i: torque actuator i applies to its lower link about model.joint_axis(i) (N·m).
     pub tau: Vector3<f64>,
     /// The joint reactions.
-    pub reactions: Rrs3Reactions,
+    pub reactions: ManipulatorReactions,
     /// The motion found.
-    pub motion: Rrs3Motion,
+    pub motion: ManipulatorMotion,
 }
 
 /// A sample of a forward-dynamics run.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Sample {
+pub struct ManipulatorSample {
     /// Time (s).
     pub t: f64,
     /// Task coordinates (O7z, ψx, ψy) read from the platform (m, rad).
@@ -208,17 +208,17 @@ fn map_err(kind: &'static str) -> impl Fn(MultibodyError) -> KinematicsError {
     }
 }
 
-impl Rrs3 {
+impl Manipulator {
     /// Builds the mechanism of `model` with the default [`LinkInertiaChoice`].
-    pub fn new(model: &Model) -> Result<Rrs3, MultibodyError> {
-        Rrs3::with_link_inertia(model, LinkInertiaChoice::default())
+    pub fn new(model: &Model) -> Result<Manipulator, MultibodyError> {
+        Manipulator::with_link_inertia(model, LinkInertiaChoice::default())
     }
 
     /// Builds the mechanism of `model` with the given unobservable link moments.
     pub fn with_link_inertia(
         model: &Model,
         choice: LinkInertiaChoice,
-    ) -> Result<Rrs3, MultibodyError> {
+    ) -> Result<Manipulator, MultibodyError> {
         let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -model.gravity()));
         let (l1, l2) = (model.l1(), model.l2());
         let (lo, up) = (model.lower_link(), model.upper_link());
@@ -326,7 +326,7 @@ impl Rrs3 {
                 force: model.external_force(),
             });
         }
-        Ok(Rrs3 {
+        Ok(Manipulator {
             model: model.clone(),
             system: b.build()?,
             lower,
@@ -351,9 +351,9 @@ impl Rrs3 {
         &self.model
     }
     /// Fresh per-call data.
-    pub fn data(&self) -> Rrs3Data {
+    pub fn data(&self) -> ManipulatorData {
         let n = self.system.n();
-        Rrs3Data {
+        ManipulatorData {
             ws: Workspace::new(&self.system),
             state: State::new(&self.system),
             acc: DVector::zeros(n),
@@ -436,7 +436,7 @@ impl Rrs3 {
     /// Writes the inverse-kinematics initial guess of a task state into `data`.
     pub fn initial_guess(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
     ) -> Result<(), KinematicsError> {
         let pose = Pose::new(&self.model, state.x[0], state.x[1], state.x[2])?;
@@ -455,9 +455,9 @@ impl Rrs3 {
     /// accelerations for the task state (steps 1 and 2 of the module docs, without the guess).
     pub fn solve_motion_from_current(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Motion, KinematicsError> {
+    ) -> Result<ManipulatorMotion, KinematicsError> {
         for (name, v) in [("x_dot", &state.x_dot), ("x_ddot", &state.x_ddot)] {
             if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
                 return Err(KinematicsError::NotFinite { name, value });
@@ -474,14 +474,14 @@ impl Rrs3 {
     /// Steps 1 and 2: the motion of every body for a task state.
     pub fn solve_motion(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Motion, KinematicsError> {
+    ) -> Result<ManipulatorMotion, KinematicsError> {
         self.initial_guess(data, state)?;
         self.solve_motion_from_current(data, state)
     }
 
-    fn read_motion(&self, data: &Rrs3Data, iterations: usize) -> Rrs3Motion {
+    fn read_motion(&self, data: &ManipulatorData, iterations: usize) -> ManipulatorMotion {
         let sys = &self.system;
         let st = &data.state;
         let hinge = self
@@ -495,7 +495,7 @@ impl Rrs3 {
         let w = st.vel.fixed_rows::<3>(6 * k + 3).into_owned();
         let acc = data.acc.fixed_rows::<3>(6 * k).into_owned();
         let alpha = data.acc.fixed_rows::<3>(6 * k + 3).into_owned();
-        Rrs3Motion {
+        ManipulatorMotion {
             theta: Vector3::from_fn(|i, _| hinge[i].value),
             theta_dot: Vector3::from_fn(|i, _| hinge[i].rate),
             theta_ddot: Vector3::from_fn(|i, _| hinge[i].accel),
@@ -510,13 +510,13 @@ impl Rrs3 {
         }
     }
 
-    /// Step 3 on the motion already in `data` (from [`Rrs3::solve_motion`]): actuator torques
+    /// Step 3 on the motion already in `data` (from [`Manipulator::solve_motion`]): actuator torques
     /// and joint reactions.
     pub fn dynamics_of_current(
         &self,
-        data: &mut Rrs3Data,
-        motion: Rrs3Motion,
-    ) -> Result<Rrs3Dynamics, KinematicsError> {
+        data: &mut ManipulatorData,
+        motion: ManipulatorMotion,
+    ) -> Result<ManipulatorDynamics, KinematicsError> {
         let hinge: [Prescribed; 3] = std::array::from_fn(|i| Prescribed {
             driver: self.hinge_driver[i],
             motion: Motion::new(motion.theta[i], motion.theta_dot[i], motion.theta_ddot[i]),
@@ -536,13 +536,13 @@ impl Rrs3 {
         let pos = &data.state.pos;
         let sys = &self.system;
         let reaction = |j: usize| sys.joint_reaction(pos, j, &data.lambda);
-        let reactions = Rrs3Reactions {
+        let reactions = ManipulatorReactions {
             base: self.base_joint.map(reaction),
             elbow: self.elbow_joint.map(reaction),
             sphere: self.sphere_joint.map(reaction),
             payload: self.weld.map(reaction),
         };
-        Ok(Rrs3Dynamics {
+        Ok(ManipulatorDynamics {
             tau,
             reactions,
             motion,
@@ -552,9 +552,9 @@ impl Rrs3 {
     /// Inverse dynamics of a task state: torques, reactions and motion (module docs).
     pub fn inverse_dynamics(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Dynamics, KinematicsError> {
+    ) -> Result<ManipulatorDynamics, KinematicsError> {
         let motion = self.solve_motion(data, state)?;
         self.dynamics_of_current(data, motion)
     }
@@ -568,12 +568,12 @@ impl Rrs3 {
     }
 
     /// A sample of a state: task coordinates and hinge angles read through the drivers.
-    pub fn sample(&self, t: f64, state: &State) -> Rrs3Sample {
+    pub fn sample(&self, t: f64, state: &State) -> ManipulatorSample {
         let sys = &self.system;
         let x = self.task_driver.map(|d| sys.driver_motion(d, state, None));
         let th = self.hinge_driver.map(|d| sys.driver_motion(d, state, None));
         let (kinetic, potential) = self.energies(state);
-        Rrs3Sample {
+        ManipulatorSample {
             t,
             x: Vector3::from_fn(|i, _| x[i].value),
             x_dot: Vector3::from_fn(|i, _| x[i].rate),
@@ -593,7 +593,7 @@ impl Rrs3 {
         steps: usize,
         opts: &ForwardOptions,
         mut torques: impl FnMut(f64) -> Vector3<f64>,
-        mut observe: impl FnMut(&Rrs3Sample),
+        mut observe: impl FnMut(&ManipulatorSample),
     ) -> Result<DriftReport, KinematicsError> {
         let mut data = self.data();
         let start = TaskState {
@@ -619,7 +619,7 @@ impl Rrs3 {
 
 /// Actuator torques τ (N·m) for a task state by the multibody module: τ_i is the torque that
 /// actuator i applies to its lower link about model.joint_axis(i), conjugate to θ_i. Builds the
-/// mechanism on every call; for sweeps use [`Rrs3::inverse_dynamics`] with one [`Rrs3Data`].
+/// mechanism on every call; for sweeps use [`Manipulator::inverse_dynamics`] with one [`ManipulatorData`].
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
     inverse_dynamics_with_reactions(model, state).map(|d| d.tau)
 }
@@ -629,8 +629,8 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
 pub fn inverse_dynamics_with_reactions(
     model: &Model,
     state: &TaskState,
-) -> Result<Rrs3Dynamics, KinematicsError> {
-    let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
+) -> Result<ManipulatorDynamics, KinematicsError> {
+    let mb = Manipulator::new(model).map_err(map_err("multibody model"))?;
     let mut data = mb.data();
     mb.inverse_dynamics(&mut data, state)
 }
@@ -642,7 +642,7 @@ pub fn bench_inverse_dynamics(
     cfg: &crate::bench::BenchConfig,
 ) -> Result<crate::bench::BenchResult, KinematicsError> {
     use std::hint::black_box;
-    let mb = Rrs3::new(model).map_err(map_err("multibody model"))?;
+    let mb = Manipulator::new(model).map_err(map_err("multibody model"))?;
     let mut data = mb.data();
     let state = TaskState {
         x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),

@@ -1,10 +1,10 @@
-//! Figures of the forward-dynamics studies ([`super::studies`]) and of single runs, as
+//! Figures of the forward-dynamics studies ([`crate::simulate::tracking`]) and of single runs, as
 //! [`Figure`]s for SVG/PNG files and HTML reports. Positions in m (errors of closed-loop
 //! runs in mm), angles in degrees, torques in N·m, time in s.
 
-use super::run::SimRun;
-use super::studies::{ControlStudy, OpenLoopStudy};
-use crate::report::plot::{Figure, Panel, Series};
+use crate::simulate::run::SimRun;
+use crate::simulate::tracking::{ControlStudy, OpenLoopStudy};
+use super::plot::{Figure, Panel, Series};
 
 fn times(run: &SimRun) -> Vec<f64> {
     run.samples.iter().map(|s| s.t).collect()
@@ -184,7 +184,7 @@ pub fn control_figures(study: &ControlStudy) -> Vec<Figure> {
     if let Some(l) = o.torque_limit {
         conditions.push(format!("|τ| ≤ {l} N·m"));
     }
-    if o.noise != super::run::NoiseStd::NONE {
+    if o.noise != crate::simulate::run::NoiseStd::NONE {
         conditions.push("sensor noise".to_string());
     }
     let suffix = if conditions.is_empty() {

@@ -1,7 +1,7 @@
 //! Forward-dynamics studies of a trajectory, ready for a report: open-loop replay of the
 //! inverse-dynamics torques on both engines, and closed-loop tracking by computed-torque and
 //! PD control with model error, torque limits and sensor noise. Figures of both are in
-//! [`super::figures`].
+//! [`crate::report::simulation_figures`].
 //!
 //! # Open loop ([`open_loop`])
 //!
@@ -41,8 +41,8 @@ use super::run::{
 use crate::dynamics::Method;
 use crate::kinematics::inverse::WorkingMode;
 use crate::model::PlatformBody;
-use crate::multibody::forward::DriftReport;
-use crate::multibody::rrs3::Rrs3;
+use crate::multibody::forward_dynamics::DriftReport;
+use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::Trajectory;
 use crate::{KinematicsError, Model};
 
@@ -145,7 +145,7 @@ fn make_plant<'a>(
     mode: WorkingMode,
     start: &ReducedState,
     substeps: usize,
-    slot: &'a mut Option<Rrs3>,
+    slot: &'a mut Option<Manipulator>,
 ) -> Result<Box<dyn Plant + 'a>, SimError> {
     Ok(match engine {
         Engine::Reduced => Box::new(ReducedPlant::new(
@@ -154,7 +154,7 @@ fn make_plant<'a>(
             substeps,
         )),
         Engine::Multibody => {
-            let mech = slot.insert(Rrs3::new(model).map_err(|e| {
+            let mech = slot.insert(Manipulator::new(model).map_err(|e| {
                 SimError::Start(KinematicsError::Singular {
                     kind: "multibody assembly",
                     detail: e.to_string(),

@@ -8,10 +8,11 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
-use rrs3::dynamics::{lagrange, virtual_work, Method, TaskState};
+use rrs3::analysis::method::{InverseDynamics, Multibody};
+use rrs3::analysis::Method;
+use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::velocity::KinematicState;
-use rrs3::multibody::manipulator::Manipulator;
 use rrs3::Model;
 
 fn state() -> TaskState {
@@ -50,10 +51,9 @@ fn bench_lagrange(c: &mut Criterion) {
 fn bench_multibody(c: &mut Criterion) {
     let model = Model::default();
     let s = state();
-    let mb = Manipulator::new(&model).unwrap();
-    let mut data = mb.data();
+    let mut ws = Multibody.prepare(&model).unwrap();
     c.bench_function("multibody_inverse_dynamics_prepared", |b| {
-        b.iter(|| mb.inverse_dynamics(&mut data, black_box(&s)).map(|d| d.tau))
+        b.iter(|| Multibody.torques(&model, &mut ws, black_box(&s)))
     });
     // Through the dispatch, which builds the mechanism on every call.
     c.bench_function("multibody_inverse_dynamics_with_build", |b| {

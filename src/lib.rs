@@ -20,7 +20,7 @@
 
 #![warn(missing_docs)]
 
-pub mod bench;
+pub mod analysis;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

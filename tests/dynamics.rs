@@ -24,9 +24,10 @@ use common::{
     static_torques_from_potential,
 };
 use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
-use rrs3::dynamics::{lagrange, virtual_work, Method, TaskState};
+use rrs3::analysis::Method;
+use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, WorkingMode};
-use rrs3::multibody::manipulator::Manipulator;
+use rrs3::analysis::method::{InverseDynamics, Multibody};
 use rrs3::pose::dependent_coordinates;
 use rrs3::{KinematicsError, Model, Pose};
 
@@ -193,14 +194,13 @@ fn virtual_work_agrees_with_lagrange_and_multibody() {
     let (mut worst_lag, mut worst_mb) = (0.0f64, 0.0f64);
     let mut count = 0;
     for (name, model) in models_with_zero_gravity() {
-        let mb = Manipulator::new(&model).unwrap();
-        let mut data = mb.data();
+                let mut ws = Multibody.prepare(&model).unwrap();
         for mode in WorkingMode::all() {
             for _ in 0..20 {
                 let s = random_state(&mut rng, &model, mode);
                 let vw = virtual_work::inverse_dynamics(&model, &s).unwrap();
                 let lag = lagrange::inverse_dynamics(&model, &s).unwrap();
-                let mbd = mb.inverse_dynamics(&mut data, &s).unwrap().tau;
+                let mbd = Multibody.dynamics(&mut ws, &model, &s).unwrap().tau;
                 let (e_lag, e_mb) = (rel(&vw, &lag), rel(&vw, &mbd));
                 assert!(
                     e_lag <= 1e-9,
@@ -259,14 +259,13 @@ fn the_methods_agree_over_the_whole_reachable_workspace() {
     let (mut worst_lag, mut worst_mb, mut declined, mut n) = (0.0f64, 0.0f64, 0, 0);
     let mut least_sine = f64::INFINITY;
     for (name, model) in models_with_zero_gravity() {
-        let mb = Manipulator::new(&model).unwrap();
-        let mut data = mb.data();
+                let mut ws = Multibody.prepare(&model).unwrap();
         for mode in WorkingMode::all() {
             for _ in 0..60 {
                 let (s, sine) = wide_state(&mut rng, &model, mode);
                 let vw = virtual_work::inverse_dynamics(&model, &s);
                 let lag = lagrange::inverse_dynamics(&model, &s);
-                let mbd = mb.inverse_dynamics(&mut data, &s).map(|d| d.tau);
+                let mbd = Multibody.dynamics(&mut ws, &model, &s).map(|d| d.tau);
                 let (Ok(vw), Ok(lag), Ok(mbd)) = (&vw, &lag, &mbd) else {
                     assert!(
                         vw.is_err() && lag.is_err() && mbd.is_err(),
@@ -589,8 +588,7 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
     // to expect. Every method answers, or every method declines with a serial singularity:
     // none returns numbers where another finds the leg singular.
     let model = Model::default();
-    let mb = Manipulator::new(&model).unwrap();
-    let mut data = mb.data();
+        let mut ws = Multibody.prepare(&model).unwrap();
     let mut answered = 0;
     for (px, py) in [(0.1, 0.05), (-0.2, 0.15), (0.05, -0.25)] {
         let z_star = highest_reachable_z(&model, px, py);
@@ -605,7 +603,7 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
                 };
                 let vw = virtual_work::inverse_dynamics(&model, &s);
                 let lag = lagrange::inverse_dynamics(&model, &s);
-                let mbd = mb.inverse_dynamics(&mut data, &s).map(|d| d.tau);
+                let mbd = Multibody.dynamics(&mut ws, &model, &s).map(|d| d.tau);
                 match (&vw, &lag, &mbd) {
                     (Ok(vw), Ok(lag), Ok(mbd)) => {
                         answered += 1;

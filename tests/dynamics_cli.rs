@@ -13,7 +13,8 @@ use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
 use common::{models, random_state};
-use rrs3::dynamics::{lagrange, Method, TaskState};
+use rrs3::analysis::Method;
+use rrs3::dynamics::{lagrange, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::{KinematicsError, Model};
 

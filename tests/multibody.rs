@@ -16,13 +16,43 @@ use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use rrs3::model::ExternalLoad;
 use rrs3::multibody::forward_dynamics::ForwardOptions;
+use rrs3::analysis::method::{
+    assembly_guess, multibody_dynamics as inverse_dynamics_with_reactions,
+    multibody_inverse_dynamics as inverse_dynamics,
+};
 use rrs3::multibody::manipulator::{
-    inverse_dynamics, inverse_dynamics_with_reactions, LinkInertiaChoice, Manipulator, ManipulatorDynamics,
+    AssemblyGuess, LinkInertiaChoice, Manipulator, ManipulatorData, ManipulatorDynamics,
+    ManipulatorMotion,
 };
 use rrs3::multibody::{Motion, Prescribed, State, Workspace};
 use rrs3::{Model, Pose};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The multibody module's first guess for `st`, from inverse kinematics.
+fn guess(mb: &Manipulator, st: &TaskState) -> AssemblyGuess {
+    assembly_guess(mb.model(), st).unwrap()
+}
+
+/// Inverse dynamics by the multibody module, assembled from the inverse-kinematics guess.
+fn id(
+    mb: &Manipulator,
+    data: &mut ManipulatorData,
+    st: &TaskState,
+) -> Result<ManipulatorDynamics, rrs3::KinematicsError> {
+    let g = assembly_guess(mb.model(), st)?;
+    Ok(mb.inverse_dynamics(data, st, &g)?)
+}
+
+/// The motion of every body, assembled from the inverse-kinematics guess.
+fn motion(
+    mb: &Manipulator,
+    data: &mut ManipulatorData,
+    st: &TaskState,
+) -> Result<ManipulatorMotion, rrs3::KinematicsError> {
+    let g = assembly_guess(mb.model(), st)?;
+    Ok(mb.solve_motion(data, st, &g)?)
+}
 
 fn random_state(rng: &mut ChaCha8Rng, mode: WorkingMode) -> TaskState {
     let lim = 20.0 * DEG;
@@ -63,7 +93,7 @@ fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Manipulato
                 "mode {mode}: too many unreachable draws"
             );
             let st = random_state(&mut rng, mode);
-            match mb.inverse_dynamics(&mut data, &st) {
+            match id(&mb, &mut data, &st) {
                 Ok(d) => {
                     out.push((st, d));
                     got += 1;
@@ -90,7 +120,7 @@ fn assembled_configuration_is_consistent_and_matches_the_pose() {
     for mode in WorkingMode::all() {
         for _ in 0..25 {
             let st = random_state(&mut rng, mode);
-            let Ok(m) = mb.solve_motion(&mut data, &st) else {
+            let Ok(m) = motion(&mb, &mut data, &st) else {
                 continue;
             };
             assert!(m.residual <= 1e-12, "{mode}: residual {:.3e}", m.residual);
@@ -173,7 +203,7 @@ fn static_equilibrium_reactions_balance_weight_and_load() {
         let mut done = 0;
         while done < 10 {
             let st = TaskState::at_rest(random_state(&mut rng, mode).x, mode);
-            let Ok(d) = mb.inverse_dynamics(&mut data, &st) else {
+            let Ok(d) = id(&mb, &mut data, &st) else {
                 continue;
             };
             done += 1;
@@ -228,7 +258,7 @@ fn momentum_balance_of_the_whole_mechanism_in_motion() {
     while n < 80 {
         let mode = WorkingMode::from_index(n % 8);
         let st = random_state(&mut rng, mode);
-        let Ok(d) = mb.inverse_dynamics(&mut data, &st) else {
+        let Ok(d) = id(&mb, &mut data, &st) else {
             continue;
         };
         n += 1;
@@ -271,7 +301,7 @@ fn power_balance_along_a_motion() {
     for (st, d) in samples(5, 4, &model) {
         let power = d.tau.dot(&d.motion.theta_dot) + f_ext.dot(&d.motion.o7_dot);
         let energy = |t: f64| {
-            mb.solve_motion(&mut data, &along(&st, t)).unwrap();
+            motion(&mb, &mut data, &along(&st, t)).unwrap();
             let (t_kin, v_pot) = mb.energies(data.state());
             t_kin + v_pot
         };
@@ -296,7 +326,7 @@ fn kinetic_energy_is_half_v_m_v() {
     let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     for (st, _) in samples(6, 2, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let s = data.state();
         let m = mb.system().mass_matrix(&s.pos);
         let t = 0.5 * s.vel.dot(&(&m * &s.vel));
@@ -349,7 +379,7 @@ fn the_link_moments_the_model_does_not_give_change_nothing() {
     .unwrap();
     let mut data = other.data();
     for (st, d) in samples(9, 3, &model) {
-        let d2 = other.inverse_dynamics(&mut data, &st).unwrap();
+        let d2 = id(&other, &mut data, &st).unwrap();
         let err = (d2.tau - d.tau).abs().max() / d.tau.abs().max();
         assert!(err < 1e-12, "{}: {} vs {}", st.mode, d2.tau, d.tau);
     }
@@ -402,7 +432,7 @@ fn reduced_solves_match_the_full_kkt_system() {
     let mut data = mb.data();
     let sys = mb.system();
     for (st, d) in samples(11, 2, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let state = data.state().clone();
         let hinge: Vec<Prescribed> = (0..3)
             .map(|i| Prescribed {
@@ -453,7 +483,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
     let mut lambda = DVector::zeros(sys.max_rows());
     let mut worst = 0.0f64;
     for (st, d) in samples(12, 3, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         sys.forward_accelerations(
             &mut ws,
             data.state(),
@@ -483,7 +513,7 @@ fn static_torques_hold_the_mechanism_at_rest() {
     };
     let drift = mb
         .simulate(
-            &start,
+            &start, &guess(&mb, &start),
             1000,
             &opts,
             |_| tau,
@@ -525,7 +555,7 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
         let steps = (0.5 / dt) as usize;
         let drift = mb
             .simulate(
-                &start,
+                &start, &guess(&mb, &start),
                 steps,
                 &ForwardOptions { dt, project },
                 |_| Vector3::zeros(),
@@ -562,10 +592,10 @@ fn forward_dynamics_tracks_the_motion_inverse_dynamics_was_computed_for() {
     let steps = 500;
     let drift = mb
         .simulate(
-            &st,
+            &st, &guess(&mb, &st),
             steps,
             &ForwardOptions::default(),
-            |t| mb.inverse_dynamics(&mut data, &along(&st, t)).unwrap().tau,
+            |t| id(&mb, &mut data, &along(&st, t)).unwrap().tau,
             |s| worst = worst.max((s.x - along(&st, s.t).x).abs().max()),
         )
         .unwrap();
@@ -614,7 +644,7 @@ fn body_energies_match_the_energy_expressions_of_spec_4_2() {
     let (lo, up) = (model.lower_link(), model.upper_link());
     let (l1, g) = (model.l1(), model.gravity());
     for (st, d) in samples(14, 3, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let s = data.state();
         let mut t_legs = 0.0;
         let mut v_legs = 0.0;
@@ -676,7 +706,7 @@ fn rk4_with_projection_converges_at_fourth_order() {
         let mut last = None;
         let steps = (duration / dt).round() as usize;
         mb.simulate(
-            &start,
+            &start, &guess(&mb, &start),
             steps,
             &ForwardOptions { dt, project: true },
             |_| tau,
@@ -825,7 +855,7 @@ fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
     let opts = ForwardOptions::default();
     let drift = mb
         .simulate(
-            &start,
+            &start, &guess(&mb, &start),
             200,
             &opts,
             |_| Vector3::zeros(),

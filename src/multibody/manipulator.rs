@@ -29,16 +29,26 @@
 //!
 //! # Inverse dynamics of a task state (x, ẋ, ẍ)
 //!
-//! 1. Initial guess from inverse kinematics in the state's working mode (the one use of
-//!    SPEC §3 code), then Newton on the 45 (39 without payload) joint equations plus the three
-//!    task drivers: the configuration, including ψz, O7x, O7y.
+//! 1. Newton on the 45 (39 without payload) joint equations plus the three task drivers,
+//!    from the first guess the caller passes as data ([`AssemblyGuess`]): the configuration,
+//!    including ψz, O7x, O7y.
 //! 2. Velocities and accelerations from J v = (0, ẋ), J a = γ: every body's twist and
 //!    acceleration, from which θ̇, θ̈ of the hinges are read (driver rates).
 //! 3. With the hinge angles prescribed instead (θ, θ̇, θ̈ from step 2), Jᵀλ = M a − f: the
 //!    hinge drivers' multipliers are the actuator torques τ_i, the joint multipliers give the
 //!    reactions.
 
+//!
+//! # What it takes from outside
+//!
+//! The module reads only the [`Model`] (geometry, masses, inertias, load case), the task state
+//! (x, ẋ, ẍ; its working mode is not used) and, for each assembly, an [`AssemblyGuess`]: leg
+//! angles and a platform placement that select the assembly branch Newton converges to. It
+//! calls no analytic kinematics or dynamics; the analysis layer
+//! ([`crate::analysis::method::Multibody`]) takes the guess from inverse kinematics.
+
 use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
+use thiserror::Error;
 
 use super::body::{Body, BodyId, Placement};
 use super::driver::{Actuator, Driver, Motion, PointForce, Prescribed};
@@ -49,9 +59,92 @@ use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
 use crate::dynamics::TaskState;
 use crate::error::KinematicsError;
-use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
+
+/// What can go wrong in the manipulator, by stage; each wraps the module's error.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ManipulatorError {
+    /// Building the mechanism from the model.
+    #[error(transparent)]
+    Model(MultibodyError),
+    /// Assembly (Newton on the positions; [`MultibodyError::NotConverged`] carries the
+    /// iterations and the residual), velocities and accelerations.
+    #[error(transparent)]
+    Assembly(MultibodyError),
+    /// The multipliers: torques and reactions.
+    #[error(transparent)]
+    Dynamics(MultibodyError),
+    /// Forward dynamics.
+    #[error(transparent)]
+    Simulation(MultibodyError),
+    /// A task rate or acceleration is NaN or infinite.
+    #[error("{name} = {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+impl From<ManipulatorError> for KinematicsError {
+    /// The error as the rest of the crate reports it: a singular solve is a leg singularity
+    /// in the assembly and a platform singularity in the dynamics.
+    fn from(e: ManipulatorError) -> KinematicsError {
+        let (kind, inner) = match e {
+            ManipulatorError::NotFinite { name, value } => {
+                return KinematicsError::NotFinite { name, value }
+            }
+            ManipulatorError::Model(m) => ("multibody model", m),
+            ManipulatorError::Assembly(m) => ("serial (leg)", m),
+            ManipulatorError::Dynamics(m) | ManipulatorError::Simulation(m) => {
+                ("parallel (platform)", m)
+            }
+        };
+        match inner {
+            MultibodyError::Singular { .. } => KinematicsError::Singular {
+                kind,
+                detail: format!("multibody: {inner}"),
+            },
+            MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
+                name: what,
+                value: f64::NAN,
+            },
+            _ => KinematicsError::Singular {
+                kind: "multibody assembly",
+                detail: inner.to_string(),
+            },
+        }
+    }
+}
+
+/// A first guess of the assembly, given as data: leg angles θ_i, φ_i (rad) and a platform
+/// placement (O7 in m, R; base frame). Newton converges to the assembly branch nearest to it
+/// (e.g. the working mode of the leg angles).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AssemblyGuess {
+    /// Lower-link angles θ_i (rad).
+    pub theta: [f64; 3],
+    /// Upper-link angles φ_i (rad).
+    pub phi: [f64; 3],
+    /// O7 (m, base frame).
+    pub o7: Vector3<f64>,
+    /// Platform orientation R (columns u, v, w in the base frame).
+    pub rotation: Matrix3<f64>,
+}
+
+impl AssemblyGuess {
+    /// The guess of leg angles (θ, φ) (rad) and a platform pose.
+    pub fn new(theta: [f64; 3], phi: [f64; 3], pose: &Pose) -> AssemblyGuess {
+        AssemblyGuess {
+            theta,
+            phi,
+            o7: pose.o7,
+            rotation: pose.rotation,
+        }
+    }
+}
 
 /// The principal moments of the leg links that the model does not give, as fractions of the
 /// given moment I about the joint-axis direction (dimensionless, > 0).
@@ -189,23 +282,6 @@ pub struct ManipulatorSample {
 fn rot_zy(alpha: f64, angle: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), alpha)
         * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle)
-}
-
-fn map_err(kind: &'static str) -> impl Fn(MultibodyError) -> KinematicsError {
-    move |e| match e {
-        MultibodyError::Singular { .. } => KinematicsError::Singular {
-            kind,
-            detail: format!("multibody: {e}"),
-        },
-        MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
-            name: what,
-            value: f64::NAN,
-        },
-        _ => KinematicsError::Singular {
-            kind: "multibody assembly",
-            detail: e.to_string(),
-        },
-    }
 }
 
 impl Manipulator {
@@ -433,22 +509,15 @@ impl Manipulator {
         }
     }
 
-    /// Writes the inverse-kinematics initial guess of a task state into `data`.
-    pub fn initial_guess(
-        &self,
-        data: &mut ManipulatorData,
-        state: &TaskState,
-    ) -> Result<(), KinematicsError> {
-        let pose = Pose::new(&self.model, state.x[0], state.x[1], state.x[2])?;
-        let ik = inverse_kinematics_mode(&self.model, &pose, state.mode)?;
+    /// Writes a first guess of the assembly into `data`.
+    pub fn set_guess(&self, data: &mut ManipulatorData, guess: &AssemblyGuess) {
         self.placements(
-            &ik.theta,
-            &ik.phi,
-            &pose.o7,
-            &pose.rotation,
+            &guess.theta,
+            &guess.phi,
+            &guess.o7,
+            &guess.rotation,
             &mut data.state.pos,
         );
-        Ok(())
     }
 
     /// Assembles from the placements already in `data` and solves the driven velocities and
@@ -457,27 +526,28 @@ impl Manipulator {
         &self,
         data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<ManipulatorMotion, KinematicsError> {
+    ) -> Result<ManipulatorMotion, ManipulatorError> {
         for (name, v) in [("x_dot", &state.x_dot), ("x_ddot", &state.x_ddot)] {
             if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
-                return Err(KinematicsError::NotFinite { name, value });
+                return Err(ManipulatorError::NotFinite { name, value });
             }
         }
         let task = self.task_prescription(state);
         let report = self
             .system
             .kinematics(&mut data.ws, &mut data.state, &mut data.acc, &task)
-            .map_err(map_err("serial (leg)"))?;
+            .map_err(ManipulatorError::Assembly)?;
         Ok(self.read_motion(data, report.iterations))
     }
 
-    /// Steps 1 and 2: the motion of every body for a task state.
+    /// Steps 1 and 2: the motion of every body for a task state, assembled from `guess`.
     pub fn solve_motion(
         &self,
         data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<ManipulatorMotion, KinematicsError> {
-        self.initial_guess(data, state)?;
+        guess: &AssemblyGuess,
+    ) -> Result<ManipulatorMotion, ManipulatorError> {
+        self.set_guess(data, guess);
         self.solve_motion_from_current(data, state)
     }
 
@@ -516,7 +586,7 @@ impl Manipulator {
         &self,
         data: &mut ManipulatorData,
         motion: ManipulatorMotion,
-    ) -> Result<ManipulatorDynamics, KinematicsError> {
+    ) -> Result<ManipulatorDynamics, ManipulatorError> {
         let hinge: [Prescribed; 3] = std::array::from_fn(|i| Prescribed {
             driver: self.hinge_driver[i],
             motion: Motion::new(motion.theta[i], motion.theta_dot[i], motion.theta_ddot[i]),
@@ -530,7 +600,7 @@ impl Manipulator {
                 &[0.0; 3],
                 &mut data.lambda,
             )
-            .map_err(map_err("parallel (platform)"))?;
+            .map_err(ManipulatorError::Dynamics)?;
         let m = self.system.joint_rows();
         let tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
         let pos = &data.state.pos;
@@ -549,13 +619,15 @@ impl Manipulator {
         })
     }
 
-    /// Inverse dynamics of a task state: torques, reactions and motion (module docs).
+    /// Inverse dynamics of a task state: torques, reactions and motion (module docs),
+    /// assembled from `guess`.
     pub fn inverse_dynamics(
         &self,
         data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<ManipulatorDynamics, KinematicsError> {
-        let motion = self.solve_motion(data, state)?;
+        guess: &AssemblyGuess,
+    ) -> Result<ManipulatorDynamics, ManipulatorError> {
+        let motion = self.solve_motion(data, state, guess)?;
         self.dynamics_of_current(data, motion)
     }
 
@@ -584,23 +656,25 @@ impl Manipulator {
         }
     }
 
-    /// Forward dynamics: from the task state `start` (position and velocity; ẍ is ignored), runs
-    /// `steps` RK4 steps of `opts.dt` under the actuator torques `torques(t)` (N·m, conjugate to
-    /// θ), calling `observe` at the start and after every step. Returns the constraint drift.
+    /// Forward dynamics: from the task state `start` (position and velocity; ẍ is ignored),
+    /// assembled from `guess`, runs `steps` RK4 steps of `opts.dt` under the actuator torques
+    /// `torques(t)` (N·m, conjugate to θ), calling `observe` at the start and after every
+    /// step. Returns the constraint drift.
     pub fn simulate(
         &self,
         start: &TaskState,
+        guess: &AssemblyGuess,
         steps: usize,
         opts: &ForwardOptions,
         mut torques: impl FnMut(f64) -> Vector3<f64>,
         mut observe: impl FnMut(&ManipulatorSample),
-    ) -> Result<DriftReport, KinematicsError> {
+    ) -> Result<DriftReport, ManipulatorError> {
         let mut data = self.data();
         let start = TaskState {
             x_ddot: Vector3::zeros(),
             ..*start
         };
-        self.solve_motion(&mut data, &start)?;
+        self.solve_motion(&mut data, &start, guess)?;
         let mut fw = ForwardWorkspace::new(&self.system);
         let mut state = data.state.clone();
         self.system
@@ -613,51 +687,6 @@ impl Manipulator {
                 |t, _, out| out.copy_from_slice(torques(t).as_slice()),
                 |t, s| observe(&self.sample(t, s)),
             )
-            .map_err(map_err("parallel (platform)"))
+            .map_err(ManipulatorError::Simulation)
     }
-}
-
-/// Actuator torques τ (N·m) for a task state by the multibody module: τ_i is the torque that
-/// actuator i applies to its lower link about model.joint_axis(i), conjugate to θ_i. Builds the
-/// mechanism on every call; for sweeps use [`Manipulator::inverse_dynamics`] with one [`ManipulatorData`].
-pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
-    inverse_dynamics_with_reactions(model, state).map(|d| d.tau)
-}
-
-/// Actuator torques, every joint reaction (force and couple exerted by the parent body on the
-/// child, base frame, N and N·m) and the motion of a task state by the multibody module.
-pub fn inverse_dynamics_with_reactions(
-    model: &Model,
-    state: &TaskState,
-) -> Result<ManipulatorDynamics, KinematicsError> {
-    let mb = Manipulator::new(model).map_err(map_err("multibody model"))?;
-    let mut data = mb.data();
-    mb.inverse_dynamics(&mut data, state)
-}
-
-/// The `id_multibody_ns` entry of `rrs3 bench`: one task state (x, ẋ, ẍ) → τ by the
-/// multibody module, with the mechanism and its data prepared outside the timed loop.
-pub fn bench_inverse_dynamics(
-    model: &Model,
-    cfg: &crate::bench::BenchConfig,
-) -> Result<crate::bench::BenchResult, KinematicsError> {
-    use std::hint::black_box;
-    let mb = Manipulator::new(model).map_err(map_err("multibody model"))?;
-    let mut data = mb.data();
-    let state = TaskState {
-        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: Vector3::new(0.1, 0.3, -0.2),
-        x_ddot: Vector3::new(0.5, -1.0, 0.8),
-        mode: crate::kinematics::inverse::WorkingMode::OOO,
-    };
-    mb.inverse_dynamics(&mut data, &state)?;
-    let seconds = crate::bench::time_per_call(cfg, || {
-        mb.inverse_dynamics(&mut data, black_box(&state))
-            .map(|d| d.tau)
-    });
-    Ok(crate::bench::BenchResult {
-        key: "id_multibody_ns",
-        value: 1e9 * seconds,
-        what: "multibody inverse dynamics of one state (assembly, velocity, acceleration, torques and reactions)",
-    })
 }

@@ -11,7 +11,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use nalgebra::Vector3;
 
 use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
 use super::trajectory_figures::actuator_table;
@@ -19,11 +18,10 @@ use super::html::{HtmlDocument, Table};
 use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_outputs};
 use super::plot::{Figure, Panel, Series};
 use super::{write_atomic, ReportError};
-use crate::dynamics::{Method, TaskState};
+use crate::analysis::checks::{MultibodyComparison, TrajectoryChecks};
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
 use crate::kinematics::singularity::singularity_measures;
-use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
 use crate::{Model, Pose};
@@ -371,25 +369,13 @@ fn checks_section(
     dir: &Path,
     headlines: &mut Vec<String>,
 ) -> Result<(), ReportError> {
-    let mut agree = 0.0f64;
-    let mut power = 0.0f64;
-    let mut power_scale = 0.0f64;
-    for s in samples {
-        let scale = s.tau_virtual_work.norm().max(1e-300);
-        agree = agree.max((s.tau_lagrange - s.tau_virtual_work).norm() / scale);
-        power = power.max(s.power_residual.abs());
-        power_scale = power_scale
-            .max(s.actuator_power.abs())
-            .max(s.energy_rate.abs());
-    }
-    let min_serial = samples
-        .iter()
-        .map(|s| s.singularity.serial)
-        .fold(f64::INFINITY, f64::min);
-    let min_parallel = samples
-        .iter()
-        .map(|s| s.singularity.parallel)
-        .fold(f64::INFINITY, f64::min);
+    let TrajectoryChecks {
+        method_agreement: agree,
+        power_residual: power,
+        peak_power: power_scale,
+        min_serial,
+        min_parallel,
+    } = TrajectoryChecks::of(samples);
     doc.section("Checks");
     let mut t = Table::new(&["check", "worst over the trajectory"])
         .caption("Independent checks along the trajectory");
@@ -434,39 +420,23 @@ fn verification_section(
 ) -> Result<(), ReportError> {
     doc.section("Verification against the multibody formulation");
     doc.paragraph("The multibody module knows only bodies (centre of mass, mass, inertia), revolute, spherical and fixed joints, and drivers. It writes Newton–Euler equations in maximal coordinates with Lagrange multipliers and finds velocities and accelerations with its own constraint Jacobians; none of the analytic kinematics or dynamics is used. Driven by the trajectory, its driver multipliers are the actuator torques.");
-    let mb = Manipulator::new(model).map_err(err)?;
-    let mut data = mb.data();
-    let times: Vec<f64> = traj
-        .sample_times(1.0 / opts.multibody_rate_hz)
-        .map_err(err)?
-        .collect();
-    let mut t_s = Vec::new();
-    let mut diffs: [Vec<f64>; 3] = Default::default();
-    let mut worst = 0.0f64;
-    let mut csv = String::from("t,tau1_multibody,tau2_multibody,tau3_multibody,tau1_virtual_work,tau2_virtual_work,tau3_virtual_work\n");
-    for &t in &times {
-        let state: TaskState = traj.state(t, mode);
-        let tau_mb = mb.inverse_dynamics(&mut data, &state).map_err(err)?.tau;
-        let tau_vw = Method::VirtualWork
-            .inverse_dynamics(model, &state)
-            .map_err(err)?;
-        let d: Vector3<f64> = tau_mb - tau_vw;
-        worst = worst.max(d.norm() / tau_vw.norm().max(1e-300));
-        t_s.push(t);
-        for i in 0..3 {
-            diffs[i].push(d[i]);
-        }
-        csv.push_str(&format!(
-            "{t},{},{},{},{},{},{}\n",
-            tau_mb.x, tau_mb.y, tau_mb.z, tau_vw.x, tau_vw.y, tau_vw.z
-        ));
-    }
+    let cmp = MultibodyComparison::along(model, traj, mode, opts.multibody_rate_hz).map_err(err)?;
+    let worst = cmp.worst;
+    let csv = cmp.to_csv();
+    let t_s = &cmp.times;
+    let diffs: [Vec<f64>; 3] = std::array::from_fn(|i| {
+        cmp.multibody
+            .iter()
+            .zip(&cmp.virtual_work)
+            .map(|(mb, vw)| mb[i] - vw[i])
+            .collect()
+    });
     let path = dir.join("multibody_torques.csv");
     write_atomic(&path, csv.as_bytes())?;
     files.push(path);
     let mut panel = Panel::new("Multibody − virtual work", "t (s)", "Δτ (N·m)");
     for (i, d) in diffs.iter().enumerate() {
-        panel = panel.with(Series::from_xy(&format!("Δτ{}", i + 1), &t_s, d).colour(i));
+        panel = panel.with(Series::from_xy(&format!("Δτ{}", i + 1), t_s, d).colour(i));
     }
     let fig =
         Figure::new("Actuator torques: multibody formulation against virtual work").panel(panel);
@@ -474,7 +444,7 @@ fn verification_section(
     doc.paragraph(&format!(
         "Along the trajectory at {} Hz ({} states) the largest relative difference |τ_multibody − τ_virtual work| / |τ| is {worst:.2e}.",
         opts.multibody_rate_hz,
-        times.len()
+        cmp.times.len()
     ));
     doc.figure_svg(
         &fig.to_svg_string()?,

@@ -26,7 +26,7 @@
 //! ```
 //!
 //! ĝ(x) = ID(x, 0, 0) are the static torques of gravity and the external load at the
-//! measured pose ([`super::reduced::static_torques`]). The inertia and velocity torques are
+//! measured pose ([`crate::dynamics::task_space::static_torques`]). The inertia and velocity torques are
 //! not compensated: they are what the gains must reject, and the tracking error is of the
 //! order of (M_θ θ̈) / K_p. [`PdGains::from_bandwidth`] sizes K_p = ω² m_i and
 //! K_d = 2ζω m_i on the diagonal m_i of the joint-space inertia
@@ -35,7 +35,8 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::reduced::{static_torques, Formulation, ReducedModel, ReducedState, TaskDynamics};
+use super::reduced::{Formulation, ReducedModel, ReducedState};
+use crate::dynamics::task_space::{static_torques, TaskDynamics};
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::velocity::KinematicState;
 use crate::trajectory::Trajectory;
@@ -278,9 +279,7 @@ mod tests {
             &traj,
             ComputedTorqueGains::default(),
         );
-        let id = crate::dynamics::Method::Lagrange
-            .inverse_dynamics(&model, &p.state(mode))
-            .unwrap();
+        let id = crate::dynamics::lagrange::inverse_dynamics(&model, &p.state(mode)).unwrap();
         assert!((ct.torque(t, &s).unwrap() - id).norm() < 1e-9 * id.norm());
     }
 }

@@ -18,7 +18,10 @@ use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use crate::dynamics::TaskState;
 use crate::kinematics::inverse::WorkingMode;
 use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
-use crate::multibody::manipulator::Manipulator;
+use crate::kinematics::inverse::inverse_kinematics_mode;
+use crate::multibody::manipulator::{AssemblyGuess, Manipulator};
+use crate::pose::Pose;
+use crate::Model;
 use crate::multibody::State;
 use crate::KinematicsError;
 
@@ -104,15 +107,14 @@ impl<'a> MultibodyPlant<'a> {
         project: bool,
     ) -> Result<Self, KinematicsError> {
         let mut data = mechanism.data();
-        mechanism.solve_motion(
-            &mut data,
-            &TaskState {
-                x: start.x,
-                x_dot: start.x_dot,
-                x_ddot: Vector3::zeros(),
-                mode,
-            },
-        )?;
+        let state = TaskState {
+            x: start.x,
+            x_dot: start.x_dot,
+            x_ddot: Vector3::zeros(),
+            mode,
+        };
+        let guess = assembly_guess(mechanism.model(), &state)?;
+        mechanism.solve_motion(&mut data, &state, &guess)?;
         let body_state = data.state().clone();
         let current = read_task(mechanism, 0.0, &body_state);
         Ok(MultibodyPlant {
@@ -130,6 +132,14 @@ impl<'a> MultibodyPlant<'a> {
     pub fn body_state(&self) -> &State {
         &self.body_state
     }
+}
+
+/// The first guess of the multibody assembly for `state`, given to the multibody module as
+/// data: its pose and the inverse kinematics in its working mode.
+pub fn assembly_guess(model: &Model, state: &TaskState) -> Result<AssemblyGuess, KinematicsError> {
+    let pose = Pose::new(model, state.x[0], state.x[1], state.x[2])?;
+    let ik = inverse_kinematics_mode(model, &pose, state.mode)?;
+    Ok(AssemblyGuess::new(ik.theta, ik.phi, &pose))
 }
 
 fn read_task(mechanism: &Manipulator, t: f64, s: &State) -> ReducedState {

@@ -38,7 +38,7 @@ use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use super::run::{
     run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun,
 };
-use crate::dynamics::Method;
+use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::WorkingMode;
 use crate::model::PlatformBody;
 use crate::multibody::forward_dynamics::DriftReport;
@@ -125,7 +125,7 @@ pub fn trajectory_torques(
     mode: WorkingMode,
     t: f64,
 ) -> Result<Vector3<f64>, KinematicsError> {
-    Method::VirtualWork.inverse_dynamics(model, &trajectory.state(t, mode))
+    virtual_work::inverse_dynamics(model, &trajectory.state(t, mode))
 }
 
 /// The start state of a trajectory: x_d and ẋ_d at its first waypoint.
@@ -626,45 +626,5 @@ pub fn control(
             options,
         )?,
         pd: control_run(model, trajectory, mode, ControllerKind::Pd, options)?,
-    })
-}
-
-/// The `simulate_reduced_1s_ms` entry of `rrs3 bench`: 1 s of the default trajectory under
-/// computed-torque control at 1 kHz on the reduced model (one RK4 step per period), in ms.
-pub fn bench_reduced(
-    model: &Model,
-    cfg: &crate::bench::BenchConfig,
-) -> Result<crate::bench::BenchResult, KinematicsError> {
-    let trajectory = Trajectory::default();
-    let mode = WorkingMode::OOO;
-    let sim = SimOptions {
-        duration: 1.0,
-        ..SimOptions::default()
-    };
-    let once = || -> Result<SimRun, KinematicsError> {
-        let mut plant =
-            ReducedPlant::new(ReducedModel::new(model, mode), start_state(&trajectory), 1);
-        let mut c = ComputedTorque::new(
-            ReducedModel::new(model, mode),
-            &trajectory,
-            ComputedTorqueGains::default(),
-        );
-        let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim).map_err(|e| {
-            KinematicsError::Singular {
-                kind: "simulation",
-                detail: e.to_string(),
-            }
-        })?;
-        match &run.stopped {
-            Some(super::run::Stop::Failed { error, .. }) => Err(error.clone()),
-            _ => Ok(run),
-        }
-    };
-    once()?;
-    let seconds = crate::bench::time_per_call(cfg, || once().map(|r| r.samples.len()));
-    Ok(crate::bench::BenchResult {
-        key: "simulate_reduced_1s_ms",
-        value: 1e3 * seconds,
-        what: "1 s of the default trajectory, computed torque at 1 kHz on the reduced model (RK4)",
     })
 }

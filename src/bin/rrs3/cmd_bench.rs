@@ -1,7 +1,7 @@
 //! `rrs3 bench`: times the library's hot paths on this machine, like MuJoCo's `testspeed`.
 
 use anyhow::Result;
-use rrs3::bench::{run_all, BenchConfig};
+use rrs3::analysis::bench::{run_all, BenchConfig};
 use rrs3::Model;
 
 /// Arguments of `rrs3 bench`.

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
-use rrs3::dynamics::{inverse_dynamics_batch, Method, TaskState};
+use rrs3::analysis::{inverse_dynamics_batch, Method};
+use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::Model;
 use serde_json::json;

@@ -7,11 +7,18 @@
 use std::hint::black_box;
 use std::time::Instant;
 
+use super::method::{InverseDynamics, Multibody};
 use crate::dynamics::{lagrange, virtual_work, TaskState};
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
 use crate::kinematics::velocity::KinematicState;
-use crate::{Model, Pose};
+use crate::simulate::control::{ComputedTorque, ComputedTorqueGains};
+use crate::simulate::plant::ReducedPlant;
+use crate::simulate::reduced::ReducedModel;
+use crate::simulate::run::{run_closed_loop, SimOptions, SimRun, Stop};
+use crate::simulate::tracking::start_state;
+use crate::trajectory::Trajectory;
+use crate::{KinematicsError, Model, Pose};
 
 /// How long to measure.
 #[derive(Debug, Clone, Copy)]
@@ -144,7 +151,7 @@ pub fn run_all(
         value: 1e9 * time_per_call(cfg, || lagrange::inverse_dynamics(model, black_box(&state))),
         what: "inverse dynamics by Lagrange's equations, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
-    out.push(crate::multibody::manipulator::bench_inverse_dynamics(model, cfg)?);
+    out.push(bench_multibody(model, cfg)?);
     let trajectory = crate::trajectory::Trajectory::default();
     let mut t = 0.0;
     out.push(BenchResult {
@@ -185,6 +192,63 @@ pub fn run_all(
         value: 1e3 * time_per_call(&slow, || run().map(|v| v.len())),
         what: "10 s trajectory at 10 kHz: kinematics, virtual work, Lagrange and power balance (all cores)",
     });
-    out.push(crate::simulate::tracking::bench_reduced(model, cfg)?);
+    out.push(bench_reduced(model, cfg)?);
     Ok(out)
+}
+
+/// The `id_multibody_ns` entry: one task state (x, ẋ, ẍ) → τ by the multibody module
+/// (first guess from inverse kinematics included), with the mechanism and its data prepared
+/// outside the timed loop.
+fn bench_multibody(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, KinematicsError> {
+    let mut ws = Multibody.prepare(model)?;
+    let state = TaskState {
+        x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: nalgebra::Vector3::new(0.1, 0.3, -0.2),
+        x_ddot: nalgebra::Vector3::new(0.5, -1.0, 0.8),
+        mode: WorkingMode::OOO,
+    };
+    Multibody.dynamics(&mut ws, model, &state)?;
+    let seconds = time_per_call(cfg, || Multibody.dynamics(&mut ws, model, black_box(&state)).map(|d| d.tau));
+    Ok(BenchResult {
+        key: "id_multibody_ns",
+        value: 1e9 * seconds,
+        what: "multibody inverse dynamics of one state (assembly, velocity, acceleration, torques and reactions)",
+    })
+}
+
+/// The `simulate_reduced_1s_ms` entry: 1 s of the default trajectory under computed-torque
+/// control at 1 kHz on the reduced model (one RK4 step per period), in ms.
+fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, KinematicsError> {
+    let trajectory = Trajectory::default();
+    let mode = WorkingMode::OOO;
+    let sim = SimOptions {
+        duration: 1.0,
+        ..SimOptions::default()
+    };
+    let once = || -> Result<SimRun, KinematicsError> {
+        let mut plant =
+            ReducedPlant::new(ReducedModel::new(model, mode), start_state(&trajectory), 1);
+        let mut c = ComputedTorque::new(
+            ReducedModel::new(model, mode),
+            &trajectory,
+            ComputedTorqueGains::default(),
+        );
+        let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim).map_err(|e| {
+            KinematicsError::Singular {
+                kind: "simulation",
+                detail: e.to_string(),
+            }
+        })?;
+        match &run.stopped {
+            Some(Stop::Failed { error, .. }) => Err(error.clone()),
+            _ => Ok(run),
+        }
+    };
+    once()?;
+    let seconds = time_per_call(cfg, || once().map(|r| r.samples.len()));
+    Ok(BenchResult {
+        key: "simulate_reduced_1s_ms",
+        value: 1e3 * seconds,
+        what: "1 s of the default trajectory, computed torque at 1 kHz on the reduced model (RK4)",
+    })
 }

@@ -1,0 +1,237 @@
+//! The inverse-dynamics methods behind one interface, and batches of states.
+//!
+//! Every method is an [`InverseDynamics`]: it prepares a workspace once per model (nothing
+//! for the analytic methods; the mechanism, its solver data and nothing else for the
+//! multibody module) and then maps task states to actuator torques τ (N·m, conjugate to θ).
+//! [`Method`] names the three on the command line and dispatches to them.
+
+use nalgebra::Vector3;
+
+use crate::dynamics::{lagrange, virtual_work, InverseDynamicsFn, TaskState};
+use crate::multibody::manipulator::{Manipulator, ManipulatorData, ManipulatorDynamics};
+pub use crate::simulate::plant::assembly_guess;
+use crate::{KinematicsError, Model};
+
+/// An inverse-dynamics method with the data it prepares once per model.
+pub trait InverseDynamics: Sync {
+    /// What the method prepares once per model and reuses from state to state.
+    type Workspace;
+
+    /// The workspace of `model`.
+    fn prepare(&self, model: &Model) -> Result<Self::Workspace, KinematicsError>;
+
+    /// The actuator torques τ (N·m) of `state`.
+    fn torques(
+        &self,
+        model: &Model,
+        workspace: &mut Self::Workspace,
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError>;
+}
+
+/// The principle of virtual work over the analytic Jacobians (SPEC §4.1).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct VirtualWork;
+
+/// Lagrange's equations with 9 multipliers over 12 coordinates (SPEC §4.2).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Lagrange;
+
+/// The independent rigid multibody formulation (SPEC §5), assembled from the inverse
+/// kinematics of the state's working mode.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Multibody;
+
+impl InverseDynamics for VirtualWork {
+    type Workspace = ();
+    fn prepare(&self, _: &Model) -> Result<(), KinematicsError> {
+        Ok(())
+    }
+    fn torques(
+        &self,
+        model: &Model,
+        _: &mut (),
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        virtual_work::inverse_dynamics(model, state)
+    }
+}
+
+impl InverseDynamics for Lagrange {
+    type Workspace = ();
+    fn prepare(&self, _: &Model) -> Result<(), KinematicsError> {
+        Ok(())
+    }
+    fn torques(
+        &self,
+        model: &Model,
+        _: &mut (),
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        lagrange::inverse_dynamics(model, state)
+    }
+}
+
+/// The multibody mechanism of a model and its solver data.
+#[derive(Debug, Clone)]
+pub struct MultibodyWorkspace {
+    /// The mechanism.
+    pub mechanism: Manipulator,
+    /// Its per-call data (solver workspace, last state solved).
+    pub data: ManipulatorData,
+}
+
+impl Multibody {
+    /// Torques, every joint reaction and the motion of `state` (see
+    /// [`Manipulator::inverse_dynamics`]).
+    pub fn dynamics(
+        &self,
+        ws: &mut MultibodyWorkspace,
+        model: &Model,
+        state: &TaskState,
+    ) -> Result<ManipulatorDynamics, KinematicsError> {
+        let guess = assembly_guess(model, state)?;
+        Ok(ws.mechanism.inverse_dynamics(&mut ws.data, state, &guess)?)
+    }
+}
+
+impl InverseDynamics for Multibody {
+    type Workspace = MultibodyWorkspace;
+    fn prepare(&self, model: &Model) -> Result<MultibodyWorkspace, KinematicsError> {
+        let mechanism = Manipulator::new(model).map_err(|e| KinematicsError::Singular {
+            kind: "multibody assembly",
+            detail: e.to_string(),
+        })?;
+        let data = mechanism.data();
+        Ok(MultibodyWorkspace { mechanism, data })
+    }
+    fn torques(
+        &self,
+        model: &Model,
+        ws: &mut MultibodyWorkspace,
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        self.dynamics(ws, model, state).map(|d| d.tau)
+    }
+}
+
+/// Actuator torques, every joint reaction (force and couple exerted by the parent body on the
+/// child, base frame, N and N·m) and the motion of a task state by the multibody module.
+/// Builds the mechanism on every call; for sweeps prepare one [`MultibodyWorkspace`].
+pub fn multibody_dynamics(
+    model: &Model,
+    state: &TaskState,
+) -> Result<ManipulatorDynamics, KinematicsError> {
+    let mut ws = Multibody.prepare(model)?;
+    Multibody.dynamics(&mut ws, model, state)
+}
+
+/// Actuator torques τ (N·m) of a task state by the multibody module (see
+/// [`multibody_dynamics`]).
+pub fn multibody_inverse_dynamics(
+    model: &Model,
+    state: &TaskState,
+) -> Result<Vector3<f64>, KinematicsError> {
+    multibody_dynamics(model, state).map(|d| d.tau)
+}
+
+/// The inverse-dynamics methods, all with the signature `(model, state) -> τ`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// The principle of virtual work over the analytic Jacobians (SPEC §4.1).
+    VirtualWork,
+    /// Lagrange's equations with 9 multipliers over 12 coordinates (SPEC §4.2).
+    Lagrange,
+    /// The independent rigid multibody formulation (SPEC §5).
+    Multibody,
+}
+
+impl Method {
+    /// Every method, in the order above.
+    pub const ALL: [Method; 3] = [Method::VirtualWork, Method::Lagrange, Method::Multibody];
+
+    /// The name used on the command line: `virtual-work`, `lagrange`, `multibody`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::VirtualWork => "virtual-work",
+            Method::Lagrange => "lagrange",
+            Method::Multibody => "multibody",
+        }
+    }
+
+    /// The method as a plain function `(model, state) -> τ`.
+    pub fn function(self) -> InverseDynamicsFn {
+        match self {
+            Method::VirtualWork => virtual_work::inverse_dynamics,
+            Method::Lagrange => lagrange::inverse_dynamics,
+            Method::Multibody => multibody_inverse_dynamics,
+        }
+    }
+
+    /// The actuator torques τ (N·m) of `state` by this method.
+    pub fn inverse_dynamics(
+        self,
+        model: &Model,
+        state: &TaskState,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        self.function()(model, state)
+    }
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                format!("unknown method '{s}': expected virtual-work, lagrange or multibody")
+            })
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// τ for every state of a batch by `method`, in parallel (rayon): one workspace per chunk
+/// of 256 states; one result per state, in order. If the workspace cannot be prepared,
+/// every state of the chunk gets that error.
+pub fn batch<M: InverseDynamics>(
+    method: &M,
+    model: &Model,
+    states: &[TaskState],
+    progress: impl Fn(usize) + Sync,
+) -> Vec<Result<Vector3<f64>, KinematicsError>> {
+    use rayon::prelude::*;
+    states
+        .par_chunks(256)
+        .flat_map_iter(|chunk| {
+            let out: Vec<_> = match method.prepare(model) {
+                Ok(mut ws) => chunk
+                    .iter()
+                    .map(|s| method.torques(model, &mut ws, s))
+                    .collect(),
+                Err(e) => chunk.iter().map(|_| Err(e.clone())).collect(),
+            };
+            progress(chunk.len());
+            out
+        })
+        .collect()
+}
+
+/// τ for every state of a batch by the named method (see [`batch`]).
+pub fn inverse_dynamics_batch(
+    model: &Model,
+    method: Method,
+    states: &[TaskState],
+    progress: impl Fn(usize) + Sync,
+) -> Vec<Result<Vector3<f64>, KinematicsError>> {
+    match method {
+        Method::VirtualWork => batch(&VirtualWork, model, states, progress),
+        Method::Lagrange => batch(&Lagrange, model, states, progress),
+        Method::Multibody => batch(&Multibody, model, states, progress),
+    }
+}

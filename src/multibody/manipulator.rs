@@ -57,7 +57,7 @@ use super::joint::Joint;
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
-use crate::dynamics::TaskState;
+use crate::state::TaskState;
 use crate::error::KinematicsError;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;

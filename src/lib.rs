@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod atomic_file;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

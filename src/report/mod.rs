@@ -14,8 +14,7 @@ pub mod simulation_figures;
 pub mod trajectory_figures;
 pub mod trajectory_files;
 
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
 use thiserror::Error;
 
@@ -55,24 +54,6 @@ pub enum ReportError {
     },
 }
 
-static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
-
-/// A temporary path beside `path`, unique in this process, keeping the extension (the
-/// bitmap encoder picks the format from it).
-pub(crate) fn temp_path_for(path: &Path) -> PathBuf {
-    let dir = path.parent().unwrap_or(Path::new(""));
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    dir.join(format!(".{stem}.{}-{n}.tmp{ext}", std::process::id()))
-}
-
 fn io_error(path: &Path, e: impl std::fmt::Display) -> ReportError {
     ReportError::Io {
         path: path.display().to_string(),
@@ -80,22 +61,15 @@ fn io_error(path: &Path, e: impl std::fmt::Display) -> ReportError {
     }
 }
 
-/// Moves a finished temporary file onto `path`, removing it on failure.
-pub(crate) fn commit_temp(tmp: &Path, path: &Path) -> Result<(), ReportError> {
-    std::fs::rename(tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(tmp);
-        io_error(path, e)
-    })
+impl From<crate::atomic_file::WriteError> for ReportError {
+    fn from(e: crate::atomic_file::WriteError) -> ReportError {
+        io_error(e.target(), e.io_error())
+    }
 }
 
-/// Writes `bytes` to `path` atomically (temporary file in the same directory, then rename).
+/// Writes `bytes` to `path` atomically ([`crate::atomic_file::write_atomic`]).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
-    let tmp = temp_path_for(path);
-    if let Err(e) = std::fs::write(&tmp, bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_error(path, e));
-    }
-    commit_temp(&tmp, path)
+    Ok(crate::atomic_file::write_atomic(path, bytes)?)
 }
 
 /// Supersampling factor of PNG output: pictures are drawn at this multiple of their size

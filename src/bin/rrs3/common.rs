@@ -2,7 +2,6 @@
 
 use anyhow::{bail, Context, Result};
 use rrs3::Model;
-use std::io::Write;
 use std::path::Path;
 
 /// The model named by --model, or the embedded default.
@@ -53,36 +52,10 @@ pub fn cols(values: &[f64], width: usize, decimals: usize) -> String {
         .join(" ")
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, then a rename, so that
-/// no half-written file is ever left under the final name.
+/// Writes `bytes` to `path` atomically ([`rrs3::atomic_file::write_atomic`]): no
+/// half-written file is ever left under the final name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file name", path.display()))?
-        .to_string_lossy()
-        .to_string();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| -> Result<()> {
-        let mut f = std::fs::File::create(&tmp)
-            .with_context(|| format!("{}: cannot create file", tmp.display()))?;
-        f.write_all(bytes)
-            .and_then(|_| f.sync_all())
-            .with_context(|| format!("{}: cannot write file", tmp.display()))?;
-        std::fs::rename(&tmp, path).with_context(|| {
-            format!(
-                "{}: cannot move the finished file into place",
-                path.display()
-            )
-        })
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    Ok(rrs3::atomic_file::write_atomic(path, bytes)?)
 }
 
 /// Prints a JSON value on standard output.

@@ -125,7 +125,10 @@ mod tests {
         let path = dir.join("out.csv");
         write_atomic(&path, b"a,b\n1,2\n").unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"a,b\n1,2\n");
-        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
         let missing = dir.join("no-such-dir").join("x.csv");
         let e = write_atomic(&missing, b"x").unwrap_err();

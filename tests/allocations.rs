@@ -65,7 +65,12 @@ fn hot_paths_allocate_nothing() {
     let mb = rrs3::multibody::manipulator::Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     // Warm up once (lazily initialised statics, if any, are not the hot path).
-    mb.inverse_dynamics(&mut data, &state, &rrs3::analysis::method::assembly_guess(&model, &state).unwrap()).unwrap();
+    mb.inverse_dynamics(
+        &mut data,
+        &state,
+        &rrs3::analysis::method::assembly_guess(&model, &state).unwrap(),
+    )
+    .unwrap();
 
     let checks: [(&str, usize); 8] = [
         (
@@ -100,7 +105,14 @@ fn hot_paths_allocate_nothing() {
         ),
         (
             "multibody, prepared",
-            allocations(|| mb.inverse_dynamics(&mut data, &state, &rrs3::analysis::method::assembly_guess(&model, &state).unwrap()).unwrap()),
+            allocations(|| {
+                mb.inverse_dynamics(
+                    &mut data,
+                    &state,
+                    &rrs3::analysis::method::assembly_guess(&model, &state).unwrap(),
+                )
+                .unwrap()
+            }),
         ),
     ];
     // The counter itself works: a Vec allocates.

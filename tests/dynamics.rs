@@ -23,11 +23,11 @@ use common::{
     coordinates_by_ad, derivatives, models, models_with_zero_gravity, random_state, rel_err,
     static_torques_from_potential,
 };
-use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
+use rrs3::analysis::method::{InverseDynamics, Multibody};
 use rrs3::analysis::Method;
+use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
 use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, WorkingMode};
-use rrs3::analysis::method::{InverseDynamics, Multibody};
 use rrs3::pose::dependent_coordinates;
 use rrs3::{KinematicsError, Model, Pose};
 
@@ -194,7 +194,7 @@ fn virtual_work_agrees_with_lagrange_and_multibody() {
     let (mut worst_lag, mut worst_mb) = (0.0f64, 0.0f64);
     let mut count = 0;
     for (name, model) in models_with_zero_gravity() {
-                let mut ws = Multibody.prepare(&model).unwrap();
+        let mut ws = Multibody.prepare(&model).unwrap();
         for mode in WorkingMode::all() {
             for _ in 0..20 {
                 let s = random_state(&mut rng, &model, mode);
@@ -259,7 +259,7 @@ fn the_methods_agree_over_the_whole_reachable_workspace() {
     let (mut worst_lag, mut worst_mb, mut declined, mut n) = (0.0f64, 0.0f64, 0, 0);
     let mut least_sine = f64::INFINITY;
     for (name, model) in models_with_zero_gravity() {
-                let mut ws = Multibody.prepare(&model).unwrap();
+        let mut ws = Multibody.prepare(&model).unwrap();
         for mode in WorkingMode::all() {
             for _ in 0..60 {
                 let (s, sine) = wide_state(&mut rng, &model, mode);
@@ -588,7 +588,7 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
     // to expect. Every method answers, or every method declines with a serial singularity:
     // none returns numbers where another finds the leg singular.
     let model = Model::default();
-        let mut ws = Multibody.prepare(&model).unwrap();
+    let mut ws = Multibody.prepare(&model).unwrap();
     let mut answered = 0;
     for (px, py) in [(0.1, 0.05), (-0.2, 0.15), (0.05, -0.25)] {
         let z_star = highest_reachable_z(&model, px, py);

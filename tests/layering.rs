@@ -89,7 +89,9 @@ fn violations(files: &[(String, String)]) -> Vec<String> {
             continue;
         };
         let Some(own) = layer_of(&module) else {
-            out.push(format!("{rel}: module '{module}' is in no layer of the table"));
+            out.push(format!(
+                "{rel}: module '{module}' is in no layer of the table"
+            ));
             continue;
         };
         for target in referenced_modules(source) {
@@ -98,9 +100,9 @@ fn violations(files: &[(String, String)]) -> Vec<String> {
             }
             match layer_of(&target) {
                 None => out.push(format!("{rel}: '{target}' is in no layer of the table")),
-                Some(l) if l > own => out.push(format!(
-                    "{rel}: {module} imports {target}, a higher layer"
-                )),
+                Some(l) if l > own => {
+                    out.push(format!("{rel}: {module} imports {target}, a higher layer"))
+                }
                 Some(l) if l == own => out.push(format!(
                     "{rel}: {module} imports its sibling {target} (same layer)"
                 )),
@@ -121,7 +123,11 @@ fn collect(dir: &Path, root: &Path, out: &mut Vec<(String, String)>) {
         if p.is_dir() {
             collect(&p, root, out);
         } else if p.extension().is_some_and(|e| e == "rs") {
-            let rel = p.strip_prefix(root).unwrap().to_string_lossy().replace('\\', "/");
+            let rel = p
+                .strip_prefix(root)
+                .unwrap()
+                .to_string_lossy()
+                .replace('\\', "/");
             out.push((rel, std::fs::read_to_string(&p).unwrap()));
         }
     }

@@ -12,14 +12,14 @@ use rand_chacha::ChaCha8Rng;
 
 use common::{along, derivatives};
 
-use rrs3::dynamics::TaskState;
-use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
-use rrs3::model::ExternalLoad;
-use rrs3::multibody::forward_dynamics::ForwardOptions;
 use rrs3::analysis::method::{
     assembly_guess, multibody_dynamics as inverse_dynamics_with_reactions,
     multibody_inverse_dynamics as inverse_dynamics,
 };
+use rrs3::dynamics::TaskState;
+use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
+use rrs3::model::ExternalLoad;
+use rrs3::multibody::forward_dynamics::ForwardOptions;
 use rrs3::multibody::manipulator::{
     AssemblyGuess, LinkInertiaChoice, Manipulator, ManipulatorData, ManipulatorDynamics,
     ManipulatorMotion,
@@ -513,7 +513,8 @@ fn static_torques_hold_the_mechanism_at_rest() {
     };
     let drift = mb
         .simulate(
-            &start, &guess(&mb, &start),
+            &start,
+            &guess(&mb, &start),
             1000,
             &opts,
             |_| tau,
@@ -555,7 +556,8 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
         let steps = (0.5 / dt) as usize;
         let drift = mb
             .simulate(
-                &start, &guess(&mb, &start),
+                &start,
+                &guess(&mb, &start),
                 steps,
                 &ForwardOptions { dt, project },
                 |_| Vector3::zeros(),
@@ -592,7 +594,8 @@ fn forward_dynamics_tracks_the_motion_inverse_dynamics_was_computed_for() {
     let steps = 500;
     let drift = mb
         .simulate(
-            &st, &guess(&mb, &st),
+            &st,
+            &guess(&mb, &st),
             steps,
             &ForwardOptions::default(),
             |t| id(&mb, &mut data, &along(&st, t)).unwrap().tau,
@@ -706,7 +709,8 @@ fn rk4_with_projection_converges_at_fourth_order() {
         let mut last = None;
         let steps = (duration / dt).round() as usize;
         mb.simulate(
-            &start, &guess(&mb, &start),
+            &start,
+            &guess(&mb, &start),
             steps,
             &ForwardOptions { dt, project: true },
             |_| tau,
@@ -855,7 +859,8 @@ fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
     let opts = ForwardOptions::default();
     let drift = mb
         .simulate(
-            &start, &guess(&mb, &start),
+            &start,
+            &guess(&mb, &start),
             200,
             &opts,
             |_| Vector3::zeros(),

@@ -8,9 +8,9 @@
 mod common;
 use common::cli::{fails, rrs3};
 use nalgebra::Vector3;
+use rrs3::dynamics::task_space::static_torques;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::simulate::control::{joint_inertia, ComputedTorqueGains};
-use rrs3::dynamics::task_space::static_torques;
 use rrs3::simulate::reduced::ReducedModel;
 use rrs3::simulate::run::{NoiseStd, Sampling, SimRun, Stop};
 use rrs3::simulate::tracking::{

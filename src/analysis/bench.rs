@@ -208,7 +208,11 @@ fn bench_multibody(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, Kine
         mode: WorkingMode::OOO,
     };
     Multibody.dynamics(&mut ws, model, &state)?;
-    let seconds = time_per_call(cfg, || Multibody.dynamics(&mut ws, model, black_box(&state)).map(|d| d.tau));
+    let seconds = time_per_call(cfg, || {
+        Multibody
+            .dynamics(&mut ws, model, black_box(&state))
+            .map(|d| d.tau)
+    });
     Ok(BenchResult {
         key: "id_multibody_ns",
         value: 1e9 * seconds,

@@ -5,10 +5,10 @@
 use nalgebra::Vector3;
 
 use super::method::{InverseDynamics, Multibody, MultibodyWorkspace};
-use crate::multibody::manipulator::Manipulator;
-use crate::multibody::MultibodyError;
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::WorkingMode;
+use crate::multibody::manipulator::Manipulator;
+use crate::multibody::MultibodyError;
 use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
 use crate::{KinematicsError, Model};
@@ -123,7 +123,12 @@ impl MultibodyComparison {
     /// The comparison as CSV: t and both torque triples (N·m), one row per time.
     pub fn to_csv(&self) -> String {
         let mut csv = String::from("t,tau1_multibody,tau2_multibody,tau3_multibody,tau1_virtual_work,tau2_virtual_work,tau3_virtual_work\n");
-        for ((t, mb), vw) in self.times.iter().zip(&self.multibody).zip(&self.virtual_work) {
+        for ((t, mb), vw) in self
+            .times
+            .iter()
+            .zip(&self.multibody)
+            .zip(&self.virtual_work)
+        {
             csv.push_str(&format!(
                 "{t},{},{},{},{},{},{}\n",
                 mb.x, mb.y, mb.z, vw.x, vw.y, vw.z

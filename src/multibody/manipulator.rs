@@ -57,10 +57,10 @@ use super::joint::Joint;
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
-use crate::state::TaskState;
 use crate::error::KinematicsError;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
+use crate::state::TaskState;
 
 /// What can go wrong in the manipulator, by stage; each wraps the module's error.
 #[derive(Debug, Clone, PartialEq, Error)]

@@ -53,11 +53,11 @@
 //!   time, projection of positions and velocities onto the constraint manifold after each step.
 
 pub mod body;
+pub mod constraint_row;
 pub mod driver;
 pub mod forward_dynamics;
 pub mod joint;
 mod linalg;
-pub mod constraint_row;
 pub mod manipulator;
 pub mod solve;
 pub mod system;

@@ -25,11 +25,11 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::body::{Body, BodyId, Placement};
+use super::constraint_row::{BodyMotion, Row};
 use super::driver::{
     body_driver_row, driver_body, is_angle, Actuator, Driver, Motion, PointForce, Prescribed,
 };
 use super::joint::{Joint, JointKind};
-use super::constraint_row::{BodyMotion, Row};
 use super::MultibodyError;
 
 /// Wraps an angle to (−π, π].

@@ -11,12 +11,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-
 use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
-use super::trajectory_figures::actuator_table;
 use super::html::{HtmlDocument, Table};
-use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_outputs};
 use super::plot::{Figure, Panel, Series};
+use super::trajectory_figures::actuator_table;
+use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_outputs};
 use super::{write_atomic, ReportError};
 use crate::analysis::checks::{MultibodyComparison, TrajectoryChecks};
 use crate::kinematics::forward::forward_kinematics;

@@ -2,9 +2,9 @@
 //! [`Figure`]s for SVG/PNG files and HTML reports. Positions in m (errors of closed-loop
 //! runs in mm), angles in degrees, torques in N·m, time in s.
 
+use super::plot::{Figure, Panel, Series};
 use crate::simulate::run::SimRun;
 use crate::simulate::tracking::{ControlStudy, OpenLoopStudy};
-use super::plot::{Figure, Panel, Series};
 
 fn times(run: &SimRun) -> Vec<f64> {
     run.samples.iter().map(|s| s.t).collect()

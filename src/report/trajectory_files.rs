@@ -4,10 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use super::drawing::trajectory_sheet;
+use super::plot::Figure;
 use super::trajectory_figures::{
     actuator_csv, joints_figure, platform_figure, power_figure, singularity_figure, torques_figure,
 };
-use super::plot::Figure;
 use super::{write_atomic, ReportError};
 use crate::kinematics::inverse::WorkingMode;
 use crate::trajectory::samples::{sample_trajectory, write_csv, Sample};

@@ -16,14 +16,14 @@ use nalgebra::Vector3;
 
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use crate::dynamics::TaskState;
+use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::kinematics::inverse::WorkingMode;
 use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
-use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::multibody::manipulator::{AssemblyGuess, Manipulator};
-use crate::pose::Pose;
-use crate::Model;
 use crate::multibody::State;
+use crate::pose::Pose;
 use crate::KinematicsError;
+use crate::Model;
 
 /// Torques τ(t, state) (N·m) of the stages of one advance; an error stops the run.
 pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError> + 'f;

@@ -266,7 +266,8 @@ mod tests {
     fn analytic_and_evaluated_forms_agree() {
         let model = Model::default();
         let analytic = ReducedModel::new(&model, WorkingMode::OOO);
-        let evaluated = ReducedModel::evaluated(&model, WorkingMode::OOO, lagrange::inverse_dynamics);
+        let evaluated =
+            ReducedModel::evaluated(&model, WorkingMode::OOO, lagrange::inverse_dynamics);
         for s in states(100) {
             let (m_a, h_a) = analytic.mass_and_bias(&s.x, &s.x_dot).unwrap();
             let (m_e, h_e) = evaluated.mass_and_bias(&s.x, &s.x_dot).unwrap();

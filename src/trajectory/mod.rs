@@ -69,34 +69,26 @@
 //! Errors are one line naming the file, the line and the waypoint (1-based), e.g.
 //! `traj.toml, line 14: waypoint 3: t = 1 s is not after waypoint 2 (t = 2 s)`.
 
+pub mod blend;
+mod file;
 pub mod samples;
+pub mod validation;
+
+pub use blend::septic;
+pub use validation::{
+    validate, validate_with, WorkspaceLimits, WorkspaceReport, MIN_ELBOW_SINE, MIN_PARALLEL_MEASURE,
+};
 
 use std::fmt;
-use std::path::Path;
 
 use nalgebra::Vector3;
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::dynamics::TaskState;
-use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions, WorkingMode};
-use crate::kinematics::singularity::singularity_measures;
-use crate::model::Model;
-use crate::pose::Pose;
+use crate::kinematics::inverse::WorkingMode;
 
 /// The default trajectory (9 s, 8 waypoints, heave and both tilts), as TOML.
 pub const DEFAULT_TRAJECTORY_TOML: &str = include_str!("default_trajectory.toml");
-
-/// Default lower bound of |sin(φ_i − θ_i)| along a trajectory: below it a leg is too close to
-/// a serial singularity (stretched or folded; 0.2 is 11.5° from it).
-pub const MIN_ELBOW_SINE: f64 = 0.2;
-
-/// Default lower bound of the parallel-singularity measure along a trajectory (the inverse
-/// condition number of the normalised constraint Jacobian, see
-/// [`crate::kinematics::singularity`]): below it the platform is close to gaining freedom
-/// with the actuators locked. On the default model in mode "ooo" it falls below 0.05 only
-/// around 30° of combined tilt; the default trajectory keeps it above 0.19.
-pub const MIN_PARALLEL_MEASURE: f64 = 0.05;
 
 /// A trajectory that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -270,27 +262,6 @@ pub struct Trajectory {
     description: Option<String>,
 }
 
-/// The file form of a trajectory.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TrajectoryFile {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    description: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    mode: Option<String>,
-    #[serde(default, rename = "waypoint")]
-    waypoints: Vec<toml::Spanned<WaypointFile>>,
-}
-
-#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct WaypointFile {
-    t: f64,
-    z: f64,
-    psi_x: f64,
-    psi_y: f64,
-}
-
 impl Default for Trajectory {
     /// The embedded default trajectory ([`DEFAULT_TRAJECTORY_TOML`]).
     fn default() -> Self {
@@ -367,75 +338,6 @@ impl Trajectory {
             mode,
             description,
         })
-    }
-
-    /// Parses and validates a trajectory from TOML text; `source` names it in errors.
-    pub fn from_toml_str(text: &str, source: &str) -> Result<Trajectory, TrajectoryError> {
-        let line_of = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
-        let file: TrajectoryFile = toml::from_str(text).map_err(|e| TrajectoryError::Parse {
-            source_name: source.to_string(),
-            line: e.span().map(|s| line_of(s.start)),
-            message: e.message().trim().replace('\n', " "),
-        })?;
-        let mode = match &file.mode {
-            None => None,
-            Some(m) => Some(
-                m.parse::<WorkingMode>()
-                    .map_err(|e| TrajectoryError::BadMode {
-                        source_name: source.to_string(),
-                        message: e.to_string(),
-                    })?,
-            ),
-        };
-        let lines: Vec<Option<usize>> = file
-            .waypoints
-            .iter()
-            .map(|w| Some(line_of(w.span().start)))
-            .collect();
-        let waypoints = file
-            .waypoints
-            .iter()
-            .map(|w| {
-                let w = w.get_ref();
-                Waypoint::new(w.t, w.z, w.psi_x, w.psi_y)
-            })
-            .collect();
-        Trajectory::build(waypoints, &lines, mode, file.description, source)
-    }
-
-    /// Reads, parses and validates a trajectory file.
-    pub fn from_file(path: &Path) -> Result<Trajectory, TrajectoryError> {
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TrajectoryError::Io {
-            source_name: name.clone(),
-            message: e.to_string(),
-        })?;
-        Trajectory::from_toml_str(&text, &name)
-    }
-
-    /// The trajectory as TOML text in the file format (SI), readable by
-    /// [`Trajectory::from_toml_str`].
-    pub fn to_toml(&self) -> String {
-        let file = TrajectoryFile {
-            description: self.description.clone(),
-            mode: self.mode.map(|m| m.to_string()),
-            waypoints: self
-                .waypoints
-                .iter()
-                .map(|w| {
-                    toml::Spanned::new(
-                        0..0,
-                        WaypointFile {
-                            t: w.t,
-                            z: w.x[0],
-                            psi_x: w.x[1],
-                            psi_y: w.x[2],
-                        },
-                    )
-                })
-                .collect(),
-        };
-        toml::to_string(&file).expect("a trajectory always serializes")
     }
 
     /// The waypoints, in time order.
@@ -542,170 +444,5 @@ impl fmt::Display for Trajectory {
             write!(f, ", mode {m}")?;
         }
         Ok(())
-    }
-}
-
-/// s(τ), s'(τ), s''(τ), s'''(τ) of the septic rest-to-rest blend (module docs), τ clamped
-/// to [0, 1]. Factored forms: s' = 140 τ³(1−τ)³, s'' = 420 τ²(1−τ)²(1−2τ),
-/// s''' = 840 τ(1−τ)(1 − 5τ + 5τ²).
-#[inline]
-pub fn septic(tau: f64) -> [f64; 4] {
-    let t = tau.clamp(0.0, 1.0);
-    let u = 1.0 - t;
-    let t2 = t * t;
-    let tu = t * u;
-    // s(τ) = 1 − s(1 − τ): evaluate the polynomial on τ ≤ ½ only, where its terms do not
-    // cancel (at τ = 1 the expanded form sums 35 − 84 + 70 − 20 and loses ~6 bits).
-    let s = if t <= 0.5 {
-        t2 * t2 * (35.0 + t * (-84.0 + t * (70.0 - 20.0 * t)))
-    } else {
-        let u2 = u * u;
-        1.0 - u2 * u2 * (35.0 + u * (-84.0 + u * (70.0 - 20.0 * u)))
-    };
-    let v = 140.0 * tu * tu * tu;
-    let a = 420.0 * tu * tu * (1.0 - 2.0 * t);
-    let j = 840.0 * tu * (1.0 - 5.0 * t + 5.0 * t2);
-    [s, v, a, j]
-}
-
-/// Thresholds of the workspace check.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WorkspaceLimits {
-    /// Smallest allowed |sin(φ_i − θ_i)| of any leg (default [`MIN_ELBOW_SINE`]).
-    pub min_elbow_sine: f64,
-    /// Smallest allowed parallel-singularity measure (default [`MIN_PARALLEL_MEASURE`]).
-    pub min_parallel: f64,
-}
-
-impl Default for WorkspaceLimits {
-    fn default() -> Self {
-        WorkspaceLimits {
-            min_elbow_sine: MIN_ELBOW_SINE,
-            min_parallel: MIN_PARALLEL_MEASURE,
-        }
-    }
-}
-
-/// What the workspace check saw along a trajectory.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WorkspaceReport {
-    /// Number of poses checked.
-    pub samples: usize,
-    /// The smallest |sin(φ_i − θ_i)| met, with its time (s) and leg (1-based).
-    pub min_elbow_sine: (f64, f64, usize),
-    /// The smallest parallel-singularity measure met, with its time (s).
-    pub min_parallel: (f64, f64),
-    /// Per leg, the range [min, max] of θ_i met in the working mode (rad).
-    pub theta_range: [[f64; 2]; 3],
-}
-
-/// Samples the trajectory every ≤ `dt` seconds (and at every waypoint) and checks each pose in
-/// working mode `mode` against the workspace of `model`: it must be reachable by inverse
-/// kinematics, every leg must keep |sin(φ − θ)| ≥ [`MIN_ELBOW_SINE`] (serial singularity),
-/// and the platform's parallel measure must stay ≥ [`MIN_PARALLEL_MEASURE`]. The first
-/// failure is returned with its time (and leg).
-pub fn validate(
-    model: &Model,
-    trajectory: &Trajectory,
-    mode: WorkingMode,
-    dt: f64,
-) -> Result<WorkspaceReport, TrajectoryError> {
-    validate_with(model, trajectory, mode, dt, &WorkspaceLimits::default())
-}
-
-/// [`validate`] with explicit thresholds.
-pub fn validate_with(
-    model: &Model,
-    trajectory: &Trajectory,
-    mode: WorkingMode,
-    dt: f64,
-    limits: &WorkspaceLimits,
-) -> Result<WorkspaceReport, TrajectoryError> {
-    // Waypoint times are sampled too (they are the extremes of each straight segment), in
-    // time order so that the first failure reported is the earliest one.
-    let mut times: Vec<f64> = trajectory.sample_times(dt)?.collect();
-    times.extend(trajectory.waypoints().iter().map(|w| w.t));
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    let mut report = WorkspaceReport {
-        samples: 0,
-        min_elbow_sine: (f64::INFINITY, trajectory.start_time(), 1),
-        min_parallel: (f64::INFINITY, trajectory.start_time()),
-        theta_range: [[f64::INFINITY, f64::NEG_INFINITY]; 3],
-    };
-    for t in times {
-        let x = trajectory.eval(t).x;
-        let xa = [x[0], x[1], x[2]];
-        let pose =
-            Pose::new(model, x[0], x[1], x[2]).map_err(|e| TrajectoryError::OutOfWorkspace {
-                t,
-                x: xa,
-                leg: None,
-                why: e.to_string(),
-            })?;
-        let s = pose.sphere_centres();
-        let mut legs = [LegSolutions::default(); 3];
-        for (i, s_i) in s.iter().enumerate() {
-            let leg = solve_leg(model, i, s_i).map_err(|e| TrajectoryError::OutOfWorkspace {
-                t,
-                x: xa,
-                leg: Some(i + 1),
-                why: e.to_string(),
-            })?;
-            if leg.elbow_sine < limits.min_elbow_sine {
-                let (theta, phi) = leg.get(mode.0[i]);
-                return Err(TrajectoryError::LegSingular {
-                    t,
-                    x: xa,
-                    leg: i + 1,
-                    elbow_sine: leg.elbow_sine,
-                    threshold: limits.min_elbow_sine,
-                    stretched: (phi - theta).cos() > 0.0,
-                });
-            }
-            if leg.elbow_sine < report.min_elbow_sine.0 {
-                report.min_elbow_sine = (leg.elbow_sine, t, i + 1);
-            }
-            let (theta, _) = leg.get(mode.0[i]);
-            legs[i] = leg;
-            let r = &mut report.theta_range[i];
-            r[0] = r[0].min(theta);
-            r[1] = r[1].max(theta);
-        }
-        let joints = configuration_of_mode(&legs, mode);
-        let measure = singularity_measures(model, &pose, &joints).parallel;
-        if measure.is_nan() || measure < limits.min_parallel {
-            return Err(TrajectoryError::ParallelSingular {
-                t,
-                x: xa,
-                measure,
-                threshold: limits.min_parallel,
-            });
-        }
-        if measure < report.min_parallel.0 {
-            report.min_parallel = (measure, t);
-        }
-        report.samples += 1;
-    }
-    Ok(report)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn septic_boundary_values() {
-        assert_eq!(septic(0.0), [0.0; 4]);
-        let [s, v, a, j] = septic(1.0);
-        assert!((s - 1.0).abs() < 1e-15 && v == 0.0 && a == 0.0 && j == 0.0);
-        // Expanded polynomial against the factored derivatives at an interior point.
-        let t: f64 = 0.3;
-        let s_exp = 35.0 * t.powi(4) - 84.0 * t.powi(5) + 70.0 * t.powi(6) - 20.0 * t.powi(7);
-        let j_exp = 840.0 * t - 5040.0 * t * t + 8400.0 * t.powi(3) - 4200.0 * t.powi(4);
-        let [s, _, _, j] = septic(t);
-        assert!((s - s_exp).abs() < 1e-15 && (j - j_exp).abs() < 1e-12);
-        // Symmetry s(1 − τ) = 1 − s(τ).
-        assert!((septic(0.7)[0] - (1.0 - septic(0.3)[0])).abs() < 1e-15);
     }
 }

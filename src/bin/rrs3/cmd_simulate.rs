@@ -6,14 +6,14 @@ use std::path::PathBuf;
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::report::simulation_figures::{error_figure, torque_figure};
 use rrs3::report::write_atomic;
 use rrs3::simulate::control::ComputedTorqueGains;
-use rrs3::report::simulation_figures::{error_figure, torque_figure};
 use rrs3::simulate::run::{NoiseStd, SimOptions, SimRun};
+use rrs3::simulate::torque_table::TorqueTable;
 use rrs3::simulate::tracking::{
     control_run, open_loop_run, start_state, ControlOptions, ControllerKind, Engine, PdBandwidth,
 };
-use rrs3::simulate::torque_table::TorqueTable;
 use rrs3::trajectory::{validate, Trajectory};
 use rrs3::Model;
 

@@ -29,20 +29,22 @@ pub trait InverseDynamics: Sync {
     ) -> Result<Vector3<f64>, KinematicsError>;
 }
 
+/// An analytic method, a plain function `(model, state) -> τ` that prepares nothing.
+#[derive(Debug, Clone, Copy)]
+pub struct Analytic(pub InverseDynamicsFn);
+
 /// The principle of virtual work over the analytic Jacobians (SPEC §4.1).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct VirtualWork;
+pub const VIRTUAL_WORK: Analytic = Analytic(virtual_work::inverse_dynamics);
 
 /// Lagrange's equations with 9 multipliers over 12 coordinates (SPEC §4.2).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Lagrange;
+pub const LAGRANGE: Analytic = Analytic(lagrange::inverse_dynamics);
 
 /// The independent rigid multibody formulation (SPEC §5), assembled from the inverse
 /// kinematics of the state's working mode.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Multibody;
 
-impl InverseDynamics for VirtualWork {
+impl InverseDynamics for Analytic {
     type Workspace = ();
     fn prepare(&self, _: &Model) -> Result<(), KinematicsError> {
         Ok(())
@@ -53,22 +55,7 @@ impl InverseDynamics for VirtualWork {
         _: &mut (),
         state: &TaskState,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        virtual_work::inverse_dynamics(model, state)
-    }
-}
-
-impl InverseDynamics for Lagrange {
-    type Workspace = ();
-    fn prepare(&self, _: &Model) -> Result<(), KinematicsError> {
-        Ok(())
-    }
-    fn torques(
-        &self,
-        model: &Model,
-        _: &mut (),
-        state: &TaskState,
-    ) -> Result<Vector3<f64>, KinematicsError> {
-        lagrange::inverse_dynamics(model, state)
+        (self.0)(model, state)
     }
 }
 
@@ -230,8 +217,8 @@ pub fn inverse_dynamics_batch(
     progress: impl Fn(usize) + Sync,
 ) -> Vec<Result<Vector3<f64>, KinematicsError>> {
     match method {
-        Method::VirtualWork => batch(&VirtualWork, model, states, progress),
-        Method::Lagrange => batch(&Lagrange, model, states, progress),
+        Method::VirtualWork => batch(&VIRTUAL_WORK, model, states, progress),
+        Method::Lagrange => batch(&LAGRANGE, model, states, progress),
         Method::Multibody => batch(&Multibody, model, states, progress),
     }
 }

@@ -7,13 +7,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
-use rrs3::dynamics::Method;
+use rrs3::analysis::Method;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use rrs3::simulate::plant::ReducedPlant;
 use rrs3::simulate::reduced::{rk4_step, ReducedModel, ReducedState};
 use rrs3::simulate::run::{run_closed_loop, SimOptions};
-use rrs3::simulate::studies::start_state;
+use rrs3::simulate::tracking::start_state;
 use rrs3::trajectory::Trajectory;
 use rrs3::Model;
 
@@ -24,7 +24,7 @@ fn bench_reduced(c: &mut Criterion) {
     let x_dot = Vector3::new(0.1, 0.3, -0.2);
     let tau = Vector3::new(-600.0, -400.0, -500.0);
     let analytic = ReducedModel::new(&model, mode);
-    let evaluated = ReducedModel::evaluated(&model, mode, Method::VirtualWork);
+    let evaluated = ReducedModel::evaluated(&model, mode, Method::VirtualWork.function());
     c.bench_function("reduced_acceleration_analytic", |b| {
         b.iter(|| analytic.acceleration(black_box(&x), black_box(&x_dot), black_box(&tau)))
     });

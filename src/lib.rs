@@ -20,7 +20,8 @@
 
 #![warn(missing_docs)]
 
-pub mod bench;
+pub mod analysis;
+pub mod atomic_file;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

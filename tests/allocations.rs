@@ -62,10 +62,15 @@ fn hot_paths_allocate_nothing() {
     let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
     let theta = inverse_kinematics(&model, &pose).unwrap()[0].theta;
     let trajectory = rrs3::trajectory::Trajectory::default();
-    let mb = rrs3::multibody::rrs3::Rrs3::new(&model).unwrap();
+    let mb = rrs3::multibody::manipulator::Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     // Warm up once (lazily initialised statics, if any, are not the hot path).
-    mb.inverse_dynamics(&mut data, &state).unwrap();
+    mb.inverse_dynamics(
+        &mut data,
+        &state,
+        &rrs3::analysis::method::assembly_guess(&model, &state).unwrap(),
+    )
+    .unwrap();
 
     let checks: [(&str, usize); 8] = [
         (
@@ -100,7 +105,14 @@ fn hot_paths_allocate_nothing() {
         ),
         (
             "multibody, prepared",
-            allocations(|| mb.inverse_dynamics(&mut data, &state).unwrap()),
+            allocations(|| {
+                mb.inverse_dynamics(
+                    &mut data,
+                    &state,
+                    &rrs3::analysis::method::assembly_guess(&model, &state).unwrap(),
+                )
+                .unwrap()
+            }),
         ),
     ];
     // The counter itself works: a Vec allocates.

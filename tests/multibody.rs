@@ -12,17 +12,47 @@ use rand_chacha::ChaCha8Rng;
 
 use common::{along, derivatives};
 
+use rrs3::analysis::method::{
+    assembly_guess, multibody_dynamics as inverse_dynamics_with_reactions,
+    multibody_inverse_dynamics as inverse_dynamics,
+};
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use rrs3::model::ExternalLoad;
-use rrs3::multibody::forward::ForwardOptions;
-use rrs3::multibody::rrs3::{
-    inverse_dynamics, inverse_dynamics_with_reactions, LinkInertiaChoice, Rrs3, Rrs3Dynamics,
+use rrs3::multibody::forward_dynamics::ForwardOptions;
+use rrs3::multibody::manipulator::{
+    AssemblyGuess, LinkInertiaChoice, Manipulator, ManipulatorData, ManipulatorDynamics,
+    ManipulatorMotion,
 };
 use rrs3::multibody::{Motion, Prescribed, State, Workspace};
 use rrs3::{Model, Pose};
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
+
+/// The multibody module's first guess for `st`, from inverse kinematics.
+fn guess(mb: &Manipulator, st: &TaskState) -> AssemblyGuess {
+    assembly_guess(mb.model(), st).unwrap()
+}
+
+/// Inverse dynamics by the multibody module, assembled from the inverse-kinematics guess.
+fn id(
+    mb: &Manipulator,
+    data: &mut ManipulatorData,
+    st: &TaskState,
+) -> Result<ManipulatorDynamics, rrs3::KinematicsError> {
+    let g = assembly_guess(mb.model(), st)?;
+    Ok(mb.inverse_dynamics(data, st, &g)?)
+}
+
+/// The motion of every body, assembled from the inverse-kinematics guess.
+fn motion(
+    mb: &Manipulator,
+    data: &mut ManipulatorData,
+    st: &TaskState,
+) -> Result<ManipulatorMotion, rrs3::KinematicsError> {
+    let g = assembly_guess(mb.model(), st)?;
+    Ok(mb.solve_motion(data, st, &g)?)
+}
 
 fn random_state(rng: &mut ChaCha8Rng, mode: WorkingMode) -> TaskState {
     let lim = 20.0 * DEG;
@@ -48,9 +78,9 @@ fn random_state(rng: &mut ChaCha8Rng, mode: WorkingMode) -> TaskState {
 
 /// `count` random states per working mode, with their multibody inverse dynamics; states
 /// whose IK fails (unreachable in that mode) are redrawn.
-fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Rrs3Dynamics)> {
+fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, ManipulatorDynamics)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mb = Rrs3::new(model).unwrap();
+    let mb = Manipulator::new(model).unwrap();
     let mut data = mb.data();
     let mut out = Vec::new();
     for mode in WorkingMode::all() {
@@ -63,7 +93,7 @@ fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Rrs3Dynami
                 "mode {mode}: too many unreachable draws"
             );
             let st = random_state(&mut rng, mode);
-            match mb.inverse_dynamics(&mut data, &st) {
+            match id(&mb, &mut data, &st) {
                 Ok(d) => {
                     out.push((st, d));
                     got += 1;
@@ -83,14 +113,14 @@ fn model_without_load(model: &Model) -> Model {
 #[test]
 fn assembled_configuration_is_consistent_and_matches_the_pose() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut worst = 0.0f64;
     for mode in WorkingMode::all() {
         for _ in 0..25 {
             let st = random_state(&mut rng, mode);
-            let Ok(m) = mb.solve_motion(&mut data, &st) else {
+            let Ok(m) = motion(&mb, &mut data, &st) else {
                 continue;
             };
             assert!(m.residual <= 1e-12, "{mode}: residual {:.3e}", m.residual);
@@ -121,7 +151,7 @@ fn constraint_solve_finds_the_dependent_coordinates_from_a_crude_guess() {
     // Start with ψz = 0, O7 on the z axis and every leg off by ~0.05 rad: the dependent
     // coordinates come out of the multibody constraint solve alone, and agree with SPEC §2.2.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     for mode in WorkingMode::all() {
@@ -164,7 +194,7 @@ fn constraint_solve_finds_the_dependent_coordinates_from_a_crude_guess() {
 #[test]
 fn static_equilibrium_reactions_balance_weight_and_load() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let g = Vector3::new(0.0, 0.0, -model.gravity());
@@ -173,7 +203,7 @@ fn static_equilibrium_reactions_balance_weight_and_load() {
         let mut done = 0;
         while done < 10 {
             let st = TaskState::at_rest(random_state(&mut rng, mode).x, mode);
-            let Ok(d) = mb.inverse_dynamics(&mut data, &st) else {
+            let Ok(d) = id(&mb, &mut data, &st) else {
                 continue;
             };
             done += 1;
@@ -219,7 +249,7 @@ fn static_equilibrium_reactions_balance_weight_and_load() {
 fn momentum_balance_of_the_whole_mechanism_in_motion() {
     // Σ external forces = Σ m a_G and Σ external moments about O0 = Σ (r × m a + I_w α + ω × I_w ω).
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     let g = Vector3::new(0.0, 0.0, -model.gravity());
@@ -228,7 +258,7 @@ fn momentum_balance_of_the_whole_mechanism_in_motion() {
     while n < 80 {
         let mode = WorkingMode::from_index(n % 8);
         let st = random_state(&mut rng, mode);
-        let Ok(d) = mb.inverse_dynamics(&mut data, &st) else {
+        let Ok(d) = id(&mb, &mut data, &st) else {
             continue;
         };
         n += 1;
@@ -264,14 +294,14 @@ fn power_balance_along_a_motion() {
     // Σ τ_i θ̇_i + F·Ȯ7 = d/dt (T + V), T and V from the module's own bodies, the derivative
     // by 8th-order central differences of T + V along x(t) = x + ẋ t + ½ ẍ t².
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let f_ext = model.external_force();
     let mut worst = 0.0f64;
     for (st, d) in samples(5, 4, &model) {
         let power = d.tau.dot(&d.motion.theta_dot) + f_ext.dot(&d.motion.o7_dot);
         let energy = |t: f64| {
-            mb.solve_motion(&mut data, &along(&st, t)).unwrap();
+            motion(&mb, &mut data, &along(&st, t)).unwrap();
             let (t_kin, v_pot) = mb.energies(data.state());
             t_kin + v_pot
         };
@@ -293,10 +323,10 @@ fn power_balance_along_a_motion() {
 fn kinetic_energy_is_half_v_m_v() {
     // ½ vᵀ M v with the assembled mass matrix equals the body-by-body kinetic energy.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     for (st, _) in samples(6, 2, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let s = data.state();
         let m = mb.system().mass_matrix(&s.pos);
         let t = 0.5 * s.vel.dot(&(&m * &s.vel));
@@ -339,7 +369,7 @@ fn doubling_masses_and_inertias_doubles_the_torques() {
 #[test]
 fn the_link_moments_the_model_does_not_give_change_nothing() {
     let model = Model::default();
-    let other = Rrs3::with_link_inertia(
+    let other = Manipulator::with_link_inertia(
         &model,
         LinkInertiaChoice {
             axial: 0.7,
@@ -349,7 +379,7 @@ fn the_link_moments_the_model_does_not_give_change_nothing() {
     .unwrap();
     let mut data = other.data();
     for (st, d) in samples(9, 3, &model) {
-        let d2 = other.inverse_dynamics(&mut data, &st).unwrap();
+        let d2 = id(&other, &mut data, &st).unwrap();
         let err = (d2.tau - d.tau).abs().max() / d.tau.abs().max();
         assert!(err < 1e-12, "{}: {} vs {}", st.mode, d2.tau, d.tau);
     }
@@ -398,11 +428,11 @@ fn reduced_solves_match_the_full_kkt_system() {
     // The slow, obviously right reference: [M Jᵀ; J 0][a; −λ] = [f; γ] written out densely with
     // the hinge angles prescribed, solved by nalgebra's LU.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let sys = mb.system();
     for (st, d) in samples(11, 2, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let state = data.state().clone();
         let hinge: Vec<Prescribed> = (0..3)
             .map(|i| Prescribed {
@@ -445,7 +475,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
     // Driven by the torques inverse dynamics found, the free mechanism has the accelerations
     // that were prescribed.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let sys = mb.system();
     let mut ws = Workspace::new(sys);
@@ -453,7 +483,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
     let mut lambda = DVector::zeros(sys.max_rows());
     let mut worst = 0.0f64;
     for (st, d) in samples(12, 3, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         sys.forward_accelerations(
             &mut ws,
             data.state(),
@@ -472,7 +502,7 @@ fn forward_accelerations_invert_inverse_dynamics() {
 #[test]
 fn static_torques_hold_the_mechanism_at_rest() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(0.95, -8.0 * DEG, 12.0 * DEG), WorkingMode::OOO);
     let tau = inverse_dynamics(&model, &start).unwrap();
     let mut worst_x = 0.0f64;
@@ -484,6 +514,7 @@ fn static_torques_hold_the_mechanism_at_rest() {
     let drift = mb
         .simulate(
             &start,
+            &guess(&mb, &start),
             1000,
             &opts,
             |_| tau,
@@ -507,7 +538,7 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
     let model = model_without_load(&Model::default())
         .with_gravity(0.0)
         .unwrap();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState {
         x: Vector3::new(1.0, 5.0 * DEG, -4.0 * DEG),
         x_dot: Vector3::new(0.1, 0.8, -0.6),
@@ -526,6 +557,7 @@ fn energy_is_conserved_without_torque_gravity_or_load() {
         let drift = mb
             .simulate(
                 &start,
+                &guess(&mb, &start),
                 steps,
                 &ForwardOptions { dt, project },
                 |_| Vector3::zeros(),
@@ -550,7 +582,7 @@ fn forward_dynamics_tracks_the_motion_inverse_dynamics_was_computed_for() {
     // τ(t) from the multibody inverse dynamics of x(t) = x + ẋ t + ½ ẍ t²; the forward
     // simulation from (x, ẋ) must follow x(t).
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let st = TaskState {
         x: Vector3::new(0.95, 4.0 * DEG, -6.0 * DEG),
         x_dot: Vector3::new(0.05, 0.2, 0.1),
@@ -563,9 +595,10 @@ fn forward_dynamics_tracks_the_motion_inverse_dynamics_was_computed_for() {
     let drift = mb
         .simulate(
             &st,
+            &guess(&mb, &st),
             steps,
             &ForwardOptions::default(),
-            |t| mb.inverse_dynamics(&mut data, &along(&st, t)).unwrap().tau,
+            |t| id(&mb, &mut data, &along(&st, t)).unwrap().tau,
             |s| worst = worst.max((s.x - along(&st, s.t).x).abs().max()),
         )
         .unwrap();
@@ -596,7 +629,7 @@ fn external_force_only_shifts_the_torques_linearly() {
 #[test]
 fn a_state_built_by_hand_has_every_body_at_rest() {
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let s = State::new(mb.system());
     assert_eq!(s.pos.len(), 8);
     assert_eq!(s.vel.len(), 48);
@@ -609,12 +642,12 @@ fn body_energies_match_the_energy_expressions_of_spec_4_2() {
     // lower ½(I1 + m1 d1²)θ̇², upper ½[m2 l1² θ̇² + (I2 + m2 d2²)φ̇² + 2 m2 l1 d2 cos(θ − φ) θ̇ φ̇],
     // V = Σ m g z_G.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let mut data = mb.data();
     let (lo, up) = (model.lower_link(), model.upper_link());
     let (l1, g) = (model.l1(), model.gravity());
     for (st, d) in samples(14, 3, &model) {
-        mb.solve_motion(&mut data, &st).unwrap();
+        motion(&mb, &mut data, &st).unwrap();
         let s = data.state();
         let mut t_legs = 0.0;
         let mut v_legs = 0.0;
@@ -668,7 +701,7 @@ fn rk4_with_projection_converges_at_fourth_order() {
     // Partly unbalanced torques (80 % of the static ones) let the mechanism sag; the final
     // task coordinates at dt, dt/2 ... are compared with a run at a quarter of the finest step.
     let model = Model::default();
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(1.0, 6.0 * DEG, -9.0 * DEG), WorkingMode::OOO);
     let tau = inverse_dynamics(&model, &start).unwrap() * 0.8;
     let duration = 0.3;
@@ -677,6 +710,7 @@ fn rk4_with_projection_converges_at_fourth_order() {
         let steps = (duration / dt).round() as usize;
         mb.simulate(
             &start,
+            &guess(&mb, &start),
             steps,
             &ForwardOptions { dt, project: true },
             |_| tau,
@@ -816,7 +850,7 @@ fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
     // No torque, no external force: T + V is constant while the platform drops. The motion is
     // large (tens of centimetres), so the relative measure is against the kinetic energy gained.
     let model = model_without_load(&Model::default());
-    let mb = Rrs3::new(&model).unwrap();
+    let mb = Manipulator::new(&model).unwrap();
     let start = TaskState::at_rest(Vector3::new(1.1, 5.0 * DEG, -4.0 * DEG), WorkingMode::OOO);
     let mut e0 = None;
     let mut worst = 0.0f64;
@@ -826,6 +860,7 @@ fn energy_is_conserved_when_the_mechanism_falls_freely_under_gravity() {
     let drift = mb
         .simulate(
             &start,
+            &guess(&mb, &start),
             200,
             &opts,
             |_| Vector3::zeros(),

@@ -96,7 +96,10 @@ impl RootList {
 /// The product of two polynomials, c = a·b, with the output size fixed by the caller;
 /// `C = A + B − 1` is checked at compile time.
 #[inline]
-pub(crate) fn mul<const A: usize, const B: usize, const C: usize>(a: &[f64; A], b: &[f64; B]) -> [f64; C] {
+pub(crate) fn mul<const A: usize, const B: usize, const C: usize>(
+    a: &[f64; A],
+    b: &[f64; B],
+) -> [f64; C] {
     let mut c = [0.0; C];
     mul_add(&mut c, a, b);
     c

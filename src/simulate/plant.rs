@@ -16,12 +16,14 @@ use nalgebra::Vector3;
 
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use crate::dynamics::TaskState;
-use crate::error::SingularityKind;
+use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::kinematics::inverse::WorkingMode;
-use crate::multibody::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
-use crate::multibody::rrs3::Rrs3;
+use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
+use crate::multibody::manipulator::{AssemblyGuess, Manipulator};
 use crate::multibody::State;
+use crate::pose::Pose;
 use crate::KinematicsError;
+use crate::Model;
 
 /// Torques τ(t, state) (N·m) of the stages of one advance; an error stops the run.
 pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError> + 'f;
@@ -85,7 +87,7 @@ impl Plant for ReducedPlant<'_> {
 /// The multibody module as a plant: RK4 in maximal coordinates with projection after every
 /// step, `substeps` steps per advance.
 pub struct MultibodyPlant<'a> {
-    mechanism: &'a Rrs3,
+    mechanism: &'a Manipulator,
     workspace: ForwardWorkspace,
     body_state: State,
     current: ReducedState,
@@ -98,22 +100,21 @@ impl<'a> MultibodyPlant<'a> {
     /// Assembles `mechanism` at the task state `start` (x, ẋ) in working mode `mode`;
     /// `substeps` RK4 steps per advance (0 is taken as 1), projection on if `project`.
     pub fn new(
-        mechanism: &'a Rrs3,
+        mechanism: &'a Manipulator,
         start: &ReducedState,
         mode: WorkingMode,
         substeps: usize,
         project: bool,
     ) -> Result<Self, KinematicsError> {
         let mut data = mechanism.data();
-        mechanism.solve_motion(
-            &mut data,
-            &TaskState {
-                x: start.x,
-                x_dot: start.x_dot,
-                x_ddot: Vector3::zeros(),
-                mode,
-            },
-        )?;
+        let state = TaskState {
+            x: start.x,
+            x_dot: start.x_dot,
+            x_ddot: Vector3::zeros(),
+            mode,
+        };
+        let guess = assembly_guess(mechanism.model(), &state)?;
+        mechanism.solve_motion(&mut data, &state, &guess)?;
         let body_state = data.state().clone();
         let current = read_task(mechanism, 0.0, &body_state);
         Ok(MultibodyPlant {
@@ -133,7 +134,15 @@ impl<'a> MultibodyPlant<'a> {
     }
 }
 
-fn read_task(mechanism: &Rrs3, t: f64, s: &State) -> ReducedState {
+/// The first guess of the multibody assembly for `state`, given to the multibody module as
+/// data: its pose and the inverse kinematics in its working mode.
+pub fn assembly_guess(model: &Model, state: &TaskState) -> Result<AssemblyGuess, KinematicsError> {
+    let pose = Pose::new(model, state.x[0], state.x[1], state.x[2])?;
+    let ik = inverse_kinematics_mode(model, &pose, state.mode)?;
+    Ok(AssemblyGuess::new(ik.theta, ik.phi, &pose))
+}
+
+fn read_task(mechanism: &Manipulator, t: f64, s: &State) -> ReducedState {
     let sample = mechanism.sample(t, s);
     ReducedState {
         x: sample.x,
@@ -178,7 +187,7 @@ impl Plant for MultibodyPlant<'_> {
                 |_, _| {},
             )
             .map_err(|e| KinematicsError::Singular {
-                kind: SingularityKind::Parallel,
+                kind: crate::error::SingularityKind::Parallel,
                 leg: None,
                 measure: None,
                 detail: format!("multibody forward dynamics: {e}"),

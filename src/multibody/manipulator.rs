@@ -29,30 +29,126 @@
 //!
 //! # Inverse dynamics of a task state (x, ẋ, ẍ)
 //!
-//! 1. Initial guess from inverse kinematics in the state's working mode (the one use of
-//!    SPEC §3 code), then Newton on the 45 (39 without payload) joint equations plus the three
-//!    task drivers: the configuration, including ψz, O7x, O7y.
+//! 1. Newton on the 45 (39 without payload) joint equations plus the three task drivers,
+//!    from the first guess the caller passes as data ([`AssemblyGuess`]): the configuration,
+//!    including ψz, O7x, O7y.
 //! 2. Velocities and accelerations from J v = (0, ẋ), J a = γ: every body's twist and
 //!    acceleration, from which θ̇, θ̈ of the hinges are read (driver rates).
 //! 3. With the hinge angles prescribed instead (θ, θ̇, θ̈ from step 2), Jᵀλ = M a − f: the
 //!    hinge drivers' multipliers are the actuator torques τ_i, the joint multipliers give the
 //!    reactions.
 
+//!
+//! # What it takes from outside
+//!
+//! The module reads only the [`Model`] (geometry, masses, inertias, load case), the task state
+//! (x, ẋ, ẍ; its working mode is not used) and, for each assembly, an [`AssemblyGuess`]: leg
+//! angles and a platform placement that select the assembly branch Newton converges to. It
+//! calls no analytic kinematics or dynamics; the analysis layer
+//! ([`crate::analysis::method::Multibody`]) takes the guess from inverse kinematics.
+
 use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
+use thiserror::Error;
 
 use super::body::{Body, BodyId, Placement};
 use super::driver::{Actuator, Driver, Motion, PointForce, Prescribed};
-use super::forward::{DriftReport, ForwardOptions, ForwardWorkspace};
+use super::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
 use super::joint::Joint;
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
-use crate::dynamics::TaskState;
 use crate::error::KinematicsError;
-use crate::error::SingularityKind;
-use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
+use crate::state::TaskState;
+
+/// What can go wrong in the manipulator, by stage; each wraps the module's error.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ManipulatorError {
+    /// Building the mechanism from the model.
+    #[error(transparent)]
+    Model(MultibodyError),
+    /// Assembly (Newton on the positions; [`MultibodyError::NotConverged`] carries the
+    /// iterations and the residual), velocities and accelerations.
+    #[error(transparent)]
+    Assembly(MultibodyError),
+    /// The multipliers: torques and reactions.
+    #[error(transparent)]
+    Dynamics(MultibodyError),
+    /// Forward dynamics.
+    #[error(transparent)]
+    Simulation(MultibodyError),
+    /// A task rate or acceleration is NaN or infinite.
+    #[error("{name} = {value} is not finite")]
+    NotFinite {
+        /// Which input.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+impl From<ManipulatorError> for KinematicsError {
+    /// The error as the rest of the crate reports it: a singular solve is a leg singularity
+    /// in the assembly and a platform singularity in the dynamics.
+    fn from(e: ManipulatorError) -> KinematicsError {
+        let (kind, inner) = match e {
+            ManipulatorError::NotFinite { name, value } => {
+                return KinematicsError::NotFinite { name, value }
+            }
+            ManipulatorError::Model(m) => (crate::error::SingularityKind::MultibodyModel, m),
+            ManipulatorError::Assembly(m) => (crate::error::SingularityKind::Serial, m),
+            ManipulatorError::Dynamics(m) | ManipulatorError::Simulation(m) => {
+                (crate::error::SingularityKind::Parallel, m)
+            }
+        };
+        match inner {
+            MultibodyError::Singular { .. } => KinematicsError::Singular {
+                kind,
+                leg: None,
+                measure: None,
+                detail: format!("multibody: {inner}"),
+            },
+            MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
+                name: what,
+                value: f64::NAN,
+            },
+            _ => KinematicsError::Singular {
+                kind: crate::error::SingularityKind::MultibodyAssembly,
+                leg: None,
+                measure: None,
+                detail: inner.to_string(),
+            },
+        }
+    }
+}
+
+/// A first guess of the assembly, given as data: leg angles θ_i, φ_i (rad) and a platform
+/// placement (O7 in m, R; base frame). Newton converges to the assembly branch nearest to it
+/// (e.g. the working mode of the leg angles).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AssemblyGuess {
+    /// Lower-link angles θ_i (rad).
+    pub theta: [f64; 3],
+    /// Upper-link angles φ_i (rad).
+    pub phi: [f64; 3],
+    /// O7 (m, base frame).
+    pub o7: Vector3<f64>,
+    /// Platform orientation R (columns u, v, w in the base frame).
+    pub rotation: Matrix3<f64>,
+}
+
+impl AssemblyGuess {
+    /// The guess of leg angles (θ, φ) (rad) and a platform pose.
+    pub fn new(theta: [f64; 3], phi: [f64; 3], pose: &Pose) -> AssemblyGuess {
+        AssemblyGuess {
+            theta,
+            phi,
+            o7: pose.o7,
+            rotation: pose.rotation,
+        }
+    }
+}
 
 /// The principal moments of the leg links that the model does not give, as fractions of the
 /// given moment I about the joint-axis direction (dimensionless, > 0).
@@ -76,7 +172,7 @@ impl Default for LinkInertiaChoice {
 
 /// The 3-RRS as a multibody [`System`], with the indices of its parts.
 #[derive(Debug, Clone)]
-pub struct Rrs3 {
+pub struct Manipulator {
     model: Model,
     system: System,
     lower: [usize; 3],
@@ -91,16 +187,16 @@ pub struct Rrs3 {
     task_driver: [usize; 3],
 }
 
-/// Per-call data of [`Rrs3`]: the solver workspace and the last state solved.
+/// Per-call data of [`Manipulator`]: the solver workspace and the last state solved.
 #[derive(Debug, Clone)]
-pub struct Rrs3Data {
+pub struct ManipulatorData {
     ws: Workspace,
     state: State,
     acc: DVector<f64>,
     lambda: DVector<f64>,
 }
 
-impl Rrs3Data {
+impl ManipulatorData {
     /// The positions and velocities of every body after the last successful solve.
     pub fn state(&self) -> &State {
         &self.state
@@ -117,7 +213,7 @@ impl Rrs3Data {
 
 /// The motion of the mechanism for a task state, as the multibody module finds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Motion {
+pub struct ManipulatorMotion {
     /// Active joint angles θ_i (rad), rates (rad/s) and accelerations (rad/s²).
     pub theta: Vector3<f64>,
     /// θ̇ (rad/s).
@@ -146,7 +242,7 @@ pub struct Rrs3Motion {
 /// child, base frame (see [`JointReaction`]). Parents: ground → lower link (base hinge), lower →
 /// upper link (elbow), upper link → platform (sphere), platform → payload (weld).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Reactions {
+pub struct ManipulatorReactions {
     /// Base hinges B_i (couple ⊥ axis; the actuator torque is in τ).
     pub base: [JointReaction; 3],
     /// Elbows E_i (couple ⊥ axis).
@@ -159,18 +255,18 @@ pub struct Rrs3Reactions {
 
 /// Inverse dynamics by the multibody module: torques, reactions and the motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Dynamics {
+pub struct ManipulatorDynamics {
     /// τ_i: torque actuator i applies to its lower link about model.joint_axis(i) (N·m).
     pub tau: Vector3<f64>,
     /// The joint reactions.
-    pub reactions: Rrs3Reactions,
+    pub reactions: ManipulatorReactions,
     /// The motion found.
-    pub motion: Rrs3Motion,
+    pub motion: ManipulatorMotion,
 }
 
 /// A sample of a forward-dynamics run.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rrs3Sample {
+pub struct ManipulatorSample {
     /// Time (s).
     pub t: f64,
     /// Task coordinates (O7z, ψx, ψy) read from the platform (m, rad).
@@ -192,38 +288,17 @@ fn rot_zy(alpha: f64, angle: f64) -> UnitQuaternion<f64> {
         * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), angle)
 }
 
-fn map_err(kind: SingularityKind) -> impl Fn(MultibodyError) -> KinematicsError {
-    move |e| match e {
-        MultibodyError::Singular { .. } => KinematicsError::Singular {
-            kind,
-            leg: None,
-            measure: None,
-            detail: format!("multibody: {e}"),
-        },
-        MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
-            name: what,
-            value: f64::NAN,
-        },
-        _ => KinematicsError::Singular {
-            kind: SingularityKind::MultibodyAssembly,
-            leg: None,
-            measure: None,
-            detail: e.to_string(),
-        },
-    }
-}
-
-impl Rrs3 {
+impl Manipulator {
     /// Builds the mechanism of `model` with the default [`LinkInertiaChoice`].
-    pub fn new(model: &Model) -> Result<Rrs3, MultibodyError> {
-        Rrs3::with_link_inertia(model, LinkInertiaChoice::default())
+    pub fn new(model: &Model) -> Result<Manipulator, MultibodyError> {
+        Manipulator::with_link_inertia(model, LinkInertiaChoice::default())
     }
 
     /// Builds the mechanism of `model` with the given unobservable link moments.
     pub fn with_link_inertia(
         model: &Model,
         choice: LinkInertiaChoice,
-    ) -> Result<Rrs3, MultibodyError> {
+    ) -> Result<Manipulator, MultibodyError> {
         let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -model.gravity()));
         let (l1, l2) = (model.l1(), model.l2());
         let (lo, up) = (model.lower_link(), model.upper_link());
@@ -331,7 +406,7 @@ impl Rrs3 {
                 force: model.external_force(),
             });
         }
-        Ok(Rrs3 {
+        Ok(Manipulator {
             model: model.clone(),
             system: b.build()?,
             lower,
@@ -356,9 +431,9 @@ impl Rrs3 {
         &self.model
     }
     /// Fresh per-call data.
-    pub fn data(&self) -> Rrs3Data {
+    pub fn data(&self) -> ManipulatorData {
         let n = self.system.n();
-        Rrs3Data {
+        ManipulatorData {
             ws: Workspace::new(&self.system),
             state: State::new(&self.system),
             acc: DVector::zeros(n),
@@ -438,55 +513,49 @@ impl Rrs3 {
         }
     }
 
-    /// Writes the inverse-kinematics initial guess of a task state into `data`.
-    pub fn initial_guess(
-        &self,
-        data: &mut Rrs3Data,
-        state: &TaskState,
-    ) -> Result<(), KinematicsError> {
-        let pose = Pose::new(&self.model, state.x[0], state.x[1], state.x[2])?;
-        let ik = inverse_kinematics_mode(&self.model, &pose, state.mode)?;
+    /// Writes a first guess of the assembly into `data`.
+    pub fn set_guess(&self, data: &mut ManipulatorData, guess: &AssemblyGuess) {
         self.placements(
-            &ik.theta,
-            &ik.phi,
-            &pose.o7,
-            &pose.rotation,
+            &guess.theta,
+            &guess.phi,
+            &guess.o7,
+            &guess.rotation,
             &mut data.state.pos,
         );
-        Ok(())
     }
 
     /// Assembles from the placements already in `data` and solves the driven velocities and
     /// accelerations for the task state (steps 1 and 2 of the module docs, without the guess).
     pub fn solve_motion_from_current(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Motion, KinematicsError> {
+    ) -> Result<ManipulatorMotion, ManipulatorError> {
         for (name, v) in [("x_dot", &state.x_dot), ("x_ddot", &state.x_ddot)] {
             if let Some(&value) = v.iter().find(|x| !x.is_finite()) {
-                return Err(KinematicsError::NotFinite { name, value });
+                return Err(ManipulatorError::NotFinite { name, value });
             }
         }
         let task = self.task_prescription(state);
         let report = self
             .system
             .kinematics(&mut data.ws, &mut data.state, &mut data.acc, &task)
-            .map_err(map_err(SingularityKind::Serial))?;
+            .map_err(ManipulatorError::Assembly)?;
         Ok(self.read_motion(data, report.iterations))
     }
 
-    /// Steps 1 and 2: the motion of every body for a task state.
+    /// Steps 1 and 2: the motion of every body for a task state, assembled from `guess`.
     pub fn solve_motion(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Motion, KinematicsError> {
-        self.initial_guess(data, state)?;
+        guess: &AssemblyGuess,
+    ) -> Result<ManipulatorMotion, ManipulatorError> {
+        self.set_guess(data, guess);
         self.solve_motion_from_current(data, state)
     }
 
-    fn read_motion(&self, data: &Rrs3Data, iterations: usize) -> Rrs3Motion {
+    fn read_motion(&self, data: &ManipulatorData, iterations: usize) -> ManipulatorMotion {
         let sys = &self.system;
         let st = &data.state;
         let hinge = self
@@ -500,7 +569,7 @@ impl Rrs3 {
         let w = st.vel.fixed_rows::<3>(6 * k + 3).into_owned();
         let acc = data.acc.fixed_rows::<3>(6 * k).into_owned();
         let alpha = data.acc.fixed_rows::<3>(6 * k + 3).into_owned();
-        Rrs3Motion {
+        ManipulatorMotion {
             theta: Vector3::from_fn(|i, _| hinge[i].value),
             theta_dot: Vector3::from_fn(|i, _| hinge[i].rate),
             theta_ddot: Vector3::from_fn(|i, _| hinge[i].accel),
@@ -515,13 +584,13 @@ impl Rrs3 {
         }
     }
 
-    /// Step 3 on the motion already in `data` (from [`Rrs3::solve_motion`]): actuator torques
+    /// Step 3 on the motion already in `data` (from [`Manipulator::solve_motion`]): actuator torques
     /// and joint reactions.
     pub fn dynamics_of_current(
         &self,
-        data: &mut Rrs3Data,
-        motion: Rrs3Motion,
-    ) -> Result<Rrs3Dynamics, KinematicsError> {
+        data: &mut ManipulatorData,
+        motion: ManipulatorMotion,
+    ) -> Result<ManipulatorDynamics, ManipulatorError> {
         let hinge: [Prescribed; 3] = std::array::from_fn(|i| Prescribed {
             driver: self.hinge_driver[i],
             motion: Motion::new(motion.theta[i], motion.theta_dot[i], motion.theta_ddot[i]),
@@ -535,32 +604,34 @@ impl Rrs3 {
                 &[0.0; 3],
                 &mut data.lambda,
             )
-            .map_err(map_err(SingularityKind::Parallel))?;
+            .map_err(ManipulatorError::Dynamics)?;
         let m = self.system.joint_rows();
         let tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
         let pos = &data.state.pos;
         let sys = &self.system;
         let reaction = |j: usize| sys.joint_reaction(pos, j, &data.lambda);
-        let reactions = Rrs3Reactions {
+        let reactions = ManipulatorReactions {
             base: self.base_joint.map(reaction),
             elbow: self.elbow_joint.map(reaction),
             sphere: self.sphere_joint.map(reaction),
             payload: self.weld.map(reaction),
         };
-        Ok(Rrs3Dynamics {
+        Ok(ManipulatorDynamics {
             tau,
             reactions,
             motion,
         })
     }
 
-    /// Inverse dynamics of a task state: torques, reactions and motion (module docs).
+    /// Inverse dynamics of a task state: torques, reactions and motion (module docs),
+    /// assembled from `guess`.
     pub fn inverse_dynamics(
         &self,
-        data: &mut Rrs3Data,
+        data: &mut ManipulatorData,
         state: &TaskState,
-    ) -> Result<Rrs3Dynamics, KinematicsError> {
-        let motion = self.solve_motion(data, state)?;
+        guess: &AssemblyGuess,
+    ) -> Result<ManipulatorDynamics, ManipulatorError> {
+        let motion = self.solve_motion(data, state, guess)?;
         self.dynamics_of_current(data, motion)
     }
 
@@ -573,12 +644,12 @@ impl Rrs3 {
     }
 
     /// A sample of a state: task coordinates and hinge angles read through the drivers.
-    pub fn sample(&self, t: f64, state: &State) -> Rrs3Sample {
+    pub fn sample(&self, t: f64, state: &State) -> ManipulatorSample {
         let sys = &self.system;
         let x = self.task_driver.map(|d| sys.driver_motion(d, state, None));
         let th = self.hinge_driver.map(|d| sys.driver_motion(d, state, None));
         let (kinetic, potential) = self.energies(state);
-        Rrs3Sample {
+        ManipulatorSample {
             t,
             x: Vector3::from_fn(|i, _| x[i].value),
             x_dot: Vector3::from_fn(|i, _| x[i].rate),
@@ -589,23 +660,25 @@ impl Rrs3 {
         }
     }
 
-    /// Forward dynamics: from the task state `start` (position and velocity; ẍ is ignored), runs
-    /// `steps` RK4 steps of `opts.dt` under the actuator torques `torques(t)` (N·m, conjugate to
-    /// θ), calling `observe` at the start and after every step. Returns the constraint drift.
+    /// Forward dynamics: from the task state `start` (position and velocity; ẍ is ignored),
+    /// assembled from `guess`, runs `steps` RK4 steps of `opts.dt` under the actuator torques
+    /// `torques(t)` (N·m, conjugate to θ), calling `observe` at the start and after every
+    /// step. Returns the constraint drift.
     pub fn simulate(
         &self,
         start: &TaskState,
+        guess: &AssemblyGuess,
         steps: usize,
         opts: &ForwardOptions,
         mut torques: impl FnMut(f64) -> Vector3<f64>,
-        mut observe: impl FnMut(&Rrs3Sample),
-    ) -> Result<DriftReport, KinematicsError> {
+        mut observe: impl FnMut(&ManipulatorSample),
+    ) -> Result<DriftReport, ManipulatorError> {
         let mut data = self.data();
         let start = TaskState {
             x_ddot: Vector3::zeros(),
             ..*start
         };
-        self.solve_motion(&mut data, &start)?;
+        self.solve_motion(&mut data, &start, guess)?;
         let mut fw = ForwardWorkspace::new(&self.system);
         let mut state = data.state.clone();
         self.system
@@ -618,51 +691,6 @@ impl Rrs3 {
                 |t, _, out| out.copy_from_slice(torques(t).as_slice()),
                 |t, s| observe(&self.sample(t, s)),
             )
-            .map_err(map_err(SingularityKind::Parallel))
+            .map_err(ManipulatorError::Simulation)
     }
-}
-
-/// Actuator torques τ (N·m) for a task state by the multibody module: τ_i is the torque that
-/// actuator i applies to its lower link about model.joint_axis(i), conjugate to θ_i. Builds the
-/// mechanism on every call; for sweeps use [`Rrs3::inverse_dynamics`] with one [`Rrs3Data`].
-pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
-    inverse_dynamics_with_reactions(model, state).map(|d| d.tau)
-}
-
-/// Actuator torques, every joint reaction (force and couple exerted by the parent body on the
-/// child, base frame, N and N·m) and the motion of a task state by the multibody module.
-pub fn inverse_dynamics_with_reactions(
-    model: &Model,
-    state: &TaskState,
-) -> Result<Rrs3Dynamics, KinematicsError> {
-    let mb = Rrs3::new(model).map_err(map_err(SingularityKind::MultibodyModel))?;
-    let mut data = mb.data();
-    mb.inverse_dynamics(&mut data, state)
-}
-
-/// The `id_multibody_ns` entry of `rrs3 bench`: one task state (x, ẋ, ẍ) → τ by the
-/// multibody module, with the mechanism and its data prepared outside the timed loop.
-pub fn bench_inverse_dynamics(
-    model: &Model,
-    cfg: &crate::bench::BenchConfig,
-) -> Result<crate::bench::BenchResult, KinematicsError> {
-    use std::hint::black_box;
-    let mb = Rrs3::new(model).map_err(map_err(SingularityKind::MultibodyModel))?;
-    let mut data = mb.data();
-    let state = TaskState {
-        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: Vector3::new(0.1, 0.3, -0.2),
-        x_ddot: Vector3::new(0.5, -1.0, 0.8),
-        mode: crate::kinematics::inverse::WorkingMode::OOO,
-    };
-    mb.inverse_dynamics(&mut data, &state)?;
-    let seconds = crate::bench::time_per_call(cfg, || {
-        mb.inverse_dynamics(&mut data, black_box(&state))
-            .map(|d| d.tau)
-    });
-    Ok(crate::bench::BenchResult {
-        key: "id_multibody_ns",
-        value: 1e9 * seconds,
-        what: "multibody inverse dynamics of one state (assembly, velocity, acceleration, torques and reactions)",
-    })
 }

@@ -1,7 +1,7 @@
 //! Forward-dynamics studies of a trajectory, ready for a report: open-loop replay of the
 //! inverse-dynamics torques on both engines, and closed-loop tracking by computed-torque and
 //! PD control with model error, torque limits and sensor noise. Figures of both are in
-//! [`super::figures`].
+//! [`crate::report::simulation_figures`].
 //!
 //! # Open loop ([`open_loop`])
 //!
@@ -38,12 +38,11 @@ use super::reduced::{rk4_step, ReducedModel, ReducedState};
 use super::run::{
     run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun,
 };
-use crate::dynamics::Method;
-use crate::error::SingularityKind;
+use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::WorkingMode;
 use crate::model::PlatformBody;
-use crate::multibody::forward::DriftReport;
-use crate::multibody::rrs3::Rrs3;
+use crate::multibody::forward_dynamics::DriftReport;
+use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::Trajectory;
 use crate::{KinematicsError, Model};
 
@@ -126,7 +125,7 @@ pub fn trajectory_torques(
     mode: WorkingMode,
     t: f64,
 ) -> Result<Vector3<f64>, KinematicsError> {
-    Method::VirtualWork.inverse_dynamics(model, &trajectory.state(t, mode))
+    virtual_work::inverse_dynamics(model, &trajectory.state(t, mode))
 }
 
 /// The start state of a trajectory: x_d and ẋ_d at its first waypoint.
@@ -146,7 +145,7 @@ fn make_plant<'a>(
     mode: WorkingMode,
     start: &ReducedState,
     substeps: usize,
-    slot: &'a mut Option<Rrs3>,
+    slot: &'a mut Option<Manipulator>,
 ) -> Result<Box<dyn Plant + 'a>, SimError> {
     Ok(match engine {
         Engine::Reduced => Box::new(ReducedPlant::new(
@@ -155,9 +154,9 @@ fn make_plant<'a>(
             substeps,
         )),
         Engine::Multibody => {
-            let mech = slot.insert(Rrs3::new(model).map_err(|e| {
+            let mech = slot.insert(Manipulator::new(model).map_err(|e| {
                 SimError::Start(KinematicsError::Singular {
-                    kind: SingularityKind::MultibodyAssembly,
+                    kind: crate::error::SingularityKind::MultibodyAssembly,
                     leg: None,
                     measure: None,
                     detail: e.to_string(),
@@ -629,47 +628,5 @@ pub fn control(
             options,
         )?,
         pd: control_run(model, trajectory, mode, ControllerKind::Pd, options)?,
-    })
-}
-
-/// The `simulate_reduced_1s_ms` entry of `rrs3 bench`: 1 s of the default trajectory under
-/// computed-torque control at 1 kHz on the reduced model (one RK4 step per period), in ms.
-pub fn bench_reduced(
-    model: &Model,
-    cfg: &crate::bench::BenchConfig,
-) -> Result<crate::bench::BenchResult, KinematicsError> {
-    let trajectory = Trajectory::default();
-    let mode = WorkingMode::OOO;
-    let sim = SimOptions {
-        duration: 1.0,
-        ..SimOptions::default()
-    };
-    let once = || -> Result<SimRun, KinematicsError> {
-        let mut plant =
-            ReducedPlant::new(ReducedModel::new(model, mode), start_state(&trajectory), 1);
-        let mut c = ComputedTorque::new(
-            ReducedModel::new(model, mode),
-            &trajectory,
-            ComputedTorqueGains::default(),
-        );
-        let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim).map_err(|e| {
-            KinematicsError::Singular {
-                kind: SingularityKind::Simulation,
-                leg: None,
-                measure: None,
-                detail: e.to_string(),
-            }
-        })?;
-        match &run.stopped {
-            Some(super::run::Stop::Failed { error, .. }) => Err(error.clone()),
-            _ => Ok(run),
-        }
-    };
-    once()?;
-    let seconds = crate::bench::time_per_call(cfg, || once().map(|r| r.samples.len()));
-    Ok(crate::bench::BenchResult {
-        key: "simulate_reduced_1s_ms",
-        value: 1e3 * seconds,
-        what: "1 s of the default trajectory, computed torque at 1 kHz on the reduced model (RK4)",
     })
 }

@@ -66,20 +66,16 @@ impl WriteError {
 
 static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
 
-/// A temporary path beside `path`, unique in this process, keeping the extension (a
-/// bitmap encoder picks the format from it).
+/// A temporary path beside `path`, unique in this process: `.NAME.PID-N.tmp`, so that an
+/// error about it names the target file.
 pub fn temp_path_for(path: &Path) -> PathBuf {
     let dir = path.parent().unwrap_or(Path::new(""));
-    let stem = path
-        .file_stem()
+    let name = path
+        .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    dir.join(format!(".{stem}.{}-{n}.tmp{ext}", std::process::id()))
+    dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()))
 }
 
 /// Moves a finished temporary file onto `path`, removing it on failure.

@@ -24,6 +24,7 @@ pub mod bench;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
+pub mod limits;
 pub mod mjcf;
 pub mod model;
 pub mod multibody;

@@ -12,6 +12,7 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use crate::error::ModelError;
+use crate::limits::Limits;
 
 /// The model of SPEC §2.3 (the IZTECH manipulator and the paper's load case), as TOML.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("default_model.toml");
@@ -78,6 +79,12 @@ pub struct ExternalLoad {
 #[serde(deny_unknown_fields)]
 struct ModelFile {
     gravity: f64,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::limits::home_pose"
+    )]
+    home: Option<[f64; 3]>,
     geometry: Geometry,
     lower_link: Link,
     upper_link: Link,
@@ -86,6 +93,9 @@ struct ModelFile {
     payload: Option<PlatformBody>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     external_load: Option<ExternalLoad>,
+    /// Written by [`Model::to_toml`] as the last section, with absent keys commented.
+    #[serde(default, skip_serializing)]
+    limits: Limits,
 }
 
 /// A validated, immutable 3-RRS model. Build it with [`Model::from_toml_str`],
@@ -123,6 +133,8 @@ impl Model {
                 platform,
                 payload,
                 external_load,
+                home: None,
+                limits: Limits::default(),
             },
         };
         model.validate("<model>")?;
@@ -156,9 +168,48 @@ impl Model {
         Model::from_toml_str(&text, &name)
     }
 
-    /// The model as TOML text in the file format of SPEC §6.
+    /// The model as TOML text in the file format of SPEC §6, with the `[limits]` section last
+    /// (absent keys, and an absent `home`, as comments).
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.file).expect("a model always serializes")
+        let text = toml::to_string(&self.file).expect("a model always serializes");
+        let text = match self.file.home {
+            Some(_) => text,
+            None => text.replacen(
+                "\n",
+                "\n# home = [z, psi_x, psi_y]   # home pose (m, rad); absent: computed from the workspace\n",
+                1,
+            ),
+        };
+        format!("{text}\n{}", self.file.limits.to_toml_lines())
+    }
+
+    /// Returns a copy with the given joint limits; validated again.
+    pub fn with_limits(&self, limits: Limits) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.limits = limits;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with the given home pose [z, ψx, ψy] (m, rad) or none; validated again.
+    pub fn with_home(&self, home: Option<[f64; 3]>) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.home = home;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// The joint limits of the `[limits]` section (empty when absent).
+    pub fn limits(&self) -> &Limits {
+        &self.file.limits
+    }
+
+    /// The home pose [O7z, ψx, ψy] (m, rad, rad) of the top-level `home` key, if given (see
+    /// [`crate::workspace::home_pose`] for the computed one).
+    pub fn home(&self) -> Option<[f64; 3]> {
+        self.file.home
     }
 
     /// Returns a copy with the given payload (or none); validated again.
@@ -332,6 +383,12 @@ impl Model {
                 ));
             }
         }
+        if let Some(h) = f.home {
+            crate::limits::check_home(h).map_err(|(v, why)| err("home", v, &why))?;
+        }
+        f.limits
+            .validate()
+            .map_err(|(key, v, why)| err(&key, v, &why))?;
         if let Some(load) = &f.external_load {
             for (k, &v) in load.force.iter().enumerate() {
                 finite(&format!("external_load.force[{k}]"), v)?;

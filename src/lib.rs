@@ -28,10 +28,12 @@ pub mod limits;
 pub mod mjcf;
 pub mod model;
 pub mod multibody;
+pub mod orientation;
 pub mod pose;
 pub mod report;
 pub mod simulate;
 pub mod trajectory;
+pub mod workspace;
 
 pub use error::{KinematicsError, ModelError};
 pub use model::Model;

@@ -8,6 +8,7 @@
 pub mod drawing;
 pub mod figures;
 pub mod font;
+pub mod heatmap;
 pub mod html;
 pub mod outputs;
 pub mod paper;

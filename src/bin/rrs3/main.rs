@@ -12,6 +12,7 @@ mod cmd_paper;
 mod cmd_simulate;
 mod cmd_trajectory;
 mod cmd_velocity;
+mod cmd_workspace;
 mod common;
 
 use clap::{Parser, Subcommand};
@@ -45,6 +46,8 @@ enum Command {
     Fk(cmd_fk::Args),
     /// Velocity and acceleration analysis: joint rates from task rates, or the reverse.
     Velocity(cmd_velocity::Args),
+    /// Workspace, joint limits and singularity maps: where the machine can go.
+    Workspace(cmd_workspace::Args),
     /// Inverse dynamics: actuator torques of task-space states (CSV file or one state).
     Dynamics(cmd_dynamics::Args),
     /// Analyse a trajectory: samples CSV, torques by both methods, plots and key frames.
@@ -105,6 +108,7 @@ fn main() -> ExitCode {
         Command::Model(a) => cmd_model::run(&model, a),
         Command::Ik(a) => cmd_ik::run(&model, a),
         Command::Velocity(a) => cmd_velocity::run(&model, a),
+        Command::Workspace(a) => cmd_workspace::run(&model, a),
         Command::Dynamics(a) => cmd_dynamics::run(&model, a),
         Command::Trajectory(a) => cmd_trajectory::run(&model, a),
         Command::Paper(a) => cmd_paper::run(&model, a),

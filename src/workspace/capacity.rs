@@ -1,0 +1,315 @@
+//! Tilt capacity, heave range, the computed home pose and the usable volume.
+//!
+//! - **Tilt capacity** at height z: the largest tilt t such that every orientation with tilt
+//!   ≤ t, at every azimuth, is usable all along the ray from zero tilt. Per azimuth a, the
+//!   ray ψ(t) = [`psi_of_tilt`](crate::orientation::psi_of_tilt)(t, a) is stepped outward from
+//!   t = 0 in steps of [`RAY_STEP`] (0.25°) to the first unusable step, and that bracket is
+//!   bisected to [`TILT_TOL`] (1e-7 rad); the reported tilt is the bracket's usable end. Rays
+//!   end at [`RAY_END`] (89°). At least 720 azimuths a_k = −π + 2πk/n, then the worst one is
+//!   refined by golden-section search between its neighbours. 0 when the zero-tilt pose is not
+//!   usable. The stepping is exact up to features narrower than one step along the ray.
+//! - **Heave range**: from the home height, the zero-tilt pose is stepped up and down in 1 mm
+//!   steps to the first unusable height and each end bisected to [`HEAVE_TOL`] (1e-7 m).
+//! - **Home** (for a model without the `home` key): zero-tilt heights from 0 to l1 + l2 in
+//!   steps of at most 1 mm, the widest run of usable ones (ends bisected to 1e-7 m), its
+//!   midpoint.
+//! - **Volume**: ∫ area(z) dz over the heave range by the trapezoidal rule on 41 equally
+//!   spaced heights, each area from a 101×101 map (see [`super::map`]).
+
+use rayon::prelude::*;
+
+use super::map::{grid, usable_area, usable_grid};
+use super::measures::Evaluator;
+use super::WorkspaceError;
+use crate::orientation::psi_of_tilt;
+
+/// Largest step along a tilt ray (rad): 0.25°.
+pub const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
+/// End of every tilt ray (rad): 89°.
+pub const RAY_END: f64 = 89.0 * std::f64::consts::PI / 180.0;
+/// Bisection tolerance of a ray's first unusable tilt (rad).
+pub const TILT_TOL: f64 = 1e-7;
+/// Bisection tolerance of the heave range's ends (m).
+pub const HEAVE_TOL: f64 = 1e-7;
+/// Step of the heave and home scans (m).
+pub const HEIGHT_STEP: f64 = 1e-3;
+
+/// Whether the orientation of tilt t and azimuth a (rad) at height z (m) is usable.
+#[inline]
+fn usable_tilt(ev: &Evaluator, z: f64, t: f64, a: f64) -> bool {
+    let (px, py) = psi_of_tilt(t, a);
+    ev.usable(z, px, py)
+}
+
+/// Bisects [lo, hi] (f(lo) true, f(hi) false) to a width ≤ tol; returns (lo, hi).
+fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, f64) {
+    while (hi - lo).abs() > tol {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if f(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (lo, hi)
+}
+
+/// The capacity of one ray: the usable end of the bracketed first unusable tilt (rad), or
+/// [`RAY_END`] when the whole ray is usable; 0 when the zero-tilt pose is not usable.
+#[must_use]
+pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
+    if !usable_tilt(ev, z, 0.0, azimuth) {
+        return 0.0;
+    }
+    let steps = (RAY_END / RAY_STEP).ceil() as usize;
+    let mut prev = 0.0;
+    for k in 1..=steps {
+        let t = (k as f64 * RAY_STEP).min(RAY_END);
+        if !usable_tilt(ev, z, t, azimuth) {
+            return bisect(prev, t, TILT_TOL, |s| usable_tilt(ev, z, s, azimuth)).0;
+        }
+        prev = t;
+    }
+    RAY_END
+}
+
+/// The tilt capacity at one height.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TiltCapacity {
+    /// O7z (m).
+    pub z: f64,
+    /// The tilt capacity: the smallest ray capacity (rad).
+    pub capacity: f64,
+    /// The azimuth where it is attained (rad).
+    pub azimuth: f64,
+    /// (azimuth, ray capacity) of every azimuth of the scan (rad), before the refinement.
+    pub per_azimuth: Vec<(f64, f64)>,
+}
+
+/// The tilt capacity at height z (m) over `n_azimuth` (≥ 720) azimuths, in parallel, refined
+/// at the worst azimuth.
+pub fn tilt_capacity(
+    ev: &Evaluator,
+    z: f64,
+    n_azimuth: usize,
+) -> Result<TiltCapacity, WorkspaceError> {
+    if n_azimuth < 720 {
+        return Err(WorkspaceError::BadInput {
+            what: "azimuths",
+            value: n_azimuth as f64,
+            why: "must be at least 720",
+        });
+    }
+    let az =
+        |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n_azimuth as f64;
+    if !ev.usable(z, 0.0, 0.0) {
+        return Ok(TiltCapacity {
+            z,
+            capacity: 0.0,
+            azimuth: 0.0,
+            per_azimuth: (0..n_azimuth).map(|k| (az(k), 0.0)).collect(),
+        });
+    }
+    let mut per_azimuth = vec![(0.0, 0.0); n_azimuth];
+    per_azimuth
+        .par_iter_mut()
+        .with_min_len(8)
+        .enumerate()
+        .for_each(|(k, out)| {
+            let a = az(k);
+            *out = (a, ray_capacity(ev, z, a));
+        });
+    let (k_min, &(mut best_a, mut best_t)) = per_azimuth
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1 .1.total_cmp(&y.1 .1))
+        .expect("at least 720 azimuths");
+    // Golden-section refinement between the neighbours of the worst azimuth.
+    let step = 2.0 * std::f64::consts::PI / n_azimuth as f64;
+    let (mut lo, mut hi) = (az(k_min) - step, az(k_min) + step);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = hi - g * (hi - lo);
+    let mut x2 = lo + g * (hi - lo);
+    let mut f1 = ray_capacity(ev, z, x1);
+    let mut f2 = ray_capacity(ev, z, x2);
+    for _ in 0..30 {
+        for (x, f) in [(x1, f1), (x2, f2)] {
+            if f < best_t {
+                (best_a, best_t) = (x, f);
+            }
+        }
+        if f1 < f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = ray_capacity(ev, z, x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = ray_capacity(ev, z, x2);
+        }
+    }
+    for (x, f) in [(x1, f1), (x2, f2)] {
+        if f < best_t {
+            (best_a, best_t) = (x, f);
+        }
+    }
+    Ok(TiltCapacity {
+        z,
+        capacity: best_t,
+        azimuth: crate::kinematics::inverse::wrap_angle(best_a),
+        per_azimuth,
+    })
+}
+
+/// The zero-tilt heave range [lo, hi] (m) around the home height: both ends usable, the
+/// heights just beyond them (within [`HEAVE_TOL`]) not.
+pub fn heave_range(ev: &Evaluator) -> Result<[f64; 2], WorkspaceError> {
+    let z0 = ev.home()[0];
+    let ok = |z: f64| ev.usable(z, 0.0, 0.0);
+    if !ok(z0) {
+        return Err(WorkspaceError::HomeNotUsable {
+            z: z0,
+            psi_x: 0.0,
+            psi_y: 0.0,
+            mode: ev.mode().to_string(),
+            why: ev.why_not_usable(&ev.measure(z0, 0.0, 0.0)),
+        });
+    }
+    let m = ev.model();
+    let reach = m.l1() + m.l2();
+    let mut ends = [z0; 2];
+    for (k, dir) in [-1.0, 1.0].into_iter().enumerate() {
+        let mut prev = z0;
+        let mut found = None;
+        let steps = ((reach + z0.abs()) / HEIGHT_STEP).ceil() as usize + 2;
+        for s in 1..=steps {
+            let z = z0 + dir * s as f64 * HEIGHT_STEP;
+            if !ok(z) {
+                found = Some(z);
+                break;
+            }
+            prev = z;
+        }
+        ends[k] = match found {
+            Some(bad) => bisect(prev, bad, HEAVE_TOL, ok).0,
+            None => prev,
+        };
+    }
+    Ok(ends)
+}
+
+/// The computed home pose [z, 0, 0] of a model without the `home` key (see the module
+/// documentation).
+pub fn home_pose(ev: &Evaluator) -> Result<[f64; 3], WorkspaceError> {
+    let m = ev.model();
+    let top = m.l1() + m.l2();
+    let n = (top / HEIGHT_STEP).ceil() as usize;
+    let zs: Vec<f64> = (0..=n).map(|k| top * k as f64 / n as f64).collect();
+    let flags: Vec<bool> = zs.par_iter().map(|&z| ev.usable(z, 0.0, 0.0)).collect();
+    let ok = |z: f64| ev.usable(z, 0.0, 0.0);
+    let mut best: Option<(f64, f64)> = None;
+    let mut k = 0;
+    while k <= n {
+        if !flags[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < n && flags[k + 1] {
+            k += 1;
+        }
+        let lo = if start == 0 {
+            zs[0]
+        } else {
+            bisect(zs[start], zs[start - 1], HEAVE_TOL, ok).0
+        };
+        let hi = if k == n {
+            zs[n]
+        } else {
+            bisect(zs[k], zs[k + 1], HEAVE_TOL, ok).0
+        };
+        if best.is_none_or(|(a, b)| hi - lo > b - a) {
+            best = Some((lo, hi));
+        }
+        k += 1;
+    }
+    match best {
+        Some((lo, hi)) => Ok([0.5 * (lo + hi), 0.0, 0.0]),
+        None => Err(WorkspaceError::NoHome {
+            height: top,
+            mode: ev.mode().to_string(),
+        }),
+    }
+}
+
+/// The whole 3-D workspace of one mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VolumeStudy {
+    /// The zero-tilt heave range [lo, hi] (m).
+    pub heave_range: [f64; 2],
+    /// The heights of the study, equally spaced over the heave range (m).
+    pub heights: Vec<f64>,
+    /// The usable area connected to (0, 0) at each height (rad²).
+    pub areas: Vec<f64>,
+    /// The tilt capacity at each height.
+    pub capacities: Vec<TiltCapacity>,
+    /// ∫ area dz over the heave range (m·rad²).
+    pub volume: f64,
+    /// The height of the largest tilt capacity (m).
+    pub best_z: f64,
+    /// The largest tilt capacity (rad).
+    pub best_capacity: f64,
+}
+
+/// The 3-D study: heave range, then at `n_heights` heights over it the usable area of an
+/// `n_map`×`n_map` map over [−T, T]² and the tilt capacity over `n_azimuth` azimuths, and
+/// the volume. The figures are 41 heights, 101×101 maps, 720 azimuths.
+pub fn volume_study(
+    ev: &Evaluator,
+    tilt_max: f64,
+    n_heights: usize,
+    n_map: usize,
+    n_azimuth: usize,
+) -> Result<VolumeStudy, WorkspaceError> {
+    super::map::check_grid(tilt_max, n_map)?;
+    if n_heights < 2 {
+        return Err(WorkspaceError::BadInput {
+            what: "heights",
+            value: n_heights as f64,
+            why: "must be at least 2",
+        });
+    }
+    let heave = heave_range(ev)?;
+    let heights: Vec<f64> = (0..n_heights)
+        .map(|k| heave[0] + (heave[1] - heave[0]) * k as f64 / (n_heights - 1) as f64)
+        .collect();
+    let psi = grid(tilt_max, n_map);
+    let mut mask = vec![false; n_map * n_map];
+    let mut areas = Vec::with_capacity(n_heights);
+    let mut capacities = Vec::with_capacity(n_heights);
+    for &z in &heights {
+        usable_grid(ev, z, &psi, &mut mask);
+        areas.push(usable_area(&mask, n_map, tilt_max));
+        capacities.push(tilt_capacity(ev, z, n_azimuth)?);
+    }
+    let dz = (heave[1] - heave[0]) / (n_heights - 1) as f64;
+    let volume = dz * (areas.iter().sum::<f64>() - 0.5 * (areas[0] + areas[n_heights - 1]));
+    let best = capacities
+        .iter()
+        .max_by(|a, b| a.capacity.total_cmp(&b.capacity))
+        .expect("at least two heights");
+    Ok(VolumeStudy {
+        heave_range: heave,
+        best_z: best.z,
+        best_capacity: best.capacity,
+        heights,
+        areas,
+        capacities,
+        volume,
+    })
+}

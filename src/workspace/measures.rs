@@ -1,0 +1,585 @@
+//! What a pose is measured by (reachability, limit margins, singularity measures,
+//! conditioning, speed ratios, static torques) and whether it is *usable*.
+//!
+//! - **Limit margins** (signed, rad; positive inside, negative outside, the minimum over the
+//!   legs): θ_i against `limits.theta` = min(θ_i − lo, hi − θ_i); the elbow angle
+//!   wrap(φ_i − θ_i) against `limits.elbow` likewise (angles wrapped to (−π, π]); the
+//!   spherical joint angle against `limits.sphere_cone`: cone − ∠(S_i→E_i, socket axis).
+//! - **Serial / parallel**: the measures of [`crate::kinematics::singularity`].
+//! - **Conditioning**: 1/κ(Ĵ) of Ĵ = J_θ·diag(1, 1/p, 1/p) (θ̇ = J_θ ẋ, rotations as rim
+//!   speeds p·ψ̇); **speed ratios**: σ_max(Ĵ) and σ_min(Ĵ), actuator rate per unit rim speed
+//!   (rad/m).
+//! - **Static torques**: virtual-work inverse dynamics at ẋ = ẍ = 0 (gravity of every body,
+//!   payload included, and the external load) (N·m).
+//! - **Usable**: reachable, inside every limit (margins ≥ 0), serial ≥ `min_serial` and
+//!   parallel ≥ `min_parallel`.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::WorkspaceError;
+use crate::dynamics::virtual_work;
+use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
+use crate::kinematics::singularity::SingularityMeasures;
+use crate::kinematics::velocity::{KinematicState, LegConstraints};
+use crate::limits::SphereAxis;
+use crate::model::{Model, LEG_DIRECTIONS};
+use crate::orientation::tilt_azimuth;
+use crate::pose::{leg_plane_coordinates, Pose};
+use crate::KinematicsError;
+
+/// The thresholds of the usable flag (the same as the trajectory check's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thresholds {
+    /// Smallest serial measure min |sin(φ_i − θ_i)| of a usable pose (default 0.2).
+    pub min_serial: f64,
+    /// Smallest parallel measure 1/κ(Â) of a usable pose (default 0.05).
+    pub min_parallel: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            min_serial: 0.2,
+            min_parallel: 0.05,
+        }
+    }
+}
+
+/// The index of each limit in [`PoseMeasures::margins`].
+pub const LIMIT_NAMES: [&str; 3] = ["theta", "elbow", "sphere_cone"];
+
+/// Every measure of one pose. Undefined values (unreachable poses, absent limits) are NaN.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseMeasures {
+    /// O7z (m), ψx, ψy (rad).
+    pub z: f64,
+    /// ψx (rad).
+    pub psi_x: f64,
+    /// ψy (rad).
+    pub psi_y: f64,
+    /// Tilt of the platform normal (rad).
+    pub tilt: f64,
+    /// Azimuth of the platform normal (rad).
+    pub azimuth: f64,
+    /// Whether every leg reaches its sphere centre.
+    pub reachable: bool,
+    /// The first leg (1-based) that cannot reach; 0 when reachable.
+    pub unreachable_leg: usize,
+    /// Reachable, inside every limit and above both singularity thresholds.
+    pub usable: bool,
+    /// Serial measure min |sin(φ_i − θ_i)|.
+    pub serial: f64,
+    /// Parallel measure 1/κ(A·diag(1, 1/p, 1/p)).
+    pub parallel: f64,
+    /// 1/κ(Ĵ), Ĵ = J_θ·diag(1, 1/p, 1/p).
+    pub conditioning: f64,
+    /// σ_max(Ĵ) (rad/m).
+    pub speed_ratio_max: f64,
+    /// σ_min(Ĵ) (rad/m).
+    pub speed_ratio_min: f64,
+    /// Signed margins of the θ, elbow and sphere-cone limits (rad), worst leg; NaN if absent.
+    pub margins: [f64; 3],
+    /// The leg (1-based) of each margin; 0 when absent.
+    pub margin_legs: [usize; 3],
+    /// Static actuator torques τ_i (N·m).
+    pub tau_static: [f64; 3],
+    /// det Â / (‖Â₁‖‖Â₂‖‖Â₃‖) ∈ [−1, 1], Â = A·diag(1, 1/p, 1/p): its zero set is the parallel
+    /// singularity locus.
+    pub det_a: f64,
+    /// Per leg, the normalised IK discriminant sin²β = (R² − C²)/(4 l1 l2)² ·(…) written as
+    /// (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d)/(2 l1 l2)²: positive inside the
+    /// leg's reach, zero where it is stretched or folded, negative outside.
+    pub leg_reach: [f64; 3],
+}
+
+impl PoseMeasures {
+    /// A pose with nothing defined yet.
+    pub const UNDEFINED: PoseMeasures = PoseMeasures {
+        z: f64::NAN,
+        psi_x: f64::NAN,
+        psi_y: f64::NAN,
+        tilt: f64::NAN,
+        azimuth: f64::NAN,
+        reachable: false,
+        unreachable_leg: 0,
+        usable: false,
+        serial: f64::NAN,
+        parallel: f64::NAN,
+        conditioning: f64::NAN,
+        speed_ratio_max: f64::NAN,
+        speed_ratio_min: f64::NAN,
+        margins: [f64::NAN; 3],
+        margin_legs: [0; 3],
+        tau_static: [f64::NAN; 3],
+        det_a: f64::NAN,
+        leg_reach: [f64::NAN; 3],
+    };
+}
+
+/// The position-level part shared by the fast usable check and the full measures.
+#[derive(Debug, Clone, Copy)]
+struct Core {
+    joints: Option<IkSolution>,
+    unreachable_leg: usize,
+    leg_reach: [f64; 3],
+    /// min over legs of |sin(φ_i − θ_i)| from the IK triangle.
+    elbow_sine: f64,
+}
+
+/// Evaluates poses of one model and working mode against its limits and thresholds. Built once
+/// (it resolves the home pose and the socket axes); every evaluation is allocation-free.
+#[derive(Debug, Clone)]
+pub struct Evaluator<'m> {
+    model: &'m Model,
+    mode: WorkingMode,
+    thresholds: Thresholds,
+    theta: Option<[f64; 2]>,
+    elbow: Option<[f64; 2]>,
+    cone: Option<f64>,
+    /// Socket axis of each leg in its platform corner frame (radial, tangential, normal).
+    axis: [[f64; 3]; 3],
+    home: [f64; 3],
+}
+
+impl<'m> Evaluator<'m> {
+    /// The evaluator of `model` in `mode`: its home pose is the model's `home` key or, without
+    /// one, the computed home of [`super::home_pose`] (found with the cone limit left out
+    /// when the socket axis is `"home"`, since that axis is defined by the home pose). Fails
+    /// when the home pose is not usable.
+    pub fn new(
+        model: &'m Model,
+        mode: WorkingMode,
+        thresholds: Thresholds,
+    ) -> Result<Evaluator<'m>, WorkspaceError> {
+        for (what, v) in [
+            ("min_serial", thresholds.min_serial),
+            ("min_parallel", thresholds.min_parallel),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(WorkspaceError::BadInput {
+                    what,
+                    value: v,
+                    why: "must be a number in [0, 1]",
+                });
+            }
+        }
+        let limits = model.limits();
+        let mut ev = Evaluator {
+            model,
+            mode,
+            thresholds,
+            theta: limits.theta,
+            elbow: limits.elbow,
+            cone: None,
+            axis: [[0.0, 0.0, 1.0]; 3],
+            home: [0.0; 3],
+        };
+        let home = match model.home() {
+            Some(h) => h,
+            None => {
+                if limits.axis() == SphereAxis::Home {
+                    super::capacity::home_pose(&ev)?
+                } else {
+                    let mut with_cone = ev.clone();
+                    with_cone.set_axis(limits.sphere_cone, limits.axis(), [0.0; 3])?;
+                    super::capacity::home_pose(&with_cone)?
+                }
+            }
+        };
+        ev.set_axis(limits.sphere_cone, limits.axis(), home)?;
+        ev.home = home;
+        let m = ev.measure(home[0], home[1], home[2]);
+        if !m.usable {
+            return Err(WorkspaceError::HomeNotUsable {
+                z: home[0],
+                psi_x: home[1],
+                psi_y: home[2],
+                mode: mode.to_string(),
+                why: ev.why_not_usable(&m),
+            });
+        }
+        Ok(ev)
+    }
+
+    fn set_axis(
+        &mut self,
+        cone: Option<f64>,
+        axis: SphereAxis,
+        home: [f64; 3],
+    ) -> Result<(), WorkspaceError> {
+        self.cone = cone;
+        self.axis = match axis {
+            SphereAxis::Corner(a) => [a; 3],
+            SphereAxis::Home => {
+                let pose = Pose::new(self.model, home[0], home[1], home[2])?;
+                let core = self.core(&pose);
+                let Some(joints) = core.joints else {
+                    return Err(WorkspaceError::HomeNotUsable {
+                        z: home[0],
+                        psi_x: home[1],
+                        psi_y: home[2],
+                        mode: self.mode.to_string(),
+                        why: format!("leg {} cannot reach", core.unreachable_leg),
+                    });
+                };
+                std::array::from_fn(|i| {
+                    let u = Self::link_direction(&joints, i);
+                    let (rad, tan, w) = corner_frame(&pose, i);
+                    [u.dot(&rad), u.dot(&tan), u.dot(&w)]
+                })
+            }
+        };
+        Ok(())
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+    /// The working mode.
+    pub fn mode(&self) -> WorkingMode {
+        self.mode
+    }
+    /// The thresholds of the usable flag.
+    pub fn thresholds(&self) -> Thresholds {
+        self.thresholds
+    }
+    /// The home pose [O7z, ψx, ψy] (m, rad, rad) in use.
+    pub fn home(&self) -> [f64; 3] {
+        self.home
+    }
+    /// The socket axis of each leg in its platform corner frame (unit; radial, tangential,
+    /// normal), as resolved from the model (meaningful when the cone limit is set).
+    pub fn socket_axes(&self) -> [[f64; 3]; 3] {
+        self.axis
+    }
+    /// Whether each limit (θ, elbow, cone) is set.
+    pub fn has_limits(&self) -> [bool; 3] {
+        [
+            self.theta.is_some(),
+            self.elbow.is_some(),
+            self.cone.is_some(),
+        ]
+    }
+
+    /// Unit direction of the upper link of leg i, from S_i towards E_i (base frame).
+    fn link_direction(joints: &IkSolution, i: usize) -> Vector3<f64> {
+        let (c, s) = LEG_DIRECTIONS[i];
+        let (sp, cp) = joints.phi[i].sin_cos();
+        // S − E = l2 e(φ), e(φ) = cos φ·u_i − sin φ·ẑ.
+        -Vector3::new(cp * c, cp * s, -sp)
+    }
+
+    fn core(&self, pose: &Pose) -> Core {
+        let model = self.model;
+        let s = pose.sphere_centres();
+        let (l1, l2) = (model.l1(), model.l2());
+        let norm = 1.0 / (2.0 * l1 * l2).powi(2);
+        let leg_reach = std::array::from_fn(|i| {
+            let (rho, z) = leg_plane_coordinates(model, i, &s[i]);
+            let d = (rho * rho + z * z).sqrt();
+            (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) * norm
+        });
+        let mut joints = IkSolution {
+            mode: self.mode,
+            theta: [0.0; 3],
+            phi: [0.0; 3],
+            leg_singular: [false; 3],
+        };
+        let mut elbow_sine = f64::INFINITY;
+        for i in 0..3 {
+            match solve_leg(model, i, &s[i]) {
+                Ok(leg) => {
+                    elbow_sine = elbow_sine.min(leg.elbow_sine);
+                    (joints.theta[i], joints.phi[i]) = leg.get(self.mode.0[i]);
+                    joints.leg_singular[i] = leg.singular();
+                }
+                Err(KinematicsError::OutOfReach { leg, .. }) => {
+                    return Core {
+                        joints: None,
+                        unreachable_leg: leg,
+                        leg_reach,
+                        elbow_sine: 0.0,
+                    }
+                }
+                Err(_) => {
+                    return Core {
+                        joints: None,
+                        unreachable_leg: i + 1,
+                        leg_reach,
+                        elbow_sine: 0.0,
+                    }
+                }
+            }
+        }
+        Core {
+            joints: Some(joints),
+            unreachable_leg: 0,
+            leg_reach,
+            elbow_sine,
+        }
+    }
+
+    /// Signed margins (rad) of the three limits and their worst legs; NaN / 0 where absent.
+    fn margins(&self, pose: &Pose, joints: &IkSolution) -> ([f64; 3], [usize; 3]) {
+        let mut m = [f64::NAN; 3];
+        let mut legs = [0usize; 3];
+        let mut take = |k: usize, v: f64, leg: usize| {
+            if m[k].is_nan() || v < m[k] {
+                m[k] = v;
+                legs[k] = leg + 1;
+            }
+        };
+        for i in 0..3 {
+            let theta = crate::kinematics::inverse::wrap_angle(joints.theta[i]);
+            if let Some([lo, hi]) = self.theta {
+                take(0, (theta - lo).min(hi - theta), i);
+            }
+            if let Some([lo, hi]) = self.elbow {
+                let e = crate::kinematics::inverse::wrap_angle(joints.phi[i] - joints.theta[i]);
+                take(1, (e - lo).min(hi - e), i);
+            }
+            if let Some(cone) = self.cone {
+                take(2, cone - self.sphere_angle(pose, joints, i), i);
+            }
+        }
+        (m, legs)
+    }
+
+    /// The spherical joint angle of leg i (rad): between the upper link (S_i → E_i) and the
+    /// socket axis fixed in the platform.
+    fn sphere_angle(&self, pose: &Pose, joints: &IkSolution, i: usize) -> f64 {
+        let u = Self::link_direction(joints, i);
+        let (rad, tan, w) = corner_frame(pose, i);
+        let [ar, at, an] = self.axis[i];
+        let axis = rad * ar + tan * at + w * an;
+        u.cross(&axis).norm().atan2(u.dot(&axis))
+    }
+
+    fn usable_of(&self, serial: f64, parallel: f64, margins: &[f64; 3]) -> bool {
+        serial >= self.thresholds.min_serial
+            && parallel >= self.thresholds.min_parallel
+            && margins.iter().all(|m| !(*m < 0.0))
+    }
+
+    /// Whether the pose (O7z, ψx, ψy) (m, rad, rad) is usable: the fast check (no Jacobian of
+    /// the task map, no torques) with exactly the decision of [`Evaluator::measure`].
+    #[must_use]
+    pub fn usable(&self, z: f64, psi_x: f64, psi_y: f64) -> bool {
+        let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
+            return false;
+        };
+        let core = self.core(&pose);
+        let Some(joints) = core.joints else {
+            return false;
+        };
+        // Cheap rejections first, each decided with a margin far above rounding so that the
+        // answer is the one of the full test below: a leg's elbow sine (the serial measure
+        // up to rounding), then the limits.
+        if core.elbow_sine < self.thresholds.min_serial - 1e-9 {
+            return false;
+        }
+        let (m, _) = self.margins(&pose, &joints);
+        if m.iter().any(|v| *v < 0.0) {
+            return false;
+        }
+        let c = LegConstraints::new(self.model, &pose, &joints);
+        let sm = SingularityMeasures::from_constraints(self.model, &c);
+        self.usable_of(sm.serial, sm.parallel, &m)
+    }
+
+    /// Normalised det Â (see [`PoseMeasures::det_a`]) at a pose; NaN when unreachable.
+    #[must_use]
+    pub fn det_a(&self, z: f64, psi_x: f64, psi_y: f64) -> f64 {
+        let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
+            return f64::NAN;
+        };
+        let core = self.core(&pose);
+        match core.joints {
+            Some(joints) => normalised_det(
+                self.model,
+                &LegConstraints::new(self.model, &pose, &joints).a,
+            ),
+            None => f64::NAN,
+        }
+    }
+
+    /// The normalised IK discriminants of the three legs (see [`PoseMeasures::leg_reach`]);
+    /// NaN when the pose does not exist.
+    #[must_use]
+    pub fn leg_reach(&self, z: f64, psi_x: f64, psi_y: f64) -> [f64; 3] {
+        match Pose::new(self.model, z, psi_x, psi_y) {
+            Ok(pose) => self.core(&pose).leg_reach,
+            Err(_) => [f64::NAN; 3],
+        }
+    }
+
+    /// Every measure of the pose (O7z, ψx, ψy) (m, rad, rad).
+    #[must_use]
+    pub fn measure(&self, z: f64, psi_x: f64, psi_y: f64) -> PoseMeasures {
+        let mut out = PoseMeasures::UNDEFINED;
+        self.measure_into(z, psi_x, psi_y, &mut out);
+        out
+    }
+
+    /// [`Evaluator::measure`] written in place.
+    pub fn measure_into(&self, z: f64, psi_x: f64, psi_y: f64, out: &mut PoseMeasures) {
+        *out = PoseMeasures::UNDEFINED;
+        let (tilt, azimuth) = tilt_azimuth(psi_x, psi_y);
+        (out.z, out.psi_x, out.psi_y, out.tilt, out.azimuth) = (z, psi_x, psi_y, tilt, azimuth);
+        let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
+            out.unreachable_leg = 1;
+            return;
+        };
+        let core = self.core(&pose);
+        out.leg_reach = core.leg_reach;
+        let Some(joints) = core.joints else {
+            out.unreachable_leg = core.unreachable_leg;
+            return;
+        };
+        out.reachable = true;
+        let c = LegConstraints::new(self.model, &pose, &joints);
+        let sm = SingularityMeasures::from_constraints(self.model, &c);
+        out.serial = sm.serial;
+        out.parallel = sm.parallel;
+        out.det_a = normalised_det(self.model, &c.a);
+        (out.margins, out.margin_legs) = self.margins(&pose, &joints);
+        out.usable = self.usable_of(sm.serial, sm.parallel, &out.margins);
+        if let Ok(ks) = KinematicState::new(self.model, &pose, &joints, &Vector3::zeros()) {
+            let p = self.model.p();
+            let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+            let (smax, smin) = extreme_singular_values(&(ks.theta.j * scale));
+            out.speed_ratio_max = smax;
+            out.speed_ratio_min = smin;
+            out.conditioning = if smax > 0.0 && smax.is_finite() {
+                smin / smax
+            } else {
+                0.0
+            };
+            if let Ok(tau) = virtual_work::torques(self.model, &ks, &Vector3::zeros()) {
+                if tau.iter().all(|t| t.is_finite()) {
+                    out.tau_static = [tau.x, tau.y, tau.z];
+                }
+            }
+        }
+    }
+
+    /// Why a measured pose is not usable, in words (empty when it is).
+    pub fn why_not_usable(&self, m: &PoseMeasures) -> String {
+        if !m.reachable {
+            return format!("leg {} cannot reach", m.unreachable_leg);
+        }
+        let mut why = Vec::new();
+        if !(m.serial >= self.thresholds.min_serial) {
+            why.push(format!(
+                "serial measure {:.4} < {}",
+                m.serial, self.thresholds.min_serial
+            ));
+        }
+        if !(m.parallel >= self.thresholds.min_parallel) {
+            why.push(format!(
+                "parallel measure {:.4} < {}",
+                m.parallel, self.thresholds.min_parallel
+            ));
+        }
+        for k in 0..3 {
+            if m.margins[k] < 0.0 {
+                why.push(format!(
+                    "leg {} outside the {} limit by {:.6} rad",
+                    m.margin_legs[k], LIMIT_NAMES[k], -m.margins[k]
+                ));
+            }
+        }
+        why.join(", ")
+    }
+}
+
+/// The platform corner frame of leg i: R·(cos α_i, sin α_i, 0), R·(−sin α_i, cos α_i, 0), w.
+fn corner_frame(pose: &Pose, i: usize) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+    let (c, s) = LEG_DIRECTIONS[i];
+    let r = &pose.rotation;
+    (
+        r * Vector3::new(c, s, 0.0),
+        r * Vector3::new(-s, c, 0.0),
+        r.column(2).into_owned(),
+    )
+}
+
+/// det Â / (‖Â₁‖‖Â₂‖‖Â₃‖) with Â = A·diag(1, 1/p, 1/p) (Hadamard's bound makes it ≤ 1 in size).
+fn normalised_det(model: &Model, a: &Matrix3<f64>) -> f64 {
+    let p = model.p();
+    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+    let ah = a * scale;
+    let rows: f64 = (0..3).map(|i| ah.row(i).norm()).product();
+    if rows > 0.0 {
+        ah.determinant() / rows
+    } else {
+        0.0
+    }
+}
+
+/// (σ_max, σ_min) of a 3×3 matrix in closed form: the largest two eigenvalues of MᵀM from the
+/// trigonometric solution of its characteristic cubic, σ_min from σ1σ2σ3 = |det M| (accurate
+/// near singularity, where the smallest eigenvalue would lose its digits).
+#[must_use]
+pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
+    let g = m.transpose() * m;
+    let q = g.trace() / 3.0;
+    let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
+    let dev =
+        (g[(0, 0)] - q).powi(2) + (g[(1, 1)] - q).powi(2) + (g[(2, 2)] - q).powi(2) + 2.0 * off;
+    let pp = (dev / 6.0).sqrt();
+    if !(q.is_finite() && pp.is_finite()) || q <= 0.0 {
+        return (f64::NAN, f64::NAN);
+    }
+    if pp <= 1e-15 * q {
+        let s = q.sqrt();
+        return (s, s);
+    }
+    let b = (g - Matrix3::identity() * q) / pp;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let angle = r.acos() / 3.0;
+    let l1 = q + 2.0 * pp * angle.cos();
+    let l3 = q + 2.0 * pp * (angle + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let l2 = (3.0 * q - l1 - l3).max(0.0);
+    let s1 = l1.sqrt();
+    let s12 = (l1 * l2).sqrt();
+    let s3 = if s12 > 0.0 {
+        m.determinant().abs() / s12
+    } else {
+        0.0
+    };
+    (s1, s3.min(s1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn singular_values_match_the_svd() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for k in 0..2000 {
+            let mut m = Matrix3::from_fn(|_, _| 3.0 * next());
+            if k % 3 == 0 {
+                let svd = m.svd(true, true);
+                let mut s = svd.singular_values;
+                s[2] *= 10f64.powi(-(k % 10));
+                m = svd.u.unwrap() * Matrix3::from_diagonal(&s) * svd.v_t.unwrap();
+            }
+            let sv = m.singular_values();
+            let (smax, smin) = extreme_singular_values(&m);
+            assert!((smax - sv.max()).abs() <= 1e-12 * sv.max(), "{smax} {sv}");
+            assert!(
+                (smin - sv.min()).abs() <= 1e-10 * sv.max().max(1e-300),
+                "{smin} {sv}"
+            );
+        }
+    }
+}

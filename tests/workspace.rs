@@ -1,44 +1,365 @@
 //! The workspace layer: maps, loci, tilt capacity, heave range and volume, each checked by an
 //! independent route.
 
-use rrs3::kinematics::inverse::WorkingMode;
+use nalgebra::{Matrix3, Vector3};
+use rrs3::dynamics::{virtual_work, TaskState};
+use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
+use rrs3::kinematics::singularity::singularity_measures;
+use rrs3::kinematics::velocity::KinematicState;
+use rrs3::limits::{Limits, SphereAxis};
+use rrs3::model::{DEFAULT_MODEL_TOML, LEG_DIRECTIONS};
+use rrs3::orientation::psi_of_tilt;
+use rrs3::workspace::capacity::{ray_capacity, RAY_END};
 use rrs3::workspace::{
-    extract_loci, heave_range, tilt_capacity, volume_study, Evaluator, Thresholds, WorkspaceMap,
+    extract_loci, heave_range, tilt_capacity, usable_volume, Evaluator, Thresholds, WorkspaceMap,
 };
-use rrs3::Model;
+use rrs3::{Model, Pose};
+
+fn default_ev(m: &Model) -> Evaluator<'_> {
+    Evaluator::new(m, WorkingMode::OOO, Thresholds::default()).unwrap()
+}
+
+/// A model with every limit set (explicit socket axis), tight enough to bind.
+fn limited(axis: SphereAxis) -> Model {
+    Model::default()
+        .with_limits(Limits {
+            theta: Some([-0.9, -0.3]),
+            elbow: Some([-2.05, -1.6]),
+            sphere_cone: Some(0.5),
+            sphere_axis: Some(axis),
+        })
+        .unwrap()
+}
+
+/// A geometry with b ≠ p and its own home.
+fn b_ne_p() -> Model {
+    let text = DEFAULT_MODEL_TOML
+        .replace("base_radius = 0.544", "base_radius = 0.62")
+        .replace("platform_radius = 0.544", "platform_radius = 0.40")
+        .replace("home = [0.9, 0.0, 0.0]", "home = [0.95, 0.0, 0.0]");
+    Model::from_toml_str(&text, "b_ne_p").unwrap()
+}
+
+/// The elbow of leg i found as the intersection of two circles in the leg plane (elbow-out:
+/// sin(φ − θ) < 0), without the inverse-kinematics code; returns (θ, φ, E).
+fn elbow_by_circles(m: &Model, i: usize, s: &Vector3<f64>) -> (f64, f64, Vector3<f64>) {
+    let (c, sn) = LEG_DIRECTIONS[i];
+    let u = Vector3::new(c, sn, 0.0);
+    let bpt = Vector3::new(m.b() * c, m.b() * sn, 0.0);
+    let r = s.dot(&u) - m.b();
+    let zz = s.z;
+    let d = (r * r + zz * zz).sqrt();
+    let (l1, l2) = (m.l1(), m.l2());
+    let a = (l1 * l1 - l2 * l2 + d * d) / (2.0 * d);
+    let h = (l1 * l1 - a * a).max(0.0).sqrt();
+    let (ex0, ez0) = (a * r / d, a * zz / d);
+    let mut best = None;
+    for sign in [-1.0, 1.0] {
+        let (er, ez) = (ex0 + sign * h * (-zz / d), ez0 + sign * h * (r / d));
+        let theta = (-ez).atan2(er);
+        let phi = (-(zz - ez)).atan2(r - er);
+        if (phi - theta).sin() < 0.0 {
+            best = Some((theta, phi, bpt + u * er + Vector3::z() * ez));
+        }
+    }
+    best.expect("an elbow-out solution")
+}
+
+fn wrap(a: f64) -> f64 {
+    rrs3::kinematics::inverse::wrap_angle(a)
+}
 
 #[test]
-fn timing_probe() {
+fn map_values_match_the_pose_level_functions() {
+    let m = Model::default();
+    let ev = default_ev(&m);
+    let map = WorkspaceMap::compute(&ev, 0.9, 40f64.to_radians(), 41).unwrap();
+    let mut checked = 0;
+    for c in &map.cells {
+        let pose = Pose::new(&m, 0.9, c.psi_x, c.psi_y).unwrap();
+        let Ok(j) = inverse_kinematics_mode(&m, &pose, WorkingMode::OOO) else {
+            assert!(!c.reachable);
+            continue;
+        };
+        assert!(c.reachable);
+        let sm = singularity_measures(&m, &pose, &j);
+        assert_eq!((c.serial, c.parallel), (sm.serial, sm.parallel));
+        let usable = sm.serial >= 0.2 && sm.parallel >= 0.05;
+        assert_eq!(c.usable, usable);
+        assert_eq!(ev.usable(0.9, c.psi_x, c.psi_y), c.usable);
+        let tau = virtual_work::inverse_dynamics(
+            &m,
+            &TaskState::at_rest(Vector3::new(0.9, c.psi_x, c.psi_y), WorkingMode::OOO),
+        );
+        if let Ok(tau) = tau {
+            for k in 0..3 {
+                assert!((tau[k] - c.tau_static[k]).abs() <= 1e-9 * tau.norm());
+            }
+        }
+        let ks = KinematicState::new(&m, &pose, &j, &Vector3::zeros()).unwrap();
+        let p = m.p();
+        let jh = ks.theta.j * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+        let sv = jh.singular_values();
+        assert!((c.speed_ratio_max - sv.max()).abs() <= 1e-10 * sv.max());
+        assert!((c.speed_ratio_min - sv.min()).abs() <= 1e-9 * sv.max());
+        assert!((c.conditioning - sv.min() / sv.max()).abs() <= 1e-9);
+        assert!(c.margins.iter().all(|v| v.is_nan()));
+        checked += 1;
+    }
+    assert!(checked > 1000, "{checked}");
+}
+
+#[test]
+fn limit_margins_match_a_direct_geometric_computation() {
+    // An explicit axis near the home link direction, so that the cone binds on both sides.
+    let home_model = limited(SphereAxis::Home);
+    let a0 = default_ev(&home_model).socket_axes()[0];
+    let axis = [a0[0] + 0.1, a0[1] - 0.05, a0[2]];
+    for model in [limited(SphereAxis::Corner(axis)), home_model.clone()] {
+        let ev = default_ev(&model);
+        let home = ev.home();
+        let home_pose = Pose::new(&model, home[0], home[1], home[2]).unwrap();
+        // The socket axis of "home": the link direction at the home pose in the corner frame.
+        let corner = |pose: &Pose, i: usize| {
+            let (c, s) = LEG_DIRECTIONS[i];
+            let r = pose.rotation;
+            (
+                r * Vector3::new(c, s, 0.0),
+                r * Vector3::new(-s, c, 0.0),
+                r * Vector3::z(),
+            )
+        };
+        let axes: [Vector3<f64>; 3] = std::array::from_fn(|i| match model.limits().axis() {
+            SphereAxis::Corner(a) => Vector3::from(a),
+            SphereAxis::Home => {
+                let s = home_pose.sphere_centres()[i];
+                let (_, _, e) = elbow_by_circles(&model, i, &s);
+                let u = (e - s).normalize();
+                let (r, t, w) = corner(&home_pose, i);
+                Vector3::new(u.dot(&r), u.dot(&t), u.dot(&w))
+            }
+        });
+        let mut n = 0;
+        let mut outside = [0; 3];
+        for k in 0..400 {
+            let t = (k % 20) as f64 * 1.6f64.to_radians();
+            let a = (k / 20) as f64 * 18f64.to_radians();
+            let (px, py) = psi_of_tilt(t, a);
+            let z = 0.8 + 0.02 * (k % 7) as f64;
+            let got = ev.measure(z, px, py);
+            if !got.reachable {
+                continue;
+            }
+            let pose = Pose::new(&model, z, px, py).unwrap();
+            let s = pose.sphere_centres();
+            let mut want = [f64::INFINITY; 3];
+            for i in 0..3 {
+                let (theta, phi, e) = elbow_by_circles(&model, i, &s[i]);
+                let theta = wrap(theta);
+                let el = wrap(phi - theta);
+                want[0] = want[0].min((theta + 0.9).min(-0.3 - theta));
+                want[1] = want[1].min((el + 2.05).min(-1.6 - el));
+                let (r, tt, w) = corner(&pose, i);
+                let ax = axes[i].normalize();
+                let axis_base = r * ax.x + tt * ax.y + w * ax.z;
+                let link = (e - s[i]).normalize();
+                let angle = link.dot(&axis_base).clamp(-1.0, 1.0).acos();
+                want[2] = want[2].min(0.5 - angle);
+            }
+            for k in 0..3 {
+                assert!(
+                    (got.margins[k] - want[k]).abs() < 1e-7,
+                    "limit {k}: {} vs {}",
+                    got.margins[k],
+                    want[k]
+                );
+                if want[k] < 0.0 {
+                    outside[k] += 1;
+                }
+            }
+            let inside = want.iter().all(|v| *v >= 0.0);
+            assert_eq!(
+                got.usable,
+                inside && got.serial >= 0.2 && got.parallel >= 0.05
+            );
+            n += 1;
+        }
+        assert!(n > 200, "{n}");
+        // Every limit binds somewhere in the sample, so the comparison is not vacuous.
+        assert!(outside.iter().all(|&c| c > 0), "{outside:?}");
+    }
+}
+
+/// A by central differences of the leg constraints g_i(x) = |S_i(x) − E_i|² − l2² at fixed θ:
+/// ∂g_i/∂x = 2 (S_i − E_i)ᵀ J_S_i = 2 l2 A_i.
+fn det_a_by_differences(m: &Model, z: f64, px: f64, py: f64) -> f64 {
+    let pose = Pose::new(m, z, px, py).unwrap();
+    let s0 = pose.sphere_centres();
+    let elbows: [Vector3<f64>; 3] = std::array::from_fn(|i| elbow_by_circles(m, i, &s0[i]).2);
+    let g = |x: [f64; 3]| -> [f64; 3] {
+        let p = Pose::new(m, x[0], x[1], x[2]).unwrap();
+        let s = p.sphere_centres();
+        std::array::from_fn(|i| (s[i] - elbows[i]).norm_squared() - m.l2() * m.l2())
+    };
+    let h = 1e-6;
+    let x0 = [z, px, py];
+    let mut a = Matrix3::zeros();
+    for k in 0..3 {
+        let (mut xp, mut xm) = (x0, x0);
+        xp[k] += h;
+        xm[k] -= h;
+        let (gp, gm) = (g(xp), g(xm));
+        for i in 0..3 {
+            a[(i, k)] = (gp[i] - gm[i]) / (2.0 * h) / (2.0 * m.l2());
+        }
+    }
+    let p = m.p();
+    let ah = a * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+    let rows: f64 = (0..3).map(|i| ah.row(i).norm()).product();
+    ah.determinant() / rows
+}
+
+#[test]
+fn loci_lie_on_det_a_zero_by_finite_differences() {
+    for (model, z) in [(Model::default(), 0.9), (b_ne_p(), 0.95)] {
+        let ev = default_ev(&model);
+        let map = WorkspaceMap::compute(&ev, z, 40f64.to_radians(), 61).unwrap();
+        let loci = extract_loci(&ev, &map);
+        assert!(!loci.parallel.is_empty(), "no parallel locus at z = {z}");
+        let mut n = 0;
+        for curve in &loci.parallel {
+            // Ordered along the curve: neighbours are within a few grid steps.
+            let h = 2.0 * 40f64.to_radians() / 60.0;
+            for w in curve.windows(2) {
+                let d = ((w[0][0] - w[1][0]).powi(2) + (w[0][1] - w[1][1]).powi(2)).sqrt();
+                assert!(d < 1.5 * h, "gap {d} along a curve");
+            }
+            for p in curve.iter().step_by(3) {
+                let fd = det_a_by_differences(&model, z, p[0], p[1]);
+                assert!(fd.abs() < 1e-7, "det by differences {fd} at {p:?}");
+                n += 1;
+            }
+        }
+        assert!(n > 10);
+        // And the same differences are far from zero at the home orientation.
+        assert!(det_a_by_differences(&model, z, 0.0, 0.0).abs() > 0.1);
+    }
+}
+
+#[test]
+fn serial_loci_are_the_reach_boundary() {
+    // High up the legs stretch within the map.
     let m = Model::default();
     let ev = Evaluator::new(&m, WorkingMode::OOO, Thresholds::default()).unwrap();
-    let t = std::time::Instant::now();
-    let map = WorkspaceMap::compute(&ev, 0.9, 40f64.to_radians(), 201).unwrap();
-    eprintln!("map {:?} area {}", t.elapsed(), map.area());
-    let t = std::time::Instant::now();
+    let z = 1.36;
+    let map = WorkspaceMap::compute(&ev, z, 40f64.to_radians(), 61).unwrap();
     let loci = extract_loci(&ev, &map);
-    eprintln!(
-        "loci {:?} {} {}",
-        t.elapsed(),
-        loci.parallel.len(),
-        loci.serial.len()
+    assert!(!loci.serial.is_empty());
+    for curve in &loci.serial {
+        for p in curve {
+            let pose = Pose::new(&m, z, p[0], p[1]).unwrap();
+            let s = pose.sphere_centres();
+            let worst = (0..3)
+                .map(|i| {
+                    let (c, sn) = LEG_DIRECTIONS[i];
+                    let r = s[i].x * c + s[i].y * sn - m.b();
+                    let d = (r * r + s[i].z * s[i].z).sqrt();
+                    (d - (m.l1() + m.l2()))
+                        .abs()
+                        .min((d - (m.l1() - m.l2()).abs()).abs())
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(worst < 1e-9, "{worst} at {p:?}");
+        }
+    }
+}
+
+#[test]
+fn tilt_capacity_matches_a_dense_scan() {
+    let m = limited(SphereAxis::Home);
+    let ev = default_ev(&m);
+    for z in [0.85, 0.95] {
+        let tc = tilt_capacity(&ev, z, 720).unwrap();
+        // Brute force on every 8th azimuth: steps of 0.005° from zero to the first unusable.
+        let step = 0.005f64.to_radians();
+        for &(a, t) in tc.per_azimuth.iter().step_by(8) {
+            let mut k = 0;
+            while k as f64 * step < RAY_END {
+                let (px, py) = psi_of_tilt(k as f64 * step, a);
+                if !ev.usable(z, px, py) {
+                    break;
+                }
+                k += 1;
+            }
+            let brute = (k as f64 * step).min(RAY_END);
+            assert!(
+                brute - step - 1e-7 <= t && t <= brute + 1e-7,
+                "{a}: {t} vs {brute}"
+            );
+            if t < RAY_END {
+                let (px, py) = psi_of_tilt(t, a);
+                assert!(ev.usable(z, px, py));
+                let (px, py) = psi_of_tilt(t + 1e-7, a);
+                assert!(!ev.usable(z, px, py));
+            }
+        }
+        let min = tc
+            .per_azimuth
+            .iter()
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min);
+        assert!(tc.capacity <= min && tc.capacity > min - 1e-3);
+        assert!((ray_capacity(&ev, z, tc.azimuth) - tc.capacity).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn heave_range_ends_are_bisected() {
+    for model in [Model::default(), limited(SphereAxis::Home), b_ne_p()] {
+        let ev = default_ev(&model);
+        let [lo, hi] = heave_range(&ev).unwrap();
+        assert!(lo < ev.home()[0] && ev.home()[0] < hi);
+        assert!(ev.usable(lo, 0.0, 0.0) && ev.usable(hi, 0.0, 0.0));
+        assert!(!ev.usable(lo - 1e-7, 0.0, 0.0) && !ev.usable(hi + 1e-7, 0.0, 0.0));
+    }
+}
+
+#[test]
+fn computed_home_is_the_middle_of_the_widest_usable_interval() {
+    let m = Model::default().with_home(None).unwrap();
+    let ev = default_ev(&m);
+    let [lo, hi] = heave_range(&ev).unwrap();
+    assert!(
+        (ev.home()[0] - 0.5 * (lo + hi)).abs() < 2e-7,
+        "{:?} {lo} {hi}",
+        ev.home()
     );
-    let t = std::time::Instant::now();
-    let tc = tilt_capacity(&ev, 0.9, 720).unwrap();
-    eprintln!(
-        "tc {:?} {} {}",
-        t.elapsed(),
-        tc.capacity.to_degrees(),
-        tc.azimuth
-    );
-    let t = std::time::Instant::now();
-    eprintln!("heave {:?} {:?}", heave_range(&ev).unwrap(), t.elapsed());
-    let t = std::time::Instant::now();
-    let v = volume_study(&ev, 40f64.to_radians(), 41, 101, 720).unwrap();
-    eprintln!(
-        "vol {:?} {} {} {}",
-        t.elapsed(),
-        v.volume,
-        v.best_z,
-        v.best_capacity
-    );
+    assert_eq!(&ev.home()[1..], &[0.0, 0.0]);
+}
+
+/// Area and volume converge as the grid is refined. Measured sequence (default model, z = 0.9 m,
+/// T = 40°): N = 51, 101, 201, 401 → area 0.786839, 0.785669, 0.785913, 0.785292 rad² (steps
+/// 1.2e-3, 2.4e-4, 6.2e-4: the first-order boundary error, not monotone because the grid
+/// meets the boundary differently at each N). Volume over the heave range (11 heights) with
+/// maps of N = 41, 81, 161: 0.718666, 0.719439, 0.719861 m·rad² (steps 7.7e-4, 4.2e-4).
+#[test]
+fn area_and_volume_converge() {
+    let m = Model::default();
+    let ev = default_ev(&m);
+    let t = 40f64.to_radians();
+    let areas: Vec<f64> = [51, 101, 201, 401]
+        .iter()
+        .map(|&n| WorkspaceMap::compute(&ev, 0.9, t, n).unwrap().area())
+        .collect();
+    eprintln!("areas {areas:?}");
+    let d: Vec<f64> = areas.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    assert!(d[2] < d[0] && d[2] < 2e-3, "{areas:?}");
+    let heave = heave_range(&ev).unwrap();
+    let vols: Vec<f64> = [41, 81, 161]
+        .iter()
+        .map(|&n| usable_volume(&ev, t, heave, 11, n).2)
+        .collect();
+    eprintln!("volumes {vols:?}");
+    assert!((vols[2] - vols[1]).abs() < (vols[1] - vols[0]).abs().max(1e-4));
+    assert!((vols[2] - vols[1]).abs() < 5e-3 * vols[2]);
 }

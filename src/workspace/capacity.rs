@@ -285,20 +285,11 @@ pub fn volume_study(
         });
     }
     let heave = heave_range(ev)?;
-    let heights: Vec<f64> = (0..n_heights)
-        .map(|k| heave[0] + (heave[1] - heave[0]) * k as f64 / (n_heights - 1) as f64)
-        .collect();
-    let psi = grid(tilt_max, n_map);
-    let mut mask = vec![false; n_map * n_map];
-    let mut areas = Vec::with_capacity(n_heights);
-    let mut capacities = Vec::with_capacity(n_heights);
-    for &z in &heights {
-        usable_grid(ev, z, &psi, &mut mask);
-        areas.push(usable_area(&mask, n_map, tilt_max));
-        capacities.push(tilt_capacity(ev, z, n_azimuth)?);
-    }
-    let dz = (heave[1] - heave[0]) / (n_heights - 1) as f64;
-    let volume = dz * (areas.iter().sum::<f64>() - 0.5 * (areas[0] + areas[n_heights - 1]));
+    let (heights, areas, volume) = usable_volume(ev, tilt_max, heave, n_heights, n_map);
+    let capacities = heights
+        .iter()
+        .map(|&z| tilt_capacity(ev, z, n_azimuth))
+        .collect::<Result<Vec<_>, _>>()?;
     let best = capacities
         .iter()
         .max_by(|a, b| a.capacity.total_cmp(&b.capacity))
@@ -312,4 +303,33 @@ pub fn volume_study(
         capacities,
         volume,
     })
+}
+
+/// The usable volume ∫ area(z) dz over [heave[0], heave[1]] (m·rad²) by the trapezoidal rule on
+/// `n_heights` (≥ 2) equally spaced heights, each area from an `n_map`×`n_map` usable mask over
+/// [−T, T]²; returns (heights, areas, volume).
+#[must_use]
+pub fn usable_volume(
+    ev: &Evaluator,
+    tilt_max: f64,
+    heave: [f64; 2],
+    n_heights: usize,
+    n_map: usize,
+) -> (Vec<f64>, Vec<f64>, f64) {
+    let n_heights = n_heights.max(2);
+    let heights: Vec<f64> = (0..n_heights)
+        .map(|k| heave[0] + (heave[1] - heave[0]) * k as f64 / (n_heights - 1) as f64)
+        .collect();
+    let psi = grid(tilt_max, n_map);
+    let mut mask = vec![false; n_map * n_map];
+    let areas: Vec<f64> = heights
+        .iter()
+        .map(|&z| {
+            usable_grid(ev, z, &psi, &mut mask);
+            usable_area(&mask, n_map, tilt_max)
+        })
+        .collect();
+    let dz = (heave[1] - heave[0]) / (n_heights - 1) as f64;
+    let volume = dz * (areas.iter().sum::<f64>() - 0.5 * (areas[0] + areas[n_heights - 1]));
+    (heights, areas, volume)
 }

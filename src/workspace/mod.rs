@@ -19,7 +19,8 @@ pub mod map;
 pub mod measures;
 
 pub use capacity::{
-    heave_range, home_pose, tilt_capacity, volume_study, TiltCapacity, VolumeStudy,
+    heave_range, home_pose, ray_capacity, tilt_capacity, usable_volume, volume_study, TiltCapacity,
+    VolumeStudy,
 };
 pub use loci::{extract_loci, zero_curves, Loci, LocusKind};
 pub use map::{usable_area, WorkspaceMap};

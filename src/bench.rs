@@ -186,5 +186,11 @@ pub fn run_all(
         what: "10 s trajectory at 10 kHz: kinematics, virtual work, Lagrange and power balance (all cores)",
     });
     out.push(crate::simulate::studies::bench_reduced(model, cfg)?);
+    // The workspace entries need a usable home; a model without one skips them.
+    match crate::workspace::timing::bench_entries(model, cfg) {
+        Ok(entries) => out.extend(entries),
+        Err(crate::workspace::WorkspaceError::Kinematics(e)) => return Err(e),
+        Err(_) => {}
+    }
     Ok(out)
 }

@@ -17,6 +17,7 @@ pub mod capacity;
 pub mod loci;
 pub mod map;
 pub mod measures;
+pub mod timing;
 
 pub use capacity::{
     heave_range, home_pose, ray_capacity, tilt_capacity, usable_volume, volume_study, TiltCapacity,

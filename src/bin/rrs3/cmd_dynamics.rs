@@ -36,7 +36,7 @@ A states file has the header z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_
 On the command line (--z, --psi-x, --psi-y, --rates, --accels) angles are in degrees.")]
 pub struct Args {
     /// CSV file of task-space states (SI units), one state per row.
-    #[arg(long, value_name = "IN.csv", requires = "out", conflicts_with_all = ["z", "psi_x", "psi_y"])]
+    #[arg(long, value_name = "IN.csv", requires = "out", conflicts_with_all = ["z", "psi_x", "psi_y", "tilt"])]
     pub states: Option<PathBuf>,
     /// Output CSV file: the input columns plus tau1,tau2,tau3 (N·m).
     #[arg(long, value_name = "OUT.csv", requires = "states")]
@@ -48,7 +48,7 @@ pub struct Args {
     #[arg(long, default_value = "ooo")]
     pub mode: WorkingMode,
     /// One state: platform centre height O7z (m).
-    #[arg(long, allow_hyphen_values = true, requires_all = ["psi_x", "psi_y"])]
+    #[arg(long, allow_hyphen_values = true)]
     pub z: Option<f64>,
     /// One state: psi_x (deg).
     #[arg(long = "psi-x", allow_hyphen_values = true)]
@@ -56,6 +56,13 @@ pub struct Args {
     /// One state: psi_y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true)]
     pub psi_y: Option<f64>,
+    /// Orientation by tilt instead of --psi-x/--psi-y: the platform normal's angle from the
+    /// vertical (deg, in [0, 90)); needs --azimuth.
+    #[arg(long, allow_hyphen_values = true, requires = "azimuth", conflicts_with_all = ["psi_x", "psi_y"])]
+    pub tilt: Option<f64>,
+    /// The direction the platform normal leans to, from the base x axis (deg); needs --tilt.
+    #[arg(long, allow_hyphen_values = true, requires = "tilt")]
+    pub azimuth: Option<f64>,
     /// One state: rates (m/s, deg/s, deg/s), e.g. 0.1,20,-10 [default: 0,0,0].
     #[arg(long, allow_hyphen_values = true)]
     pub rates: Option<String>,
@@ -85,7 +92,8 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
 }
 
 fn run_one(model: &Model, a: &Args) -> Result<()> {
-    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, a.psi_x, a.psi_y) else {
+    let (psi_x, psi_y) = crate::common::psi_or_tilt(a.psi_x, a.psi_y, a.tilt, a.azimuth)?;
+    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, psi_x, psi_y) else {
         bail!(
             "give either --states IN.csv --out OUT.csv, or one state with --z, --psi-x and --psi-y"
         );

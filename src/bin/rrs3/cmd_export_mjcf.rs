@@ -36,6 +36,13 @@ pub struct Args {
     /// Keyframe: platform rotation psi_y about y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true, default_value_t = 15.0)]
     pub psi_y: f64,
+    /// Keyframe orientation by tilt instead of --psi-x/--psi-y: the platform normal's angle from the
+    /// vertical (deg, in [0, 90)); needs --azimuth.
+    #[arg(long, allow_hyphen_values = true, requires = "azimuth", conflicts_with_all = ["psi_x", "psi_y"])]
+    pub tilt: Option<f64>,
+    /// The direction the platform normal leans to, from the base x axis (deg); needs --tilt.
+    #[arg(long, allow_hyphen_values = true, requires = "tilt")]
+    pub azimuth: Option<f64>,
     /// Keyframe working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg.
     #[arg(long, default_value = "ooo")]
     pub mode: WorkingMode,
@@ -45,7 +52,10 @@ pub struct Args {
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
-    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
+    let (psi_x, psi_y) =
+        crate::common::psi_or_tilt(Some(a.psi_x), Some(a.psi_y), a.tilt, a.azimuth)?;
+    let (psi_x, psi_y) = (psi_x.unwrap_or(a.psi_x), psi_y.unwrap_or(a.psi_y));
+    let pose = Pose::new(model, a.z, psi_x.to_radians(), psi_y.to_radians())?;
     let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
     let defaults = MjcfOptions::default();
     let options = MjcfOptions {

@@ -16,11 +16,26 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true)]
     pub z: f64,
     /// Platform rotation psi_x about x (deg).
-    #[arg(long = "psi-x", allow_hyphen_values = true)]
-    pub psi_x: f64,
+    #[arg(
+        long = "psi-x",
+        allow_hyphen_values = true,
+        required_unless_present = "tilt"
+    )]
+    pub psi_x: Option<f64>,
     /// Platform rotation psi_y about y (deg).
-    #[arg(long = "psi-y", allow_hyphen_values = true)]
-    pub psi_y: f64,
+    #[arg(
+        long = "psi-y",
+        allow_hyphen_values = true,
+        required_unless_present = "tilt"
+    )]
+    pub psi_y: Option<f64>,
+    /// Orientation by tilt instead of --psi-x/--psi-y: the platform normal's angle from the
+    /// vertical (deg, in [0, 90)); needs --azimuth.
+    #[arg(long, allow_hyphen_values = true, requires = "azimuth", conflicts_with_all = ["psi_x", "psi_y"])]
+    pub tilt: Option<f64>,
+    /// The direction the platform normal leans to, from the base x axis (deg); needs --tilt.
+    #[arg(long, allow_hyphen_values = true, requires = "tilt")]
+    pub azimuth: Option<f64>,
     /// Only this working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg (e.g. ooo).
     #[arg(long)]
     pub mode: Option<WorkingMode>,
@@ -30,7 +45,11 @@ pub struct Args {
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
-    let pose = Pose::new(model, a.z, a.psi_x.to_radians(), a.psi_y.to_radians())?;
+    let (psi_x, psi_y) = crate::common::psi_or_tilt(a.psi_x, a.psi_y, a.tilt, a.azimuth)?;
+    let (Some(psi_x), Some(psi_y)) = (psi_x, psi_y) else {
+        anyhow::bail!("give the orientation with --psi-x and --psi-y, or --tilt and --azimuth");
+    };
+    let pose = Pose::new(model, a.z, psi_x.to_radians(), psi_y.to_radians())?;
     let all = inverse_kinematics(model, &pose)?;
     let chosen: Vec<_> = all
         .iter()

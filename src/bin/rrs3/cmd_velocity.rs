@@ -32,7 +32,7 @@ parallel = inverse condition number of the leg constraint Jacobian A (A x_dot = 
     can move with the actuators locked when it is 0).")]
 pub struct Args {
     /// Platform centre height O7z (m).
-    #[arg(long, allow_hyphen_values = true, required_unless_present = "theta", requires_all = ["psi_x", "psi_y"])]
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "theta")]
     pub z: Option<f64>,
     /// Platform rotation psi_x about x (deg).
     #[arg(long = "psi-x", allow_hyphen_values = true)]
@@ -40,6 +40,13 @@ pub struct Args {
     /// Platform rotation psi_y about y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true)]
     pub psi_y: Option<f64>,
+    /// Orientation by tilt instead of --psi-x/--psi-y: the platform normal's angle from the
+    /// vertical (deg, in [0, 90)); needs --azimuth.
+    #[arg(long, allow_hyphen_values = true, requires = "azimuth", conflicts_with_all = ["psi_x", "psi_y"])]
+    pub tilt: Option<f64>,
+    /// The direction the platform normal leans to, from the base x axis (deg); needs --tilt.
+    #[arg(long, allow_hyphen_values = true, requires = "tilt")]
+    pub azimuth: Option<f64>,
     /// Active joint angles theta_1..3 (deg) instead of a pose: forward kinematics finds every
     /// assembly mode and each is analysed (joint -> task; needs --theta-rates).
     #[arg(long, allow_hyphen_values = true, value_name = "T1,T2,T3", conflicts_with_all = ["z", "rates"], requires = "theta_rates")]
@@ -83,7 +90,8 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     if let Some(theta) = &a.theta {
         return run_assembly_modes(model, &a, theta);
     }
-    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, a.psi_x, a.psi_y) else {
+    let (psi_x, psi_y) = crate::common::psi_or_tilt(a.psi_x, a.psi_y, a.tilt, a.azimuth)?;
+    let (Some(z), Some(psi_x), Some(psi_y)) = (a.z, psi_x, psi_y) else {
         bail!("give a pose with --z, --psi-x and --psi-y, or active joint angles with --theta");
     };
     let pose = Pose::new(model, z, psi_x.to_radians(), psi_y.to_radians())?;

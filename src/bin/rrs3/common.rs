@@ -39,6 +39,30 @@ pub fn parse_triple(text: &str, what: &str) -> Result<[f64; 3]> {
     Ok(out)
 }
 
+/// (ψx, ψy) in degrees from --psi-x/--psi-y, or from --tilt/--azimuth (degrees) when given:
+/// w = (sin t cos a, sin t sin a, cos t) with zero torsion ([`rrs3::orientation`]).
+pub fn psi_or_tilt(
+    psi_x: Option<f64>,
+    psi_y: Option<f64>,
+    tilt: Option<f64>,
+    azimuth: Option<f64>,
+) -> Result<(Option<f64>, Option<f64>)> {
+    match (tilt, azimuth) {
+        (Some(t), Some(a)) => {
+            if !(t.is_finite() && (0.0..90.0).contains(&t)) {
+                bail!("--tilt {t}: must be a finite angle in [0, 90) degrees");
+            }
+            if !a.is_finite() {
+                bail!("--azimuth {a}: not a finite number");
+            }
+            let (px, py) = rrs3::orientation::psi_of_tilt(t.to_radians(), a.to_radians());
+            Ok((Some(px.to_degrees()), Some(py.to_degrees())))
+        }
+        (None, None) => Ok((psi_x, psi_y)),
+        _ => bail!("--tilt and --azimuth go together"),
+    }
+}
+
 /// Radians → degrees for a triple.
 pub fn deg3(rad: [f64; 3]) -> [f64; 3] {
     rad.map(f64::to_degrees)

@@ -88,3 +88,59 @@ fn limits_built_in_code_are_validated() {
     assert!(d.with_limits(bad).is_err());
     assert!(d.with_home(Some([f64::NAN, 0.0, 0.0])).is_err());
 }
+
+/// The trajectory check names the first time, leg and limit broken, with the angle; just
+/// before that time every limit holds.
+#[test]
+fn trajectory_check_names_the_broken_limit() {
+    use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
+    use rrs3::trajectory::{validate, Trajectory, TrajectoryError};
+    let traj = Trajectory::default();
+    let mode = WorkingMode::OOO;
+    let free = validate(&Model::default(), &traj, mode, 1e-3).unwrap();
+    // A theta range that cuts off the top 20 % of leg 2's travel.
+    let [lo, hi] = free.theta_range[1];
+    let cut = hi - 0.2 * (hi - lo);
+    let limits = Limits {
+        theta: Some([-3.0, cut]),
+        ..Limits::default()
+    };
+    let m = Model::default().with_limits(limits).unwrap();
+    let e = validate(&m, &traj, mode, 1e-3).unwrap_err();
+    let TrajectoryError::LimitBroken {
+        t,
+        leg,
+        limit,
+        value,
+        range,
+        ..
+    } = e.clone()
+    else {
+        panic!("{e}");
+    };
+    assert_eq!(limit, "theta");
+    assert!(value > cut && range == [-3.0, cut], "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("theta") && text.contains(&format!("leg {leg}")) && text.contains("t = "),
+        "{text}"
+    );
+    let theta_at = |t: f64| {
+        let x = traj.eval(t).x;
+        let pose = rrs3::Pose::new(&m, x[0], x[1], x[2]).unwrap();
+        inverse_kinematics_mode(&m, &pose, mode).unwrap().theta
+    };
+    assert!(theta_at(t)[leg - 1] > cut);
+    let before = theta_at(t - 1e-3);
+    assert!(before.iter().all(|&th| th <= cut), "{before:?}");
+    // A cone limit with an explicit axis is checked too.
+    let m = Model::default()
+        .with_limits(Limits {
+            sphere_cone: Some(0.05),
+            sphere_axis: Some(SphereAxis::Corner([0.0, 0.0, -1.0])),
+            ..Limits::default()
+        })
+        .unwrap();
+    let e = validate(&m, &traj, mode, 1e-3).unwrap_err().to_string();
+    assert!(e.contains("sphere_cone"), "{e}");
+}

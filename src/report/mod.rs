@@ -13,6 +13,7 @@ pub mod html;
 pub mod outputs;
 pub mod paper;
 pub mod plot;
+pub mod workspace_figures;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -96,6 +96,7 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
     model_section(&mut doc, model);
     let ooo_theta = ik_section(&mut doc, model, dir, &mut files, &mut headlines)?;
     fk_section(&mut doc, model, &ooo_theta, dir, &mut files, &mut headlines)?;
+    super::workspace_figures::workspace_section(&mut doc, model, dir, &mut files, &mut headlines)?;
     let traj = opts.trajectory.clone().unwrap_or_default();
     let mode = traj.mode().unwrap_or(WorkingMode::OOO);
     let outputs =

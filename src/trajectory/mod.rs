@@ -193,6 +193,25 @@ pub enum TrajectoryError {
         /// The threshold it fell below.
         threshold: f64,
     },
+    /// A joint limit of the model's `[limits]` section is broken.
+    #[error("trajectory breaks the {limit} limit at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): leg {leg} has {limit} = {value:.6} rad outside [{}, {}] rad", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), .range[0], .range[1])]
+    LimitBroken {
+        /// Time (s).
+        t: f64,
+        /// Task coordinates there (m, rad, rad).
+        x: [f64; 3],
+        /// Leg (1-based).
+        leg: usize,
+        /// "theta", "elbow" or "sphere_cone".
+        limit: &'static str,
+        /// The joint angle there (rad).
+        value: f64,
+        /// The allowed range (rad).
+        range: [f64; 2],
+    },
+    /// The limits of the model cannot be evaluated (the home pose of a `"home"` socket axis).
+    #[error("joint limits: {0}")]
+    Limits(String),
 }
 
 fn line_suffix(line: Option<usize>) -> String {
@@ -633,6 +652,15 @@ pub fn validate_with(
         min_parallel: (f64::INFINITY, trajectory.start_time()),
         theta_range: [[f64::INFINITY, f64::NEG_INFINITY]; 3],
     };
+    // The joint limits of the model, if any (checked after the singularity measures).
+    let limit_check = if model.limits().is_empty() {
+        None
+    } else {
+        Some(
+            crate::workspace::Evaluator::limits_only(model, mode)
+                .map_err(|e| TrajectoryError::Limits(e.to_string()))?,
+        )
+    };
     for t in times {
         let x = trajectory.eval(t).x;
         let xa = [x[0], x[1], x[2]];
@@ -685,6 +713,19 @@ pub fn validate_with(
                 x: xa,
                 measure,
                 threshold: limits.min_parallel,
+            });
+        }
+        if let Some(b) = limit_check
+            .as_ref()
+            .and_then(|ev| ev.limit_breach(&pose, &joints))
+        {
+            return Err(TrajectoryError::LimitBroken {
+                t,
+                x: xa,
+                leg: b.leg,
+                limit: b.limit,
+                value: b.value,
+                range: b.range,
             });
         }
         if measure < report.min_parallel.0 {

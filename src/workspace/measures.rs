@@ -116,6 +116,19 @@ impl PoseMeasures {
     };
 }
 
+/// A joint limit broken at a pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LimitBreach {
+    /// "theta", "elbow" or "sphere_cone".
+    pub limit: &'static str,
+    /// The leg (1-based).
+    pub leg: usize,
+    /// The joint angle there (rad): θ_i, wrap(φ_i − θ_i) or the spherical joint angle.
+    pub value: f64,
+    /// The allowed range [lo, hi] (rad); [0, cone] for the cone.
+    pub range: [f64; 2],
+}
+
 /// The position-level part shared by the fast usable check and the full measures.
 #[derive(Debug, Clone, Copy)]
 struct Core {
@@ -199,6 +212,95 @@ impl<'m> Evaluator<'m> {
             });
         }
         Ok(ev)
+    }
+
+    /// An evaluator for limit checks only (no thresholds, no usability check of the home):
+    /// the home pose is resolved only when the cone limit uses the `"home"` socket axis.
+    pub fn limits_only(
+        model: &'m Model,
+        mode: WorkingMode,
+    ) -> Result<Evaluator<'m>, WorkspaceError> {
+        let limits = model.limits();
+        let mut ev = Evaluator {
+            model,
+            mode,
+            thresholds: Thresholds {
+                min_serial: 0.0,
+                min_parallel: 0.0,
+            },
+            theta: limits.theta,
+            elbow: limits.elbow,
+            cone: None,
+            axis: [[0.0, 0.0, 1.0]; 3],
+            home: model.home().unwrap_or([0.0; 3]),
+        };
+        let home = match (limits.sphere_cone, limits.axis(), model.home()) {
+            (Some(_), SphereAxis::Home, None) => {
+                let h = super::capacity::home_pose(&Evaluator::new_unchecked(model, mode))?;
+                ev.home = h;
+                h
+            }
+            _ => ev.home,
+        };
+        ev.set_axis(limits.sphere_cone, limits.axis(), home)?;
+        Ok(ev)
+    }
+
+    /// An evaluator with the default thresholds, the θ and elbow limits and no cone limit.
+    fn new_unchecked(model: &'m Model, mode: WorkingMode) -> Evaluator<'m> {
+        let limits = model.limits();
+        Evaluator {
+            model,
+            mode,
+            thresholds: Thresholds::default(),
+            theta: limits.theta,
+            elbow: limits.elbow,
+            cone: None,
+            axis: [[0.0, 0.0, 1.0]; 3],
+            home: [0.0; 3],
+        }
+    }
+
+    /// The first joint limit broken by a pose and its joint angles (legs 1, 2, 3 in order,
+    /// θ before elbow before cone), or `None` when every limit holds.
+    #[must_use]
+    pub fn limit_breach(&self, pose: &Pose, joints: &IkSolution) -> Option<LimitBreach> {
+        for i in 0..3 {
+            let theta = crate::kinematics::inverse::wrap_angle(joints.theta[i]);
+            if let Some([lo, hi]) = self.theta {
+                if theta < lo || theta > hi {
+                    return Some(LimitBreach {
+                        limit: "theta",
+                        leg: i + 1,
+                        value: theta,
+                        range: [lo, hi],
+                    });
+                }
+            }
+            if let Some([lo, hi]) = self.elbow {
+                let e = crate::kinematics::inverse::wrap_angle(joints.phi[i] - joints.theta[i]);
+                if e < lo || e > hi {
+                    return Some(LimitBreach {
+                        limit: "elbow",
+                        leg: i + 1,
+                        value: e,
+                        range: [lo, hi],
+                    });
+                }
+            }
+            if let Some(cone) = self.cone {
+                let a = self.sphere_angle(pose, joints, i);
+                if a > cone {
+                    return Some(LimitBreach {
+                        limit: "sphere_cone",
+                        leg: i + 1,
+                        value: a,
+                        range: [0.0, cone],
+                    });
+                }
+            }
+        }
+        None
     }
 
     fn set_axis(
@@ -425,11 +527,20 @@ impl<'m> Evaluator<'m> {
     /// [`Evaluator::measure`] written in place.
     pub fn measure_into(&self, z: f64, psi_x: f64, psi_y: f64, out: &mut PoseMeasures) {
         *out = PoseMeasures::UNDEFINED;
-        let (tilt, azimuth) = tilt_azimuth(psi_x, psi_y);
-        (out.z, out.psi_x, out.psi_y, out.tilt, out.azimuth) = (z, psi_x, psi_y, tilt, azimuth);
+        (out.z, out.psi_x, out.psi_y) = (z, psi_x, psi_y);
         let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
+            (out.tilt, out.azimuth) = tilt_azimuth(psi_x, psi_y);
             out.unreachable_leg = 1;
             return;
+        };
+        // Tilt and azimuth from w = R e_z (the formulas of crate::orientation::tilt_azimuth).
+        let w = pose.rotation.column(2);
+        let horizontal = (w.x * w.x + w.y * w.y).sqrt();
+        out.tilt = horizontal.atan2(w.z);
+        out.azimuth = if horizontal == 0.0 {
+            0.0
+        } else {
+            w.y.atan2(w.x)
         };
         let core = self.core(&pose);
         out.leg_reach = core.leg_reach;
@@ -438,14 +549,19 @@ impl<'m> Evaluator<'m> {
             return;
         };
         out.reachable = true;
-        let c = LegConstraints::new(self.model, &pose, &joints);
+        let ks = KinematicState::new(self.model, &pose, &joints, &Vector3::zeros()).ok();
+        // The state's leg closure is computed by the same operations as LegConstraints::new.
+        let c = match &ks {
+            Some(ks) => ks.constraints,
+            None => LegConstraints::new(self.model, &pose, &joints),
+        };
         let sm = SingularityMeasures::from_constraints(self.model, &c);
         out.serial = sm.serial;
         out.parallel = sm.parallel;
         out.det_a = normalised_det(self.model, &c.a);
         (out.margins, out.margin_legs) = self.margins(&pose, &joints);
         out.usable = self.usable_of(sm.serial, sm.parallel, &out.margins);
-        if let Ok(ks) = KinematicState::new(self.model, &pose, &joints, &Vector3::zeros()) {
+        if let Some(ks) = ks {
             let p = self.model.p();
             let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
             let (smax, smin) = extreme_singular_values(&(ks.theta.j * scale));

@@ -25,7 +25,7 @@ pub use capacity::{
 };
 pub use loci::{extract_loci, zero_curves, Loci, LocusKind};
 pub use map::{usable_area, WorkspaceMap};
-pub use measures::{Evaluator, PoseMeasures, Thresholds};
+pub use measures::{Evaluator, LimitBreach, PoseMeasures, Thresholds};
 
 use thiserror::Error;
 

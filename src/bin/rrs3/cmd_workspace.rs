@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context, Result};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::report::heatmap::{HeatMap, Overlay};
-use rrs3::report::plot::{Figure, Panel};
+
 use rrs3::workspace::map::WorkspaceMap;
 use rrs3::workspace::{
     extract_loci, tilt_capacity, volume_study, zero_curves, Evaluator, Loci, Thresholds,
@@ -329,7 +329,7 @@ fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Resu
             (serde_json::to_string_pretty(&summary)? + "\n").into_bytes(),
         );
         add_heat_maps(&mut files, dir, heat_maps(ev, &map, &loci, None))?;
-        let polar = polar_figure(&tc, z);
+        let polar = rrs3::report::workspace_figures::polar_figure(&tc);
         files.add(
             dir.join("tilt_capacity_polar.svg"),
             polar.to_svg_string()?.into_bytes(),
@@ -363,46 +363,6 @@ fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Resu
     Ok(())
 }
 
-/// The polar plot of the ray capacity against azimuth: (t cos a, t sin a) in degrees.
-pub fn polar_figure(tc: &rrs3::workspace::TiltCapacity, z: f64) -> Figure {
-    let mut pts: Vec<(f64, f64)> = tc
-        .per_azimuth
-        .iter()
-        .map(|&(az, t)| (t.to_degrees() * az.cos(), t.to_degrees() * az.sin()))
-        .collect();
-    if let Some(&first) = pts.first() {
-        pts.push(first);
-    }
-    let c = tc.capacity.to_degrees();
-    let circle: Vec<(f64, f64)> = (0..=360)
-        .map(|k| {
-            let a = (k as f64).to_radians();
-            (c * a.cos(), c * a.sin())
-        })
-        .collect();
-    let r = pts
-        .iter()
-        .fold(1.0f64, |m, p| m.max(p.0.abs()).max(p.1.abs()))
-        * 1.08;
-    Figure::new(&format!(
-        "Largest usable tilt against azimuth at z = {z:.4} m"
-    ))
-    .size(900, 820)
-    .panel(
-        Panel::new(
-            "tilt (deg) along each azimuth",
-            "tilt x (deg)",
-            "tilt y (deg)",
-        )
-        .series_points("first unusable tilt per azimuth", pts)
-        .with(
-            rrs3::report::plot::Series::new(&format!("tilt capacity {c:.3} deg"), circle).dashed(),
-        )
-        .x_range(-r, r)
-        .y_range(-r, r),
-    )
-}
-
 fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
     let study = volume_study(ev, tilt_max, 41, 101, AZIMUTHS)?;
     let by_z: Vec<[f64; 2]> = study.capacities.iter().map(|c| [c.z, c.capacity]).collect();
@@ -431,27 +391,7 @@ fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
             let _ = writeln!(csv, "{},{},{},{}", c.z, area, c.capacity, c.azimuth);
         }
         files.add(dir.join("heights.csv"), csv.into_bytes());
-        let zs: Vec<f64> = study.heights.clone();
-        let caps: Vec<f64> = study
-            .capacities
-            .iter()
-            .map(|c| c.capacity.to_degrees())
-            .collect();
-        let fig = Figure::new("Tilt capacity and usable area against height")
-            .panel(
-                Panel::new("Tilt capacity", "z (m)", "tilt capacity (deg)").series(
-                    "tilt capacity",
-                    &zs,
-                    &caps,
-                ),
-            )
-            .panel(
-                Panel::new("Usable area connected to (0, 0)", "z (m)", "area (rad^2)").series(
-                    "area",
-                    &zs,
-                    &study.areas,
-                ),
-            );
+        let fig = rrs3::report::workspace_figures::height_figure(&study);
         files.add(
             dir.join("tilt_capacity_vs_z.svg"),
             fig.to_svg_string()?.into_bytes(),

@@ -50,7 +50,7 @@ fn one_height_writes_every_file_and_the_json_summary() {
         assert!(v.get(key).is_some(), "{key} missing: {v}");
     }
     assert_eq!(v["mode"], "ooo");
-    assert!(v["loci"]["parallel"].as_array().unwrap().len() >= 1);
+    assert!(!v["loci"]["parallel"].as_array().unwrap().is_empty());
     assert!(v["loci"]["serial"].is_array());
     let p0 = &v["loci"]["parallel"][0][0];
     assert_eq!(p0.as_array().unwrap().len(), 2);

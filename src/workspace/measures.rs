@@ -389,8 +389,8 @@ impl<'m> Evaluator<'m> {
             leg_singular: [false; 3],
         };
         let mut elbow_sine = f64::INFINITY;
-        for i in 0..3 {
-            match solve_leg(model, i, &s[i]) {
+        for (i, s_i) in s.iter().enumerate() {
+            match solve_leg(model, i, s_i) {
                 Ok(leg) => {
                     elbow_sine = elbow_sine.min(leg.elbow_sine);
                     (joints.theta[i], joints.phi[i]) = leg.get(self.mode.0[i]);
@@ -461,7 +461,7 @@ impl<'m> Evaluator<'m> {
     fn usable_of(&self, serial: f64, parallel: f64, margins: &[f64; 3]) -> bool {
         serial >= self.thresholds.min_serial
             && parallel >= self.thresholds.min_parallel
-            && margins.iter().all(|m| !(*m < 0.0))
+            && !margins.iter().any(|m| *m < 0.0)
     }
 
     /// Whether the pose (O7z, ψx, ψy) (m, rad, rad) is usable: the fast check (no Jacobian of
@@ -586,23 +586,23 @@ impl<'m> Evaluator<'m> {
             return format!("leg {} cannot reach", m.unreachable_leg);
         }
         let mut why = Vec::new();
-        if !(m.serial >= self.thresholds.min_serial) {
+        if m.serial.is_nan() || m.serial < self.thresholds.min_serial {
             why.push(format!(
                 "serial measure {:.4} < {}",
                 m.serial, self.thresholds.min_serial
             ));
         }
-        if !(m.parallel >= self.thresholds.min_parallel) {
+        if m.parallel.is_nan() || m.parallel < self.thresholds.min_parallel {
             why.push(format!(
                 "parallel measure {:.4} < {}",
                 m.parallel, self.thresholds.min_parallel
             ));
         }
-        for k in 0..3 {
+        for (k, name) in LIMIT_NAMES.iter().enumerate() {
             if m.margins[k] < 0.0 {
                 why.push(format!(
-                    "leg {} outside the {} limit by {:.6} rad",
-                    m.margin_legs[k], LIMIT_NAMES[k], -m.margins[k]
+                    "leg {} outside the {name} limit by {:.6} rad",
+                    m.margin_legs[k], -m.margins[k]
                 ));
             }
         }

@@ -5,12 +5,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::report::heatmap::{HeatMap, Overlay};
+use rrs3::report::heatmap::HeatMap;
 
 use rrs3::workspace::map::WorkspaceMap;
-use rrs3::workspace::{
-    extract_loci, tilt_capacity, volume_study, zero_curves, Evaluator, Loci, Thresholds,
-};
+use rrs3::workspace::{extract_loci, tilt_capacity, volume_study, Evaluator, Loci, Thresholds};
 use rrs3::Model;
 use serde_json::json;
 
@@ -151,17 +149,6 @@ fn curves_json(curves: &[Vec<[f64; 2]>]) -> serde_json::Value {
     json!(curves)
 }
 
-fn deg_curves(curves: &[Vec<[f64; 2]>]) -> Vec<Vec<(f64, f64)>> {
-    curves
-        .iter()
-        .map(|c| {
-            c.iter()
-                .map(|p| (p[0].to_degrees(), p[1].to_degrees()))
-                .collect()
-        })
-        .collect()
-}
-
 /// The heat maps of a map with loci, limit boundaries and the usable outline over them.
 fn heat_maps(
     ev: &Evaluator,
@@ -169,19 +156,6 @@ fn heat_maps(
     loci: &Loci,
     only: Option<&[usize]>,
 ) -> Vec<(String, HeatMap)> {
-    let n = map.n;
-    let t = map.tilt_max.to_degrees();
-    let usable_field: Vec<f64> = map
-        .cells
-        .iter()
-        .map(|c| if c.usable { 1.0 } else { -1.0 })
-        .collect();
-    let outline = deg_curves(&zero_curves(&map.psi, &usable_field));
-    let mut limit_curves = Vec::new();
-    for k in 0..3 {
-        let field: Vec<f64> = map.cells.iter().map(|c| c.margins[k]).collect();
-        limit_curves.extend(deg_curves(&zero_curves(&map.psi, &field)));
-    }
     let has = ev.has_limits();
     let mut out = Vec::new();
     for (k, (key, title, unit)) in MEASURES.iter().enumerate() {
@@ -192,39 +166,8 @@ fn heat_maps(
             continue;
         }
         let values: Vec<f64> = map.cells.iter().map(|c| measure_value(c, k)).collect();
-        let mut hm = HeatMap::new(
-            &format!("{title} at z = {:.4} m, mode {}", map.z, ev.mode()),
-            ("psi_x (deg)", "psi_y (deg)", unit),
-            (-t, t),
-            n,
-            values,
-        )
-        .overlay(Overlay {
-            name: "parallel locus".into(),
-            colour: (220, 30, 30),
-            dashed: false,
-            curves: deg_curves(&loci.parallel),
-        })
-        .overlay(Overlay {
-            name: "serial locus".into(),
-            colour: (0, 0, 0),
-            dashed: false,
-            curves: deg_curves(&loci.serial),
-        })
-        .overlay(Overlay {
-            name: "usable outline".into(),
-            colour: (255, 255, 255),
-            dashed: false,
-            curves: outline.clone(),
-        });
-        if !limit_curves.is_empty() {
-            hm = hm.overlay(Overlay {
-                name: "limit boundary".into(),
-                colour: (255, 140, 0),
-                dashed: true,
-                curves: limit_curves.clone(),
-            });
-        }
+        let title = format!("{title} at z = {:.4} m, mode {}", map.z, ev.mode());
+        let hm = rrs3::report::workspace_figures::map_heat_map(map, loci, &title, unit, values);
         out.push((format!("map_{key}"), hm));
     }
     out

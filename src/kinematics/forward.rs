@@ -140,6 +140,16 @@ const NEAR_PHI3: f64 = 1e-4;
 /// Steps of the whole-circle search after a parity failure (3.1e-3 rad).
 const GLOBAL_SWEEP: usize = 2048;
 
+/// A mode is flagged singular when 1/(‖J‖_F ‖J⁻¹‖_F) of its closure Jacobian (a reciprocal
+/// condition number, within a factor 3 of σ_min/σ_max) is below this.
+pub const SINGULAR_TOL: f64 = 1e-2;
+
+/// An unproven mode is merged with every mode within this many times its own reciprocal
+/// condition number (rad): near a fold the two merging roots lie about 2σ_min/|J′| apart.
+const FOLD_MERGE_FACTOR: f64 = 10.0;
+/// ... and at least this distance (rad).
+const FOLD_MERGE_MIN: f64 = 1e-5;
+
 /// Newton iterations allowed (they converge in 1–3 except next to a double root).
 const MAX_NEWTON: usize = 60;
 
@@ -158,6 +168,16 @@ pub struct FkSolution {
     pub residual: f64,
     /// The working mode of the legs; `None` only if a leg is exactly stretched or folded.
     pub mode: Option<WorkingMode>,
+    /// How many assembly modes coincide in this pose: 1 for a simple root of the distance
+    /// equations (its existence proven by the Newton–Kantorovich test), k ≥ 2 for a multiple
+    /// root (k approximate roots of the elimination polynomial refined into one pose) or for a
+    /// near-fold double root that could not be proven real (reported as 2). The sum over the
+    /// solutions is the number of real roots, with multiplicity, that were found.
+    pub multiplicity: usize,
+    /// Whether the closure Jacobian ∂(E12, E23, E31)/∂(φ1, φ2, φ3) is ill-conditioned here
+    /// (reciprocal condition number below [`SINGULAR_TOL`]): a fold of the assembly
+    /// (parallel singularity) at or near this pose. Always true when `multiplicity` > 1.
+    pub singular: bool,
 }
 
 /// The assembly modes of one θ: a fixed-capacity, allocation-free list, sorted by O7z
@@ -530,10 +550,91 @@ impl<'a> Legs<'a> {
     }
 }
 
+/// The outcome of the Newton–Kantorovich test at one approximate root.
+#[derive(Debug, Clone, Copy)]
+struct Kantorovich {
+    /// An exact real root provably lies within `radius` (rad, max-norm) of the point.
+    proven: bool,
+    /// 1/(‖J‖_F ‖J⁻¹‖_F): a reciprocal condition number of the closure Jacobian (0 if singular).
+    rcond: f64,
+}
+
+impl Legs<'_> {
+    /// The closure Jacobian ∂(E12, E23, E31)/∂(φ1, φ2, φ3) (non-dimensional, per rad): row q
+    /// has ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k and ∂E_ik/∂φ_k = v_iᵀ G_ik (0, −s_k, c_k).
+    fn jacobian(&self, cs: &[[f64; 2]; 3]) -> Matrix3<f64> {
+        let g = &self.eq.g;
+        let v = cs.map(v3);
+        let dv = cs.map(dv3);
+        let mut j = Matrix3::zeros();
+        for (q, &(i, k)) in PAIRS.iter().enumerate() {
+            j[(q, i)] = bilinear(&dv[i], &g[q], &v[k]);
+            j[(q, k)] = bilinear(&v[i], &g[q], &dv[k]);
+        }
+        j
+    }
+
+    /// The Newton–Kantorovich test at (c_i, s_i), in the max-norm on (φ1, φ2, φ3). With
+    /// β = ‖J(x0)⁻¹‖, η ≥ ‖J(x0)⁻¹ F(x0)‖ and K a Lipschitz constant of J on the whole torus,
+    /// h = β K η ≤ ½ proves that F has a root within (1 − √(1 − 2h))/(βK) of x0, unique within
+    /// (1 + √(1 − 2h))/(βK); F is real, so is that root. Bounds used:
+    /// - K = 4 max_q Σ|G_q| (each entry of row q is (x)ᵀG_q(y) with x, y among v, v′, v″,
+    ///   whose components are at most 1, and depends on two angles);
+    /// - F(x0) is inflated by its rounding bound 32ε Σ|G_q|, and β, η by 1 + 100 κ ε
+    ///   (κ = ‖J‖ ‖J⁻¹‖) for the rounding of the computed inverse.
+    ///
+    /// At a regular root h is about 1e-15; near a fold β grows like 1/σ_min, and a point left by
+    /// Newton at the bottom of a complex pair's valley (|F| small but no root nearby) fails.
+    fn kantorovich(&self, cs: &[[f64; 2]; 3]) -> Kantorovich {
+        let j = self.jacobian(cs);
+        let f = self.eq.residuals(cs);
+        let size = self
+            .eq
+            .g
+            .map(|g| g.iter().flatten().map(|x| x.abs()).sum::<f64>())
+            .into_iter()
+            .fold(0.0, f64::max);
+        let Some(inv) = j.try_inverse() else {
+            return Kantorovich {
+                proven: false,
+                rcond: 0.0,
+            };
+        };
+        let kappa = j.norm() * inv.norm();
+        let rcond = 1.0 / kappa;
+        if !rcond.is_finite() {
+            return Kantorovich {
+                proven: false,
+                rcond: 0.0,
+            };
+        }
+        let inflate = 1.0 + 100.0 * kappa * f64::EPSILON;
+        let row_norm = |m: &Matrix3<f64>| {
+            (0..3)
+                .map(|r| m.row(r).iter().map(|x| x.abs()).sum::<f64>())
+                .fold(0.0, f64::max)
+        };
+        let beta = row_norm(&inv) * inflate;
+        let ferr = 32.0 * f64::EPSILON * size;
+        let step = inv * Vector3::new(f[0], f[1], f[2]);
+        let eta = (step.amax() + row_norm(&inv) * ferr) * inflate;
+        let lipschitz = 4.0 * size;
+        let h = beta * lipschitz * eta;
+        Kantorovich {
+            proven: h <= 0.5,
+            rcond,
+        }
+    }
+}
+
 /// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
 struct Found {
     cs: [[[f64; 2]; 3]; MAX_ASSEMBLY_MODES],
     residual: [f64; MAX_ASSEMBLY_MODES],
+    /// Set by [`Found::certify`].
+    multiplicity: [usize; MAX_ASSEMBLY_MODES],
+    /// Set by [`Found::certify`].
+    singular: [bool; MAX_ASSEMBLY_MODES],
     len: usize,
 }
 
@@ -752,6 +853,98 @@ impl Found {
         })
     }
 
+    /// Proves each mode, flags the ill-conditioned ones and collapses what cannot be proven.
+    ///
+    /// Every mode gets the Newton–Kantorovich test ([`Legs::kantorovich`]; a few dozen flops).
+    /// A mode that fails it lies where the closure Jacobian is (nearly) singular: an exact
+    /// multiple root, which the refinement reaches only to about ε^(1/m) and may have reached
+    /// from several roots of the polynomial, or a point next to a fold where a pair of complex
+    /// modes passes close to the real torus and Newton stalls at a tiny residual. Such a mode
+    /// is merged with every mode within [`FOLD_MERGE_FACTOR`] times its reciprocal condition
+    /// number (at least [`FOLD_MERGE_MIN`]), and each merged group is reported once, as a
+    /// singular mode of multiplicity max(2, size of the group): never as several modes, never
+    /// dropped. Its pose is that of a proven member if there is one, else of the member with
+    /// the smallest residual. Groups holding two or more proven roots keep just those (proven
+    /// roots are distinct exact solutions).
+    fn certify(&mut self, legs: &Legs) {
+        let n = self.len;
+        let mut proven = [true; MAX_ASSEMBLY_MODES];
+        let mut radius = [0.0; MAX_ASSEMBLY_MODES];
+        for m in 0..n {
+            let k = legs.kantorovich(&self.cs[m]);
+            proven[m] = k.proven;
+            self.singular[m] = k.rcond < SINGULAR_TOL;
+            self.multiplicity[m] = 1;
+            radius[m] = (FOLD_MERGE_FACTOR * k.rcond).max(FOLD_MERGE_MIN);
+        }
+        if proven[..n].iter().all(|&p| p) {
+            return;
+        }
+        // Union–find over links (unproven u, any m) with |x_u − x_m| ≤ radius[u].
+        let mut parent: [usize; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m);
+        fn root(parent: &[usize; MAX_ASSEMBLY_MODES], mut m: usize) -> usize {
+            while parent[m] != m {
+                m = parent[m];
+            }
+            m
+        }
+        let dist = |a: &[[f64; 2]; 3], b: &[[f64; 2]; 3]| {
+            (0..3)
+                .map(|i| (a[i][0] - b[i][0]).hypot(a[i][1] - b[i][1]))
+                .fold(0.0, f64::max)
+        };
+        for u in (0..n).filter(|&u| !proven[u]) {
+            for m in 0..n {
+                if m != u && dist(&self.cs[u], &self.cs[m]) <= radius[u] {
+                    let (ru, rm) = (root(&parent, u), root(&parent, m));
+                    if ru != rm {
+                        parent[ru.max(rm)] = ru.min(rm);
+                    }
+                }
+            }
+        }
+        let mut out = Found {
+            cs: self.cs,
+            residual: self.residual,
+            multiplicity: self.multiplicity,
+            singular: self.singular,
+            len: 0,
+        };
+        let push = |out: &mut Found, m: usize, multiplicity: usize, singular: bool| {
+            let k = out.len;
+            out.cs[k] = self.cs[m];
+            out.residual[k] = self.residual[m];
+            out.multiplicity[k] = multiplicity;
+            out.singular[k] = singular;
+            out.len += 1;
+        };
+        for g in 0..n {
+            if root(&parent, g) != g {
+                continue;
+            }
+            let members = || (0..n).filter(move |&m| root(&parent, m) == g);
+            let size = members().count();
+            let n_proven = members().filter(|&m| proven[m]).count();
+            if size == 1 && proven[g] {
+                push(&mut out, g, 1, self.singular[g]);
+            } else if n_proven >= 2 {
+                for m in members().filter(|&m| proven[m]) {
+                    push(&mut out, m, 1, true);
+                }
+            } else {
+                let best = members()
+                    .min_by(|&a, &b| {
+                        (!proven[a], self.residual[a])
+                            .partial_cmp(&(!proven[b], self.residual[b]))
+                            .unwrap_or(std::cmp::Ordering::Equal)
+                    })
+                    .unwrap_or(g);
+                push(&mut out, best, size.max(2), true);
+            }
+        }
+        *self = out;
+    }
+
     /// [`Found::sweep`] over φ3 ± [`LOCAL_SWEEP_HALF_WIDTH`].
     fn sweep_around(&mut self, legs: &Legs, phi3: f64) {
         let w = LOCAL_SWEEP_HALF_WIDTH;
@@ -802,6 +995,8 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
     let mut found = Found {
         cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
         residual: [0.0; MAX_ASSEMBLY_MODES],
+        multiplicity: [1; MAX_ASSEMBLY_MODES],
+        singular: [false; MAX_ASSEMBLY_MODES],
         len: 0,
     };
     let mut reversed_res = res;
@@ -855,6 +1050,7 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
         // root. Search the whole circle on the original equations.
         found.sweep(&legs, -PI, PI, GLOBAL_SWEEP);
     }
+    found.certify(&legs);
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
@@ -879,6 +1075,8 @@ fn assemble(legs: &Legs, found: &Found) -> FkSolutions {
             phi,
             residual: found.residual[m],
             mode: mode_of(&legs.cs_theta, cs),
+            multiplicity: found.multiplicity[m],
+            singular: found.singular[m],
         }
     };
     let first = build(0);

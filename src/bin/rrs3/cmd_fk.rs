@@ -53,31 +53,54 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             .iter()
             .map(|s| {
                 json!({"pose": pose_json(&s.pose), "phi": s.phi, "residual": s.residual,
-                       "mode": s.mode.map(|m| m.to_string())})
+                       "mode": s.mode.map(|m| m.to_string()),
+                       "multiplicity": s.multiplicity, "singular": s.singular})
             })
             .collect();
         return print_json(&json!({"theta": theta, "solutions": list}));
     }
     let [t1, t2, t3] = deg3(theta);
+    let multiple = sols.iter().filter(|s| s.multiplicity > 1).count();
+    let note = if multiple > 0 {
+        format!(
+            " ({multiple} multiple, {} with multiplicity)",
+            sols.iter().map(|s| s.multiplicity).sum::<usize>()
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "theta = ({t1:.4}, {t2:.4}, {t3:.4}) deg: {} assembly mode{}",
+        "theta = ({t1:.4}, {t2:.4}, {t3:.4}) deg: {} assembly mode{}{note}",
         sols.len(),
         if sols.len() == 1 { "" } else { "s" }
     );
+    // Multiplicity and the singular flag get their own columns only when some mode is
+    // multiple or singular, so that the regular table stays as it was.
+    let special = sols.iter().any(|s| s.multiplicity > 1 || s.singular);
+    let extra = if special { "  mult  singular" } else { "" };
     println!(
-        "{:>2} {:>32}   {:>29}   {:>29}  {:>9}  mode",
+        "{:>2} {:>32}   {:>29}   {:>29}  {:>9}  mode{extra}",
         "#", "O7 x, y, z (m)", "psi_x, psi_y, psi_z (deg)", "phi_1..3 (deg)", "residual"
     );
     for (k, s) in sols.iter().enumerate() {
         let psi = [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z];
+        let mode = s.mode.map_or_else(|| "-".to_string(), |m| m.to_string());
+        let last = if special {
+            format!(
+                "{mode:<4}  {:>4}  {}",
+                s.multiplicity,
+                if s.singular { "yes" } else { "no" }
+            )
+        } else {
+            mode
+        };
         println!(
-            "{:>2} {}   {}   {}  {:>9.1e}  {}",
+            "{:>2} {}   {}   {}  {:>9.1e}  {last}",
             k + 1,
             cols(&[s.pose.o7.x, s.pose.o7.y, s.pose.o7.z], 10, 6),
             cols(&deg3(psi), 9, 4),
             cols(&deg3(s.phi), 9, 4),
             s.residual,
-            s.mode.map_or_else(|| "-".to_string(), |m| m.to_string())
         );
     }
     Ok(())

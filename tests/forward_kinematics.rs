@@ -1027,3 +1027,398 @@ fn equal_joint_angles_give_multiple_roots() {
     assert!(stats.certified + stats.near_singular == stats.cases);
     assert!(stats.near_singular * 10 <= stats.cases, "{stats:?}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Multiple roots and folds: one row per distinct pose, multiplicities, no ghosts
+// ---------------------------------------------------------------------------------------------
+
+fn deg(t: [f64; 3]) -> [f64; 3] {
+    t.map(f64::to_radians)
+}
+
+/// The number of eigenvalues of the companion matrix of Σ c_j x^j within `radius` of x0 (complex
+/// roots included): the order of the root cluster of the elimination polynomial there.
+fn companion_roots_near(c: &[f64; 17], x0: f64, radius: f64) -> usize {
+    let n = 16;
+    let lead = c[16];
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    for i in 1..n {
+        m[(i, i - 1)] = 1.0;
+    }
+    for i in 0..n {
+        m[(i, n - 1)] = -c[i] / lead;
+    }
+    balance(&mut m);
+    let schur = nalgebra::linalg::Schur::try_new(m, 1e-15, 10_000).unwrap();
+    schur
+        .complex_eigenvalues()
+        .iter()
+        .filter(|z| (z.re - x0).hypot(z.im) <= radius)
+        .count()
+}
+
+#[test]
+fn exact_multiple_roots_are_reported_once_with_their_multiplicity() {
+    // Links horizontal at equal height: φ1 = φ3 = 180° on two poses, one of them with φ2 = 180°
+    // too. The old output had 12 rows: the first pose four times, the second twice.
+    let model = Model::default();
+    let theta = deg([-116.56051986449755, 14.114212526983257, -116.56051986449732]);
+    let fk = forward_kinematics(&model, &theta).unwrap();
+    assert_eq!(fk.len(), 8, "{:?}", fk_phis(&fk));
+    let mults: Vec<usize> = fk.iter().map(|s| s.multiplicity).collect();
+    assert_eq!(mults.iter().sum::<usize>(), 10, "{mults:?}");
+    let legs = Legs::new(&model, &theta);
+    let scale = 3.0 * model.p() * model.p() * model.l2();
+    for s in fk.iter() {
+        // Distinct poses.
+        assert!(
+            fk.iter()
+                .filter(|o| angle_dist(&o.phi, &s.phi) < 1e-3)
+                .count()
+                == 1
+        );
+        // The flag and the multiplicity agree with the reference Jacobian's rank deficiency.
+        let sigma = legs.sigma_min(&s.phi) / scale;
+        if s.multiplicity > 1 {
+            assert!(s.singular && sigma < 1e-5, "{s:?}: sigma {sigma}");
+        } else {
+            assert!(!s.singular && sigma > 1e-2, "{s:?}: sigma {sigma}");
+        }
+    }
+    // Two double roots (corank 1 with a non-zero second derivative of the reduced equation).
+    let doubles: Vec<&FkSolution> = fk.iter().filter(|s| s.multiplicity == 2).collect();
+    assert_eq!(doubles.len(), 2, "{mults:?}");
+    for phi in [[PI, -100.0743f64.to_radians(), PI], [PI; 3]] {
+        assert!(
+            doubles.iter().any(|s| angle_dist(&s.phi, &phi) < 1e-4),
+            "{phi:?}"
+        );
+    }
+    // Independently: both share φ3 = 180° (s = cot(φ3/2) = 0), where the elimination polynomial
+    // has a root of order 2 + 2 (companion eigenvalues, Schur); the two simple modes at
+    // φ3 = −179.86° are 1.2e-3 away in s.
+    let mut rev = elimination_polynomial(&model, &theta);
+    rev.reverse();
+    assert_eq!(companion_roots_near(&rev, 0.0, 1e-3), 4);
+    // Every root of the multistart/sweep reference is one of the reported poses.
+    for r in legs.reference() {
+        assert!(
+            fk.iter().any(|s| angle_dist(&s.phi, &r) < 1e-4),
+            "{r:?} missing"
+        );
+    }
+    // JSON carries both fields per mode.
+    let out = rrs3()
+        .args([
+            "fk",
+            "--theta",
+            "-116.56051986449755,14.114212526983257,-116.56051986449732",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let sols = v["solutions"].as_array().unwrap();
+    assert_eq!(sols.len(), 8);
+    let total: u64 = sols
+        .iter()
+        .map(|s| s["multiplicity"].as_u64().unwrap())
+        .sum();
+    assert_eq!(total, 10);
+    assert_eq!(
+        sols.iter()
+            .filter(|s| s["singular"].as_bool().unwrap())
+            .count(),
+        2
+    );
+    let out = rrs3()
+        .args([
+            "fk",
+            "--theta",
+            "-116.56051986449755,14.114212526983257,-116.56051986449732",
+        ])
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("8 assembly modes (2 multiple, 10 with multiplicity)")
+            && text.contains("mult  singular"),
+        "{text}"
+    );
+}
+
+/// The fold system of the test's own equations along θ(λ) = θ0 + λ e: F(φ, λ) = 0 and
+/// det J(φ, λ) = 0, solved by Newton with a finite-difference 4×4 Jacobian from (φ, λ).
+fn refine_fold(
+    model: &Model,
+    theta_at: &dyn Fn(f64) -> [f64; 3],
+    phi: [f64; 3],
+    lambda: f64,
+) -> ([f64; 3], f64) {
+    let g = |x: &nalgebra::Vector4<f64>| {
+        let legs = Legs::new(model, &theta_at(x[3]));
+        let phi = [x[0], x[1], x[2]];
+        let f = legs.f(&phi);
+        nalgebra::Vector4::new(f[0], f[1], f[2], legs.jac(&phi).determinant())
+    };
+    let mut x = nalgebra::Vector4::new(phi[0], phi[1], phi[2], lambda);
+    for _ in 0..30 {
+        let r = g(&x);
+        let mut j = nalgebra::Matrix4::zeros();
+        for c in 0..4 {
+            let h = 1e-7;
+            let (mut xp, mut xm) = (x, x);
+            xp[c] += h;
+            xm[c] -= h;
+            j.set_column(c, &((g(&xp) - g(&xm)) / (2.0 * h)));
+        }
+        let Some(step) = j.lu().solve(&(-r)) else {
+            break;
+        };
+        x += step;
+        if step.amax() < 1e-15 {
+            break;
+        }
+    }
+    ([x[0], x[1], x[2]], x[3])
+}
+
+/// The number of real roots of the distance equations near a fold point φ* (0 or 2), by the
+/// reduction to one equation (Lyapunov–Schmidt): with J(φ*) = U Σ Vᵀ, φ(s) = φ* + s v3 + a v1 + b v2
+/// where (a, b) solve u1ᵀF = u2ᵀF = 0 (a regular 2×2 system), and g(s) = u3ᵀ F(φ(s)). Near
+/// the fold g ≈ κ (s − s0)² + m: two real roots when m and κ have opposite signs, bracketed by
+/// sign changes of g on both sides of s0 (a proof by the intermediate value theorem), none when
+/// they have the same sign and |m| is far above the rounding of g. `None` when neither is clear.
+fn real_roots_near_fold(legs: &Legs, fold_phi: &[f64; 3], fold_legs: &Legs) -> Option<usize> {
+    let svd = fold_legs.jac(fold_phi).svd(true, true);
+    let (u, vt) = (svd.u.unwrap(), svd.v_t.unwrap());
+    let k = svd.singular_values.imin();
+    let others: Vec<usize> = (0..3).filter(|&i| i != k).collect();
+    let v = |i: usize| vt.row(i).transpose();
+    let g = |s: f64| -> f64 {
+        let mut ab = [0.0f64; 2];
+        let at = |ab: &[f64; 2]| {
+            let d = v(k) * s + v(others[0]) * ab[0] + v(others[1]) * ab[1];
+            [fold_phi[0] + d[0], fold_phi[1] + d[1], fold_phi[2] + d[2]]
+        };
+        for _ in 0..20 {
+            let phi = at(&ab);
+            let f = legs.f(&phi);
+            let j = legs.jac(&phi);
+            let r =
+                nalgebra::Vector2::new(u.column(others[0]).dot(&f), u.column(others[1]).dot(&f));
+            let m = nalgebra::Matrix2::from_fn(|p, q| u.column(others[p]).dot(&(j * v(others[q]))));
+            let Some(step) = m.lu().solve(&(-r)) else {
+                break;
+            };
+            ab[0] += step[0];
+            ab[1] += step[1];
+            if step.amax() < 1e-17 {
+                break;
+            }
+        }
+        u.column(k).dot(&legs.f(&at(&ab)))
+    };
+    // The extremum s0 by two parabola fits, then the curvature κ.
+    let mut s0 = 0.0;
+    for h in [1e-4, 1e-6] {
+        let (gm, g0, gp) = (g(s0 - h), g(s0), g(s0 + h));
+        let den = gm - 2.0 * g0 + gp;
+        if den != 0.0 {
+            s0 += 0.5 * h * (gm - gp) / den;
+        }
+    }
+    let h = 1e-3;
+    let kappa = (g(s0 - h) - 2.0 * g(s0) + g(s0 + h)) / (h * h);
+    let m = g(s0);
+    // g is a combination of differences |S_i − S_k|² − 3p², each rounded to a few ulps of 3p².
+    let noise = 4.0 * f64::EPSILON * legs.side2;
+    if m.abs() <= noise {
+        return None;
+    }
+    if m * kappa > 0.0 {
+        return Some(0);
+    }
+    let w = 10.0 * (m / kappa).abs().sqrt();
+    let (gl, gr) = (g(s0 - w), g(s0 + w));
+    (gl * m < 0.0 && gr * m < 0.0 && gl.abs() > noise && gr.abs() > noise).then_some(2)
+}
+
+#[test]
+fn near_fold_family_reports_no_ghosts() {
+    // θ moved off a located fold by 1e-6° … 1e-12° on both sides, on several geometries
+    // (b = p and b ≠ p): on the real side two modes or one double, on the complex side none or
+    // one flagged double, the flag always set near the fold; the truth (2 or 0 real roots)
+    // comes from the test's own one-dimensional reduction of the distance equations.
+    let mut rng = ChaCha8Rng::seed_from_u64(1717);
+    let mut folds = 0;
+    let (mut cases, mut certified) = (0, 0);
+    let mut geometries_with_folds = std::collections::BTreeSet::new();
+    let mut outcomes = [0usize; 4]; // real: two, real: double, complex: none, complex: double
+    let offsets: [f64; 7] = [1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12];
+    for (gi, model) in geometries().into_iter().enumerate() {
+        let mut found_here = 0;
+        for _ in 0..40 {
+            if found_here >= 2 {
+                break;
+            }
+            let Some((theta0, _)) = random_theta_from_pose(&model, &mut rng) else {
+                continue;
+            };
+            let axis = rng.random_range(0..3usize);
+            let theta_at = move |l: f64| {
+                let mut t = theta0;
+                t[axis] += l;
+                t
+            };
+            let count = |l: f64| forward_kinematics(&model, &theta_at(l)).map_or(0, |s| s.len());
+            // A change of the count by 2 between steps of 0.02 rad.
+            let Some(step) = (0..25).find(|&k| {
+                let (a, b) = (count(0.02 * k as f64), count(0.02 * (k + 1) as f64));
+                a.abs_diff(b) == 2
+            }) else {
+                continue;
+            };
+            let (mut lo, mut hi) = (0.02 * step as f64, 0.02 * (step + 1) as f64);
+            let (n_lo, n_hi) = (count(lo), count(hi));
+            let real_is_lo = n_lo > n_hi;
+            while hi - lo > 1e-9 {
+                let mid = 0.5 * (lo + hi);
+                if count(mid) == n_lo {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            // The merging pair on the real side: the modes without a counterpart past the fold.
+            let l_real = if real_is_lo { lo } else { hi };
+            let l_far = if real_is_lo { hi + 0.01 } else { lo - 0.01 };
+            let near_side = forward_kinematics(&model, &theta_at(l_real)).unwrap();
+            let far =
+                forward_kinematics(&model, &theta_at(l_far)).map_or(Vec::new(), |s| s.to_vec());
+            let pair: Vec<&FkSolution> = near_side
+                .iter()
+                .filter(|s| !far.iter().any(|f| angle_dist(&f.phi, &s.phi) < 0.05))
+                .collect();
+            if pair.len() != 2 {
+                continue;
+            }
+            let mid: [f64; 3] = std::array::from_fn(|i| {
+                pair[0].phi[i] + 0.5 * wrap_angle(pair[1].phi[i] - pair[0].phi[i])
+            });
+            let (fold_phi, fold_l) = refine_fold(&model, &theta_at, mid, 0.5 * (lo + hi));
+            let fold_legs = Legs::new(&model, &theta_at(fold_l));
+            assert!(fold_legs.f(&fold_phi).amax() < 1e-13, "fold not located");
+            if (fold_l - 0.5 * (lo + hi)).abs() > 1e-7 {
+                continue;
+            }
+            folds += 1;
+            found_here += 1;
+            geometries_with_folds.insert(gi);
+            let sign = if real_is_lo { -1.0 } else { 1.0 };
+            for d_deg in offsets {
+                let d = d_deg.to_radians();
+                for (real_side, l) in [(true, fold_l + sign * d), (false, fold_l - sign * d)] {
+                    let theta = theta_at(l);
+                    let legs = Legs::new(&model, &theta);
+                    let truth = real_roots_near_fold(&legs, &fold_phi, &fold_legs);
+                    let what = format!(
+                        "geometry {gi} theta {theta:?} fold {fold_phi:?} d {d_deg}° real side {real_side}"
+                    );
+                    if let Some(t) = truth {
+                        assert_eq!(t, if real_side { 2 } else { 0 }, "{what}");
+                        certified += 1;
+                    }
+                    cases += 1;
+                    let fk = forward_kinematics(&model, &theta).map_or(Vec::new(), |s| s.to_vec());
+                    let near: Vec<&FkSolution> = fk
+                        .iter()
+                        .filter(|s| angle_dist(&s.phi, &fold_phi) < 0.01)
+                        .collect();
+                    for s in &near {
+                        assert!(s.singular, "{what}: {s:?}");
+                        assert!(legs.f(&s.phi).amax() <= 1e-12 * legs.side2, "{what}");
+                    }
+                    let mults: Vec<usize> = near.iter().map(|s| s.multiplicity).collect();
+                    if real_side {
+                        match mults.as_slice() {
+                            [1, 1] => outcomes[0] += 1,
+                            [2] => outcomes[1] += 1,
+                            _ => panic!("{what}: near the fold {mults:?}"),
+                        }
+                        if mults.len() == 2 {
+                            // Two distinct exact roots, each polished by the reference Newton.
+                            for s in &near {
+                                let r = legs.newton(s.phi).expect("reference Newton");
+                                assert!(angle_dist(&r, &s.phi) < 1e-7, "{what}");
+                            }
+                        }
+                    } else {
+                        match mults.as_slice() {
+                            [] => outcomes[2] += 1,
+                            [2] => outcomes[3] += 1,
+                            _ => panic!("{what}: near the fold {mults:?}"),
+                        }
+                    }
+                    // Away from the fold: exactly the simple modes of the far side.
+                    let away: Vec<&FkSolution> = fk
+                        .iter()
+                        .filter(|s| angle_dist(&s.phi, &fold_phi) >= 0.01)
+                        .collect();
+                    assert_eq!(away.len(), far.len(), "{what}");
+                    assert!(away.iter().all(|s| s.multiplicity == 1), "{what}");
+                }
+            }
+        }
+    }
+    eprintln!(
+        "{folds} folds on geometries {geometries_with_folds:?}; {certified} of {cases} counts \
+         certified by the reduction; real side two/double {:?}, complex side none/double {:?}",
+        &outcomes[..2],
+        &outcomes[2..]
+    );
+    assert!(folds >= 6, "{folds}");
+    // b ≠ p among them, and the independent count decided for nearly every case.
+    assert!(geometries_with_folds.iter().any(|&g| g > 0) && geometries_with_folds.contains(&0));
+    assert!(certified * 10 >= cases * 9, "{certified} of {cases}");
+}
+
+#[test]
+fn ghost_modes_next_to_folds_are_not_reported_as_modes() {
+    // Two θ within ~1e-10° of a fold on the complex side, where a pair of complex modes passes
+    // so close to the real torus that Newton stalls at a residual below the tolerance.
+    let model = Model::default();
+    for (t, real) in [
+        (
+            [165.2766230509245, -117.64143935456858, 79.14057071258158],
+            10,
+        ),
+        (
+            [51.87758134044178, 98.20835044621656, -140.76026991970346],
+            4,
+        ),
+    ] {
+        let theta = deg(t);
+        let fk = forward_kinematics(&model, &theta).unwrap();
+        let simple: Vec<&FkSolution> = fk.iter().filter(|s| s.multiplicity == 1).collect();
+        let doubles: Vec<&FkSolution> = fk.iter().filter(|s| s.multiplicity > 1).collect();
+        // The real modes, certified by the reference, each once and simple; at most one
+        // flagged double for the ghost pair.
+        assert_eq!(simple.len(), real, "{t:?}: {fk:?}");
+        assert!(doubles.len() <= 1 && doubles.iter().all(|s| s.multiplicity == 2 && s.singular));
+        let legs = Legs::new(&model, &theta);
+        let reference = legs.reference();
+        for s in &simple {
+            assert!(
+                reference.iter().any(|r| angle_dist(r, &s.phi) < 1e-7),
+                "{t:?}: {s:?}"
+            );
+        }
+        for r in &reference {
+            assert!(
+                fk.iter().any(|s| angle_dist(r, &s.phi) < 1e-5),
+                "{t:?}: {r:?}"
+            );
+        }
+    }
+}

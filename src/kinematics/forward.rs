@@ -150,6 +150,13 @@ const FOLD_MERGE_FACTOR: f64 = 10.0;
 /// ... and at least this distance (rad).
 const FOLD_MERGE_MIN: f64 = 1e-5;
 
+/// Singular values of the closure Jacobian below this fraction of the largest count towards
+/// the corank of a singular root ([`Legs::multiplicity`]).
+const CORANK_TOL: f64 = 1e-4;
+/// A singular root is triple (a cusp) when the second derivative of its reduced equation is
+/// below this fraction of the largest singular value of the Jacobian.
+const CUSP_TOL: f64 = 1e-6;
+
 /// Newton iterations allowed (they converge in 1–3 except next to a double root).
 const MAX_NEWTON: usize = 60;
 
@@ -574,6 +581,48 @@ impl Legs<'_> {
         j
     }
 
+    /// The multiplicity of a singular root at (c_i, s_i), from the local structure of the
+    /// distance equations. With J = U Σ Vᵀ, the corank c is 1 plus the number of the other
+    /// singular values below [`CORANK_TOL`]·σ_max. For c = 1 the equations reduce
+    /// (Lyapunov–Schmidt) to one equation g(s) = u3ᵀ F(x0 + s v3 + …) whose second derivative
+    /// at the root is κ = u3ᵀ D²F[v3, v3]: the root is double (a fold, g ≈ κ s²/2) when κ is
+    /// not negligible, triple (a cusp) when it is. For c ≥ 2 the reduced equations have no
+    /// linear part, and 2^c (Bézout's bound for quadratics, the generic value) is reported.
+    fn multiplicity(&self, cs: &[[f64; 2]; 3]) -> usize {
+        let svd = self.jacobian(cs).svd(true, true);
+        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
+            return 2;
+        };
+        let sv = svd.singular_values;
+        let k = sv.imin();
+        let smax = sv.max();
+        let corank = 1
+            + (0..3)
+                .filter(|&i| i != k && sv[i] < CORANK_TOL * smax)
+                .count();
+        if corank >= 2 {
+            return 1 << corank;
+        }
+        // D²F[w, w] for E_q = v_iᵀ G_q v_k with v″ = (0, −c, −s).
+        let w = vt.row(k);
+        let g = &self.eq.g;
+        let v = cs.map(v3);
+        let dv = cs.map(dv3);
+        let ddv = cs.map(|[c, s]| [0.0, -c, -s]);
+        let d2: [f64; 3] = std::array::from_fn(|q| {
+            let (i, kk) = PAIRS[q];
+            w[i] * w[i] * bilinear(&ddv[i], &g[q], &v[kk])
+                + 2.0 * w[i] * w[kk] * bilinear(&dv[i], &g[q], &dv[kk])
+                + w[kk] * w[kk] * bilinear(&v[i], &g[q], &ddv[kk])
+        });
+        let kappa = u[(0, k)] * d2[0] + u[(1, k)] * d2[1] + u[(2, k)] * d2[2];
+        if kappa.abs() < CUSP_TOL * smax {
+            3
+        } else {
+            2
+        }
+    }
+
     /// The Newton–Kantorovich test at (c_i, s_i), in the max-norm on (φ1, φ2, φ3). With
     /// β = ‖J(x0)⁻¹‖, η ≥ ‖J(x0)⁻¹ F(x0)‖ and K a Lipschitz constant of J on the whole torus,
     /// h = β K η ≤ ½ proves that F has a root within (1 − √(1 − 2h))/(βK) of x0, unique within
@@ -862,8 +911,8 @@ impl Found {
     /// modes passes close to the real torus and Newton stalls at a tiny residual. Such a mode
     /// is merged with every mode within [`FOLD_MERGE_FACTOR`] times its reciprocal condition
     /// number (at least [`FOLD_MERGE_MIN`]), and each merged group is reported once, as a
-    /// singular mode of multiplicity max(2, size of the group): never as several modes, never
-    /// dropped. Its pose is that of a proven member if there is one, else of the member with
+    /// singular mode (its multiplicity from [`Legs::multiplicity`]): never as several modes,
+    /// never dropped. Its pose is that of a proven member if there is one, else of the member with
     /// the smallest residual. Groups holding two or more proven roots keep just those (proven
     /// roots are distinct exact solutions).
     fn certify(&mut self, legs: &Legs) {
@@ -939,7 +988,7 @@ impl Found {
                             .unwrap_or(std::cmp::Ordering::Equal)
                     })
                     .unwrap_or(g);
-                push(&mut out, best, size.max(2), true);
+                push(&mut out, best, legs.multiplicity(&self.cs[best]), true);
             }
         }
         *self = out;

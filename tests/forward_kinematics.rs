@@ -317,9 +317,32 @@ fn check_against_reference(model: &Model, theta: &[f64; 3], stats: &mut Stats) {
             reference.len()
         );
     }
+    // A multiple mode is flagged singular; a reference root with a well-conditioned Jacobian
+    // is a simple, unflagged mode of FK.
+    for s in &fk_list {
+        assert!(
+            s.multiplicity >= 1 && (s.multiplicity == 1 || s.singular),
+            "{s:?}"
+        );
+    }
+    for r in reference
+        .iter()
+        .filter(|r| legs.sigma_min(r) > 1e-1 * scale)
+    {
+        assert!(
+            fk_list
+                .iter()
+                .any(|s| angle_dist(&s.phi, r) < 1e-6 && s.multiplicity == 1 && !s.singular),
+            "theta {theta:?}: reference root {r:?} not a simple regular mode"
+        );
+    }
     if singular {
         stats.near_singular += 1;
     } else {
+        assert!(
+            fk_list.iter().all(|s| s.multiplicity == 1),
+            "theta {theta:?}: multiple mode away from any singularity"
+        );
         assert_eq!(
             fk_list.len(),
             reference.len(),

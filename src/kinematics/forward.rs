@@ -94,6 +94,17 @@
 //!
 //! The residual test accepts only true solutions whichever way they were found.
 //!
+//! # Proof of each mode, multiple roots and folds
+//!
+//! A small residual is not a proof: within ~1e-10° of a fold a pair of complex modes passes so
+//! close to the real torus that Newton stalls at |F| below the tolerance with no real root
+//! nearby, and at an exact multiple root several candidates refine to scattered copies of one
+//! pose. So every accepted mode then gets the Newton–Kantorovich test ([`Legs::kantorovich`]),
+//! which proves an exact real root next to it. What fails (only possible where the closure
+//! Jacobian is nearly singular) is merged with the modes around it into one mode, flagged
+//! singular, with the multiplicity of the root from its local structure
+//! ([`Legs::multiplicity`]): one row per distinct pose, never a ghost pair, nothing dropped.
+//!
 //! All of the above is done in lengths divided by L = max(b, p, l1, l2), so thresholds do not
 //! depend on the size of the machine.
 
@@ -473,6 +484,9 @@ struct Legs<'a> {
     elbow: [Vector3<f64>; 3],
     /// Acceptance threshold on the residual (m²).
     accept: f64,
+    /// max_q Σ|G_q| (non-dimensional): the scale of the distance equations and of their
+    /// derivatives ([`Legs::kantorovich`]).
+    g_size: f64,
 }
 
 impl<'a> Legs<'a> {
@@ -482,12 +496,18 @@ impl<'a> Legs<'a> {
             let [c, s] = cs_theta[i];
             model.radial(i) * (model.b() + model.l1() * c) - Vector3::z() * (model.l1() * s)
         });
+        let eq = DistanceEquations::new(model, &cs_theta, characteristic_length(model));
+        let g_size =
+            eq.g.map(|g| g.iter().flatten().map(|x| x.abs()).sum::<f64>())
+                .into_iter()
+                .fold(0.0, f64::max);
         Legs {
             model,
             cs_theta,
-            eq: DistanceEquations::new(model, &cs_theta, characteristic_length(model)),
+            eq,
             elbow,
             accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
+            g_size,
         }
     }
 
@@ -637,12 +657,7 @@ impl Legs<'_> {
     fn kantorovich(&self, cs: &[[f64; 2]; 3]) -> Kantorovich {
         let j = self.jacobian(cs);
         let f = self.eq.residuals(cs);
-        let size = self
-            .eq
-            .g
-            .map(|g| g.iter().flatten().map(|x| x.abs()).sum::<f64>())
-            .into_iter()
-            .fold(0.0, f64::max);
+        let size = self.g_size;
         let Some(inv) = j.try_inverse() else {
             return Kantorovich {
                 proven: false,
@@ -1016,6 +1031,8 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 
 /// Every real assembly mode of the platform for active joint angles θ (rad), refined on the
 /// distance equations; sorted by O7z descending, then ψx, ψy, ψz ascending. Allocation-free.
+/// Each solution is one distinct pose: a proven simple root (`multiplicity` 1), or a multiple
+/// or near-fold double root reported once with its multiplicity and `singular` set.
 ///
 /// Errors: [`KinematicsError::NotFinite`] for a NaN/infinite θ,
 /// [`KinematicsError::NoAssembly`] when no real mode exists, and

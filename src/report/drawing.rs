@@ -658,7 +658,8 @@ pub fn trajectory_sheet<'a>(
 }
 
 /// A sheet of every assembly mode of the active joint angles `theta` (rad), one cell per
-/// forward-kinematics solution, labelled with its number and pose ([`pose_label`]).
+/// forward-kinematics solution, labelled with its number and pose ([`pose_label`]), and with
+/// "(double, singular)", "(multiplicity m, singular)" or "(singular)" for such modes.
 pub fn assembly_modes_sheet<'a>(
     model: &'a Model,
     theta: &[f64; 3],
@@ -672,8 +673,15 @@ pub fn assembly_modes_sheet<'a>(
             phi: s.phi,
             pose: s.pose,
         };
+        // A multiple or singular mode says so in its title: "assembly mode #3 (double, singular)".
+        let note = match (s.multiplicity, s.singular) {
+            (1, false) => String::new(),
+            (1, true) => " (singular)".to_string(),
+            (2, _) => " (double, singular)".to_string(),
+            (m, _) => format!(" (multiplicity {m}, singular)"),
+        };
         sheet = sheet.cell(
-            &format!("assembly mode #{}\n{}", k + 1, pose_label(&config)),
+            &format!("assembly mode #{}{note}\n{}", k + 1, pose_label(&config)),
             config,
         );
     }

@@ -109,3 +109,29 @@ fn hot_paths_allocate_nothing() {
         assert_eq!(n, 0, "{name} made {n} heap allocations");
     }
 }
+
+#[test]
+fn workspace_pose_checks_allocate_nothing() {
+    use rrs3::limits::{Limits, SphereAxis};
+    use rrs3::workspace::capacity::ray_capacity;
+    use rrs3::workspace::{Evaluator, PoseMeasures, Thresholds};
+    let model = Model::default()
+        .with_limits(Limits {
+            theta: Some([-1.4, 0.6]),
+            elbow: Some([-2.9, -0.3]),
+            sphere_cone: Some(0.6),
+            sphere_axis: Some(SphereAxis::Home),
+        })
+        .unwrap();
+    let ev = Evaluator::new(&model, WorkingMode::OOO, Thresholds::default()).unwrap();
+    let mut out = PoseMeasures::UNDEFINED;
+    let checks = [
+        ("measure", allocations(|| ev.measure_into(0.9, 0.2, -0.1, &mut out))),
+        ("usable", allocations(|| ev.usable(0.9, 0.2, -0.1))),
+        ("unreachable", allocations(|| ev.measure(3.0, 0.2, -0.1))),
+        ("tilt ray", allocations(|| ray_capacity(&ev, 0.9, 0.7))),
+    ];
+    for (name, n) in checks {
+        assert_eq!(n, 0, "{name} made {n} heap allocations");
+    }
+}

@@ -126,7 +126,10 @@ fn workspace_pose_checks_allocate_nothing() {
     let ev = Evaluator::new(&model, WorkingMode::OOO, Thresholds::default()).unwrap();
     let mut out = PoseMeasures::UNDEFINED;
     let checks = [
-        ("measure", allocations(|| ev.measure_into(0.9, 0.2, -0.1, &mut out))),
+        (
+            "measure",
+            allocations(|| ev.measure_into(0.9, 0.2, -0.1, &mut out)),
+        ),
         ("usable", allocations(|| ev.usable(0.9, 0.2, -0.1))),
         ("unreachable", allocations(|| ev.measure(3.0, 0.2, -0.1))),
         ("tilt ray", allocations(|| ray_capacity(&ev, 0.9, 0.7))),

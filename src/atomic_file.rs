@@ -8,11 +8,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use thiserror::Error;
 
-/// A file that could not be written; the temporary file is removed.
+/// A file that could not be written; the temporary file is removed. The message names the
+/// target (the path the caller asked for), never the temporary file.
 #[derive(Debug, Error)]
 pub enum WriteError {
     /// The temporary file could not be created.
-    #[error("{}: cannot create file", temp.display())]
+    #[error("{}: cannot create file", target.display())]
     Create {
         /// The temporary file.
         temp: PathBuf,
@@ -23,7 +24,7 @@ pub enum WriteError {
         source: std::io::Error,
     },
     /// Writing or flushing the temporary file failed.
-    #[error("{}: cannot write file", temp.display())]
+    #[error("{}: cannot write file", target.display())]
     Write {
         /// The temporary file.
         temp: PathBuf,
@@ -130,6 +131,12 @@ mod tests {
         let e = write_atomic(&missing, b"x").unwrap_err();
         assert!(matches!(e, WriteError::Create { .. }), "{e}");
         assert_eq!(e.target(), missing.as_path());
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}:", missing.display())),
+            "{e}"
+        );
+        assert!(!e.to_string().contains(".tmp"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

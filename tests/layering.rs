@@ -8,10 +8,10 @@ use std::path::Path;
 
 /// The layers, lowest first. Modules in one entry are siblings: neither imports the other.
 const LAYERS: &[&[&str]] = &[
-    &["error", "atomic_file"],
+    &["error", "atomic_file", "limits"],
     &["model"],
     &["pose"],
-    &["state"],
+    &["state", "orientation"],
     &["kinematics"],
     &["dynamics", "multibody"],
     &["workspace", "mjcf"],

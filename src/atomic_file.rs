@@ -136,7 +136,7 @@ mod tests {
                 .starts_with(&format!("{}:", missing.display())),
             "{e}"
         );
-        assert!(!e.to_string().contains(".tmp"), "{e}");
+        assert!(!e.to_string().contains(".x.csv."), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -445,7 +445,7 @@ fn an_output_in_a_missing_directory_is_an_error() {
         out.to_str().unwrap(),
     ]);
     assert!(err.contains(&format!("{}:", out.display())), "{err}");
-    assert!(!err.contains(".tmp"), "{err}");
+    assert!(!err.contains(".out.csv."), "{err}");
     assert!(!out.exists());
 }
 

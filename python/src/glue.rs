@@ -1,0 +1,729 @@
+//! The only file of the extension that calls the `rrs3` library. Everything here is plain Rust
+//! on fixed-size values and slices (no Python types), so that a change of the library's API is
+//! absorbed in this file alone; `lib.rs` turns arrays into these calls and the results back.
+//!
+//! Units are SI throughout (m, rad, s, kg, N, N·m), frames those of the library: base frame
+//! O0-xyz with z up, task coordinates x = (O7z, ψx, ψy).
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use rrs3::dynamics::{inverse_dynamics_batch, lagrange, Method, TaskState};
+use rrs3::kinematics::forward::forward_kinematics;
+use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
+use rrs3::kinematics::singularity::{singularity_measures, PARALLEL_KIND, SERIAL_KIND};
+use rrs3::kinematics::velocity::KinematicState;
+use rrs3::mjcf::{MjcfError, MjcfOptions};
+use rrs3::model::{ExternalLoad, Geometry, Link, PlatformBody};
+use rrs3::simulate::control::ComputedTorqueGains;
+use rrs3::simulate::run::{NoiseStd, SimError, SimOptions, SimRun};
+use rrs3::simulate::studies::{
+    control_run, open_loop_run, start_state, ControlOptions, ControllerKind, Engine, PdBandwidth,
+};
+use rrs3::simulate::torque_table::{TorqueTable, TorqueTableError};
+use rrs3::trajectory::samples::{sample_trajectory, Sample, SampleError};
+use rrs3::trajectory::{validate, Trajectory, TrajectoryError, Waypoint};
+use rrs3::{KinematicsError, Model, ModelError, Pose};
+
+pub use rrs3::model::Model as LibModel;
+
+/// Which Python exception a failure becomes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// A model that cannot be used (`rrs3.ModelError`).
+    Model,
+    /// A pose or joint state out of reach (`rrs3.UnreachableError`).
+    Unreachable,
+    /// A singular velocity or force map (`rrs3.SingularityError`).
+    Singularity,
+    /// Any other bad value: a malformed mode, a non-finite input, an option out of range
+    /// (`ValueError`).
+    Value,
+}
+
+/// A failure of the library, with the numbers that the Python exception carries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// Exception class.
+    pub kind: Kind,
+    /// One line: what, where, why.
+    pub message: String,
+    /// Leg (1-based) concerned, if any.
+    pub leg: Option<usize>,
+    /// How far outside its reach the leg is (m).
+    pub shortfall: Option<f64>,
+    /// Singularity measure at the failing state (0 = singular, 1 = best): serial
+    /// min |sin(φ − θ)| or the parallel inverse condition number, per `singularity`.
+    pub measure: Option<f64>,
+    /// "serial" or "parallel" for a singularity.
+    pub singularity: Option<&'static str>,
+    /// Row of the batch that failed.
+    pub index: Option<usize>,
+    /// Time of the failing sample (s).
+    pub t: Option<f64>,
+}
+
+impl Failure {
+    fn new(kind: Kind, message: impl Into<String>) -> Failure {
+        Failure {
+            kind,
+            message: message.into(),
+            leg: None,
+            shortfall: None,
+            measure: None,
+            singularity: None,
+            index: None,
+            t: None,
+        }
+    }
+
+    /// A `ValueError` with `message`.
+    pub fn value(message: impl Into<String>) -> Failure {
+        Failure::new(Kind::Value, message)
+    }
+
+    /// The same failure, at row `index` of a batch.
+    pub fn at_index(mut self, index: usize) -> Failure {
+        self.index = Some(index);
+        self.message = format!("row {index}: {}", self.message);
+        self
+    }
+
+    fn from_kinematics(e: &KinematicsError) -> Failure {
+        let message = e.to_string();
+        match e {
+            KinematicsError::OutOfReach { leg, shortfall, .. } => Failure {
+                leg: Some(*leg),
+                shortfall: Some(*shortfall),
+                ..Failure::new(Kind::Unreachable, message)
+            },
+            KinematicsError::TiltOutOfRange { .. } | KinematicsError::NoAssembly { .. } => {
+                Failure::new(Kind::Unreachable, message)
+            }
+            KinematicsError::Singular { kind, .. } => Failure {
+                singularity: Some(if *kind == SERIAL_KIND {
+                    "serial"
+                } else if *kind == PARALLEL_KIND {
+                    "parallel"
+                } else {
+                    "other"
+                }),
+                ..Failure::new(Kind::Singularity, message)
+            },
+            KinematicsError::NotFinite { .. } | KinematicsError::BadMode { .. } => {
+                Failure::new(Kind::Value, message)
+            }
+        }
+    }
+
+    /// A kinematic failure at the task state (x, mode): a singularity gets its leg and measure
+    /// from the library's singularity measures of that state.
+    fn from_kinematics_at(e: &KinematicsError, model: &Model, x: &[f64; 3], mode: WorkingMode) -> Failure {
+        let mut f = Failure::from_kinematics(e);
+        if f.kind == Kind::Singularity {
+            if let Ok(pose) = Pose::new(model, x[0], x[1], x[2]) {
+                if let Ok(joints) = inverse_kinematics_mode(model, &pose, mode) {
+                    let m = singularity_measures(model, &pose, &joints);
+                    match f.singularity {
+                        Some("serial") => {
+                            f.leg = Some(m.serial_leg);
+                            f.measure = Some(m.serial);
+                        }
+                        Some("parallel") => f.measure = Some(m.parallel),
+                        _ => {}
+                    }
+                }
+            }
+        }
+        f
+    }
+}
+
+impl From<ModelError> for Failure {
+    fn from(e: ModelError) -> Failure {
+        Failure::new(Kind::Model, e.to_string())
+    }
+}
+
+impl From<KinematicsError> for Failure {
+    fn from(e: KinematicsError) -> Failure {
+        Failure::from_kinematics(&e)
+    }
+}
+
+impl From<MjcfError> for Failure {
+    fn from(e: MjcfError) -> Failure {
+        match e {
+            MjcfError::Kinematics(k) => k.into(),
+            other => Failure::value(other.to_string()),
+        }
+    }
+}
+
+impl From<TrajectoryError> for Failure {
+    fn from(e: TrajectoryError) -> Failure {
+        let message = e.to_string();
+        match e {
+            TrajectoryError::OutOfWorkspace { t, leg, .. } => Failure {
+                leg,
+                t: Some(t),
+                ..Failure::new(Kind::Unreachable, message)
+            },
+            TrajectoryError::LegSingular {
+                t, leg, elbow_sine, ..
+            } => Failure {
+                leg: Some(leg),
+                measure: Some(elbow_sine),
+                singularity: Some("serial"),
+                t: Some(t),
+                ..Failure::new(Kind::Singularity, message)
+            },
+            TrajectoryError::ParallelSingular { t, measure, .. } => Failure {
+                measure: Some(measure),
+                singularity: Some("parallel"),
+                t: Some(t),
+                ..Failure::new(Kind::Singularity, message)
+            },
+            _ => Failure::value(message),
+        }
+    }
+}
+
+impl From<SampleError> for Failure {
+    fn from(e: SampleError) -> Failure {
+        Failure {
+            t: Some(e.t),
+            message: e.to_string(),
+            ..Failure::from_kinematics(&e.error)
+        }
+    }
+}
+
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Failure {
+        match e {
+            SimError::Start(k) => Failure {
+                message: format!("cannot start the simulation: {k}"),
+                ..Failure::from_kinematics(&k)
+            },
+            SimError::Model(m) => Failure::new(Kind::Model, format!("controller model: {m}")),
+            other => Failure::value(other.to_string()),
+        }
+    }
+}
+
+impl From<TorqueTableError> for Failure {
+    fn from(e: TorqueTableError) -> Failure {
+        Failure::value(e.to_string())
+    }
+}
+
+/// A working mode from its three letters ('o' elbow-out, 'i' elbow-in per leg).
+pub fn parse_mode(text: &str) -> Result<WorkingMode, Failure> {
+    text.parse::<WorkingMode>()
+        .map_err(|e| Failure::value(e.to_string()))
+}
+
+/// The eight working modes in the library's order.
+pub fn all_modes() -> [WorkingMode; 8] {
+    WorkingMode::all()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model
+
+/// Every scalar parameter of a model, flat (SI: m, kg, kg·m², m/s², N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params {
+    pub gravity: f64,
+    pub base_radius: f64,
+    pub platform_radius: f64,
+    pub lower_link_length: f64,
+    pub upper_link_length: f64,
+    pub lower_link_mass: f64,
+    pub lower_link_com_distance: f64,
+    pub lower_link_inertia: f64,
+    pub upper_link_mass: f64,
+    pub upper_link_com_distance: f64,
+    pub upper_link_inertia: f64,
+    pub platform_mass: f64,
+    pub platform_com_offset: f64,
+    pub platform_inertia: [f64; 3],
+    /// (mass, com_offset, inertia) of the payload, if any.
+    pub payload: Option<(f64, f64, [f64; 3])>,
+    /// External force at O7 (N, base frame), if any.
+    pub external_force: Option<[f64; 3]>,
+}
+
+/// The default model (IZTECH manipulator with the paper's load case).
+pub fn model_default() -> Model {
+    Model::default()
+}
+
+/// A model from TOML text; `source` names it in errors.
+pub fn model_from_toml(text: &str, source: &str) -> Result<Model, Failure> {
+    Ok(Model::from_toml_str(text, source)?)
+}
+
+/// A model from a TOML file.
+pub fn model_from_file(path: &Path) -> Result<Model, Failure> {
+    Ok(Model::from_file(path)?)
+}
+
+/// The model as TOML text.
+pub fn model_to_toml(model: &Model) -> String {
+    model.to_toml()
+}
+
+/// The parameters of `model`.
+pub fn params(model: &Model) -> Params {
+    let (g, lo, up, pl) = (
+        model.geometry(),
+        model.lower_link(),
+        model.upper_link(),
+        model.platform(),
+    );
+    Params {
+        gravity: model.gravity(),
+        base_radius: g.base_radius,
+        platform_radius: g.platform_radius,
+        lower_link_length: g.lower_link_length,
+        upper_link_length: g.upper_link_length,
+        lower_link_mass: lo.mass,
+        lower_link_com_distance: lo.com_distance,
+        lower_link_inertia: lo.inertia,
+        upper_link_mass: up.mass,
+        upper_link_com_distance: up.com_distance,
+        upper_link_inertia: up.inertia,
+        platform_mass: pl.mass,
+        platform_com_offset: pl.com_offset,
+        platform_inertia: pl.inertia,
+        payload: model
+            .payload()
+            .map(|b| (b.mass, b.com_offset, b.inertia)),
+        external_force: model.external_load().map(|l| l.force),
+    }
+}
+
+/// A validated model from parameters.
+pub fn model_from_params(p: &Params) -> Result<Model, Failure> {
+    Ok(Model::new(
+        p.gravity,
+        Geometry {
+            base_radius: p.base_radius,
+            platform_radius: p.platform_radius,
+            lower_link_length: p.lower_link_length,
+            upper_link_length: p.upper_link_length,
+        },
+        Link {
+            mass: p.lower_link_mass,
+            com_distance: p.lower_link_com_distance,
+            inertia: p.lower_link_inertia,
+        },
+        Link {
+            mass: p.upper_link_mass,
+            com_distance: p.upper_link_com_distance,
+            inertia: p.upper_link_inertia,
+        },
+        PlatformBody {
+            mass: p.platform_mass,
+            com_offset: p.platform_com_offset,
+            inertia: p.platform_inertia,
+        },
+        p.payload.map(|(mass, com_offset, inertia)| PlatformBody {
+            mass,
+            com_offset,
+            inertia,
+        }),
+        p.external_force.map(|force| ExternalLoad { force }),
+    )?)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Kinematics
+
+/// θ and φ (rad) of the eight working modes of x, or the failure (out of reach, bad tilt).
+pub fn ik_all(model: &Model, x: &[f64; 3]) -> Result<[([f64; 3], [f64; 3]); 8], Failure> {
+    let pose = Pose::new(model, x[0], x[1], x[2])?;
+    let sols = inverse_kinematics(model, &pose)?;
+    Ok(sols.map(|s| (s.theta, s.phi)))
+}
+
+/// θ and φ (rad) of one working mode of x.
+pub fn ik_mode(model: &Model, x: &[f64; 3], mode: WorkingMode) -> Result<([f64; 3], [f64; 3]), Failure> {
+    let pose = Pose::new(model, x[0], x[1], x[2])?;
+    let s = inverse_kinematics_mode(model, &pose, mode)?;
+    Ok((s.theta, s.phi))
+}
+
+/// One assembly mode of forward kinematics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Assembly {
+    /// O7 (m, base frame).
+    pub o7: [f64; 3],
+    /// (ψx, ψy, ψz) (rad).
+    pub psi: [f64; 3],
+    /// φ (rad).
+    pub phi: [f64; 3],
+    /// Residual of the distance equations (m²).
+    pub residual: f64,
+    /// Working mode, `None` for a leg exactly stretched or folded.
+    pub mode: Option<String>,
+}
+
+/// Every real assembly mode of θ (rad).
+pub fn fk(model: &Model, theta: &[f64; 3]) -> Result<Vec<Assembly>, Failure> {
+    let sols = forward_kinematics(model, theta)?;
+    Ok(sols
+        .iter()
+        .map(|s| Assembly {
+            o7: [s.pose.o7.x, s.pose.o7.y, s.pose.o7.z],
+            psi: [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z],
+            phi: s.phi,
+            residual: s.residual,
+            mode: s.mode.map(|m| m.to_string()),
+        })
+        .collect())
+}
+
+/// Rates and accelerations of one task state; eight triples in the order theta_dot,
+/// theta_ddot, phi_dot, phi_ddot, dependent_dot, dependent_ddot, omega, alpha, then the
+/// singularity measures (serial, parallel).
+pub type MotionRow = ([[f64; 3]; 8], [f64; 2]);
+
+/// Task → joint velocity and acceleration of one state (as `rrs3 velocity --rates`).
+pub fn velocity(
+    model: &Model,
+    x: &[f64; 3],
+    x_dot: &[f64; 3],
+    x_ddot: &[f64; 3],
+    mode: WorkingMode,
+) -> Result<MotionRow, Failure> {
+    let run = || -> Result<MotionRow, KinematicsError> {
+        let pose = Pose::new(model, x[0], x[1], x[2])?;
+        let joints = inverse_kinematics_mode(model, &pose, mode)?;
+        let ks = KinematicState::new(model, &pose, &joints, &Vector3::from(*x_dot))?;
+        let m = ks.motion(&Vector3::from(*x_ddot));
+        let measures = singularity_measures(model, &pose, &joints);
+        let a = |v: Vector3<f64>| [v.x, v.y, v.z];
+        Ok((
+            [
+                a(m.theta_dot),
+                a(m.theta_ddot),
+                a(m.phi_dot),
+                a(m.phi_ddot),
+                a(m.dependent_dot),
+                a(m.dependent_ddot),
+                a(m.omega),
+                a(m.alpha),
+            ],
+            [measures.serial, measures.parallel],
+        ))
+    };
+    run().map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Inverse dynamics
+
+/// An inverse-dynamics method from its name: virtual-work, lagrange or multibody.
+pub fn parse_method(name: &str) -> Result<Method, Failure> {
+    name.parse::<Method>().map_err(Failure::value)
+}
+
+fn task_state(x: &[f64], xd: &[f64], xdd: &[f64], mode: WorkingMode) -> TaskState {
+    TaskState {
+        x: Vector3::new(x[0], x[1], x[2]),
+        x_dot: Vector3::new(xd[0], xd[1], xd[2]),
+        x_ddot: Vector3::new(xdd[0], xdd[1], xdd[2]),
+        mode,
+    }
+}
+
+/// τ (N·m) of one state.
+pub fn torques(
+    model: &Model,
+    method: Method,
+    x: &[f64; 3],
+    x_dot: &[f64; 3],
+    x_ddot: &[f64; 3],
+    mode: WorkingMode,
+) -> Result<[f64; 3], Failure> {
+    let s = task_state(x, x_dot, x_ddot, mode);
+    method
+        .inverse_dynamics(model, &s)
+        .map(|t| [t.x, t.y, t.z])
+        .map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+}
+
+/// τ (N·m) of every state of a batch (rows of three in `x`, `x_dot`, `x_ddot`), written to
+/// `tau` (3 per row), by the library's parallel batch. The first failing row is returned.
+pub fn torques_batch(
+    model: &Model,
+    method: Method,
+    x: &[f64],
+    x_dot: &[f64],
+    x_ddot: &[f64],
+    mode: WorkingMode,
+    tau: &mut [f64],
+) -> Result<(), Failure> {
+    let states: Vec<TaskState> = (0..x.len() / 3)
+        .map(|k| {
+            let r = 3 * k..3 * k + 3;
+            task_state(&x[r.clone()], &x_dot[r.clone()], &x_ddot[r], mode)
+        })
+        .collect();
+    let results = inverse_dynamics_batch(model, method, &states, |_| {});
+    for (k, (r, out)) in results.iter().zip(tau.chunks_exact_mut(3)).enumerate() {
+        match r {
+            Ok(t) => out.copy_from_slice(t.as_slice()),
+            Err(e) => {
+                let xk = [x[3 * k], x[3 * k + 1], x[3 * k + 2]];
+                return Err(Failure::from_kinematics_at(e, model, &xk, mode).at_index(k));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Seconds that the library's parallel batch takes for these states, excluding the
+/// construction of the states and the copy of the results (the Rust side of the benchmark).
+pub fn torques_batch_seconds(
+    model: &Model,
+    method: Method,
+    x: &[f64],
+    x_dot: &[f64],
+    x_ddot: &[f64],
+    mode: WorkingMode,
+) -> f64 {
+    let states: Vec<TaskState> = (0..x.len() / 3)
+        .map(|k| {
+            let r = 3 * k..3 * k + 3;
+            task_state(&x[r.clone()], &x_dot[r.clone()], &x_ddot[r], mode)
+        })
+        .collect();
+    let start = std::time::Instant::now();
+    let results = inverse_dynamics_batch(model, method, &states, |_| {});
+    let seconds = start.elapsed().as_secs_f64();
+    std::hint::black_box(results);
+    seconds
+}
+
+/// Spherical-joint forces on the platform (N, base frame; three per leg) of one state, from
+/// the Lagrange multipliers.
+pub fn sphere_forces(
+    model: &Model,
+    x: &[f64; 3],
+    x_dot: &[f64; 3],
+    x_ddot: &[f64; 3],
+    mode: WorkingMode,
+) -> Result<[[f64; 3]; 3], Failure> {
+    let s = task_state(x, x_dot, x_ddot, mode);
+    lagrange::solve(model, &s)
+        .map(|sol| sol.sphere_forces.map(|f| [f.x, f.y, f.z]))
+        .map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Trajectories and simulation
+
+/// Where a trajectory comes from.
+pub enum TrajectorySource<'a> {
+    /// The embedded default trajectory.
+    Default,
+    /// TOML text.
+    Text(&'a str),
+    /// A TOML file.
+    File(&'a Path),
+    /// Waypoints (t, z, ψx, ψy) (s, m, rad, rad).
+    Waypoints(Vec<[f64; 4]>),
+}
+
+/// A trajectory of the library.
+pub type LibTrajectory = Trajectory;
+
+/// Builds the trajectory.
+pub fn load_trajectory(src: TrajectorySource<'_>) -> Result<Trajectory, Failure> {
+    Ok(match src {
+        TrajectorySource::Default => Trajectory::default(),
+        TrajectorySource::Text(t) => Trajectory::from_toml_str(t, "<trajectory>")?,
+        TrajectorySource::File(p) => Trajectory::from_file(p)?,
+        TrajectorySource::Waypoints(w) => Trajectory::new(
+            w.iter()
+                .map(|r| Waypoint::new(r[0], r[1], r[2], r[3]))
+                .collect(),
+            None,
+        )?,
+    })
+}
+
+/// The working mode: the one given, else the trajectory's, else "ooo".
+pub fn trajectory_mode(traj: &Trajectory, mode: Option<&str>) -> Result<WorkingMode, Failure> {
+    match mode {
+        Some(m) => parse_mode(m),
+        None => Ok(traj.mode().unwrap_or(WorkingMode::OOO)),
+    }
+}
+
+/// A trajectory analysed sample by sample (as `rrs3 trajectory` writes it to trajectory.csv).
+pub fn analyse_trajectory(
+    model: &Model,
+    traj: &Trajectory,
+    mode: WorkingMode,
+    rate_hz: f64,
+) -> Result<Vec<Sample>, Failure> {
+    if !(rate_hz.is_finite() && rate_hz > 0.0 && rate_hz <= 1e6) {
+        return Err(Failure::value(format!(
+            "rate = {rate_hz}: must be a rate in Hz in (0, 1e6]"
+        )));
+    }
+    validate(model, traj, mode, (1.0 / rate_hz).min(1e-3))?;
+    Ok(sample_trajectory(model, traj, mode, rate_hz)?)
+}
+
+/// The library's trajectory sample type.
+pub type TrajectorySample = Sample;
+
+/// Options of [`simulate`], those of `rrs3 simulate` (SI: angles in rad).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulateOptions {
+    /// "computed-torque" or "pd" (closed loop; ignored with `torques`).
+    pub controller: String,
+    /// "reduced" or "multibody".
+    pub engine: String,
+    /// Open-loop torque table (t, τ1, τ2, τ3) rows (s, N·m), instead of a controller.
+    pub torques: Option<Vec<[f64; 4]>>,
+    /// Controller rate (Hz).
+    pub rate_hz: f64,
+    /// RK4 steps per control interval.
+    pub substeps: usize,
+    /// Relative payload-mass error of the controller's model.
+    pub payload_error: f64,
+    /// Symmetric torque limit (N·m).
+    pub torque_limit: Option<f64>,
+    /// Noise standard deviations of (z, ψ) and (ż, ψ̇) (m, rad, m/s, rad/s).
+    pub noise: [f64; 4],
+    /// Noise seed.
+    pub seed: u64,
+    /// Controller bandwidth (rad/s), replacing the default gains.
+    pub bandwidth: Option<f64>,
+    /// Open loop: stop once an error passes this (m or rad).
+    pub stop_error: f64,
+}
+
+/// Forward dynamics of a trajectory (as `rrs3 simulate`): closed loop, or open loop from a
+/// torque table.
+pub fn simulate(
+    model: &Model,
+    traj: &Trajectory,
+    mode: WorkingMode,
+    o: &SimulateOptions,
+) -> Result<SimRun, Failure> {
+    if !(o.rate_hz.is_finite() && o.rate_hz > 0.0 && o.rate_hz <= 1e6) {
+        return Err(Failure::value(format!(
+            "rate = {}: must be a rate in Hz in (0, 1e6]",
+            o.rate_hz
+        )));
+    }
+    if !(1..=1000).contains(&o.substeps) {
+        return Err(Failure::value(format!(
+            "substeps = {}: must be between 1 and 1000",
+            o.substeps
+        )));
+    }
+    if let Some(w) = o.bandwidth {
+        if !(w.is_finite() && w > 0.0) {
+            return Err(Failure::value(format!(
+                "bandwidth = {w}: must be a positive frequency in rad/s"
+            )));
+        }
+    }
+    let engine: Engine = o.engine.parse().map_err(Failure::value)?;
+    validate(model, traj, mode, (1.0 / o.rate_hz).min(1e-3))?;
+    if let Some(rows) = &o.torques {
+        if !(o.stop_error.is_finite() && o.stop_error > 0.0) {
+            return Err(Failure::value(format!(
+                "stop_error = {}: must be a positive error (m or rad)",
+                o.stop_error
+            )));
+        }
+        let table = TorqueTable::new(
+            rows.iter().map(|r| r[0]).collect(),
+            rows.iter().map(|r| Vector3::new(r[1], r[2], r[3])).collect(),
+        )?;
+        let (t0, t1) = table.span();
+        let tol = 1e-9 * traj.end_time().abs().max(1.0);
+        if t0 > traj.start_time() + tol || t1 < traj.end_time() - tol {
+            return Err(Failure::value(format!(
+                "torques: the table covers t = [{t0}, {t1}] s but the trajectory runs over [{}, {}] s",
+                traj.start_time(),
+                traj.end_time()
+            )));
+        }
+        let opts = SimOptions {
+            start_time: traj.start_time(),
+            duration: traj.duration(),
+            rate_hz: o.rate_hz,
+            torque_limit: o.torque_limit,
+            ..SimOptions::default()
+        };
+        return Ok(open_loop_run(
+            model,
+            traj,
+            mode,
+            engine,
+            &start_state(traj),
+            &mut |t| Ok(table.at(t)),
+            &opts,
+            o.substeps,
+            Some(o.stop_error),
+        )?);
+    }
+    let kind: ControllerKind = o.controller.parse().map_err(Failure::value)?;
+    let mut options = ControlOptions {
+        rate_hz: o.rate_hz,
+        substeps: o.substeps,
+        engine,
+        payload_error: o.payload_error,
+        torque_limit: o.torque_limit,
+        noise: NoiseStd {
+            x: Vector3::new(o.noise[0], o.noise[1], o.noise[1]),
+            x_dot: Vector3::new(o.noise[2], o.noise[3], o.noise[3]),
+        },
+        seed: o.seed,
+        ..ControlOptions::default()
+    };
+    if let Some(w) = o.bandwidth {
+        options.computed_torque = ComputedTorqueGains {
+            omega_n: w,
+            ..options.computed_torque
+        };
+        options.pd = PdBandwidth {
+            omega: w,
+            ..options.pd
+        };
+    }
+    Ok(control_run(model, traj, mode, kind, &options)?)
+}
+
+// ---------------------------------------------------------------------------------------------
+// MuJoCo
+
+/// The MJCF model with its keyframe `ik_pose` at x in `mode` (as `rrs3 export-mjcf`).
+pub fn export_mjcf(
+    model: &Model,
+    x: &[f64; 3],
+    mode: WorkingMode,
+    timestep: Option<f64>,
+) -> Result<String, Failure> {
+    let pose = Pose::new(model, x[0], x[1], x[2])?;
+    let joints = inverse_kinematics_mode(model, &pose, mode)?;
+    let defaults = MjcfOptions::default();
+    let timestep = timestep.unwrap_or(defaults.timestep);
+    let options = MjcfOptions {
+        timestep,
+        constraint_timeconst: 2.0 * timestep,
+        ..defaults
+    };
+    Ok(rrs3::mjcf::export_mjcf(model, &pose, &joints, &options)?)
+}

@@ -20,7 +20,7 @@ echo "== cargo build --release (the rrs3 binary the tests compare with)"
 cargo build --release --quiet
 echo "== pytest python/tests"
 status=0
-RRS3_BIN="$PWD/target/release/rrs3" MPLBACKEND=Agg "$VENV/bin/python" -m pytest -q python/tests "$@" || status=$?
+RRS3_BIN="$PWD/target/release/rrs3" RRS3_REQUIRE_ALL=1 MPLBACKEND=Agg "$VENV/bin/python" -m pytest -q python/tests "$@" || status=$?
 if [ "$status" -eq 5 ]; then
     echo "python_test.sh: pytest collected no test" >&2
     exit 1

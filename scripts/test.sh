@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite: the Rust tests (unit, integration, CLI end to end, doc tests) in release
-# mode, then the MuJoCo cross-check (which makes its own Python virtual environment).
+# mode, the MuJoCo cross-check (which makes its own Python virtual environment), then the
+# Python package's tests (pip install ./python and pytest in another virtual environment).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 bash scripts/mujoco_check.sh
+bash scripts/python_test.sh

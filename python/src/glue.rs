@@ -118,7 +118,12 @@ impl Failure {
 
     /// A kinematic failure at the task state (x, mode): a singularity gets its leg and measure
     /// from the library's singularity measures of that state.
-    fn from_kinematics_at(e: &KinematicsError, model: &Model, x: &[f64; 3], mode: WorkingMode) -> Failure {
+    fn from_kinematics_at(
+        e: &KinematicsError,
+        model: &Model,
+        x: &[f64; 3],
+        mode: WorkingMode,
+    ) -> Failure {
         let mut f = Failure::from_kinematics(e);
         if f.kind == Kind::Singularity {
             if let Ok(pose) = Pose::new(model, x[0], x[1], x[2]) {
@@ -298,9 +303,7 @@ pub fn params(model: &Model) -> Params {
         platform_mass: pl.mass,
         platform_com_offset: pl.com_offset,
         platform_inertia: pl.inertia,
-        payload: model
-            .payload()
-            .map(|b| (b.mass, b.com_offset, b.inertia)),
+        payload: model.payload().map(|b| (b.mass, b.com_offset, b.inertia)),
         external_force: model.external_load().map(|l| l.force),
     }
 }
@@ -342,15 +345,18 @@ pub fn model_from_params(p: &Params) -> Result<Model, Failure> {
 // ---------------------------------------------------------------------------------------------
 // Kinematics
 
+/// (θ, φ) (rad) of one inverse-kinematics solution.
+pub type Joints = ([f64; 3], [f64; 3]);
+
 /// θ and φ (rad) of the eight working modes of x, or the failure (out of reach, bad tilt).
-pub fn ik_all(model: &Model, x: &[f64; 3]) -> Result<[([f64; 3], [f64; 3]); 8], Failure> {
+pub fn ik_all(model: &Model, x: &[f64; 3]) -> Result<[Joints; 8], Failure> {
     let pose = Pose::new(model, x[0], x[1], x[2])?;
     let sols = inverse_kinematics(model, &pose)?;
     Ok(sols.map(|s| (s.theta, s.phi)))
 }
 
 /// θ and φ (rad) of one working mode of x.
-pub fn ik_mode(model: &Model, x: &[f64; 3], mode: WorkingMode) -> Result<([f64; 3], [f64; 3]), Failure> {
+pub fn ik_mode(model: &Model, x: &[f64; 3], mode: WorkingMode) -> Result<Joints, Failure> {
     let pose = Pose::new(model, x[0], x[1], x[2])?;
     let s = inverse_kinematics_mode(model, &pose, mode)?;
     Ok((s.theta, s.phi))
@@ -649,7 +655,9 @@ pub fn simulate(
         }
         let table = TorqueTable::new(
             rows.iter().map(|r| r[0]).collect(),
-            rows.iter().map(|r| Vector3::new(r[1], r[2], r[3])).collect(),
+            rows.iter()
+                .map(|r| Vector3::new(r[1], r[2], r[3]))
+                .collect(),
         )?;
         let (t0, t1) = table.span();
         let tol = 1e-9 * traj.end_time().abs().max(1.0);

@@ -8,6 +8,10 @@
 //! error for shapes and dtypes that cannot be used) and freshly allocated on the way out. A
 //! leading batch dimension is kept: x of shape (3,) gives results without it, (N, 3) with it.
 
+// A `glue::Failure` is ~130 bytes: it travels only to become a Python exception, on cold paths,
+// so it is not boxed.
+#![allow(clippy::result_large_err)]
+
 mod glue;
 
 use numpy::ndarray::{Array, IxDyn};
@@ -114,7 +118,12 @@ fn shape_text(shape: &[usize]) -> String {
 }
 
 /// `obj` as a float64 C-contiguous array of rows of `width` (no copy when it already is one).
-fn rows<'py>(obj: &Bound<'py, PyAny>, name: &str, width: usize, batch: bool) -> PyResult<Rows<'py>> {
+fn rows<'py>(
+    obj: &Bound<'py, PyAny>,
+    name: &str,
+    width: usize,
+    batch: bool,
+) -> PyResult<Rows<'py>> {
     let py = obj.py();
     let array: Bound<'py, PyArrayDyn<f64>> = match obj.cast::<PyArrayDyn<f64>>() {
         Ok(a) if a.is_c_contiguous() => a.clone(),
@@ -260,7 +269,10 @@ fn text_or_path(obj: &Bound<'_, PyAny>) -> PyResult<(Option<String>, Option<std:
     let path = os.call_method1("fspath", (obj,)).map_err(|_| {
         PyTypeError::new_err("expected TOML text (str) or a path (str or os.PathLike)")
     })?;
-    Ok((None, Some(std::path::PathBuf::from(path.extract::<String>()?))))
+    Ok((
+        None,
+        Some(std::path::PathBuf::from(path.extract::<String>()?)),
+    ))
 }
 
 macro_rules! getters {
@@ -468,9 +480,12 @@ impl PyModel {
             p.platform_radius,
             p.lower_link_length,
             p.upper_link_length,
-            p.payload.map_or("None".to_string(), |x| format!("{} kg", x.0)),
-            p.external_force
-                .map_or("None".to_string(), |f| format!("({}, {}, {}) N", f[0], f[1], f[2]))
+            p.payload
+                .map_or("None".to_string(), |x| format!("{} kg", x.0)),
+            p.external_force.map_or("None".to_string(), |f| format!(
+                "({}, {}, {}) N",
+                f[0], f[1], f[2]
+            ))
         )
     }
 
@@ -620,7 +635,11 @@ impl PyAssembly {
 /// mode, each an `Assembly` with o7 (m), psi (rad), x, phi (rad), residual (m²) and mode.
 /// Raises UnreachableError when no assembly mode exists.
 #[pyfunction]
-fn fk<'py>(py: Python<'py>, model: &PyModel, theta: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyList>> {
+fn fk<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    theta: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyList>> {
     let theta = rows(theta, "theta", 3, false)?.row::<3>(0);
     let sols = glue::fk(&model.inner, &theta).or_raise(py)?;
     let items: Vec<PyAssembly> = sols
@@ -725,7 +744,10 @@ fn velocity<'py>(
     let shape3 = out_shape(x.batch, &[3]);
     let shape1 = out_shape(x.batch, &[]);
     let column = |j: usize| -> Py<PyAny> {
-        let v: Vec<f64> = out.chunks_exact(26).flat_map(|r| r[3 * j..3 * j + 3].to_vec()).collect();
+        let v: Vec<f64> = out
+            .chunks_exact(26)
+            .flat_map(|r| r[3 * j..3 * j + 3].to_vec())
+            .collect();
         array_out(py, v, &shape3).unbind()
     };
     let scalar = |j: usize| -> Py<PyAny> {
@@ -824,31 +846,39 @@ fn _torques_batch_seconds<'py>(
 // ---------------------------------------------------------------------------------------------
 // Trajectories and simulation
 
-fn trajectory_source(
-    obj: Option<&Bound<'_, PyAny>>,
-) -> PyResult<(Option<String>, Option<std::path::PathBuf>, Option<Vec<[f64; 4]>>)> {
+/// A trajectory argument, owned: None, TOML text, a path, or waypoint rows.
+enum Source {
+    Default,
+    Text(String),
+    File(std::path::PathBuf),
+    Rows(Vec<[f64; 4]>),
+}
+
+fn trajectory_source(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Source> {
     let Some(obj) = obj.filter(|o| !o.is_none()) else {
-        return Ok((None, None, None));
+        return Ok(Source::Default);
     };
     if obj.cast::<PyString>().is_ok() || obj.hasattr("__fspath__")? {
-        let (t, p) = text_or_path(obj)?;
-        return Ok((t, p, None));
+        return Ok(match text_or_path(obj)? {
+            (Some(t), _) => Source::Text(t),
+            (_, Some(p)) => Source::File(p),
+            _ => Source::Default,
+        });
     }
     let r = rows(obj, "trajectory (waypoints t, z, psi_x, psi_y)", 4, true)?;
-    let w = (0..r.n()).map(|k| r.row::<4>(k)).collect();
-    Ok((None, None, Some(w)))
+    Ok(Source::Rows((0..r.n()).map(|k| r.row::<4>(k)).collect()))
 }
 
 fn load_trajectory(
     py: Python<'_>,
     obj: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<glue::LibTrajectory> {
-    let (text, path, waypoints) = trajectory_source(obj)?;
-    let src = match (&text, &path, waypoints) {
-        (Some(t), _, _) => glue::TrajectorySource::Text(t),
-        (_, Some(p), _) => glue::TrajectorySource::File(p),
-        (_, _, Some(w)) => glue::TrajectorySource::Waypoints(w),
-        _ => glue::TrajectorySource::Default,
+    let src = trajectory_source(obj)?;
+    let src = match &src {
+        Source::Default => glue::TrajectorySource::Default,
+        Source::Text(t) => glue::TrajectorySource::Text(t),
+        Source::File(p) => glue::TrajectorySource::File(p),
+        Source::Rows(w) => glue::TrajectorySource::Waypoints(w.clone()),
     };
     glue::load_trajectory(src).or_raise(py)
 }
@@ -937,7 +967,7 @@ fn trajectory<'py>(
     let a = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
     let forces: Vec<f64> = samples
         .iter()
-        .flat_map(|s| s.sphere_forces.iter().flat_map(|f| a(f)).collect::<Vec<_>>())
+        .flat_map(|s| s.sphere_forces.iter().flat_map(&a).collect::<Vec<_>>())
         .collect();
     Ok(PyTrajectory {
         t: scalar(&|s| s.t),

@@ -90,7 +90,7 @@ def test_trajectory_errors(model):
     with pytest.raises(rrs3.UnreachableError, match="leaves the workspace at t = 0") as e:
         rrs3.trajectory(model, starts_out)
     assert e.value.t == 0.0 and e.value.leg == 1
-    near = np.array([[0.0, 0.9, 0.0, 0.0], [1.0, 1.46, 0.0, 0.0]])
+    near = np.array([[0.0, 0.9, 0.0, 0.0], [1.0, 1.47, 0.0, 0.0]])
     with pytest.raises(rrs3.SingularityError, match="leg singularity") as e:
         rrs3.trajectory(model, near)
     assert e.value.singularity == "serial" and e.value.leg in (1, 2, 3)

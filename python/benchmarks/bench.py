@@ -53,8 +53,13 @@ def pinocchio_rnea_us(model):
         return None, "pin not installed"
     import tempfile
 
+    import re
+
+    # Pinocchio's MJCF reader rejects the keyframe (its size differs from its own nq); the
+    # tree does not need it.
+    xml = re.sub(r"<keyframe>.*?</keyframe>", "", rrs3.export_mjcf(model), flags=re.S)
     with tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False) as f:
-        f.write(rrs3.export_mjcf(model))
+        f.write(xml)
         path = f.name
     try:
         pm = pin.buildModelFromMJCF(path)

@@ -82,10 +82,16 @@ impl<T> OrRaise<T> for Result<T, Failure> {
 // Arrays in
 
 /// A float64, C-contiguous array of rows of `width` numbers: shape (width,) or (N, width).
+/// A batch is borrowed read-only (no copy) for as long as the call runs, also while the GIL
+/// is released; a single row is copied out at once.
 struct Rows<'py> {
-    array: PyReadonlyArrayDyn<'py, f64>,
+    array: Option<PyReadonlyArrayDyn<'py, f64>>,
+    /// The numbers of a single row (first `width` used).
+    single: [f64; 4],
     /// N for a 2-D input, `None` for a single row.
     batch: Option<usize>,
+    /// The input's shape, for messages.
+    shape: Vec<usize>,
 }
 
 impl Rows<'_> {
@@ -93,9 +99,10 @@ impl Rows<'_> {
         self.batch.unwrap_or(1)
     }
     fn slice(&self) -> &[f64] {
-        self.array
-            .as_slice()
-            .expect("converted to a C-contiguous array")
+        match &self.array {
+            Some(a) => a.as_slice().expect("converted to a C-contiguous array"),
+            None => &self.single,
+        }
     }
     fn row<const W: usize>(&self, k: usize) -> [f64; W] {
         let s = self.slice();
@@ -169,9 +176,23 @@ fn rows<'py>(
             shape_text(&shape)
         )));
     };
+    if b.is_none() {
+        let mut single = [0.0; 4];
+        // SAFETY: the array is C-contiguous float64 and only read here, with the GIL held,
+        // before any other Python code runs; no Rust reference to it outlives this copy.
+        single[..width].copy_from_slice(unsafe { array.as_slice() }.expect("contiguous"));
+        return Ok(Rows {
+            array: None,
+            single,
+            batch: None,
+            shape,
+        });
+    }
     Ok(Rows {
-        array: array.readonly(),
+        array: Some(array.readonly()),
+        single: [0.0; 4],
         batch: b,
+        shape,
     })
 }
 
@@ -180,8 +201,8 @@ fn same_batch(x: &Rows<'_>, other: &Rows<'_>, name: &str) -> PyResult<()> {
     if x.batch != other.batch {
         return Err(PyValueError::new_err(format!(
             "{name}: shape {} does not match x's shape {}",
-            shape_text(other.array.shape()),
-            shape_text(x.array.shape())
+            shape_text(&other.shape),
+            shape_text(&x.shape)
         )));
     }
     Ok(())
@@ -190,7 +211,27 @@ fn same_batch(x: &Rows<'_>, other: &Rows<'_>, name: &str) -> PyResult<()> {
 // ---------------------------------------------------------------------------------------------
 // Arrays out
 
-fn array_out<'py, T: Element>(py: Python<'py>, data: Vec<T>, shape: &[usize]) -> Bound<'py, PyAny> {
+/// Results of fewer elements are copied into an array NumPy allocates (cheaper than handing
+/// over a small `Vec`); larger ones hand their `Vec` over without a copy.
+const COPY_MAX_ELEMENTS: usize = 4096;
+
+fn array_out<'py, T: Element + Copy>(
+    py: Python<'py>,
+    data: Vec<T>,
+    shape: &[usize],
+) -> Bound<'py, PyAny> {
+    debug_assert_eq!(data.len(), shape.iter().product::<usize>());
+    if data.len() <= COPY_MAX_ELEMENTS {
+        // SAFETY: a new, C-ordered array of exactly data.len() elements, filled before it is
+        // handed to Python.
+        unsafe {
+            let a = PyArrayDyn::<T>::new(py, shape, false);
+            a.as_slice_mut()
+                .expect("a new array is contiguous")
+                .copy_from_slice(&data);
+            return a.into_any();
+        }
+    }
     Array::from_shape_vec(IxDyn(shape), data)
         .expect("the data fill the shape")
         .into_pyarray(py)

@@ -74,6 +74,20 @@ def pinocchio_rnea_us(model):
     return us, f"pin {pin.__version__}, nq = {pm.nq}, nv = {pm.nv}"
 
 
+def rust_bench():
+    """`rrs3 bench --json` of the same run (the library's own single-call figures), if the
+    binary is there (RRS3_BIN or target/release/rrs3)."""
+    import pathlib
+    import subprocess
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    exe = os.environ.get("RRS3_BIN", str(root / "target" / "release" / "rrs3"))
+    if not os.path.exists(exe):
+        return {}
+    return json.loads(subprocess.run([exe, "bench", "--json"], capture_output=True,
+                                     text=True, check=True).stdout)
+
+
 def main():
     model = rrs3.Model.default()
     n = 1_000_000
@@ -87,6 +101,7 @@ def main():
     ik_all = per_call_us(lambda: rrs3.ik(model, xi), 100000)
     id_one = per_call_us(lambda: rrs3.inverse_dynamics(model, xi, xd[0], xdd[0]), 50000)
     pin_us, pin_note = pinocchio_rnea_us(model)
+    rust = rust_bench()
 
     result = {
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} {platform.python_version()}",
@@ -98,6 +113,8 @@ def main():
         "id_one_state_us": id_one,
         "pinocchio_rnea_us": pin_us,
         "pinocchio": pin_note,
+        "rust_ik_ns": rust.get("ik_ns"),
+        "rust_id_virtual_work_ns": rust.get("id_virtual_work_ns"),
     }
     if "--json" in sys.argv:
         print(json.dumps(result, indent=2))
@@ -107,6 +124,9 @@ def main():
           f"Rust batch {rust_s * 1e3:.0f} ms, ratio {py_s / rust_s:.2f} (target <= 1.3)")
     print(f"ik, one pose, one mode: {ik_one:.2f} us per call (target <= 2 us); all 8 modes: {ik_all:.2f} us")
     print(f"inverse_dynamics, one state: {id_one:.2f} us per call")
+    if rust:
+        print(f"rrs3 bench in the same run (Rust, no Python): ik {rust['ik_ns']:.0f} ns, "
+              f"virtual-work inverse dynamics {rust['id_virtual_work_ns']:.0f} ns")
     if pin_us is None:
         print(f"Pinocchio rnea: not measured ({pin_note})")
     else:

@@ -238,6 +238,18 @@ fn array_out<'py, T: Element + Copy>(
         .into_any()
 }
 
+/// A 1-D float64 array with a copy of `data`.
+fn small_array<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyAny> {
+    // SAFETY: a new contiguous array of data.len() elements, filled before Python sees it.
+    unsafe {
+        let a = numpy::PyArray1::<f64>::new(py, [data.len()], false);
+        a.as_slice_mut()
+            .expect("a new array is contiguous")
+            .copy_from_slice(data);
+        a.into_any()
+    }
+}
+
 /// The shape of a result with `tail` per row: the batch dimension kept if x had one.
 fn out_shape(batch: Option<usize>, tail: &[usize]) -> Vec<usize> {
     batch.into_iter().chain(tail.iter().copied()).collect()
@@ -565,6 +577,22 @@ fn ik<'py>(
     let n = x.n();
     let xs = x.slice();
     match mode {
+        Some(mode) if x.batch.is_none() => {
+            // One pose, one mode: the cheapest path (no row buffers).
+            let mode = glue::parse_mode(mode).or_raise(py)?;
+            let (theta, phi, ok) = match glue::ik_mode(m, &x.row::<3>(0), mode) {
+                Ok((t, p)) => (t, p, true),
+                Err(_) => ([f64::NAN; 3], [f64::NAN; 3], false),
+            };
+            PyTuple::new(
+                py,
+                [
+                    small_array(py, &theta),
+                    small_array(py, &phi),
+                    array_out(py, vec![ok], &[]),
+                ],
+            )
+        }
         Some(mode) => {
             let mode = glue::parse_mode(mode).or_raise(py)?;
             // Per row: theta (3), phi (3), reachable flag (1).

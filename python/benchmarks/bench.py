@@ -4,10 +4,11 @@
   GIL released, the library's parallel batch) against the same batch timed inside Rust
   (rrs3._rrs3._torques_batch_seconds: the library's batch alone, states built beforehand);
 - one single-pose `ik` call from Python (one mode, and all eight);
-- Pinocchio's Python `rnea` on this mechanism (its MJCF export as a kinematic tree: three leg
-  chains and the free platform, nv = 12), when the `pin` package is installed.
+- Pinocchio's Python `rnea` on this mechanism as a kinematic tree (three leg chains and the
+  free platform, nv = 12), when the `pin` package is installed.
 
-Each figure is the median of several repetitions, after a warm-up.
+Each batch figure is the median of 7 interleaved repetitions after a warm-up; each per-call
+figure the best of 7 repetitions of many calls.
 """
 
 import json
@@ -32,18 +33,37 @@ def states(n, seed=1):
     return x, xd, xdd
 
 
-def median_seconds(f, repeat):
-    f()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
 def per_call_us(stmt, number, repeat=7):
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number * 1e6
+
+
+def pinocchio_tree(pin, model):
+    """This mechanism as a Pinocchio kinematic tree: per leg a revolute joint about the leg's
+    y axis at B_i and the elbow at l1 along the link, and the platform (with the payload) on
+    a free-flyer joint; masses, centres of mass and inertias of the model. (Pinocchio's MJCF
+    reader keeps only the first body of the exported file, so the tree is built here.)"""
+    pm = pin.Model()
+    b, l1 = model.base_radius, model.lower_link_length
+
+    def link(mass, com, inertia):
+        return pin.Inertia(mass, np.array([com, 0.0, 0.0]), np.diag([0.1 * inertia, inertia, inertia]))
+
+    for i in range(3):
+        a = 2 * np.pi / 3 * i
+        rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        j1 = pm.addJoint(0, pin.JointModelRY(), pin.SE3(rz, rz @ [b, 0.0, 0.0]), f"theta_{i + 1}")
+        pm.appendBodyToJoint(j1, link(model.lower_link_mass, model.lower_link_com_distance,
+                                      model.lower_link_inertia), pin.SE3.Identity())
+        j2 = pm.addJoint(j1, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([l1, 0.0, 0.0])),
+                         f"elbow_{i + 1}")
+        pm.appendBodyToJoint(j2, link(model.upper_link_mass, model.upper_link_com_distance,
+                                      model.upper_link_inertia), pin.SE3.Identity())
+    jf = pm.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "platform")
+    for mass, offset, inertia in ((model.platform_mass, model.platform_com_offset, model.platform_inertia),
+                                  (model.payload_mass, model.payload_com_offset, model.payload_inertia)):
+        pm.appendBodyToJoint(jf, pin.Inertia(mass, np.array([0.0, 0.0, offset]), np.diag(inertia)),
+                             pin.SE3.Identity())
+    return pm
 
 
 def pinocchio_rnea_us(model):
@@ -51,25 +71,11 @@ def pinocchio_rnea_us(model):
         import pinocchio as pin
     except ImportError:
         return None, "pin not installed"
-    import tempfile
-
-    import re
-
-    # Pinocchio's MJCF reader rejects the keyframe (its size differs from its own nq); the
-    # tree does not need it.
-    xml = re.sub(r"<keyframe>.*?</keyframe>", "", rrs3.export_mjcf(model), flags=re.S)
-    with tempfile.NamedTemporaryFile("w", suffix=".xml", delete=False) as f:
-        f.write(xml)
-        path = f.name
-    try:
-        pm = pin.buildModelFromMJCF(path)
-    finally:
-        os.unlink(path)
+    pm = pinocchio_tree(pin, model)
     data = pm.createData()
-    q = pin.neutral(pm)
     rng = np.random.default_rng(3)
+    q = pin.randomConfiguration(pm, -np.ones(pm.nq), np.ones(pm.nq))
     v, a = rng.standard_normal(pm.nv), rng.standard_normal(pm.nv)
-    globals().update(pin=pin, pm=pm, data=data, q=q, v=v, a=a)
     us = per_call_us(lambda: pin.rnea(pm, data, q, v, a), 20000)
     return us, f"pin {pin.__version__}, nq = {pm.nq}, nv = {pm.nv}"
 
@@ -92,9 +98,15 @@ def main():
     model = rrs3.Model.default()
     n = 1_000_000
     x, xd, xdd = states(n)
-    py_s = median_seconds(lambda: rrs3.inverse_dynamics(model, x, xd, xdd), 5)
-    rust_runs = [_rrs3._torques_batch_seconds(model, x, xd, xdd) for _ in range(6)][1:]
-    rust_s = statistics.median(rust_runs)
+    # Interleaved, so that both see the same load of the machine.
+    rrs3.inverse_dynamics(model, x, xd, xdd)
+    py_runs, rust_runs = [], []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        rrs3.inverse_dynamics(model, x, xd, xdd)
+        py_runs.append(time.perf_counter() - t0)
+        rust_runs.append(_rrs3._torques_batch_seconds(model, x, xd, xdd))
+    py_s, rust_s = statistics.median(py_runs), statistics.median(rust_runs)
 
     xi = np.array([0.9, np.radians(-10), np.radians(15)])
     ik_one = per_call_us(lambda: rrs3.ik(model, xi, mode="ooo"), 100000)

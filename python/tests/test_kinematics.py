@@ -214,3 +214,15 @@ def test_non_finite_input_is_a_value_error(model):
     assert not isinstance(e.value, (rrs3.UnreachableError, rrs3.SingularityError))
     _, _, ok = rrs3.ik(model, [np.nan, 0, 0])
     assert not ok.any()
+
+
+def test_parallel_singularity_error(model):
+    # A parallel singularity of mode ooo, found by a golden-section search of the parallel
+    # measure along psi_x at this height (no tilt about y).
+    x = [0.40468227, 0.3521731653082054, 0.0]
+    assert rrs3.velocity(model, x, [0, 0, 0]).parallel_measure < 1e-12
+    for method in ("lagrange", "multibody"):
+        with pytest.raises(rrs3.SingularityError, match="parallel") as e:
+            rrs3.inverse_dynamics(model, x, [0.1, 0, 0], [0, 0, 0], method=method)
+        assert e.value.singularity == "parallel" and e.value.measure < 1e-12
+        assert e.value.leg is None

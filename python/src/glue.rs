@@ -10,7 +10,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rrs3::dynamics::{inverse_dynamics_batch, lagrange, Method, TaskState};
 use rrs3::kinematics::forward::forward_kinematics;
-use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
+use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode};
 use rrs3::kinematics::singularity::{singularity_measures, PARALLEL_KIND, SERIAL_KIND};
 use rrs3::kinematics::velocity::KinematicState;
 use rrs3::mjcf::{MjcfError, MjcfOptions};
@@ -25,6 +25,7 @@ use rrs3::trajectory::samples::{sample_trajectory, Sample, SampleError};
 use rrs3::trajectory::{validate, Trajectory, TrajectoryError, Waypoint};
 use rrs3::{KinematicsError, Model, ModelError, Pose};
 
+pub use rrs3::kinematics::inverse::WorkingMode;
 pub use rrs3::model::Model as LibModel;
 
 /// Which Python exception a failure becomes.

@@ -554,6 +554,28 @@ impl PyModel {
 // ---------------------------------------------------------------------------------------------
 // Kinematics
 
+/// The working mode named by a Python str: a lookup in a dict of the eight names (their
+/// hashes are cached by Python, so no text is decoded), else the library's parser for the
+/// error message.
+fn mode_of(v: &Bound<'_, PyAny>) -> PyResult<glue::WorkingMode> {
+    static MODES_BY_NAME: pyo3::sync::PyOnceLock<Py<PyDict>> = pyo3::sync::PyOnceLock::new();
+    let py = v.py();
+    let table = MODES_BY_NAME.get_or_try_init(py, || -> PyResult<Py<PyDict>> {
+        let d = PyDict::new(py);
+        for (k, name) in modes().into_iter().enumerate() {
+            d.set_item(name, k)?;
+        }
+        Ok(d.unbind())
+    })?;
+    if let Ok(Some(k)) = table.bind(py).get_item(v) {
+        return Ok(glue::all_modes()[k.extract::<usize>()?]);
+    }
+    let text: String = v
+        .extract()
+        .map_err(|_| PyTypeError::new_err("mode: expected a str such as 'ooo'"))?;
+    glue::parse_mode(&text).or_raise(py)
+}
+
 /// The eight working modes in the order of `ik`'s second axis.
 fn modes() -> Vec<String> {
     glue::all_modes().iter().map(|m| m.to_string()).collect()
@@ -570,16 +592,19 @@ fn ik<'py>(
     py: Python<'py>,
     model: &PyModel,
     x: &Bound<'py, PyAny>,
-    mode: Option<&str>,
+    mode: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let x = rows(x, "x", 3, true)?;
     let m = &model.inner;
     let n = x.n();
     let xs = x.slice();
+    let mode = match mode.filter(|v| !v.is_none()) {
+        Some(v) => Some(mode_of(v)?),
+        None => None,
+    };
     match mode {
         Some(mode) if x.batch.is_none() => {
             // One pose, one mode: the cheapest path (no row buffers).
-            let mode = glue::parse_mode(mode).or_raise(py)?;
             let (theta, phi, ok) = match glue::ik_mode(m, &x.row::<3>(0), mode) {
                 Ok((t, p)) => (t, p, true),
                 Err(_) => ([f64::NAN; 3], [f64::NAN; 3], false),
@@ -594,7 +619,6 @@ fn ik<'py>(
             )
         }
         Some(mode) => {
-            let mode = glue::parse_mode(mode).or_raise(py)?;
             // Per row: theta (3), phi (3), reachable flag (1).
             let out = for_rows(py, n, 7, |k, row| {
                 let xk = [xs[3 * k], xs[3 * k + 1], xs[3 * k + 2]];

@@ -83,6 +83,12 @@ def test_shape_and_dtype_errors(model):
         rrs3.ik(model, ["a", "b", "c"])
     with pytest.raises(ValueError, match="working mode 'oxo'"):
         rrs3.ik(model, [0.9, 0, 0], mode="oxo")
+    with pytest.raises(ValueError, match="working mode 'oxo'"):
+        rrs3.ik(model, np.zeros((600, 3)), mode="oxo")
+    with pytest.raises(TypeError, match="mode: expected a str"):
+        rrs3.ik(model, [0.9, 0, 0], mode=3)
+    with pytest.raises(TypeError, match="mode: expected a str"):
+        rrs3.ik(model, [0.9, 0, 0], mode=["ooo"])
     with pytest.raises(ValueError, match=r"theta: expected shape \(3,\)"):
         rrs3.fk(model, np.zeros((2, 3)))
     with pytest.raises(ValueError, match="x_dot: shape"):

@@ -8,7 +8,7 @@
   free platform, nv = 12), when the `pin` package is installed.
 
 Each batch figure is the median of 7 interleaved repetitions after a warm-up; each per-call
-figure the best of 7 repetitions of many calls.
+figure the best of 25 repetitions of 20 000 calls (the least disturbed by other load).
 """
 
 import json
@@ -33,7 +33,7 @@ def states(n, seed=1):
     return x, xd, xdd
 
 
-def per_call_us(stmt, number, repeat=7):
+def per_call_us(stmt, number, repeat=25):
     return min(timeit.repeat(stmt, number=number, repeat=repeat)) / number * 1e6
 
 
@@ -109,9 +109,9 @@ def main():
     py_s, rust_s = statistics.median(py_runs), statistics.median(rust_runs)
 
     xi = np.array([0.9, np.radians(-10), np.radians(15)])
-    ik_one = per_call_us(lambda: rrs3.ik(model, xi, mode="ooo"), 100000)
-    ik_all = per_call_us(lambda: rrs3.ik(model, xi), 100000)
-    id_one = per_call_us(lambda: rrs3.inverse_dynamics(model, xi, xd[0], xdd[0]), 50000)
+    ik_one = per_call_us(lambda: rrs3.ik(model, xi, mode="ooo"), 20000)
+    ik_all = per_call_us(lambda: rrs3.ik(model, xi), 20000)
+    id_one = per_call_us(lambda: rrs3.inverse_dynamics(model, xi, xd[0], xdd[0]), 20000)
     pin_us, pin_note = pinocchio_rnea_us(model)
     rust = rust_bench()
 

@@ -309,9 +309,9 @@ pub fn params(model: &Model) -> Params {
     }
 }
 
-/// A validated model from parameters.
-pub fn model_from_params(p: &Params) -> Result<Model, Failure> {
-    Ok(Model::new(
+/// A validated model from parameters, with the joint limits and home pose of `base`.
+pub fn model_from_params(base: &Model, p: &Params) -> Result<Model, Failure> {
+    let model = Model::new(
         p.gravity,
         Geometry {
             base_radius: p.base_radius,
@@ -340,7 +340,10 @@ pub fn model_from_params(p: &Params) -> Result<Model, Failure> {
             inertia,
         }),
         p.external_force.map(|force| ExternalLoad { force }),
-    )?)
+    )?;
+    Ok(model
+        .with_limits(*base.limits())?
+        .with_home(base.home())?)
 }
 
 // ---------------------------------------------------------------------------------------------

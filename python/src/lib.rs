@@ -521,7 +521,7 @@ impl PyModel {
             };
         }
         p.payload = payload;
-        let inner = glue::model_from_params(&p).or_raise(py)?;
+        let inner = glue::model_from_params(&self.inner, &p).or_raise(py)?;
         Ok(PyModel { inner })
     }
 

@@ -341,9 +341,7 @@ pub fn model_from_params(base: &Model, p: &Params) -> Result<Model, Failure> {
         }),
         p.external_force.map(|force| ExternalLoad { force }),
     )?;
-    Ok(model
-        .with_limits(*base.limits())?
-        .with_home(base.home())?)
+    Ok(model.with_limits(*base.limits())?.with_home(base.home())?)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -36,6 +36,7 @@ from ._rrs3 import (
     fk,
     inverse_dynamics,
     simulate,
+    tilt_capacity,
     trajectory,
     velocity,
 )
@@ -60,8 +61,8 @@ def ik(model, x, mode=None):
     return _ik(model, x, mode)
 
 
-# workspace_map, tilt_capacity, workspace and design.sweep join this list when the library's
-# workspace and design analyses exist: each is one function of the extension (python/src) and
+# workspace_map, workspace and design.sweep join this list when the library's workspace maps
+# and design analyses are wrapped: each is one function of the extension (python/src) and
 # one entry of the stubs (_rrs3.pyi), with a pure-Python `design` submodule for the sweep's
 # executor.
 __all__ = [
@@ -79,6 +80,7 @@ __all__ = [
     "ik",
     "inverse_dynamics",
     "simulate",
+    "tilt_capacity",
     "trajectory",
     "velocity",
 ]

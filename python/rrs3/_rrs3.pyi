@@ -376,3 +376,17 @@ def export_mjcf(
     platform a free body, <connect> loop closures, motors on the active hinges, and the
     keyframe 'ik_pose' assembled at x = (O7z m, psi_x rad, psi_y rad) (default
     (0.9, -10°, 15°)) in ``mode``. ``mujoco.MjModel.from_xml_string`` loads it."""
+
+def tilt_capacity(
+    model: Model,
+    z: float,
+    mode: str = "ooo",
+    min_serial: float = 0.2,
+    min_parallel: float = 0.05,
+    n_azimuth: int = 720,
+) -> Tuple[float, float, F64]:
+    """Tilt capacity at height z (m), as ``rrs3 workspace --z``: (capacity, azimuth, rays).
+    capacity is the largest tilt (rad) usable in every azimuth (serial measure >= min_serial,
+    parallel >= min_parallel, and the model's joint limits), azimuth (rad) the direction that
+    bounds it, rays the (azimuth rad, capacity rad) of each of n_azimuth (>= 720) rays, shape
+    (n_azimuth, 2). Raises ValueError for bad thresholds or too few azimuths."""

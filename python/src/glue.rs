@@ -717,6 +717,41 @@ pub fn simulate(
 }
 
 // ---------------------------------------------------------------------------------------------
+// Workspace
+
+impl From<rrs3::workspace::WorkspaceError> for Failure {
+    fn from(e: rrs3::workspace::WorkspaceError) -> Failure {
+        Failure::value(e.to_string())
+    }
+}
+
+/// (capacity, worst azimuth, (azimuth, capacity) per ray), all in rad.
+pub type Capacity = (f64, f64, Vec<(f64, f64)>);
+
+/// Tilt capacity at height z (m) in `mode` (as `rrs3 workspace --z`): the largest tilt (rad)
+/// usable in every azimuth, its worst azimuth (rad), and (azimuth, capacity) per ray.
+pub fn tilt_capacity(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    min_serial: f64,
+    min_parallel: f64,
+    n_azimuth: usize,
+) -> Result<Capacity, Failure> {
+    use rrs3::workspace::{Evaluator, Thresholds};
+    let ev = Evaluator::new(
+        model,
+        mode,
+        Thresholds {
+            min_serial,
+            min_parallel,
+        },
+    )?;
+    let tc = rrs3::workspace::tilt_capacity(&ev, z, n_azimuth)?;
+    Ok((tc.capacity, tc.azimuth, tc.per_azimuth))
+}
+
+// ---------------------------------------------------------------------------------------------
 // MuJoCo
 
 /// The MJCF model with its keyframe `ik_pose` at x in `mode` (as `rrs3 export-mjcf`).

@@ -1196,6 +1196,41 @@ fn simulate<'py>(
 }
 
 // ---------------------------------------------------------------------------------------------
+// Workspace
+
+/// Tilt capacity at height z (m): (capacity, azimuth, rays): the largest tilt (rad) usable in
+/// every azimuth with the serial and parallel measures above their thresholds (and the
+/// model's limits), the azimuth (rad) that bounds it, and (azimuth, capacity) of every ray,
+/// shape (n_azimuth, 2).
+#[pyfunction]
+#[pyo3(signature = (model, z, mode="ooo", min_serial=0.2, min_parallel=0.05, n_azimuth=720))]
+fn tilt_capacity<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    z: f64,
+    mode: &str,
+    min_serial: f64,
+    min_parallel: f64,
+    n_azimuth: usize,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let mode = glue::parse_mode(mode).or_raise(py)?;
+    let m = &model.inner;
+    let (cap, az, rays) = py
+        .detach(|| glue::tilt_capacity(m, z, mode, min_serial, min_parallel, n_azimuth))
+        .or_raise(py)?;
+    let n = rays.len();
+    let flat: Vec<f64> = rays.iter().flat_map(|&(a, c)| [a, c]).collect();
+    PyTuple::new(
+        py,
+        [
+            cap.into_pyobject(py)?.into_any(),
+            az.into_pyobject(py)?.into_any(),
+            array_out(py, flat, &[n, 2]),
+        ],
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
 // MuJoCo
 
 /// The mechanism as MuJoCo MJCF text, with its keyframe `ik_pose` at x = (O7z, ψx, ψy)
@@ -1239,5 +1274,6 @@ fn _rrs3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(export_mjcf, m)?)?;
+    m.add_function(wrap_pyfunction!(tilt_capacity, m)?)?;
     Ok(())
 }

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite: the Rust tests (unit, integration, CLI end to end, doc tests) in release
-# mode, then the MuJoCo cross-check (which makes its own Python virtual environment).
+# mode, the MuJoCo cross-check (which makes its own Python virtual environment), and the report
+# and 3-D viewer in headless Chromium (installed with apt-get when missing).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 bash scripts/mujoco_check.sh
+bash scripts/browser_check.sh

@@ -48,6 +48,8 @@ fn paper_writes_a_self_contained_report_with_its_files() {
         assert!(html.contains(section), "missing section {section}");
     }
     assert!(html.matches("<svg").count() >= 9, "too few figures");
+    // The interactive 3-D view, with its data and script inline.
+    assert!(html.contains("id=\"rrs3-viewer\"") && html.contains("class=\"rrs3-data\""));
     assert!(html.len() > 200_000, "report too small: {}", html.len());
     // CSV files parse and have the expected sizes.
     let ik = std::fs::read_to_string(out.join("ik.csv")).unwrap();

@@ -12,6 +12,7 @@ pub mod html;
 pub mod outputs;
 pub mod paper;
 pub mod plot;
+pub mod viewer;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -109,6 +109,7 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
         })?;
     files.extend(outputs.files.iter().cloned());
     trajectory_section(&mut doc, &traj, mode, opts.rate_hz, &outputs.samples, dir)?;
+    viewer_section(&mut doc, model, &traj, mode, &outputs.samples)?;
     checks_section(&mut doc, &outputs.samples, dir, &mut headlines)?;
     verification_section(
         &mut doc,
@@ -362,6 +363,32 @@ fn trajectory_section(
     embed(doc, dir, "joints", "Active joint displacements and rates.")?;
     embed(doc, dir, "torques", "Actuator torques by virtual work (solid) and Lagrange's equations (dashed), and their difference.")?;
     doc.table(&actuator_table(samples));
+    Ok(())
+}
+
+fn viewer_section(
+    doc: &mut HtmlDocument,
+    model: &Model,
+    traj: &Trajectory,
+    mode: WorkingMode,
+    samples: &[Sample],
+) -> Result<(), ReportError> {
+    use super::viewer::{motion_title, viewer_fragment, ViewerData, VIEWER_FRAME_RATE_HZ};
+    let title = motion_title(traj, mode);
+    let data = ViewerData::from_samples(
+        model,
+        samples,
+        &title,
+        mode,
+        EXAMPLE_X,
+        VIEWER_FRAME_RATE_HZ,
+    )?;
+    doc.subsection("Interactive 3-D view");
+    doc.paragraph(&format!(
+        "The trajectory above played at real speed ({} frames per second of motion), the eight working modes of the worked example and the assembly modes of its joint angles. The same view is written on its own by rrs3 view --out FILE.html.",
+        data.frame_rate_hz
+    ));
+    doc.raw_html(&viewer_fragment(model, &data));
     Ok(())
 }
 

@@ -12,6 +12,7 @@ mod cmd_paper;
 mod cmd_simulate;
 mod cmd_trajectory;
 mod cmd_velocity;
+mod cmd_view;
 mod common;
 
 use clap::{Parser, Subcommand};
@@ -54,6 +55,8 @@ enum Command {
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
     #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
+    /// The interactive 3-D view of the machine as one offline HTML file.
+    View(cmd_view::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -111,6 +114,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd_simulate::run(&model, a),
         Command::Fk(a) => cmd_fk::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
+        Command::View(a) => cmd_view::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -25,9 +25,12 @@ Checks (each prints one line; the script exits non-zero if any fails):
     (`rrs3 dynamics` along the default trajectory of `rrs3 trajectory`) and the external force,
     must follow the trajectory: see the comment above WINDOW for the bounds and why.
 
-A JSON summary is written to out/mujoco_check.json (or --json PATH). Run it through
+A JSON summary is written to out/mujoco_check.json (or --json PATH): the model checked (file
+name and the fingerprint of its canonical TOML, which `rrs3 paper` compares with the model it
+reports on), every check's figures, and the table the report shows. Run it through
 scripts/mujoco_check.sh, which builds rrs3 and installs the pinned mujoco package
-(scripts/requirements.txt) in .venv-mujoco.
+(scripts/requirements.txt) in .venv-mujoco; `bash scripts/mujoco_check.sh --model my.toml`
+checks a model file instead of the embedded default.
 """
 
 from __future__ import annotations
@@ -727,6 +730,9 @@ def main(argv=None) -> int:
     summary = {"mujoco_version": mujoco.__version__, "seed": args.seed, "checks": {}}
     try:
         summary["rrs3_version"] = rrs3.run("--version").strip()
+        # Which model is checked: the report shows this summary only for the same model.
+        summary["model"] = {"file": args.model.name if args.model else "embedded default",
+                            "fingerprint": model_fingerprint(rrs3.run("model"))}
     except (CheckFailed, OSError) as e:
         print(f"mujoco_check: {e}", file=sys.stderr)
         return 1
@@ -771,6 +777,7 @@ def main(argv=None) -> int:
         summary["error"] = str(e)
         ok = False
     summary["passed"] = bool(ok)
+    summary["table"] = summary_table(summary["checks"])
     summary["runtime_s"] = time.monotonic() - start
     args.json.parent.mkdir(parents=True, exist_ok=True)
     tmp_json = args.json.with_suffix(".json.tmp")
@@ -778,6 +785,64 @@ def main(argv=None) -> int:
     os.replace(tmp_json, args.json)
     print(f"mujoco_check: {'passed' if ok else 'FAILED'} in {summary['runtime_s']:.1f} s; summary in {args.json}")
     return 0 if ok else 1
+
+
+def model_fingerprint(toml_text: str) -> str:
+    """FNV-1a 64 of the model's canonical TOML (what `rrs3 model` prints), as rrs3 computes
+    it (rrs3::report::mujoco::model_fingerprint)."""
+    h = 0xcbf29ce484222325
+    for b in toml_text.encode():
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return "fnv1a64:%016x" % h
+
+
+def summary_table(checks: dict) -> list:
+    """The rows the report shows: check, quantity, value (SI), unit, limit, passed."""
+    rows = []
+
+    def row(check, quantity, value, unit, limit=None, passed=None):
+        rows.append({"check": check, "quantity": quantity, "value": value, "unit": unit,
+                     "limit": limit, "passed": passed})
+    a = checks.get("a_assembly")
+    if a:
+        gap = max(a["keyframe_efc_pos_max_m"], a["keyframe_site_gap_max_m"])
+        row("(a) assembly", "constraint gap at the keyframe", gap, "m",
+            f"≤ {ASSEMBLY_TOL:.0e} m", gap <= ASSEMBLY_TOL)
+        row("(a) assembly", "total mass", a["total_mass_kg"], "kg")
+    b = checks.get("b_inverse_dynamics")
+    if b:
+        for method, name in (("lagrange", "Lagrange"), ("virtual-work", "virtual work"),
+                             ("multibody", "multibody")):
+            e = b["torque_rel_err_by_method"][method]
+            row("(b) torques", f"MuJoCo vs {name}, worst relative difference "
+                f"({b['states']} states)", e, "", f"≤ {TORQUE_REL_TOL:.0e}", e <= TORQUE_REL_TOL)
+        g = b["ik_assembly_gap_max_m"]
+        row("(b) torques", "constraint gap at the IK configurations", g, "m",
+            f"≤ {ASSEMBLY_TOL:.0e} m", g <= ASSEMBLY_TOL)
+        o = b["offaxis_inertia_effect_rel"]
+        row("(b) torques", "effect of the off-axis leg inertia (relative)", o, "",
+            f"≤ {OFFAXIS_REL_TOL:.0e}", o <= OFFAXIS_REL_TOL)
+        j = b["jdot_qvel_vs_finite_difference_rel"]
+        row("(b) torques", "J̇·q̇ against a finite difference (relative)", j, "",
+            f"≤ {JDOT_FD_TOL:.0e}", j <= JDOT_FD_TOL)
+    c = checks.get("c_simulation")
+    if c:
+        units = {"z_m": ("O7z", "m"), "psi_x_rad": ("ψx", "rad"), "psi_y_rad": ("ψy", "rad")}
+        for key, (name, unit) in units.items():
+            d = c["windowed_deviation_max_h_half"][key]
+            row("(c) simulation", f"{name} deviation, step h/2, {c['window_s']} s windows", d,
+                unit, f"≤ {c['raw_tol']:.0e} {unit}", d <= c["raw_tol"])
+        for key, (name, unit) in units.items():
+            d = c["rigid_limit_deviation_max"][key]
+            row("(c) simulation", f"{name} deviation extrapolated to rigid constraints", d,
+                unit, f"≤ {c['rigid_limit_tol']:.0e} {unit}", d <= c["rigid_limit_tol"])
+        lo, hi = c["ratio_range"]
+        r = c["softness_ratio"]
+        row("(c) simulation", "deviation ratio step h to h/2 (4 expected)", r, "",
+            f"{lo:g} to {hi:g}", lo <= r <= hi)
+        row("(c) simulation", "open-loop growth rate (information)", c["growth_rate_max_per_s"],
+            "1/s")
+    return rows
 
 
 def _json_default(o):

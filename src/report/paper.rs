@@ -44,7 +44,8 @@ pub struct PaperOptions {
     pub rate_hz: f64,
     /// Sampling rate of the multibody verification along the trajectory (Hz).
     pub multibody_rate_hz: f64,
-    /// A MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py), if any.
+    /// The MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py); `None`:
+    /// [`super::mujoco::default_summary_path`]. Shown only when it is of this model.
     pub mujoco_summary: Option<PathBuf>,
     /// The trajectory to analyse (default: the embedded one, made for the default model).
     pub trajectory: Option<Trajectory>,
@@ -52,13 +53,13 @@ pub struct PaperOptions {
 
 impl PaperOptions {
     /// Defaults for an output directory: 1 kHz analysis, 100 Hz multibody check, and the
-    /// MuJoCo summary at `out/mujoco_check.json` if it exists.
+    /// MuJoCo summary at its documented place ([`super::mujoco::default_summary_path`]).
     pub fn new(out: &Path) -> PaperOptions {
         PaperOptions {
             out: out.to_path_buf(),
             rate_hz: 1000.0,
             multibody_rate_hz: 100.0,
-            mujoco_summary: Some(PathBuf::from("out/mujoco_check.json")),
+            mujoco_summary: None,
             trajectory: None,
         }
     }
@@ -511,48 +512,16 @@ fn verification_section(
         "multibody vs virtual work along the trajectory: worst relative difference {worst:.1e}"
     ));
 
-    doc.subsection("MuJoCo");
-    match opts.mujoco_summary.as_deref().filter(|p| p.exists()) {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| ReportError::Io {
-                path: p.display().to_string(),
-                message: e.to_string(),
-            })?;
-            let summary: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", p.display())))?;
-            let mut t = Table::new(&["quantity", "value"])
-                .caption(&format!("MuJoCo cross-check ({})", p.display()));
-            let mut rows = Vec::new();
-            flatten_json("", &summary, &mut rows);
-            for (k, v) in rows {
-                t.push_row(&[k, v]);
-            }
-            doc.paragraph("The exported MJCF model (rrs3 export-mjcf) was loaded in MuJoCo; torques from MuJoCo's own recursive Newton–Euler and constraint Jacobian, and a MuJoCo simulation driven by our torques, were compared with ours by scripts/mujoco_check.sh.");
-            doc.table(&t);
-        }
-        None => {
-            doc.paragraph("The MuJoCo cross-check has not been run on this machine (bash scripts/mujoco_check.sh writes out/mujoco_check.json, which this section then shows).");
-        }
-    }
+    let summary = super::mujoco::MujocoSummary::load(
+        &opts
+            .mujoco_summary
+            .clone()
+            .unwrap_or_else(super::mujoco::default_summary_path),
+        model,
+    );
+    super::mujoco::mujoco_section(doc, model, &summary);
+    headlines.push(summary.headline());
     Ok(())
-}
-
-/// Flattens nested JSON objects into ("a.b.c", value) rows; arrays and scalars are shown as
-/// JSON text.
-fn flatten_json(prefix: &str, v: &serde_json::Value, rows: &mut Vec<(String, String)>) {
-    match v.as_object() {
-        Some(map) => {
-            for (k, child) in map {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten_json(&key, child, rows);
-            }
-        }
-        None => rows.push((prefix.to_string(), v.to_string())),
-    }
 }
 
 fn simulation_section(

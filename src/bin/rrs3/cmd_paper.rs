@@ -27,9 +27,11 @@ pub struct Args {
     /// for the default model's workspace].
     #[arg(long, value_name = "T.toml")]
     pub trajectory: Option<PathBuf>,
-    /// MuJoCo cross-check summary to include (written by scripts/mujoco_check.sh).
-    #[arg(long, value_name = "FILE", default_value = "out/mujoco_check.json")]
-    pub mujoco: PathBuf,
+    /// MuJoCo cross-check summary (written by bash scripts/mujoco_check.sh [--model FILE]);
+    /// shown only when it records this model [default: $RRS3_MUJOCO_CHECK, else
+    /// out/mujoco_check.json of the source tree rrs3 was built from].
+    #[arg(long, value_name = "FILE")]
+    pub mujoco: Option<PathBuf>,
 }
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
@@ -38,7 +40,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     }
     let mut opts = PaperOptions::new(&a.out);
     opts.rate_hz = a.rate;
-    opts.mujoco_summary = Some(a.mujoco);
+    opts.mujoco_summary = a.mujoco;
     opts.trajectory = a
         .trajectory
         .as_deref()

@@ -2,6 +2,8 @@
 //! displacements, actuator torques by both methods with their difference, the power
 //! balance, and the actuator summary. Angles are plotted in degrees, everything else in SI.
 
+use nalgebra::Vector3;
+
 use super::html::Table;
 use super::plot::{Figure, Panel, Series};
 use crate::trajectory::samples::{actuator_summary, Sample};
@@ -82,17 +84,28 @@ pub fn torques_figure(samples: &[Sample]) -> Figure {
         .panel(diff)
 }
 
-/// The power balance Σ τ θ̇ + F·Ȯ7 − d/dt(T + V) along the trajectory, beside the actuator
-/// power it balances.
-pub fn power_figure(samples: &[Sample]) -> Figure {
+/// The power balance Σ τ θ̇ + F·Ȯ7 = d/dt(T + V) along the trajectory: every term (the
+/// actuators' power, the power F·Ȯ7 of the constant external force `force` (N, base frame)
+/// at the platform centre, their sum, and the rate of change of the mechanical energy) and
+/// the residual.
+pub fn power_figure(samples: &[Sample], force: Vector3<f64>) -> Figure {
     let t = times(samples);
+    // F·Ȯ7 from the platform centre's velocity (Ȯ7x, Ȯ7y from the dependent rates, Ȯ7z
+    // the task rate), independently of the residual.
+    let external = column(samples, |s| {
+        force.dot(&Vector3::new(s.dependent[1].x, s.dependent[1].y, s.x[1].x))
+    });
+    let actuators = column(samples, |s| s.actuator_power);
+    let supplied: Vec<f64> = actuators
+        .iter()
+        .zip(&external)
+        .map(|(a, e)| a + e)
+        .collect();
     let power = Panel::new("Power", "t (s)", "P (W)")
-        .series(
-            "Σ τ·θ̇ (actuators)",
-            &t,
-            &column(samples, |s| s.actuator_power),
-        )
-        .series("d(T+V)/dt", &t, &column(samples, |s| s.energy_rate));
+        .series("Σ τ·θ̇ (actuators)", &t, &actuators)
+        .series("F·Ȯ7 (external force)", &t, &external)
+        .series("Σ τ·θ̇ + F·Ȯ7", &t, &supplied)
+        .dashed("d(T+V)/dt", &t, &column(samples, |s| s.energy_rate));
     let residual = Panel::new(
         "Power-balance residual Σ τ·θ̇ + F·Ȯ7 − d(T+V)/dt",
         "t (s)",
@@ -160,4 +173,45 @@ pub fn actuator_csv(samples: &[Sample]) -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse::WorkingMode;
+    use crate::trajectory::samples::sample_trajectory;
+    use crate::trajectory::Trajectory;
+    use crate::Model;
+
+    #[test]
+    fn power_figure_plots_every_term_and_they_balance() {
+        let model = Model::default();
+        let samples =
+            sample_trajectory(&model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
+        let fig = power_figure(&samples, model.external_force());
+        let series = fig.panels()[0].series_list();
+        let names: Vec<&str> = series.iter().map(|s| s.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "Σ τ·θ̇ (actuators)",
+                "F·Ȯ7 (external force)",
+                "Σ τ·θ̇ + F·Ȯ7",
+                "d(T+V)/dt"
+            ]
+        );
+        // The plotted supply equals the energy rate (the residual is round-off), and the
+        // external force's power is not negligible (it is what made the old figure look off).
+        let mut worst = 0.0f64;
+        let mut peak_external = 0.0f64;
+        for k in 0..samples.len() {
+            let supplied = series[2].points()[k].1;
+            let energy = series[3].points()[k].1;
+            worst = worst.max((supplied - energy).abs());
+            peak_external = peak_external.max(series[1].points()[k].1.abs());
+        }
+        assert!(worst < 1e-9, "{worst}");
+        assert!(peak_external > 10.0, "{peak_external}");
+        assert_eq!(fig.panels()[1].series_list()[0].name(), "residual");
+    }
 }

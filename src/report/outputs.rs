@@ -71,7 +71,7 @@ pub fn write_trajectory_outputs(
         (platform_figure(&samples), "platform"),
         (joints_figure(&samples), "joints"),
         (torques_figure(&samples), "torques"),
-        (power_figure(&samples), "power"),
+        (power_figure(&samples, model.external_force()), "power"),
         (singularity_figure(&samples), "singularity"),
     ] {
         save_figure(&fig, dir, stem, &mut files)?;

@@ -438,7 +438,7 @@ fn checks_section(
         format!("{min_parallel:.3}"),
     ]);
     doc.table(&t);
-    embed(doc, dir, "power", "Power balance: the actuators' power, the rate of change of the mechanical energy, and the residual.")?;
+    embed(doc, dir, "power", "Power balance Σ τ·θ̇ + F·Ȯ7 = d(T+V)/dt: the actuators' power, the power of the external force at the platform centre, their sum, the rate of change of the mechanical energy (dashed, on the sum), and the residual.")?;
     embed(
         doc,
         dir,

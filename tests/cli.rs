@@ -221,4 +221,53 @@ fn fk_draws_every_assembly_mode_on_one_sheet() {
             assert!(svg.contains("</svg>"));
         }
     }
+    // Any other extension is refused before anything is written.
+    for name in ["modes.pdf", "modes"] {
+        let path = dir.path().join(name);
+        let err = fails(&["fk", "--theta", "0,0,0", "--draw", path.to_str().unwrap()]);
+        assert!(err.contains(".svg or .png"), "{err}");
+        assert!(!path.exists());
+    }
+}
+
+#[test]
+fn help_lists_the_values_and_names_no_spec_section() {
+    for cmd in [
+        "ik",
+        "fk",
+        "velocity",
+        "dynamics",
+        "trajectory",
+        "simulate",
+        "paper",
+        "view",
+        "export-mjcf",
+    ] {
+        let out = rrs3().args([cmd, "--help"]).output().unwrap();
+        let help = String::from_utf8(out.stdout).unwrap();
+        assert!(
+            !help.contains("SPEC") && !help.contains('§'),
+            "{cmd}: {help}"
+        );
+        if help.contains("--mode <") {
+            assert!(
+                help.contains("'o' elbow-out") && help.contains("'i' elbow-in"),
+                "{cmd}"
+            );
+        }
+        for bad in ["deg per s", "s^2", " d/s"] {
+            assert!(!help.contains(bad), "{cmd}: {bad}");
+        }
+    }
+    let out = rrs3().args(["dynamics", "--help"]).output().unwrap();
+    let help = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        help.contains("virtual-work") && help.contains("lagrange") && help.contains("multibody")
+    );
+    // --trajectory everywhere, --file kept as an alias.
+    for cmd in ["trajectory", "simulate", "view", "paper"] {
+        let out = rrs3().args([cmd, "--help"]).output().unwrap();
+        let help = String::from_utf8(out.stdout).unwrap();
+        assert!(help.contains("--trajectory <T.toml>"), "{cmd}");
+    }
 }

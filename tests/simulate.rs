@@ -570,7 +570,7 @@ fn cli_errors_are_one_line_and_leave_no_output() {
         o,
     ]);
     assert!(err.contains("usage"), "{err}");
-    let err = fails(&["simulate", "--stop-error", "0.01", "--out", o]);
+    let err = fails(&["simulate", "--stop-error-z", "0.01", "--out", o]);
     assert!(err.contains("usage"), "{err}");
     let err = fails(&["simulate", "--controller", "lqr", "--out", o]);
     assert!(err.contains("lqr"), "{err}");
@@ -612,4 +612,58 @@ fn cli_help_explains_the_options() {
     ] {
         assert!(help.contains(word), "help lacks {word}:\n{help}");
     }
+}
+
+#[test]
+fn open_loop_stops_on_the_height_in_m_or_the_angles_in_degrees() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj_file = short_trajectory(dir.path());
+    // No torque at all: the platform falls. About the static torques (−475 N·m each at the
+    // start) but uneven: it tilts.
+    let mut zero = String::from("t,tau1,tau2,tau3\n");
+    let mut uneven = zero.clone();
+    for k in 0..=10 {
+        zero += &format!("{},0,0,0\n", k as f64 * 0.1);
+        uneven += &format!("{},-415,-475,-535\n", k as f64 * 0.1);
+    }
+    let zero_table = dir.path().join("zero.csv");
+    std::fs::write(&zero_table, zero).unwrap();
+    let uneven_table = dir.path().join("uneven.csv");
+    std::fs::write(&uneven_table, uneven).unwrap();
+    let run = |table: &std::path::Path, z: &str, psi: &str| {
+        let out = dir.path().join(format!("out-{z}-{psi}"));
+        let table = table.to_path_buf();
+        let o = rrs3()
+            .args(["simulate", "--trajectory", traj_file.to_str().unwrap()])
+            .args(["--torques", table.to_str().unwrap()])
+            .args(["--stop-error-z", z, "--stop-error-psi", psi])
+            .args(["--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8(o.stdout).unwrap();
+        let note = text
+            .lines()
+            .find(|l| l.starts_with("note: the run stopped early"))
+            .unwrap_or_else(|| panic!("no stop: {text}"))
+            .to_string();
+        let (_, rows) = read_csv(&out.join("simulation.csv"));
+        let last = rows.last().unwrap().clone();
+        (note, last)
+    };
+    // A tight height threshold (1 mm) and a loose angle one (45°): it stops on O7z.
+    let (note, last) = run(&zero_table, "0.001", "45");
+    assert!(
+        note.contains("O7z error") && note.contains(" m passed"),
+        "{note}"
+    );
+    assert!(last[7].abs() > 0.001 && last[8].abs().max(last[9].abs()) < 45f64.to_radians());
+    // A loose height threshold (1 m) and a tight angle one (0.01°, in degrees on the command
+    // line, 1.745e-4 rad in the note): it stops on an angle.
+    let (note, last) = run(&uneven_table, "1", "0.01");
+    assert!(
+        note.contains("ψ") && note.contains("threshold 1.745e-4 rad"),
+        "{note}"
+    );
+    assert!(last[8].abs().max(last[9].abs()) > 0.01f64.to_radians() && last[7].abs() < 1.0);
 }

@@ -1,8 +1,10 @@
 //! Pictures and documents: time-series plots ([`plot`]), line drawings of the mechanism
 //! ([`drawing`]) and self-contained HTML reports ([`html`]).
 //!
-//! Everything renders to SVG and PNG with plotters and the embedded DejaVu Sans font
-//! ([`font`]); no system font, no network. Files are written atomically: to a temporary file
+//! Everything renders to SVG and PNG with plotters. The PNGs are drawn with the DejaVu Sans
+//! font built into the crate ([`font`]), no system font; the SVGs name DejaVu Sans and a
+//! viewer without it substitutes a similar sans-serif (the glyphs are not embedded in them).
+//! No network. Files are written atomically: to a temporary file
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
 pub mod drawing;

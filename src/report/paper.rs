@@ -543,8 +543,8 @@ fn simulation_section(
     let mut t = Table::new(&[
         "run",
         "max |O7z error| (m)",
-        "max |ψx error| (rad)",
-        "max |ψy error| (rad)",
+        "max |ψx error| (°)",
+        "max |ψy error| (°)",
         "note",
     ])
     .caption(
@@ -553,8 +553,8 @@ fn simulation_section(
     t.push_row(&[
         "reduced model, restarted at each waypoint".to_string(),
         format!("{:.2e}", e.x),
-        format!("{:.2e}", e.y),
-        format!("{:.2e}", e.z),
+        format!("{:.2e}", e.y.to_degrees()),
+        format!("{:.2e}", e.z.to_degrees()),
         format!("{} segments", study.segments.len()),
     ]);
     if let Some(mb) = &study.multibody {
@@ -565,8 +565,8 @@ fn simulation_section(
         t.push_row(&[
             "multibody module, restarted at each waypoint".to_string(),
             format!("{:.2e}", m.x),
-            format!("{:.2e}", m.y),
-            format!("{:.2e}", m.z),
+            format!("{:.2e}", m.y.to_degrees()),
+            format!("{:.2e}", m.z.to_degrees()),
             drift,
         ]);
     }
@@ -575,8 +575,8 @@ fn simulation_section(
     t.push_row(&[
         "reduced model, one run from t = 0".to_string(),
         format!("{:.2e}", c.x),
-        format!("{:.2e}", c.y),
-        format!("{:.2e}", c.z),
+        format!("{:.2e}", c.y.to_degrees()),
+        format!("{:.2e}", c.z.to_degrees()),
         format!("diverges (open loop is unstable); stopped at t = {reach:.2} s"),
     ]);
     doc.paragraph("Forward dynamics of the reduced model M_x(x) ẍ = J_θᵀ τ + L(x, ẋ) (from the virtual-work Jacobians) and of the multibody module (index-1 equations, RK4, projection onto the constraints). Feeding the inverse-dynamics torques back open-loop reproduces the trajectory to the integrator's accuracy over each waypoint-to-waypoint segment. Without feedback the machine is unstable (a perturbation grows by many orders of magnitude over the 9 s), so a single open-loop run from t = 0 must leave the trajectory however exact the torques: the last row shows where it does.");
@@ -586,9 +586,9 @@ fn simulation_section(
         "Open-loop tracking error of the replayed torques.",
     );
     headlines.push(format!(
-        "open-loop replay (reduced, per segment): max error {:.1e} m, {:.1e} rad",
+        "open-loop replay (reduced, per segment): max error {:.1e} m, {:.1e} deg",
         e.x,
-        e.y.max(e.z)
+        e.y.max(e.z).to_degrees()
     ));
 
     let nominal = control(model, traj, mode, &ControlOptions::default()).map_err(err)?;
@@ -637,9 +637,9 @@ fn simulation_section(
     }
     let e = nominal.computed_torque.max_abs_error();
     headlines.push(format!(
-        "computed-torque control (exact model, 1 kHz): max error {:.1e} m, {:.1e} rad",
+        "computed-torque control (exact model, 1 kHz): max error {:.1e} m, {:.4} deg",
         e.x,
-        e.y.max(e.z)
+        e.y.max(e.z).to_degrees()
     ));
     Ok(())
 }

@@ -428,8 +428,22 @@ fn decimals_for(ticks: &[f64]) -> usize {
         .unwrap_or(8)
 }
 
-/// Formats a tick value with `decimals`, with a true minus sign and no "−0".
+/// A tick value that is round-off next to the axis's largest tick `scale` (such as the
+/// −4e−28 a range from −1 to 1 puts where 0 belongs) is 0.
+fn snap_zero(v: f64, scale: f64) -> f64 {
+    if v.abs() <= 1e-9 * scale {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// Formats a tick value with `decimals`, with a true minus sign, no "−0" and a plain "0"
+/// (not "0e0") in scientific form.
 fn format_tick(v: f64, decimals: usize, scientific: bool) -> String {
+    if scientific && v == 0.0 {
+        return "0".to_string();
+    }
     let s = if scientific {
         let s = format!("{v:.1e}");
         s.replace(".0e", "e")
@@ -515,8 +529,12 @@ where
     let y_scale = y_ticks.iter().fold(0.0f64, |m, t| m.max(t.abs()));
     let y_sci = log_y || y_scale >= 1e5 || (y_scale > 0.0 && y_scale < 1e-3);
     let y_dec = decimals_for(&y_ticks);
-    let x_fmt = move |v: &f64| format_tick(*v, x_dec, false);
-    let y_fmt = move |v: &f64| format_tick(*v, y_dec, y_sci);
+    let x_scale = x_ticks.iter().fold(0.0f64, |m, t| m.max(t.abs()));
+    let x_fmt = move |v: &f64| format_tick(snap_zero(*v, x_scale), x_dec, false);
+    let y_fmt = move |v: &f64| {
+        let v = if log_y { *v } else { snap_zero(*v, y_scale) };
+        format_tick(v, y_dec, y_sci)
+    };
     chart
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
@@ -696,6 +714,14 @@ mod tests {
         assert_eq!(format_tick(-2.5, 1, false), "\u{2212}2.5");
         assert_eq!(format_tick(-0.0001, 2, false), "0.00");
         assert_eq!(format_tick(-1e-7, 0, true), "\u{2212}1e\u{2212}7");
+        // Zero in scientific form, and round-off where zero belongs.
+        assert_eq!(format_tick(0.0, 0, true), "0");
+        assert_eq!(format_tick(snap_zero(-4e-28, 2e-12), 0, true), "0");
+        assert_eq!(
+            format_tick(snap_zero(-1e-13, 2e-12), 0, true),
+            "\u{2212}1e\u{2212}13"
+        );
+        assert_eq!(snap_zero(0.3, 1.0), 0.3);
     }
 
     #[test]

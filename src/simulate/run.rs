@@ -247,14 +247,18 @@ pub enum Stop {
         error: KinematicsError,
     },
     /// The tracking error passed the divergence threshold of an open-loop run.
-    #[error("t = {t:.4} s: the tracking error {error:.3e} passed the threshold {threshold:.3e}")]
+    #[error("t = {t:.4} s: the {coordinate} error {error:.3e} {unit} passed the threshold {threshold:.3e} {unit}")]
     Diverged {
         /// Time (s).
         t: f64,
-        /// Largest |x_i − x_d,i| there (m or rad).
+        /// The task coordinate that passed its threshold: "O7z", "ψx" or "ψy".
+        coordinate: &'static str,
+        /// Its |x_i − x_d,i| there (m or rad).
         error: f64,
-        /// The threshold (m or rad).
+        /// Its threshold (m or rad).
         threshold: f64,
+        /// The unit of `error` and `threshold`: "m" or "rad".
+        unit: &'static str,
     },
 }
 
@@ -433,15 +437,15 @@ pub fn run_closed_loop(
 
 /// Runs `plant` open loop under the torques `tau(t)` (N·m), evaluated at every integrator
 /// stage and clipped to `opts.torque_limit`, sampling at `opts.rate_hz` (noise and sampling
-/// options are not used). If `stop_error` is given (m or rad), the run stops once some
-/// |x_i − x_d,i| exceeds it (an open-loop motion of this machine diverges exponentially,
+/// options are not used). If `stop_error` = (m, rad, rad) is given, the run stops once some
+/// |x_i − x_d,i| exceeds its threshold (an open-loop motion of this machine diverges exponentially,
 /// see [`super::studies`]).
 pub fn run_open_loop(
     plant: &mut dyn Plant,
     tau: &mut dyn FnMut(f64) -> Result<Vector3<f64>, KinematicsError>,
     reference: &dyn Reference,
     opts: &SimOptions,
-    stop_error: Option<f64>,
+    stop_error: Option<Vector3<f64>>,
 ) -> Result<SimRun, SimError> {
     opts.validate()?;
     let dt = 1.0 / opts.rate_hz;
@@ -466,13 +470,15 @@ pub fn run_open_loop(
             saturated: applied != raw,
         };
         samples.push(sample);
-        if let Some(threshold) = stop_error {
-            let error = sample.error().abs().max();
-            if error > threshold {
+        if let Some(thresholds) = stop_error {
+            let e = sample.error().abs();
+            if let Some(i) = (0..3).find(|&i| !(e[i] <= thresholds[i])) {
                 stopped = Some(Stop::Diverged {
                     t,
-                    error,
-                    threshold,
+                    coordinate: ["O7z", "ψx", "ψy"][i],
+                    error: e[i],
+                    threshold: thresholds[i],
+                    unit: if i == 0 { "m" } else { "rad" },
                 });
                 break;
             }

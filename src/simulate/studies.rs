@@ -168,8 +168,8 @@ fn make_plant<'a>(
 }
 
 /// An open-loop run of `engine` from `start` under `torques(t)` (N·m), sampled by `opts`,
-/// `substeps` RK4 steps per sample interval; stops once an error passes `stop_error` (m or
-/// rad) if given.
+/// `substeps` RK4 steps per sample interval; stops once an error passes its threshold in
+/// `stop_error` = (m, rad, rad) if given.
 #[allow(clippy::too_many_arguments)]
 pub fn open_loop_run(
     model: &Model,
@@ -180,7 +180,7 @@ pub fn open_loop_run(
     torques: &mut dyn FnMut(f64) -> Result<Vector3<f64>, KinematicsError>,
     opts: &SimOptions,
     substeps: usize,
-    stop_error: Option<f64>,
+    stop_error: Option<Vector3<f64>>,
 ) -> Result<SimRun, SimError> {
     opts.validate()?;
     let mut slot = None;
@@ -414,7 +414,7 @@ pub fn open_loop(
         &mut tau,
         &opts,
         options.reduced_substeps,
-        Some(options.divergence),
+        Some(Vector3::repeat(options.divergence)),
     )?;
     let dt = 1.0 / (options.rate_hz * options.reduced_substeps.max(1) as f64);
     let growth = perturbation_growth(model, trajectory, mode, dt, options.growth_interval)

@@ -32,7 +32,7 @@ Examples:
   rrs3 dynamics --z 0.9 --psi-x -10 --psi-y 15 --rates 0.1,20,-10 --accels 0.5,-50,80
 
 A states file has the header z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_x_ddot,psi_y_ddot
-(m, rad, m/s, rad/s, m/s^2, rad/s^2); the output repeats those columns and adds tau1,tau2,tau3 (N m).
+(m, rad, m/s, rad/s, m/s², rad/s²); the output repeats those columns and adds tau1,tau2,tau3 (N m).
 On the command line (--z, --psi-x, --psi-y, --rates, --accels) angles are in degrees.")]
 pub struct Args {
     /// CSV file of task-space states (SI units), one state per row.
@@ -41,10 +41,13 @@ pub struct Args {
     /// Output CSV file: the input columns plus tau1,tau2,tau3 (N·m).
     #[arg(long, value_name = "OUT.csv", requires = "states")]
     pub out: Option<PathBuf>,
-    /// Inverse-dynamics method [default: virtual-work; for one state on the terminal: all].
+    /// Inverse-dynamics method: virtual-work (analytic Jacobians), lagrange (Lagrange's
+    /// equations with multipliers) or multibody (the general Newton-Euler module)
+    /// [default: virtual-work; for one state on the terminal: all three].
     #[arg(long, value_parser = parse_method)]
     pub method: Option<Method>,
-    /// Working mode of the legs (three letters 'o'/'i').
+    /// Working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta) < 0) or
+    /// 'i' elbow-in, e.g. ooo.
     #[arg(long, default_value = "ooo")]
     pub mode: WorkingMode,
     /// One state: platform centre height O7z (m).
@@ -59,7 +62,7 @@ pub struct Args {
     /// One state: rates (m/s, deg/s, deg/s), e.g. 0.1,20,-10 [default: 0,0,0].
     #[arg(long, allow_hyphen_values = true)]
     pub rates: Option<String>,
-    /// One state: accelerations (m/s^2, deg/s^2, deg/s^2) [default: 0,0,0].
+    /// One state: accelerations (m/s², deg/s², deg/s²) [default: 0,0,0].
     #[arg(long, allow_hyphen_values = true)]
     pub accels: Option<String>,
     /// One state: print JSON in SI units.
@@ -126,7 +129,7 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
         return print_json(&json!({"mode": a.mode.to_string(), "tau": map, "sphere_forces": sf}));
     }
     println!(
-        "state: z = {z} m, psi = ({psi_x}, {psi_y}) deg; rates ({}, {}, {}) m/s, deg/s; accels ({}, {}, {}) m/s^2, deg/s^2; mode {}",
+        "state: z = {z} m, psi = ({psi_x}, {psi_y}) deg; rates ({}, {}, {}) m/s, deg/s; accels ({}, {}, {}) m/s², deg/s²; mode {}",
         rates[0], rates[1], rates[2], accels[0], accels[1], accels[2], a.mode
     );
     println!(

@@ -8,7 +8,7 @@ use rrs3::{Model, Pose};
 use crate::common::{pose_line, write_atomic};
 
 /// The long help of `rrs3 export-mjcf --help`.
-pub const LONG_ABOUT: &str = "Write the mechanism as a MuJoCo MJCF model (SPEC §5): each leg a \
+pub const LONG_ABOUT: &str = "Write the mechanism as a MuJoCo MJCF model: each leg a \
 hinge chain (hinge theta_i at B_i, hinge elbow_i at the elbow), the platform a free body with the \
 payload welded to it, the spherical joints as equality <connect> constraints between sites, \
 motors (gear 1) on the three active hinges, explicit masses and inertias, gravity, no contacts. \
@@ -36,7 +36,8 @@ pub struct Args {
     /// Keyframe: platform rotation psi_y about y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true, default_value_t = 15.0)]
     pub psi_y: f64,
-    /// Keyframe working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg.
+    /// Keyframe working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta)
+    /// < 0) or 'i' elbow-in.
     #[arg(long, default_value = "ooo")]
     pub mode: WorkingMode,
     /// Simulation time step written to <option timestep> (s).

@@ -28,6 +28,15 @@ pub struct Args {
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
     let theta = parse_triple(&a.theta, "--theta")?.map(f64::to_radians);
+    if let Some(path) = &a.draw {
+        let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase());
+        if !matches!(ext.as_deref(), Some("svg" | "png")) {
+            anyhow::bail!(
+                "--draw {}: the sheet is written as SVG or PNG; give a file name ending in .svg or .png",
+                path.display()
+            );
+        }
+    }
     let sols = forward_kinematics(model, &theta)?;
     if let Some(path) = &a.draw {
         let [t1, t2, t3] = deg3(theta);

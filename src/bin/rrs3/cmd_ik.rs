@@ -21,7 +21,8 @@ pub struct Args {
     /// Platform rotation psi_y about y (deg).
     #[arg(long = "psi-y", allow_hyphen_values = true)]
     pub psi_y: f64,
-    /// Only this working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg (e.g. ooo).
+    /// Only this working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta)
+    /// < 0) or 'i' elbow-in, e.g. ooo [default: all eight].
     #[arg(long)]
     pub mode: Option<WorkingMode>,
     /// Print JSON in SI units instead of a table.

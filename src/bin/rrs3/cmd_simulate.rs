@@ -35,7 +35,7 @@ controller runs at --rate and holds its torque between updates; it tracks the tr
 using its own model of the machine (--payload-error makes that model wrong). With --torques
 the torques come from a table instead (open loop, no feedback). This machine is open-loop
 unstable: a replay of exact torques drifts away after a few seconds; the run stops where the
-error passes --stop-error or the motion leaves the workspace (the files then hold the motion
+error passes --stop-error-z (m) or --stop-error-psi (deg) or the motion leaves the workspace (the files then hold the motion
 up to there).
 
 Torque table (CSV, SI): a header and one row per time, columns t,tau1,tau2,tau3 (s, N m),
@@ -51,9 +51,10 @@ s, m, rad, m/s, rad/s, N m; and the plots tracking and torques as SVG and PNG.
 On the command line angles are in degrees (--noise-psi, --noise-psi-dot).")]
 pub struct Args {
     /// Trajectory file (TOML, SI units) [default: the embedded trajectory].
-    #[arg(long, value_name = "T.toml")]
-    pub file: Option<PathBuf>,
-    /// Working mode of the legs (overrides the trajectory file's) [default: ooo].
+    #[arg(long, visible_alias = "file", value_name = "T.toml")]
+    pub trajectory: Option<PathBuf>,
+    /// Working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta) < 0) or
+    /// 'i' elbow-in, e.g. ooo [default: the trajectory file's, else ooo].
     #[arg(long)]
     pub mode: Option<WorkingMode>,
     /// Open loop: torques from this CSV table instead of a controller.
@@ -62,15 +63,23 @@ pub struct Args {
         "seed", "bandwidth",
     ])]
     pub torques: Option<PathBuf>,
-    /// Open loop: stop once some |x_i - x_ref,i| passes this (m for O7z, rad for the
-    /// angles) [default: 0.05].
+    /// Open loop: stop once |O7z - O7z_ref| passes this (m) [default: 0.05].
     #[arg(
-        long,
-        value_name = "M_OR_RAD",
+        long = "stop-error-z",
+        value_name = "M",
         requires = "torques",
         allow_hyphen_values = true
     )]
-    pub stop_error: Option<f64>,
+    pub stop_error_z: Option<f64>,
+    /// Open loop: stop once |psi_x - psi_x_ref| or |psi_y - psi_y_ref| passes this (deg)
+    /// [default: 2.86, about 0.05 rad].
+    #[arg(
+        long = "stop-error-psi",
+        value_name = "DEG",
+        requires = "torques",
+        allow_hyphen_values = true
+    )]
+    pub stop_error_psi: Option<f64>,
     /// Controller: computed-torque (task space, model-based) or pd (joint space, gravity
     /// compensated) [default: computed-torque].
     #[arg(long, value_parser = parse_controller)]
@@ -139,7 +148,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             bail!("--bandwidth {w}: must be a positive frequency in rad/s");
         }
     }
-    let traj = match &a.file {
+    let traj = match &a.trajectory {
         Some(p) => Trajectory::from_file(p)?,
         None => Trajectory::default(),
     };
@@ -239,10 +248,15 @@ fn open_loop(
     a: &Args,
     path: &std::path::Path,
 ) -> Result<(SimRun, String)> {
-    let stop = a.stop_error.unwrap_or(0.05);
-    if !(stop.is_finite() && stop > 0.0) {
-        bail!("--stop-error {stop}: must be a positive error (m or rad)");
+    let stop_z = a.stop_error_z.unwrap_or(0.05);
+    if !(stop_z.is_finite() && stop_z > 0.0) {
+        bail!("--stop-error-z {stop_z}: must be a positive height error in m");
     }
+    let stop_psi = a.stop_error_psi.unwrap_or(2.86);
+    if !(stop_psi.is_finite() && stop_psi > 0.0) {
+        bail!("--stop-error-psi {stop_psi}: must be a positive angle error in degrees");
+    }
+    let stop = nalgebra::Vector3::new(stop_z, stop_psi.to_radians(), stop_psi.to_radians());
     let name = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{name}: cannot read the torque table"))?;

@@ -17,15 +17,16 @@ Example: rrs3 trajectory --out out/trajectory --rate 1000
 Writes trajectory.csv (time, task and dependent coordinates, theta, phi and their rates,
 torques by virtual work and by Lagrange, sphere-joint forces, power residual; SI units),
 actuators.csv, and the figures platform, joints, torques, power, singularity and keyframes
-as SVG and PNG. Without --file the embedded default trajectory is used.")]
+as SVG and PNG. Without --trajectory the embedded default trajectory is used.")]
 pub struct Args {
     /// Trajectory file (TOML, SI units; see the README) [default: the embedded trajectory].
-    #[arg(long, value_name = "T.toml")]
-    pub file: Option<PathBuf>,
+    #[arg(long, visible_alias = "file", value_name = "T.toml")]
+    pub trajectory: Option<PathBuf>,
     /// Sampling rate (Hz).
     #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
     pub rate: f64,
-    /// Working mode (overrides the file's).
+    /// Working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta) < 0) or
+    /// 'i' elbow-in, e.g. ooo [default: the file's, else ooo].
     #[arg(long)]
     pub mode: Option<WorkingMode>,
     /// Output directory (created if needed).
@@ -37,24 +38,30 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
         anyhow::bail!("--rate {}: must be a rate in Hz in (0, 1e6]", a.rate);
     }
-    let traj = match &a.file {
+    let traj = match &a.trajectory {
         Some(p) => Trajectory::from_file(p)?,
         None => Trajectory::default(),
     };
     let mode = a.mode.or(traj.mode()).unwrap_or(WorkingMode::OOO);
     let out = write_trajectory_outputs(model, &traj, mode, a.rate, &a.out)?;
+    // The summary names the file's mode; say the mode here only when it is another.
+    let mode_note = if traj.mode() == Some(mode) {
+        String::new()
+    } else {
+        format!(" in mode {mode}")
+    };
     println!(
-        "trajectory: {traj}; {} samples at {} Hz in mode {mode}",
+        "trajectory: {traj}; {} samples at {} Hz{mode_note}",
         out.samples.len(),
         a.rate
     );
     println!(
-        "{:<9} {:>15} {:>13} {:>16} {:>15}",
-        "actuator", "peak |tau| N m", "RMS tau N m", "peak |dtheta| d/s", "peak power W"
+        "{:<9} {:>15} {:>13} {:>19} {:>15}",
+        "actuator", "peak |tau| N m", "RMS tau N m", "peak |dtheta| deg/s", "peak power W"
     );
     for (i, s) in actuator_summary(&out.samples).iter().enumerate() {
         println!(
-            "{:<9} {:>15.2} {:>13.2} {:>16.2} {:>15.2}",
+            "{:<9} {:>15.2} {:>13.2} {:>19.2} {:>15.2}",
             i + 1,
             s.peak_torque,
             s.rms_torque,

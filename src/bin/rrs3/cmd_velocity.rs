@@ -47,7 +47,7 @@ pub struct Args {
     /// Task rates O7z_dot,psi_x_dot,psi_y_dot (m/s, deg/s, deg/s): task -> joint analysis.
     #[arg(long, allow_hyphen_values = true, value_name = "ZD,PXD,PYD")]
     pub rates: Option<String>,
-    /// Task accelerations O7z_ddot,psi_x_ddot,psi_y_ddot (m/s^2, deg/s^2, deg/s^2); default 0.
+    /// Task accelerations O7z_ddot,psi_x_ddot,psi_y_ddot (m/s², deg/s², deg/s²); default 0.
     #[arg(
         long,
         allow_hyphen_values = true,
@@ -62,7 +62,7 @@ pub struct Args {
         value_name = "T1,T2,T3"
     )]
     pub theta_rates: Option<String>,
-    /// Actuator accelerations theta_ddot_1..3 (deg/s^2); default 0.
+    /// Actuator accelerations theta_ddot_1..3 (deg/s²); default 0.
     #[arg(
         long = "theta-accels",
         allow_hyphen_values = true,
@@ -70,8 +70,8 @@ pub struct Args {
         value_name = "T1,T2,T3"
     )]
     pub theta_accels: Option<String>,
-    /// Working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg [default: ooo; with
-    /// --theta: every assembly mode].
+    /// Working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta) < 0) or
+    /// 'i' elbow-in, e.g. ooo [default: ooo; with --theta: every assembly mode].
     #[arg(long)]
     pub mode: Option<WorkingMode>,
     /// Print JSON in SI units (m, rad, s) instead of a table.
@@ -279,18 +279,18 @@ fn print_table(
         "O7z, psi_x, psi_y",
         task(x_dot),
         task(x_ddot),
-        "m, deg, deg per s, s^2",
+        "m/s, deg/s; m/s², deg/s²",
     );
     match motion {
         Some(mo) => {
-            let per = "deg per s, s^2";
+            let per = "deg/s; deg/s²";
             row("theta_1..3", deg(mo.theta_dot), deg(mo.theta_ddot), per);
             row("phi_1..3", deg(mo.phi_dot), deg(mo.phi_ddot), per);
             row(
                 "O7x, O7y, psi_z",
                 task_last(&mo.dependent_dot),
                 task_last(&mo.dependent_ddot),
-                "m, m, deg per s, s^2",
+                "m/s, deg/s; m/s², deg/s²",
             );
             row("omega, alpha (base)", deg(mo.omega), deg(mo.alpha), per);
         }

@@ -472,7 +472,8 @@ pub fn run_open_loop(
         samples.push(sample);
         if let Some(thresholds) = stop_error {
             let e = sample.error().abs();
-            if let Some(i) = (0..3).find(|&i| !(e[i] <= thresholds[i])) {
+            // NaN counts as passed: a run that broke down must stop.
+            if let Some(i) = (0..3).find(|&i| e[i] > thresholds[i] || e[i].is_nan()) {
                 stopped = Some(Stop::Diverged {
                     t,
                     coordinate: ["O7z", "ψx", "ψy"][i],

@@ -207,6 +207,16 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     .unwrap();
     let out = dir.path().join("paper");
     let m = model.to_str().unwrap();
+    // A passing MuJoCo summary, of the default model.
+    let summary = dir.path().join("mujoco_check.json");
+    std::fs::write(
+        &summary,
+        format!(
+            "{{\"passed\": true, \"model\": {{\"file\": \"embedded default\", \"fingerprint\": \"{}\"}}, \"table\": [{{\"check\": \"(a)\", \"quantity\": \"gap\", \"value\": 1e-16, \"unit\": \"m\", \"limit\": \"≤ 1e-9 m\", \"passed\": true}}]}}",
+            rrs3::report::mujoco::model_fingerprint(&rrs3::Model::default())
+        ),
+    )
+    .unwrap();
     // The embedded trajectory leaves this model's workspace: one line says so and what to do.
     let err = fails(&[
         "--model",
@@ -226,7 +236,8 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
             "--trajectory",
             traj.to_str().unwrap(),
         ])
-        .args(["--out", out.to_str().unwrap(), "--mujoco", "/none.json"])
+        .args(["--out", out.to_str().unwrap(), "--mujoco"])
+        .arg(&summary)
         .output()
         .unwrap();
     assert!(
@@ -236,4 +247,15 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     );
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("base_radius = 0.62") && html.contains("platform_radius = 0.4"));
+    // The MuJoCo summary of the default model is not shown as this model's verification.
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert!(
+        stdout.contains("MuJoCo cross-check: not in the report")
+            && stdout.contains("another model"),
+        "{stdout}"
+    );
+    assert!(
+        html.contains("is of another model (embedded default")
+            && !html.contains("<caption>MuJoCo cross-check</caption>")
+    );
 }

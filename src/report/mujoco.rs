@@ -118,7 +118,15 @@ pub fn value_text(v: f64, unit: &str) -> String {
     } else if v.abs() < 1e-3 || v.abs() >= 1e5 {
         let s = format!("{v:.2e}");
         let (m, e) = s.split_once('e').unwrap_or((&s, "0"));
-        format!("{m} × 10^{e}")
+        let sup: String = e
+            .trim_start_matches('+')
+            .chars()
+            .map(|c| match c {
+                '-' => '⁻',
+                d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
+            })
+            .collect();
+        format!("{m} × 10{sup}")
     } else {
         let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
         format!("{v:.digits$}")
@@ -260,7 +268,7 @@ mod tests {
         mujoco_section(&mut doc, &m, &s);
         let html = doc.to_html();
         assert!(
-            html.contains("4.40 × 10^-16 m") && html.contains(">pass<"),
+            html.contains("4.40 × 10⁻¹⁶ m") && html.contains(">pass<"),
             "{html}"
         );
     }
@@ -268,7 +276,8 @@ mod tests {
     #[test]
     fn values_read_well() {
         assert_eq!(value_text(0.0, "m"), "0 m");
-        assert_eq!(value_text(4.44e-16, "m"), "4.44 × 10^-16 m");
+        assert_eq!(value_text(4.44e-16, "m"), "4.44 × 10⁻¹⁶ m");
+        assert_eq!(value_text(2.5e7, ""), "2.50 × 10⁷");
         assert_eq!(value_text(175.37, "kg"), "175 kg");
         assert_eq!(value_text(3.96, ""), "3.96");
         assert_eq!(value_text(0.0123, "s"), "0.0123 s");

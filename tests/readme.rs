@@ -6,20 +6,40 @@
 mod common;
 use common::cli::rrs3;
 
-/// (command line, expected output lines) of every shown command.
-fn examples(readme: &str) -> Vec<(String, Vec<String>)> {
+/// One shown command: its command line, the lines it prints, and the text of the last
+/// ```toml block above it (the model file a `--model FILE` names).
+struct Example {
+    cmd: String,
+    expected: Vec<String>,
+    toml_above: Option<String>,
+}
+
+/// Every shown command; a ```text block may show several, each from its `$ rrs3` line.
+fn examples(readme: &str) -> Vec<Example> {
     let mut out = Vec::new();
+    let mut toml = None;
     let mut lines = readme.lines();
     while let Some(line) = lines.next() {
-        if line.trim() != "```text" {
+        let fence = line.trim();
+        if fence == "```toml" {
+            let block: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != "```").collect();
+            toml = Some(block.join("\n") + "\n");
+            continue;
+        }
+        if fence != "```text" {
             continue;
         }
         let block: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != "```").collect();
-        if let Some(cmd) = block.first().and_then(|l| l.strip_prefix("$ rrs3 ")) {
-            out.push((
-                cmd.to_string(),
-                block[1..].iter().map(|l| l.to_string()).collect(),
-            ));
+        for l in block {
+            if let Some(cmd) = l.strip_prefix("$ rrs3 ") {
+                out.push(Example {
+                    cmd: cmd.to_string(),
+                    expected: Vec::new(),
+                    toml_above: toml.clone(),
+                });
+            } else if let Some(e) = out.last_mut().filter(|_| !l.starts_with('$')) {
+                e.expected.push(l.to_string());
+            }
         }
     }
     out
@@ -112,12 +132,26 @@ fn every_readme_example_prints_what_the_readme_shows() {
     );
     let dir = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
-    for (cmd, expected) in &examples {
+    for Example {
+        cmd,
+        expected,
+        toml_above,
+    } in &examples
+    {
+        let args: Vec<&str> = cmd.split_whitespace().collect();
+        // A model file the README shows above the command.
+        if let Some(k) = args.iter().position(|a| *a == "--model") {
+            let file = dir.path().join(args[k + 1]);
+            if !file.exists() {
+                let text = toml_above.as_deref().expect("a --model file shown above");
+                std::fs::write(&file, text).unwrap();
+            }
+        }
         let out = rrs3()
             .current_dir(dir.path())
             // As on a fresh clone: no MuJoCo summary yet.
             .env("RRS3_MUJOCO_CHECK", dir.path().join("none.json"))
-            .args(cmd.split_whitespace())
+            .args(&args)
             .output()
             .unwrap();
         if !out.status.success() {

@@ -10,12 +10,14 @@
 pub mod drawing;
 pub mod figures;
 pub mod font;
+pub mod heatmap;
 pub mod html;
 pub mod mujoco;
 pub mod outputs;
 pub mod paper;
 pub mod plot;
 pub mod viewer;
+pub mod workspace_figures;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};

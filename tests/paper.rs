@@ -48,6 +48,8 @@ fn paper_writes_a_self_contained_report_with_its_files() {
         assert!(html.contains(section), "missing section {section}");
     }
     assert!(html.matches("<svg").count() >= 9, "too few figures");
+    // The interactive 3-D view, with its data and script inline.
+    assert!(html.contains("id=\"rrs3-viewer\"") && html.contains("class=\"rrs3-data\""));
     assert!(html.len() > 200_000, "report too small: {}", html.len());
     // CSV files parse and have the expected sizes.
     let ik = std::fs::read_to_string(out.join("ik.csv")).unwrap();
@@ -205,6 +207,16 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     .unwrap();
     let out = dir.path().join("paper");
     let m = model.to_str().unwrap();
+    // A passing MuJoCo summary, of the default model.
+    let summary = dir.path().join("mujoco_check.json");
+    std::fs::write(
+        &summary,
+        format!(
+            "{{\"passed\": true, \"model\": {{\"file\": \"embedded default\", \"fingerprint\": \"{}\"}}, \"table\": [{{\"check\": \"(a)\", \"quantity\": \"gap\", \"value\": 1e-16, \"unit\": \"m\", \"limit\": \"≤ 1e-9 m\", \"passed\": true}}]}}",
+            rrs3::report::mujoco::model_fingerprint(&rrs3::Model::default())
+        ),
+    )
+    .unwrap();
     // The embedded trajectory leaves this model's workspace: one line says so and what to do.
     let err = fails(&[
         "--model",
@@ -224,7 +236,8 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
             "--trajectory",
             traj.to_str().unwrap(),
         ])
-        .args(["--out", out.to_str().unwrap(), "--mujoco", "/none.json"])
+        .args(["--out", out.to_str().unwrap(), "--mujoco"])
+        .arg(&summary)
         .output()
         .unwrap();
     assert!(
@@ -234,4 +247,15 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     );
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("base_radius = 0.62") && html.contains("platform_radius = 0.4"));
+    // The MuJoCo summary of the default model is not shown as this model's verification.
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    assert!(
+        stdout.contains("MuJoCo cross-check: not in the report")
+            && stdout.contains("another model"),
+        "{stdout}"
+    );
+    assert!(
+        html.contains("is of another model (embedded default")
+            && !html.contains("<caption>MuJoCo cross-check</caption>")
+    );
 }

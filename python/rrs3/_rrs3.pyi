@@ -356,6 +356,7 @@ def simulate(
     seed: int = 1,
     bandwidth: Optional[float] = None,
     stop_error: float = 0.05,
+    stop_error_psi: Optional[float] = None,
     mode: Optional[str] = None,
 ) -> SimulationResult:
     """Forward dynamics of a trajectory, as ``rrs3 simulate``: from rest at the first
@@ -363,8 +364,8 @@ def simulate(
     (its model's payload ``payload_error`` off, torques clipped at ``torque_limit`` N·m,
     seeded sensor noise: noise_z m, noise_psi rad, noise_z_dot m/s, noise_psi_dot rad/s,
     ``bandwidth`` rad/s replacing the default gains), or open loop from ``torques`` rows
-    (t s, tau1, tau2, tau3 N·m), interpolated linearly, stopping once an error passes
-    ``stop_error`` (m or rad). ``engine``: the reduced model or the multibody module."""
+    (t s, tau1, tau2, tau3 N·m), interpolated linearly, stopping once the z error passes
+    ``stop_error`` (m) or a tilt error ``stop_error_psi`` (rad, default 2.86°). ``engine``: the reduced model or the multibody module."""
 
 def export_mjcf(
     model: Model,

@@ -615,8 +615,9 @@ pub struct SimulateOptions {
     pub seed: u64,
     /// Controller bandwidth (rad/s), replacing the default gains.
     pub bandwidth: Option<f64>,
-    /// Open loop: stop once an error passes this (m or rad).
-    pub stop_error: f64,
+    /// Open loop: stop once the error of z passes stop_error[0] (m) or that of ψx or ψy
+    /// passes stop_error[1] (rad).
+    pub stop_error: [f64; 2],
 }
 
 /// Forward dynamics of a trajectory (as `rrs3 simulate`): closed loop, or open loop from a
@@ -649,11 +650,15 @@ pub fn simulate(
     let engine: Engine = o.engine.parse().map_err(Failure::value)?;
     validate(model, traj, mode, (1.0 / o.rate_hz).min(1e-3))?;
     if let Some(rows) = &o.torques {
-        if !(o.stop_error.is_finite() && o.stop_error > 0.0) {
-            return Err(Failure::value(format!(
-                "stop_error = {}: must be a positive error (m or rad)",
-                o.stop_error
-            )));
+        for (name, v) in [
+            ("stop_error", o.stop_error[0]),
+            ("stop_error_psi", o.stop_error[1]),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Failure::value(format!(
+                    "{name} = {v}: must be a positive error (m or rad)"
+                )));
+            }
         }
         let table = TorqueTable::new(
             rows.iter().map(|r| r[0]).collect(),
@@ -686,7 +691,11 @@ pub fn simulate(
             &mut |t| Ok(table.at(t)),
             &opts,
             o.substeps,
-            Some(o.stop_error),
+            Some(Vector3::new(
+                o.stop_error[0],
+                o.stop_error[1],
+                o.stop_error[1],
+            )),
         )?);
     }
     let kind: ControllerKind = o.controller.parse().map_err(Failure::value)?;

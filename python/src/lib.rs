@@ -1126,7 +1126,7 @@ impl PySimulation {
 #[pyo3(signature = (model, trajectory=None, *, controller="computed-torque", engine="reduced",
     torques=None, rate=1000.0, substeps=1, payload_error=0.0, torque_limit=None, noise_z=0.0,
     noise_psi=0.0, noise_z_dot=0.0, noise_psi_dot=0.0, seed=1, bandwidth=None, stop_error=0.05,
-    mode=None))]
+    stop_error_psi=None, mode=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -1146,6 +1146,7 @@ fn simulate<'py>(
     seed: u64,
     bandwidth: Option<f64>,
     stop_error: f64,
+    stop_error_psi: Option<f64>,
     mode: Option<&str>,
 ) -> PyResult<PySimulation> {
     let traj = load_trajectory(py, trajectory)?;
@@ -1168,7 +1169,8 @@ fn simulate<'py>(
         noise: [noise_z, noise_psi, noise_z_dot, noise_psi_dot],
         seed,
         bandwidth,
-        stop_error,
+        // The default of `rrs3 simulate --stop-error-psi`: 2.86°.
+        stop_error: [stop_error, stop_error_psi.unwrap_or(2.86f64.to_radians())],
     };
     let m = &model.inner;
     let run = py

@@ -44,7 +44,8 @@ pub struct PaperOptions {
     pub rate_hz: f64,
     /// Sampling rate of the multibody verification along the trajectory (Hz).
     pub multibody_rate_hz: f64,
-    /// A MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py), if any.
+    /// The MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py); `None`:
+    /// [`super::mujoco::default_summary_path`]. Shown only when it is of this model.
     pub mujoco_summary: Option<PathBuf>,
     /// The trajectory to analyse (default: the embedded one, made for the default model).
     pub trajectory: Option<Trajectory>,
@@ -52,13 +53,13 @@ pub struct PaperOptions {
 
 impl PaperOptions {
     /// Defaults for an output directory: 1 kHz analysis, 100 Hz multibody check, and the
-    /// MuJoCo summary at `out/mujoco_check.json` if it exists.
+    /// MuJoCo summary at its documented place ([`super::mujoco::default_summary_path`]).
     pub fn new(out: &Path) -> PaperOptions {
         PaperOptions {
             out: out.to_path_buf(),
             rate_hz: 1000.0,
             multibody_rate_hz: 100.0,
-            mujoco_summary: Some(PathBuf::from("out/mujoco_check.json")),
+            mujoco_summary: None,
             trajectory: None,
         }
     }
@@ -110,6 +111,7 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
         })?;
     files.extend(outputs.files.iter().cloned());
     trajectory_section(&mut doc, &traj, mode, opts.rate_hz, &outputs.samples, dir)?;
+    viewer_section(&mut doc, model, &traj, mode, &outputs.samples)?;
     checks_section(&mut doc, &outputs.samples, dir, &mut headlines)?;
     verification_section(
         &mut doc,
@@ -366,6 +368,32 @@ fn trajectory_section(
     Ok(())
 }
 
+fn viewer_section(
+    doc: &mut HtmlDocument,
+    model: &Model,
+    traj: &Trajectory,
+    mode: WorkingMode,
+    samples: &[Sample],
+) -> Result<(), ReportError> {
+    use super::viewer::{motion_title, viewer_fragment, ViewerData, VIEWER_FRAME_RATE_HZ};
+    let title = motion_title(traj, mode);
+    let data = ViewerData::from_samples(
+        model,
+        samples,
+        &title,
+        mode,
+        EXAMPLE_X,
+        VIEWER_FRAME_RATE_HZ,
+    )?;
+    doc.subsection("Interactive 3-D view");
+    doc.paragraph(&format!(
+        "The trajectory above played at real speed ({} frames per second of motion), the eight working modes of the worked example and the assembly modes of its joint angles. The same view is written on its own by rrs3 view --out FILE.html.",
+        data.frame_rate_hz
+    ));
+    doc.raw_html(&viewer_fragment(model, &data));
+    Ok(())
+}
+
 fn checks_section(
     doc: &mut HtmlDocument,
     samples: &[Sample],
@@ -411,7 +439,7 @@ fn checks_section(
         format!("{min_parallel:.3}"),
     ]);
     doc.table(&t);
-    embed(doc, dir, "power", "Power balance: the actuators' power, the rate of change of the mechanical energy, and the residual.")?;
+    embed(doc, dir, "power", "Power balance Σ τ·θ̇ + F·Ȯ7 = d(T+V)/dt: the actuators' power, the power of the external force at the platform centre, their sum, the rate of change of the mechanical energy (dashed, on the sum), and the residual.")?;
     embed(
         doc,
         dir,
@@ -485,48 +513,16 @@ fn verification_section(
         "multibody vs virtual work along the trajectory: worst relative difference {worst:.1e}"
     ));
 
-    doc.subsection("MuJoCo");
-    match opts.mujoco_summary.as_deref().filter(|p| p.exists()) {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| ReportError::Io {
-                path: p.display().to_string(),
-                message: e.to_string(),
-            })?;
-            let summary: serde_json::Value =
-                serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", p.display())))?;
-            let mut t = Table::new(&["quantity", "value"])
-                .caption(&format!("MuJoCo cross-check ({})", p.display()));
-            let mut rows = Vec::new();
-            flatten_json("", &summary, &mut rows);
-            for (k, v) in rows {
-                t.push_row(&[k, v]);
-            }
-            doc.paragraph("The exported MJCF model (rrs3 export-mjcf) was loaded in MuJoCo; torques from MuJoCo's own recursive Newton–Euler and constraint Jacobian, and a MuJoCo simulation driven by our torques, were compared with ours by scripts/mujoco_check.sh.");
-            doc.table(&t);
-        }
-        None => {
-            doc.paragraph("The MuJoCo cross-check has not been run on this machine (bash scripts/mujoco_check.sh writes out/mujoco_check.json, which this section then shows).");
-        }
-    }
+    let summary = super::mujoco::MujocoSummary::load(
+        &opts
+            .mujoco_summary
+            .clone()
+            .unwrap_or_else(super::mujoco::default_summary_path),
+        model,
+    );
+    super::mujoco::mujoco_section(doc, model, &summary);
+    headlines.push(summary.headline());
     Ok(())
-}
-
-/// Flattens nested JSON objects into ("a.b.c", value) rows; arrays and scalars are shown as
-/// JSON text.
-fn flatten_json(prefix: &str, v: &serde_json::Value, rows: &mut Vec<(String, String)>) {
-    match v.as_object() {
-        Some(map) => {
-            for (k, child) in map {
-                let key = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}.{k}")
-                };
-                flatten_json(&key, child, rows);
-            }
-        }
-        None => rows.push((prefix.to_string(), v.to_string())),
-    }
 }
 
 fn simulation_section(
@@ -548,8 +544,8 @@ fn simulation_section(
     let mut t = Table::new(&[
         "run",
         "max |O7z error| (m)",
-        "max |ψx error| (rad)",
-        "max |ψy error| (rad)",
+        "max |ψx error| (°)",
+        "max |ψy error| (°)",
         "note",
     ])
     .caption(
@@ -558,8 +554,8 @@ fn simulation_section(
     t.push_row(&[
         "reduced model, restarted at each waypoint".to_string(),
         format!("{:.2e}", e.x),
-        format!("{:.2e}", e.y),
-        format!("{:.2e}", e.z),
+        format!("{:.2e}", e.y.to_degrees()),
+        format!("{:.2e}", e.z.to_degrees()),
         format!("{} segments", study.segments.len()),
     ]);
     if let Some(mb) = &study.multibody {
@@ -570,8 +566,8 @@ fn simulation_section(
         t.push_row(&[
             "multibody module, restarted at each waypoint".to_string(),
             format!("{:.2e}", m.x),
-            format!("{:.2e}", m.y),
-            format!("{:.2e}", m.z),
+            format!("{:.2e}", m.y.to_degrees()),
+            format!("{:.2e}", m.z.to_degrees()),
             drift,
         ]);
     }
@@ -580,8 +576,8 @@ fn simulation_section(
     t.push_row(&[
         "reduced model, one run from t = 0".to_string(),
         format!("{:.2e}", c.x),
-        format!("{:.2e}", c.y),
-        format!("{:.2e}", c.z),
+        format!("{:.2e}", c.y.to_degrees()),
+        format!("{:.2e}", c.z.to_degrees()),
         format!("diverges (open loop is unstable); stopped at t = {reach:.2} s"),
     ]);
     doc.paragraph("Forward dynamics of the reduced model M_x(x) ẍ = J_θᵀ τ + L(x, ẋ) (from the virtual-work Jacobians) and of the multibody module (index-1 equations, RK4, projection onto the constraints). Feeding the inverse-dynamics torques back open-loop reproduces the trajectory to the integrator's accuracy over each waypoint-to-waypoint segment. Without feedback the machine is unstable (a perturbation grows by many orders of magnitude over the 9 s), so a single open-loop run from t = 0 must leave the trajectory however exact the torques: the last row shows where it does.");
@@ -591,9 +587,9 @@ fn simulation_section(
         "Open-loop tracking error of the replayed torques.",
     );
     headlines.push(format!(
-        "open-loop replay (reduced, per segment): max error {:.1e} m, {:.1e} rad",
+        "open-loop replay (reduced, per segment): max error {:.1e} m, {:.1e} deg",
         e.x,
-        e.y.max(e.z)
+        e.y.max(e.z).to_degrees()
     ));
 
     let nominal = control(model, traj, mode, &ControlOptions::default()).map_err(err)?;
@@ -642,9 +638,9 @@ fn simulation_section(
     }
     let e = nominal.computed_torque.max_abs_error();
     headlines.push(format!(
-        "computed-torque control (exact model, 1 kHz): max error {:.1e} m, {:.1e} rad",
+        "computed-torque control (exact model, 1 kHz): max error {:.1e} m, {:.4} deg",
         e.x,
-        e.y.max(e.z)
+        e.y.max(e.z).to_degrees()
     ));
     Ok(())
 }

@@ -137,4 +137,21 @@ fn workspace_pose_checks_allocate_nothing() {
     for (name, n) in checks {
         assert_eq!(n, 0, "{name} made {n} heap allocations");
     }
+    // Without limits the fast kernel decides.
+    let free = Model::default();
+    let ev = Evaluator::new(&free, WorkingMode::OOO, Thresholds::default()).unwrap();
+    let checks = [
+        ("fast usable", allocations(|| ev.usable(0.9, 0.2, -0.1))),
+        ("fast tilt", allocations(|| ev.usable_tilt(0.9, 0.3, 1.1))),
+        ("fast tilt ray", allocations(|| ray_capacity(&ev, 0.9, 0.7))),
+        (
+            "kernel",
+            allocations(|| {
+                rrs3::workspace::kernel::pose_kernel(&free, 0.9, 0.2, -0.1, WorkingMode::OOO)
+            }),
+        ),
+    ];
+    for (name, n) in checks {
+        assert_eq!(n, 0, "{name} made {n} heap allocations");
+    }
 }

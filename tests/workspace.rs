@@ -363,3 +363,172 @@ fn area_and_volume_converge() {
     assert!((vols[2] - vols[1]).abs() < (vols[1] - vols[0]).abs().max(1e-4));
     assert!((vols[2] - vols[1]).abs() < 5e-3 * vols[2]);
 }
+
+/// The fast usable test (kernel + certified bound, reference fallback) against the reference
+/// test on seeded random poses of two geometries and every working mode, and the kernel's
+/// measures against `measure` (serial to 1e-13, parallel to 1e-11 relative to 1/cond).
+#[test]
+fn fast_usable_test_equals_the_reference() {
+    use rand::{Rng, SeedableRng};
+    use rrs3::workspace::kernel::{pose_kernel, usable_decision, Decision, Kernel};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_0010);
+    let (mut decided, mut compared) = (0, 0);
+    for model in [Model::default(), b_ne_p()] {
+        for mode in WorkingMode::all() {
+            let Ok(ev) = Evaluator::new(&model, mode, Thresholds::default()) else {
+                continue;
+            };
+            let th = ev.thresholds();
+            for _ in 0..4000 {
+                let z = rng.random_range(0.4..1.4);
+                let (px, py) = (rng.random_range(-0.9..0.9), rng.random_range(-0.9..0.9));
+                let want = ev.usable_reference(z, px, py);
+                assert_eq!(ev.usable(z, px, py), want, "{mode} {z} {px} {py}");
+                match usable_decision(&model, z, px, py, mode, &th) {
+                    Decision::Usable => assert!(want),
+                    Decision::Unusable => assert!(!want),
+                    Decision::Undecided => decided -= 1,
+                }
+                decided += 1;
+                let m = ev.measure(z, px, py);
+                if let Some(Kernel::Measures { serial, a_hat }) =
+                    pose_kernel(&model, z, px, py, mode)
+                {
+                    assert!(m.reachable);
+                    compared += 1;
+                    assert!((serial - m.serial).abs() <= 1e-13, "{serial} {}", m.serial);
+                    let p = rrs3::kinematics::singularity::inverse_condition(&a_hat);
+                    assert!(
+                        (p - m.parallel).abs() <= 1e-11 * (1.0 + 1.0 / m.parallel.max(1e-3)),
+                        "{p} {}",
+                        m.parallel
+                    );
+                }
+            }
+        }
+    }
+    assert!(
+        decided > 60_000 && compared > 20_000,
+        "{decided} {compared}"
+    );
+}
+
+/// The fast test on the boundary itself: at each ray's capacity (usable) and 1e-7 beyond it
+/// (not usable), where the kernel is closest to its thresholds, it agrees with the reference.
+#[test]
+fn fast_usable_test_equals_the_reference_at_ray_ends() {
+    for model in [Model::default(), b_ne_p()] {
+        let ev = default_ev(&model);
+        let z = ev.home()[0];
+        let tc = tilt_capacity(&ev, z, 720).unwrap();
+        for &(a, t) in &tc.per_azimuth {
+            for s in [t, t + 1e-7, t + 1e-9, t - 1e-9] {
+                let (px, py) = psi_of_tilt(s, a);
+                assert_eq!(ev.usable(z, px, py), ev.usable_reference(z, px, py));
+            }
+        }
+    }
+}
+
+/// The tilt capacity of the default model (fast kernel) against a brute-force dense scan by
+/// the reference test: steps of 0.005° along every 6th azimuth, then the bracket bisected.
+#[test]
+fn tilt_capacity_without_limits_matches_a_reference_dense_scan() {
+    for model in [Model::default(), b_ne_p()] {
+        let ev = default_ev(&model);
+        let z = ev.home()[0];
+        let tc = tilt_capacity(&ev, z, 720).unwrap();
+        let step = 0.005f64.to_radians();
+        for &(a, t) in tc.per_azimuth.iter().step_by(6) {
+            let ok = |s: f64| {
+                let (px, py) = psi_of_tilt(s, a);
+                ev.usable_reference(z, px, py)
+            };
+            let mut k = 0;
+            while (k as f64 * step) < RAY_END && ok(k as f64 * step) {
+                k += 1;
+            }
+            let brute = (k as f64 * step).min(RAY_END);
+            assert!(
+                brute - step - 1e-7 <= t && t <= brute + 1e-7,
+                "{a}: {t} vs {brute}"
+            );
+            if t < RAY_END {
+                assert!(ok(t) && !ok(t + 1e-7), "{a}: {t}");
+            }
+        }
+    }
+}
+
+/// The scan with rays bounded by the smallest capacity so far gives the same tilt capacity
+/// and azimuth, bit for bit, and every other entry is at least the full ray's capacity or
+/// above the tilt capacity.
+#[test]
+fn bounded_scan_gives_the_same_tilt_capacity() {
+    use rrs3::workspace::tilt_capacity_min;
+    for model in [Model::default(), b_ne_p(), limited(SphereAxis::Home)] {
+        let ev = default_ev(&model);
+        let [lo, hi] = heave_range(&ev).unwrap();
+        for z in [ev.home()[0], lo + 0.3 * (hi - lo), hi - 0.1 * (hi - lo)] {
+            let full = tilt_capacity(&ev, z, 720).unwrap();
+            let fast = tilt_capacity_min(&ev, z, 720).unwrap();
+            assert_eq!(full.capacity.to_bits(), fast.capacity.to_bits(), "z {z}");
+            assert_eq!(full.azimuth.to_bits(), fast.azimuth.to_bits(), "z {z}");
+            for (f, b) in full.per_azimuth.iter().zip(&fast.per_azimuth) {
+                assert_eq!(f.0, b.0);
+                assert!(
+                    f.1 == b.1 || (b.1 > fast.capacity && b.1 <= f.1),
+                    "{f:?} {b:?}"
+                );
+            }
+        }
+    }
+}
+
+/// The trigonometry-free tilt kernel against the kernel at ψ = psi_of_tilt(t, a) (the
+/// zero-torsion rotation is the rotation of Pose::new), and the tilt test against the
+/// reference test, on seeded random tilts, azimuths and heights of two geometries.
+#[test]
+fn tilt_kernel_matches_the_pose_kernel_and_the_reference() {
+    use rand::{Rng, SeedableRng};
+    use rrs3::workspace::kernel::{pose_kernel, tilt_kernel, Kernel};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_0011);
+    let mut compared = 0;
+    for model in [Model::default(), b_ne_p()] {
+        let ev = default_ev(&model);
+        for _ in 0..20_000 {
+            let z = rng.random_range(0.4..1.4);
+            let t = rng.random_range(0.0..RAY_END);
+            let a = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let (px, py) = psi_of_tilt(t, a);
+            assert_eq!(
+                ev.usable_tilt(z, t, a),
+                ev.usable_reference(z, px, py),
+                "{z} {t} {a}"
+            );
+            let fast = tilt_kernel(&model, z, t.sin_cos(), a.sin_cos(), WorkingMode::OOO);
+            let slow = pose_kernel(&model, z, px, py, WorkingMode::OOO);
+            match (fast, slow) {
+                (
+                    Some(Kernel::Measures { serial, a_hat }),
+                    Some(Kernel::Measures {
+                        serial: s0,
+                        a_hat: a0,
+                    }),
+                ) => {
+                    compared += 1;
+                    assert!((serial - s0).abs() <= 1e-13, "{serial} {s0}");
+                    assert!((a_hat - a0).abs().max() <= 1e-12, "{a_hat} {a0}");
+                }
+                (Some(f), Some(s)) => assert_eq!(
+                    std::mem::discriminant(&f),
+                    std::mem::discriminant(&s),
+                    "{z} {t} {a}"
+                ),
+                (None, _) => {}
+                (Some(f), None) => panic!("{f:?} where the pose does not exist"),
+            }
+        }
+    }
+    assert!(compared > 5_000, "{compared}");
+}

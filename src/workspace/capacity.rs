@@ -16,12 +16,13 @@
 //! - **Volume**: ∫ area(z) dz over the heave range by the trapezoidal rule on 41 equally
 //!   spaced heights, each area from a 101×101 map (see [`super::map`]).
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use rayon::prelude::*;
 
 use super::map::{grid, usable_area, usable_grid};
 use super::measures::Evaluator;
 use super::WorkspaceError;
-use crate::orientation::psi_of_tilt;
 
 /// Largest step along a tilt ray (rad): 0.25°.
 pub const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
@@ -37,8 +38,7 @@ pub const HEIGHT_STEP: f64 = 1e-3;
 /// Whether the orientation of tilt t and azimuth a (rad) at height z (m) is usable.
 #[inline]
 fn usable_tilt(ev: &Evaluator, z: f64, t: f64, a: f64) -> bool {
-    let (px, py) = psi_of_tilt(t, a);
-    ev.usable(z, px, py)
+    ev.usable_tilt(z, t, a)
 }
 
 /// Bisects [lo, hi] (f(lo) true, f(hi) false) to a width ≤ tol; returns (lo, hi).
@@ -61,6 +61,15 @@ fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, 
 /// [`RAY_END`] when the whole ray is usable; 0 when the zero-tilt pose is not usable.
 #[must_use]
 pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
+    ray_capacity_below(ev, z, azimuth, f64::INFINITY)
+}
+
+/// [`ray_capacity`] when it is at most `bound` (rad); otherwise some tilt > `bound` at which
+/// the ray is still usable (the ray is stepped only to its first step beyond `bound`). The
+/// smallest capacity over rays, and the first ray attaining it, are therefore the same
+/// whether each ray is given the smallest capacity found so far as its bound or none.
+#[must_use]
+pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
     if !usable_tilt(ev, z, 0.0, azimuth) {
         return 0.0;
     }
@@ -72,6 +81,9 @@ pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
             return bisect(prev, t, TILT_TOL, |s| usable_tilt(ev, z, s, azimuth)).0;
         }
         prev = t;
+        if prev > bound {
+            return prev;
+        }
     }
     RAY_END
 }
@@ -122,6 +134,56 @@ pub fn tilt_capacity(
             let a = az(k);
             *out = (a, ray_capacity(ev, z, a));
         });
+    Ok(refine(ev, z, n_azimuth, per_azimuth))
+}
+
+/// The smallest capacity over `n_azimuth` (≥ 720) azimuths at height z, refined at the worst
+/// azimuth: the same capacity and azimuth as [`tilt_capacity`], faster, since every ray is
+/// stepped only to the smallest capacity found so far (shared between the threads). Each
+/// entry of `per_azimuth` is the ray's capacity or, where that exceeds the tilt capacity, a
+/// usable tilt above the tilt capacity.
+pub fn tilt_capacity_min(
+    ev: &Evaluator,
+    z: f64,
+    n_azimuth: usize,
+) -> Result<TiltCapacity, WorkspaceError> {
+    if n_azimuth < 720 {
+        return Err(WorkspaceError::BadInput {
+            what: "azimuths",
+            value: n_azimuth as f64,
+            why: "must be at least 720",
+        });
+    }
+    let az =
+        |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n_azimuth as f64;
+    if !ev.usable(z, 0.0, 0.0) {
+        return Ok(TiltCapacity {
+            z,
+            capacity: 0.0,
+            azimuth: 0.0,
+            per_azimuth: (0..n_azimuth).map(|k| (az(k), 0.0)).collect(),
+        });
+    }
+    let best = AtomicU64::new(f64::INFINITY.to_bits());
+    let mut per_azimuth = vec![(0.0, 0.0); n_azimuth];
+    per_azimuth
+        .par_iter_mut()
+        .with_min_len(8)
+        .enumerate()
+        .for_each(|(k, out)| {
+            let a = az(k);
+            let c = ray_capacity_below(ev, z, a, f64::from_bits(best.load(Ordering::Relaxed)));
+            // Capacities are ≥ 0, so their bit patterns order as the numbers do.
+            best.fetch_min(c.to_bits(), Ordering::Relaxed);
+            *out = (a, c);
+        });
+    Ok(refine(ev, z, n_azimuth, per_azimuth))
+}
+
+/// The golden-section refinement between the neighbours of the worst azimuth of a scan.
+fn refine(ev: &Evaluator, z: f64, n_azimuth: usize, per_azimuth: Vec<(f64, f64)>) -> TiltCapacity {
+    let az =
+        |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n_azimuth as f64;
     let (k_min, &(mut best_a, mut best_t)) = per_azimuth
         .iter()
         .enumerate()
@@ -158,12 +220,12 @@ pub fn tilt_capacity(
             (best_a, best_t) = (x, f);
         }
     }
-    Ok(TiltCapacity {
+    TiltCapacity {
         z,
         capacity: best_t,
         azimuth: crate::kinematics::inverse::wrap_angle(best_a),
         per_azimuth,
-    })
+    }
 }
 
 /// The zero-tilt heave range [lo, hi] (m) around the home height: both ends usable, the
@@ -288,7 +350,7 @@ pub fn volume_study(
     let (heights, areas, volume) = usable_volume(ev, tilt_max, heave, n_heights, n_map);
     let capacities = heights
         .iter()
-        .map(|&z| tilt_capacity(ev, z, n_azimuth))
+        .map(|&z| tilt_capacity_min(ev, z, n_azimuth))
         .collect::<Result<Vec<_>, _>>()?;
     let best = capacities
         .iter()

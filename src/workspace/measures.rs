@@ -16,6 +16,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::kernel::{tilt_usable_decision, usable_decision, Decision};
 use super::WorkspaceError;
 use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
@@ -466,8 +467,50 @@ impl<'m> Evaluator<'m> {
 
     /// Whether the pose (O7z, ψx, ψy) (m, rad, rad) is usable: the fast check (no Jacobian of
     /// the task map, no torques) with exactly the decision of [`Evaluator::measure`].
+    ///
+    /// Without joint limits the fast kernel of [`super::kernel`] decides wherever it is clear
+    /// of the thresholds; the reference test ([`Evaluator::usable_reference`]) decides the
+    /// rest, so the answer is always the reference one.
     #[must_use]
     pub fn usable(&self, z: f64, psi_x: f64, psi_y: f64) -> bool {
+        if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
+            match usable_decision(self.model, z, psi_x, psi_y, self.mode, &self.thresholds) {
+                Decision::Usable => return true,
+                Decision::Unusable => return false,
+                Decision::Undecided => {}
+            }
+        }
+        self.usable_reference(z, psi_x, psi_y)
+    }
+
+    /// Whether the orientation of tilt t and azimuth a (rad) at height z (m) is usable: the
+    /// answer of [`Evaluator::usable`] at [`psi_of_tilt`](crate::orientation::psi_of_tilt)(t, a),
+    /// without its trigonometry when the model has no joint limits (see
+    /// [`super::kernel::tilt_kernel`]).
+    #[must_use]
+    pub fn usable_tilt(&self, z: f64, tilt: f64, azimuth: f64) -> bool {
+        if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
+            match tilt_usable_decision(
+                self.model,
+                z,
+                tilt.sin_cos(),
+                azimuth.sin_cos(),
+                self.mode,
+                &self.thresholds,
+            ) {
+                Decision::Usable => return true,
+                Decision::Unusable => return false,
+                Decision::Undecided => {}
+            }
+        }
+        let (px, py) = crate::orientation::psi_of_tilt(tilt, azimuth);
+        self.usable_reference(z, px, py)
+    }
+
+    /// The reference usable test: `solve_leg`, the limit margins and
+    /// `SingularityMeasures`, with exactly the decision of [`Evaluator::measure`].
+    #[must_use]
+    pub fn usable_reference(&self, z: f64, psi_x: f64, psi_y: f64) -> bool {
         let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
             return false;
         };

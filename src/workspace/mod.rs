@@ -10,18 +10,21 @@
 //! - [`map`]: N×N maps over (ψx, ψy) at one height, and the usable area connected to the home
 //!   orientation.
 //! - [`loci`]: the singularity curves (parallel: det A = 0; serial: a leg's reach boundary).
+//! - [`kernel`]: the fast usable-pose kernel (trigonometry-free serial and parallel measures,
+//!   a certified bound before the closed-form singular values), equal to the reference test.
 //! - [`capacity`]: tilt capacity per azimuth (rays bisected to 1e-7 rad), the zero-tilt heave
 //!   range (bisected to 1e-7 m), the computed home pose, and the usable volume.
 
 pub mod capacity;
+pub mod kernel;
 pub mod loci;
 pub mod map;
 pub mod measures;
 pub mod timing;
 
 pub use capacity::{
-    heave_range, home_pose, ray_capacity, tilt_capacity, usable_volume, volume_study, TiltCapacity,
-    VolumeStudy,
+    heave_range, home_pose, ray_capacity, ray_capacity_below, tilt_capacity, tilt_capacity_min,
+    usable_volume, volume_study, TiltCapacity, VolumeStudy,
 };
 pub use loci::{extract_loci, zero_curves, Loci, LocusKind};
 pub use map::{usable_area, WorkspaceMap};

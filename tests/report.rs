@@ -371,3 +371,48 @@ fn trajectory_key_frames_sheet() {
     check_png(&dir.path().join("frames.png"), sheet.dimensions());
     assert_eq!(sheet.dimensions(), (4 * 420, 46 + 34 + 2 * 400));
 }
+
+/// A heat map's cells are one embedded PNG (small SVG whatever N is), its light overlay gets
+/// a dark edge (a visible legend swatch), and the PNG rendering still works.
+#[test]
+fn heat_map_svg_embeds_one_raster_and_shows_a_light_overlay() {
+    use rrs3::report::heatmap::{HeatMap, Overlay};
+    let n = 401;
+    let values: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (i, j) = ((k / n) as f64, (k % n) as f64);
+            if i + j < 40.0 {
+                f64::NAN
+            } else {
+                (0.05 * i).sin() * (0.03 * j).cos()
+            }
+        })
+        .collect();
+    let hm = HeatMap::new(
+        "test map",
+        ("x (deg)", "y (deg)", "v"),
+        (-40.0, 40.0),
+        n,
+        values,
+    )
+    .overlay(Overlay {
+        name: "outline".into(),
+        colour: (255, 255, 255),
+        dashed: false,
+        curves: vec![vec![(-10.0, -10.0), (10.0, 10.0), (20.0, -5.0)]],
+    });
+    let svg = hm.to_svg_string().unwrap();
+    assert_eq!(svg.matches("<image").count(), 1);
+    assert!(svg.contains("href=\"data:image/png;base64,"));
+    assert!(svg.len() < 600_000, "{} bytes", svg.len());
+    // No per-cell rectangles: the few rects left are the frame and the colour bar.
+    assert!(
+        svg.matches("<rect").count() < 200,
+        "{}",
+        svg.matches("<rect").count()
+    );
+    // The white curve and its swatch are drawn over a dark edge.
+    assert!(svg.contains("#3C3C3C") || svg.contains("rgb(60,60,60)") || svg.contains("#3c3c3c"));
+    let png = hm.to_png_bytes().unwrap();
+    assert!(png.starts_with(&[0x89, b'P', b'N', b'G']));
+}

@@ -2,8 +2,8 @@
 //! limit boundaries, region outlines) and a colour bar. Output: SVG and PNG.
 //!
 //! Cells are coloured on a perceptual blue-green-yellow scale between the finite minimum and
-//! maximum of the values; undefined (NaN) cells are light grey. Runs of cells of one colour
-//! level along a row are drawn as one rectangle, which keeps SVG files small.
+//! maximum of the values; undefined (NaN) cells are light grey. The cells are drawn as one
+//! raster image of the plot area (in SVG an embedded PNG), which keeps SVG files small.
 
 use std::path::Path;
 
@@ -71,7 +71,8 @@ impl HeatMap {
     }
     /// The map as SVG text.
     pub fn to_svg_string(&self) -> Result<String, ReportError> {
-        render_svg(self)
+        // The SVG backend labels its embedded PNG `data:png`; viewers want the MIME type.
+        Ok(render_svg(self)?.replace("href=\"data:png;base64,", "href=\"data:image/png;base64,"))
     }
     /// The map as PNG bytes.
     pub fn to_png_bytes(&self) -> Result<Vec<u8>, ReportError> {
@@ -134,34 +135,49 @@ impl HeatMap {
             .map_err(err)?;
         let (vmin, vmax) = self.bounds();
         let n = self.n;
-        let h = (hi - lo) / (n - 1) as f64;
         let level = |v: f64| -> Option<usize> {
             v.is_finite()
                 .then(|| (((v - vmin) / (vmax - vmin) * LEVELS as f64) as usize).min(LEVELS - 1))
         };
-        let mut rects = Vec::new();
-        for i in 0..n {
-            let x0 = (lo + (i as f64 - 0.5) * h).max(lo);
-            let x1 = (lo + (i as f64 + 0.5) * h).min(hi);
-            let mut j = 0;
-            while j < n {
-                let l = level(self.values[i * n + j]);
-                let start = j;
-                while j + 1 < n && level(self.values[i * n + j + 1]) == l {
-                    j += 1;
-                }
-                let y0 = (lo + (start as f64 - 0.5) * h).max(lo);
-                let y1 = (lo + (j as f64 + 0.5) * h).min(hi);
-                let colour = l.map_or(RGBColor(225, 225, 225), colour_of);
-                rects.push(Rectangle::new([(x0, y0), (x1, y1)], colour.filled()));
-                j += 1;
+        // The cells as one raster image at the plot area's pixel size (in SVG one embedded
+        // PNG, which keeps the file small whatever N is): each pixel takes the colour of the
+        // nearest node.
+        let (xr, yr) = chart.plotting_area().get_pixel_range();
+        let (pw, ph) = (
+            (xr.end - xr.start).max(1) as u32,
+            (yr.end - yr.start).max(1) as u32,
+        );
+        let mut buf = vec![0u8; (pw * ph * 3) as usize];
+        let node = |f: f64| ((f * (n - 1) as f64).round().max(0.0) as usize).min(n - 1);
+        for py in 0..ph {
+            let j = node(1.0 - (f64::from(py) + 0.5) / f64::from(ph));
+            for px in 0..pw {
+                let i = node((f64::from(px) + 0.5) / f64::from(pw));
+                let c = level(self.values[i * n + j]).map_or(RGBColor(225, 225, 225), colour_of);
+                let k = ((py * pw + px) * 3) as usize;
+                buf[k..k + 3].copy_from_slice(&[c.0, c.1, c.2]);
             }
         }
-        chart.draw_series(rects).map_err(err)?;
+        let image = BitMapElement::with_owned_buffer((lo, hi), (pw, ph), buf)
+            .ok_or_else(|| "heat map raster of the wrong size".to_string())?;
+        chart.draw_series(std::iter::once(image)).map_err(err)?;
         for ov in &self.overlays {
             let c = RGBColor(ov.colour.0, ov.colour.1, ov.colour.2);
             let style = c.stroke_width(sc.u(2.0));
+            let light =
+                0.299 * f64::from(c.0) + 0.587 * f64::from(c.1) + 0.114 * f64::from(c.2) > 180.0;
             for curve in &ov.curves {
+                if light && !ov.dashed {
+                    // A dark edge under a light curve keeps it visible on pale cells.
+                    let edge = RGBColor(60, 60, 60).stroke_width(sc.u(4.0));
+                    chart
+                        .draw_series(
+                            curve
+                                .windows(2)
+                                .map(|w| PathElement::new(vec![w[0], w[1]], edge)),
+                        )
+                        .map_err(err)?;
+                }
                 if ov.dashed {
                     chart
                         .draw_series(
@@ -215,6 +231,17 @@ impl HeatMap {
         let mut y = bar_top + bar_h + sc.i(30.0);
         for ov in &self.overlays {
             let c = RGBColor(ov.colour.0, ov.colour.1, ov.colour.2);
+            // A light colour (the white usable outline) gets a dark edge so that its swatch
+            // shows on the white legend background.
+            let luminance =
+                0.299 * f64::from(c.0) + 0.587 * f64::from(c.1) + 0.114 * f64::from(c.2);
+            if luminance > 180.0 {
+                side.draw(&PathElement::new(
+                    vec![(bar_x - sc.i(1.0), y), (bar_x + sc.i(25.0), y)],
+                    RGBColor(60, 60, 60).stroke_width(sc.u(6.0)),
+                ))
+                .map_err(err)?;
+            }
             side.draw(&PathElement::new(
                 vec![(bar_x, y), (bar_x + sc.i(24.0), y)],
                 c.stroke_width(sc.u(3.0)),

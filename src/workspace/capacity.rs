@@ -35,12 +35,6 @@ pub const HEAVE_TOL: f64 = 1e-7;
 /// Step of the heave and home scans (m).
 pub const HEIGHT_STEP: f64 = 1e-3;
 
-/// Whether the orientation of tilt t and azimuth a (rad) at height z (m) is usable.
-#[inline]
-fn usable_tilt(ev: &Evaluator, z: f64, t: f64, a: f64) -> bool {
-    ev.usable_tilt(z, t, a)
-}
-
 /// Bisects [lo, hi] (f(lo) true, f(hi) false) to a width ≤ tol; returns (lo, hi).
 fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, f64) {
     while (hi - lo).abs() > tol {
@@ -70,6 +64,8 @@ pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
 /// whether each ray is given the smallest capacity found so far as its bound or none.
 #[must_use]
 pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
+    let sc = azimuth.sin_cos();
+    let usable_tilt = |_: &Evaluator, z: f64, t: f64, a: f64| ev.usable_tilt_with(z, t, a, sc);
     if !usable_tilt(ev, z, 0.0, azimuth) {
         return 0.0;
     }

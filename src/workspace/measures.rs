@@ -489,12 +489,24 @@ impl<'m> Evaluator<'m> {
     /// [`super::kernel::tilt_kernel`]).
     #[must_use]
     pub fn usable_tilt(&self, z: f64, tilt: f64, azimuth: f64) -> bool {
+        self.usable_tilt_with(z, tilt, azimuth, azimuth.sin_cos())
+    }
+
+    /// [`Evaluator::usable_tilt`] given (sin a, cos a) of the azimuth a as well (along a ray).
+    #[must_use]
+    pub fn usable_tilt_with(
+        &self,
+        z: f64,
+        tilt: f64,
+        azimuth: f64,
+        sc_azimuth: (f64, f64),
+    ) -> bool {
         if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
             match tilt_usable_decision(
                 self.model,
                 z,
                 tilt.sin_cos(),
-                azimuth.sin_cos(),
+                sc_azimuth,
                 self.mode,
                 &self.thresholds,
             ) {
@@ -615,7 +627,17 @@ impl<'m> Evaluator<'m> {
             } else {
                 0.0
             };
-            if let Ok(tau) = virtual_work::torques(self.model, &ks, &Vector3::zeros()) {
+            // J_θᵀ τ = −rhs (as `virtual_work::torques`), solved by the adjugate of the 3×3
+            // J_θᵀ rather than a pivoted LU: equal to round-off, no error path to build.
+            let rhs = virtual_work::generalized_loads(self.model, &ks, &Vector3::zeros());
+            let jt = ks.theta.j.transpose();
+            let det = jt.determinant();
+            if det != 0.0 && det.is_finite() {
+                let c0 = jt.column(1).cross(&jt.column(2));
+                let c1 = jt.column(2).cross(&jt.column(0));
+                let c2 = jt.column(0).cross(&jt.column(1));
+                // Rows of the inverse are the cross products over det.
+                let tau = -Vector3::new(c0.dot(&rhs), c1.dot(&rhs), c2.dot(&rhs)) / det;
                 if tau.iter().all(|t| t.is_finite()) {
                     out.tau_static = [tau.x, tau.y, tau.z];
                 }

@@ -8,6 +8,10 @@
 //!   end at [`RAY_END`] (89°). At least 720 azimuths a_k = −π + 2πk/n, then the worst one is
 //!   refined by golden-section search between its neighbours. 0 when the zero-tilt pose is not
 //!   usable. The stepping is exact up to features narrower than one step along the ray.
+//!   Each pose check of a model without joint limits runs the trigonometry-free kernel of
+//!   [`super::kernel`] (equal decisions to the reference test). The 3-D study uses
+//!   [`tilt_capacity_min`]: rays stepped only up to the smallest capacity found so far, which
+//!   leaves the capacity and its azimuth unchanged.
 //! - **Heave range**: from the home height, the zero-tilt pose is stepped up and down in 1 mm
 //!   steps to the first unusable height and each end bisected to [`HEAVE_TOL`] (1e-7 m).
 //! - **Home** (for a model without the `home` key): zero-tilt heights from 0 to l1 + l2 in

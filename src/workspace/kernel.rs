@@ -92,7 +92,7 @@ pub fn tilt_kernel(
 ) -> Option<Kernel> {
     let w = Vector3::new(st * ca, st * sa, ct);
     let cos_y = (w.y * w.y + w.z * w.z).sqrt();
-    if !(cos_y > 1e-6) || !z.is_finite() {
+    if cos_y.is_nan() || cos_y <= 1e-6 || !z.is_finite() {
         return None;
     }
     let (sin_x, cos_x, sin_y) = (-w.y / cos_y, w.z / cos_y, w.x);

@@ -137,9 +137,8 @@ fn kernel_of(model: &Model, o7: &Vector3<f64>, frame: &PlatformFrame, mode: Work
     let mut a = Matrix3::zeros();
     let mut serial = f64::INFINITY;
     let mut near = false;
-    for i in 0..3 {
+    for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
         let s = o7 + frame.spheres[i];
-        let (c, sn) = LEG_DIRECTIONS[i];
         let rho = c * s.x + sn * s.y - b;
         let zz = s.z;
         let d2 = rho * rho + zz * zz;
@@ -234,7 +233,7 @@ pub fn decide(kernel: &Kernel, th: &Thresholds) -> Decision {
     if bound.is_finite() && bound >= th.min_parallel + MARGIN {
         return Decision::Usable;
     }
-    let parallel = inverse_condition(&a);
+    let parallel = inverse_condition(a);
     if parallel >= th.min_parallel + MARGIN {
         Decision::Usable
     } else if parallel < th.min_parallel - MARGIN {

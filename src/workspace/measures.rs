@@ -16,6 +16,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::kernel::{tilt_usable_decision, usable_decision, Decision};
 use super::WorkspaceError;
 use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions};
@@ -461,8 +462,62 @@ impl<'m> Evaluator<'m> {
 
     /// Whether the pose (O7z, ψx, ψy) (m, rad, rad) is usable: the fast check (no Jacobian of
     /// the task map, no torques) with exactly the decision of [`Evaluator::measure`].
+    ///
+    /// Without joint limits the fast kernel of [`super::kernel`] decides wherever it is clear
+    /// of the thresholds; the reference test ([`Evaluator::usable_reference`]) decides the
+    /// rest, so the answer is always the reference one.
     #[must_use]
     pub fn usable(&self, z: f64, psi_x: f64, psi_y: f64) -> bool {
+        if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
+            match usable_decision(self.model, z, psi_x, psi_y, self.mode, &self.thresholds) {
+                Decision::Usable => return true,
+                Decision::Unusable => return false,
+                Decision::Undecided => {}
+            }
+        }
+        self.usable_reference(z, psi_x, psi_y)
+    }
+
+    /// Whether the orientation of tilt t and azimuth a (rad) at height z (m) is usable: the
+    /// answer of [`Evaluator::usable`] at [`psi_of_tilt`](crate::orientation::psi_of_tilt)(t, a),
+    /// without its trigonometry when the model has no joint limits (see
+    /// [`super::kernel::tilt_kernel`]).
+    #[must_use]
+    pub fn usable_tilt(&self, z: f64, tilt: f64, azimuth: f64) -> bool {
+        self.usable_tilt_with(z, tilt, azimuth, azimuth.sin_cos())
+    }
+
+    /// [`Evaluator::usable_tilt`] given (sin a, cos a) of the azimuth a as well (along a ray).
+    #[must_use]
+    pub fn usable_tilt_with(
+        &self,
+        z: f64,
+        tilt: f64,
+        azimuth: f64,
+        sc_azimuth: (f64, f64),
+    ) -> bool {
+        if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
+            match tilt_usable_decision(
+                self.model,
+                z,
+                tilt.sin_cos(),
+                sc_azimuth,
+                self.mode,
+                &self.thresholds,
+            ) {
+                Decision::Usable => return true,
+                Decision::Unusable => return false,
+                Decision::Undecided => {}
+            }
+        }
+        let (px, py) = crate::orientation::psi_of_tilt(tilt, azimuth);
+        self.usable_reference(z, px, py)
+    }
+
+    /// The reference usable test: `solve_leg`, the limit margins and
+    /// `SingularityMeasures`, with exactly the decision of [`Evaluator::measure`].
+    #[must_use]
+    pub fn usable_reference(&self, z: f64, psi_x: f64, psi_y: f64) -> bool {
         let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
             return false;
         };
@@ -567,7 +622,17 @@ impl<'m> Evaluator<'m> {
             } else {
                 0.0
             };
-            if let Ok(tau) = virtual_work::torques(self.model, &ks, &Vector3::zeros()) {
+            // J_θᵀ τ = −rhs (as `virtual_work::torques`), solved by the adjugate of the 3×3
+            // J_θᵀ rather than a pivoted LU: equal to round-off, no error path to build.
+            let rhs = virtual_work::generalized_loads(self.model, &ks, &Vector3::zeros());
+            let jt = ks.theta.j.transpose();
+            let det = jt.determinant();
+            if det != 0.0 && det.is_finite() {
+                let c0 = jt.column(1).cross(&jt.column(2));
+                let c1 = jt.column(2).cross(&jt.column(0));
+                let c2 = jt.column(0).cross(&jt.column(1));
+                // Rows of the inverse are the cross products over det.
+                let tau = -Vector3::new(c0.dot(&rhs), c1.dot(&rhs), c2.dot(&rhs)) / det;
                 if tau.iter().all(|t| t.is_finite()) {
                     out.tau_static = [tau.x, tau.y, tau.z];
                 }

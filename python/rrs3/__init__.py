@@ -39,6 +39,8 @@ from ._rrs3 import (
     tilt_capacity,
     trajectory,
     velocity,
+    workspace,
+    workspace_map,
 )
 
 from ._rrs3 import ik as _ik
@@ -83,4 +85,6 @@ __all__ = [
     "tilt_capacity",
     "trajectory",
     "velocity",
+    "workspace",
+    "workspace_map",
 ]

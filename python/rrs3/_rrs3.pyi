@@ -6,7 +6,7 @@ only when the input has it.
 """
 
 from os import PathLike
-from typing import List, Literal, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -391,3 +391,44 @@ def tilt_capacity(
     parallel >= min_parallel, and the model's joint limits), azimuth (rad) the direction that
     bounds it, rays the (azimuth rad, capacity rad) of each of n_azimuth (>= 720) rays, shape
     (n_azimuth, 2). Raises ValueError for bad thresholds or too few azimuths."""
+
+def workspace_map(
+    model: Model,
+    z: float,
+    mode: str = "ooo",
+    tilt_max: float = ...,
+    resolution: int = 201,
+    min_serial: float = 0.2,
+    min_parallel: float = 0.05,
+) -> Dict[str, Any]:
+    """Every measure of the resolution x resolution map over (psi_x, psi_y) in
+    [-tilt_max, tilt_max]^2 (rad, default 40 deg) at height z (m), as ``rrs3 workspace --z``
+    (its map.csv and summary.json). A dict: ``z``, ``mode``, ``tilt_max``, ``psi`` (N,) the grid
+    (rad); arrays of shape (N, N), rows psi_x, columns psi_y: ``psi_x``, ``psi_y``, ``tilt``,
+    ``azimuth`` (rad), ``reachable``, ``usable`` (bool), ``unreachable_leg`` (int64, 1-based,
+    0 when reachable), ``serial``, ``parallel``, ``conditioning``, ``speed_ratio_max``,
+    ``speed_ratio_min`` (rad/m), ``det_a`` (normalised det of A); shape (N, N, 3): ``margins``
+    (theta, elbow, sphere-cone limit margins, rad, worst leg; NaN without the limit),
+    ``margin_legs`` (int64), ``tau_static`` (N m), ``leg_reach`` (normalised IK discriminant
+    per leg); ``area`` the usable area connected to (0, 0) (rad^2); ``loci`` a dict of
+    ``parallel`` and ``serial`` lists of (M, 2) arrays of (psi_x, psi_y) (rad). Measures are
+    NaN at unreachable nodes. Runs in parallel with the GIL released. Raises ValueError for
+    a bad grid (tilt_max outside (0, pi/2), resolution outside 3..=4001), thresholds or z."""
+
+def workspace(
+    model: Model,
+    mode: str = "ooo",
+    tilt_max: float = ...,
+    min_serial: float = 0.2,
+    min_parallel: float = 0.05,
+    n_heights: int = 41,
+    n_map: int = 101,
+    n_azimuth: int = 720,
+) -> Dict[str, Any]:
+    """The whole 3-D workspace of one mode, as ``rrs3 workspace --json`` (without ``--z``). A
+    dict: ``mode``; ``heave_range`` (2,) the zero-tilt heave range (m); ``heights`` (n_heights,)
+    equally spaced over it (m); ``areas`` the usable area connected to (0, 0) at each height
+    from an n_map x n_map map over [-tilt_max, tilt_max]^2 (rad^2); ``tilt_capacity`` and
+    ``tilt_capacity_azimuth`` at each height (rad); ``volume`` = integral of area dz (m rad^2);
+    ``best_z`` (m) and ``best_tilt_capacity`` (rad); ``home`` (3,) the home pose (m, rad, rad);
+    ``tilt_max`` (rad). GIL released. Raises ValueError for bad thresholds or grids."""

@@ -760,6 +760,68 @@ pub fn tilt_capacity(
     Ok((tc.capacity, tc.azimuth, tc.per_azimuth))
 }
 
+/// A map at one height (as `rrs3 workspace --z`): every measure of every node, the loci and
+/// the usable area connected to (0, 0) (rad²).
+pub type MapStudy = (
+    rrs3::workspace::map::WorkspaceMap,
+    rrs3::workspace::Loci,
+    f64,
+);
+
+/// The N×N map over [−T, T]² at height z (m), its loci and usable area (as `rrs3 workspace
+/// --z Z`), in parallel.
+pub fn workspace_map(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    tilt_max: f64,
+    resolution: usize,
+    min_serial: f64,
+    min_parallel: f64,
+) -> Result<MapStudy, Failure> {
+    use rrs3::workspace::{Evaluator, Thresholds};
+    if !z.is_finite() {
+        return Err(Failure::value(format!("z = {z}: not a finite number")));
+    }
+    let ev = Evaluator::new(
+        model,
+        mode,
+        Thresholds {
+            min_serial,
+            min_parallel,
+        },
+    )?;
+    let map = rrs3::workspace::map::WorkspaceMap::compute(&ev, z, tilt_max, resolution)?;
+    let loci = rrs3::workspace::extract_loci(&ev, &map);
+    let area = map.area();
+    Ok((map, loci, area))
+}
+
+/// The 3-D study (as `rrs3 workspace` without `--z`): heave range, usable area and tilt
+/// capacity at `n_heights` heights, volume, best height; with the evaluator's home pose.
+pub fn workspace(
+    model: &Model,
+    mode: WorkingMode,
+    tilt_max: f64,
+    min_serial: f64,
+    min_parallel: f64,
+    n_heights: usize,
+    n_map: usize,
+    n_azimuth: usize,
+) -> Result<(rrs3::workspace::VolumeStudy, [f64; 3]), Failure> {
+    use rrs3::workspace::{Evaluator, Thresholds};
+    let ev = Evaluator::new(
+        model,
+        mode,
+        Thresholds {
+            min_serial,
+            min_parallel,
+        },
+    )?;
+    let study = rrs3::workspace::volume_study(&ev, tilt_max, n_heights, n_map, n_azimuth)?;
+    Ok((study, ev.home()))
+}
+
 // ---------------------------------------------------------------------------------------------
 // MuJoCo
 

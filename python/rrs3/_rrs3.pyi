@@ -151,6 +151,15 @@ class Model:
     @property
     def external_force(self) -> Optional[Tuple[float, float, float]]:
         """Constant force at O7 (N, base frame), None without one."""
+    @property
+    def limits(self) -> Dict[str, Any]:
+        """The joint limits of the ``[limits]`` section: ``theta`` and ``elbow`` (lo, hi) (rad),
+        ``sphere_cone`` the cone half-angle (rad), ``sphere_axis`` None for the home direction
+        or a unit vector (radial, tangential, normal) of the corner frame; None where absent.
+        A fresh dict: changing it does not change the model."""
+    @property
+    def home(self) -> Optional[Tuple[float, float, float]]:
+        """The home pose (O7z m, psi_x rad, psi_y rad) of the model file, None if not given."""
 
 @overload
 def ik(model: Model, x: ArrayLike, mode: None = None) -> Tuple[F64, F64, Bool]: ...
@@ -182,11 +191,30 @@ class Assembly:
     """max over the three sphere pairs of | |S_i - S_k|² - 3p² | (m²)."""
     mode: Optional[str]
     """Working mode ('ooo', ...), None when a leg is exactly stretched or folded."""
+    multiplicity: int
+    """How many assembly modes coincide in this pose: 1 for a simple root, k >= 2 at a
+    multiple root (or an unproven near-fold double root)."""
+    singular: bool
+    """Whether the closure Jacobian d(E12, E23, E31)/d(phi) is ill-conditioned here: a fold of
+    the assembly (parallel singularity) at or near this pose; True when multiplicity > 1."""
 
 def fk(model: Model, theta: ArrayLike) -> List[Assembly]:
     """Forward kinematics (SPEC §3.2): every real assembly mode of the active joint angles
     theta (rad, shape (3,)), sorted as ``rrs3 fk`` prints them. Raises UnreachableError when
     no assembly mode exists."""
+
+def task_velocity(
+    model: Model,
+    x: ArrayLike,
+    theta_dot: ArrayLike,
+    theta_ddot: Optional[ArrayLike] = None,
+    mode: str = "ooo",
+) -> Tuple[F64, F64]:
+    """Joint -> task, as ``rrs3 velocity --theta-rates``: (x_dot, x_ddot), the task rates
+    (m/s, rad/s, rad/s) and accelerations (m/s^2, rad/s^2, rad/s^2) of the actuator rates
+    theta_dot (rad/s) and accelerations theta_ddot (rad/s^2, default 0) at task coordinates x
+    (shape (3,) or (N, 3), the same for every argument) in ``mode``. Valid at serial
+    singularities; raises SingularityError at a parallel one, UnreachableError off reach."""
 
 class Velocity:
     """Task → joint rates and accelerations; each array has shape (N, 3) (or (3,)); the

@@ -309,6 +309,30 @@ pub fn params(model: &Model) -> Params {
     }
 }
 
+/// The joint limits of a model: θ range, elbow range (rad), sphere cone half-angle (rad) and
+/// socket axis (None = the home direction, else a unit vector in the corner frame).
+pub type LimitsView = (
+    Option<[f64; 2]>,
+    Option<[f64; 2]>,
+    Option<f64>,
+    Option<[f64; 3]>,
+);
+
+/// The joint limits of `model` (its `[limits]` section; `None` where absent).
+pub fn limits(model: &Model) -> LimitsView {
+    let l = model.limits();
+    let axis = match l.axis() {
+        rrs3::limits::SphereAxis::Home => None,
+        rrs3::limits::SphereAxis::Corner(v) => Some(v),
+    };
+    (l.theta, l.elbow, l.sphere_cone, axis)
+}
+
+/// The home pose [O7z, ψx, ψy] (m, rad, rad) of the model file, if given.
+pub fn home(model: &Model) -> Option<[f64; 3]> {
+    model.home()
+}
+
 /// A validated model from parameters, with the joint limits and home pose of `base`.
 pub fn model_from_params(base: &Model, p: &Params) -> Result<Model, Failure> {
     let model = Model::new(
@@ -377,6 +401,10 @@ pub struct Assembly {
     pub residual: f64,
     /// Working mode, `None` for a leg exactly stretched or folded.
     pub mode: Option<String>,
+    /// Coinciding assembly modes at this pose (1 for a simple root).
+    pub multiplicity: usize,
+    /// The closure Jacobian is ill-conditioned here (a fold of the assembly).
+    pub singular: bool,
 }
 
 /// Every real assembly mode of θ (rad).
@@ -390,6 +418,8 @@ pub fn fk(model: &Model, theta: &[f64; 3]) -> Result<Vec<Assembly>, Failure> {
             phi: s.phi,
             residual: s.residual,
             mode: s.mode.map(|m| m.to_string()),
+            multiplicity: s.multiplicity,
+            singular: s.singular,
         })
         .collect())
 }
@@ -427,6 +457,31 @@ pub fn velocity(
             ],
             [measures.serial, measures.parallel],
         ))
+    };
+    run().map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+}
+
+/// Joint → task (as `rrs3 velocity --theta-rates`): (ẋ, ẍ) in (m/s, rad/s, rad/s) and
+/// (m/s², rad/s², rad/s²) of actuator rates θ̇ (rad/s) and accelerations θ̈ (rad/s²) at task
+/// coordinates x in `mode`.
+pub fn task_velocity(
+    model: &Model,
+    x: &[f64; 3],
+    theta_dot: &[f64; 3],
+    theta_ddot: &[f64; 3],
+    mode: WorkingMode,
+) -> Result<[[f64; 3]; 2], Failure> {
+    let run = || -> Result<[[f64; 3]; 2], KinematicsError> {
+        let pose = Pose::new(model, x[0], x[1], x[2])?;
+        let joints = inverse_kinematics_mode(model, &pose, mode)?;
+        let (xd, xdd) = rrs3::kinematics::acceleration::task_accelerations(
+            model,
+            &pose,
+            &joints,
+            &Vector3::from(*theta_dot),
+            &Vector3::from(*theta_ddot),
+        )?;
+        Ok([[xd.x, xd.y, xd.z], [xdd.x, xdd.y, xdd.z]])
     };
     run().map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
 }
@@ -799,6 +854,8 @@ pub fn workspace_map(
 
 /// The 3-D study (as `rrs3 workspace` without `--z`): heave range, usable area and tilt
 /// capacity at `n_heights` heights, volume, best height; with the evaluator's home pose.
+// The arguments are those of the Python function, one to one.
+#[allow(clippy::too_many_arguments)]
 pub fn workspace(
     model: &Model,
     mode: WorkingMode,

@@ -449,6 +449,26 @@ impl PyModel {
             .map(|f| (f[0], f[1], f[2]))
     }
 
+    /// The joint limits of the `[limits]` section, a dict: `theta` and `elbow` (lo, hi) (rad),
+    /// `sphere_cone` the cone half-angle (rad), `sphere_axis` None for the home direction or
+    /// a unit vector (radial, tangential, normal) of the corner frame; None where absent.
+    #[getter]
+    fn limits<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (theta, elbow, cone, axis) = glue::limits(&self.inner);
+        let d = PyDict::new(py);
+        d.set_item("theta", theta.map(|r| (r[0], r[1])))?;
+        d.set_item("elbow", elbow.map(|r| (r[0], r[1])))?;
+        d.set_item("sphere_cone", cone)?;
+        d.set_item("sphere_axis", axis.map(|v| (v[0], v[1], v[2])))?;
+        Ok(d)
+    }
+
+    /// The home pose (O7z m, ψx rad, ψy rad) of the model file, or None when not given.
+    #[getter]
+    fn home(&self) -> Option<(f64, f64, f64)> {
+        glue::home(&self.inner).map(|h| (h[0], h[1], h[2]))
+    }
+
     /// A copy with some parameters changed (validated again); see the stubs for the keys.
     #[pyo3(signature = (**changes))]
     fn with_(&self, py: Python<'_>, changes: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
@@ -708,18 +728,28 @@ struct PyAssembly {
     /// Working mode ("ooo", ...), None when a leg is exactly stretched or folded.
     #[pyo3(get)]
     mode: Option<String>,
+    /// How many assembly modes coincide in this pose: 1 for a simple root, k ≥ 2 at a multiple
+    /// root or an unproven near-fold double root.
+    #[pyo3(get)]
+    multiplicity: usize,
+    /// Whether the closure Jacobian ∂(E12, E23, E31)/∂φ is ill-conditioned here (a fold of the
+    /// assembly, parallel singularity, at or near this pose); always true when multiplicity > 1.
+    #[pyo3(get)]
+    singular: bool,
 }
 
 #[pymethods]
 impl PyAssembly {
     fn __repr__(&self, py: Python<'_>) -> String {
         format!(
-            "Assembly(o7={}, psi={}, phi={}, residual={:e}, mode={:?})",
+            "Assembly(o7={}, psi={}, phi={}, residual={:e}, mode={:?}, multiplicity={}, singular={})",
             self.o7.bind(py),
             self.psi.bind(py),
             self.phi.bind(py),
             self.residual,
-            self.mode
+            self.mode,
+            self.multiplicity,
+            if self.singular { "True" } else { "False" }
         )
     }
 }
@@ -744,6 +774,8 @@ fn fk<'py>(
             phi: array_out(py, s.phi.to_vec(), &[3]).unbind(),
             residual: s.residual,
             mode: s.mode,
+            multiplicity: s.multiplicity,
+            singular: s.singular,
         })
         .collect();
     PyList::new(py, items)
@@ -859,6 +891,55 @@ fn velocity<'py>(
         serial_measure: scalar(24),
         parallel_measure: scalar(25),
     })
+}
+
+/// Joint → task: the task rates ẋ (m/s, rad/s, rad/s) and accelerations ẍ of actuator rates
+/// θ̇ (rad/s) and accelerations θ̈ (rad/s², default 0) at task coordinates x (shape (3,) or
+/// (N, 3)) in a working mode, as `rrs3 velocity --theta-rates`: (x_dot, x_ddot).
+#[pyfunction]
+#[pyo3(signature = (model, x, theta_dot, theta_ddot=None, mode="ooo"))]
+fn task_velocity<'py>(
+    py: Python<'py>,
+    model: &PyModel,
+    x: &Bound<'py, PyAny>,
+    theta_dot: &Bound<'py, PyAny>,
+    theta_ddot: Option<&Bound<'py, PyAny>>,
+    mode: &str,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let mode = glue::parse_mode(mode).or_raise(py)?;
+    let x = rows(x, "x", 3, true)?;
+    let td = rows(theta_dot, "theta_dot", 3, true)?;
+    same_batch(&x, &td, "theta_dot")?;
+    let tdd = match theta_ddot {
+        Some(a) if !a.is_none() => {
+            let r = rows(a, "theta_ddot", 3, true)?;
+            same_batch(&x, &r, "theta_ddot")?;
+            Some(r)
+        }
+        _ => None,
+    };
+    let m = &model.inner;
+    let (xs, tds) = (x.slice(), td.slice());
+    let tdds = tdd.as_ref().map(Rows::slice);
+    let out = for_rows(py, x.n(), 6, |k, row| {
+        let r = 3 * k;
+        let get = |s: &[f64]| [s[r], s[r + 1], s[r + 2]];
+        let acc = tdds.map_or([0.0; 3], get);
+        let [a, b] = glue::task_velocity(m, &get(xs), &get(tds), &acc, mode)?;
+        row[..3].copy_from_slice(&a);
+        row[3..].copy_from_slice(&b);
+        Ok(())
+    });
+    let out = unbatched(out, x.batch).or_raise(py)?;
+    let shape3 = out_shape(x.batch, &[3]);
+    let column = |j: usize| -> Bound<'py, PyAny> {
+        let v: Vec<f64> = out
+            .chunks_exact(6)
+            .flat_map(|r| r[3 * j..3 * j + 3].to_vec())
+            .collect();
+        array_out(py, v, &shape3)
+    };
+    PyTuple::new(py, [column(0), column(1)])
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1259,17 +1340,7 @@ fn workspace_map<'py>(
     let mode = glue::parse_mode(mode).or_raise(py)?;
     let m = &model.inner;
     let (map, loci, area) = py
-        .detach(|| {
-            glue::workspace_map(
-                m,
-                z,
-                mode,
-                tilt_max,
-                resolution,
-                min_serial,
-                min_parallel,
-            )
-        })
+        .detach(|| glue::workspace_map(m, z, mode, tilt_max, resolution, min_serial, min_parallel))
         .or_raise(py)?;
     let n = map.n;
     let cells = &map.cells;
@@ -1459,6 +1530,7 @@ fn _rrs3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(ik, m)?)?;
     m.add_function(wrap_pyfunction!(fk, m)?)?;
     m.add_function(wrap_pyfunction!(velocity, m)?)?;
+    m.add_function(wrap_pyfunction!(task_velocity, m)?)?;
     m.add_function(wrap_pyfunction!(inverse_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(_torques_batch_seconds, m)?)?;
     m.add_function(wrap_pyfunction!(trajectory, m)?)?;

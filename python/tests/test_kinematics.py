@@ -107,6 +107,8 @@ def test_fk_matches_the_command_line(model, theta_deg):
         close(s.x, [p["z"], p["psi_x"], p["psi_y"]], scale=1.0)
         close(s.phi, ref["phi"])
         assert s.residual == ref["residual"] and s.mode == ref["mode"]
+        assert s.multiplicity == ref["multiplicity"] and s.singular == ref["singular"]
+        assert type(s.multiplicity) is int and type(s.singular) is bool
         assert s.o7.shape == (3,) and s.o7.dtype == np.float64
 
 
@@ -232,3 +234,35 @@ def test_parallel_singularity_error(model):
             rrs3.inverse_dynamics(model, x, [0.1, 0, 0], [0, 0, 0], method=method)
         assert e.value.singularity == "parallel" and e.value.measure < 1e-12
         assert e.value.leg is None
+
+
+def test_task_velocity_matches_the_command_line(model):
+    for mode in ("ooo", "oio"):
+        out = cli_json("velocity", "--z", 0.9, "--psi-x", -10, "--psi-y", 15,
+                       "--theta-rates", "5,-3,2", "--theta-accels", "10,0,-20", "--mode", mode)
+        x = pose_x(out["pose"])
+        xd, xdd = rrs3.task_velocity(model, x, out["theta_dot"], out["theta_ddot"], mode=mode)
+        assert xd.shape == xdd.shape == (3,) and xd.dtype == np.float64
+        close(xd, out["x_dot"])
+        close(xdd, out["x_ddot"])
+        # Round trip: the task -> joint map of these rates gives the actuator rates back.
+        v = rrs3.velocity(model, x, xd, xdd, mode=mode)
+        close(v.theta_dot, out["theta_dot"], rtol=1e-10)
+        close(v.theta_ddot, out["theta_ddot"], rtol=1e-10, scale=1.0)
+        # Batched: N rows, each the single call.
+        xs = np.tile(x, (4, 1))
+        tds = np.array(out["theta_dot"]) * np.arange(1, 5)[:, None]
+        bd, bdd = rrs3.task_velocity(model, xs, tds, mode=mode)
+        assert bd.shape == bdd.shape == (4, 3)
+        for k in range(4):
+            close(bd[k], rrs3.task_velocity(model, xs[k], tds[k], mode=mode)[0])
+
+
+def test_task_velocity_errors(model):
+    x = [0.9, 0.0, 0.0]
+    with pytest.raises(ValueError, match="theta_dot"):
+        rrs3.task_velocity(model, [x, x], [0.1, 0.0, 0.0])
+    with pytest.raises(ValueError, match="theta_dot"):
+        rrs3.task_velocity(model, x, [0.1, 0.0])
+    with pytest.raises(rrs3.UnreachableError):
+        rrs3.task_velocity(model, [3.0, 0.0, 0.0], [0.1, 0.0, 0.0])

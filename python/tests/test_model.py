@@ -90,3 +90,27 @@ def test_errors(model, tmp_path):
         rrs3.Model.from_toml(3.5)
     err = pytest.raises(rrs3.ModelError, model.with_, upper_link_inertia=0.0).value
     assert err.leg is None and err.shortfall is None and err.measure is None
+
+
+def test_limits_and_home_are_read_only_and_as_in_the_file(model):
+    assert model.limits == {"theta": None, "elbow": None, "sphere_cone": None,
+                            "sphere_axis": None}
+    assert model.home == (0.9, 0.0, 0.0)
+    text = model.to_toml().replace("home = [0.9, 0.0, 0.0]", "home = [0.9, 0.1, -0.05]")
+    text = text.replace("[limits]\n", "[limits]\ntheta = [-1.4, 0.6]\nelbow = [-2.9, -0.3]\n"
+                        "sphere_cone = 0.6\nsphere_axis = [0.0, 0.0, 2.0]\n")
+    m = rrs3.Model.from_toml(text)
+    lim = m.limits
+    assert lim["theta"] == (-1.4, 0.6) and lim["elbow"] == (-2.9, -0.3)
+    assert lim["sphere_cone"] == 0.6 and lim["sphere_axis"] == (0.0, 0.0, 1.0)
+    assert m.home == (0.9, 0.1, -0.05)
+    # The attributes cannot be set, and changing the returned dict changes nothing.
+    with pytest.raises(AttributeError):
+        m.home = None
+    with pytest.raises(AttributeError):
+        m.limits = {}
+    lim["theta"] = None
+    assert m.limits["theta"] == (-1.4, 0.6)
+    # with_ keeps them, and to_toml writes them back.
+    assert m.with_(platform_radius=0.5).limits == m.limits
+    assert rrs3.Model.from_toml(m.to_toml()).home == m.home

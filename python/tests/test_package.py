@@ -32,7 +32,7 @@ def test_every_public_name_is_in_the_stubs():
 def test_stub_signatures_match_the_functions():
     stubs = {n.name: n for n in stub_tree().body if isinstance(n, ast.FunctionDef)}
     for name in ("ik", "fk", "velocity", "inverse_dynamics", "trajectory", "simulate", "export_mjcf",
-                 "tilt_capacity", "workspace_map", "workspace"):
+                 "tilt_capacity", "workspace_map", "workspace", "task_velocity"):
         runtime = list(inspect.signature(getattr(rrs3, name)).parameters)
         a = stubs[name].args
         stub = [p.arg for p in a.posonlyargs + a.args + a.kwonlyargs]

@@ -66,7 +66,7 @@ def test_workspace_map_matches_map_csv_and_summary(model, tmp_path, z, mode):
 def test_workspace_map_nan_where_unreachable(model):
     m = rrs3.workspace_map(model, 1.3, resolution=11)  # partly out of reach
     far = ~m["reachable"]
-    assert far.any() and (~far).any() or far.all()
+    assert far.any() and (~far).any()
     for k in MEASURES + ["det_a"]:
         assert np.isnan(m[k][far]).all(), k
     assert not m["usable"][far].any()

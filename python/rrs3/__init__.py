@@ -36,9 +36,12 @@ from ._rrs3 import (
     fk,
     inverse_dynamics,
     simulate,
+    task_velocity,
     tilt_capacity,
     trajectory,
     velocity,
+    workspace,
+    workspace_map,
 )
 
 from ._rrs3 import ik as _ik
@@ -80,7 +83,10 @@ __all__ = [
     "ik",
     "inverse_dynamics",
     "simulate",
+    "task_velocity",
     "tilt_capacity",
     "trajectory",
     "velocity",
+    "workspace",
+    "workspace_map",
 ]

@@ -6,7 +6,7 @@ only when the input has it.
 """
 
 from os import PathLike
-from typing import List, Literal, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, List, Literal, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -151,6 +151,15 @@ class Model:
     @property
     def external_force(self) -> Optional[Tuple[float, float, float]]:
         """Constant force at O7 (N, base frame), None without one."""
+    @property
+    def limits(self) -> Dict[str, Any]:
+        """The joint limits of the ``[limits]`` section: ``theta`` and ``elbow`` (lo, hi) (rad),
+        ``sphere_cone`` the cone half-angle (rad), ``sphere_axis`` None for the home direction
+        or a unit vector (radial, tangential, normal) of the corner frame; None where absent.
+        A fresh dict: changing it does not change the model."""
+    @property
+    def home(self) -> Optional[Tuple[float, float, float]]:
+        """The home pose (O7z m, psi_x rad, psi_y rad) of the model file, None if not given."""
 
 @overload
 def ik(model: Model, x: ArrayLike, mode: None = None) -> Tuple[F64, F64, Bool]: ...
@@ -182,11 +191,30 @@ class Assembly:
     """max over the three sphere pairs of | |S_i - S_k|² - 3p² | (m²)."""
     mode: Optional[str]
     """Working mode ('ooo', ...), None when a leg is exactly stretched or folded."""
+    multiplicity: int
+    """How many assembly modes coincide in this pose: 1 for a simple root, k >= 2 at a
+    multiple root (or an unproven near-fold double root)."""
+    singular: bool
+    """Whether the closure Jacobian d(E12, E23, E31)/d(phi) is ill-conditioned here: a fold of
+    the assembly (parallel singularity) at or near this pose; True when multiplicity > 1."""
 
 def fk(model: Model, theta: ArrayLike) -> List[Assembly]:
     """Forward kinematics (SPEC §3.2): every real assembly mode of the active joint angles
     theta (rad, shape (3,)), sorted as ``rrs3 fk`` prints them. Raises UnreachableError when
     no assembly mode exists."""
+
+def task_velocity(
+    model: Model,
+    x: ArrayLike,
+    theta_dot: ArrayLike,
+    theta_ddot: Optional[ArrayLike] = None,
+    mode: str = "ooo",
+) -> Tuple[F64, F64]:
+    """Joint -> task, as ``rrs3 velocity --theta-rates``: (x_dot, x_ddot), the task rates
+    (m/s, rad/s, rad/s) and accelerations (m/s^2, rad/s^2, rad/s^2) of the actuator rates
+    theta_dot (rad/s) and accelerations theta_ddot (rad/s^2, default 0) at task coordinates x
+    (shape (3,) or (N, 3), the same for every argument) in ``mode``. Valid at serial
+    singularities; raises SingularityError at a parallel one, UnreachableError off reach."""
 
 class Velocity:
     """Task → joint rates and accelerations; each array has shape (N, 3) (or (3,)); the
@@ -391,3 +419,44 @@ def tilt_capacity(
     parallel >= min_parallel, and the model's joint limits), azimuth (rad) the direction that
     bounds it, rays the (azimuth rad, capacity rad) of each of n_azimuth (>= 720) rays, shape
     (n_azimuth, 2). Raises ValueError for bad thresholds or too few azimuths."""
+
+def workspace_map(
+    model: Model,
+    z: float,
+    mode: str = "ooo",
+    tilt_max: float = ...,
+    resolution: int = 201,
+    min_serial: float = 0.2,
+    min_parallel: float = 0.05,
+) -> Dict[str, Any]:
+    """Every measure of the resolution x resolution map over (psi_x, psi_y) in
+    [-tilt_max, tilt_max]^2 (rad, default 40 deg) at height z (m), as ``rrs3 workspace --z``
+    (its map.csv and summary.json). A dict: ``z``, ``mode``, ``tilt_max``, ``psi`` (N,) the grid
+    (rad); arrays of shape (N, N), rows psi_x, columns psi_y: ``psi_x``, ``psi_y``, ``tilt``,
+    ``azimuth`` (rad), ``reachable``, ``usable`` (bool), ``unreachable_leg`` (int64, 1-based,
+    0 when reachable), ``serial``, ``parallel``, ``conditioning``, ``speed_ratio_max``,
+    ``speed_ratio_min`` (rad/m), ``det_a`` (normalised det of A); shape (N, N, 3): ``margins``
+    (theta, elbow, sphere-cone limit margins, rad, worst leg; NaN without the limit),
+    ``margin_legs`` (int64), ``tau_static`` (N m), ``leg_reach`` (normalised IK discriminant
+    per leg); ``area`` the usable area connected to (0, 0) (rad^2); ``loci`` a dict of
+    ``parallel`` and ``serial`` lists of (M, 2) arrays of (psi_x, psi_y) (rad). Measures are
+    NaN at unreachable nodes. Runs in parallel with the GIL released. Raises ValueError for
+    a bad grid (tilt_max outside (0, pi/2), resolution outside 3..=4001), thresholds or z."""
+
+def workspace(
+    model: Model,
+    mode: str = "ooo",
+    tilt_max: float = ...,
+    min_serial: float = 0.2,
+    min_parallel: float = 0.05,
+    n_heights: int = 41,
+    n_map: int = 101,
+    n_azimuth: int = 720,
+) -> Dict[str, Any]:
+    """The whole 3-D workspace of one mode, as ``rrs3 workspace --json`` (without ``--z``). A
+    dict: ``mode``; ``heave_range`` (2,) the zero-tilt heave range (m); ``heights`` (n_heights,)
+    equally spaced over it (m); ``areas`` the usable area connected to (0, 0) at each height
+    from an n_map x n_map map over [-tilt_max, tilt_max]^2 (rad^2); ``tilt_capacity`` and
+    ``tilt_capacity_azimuth`` at each height (rad); ``volume`` = integral of area dz (m rad^2);
+    ``best_z`` (m) and ``best_tilt_capacity`` (rad); ``home`` (3,) the home pose (m, rad, rad);
+    ``tilt_max`` (rad). GIL released. Raises ValueError for bad thresholds or grids."""

@@ -26,7 +26,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::font::{ensure_fonts, FAMILY};
-use super::plot::Scale;
+use super::plot::{text_width, Scale};
 use super::{render_png, render_svg, write_atomic, Render, ReportError};
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
@@ -158,6 +158,72 @@ mod size {
     pub const UPPER_WIDTH: f64 = 3.0;
 }
 
+/// The width (px) at which the HTML report shows a picture at most: its column of 1240 px
+/// less 2 × 32 px of padding. A wider sheet is shrunk to it, so its text is drawn larger
+/// in proportion to stay readable.
+pub const REPORT_WIDTH: f64 = 1176.0;
+
+/// The entries of a sheet's legend: name, colour and kind (0 line, 1 square, 2 ring, 3 dot).
+const LEGEND_ENTRIES: [(&str, RGBColor, u8); 7] = [
+    ("lower link", ink::LOWER, 0),
+    ("upper link", ink::UPPER, 0),
+    ("platform", ink::PLATFORM, 0),
+    ("normal w", ink::NORMAL, 0),
+    ("active joint", ink::JOINT, 1),
+    ("elbow", ink::JOINT, 2),
+    ("sphere", ink::SPHERE, 3),
+];
+
+/// The text of a sheet's cell labels (px at scale 1): the font, the line height and each
+/// cell's lines, wrapped after ", " where a line is wider than the cell.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Labels {
+    /// Font size (px).
+    pub font: f64,
+    /// Distance between the baselines of two lines (px).
+    pub line_h: f64,
+    /// The lines of every cell.
+    pub lines: Vec<Vec<String>>,
+}
+
+/// The pieces of `line` that end with ", " outside parentheses (the last one ends the line).
+fn pieces(line: &str) -> Vec<&str> {
+    let mut out = Vec::new();
+    let (mut depth, mut start) = (0i32, 0);
+    let bytes = line.as_bytes();
+    for (k, &c) in bytes.iter().enumerate() {
+        match c {
+            b'(' => depth += 1,
+            b')' => depth -= 1,
+            b',' if depth == 0 && bytes.get(k + 1) == Some(&b' ') => {
+                out.push(&line[start..k + 2]);
+                start = k + 2;
+            }
+            _ => {}
+        }
+    }
+    out.push(&line[start..]);
+    out
+}
+
+/// Splits `line` after a ", " outside parentheses into lines no wider than `width` px at
+/// `font` px where it can.
+fn wrap(line: &str, width: f64, font: f64) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut current = String::new();
+    for piece in pieces(line) {
+        let joined = format!("{current}{piece}");
+        if !current.is_empty() && text_width(joined.trim_end(), font) > width {
+            out.push(current.trim_end().to_string());
+            current = piece.to_string();
+        } else {
+            current = joined;
+        }
+    }
+    out.push(current.trim_end().to_string());
+    out
+}
+
 /// A sheet of sketches of one model, one per cell, at a common scale.
 #[derive(Debug, Clone)]
 pub struct Sheet<'a> {
@@ -233,6 +299,60 @@ impl<'a> Sheet<'a> {
     pub fn cell_size(mut self, width: u32, height: u32) -> Sheet<'a> {
         self.cell_size = (width, height);
         self
+    }
+
+    /// How much larger than its nominal size text is drawn, so that it is shown at its
+    /// nominal size when the sheet is shrunk to [`REPORT_WIDTH`] (1 for narrower sheets).
+    pub fn text_scale(&self) -> f64 {
+        let (_, cols) = self.grid();
+        (cols as f64 * f64::from(self.cell_size.0) / REPORT_WIDTH).max(1.0)
+    }
+
+    /// The cell labels as drawn (at scale 1): [`size::LABEL_FONT`] × [`Sheet::text_scale`]
+    /// px, lines wrapped to the cell width, and the font made smaller only if a piece that
+    /// cannot be wrapped is still too wide.
+    pub(crate) fn labels(&self) -> Labels {
+        let width = f64::from(self.cell_size.0) - 24.0;
+        let mut font = size::LABEL_FONT * self.text_scale();
+        loop {
+            let lines: Vec<Vec<String>> = self
+                .cells
+                .iter()
+                .map(|(l, _)| l.lines().flat_map(|line| wrap(line, width, font)).collect())
+                .collect();
+            let widest = lines
+                .iter()
+                .flatten()
+                .map(|l| text_width(l, font))
+                .fold(0.0, f64::max);
+            if widest <= width || font <= 8.0 {
+                return Labels {
+                    font,
+                    line_h: (font * size::LABEL_LINE / size::LABEL_FONT).ceil(),
+                    lines,
+                };
+            }
+            font = (font * 0.95).max(8.0);
+        }
+    }
+
+    /// The legend's font (px at scale 1): 13 px × [`Sheet::text_scale`], smaller if the row
+    /// of entries would be wider than the sheet less 20 px.
+    pub(crate) fn legend_font(&self) -> f64 {
+        let (w, _) = self.dimensions();
+        let mut font = 13.0 * self.text_scale();
+        while self.legend_row_width(font) > f64::from(w) - 20.0 && font > 7.0 {
+            font *= 0.95;
+        }
+        font
+    }
+
+    /// Width (px at scale 1) of the legend row at `font` px.
+    pub(crate) fn legend_row_width(&self, font: f64) -> f64 {
+        LEGEND_ENTRIES
+            .iter()
+            .map(|(name, _, _)| text_width(name, font) + 60.0 * font / 13.0)
+            .sum()
     }
 
     fn grid(&self) -> (usize, usize) {
@@ -316,13 +436,9 @@ impl<'a> Sheet<'a> {
     /// extent of any configuration into a cell of `cell` px (at drawing scale `sc`).
     fn fit(&self, scenes: &[Scene], sc: Scale, cell: (f64, f64)) -> Fit {
         let [right, up, _] = self.view.axes();
-        let label_lines = self
-            .cells
-            .iter()
-            .map(|(l, _)| l.lines().count())
-            .max()
-            .unwrap_or(1) as f64;
-        let label_h = sc.f(size::LABEL_LINE * label_lines + 10.0);
+        let labels = self.labels();
+        let label_lines = labels.lines.iter().map(Vec::len).max().unwrap_or(1) as f64;
+        let label_h = sc.f(labels.line_h * label_lines + 14.0);
         let margin = sc.f(size::MARGIN);
         let (mut u0, mut u1, mut v0, mut v1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for s in scenes {
@@ -389,7 +505,8 @@ impl<'a> Sheet<'a> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let (w, _) = root.dim_in_pixel();
-        let title_style = TextStyle::from((FAMILY, sc.f(size::TITLE_FONT)).into_font())
+        let ts = self.text_scale();
+        let title_style = TextStyle::from((FAMILY, sc.f(size::TITLE_FONT * ts)).into_font())
             .pos(Pos::new(HPos::Center, VPos::Center))
             .color(&BLACK);
         root.draw_text(
@@ -401,6 +518,7 @@ impl<'a> Sheet<'a> {
         let (_, body) = root.split_vertically(sc.i(size::TITLE_HEIGHT));
         let (_, body_h) = body.dim_in_pixel();
         let (grid, legend) = body.split_vertically(body_h as i32 - sc.i(size::LEGEND_HEIGHT));
+        let labels = self.labels();
         let (rows, cols) = self.grid();
         let cells = grid.split_evenly((rows, cols));
 
@@ -408,7 +526,7 @@ impl<'a> Sheet<'a> {
         let (cw, ch) = cells[0].dim_in_pixel();
         let fit = self.fit(&scenes, sc, (f64::from(cw), f64::from(ch)));
 
-        for ((label, _), (scene, cell)) in self.cells.iter().zip(scenes.iter().zip(&cells)) {
+        for (lines, (scene, cell)) in labels.lines.iter().zip(scenes.iter().zip(&cells)) {
             let (cw, ch) = cell.dim_in_pixel();
             let to_px = |p: &Vector3<f64>| -> (i32, i32) {
                 let (x, y) = fit.to_cell(p, (f64::from(cw), f64::from(ch)));
@@ -422,16 +540,16 @@ impl<'a> Sheet<'a> {
                 RGBColor(215, 215, 215).stroke_width(sc.u(1.0)),
             ))
             .map_err(e)?;
-            let label_style = TextStyle::from((FAMILY, sc.f(size::LABEL_FONT)).into_font())
+            let label_style = TextStyle::from((FAMILY, sc.f(labels.font)).into_font())
                 .pos(Pos::new(HPos::Center, VPos::Top))
                 .color(&BLACK);
-            for (k, line) in label.lines().enumerate() {
+            for (k, line) in lines.iter().enumerate() {
                 cell.draw_text(
                     line,
                     &label_style,
                     (
                         cw as i32 / 2,
-                        sc.i(10.0) + (k as f64 * sc.f(size::LABEL_LINE)) as i32,
+                        sc.i(10.0) + (k as f64 * sc.f(labels.line_h)) as i32,
                     ),
                 )
                 .map_err(e)?;
@@ -465,7 +583,8 @@ impl<'a> Sheet<'a> {
         let base: Vec<(i32, i32)> = (0..4).map(|k| to_px(&scene.legs[k % 3][0])).collect();
         area.draw(&PathElement::new(base, ink::BASE.stroke_width(sc.u(1.5))))?;
         // Base-frame axes with their names.
-        let small = TextStyle::from((FAMILY, sc.f(12.0)).into_font())
+        let ts = self.text_scale();
+        let small = TextStyle::from((FAMILY, sc.f(12.0 * ts)).into_font())
             .pos(Pos::new(HPos::Center, VPos::Center));
         let origin = to_px(&Vector3::zeros());
         for (k, name) in ["x", "y", "z"].iter().enumerate() {
@@ -493,7 +612,7 @@ impl<'a> Sheet<'a> {
             .collect();
         items.push((scene.o7.dot(&towards), None));
         items.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let leg_font = TextStyle::from((FAMILY, sc.f(12.0)).into_font())
+        let leg_font = TextStyle::from((FAMILY, sc.f(12.0 * ts)).into_font())
             .pos(Pos::new(HPos::Center, VPos::Center))
             .color(&ink::JOINT);
         for (_, item) in items {
@@ -554,46 +673,45 @@ impl<'a> Sheet<'a> {
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         let (w, h) = area.dim_in_pixel();
         let y = h as i32 / 2;
-        let text = TextStyle::from((FAMILY, sc.f(13.0)).into_font())
+        // The row of entries at 13 px × the text scale, smaller if the sheet is too narrow.
+        let font = sc.f(self.legend_font());
+        let text = TextStyle::from((FAMILY, font).into_font())
             .pos(Pos::new(HPos::Left, VPos::Center))
             .color(&BLACK);
-        let entries: [(&str, RGBColor, u8); 7] = [
-            ("lower link", ink::LOWER, 0),
-            ("upper link", ink::UPPER, 0),
-            ("platform", ink::PLATFORM, 0),
-            ("normal w", ink::NORMAL, 0),
-            ("active joint", ink::JOINT, 1),
-            ("elbow", ink::JOINT, 2),
-            ("sphere", ink::SPHERE, 3),
-        ];
+        let entries = LEGEND_ENTRIES;
+        let k = self.legend_font() / 13.0;
         // Measure, then centre the row.
         let widths: Vec<i32> = entries
             .iter()
             .map(|(name, _, _)| {
                 area.estimate_text_size(name, &text)
-                    .map(|(tw, _)| tw as i32 + sc.i(60.0))
+                    .map(|(tw, _)| tw as i32 + sc.i(60.0 * k))
             })
             .collect::<Result<_, _>>()?;
         let total: i32 = widths.iter().sum();
         let mut x = (w as i32 - total) / 2;
         for ((name, colour, kind), width) in entries.iter().zip(widths) {
-            let c = (x + sc.i(14.0), y);
+            let c = (x + sc.i(14.0 * k), y);
             match kind {
                 0 => area.draw(&PathElement::new(
-                    vec![(x, y), (x + sc.i(28.0), y)],
-                    colour.stroke_width(sc.u(3.0)),
+                    vec![(x, y), (x + sc.i(28.0 * k), y)],
+                    colour.stroke_width(sc.u(3.0 * k)),
                 ))?,
                 1 => area.draw(&Rectangle::new(
                     [
-                        (c.0 - sc.i(4.0), c.1 - sc.i(4.0)),
-                        (c.0 + sc.i(4.0), c.1 + sc.i(4.0)),
+                        (c.0 - sc.i(4.0 * k), c.1 - sc.i(4.0 * k)),
+                        (c.0 + sc.i(4.0 * k), c.1 + sc.i(4.0 * k)),
                     ],
                     colour.filled(),
                 ))?,
-                2 => area.draw(&Circle::new(c, sc.i(4.0), colour.stroke_width(sc.u(1.5))))?,
-                _ => area.draw(&Circle::new(c, sc.i(4.0), colour.filled()))?,
+                2 => area.draw(&Circle::new(
+                    c,
+                    sc.i(4.0 * k),
+                    colour.stroke_width(sc.u(1.5 * k)),
+                ))?,
+                _ => area.draw(&Circle::new(c, sc.i(4.0 * k), colour.filled()))?,
             }
-            area.draw_text(name, &text, (x + sc.i(36.0), y))?;
+            area.draw_text(name, &text, (x + sc.i(36.0 * k), y))?;
             x += width;
         }
         Ok(())
@@ -704,5 +822,102 @@ impl Render for Sheet<'_> {
         scale: Scale,
     ) -> Result<(), String> {
         self.draw(root, scale)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::inverse::inverse_kinematics;
+
+    /// The smallest text (px) as the report shows it.
+    const MIN_SHOWN_FONT: f64 = 12.0;
+
+    /// A sheet of `n` cells (the eight IK solutions of x = (0.9 m, −10°, 15°), repeated),
+    /// labelled like the report's sheets, in `columns` columns.
+    fn sheet(model: &Model, n: usize, columns: usize, assembly: bool) -> Sheet<'_> {
+        let pose = Pose::new(model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+        let sols = inverse_kinematics(model, &pose).unwrap();
+        let mut sheet =
+            Sheet::new(model, "Inverse kinematics: the eight working modes").columns(columns);
+        for k in 0..n {
+            let s = sols[k % sols.len()];
+            let c = Configuration {
+                theta: s.theta,
+                phi: s.phi,
+                pose,
+            };
+            let label = if assembly {
+                format!(
+                    "assembly mode #{} (multiplicity 2, singular)\n{}",
+                    k + 1,
+                    pose_label(&c)
+                )
+            } else {
+                pose_label(&c)
+            };
+            sheet = sheet.cell(&label, c);
+        }
+        sheet
+    }
+
+    #[test]
+    fn sheet_labels_are_readable_at_report_width_and_do_not_overlap() {
+        ensure_fonts().unwrap();
+        let model = Model::default();
+        for (n, columns, assembly) in [(8, 4, false), (16, 4, true), (3, 3, true), (2, 2, false)] {
+            let sheet = sheet(&model, n, columns, assembly);
+            let (w, _) = sheet.dimensions();
+            let shown = (REPORT_WIDTH / f64::from(w)).min(1.0);
+            let labels = sheet.labels();
+            let what = format!("{n} cells in {columns} columns");
+            // Font size in pixels as the report shows the sheet.
+            assert!(
+                labels.font * shown >= MIN_SHOWN_FONT - 1e-9,
+                "{what}: labels shown at {:.1} px",
+                labels.font * shown
+            );
+            assert!(
+                sheet.legend_font() * shown >= MIN_SHOWN_FONT - 1e-9,
+                "{what}: legend shown at {:.1} px",
+                sheet.legend_font() * shown
+            );
+            assert!(sheet.legend_row_width(sheet.legend_font()) <= f64::from(w) - 20.0);
+            // Lines within the cell, one below the other, above the drawing.
+            let cell_w = f64::from(sheet.cell_size.0);
+            assert!(labels.line_h >= 1.2 * labels.font);
+            let scenes = sheet.scenes();
+            let cell = (cell_w, f64::from(sheet.cell_size.1));
+            let fit = sheet.fit(&scenes, Scale(1.0, false), cell);
+            for (lines, scene) in labels.lines.iter().zip(&scenes) {
+                for line in lines {
+                    assert!(
+                        text_width(line, labels.font) <= cell_w - 24.0,
+                        "{what}: {line}"
+                    );
+                }
+                let band = 10.0 + lines.len() as f64 * labels.line_h;
+                assert!(band <= fit.label_h, "{what}");
+                for p in sheet.extent_points(scene) {
+                    let (x, y) = fit.to_cell(&p, cell);
+                    assert!(y > band && y < cell.1 && x > 0.0 && x < cell.0, "{what}");
+                }
+            }
+        }
+        // The pose part of a label wraps as a whole: the ψ triple stays on one line.
+        let labels = sheet(&model, 8, 4, false).labels();
+        assert_eq!(
+            labels.lines[0],
+            ["mode ooo, z = 0.900 m,", "ψ = (−10.0°, 15.0°, 1.3°)"]
+        );
+        assert!((labels.font - 14.0 * 1680.0 / REPORT_WIDTH).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wrapping_breaks_outside_parentheses_only() {
+        ensure_fonts().unwrap();
+        assert_eq!(pieces("a, b (c, d), e"), ["a, ", "b (c, d), ", "e"]);
+        assert_eq!(wrap("a, b (c, d), e", 1e6, 14.0), ["a, b (c, d), e"]);
+        assert_eq!(wrap("a, b (c, d), e", 1.0, 14.0), ["a,", "b (c, d),", "e"]);
     }
 }

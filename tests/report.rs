@@ -191,11 +191,13 @@ fn the_eight_ik_solutions_on_one_sheet() {
     sheet.save_svg(&dir.path().join("ik.svg")).unwrap();
     sheet.save_png(&dir.path().join("ik.png")).unwrap();
     let mut texts = vec!["lower link", "upper link", "normal w"];
+    // Each label, wrapped to the cell width at the sheet's text size: mode and height, then ψ.
     let labels: Vec<String> = ["ooo", "ooi", "oio", "oii", "ioo", "ioi", "iio", "iii"]
         .iter()
-        .map(|m| format!("mode {m}, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)"))
+        .map(|m| format!("mode {m}, z = 0.900 m,"))
         .collect();
     texts.extend(labels.iter().map(String::as_str));
+    texts.push("ψ = (−10.0°, 15.0°, 1.3°)");
     check_svg(&dir.path().join("ik.svg"), &texts, 20_000);
     let img = check_png(&dir.path().join("ik.png"), (w, h));
     // Lower links, upper links and spheres are all drawn.
@@ -363,7 +365,8 @@ fn trajectory_key_frames_sheet() {
             "t = 0.00 s",
             "t = 7.60 s",
             "t = 9.00 s",
-            "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)",
+            "mode ooo, z = 0.900 m,",
+            "ψ = (−10.0°, 15.0°, 1.3°)",
         ],
         20_000,
     );

@@ -571,22 +571,27 @@ impl Axis {
         let (mut lo, mut hi) = (lo, hi);
         let mut step = nice_step(hi - lo, max_ticks);
         if snap {
-            // Snapping widens the span, which may call for a coarser step: repeat until the
-            // ends are multiples of the step in use (a few rounds at most).
+            // Snapping widens the span, which may call for a coarser step: snap the data's
+            // ends again with it until the step stays (it only grows, a few rounds at most).
+            let (data_lo, data_hi) = (lo, hi);
             for _ in 0..6 {
                 let (l, h) = (
-                    (lo / step + 1e-9).floor() * step,
-                    (hi / step - 1e-9).ceil() * step,
+                    (data_lo / step + 1e-9).floor() * step,
+                    (data_hi / step - 1e-9).ceil() * step,
                 );
                 let s = nice_step(h - l, max_ticks);
                 (lo, hi) = (l, h);
-                if s == step {
+                if s <= step {
                     break;
                 }
                 step = s;
             }
         }
         let ticks = multiples(lo, hi, step);
+        if snap && ticks.len() >= 2 {
+            // The ends are ticks (exactly, where round-off far from zero moved one).
+            (lo, hi) = (lo.min(ticks[0]), hi.max(ticks[ticks.len() - 1]));
+        }
         let minor = multiples(lo, hi, step / 5.0);
         Axis {
             lo,
@@ -1092,17 +1097,20 @@ mod tests {
         (*state >> 11) as f64 / (1u64 << 53) as f64
     }
 
+    /// `v` is a whole multiple of `step`, up to the round-off of `v` itself.
     fn is_nice_multiple(v: f64, step: f64) -> bool {
         let q = v / step;
-        (q - q.round()).abs() < 1e-6
+        (q - q.round()).abs() < 1e-6 + 1e-12 * q.abs()
     }
 
     #[test]
     fn linear_axes_start_at_a_tick_and_hold_the_data() {
         let mut seed = 7u64;
         for _ in 0..2000 {
-            let centre = (uniform(&mut seed) - 0.5) * 10f64.powf(uniform(&mut seed) * 12.0 - 6.0);
+            // Spans from 1e-7 to 1e7, centred up to 1e6 spans away from zero.
             let span = 10f64.powf(uniform(&mut seed) * 14.0 - 7.0);
+            let centre = (uniform(&mut seed) - 0.5) * span * 10f64.powf(uniform(&mut seed) * 6.0);
+
             let (lo, hi) = (centre - span * uniform(&mut seed), centre + span);
             let ax = Axis::linear((lo, hi), 11, true);
             assert!(ax.lo <= lo && ax.hi >= hi, "{lo}..{hi} -> {ax:?}");
@@ -1113,26 +1121,33 @@ mod tests {
             // The axis starts and ends at its first and last ticks.
             assert!((first - ax.lo).abs() <= 1e-9 * step, "{ax:?}");
             assert!((last - ax.hi).abs() <= 1e-9 * step, "{ax:?}");
-            // Equal steps of 1, 2 or 5 × 10^k; a zero tick is exactly 0.
-            let mant = step / 10f64.powf(step.log10().floor());
+            // Equal steps of 1, 2 or 5 × 10^k (up to the round-off of a difference of
+            // ticks far from zero); a zero tick is exactly 0.
+            let decade = 10f64.powf(step.log10().floor());
+            let exact = [1.0, 2.0, 5.0, 10.0]
+                .into_iter()
+                .map(|m| m * decade)
+                .min_by(|a, b| (a - step).abs().total_cmp(&(b - step).abs()))
+                .unwrap();
             assert!(
-                [1.0, 2.0, 5.0, 10.0]
-                    .iter()
-                    .any(|m| (mant - m).abs() < 1e-6),
+                (exact - step).abs() < 1e-6 * exact + 1e-12 * last.abs(),
                 "{step}"
             );
             assert!(ax
                 .ticks
                 .windows(2)
-                .all(|w| ((w[1] - w[0]) - step).abs() < 1e-6 * step));
-            assert!(ax.ticks.iter().all(|t| is_nice_multiple(*t, step)));
+                .all(|w| ((w[1] - w[0]) - exact).abs() < 1e-6 * exact + 1e-12 * w[1].abs()));
+            assert!(
+                ax.ticks.iter().all(|t| is_nice_multiple(*t, exact)),
+                "{lo}..{hi}: {ax:?}"
+            );
             assert!(ax.ticks.iter().all(|t| *t != 0.0 || t.to_bits() == 0));
             // Snapping wastes at most one step at each end.
             assert!(lo - ax.lo < step * (1.0 + 1e-9) && ax.hi - hi < step * (1.0 + 1e-9));
         }
         // A time axis from 0: its first tick is 0, drawn at the left edge.
         let ax = Axis::linear((0.0, 9.0), 11, true);
-        assert_eq!((ax.lo, ax.hi, ax.ticks[0]), (0.0, 10.0, 0.0));
+        assert_eq!((ax.lo, ax.hi, ax.ticks[0]), (0.0, 9.0, 0.0));
         assert_eq!(ax.map(&0.0, (100, 1100)), 100);
         let ax = Axis::linear((0.0, 1.2), 11, true);
         assert_eq!(ax.ticks.len(), 7);

@@ -21,6 +21,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

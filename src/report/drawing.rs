@@ -163,7 +163,9 @@ mod size {
 pub struct Sheet<'a> {
     model: &'a Model,
     title: String,
-    cells: Vec<(String, Configuration)>,
+    /// Label, configuration and the model it belongs to (the sheet's, or another at the same
+    /// scale).
+    cells: Vec<(String, Configuration, &'a Model)>,
     view: View,
     columns: usize,
     cell_size: (u32, u32),
@@ -171,6 +173,8 @@ pub struct Sheet<'a> {
 
 /// The 3D primitives of one sketch.
 struct Scene {
+    /// Base radius of the cell's model (m).
+    base_radius: f64,
     legs: [[Vector3<f64>; 3]; 3],
     platform: [Vector3<f64>; 3],
     o7: Vector3<f64>,
@@ -216,7 +220,13 @@ impl<'a> Sheet<'a> {
     }
     /// Adds a cell; `label` may have several lines separated by '\n'.
     pub fn cell(mut self, label: &str, config: Configuration) -> Sheet<'a> {
-        self.cells.push((label.to_string(), config));
+        let model = self.model;
+        self.cells.push((label.to_string(), config, model));
+        self
+    }
+    /// Adds a cell of another model (e.g. another design), drawn at the sheet's common scale.
+    pub fn cell_of(mut self, label: &str, model: &'a Model, config: Configuration) -> Sheet<'a> {
+        self.cells.push((label.to_string(), config, model));
         self
     }
     /// Sets the view direction.
@@ -264,10 +274,10 @@ impl<'a> Sheet<'a> {
                 self.cells.len()
             )));
         }
-        for (k, (label, c)) in self.cells.iter().enumerate() {
+        for (k, (label, c, model)) in self.cells.iter().enumerate() {
             let finite = c.theta.iter().chain(&c.phi).all(|v| v.is_finite())
                 && c.pose.o7.iter().all(|v| v.is_finite());
-            let gap = c.closure_error(self.model);
+            let gap = c.closure_error(model);
             if !finite || gap.is_nan() || gap > 1e-6 {
                 return Err(bad(format!(
                     "cell {} ('{label}'): the legs do not close on the platform (gap {gap:.3e} m)",
@@ -281,17 +291,14 @@ impl<'a> Sheet<'a> {
     fn scenes(&self) -> Vec<Scene> {
         self.cells
             .iter()
-            .map(|(_, c)| Scene {
-                legs: c.leg_points(self.model),
+            .map(|(_, c, model)| Scene {
+                base_radius: model.b(),
+                legs: c.leg_points(model),
                 platform: c.pose.sphere_centres(),
                 o7: c.pose.o7,
-                normal_tip: c.pose.o7 + c.pose.w() * self.arrow_length(),
+                normal_tip: c.pose.o7 + c.pose.w() * (0.5 * model.p()),
             })
             .collect()
-    }
-
-    fn arrow_length(&self) -> f64 {
-        0.5 * self.model.p()
     }
 
     fn axis_length(&self) -> f64 {
@@ -307,7 +314,7 @@ impl<'a> Sheet<'a> {
         pts.extend([Vector3::x() * a, Vector3::y() * a, Vector3::z() * a]);
         for k in 0..16 {
             let t = k as f64 * std::f64::consts::TAU / 16.0;
-            pts.push(Vector3::new(t.cos(), t.sin(), 0.0) * self.model.b());
+            pts.push(Vector3::new(t.cos(), t.sin(), 0.0) * scene.base_radius);
         }
         pts
     }
@@ -319,7 +326,7 @@ impl<'a> Sheet<'a> {
         let label_lines = self
             .cells
             .iter()
-            .map(|(l, _)| l.lines().count())
+            .map(|(l, _, _)| l.lines().count())
             .max()
             .unwrap_or(1) as f64;
         let label_h = sc.f(size::LABEL_LINE * label_lines + 10.0);
@@ -408,7 +415,7 @@ impl<'a> Sheet<'a> {
         let (cw, ch) = cells[0].dim_in_pixel();
         let fit = self.fit(&scenes, sc, (f64::from(cw), f64::from(ch)));
 
-        for ((label, _), (scene, cell)) in self.cells.iter().zip(scenes.iter().zip(&cells)) {
+        for ((label, _, _), (scene, cell)) in self.cells.iter().zip(scenes.iter().zip(&cells)) {
             let (cw, ch) = cell.dim_in_pixel();
             let to_px = |p: &Vector3<f64>| -> (i32, i32) {
                 let (x, y) = fit.to_cell(p, (f64::from(cw), f64::from(ch)));
@@ -450,7 +457,7 @@ impl<'a> Sheet<'a> {
         sc: Scale,
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         let [_, _, towards] = self.view.axes();
-        let b = self.model.b();
+        let b = scene.base_radius;
         // Base circle and triangle.
         let circle: Vec<(i32, i32)> = (0..=72)
             .map(|k| {
@@ -523,7 +530,7 @@ impl<'a> Sheet<'a> {
                     ))?;
                     area.draw(&Circle::new(sp, sc.i(4.0), ink::SPHERE.filled()))?;
                     // Leg number just outside its base joint.
-                    let out = self.model.base_joint(i) * 1.28 - Vector3::z() * (0.04 * b);
+                    let out = scene.legs[i][0] * 1.28 - Vector3::z() * (0.04 * b);
                     area.draw_text(&format!("{}", i + 1), &leg_font, to_px(&out))?;
                 }
                 None => {

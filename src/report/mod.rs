@@ -5,6 +5,7 @@
 //! ([`font`]); no system font, no network. Files are written atomically: to a temporary file
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
+pub mod design_figures;
 pub mod drawing;
 pub mod figures;
 pub mod font;

@@ -3,6 +3,7 @@
 //! `--json` output are SI (m, rad, N, N·m).
 
 mod cmd_bench;
+mod cmd_design;
 mod cmd_dynamics;
 mod cmd_export_mjcf;
 mod cmd_fk;
@@ -54,6 +55,8 @@ enum Command {
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
     #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
+    /// Design sweeps: Pareto fronts and optimisation of the geometry for a task.
+    Design(cmd_design::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -110,6 +113,7 @@ fn main() -> ExitCode {
         Command::Paper(a) => cmd_paper::run(&model, a),
         Command::Simulate(a) => cmd_simulate::run(&model, a),
         Command::Fk(a) => cmd_fk::run(&model, a),
+        Command::Design(a) => cmd_design::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });

@@ -3,8 +3,9 @@
 //! sweep on other machines concatenate to the whole sweep bit for bit).
 //!
 //! - **Sobol points** (Bratley–Fox, with the direction numbers of Joe & Kuo,
-//!   `new-joe-kuo-6.21201`, the set SciPy uses): x_k = ⊕_{bits b of k} V_j[b], computed
-//!   directly from the bits of k (no Gray-code recursion, so no state), 32 bits per coordinate.
+//!   `new-joe-kuo-6.21201`, the set SciPy uses): x_k = ⊕_{bits b of gray(k)} V_j[b], computed
+//!   directly from the bits of k's Gray code (no recursion, so no state), 32 bits per
+//!   coordinate, in the same order as SciPy's `qmc.Sobol`.
 //! - **Scrambling**: Owen's nested uniform scrambling to 53 bits. Bit b of the output is bit b
 //!   of x_k flipped by a hash of (seed, j, b, the bits of x_k above b). This keeps the net
 //!   properties of the sequence (every 2^m consecutive aligned points stratify each
@@ -62,11 +63,13 @@ const fn directions() -> [[u32; 32]; MAX_DIMENSIONS] {
 
 static DIRECTIONS: [[u32; 32]; MAX_DIMENSIONS] = directions();
 
-/// The unscrambled Sobol integer of point `k` (low 32 bits of k) in dimension `dim`.
+/// The unscrambled Sobol integer of point `k` (low 32 bits of k) in dimension `dim`, in the
+/// Gray-code order of Antonov–Saleev (the order of Joe & Kuo's and SciPy's generators):
+/// x_k = ⊕ V_j[b] over the bits b of g = k ⊕ (k >> 1).
 #[inline]
 pub fn sobol_u32(k: u64, dim: usize) -> u32 {
     let v = &DIRECTIONS[dim];
-    let mut bits = k as u32;
+    let mut bits = (k ^ (k >> 1)) as u32;
     let mut x = 0u32;
     let mut b = 0;
     while bits != 0 {

@@ -264,10 +264,22 @@ impl Design {
             text,
             dir: dir.to_path_buf(),
         };
-        let file: FileToml = toml::from_str(text).map_err(|e| DesignError::Parse {
-            source_name: source.to_string(),
-            line: e.span().map(|s| cx.line(s)),
-            message: e.message().trim().replace('\n', " "),
+        let file: FileToml = toml::from_str(text).map_err(|e| {
+            let line = e.span().map(|s| cx.line(s));
+            let message = e.message().trim().replace('\n', " ");
+            // Name the key: quote the offending line when it is a `key = value` line.
+            let quoted = line
+                .and_then(|l| text.lines().nth(l - 1))
+                .map(str::trim)
+                .filter(|t| t.contains('=') && t.len() <= 80);
+            DesignError::Parse {
+                source_name: source.to_string(),
+                line,
+                message: match quoted {
+                    Some(t) => format!("`{t}`: {message}"),
+                    None => message,
+                },
+            }
         })?;
 
         // Base model.

@@ -152,9 +152,9 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
                 design
                     .objectives
                     .iter()
-                    .map(|(m, _)| format!("{} = {:.4}", m.name(), e.metric(*m).unwrap_or(f64::NAN)))
+                    .map(|(m, _)| format!("{} = {:.4} {}", m.name(), e.metric(*m).unwrap_or(f64::NAN), m.unit()))
                     .collect::<Vec<_>>()
-                    .join(", ")
+                    .join("\n")
             );
             let home = home_pose(&model, &design);
             Some(SketchItem { label, model, home })

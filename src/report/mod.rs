@@ -9,6 +9,7 @@ pub mod design_figures;
 pub mod drawing;
 pub mod figures;
 pub mod font;
+pub mod heatmap;
 pub mod html;
 pub mod outputs;
 pub mod paper;

@@ -136,8 +136,9 @@ fn actuator_maxima(csv: &str) -> [f64; 4] {
     m
 }
 
-/// Three sampled designs: their metrics equal what `rrs3 trajectory` reports for their model
-/// files (peak and RMS torque, peak speed and power: bit for bit), the static torques equal
+/// Three sampled designs: their metrics equal what `rrs3 trajectory` and `rrs3 workspace`
+/// report for their model files (peak and RMS torque, peak speed and power, tilt capacity:
+/// bit for bit), the static torques equal
 /// `rrs3 dynamics` on the grid's poses, and the moving mass the model files' masses.
 #[test]
 fn metrics_of_sampled_designs_equal_the_other_commands() {
@@ -161,6 +162,19 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
         assert_eq!(e.metric(Metric::RmsTorque), Some(rms));
         assert_eq!(e.metric(Metric::PeakSpeed), Some(speed));
         assert_eq!(e.metric(Metric::PeakPower), Some(power));
+        // Tilt capacity: the worst of `rrs3 workspace --z` at the three task heights.
+        let mut worst = f64::INFINITY;
+        for z in ["0.8", "0.9", "1"] {
+            let o = rrs3()
+                .args(["--model", mfile.to_str().unwrap(), "workspace", "--z", z, "--resolution", "3", "--json", "--out"])
+                .arg(dir.path().join("ws"))
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            worst = worst.min(v["tilt_capacity_rad"].as_f64().unwrap());
+        }
+        assert_eq!(e.metric(Metric::TiltCapacity), Some(worst));
         let again = rrs3::Model::from_file(&mfile).unwrap();
         let mass = 3.0 * (again.lower_link().mass + again.upper_link().mass)
             + again.platform().mass
@@ -183,7 +197,7 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
         for k in 1..=4 {
             for j in 0..24 {
                 let (t, a) = (tilt * k as f64 / 4.0, std::f64::consts::TAU * j as f64 / 24.0);
-                let (px, py) = rrs3::design::tilt::psi_of_tilt(t, a);
+                let (px, py) = rrs3::orientation::psi_of_tilt(t, a);
                 states.push_str(&format!("{z},{px},{py},0,0,0,0,0,0\n"));
             }
         }

@@ -13,15 +13,17 @@ use rayon::prelude::*;
 use super::file::{Design, Motion};
 use super::scaling::{scaled_model, scaled_parts};
 use super::sobol;
-use super::tilt::{pose_measures, psi_of_tilt, tilt_capacity, Thresholds};
+use super::tilt::{pose_measures_fast, pose_usable, tilt_capacity_without_limits, AZIMUTHS};
 use super::{DesignError, Metric, Parameter, METRIC_COUNT};
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
 use crate::kinematics::singularity::singularity_measures;
 use crate::kinematics::velocity::KinematicState;
 use crate::model::Model;
+use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
 use crate::trajectory::TrajectoryError;
+use crate::workspace::{self, Thresholds};
 
 /// Azimuths of the static grid (15° apart).
 pub const GRID_AZIMUTHS: usize = 24;
@@ -192,29 +194,50 @@ impl<'a> Evaluator<'a> {
         };
         let mode = task.mode;
         let th = &self.thresholds;
+        // With joint limits the workspace layer decides usability (its evaluator resolves the
+        // home pose and the socket axes); without, the fast kernel of `tilt`.
+        let ws = if model.limits().is_empty() {
+            None
+        } else {
+            match workspace::Evaluator::new(&model, mode, *th) {
+                Ok(ev) => Some(ev),
+                Err(err) => {
+                    fail(&mut e, format!("workspace: {err}"), 1.0);
+                    return e;
+                }
+            }
+        };
+        let usable = |z: f64, px: f64, py: f64| match &ws {
+            Some(ev) => ev.usable(z, px, py),
+            None => pose_usable(&model, z, px, py, mode, th),
+        };
 
         // The requirement at the task heights.
         let mut capacities = [f64::INFINITY; 3];
         for (h, z) in task.check_heights().into_iter().enumerate() {
-            match task.tilt {
-                Some(required) => {
-                    let c = tilt_capacity(&model, z, mode, th);
-                    capacities[h] = c;
-                    e.margins.tilt[h] = Some(c - required);
-                    if c == 0.0 && !super::tilt::pose_usable(&model, z, 0.0, 0.0, mode, th) {
-                        fail(&mut e, format!("the zero-tilt pose is not usable at z = {z} m"), 1.0);
-                    } else if c < required {
-                        fail(
-                            &mut e,
-                            format!("tilt capacity {c:.6} rad < required {required} rad at z = {z} m"),
-                            (required - c) / required.max(0.01),
-                        );
-                    }
-                }
-                None => {
-                    if !super::tilt::pose_usable(&model, z, 0.0, 0.0, mode, th) {
-                        fail(&mut e, format!("the zero-tilt pose is not usable at z = {z} m"), 1.0);
-                    }
+            let zero_ok = usable(z, 0.0, 0.0);
+            if !zero_ok {
+                fail(&mut e, format!("the zero-tilt pose is not usable at z = {z} m"), 1.0);
+            }
+            if let Some(required) = task.tilt {
+                let c = match &ws {
+                    None => tilt_capacity_without_limits(&model, z, mode, th),
+                    Some(ev) => match workspace::tilt_capacity(ev, z, AZIMUTHS) {
+                        Ok(tc) => tc.capacity,
+                        Err(err) => {
+                            fail(&mut e, format!("workspace: {err}"), 1.0);
+                            return e;
+                        }
+                    },
+                };
+                capacities[h] = c;
+                e.margins.tilt[h] = Some(c - required);
+                if zero_ok && c < required {
+                    fail(
+                        &mut e,
+                        format!("tilt capacity {c:.6} rad < required {required} rad at z = {z} m"),
+                        (required - c) / required.max(0.01),
+                    );
                 }
             }
         }
@@ -224,8 +247,8 @@ impl<'a> Evaluator<'a> {
 
         // The motion.
         match &task.motion {
-            Motion::Trajectory { .. } => self.trajectory_metrics(&model, mode, &mut e, &mut fail),
-            Motion::StaticGrid => self.grid_metrics(&model, mode, &mut e, &mut fail),
+            Motion::Trajectory { .. } => self.trajectory_metrics(&model, ws.as_ref(), mode, &mut e, &mut fail),
+            Motion::StaticGrid => self.grid_metrics(&model, ws.as_ref(), mode, &mut e, &mut fail),
         }
         e.feasible = e.reason.is_none();
         e
@@ -234,12 +257,14 @@ impl<'a> Evaluator<'a> {
     fn trajectory_metrics(
         &self,
         model: &Model,
+        ws: Option<&workspace::Evaluator>,
         mode: WorkingMode,
         e: &mut Evaluation,
         fail: &mut impl FnMut(&mut Evaluation, String, f64),
     ) {
         let th = &self.thresholds;
         let mut first: Option<TrajectoryError> = None;
+        let mut first_limit: Option<String> = None;
         let mut bad = 0usize;
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
         let mut reachable = true;
@@ -248,6 +273,20 @@ impl<'a> Evaluator<'a> {
                 Ok((s, p)) => {
                     min_serial = min_serial.min(s);
                     min_parallel = min_parallel.min(p);
+                    if let Some(ev) = ws {
+                        if !ev.usable(x[0], x[1], x[2]) {
+                            bad += 1;
+                            if first_limit.is_none() {
+                                let why = ev.why_not_usable(&ev.measure(x[0], x[1], x[2]));
+                                first_limit = Some(format!(
+                                    "trajectory leaves the joint limits at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): {why}",
+                                    x[0],
+                                    x[1].to_degrees(),
+                                    x[2].to_degrees()
+                                ));
+                            }
+                        }
+                    }
                 }
                 Err((err, measures)) => {
                     bad += 1;
@@ -268,8 +307,8 @@ impl<'a> Evaluator<'a> {
             e.margins.serial = Some(min_serial - th.min_serial);
             e.margins.parallel = Some(min_parallel - th.min_parallel);
         }
-        if let Some(err) = first {
-            fail(e, err.to_string(), 1.0 + bad as f64 / self.check.len() as f64);
+        if let Some(why) = first.map(|err| err.to_string()).or(first_limit) {
+            fail(e, why, 1.0 + bad as f64 / self.check.len() as f64);
             return;
         }
         // Torques, rates and power at the task rate, as `rrs3 trajectory` sums them.
@@ -316,6 +355,7 @@ impl<'a> Evaluator<'a> {
     fn grid_metrics(
         &self,
         model: &Model,
+        ws: Option<&workspace::Evaluator>,
         mode: WorkingMode,
         e: &mut Evaluation,
         fail: &mut impl FnMut(&mut Evaluation, String, f64),
@@ -326,7 +366,7 @@ impl<'a> Evaluator<'a> {
         let mut bad = 0usize;
         let mut first: Option<String> = None;
         for &[z, px, py, t, a] in &self.grid {
-            let m = pose_measures(model, z, px, py, mode);
+            let m = pose_measures_fast(model, z, px, py, mode);
             let why = match m {
                 None => {
                     reachable = false;
@@ -340,7 +380,8 @@ impl<'a> Evaluator<'a> {
                     } else if p < th.min_parallel {
                         Some(format!("parallel measure {p:.4} < {}", th.min_parallel))
                     } else {
-                        None
+                        ws.filter(|ev| !ev.usable(z, px, py))
+                            .map(|ev| ev.why_not_usable(&ev.measure(z, px, py)))
                     }
                 }
             };
@@ -466,10 +507,15 @@ fn check_pose(
     Ok((serial, parallel))
 }
 
-/// The home pose (z, ψx, ψy) (m, rad, rad) at which a design is drawn: level, at the middle
-/// of the task's heights.
-pub fn home_pose(_model: &Model, design: &Design) -> [f64; 3] {
-    [design.task.check_heights()[1], 0.0, 0.0]
+/// The home pose (z, ψx, ψy) (m, rad, rad) at which a design is drawn: the workspace layer's
+/// (the model's `home` key, or computed), or, if it has none, level at the middle of the
+/// task's heights.
+pub fn home_pose(model: &Model, design: &Design) -> [f64; 3] {
+    let th = Thresholds {
+        min_serial: design.task.min_serial,
+        min_parallel: design.task.min_parallel,
+    };
+    super::tilt::home_pose(model, design.task.mode, &th).unwrap_or([design.task.check_heights()[1], 0.0, 0.0])
 }
 
 /// Evaluates the samples `range` of the sweep of `design`, in parallel, in index order: a

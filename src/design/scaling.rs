@@ -71,10 +71,11 @@ pub fn scaled_parts(base: &Model, params: &[Parameter], values: &[f64], rules: &
     }
 }
 
-/// The validated model of a design point: `base` with the scaled parts; everything else
-/// (gravity, payload, external load, limits) as in `base`.
+/// The validated model of a design point: `base` with the scaled parts; gravity, payload,
+/// external load and joint limits as in `base`. The base's `home` key is not carried over:
+/// the home of each design is computed by the workspace layer.
 pub fn scaled_model(base: &Model, parts: &ScaledParts) -> Result<Model, ModelError> {
-    Model::new(
+    let m = Model::new(
         base.gravity(),
         parts.geometry,
         parts.lower_link,
@@ -82,7 +83,12 @@ pub fn scaled_model(base: &Model, parts: &ScaledParts) -> Result<Model, ModelErr
         parts.platform,
         base.payload().copied(),
         base.external_load().copied(),
-    )
+    )?;
+    if base.limits().is_empty() {
+        Ok(m)
+    } else {
+        m.with_limits(*base.limits())
+    }
 }
 
 #[cfg(test)]
@@ -97,7 +103,7 @@ mod tests {
         for links in [LinkScaling::Fixed, LinkScaling::Length] {
             for platform in [PlatformScaling::Fixed, PlatformScaling::Length, PlatformScaling::Area] {
                 let parts = scaled_parts(&base, &params, &values, &Scaling { links, platform });
-                assert_eq!(scaled_model(&base, &parts).unwrap(), base);
+                assert_eq!(scaled_model(&base, &parts).unwrap(), base.with_home(None).unwrap());
             }
         }
     }

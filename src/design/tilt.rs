@@ -1,18 +1,18 @@
-//! Usable poses and the tilt capacity of a height, as the design layer measures them.
+//! Usable poses and the tilt capacity of a height, as the design evaluation measures them.
 //!
-//! The interface the design evaluation is written against: [`pose_usable`] and
-//! [`tilt_capacity`] of (model, z, working mode, thresholds). The definitions are the
-//! workspace layer's:
+//! The definitions are the workspace layer's ([`crate::workspace`]): a pose is *usable* when
+//! every leg reaches it, it is inside every joint limit, min |sin(φ_i − θ_i)| ≥ `min_serial`
+//! and the parallel measure ≥ `min_parallel`; the *tilt capacity* at height z is the smallest
+//! ray capacity over 720 azimuths a_k = −π + 2πk/720 (each ray stepped by 0.25° to its first
+//! unusable tilt, bisected to 1e-7 rad, ending at 89°), refined by a golden-section search
+//! between the neighbours of the worst azimuth.
 //!
-//! - a pose is *usable* when every leg reaches it, min |sin(φ_i − θ_i)| ≥ `min_serial` and the
-//!   parallel measure ≥ `min_parallel` (and, with joint limits in the model, inside them);
-//! - orientation by tilt and azimuth: the platform normal w = (sin t cos a, sin t sin a, cos t)
-//!   = (sin ψy, −sin ψx cos ψy, cos ψx cos ψy), so ψy = asin(w_x), ψx = atan2(−w_y, w_z);
-//! - the *tilt capacity* at height z: the largest t such that every orientation of tilt ≤ t at
-//!   every azimuth is usable. Per azimuth, the ray from tilt 0 is stepped outwards by 0.25°
-//!   to the first unusable tilt, and that bracket is bisected to 1e-7 rad (rays end at 89°);
-//!   720 azimuths 0.5° apart, then the worst is refined by a golden-section search over the
-//!   ±0.5° around it. 0 when the zero-tilt pose is not usable.
+//! [`tilt_capacity`] computes exactly that, faster, for the many models of a sweep:
+//! - for a model without joint limits, the usable test is [`pose_measures_fast`], a
+//!   trigonometry-free form of the same measures (equal to round-off, tested), and rays are
+//!   only stepped up to the smallest capacity found so far ([`ray_capacity_below`]), which
+//!   leaves the minimum unchanged;
+//! - with joint limits it calls [`crate::workspace::tilt_capacity`] itself.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -20,44 +20,13 @@ use crate::kinematics::inverse::{solve_leg, IkSolution, LegMode, WorkingMode};
 use crate::kinematics::singularity::{inverse_condition, singularity_measures};
 use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
+use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
+pub use crate::workspace::capacity::{RAY_END, RAY_STEP, TILT_TOL};
+use crate::workspace::{Thresholds, WorkspaceError};
 
-/// Thresholds of a usable pose.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Thresholds {
-    /// Smallest usable min_i |sin(φ_i − θ_i)|.
-    pub min_serial: f64,
-    /// Smallest usable parallel measure.
-    pub min_parallel: f64,
-}
-
-impl Default for Thresholds {
-    /// The trajectory check's thresholds (0.2 and 0.05).
-    fn default() -> Self {
-        Thresholds {
-            min_serial: crate::trajectory::MIN_ELBOW_SINE,
-            min_parallel: crate::trajectory::MIN_PARALLEL_MEASURE,
-        }
-    }
-}
-
-/// Rays end at this tilt (rad): 89°.
-pub const RAY_END: f64 = 89.0 * std::f64::consts::PI / 180.0;
-/// Outward step along a ray (rad): 0.25°.
-pub const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
-/// Bisection tolerance of a ray's end (rad).
-pub const RAY_TOLERANCE: f64 = 1e-7;
 /// Azimuths per height.
 pub const AZIMUTHS: usize = 720;
-
-/// (ψx, ψy) (rad) of the orientation with tilt `tilt` and azimuth `azimuth` (rad).
-#[inline]
-pub fn psi_of_tilt(tilt: f64, azimuth: f64) -> (f64, f64) {
-    let (st, ct) = tilt.sin_cos();
-    let (sa, ca) = azimuth.sin_cos();
-    let (wx, wy, wz) = (st * ca, st * sa, ct);
-    ((-wy).atan2(wz), wx.clamp(-1.0, 1.0).asin())
-}
 
 /// The serial and parallel measures of pose (z, ψx, ψy) in `mode`, or `None` if a leg cannot
 /// reach it. No allocation.
@@ -129,7 +98,7 @@ pub fn pose_measures_fast(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: W
     Some((serial, inverse_condition(&(a * scale))))
 }
 
-/// Whether pose (z, ψx, ψy) is usable in `mode` (module docs). No allocation.
+/// Whether pose (z, ψx, ψy) is usable in `mode`, joint limits left out. No allocation.
 #[inline]
 pub fn pose_usable(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode, th: &Thresholds) -> bool {
     match pose_measures_fast(model, z, psi_x, psi_y, mode) {
@@ -138,82 +107,109 @@ pub fn pose_usable(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingM
     }
 }
 
-/// The end of the usable part of the ray at `azimuth` (rad) from tilt 0 (assumed usable):
-/// the largest tilt known usable, within [`RAY_TOLERANCE`] of the first unusable one.
+/// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ [`TILT_TOL`]; the usable end.
+fn bisect(mut lo: f64, mut hi: f64, usable: impl Fn(f64) -> bool) -> f64 {
+    while (hi - lo).abs() > TILT_TOL {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if usable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// The capacity of the ray at `azimuth` (rad) of a model without limits, as
+/// [`crate::workspace::ray_capacity`] defines it.
 pub fn ray_capacity(model: &Model, z: f64, azimuth: f64, mode: WorkingMode, th: &Thresholds) -> f64 {
     ray_capacity_below(model, z, azimuth, mode, th, f64::INFINITY)
 }
 
 /// [`ray_capacity`] when it is below `bound`; otherwise some tilt ≥ `bound` (the ray is then
-/// only stepped to the first grid tilt at or above `bound`). The minimum over rays is the
-/// same as with [`ray_capacity`]: a ray usable on every step up to the first one ≥ `bound`
-/// ends beyond it.
+/// stepped only to the first step at or above `bound`). A ray usable on every step up to one
+/// ≥ `bound` has its capacity beyond that step, so the minimum over rays is unchanged.
 pub fn ray_capacity_below(model: &Model, z: f64, azimuth: f64, mode: WorkingMode, th: &Thresholds, bound: f64) -> f64 {
     let usable = |t: f64| {
         let (px, py) = psi_of_tilt(t, azimuth);
         pose_usable(model, z, px, py, mode, th)
     };
-    let steps = (RAY_END / RAY_STEP).round() as usize;
-    let mut lo = 0.0;
+    if !usable(0.0) {
+        return 0.0;
+    }
+    let steps = (RAY_END / RAY_STEP).ceil() as usize;
+    let mut prev = 0.0;
     for k in 1..=steps {
-        let t = if k == steps { RAY_END } else { k as f64 * RAY_STEP };
+        let t = (k as f64 * RAY_STEP).min(RAY_END);
         if !usable(t) {
-            let mut hi = t;
-            while hi - lo > RAY_TOLERANCE {
-                let mid = 0.5 * (lo + hi);
-                if usable(mid) {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return lo;
+            return bisect(prev, t, usable);
         }
-        lo = t;
-        if lo >= bound {
-            return lo;
+        prev = t;
+        if prev >= bound {
+            return prev;
         }
     }
     RAY_END
 }
 
-/// The tilt capacity at height `z` (m) in `mode` (rad; module docs).
-pub fn tilt_capacity(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) -> f64 {
+/// The tilt capacity at height `z` (m) in `mode` (rad; module docs). Fails only for a model
+/// with limits whose home pose cannot be found (the socket axis may depend on it).
+pub fn tilt_capacity(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) -> Result<f64, WorkspaceError> {
+    if !model.limits().is_empty() {
+        let ev = crate::workspace::Evaluator::new(model, mode, *th)?;
+        return Ok(crate::workspace::tilt_capacity(&ev, z, AZIMUTHS)?.capacity);
+    }
+    Ok(tilt_capacity_without_limits(model, z, mode, th))
+}
+
+/// [`tilt_capacity`] of a model without joint limits (the limits are not looked at).
+pub fn tilt_capacity_without_limits(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) -> f64 {
     if !pose_usable(model, z, 0.0, 0.0, mode, th) {
         return 0.0;
     }
-    let da = std::f64::consts::TAU / AZIMUTHS as f64;
-    let (mut worst, mut worst_a) = (f64::INFINITY, 0.0);
-    for j in 0..AZIMUTHS {
-        let a = j as f64 * da;
-        let c = ray_capacity_below(model, z, a, mode, th, worst);
-        if c < worst {
-            (worst, worst_a) = (c, a);
+    let n = AZIMUTHS;
+    let az = |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+    let (mut k_min, mut best_t) = (0, f64::INFINITY);
+    for k in 0..n {
+        let c = ray_capacity_below(model, z, az(k), mode, th, best_t);
+        if c < best_t {
+            (k_min, best_t) = (k, c);
         }
     }
-    // Golden-section refinement of the worst azimuth over ±one azimuth step.
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a0, mut a1) = (worst_a - da, worst_a + da);
+    // Golden-section refinement between the neighbours of the worst azimuth, step for step
+    // as in the workspace layer.
     let f = |a: f64| ray_capacity(model, z, a, mode, th);
-    let (mut x1, mut x2) = (a1 - g * (a1 - a0), a0 + g * (a1 - a0));
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    worst = worst.min(f1).min(f2);
-    for _ in 0..20 {
+    let step = 2.0 * std::f64::consts::PI / n as f64;
+    let (mut lo, mut hi) = (az(k_min) - step, az(k_min) + step);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = hi - g * (hi - lo);
+    let mut x2 = lo + g * (hi - lo);
+    let mut f1 = f(x1);
+    let mut f2 = f(x2);
+    for _ in 0..30 {
+        best_t = best_t.min(f1).min(f2);
         if f1 < f2 {
-            a1 = x2;
+            hi = x2;
             (x2, f2) = (x1, f1);
-            x1 = a1 - g * (a1 - a0);
+            x1 = hi - g * (hi - lo);
             f1 = f(x1);
-            worst = worst.min(f1);
         } else {
-            a0 = x1;
+            lo = x1;
             (x1, f1) = (x2, f2);
-            x2 = a0 + g * (a1 - a0);
+            x2 = lo + g * (hi - lo);
             f2 = f(x2);
-            worst = worst.min(f2);
         }
     }
-    worst
+    best_t.min(f1).min(f2)
+}
+
+/// The home pose (z, ψx, ψy) (m, rad, rad) of a model as the workspace layer resolves it: the
+/// model's `home` key, or the computed one.
+pub fn home_pose(model: &Model, mode: WorkingMode, th: &Thresholds) -> Result<[f64; 3], WorkspaceError> {
+    Ok(crate::workspace::Evaluator::new(model, mode, *th)?.home())
 }
 
 #[cfg(test)]
@@ -279,6 +275,23 @@ mod tests {
         }
     }
 
+    /// The fast tilt capacity equals the workspace layer's, bit for bit, on several geometries.
+    #[test]
+    fn tilt_capacity_equals_the_workspace_layer() {
+        let base = Model::default();
+        let th = Thresholds::default();
+        for (b, p) in [(0.544, 0.544), (0.62, 0.38), (0.45, 0.5)] {
+            let g = crate::model::Geometry { base_radius: b, platform_radius: p, ..*base.geometry() };
+            let model = Model::new(9.81, g, *base.lower_link(), *base.upper_link(), *base.platform(), None, None).unwrap();
+            let ev = crate::workspace::Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
+            for z in [0.8, 1.0] {
+                let fast = tilt_capacity(&model, z, WorkingMode::OOO, &th).unwrap();
+                let slow = crate::workspace::tilt_capacity(&ev, z, AZIMUTHS).unwrap().capacity;
+                assert_eq!(fast, slow, "b = {b}, p = {p}, z = {z}");
+            }
+        }
+    }
+
     /// The tilt capacity against a brute-force dense scan of (tilt, azimuth): every scanned
     /// orientation below the capacity is usable, and some orientation just above it is not.
     #[test]
@@ -286,7 +299,7 @@ mod tests {
         let model = Model::default();
         let th = Thresholds::default();
         for z in [0.85, 1.0] {
-            let cap = tilt_capacity(&model, z, WorkingMode::OOO, &th);
+            let cap = tilt_capacity(&model, z, WorkingMode::OOO, &th).unwrap();
             assert!(cap > 0.1 && cap < RAY_END, "{cap}");
             let mut broken_above = false;
             for j in 0..1440 {
@@ -300,18 +313,6 @@ mod tests {
                 broken_above |= !pose_usable(&model, z, px, py, WorkingMode::OOO, &th);
             }
             assert!(broken_above, "z {z}: nothing breaks just above {cap}");
-        }
-    }
-
-    #[test]
-    fn tilt_and_azimuth_give_the_platform_normal() {
-        for (t, a) in [(0.3, 0.0), (0.5, 1.0), (1.2, -2.5), (0.01, 3.0)] {
-            let (px, py) = psi_of_tilt(t, a);
-            let w = [py.sin(), -px.sin() * py.cos(), px.cos() * py.cos()];
-            let want = [t.sin() * a.cos(), t.sin() * a.sin(), t.cos()];
-            for k in 0..3 {
-                assert!((w[k] - want[k]).abs() < 1e-15, "{w:?} vs {want:?}");
-            }
         }
     }
 }

@@ -192,5 +192,6 @@ pub fn run_all(
         Err(crate::workspace::WorkspaceError::Kinematics(e)) => return Err(e),
         Err(_) => {}
     }
+    out.push(crate::design::timing::bench_entry(cfg));
     Ok(out)
 }

@@ -269,6 +269,15 @@ impl<'a> Evaluator<'a> {
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
         let mut reachable = true;
         for &(t, x) in &self.check {
+            // The fast kernel decides when it is clear of the thresholds by far more than its
+            // round-off; otherwise the reference check (and its error) decides.
+            if let Some((s, p)) = pose_measures_fast(model, x[0], x[1], x[2], mode) {
+                if s >= th.min_serial + 1e-12 && p >= th.min_parallel + 1e-12 && ws.is_none() {
+                    min_serial = min_serial.min(s);
+                    min_parallel = min_parallel.min(p);
+                    continue;
+                }
+            }
             match check_pose(model, t, &x, mode, th) {
                 Ok((s, p)) => {
                     min_serial = min_serial.min(s);

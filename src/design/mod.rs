@@ -87,10 +87,14 @@ pub mod pareto;
 pub mod scaling;
 pub mod sobol;
 pub mod tilt;
+pub mod timing;
 
 use thiserror::Error;
 
 pub use evaluate::{sweep, Evaluation, Evaluator};
+
+/// The example design problem of the documentation and of `rrs3 bench` (TOML).
+pub const EXAMPLE_DESIGN_TOML: &str = include_str!("example_design.toml");
 pub use file::{Design, Motion, Task};
 
 /// A design file that cannot be used.

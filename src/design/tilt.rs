@@ -59,6 +59,12 @@ pub fn pose_measures(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: Workin
 /// e(φ_i)ᵀ J_S_i as in `LegConstraints::new`. Equal to it to round-off (tested).
 #[inline]
 pub fn pose_measures_fast(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> Option<(f64, f64)> {
+    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a)| (serial, inverse_condition(&a)))
+}
+
+/// The serial measure and Â = A·diag(1, 1/p, 1/p) of a pose, or `None` if a leg cannot reach.
+#[inline(always)]
+fn kernel(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> Option<(f64, Matrix3<f64>)> {
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
     let frame = PlatformFrame::new(model, &pose);
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
@@ -95,16 +101,29 @@ pub fn pose_measures_fast(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: W
     }
     let p = model.p();
     let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
-    Some((serial, inverse_condition(&(a * scale))))
+    Some((serial, a * scale))
 }
 
 /// Whether pose (z, ψx, ψy) is usable in `mode`, joint limits left out. No allocation.
 #[inline]
+///
+/// The parallel test first tries a certified lower bound of the measure: with σ1 ≥ σ2 ≥ σ3
+/// the singular values of Â, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/σ1³ ≥ |det Â|/‖Â‖_F³. When
+/// the bound clears the threshold (with a margin far above rounding) the pose passes without
+/// the closed-form singular values; otherwise they decide, exactly as in the reference.
 pub fn pose_usable(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode, th: &Thresholds) -> bool {
-    match pose_measures_fast(model, z, psi_x, psi_y, mode) {
-        Some((serial, parallel)) => serial >= th.min_serial && parallel >= th.min_parallel,
-        None => false,
+    let Some((serial, a)) = kernel(model, z, psi_x, psi_y, mode) else {
+        return false;
+    };
+    if !(serial >= th.min_serial) {
+        return false;
     }
+    let f2 = a.norm_squared();
+    let bound = a.determinant().abs() / (f2 * f2.sqrt());
+    if bound.is_finite() && bound >= th.min_parallel * (1.0 + 1e-9) + 1e-300 {
+        return true;
+    }
+    inverse_condition(&a) >= th.min_parallel
 }
 
 /// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ [`TILT_TOL`]; the usable end.
@@ -253,6 +272,24 @@ mod tests {
             }
         }
         assert!(compared > 5_000, "{compared}");
+    }
+
+    /// The bounded usable test against the measures, on random poses and thresholds.
+    #[test]
+    fn usable_test_matches_the_measures() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let model = Model::default();
+        for _ in 0..20_000 {
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let (z, px, py) = (rng.random_range(0.3..1.5), rng.random_range(-0.9..0.9), rng.random_range(-0.9..0.9));
+            let th = Thresholds {
+                min_serial: rng.random_range(0.0..0.5),
+                min_parallel: rng.random_range(0.0..0.5),
+            };
+            let want = pose_measures_fast(&model, z, px, py, mode)
+                .is_some_and(|(s, p)| s >= th.min_serial && p >= th.min_parallel);
+            assert_eq!(pose_usable(&model, z, px, py, mode, &th), want);
+        }
     }
 
     /// The bounded rays give the same minimum as full rays.

@@ -107,11 +107,22 @@ fn hot_paths_allocate_nothing() {
     // The design layer's usable-pose kernel and tilt capacity (its inner loops).
     let th = rrs3::workspace::Thresholds::default();
     assert_eq!(
-        allocations(|| rrs3::design::tilt::pose_measures_fast(&model, 0.95, 0.1, -0.2, WorkingMode::OOO)),
+        allocations(|| rrs3::design::tilt::pose_measures_fast(
+            &model,
+            0.95,
+            0.1,
+            -0.2,
+            WorkingMode::OOO
+        )),
         0
     );
     assert_eq!(
-        allocations(|| rrs3::design::tilt::tilt_capacity_without_limits(&model, 0.9, WorkingMode::OOO, &th)),
+        allocations(|| rrs3::design::tilt::tilt_capacity_without_limits(
+            &model,
+            0.9,
+            WorkingMode::OOO,
+            &th
+        )),
         0
     );
     assert!(allocations(|| vec![1u8; 16]) >= 1);

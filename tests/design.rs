@@ -56,47 +56,108 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
     let good = example(4);
     let cases: Vec<(String, &str)> = vec![
         (good.replace("[space]", "colour = 1\n[space]"), "colour"),
-        (good.replace("base_radius = [0.35", "base_radiuss = [0.35"), "space.base_radiuss"),
-        (good.replace("[0.35, 0.70]", "[0.70, 0.35]"), "space.base_radius"),
-        (good.replace("[0.35, 0.70]", "[0.35, 0.35]"), "space.base_radius"),
-        (good.replace("[0.35, 0.70]", "[0.35, inf]"), "space.base_radius"),
-        (good.replace("[0.35, 0.70]", "[-0.1, 0.70]"), "space.base_radius"),
+        (
+            good.replace("base_radius = [0.35", "base_radiuss = [0.35"),
+            "space.base_radiuss",
+        ),
+        (
+            good.replace("[0.35, 0.70]", "[0.70, 0.35]"),
+            "space.base_radius",
+        ),
+        (
+            good.replace("[0.35, 0.70]", "[0.35, 0.35]"),
+            "space.base_radius",
+        ),
+        (
+            good.replace("[0.35, 0.70]", "[0.35, inf]"),
+            "space.base_radius",
+        ),
+        (
+            good.replace("[0.35, 0.70]", "[-0.1, 0.70]"),
+            "space.base_radius",
+        ),
         (good.replace("[0.35, 0.70]", "[0.35]"), "space.base_radius"),
         (good.replace("tilt = 0.35", "tilt = nan"), "task.tilt"),
         (good.replace("tilt = 0.35", "tilt = 2.0"), "task.tilt"),
-        (good.replace("heights = [0.80, 1.00]", "heights = [1.0, 0.8]"), "task.heights"),
         (
-            good.replace("trajectory = \"default\"\n", "").replace("[objectives]", "[objectives]\npeak_speed = \"minimise\""),
+            good.replace("heights = [0.80, 1.00]", "heights = [1.0, 0.8]"),
+            "task.heights",
+        ),
+        (
+            good.replace("trajectory = \"default\"\n", "")
+                .replace("[objectives]", "[objectives]\npeak_speed = \"minimise\""),
             "objectives.peak_speed",
         ),
-        (good.replace("tilt = 0.35\n", ""), "objectives.tilt_capacity"),
+        (
+            good.replace("tilt = 0.35\n", ""),
+            "objectives.tilt_capacity",
+        ),
         (good.replace("\"length\"", "\"mass\""), "scaling.links"),
         (good.replace("\"area\"", "\"volume\""), "scaling.platform"),
-        (good.replace("\"minimise\"\nmoving", "\"smaller\"\nmoving"), "objectives.peak_torque"),
-        (good.replace("moving_mass = \"minimise\"", "mass = \"minimise\""), "objectives.mass"),
-        (good.replace("best_by = \"peak_torque\"", "best_by = \"peak_speed\""), "best_by"),
+        (
+            good.replace("\"minimise\"\nmoving", "\"smaller\"\nmoving"),
+            "objectives.peak_torque",
+        ),
+        (
+            good.replace("moving_mass = \"minimise\"", "mass = \"minimise\""),
+            "objectives.mass",
+        ),
+        (
+            good.replace("best_by = \"peak_torque\"", "best_by = \"peak_speed\""),
+            "best_by",
+        ),
         (good.replace("best_by = \"peak_torque\"\n", ""), "best_by"),
         (good.replace("samples = 4", "samples = 0"), "sweep.samples"),
         (good.replace("seed = 1", "seed = -1"), "sweep.seed"),
         (good.replace("seed = 1", "seed = 1.5"), "seed"),
-        (good.replace("base = \"iztech\"", "base = \"missing.toml\""), "base"),
-        (good.replace("trajectory = \"default\"", "trajectory = \"none.toml\""), "task.trajectory"),
-        (good.replace("[task]", "[task]\nmode = \"oxo\""), "task.mode"),
+        (
+            good.replace("base = \"iztech\"", "base = \"missing.toml\""),
+            "base",
+        ),
+        (
+            good.replace("trajectory = \"default\"", "trajectory = \"none.toml\""),
+            "task.trajectory",
+        ),
+        (
+            good.replace("[task]", "[task]\nmode = \"oxo\""),
+            "task.mode",
+        ),
         (good.replace("[task]", "[task]\nrate = 0"), "task.rate"),
-        (good.replace("[task]", "[task]\nmin_serial = 1.5"), "task.min_serial"),
-        (good.replace("[sweep]", "[optimise]\nparticles = 1\n[sweep]"), "optimise.particles"),
+        (
+            good.replace("[task]", "[task]\nmin_serial = 1.5"),
+            "task.min_serial",
+        ),
+        (
+            good.replace("[sweep]", "[optimise]\nparticles = 1\n[sweep]"),
+            "optimise.particles",
+        ),
         (good.replace("[task]\n", ""), "heights"),
     ];
     let out = dir.path().join("out");
     for (k, (text, key)) in cases.iter().enumerate() {
         let file = write(dir.path(), &format!("bad{k}.toml"), text);
-        let err = fails(&["design", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-        assert!(err.contains(&format!("bad{k}.toml")) && err.contains(key), "case {k}: {err}");
+        let err = fails(&[
+            "design",
+            "--file",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            err.contains(&format!("bad{k}.toml")) && err.contains(key),
+            "case {k}: {err}"
+        );
         if !err.contains("is missing") {
             assert!(err.contains("line "), "case {k} has no line: {err}");
         }
         let status = rrs3()
-            .args(["design", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .args([
+                "design",
+                "--file",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap()
             .status;
@@ -104,7 +165,15 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
     }
     assert!(!out.exists(), "a failed run wrote output");
     let file = write(dir.path(), "good.toml", &good);
-    let err = fails(&["design", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--optimise", "speed"]);
+    let err = fails(&[
+        "design",
+        "--file",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--optimise",
+        "speed",
+    ]);
     assert!(err.contains("--optimise speed"), "{err}");
 }
 
@@ -117,7 +186,9 @@ fn chunks_concatenate_to_the_whole_sweep_bit_for_bit() {
     chunks.extend(sweep(&design, 3..4).unwrap());
     chunks.extend(sweep(&design, 4..10).unwrap());
     assert_eq!(whole, chunks);
-    assert!(whole.iter().all(|e| e.metrics.iter().flatten().all(|v| v.is_finite())));
+    assert!(whole
+        .iter()
+        .all(|e| e.metrics.iter().flatten().all(|v| v.is_finite())));
     // Sample k depends on (seed, k) only, not on the sample count.
     let more = parse(&text.replace("samples = 10", "samples = 99"));
     assert_eq!(sweep(&more, 7..8).unwrap()[0], whole[7]);
@@ -128,7 +199,11 @@ fn chunks_concatenate_to_the_whole_sweep_bit_for_bit() {
 fn actuator_maxima(csv: &str) -> [f64; 4] {
     let mut m = [0.0f64; 4];
     for line in csv.lines().skip(1) {
-        let v: Vec<f64> = line.split(',').skip(1).map(|x| x.parse().unwrap()).collect();
+        let v: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .map(|x| x.parse().unwrap())
+            .collect();
         for k in 0..4 {
             m[k] = m[k].max(v[k]);
         }
@@ -153,7 +228,15 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
         let mfile = write(dir.path(), "m.toml", &model.to_toml());
         let out = dir.path().join("traj");
         rrs3()
-            .args(["--model", mfile.to_str().unwrap(), "trajectory", "--rate", "100", "--out", out.to_str().unwrap()])
+            .args([
+                "--model",
+                mfile.to_str().unwrap(),
+                "trajectory",
+                "--rate",
+                "100",
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .assert()
             .success();
         let csv = std::fs::read_to_string(out.join("actuators.csv")).unwrap();
@@ -166,7 +249,17 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
         let mut worst = f64::INFINITY;
         for z in ["0.8", "0.9", "1"] {
             let o = rrs3()
-                .args(["--model", mfile.to_str().unwrap(), "workspace", "--z", z, "--resolution", "3", "--json", "--out"])
+                .args([
+                    "--model",
+                    mfile.to_str().unwrap(),
+                    "workspace",
+                    "--z",
+                    z,
+                    "--resolution",
+                    "3",
+                    "--json",
+                    "--out",
+                ])
                 .arg(dir.path().join("ws"))
                 .output()
                 .unwrap();
@@ -187,16 +280,23 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
     let design = parse(&text);
     let ev = Evaluator::new(&design);
     let rows = sweep(&design, 0..6).unwrap();
-    let e = rows.iter().find(|e| e.feasible).expect("a feasible static design");
+    let e = rows
+        .iter()
+        .find(|e| e.feasible)
+        .expect("a feasible static design");
     let model = ev.model_of(&e.params).unwrap();
     let mfile = write(dir.path(), "s.toml", &model.to_toml());
-    let mut states = String::from("z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_x_ddot,psi_y_ddot\n");
+    let mut states =
+        String::from("z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_x_ddot,psi_y_ddot\n");
     let tilt = 0.35;
     for z in [0.8, 0.9, 1.0] {
         states.push_str(&format!("{z},0,0,0,0,0,0,0,0\n"));
         for k in 1..=4 {
             for j in 0..24 {
-                let (t, a) = (tilt * k as f64 / 4.0, std::f64::consts::TAU * j as f64 / 24.0);
+                let (t, a) = (
+                    tilt * k as f64 / 4.0,
+                    std::f64::consts::TAU * j as f64 / 24.0,
+                );
                 let (px, py) = rrs3::orientation::psi_of_tilt(t, a);
                 states.push_str(&format!("{z},{px},{py},0,0,0,0,0,0\n"));
             }
@@ -205,7 +305,15 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
     let sfile = write(dir.path(), "states.csv", &states);
     let tfile = dir.path().join("tau.csv");
     rrs3()
-        .args(["--model", mfile.to_str().unwrap(), "dynamics", "--states", sfile.to_str().unwrap(), "--out", tfile.to_str().unwrap()])
+        .args([
+            "--model",
+            mfile.to_str().unwrap(),
+            "dynamics",
+            "--states",
+            sfile.to_str().unwrap(),
+            "--out",
+            tfile.to_str().unwrap(),
+        ])
         .assert()
         .success();
     let tau = std::fs::read_to_string(&tfile).unwrap();
@@ -223,14 +331,23 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
     let rms = sum_sq.map(|s| (s / n).sqrt());
     assert_eq!(n, 291.0);
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
-    assert!(close(e.metric(Metric::PeakTorque).unwrap(), peak), "{e:?} vs {peak}");
-    assert!(close(e.metric(Metric::RmsTorque).unwrap(), rms[0].max(rms[1]).max(rms[2])));
+    assert!(
+        close(e.metric(Metric::PeakTorque).unwrap(), peak),
+        "{e:?} vs {peak}"
+    );
+    assert!(close(
+        e.metric(Metric::RmsTorque).unwrap(),
+        rms[0].max(rms[1]).max(rms[2])
+    ));
 }
 
 fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let mut r = csv::Reader::from_path(path).unwrap();
     let header = r.headers().unwrap().iter().map(String::from).collect();
-    let rows = r.records().map(|x| x.unwrap().iter().map(String::from).collect()).collect();
+    let rows = r
+        .records()
+        .map(|x| x.unwrap().iter().map(String::from).collect())
+        .collect();
     (header, rows)
 }
 
@@ -242,15 +359,31 @@ fn design_command_end_to_end() {
     let file = write(dir.path(), "design.toml", &example(24));
     let out = dir.path().join("out");
     let o = rrs3()
-        .args(["design", "--file", file.to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"])
+        .args([
+            "design",
+            "--file",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["evaluated"], 24);
     for f in [
-        "designs.csv", "pareto.csv", "best.toml", "best_trajectory.toml", "design.html", "pareto.svg", "pareto.png",
-        "parameters.svg", "parameters.png", "sketches.svg", "sketches.png",
+        "designs.csv",
+        "pareto.csv",
+        "best.toml",
+        "best_trajectory.toml",
+        "design.html",
+        "pareto.svg",
+        "pareto.png",
+        "parameters.svg",
+        "parameters.png",
+        "sketches.svg",
+        "sketches.png",
     ] {
         assert!(out.join(f).exists(), "{f}");
     }
@@ -258,8 +391,19 @@ fn design_command_end_to_end() {
     assert_eq!(
         header,
         [
-            "sample", "base_radius", "platform_radius", "lower_link_length", "upper_link_length", "moving_mass",
-            "tilt_capacity", "peak_torque", "rms_torque", "peak_speed", "peak_power", "feasible", "reason"
+            "sample",
+            "base_radius",
+            "platform_radius",
+            "lower_link_length",
+            "upper_link_length",
+            "moving_mass",
+            "tilt_capacity",
+            "peak_torque",
+            "rms_torque",
+            "peak_speed",
+            "peak_power",
+            "feasible",
+            "reason"
         ]
     );
     assert_eq!(rows.len(), 24);
@@ -269,9 +413,18 @@ fn design_command_end_to_end() {
     // Objectives: peak_torque (min), moving_mass (min), tilt_capacity (max).
     let points: Vec<Vec<f64>> = feasible
         .iter()
-        .map(|r| vec![r[7].parse().unwrap(), r[5].parse().unwrap(), -r[6].parse::<f64>().unwrap()])
+        .map(|r| {
+            vec![
+                r[7].parse().unwrap(),
+                r[5].parse().unwrap(),
+                -r[6].parse::<f64>().unwrap(),
+            ]
+        })
         .collect();
-    let want: Vec<String> = pareto_front_brute_force(&points).into_iter().map(|i| feasible[i][0].clone()).collect();
+    let want: Vec<String> = pareto_front_brute_force(&points)
+        .into_iter()
+        .map(|i| feasible[i][0].clone())
+        .collect();
     let (_, pareto) = read_csv(&out.join("pareto.csv"));
     let got: Vec<String> = pareto.iter().map(|r| r[0].clone()).collect();
     assert_eq!(got, want);
@@ -282,10 +435,20 @@ fn design_command_end_to_end() {
     // best: the smallest peak torque among feasible designs.
     let best = feasible
         .iter()
-        .min_by(|a, b| a[7].parse::<f64>().unwrap().total_cmp(&b[7].parse().unwrap()))
+        .min_by(|a, b| {
+            a[7].parse::<f64>()
+                .unwrap()
+                .total_cmp(&b[7].parse().unwrap())
+        })
         .unwrap();
-    assert_eq!(v["best"]["metrics"]["peak_torque"].as_f64().unwrap(), best[7].parse::<f64>().unwrap());
-    assert_eq!(v["best"]["params"]["base_radius"].as_f64().unwrap(), best[1].parse::<f64>().unwrap());
+    assert_eq!(
+        v["best"]["metrics"]["peak_torque"].as_f64().unwrap(),
+        best[7].parse::<f64>().unwrap()
+    );
+    assert_eq!(
+        v["best"]["params"]["base_radius"].as_f64().unwrap(),
+        best[1].parse::<f64>().unwrap()
+    );
     let model = rrs3::Model::from_file(&out.join("best.toml")).unwrap();
     assert_eq!(model.b(), best[1].parse::<f64>().unwrap());
     let html = std::fs::read_to_string(out.join("design.html")).unwrap();
@@ -369,7 +532,11 @@ fn check_against_scan(design: &Design, n: usize) {
     let opt = minimise(&bounds, &f, &seeds, &design.optimise).unwrap();
     assert!(opt.trial.feasible());
     // Never worse than the scan (it may be better between the scan's points).
-    assert!(opt.trial.objective <= f_scan * (1.0 + 1e-9), "{} > scan {f_scan}", opt.trial.objective);
+    assert!(
+        opt.trial.objective <= f_scan * (1.0 + 1e-9),
+        "{} > scan {f_scan}",
+        opt.trial.objective
+    );
     for j in 0..dims {
         let step = (bounds[j][1] - bounds[j][0]) / (n - 1) as f64;
         assert!(
@@ -387,5 +554,8 @@ fn optimiser_matches_a_brute_force_scan_in_one_parameter() {
 
 #[test]
 fn optimiser_matches_a_brute_force_scan_in_two_parameters() {
-    check_against_scan(&cheap_problem("base_radius = [0.35, 0.75]\nupper_link_length = [0.40, 1.20]"), 81);
+    check_against_scan(
+        &cheap_problem("base_radius = [0.35, 0.75]\nupper_link_length = [0.40, 1.20]"),
+        81,
+    );
 }

@@ -100,11 +100,17 @@ impl<'a> Evaluator<'a> {
                     .collect();
                 // The times of `trajectory::validate` at the step `rrs3 trajectory` uses.
                 let dt = (1.0 / rate).min(1e-3);
-                let mut times: Vec<f64> = trajectory.sample_times(dt).expect("a validated step").collect();
+                let mut times: Vec<f64> = trajectory
+                    .sample_times(dt)
+                    .expect("a validated step")
+                    .collect();
                 times.extend(trajectory.waypoints().iter().map(|w| w.t));
                 times.sort_by(f64::total_cmp);
                 times.dedup();
-                check = times.into_iter().map(|t| (t, trajectory.eval(t).x)).collect();
+                check = times
+                    .into_iter()
+                    .map(|t| (t, trajectory.eval(t).x))
+                    .collect();
             }
             Motion::StaticGrid => {
                 let tilt = task.tilt.unwrap_or(0.0);
@@ -154,7 +160,10 @@ impl<'a> Evaluator<'a> {
     /// The validated model of parameter values `values` (m), or why it cannot be built.
     pub fn model_of(&self, values: &[f64]) -> Result<Model, crate::ModelError> {
         let d = self.design;
-        scaled_model(&d.base, &scaled_parts(&d.base, &self.params, values, &d.scaling))
+        scaled_model(
+            &d.base,
+            &scaled_parts(&d.base, &self.params, values, &d.scaling),
+        )
     }
 
     /// Evaluates sample `k` of the sweep.
@@ -217,7 +226,11 @@ impl<'a> Evaluator<'a> {
         for (h, z) in task.check_heights().into_iter().enumerate() {
             let zero_ok = usable(z, 0.0, 0.0);
             if !zero_ok {
-                fail(&mut e, format!("the zero-tilt pose is not usable at z = {z} m"), 1.0);
+                fail(
+                    &mut e,
+                    format!("the zero-tilt pose is not usable at z = {z} m"),
+                    1.0,
+                );
             }
             if let Some(required) = task.tilt {
                 let c = match &ws {
@@ -242,12 +255,15 @@ impl<'a> Evaluator<'a> {
             }
         }
         if task.tilt.is_some() {
-            e.metrics[Metric::TiltCapacity as usize] = Some(capacities.into_iter().fold(f64::INFINITY, f64::min));
+            e.metrics[Metric::TiltCapacity as usize] =
+                Some(capacities.into_iter().fold(f64::INFINITY, f64::min));
         }
 
         // The motion.
         match &task.motion {
-            Motion::Trajectory { .. } => self.trajectory_metrics(&model, ws.as_ref(), mode, &mut e, &mut fail),
+            Motion::Trajectory { .. } => {
+                self.trajectory_metrics(&model, ws.as_ref(), mode, &mut e, &mut fail)
+            }
             Motion::StaticGrid => self.grid_metrics(&model, ws.as_ref(), mode, &mut e, &mut fail),
         }
         e.feasible = e.reason.is_none();
@@ -346,7 +362,8 @@ impl<'a> Evaluator<'a> {
             }
             prev = Some((*t, tau));
         }
-        let duration = self.states.last().map_or(0.0, |l| l.0) - self.states.first().map_or(0.0, |f| f.0);
+        let duration =
+            self.states.last().map_or(0.0, |l| l.0) - self.states.first().map_or(0.0, |f| f.0);
         let rms: [f64; 3] = std::array::from_fn(|i| {
             if duration > 0.0 {
                 (integral[i] / duration).sqrt()
@@ -470,7 +487,9 @@ fn check_pose(
             Ok(leg) => leg,
             // `validate_with` stops at the first leg below the serial threshold, before the
             // later legs are solved.
-            Err(_) if serial_fail.is_some() => return Err((serial_fail.take().expect("set"), None)),
+            Err(_) if serial_fail.is_some() => {
+                return Err((serial_fail.take().expect("set"), None))
+            }
             Err(err) => {
                 return Err((
                     TrajectoryError::OutOfWorkspace {
@@ -524,7 +543,11 @@ pub fn home_pose(model: &Model, design: &Design) -> [f64; 3] {
         min_serial: design.task.min_serial,
         min_parallel: design.task.min_parallel,
     };
-    super::tilt::home_pose(model, design.task.mode, &th).unwrap_or([design.task.check_heights()[1], 0.0, 0.0])
+    super::tilt::home_pose(model, design.task.mode, &th).unwrap_or([
+        design.task.check_heights()[1],
+        0.0,
+        0.0,
+    ])
 }
 
 /// Evaluates the samples `range` of the sweep of `design`, in parallel, in index order: a
@@ -544,7 +567,10 @@ pub fn sweep_with_progress(
             source_name: design.source.clone(),
             line: None,
             key: "sweep range".to_string(),
-            why: format!("{}..{} must be an increasing range within 0..2^32", range.start, range.end),
+            why: format!(
+                "{}..{} must be an increasing range within 0..2^32",
+                range.start, range.end
+            ),
         });
     }
     let ev = Evaluator::new(design);

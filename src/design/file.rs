@@ -196,7 +196,12 @@ impl Ctx<'_> {
             .count()
             + 1
     }
-    fn bad<T>(&self, span: std::ops::Range<usize>, key: &str, why: String) -> Result<T, DesignError> {
+    fn bad<T>(
+        &self,
+        span: std::ops::Range<usize>,
+        key: &str,
+        why: String,
+    ) -> Result<T, DesignError> {
         Err(DesignError::Invalid {
             source_name: self.source.to_string(),
             line: Some(self.line(span)),
@@ -217,24 +222,44 @@ impl Ctx<'_> {
         if (lo..=hi).contains(&x) {
             Ok(x)
         } else {
-            self.bad(v.span(), key, format!("{x} must be an integer in [{lo}, {hi}]"))
+            self.bad(
+                v.span(),
+                key,
+                format!("{x} must be an integer in [{lo}, {hi}]"),
+            )
         }
     }
-    fn range(&self, v: &Spanned<Vec<f64>>, key: &str, positive: bool) -> Result<[f64; 2], DesignError> {
+    fn range(
+        &self,
+        v: &Spanned<Vec<f64>>,
+        key: &str,
+        positive: bool,
+    ) -> Result<[f64; 2], DesignError> {
         let r = v.get_ref();
         if r.len() != 2 {
             return self.bad(
                 v.span(),
                 key,
-                format!("must be a range [lo, hi] of 2 numbers, found {} numbers", r.len()),
+                format!(
+                    "must be a range [lo, hi] of 2 numbers, found {} numbers",
+                    r.len()
+                ),
             );
         }
         let (lo, hi) = (r[0], r[1]);
         if !(lo.is_finite() && hi.is_finite()) {
-            return self.bad(v.span(), key, format!("[{lo}, {hi}] has a value that is not a finite number"));
+            return self.bad(
+                v.span(),
+                key,
+                format!("[{lo}, {hi}] has a value that is not a finite number"),
+            );
         }
         if positive && lo <= 0.0 {
-            return self.bad(v.span(), key, format!("lo = {lo} must be > 0 (a length in m)"));
+            return self.bad(
+                v.span(),
+                key,
+                format!("lo = {lo} must be > 0 (a length in m)"),
+            );
         }
         if lo >= hi {
             return self.bad(v.span(), key, format!("lo = {lo} must be < hi = {hi}"));
@@ -315,7 +340,11 @@ impl Design {
             space.push((param, r));
         }
         if space.is_empty() {
-            return cx.bad(file.space.span(), "space", "names no free parameter".to_string());
+            return cx.bad(
+                file.space.span(),
+                "space",
+                "names no free parameter".to_string(),
+            );
         }
         space.sort_by_key(|(p, _)| *p as usize);
 
@@ -347,8 +376,8 @@ impl Design {
                             v.span(),
                             "scaling.platform",
                             format!(
-                                "'{other}' is not a rule; expected \"fixed\", \"length\" or \"area\""
-                            ),
+                            "'{other}' is not a rule; expected \"fixed\", \"length\" or \"area\""
+                        ),
                         )
                     }
                 },
@@ -364,7 +393,11 @@ impl Design {
             Some(v) => {
                 let x = cx.finite(v, "task.tilt")?;
                 if !(0.0..MAX_TILT).contains(&x) {
-                    return cx.bad(v.span(), "task.tilt", format!("{x} rad must be in [0, 89°) = [0, {MAX_TILT:.6}) rad"));
+                    return cx.bad(
+                        v.span(),
+                        "task.tilt",
+                        format!("{x} rad must be in [0, 89°) = [0, {MAX_TILT:.6}) rad"),
+                    );
                 }
                 Some(x)
             }
@@ -390,11 +423,14 @@ impl Design {
             }
         };
         let mode = match &t.mode {
-            Some(v) => v.get_ref().parse::<WorkingMode>().or_else(|e| {
-                cx.bad(v.span(), "task.mode", e.to_string())
-            })?,
+            Some(v) => v
+                .get_ref()
+                .parse::<WorkingMode>()
+                .or_else(|e| cx.bad(v.span(), "task.mode", e.to_string()))?,
             None => match &motion {
-                Motion::Trajectory { trajectory, .. } => trajectory.mode().unwrap_or(WorkingMode::OOO),
+                Motion::Trajectory { trajectory, .. } => {
+                    trajectory.mode().unwrap_or(WorkingMode::OOO)
+                }
                 Motion::StaticGrid => WorkingMode::OOO,
             },
         };
@@ -408,21 +444,23 @@ impl Design {
                 x
             }
         };
-        let unit_interval = |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, DesignError> {
-            match v {
-                None => Ok(default),
-                Some(v) => {
-                    let x = cx.finite(v, key)?;
-                    if (0.0..1.0).contains(&x) {
-                        Ok(x)
-                    } else {
-                        cx.bad(v.span(), key, format!("{x} must be in [0, 1)"))
+        let unit_interval =
+            |v: &Option<Spanned<f64>>, key: &str, default: f64| -> Result<f64, DesignError> {
+                match v {
+                    None => Ok(default),
+                    Some(v) => {
+                        let x = cx.finite(v, key)?;
+                        if (0.0..1.0).contains(&x) {
+                            Ok(x)
+                        } else {
+                            cx.bad(v.span(), key, format!("{x} must be in [0, 1)"))
+                        }
                     }
                 }
-            }
-        };
+            };
         let min_serial = unit_interval(&t.min_serial, "task.min_serial", MIN_ELBOW_SINE)?;
-        let min_parallel = unit_interval(&t.min_parallel, "task.min_parallel", MIN_PARALLEL_MEASURE)?;
+        let min_parallel =
+            unit_interval(&t.min_parallel, "task.min_parallel", MIN_PARALLEL_MEASURE)?;
         let task = Task {
             heights,
             tilt,
@@ -461,13 +499,20 @@ impl Design {
                 return cx.bad(
                     value.span(),
                     &format!("objectives.{key}"),
-                    format!("{key} is not measured by this task: {}", metric.why_not_measured()),
+                    format!(
+                        "{key} is not measured by this task: {}",
+                        metric.why_not_measured()
+                    ),
                 );
             }
             objectives.push((metric, sense));
         }
         if objectives.is_empty() {
-            return cx.bad(file.objectives.span(), "objectives", "names no objective".to_string());
+            return cx.bad(
+                file.objectives.span(),
+                "objectives",
+                "names no objective".to_string(),
+            );
         }
         objectives.sort_by_key(|(m, _)| *m as usize);
         let best_by = match &file.best_by {
@@ -484,7 +529,11 @@ impl Design {
                     );
                 };
                 if !objectives.iter().any(|(o, _)| *o == m) {
-                    return cx.bad(v.span(), "best_by", format!("'{}' is not one of the objectives", v.get_ref()));
+                    return cx.bad(
+                        v.span(),
+                        "best_by",
+                        format!("'{}' is not one of the objectives", v.get_ref()),
+                    );
                 }
                 m
             }
@@ -494,7 +543,8 @@ impl Design {
                     source_name: source.to_string(),
                     line: None,
                     key: "best_by".to_string(),
-                    why: "is missing: with several objectives, name the one that picks best.toml".to_string(),
+                    why: "is missing: with several objectives, name the one that picks best.toml"
+                        .to_string(),
                 })
             }
         };

@@ -66,7 +66,7 @@ pub struct HistoryPoint {
     pub objective: f64,
     /// Whether it was feasible.
     pub feasible: bool,
-    /// The best feasible objective so far (NaN before the first feasible point).
+    /// The best feasible objective so far, the seeds included (NaN before any).
     pub best: f64,
 }
 
@@ -83,10 +83,17 @@ pub struct Optimum {
     pub swarm_best: Vec<f64>,
 }
 
+/// The evaluation log: the history, the current phase, the best (cost, u, trial) so far.
+type Log = (
+    Vec<HistoryPoint>,
+    &'static str,
+    Option<(f64, Vec<f64>, Trial)>,
+);
+
 struct Objective<'f> {
     bounds: &'f [[f64; 2]],
     f: &'f (dyn Fn(&[f64]) -> Trial + Sync),
-    log: Mutex<(Vec<HistoryPoint>, &'static str, Option<(f64, Vec<f64>, Trial)>)>,
+    log: Mutex<Log>,
 }
 
 impl Objective<'_> {
@@ -110,18 +117,31 @@ impl Objective<'_> {
     fn record(&self, u: &[f64], t: Trial) {
         let mut log = self.log.lock().expect("not poisoned");
         let (history, phase, best) = &mut *log;
+        // The best so far starts from the seeds' best feasible point.
+        let prev = history.last().map_or_else(
+            || {
+                best.as_ref()
+                    .filter(|b| b.2.feasible())
+                    .map_or(f64::NAN, |b| b.2.objective)
+            },
+            |h| h.best,
+        );
         let c = t.cost();
         if best.as_ref().is_none_or(|(b, _, _)| c < *b) {
             *best = Some((c, u.to_vec(), t));
         }
-        let prev = history.last().map_or(f64::NAN, |h| h.best);
         let obj = if t.feasible() { t.objective } else { f64::NAN };
         history.push(HistoryPoint {
             evaluation: history.len() + 1,
             phase,
             objective: obj,
             feasible: t.feasible(),
-            best: if t.feasible() && !(prev <= obj) { obj } else { prev },
+            // A feasible objective replaces the best when it is smaller or there is none yet.
+            best: if t.feasible() && (prev.is_nan() || obj < prev) {
+                obj
+            } else {
+                prev
+            },
         });
     }
 }
@@ -143,7 +163,11 @@ impl CostFunction for Objective<'_> {
         Self: SyncAlias,
     {
         let us: Vec<Vec<f64>> = params.iter().map(|p| p.borrow().clone()).collect();
-        let trials: Vec<Trial> = us.par_iter().with_max_len(1).map(|u| self.trial(u)).collect();
+        let trials: Vec<Trial> = us
+            .par_iter()
+            .with_max_len(1)
+            .map(|u| self.trial(u))
+            .collect();
         for (u, t) in us.iter().zip(&trials) {
             self.record(u, *t);
         }
@@ -212,7 +236,11 @@ pub fn minimise(
     let mut simplex = vec![swarm_u.clone()];
     for j in 0..n {
         let mut v = swarm_u.clone();
-        v[j] = if v[j] + 0.05 <= 1.0 { v[j] + 0.05 } else { v[j] - 0.05 };
+        v[j] = if v[j] + 0.05 <= 1.0 {
+            v[j] + 0.05
+        } else {
+            v[j] - 0.05
+        };
         simplex.push(v);
     }
     let problem = if settings.polish_iterations > 0 {
@@ -295,21 +323,28 @@ mod tests {
         }
     }
 
-    /// Mishra's bird function, constrained: f = sin(y) e^{(1−cos x)²} + cos(x) e^{(1−sin y)²}
-    /// + (x − y)² subject to (x + 5)² + (y + 5)² < 25 on [−10, 0] × [−6.5, 0]; the global
+    /// Mishra's bird function, constrained: f = sin(y) e^{(1−cos x)²} + cos(x) e^{(1−sin y)²} +
+    /// (x − y)² subject to (x + 5)² + (y + 5)² < 25 on [−10, 0] × [−6.5, 0]; the global
     /// minimum f = −106.7645367 at (−3.1302468, −1.5821422) (several local minima).
     #[test]
     fn mishra_bird_constrained() {
         let f = |x: &[f64]| {
             let (a, b) = (x[0], x[1]);
-            let obj = b.sin() * (1.0 - a.cos()).powi(2).exp() + a.cos() * (1.0 - b.sin()).powi(2).exp() + (a - b).powi(2);
+            let obj = b.sin() * (1.0 - a.cos()).powi(2).exp()
+                + a.cos() * (1.0 - b.sin()).powi(2).exp()
+                + (a - b).powi(2);
             Trial {
                 objective: obj,
                 violation: ((a + 5.0).powi(2) + (b + 5.0).powi(2) - 25.0).max(0.0),
             }
         };
         let opt = minimise(&[[-10.0, 0.0], [-6.5, 0.0]], &f, &[], &settings(7)).unwrap();
-        assert!((opt.trial.objective + 106.764_536_7).abs() < 1e-5, "{:?} {}", opt.x, opt.trial.objective);
+        assert!(
+            (opt.trial.objective + 106.764_536_7).abs() < 1e-5,
+            "{:?} {}",
+            opt.x,
+            opt.trial.objective
+        );
         assert!((opt.x[0] + 3.130_246_8).abs() < 1e-3 && (opt.x[1] + 1.582_142_2).abs() < 1e-3);
     }
 
@@ -328,7 +363,10 @@ mod tests {
         let a = minimise(&[[0.0, 1.0]], &f, &[], &s).unwrap();
         let b = minimise(&[[0.0, 1.0]], &f, &[], &s).unwrap();
         assert_eq!(a, b);
-        assert!(a.history.windows(2).all(|w| !(w[1].best > w[0].best)));
+        assert!(a
+            .history
+            .windows(2)
+            .all(|w| w[1].best <= w[0].best || w[0].best.is_nan()));
         assert!((a.x[0] - 0.3).abs() < 1e-4);
     }
 }

@@ -19,14 +19,23 @@ use crate::trajectory::{Trajectory, Waypoint};
 pub fn csv_header(design: &Design) -> Vec<String> {
     let mut h = vec!["sample".to_string()];
     h.extend(design.space.iter().map(|(p, _)| p.name().to_string()));
-    h.extend(design.measured_metrics().iter().map(|m| m.name().to_string()));
+    h.extend(
+        design
+            .measured_metrics()
+            .iter()
+            .map(|m| m.name().to_string()),
+    );
     h.push("feasible".to_string());
     h.push("reason".to_string());
     h
 }
 
 /// The rows `rows` of `evaluations` as CSV text with [`csv_header`].
-pub fn csv_text(design: &Design, evaluations: &[Evaluation], rows: impl IntoIterator<Item = usize>) -> String {
+pub fn csv_text(
+    design: &Design,
+    evaluations: &[Evaluation],
+    rows: impl IntoIterator<Item = usize>,
+) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     let metrics = design.measured_metrics();
     w.write_record(csv_header(design)).expect("in memory");
@@ -34,7 +43,11 @@ pub fn csv_text(design: &Design, evaluations: &[Evaluation], rows: impl IntoIter
         let e = &evaluations[r];
         let mut rec: Vec<String> = vec![e.index.map(|k| k.to_string()).unwrap_or_default()];
         rec.extend(e.params.iter().map(|v| v.to_string()));
-        rec.extend(metrics.iter().map(|&m| e.metric(m).map(|v| v.to_string()).unwrap_or_default()));
+        rec.extend(
+            metrics
+                .iter()
+                .map(|&m| e.metric(m).map(|v| v.to_string()).unwrap_or_default()),
+        );
         rec.push(e.feasible.to_string());
         rec.push(e.reason.clone().unwrap_or_default());
         w.write_record(&rec).expect("in memory");
@@ -93,7 +106,12 @@ pub fn evaluation_json(design: &Design, e: &Evaluation) -> Value {
     let metrics: Map<String, Value> = design
         .measured_metrics()
         .into_iter()
-        .map(|m| (m.name().to_string(), e.metric(m).map_or(Value::Null, |v| json!(v))))
+        .map(|m| {
+            (
+                m.name().to_string(),
+                e.metric(m).map_or(Value::Null, |v| json!(v)),
+            )
+        })
         .collect();
     json!({"params": params, "metrics": metrics})
 }
@@ -104,7 +122,8 @@ pub fn summary_json(design: &Design, evaluations: &[Evaluation]) -> Value {
         .into_iter()
         .map(|r| evaluation_json(design, &evaluations[r]))
         .collect();
-    let best = best_row(design, evaluations).map_or(Value::Null, |r| evaluation_json(design, &evaluations[r]));
+    let best = best_row(design, evaluations)
+        .map_or(Value::Null, |r| evaluation_json(design, &evaluations[r]));
     json!({
         "evaluated": evaluations.len(),
         "feasible": evaluations.iter().filter(|e| e.feasible).count(),
@@ -125,7 +144,12 @@ pub fn task_trajectory(design: &Design) -> Trajectory {
         Motion::StaticGrid => {
             let [lo, mid, hi] = design.task.check_heights();
             let tilt = design.task.tilt.unwrap_or(0.0);
-            let mut poses = vec![[mid, 0.0, 0.0], [lo, 0.0, 0.0], [hi, 0.0, 0.0], [mid, 0.0, 0.0]];
+            let mut poses = vec![
+                [mid, 0.0, 0.0],
+                [lo, 0.0, 0.0],
+                [hi, 0.0, 0.0],
+                [mid, 0.0, 0.0],
+            ];
             if tilt > 0.0 {
                 for (px, py) in [(tilt, 0.0), (-tilt, 0.0), (0.0, tilt), (0.0, -tilt)] {
                     poses.push([mid, px, py]);
@@ -137,12 +161,17 @@ pub fn task_trajectory(design: &Design) -> Trajectory {
                 .enumerate()
                 .map(|(k, x)| Waypoint::new(k as f64 * TOUR_SEGMENT_S, x[0], x[1], x[2]))
                 .collect();
-            Trajectory::new(waypoints, Some(design.task.mode)).expect("increasing times, finite values")
+            Trajectory::new(waypoints, Some(design.task.mode))
+                .expect("increasing times, finite values")
         }
     }
 }
 
 /// The list of `Metric` names for messages, e.g. "peak_torque, moving_mass".
 pub fn metric_names(metrics: &[Metric]) -> String {
-    metrics.iter().map(|m| m.name()).collect::<Vec<_>>().join(", ")
+    metrics
+        .iter()
+        .map(|m| m.name())
+        .collect::<Vec<_>>()
+        .join(", ")
 }

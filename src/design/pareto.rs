@@ -83,14 +83,21 @@ mod tests {
                         .collect()
                 })
                 .collect();
-            assert_eq!(pareto_front(&points), pareto_front_brute_force(&points), "case {case}");
+            assert_eq!(
+                pareto_front(&points),
+                pareto_front_brute_force(&points),
+                "case {case}"
+            );
         }
     }
 
     #[test]
     fn small_cases() {
         let p = |v: &[[f64; 2]]| v.iter().map(|x| x.to_vec()).collect::<Vec<_>>();
-        assert_eq!(pareto_front(&p(&[[1.0, 2.0], [2.0, 1.0], [2.0, 2.0]])), vec![0, 1]);
+        assert_eq!(
+            pareto_front(&p(&[[1.0, 2.0], [2.0, 1.0], [2.0, 2.0]])),
+            vec![0, 1]
+        );
         assert_eq!(pareto_front(&p(&[[1.0, 1.0], [1.0, 1.0]])), vec![0, 1]);
         assert_eq!(pareto_front(&p(&[[1.0, 1.0], [1.0, 2.0]])), vec![0]);
         assert!(pareto_front(&[]).is_empty());

@@ -40,7 +40,12 @@ fn scale_link(link: &Link, s: f64, rule: LinkScaling) -> Link {
 }
 
 /// The geometry and scaled bodies for parameter values `values` (m) of `params`.
-pub fn scaled_parts(base: &Model, params: &[Parameter], values: &[f64], rules: &Scaling) -> ScaledParts {
+pub fn scaled_parts(
+    base: &Model,
+    params: &[Parameter],
+    values: &[f64],
+    rules: &Scaling,
+) -> ScaledParts {
     let mut g = *base.geometry();
     for (p, &v) in params.iter().zip(values) {
         match p {
@@ -101,9 +106,16 @@ mod tests {
         let params = Parameter::ALL;
         let values = params.map(|p| p.of(&base));
         for links in [LinkScaling::Fixed, LinkScaling::Length] {
-            for platform in [PlatformScaling::Fixed, PlatformScaling::Length, PlatformScaling::Area] {
+            for platform in [
+                PlatformScaling::Fixed,
+                PlatformScaling::Length,
+                PlatformScaling::Area,
+            ] {
                 let parts = scaled_parts(&base, &params, &values, &Scaling { links, platform });
-                assert_eq!(scaled_model(&base, &parts).unwrap(), base.with_home(None).unwrap());
+                assert_eq!(
+                    scaled_model(&base, &parts).unwrap(),
+                    base.with_home(None).unwrap()
+                );
             }
         }
     }
@@ -113,7 +125,10 @@ mod tests {
         let base = Model::default();
         let params = Parameter::ALL;
         let values = params.map(|p| 2.0 * p.of(&base));
-        let rules = Scaling { links: LinkScaling::Length, platform: PlatformScaling::Area };
+        let rules = Scaling {
+            links: LinkScaling::Length,
+            platform: PlatformScaling::Area,
+        };
         let m = scaled_model(&base, &scaled_parts(&base, &params, &values, &rules)).unwrap();
         let (l0, l) = (base.lower_link(), m.lower_link());
         assert_eq!(l.mass, 2.0 * l0.mass);

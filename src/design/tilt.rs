@@ -31,7 +31,13 @@ pub const AZIMUTHS: usize = 720;
 /// The serial and parallel measures of pose (z, ψx, ψy) in `mode`, or `None` if a leg cannot
 /// reach it. No allocation.
 #[inline]
-pub fn pose_measures(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> Option<(f64, f64)> {
+pub fn pose_measures(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, f64)> {
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
     let s = pose.sphere_centres();
     let mut joints = IkSolution {
@@ -58,13 +64,25 @@ pub fn pose_measures(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: Workin
 /// form, no atan2), the upper-link direction e(φ) = (S − E)/l2, and the rows of A are
 /// e(φ_i)ᵀ J_S_i as in `LegConstraints::new`. Equal to it to round-off (tested).
 #[inline]
-pub fn pose_measures_fast(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> Option<(f64, f64)> {
+pub fn pose_measures_fast(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, f64)> {
     kernel(model, z, psi_x, psi_y, mode).map(|(serial, a)| (serial, inverse_condition(&a)))
 }
 
 /// The serial measure and Â = A·diag(1, 1/p, 1/p) of a pose, or `None` if a leg cannot reach.
 #[inline(always)]
-fn kernel(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> Option<(f64, Matrix3<f64>)> {
+fn kernel(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, Matrix3<f64>)> {
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
     let frame = PlatformFrame::new(model, &pose);
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
@@ -73,9 +91,8 @@ fn kernel(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> O
     let tol = 1e-12 * max_reach;
     let mut a = Matrix3::zeros();
     let mut serial = f64::INFINITY;
-    for i in 0..3 {
+    for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
         let s = pose.o7 + frame.spheres[i];
-        let (c, sn) = LEG_DIRECTIONS[i];
         let rho = c * s.x + sn * s.y - b;
         let zz = s.z;
         let d2 = rho * rho + zz * zz;
@@ -111,11 +128,19 @@ fn kernel(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode) -> O
 /// the singular values of Â, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/σ1³ ≥ |det Â|/‖Â‖_F³. When
 /// the bound clears the threshold (with a margin far above rounding) the pose passes without
 /// the closed-form singular values; otherwise they decide, exactly as in the reference.
-pub fn pose_usable(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode, th: &Thresholds) -> bool {
+pub fn pose_usable(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> bool {
     let Some((serial, a)) = kernel(model, z, psi_x, psi_y, mode) else {
         return false;
     };
-    if !(serial >= th.min_serial) {
+    // NaN fails too.
+    if serial.is_nan() || serial < th.min_serial {
         return false;
     }
     let f2 = a.norm_squared();
@@ -144,14 +169,27 @@ fn bisect(mut lo: f64, mut hi: f64, usable: impl Fn(f64) -> bool) -> f64 {
 
 /// The capacity of the ray at `azimuth` (rad) of a model without limits, as
 /// [`crate::workspace::ray_capacity`] defines it.
-pub fn ray_capacity(model: &Model, z: f64, azimuth: f64, mode: WorkingMode, th: &Thresholds) -> f64 {
+pub fn ray_capacity(
+    model: &Model,
+    z: f64,
+    azimuth: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> f64 {
     ray_capacity_below(model, z, azimuth, mode, th, f64::INFINITY)
 }
 
 /// [`ray_capacity`] when it is below `bound`; otherwise some tilt ≥ `bound` (the ray is then
 /// stepped only to the first step at or above `bound`). A ray usable on every step up to one
 /// ≥ `bound` has its capacity beyond that step, so the minimum over rays is unchanged.
-pub fn ray_capacity_below(model: &Model, z: f64, azimuth: f64, mode: WorkingMode, th: &Thresholds, bound: f64) -> f64 {
+pub fn ray_capacity_below(
+    model: &Model,
+    z: f64,
+    azimuth: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+    bound: f64,
+) -> f64 {
     let usable = |t: f64| {
         let (px, py) = psi_of_tilt(t, azimuth);
         pose_usable(model, z, px, py, mode, th)
@@ -176,7 +214,12 @@ pub fn ray_capacity_below(model: &Model, z: f64, azimuth: f64, mode: WorkingMode
 
 /// The tilt capacity at height `z` (m) in `mode` (rad; module docs). Fails only for a model
 /// with limits whose home pose cannot be found (the socket axis may depend on it).
-pub fn tilt_capacity(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) -> Result<f64, WorkspaceError> {
+pub fn tilt_capacity(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> Result<f64, WorkspaceError> {
     if !model.limits().is_empty() {
         let ev = crate::workspace::Evaluator::new(model, mode, *th)?;
         return Ok(crate::workspace::tilt_capacity(&ev, z, AZIMUTHS)?.capacity);
@@ -185,7 +228,12 @@ pub fn tilt_capacity(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) 
 }
 
 /// [`tilt_capacity`] of a model without joint limits (the limits are not looked at).
-pub fn tilt_capacity_without_limits(model: &Model, z: f64, mode: WorkingMode, th: &Thresholds) -> f64 {
+pub fn tilt_capacity_without_limits(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> f64 {
     if !pose_usable(model, z, 0.0, 0.0, mode, th) {
         return 0.0;
     }
@@ -227,7 +275,11 @@ pub fn tilt_capacity_without_limits(model: &Model, z: f64, mode: WorkingMode, th
 
 /// The home pose (z, ψx, ψy) (m, rad, rad) of a model as the workspace layer resolves it: the
 /// model's `home` key, or the computed one.
-pub fn home_pose(model: &Model, mode: WorkingMode, th: &Thresholds) -> Result<[f64; 3], WorkspaceError> {
+pub fn home_pose(
+    model: &Model,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> Result<[f64; 3], WorkspaceError> {
     Ok(crate::workspace::Evaluator::new(model, mode, *th)?.home())
 }
 
@@ -253,7 +305,16 @@ mod tests {
                     lower_link_length: rng.random_range(0.4..1.0),
                     upper_link_length: rng.random_range(0.5..1.1),
                 };
-                Model::new(9.81, g, *base.lower_link(), *base.upper_link(), *base.platform(), None, None).unwrap()
+                Model::new(
+                    9.81,
+                    g,
+                    *base.lower_link(),
+                    *base.upper_link(),
+                    *base.platform(),
+                    None,
+                    None,
+                )
+                .unwrap()
             };
             let mode = WorkingMode::from_index(rng.random_range(0..8));
             let z = rng.random_range(0.2..1.6);
@@ -266,9 +327,14 @@ mod tests {
                     compared += 1;
                     assert!((s0 - s1).abs() <= 1e-13, "serial {s0} vs {s1}");
                     // Near a parallel singularity the measure is relative to 1/cond.
-                    assert!((p0 - p1).abs() <= 1e-11 * (1.0 + 1.0 / p0.max(1e-3)), "parallel {p0} vs {p1}");
+                    assert!(
+                        (p0 - p1).abs() <= 1e-11 * (1.0 + 1.0 / p0.max(1e-3)),
+                        "parallel {p0} vs {p1}"
+                    );
                 }
-                other => panic!("reachability differs: {other:?} at z = {z}, psi = ({px}, {py}), mode {mode}"),
+                other => panic!(
+                    "reachability differs: {other:?} at z = {z}, psi = ({px}, {py}), mode {mode}"
+                ),
             }
         }
         assert!(compared > 5_000, "{compared}");
@@ -281,7 +347,11 @@ mod tests {
         let model = Model::default();
         for _ in 0..20_000 {
             let mode = WorkingMode::from_index(rng.random_range(0..8));
-            let (z, px, py) = (rng.random_range(0.3..1.5), rng.random_range(-0.9..0.9), rng.random_range(-0.9..0.9));
+            let (z, px, py) = (
+                rng.random_range(0.3..1.5),
+                rng.random_range(-0.9..0.9),
+                rng.random_range(-0.9..0.9),
+            );
             let th = Thresholds {
                 min_serial: rng.random_range(0.0..0.5),
                 min_parallel: rng.random_range(0.0..0.5),
@@ -306,7 +376,14 @@ mod tests {
             let mut worst = f64::INFINITY;
             for j in 0..90 {
                 let a = j as f64 * std::f64::consts::TAU / 90.0;
-                worst = worst.min(ray_capacity_below(&model, z, a, WorkingMode::OOO, &th, worst));
+                worst = worst.min(ray_capacity_below(
+                    &model,
+                    z,
+                    a,
+                    WorkingMode::OOO,
+                    &th,
+                    worst,
+                ));
             }
             assert_eq!(full, worst);
         }
@@ -318,12 +395,27 @@ mod tests {
         let base = Model::default();
         let th = Thresholds::default();
         for (b, p) in [(0.544, 0.544), (0.62, 0.38), (0.45, 0.5)] {
-            let g = crate::model::Geometry { base_radius: b, platform_radius: p, ..*base.geometry() };
-            let model = Model::new(9.81, g, *base.lower_link(), *base.upper_link(), *base.platform(), None, None).unwrap();
+            let g = crate::model::Geometry {
+                base_radius: b,
+                platform_radius: p,
+                ..*base.geometry()
+            };
+            let model = Model::new(
+                9.81,
+                g,
+                *base.lower_link(),
+                *base.upper_link(),
+                *base.platform(),
+                None,
+                None,
+            )
+            .unwrap();
             let ev = crate::workspace::Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
             for z in [0.8, 1.0] {
                 let fast = tilt_capacity(&model, z, WorkingMode::OOO, &th).unwrap();
-                let slow = crate::workspace::tilt_capacity(&ev, z, AZIMUTHS).unwrap().capacity;
+                let slow = crate::workspace::tilt_capacity(&ev, z, AZIMUTHS)
+                    .unwrap()
+                    .capacity;
                 assert_eq!(fast, slow, "b = {b}, p = {p}, z = {z}");
             }
         }
@@ -344,7 +436,10 @@ mod tests {
                 for k in 0..=200 {
                     let t = cap * k as f64 / 200.0;
                     let (px, py) = psi_of_tilt(t, a);
-                    assert!(pose_usable(&model, z, px, py, WorkingMode::OOO, &th), "z {z}: unusable at t = {t} < {cap}, a = {a}");
+                    assert!(
+                        pose_usable(&model, z, px, py, WorkingMode::OOO, &th),
+                        "z {z}: unusable at t = {t} < {cap}, a = {a}"
+                    );
                 }
                 let (px, py) = psi_of_tilt(cap + 2e-3, a);
                 broken_above |= !pose_usable(&model, z, px, py, WorkingMode::OOO, &th);

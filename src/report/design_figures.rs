@@ -59,7 +59,12 @@ pub fn pareto_figure(design: &Design, evaluations: &[Evaluation], pareto: &[usiz
     let mut fig = Figure::new("Pareto front of the objectives");
     if objectives.len() == 1 {
         let m = objectives[0];
-        let pts = split_points(evaluations, |e| e.index.map(|k| k as f64), |e| e.metric(m), pareto);
+        let pts = split_points(
+            evaluations,
+            |e| e.index.map(|k| k as f64),
+            |e| e.metric(m),
+            pareto,
+        );
         fig = fig.panel(scatter(Panel::new(m.name(), "sample", &axis_label(m)), pts));
     }
     for i in 0..objectives.len() {
@@ -67,7 +72,11 @@ pub fn pareto_figure(design: &Design, evaluations: &[Evaluation], pareto: &[usiz
             let (a, b) = (objectives[i], objectives[j]);
             let pts = split_points(evaluations, |e| e.metric(a), |e| e.metric(b), pareto);
             fig = fig.panel(scatter(
-                Panel::new(&format!("{} vs {}", b.name(), a.name()), &axis_label(a), &axis_label(b)),
+                Panel::new(
+                    &format!("{} vs {}", b.name(), a.name()),
+                    &axis_label(a),
+                    &axis_label(b),
+                ),
                 pts,
             ));
         }
@@ -83,12 +92,17 @@ pub fn parameters_figure(design: &Design, evaluations: &[Evaluation], pareto: &[
         for (j, (p, _)) in design.space.iter().enumerate() {
             let pts = split_points(evaluations, |e| Some(e.params[j]), |e| e.metric(*m), pareto);
             fig = fig.panel(scatter(
-                Panel::new(&format!("{} vs {}", m.name(), p.name()), &format!("{} (m)", p.name()), &axis_label(*m)),
+                Panel::new(
+                    &format!("{} vs {}", m.name(), p.name()),
+                    &format!("{} (m)", p.name()),
+                    &axis_label(*m),
+                ),
                 pts,
             ));
         }
     }
-    fig.columns(design.space.len().min(4)).size(300 * design.space.len().clamp(2, 4) as u32, 300)
+    fig.columns(design.space.len().min(4))
+        .size(300 * design.space.len().clamp(2, 4) as u32, 300)
 }
 
 /// The optimiser's history: every evaluation's objective (feasible ones) and the best so far.
@@ -104,7 +118,11 @@ pub fn convergence_figure(objective: Metric, sense: Sense, history: &[HistoryPoi
             .filter(|h| h.phase == phase && h.feasible)
             .map(|h| (h.evaluation as f64, sign * h.objective))
             .collect();
-        panel = panel.with(Series::new(&format!("{phase} evaluations"), pts).markers().colour(colour));
+        panel = panel.with(
+            Series::new(&format!("{phase} evaluations"), pts)
+                .markers()
+                .colour(colour),
+        );
     }
     let best: Vec<(f64, f64)> = history
         .iter()
@@ -126,15 +144,23 @@ pub struct SketchItem {
 }
 
 /// Line sketches of designs at their home pose, at one scale.
-pub fn sketches_sheet<'a>(items: &'a [SketchItem], mode: crate::kinematics::inverse::WorkingMode) -> Result<Sheet<'a>, ReportError> {
+pub fn sketches_sheet<'a>(
+    items: &'a [SketchItem],
+    mode: crate::kinematics::inverse::WorkingMode,
+) -> Result<Sheet<'a>, ReportError> {
     let first = items.first().ok_or_else(|| ReportError::BadInput {
         what: "design sketches".to_string(),
         why: "no design to draw".to_string(),
     })?;
-    let mut sheet = Sheet::new(&first.model, "Pareto designs at their home pose (one scale)").columns(4.min(items.len()));
+    let mut sheet = Sheet::new(
+        &first.model,
+        "Pareto designs at their home pose (one scale)",
+    )
+    .columns(4.min(items.len()));
     for it in items {
         let x = nalgebra::Vector3::new(it.home[0], it.home[1], it.home[2]);
-        let c = configuration_at(&it.model, &x, mode).map_err(|e| ReportError::Analysis(e.to_string()))?;
+        let c = configuration_at(&it.model, &x, mode)
+            .map_err(|e| ReportError::Analysis(e.to_string()))?;
         sheet = sheet.cell_of(&it.label, &it.model, c);
     }
     Ok(sheet)
@@ -186,10 +212,15 @@ pub fn write_design_report(page: &DesignPage, dir: &Path) -> Result<Vec<PathBuf>
         "task: heights [{}, {}] m, required tilt {}, {}, mode {}",
         d.task.heights[0],
         d.task.heights[1],
-        d.task.tilt.map_or("none".to_string(), |t| format!("{t} rad ({:.2} deg)", t.to_degrees())),
+        d.task.tilt.map_or("none".to_string(), |t| format!(
+            "{t} rad ({:.2} deg)",
+            t.to_degrees()
+        )),
         match &d.task.motion {
-            crate::design::Motion::Trajectory { name, .. } => format!("trajectory {name} at {} Hz", d.task.rate_hz),
-            crate::design::Motion::StaticGrid => "static torques on the required workspace".to_string(),
+            crate::design::Motion::Trajectory { name, .. } =>
+                format!("trajectory {name} at {} Hz", d.task.rate_hz),
+            crate::design::Motion::StaticGrid =>
+                "static torques on the required workspace".to_string(),
         },
         d.task.mode
     ));
@@ -202,23 +233,37 @@ pub fn write_design_report(page: &DesignPage, dir: &Path) -> Result<Vec<PathBuf>
             .join(", "),
         d.best_by.name()
     ));
-    items.push(format!("{} scrambled Sobol samples, seed {}", d.samples, d.seed));
+    items.push(format!(
+        "{} scrambled Sobol samples, seed {}",
+        d.samples, d.seed
+    ));
     doc.list(&items);
 
     doc.section("Pareto front");
     doc.figure_svg(&pareto_fig.to_svg_string()?, "Pairwise objectives: infeasible designs in grey, feasible in blue, the Pareto front in red.");
-    doc.figure_svg(&params_fig.to_svg_string()?, "Each free parameter against each objective.");
+    doc.figure_svg(
+        &params_fig.to_svg_string()?,
+        "Each free parameter against each objective.",
+    );
     let metrics = d.measured_metrics();
     let mut header: Vec<String> = vec!["sample".to_string()];
     header.extend(d.space.iter().map(|(p, _)| format!("{} (m)", p.name())));
-    header.extend(metrics.iter().map(|m| format!("{} ({})", m.name(), m.unit())));
+    header.extend(
+        metrics
+            .iter()
+            .map(|m| format!("{} ({})", m.name(), m.unit())),
+    );
     let hdr: Vec<&str> = header.iter().map(String::as_str).collect();
     let mut table = Table::new(&hdr).caption("The Pareto designs (pareto.csv has every digit).");
     for &r in page.pareto.iter().take(40) {
         let e = &page.evaluations[r];
         let mut row = vec![e.index.map(|k| k.to_string()).unwrap_or_default()];
         row.extend(e.params.iter().map(|v| format!("{v:.4}")));
-        row.extend(metrics.iter().map(|&m| e.metric(m).map_or(String::new(), |v| format!("{v:.4}"))));
+        row.extend(
+            metrics
+                .iter()
+                .map(|&m| e.metric(m).map_or(String::new(), |v| format!("{v:.4}"))),
+        );
         table.push_row(&row);
     }
     doc.table(&table);
@@ -229,7 +274,10 @@ pub fn write_design_report(page: &DesignPage, dir: &Path) -> Result<Vec<PathBuf>
         sheet.save_png(&stem.with_extension("png"))?;
         files.push(stem.with_extension("svg"));
         files.push(stem.with_extension("png"));
-        doc.figure_svg(&sheet.to_svg_string()?, "Some Pareto designs at their home pose, drawn at one scale.");
+        doc.figure_svg(
+            &sheet.to_svg_string()?,
+            "Some Pareto designs at their home pose, drawn at one scale.",
+        );
     }
     doc.section("Best design");
     match page.best {
@@ -245,7 +293,10 @@ pub fn write_design_report(page: &DesignPage, dir: &Path) -> Result<Vec<PathBuf>
                 t.push_row(&[format!("{} (m)", p.name()), format!("{:.6}", e.params[j])]);
             }
             for &m in &metrics {
-                t.push_row(&[format!("{} ({})", m.name(), m.unit()), e.metric(m).map_or(String::new(), |v| format!("{v:.6}"))]);
+                t.push_row(&[
+                    format!("{} ({})", m.name(), m.unit()),
+                    e.metric(m).map_or(String::new(), |v| format!("{v:.6}")),
+                ]);
             }
             doc.table(&t);
         }
@@ -257,7 +308,10 @@ pub fn write_design_report(page: &DesignPage, dir: &Path) -> Result<Vec<PathBuf>
         doc.section("Optimisation");
         let fig = convergence_figure(*m, *s, history);
         save_figure(&fig, dir, "convergence", &mut files)?;
-        doc.figure_svg(&fig.to_svg_string()?, "Every feasible evaluation of the swarm and of the polish, and the best so far.");
+        doc.figure_svg(
+            &fig.to_svg_string()?,
+            "Every feasible evaluation of the swarm and of the polish, and the best so far.",
+        );
         doc.table(table);
     }
     doc.footer("rrs3 design: SI units in every file; designs.csv lists every sample with its reason when infeasible.");

@@ -7,7 +7,9 @@ use std::time::Instant;
 use anyhow::{bail, Context, Result};
 use rrs3::design::evaluate::{home_pose, sweep_with_progress, Evaluation, Evaluator};
 use rrs3::design::optimise::{minimise, Trial};
-use rrs3::design::output::{best_row, csv_text, evaluation_json, pareto_rows, summary_json, task_trajectory};
+use rrs3::design::output::{
+    best_row, csv_text, evaluation_json, pareto_rows, summary_json, task_trajectory,
+};
 use rrs3::design::{Design, Metric, Sense};
 use rrs3::report::design_figures::{write_design_report, DesignPage, SketchItem};
 use rrs3::report::html::Table;
@@ -64,7 +66,10 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
                 );
             };
             if !m.is_measured(&design.task) {
-                bail!("--optimise {name}: {name} is not measured by the task of {}", design.source);
+                bail!(
+                    "--optimise {name}: {name} is not measured by the task of {}",
+                    design.source
+                );
             }
             let sense = design.sense_of(m).unwrap_or(if m == Metric::TiltCapacity {
                 Sense::Maximise
@@ -95,7 +100,8 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
     };
 
     // Files.
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
     let mut files = Vec::new();
     let mut put = |name: &str, text: &str| -> Result<()> {
         let p = a.out.join(name);
@@ -103,26 +109,61 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
         files.push(p);
         Ok(())
     };
-    put("designs.csv", &csv_text(&design, &evaluations, 0..evaluations.len()))?;
-    put("pareto.csv", &csv_text(&design, &evaluations, pareto.iter().copied()))?;
+    put(
+        "designs.csv",
+        &csv_text(&design, &evaluations, 0..evaluations.len()),
+    )?;
+    put(
+        "pareto.csv",
+        &csv_text(&design, &evaluations, pareto.iter().copied()),
+    )?;
     let mut best_model = None;
     if let Some(r) = best {
         let e = &evaluations[r];
         let model = evaluator.model_of(&e.params)?;
-        put("best.toml", &model_file_text(&design, e, &model, &format!("the best design by {}", design.best_by.name())))?;
+        put(
+            "best.toml",
+            &model_file_text(
+                &design,
+                e,
+                &model,
+                &format!("the best design by {}", design.best_by.name()),
+            ),
+        )?;
         put("best_trajectory.toml", &task_trajectory(&design).to_toml())?;
         best_model = Some(model);
     }
     if let Some(o) = &optimum {
         let model = evaluator.model_of(&o.evaluation.params)?;
         if o.evaluation.feasible {
-            put("optimum.toml", &model_file_text(&design, &o.evaluation, &model, &format!("the optimum of {}", o.metric.name())))?;
+            put(
+                "optimum.toml",
+                &model_file_text(
+                    &design,
+                    &o.evaluation,
+                    &model,
+                    &format!("the optimum of {}", o.metric.name()),
+                ),
+            )?;
         }
         let mut text = String::from("evaluation,phase,objective,feasible,best\n");
         for h in &o.history {
             let sign = o.sense.to_cost(1.0);
-            let v = |x: f64| if x.is_finite() { (sign * x).to_string() } else { String::new() };
-            text.push_str(&format!("{},{},{},{},{}\n", h.evaluation, h.phase, v(h.objective), h.feasible, v(h.best)));
+            let v = |x: f64| {
+                if x.is_finite() {
+                    (sign * x).to_string()
+                } else {
+                    String::new()
+                }
+            };
+            text.push_str(&format!(
+                "{},{},{},{},{}\n",
+                h.evaluation,
+                h.phase,
+                v(h.objective),
+                h.feasible,
+                v(h.best)
+            ));
         }
         put("optimise.csv", &text)?;
     }
@@ -139,7 +180,9 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
     let picks: Vec<usize> = if sketch_rows.len() <= 4 {
         sketch_rows.clone()
     } else {
-        (0..4).map(|k| sketch_rows[k * (sketch_rows.len() - 1) / 3]).collect()
+        (0..4)
+            .map(|k| sketch_rows[k * (sketch_rows.len() - 1) / 3])
+            .collect()
     };
     let sketches: Vec<SketchItem> = picks
         .iter()
@@ -152,7 +195,12 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
                 design
                     .objectives
                     .iter()
-                    .map(|(m, _)| format!("{} = {:.4} {}", m.name(), e.metric(*m).unwrap_or(f64::NAN), m.unit()))
+                    .map(|(m, _)| format!(
+                        "{} = {:.4} {}",
+                        m.name(),
+                        e.metric(*m).unwrap_or(f64::NAN),
+                        m.unit()
+                    ))
                     .collect::<Vec<_>>()
                     .join("\n")
             );
@@ -207,7 +255,10 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
         seconds,
         evaluations.len() as f64 / seconds.max(1e-9)
     );
-    println!("feasible: {feasible}; Pareto front: {} designs", pareto.len());
+    println!(
+        "feasible: {feasible}; Pareto front: {} designs",
+        pareto.len()
+    );
     match best {
         Some(r) => {
             let e = &evaluations[r];
@@ -236,14 +287,28 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
             .map(|((p, _), v)| format!("{} = {v:.6} m", p.name()))
             .collect();
         println!("  {}", params.join(", "));
-        let active: Vec<&str> = o.active.iter().filter(|x| x.2).map(|x| x.0.as_str()).collect();
+        let active: Vec<&str> = o
+            .active
+            .iter()
+            .filter(|x| x.2)
+            .map(|x| x.0.as_str())
+            .collect();
         println!(
             "  active constraints: {}",
-            if active.is_empty() { "none".to_string() } else { active.join(", ") }
+            if active.is_empty() {
+                "none".to_string()
+            } else {
+                active.join(", ")
+            }
         );
     }
     let _ = best_model;
-    println!("wrote {} files to {}; open {}", files.len(), a.out.display(), a.out.join("design.html").display());
+    println!(
+        "wrote {} files to {}; open {}",
+        files.len(),
+        a.out.display(),
+        a.out.join("design.html").display()
+    );
     Ok(())
 }
 
@@ -260,7 +325,9 @@ fn metric_line(design: &Design, e: &Evaluation) -> String {
 }
 
 fn model_file_text(design: &Design, e: &Evaluation, model: &Model, what: &str) -> String {
-    let sample = e.index.map_or("an optimiser point".to_string(), |k| format!("sample {k}"));
+    let sample = e
+        .index
+        .map_or("an optimiser point".to_string(), |k| format!("sample {k}"));
     format!(
         "# {what} of {} ({sample}), scaled from base {}: rrs3 design\n{}",
         design.source,
@@ -269,18 +336,27 @@ fn model_file_text(design: &Design, e: &Evaluation, model: &Model, what: &str) -
     )
 }
 
-fn run_optimiser(evaluator: &Evaluator, sweep: &[Evaluation], metric: Metric, sense: Sense) -> Result<OptimiseReport> {
+fn run_optimiser(
+    evaluator: &Evaluator,
+    sweep: &[Evaluation],
+    metric: Metric,
+    sense: Sense,
+) -> Result<OptimiseReport> {
     let design = evaluator.design();
     let trial_of = |e: &Evaluation| Trial {
         objective: e.metric(metric).map_or(f64::NAN, |v| sense.to_cost(v)),
         violation: e.violation,
     };
-    let mut ranked: Vec<(Vec<f64>, Trial)> = sweep.iter().map(|e| (e.params.clone(), trial_of(e))).collect();
+    let mut ranked: Vec<(Vec<f64>, Trial)> = sweep
+        .iter()
+        .map(|e| (e.params.clone(), trial_of(e)))
+        .collect();
     ranked.sort_by(|a, b| a.1.cost().total_cmp(&b.1.cost()));
     ranked.truncate(design.optimise.particles);
     let bounds: Vec<[f64; 2]> = design.space.iter().map(|(_, r)| *r).collect();
     let f = |x: &[f64]| trial_of(&evaluator.evaluate(x));
-    let opt = minimise(&bounds, &f, &ranked, &design.optimise).map_err(|e| anyhow::anyhow!("optimiser: {e}"))?;
+    let opt = minimise(&bounds, &f, &ranked, &design.optimise)
+        .map_err(|e| anyhow::anyhow!("optimiser: {e}"))?;
     let evaluation = evaluator.evaluate(&opt.x);
     let active = active_constraints(design, &evaluation);
     Ok(OptimiseReport {
@@ -308,10 +384,18 @@ fn active_constraints(design: &Design, e: &Evaluation) -> Vec<(String, f64, bool
         }
     }
     if let Some(m) = e.margins.serial {
-        out.push(("serial measure on the motion".to_string(), m, m.abs() <= 1e-3));
+        out.push((
+            "serial measure on the motion".to_string(),
+            m,
+            m.abs() <= 1e-3,
+        ));
     }
     if let Some(m) = e.margins.parallel {
-        out.push(("parallel measure on the motion".to_string(), m, m.abs() <= 1e-3));
+        out.push((
+            "parallel measure on the motion".to_string(),
+            m,
+            m.abs() <= 1e-3,
+        ));
     }
     out
 }
@@ -328,7 +412,9 @@ fn optimum_table(design: &Design, o: &OptimiseReport) -> Table {
     for m in design.measured_metrics() {
         t.push_row(&[
             format!("{} ({})", m.name(), m.unit()),
-            o.evaluation.metric(m).map_or(String::new(), |v| format!("{v:.6}")),
+            o.evaluation
+                .metric(m)
+                .map_or(String::new(), |v| format!("{v:.6}")),
         ]);
     }
     for (name, margin, active) in &o.active {

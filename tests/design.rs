@@ -559,3 +559,78 @@ fn optimiser_matches_a_brute_force_scan_in_two_parameters() {
         81,
     );
 }
+
+/// A base model with joint limits: the limits scale unchanged into every design, feasibility
+/// agrees with `rrs3 trajectory` (which checks the limits along the motion) and the tilt
+/// capacity with `rrs3 workspace`.
+#[test]
+fn designs_of_a_model_with_limits_agree_with_the_other_commands() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = rrs3::model::DEFAULT_MODEL_TOML.to_string() + "\n[limits]\ntheta = [-1.4, 0.6]\nelbow = [-2.9, -0.3]\nsphere_cone = 0.6\nsphere_axis = \"home\"\n";
+    write(dir.path(), "limited.toml", &base);
+    let text = example(8).replace("base = \"iztech\"", "base = \"limited.toml\"");
+    let design = Design::from_toml_str(&text, "d.toml", dir.path()).unwrap();
+    let ev = Evaluator::new(&design);
+    let rows = sweep(&design, 0..8).unwrap();
+    let mut checked = 0;
+    for e in &rows {
+        let Ok(model) = ev.model_of(&e.params) else {
+            continue;
+        };
+        assert_eq!(model.limits(), design.base.limits());
+        let mfile = write(dir.path(), "m.toml", &model.to_toml());
+        let out = dir.path().join("traj");
+        let o = rrs3()
+            .args([
+                "--model",
+                mfile.to_str().unwrap(),
+                "trajectory",
+                "--rate",
+                "100",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        // A feasible design's motion passes; one whose first reason is the motion fails there
+        // with the same message (other reasons come first and say nothing of the motion).
+        match e.reason.as_deref() {
+            None => assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr)),
+            Some(r) if r.starts_with("trajectory") => {
+                assert!(!o.status.success());
+                assert!(String::from_utf8_lossy(&o.stderr).contains(r), "{r}");
+            }
+            Some(_) => {}
+        }
+        if e.feasible {
+            let mut worst = f64::INFINITY;
+            for z in ["0.8", "0.9", "1"] {
+                let o = rrs3()
+                    .args([
+                        "--model",
+                        mfile.to_str().unwrap(),
+                        "workspace",
+                        "--z",
+                        z,
+                        "--resolution",
+                        "3",
+                        "--json",
+                        "--out",
+                    ])
+                    .arg(dir.path().join("ws"))
+                    .output()
+                    .unwrap();
+                assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+                let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+                worst = worst.min(v["tilt_capacity_rad"].as_f64().unwrap());
+            }
+            assert_eq!(e.metric(Metric::TiltCapacity), Some(worst));
+        }
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked}");
+    assert!(
+        rows.iter().any(|e| e.feasible),
+        "no feasible design with limits"
+    );
+}

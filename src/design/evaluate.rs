@@ -280,8 +280,17 @@ impl<'a> Evaluator<'a> {
     ) {
         let th = &self.thresholds;
         let mut first: Option<TrajectoryError> = None;
-        let mut first_limit: Option<String> = None;
         let mut bad = 0usize;
+        // The limit check of `trajectory::validate_with`, when the model has limits.
+        let limits = match ws {
+            None => None,
+            Some(_) => match workspace::Evaluator::limits_only(model, mode) {
+                Ok(ev) => Some(ev),
+                Err(err) => {
+                    return fail(e, TrajectoryError::Limits(err.to_string()).to_string(), 1.0)
+                }
+            },
+        };
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
         let mut reachable = true;
         for &(t, x) in &self.check {
@@ -294,24 +303,10 @@ impl<'a> Evaluator<'a> {
                     continue;
                 }
             }
-            match check_pose(model, t, &x, mode, th) {
+            match check_pose(model, limits.as_ref(), t, &x, mode, th) {
                 Ok((s, p)) => {
                     min_serial = min_serial.min(s);
                     min_parallel = min_parallel.min(p);
-                    if let Some(ev) = ws {
-                        if !ev.usable(x[0], x[1], x[2]) {
-                            bad += 1;
-                            if first_limit.is_none() {
-                                let why = ev.why_not_usable(&ev.measure(x[0], x[1], x[2]));
-                                first_limit = Some(format!(
-                                    "trajectory leaves the joint limits at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): {why}",
-                                    x[0],
-                                    x[1].to_degrees(),
-                                    x[2].to_degrees()
-                                ));
-                            }
-                        }
-                    }
                 }
                 Err((err, measures)) => {
                     bad += 1;
@@ -332,8 +327,12 @@ impl<'a> Evaluator<'a> {
             e.margins.serial = Some(min_serial - th.min_serial);
             e.margins.parallel = Some(min_parallel - th.min_parallel);
         }
-        if let Some(why) = first.map(|err| err.to_string()).or(first_limit) {
-            fail(e, why, 1.0 + bad as f64 / self.check.len() as f64);
+        if let Some(err) = first {
+            fail(
+                e,
+                err.to_string(),
+                1.0 + bad as f64 / self.check.len() as f64,
+            );
             return;
         }
         // Torques, rates and power at the task rate, as `rrs3 trajectory` sums them.
@@ -450,12 +449,13 @@ impl<'a> Evaluator<'a> {
     }
 }
 
-/// The check of [`crate::trajectory::validate_with`] at one pose, with the same errors: the
-/// serial and parallel measures, or the failure (with the measures when the pose is
-/// reachable).
+/// The check of [`crate::trajectory::validate_with`] at one pose, with the same errors
+/// (reach, serial, parallel, then the joint limits of `limits`): the serial and parallel
+/// measures, or the failure (with the measures when the pose is reachable).
 #[allow(clippy::type_complexity)]
 fn check_pose(
     model: &Model,
+    limits: Option<&workspace::Evaluator>,
     t: f64,
     x: &Vector3<f64>,
     mode: WorkingMode,
@@ -528,6 +528,19 @@ fn check_pose(
                 x: xa,
                 measure: parallel,
                 threshold: th.min_parallel,
+            },
+            Some((serial, parallel)),
+        ));
+    }
+    if let Some(b) = limits.and_then(|ev| ev.limit_breach(&pose, &joints)) {
+        return Err((
+            TrajectoryError::LimitBroken {
+                t,
+                x: xa,
+                leg: b.leg,
+                limit: b.limit,
+                value: b.value,
+                range: b.range,
             },
             Some((serial, parallel)),
         ));

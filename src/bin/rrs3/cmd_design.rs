@@ -248,12 +248,11 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
     }
     let feasible = evaluations.iter().filter(|e| e.feasible).count();
     println!(
-        "design {}: {} samples of {} free parameters evaluated in {:.2} s ({:.1} designs/s)",
+        "design {}: {} samples of {} free parameters evaluated in {:.2} s",
         design.source,
         evaluations.len(),
         design.space.len(),
-        seconds,
-        evaluations.len() as f64 / seconds.max(1e-9)
+        seconds
     );
     println!(
         "feasible: {feasible}; Pareto front: {} designs",

@@ -36,7 +36,8 @@ pub struct Args {
     /// The direction the platform normal leans to, from the base x axis (deg); needs --tilt.
     #[arg(long, allow_hyphen_values = true, requires = "tilt")]
     pub azimuth: Option<f64>,
-    /// Only this working mode: three letters, 'o' elbow-out or 'i' elbow-in per leg (e.g. ooo).
+    /// Only this working mode: three letters, one per leg, 'o' elbow-out (sin(phi - theta)
+    /// < 0) or 'i' elbow-in, e.g. ooo [default: all eight].
     #[arg(long)]
     pub mode: Option<WorkingMode>,
     /// Print JSON in SI units instead of a table.

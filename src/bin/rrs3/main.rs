@@ -13,6 +13,7 @@ mod cmd_paper;
 mod cmd_simulate;
 mod cmd_trajectory;
 mod cmd_velocity;
+mod cmd_view;
 mod cmd_workspace;
 mod common;
 
@@ -60,6 +61,8 @@ enum Command {
     ExportMjcf(cmd_export_mjcf::Args),
     /// Design sweeps: Pareto fronts and optimisation of the geometry for a task.
     Design(cmd_design::Args),
+    /// The interactive 3-D view of the machine as one offline HTML file.
+    View(cmd_view::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -119,6 +122,7 @@ fn main() -> ExitCode {
         Command::Fk(a) => cmd_fk::run(&model, a),
         Command::Design(a) => cmd_design::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
+        Command::View(a) => cmd_view::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -22,6 +22,7 @@
 
 pub mod analysis;
 pub mod atomic_file;
+pub mod design;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;

@@ -30,14 +30,20 @@ fn examples(readme: &str) -> Vec<Example> {
             continue;
         }
         let block: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != "```").collect();
+        // Output lines belong to a command of the same block (a block of another program's
+        // output, with no `$ rrs3` line, is not checked).
+        let mut in_rrs3 = false;
         for l in block {
             if let Some(cmd) = l.strip_prefix("$ rrs3 ") {
+                in_rrs3 = true;
                 out.push(Example {
                     cmd: cmd.to_string(),
                     expected: Vec::new(),
                     toml_above: toml.clone(),
                 });
-            } else if let Some(e) = out.last_mut().filter(|_| !l.starts_with('$')) {
+            } else if l.starts_with('$') {
+                in_rrs3 = false;
+            } else if let Some(e) = out.last_mut().filter(|_| in_rrs3) {
                 e.expected.push(l.to_string());
             }
         }
@@ -139,6 +145,13 @@ fn every_readme_example_prints_what_the_readme_shows() {
     } in &examples
     {
         let args: Vec<&str> = cmd.split_whitespace().collect();
+        // A design file the README shows above the command.
+        if args.first() == Some(&"design") {
+            if let Some(k) = args.iter().position(|a| *a == "--file") {
+                let text = toml_above.as_deref().expect("a --file design shown above");
+                std::fs::write(dir.path().join(args[k + 1]), text).unwrap();
+            }
+        }
         // A model file the README shows above the command.
         if let Some(k) = args.iter().position(|a| *a == "--model") {
             let file = dir.path().join(args[k + 1]);

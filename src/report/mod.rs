@@ -7,6 +7,7 @@
 //! No network. Files are written atomically: to a temporary file
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
+pub mod design_figures;
 pub mod drawing;
 pub mod font;
 pub mod heatmap;

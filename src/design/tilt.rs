@@ -1,0 +1,450 @@
+//! Usable poses and the tilt capacity of a height, as the design evaluation measures them.
+//!
+//! The definitions are the workspace layer's ([`crate::workspace`]): a pose is *usable* when
+//! every leg reaches it, it is inside every joint limit, min |sin(φ_i − θ_i)| ≥ `min_serial`
+//! and the parallel measure ≥ `min_parallel`; the *tilt capacity* at height z is the smallest
+//! ray capacity over 720 azimuths a_k = −π + 2πk/720 (each ray stepped by 0.25° to its first
+//! unusable tilt, bisected to 1e-7 rad, ending at 89°), refined by a golden-section search
+//! between the neighbours of the worst azimuth.
+//!
+//! [`tilt_capacity`] computes exactly that, faster, for the many models of a sweep:
+//! - for a model without joint limits, the usable test is [`pose_measures_fast`], a
+//!   trigonometry-free form of the same measures (equal to round-off, tested), and rays are
+//!   only stepped up to the smallest capacity found so far ([`ray_capacity_below`]), which
+//!   leaves the minimum unchanged;
+//! - with joint limits it calls [`crate::workspace::tilt_capacity`] itself.
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::kinematics::inverse::{solve_leg, IkSolution, LegMode, WorkingMode};
+use crate::kinematics::singularity::{inverse_condition, singularity_measures};
+use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
+use crate::model::{Model, LEG_DIRECTIONS};
+use crate::orientation::psi_of_tilt;
+use crate::pose::Pose;
+pub use crate::workspace::capacity::{RAY_END, RAY_STEP, TILT_TOL};
+use crate::workspace::{Thresholds, WorkspaceError};
+
+/// Azimuths per height.
+pub const AZIMUTHS: usize = 720;
+
+/// The serial and parallel measures of pose (z, ψx, ψy) in `mode`, or `None` if a leg cannot
+/// reach it. No allocation.
+#[inline]
+pub fn pose_measures(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, f64)> {
+    let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
+    let s = pose.sphere_centres();
+    let mut joints = IkSolution {
+        mode,
+        theta: [0.0; 3],
+        phi: [0.0; 3],
+        leg_singular: [false; 3],
+    };
+    let mut serial = f64::INFINITY;
+    for (i, s_i) in s.iter().enumerate() {
+        let leg = solve_leg(model, i, s_i).ok()?;
+        serial = serial.min(leg.elbow_sine);
+        let (theta, phi) = leg.get(mode.0[i]);
+        joints.theta[i] = theta;
+        joints.phi[i] = phi;
+        joints.leg_singular[i] = leg.singular();
+    }
+    let parallel = singularity_measures(model, &pose, &joints).parallel;
+    Some((serial, parallel))
+}
+
+/// [`pose_measures`] without trigonometry of the joint angles: each leg's elbow follows from
+/// the circle intersection in its plane (as in `solve_leg`, cos θ and sin θ from the vector
+/// form, no atan2), the upper-link direction e(φ) = (S − E)/l2, and the rows of A are
+/// e(φ_i)ᵀ J_S_i as in `LegConstraints::new`. Equal to it to round-off (tested).
+#[inline]
+pub fn pose_measures_fast(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, f64)> {
+    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a)| (serial, inverse_condition(&a)))
+}
+
+/// The serial measure and Â = A·diag(1, 1/p, 1/p) of a pose, or `None` if a leg cannot reach.
+#[inline(always)]
+fn kernel(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+) -> Option<(f64, Matrix3<f64>)> {
+    let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
+    let frame = PlatformFrame::new(model, &pose);
+    let (j_omega, _, j_o7) = frame.jacobians(model.p());
+    let (b, l1, l2) = (model.b(), model.l1(), model.l2());
+    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
+    let tol = 1e-12 * max_reach;
+    let mut a = Matrix3::zeros();
+    let mut serial = f64::INFINITY;
+    for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
+        let s = pose.o7 + frame.spheres[i];
+        let rho = c * s.x + sn * s.y - b;
+        let zz = s.z;
+        let d2 = rho * rho + zz * zz;
+        let d = d2.sqrt();
+        if d > max_reach + tol || d < min_reach - tol || d == 0.0 {
+            return None;
+        }
+        let r = 2.0 * l1 * d;
+        let (cos_g, sin_g) = (-2.0 * l1 * rho / r, 2.0 * l1 * zz / r);
+        let cos_d = (-(d2 + l1 * l1 - l2 * l2) / r).clamp(-1.0, 1.0);
+        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+        let root = disc.max(0.0).sqrt();
+        let sin_d = root / r;
+        serial = serial.min((root / (2.0 * l1 * l2)).min(1.0));
+        let sigma = if mode.0[i] == LegMode::In { 1.0 } else { -1.0 };
+        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
+        let st = sin_g * cos_d + sigma * cos_g * sin_d;
+        // S − E in the leg plane: radial ρ − l1 cos θ, vertical z + l1 sin θ.
+        let (er, ez) = ((rho - l1 * ct) / l2, (zz + l1 * st) / l2);
+        let e_phi = Vector3::new(er * c, er * sn, ez);
+        let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+        a.set_row(i, &(e_phi.transpose() * j_s));
+    }
+    let p = model.p();
+    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+    Some((serial, a * scale))
+}
+
+/// Whether pose (z, ψx, ψy) is usable in `mode`, joint limits left out. No allocation.
+#[inline]
+///
+/// The parallel test first tries a certified lower bound of the measure: with σ1 ≥ σ2 ≥ σ3
+/// the singular values of Â, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/σ1³ ≥ |det Â|/‖Â‖_F³. When
+/// the bound clears the threshold (with a margin far above rounding) the pose passes without
+/// the closed-form singular values; otherwise they decide, exactly as in the reference.
+pub fn pose_usable(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> bool {
+    let Some((serial, a)) = kernel(model, z, psi_x, psi_y, mode) else {
+        return false;
+    };
+    // NaN fails too.
+    if serial.is_nan() || serial < th.min_serial {
+        return false;
+    }
+    let f2 = a.norm_squared();
+    let bound = a.determinant().abs() / (f2 * f2.sqrt());
+    if bound.is_finite() && bound >= th.min_parallel * (1.0 + 1e-9) + 1e-300 {
+        return true;
+    }
+    inverse_condition(&a) >= th.min_parallel
+}
+
+/// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ [`TILT_TOL`]; the usable end.
+fn bisect(mut lo: f64, mut hi: f64, usable: impl Fn(f64) -> bool) -> f64 {
+    while (hi - lo).abs() > TILT_TOL {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        if usable(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
+/// The capacity of the ray at `azimuth` (rad) of a model without limits, as
+/// [`crate::workspace::ray_capacity`] defines it.
+pub fn ray_capacity(
+    model: &Model,
+    z: f64,
+    azimuth: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> f64 {
+    ray_capacity_below(model, z, azimuth, mode, th, f64::INFINITY)
+}
+
+/// [`ray_capacity`] when it is below `bound`; otherwise some tilt ≥ `bound` (the ray is then
+/// stepped only to the first step at or above `bound`). A ray usable on every step up to one
+/// ≥ `bound` has its capacity beyond that step, so the minimum over rays is unchanged.
+pub fn ray_capacity_below(
+    model: &Model,
+    z: f64,
+    azimuth: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+    bound: f64,
+) -> f64 {
+    let usable = |t: f64| {
+        let (px, py) = psi_of_tilt(t, azimuth);
+        pose_usable(model, z, px, py, mode, th)
+    };
+    if !usable(0.0) {
+        return 0.0;
+    }
+    let steps = (RAY_END / RAY_STEP).ceil() as usize;
+    let mut prev = 0.0;
+    for k in 1..=steps {
+        let t = (k as f64 * RAY_STEP).min(RAY_END);
+        if !usable(t) {
+            return bisect(prev, t, usable);
+        }
+        prev = t;
+        if prev >= bound {
+            return prev;
+        }
+    }
+    RAY_END
+}
+
+/// The tilt capacity at height `z` (m) in `mode` (rad; module docs). Fails only for a model
+/// with limits whose home pose cannot be found (the socket axis may depend on it).
+pub fn tilt_capacity(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> Result<f64, WorkspaceError> {
+    if !model.limits().is_empty() {
+        let ev = crate::workspace::Evaluator::new(model, mode, *th)?;
+        return Ok(crate::workspace::tilt_capacity(&ev, z, AZIMUTHS)?.capacity);
+    }
+    Ok(tilt_capacity_without_limits(model, z, mode, th))
+}
+
+/// [`tilt_capacity`] of a model without joint limits (the limits are not looked at).
+pub fn tilt_capacity_without_limits(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> f64 {
+    if !pose_usable(model, z, 0.0, 0.0, mode, th) {
+        return 0.0;
+    }
+    let n = AZIMUTHS;
+    let az = |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+    let (mut k_min, mut best_t) = (0, f64::INFINITY);
+    for k in 0..n {
+        let c = ray_capacity_below(model, z, az(k), mode, th, best_t);
+        if c < best_t {
+            (k_min, best_t) = (k, c);
+        }
+    }
+    // Golden-section refinement between the neighbours of the worst azimuth, step for step
+    // as in the workspace layer.
+    let f = |a: f64| ray_capacity(model, z, a, mode, th);
+    let step = 2.0 * std::f64::consts::PI / n as f64;
+    let (mut lo, mut hi) = (az(k_min) - step, az(k_min) + step);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = hi - g * (hi - lo);
+    let mut x2 = lo + g * (hi - lo);
+    let mut f1 = f(x1);
+    let mut f2 = f(x2);
+    for _ in 0..30 {
+        best_t = best_t.min(f1).min(f2);
+        if f1 < f2 {
+            hi = x2;
+            (x2, f2) = (x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            (x1, f1) = (x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    best_t.min(f1).min(f2)
+}
+
+/// The home pose (z, ψx, ψy) (m, rad, rad) of a model as the workspace layer resolves it: the
+/// model's `home` key, or the computed one.
+pub fn home_pose(
+    model: &Model,
+    mode: WorkingMode,
+    th: &Thresholds,
+) -> Result<[f64; 3], WorkspaceError> {
+    Ok(crate::workspace::Evaluator::new(model, mode, *th)?.home())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The fast measures against `solve_leg` + `singularity_measures`, over random poses,
+    /// modes and geometries.
+    #[test]
+    fn fast_measures_match_the_reference() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(10);
+        let base = Model::default();
+        let mut compared = 0;
+        for case in 0..20_000 {
+            let model = if case % 4 == 0 {
+                base.clone()
+            } else {
+                let g = crate::model::Geometry {
+                    base_radius: rng.random_range(0.3..0.8),
+                    platform_radius: rng.random_range(0.2..0.7),
+                    lower_link_length: rng.random_range(0.4..1.0),
+                    upper_link_length: rng.random_range(0.5..1.1),
+                };
+                Model::new(
+                    9.81,
+                    g,
+                    *base.lower_link(),
+                    *base.upper_link(),
+                    *base.platform(),
+                    None,
+                    None,
+                )
+                .unwrap()
+            };
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let z = rng.random_range(0.2..1.6);
+            let (px, py) = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+            let slow = pose_measures(&model, z, px, py, mode);
+            let fast = pose_measures_fast(&model, z, px, py, mode);
+            match (slow, fast) {
+                (None, None) => {}
+                (Some((s0, p0)), Some((s1, p1))) => {
+                    compared += 1;
+                    assert!((s0 - s1).abs() <= 1e-13, "serial {s0} vs {s1}");
+                    // Near a parallel singularity the measure is relative to 1/cond.
+                    assert!(
+                        (p0 - p1).abs() <= 1e-11 * (1.0 + 1.0 / p0.max(1e-3)),
+                        "parallel {p0} vs {p1}"
+                    );
+                }
+                other => panic!(
+                    "reachability differs: {other:?} at z = {z}, psi = ({px}, {py}), mode {mode}"
+                ),
+            }
+        }
+        assert!(compared > 5_000, "{compared}");
+    }
+
+    /// The bounded usable test against the measures, on random poses and thresholds.
+    #[test]
+    fn usable_test_matches_the_measures() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let model = Model::default();
+        for _ in 0..20_000 {
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let (z, px, py) = (
+                rng.random_range(0.3..1.5),
+                rng.random_range(-0.9..0.9),
+                rng.random_range(-0.9..0.9),
+            );
+            let th = Thresholds {
+                min_serial: rng.random_range(0.0..0.5),
+                min_parallel: rng.random_range(0.0..0.5),
+            };
+            let want = pose_measures_fast(&model, z, px, py, mode)
+                .is_some_and(|(s, p)| s >= th.min_serial && p >= th.min_parallel);
+            assert_eq!(pose_usable(&model, z, px, py, mode, &th), want);
+        }
+    }
+
+    /// The bounded rays give the same minimum as full rays.
+    #[test]
+    fn bounded_rays_give_the_full_minimum() {
+        let model = Model::default();
+        let th = Thresholds::default();
+        for z in [0.8, 0.9, 1.0] {
+            let mut full = f64::INFINITY;
+            for j in 0..90 {
+                let a = j as f64 * std::f64::consts::TAU / 90.0;
+                full = full.min(ray_capacity(&model, z, a, WorkingMode::OOO, &th));
+            }
+            let mut worst = f64::INFINITY;
+            for j in 0..90 {
+                let a = j as f64 * std::f64::consts::TAU / 90.0;
+                worst = worst.min(ray_capacity_below(
+                    &model,
+                    z,
+                    a,
+                    WorkingMode::OOO,
+                    &th,
+                    worst,
+                ));
+            }
+            assert_eq!(full, worst);
+        }
+    }
+
+    /// The fast tilt capacity equals the workspace layer's, bit for bit, on several geometries.
+    #[test]
+    fn tilt_capacity_equals_the_workspace_layer() {
+        let base = Model::default();
+        let th = Thresholds::default();
+        for (b, p) in [(0.544, 0.544), (0.62, 0.38), (0.45, 0.5)] {
+            let g = crate::model::Geometry {
+                base_radius: b,
+                platform_radius: p,
+                ..*base.geometry()
+            };
+            let model = Model::new(
+                9.81,
+                g,
+                *base.lower_link(),
+                *base.upper_link(),
+                *base.platform(),
+                None,
+                None,
+            )
+            .unwrap();
+            let ev = crate::workspace::Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
+            for z in [0.8, 1.0] {
+                let fast = tilt_capacity(&model, z, WorkingMode::OOO, &th).unwrap();
+                let slow = crate::workspace::tilt_capacity(&ev, z, AZIMUTHS)
+                    .unwrap()
+                    .capacity;
+                assert_eq!(fast, slow, "b = {b}, p = {p}, z = {z}");
+            }
+        }
+    }
+
+    /// The tilt capacity against a brute-force dense scan of (tilt, azimuth): every scanned
+    /// orientation below the capacity is usable, and some orientation just above it is not.
+    #[test]
+    fn tilt_capacity_against_a_dense_scan() {
+        let model = Model::default();
+        let th = Thresholds::default();
+        for z in [0.85, 1.0] {
+            let cap = tilt_capacity(&model, z, WorkingMode::OOO, &th).unwrap();
+            assert!(cap > 0.1 && cap < RAY_END, "{cap}");
+            let mut broken_above = false;
+            for j in 0..1440 {
+                let a = j as f64 * std::f64::consts::TAU / 1440.0;
+                for k in 0..=200 {
+                    let t = cap * k as f64 / 200.0;
+                    let (px, py) = psi_of_tilt(t, a);
+                    assert!(
+                        pose_usable(&model, z, px, py, WorkingMode::OOO, &th),
+                        "z {z}: unusable at t = {t} < {cap}, a = {a}"
+                    );
+                }
+                let (px, py) = psi_of_tilt(cap + 2e-3, a);
+                broken_above |= !pose_usable(&model, z, px, py, WorkingMode::OOO, &th);
+            }
+            assert!(broken_above, "z {z}: nothing breaks just above {cap}");
+        }
+    }
+}

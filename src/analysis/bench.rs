@@ -202,7 +202,7 @@ pub fn run_all(
         Err(WorkspaceError::Kinematics(e)) => return Err(e),
         Err(_) => {}
     }
-    out.push(crate::design::timing::bench_entry(cfg));
+    out.push(super::design_bench::bench_entry(cfg));
     Ok(out)
 }
 

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod checks;
+pub mod design_bench;
 pub mod method;
 
 pub use method::{inverse_dynamics_batch, InverseDynamics, Method};

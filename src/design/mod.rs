@@ -87,7 +87,6 @@ pub mod pareto;
 pub mod scaling;
 pub mod sobol;
 pub mod tilt;
-pub mod timing;
 
 use thiserror::Error;
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::drawing::{configuration_at, Sheet};
 use super::html::{HtmlDocument, Table};
-use super::outputs::{ensure_dir, save_figure};
+use super::trajectory_files::{ensure_dir, save_figure};
 use super::plot::{Figure, Panel, Series};
 use super::ReportError;
 use crate::design::evaluate::Evaluation;

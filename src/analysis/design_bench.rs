@@ -1,11 +1,10 @@
-//! The `rrs3 bench` entry of the design layer: `design_per_s`, designs evaluated per second
-//! (every core) on the example design problem ([`super::EXAMPLE_DESIGN_TOML`]).
+//! The `rrs3 bench` entry of the design loop: `design_per_s`, designs evaluated per second
+//! (every core) on the example design problem ([`crate::design::EXAMPLE_DESIGN_TOML`]).
 
 use std::path::Path;
 
-use crate::bench::{time_per_call, BenchConfig, BenchResult};
-
-use super::{sweep, Design};
+use super::bench::{time_per_call, BenchConfig, BenchResult};
+use crate::design::{sweep, Design, EXAMPLE_DESIGN_TOML};
 
 /// Samples per timed sweep.
 pub const BENCH_SAMPLES: u64 = 64;
@@ -14,7 +13,7 @@ pub const BENCH_SAMPLES: u64 = 64;
 /// azimuths, the default trajectory at 100 Hz by virtual work), every core.
 pub fn bench_entry(cfg: &BenchConfig) -> BenchResult {
     let design = Design::from_toml_str(
-        super::EXAMPLE_DESIGN_TOML,
+        EXAMPLE_DESIGN_TOML,
         "<example design>",
         Path::new("."),
     )

@@ -10,7 +10,9 @@ use std::time::Instant;
 use super::method::{InverseDynamics, Multibody};
 use crate::dynamics::{lagrange, virtual_work, TaskState};
 use crate::kinematics::forward::forward_kinematics;
-use crate::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
+use crate::kinematics::inverse::{
+    inverse_kinematics, inverse_kinematics_cos_sin, inverse_kinematics_mode, WorkingMode,
+};
 use crate::kinematics::velocity::KinematicState;
 use crate::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use crate::simulate::plant::ReducedPlant;
@@ -111,6 +113,20 @@ pub fn run_all(
                 p.and_then(|p| inverse_kinematics(model, &p))
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
+    });
+    out.push(BenchResult {
+        key: "ik_cos_sin_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                let p = Pose::new(
+                    model,
+                    black_box(0.9),
+                    black_box(-0.17453),
+                    black_box(0.261799),
+                );
+                p.and_then(|p| inverse_kinematics_cos_sin(model, &p))
+            }),
+        what: "IK of one pose, all 8 solutions as cos/sin of theta, phi (no angles; pose constraints included)",
     });
     let theta = inverse_kinematics_mode(model, &pose, WorkingMode::OOO)?.theta;
     forward_kinematics(model, &theta)?;

@@ -141,6 +141,200 @@ pub fn solve_leg(
     })
 }
 
+/// Both solutions of one leg as cosines and sines of θ and φ, with no trigonometric function
+/// and one square root (module [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
+/// in [`LegSolutions`].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LegCosSin {
+    /// cos θ and sin θ of the two solutions.
+    pub cos_theta: [f64; 2],
+    /// sin θ of the two solutions.
+    pub sin_theta: [f64; 2],
+    /// cos φ of the two solutions.
+    pub cos_phi: [f64; 2],
+    /// sin φ of the two solutions.
+    pub sin_phi: [f64; 2],
+    /// |sin(φ − θ)| (equal for both solutions), as [`LegSolutions::elbow_sine`].
+    pub elbow_sine: f64,
+}
+
+impl LegCosSin {
+    /// Whether the leg is at (or within [`LEG_SINGULAR_TOL`] of) a serial singularity.
+    pub fn singular(&self) -> bool {
+        self.elbow_sine < LEG_SINGULAR_TOL
+    }
+
+    /// (cos θ, sin θ, cos φ, sin φ) of the requested mode.
+    #[inline]
+    pub fn get(&self, mode: LegMode) -> (f64, f64, f64, f64) {
+        let k = usize::from(mode == LegMode::In);
+        (
+            self.cos_theta[k],
+            self.sin_theta[k],
+            self.cos_phi[k],
+            self.sin_phi[k],
+        )
+    }
+
+    /// The angles: θ and φ of both solutions in (−π, π] (one atan2 each).
+    pub fn angles(&self) -> LegSolutions {
+        LegSolutions {
+            theta: std::array::from_fn(|k| wrap_near(self.sin_theta[k].atan2(self.cos_theta[k]))),
+            phi: std::array::from_fn(|k| wrap_near(self.sin_phi[k].atan2(self.cos_phi[k]))),
+            elbow_sine: self.elbow_sine,
+        }
+    }
+
+    /// The cosines and sines of given angle solutions.
+    fn of_angles(legs: &LegSolutions) -> LegCosSin {
+        let t = legs.theta.map(f64::sin_cos);
+        let p = legs.phi.map(f64::sin_cos);
+        LegCosSin {
+            cos_theta: t.map(|x| x.1),
+            sin_theta: t.map(|x| x.0),
+            cos_phi: p.map(|x| x.1),
+            sin_phi: p.map(|x| x.0),
+            elbow_sine: legs.elbow_sine,
+        }
+    }
+}
+
+/// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame) without angles: the
+/// elbow is an intersection of the circle of radius l1 about the active axis with the circle of
+/// radius l2 about the sphere centre, in the leg plane.
+///
+/// With (ρ, z) the leg-plane coordinates of [`solve_leg`], d² = ρ² + z², C = d² + l1² − l2² and
+/// the discriminant Δ = R² − C² = ((l1 + l2)² − d²)(d² − (l1 − l2)²) (R = 2 l1 d; the factored
+/// form keeps Δ accurate near a stretched or folded leg), the two solutions σ = ∓1 are
+///
+/// ```text
+///   cos θ = (ρ C − σ z √Δ) / (2 l1 d²),   sin θ = −(z C + σ ρ √Δ) / (2 l1 d²),
+///   cos β = (d² − l1² − l2²) / (2 l1 l2),  sin β = √Δ / (2 l1 l2),   φ = θ + σ β,
+/// ```
+///
+/// (the vector form of θ = γ ∓ δ in the module documentation, multiplied out), and
+/// cos φ, sin φ by the angle-sum formulas. cos²θ + sin²θ = (C² + Δ)/(4 l1² d²) = 1 exactly in
+/// exact arithmetic. The one square root is √Δ. Out of reach (or within round-off of the edge)
+/// the reference [`solve_leg`] decides, so errors are the same.
+#[inline]
+pub fn solve_leg_cos_sin(
+    model: &Model,
+    leg: usize,
+    s: &Vector3<f64>,
+) -> Result<LegCosSin, KinematicsError> {
+    let (rho, z) = leg_plane_coordinates(model, leg, s);
+    let (l1, l2) = (model.l1(), model.l2());
+    let d2 = rho * rho + z * z;
+    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
+    let disc = (max_reach * max_reach - d2) * (d2 - min_reach * min_reach);
+    // Strictly inside the reach by a margin (relative 1e-10 in Δ): the algebra below; at the
+    // edge, outside, or at d = 0: the reference solver and its tolerances.
+    if disc.is_nan() || disc <= 1e-10 * max_reach.powi(4) || d2 == 0.0 {
+        return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
+    }
+    let root = disc.sqrt();
+    let c = d2 + l1 * l1 - l2 * l2;
+    let inv = 1.0 / (2.0 * l1 * d2);
+    let inv_l = 1.0 / (2.0 * l1 * l2);
+    let cos_b = (d2 - l1 * l1 - l2 * l2) * inv_l;
+    let sin_b = root * inv_l;
+    let (rc, zc, zr, rr) = (rho * c, z * c, z * root, rho * root);
+    // σ = −1 (elbow-out): φ = θ − β; σ = +1 (elbow-in): φ = θ + β.
+    let cos_theta = [(rc + zr) * inv, (rc - zr) * inv];
+    let sin_theta = [(rr - zc) * inv, -(zc + rr) * inv];
+    let cos_phi = [
+        cos_theta[0] * cos_b + sin_theta[0] * sin_b,
+        cos_theta[1] * cos_b - sin_theta[1] * sin_b,
+    ];
+    let sin_phi = [
+        sin_theta[0] * cos_b - cos_theta[0] * sin_b,
+        sin_theta[1] * cos_b + cos_theta[1] * sin_b,
+    ];
+    Ok(LegCosSin {
+        cos_theta,
+        sin_theta,
+        cos_phi,
+        sin_phi,
+        elbow_sine: sin_b.min(1.0),
+    })
+}
+
+/// The cosines and sines of one joint configuration (see [`LegCosSin`]); the angles are
+/// formed only by [`JointCosSin::configuration`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointCosSin {
+    /// Its working mode.
+    pub mode: WorkingMode,
+    /// cos θ_i.
+    pub cos_theta: [f64; 3],
+    /// sin θ_i.
+    pub sin_theta: [f64; 3],
+    /// cos φ_i.
+    pub cos_phi: [f64; 3],
+    /// sin φ_i.
+    pub sin_phi: [f64; 3],
+    /// Per leg, whether it is at a serial singularity.
+    pub leg_singular: [bool; 3],
+}
+
+impl JointCosSin {
+    /// The mode `mode` of three solved legs.
+    #[inline]
+    pub fn of_mode(legs: &[LegCosSin; 3], mode: WorkingMode) -> JointCosSin {
+        let mut out = JointCosSin {
+            mode,
+            cos_theta: [0.0; 3],
+            sin_theta: [0.0; 3],
+            cos_phi: [0.0; 3],
+            sin_phi: [0.0; 3],
+            leg_singular: [false; 3],
+        };
+        for (i, leg) in legs.iter().enumerate() {
+            (
+                out.cos_theta[i],
+                out.sin_theta[i],
+                out.cos_phi[i],
+                out.sin_phi[i],
+            ) = leg.get(mode.0[i]);
+            out.leg_singular[i] = leg.singular();
+        }
+        out
+    }
+
+    /// The joint configuration with its angles θ, φ in (−π, π] (six atan2).
+    pub fn configuration(&self) -> JointConfiguration {
+        let ang = |s: f64, c: f64| wrap_near(s.atan2(c));
+        JointConfiguration::solved(
+            self.mode,
+            std::array::from_fn(|i| ang(self.sin_theta[i], self.cos_theta[i])),
+            std::array::from_fn(|i| ang(self.sin_phi[i], self.cos_phi[i])),
+            self.leg_singular,
+        )
+    }
+}
+
+/// The three legs of a pose in cosine–sine form ([`solve_leg_cos_sin`]); every working mode
+/// is a selection from them ([`JointCosSin::of_mode`]).
+#[inline]
+pub fn solve_legs_cos_sin(model: &Model, pose: &Pose) -> Result<[LegCosSin; 3], KinematicsError> {
+    let s = pose.sphere_centres();
+    Ok([
+        solve_leg_cos_sin(model, 0, &s[0])?,
+        solve_leg_cos_sin(model, 1, &s[1])?,
+        solve_leg_cos_sin(model, 2, &s[2])?,
+    ])
+}
+
+/// All eight solutions of a pose in cosine–sine form, in the mode order of
+/// [`WorkingMode::all`]: [`inverse_kinematics`] without trigonometric functions.
+pub fn inverse_kinematics_cos_sin(
+    model: &Model,
+    pose: &Pose,
+) -> Result<[JointCosSin; 8], KinematicsError> {
+    let legs = solve_legs_cos_sin(model, pose)?;
+    Ok(WorkingMode::all().map(|mode| JointCosSin::of_mode(&legs, mode)))
+}
+
 /// All eight inverse-kinematics solutions of a pose, in the mode order of
 /// [`WorkingMode::all`]. Coincident solutions of a singular leg are kept (and flagged), so
 /// the array always has eight entries.

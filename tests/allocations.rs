@@ -7,9 +7,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use nalgebra::Vector3;
+use rrs3::dynamics::batch::virtual_work_serial;
 use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::forward::forward_kinematics;
-use rrs3::kinematics::inverse::{inverse_kinematics, WorkingMode};
+use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_cos_sin, WorkingMode};
 use rrs3::kinematics::velocity::KinematicState;
 use rrs3::{Model, Pose};
 
@@ -72,7 +73,14 @@ fn hot_paths_allocate_nothing() {
     )
     .unwrap();
 
-    let checks: [(&str, usize); 8] = [
+    let batch: Vec<TaskState> = (0..64)
+        .map(|k| TaskState {
+            mode: WorkingMode::from_index(k % 8),
+            ..state
+        })
+        .collect();
+    let mut torques = vec![Ok(Vector3::zeros()); batch.len()];
+    let checks: [(&str, usize); 10] = [
         (
             "pose",
             allocations(|| Pose::new(&model, 0.95, 0.1, -0.2).unwrap()),
@@ -80,6 +88,14 @@ fn hot_paths_allocate_nothing() {
         (
             "inverse kinematics",
             allocations(|| inverse_kinematics(&model, &pose).unwrap()),
+        ),
+        (
+            "inverse kinematics, cos/sin",
+            allocations(|| inverse_kinematics_cos_sin(&model, &pose).unwrap()),
+        ),
+        (
+            "virtual-work batch, one thread",
+            allocations(|| virtual_work_serial(&model, &batch, &mut torques)),
         ),
         (
             "forward kinematics",

@@ -161,6 +161,7 @@ pub fn run_all(
             }),
         what: "inverse dynamics by virtual work, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
+    out.push(bench_batch(model, cfg, &state)?);
     lagrange::inverse_dynamics(model, &state)?;
     out.push(BenchResult {
         key: "id_lagrange_ns",
@@ -272,5 +273,42 @@ fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, Kinema
         key: "simulate_reduced_1s_ms",
         value: 1e3 * seconds,
         what: "1 s of the default trajectory, computed torque at 1 kHz on the reduced model (RK4)",
+    })
+}
+
+/// The `batch_id_states_per_s` entry: the virtual-work torques of 10⁶ task states about the
+/// worked example (every fourth in another working mode's neighbour, all moving) by
+/// [`crate::dynamics::batch::virtual_work_parallel`] over every core, results into a
+/// prepared slice; reported as states per second.
+fn bench_batch(
+    model: &Model,
+    cfg: &BenchConfig,
+    state: &TaskState,
+) -> Result<BenchResult, KinematicsError> {
+    use crate::dynamics::batch::virtual_work_parallel;
+    const N: usize = 1_000_000;
+    let states: Vec<TaskState> = (0..N)
+        .map(|k| {
+            let t = k as f64 / N as f64;
+            let mut s = *state;
+            s.x += nalgebra::Vector3::new(0.05 * t, 0.05 * (7.0 * t).sin(), -0.05 * t);
+            s.x_dot *= 1.0 - t;
+            s
+        })
+        .collect();
+    let mut out = vec![Ok(nalgebra::Vector3::zeros()); N];
+    virtual_work_parallel(model, &states, &mut out);
+    if let Some(Err(e)) = out.iter().find(|r| r.is_err()) {
+        return Err(e.clone());
+    }
+    let slow = BenchConfig {
+        batches: cfg.batches.min(5),
+        batch_seconds: 0.0,
+    };
+    let seconds = time_per_call(&slow, || virtual_work_parallel(model, &states, &mut out));
+    Ok(BenchResult {
+        key: "batch_id_states_per_s",
+        value: N as f64 / seconds,
+        what: "virtual-work inverse dynamics of 10^6 states into a slice (states/s, all cores)",
     })
 }

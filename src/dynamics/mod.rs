@@ -6,6 +6,7 @@
 //! τ_i is the torque that actuator i applies to its lower link about its joint axis
 //! Z(α_i)·(0, 1, 0), conjugate to θ_i (N·m).
 
+pub mod batch;
 pub mod energy;
 pub mod lagrange;
 pub mod task_space;

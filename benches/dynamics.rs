@@ -10,6 +10,7 @@ use std::hint::black_box;
 
 use rrs3::analysis::method::{InverseDynamics, Multibody};
 use rrs3::analysis::Method;
+use rrs3::dynamics::batch::virtual_work_parallel;
 use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::velocity::KinematicState;
@@ -37,6 +38,29 @@ fn bench_virtual_work(c: &mut Criterion) {
     });
 }
 
+/// 10⁶ states about `state()` through the batch kernel over every core; criterion reports the
+/// time of the whole batch (states/s = 10⁶ / that time, `batch_id_states_per_s` of `rrs3 bench`).
+fn bench_batch(c: &mut Criterion) {
+    let model = Model::default();
+    let n = 1_000_000;
+    let states: Vec<TaskState> = (0..n)
+        .map(|k| {
+            let t = k as f64 / n as f64;
+            let mut s = state();
+            s.x += Vector3::new(0.05 * t, 0.05 * (7.0 * t).sin(), -0.05 * t);
+            s
+        })
+        .collect();
+    let mut out = vec![Ok(Vector3::zeros()); n];
+    let mut group = c.benchmark_group("batch");
+    group.sample_size(10);
+    group.throughput(criterion::Throughput::Elements(n as u64));
+    group.bench_function("virtual_work_1e6_states_parallel", |b| {
+        b.iter(|| virtual_work_parallel(&model, black_box(&states), &mut out))
+    });
+    group.finish();
+}
+
 fn bench_lagrange(c: &mut Criterion) {
     let model = Model::default();
     let s = state();
@@ -61,5 +85,11 @@ fn bench_multibody(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench_virtual_work, bench_lagrange, bench_multibody);
+criterion_group!(
+    benches,
+    bench_virtual_work,
+    bench_batch,
+    bench_lagrange,
+    bench_multibody
+);
 criterion_main!(benches);

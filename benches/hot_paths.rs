@@ -8,7 +8,9 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use rrs3::kinematics::forward::forward_kinematics;
-use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
+use rrs3::kinematics::inverse::{
+    inverse_kinematics, inverse_kinematics_cos_sin, inverse_kinematics_mode, WorkingMode,
+};
 use rrs3::{Model, Pose};
 
 fn kinematics(c: &mut Criterion) {
@@ -20,6 +22,10 @@ fn kinematics(c: &mut Criterion) {
         .theta;
     c.bench_function("ik_all_8_modes", |b| {
         b.iter(|| inverse_kinematics(&model, black_box(&pose)))
+    });
+    // The same without angles: cosines and sines of θ, φ (trigonometry-free legs).
+    c.bench_function("ik_all_8_modes_cos_sin", |b| {
+        b.iter(|| inverse_kinematics_cos_sin(&model, black_box(&pose)))
     });
     c.bench_function("fk_worked_example", |b| {
         b.iter(|| forward_kinematics(&model, black_box(&theta)))

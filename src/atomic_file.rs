@@ -8,11 +8,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use thiserror::Error;
 
-/// A file that could not be written; the temporary file is removed.
+/// A file that could not be written; the temporary file is removed. The message names the
+/// target (the path the caller asked for), never the temporary file.
 #[derive(Debug, Error)]
 pub enum WriteError {
     /// The temporary file could not be created.
-    #[error("{}: cannot create file", temp.display())]
+    #[error("{}: cannot create file", target.display())]
     Create {
         /// The temporary file.
         temp: PathBuf,
@@ -23,7 +24,7 @@ pub enum WriteError {
         source: std::io::Error,
     },
     /// Writing or flushing the temporary file failed.
-    #[error("{}: cannot write file", temp.display())]
+    #[error("{}: cannot write file", target.display())]
     Write {
         /// The temporary file.
         temp: PathBuf,
@@ -66,20 +67,16 @@ impl WriteError {
 
 static TEMP_COUNTER: AtomicUsize = AtomicUsize::new(0);
 
-/// A temporary path beside `path`, unique in this process, keeping the extension (a
-/// bitmap encoder picks the format from it).
+/// A temporary path beside `path`, unique in this process: `.NAME.PID-N.tmp`, so that an
+/// error about it names the target file.
 pub fn temp_path_for(path: &Path) -> PathBuf {
     let dir = path.parent().unwrap_or(Path::new(""));
-    let stem = path
-        .file_stem()
+    let name = path
+        .file_name()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
     let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    dir.join(format!(".{stem}.{}-{n}.tmp{ext}", std::process::id()))
+    dir.join(format!(".{name}.{}-{n}.tmp", std::process::id()))
 }
 
 /// Moves a finished temporary file onto `path`, removing it on failure.
@@ -134,6 +131,12 @@ mod tests {
         let e = write_atomic(&missing, b"x").unwrap_err();
         assert!(matches!(e, WriteError::Create { .. }), "{e}");
         assert_eq!(e.target(), missing.as_path());
+        assert!(
+            e.to_string()
+                .starts_with(&format!("{}:", missing.display())),
+            "{e}"
+        );
+        assert!(!e.to_string().contains(".x.csv."), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

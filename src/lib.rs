@@ -25,14 +25,17 @@ pub mod atomic_file;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
+pub mod limits;
 pub mod mjcf;
 pub mod model;
 pub mod multibody;
+pub mod orientation;
 pub mod pose;
 pub mod report;
 pub mod simulate;
 pub mod state;
 pub mod trajectory;
+pub mod workspace;
 
 pub use error::{KinematicsError, ModelError, SingularityKind};
 pub use model::Model;

@@ -444,7 +444,8 @@ fn an_output_in_a_missing_directory_is_an_error() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(err.contains("out.csv"), "{err}");
+    assert!(err.contains(&format!("{}:", out.display())), "{err}");
+    assert!(!err.contains(".out.csv."), "{err}");
     assert!(!out.exists());
 }
 

@@ -7,12 +7,14 @@
 
 pub mod drawing;
 pub mod font;
+pub mod heatmap;
 pub mod html;
 pub mod paper;
 pub mod plot;
 pub mod simulation_figures;
 pub mod trajectory_figures;
 pub mod trajectory_files;
+pub mod workspace_figures;
 
 use std::path::Path;
 

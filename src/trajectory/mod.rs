@@ -185,6 +185,25 @@ pub enum TrajectoryError {
         /// The threshold it fell below.
         threshold: f64,
     },
+    /// A joint limit of the model's `[limits]` section is broken.
+    #[error("trajectory breaks the {limit} limit at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): leg {leg} has {limit} = {value:.6} rad outside [{}, {}] rad", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), .range[0], .range[1])]
+    LimitBroken {
+        /// Time (s).
+        t: f64,
+        /// Task coordinates there (m, rad, rad).
+        x: [f64; 3],
+        /// Leg (1-based).
+        leg: usize,
+        /// "theta", "elbow" or "sphere_cone".
+        limit: &'static str,
+        /// The joint angle there (rad).
+        value: f64,
+        /// The allowed range (rad).
+        range: [f64; 2],
+    },
+    /// The limits of the model cannot be evaluated (the home pose of a `"home"` socket axis).
+    #[error("joint limits: {0}")]
+    Limits(String),
 }
 
 fn line_suffix(line: Option<usize>) -> String {

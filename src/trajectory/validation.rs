@@ -83,6 +83,15 @@ pub fn validate_with(
         min_parallel: (f64::INFINITY, trajectory.start_time()),
         theta_range: [[f64::INFINITY, f64::NEG_INFINITY]; 3],
     };
+    // The joint limits of the model, if any (checked after the singularity measures).
+    let limit_check = if model.limits().is_empty() {
+        None
+    } else {
+        Some(
+            crate::workspace::Evaluator::limits_only(model, mode)
+                .map_err(|e| TrajectoryError::Limits(e.to_string()))?,
+        )
+    };
     for t in times {
         let x = trajectory.eval(t).x;
         let xa = [x[0], x[1], x[2]];
@@ -130,6 +139,19 @@ pub fn validate_with(
                 x: xa,
                 measure,
                 threshold: limits.min_parallel,
+            });
+        }
+        if let Some(b) = limit_check
+            .as_ref()
+            .and_then(|ev| ev.limit_breach(&pose, &joints))
+        {
+            return Err(TrajectoryError::LimitBroken {
+                t,
+                x: xa,
+                leg: b.leg,
+                limit: b.limit,
+                value: b.value,
+                range: b.range,
             });
         }
         if measure < report.min_parallel.0 {

@@ -10,7 +10,9 @@ use std::time::Instant;
 use super::method::{InverseDynamics, Multibody};
 use crate::dynamics::{lagrange, virtual_work, TaskState};
 use crate::kinematics::forward::forward_kinematics;
-use crate::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode, WorkingMode};
+use crate::kinematics::inverse::{
+    inverse_kinematics, inverse_kinematics_cos_sin, inverse_kinematics_mode, WorkingMode,
+};
 use crate::kinematics::velocity::KinematicState;
 use crate::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use crate::simulate::plant::ReducedPlant;
@@ -115,6 +117,20 @@ pub fn run_all(
             }),
         what: "IK of one pose, all 8 solutions (pose constraints included)",
     });
+    out.push(BenchResult {
+        key: "ik_cos_sin_ns",
+        value: 1e9
+            * time_per_call(cfg, || {
+                let p = Pose::new(
+                    model,
+                    black_box(0.9),
+                    black_box(-0.17453),
+                    black_box(0.261799),
+                );
+                p.and_then(|p| inverse_kinematics_cos_sin(model, &p))
+            }),
+        what: "IK of one pose, all 8 solutions as cos/sin of theta, phi (no angles; pose constraints included)",
+    });
     let theta = inverse_kinematics_mode(model, &pose, WorkingMode::OOO)?.theta;
     forward_kinematics(model, &theta)?;
     out.push(BenchResult {
@@ -148,6 +164,7 @@ pub fn run_all(
             }),
         what: "inverse dynamics by virtual work, (x, x_dot, x_ddot) -> tau (kinematics included)",
     });
+    out.push(bench_batch(model, cfg, &state)?);
     lagrange::inverse_dynamics(model, &state)?;
     out.push(BenchResult {
         key: "id_lagrange_ns",
@@ -266,6 +283,43 @@ fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, Kinema
         key: "simulate_reduced_1s_ms",
         value: 1e3 * seconds,
         what: "1 s of the default trajectory, computed torque at 1 kHz on the reduced model (RK4)",
+    })
+}
+
+/// The `batch_id_states_per_s` entry: the virtual-work torques of 10⁶ task states about the
+/// worked example (every fourth in another working mode's neighbour, all moving) by
+/// [`crate::dynamics::batch::virtual_work_parallel`] over every core, results into a
+/// prepared slice; reported as states per second.
+fn bench_batch(
+    model: &Model,
+    cfg: &BenchConfig,
+    state: &TaskState,
+) -> Result<BenchResult, KinematicsError> {
+    use crate::dynamics::batch::virtual_work_parallel;
+    const N: usize = 1_000_000;
+    let states: Vec<TaskState> = (0..N)
+        .map(|k| {
+            let t = k as f64 / N as f64;
+            let mut s = *state;
+            s.x += nalgebra::Vector3::new(0.05 * t, 0.05 * (7.0 * t).sin(), -0.05 * t);
+            s.x_dot *= 1.0 - t;
+            s
+        })
+        .collect();
+    let mut out = vec![Ok(nalgebra::Vector3::zeros()); N];
+    virtual_work_parallel(model, &states, &mut out);
+    if let Some(Err(e)) = out.iter().find(|r| r.is_err()) {
+        return Err(e.clone());
+    }
+    let slow = BenchConfig {
+        batches: cfg.batches.min(5),
+        batch_seconds: 0.0,
+    };
+    let seconds = time_per_call(&slow, || virtual_work_parallel(model, &states, &mut out));
+    Ok(BenchResult {
+        key: "batch_id_states_per_s",
+        value: N as f64 / seconds,
+        what: "virtual-work inverse dynamics of 10^6 states into a slice (states/s, all cores)",
     })
 }
 

@@ -3,6 +3,17 @@
 
 use thiserror::Error;
 
+/// A number for a message: plain decimals for ordinary magnitudes, scientific notation for
+/// very large or very small ones (1e308 is not printed as 309 digits).
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// A model file that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModelError {
@@ -25,7 +36,7 @@ pub enum ModelError {
         message: String,
     },
     /// A value is out of its physical range.
-    #[error("{source_name}: {key} = {value} {why}")]
+    #[error("{source_name}: {key} = {} {why}", num(*value))]
     Invalid {
         /// File name.
         source_name: String,
@@ -56,6 +67,18 @@ pub enum KinematicsError {
         name: &'static str,
         /// Its value.
         value: f64,
+    },
+    /// An input is outside its physically meaningful range.
+    #[error("{name} = {} is outside the range [-{max:e}, {max:e}] {unit}", num(*value))]
+    OutOfRange {
+        /// Name of the input.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The largest magnitude allowed.
+        max: f64,
+        /// Its unit.
+        unit: &'static str,
     },
     /// The tilt is so large that cos ψx + cos ψy ≤ 0 and ψz is undefined (SPEC §2.2).
     #[error("tilt out of range: cos(psi_x) + cos(psi_y) = {sum:.3e} <= 0, psi_z is undefined")]

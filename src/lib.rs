@@ -24,6 +24,7 @@ pub mod analysis;
 pub mod atomic_file;
 pub mod dynamics;
 pub mod error;
+pub mod input_file;
 pub mod kinematics;
 pub mod mjcf;
 pub mod model;

@@ -63,6 +63,7 @@ pub struct PlatformBody {
     /// Distance of the centre of mass from O7 along w (m); may be negative or zero.
     pub com_offset: f64,
     /// Principal moments of inertia about the centre of mass, along u, v, w (kg·m²).
+    #[serde(deserialize_with = "exact_triple")]
     pub inertia: [f64; 3],
 }
 
@@ -71,8 +72,28 @@ pub struct PlatformBody {
 #[serde(deny_unknown_fields)]
 pub struct ExternalLoad {
     /// Force in the base frame (N).
+    #[serde(deserialize_with = "exact_triple")]
     pub force: [f64; 3],
 }
+
+/// An array of exactly three numbers (a longer or shorter one is an error, not truncated).
+fn exact_triple<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    let n = v.len();
+    <[f64; 3]>::try_from(v)
+        .map_err(|_| serde::de::Error::invalid_length(n, &"an array of exactly 3 numbers"))
+}
+
+/// Largest length of a model (m): radii, link lengths and centre-of-mass offsets.
+pub const MAX_LENGTH: f64 = 100.0;
+/// Largest mass of a body (kg).
+pub const MAX_MASS: f64 = 1e6;
+/// Largest moment of inertia of a body (kg·m²).
+pub const MAX_INERTIA: f64 = 1e6;
+/// Largest gravity (m/s²).
+pub const MAX_GRAVITY: f64 = 100.0;
+/// Largest component of the external force (N).
+pub const MAX_FORCE: f64 = 1e7;
 
 /// The file form of a model, exactly the TOML of SPEC §6.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -150,10 +171,11 @@ impl Model {
     /// Reads, parses and validates a model file.
     pub fn from_file(path: &Path) -> Result<Model, ModelError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            source_name: name.clone(),
-            message: e.to_string(),
-        })?;
+        let text = crate::input_file::read_text(path, crate::input_file::MODEL_LIMIT, "model file")
+            .map_err(|e| ModelError::Io {
+                source_name: name.clone(),
+                message: e.reason(),
+            })?;
         Model::from_toml_str(&text, &name)
     }
 
@@ -289,40 +311,55 @@ impl Model {
             value,
             why: why.to_string(),
         };
-        let positive = |key: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+        // Every value in a physically meaningful range (the MAX_ constants): beyond them the
+        // products of the dynamics overflow to infinity.
+        let positive = |key: &str, v: f64, max: f64, unit: &str| {
+            if v.is_finite() && v > 0.0 && v <= max {
                 Ok(())
             } else {
-                Err(err(key, v, "must be a finite number > 0"))
+                Err(err(
+                    key,
+                    v,
+                    &format!("must be a number in (0, {max:e}] {unit}"),
+                ))
             }
         };
-        let finite = |key: &str, v: f64| {
-            if v.is_finite() {
+        let finite = |key: &str, v: f64, max: f64, unit: &str| {
+            if v.is_finite() && v.abs() <= max {
                 Ok(())
             } else {
-                Err(err(key, v, "must be a finite number"))
+                Err(err(
+                    key,
+                    v,
+                    &format!("must be a number in [-{max:e}, {max:e}] {unit}"),
+                ))
             }
         };
-        if !(f.gravity.is_finite() && f.gravity >= 0.0) {
-            return Err(err("gravity", f.gravity, "must be a finite number >= 0"));
+        if !(f.gravity.is_finite() && f.gravity >= 0.0 && f.gravity <= MAX_GRAVITY) {
+            return Err(err(
+                "gravity",
+                f.gravity,
+                &format!("must be a number in [0, {MAX_GRAVITY:e}] m/s^2"),
+            ));
         }
         let g = &f.geometry;
-        positive("geometry.base_radius", g.base_radius)?;
-        positive("geometry.platform_radius", g.platform_radius)?;
-        positive("geometry.lower_link_length", g.lower_link_length)?;
-        positive("geometry.upper_link_length", g.upper_link_length)?;
+        let (len, m, kgm2) = (MAX_LENGTH, MAX_MASS, MAX_INERTIA);
+        positive("geometry.base_radius", g.base_radius, len, "m")?;
+        positive("geometry.platform_radius", g.platform_radius, len, "m")?;
+        positive("geometry.lower_link_length", g.lower_link_length, len, "m")?;
+        positive("geometry.upper_link_length", g.upper_link_length, len, "m")?;
         for (name, link) in [("lower_link", &f.lower_link), ("upper_link", &f.upper_link)] {
-            positive(&format!("{name}.mass"), link.mass)?;
-            positive(&format!("{name}.inertia"), link.inertia)?;
-            finite(&format!("{name}.com_distance"), link.com_distance)?;
+            positive(&format!("{name}.mass"), link.mass, m, "kg")?;
+            positive(&format!("{name}.inertia"), link.inertia, kgm2, "kg m^2")?;
+            finite(&format!("{name}.com_distance"), link.com_distance, len, "m")?;
         }
         let bodies = std::iter::once(("platform", &f.platform))
             .chain(f.payload.as_ref().map(|p| ("payload", p)));
         for (name, body) in bodies {
-            positive(&format!("{name}.mass"), body.mass)?;
-            finite(&format!("{name}.com_offset"), body.com_offset)?;
+            positive(&format!("{name}.mass"), body.mass, m, "kg")?;
+            finite(&format!("{name}.com_offset"), body.com_offset, len, "m")?;
             for (k, &i) in body.inertia.iter().enumerate() {
-                positive(&format!("{name}.inertia[{k}]"), i)?;
+                positive(&format!("{name}.inertia[{k}]"), i, kgm2, "kg m^2")?;
             }
             let [a, b, c] = body.inertia;
             if a + b < c || b + c < a || c + a < b {
@@ -335,7 +372,7 @@ impl Model {
         }
         if let Some(load) = &f.external_load {
             for (k, &v) in load.force.iter().enumerate() {
-                finite(&format!("external_load.force[{k}]"), v)?;
+                finite(&format!("external_load.force[{k}]"), v, MAX_FORCE, "N")?;
             }
         }
         if !self.assembles_somewhere() {

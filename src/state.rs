@@ -152,7 +152,51 @@ pub struct TaskState {
     pub mode: WorkingMode,
 }
 
+/// Largest task speed |Ȯ7z| of a state (m/s).
+pub const MAX_TASK_SPEED: f64 = 100.0;
+/// Largest task angular rate |ψ̇x|, |ψ̇y| of a state (rad/s).
+pub const MAX_TASK_ANGULAR_RATE: f64 = 1e3;
+/// Largest task acceleration |Ö7z| of a state (m/s²).
+pub const MAX_TASK_ACCEL: f64 = 1e5;
+/// Largest task angular acceleration |ψ̈x|, |ψ̈y| of a state (rad/s²).
+pub const MAX_TASK_ANGULAR_ACCEL: f64 = 1e6;
+
 impl TaskState {
+    /// Ok if every coordinate is finite and every rate and acceleration is within its
+    /// physically meaningful range (the `MAX_TASK_` constants); beyond them the dynamics
+    /// overflows.
+    pub fn check_ranges(&self) -> Result<(), KinematicsError> {
+        let names = [
+            ("z", "psi_x", "psi_y"),
+            ("z_dot", "psi_x_dot", "psi_y_dot"),
+            ("z_ddot", "psi_x_ddot", "psi_y_ddot"),
+        ];
+        let limits = [
+            (f64::MAX, f64::MAX, ""),
+            (MAX_TASK_SPEED, MAX_TASK_ANGULAR_RATE, "m/s, rad/s"),
+            (MAX_TASK_ACCEL, MAX_TASK_ANGULAR_ACCEL, "m/s^2, rad/s^2"),
+        ];
+        for (k, v) in [self.x, self.x_dot, self.x_ddot].iter().enumerate() {
+            let (lin, ang, unit) = limits[k];
+            for (j, name) in [names[k].0, names[k].1, names[k].2].into_iter().enumerate() {
+                let value = v[j];
+                if !value.is_finite() {
+                    return Err(KinematicsError::NotFinite { name, value });
+                }
+                let max = if j == 0 { lin } else { ang };
+                if value.abs() > max {
+                    return Err(KinematicsError::OutOfRange {
+                        name,
+                        value,
+                        max,
+                        unit,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// A state at rest (ẋ = ẍ = 0).
     pub fn at_rest(x: Vector3<f64>, mode: WorkingMode) -> TaskState {
         TaskState {

@@ -8,7 +8,7 @@ use std::path::Path;
 
 /// The layers, lowest first. Modules in one entry are siblings: neither imports the other.
 const LAYERS: &[&[&str]] = &[
-    &["error", "atomic_file"],
+    &["error", "atomic_file", "input_file"],
     &["model"],
     &["pose"],
     &["state"],

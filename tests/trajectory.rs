@@ -161,7 +161,7 @@ fn default_trajectory_exercises_all_coordinates_and_is_reachable() {
         assert!(lo[i] <= (-10f64).to_radians() && hi[i] >= 15f64.to_radians());
         assert!(lo[i] >= (-20f64).to_radians() && hi[i] <= 20f64.to_radians());
     }
-    let report = validate(&model, &traj, WorkingMode::OOO, 1e-3).unwrap();
+    let report = validate(&model, &traj, WorkingMode::OOO).unwrap();
     assert!(report.samples > 9000);
     assert!(report.min_elbow_sine.0 >= MIN_ELBOW_SINE);
     assert!(report.min_parallel.0 >= MIN_PARALLEL_MEASURE);
@@ -284,7 +284,7 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
         min_parallel: 0.0,
     };
     let dt = 1e-3;
-    let err = validate_with(&model, &traj, WorkingMode::OOO, dt, &limits).unwrap_err();
+    let err = validate_with(&model, &traj, WorkingMode::OOO, &limits).unwrap_err();
     let msg = err.to_string();
     assert!(!msg.contains('\n'));
     let TrajectoryError::OutOfWorkspace {
@@ -312,7 +312,7 @@ fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
     assert!(t > 0.5 && t < 2.0);
 
     // With the default limits the same motion is stopped earlier, at a leg nearly stretched.
-    let err = validate(&model, &traj, WorkingMode::OOO, dt).unwrap_err();
+    let err = validate(&model, &traj, WorkingMode::OOO).unwrap_err();
     let msg = err.to_string();
     let TrajectoryError::LegSingular {
         t: ts,
@@ -352,7 +352,7 @@ fn folded_leg_and_tilt_limit_are_rejected() {
         None,
     )
     .unwrap();
-    let msg = validate(&model, &low, WorkingMode::OOO, 1e-3)
+    let msg = validate(&model, &low, WorkingMode::OOO)
         .unwrap_err()
         .to_string();
     assert!(msg.contains("nearly folded"), "{msg}");
@@ -370,7 +370,7 @@ fn folded_leg_and_tilt_limit_are_rejected() {
         min_elbow_sine: 0.0,
         min_parallel: 0.0,
     };
-    let err = validate_with(&model, &tilt, WorkingMode::OOO, 1e-2, &limits).unwrap_err();
+    let err = validate_with(&model, &tilt, WorkingMode::OOO, &limits).unwrap_err();
     assert!(
         matches!(err, TrajectoryError::OutOfWorkspace { .. }),
         "{err}"
@@ -427,7 +427,7 @@ fn trajectory_through_a_parallel_singularity_is_rejected() {
     )
     .unwrap();
     let dt = 1e-3;
-    let err = validate(&model, &traj, WorkingMode::OOO, dt).unwrap_err();
+    let err = validate(&model, &traj, WorkingMode::OOO).unwrap_err();
     let msg = err.to_string();
     assert!(!msg.contains('\n'));
     let TrajectoryError::ParallelSingular { t, measure, .. } = err else {
@@ -448,6 +448,6 @@ fn trajectory_through_a_parallel_singularity_is_rejected() {
         min_parallel: 0.0,
         ..WorkspaceLimits::default()
     };
-    let report = validate_with(&model, &traj, WorkingMode::OOO, dt, &limits).unwrap();
+    let report = validate_with(&model, &traj, WorkingMode::OOO, &limits).unwrap();
     assert!(report.min_parallel.0 < 0.03 && report.min_parallel.1 > 1.9);
 }

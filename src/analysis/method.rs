@@ -8,6 +8,8 @@
 use nalgebra::Vector3;
 
 use crate::dynamics::{lagrange, virtual_work, InverseDynamicsFn, TaskState};
+use crate::kinematics::singularity::{check_parallel, check_serial};
+use crate::kinematics::velocity::KinematicState;
 use crate::multibody::manipulator::{Manipulator, ManipulatorData, ManipulatorDynamics};
 pub use crate::simulate::plant::assembly_guess;
 use crate::{KinematicsError, Model};
@@ -27,6 +29,31 @@ pub trait InverseDynamics: Sync {
         workspace: &mut Self::Workspace,
         state: &TaskState,
     ) -> Result<Vector3<f64>, KinematicsError>;
+}
+
+/// The checks every method makes before and after it computes τ, so that all of them refuse
+/// the same states with the same error: the state within its ranges
+/// ([`TaskState::check_ranges`]), reachable in its working mode, no leg within
+/// [`SERIAL_TOL`](crate::kinematics::singularity::SERIAL_TOL) of a serial singularity and
+/// the platform not within [`PARALLEL_TOL`](crate::kinematics::singularity::PARALLEL_TOL)
+/// of a parallel one (the serial check first, as in the velocity maps).
+pub fn check_state(model: &Model, state: &TaskState) -> Result<(), KinematicsError> {
+    state.check_ranges()?;
+    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
+    check_serial(&ks.joints)?;
+    check_parallel(model, &ks.constraints)?;
+    Ok(())
+}
+
+/// τ unless a component is not finite.
+fn finite_torques(tau: Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    match tau.iter().find(|v| !v.is_finite()) {
+        None => Ok(tau),
+        Some(&value) => Err(KinematicsError::NotFinite {
+            name: "actuator torque",
+            value,
+        }),
+    }
 }
 
 /// An analytic method, a plain function `(model, state) -> τ` that prepares nothing.
@@ -55,7 +82,8 @@ impl InverseDynamics for Analytic {
         _: &mut (),
         state: &TaskState,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        (self.0)(model, state)
+        check_state(model, state)?;
+        (self.0)(model, state).and_then(finite_torques)
     }
 }
 
@@ -98,7 +126,10 @@ impl InverseDynamics for Multibody {
         ws: &mut MultibodyWorkspace,
         state: &TaskState,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        self.dynamics(ws, model, state).map(|d| d.tau)
+        check_state(model, state)?;
+        self.dynamics(ws, model, state)
+            .map(|d| d.tau)
+            .and_then(finite_torques)
     }
 }
 
@@ -155,13 +186,15 @@ impl Method {
         }
     }
 
-    /// The actuator torques τ (N·m) of `state` by this method.
+    /// The actuator torques τ (N·m) of `state` by this method, after the same
+    /// [`check_state`] for every method.
     pub fn inverse_dynamics(
         self,
         model: &Model,
         state: &TaskState,
     ) -> Result<Vector3<f64>, KinematicsError> {
-        self.function()(model, state)
+        check_state(model, state)?;
+        self.function()(model, state).and_then(finite_torques)
     }
 }
 

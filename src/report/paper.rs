@@ -456,9 +456,10 @@ fn verification_section(
     doc.subsection("MuJoCo");
     match opts.mujoco_summary.as_deref().filter(|p| p.exists()) {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| ReportError::Io {
+            let text = crate::input_file::read_text(p, crate::input_file::MODEL_LIMIT, "summary")
+                .map_err(|e| ReportError::Io {
                 path: p.display().to_string(),
-                message: e.to_string(),
+                message: e.reason(),
             })?;
             let summary: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| err(format!("{}: {e}", p.display())))?;

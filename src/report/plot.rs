@@ -412,6 +412,38 @@ fn fit_range(values: impl Iterator<Item = f64>, pad: f64, log: bool) -> (f64, f6
     (lo - pad * span, hi + pad * span)
 }
 
+/// Largest magnitude of an axis end: beyond it the tick generator's steps overflow.
+const AXIS_LIMIT: f64 = 1e150;
+
+/// `range` made safe for the tick generator, which loops for ever when a step is infinite or
+/// too small to move a value: both ends finite within ±[`AXIS_LIMIT`] (positive on a log
+/// axis), and a span of at least 1e-9 of the ends' magnitude. Data outside is clipped by
+/// the chart.
+fn tickable_range((lo, hi): (f64, f64), log: bool) -> (f64, f64) {
+    let clamp = |v: f64, fallback: f64| {
+        if v.is_nan() {
+            fallback
+        } else {
+            v.clamp(-AXIS_LIMIT, AXIS_LIMIT)
+        }
+    };
+    if log {
+        let lo = clamp(lo, 0.1).max(1.0 / AXIS_LIMIT);
+        let hi = clamp(hi, 10.0).max(lo * 10.0).min(AXIS_LIMIT);
+        let lo = lo.min(hi / 10.0);
+        return (lo, hi);
+    }
+    let (lo, hi) = (clamp(lo, 0.0), clamp(hi, 1.0));
+    let (lo, hi) = (lo.min(hi), lo.max(hi));
+    let scale = lo.abs().max(hi.abs()).max(1e-150);
+    if hi - lo >= 1e-9 * scale {
+        return (lo, hi);
+    }
+    let mid = 0.5 * (lo + hi);
+    let half = 0.1 * scale;
+    (mid - half, mid + half)
+}
+
 /// The number of decimals that shows every tick value exactly (up to 8).
 fn decimals_for(ticks: &[f64]) -> usize {
     let span = ticks
@@ -463,7 +495,7 @@ fn draw_panel<DB: DrawingBackend>(
         let y = panel
             .y_range
             .unwrap_or_else(|| fit_range(ys, 0.06, panel.log_y));
-        (x, y)
+        (tickable_range(x, false), tickable_range(y, panel.log_y))
     };
 
     let (cell_w, _) = cell.dim_in_pixel();
@@ -696,6 +728,33 @@ mod tests {
         assert_eq!(format_tick(-2.5, 1, false), "\u{2212}2.5");
         assert_eq!(format_tick(-0.0001, 2, false), "0.00");
         assert_eq!(format_tick(-1e-7, 0, true), "\u{2212}1e\u{2212}7");
+    }
+
+    #[test]
+    fn tickable_ranges_terminate_the_tick_generator() {
+        for r in [
+            (0.0, 1e308),
+            (-1e308, 1e308),
+            (f64::MIN, f64::MAX),
+            (1e6, 1e6 + 1e-10),
+            (1.0, 1.0),
+            (f64::NAN, f64::INFINITY),
+            (5.0, -5.0),
+            (1e-320, 2e-320),
+        ] {
+            let (lo, hi) = tickable_range(r, false);
+            assert!(
+                lo.is_finite() && hi.is_finite() && hi > lo,
+                "{r:?} -> {lo}, {hi}"
+            );
+            let ticks = RangedCoordf64::from(lo..hi).key_points(10);
+            assert!(!ticks.is_empty() && ticks.len() <= 11, "{r:?}: {ticks:?}");
+            let (lo, hi) = tickable_range(r, true);
+            assert!(
+                lo > 0.0 && hi >= 10.0 * lo && hi.is_finite(),
+                "{r:?} -> {lo}, {hi}"
+            );
+        }
     }
 
     #[test]

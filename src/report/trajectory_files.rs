@@ -55,8 +55,7 @@ pub fn write_trajectory_outputs(
     rate_hz: f64,
     dir: &Path,
 ) -> Result<TrajectoryOutputs, ReportError> {
-    validate(model, trajectory, mode, (1.0 / rate_hz).min(1e-3))
-        .map_err(|e| ReportError::Analysis(e.to_string()))?;
+    validate(model, trajectory, mode).map_err(|e| ReportError::Analysis(e.to_string()))?;
     let samples = sample_trajectory(model, trajectory, mode, rate_hz)
         .map_err(|e| ReportError::Analysis(e.to_string()))?;
     ensure_dir(dir)?;

@@ -149,6 +149,18 @@ pub enum SimError {
         /// The rule it breaks.
         why: &'static str,
     },
+    /// The run would take more samples than allowed (checked before anything is allocated).
+    #[error("{} s at {} Hz is {samples:.4e} samples, more than the limit of {limit} (lower the rate or shorten the trajectory)", crate::error::num(*duration), crate::error::num(*rate_hz))]
+    TooManySamples {
+        /// Duration (s).
+        duration: f64,
+        /// Sampling rate (Hz).
+        rate_hz: f64,
+        /// The number of samples it takes.
+        samples: f64,
+        /// The limit, [`crate::trajectory::MAX_SAMPLES`].
+        limit: usize,
+    },
     /// The start state could not be set up (out of reach, singular, assembly failed).
     #[error("cannot start the simulation: {0}")]
     Start(KinematicsError),
@@ -174,12 +186,13 @@ impl SimOptions {
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1e7) {
             return bad("rate", self.rate_hz, "must be a rate in Hz in (0, 1e7]");
         }
-        if self.duration * self.rate_hz > 1e8 {
-            return bad(
-                "duration",
-                self.duration,
-                "more than 1e8 samples at this rate",
-            );
+        if !(self.duration * self.rate_hz < crate::trajectory::MAX_SAMPLES as f64) {
+            return Err(SimError::TooManySamples {
+                duration: self.duration,
+                rate_hz: self.rate_hz,
+                samples: self.duration * self.rate_hz + 1.0,
+                limit: crate::trajectory::MAX_SAMPLES,
+            });
         }
         if let Some(l) = self.torque_limit {
             if !(l.is_finite() && l > 0.0) {
@@ -365,6 +378,17 @@ fn reference_state(reference: &dyn Reference, t: f64) -> ReducedState {
     ReducedState { x, x_dot }
 }
 
+/// A torque command with a non-finite component ends the run instead of being applied.
+fn finite_torque(tau: Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    match tau.iter().find(|v| !v.is_finite()) {
+        None => Ok(tau),
+        Some(&value) => Err(KinematicsError::NotFinite {
+            name: "torque command",
+            value,
+        }),
+    }
+}
+
 /// Runs `controller` on `plant` (from the plant's current state) against `reference`,
 /// sampling at `opts.rate_hz` from `opts.start_time` for `opts.duration` (module docs).
 /// Errors only for bad options; a failure during the run ends it with [`SimRun::stopped`] set
@@ -385,7 +409,7 @@ pub fn run_closed_loop(
         let t = opts.start_time + k as f64 * dt;
         let s = plant.state();
         let measured = noise.measure(&s, &opts.noise);
-        let raw = match controller.torque(t, &measured) {
+        let raw = match controller.torque(t, &measured).and_then(finite_torque) {
             Ok(raw) => raw,
             Err(error) => {
                 stopped = Some(Stop::Failed { t, error });
@@ -398,7 +422,7 @@ pub fn run_closed_loop(
             state: s,
             reference: reference_state(reference, t),
             tau,
-            saturated: tau != raw,
+            saturated: opts.torque_limit.is_some() && tau != raw,
         });
         if k == steps {
             break;
@@ -450,7 +474,7 @@ pub fn run_open_loop(
     let mut stopped = None;
     for k in 0..=steps {
         let t = opts.start_time + k as f64 * dt;
-        let raw = match tau(t) {
+        let raw = match tau(t).and_then(finite_torque) {
             Ok(raw) => raw,
             Err(error) => {
                 stopped = Some(Stop::Failed { t, error });
@@ -463,7 +487,7 @@ pub fn run_open_loop(
             state: plant.state(),
             reference: reference_state(reference, t),
             tau: applied,
-            saturated: applied != raw,
+            saturated: opts.torque_limit.is_some() && applied != raw,
         };
         samples.push(sample);
         if let Some(threshold) = stop_error {

@@ -32,7 +32,11 @@ struct WaypointFile {
 impl Trajectory {
     /// Parses and validates a trajectory from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Trajectory, TrajectoryError> {
-        let line_of = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
+        // Line starts once, then a binary search per offset (linear in the file's size).
+        let line_starts: Vec<usize> = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(k, _)| k + 1))
+            .collect();
+        let line_of = |offset: usize| line_starts.partition_point(|&s| s <= offset);
         let file: TrajectoryFile = toml::from_str(text).map_err(|e| TrajectoryError::Parse {
             source_name: source.to_string(),
             line: e.span().map(|s| line_of(s.start)),
@@ -67,9 +71,14 @@ impl Trajectory {
     /// Reads, parses and validates a trajectory file.
     pub fn from_file(path: &Path) -> Result<Trajectory, TrajectoryError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| TrajectoryError::Io {
+        let text = crate::input_file::read_text(
+            path,
+            crate::input_file::TRAJECTORY_LIMIT,
+            "trajectory file",
+        )
+        .map_err(|e| TrajectoryError::Io {
             source_name: name.clone(),
-            message: e.to_string(),
+            message: e.reason(),
         })?;
         Trajectory::from_toml_str(&text, &name)
     }

@@ -55,8 +55,9 @@
 //!     psi_x = 0.2618   # 15°
 //!     psi_y = 0.0
 //!
-//! Rules: at least two [[waypoint]] tables; every value a finite number; times strictly
-//! increasing (repeat a waypoint at a later time to hold still); no other keys. The
+//! Rules: at least two [[waypoint]] tables; every value a finite number; times increasing,
+//! each segment lasting at least 1e-9 s (or 1e-12 of |t| for very large times; repeat a
+//! waypoint at a later time to hold still); no other keys. The
 //! platform stops at every waypoint: between two waypoints each coordinate follows the
 //! 7th-order rest-to-rest polynomial s(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷, τ = (t − t_k)/T,
 //! so position, velocity, acceleration and jerk are continuous and the path is the straight
@@ -85,7 +86,15 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 use crate::dynamics::TaskState;
+use crate::error::num;
 use crate::kinematics::inverse::WorkingMode;
+
+/// Shortest segment between two waypoints (s); see [`min_segment`].
+pub const MIN_SEGMENT: f64 = 1e-9;
+
+/// Most samples of a trajectory analysed or simulated at once (1000 s at 1 kHz): each sample
+/// holds about 0.5 kB of results and 0.6 kB of CSV.
+pub const MAX_SAMPLES: usize = 1_000_000;
 
 /// The default trajectory (9 s, 8 waypoints, heave and both tilts), as TOML.
 pub const DEFAULT_TRAJECTORY_TOML: &str = include_str!("default_trajectory.toml");
@@ -145,6 +154,26 @@ pub enum TrajectoryError {
         /// The step given (s).
         dt: f64,
     },
+    /// Sampling the trajectory at the step asked for would take more samples than allowed.
+    #[error("{} s sampled every {} s is {samples:.4e} samples, more than the limit of {limit} (sample less often or shorten the trajectory)", crate::error::num(*duration), crate::error::num(*dt))]
+    TooManySamples {
+        /// Duration of the trajectory (s).
+        duration: f64,
+        /// The step asked for (s).
+        dt: f64,
+        /// The number of samples it takes.
+        samples: f64,
+        /// [`MAX_SAMPLES`].
+        limit: usize,
+    },
+    /// The workspace check would take more poses than allowed.
+    #[error("the path of the trajectory needs {checks:.4e} workspace checks, more than the limit of {limit}")]
+    TooManyChecks {
+        /// The number of poses the check would examine.
+        checks: f64,
+        /// The limit.
+        limit: usize,
+    },
     /// A pose of the trajectory cannot be reached.
     #[error("trajectory leaves the workspace at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): {why}", .x[0], .x[1].to_degrees(), .x[2].to_degrees())]
     OutOfWorkspace {
@@ -185,6 +214,12 @@ pub enum TrajectoryError {
         /// The threshold it fell below.
         threshold: f64,
     },
+}
+
+/// Shortest segment allowed ending at time `t` (s): [`MIN_SEGMENT`], or 1e-12 of |t| when
+/// that is longer (a shorter step would not be resolved in the times).
+pub fn min_segment(t: f64) -> f64 {
+    MIN_SEGMENT.max(1e-12 * t.abs())
 }
 
 fn line_suffix(line: Option<usize>) -> String {
@@ -313,12 +348,20 @@ impl Trajectory {
             }
             if k > 0 {
                 let prev = waypoints[k - 1].t;
-                // Require a step that survives the division 1/T (no denormal segments).
-                if !(w.t > prev && (w.t - prev) > 1e-12 * w.t.abs().max(1.0)) {
-                    return Err(bad(format!(
-                        "t = {} s is not after waypoint {k} (t = {prev} s); times must increase strictly",
-                        w.t
-                    )));
+                let min = min_segment(w.t);
+                if !(w.t - prev >= min) {
+                    let why = if w.t > prev {
+                        format!(
+                            "t = {} s is only {} s after waypoint {k} (t = {} s); a segment must last at least {} s (1e-9 s, or 1e-12 of |t| for large t)",
+                            num(w.t), num(w.t - prev), num(prev), num(min)
+                        )
+                    } else {
+                        format!(
+                            "t = {} s is not after waypoint {k} (t = {} s); times must increase strictly",
+                            num(w.t), num(prev)
+                        )
+                    };
+                    return Err(bad(why));
                 }
             }
         }
@@ -410,7 +453,8 @@ impl Trajectory {
     }
 
     /// `n + 1` equally spaced times from start to end inclusive, with the smallest `n` that
-    /// makes the spacing ≤ `dt` (s). `dt` must be positive and finite.
+    /// makes the spacing ≤ `dt` (s). `dt` must be positive and finite, and `n + 1` at most
+    /// [`MAX_SAMPLES`] (checked before anything is allocated).
     pub fn sample_times(
         &self,
         dt: f64,
@@ -420,7 +464,16 @@ impl Trajectory {
         }
         let (t0, d) = (self.start_time(), self.duration());
         // The tolerance keeps duration/dt = 10.000000000000002 from adding a step.
-        let n = ((d / dt) * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let steps = ((d / dt) * (1.0 - 1e-12)).ceil().max(1.0);
+        if !(steps < MAX_SAMPLES as f64) {
+            return Err(TrajectoryError::TooManySamples {
+                duration: d,
+                dt,
+                samples: steps + 1.0,
+                limit: MAX_SAMPLES,
+            });
+        }
+        let n = steps as usize;
         Ok((0..n + 1).map(move |k| {
             if k == n {
                 t0 + d

@@ -109,6 +109,22 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
         x_ddot: Vector3::new(accels[0], accels[1].to_radians(), accels[2].to_radians()),
         mode: a.mode,
     };
+    if let Err(e) = state.check_ranges() {
+        let flag = match &e {
+            rrs3::KinematicsError::OutOfRange { name, .. }
+            | rrs3::KinematicsError::NotFinite { name, .. } => {
+                if name.ends_with("_ddot") {
+                    "--accels"
+                } else if name.ends_with("_dot") {
+                    "--rates"
+                } else {
+                    "--z, --psi-x, --psi-y"
+                }
+            }
+            _ => "state",
+        };
+        bail!("{flag}: {e} (in SI units)");
+    }
     let methods: Vec<Method> = match a.method {
         Some(m) => vec![m],
         None => Method::ALL.to_vec(),
@@ -172,10 +188,12 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
 /// Reads a states CSV; errors name the file, the row (1-based, after the header) and the column.
 pub fn read_states(path: &std::path::Path, mode: WorkingMode) -> Result<Vec<TaskState>> {
     let name = path.display();
+    let (file, _) =
+        rrs3::input_file::open_limited(path, rrs3::input_file::TABLE_LIMIT, "states file")
+            .map_err(|e| anyhow::anyhow!("{name}: cannot open states file: {}", e.reason()))?;
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(path)
-        .with_context(|| format!("{name}: cannot open states file"))?;
+        .from_reader(std::io::BufReader::new(file));
     let headers = reader
         .headers()
         .with_context(|| format!("{name}: cannot read the header"))?

@@ -17,6 +17,9 @@ use rrs3::simulate::tracking::{
 use rrs3::trajectory::{validate, Trajectory};
 use rrs3::Model;
 
+use crate::common::check_range;
+use rrs3::error::num;
+
 /// Arguments of `rrs3 simulate`.
 #[derive(clap::Args)]
 #[command(after_help = "\
@@ -97,7 +100,7 @@ pub struct Args {
     #[arg(long, value_name = "DEG/S", allow_hyphen_values = true)]
     pub noise_psi_dot: Option<f64>,
     /// Seed of the sensor noise (the same seed gives the same run).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, value_parser = crate::common::parse_seed)]
     pub seed: Option<u64>,
     /// Closed-loop bandwidth (rad/s): the natural frequency of computed torque's error
     /// dynamics [default: 25], or of each joint under PD [default: 40]; critically damped.
@@ -129,22 +132,52 @@ fn parse_engine(s: &str) -> Result<Engine, String> {
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
-        bail!("--rate {}: must be a rate in Hz in (0, 1e6]", a.rate);
+        bail!("--rate {}: must be a rate in Hz in (0, 1e6]", num(a.rate));
     }
     if !(1..=1000).contains(&a.substeps) {
         bail!("--substeps {}: must be between 1 and 1000", a.substeps);
     }
     if let Some(w) = a.bandwidth {
-        if !(w.is_finite() && w > 0.0) {
-            bail!("--bandwidth {w}: must be a positive frequency in rad/s");
+        if !(w.is_finite() && w > 0.0 && w <= 1e4) {
+            bail!(
+                "--bandwidth {}: must be a frequency in (0, 1e4] rad/s",
+                num(w)
+            );
         }
     }
+    if let Some(l) = a.torque_limit {
+        if !(l.is_finite() && l > 0.0 && l <= 1e7) {
+            bail!(
+                "--torque-limit {}: must be a torque in (0, 1e7] N m",
+                num(l)
+            );
+        }
+    }
+    if let Some(s) = a.stop_error {
+        if !(s.is_finite() && s > 0.0 && s <= 10.0) {
+            bail!(
+                "--stop-error {}: must be an error in (0, 10] (m or rad)",
+                num(s)
+            );
+        }
+    }
+    check_range(
+        "--payload-error",
+        a.payload_error,
+        -0.99,
+        100.0,
+        "(fraction)",
+    )?;
+    check_range("--noise-z", a.noise_z, 0.0, 1.0, "m")?;
+    check_range("--noise-psi", a.noise_psi, 0.0, 90.0, "deg")?;
+    check_range("--noise-z-dot", a.noise_z_dot, 0.0, 100.0, "m/s")?;
+    check_range("--noise-psi-dot", a.noise_psi_dot, 0.0, 1e4, "deg/s")?;
     let traj = match &a.file {
         Some(p) => Trajectory::from_file(p)?,
         None => Trajectory::default(),
     };
     let mode = a.mode.or(traj.mode()).unwrap_or(WorkingMode::OOO);
-    validate(model, &traj, mode, (1.0 / a.rate).min(1e-3))?;
+    validate(model, &traj, mode)?;
 
     let (run, label) = match &a.torques {
         Some(path) => open_loop(model, &traj, mode, &a, path)?,
@@ -240,12 +273,9 @@ fn open_loop(
     path: &std::path::Path,
 ) -> Result<(SimRun, String)> {
     let stop = a.stop_error.unwrap_or(0.05);
-    if !(stop.is_finite() && stop > 0.0) {
-        bail!("--stop-error {stop}: must be a positive error (m or rad)");
-    }
     let name = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{name}: cannot read the torque table"))?;
+    let text = rrs3::input_file::read_text(path, rrs3::input_file::TABLE_LIMIT, "torque table")
+        .map_err(|e| anyhow::anyhow!("{name}: cannot read the torque table: {}", e.reason()))?;
     let table = TorqueTable::from_csv_str(&text, &name)?;
     let (t0, t1) = table.span();
     let tol = 1e-9 * traj.end_time().abs().max(1.0);

@@ -35,7 +35,10 @@ pub struct Args {
 
 pub fn run(model: &Model, a: Args) -> Result<()> {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
-        anyhow::bail!("--rate {}: must be a rate in Hz in (0, 1e6]", a.rate);
+        anyhow::bail!(
+            "--rate {}: must be a rate in Hz in (0, 1e6]",
+            rrs3::error::num(a.rate)
+        );
     }
     let traj = match &a.file {
         Some(p) => Trajectory::from_file(p)?,

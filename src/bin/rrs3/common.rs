@@ -12,13 +12,24 @@ pub fn load_model(path: Option<&Path>) -> Result<Model> {
     }
 }
 
-/// An error chain on one line.
+/// Longest error line printed (characters); what it echoes of the input is cut.
+const MAX_ERROR_LINE: usize = 400;
+
+/// An error chain on one line: causes whose text the message already holds are left out,
+/// control characters escaped, the whole cut to [`MAX_ERROR_LINE`] characters.
 pub fn one_line(e: &anyhow::Error) -> String {
-    let parts: Vec<String> = e
-        .chain()
-        .map(|c| c.to_string().replace('\n', " "))
-        .collect();
-    parts.join(": ")
+    let mut line = String::new();
+    for c in e.chain() {
+        let text = c.to_string().replace('\n', " ");
+        if line.contains(&text) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(&text);
+    }
+    cut(&line, MAX_ERROR_LINE)
 }
 
 /// Parses "a,b,c" into three finite numbers; `what` names the option in errors.
@@ -36,6 +47,48 @@ pub fn parse_triple(text: &str, what: &str) -> Result<[f64; 3]> {
             .with_context(|| format!("{what}: '{p}' is not a finite number"))?;
     }
     Ok(out)
+}
+
+/// Refuses an optional flag value outside [lo, hi] (`unit` is shown after the bounds).
+pub fn check_range(flag: &str, value: Option<f64>, lo: f64, hi: f64, unit: &str) -> Result<()> {
+    if let Some(v) = value {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            bail!(
+                "{flag} {}: must be a number in [{lo}, {hi}] {unit}",
+                rrs3::error::num(v)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Parses a seed: a whole number in 0..=2^64 − 1.
+pub fn parse_seed(s: &str) -> std::result::Result<u64, String> {
+    s.trim().parse::<u64>().map_err(|_| {
+        format!(
+            "'{}' must be a whole number from 0 to {}",
+            cut(s, 40),
+            u64::MAX
+        )
+    })
+}
+
+/// At most `max` characters of `text` (with "…" when cut), control characters escaped:
+/// what an error message echoes of its input.
+pub fn cut(text: &str, max: usize) -> String {
+    let mut out = String::new();
+    for (k, c) in text.chars().enumerate() {
+        if k == max {
+            out.push('…');
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    out
 }
 
 /// Radians → degrees for a triple.

@@ -1,6 +1,15 @@
 //! Output files written atomically: the bytes go to a temporary file beside the target, are
 //! flushed to disk (fsync), and the temporary file is renamed onto the target, so that no
-//! half-written file is ever left under the final name.
+//! half-written file is ever left under the final name. Only a regular file is replaced (a
+//! device, FIFO, symbolic link or directory named as the target is refused), and it keeps
+//! its permissions.
+//!
+//! A run that writes a folder of files ([`OutputDir`]) writes them into a temporary folder
+//! beside the target, adds a manifest ([`MANIFEST`]) listing them, and renames the folder
+//! into place: the target is either the earlier result or the complete new one, never a mix.
+//! An existing target folder is replaced only when it is empty or holds an rrs3 manifest
+//! listing every file in it; anything else is refused, so that nothing rrs3 did not write
+//! is ever deleted.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -12,7 +21,7 @@ use thiserror::Error;
 #[derive(Debug, Error)]
 pub enum WriteError {
     /// The temporary file could not be created.
-    #[error("{}: cannot create file", temp.display())]
+    #[error("{}: cannot create file", target.display())]
     Create {
         /// The temporary file.
         temp: PathBuf,
@@ -23,7 +32,7 @@ pub enum WriteError {
         source: std::io::Error,
     },
     /// Writing or flushing the temporary file failed.
-    #[error("{}: cannot write file", temp.display())]
+    #[error("{}: cannot write file", target.display())]
     Write {
         /// The temporary file.
         temp: PathBuf,
@@ -32,6 +41,24 @@ pub enum WriteError {
         /// The operating system's error.
         #[source]
         source: std::io::Error,
+    },
+    /// The target exists and is not a regular file (or, for a folder, not a folder).
+    #[error("{}: exists and is a {kind}; rrs3 replaces only {expected}", target.display())]
+    NotReplaceable {
+        /// The target.
+        target: PathBuf,
+        /// What it is ("FIFO", "device", "symbolic link", "directory", "regular file").
+        kind: &'static str,
+        /// What rrs3 would replace ("regular files", "folders it wrote").
+        expected: &'static str,
+    },
+    /// The target folder holds files that no rrs3 manifest lists.
+    #[error("{}: the folder holds {file:?}, which no rrs3 run wrote (no {MANIFEST} lists it); give an empty or new folder", target.display())]
+    ForeignFolder {
+        /// The target folder.
+        target: PathBuf,
+        /// A file in it that rrs3 did not write.
+        file: String,
     },
     /// The finished temporary file could not be renamed onto the target.
     #[error("{}: cannot move the finished file into place", target.display())]
@@ -50,16 +77,19 @@ impl WriteError {
         match self {
             WriteError::Create { target, .. }
             | WriteError::Write { target, .. }
-            | WriteError::Rename { target, .. } => target,
+            | WriteError::Rename { target, .. }
+            | WriteError::NotReplaceable { target, .. }
+            | WriteError::ForeignFolder { target, .. } => target,
         }
     }
 
-    /// The operating system's error.
-    pub fn io_error(&self) -> &std::io::Error {
+    /// The operating system's error, if one caused it.
+    pub fn io_error(&self) -> Option<&std::io::Error> {
         match self {
             WriteError::Create { source, .. }
             | WriteError::Write { source, .. }
-            | WriteError::Rename { source, .. } => source,
+            | WriteError::Rename { source, .. } => Some(source),
+            WriteError::NotReplaceable { .. } | WriteError::ForeignFolder { .. } => None,
         }
     }
 }
@@ -93,14 +123,65 @@ fn commit_temp(tmp: &Path, path: &Path) -> Result<(), WriteError> {
     })
 }
 
+/// The kind of a file, for messages.
+fn kind_of(meta: &std::fs::Metadata) -> &'static str {
+    let t = meta.file_type();
+    if t.is_symlink() {
+        return "symbolic link";
+    }
+    if t.is_dir() {
+        return "directory";
+    }
+    if t.is_file() {
+        return "regular file";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "FIFO";
+        }
+        if t.is_socket() {
+            return "socket";
+        }
+        if t.is_block_device() || t.is_char_device() {
+            return "device";
+        }
+    }
+    "special file"
+}
+
 /// Writes `bytes` to `path` atomically (module docs).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    // Only a regular file is replaced, and it keeps its permissions.
+    let permissions = match std::fs::symlink_metadata(path) {
+        Ok(meta) if meta.file_type().is_file() => Some(meta.permissions()),
+        Ok(meta) => {
+            return Err(WriteError::NotReplaceable {
+                target: path.to_path_buf(),
+                kind: kind_of(&meta),
+                expected: "regular files",
+            })
+        }
+        Err(_) => None,
+    };
     let tmp = temp_path_for(path);
     let mut f = std::fs::File::create(&tmp).map_err(|source| WriteError::Create {
         temp: tmp.clone(),
         target: path.to_path_buf(),
         source,
     })?;
+    if let Some(p) = permissions {
+        if let Err(source) = f.set_permissions(p) {
+            drop(f);
+            let _ = std::fs::remove_file(&tmp);
+            return Err(WriteError::Write {
+                temp: tmp,
+                target: path.to_path_buf(),
+                source,
+            });
+        }
+    }
     if let Err(source) = f.write_all(bytes).and_then(|_| f.sync_all()) {
         drop(f);
         let _ = std::fs::remove_file(&tmp);
@@ -112,6 +193,194 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     }
     drop(f);
     commit_temp(&tmp, path)
+}
+
+/// The manifest an rrs3 run writes last into its output folder: the first line names rrs3
+/// and a complete run, the others list the files written.
+pub const MANIFEST: &str = "rrs3-manifest.txt";
+
+/// First line of a [`MANIFEST`].
+const MANIFEST_HEADER: &str = "rrs3 output folder: complete run; files:";
+
+/// An output folder written as a whole (module docs). Write the files into
+/// [`OutputDir::path`], then [`OutputDir::commit`]; dropped without a commit, the temporary
+/// folder is removed and the target is untouched.
+#[derive(Debug)]
+pub struct OutputDir {
+    target: PathBuf,
+    temp: PathBuf,
+    committed: bool,
+}
+
+/// The files an existing target folder may be replaced over: Ok(None) if it does not
+/// exist, Ok(Some(names)) if it is empty or holds a manifest listing all it holds.
+fn replaceable_folder(target: &Path) -> Result<Option<Vec<String>>, WriteError> {
+    let meta = match std::fs::symlink_metadata(target) {
+        Ok(m) => m,
+        Err(_) => return Ok(None),
+    };
+    if !meta.file_type().is_dir() {
+        return Err(WriteError::NotReplaceable {
+            target: target.to_path_buf(),
+            kind: kind_of(&meta),
+            expected: "folders (empty, or written by rrs3)",
+        });
+    }
+    let io = |source| WriteError::Create {
+        temp: target.to_path_buf(),
+        target: target.to_path_buf(),
+        source,
+    };
+    let mut present = Vec::new();
+    for entry in std::fs::read_dir(target).map_err(io)? {
+        present.push(
+            entry
+                .map_err(io)?
+                .file_name()
+                .to_string_lossy()
+                .into_owned(),
+        );
+    }
+    if present.is_empty() {
+        return Ok(Some(present));
+    }
+    let listed: Vec<String> = match crate::input_file::read_text(
+        &target.join(MANIFEST),
+        crate::input_file::MODEL_LIMIT,
+        "manifest",
+    ) {
+        Ok(text) if text.lines().next() == Some(MANIFEST_HEADER) => {
+            text.lines().skip(1).map(str::to_string).collect()
+        }
+        _ => Vec::new(),
+    };
+    if let Some(file) = present
+        .iter()
+        .find(|f| f.as_str() != MANIFEST && !listed.contains(f))
+    {
+        return Err(WriteError::ForeignFolder {
+            target: target.to_path_buf(),
+            file: file.clone(),
+        });
+    }
+    if !present.iter().any(|f| f == MANIFEST) {
+        return Err(WriteError::ForeignFolder {
+            target: target.to_path_buf(),
+            file: present[0].clone(),
+        });
+    }
+    Ok(Some(present))
+}
+
+impl OutputDir {
+    /// Checks that `target` may be written (absent, empty, or an earlier rrs3 result) and
+    /// creates the temporary folder beside it (and the target's parent folders if needed).
+    pub fn begin(target: &Path) -> Result<OutputDir, WriteError> {
+        replaceable_folder(target)?;
+        let parent = match target.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let create = |source| WriteError::Create {
+            temp: parent.clone(),
+            target: target.to_path_buf(),
+            source,
+        };
+        std::fs::create_dir_all(&parent).map_err(create)?;
+        let name = target
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "out".to_string());
+        let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let temp = parent.join(format!(".{name}.{}-{n}.tmp", std::process::id()));
+        std::fs::create_dir(&temp).map_err(|source| WriteError::Create {
+            temp: temp.clone(),
+            target: target.to_path_buf(),
+            source,
+        })?;
+        Ok(OutputDir {
+            target: target.to_path_buf(),
+            temp,
+            committed: false,
+        })
+    }
+
+    /// The temporary folder to write into.
+    pub fn path(&self) -> &Path {
+        &self.temp
+    }
+
+    /// The final folder.
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// `path` (inside the temporary folder) as it will be named once committed.
+    pub fn final_name(&self, path: &Path) -> PathBuf {
+        match path.strip_prefix(&self.temp) {
+            Ok(rel) => self.target.join(rel),
+            Err(_) => path.to_path_buf(),
+        }
+    }
+
+    /// Writes the manifest and moves the folder into place, replacing an earlier rrs3
+    /// result (whose files, and only those, are then deleted).
+    pub fn commit(mut self) -> Result<(), WriteError> {
+        let mut names: Vec<String> = Vec::new();
+        let io = |source| WriteError::Write {
+            temp: self.temp.clone(),
+            target: self.target.clone(),
+            source,
+        };
+        for entry in std::fs::read_dir(&self.temp).map_err(io)? {
+            names.push(
+                entry
+                    .map_err(io)?
+                    .file_name()
+                    .to_string_lossy()
+                    .into_owned(),
+            );
+        }
+        names.sort();
+        let mut manifest = format!("{MANIFEST_HEADER}\n");
+        for n in &names {
+            manifest.push_str(n);
+            manifest.push('\n');
+        }
+        write_atomic(&self.temp.join(MANIFEST), manifest.as_bytes())?;
+        // Checked again: the folder may have changed since begin.
+        let old = replaceable_folder(&self.target)?;
+        let rename_err = |source| WriteError::Rename {
+            target: self.target.clone(),
+            source,
+        };
+        match old {
+            None => std::fs::rename(&self.temp, &self.target).map_err(rename_err)?,
+            Some(old_files) => {
+                let aside = self.temp.with_extension("old");
+                std::fs::rename(&self.target, &aside).map_err(rename_err)?;
+                if let Err(source) = std::fs::rename(&self.temp, &self.target) {
+                    let _ = std::fs::rename(&aside, &self.target);
+                    return Err(rename_err(source));
+                }
+                for f in old_files {
+                    let _ = std::fs::remove_file(aside.join(f));
+                }
+                let _ = std::fs::remove_dir(&aside);
+            }
+        }
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.committed {
+            // The temporary folder holds only what this run wrote.
+            let _ = std::fs::remove_dir_all(&self.temp);
+        }
+    }
 }
 
 #[cfg(test)]

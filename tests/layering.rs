@@ -8,7 +8,8 @@ use std::path::Path;
 
 /// The layers, lowest first. Modules in one entry are siblings: neither imports the other.
 const LAYERS: &[&[&str]] = &[
-    &["error", "atomic_file", "input_file"],
+    &["error", "input_file"],
+    &["atomic_file"],
     &["model"],
     &["pose"],
     &["state"],

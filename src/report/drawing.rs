@@ -641,16 +641,30 @@ pub fn configuration_at(
     })
 }
 
-/// A sheet of a trajectory's key frames, one cell per waypoint, labelled with the time and
-/// the pose (e.g. "t = 2.20 s" over [`pose_label`]).
+/// Most waypoints drawn on a key-frame sheet; longer trajectories show an even selection.
+pub const MAX_KEY_FRAMES: usize = 24;
+
+/// A sheet of a trajectory's key frames, one cell per waypoint (at most [`MAX_KEY_FRAMES`],
+/// evenly chosen, first and last included), labelled with the time and the pose (e.g.
+/// "t = 2.20 s" over [`pose_label`]).
 pub fn trajectory_sheet<'a>(
     model: &'a Model,
     trajectory: &Trajectory,
     mode: WorkingMode,
     title: &str,
 ) -> Result<Sheet<'a>, KinematicsError> {
-    let mut sheet = Sheet::new(model, title);
-    for w in trajectory.waypoints() {
+    let all = trajectory.waypoints();
+    let n = all.len().min(MAX_KEY_FRAMES);
+    let title = if n < all.len() {
+        format!("{title} ({n} of {} waypoints, evenly spread)", all.len())
+    } else {
+        title.to_string()
+    };
+    let mut sheet = Sheet::new(model, &title);
+    // n ≥ 2 waypoints (a trajectory has at least two): the first, the last and evenly
+    // spaced ones between.
+    let picked = (0..n).map(|k| all[k * (all.len() - 1) / (n - 1).max(1)]);
+    for w in picked {
         let c = configuration_at(model, &w.x, mode)?;
         sheet = sheet.cell(&format!("t = {:.2} s\n{}", w.t, pose_label(&c)), c);
     }

@@ -37,6 +37,9 @@ pub enum ReportError {
         /// The backend's message.
         message: String,
     },
+    /// An output that rrs3 refuses to replace (a special file, a folder it did not write).
+    #[error("{0}")]
+    Output(String),
     /// The embedded font could not be registered.
     #[error("the embedded DejaVu Sans font could not be loaded")]
     FontUnavailable,
@@ -63,8 +66,33 @@ fn io_error(path: &Path, e: impl std::fmt::Display) -> ReportError {
 
 impl From<crate::atomic_file::WriteError> for ReportError {
     fn from(e: crate::atomic_file::WriteError) -> ReportError {
-        io_error(e.target(), e.io_error())
+        match e.io_error() {
+            Some(io) => io_error(e.target(), io),
+            None => ReportError::Output(e.to_string()),
+        }
     }
+}
+
+/// Ok if no field of the CSV `text` (with a header line) is a non-finite number; otherwise
+/// an error naming `what`, the row (1-based after the header), the column and the value.
+/// Every CSV rrs3 writes passes this before it is written.
+pub fn check_finite_csv(text: &str, what: &str) -> Result<(), ReportError> {
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    for (row, line) in lines.enumerate() {
+        for (k, field) in line.split(',').enumerate() {
+            let f = field.trim().to_ascii_lowercase();
+            if f.contains("nan") || f.contains("inf") {
+                return Err(ReportError::Analysis(format!(
+                    "{what}, row {}, column {}: {} is not a finite number (an input is too large for the analysis)",
+                    row + 1,
+                    header.get(k).copied().unwrap_or("?"),
+                    field.trim()
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Writes `bytes` to `path` atomically ([`crate::atomic_file::write_atomic`]).

@@ -15,9 +15,10 @@ use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::trajectory_figures::actuator_table;
-use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_outputs};
+use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_files};
 use super::{write_atomic, ReportError};
 use crate::analysis::checks::{MultibodyComparison, TrajectoryChecks};
+use crate::atomic_file::OutputDir;
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
 use crate::kinematics::singularity::singularity_measures;
@@ -81,10 +82,26 @@ fn deg(v: f64) -> String {
 }
 
 /// Runs the whole analysis of `model` and writes the report into `opts.out`.
+/// The folder is written as a whole ([`OutputDir`]): an earlier rrs3 result there is
+/// replaced, a folder holding anything else refused.
 pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, ReportError> {
+    let out = OutputDir::begin(&opts.out)?;
+    let mut outputs = write_paper_into(model, opts, out.path())?;
+    for f in &mut outputs.files {
+        *f = out.final_name(f);
+    }
+    outputs.report = out.final_name(&outputs.report);
+    out.commit()?;
+    Ok(outputs)
+}
+
+fn write_paper_into(
+    model: &Model,
+    opts: &PaperOptions,
+    dir: &Path,
+) -> Result<PaperOutputs, ReportError> {
     let started = Instant::now();
-    ensure_dir(&opts.out)?;
-    let dir = opts.out.as_path();
+    ensure_dir(dir)?;
     let mut files = Vec::new();
     let mut headlines = Vec::new();
     let mut doc = HtmlDocument::new("3-RRS parallel manipulator: kinematic and dynamic analysis");
@@ -96,7 +113,7 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
     let traj = opts.trajectory.clone().unwrap_or_default();
     let mode = traj.mode().unwrap_or(WorkingMode::OOO);
     let outputs =
-        write_trajectory_outputs(model, &traj, mode, opts.rate_hz, dir).map_err(|e| match e {
+        write_trajectory_files(model, &traj, mode, opts.rate_hz, dir).map_err(|e| match e {
             ReportError::Analysis(m) if opts.trajectory.is_none() => {
                 ReportError::Analysis(format!(
             "the embedded trajectory does not fit this model: {m} (give one with --trajectory FILE)"

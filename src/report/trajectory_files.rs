@@ -8,7 +8,8 @@ use super::plot::Figure;
 use super::trajectory_figures::{
     actuator_csv, joints_figure, platform_figure, power_figure, singularity_figure, torques_figure,
 };
-use super::{write_atomic, ReportError};
+use super::{check_finite_csv, write_atomic, ReportError};
+use crate::atomic_file::OutputDir;
 use crate::kinematics::inverse::WorkingMode;
 use crate::trajectory::samples::{sample_trajectory, write_csv, Sample};
 use crate::trajectory::{validate, Trajectory};
@@ -45,10 +46,28 @@ pub fn save_figure(
     Ok(())
 }
 
-/// Validates, samples and analyses `trajectory` at `rate_hz`, and writes to `dir`:
-/// `trajectory.csv` (every sample), `actuators.csv` (summary), the figures
+/// Validates, samples and analyses `trajectory` at `rate_hz`, and writes the folder `dir`
+/// as a whole ([`OutputDir`]: an earlier rrs3 result there is replaced, anything else
+/// refused): `trajectory.csv` (every sample), `actuators.csv` (summary), the figures
 /// `platform`, `joints`, `torques`, `power`, `singularity` (SVG + PNG) and `keyframes`.
 pub fn write_trajectory_outputs(
+    model: &Model,
+    trajectory: &Trajectory,
+    mode: WorkingMode,
+    rate_hz: f64,
+    dir: &Path,
+) -> Result<TrajectoryOutputs, ReportError> {
+    let out = OutputDir::begin(dir)?;
+    let mut outputs = write_trajectory_files(model, trajectory, mode, rate_hz, out.path())?;
+    for f in &mut outputs.files {
+        *f = out.final_name(f);
+    }
+    out.commit()?;
+    Ok(outputs)
+}
+
+/// [`write_trajectory_outputs`] into an existing folder `dir`, file by file (each atomic).
+pub fn write_trajectory_files(
     model: &Model,
     trajectory: &Trajectory,
     mode: WorkingMode,
@@ -58,13 +77,17 @@ pub fn write_trajectory_outputs(
     validate(model, trajectory, mode).map_err(|e| ReportError::Analysis(e.to_string()))?;
     let samples = sample_trajectory(model, trajectory, mode, rate_hz)
         .map_err(|e| ReportError::Analysis(e.to_string()))?;
+    let csv_text = write_csv(&samples);
+    check_finite_csv(&csv_text, "trajectory.csv")?;
+    let summary_text = actuator_csv(&samples);
+    check_finite_csv(&summary_text, "actuators.csv")?;
     ensure_dir(dir)?;
     let mut files = Vec::new();
     let csv = dir.join("trajectory.csv");
-    write_atomic(&csv, write_csv(&samples).as_bytes())?;
+    write_atomic(&csv, csv_text.as_bytes())?;
     files.push(csv);
     let summary = dir.join("actuators.csv");
-    write_atomic(&summary, actuator_csv(&samples).as_bytes())?;
+    write_atomic(&summary, summary_text.as_bytes())?;
     files.push(summary);
     for (fig, stem) in [
         (platform_figure(&samples), "platform"),

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use nalgebra::Vector3;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::report::simulation_figures::{error_figure, torque_figure};
@@ -197,20 +197,19 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             "torques",
         ),
     ];
-    let mut files: Vec<(PathBuf, Vec<u8>)> =
-        vec![(a.out.join("simulation.csv"), run.to_csv().into_bytes())];
+    let csv = run.to_csv();
+    rrs3::report::check_finite_csv(&csv, "simulation.csv")?;
+    let mut files: Vec<(String, Vec<u8>)> = vec![("simulation.csv".into(), csv.into_bytes())];
     for (fig, stem) in &figures {
-        files.push((
-            a.out.join(format!("{stem}.svg")),
-            fig.to_svg_string()?.into_bytes(),
-        ));
-        files.push((a.out.join(format!("{stem}.png")), fig.to_png_bytes()?));
+        files.push((format!("{stem}.svg"), fig.to_svg_string()?.into_bytes()));
+        files.push((format!("{stem}.png"), fig.to_png_bytes()?));
     }
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create the directory", a.out.display()))?;
-    for (path, bytes) in &files {
-        write_atomic(path, bytes)?;
+    // The folder is written as a whole: the earlier result or the complete new one.
+    let out = rrs3::atomic_file::OutputDir::begin(&a.out)?;
+    for (name, bytes) in &files {
+        write_atomic(&out.path().join(name), bytes)?;
     }
+    out.commit()?;
     print_summary(&run, &label, a.rate);
     println!("wrote {} files to {}", files.len(), a.out.display());
     Ok(())

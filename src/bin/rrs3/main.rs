@@ -58,9 +58,33 @@ enum Command {
     Bench(cmd_bench::Args),
 }
 
+/// What bare `rrs3` prints: the usage line and the commands, one line each (≤ 15 lines).
+fn short_usage() -> String {
+    use clap::CommandFactory;
+    let cli = Cli::command();
+    let mut text = String::from("usage: rrs3 [--model FILE] <COMMAND> [OPTIONS]\ncommands:\n");
+    for sub in cli.get_subcommands() {
+        let about = sub.get_about().map(|a| a.to_string()).unwrap_or_default();
+        let mut about = about.trim_end_matches('.').to_string();
+        if about.chars().count() > 64 {
+            let cut: String = about.chars().take(63).collect();
+            about = format!("{}…", &cut[..cut.rfind(' ').unwrap_or(cut.len())]);
+        }
+        text.push_str(&format!("  {:<12} {about}\n", sub.get_name()));
+    }
+    text.push_str("rrs3 --help, rrs3 <COMMAND> --help: details\n");
+    text
+}
+
 /// Help and version go to stdout as clap writes them; a usage error becomes one line.
 fn usage_error(e: clap::Error) -> ExitCode {
     use clap::error::ErrorKind;
+    if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+        && std::env::args_os().len() <= 1
+    {
+        eprint!("{}", short_usage());
+        return ExitCode::from(2);
+    }
     if matches!(
         e.kind(),
         ErrorKind::DisplayHelp

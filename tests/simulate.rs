@@ -576,7 +576,7 @@ fn cli_errors_are_one_line_and_leave_no_output() {
     let err = fails(&["simulate", "--controller", "lqr", "--out", o]);
     assert!(err.contains("lqr"), "{err}");
     let err = fails(&["simulate", "--file", t, "--torque-limit", "-5", "--out", o]);
-    assert!(err.contains("torque limit"), "{err}");
+    assert!(err.contains("--torque-limit"), "{err}");
     let err = fails(&["simulate", "--file", t, "--rate", "0", "--out", o]);
     assert!(err.contains("rate"), "{err}");
     let err = fails(&["simulate", "--file", t, "--noise-psi", "-1", "--out", o]);

@@ -739,7 +739,15 @@ fn generated_case(rng: &mut ChaCha8Rng, dir: &Path, k: usize) -> Case {
                         &format!("{},{},{}", number(rng), number(rng), number(rng)),
                     ]));
                 }
-                if args[0] == "dynamics" {
+                if args[0] != "ik" && rng.random_bool(0.5) {
+                    let flag = if args[0] == "velocity" && rng.random_bool(0.5) {
+                        "--theta-accels"
+                    } else {
+                        "--accels"
+                    };
+                    let _ = flag;
+                }
+                if args[0] == "dynamics" || args[0] == "velocity" {
                     args.extend(s(&[
                         "--accels",
                         &format!("{},{},{}", number(rng), number(rng), number(rng)),

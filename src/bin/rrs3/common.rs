@@ -32,11 +32,19 @@ pub fn one_line(e: &anyhow::Error) -> String {
     cut(&line, MAX_ERROR_LINE)
 }
 
-/// Parses "a,b,c" into three finite numbers; `what` names the option in errors.
+/// Largest magnitude of a number in a comma-separated option (in its unit on the command
+/// line: m, m/s, deg, deg/s, ...): beyond it the analysis overflows.
+pub const MAX_OPTION_VALUE: f64 = 1e6;
+
+/// Parses "a,b,c" into three finite numbers within ±[`MAX_OPTION_VALUE`]; `what` names the
+/// option in errors.
 pub fn parse_triple(text: &str, what: &str) -> Result<[f64; 3]> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
     if parts.len() != 3 {
-        bail!("{what}: expected three comma-separated numbers, got '{text}'");
+        bail!(
+            "{what}: expected three comma-separated numbers, got '{}'",
+            cut(text, 60)
+        );
     }
     let mut out = [0.0; 3];
     for (o, p) in out.iter_mut().zip(&parts) {
@@ -44,7 +52,13 @@ pub fn parse_triple(text: &str, what: &str) -> Result<[f64; 3]> {
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .with_context(|| format!("{what}: '{p}' is not a finite number"))?;
+            .with_context(|| format!("{what}: '{}' is not a finite number", cut(p, 40)))?;
+        if o.abs() > MAX_OPTION_VALUE {
+            bail!(
+                "{what}: {} is outside the range [-{MAX_OPTION_VALUE:e}, {MAX_OPTION_VALUE:e}]",
+                rrs3::error::num(*o)
+            );
+        }
     }
     Ok(out)
 }

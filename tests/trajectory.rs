@@ -162,7 +162,22 @@ fn default_trajectory_exercises_all_coordinates_and_is_reachable() {
         assert!(lo[i] >= (-20f64).to_radians() && hi[i] <= 20f64.to_radians());
     }
     let report = validate(&model, &traj, WorkingMode::OOO).unwrap();
-    assert!(report.samples > 9000);
+    // The path is checked in steps of at most 0.5 mm and 0.05°: at least that many poses.
+    let wps = traj.waypoints();
+    let least: f64 = wps
+        .windows(2)
+        .map(|w| {
+            let d = w[1].x - w[0].x;
+            (d[0].abs() / 5e-4)
+                .max(d[1].abs() / 8.7e-4)
+                .max(d[2].abs() / 8.7e-4)
+        })
+        .sum();
+    assert!(
+        report.samples as f64 >= least && least > 1000.0,
+        "{} {least}",
+        report.samples
+    );
     assert!(report.min_elbow_sine.0 >= MIN_ELBOW_SINE);
     assert!(report.min_parallel.0 >= MIN_PARALLEL_MEASURE);
 }
@@ -426,7 +441,6 @@ fn trajectory_through_a_parallel_singularity_is_rejected() {
         None,
     )
     .unwrap();
-    let dt = 1e-3;
     let err = validate(&model, &traj, WorkingMode::OOO).unwrap_err();
     let msg = err.to_string();
     assert!(!msg.contains('\n'));
@@ -439,8 +453,14 @@ fn trajectory_through_a_parallel_singularity_is_rejected() {
     );
     assert!(measure < MIN_PARALLEL_MEASURE);
     assert!(parallel(traj.eval(t).x) < MIN_PARALLEL_MEASURE);
+    // The check follows the path in steps of at most 0.05° of tilt: one step back along the
+    // path the measure is still above the threshold.
+    let start = traj.waypoints()[0].x;
+    let d = end - start;
+    let s_t = rrs3::trajectory::septic(t / 2.0)[0];
+    let step = 8.7e-4 / d[1].abs().max(d[2].abs()).max(1e-300);
     assert!(
-        parallel(traj.eval(t - dt).x) >= MIN_PARALLEL_MEASURE,
+        parallel(start + d * (s_t - step)) >= MIN_PARALLEL_MEASURE,
         "not the first failure"
     );
     // With the check switched off the legs themselves are fine all the way.
@@ -450,4 +470,76 @@ fn trajectory_through_a_parallel_singularity_is_rejected() {
     };
     let report = validate_with(&model, &traj, WorkingMode::OOO, &limits).unwrap();
     assert!(report.min_parallel.0 < 0.03 && report.min_parallel.1 > 1.9);
+}
+
+#[test]
+fn the_path_check_does_not_depend_on_the_duration() {
+    // ψy from 0 to 50° in 3 ms, in 1 s and in 10⁴ s: the same path, refused at the same pose.
+    let model = Model::default();
+    let mut poses = Vec::new();
+    for end in [0.003, 1.0, 1e4] {
+        let traj = Trajectory::new(
+            vec![
+                Waypoint::new(0.0, 0.9, 0.0, 0.0),
+                Waypoint::new(end, 0.9, 0.0, 0.8727),
+            ],
+            None,
+        )
+        .unwrap();
+        let started = std::time::Instant::now();
+        let err = validate(&model, &traj, WorkingMode::OOO).unwrap_err();
+        assert!(started.elapsed().as_secs_f64() < 5.0);
+        let TrajectoryError::ParallelSingular { x, t, .. } = err else {
+            panic!("{err}");
+        };
+        assert!(t > 0.0 && t < end, "{t} {end}");
+        poses.push(x);
+    }
+    assert_eq!(poses[0], poses[1]);
+    assert_eq!(poses[1], poses[2]);
+}
+
+#[test]
+fn sample_counts_are_checked_before_allocating() {
+    let traj = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 0.9, 0.0, 0.0),
+            Waypoint::new(1e6, 1.0, 0.0, 0.0),
+        ],
+        None,
+    )
+    .unwrap();
+    let Err(TrajectoryError::TooManySamples { samples, limit, .. }) = traj.sample_times(1e-3)
+    else {
+        panic!("accepted");
+    };
+    assert!((samples - 1e9).abs() < 2.0 && limit == rrs3::trajectory::MAX_SAMPLES);
+    let huge = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 0.9, 0.0, 0.0),
+            Waypoint::new(1e308, 1.0, 0.0, 0.0),
+        ],
+        None,
+    )
+    .unwrap();
+    assert!(huge.sample_times(1e-3).is_err());
+    // Segments of 1 µs are allowed, of 1 ps not, with the rule in the message.
+    assert!(Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 0.9, 0.0, 0.0),
+            Waypoint::new(1e-6, 0.9, 0.0, 0.0)
+        ],
+        None
+    )
+    .is_ok());
+    let e = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 0.9, 0.0, 0.0),
+            Waypoint::new(1e-12, 1.0, 0.0, 0.0),
+        ],
+        None,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("at least 1e-9 s"), "{e}");
 }

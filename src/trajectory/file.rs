@@ -29,6 +29,29 @@ struct WaypointFile {
     psi_y: f64,
 }
 
+/// Waypoint tables per piece of a long file.
+const PIECE_TABLES: usize = 4096;
+
+/// `text` cut into pieces (byte offset, text) before every `per`-th line that is exactly a
+/// `[[waypoint]]` header (after trailing blanks and comments are ignored); the first piece
+/// holds the top-level keys.
+fn pieces(text: &str, per: usize) -> Vec<(usize, &str)> {
+    let mut cuts = vec![0];
+    let mut count = 0usize;
+    let mut offset = 0;
+    for line in text.split_inclusive('\n') {
+        if line.starts_with("[[waypoint]]") {
+            if count > 0 && count % per == 0 {
+                cuts.push(offset);
+            }
+            count += 1;
+        }
+        offset += line.len();
+    }
+    cuts.push(text.len());
+    cuts.windows(2).map(|w| (w[0], &text[w[0]..w[1]])).collect()
+}
+
 impl Trajectory {
     /// Parses and validates a trajectory from TOML text; `source` names it in errors.
     pub fn from_toml_str(text: &str, source: &str) -> Result<Trajectory, TrajectoryError> {
@@ -37,12 +60,31 @@ impl Trajectory {
             .chain(text.match_indices('\n').map(|(k, _)| k + 1))
             .collect();
         let line_of = |offset: usize| line_starts.partition_point(|&s| s <= offset);
-        let file: TrajectoryFile = toml::from_str(text).map_err(|e| TrajectoryError::Parse {
-            source_name: source.to_string(),
-            line: e.span().map(|s| line_of(s.start)),
-            message: e.message().trim().replace('\n', " "),
-        })?;
-        let mode = match &file.mode {
+        // A long file is parsed in pieces cut before `[[waypoint]]` lines (the TOML parser
+        // holds a whole document's tokens and tree at once: pieces bound its memory and keep
+        // 10⁶ waypoints within seconds). Each piece after the first holds only waypoint
+        // tables, so the pieces parse exactly as the whole.
+        let mut description = None;
+        let mut mode_text = None;
+        let mut lines: Vec<Option<usize>> = Vec::new();
+        let mut raw: Vec<WaypointFile> = Vec::new();
+        for (k, (start, piece)) in pieces(text, PIECE_TABLES).into_iter().enumerate() {
+            let file: TrajectoryFile =
+                toml::from_str(piece).map_err(|e| TrajectoryError::Parse {
+                    source_name: source.to_string(),
+                    line: e.span().map(|s| line_of(start + s.start)),
+                    message: e.message().trim().replace('\n', " "),
+                })?;
+            if k == 0 {
+                description = file.description;
+                mode_text = file.mode;
+            }
+            for w in &file.waypoints {
+                lines.push(Some(line_of(start + w.span().start)));
+                raw.push(*w.get_ref());
+            }
+        }
+        let mode = match &mode_text {
             None => None,
             Some(m) => Some(
                 m.parse::<WorkingMode>()
@@ -52,20 +94,11 @@ impl Trajectory {
                     })?,
             ),
         };
-        let lines: Vec<Option<usize>> = file
-            .waypoints
+        let waypoints = raw
             .iter()
-            .map(|w| Some(line_of(w.span().start)))
+            .map(|w| Waypoint::new(w.t, w.z, w.psi_x, w.psi_y))
             .collect();
-        let waypoints = file
-            .waypoints
-            .iter()
-            .map(|w| {
-                let w = w.get_ref();
-                Waypoint::new(w.t, w.z, w.psi_x, w.psi_y)
-            })
-            .collect();
-        Trajectory::build(waypoints, &lines, mode, file.description, source)
+        Trajectory::build(waypoints, &lines, mode, description, source)
     }
 
     /// Reads, parses and validates a trajectory file.

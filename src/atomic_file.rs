@@ -401,4 +401,92 @@ mod tests {
         assert_eq!(e.target(), missing.as_path());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn a_folder_is_the_old_result_or_the_whole_new_one() {
+        let base = std::env::temp_dir().join(format!("rrs3-outdir-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        std::fs::create_dir_all(&base).unwrap();
+        let target = base.join("run");
+        // A first run, committed.
+        let out = OutputDir::begin(&target).unwrap();
+        std::fs::write(out.path().join("a.csv"), "1").unwrap();
+        std::fs::write(out.path().join("b.csv"), "2").unwrap();
+        out.commit().unwrap();
+        let names = |d: &Path| {
+            let mut v: Vec<String> = std::fs::read_dir(d)
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        assert_eq!(names(&target), ["a.csv", "b.csv", MANIFEST]);
+        // A second run that fails: the first result stays whole, no temporary folder left.
+        let out = OutputDir::begin(&target).unwrap();
+        std::fs::write(out.path().join("c.csv"), "3").unwrap();
+        drop(out);
+        assert_eq!(names(&target), ["a.csv", "b.csv", MANIFEST]);
+        assert_eq!(names(&base), ["run"]);
+        // A third run replaces the first whole: no old file beside the new ones.
+        let out = OutputDir::begin(&target).unwrap();
+        std::fs::write(out.path().join("c.csv"), "3").unwrap();
+        out.commit().unwrap();
+        assert_eq!(names(&target), ["c.csv", MANIFEST]);
+        assert_eq!(names(&base), ["run"]);
+        // A file rrs3 did not write makes the folder foreign: refused, nothing touched.
+        std::fs::write(target.join("mine.txt"), "mine").unwrap();
+        let e = OutputDir::begin(&target).unwrap_err();
+        assert!(matches!(e, WriteError::ForeignFolder { .. }), "{e}");
+        assert_eq!(names(&target), ["c.csv", "mine.txt", MANIFEST]);
+        // A regular file as the folder: refused.
+        let file = base.join("file");
+        std::fs::write(&file, "x").unwrap();
+        let e = OutputDir::begin(&file).unwrap_err();
+        assert!(matches!(e, WriteError::NotReplaceable { .. }), "{e}");
+        // An empty folder is used.
+        let empty = base.join("empty");
+        std::fs::create_dir(&empty).unwrap();
+        let out = OutputDir::begin(&empty).unwrap();
+        std::fs::write(out.path().join("x.csv"), "1").unwrap();
+        out.commit().unwrap();
+        assert_eq!(names(&empty), [MANIFEST, "x.csv"]);
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn special_files_are_refused_and_permissions_kept() {
+        use std::os::unix::fs::PermissionsExt;
+        let base = std::env::temp_dir().join(format!("rrs3-special-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        std::fs::create_dir_all(&base).unwrap();
+        let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
+        assert!(
+            matches!(e, WriteError::NotReplaceable { kind: "device", .. }),
+            "{e}"
+        );
+        let file = base.join("secret.csv");
+        std::fs::write(&file, "old").unwrap();
+        std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o600)).unwrap();
+        write_atomic(&file, b"new").unwrap();
+        let mode = std::fs::metadata(&file).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600);
+        assert_eq!(std::fs::read(&file).unwrap(), b"new");
+        let link = base.join("link.csv");
+        std::os::unix::fs::symlink(&file, &link).unwrap();
+        let e = write_atomic(&link, b"x").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                WriteError::NotReplaceable {
+                    kind: "symbolic link",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&file).unwrap(), b"new");
+        std::fs::remove_dir_all(&base).unwrap();
+    }
 }

@@ -129,9 +129,11 @@ fn check(cwd: &Path, case: &Case) -> i32 {
             if p.is_dir() {
                 files_of(&p)
             } else {
-                p.is_file()
-                    .then(|| vec![(String::new(), std::fs::read(&p).unwrap_or_default())])
-                    .unwrap_or_default()
+                if p.is_file() {
+                    vec![(String::new(), std::fs::read(&p).unwrap_or_default())]
+                } else {
+                    Vec::new()
+                }
             },
         )
     });
@@ -738,14 +740,6 @@ fn generated_case(rng: &mut ChaCha8Rng, dir: &Path, k: usize) -> Case {
                         flag,
                         &format!("{},{},{}", number(rng), number(rng), number(rng)),
                     ]));
-                }
-                if args[0] != "ik" && rng.random_bool(0.5) {
-                    let flag = if args[0] == "velocity" && rng.random_bool(0.5) {
-                        "--theta-accels"
-                    } else {
-                        "--accels"
-                    };
-                    let _ = flag;
                 }
                 if args[0] == "dynamics" || args[0] == "velocity" {
                     args.extend(s(&[

@@ -186,7 +186,8 @@ impl SimOptions {
         if !(self.rate_hz.is_finite() && self.rate_hz > 0.0 && self.rate_hz <= 1e7) {
             return bad("rate", self.rate_hz, "must be a rate in Hz in (0, 1e7]");
         }
-        if !(self.duration * self.rate_hz < crate::trajectory::MAX_SAMPLES as f64) {
+        let samples = self.duration * self.rate_hz;
+        if samples.is_nan() || samples >= crate::trajectory::MAX_SAMPLES as f64 {
             return Err(SimError::TooManySamples {
                 duration: self.duration,
                 rate_hz: self.rate_hz,

@@ -349,7 +349,7 @@ impl Trajectory {
             if k > 0 {
                 let prev = waypoints[k - 1].t;
                 let min = min_segment(w.t);
-                if !(w.t - prev >= min) {
+                if (w.t - prev).is_nan() || w.t - prev < min {
                     let why = if w.t > prev {
                         format!(
                             "t = {} s is only {} s after waypoint {k} (t = {} s); a segment must last at least {} s (1e-9 s, or 1e-12 of |t| for large t)",
@@ -465,7 +465,7 @@ impl Trajectory {
         let (t0, d) = (self.start_time(), self.duration());
         // The tolerance keeps duration/dt = 10.000000000000002 from adding a step.
         let steps = ((d / dt) * (1.0 - 1e-12)).ceil().max(1.0);
-        if !(steps < MAX_SAMPLES as f64) {
+        if steps.is_nan() || steps >= MAX_SAMPLES as f64 {
             return Err(TrajectoryError::TooManySamples {
                 duration: d,
                 dt,

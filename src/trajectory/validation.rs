@@ -118,7 +118,7 @@ pub fn validate_with(
             .windows(2)
             .map(|w| segment_steps(&(w[1].x - w[0].x)))
             .sum::<f64>();
-    if !(checks <= MAX_CHECKS as f64) {
+    if checks.is_nan() || checks > MAX_CHECKS as f64 {
         return Err(TrajectoryError::TooManyChecks {
             checks,
             limit: MAX_CHECKS,

@@ -25,6 +25,7 @@ pub mod atomic_file;
 pub mod design;
 pub mod dynamics;
 pub mod error;
+pub mod input_file;
 pub mod kinematics;
 pub mod limits;
 pub mod mjcf;

@@ -1310,6 +1310,33 @@ mod tests {
     }
 
     #[test]
+    fn tickable_ranges_terminate_the_tick_generator() {
+        for r in [
+            (0.0, 1e308),
+            (-1e308, 1e308),
+            (f64::MIN, f64::MAX),
+            (1e6, 1e6 + 1e-10),
+            (1.0, 1.0),
+            (f64::NAN, f64::INFINITY),
+            (5.0, -5.0),
+            (1e-320, 2e-320),
+        ] {
+            let (lo, hi) = tickable_range(r, false);
+            assert!(
+                lo.is_finite() && hi.is_finite() && hi > lo,
+                "{r:?} -> {lo}, {hi}"
+            );
+            let ticks = RangedCoordf64::from(lo..hi).key_points(10);
+            assert!(!ticks.is_empty() && ticks.len() <= 11, "{r:?}: {ticks:?}");
+            let (lo, hi) = tickable_range(r, true);
+            assert!(
+                lo > 0.0 && hi >= 10.0 * lo && hi.is_finite(),
+                "{r:?} -> {lo}, {hi}"
+            );
+        }
+    }
+
+    #[test]
     fn ranges_are_never_empty() {
         assert_eq!(fit_range([2.0, 2.0].into_iter(), 0.05, false), (1.8, 2.2));
         assert_eq!(fit_range([0.0].into_iter(), 0.05, false), (-1.0, 1.0));

@@ -18,10 +18,10 @@ use rrs3::mjcf::{MjcfError, MjcfOptions};
 use rrs3::model::{ExternalLoad, Geometry, Link, PlatformBody};
 use rrs3::simulate::control::ComputedTorqueGains;
 use rrs3::simulate::run::{NoiseStd, SimError, SimOptions, SimRun};
+use rrs3::simulate::torque_table::{TorqueTable, TorqueTableError};
 use rrs3::simulate::tracking::{
     control_run, open_loop_run, start_state, ControlOptions, ControllerKind, Engine, PdBandwidth,
 };
-use rrs3::simulate::torque_table::{TorqueTable, TorqueTableError};
 use rrs3::trajectory::samples::{sample_trajectory, Sample, SampleError};
 use rrs3::trajectory::{validate, Trajectory, TrajectoryError, Waypoint};
 use rrs3::{KinematicsError, Model, ModelError, Pose};

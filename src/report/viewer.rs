@@ -224,7 +224,10 @@ impl ViewerData {
                         Some(m) => format!("#{} (legs {m}, z = {:.3} m)", k + 1, s.pose.o7.z),
                         None => format!("#{} (a leg singular, z = {:.3} m)", k + 1, s.pose.o7.z),
                     };
-                    (label, ViewerFrame::of_pose(&s.pose, theta, s.joints.phi, tau))
+                    (
+                        label,
+                        ViewerFrame::of_pose(&s.pose, theta, s.joints.phi, tau),
+                    )
                 })
                 .collect(),
         };

@@ -30,6 +30,9 @@ fn examples(readme: &str) -> Vec<Example> {
             continue;
         }
         let block: Vec<&str> = lines.by_ref().take_while(|l| l.trim() != "```").collect();
+        // Lines belong to a command shown in the same block (a block without one, such as
+        // the Python example's output, shows no command of the binary).
+        let first = out.len();
         for l in block {
             if let Some(cmd) = l.strip_prefix("$ rrs3 ") {
                 out.push(Example {
@@ -37,7 +40,7 @@ fn examples(readme: &str) -> Vec<Example> {
                     expected: Vec::new(),
                     toml_above: toml.clone(),
                 });
-            } else if let Some(e) = out.last_mut().filter(|_| !l.starts_with('$')) {
+            } else if let Some(e) = out[first..].last_mut().filter(|_| !l.starts_with('$')) {
                 e.expected.push(l.to_string());
             }
         }

@@ -97,7 +97,7 @@ fn trajectory_check_names_the_broken_limit() {
     use rrs3::trajectory::{validate, Trajectory, TrajectoryError};
     let traj = Trajectory::default();
     let mode = WorkingMode::OOO;
-    let free = validate(&Model::default(), &traj, mode, 1e-3).unwrap();
+    let free = validate(&Model::default(), &traj, mode).unwrap();
     // A theta range that cuts off the top 20 % of leg 2's travel.
     let [lo, hi] = free.theta_range[1];
     let cut = hi - 0.2 * (hi - lo);
@@ -106,7 +106,7 @@ fn trajectory_check_names_the_broken_limit() {
         ..Limits::default()
     };
     let m = Model::default().with_limits(limits).unwrap();
-    let e = validate(&m, &traj, mode, 1e-3).unwrap_err();
+    let e = validate(&m, &traj, mode).unwrap_err();
     let TrajectoryError::LimitBroken {
         t,
         leg,
@@ -141,6 +141,6 @@ fn trajectory_check_names_the_broken_limit() {
             ..Limits::default()
         })
         .unwrap();
-    let e = validate(&m, &traj, mode, 1e-3).unwrap_err().to_string();
+    let e = validate(&m, &traj, mode).unwrap_err().to_string();
     assert!(e.contains("sphere_cone"), "{e}");
 }

@@ -12,12 +12,8 @@ pub const BENCH_SAMPLES: u64 = 64;
 /// `design_per_s`: samples 0..64 of the example design (tilt capacity at 3 heights with 720
 /// azimuths, the default trajectory at 100 Hz by virtual work), every core.
 pub fn bench_entry(cfg: &BenchConfig) -> BenchResult {
-    let design = Design::from_toml_str(
-        EXAMPLE_DESIGN_TOML,
-        "<example design>",
-        Path::new("."),
-    )
-    .expect("the embedded example design is valid");
+    let design = Design::from_toml_str(EXAMPLE_DESIGN_TOML, "<example design>", Path::new("."))
+        .expect("the embedded example design is valid");
     let n = if cfg.batch_seconds < 0.01 {
         8
     } else {

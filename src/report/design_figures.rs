@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 
 use super::drawing::{configuration_at, Sheet};
 use super::html::{HtmlDocument, Table};
-use super::trajectory_files::{ensure_dir, save_figure};
 use super::plot::{Figure, Panel, Series};
+use super::trajectory_files::{ensure_dir, save_figure};
 use super::ReportError;
 use crate::design::evaluate::Evaluation;
 use crate::design::optimise::HistoryPoint;

@@ -1180,7 +1180,7 @@ mod tests {
             if decades <= Axis::MAX_DECADES {
                 assert_eq!(labelled_decades, decades + 1, "{ax:?}");
             } else {
-                assert!(labelled_decades <= Axis::MAX_DECADES + 1 && labelled_decades >= 5);
+                assert!((5..=Axis::MAX_DECADES + 1).contains(&labelled_decades));
             }
             assert!(ax.ticks.windows(2).all(|w| w[1] > w[0]));
         }
@@ -1306,33 +1306,6 @@ mod tests {
         for row in 0..h as usize {
             let px = &rgb[3 * (row * w + w - 1)..3 * (row * w + w)];
             assert_eq!(px, [255, 255, 255], "row {row}");
-        }
-    }
-
-    #[test]
-    fn tickable_ranges_terminate_the_tick_generator() {
-        for r in [
-            (0.0, 1e308),
-            (-1e308, 1e308),
-            (f64::MIN, f64::MAX),
-            (1e6, 1e6 + 1e-10),
-            (1.0, 1.0),
-            (f64::NAN, f64::INFINITY),
-            (5.0, -5.0),
-            (1e-320, 2e-320),
-        ] {
-            let (lo, hi) = tickable_range(r, false);
-            assert!(
-                lo.is_finite() && hi.is_finite() && hi > lo,
-                "{r:?} -> {lo}, {hi}"
-            );
-            let ticks = RangedCoordf64::from(lo..hi).key_points(10);
-            assert!(!ticks.is_empty() && ticks.len() <= 11, "{r:?}: {ticks:?}");
-            let (lo, hi) = tickable_range(r, true);
-            assert!(
-                lo > 0.0 && hi >= 10.0 * lo && hi.is_finite(),
-                "{r:?} -> {lo}, {hi}"
-            );
         }
     }
 

@@ -140,9 +140,15 @@ pub fn validate_with(
         )
     };
     let lc = limit_check.as_ref();
-    check_pose(model, mode, limits, lc, &mut report, waypoints[0].x, &|| {
-        waypoints[0].t
-    })?;
+    check_pose(
+        model,
+        mode,
+        limits,
+        lc,
+        &mut report,
+        waypoints[0].x,
+        &|| waypoints[0].t,
+    )?;
     for w in waypoints.windows(2) {
         let dx = w[1].x - w[0].x;
         let n = segment_steps(&dx) as usize;

@@ -112,9 +112,9 @@ impl Failure {
                 }),
                 ..Failure::new(Kind::Singularity, message)
             },
-            KinematicsError::NotFinite { .. } | KinematicsError::BadMode { .. } => {
-                Failure::new(Kind::Value, message)
-            }
+            KinematicsError::NotFinite { .. }
+            | KinematicsError::BadMode { .. }
+            | KinematicsError::OutOfRange { .. } => Failure::new(Kind::Value, message),
         }
     }
 
@@ -641,7 +641,7 @@ pub fn analyse_trajectory(
             "rate = {rate_hz}: must be a rate in Hz in (0, 1e6]"
         )));
     }
-    validate(model, traj, mode, (1.0 / rate_hz).min(1e-3))?;
+    validate(model, traj, mode)?;
     Ok(sample_trajectory(model, traj, mode, rate_hz)?)
 }
 
@@ -704,7 +704,7 @@ pub fn simulate(
         }
     }
     let engine: Engine = o.engine.parse().map_err(Failure::value)?;
-    validate(model, traj, mode, (1.0 / o.rate_hz).min(1e-3))?;
+    validate(model, traj, mode)?;
     if let Some(rows) = &o.torques {
         for (name, v) in [
             ("stop_error", o.stop_error[0]),

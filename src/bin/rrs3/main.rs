@@ -71,7 +71,9 @@ enum Command {
 fn short_usage() -> String {
     use clap::CommandFactory;
     let cli = Cli::command();
-    let mut text = String::from("usage: rrs3 [--model FILE] <COMMAND> [OPTIONS]\ncommands:\n");
+    let mut text = String::from(
+        "usage: rrs3 [--model FILE] <COMMAND> [OPTIONS]   (details: rrs3 --help, rrs3 <COMMAND> --help)\n",
+    );
     for sub in cli.get_subcommands() {
         let about = sub.get_about().map(|a| a.to_string()).unwrap_or_default();
         let mut about = about.trim_end_matches('.').to_string();
@@ -81,7 +83,6 @@ fn short_usage() -> String {
         }
         text.push_str(&format!("  {:<12} {about}\n", sub.get_name()));
     }
-    text.push_str("rrs3 --help, rrs3 <COMMAND> --help: details\n");
     text
 }
 

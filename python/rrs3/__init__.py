@@ -45,6 +45,7 @@ from ._rrs3 import (
 )
 
 from ._rrs3 import ik as _ik
+from . import design
 
 __version__ = "0.1.0"
 
@@ -64,10 +65,8 @@ def ik(model, x, mode=None):
     return _ik(model, x, mode)
 
 
-# workspace_map, workspace and design.sweep join this list when the library's workspace maps
-# and design analyses are wrapped: each is one function of the extension (python/src) and
-# one entry of the stubs (_rrs3.pyi), with a pure-Python `design` submodule for the sweep's
-# executor.
+# The design sweeps are the submodule `rrs3.design` (its chunks in the extension, the
+# executor in python/rrs3/design.py).
 __all__ = [
     "MODES",
     "Assembly",
@@ -78,6 +77,7 @@ __all__ = [
     "TrajectoryResult",
     "UnreachableError",
     "Velocity",
+    "design",
     "export_mjcf",
     "fk",
     "ik",

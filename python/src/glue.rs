@@ -901,3 +901,150 @@ pub fn export_mjcf(
     };
     Ok(rrs3::mjcf::export_mjcf(model, &pose, &joints, &options)?)
 }
+
+// ---------------------------------------------------------------------------------------------
+// Design sweeps
+
+pub use rrs3::design::Design;
+
+impl From<rrs3::design::DesignError> for Failure {
+    fn from(e: rrs3::design::DesignError) -> Failure {
+        Failure::value(e.to_string())
+    }
+}
+
+/// A design problem from TOML text; `source` names it in messages and relative `base` and
+/// `trajectory` paths are taken from `dir`.
+pub fn design_from_toml(text: &str, source: &str, dir: &Path) -> Result<Design, Failure> {
+    Ok(Design::from_toml_str(text, source, dir)?)
+}
+
+/// What the Python side shows of a design: the free parameters with their ranges (m), the
+/// measured metrics with their units, the objectives with their senses, `best_by`, the
+/// number of samples and the seed.
+pub struct DesignInfo {
+    /// (name, [lo, hi]) of each free parameter, in sample-dimension order.
+    pub space: Vec<(&'static str, [f64; 2])>,
+    /// (name, SI unit) of each measured metric, in column order.
+    pub metrics: Vec<(&'static str, &'static str)>,
+    /// (metric name, "minimise" | "maximise").
+    pub objectives: Vec<(&'static str, &'static str)>,
+    /// The objective that picks the best design.
+    pub best_by: &'static str,
+    /// Number of sweep samples.
+    pub samples: u64,
+    /// Seed of the scrambled Sobol sequence.
+    pub seed: u64,
+}
+
+/// The [`DesignInfo`] of `design`.
+pub fn design_info(design: &Design) -> DesignInfo {
+    DesignInfo {
+        space: design.space.iter().map(|(p, r)| (p.name(), *r)).collect(),
+        metrics: design
+            .measured_metrics()
+            .into_iter()
+            .map(|m| (m.name(), m.unit()))
+            .collect(),
+        objectives: design
+            .objectives
+            .iter()
+            .map(|(m, s)| (m.name(), s.name()))
+            .collect(),
+        best_by: design.best_by.name(),
+        samples: design.samples,
+        seed: design.seed,
+    }
+}
+
+/// The evaluated samples `start..stop` of a sweep, flat: parameter values (m, `P` per row),
+/// measured metrics (SI, `M` per row, NaN where undefined), feasibility and reasons (empty
+/// when feasible). A pure function of (design, start, stop), so chunks concatenate to the
+/// whole sweep bit for bit.
+pub struct SweepRows {
+    /// Parameter values, row-major (n × P).
+    pub params: Vec<f64>,
+    /// Measured metrics, row-major (n × M), NaN where undefined.
+    pub metrics: Vec<f64>,
+    /// Whether each design fulfils the task.
+    pub feasible: Vec<bool>,
+    /// Why not (empty when feasible).
+    pub reasons: Vec<String>,
+}
+
+/// Evaluates the samples `start..stop` of the sweep of `design` (in parallel).
+pub fn sweep_chunk(design: &Design, start: u64, stop: u64) -> Result<SweepRows, Failure> {
+    let evaluations = rrs3::design::sweep(design, start..stop)?;
+    let metrics = design.measured_metrics();
+    let mut rows = SweepRows {
+        params: Vec::with_capacity(evaluations.len() * design.space.len()),
+        metrics: Vec::with_capacity(evaluations.len() * metrics.len()),
+        feasible: Vec::with_capacity(evaluations.len()),
+        reasons: Vec::with_capacity(evaluations.len()),
+    };
+    for e in evaluations {
+        rows.params.extend_from_slice(&e.params);
+        rows.metrics
+            .extend(metrics.iter().map(|&m| e.metric(m).unwrap_or(f64::NAN)));
+        rows.feasible.push(e.feasible);
+        rows.reasons.push(e.reason.unwrap_or_default());
+    }
+    Ok(rows)
+}
+
+/// The Pareto rows, the best row and the `rrs3 design --json` summary (JSON text) of the
+/// evaluated samples `index` (rows of `rows`), computed by the library's own functions.
+pub fn sweep_summary(
+    design: &Design,
+    index: &[u64],
+    rows: &SweepRows,
+) -> Result<(Vec<usize>, Option<usize>, String), Failure> {
+    use rrs3::design::output::{best_row, pareto_rows, summary_json};
+    use rrs3::design::{Evaluation, METRIC_COUNT};
+    let (np, measured) = (design.space.len(), design.measured_metrics());
+    let nm = measured.len();
+    let n = index.len();
+    if rows.params.len() != n * np
+        || rows.metrics.len() != n * nm
+        || rows.feasible.len() != n
+        || rows.reasons.len() != n
+    {
+        return Err(Failure::value(format!(
+            "sweep rows: {n} samples need {np} parameters and {nm} metrics each"
+        )));
+    }
+    let evaluations: Vec<Evaluation> = (0..n)
+        .map(|r| {
+            let mut metrics = [None; METRIC_COUNT];
+            for (j, &m) in measured.iter().enumerate() {
+                let v = rows.metrics[r * nm + j];
+                metrics[m as usize] = (!v.is_nan()).then_some(v);
+            }
+            Evaluation {
+                index: Some(index[r]),
+                params: rows.params[r * np..(r + 1) * np].to_vec(),
+                metrics,
+                feasible: rows.feasible[r],
+                reason: (!rows.reasons[r].is_empty()).then(|| rows.reasons[r].clone()),
+                violation: 0.0,
+                margins: Default::default(),
+            }
+        })
+        .collect();
+    let pareto = pareto_rows(design, &evaluations);
+    let best = best_row(design, &evaluations);
+    let json = summary_json(design, &evaluations).to_string();
+    Ok((pareto, best, json))
+}
+
+/// The complete model of free-parameter values `values` (m), scaled as the sweep scales it.
+pub fn design_model(design: &Design, values: &[f64]) -> Result<Model, Failure> {
+    if values.len() != design.space.len() {
+        return Err(Failure::value(format!(
+            "params: {} values given, the design has {} free parameters",
+            values.len(),
+            design.space.len()
+        )));
+    }
+    Ok(rrs3::design::Evaluator::new(design).model_of(values)?)
+}

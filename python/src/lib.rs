@@ -12,6 +12,7 @@
 // so it is not boxed.
 #![allow(clippy::result_large_err)]
 
+mod design;
 mod glue;
 
 use numpy::ndarray::{Array, IxDyn};
@@ -1539,5 +1540,8 @@ fn _rrs3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(tilt_capacity, m)?)?;
     m.add_function(wrap_pyfunction!(workspace_map, m)?)?;
     m.add_function(wrap_pyfunction!(workspace, m)?)?;
+    m.add_class::<design::PyDesign>()?;
+    m.add_function(wrap_pyfunction!(design::_sweep_chunk, m)?)?;
+    m.add_function(wrap_pyfunction!(design::_sweep_summary, m)?)?;
     Ok(())
 }

@@ -29,9 +29,13 @@ from ._rrs3 import (
     ModelError,
     SimulationResult,
     SingularityError,
+    Loci,
+    TiltCapacity,
     TrajectoryResult,
     UnreachableError,
     Velocity,
+    WorkspaceMap,
+    WorkspaceStudy,
     export_mjcf,
     fk,
     inverse_dynamics,
@@ -66,7 +70,7 @@ def ik(model, x, mode=None):
 
 
 # The design sweeps are the submodule `rrs3.design` (its chunks in the extension, the
-# executor in python/rrs3/design.py).
+# executor and result classes in python/rrs3/design.py, typed there).
 __all__ = [
     "MODES",
     "Assembly",
@@ -77,7 +81,10 @@ __all__ = [
     "TrajectoryResult",
     "UnreachableError",
     "Velocity",
-    "design",
+    "WorkspaceMap",
+    "WorkspaceStudy",
+    "Loci",
+    "TiltCapacity",
     "export_mjcf",
     "fk",
     "ik",

@@ -406,6 +406,19 @@ def export_mjcf(
     keyframe 'ik_pose' assembled at x = (O7z m, psi_x rad, psi_y rad) (default
     (0.9, -10°, 15°)) in ``mode``. ``mujoco.MjModel.from_xml_string`` loads it."""
 
+class TiltCapacity:
+    """The tilt capacity at one height, as ``rrs3 workspace --z``."""
+
+    z: float
+    """Height O7z (m)."""
+    capacity: float
+    """The largest tilt (rad) usable in every azimuth: serial measure >= min_serial,
+    parallel >= min_parallel, and the model's joint limits."""
+    azimuth: float
+    """The azimuth (rad, from the base x axis) of the tilt direction that bounds it."""
+    rays: F64
+    """(azimuth rad, capacity rad) of each ray, shape (n_azimuth, 2)."""
+
 def tilt_capacity(
     model: Model,
     z: float,
@@ -413,12 +426,72 @@ def tilt_capacity(
     min_serial: float = 0.2,
     min_parallel: float = 0.05,
     n_azimuth: int = 720,
-) -> Tuple[float, float, F64]:
-    """Tilt capacity at height z (m), as ``rrs3 workspace --z``: (capacity, azimuth, rays).
-    capacity is the largest tilt (rad) usable in every azimuth (serial measure >= min_serial,
-    parallel >= min_parallel, and the model's joint limits), azimuth (rad) the direction that
-    bounds it, rays the (azimuth rad, capacity rad) of each of n_azimuth (>= 720) rays, shape
-    (n_azimuth, 2). Raises ValueError for bad thresholds or too few azimuths."""
+) -> TiltCapacity:
+    """Tilt capacity at height z (m), as ``rrs3 workspace --z``, over n_azimuth (>= 720) rays.
+    Raises ValueError for bad thresholds or too few azimuths."""
+
+class Loci:
+    """The singularity loci of a map, curves of (psi_x, psi_y) (rad)."""
+
+    parallel: List[F64]
+    """Curves of the parallel singularity (det A = 0), each of shape (M, 2) (rad)."""
+    serial: List[F64]
+    """Curves of the serial singularity (a leg stretched or folded), each (M, 2) (rad)."""
+
+class WorkspaceMap:
+    """Every measure of the N x N map over (psi_x, psi_y) in [-tilt_max, tilt_max]^2 at one
+    height, as ``rrs3 workspace --z`` (its map.csv and summary.json). Arrays of shape (N, N)
+    have rows psi_x and columns psi_y; measures are NaN at unreachable nodes."""
+
+    z: float
+    """Height O7z (m)."""
+    mode: str
+    """Working mode, e.g. 'ooo'."""
+    tilt_max: float
+    """Half-width of the grid (rad)."""
+    resolution: int
+    """N, nodes per side."""
+    psi: F64
+    """The grid values of psi_x and of psi_y (rad), shape (N,)."""
+    psi_x: F64
+    """psi_x at each node (rad), (N, N)."""
+    psi_y: F64
+    """psi_y at each node (rad), (N, N)."""
+    tilt: F64
+    """Tilt of the platform normal from the base z axis (rad), (N, N)."""
+    azimuth: F64
+    """Azimuth of the tilt direction (rad), (N, N)."""
+    reachable: Bool
+    """Inverse kinematics has a solution in the mode, (N, N)."""
+    unreachable_leg: npt.NDArray[np.int64]
+    """The first leg (1-based) out of reach, 0 where reachable, (N, N)."""
+    usable: Bool
+    """Measures above the thresholds and joint limits kept, (N, N)."""
+    serial: F64
+    """Serial measure min |sin(phi - theta)| (0 = singular, 1 = best), (N, N)."""
+    parallel: F64
+    """Parallel measure, the inverse condition number (0 = singular), (N, N)."""
+    conditioning: F64
+    """Inverse condition number of the task-to-joint velocity map, (N, N)."""
+    speed_ratio_max: F64
+    """Largest joint-rate to task-rate ratio (rad/m), (N, N)."""
+    speed_ratio_min: F64
+    """Smallest joint-rate to task-rate ratio (rad/m), (N, N)."""
+    margins: F64
+    """Joint-limit margins of the worst leg: theta, elbow, sphere cone (rad), (N, N, 3); NaN
+    without that limit."""
+    margin_legs: npt.NDArray[np.int64]
+    """The leg (1-based) of each margin, (N, N, 3)."""
+    tau_static: F64
+    """Static actuator torques (gravity, payload, external load) (N m), (N, N, 3)."""
+    det_a: F64
+    """Normalised determinant of the constraint matrix A, (N, N)."""
+    leg_reach: F64
+    """Normalised inverse-kinematics discriminant per leg (< 0: out of reach), (N, N, 3)."""
+    area: float
+    """The usable area connected to (0, 0) (rad^2)."""
+    loci: Loci
+    """The singularity loci."""
 
 def workspace_map(
     model: Model,
@@ -428,20 +501,38 @@ def workspace_map(
     resolution: int = 201,
     min_serial: float = 0.2,
     min_parallel: float = 0.05,
-) -> Dict[str, Any]:
-    """Every measure of the resolution x resolution map over (psi_x, psi_y) in
-    [-tilt_max, tilt_max]^2 (rad, default 40 deg) at height z (m), as ``rrs3 workspace --z``
-    (its map.csv and summary.json). A dict: ``z``, ``mode``, ``tilt_max``, ``psi`` (N,) the grid
-    (rad); arrays of shape (N, N), rows psi_x, columns psi_y: ``psi_x``, ``psi_y``, ``tilt``,
-    ``azimuth`` (rad), ``reachable``, ``usable`` (bool), ``unreachable_leg`` (int64, 1-based,
-    0 when reachable), ``serial``, ``parallel``, ``conditioning``, ``speed_ratio_max``,
-    ``speed_ratio_min`` (rad/m), ``det_a`` (normalised det of A); shape (N, N, 3): ``margins``
-    (theta, elbow, sphere-cone limit margins, rad, worst leg; NaN without the limit),
-    ``margin_legs`` (int64), ``tau_static`` (N m), ``leg_reach`` (normalised IK discriminant
-    per leg); ``area`` the usable area connected to (0, 0) (rad^2); ``loci`` a dict of
-    ``parallel`` and ``serial`` lists of (M, 2) arrays of (psi_x, psi_y) (rad). Measures are
-    NaN at unreachable nodes. Runs in parallel with the GIL released. Raises ValueError for
-    a bad grid (tilt_max outside (0, pi/2), resolution outside 3..=4001), thresholds or z."""
+) -> WorkspaceMap:
+    """The resolution x resolution map over (psi_x, psi_y) in [-tilt_max, tilt_max]^2 (rad,
+    default 40 deg) at height z (m), as ``rrs3 workspace --z``. Runs in parallel with the GIL
+    released. Raises ValueError for a bad grid (tilt_max outside (0, pi/2), resolution
+    outside 3..=4001), thresholds or z."""
+
+class WorkspaceStudy:
+    """The whole 3-D workspace of one mode, as ``rrs3 workspace --json`` (without ``--z``)."""
+
+    mode: str
+    """Working mode, e.g. 'ooo'."""
+    heave_range: F64
+    """The zero-tilt heave range [lo, hi] of O7z (m), shape (2,)."""
+    heights: F64
+    """The heights of the study, equally spaced over the heave range (m), (n_heights,)."""
+    areas: F64
+    """The usable area connected to (0, 0) at each height, from an n_map x n_map map over
+    [-tilt_max, tilt_max]^2 (rad^2), (n_heights,)."""
+    tilt_capacity: F64
+    """The tilt capacity at each height (rad), (n_heights,)."""
+    tilt_capacity_azimuth: F64
+    """The azimuth bounding it at each height (rad), (n_heights,)."""
+    volume: float
+    """Integral of the area over the heave range (m rad^2)."""
+    best_z: float
+    """The height of the largest tilt capacity (m)."""
+    best_tilt_capacity: float
+    """The largest tilt capacity (rad)."""
+    home: F64
+    """The home pose x = (O7z, psi_x, psi_y) (m, rad, rad), shape (3,)."""
+    tilt_max: float
+    """Half-width of the maps' grid (rad)."""
 
 def workspace(
     model: Model,
@@ -452,11 +543,50 @@ def workspace(
     n_heights: int = 41,
     n_map: int = 101,
     n_azimuth: int = 720,
-) -> Dict[str, Any]:
-    """The whole 3-D workspace of one mode, as ``rrs3 workspace --json`` (without ``--z``). A
-    dict: ``mode``; ``heave_range`` (2,) the zero-tilt heave range (m); ``heights`` (n_heights,)
-    equally spaced over it (m); ``areas`` the usable area connected to (0, 0) at each height
-    from an n_map x n_map map over [-tilt_max, tilt_max]^2 (rad^2); ``tilt_capacity`` and
-    ``tilt_capacity_azimuth`` at each height (rad); ``volume`` = integral of area dz (m rad^2);
-    ``best_z`` (m) and ``best_tilt_capacity`` (rad); ``home`` (3,) the home pose (m, rad, rad);
-    ``tilt_max`` (rad). GIL released. Raises ValueError for bad thresholds or grids."""
+) -> WorkspaceStudy:
+    """The whole 3-D workspace of one mode, as ``rrs3 workspace --json``. GIL released.
+    Raises ValueError for bad thresholds or grids."""
+
+class Design:
+    """A validated design problem: the design file of ``rrs3 design`` (TOML, SI). Pickled as
+    its TOML text with the absolute directory its relative ``base`` and ``trajectory`` paths
+    are read from. Re-exported as ``rrs3.design.Design``."""
+
+    @staticmethod
+    def from_toml(path_or_text: Union[str, "PathLike[str]"]) -> "Design":
+        """A design from TOML text (a str with a newline or '=') or a file path. Raises
+        ValueError naming the file, line and key of a bad entry."""
+    toml: str
+    """The TOML text of the design file."""
+    source: str
+    """The file it came from ('<design text>' for text)."""
+    parameters: Tuple[str, ...]
+    """Names of the free parameters (lengths, m), the columns of ``params``."""
+    bounds: F64
+    """Ranges [lo, hi] of the free parameters (m), shape (P, 2)."""
+    metrics: Tuple[str, ...]
+    """Names of the measured metrics, the columns of ``metrics``."""
+    units: Dict[str, str]
+    """SI unit of each measured metric: moving_mass kg, tilt_capacity rad, peak_torque and
+    rms_torque N m, peak_speed rad/s, peak_power W."""
+    objectives: Dict[str, str]
+    """{metric: 'minimise' | 'maximise'}."""
+    best_by: str
+    """The objective that picks the best design."""
+    samples: int
+    """Number of sweep samples."""
+    seed: int
+    """Seed of the scrambled Sobol sequence."""
+    def model(self, params: Sequence[float]) -> Model:
+        """The complete model of free-parameter values (m, in ``parameters`` order), masses
+        scaled by the design's rules (what ``best.toml`` holds). Raises ModelError."""
+
+def _sweep_chunk(design: Design, start: int, stop: int) -> Tuple[F64, F64, Bool, List[str]]: ...
+def _sweep_summary(
+    design: Design,
+    index: npt.NDArray[np.int64],
+    params: F64,
+    metrics: F64,
+    feasible: Bool,
+    reasons: List[str],
+) -> Tuple[List[int], Optional[int], str]: ...

@@ -28,6 +28,7 @@ use rrs3::{KinematicsError, Model, ModelError, Pose};
 
 pub use rrs3::kinematics::inverse::WorkingMode;
 pub use rrs3::model::Model as LibModel;
+pub use rrs3::workspace::PoseMeasures;
 
 /// Which Python exception a failure becomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

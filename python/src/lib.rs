@@ -14,6 +14,7 @@
 
 mod design;
 mod glue;
+mod workspace;
 
 use numpy::ndarray::{Array, IxDyn};
 use numpy::{
@@ -1280,219 +1281,6 @@ fn simulate<'py>(
 }
 
 // ---------------------------------------------------------------------------------------------
-// Workspace
-
-/// Tilt capacity at height z (m): (capacity, azimuth, rays): the largest tilt (rad) usable in
-/// every azimuth with the serial and parallel measures above their thresholds (and the
-/// model's limits), the azimuth (rad) that bounds it, and (azimuth, capacity) of every ray,
-/// shape (n_azimuth, 2).
-#[pyfunction]
-#[pyo3(signature = (model, z, mode="ooo", min_serial=0.2, min_parallel=0.05, n_azimuth=720))]
-fn tilt_capacity<'py>(
-    py: Python<'py>,
-    model: &PyModel,
-    z: f64,
-    mode: &str,
-    min_serial: f64,
-    min_parallel: f64,
-    n_azimuth: usize,
-) -> PyResult<Bound<'py, PyTuple>> {
-    let mode = glue::parse_mode(mode).or_raise(py)?;
-    let m = &model.inner;
-    let (cap, az, rays) = py
-        .detach(|| glue::tilt_capacity(m, z, mode, min_serial, min_parallel, n_azimuth))
-        .or_raise(py)?;
-    let n = rays.len();
-    let flat: Vec<f64> = rays.iter().flat_map(|&(a, c)| [a, c]).collect();
-    PyTuple::new(
-        py,
-        [
-            cap.into_pyobject(py)?.into_any(),
-            az.into_pyobject(py)?.into_any(),
-            array_out(py, flat, &[n, 2]),
-        ],
-    )
-}
-
-/// The curves of a locus as a list of (M, 2) arrays of (ψx, ψy) (rad).
-fn curves_out<'py>(py: Python<'py>, curves: &[Vec<[f64; 2]>]) -> PyResult<Bound<'py, PyList>> {
-    let items: Vec<Bound<'py, PyAny>> = curves
-        .iter()
-        .map(|c| array_out(py, c.iter().flatten().copied().collect(), &[c.len(), 2]))
-        .collect();
-    PyList::new(py, items)
-}
-
-/// Every measure of an N×N map over (ψx, ψy) ∈ [−T, T]² at height z (m), as
-/// `rrs3 workspace --z Z` (its map.csv and summary): a dict of arrays, NaN where undefined.
-#[pyfunction]
-#[pyo3(signature = (model, z, mode="ooo", tilt_max=40f64.to_radians(), resolution=201, min_serial=0.2, min_parallel=0.05))]
-#[allow(clippy::too_many_arguments)]
-fn workspace_map<'py>(
-    py: Python<'py>,
-    model: &PyModel,
-    z: f64,
-    mode: &str,
-    tilt_max: f64,
-    resolution: usize,
-    min_serial: f64,
-    min_parallel: f64,
-) -> PyResult<Bound<'py, PyDict>> {
-    let mode = glue::parse_mode(mode).or_raise(py)?;
-    let m = &model.inner;
-    let (map, loci, area) = py
-        .detach(|| glue::workspace_map(m, z, mode, tilt_max, resolution, min_serial, min_parallel))
-        .or_raise(py)?;
-    let n = map.n;
-    let cells = &map.cells;
-    let d = PyDict::new(py);
-    let scalar = |f: fn(&rrs3::workspace::PoseMeasures) -> f64| -> Vec<f64> {
-        cells
-            .iter()
-            .map(|c| if c.reachable { f(c) } else { f64::NAN })
-            .collect()
-    };
-    let triple = |f: fn(&rrs3::workspace::PoseMeasures) -> [f64; 3]| -> Vec<f64> {
-        cells
-            .iter()
-            .flat_map(|c| if c.reachable { f(c) } else { [f64::NAN; 3] })
-            .collect()
-    };
-    d.set_item("z", map.z)?;
-    d.set_item("mode", mode.to_string())?;
-    d.set_item("tilt_max", map.tilt_max)?;
-    d.set_item("psi", small_array(py, &map.psi))?;
-    d.set_item(
-        "psi_x",
-        array_out(py, cells.iter().map(|c| c.psi_x).collect(), &[n, n]),
-    )?;
-    d.set_item(
-        "psi_y",
-        array_out(py, cells.iter().map(|c| c.psi_y).collect(), &[n, n]),
-    )?;
-    d.set_item(
-        "tilt",
-        array_out(py, cells.iter().map(|c| c.tilt).collect(), &[n, n]),
-    )?;
-    d.set_item(
-        "azimuth",
-        array_out(py, cells.iter().map(|c| c.azimuth).collect(), &[n, n]),
-    )?;
-    d.set_item(
-        "reachable",
-        array_out(py, cells.iter().map(|c| c.reachable).collect(), &[n, n]),
-    )?;
-    d.set_item(
-        "unreachable_leg",
-        array_out(
-            py,
-            cells.iter().map(|c| c.unreachable_leg as i64).collect(),
-            &[n, n],
-        ),
-    )?;
-    d.set_item(
-        "usable",
-        array_out(py, cells.iter().map(|c| c.usable).collect(), &[n, n]),
-    )?;
-    d.set_item("serial", array_out(py, scalar(|c| c.serial), &[n, n]))?;
-    d.set_item("parallel", array_out(py, scalar(|c| c.parallel), &[n, n]))?;
-    d.set_item(
-        "conditioning",
-        array_out(py, scalar(|c| c.conditioning), &[n, n]),
-    )?;
-    d.set_item(
-        "speed_ratio_max",
-        array_out(py, scalar(|c| c.speed_ratio_max), &[n, n]),
-    )?;
-    d.set_item(
-        "speed_ratio_min",
-        array_out(py, scalar(|c| c.speed_ratio_min), &[n, n]),
-    )?;
-    d.set_item("margins", array_out(py, triple(|c| c.margins), &[n, n, 3]))?;
-    d.set_item(
-        "margin_legs",
-        array_out(
-            py,
-            cells
-                .iter()
-                .flat_map(|c| c.margin_legs.map(|l| l as i64))
-                .collect(),
-            &[n, n, 3],
-        ),
-    )?;
-    d.set_item(
-        "tau_static",
-        array_out(py, triple(|c| c.tau_static), &[n, n, 3]),
-    )?;
-    d.set_item("det_a", array_out(py, scalar(|c| c.det_a), &[n, n]))?;
-    d.set_item(
-        "leg_reach",
-        array_out(
-            py,
-            cells.iter().flat_map(|c| c.leg_reach).collect(),
-            &[n, n, 3],
-        ),
-    )?;
-    d.set_item("area", area)?;
-    let l = PyDict::new(py);
-    l.set_item("parallel", curves_out(py, &loci.parallel)?)?;
-    l.set_item("serial", curves_out(py, &loci.serial)?)?;
-    d.set_item("loci", l)?;
-    Ok(d)
-}
-
-/// The whole 3-D workspace of one mode, as `rrs3 workspace --json` without `--z`: a dict with
-/// the heave range, the usable area and tilt capacity at each height, the volume and the best
-/// height.
-#[pyfunction]
-#[pyo3(signature = (model, mode="ooo", tilt_max=40f64.to_radians(), min_serial=0.2, min_parallel=0.05, n_heights=41, n_map=101, n_azimuth=720))]
-#[allow(clippy::too_many_arguments)]
-fn workspace<'py>(
-    py: Python<'py>,
-    model: &PyModel,
-    mode: &str,
-    tilt_max: f64,
-    min_serial: f64,
-    min_parallel: f64,
-    n_heights: usize,
-    n_map: usize,
-    n_azimuth: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let mode = glue::parse_mode(mode).or_raise(py)?;
-    let m = &model.inner;
-    let (study, home) = py
-        .detach(|| {
-            glue::workspace(
-                m,
-                mode,
-                tilt_max,
-                min_serial,
-                min_parallel,
-                n_heights,
-                n_map,
-                n_azimuth,
-            )
-        })
-        .or_raise(py)?;
-    let d = PyDict::new(py);
-    let caps = &study.capacities;
-    d.set_item("mode", mode.to_string())?;
-    d.set_item("heave_range", small_array(py, &study.heave_range))?;
-    d.set_item("heights", small_array(py, &study.heights))?;
-    d.set_item("areas", small_array(py, &study.areas))?;
-    let c: Vec<f64> = caps.iter().map(|c| c.capacity).collect();
-    let a: Vec<f64> = caps.iter().map(|c| c.azimuth).collect();
-    d.set_item("tilt_capacity", small_array(py, &c))?;
-    d.set_item("tilt_capacity_azimuth", small_array(py, &a))?;
-    d.set_item("volume", study.volume)?;
-    d.set_item("best_z", study.best_z)?;
-    d.set_item("best_tilt_capacity", study.best_capacity)?;
-    d.set_item("home", small_array(py, &home))?;
-    d.set_item("tilt_max", tilt_max)?;
-    Ok(d)
-}
-
-// ---------------------------------------------------------------------------------------------
 // MuJoCo
 
 /// The mechanism as MuJoCo MJCF text, with its keyframe `ik_pose` at x = (O7z, ψx, ψy)
@@ -1537,9 +1325,13 @@ fn _rrs3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(trajectory, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(export_mjcf, m)?)?;
-    m.add_function(wrap_pyfunction!(tilt_capacity, m)?)?;
-    m.add_function(wrap_pyfunction!(workspace_map, m)?)?;
-    m.add_function(wrap_pyfunction!(workspace, m)?)?;
+    m.add_function(wrap_pyfunction!(workspace::tilt_capacity, m)?)?;
+    m.add_function(wrap_pyfunction!(workspace::workspace_map, m)?)?;
+    m.add_function(wrap_pyfunction!(workspace::workspace, m)?)?;
+    m.add_class::<workspace::PyTiltCapacity>()?;
+    m.add_class::<workspace::PyWorkspaceMap>()?;
+    m.add_class::<workspace::PyLoci>()?;
+    m.add_class::<workspace::PyWorkspaceStudy>()?;
     m.add_class::<design::PyDesign>()?;
     m.add_function(wrap_pyfunction!(design::_sweep_chunk, m)?)?;
     m.add_function(wrap_pyfunction!(design::_sweep_summary, m)?)?;

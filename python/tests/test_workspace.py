@@ -12,7 +12,9 @@ import json
 def test_tilt_capacity_matches_the_command_line(model, z, mode):
     out = json.loads(run_cli("workspace", "--z", z, "--mode", mode, "--resolution", 21,
                              "--json").stdout)
-    cap, az, rays = rrs3.tilt_capacity(model, z, mode=mode)
+    t = rrs3.tilt_capacity(model, z, mode=mode)
+    assert isinstance(t, rrs3.TiltCapacity) and t.z == z
+    cap, az, rays = t.capacity, t.azimuth, t.rays
     close(cap, out["tilt_capacity_rad"])
     close(az, out["tilt_capacity_azimuth_rad"], scale=np.pi)
     assert rays.shape == (720, 2) and rays.dtype == np.float64
@@ -25,5 +27,6 @@ def test_tilt_capacity_errors(model):
         rrs3.tilt_capacity(model, 0.9, n_azimuth=10)
     with pytest.raises(ValueError, match="min_serial"):
         rrs3.tilt_capacity(model, 0.9, min_serial=-1.0)
-    cap, _, rays = rrs3.tilt_capacity(model, 3.0)  # the home of the tilt is out of reach
+    t = rrs3.tilt_capacity(model, 3.0)  # the home of the tilt is out of reach
+    cap, rays = t.capacity, t.rays
     assert cap == 0.0 and (rays[:, 1] == 0).all()

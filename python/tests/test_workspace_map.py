@@ -29,8 +29,10 @@ def test_workspace_map_matches_map_csv_and_summary(model, tmp_path, z, mode):
                              "--tilt-max", TILT_DEG, "--out", tmp_path, "--json").stdout)
     csvcols = read_map_csv(tmp_path / "map.csv")
     m = rrs3.workspace_map(model, z, mode=mode, tilt_max=np.radians(TILT_DEG), resolution=N)
+    assert isinstance(m, rrs3.WorkspaceMap) and isinstance(m.loci, rrs3.Loci)
+    assert m.resolution == N and "WorkspaceMap(" in repr(m)
     for k in ["psi_x", "psi_y", "tilt", "azimuth", *MEASURES]:
-        a = m[k]
+        a = getattr(m, k)
         assert a.shape == (N, N) and a.dtype == np.float64, k
         b = csvcols[k].reshape(N, N)
         assert (np.isnan(a) == np.isnan(b)).all(), k
@@ -38,25 +40,25 @@ def test_workspace_map_matches_map_csv_and_summary(model, tmp_path, z, mode):
         close(a[ok], b[ok], scale=max(np.abs(b[ok]).max(), 1.0))
     for i, k in enumerate(["margin_theta", "margin_elbow", "margin_cone"]):
         b = csvcols[k].reshape(N, N)
-        a = m["margins"][:, :, i]
+        a = m.margins[:, :, i]
         assert (np.isnan(a) == np.isnan(b)).all(), k
     for i in range(3):
         b = csvcols[f"tau_static_{i + 1}"].reshape(N, N)
-        a = m["tau_static"][:, :, i]
+        a = m.tau_static[:, :, i]
         ok = ~np.isnan(b)
         assert (np.isnan(a) == np.isnan(b)).all()
         close(a[ok], b[ok])
     for k in ["reachable", "usable"]:
-        assert m[k].dtype == np.bool_ and m[k].shape == (N, N)
-        assert (m[k] == (csvcols[k].reshape(N, N) == 1)).all(), k
-    assert m["margins"].shape == m["tau_static"].shape == m["leg_reach"].shape == (N, N, 3)
-    assert m["unreachable_leg"].dtype == np.int64
-    assert ((m["unreachable_leg"] == 0) == m["reachable"]).all()
-    close(m["psi"], m["psi_x"][:, 0])
-    close(m["area"], out["area_rad2"])
-    assert m["z"] == z and m["mode"] == mode
+        assert getattr(m, k).dtype == np.bool_ and getattr(m, k).shape == (N, N)
+        assert (getattr(m, k) == (csvcols[k].reshape(N, N) == 1)).all(), k
+    assert m.margins.shape == m.tau_static.shape == m.leg_reach.shape == (N, N, 3)
+    assert m.unreachable_leg.dtype == np.int64
+    assert ((m.unreachable_leg == 0) == m.reachable).all()
+    close(m.psi, m.psi_x[:, 0])
+    close(m.area, out["area_rad2"])
+    assert m.z == z and m.mode == mode
     for kind in ("parallel", "serial"):
-        ours, theirs = m["loci"][kind], out["loci"][kind]
+        ours, theirs = getattr(m.loci, kind), out["loci"][kind]
         assert len(ours) == len(theirs)
         for a, b in zip(ours, theirs):
             assert a.dtype == np.float64 and a.shape == (len(b), 2)
@@ -65,11 +67,11 @@ def test_workspace_map_matches_map_csv_and_summary(model, tmp_path, z, mode):
 
 def test_workspace_map_nan_where_unreachable(model):
     m = rrs3.workspace_map(model, 1.3, resolution=11)  # partly out of reach
-    far = ~m["reachable"]
+    far = ~m.reachable
     assert far.any() and (~far).any()
     for k in MEASURES + ["det_a"]:
-        assert np.isnan(m[k][far]).all(), k
-    assert not m["usable"][far].any()
+        assert np.isnan(getattr(m, k)[far]).all(), k
+    assert not m.usable[far].any()
 
 
 def test_workspace_map_errors(model):
@@ -88,18 +90,19 @@ def test_workspace_map_errors(model):
 def test_workspace_matches_the_command_line(model):
     out = json.loads(run_cli("workspace", "--tilt-max", TILT_DEG, "--json").stdout)
     w = rrs3.workspace(model, tilt_max=np.radians(TILT_DEG))
-    close(w["heave_range"], out["heave_range_m"])
+    assert isinstance(w, rrs3.WorkspaceStudy) and "WorkspaceStudy(" in repr(w)
+    close(w.heave_range, out["heave_range_m"])
     by_z = np.array(out["tilt_capacity_by_z"])
     area_by_z = np.array(out["area_by_z"])
-    assert w["heights"].shape == (41,) and w["heights"].dtype == np.float64
-    close(w["heights"], by_z[:, 0])
-    close(w["tilt_capacity"], by_z[:, 1])
-    close(w["areas"], area_by_z[:, 1])
-    close(w["volume"], out["volume_m_rad2"])
-    close(w["best_z"], out["best_z_m"])
-    close(w["best_tilt_capacity"], out["best_tilt_capacity_rad"])
-    close(w["home"], np.array(out["home"]), scale=1.0)
-    assert w["mode"] == out["mode"]
+    assert w.heights.shape == (41,) and w.heights.dtype == np.float64
+    close(w.heights, by_z[:, 0])
+    close(w.tilt_capacity, by_z[:, 1])
+    close(w.areas, area_by_z[:, 1])
+    close(w.volume, out["volume_m_rad2"])
+    close(w.best_z, out["best_z_m"])
+    close(w.best_tilt_capacity, out["best_tilt_capacity_rad"])
+    close(w.home, np.array(out["home"]), scale=1.0)
+    assert w.mode == out["mode"]
 
 
 def test_workspace_errors(model):

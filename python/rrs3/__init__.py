@@ -48,26 +48,11 @@ from ._rrs3 import (
     workspace_map,
 )
 
-from ._rrs3 import ik as _ik
+# ik is the extension's function itself (its arguments matched there: no Python frame).
+from ._rrs3 import ik
 from . import design
 
 __version__ = "0.1.0"
-
-
-def ik(model, x, mode=None):
-    """Inverse kinematics of task coordinates x = (O7z m, psi_x rad, psi_y rad), shape (3,) or
-    (N, 3).
-
-    Returns (theta, phi, mask): theta and phi (rad, in (-pi, pi]) of the eight working modes
-    in the order of ``MODES``, shape (N, 8, 3), NaN where the pose is out of reach, and the
-    boolean mask of the solutions that exist, shape (N, 8); with ``mode="ooo"`` (three
-    letters, 'o' elbow-out, 'i' elbow-in per leg) shapes (N, 3), (N, 3) and (N,). A 1-D x
-    drops the N axis. Raises ValueError for a bad mode or shape, TypeError for a bad dtype.
-    """
-    # Keyword arguments are matched here: the extension is called positionally (under the
-    # stable ABI of Python 3.9 its keyword matching decodes every name, ~0.5 us per call).
-    return _ik(model, x, mode)
-
 
 # The design sweeps are the submodule `rrs3.design` (its chunks in the extension, the
 # executor and result classes in python/rrs3/design.py, typed there).

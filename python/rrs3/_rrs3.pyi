@@ -164,8 +164,10 @@ class Model:
 @overload
 def ik(model: Model, x: ArrayLike, mode: None = None) -> Tuple[F64, F64, Bool]: ...
 @overload
-def ik(model: Model, x: ArrayLike, mode: str) -> Tuple[F64, F64, Bool]: ...
-def ik(model: Model, x: ArrayLike, mode: Optional[str] = None) -> Tuple[F64, F64, Bool]:
+def ik(model: Model, x: ArrayLike, mode: str) -> Tuple[F64, F64, Union[Bool, np.bool_]]: ...
+def ik(
+    model: Model, x: ArrayLike, mode: Optional[str] = None
+) -> Tuple[F64, F64, Union[Bool, np.bool_]]:
     """Inverse kinematics (SPEC §3.1).
 
     x: task coordinates (O7z m, psi_x rad, psi_y rad), shape (3,) or (N, 3).
@@ -173,7 +175,7 @@ def ik(model: Model, x: ArrayLike, mode: Optional[str] = None) -> Tuple[F64, F64
     eight working modes in the order of ``MODES``, shape (N, 8, 3); mask (N, 8) True where the
     solution exists; NaN where the pose is out of reach (all eight then, since a leg that
     cannot reach has no solution in any mode). With ``mode="ooo"``: shapes (N, 3), (N, 3),
-    (N,). Never raises for unreachable poses (see the mask); raises ValueError for a bad mode
+    (N,); for a 1-D x the mask is then a NumPy bool scalar. Never raises for unreachable poses (see the mask); raises ValueError for a bad mode
     or shape, TypeError for a bad dtype."""
 
 class Assembly:

@@ -22,6 +22,7 @@ use numpy::{
     PyUntypedArray, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use rayon::prelude::*;
@@ -92,8 +93,8 @@ struct Rows<'py> {
     single: [f64; 4],
     /// N for a 2-D input, `None` for a single row.
     batch: Option<usize>,
-    /// The input's shape, for messages.
-    shape: Vec<usize>,
+    /// Numbers per row.
+    width: usize,
 }
 
 impl Rows<'_> {
@@ -109,6 +110,10 @@ impl Rows<'_> {
     fn row<const W: usize>(&self, k: usize) -> [f64; W] {
         let s = self.slice();
         std::array::from_fn(|j| s[W * k + j])
+    }
+    /// The input's shape, for messages.
+    fn shape(&self) -> Vec<usize> {
+        out_shape(self.batch, &[self.width])
     }
 }
 
@@ -161,8 +166,7 @@ fn rows<'py>(
             })?
         }
     };
-    let shape = array.shape().to_vec();
-    let ok_batch = match shape.as_slice() {
+    let ok_batch = match array.shape() {
         [w] if *w == width => Some(None),
         [n, w] if *w == width && batch => Some(Some(*n)),
         _ => None,
@@ -175,7 +179,7 @@ fn rows<'py>(
         };
         return Err(PyValueError::new_err(format!(
             "{name}: expected shape {expected}, got {}",
-            shape_text(&shape)
+            shape_text(array.shape())
         )));
     };
     if b.is_none() {
@@ -187,14 +191,14 @@ fn rows<'py>(
             array: None,
             single,
             batch: None,
-            shape,
+            width,
         });
     }
     Ok(Rows {
         array: Some(array.readonly()),
         single: [0.0; 4],
         batch: b,
-        shape,
+        width,
     })
 }
 
@@ -203,11 +207,35 @@ fn same_batch(x: &Rows<'_>, other: &Rows<'_>, name: &str) -> PyResult<()> {
     if x.batch != other.batch {
         return Err(PyValueError::new_err(format!(
             "{name}: shape {} does not match x's shape {}",
-            shape_text(&other.shape),
-            shape_text(&x.shape)
+            shape_text(&other.shape()),
+            shape_text(&x.shape())
         )));
     }
     Ok(())
+}
+
+/// `obj` as rows of 3 with the same batch as `x` (an array argument of a batched call).
+fn rows_like<'py>(x: &Rows<'_>, obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Rows<'py>> {
+    let r = rows(obj, name, 3, true)?;
+    same_batch(x, &r, name)?;
+    Ok(r)
+}
+
+/// An optional array argument of a batched call (None: absent, the caller's zeros).
+fn optional_rows_like<'py>(
+    x: &Rows<'_>,
+    obj: Option<&Bound<'py, PyAny>>,
+    name: &str,
+) -> PyResult<Option<Rows<'py>>> {
+    match obj {
+        Some(a) if !a.is_none() => rows_like(x, a, name).map(Some),
+        _ => Ok(None),
+    }
+}
+
+/// Row k of a flat slice of rows of 3.
+fn row3(s: &[f64], k: usize) -> [f64; 3] {
+    [s[3 * k], s[3 * k + 1], s[3 * k + 2]]
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -250,6 +278,22 @@ fn small_array<'py>(py: Python<'py>, data: &[f64]) -> Bound<'py, PyAny> {
             .copy_from_slice(data);
         a.into_any()
     }
+}
+
+/// The columns `cols` of rows of `width` numbers (flat) as an array of `shape`: one output
+/// of a batched call whose rows hold several outputs.
+fn block<'py>(
+    py: Python<'py>,
+    out: &[f64],
+    width: usize,
+    cols: std::ops::Range<usize>,
+    shape: &[usize],
+) -> Bound<'py, PyAny> {
+    let mut v = Vec::with_capacity(out.len() / width * cols.len());
+    for r in out.chunks_exact(width) {
+        v.extend_from_slice(&r[cols.clone()]);
+    }
+    array_out(py, v, shape)
 }
 
 /// The shape of a result with `tail` per row: the batch dimension kept if x had one.
@@ -603,19 +647,172 @@ fn modes() -> Vec<String> {
     glue::all_modes().iter().map(|m| m.to_string()).collect()
 }
 
-/// Inverse kinematics of task coordinates x = (O7z, ψx, ψy) (m, rad, rad), shape (3,) or
-/// (N, 3). Returns (theta, phi, mask): θ and φ (rad) of all eight working modes, shape
-/// (N, 8, 3) in the order of `rrs3.MODES`, NaN where out of reach, and the boolean mask of the
-/// solutions that exist, shape (N, 8); with `mode="ooo"` (three letters) shapes (N, 3) and
-/// (N,). A 1-D x drops the N axis.
-#[pyfunction]
-#[pyo3(signature = (model, x, mode=None))]
+/// NumPy's `True_` or `False_` (cached: a scalar costs no allocation, unlike a 0-d array).
+fn numpy_bool(py: Python<'_>, v: bool) -> PyResult<Bound<'_, PyAny>> {
+    static BOOLS: pyo3::sync::PyOnceLock<[Py<PyAny>; 2]> = pyo3::sync::PyOnceLock::new();
+    let b = BOOLS.get_or_try_init(py, || -> PyResult<[Py<PyAny>; 2]> {
+        let np = py.import("numpy")?;
+        Ok([
+            np.getattr("False_")?.unbind(),
+            np.getattr("True_")?.unbind(),
+        ])
+    })?;
+    Ok(b[usize::from(v)].bind(py).clone())
+}
+
+/// The arguments of a function `name(names...)` whose first `required` are required, from a
+/// call's positional tuple and keyword dict. Matched here rather than by PyO3, whose keyword
+/// matching under the stable ABI of Python 3.9 decodes every keyword name to a new UTF-8
+/// bytes object; here a name costs one dict lookup by an interned (hash-cached) string.
+fn arguments<'py, const K: usize>(
+    name: &str,
+    names: [&Bound<'py, PyString>; K],
+    required: usize,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<[Option<Bound<'py, PyAny>>; K]> {
+    let n = args.len();
+    if n > K {
+        return Err(PyTypeError::new_err(format!(
+            "{name}() takes from {required} to {K} positional arguments but {n} were given"
+        )));
+    }
+    let mut slots: [Option<Bound<'py, PyAny>>; K] = std::array::from_fn(|_| None);
+    for (i, slot) in slots.iter_mut().enumerate().take(n) {
+        *slot = Some(args.get_item(i)?);
+    }
+    if let Some(kw) = kwargs.filter(|k| !k.is_empty()) {
+        let mut used = 0;
+        for (i, key) in names.iter().enumerate() {
+            if let Some(v) = kw.get_item(key)? {
+                if slots[i].is_some() {
+                    return Err(PyTypeError::new_err(format!(
+                        "{name}() got multiple values for argument '{key}'"
+                    )));
+                }
+                slots[i] = Some(v);
+                used += 1;
+            }
+        }
+        if used < kw.len() {
+            for k in kw.keys() {
+                if !names
+                    .iter()
+                    .any(|n| PyAnyMethods::eq(&k, *n).unwrap_or(false))
+                {
+                    return Err(PyTypeError::new_err(format!(
+                        "{name}() got an unexpected keyword argument '{k}'"
+                    )));
+                }
+            }
+        }
+    }
+    if let Some(i) = slots[..required].iter().position(Option::is_none) {
+        return Err(PyTypeError::new_err(format!(
+            "{name}() missing required argument '{}'",
+            names[i]
+        )));
+    }
+    Ok(slots)
+}
+
+/// The docstring of `rrs3.ik`, led by its signature (Python reads `__text_signature__` from
+/// the first line).
+const IK_DOC: &std::ffi::CStr = c"ik(model, x, mode=None)
+--
+
+Inverse kinematics of task coordinates x = (O7z m, psi_x rad, psi_y rad), shape (3,) or
+(N, 3).
+
+Returns (theta, phi, mask): theta and phi (rad, in (-pi, pi]) of the eight working modes
+in the order of ``MODES``, shape (N, 8, 3), NaN where the pose is out of reach, and the
+boolean mask of the solutions that exist, shape (N, 8); with ``mode=\"ooo\"`` (three
+letters, 'o' elbow-out, 'i' elbow-in per leg) shapes (N, 3), (N, 3) and (N,). A 1-D x
+drops the N axis (the mask of one pose in one mode is a NumPy bool scalar). Raises
+ValueError for a bad mode or shape, TypeError for a bad dtype.";
+
+/// `rrs3.ik` as a plain C function of (args, kwargs) bound to the module (so it pickles by
+/// name): its arguments are matched by [`arguments`], as PyO3's own matching costs ~0.8 µs
+/// per keyword call under this ABI.
+unsafe extern "C" fn ik_c(
+    _module: *mut pyo3::ffi::PyObject,
+    args: *mut pyo3::ffi::PyObject,
+    kwargs: *mut pyo3::ffi::PyObject,
+) -> *mut pyo3::ffi::PyObject {
+    // SAFETY: CPython calls this with the thread attached, `args` a tuple and `kwargs` a dict
+    // or NULL, both borrowed for the call.
+    unsafe {
+        let py = Python::assume_attached();
+        let run = || -> PyResult<Py<PyTuple>> {
+            let args = Bound::from_borrowed_ptr(py, args).cast_into_unchecked::<PyTuple>();
+            let kwargs = Bound::from_borrowed_ptr_or_opt(py, kwargs)
+                .map(|k| k.cast_into_unchecked::<PyDict>());
+            ik(py, &args, kwargs.as_ref()).map(Bound::unbind)
+        };
+        let result =
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|_| {
+                Err(pyo3::panic::PanicException::new_err(
+                    "rrs3.ik panicked (a bug: please report it)",
+                ))
+            });
+        match result {
+            Ok(t) => t.into_ptr(),
+            Err(e) => {
+                e.restore(py);
+                std::ptr::null_mut()
+            }
+        }
+    }
+}
+
+/// The method table entry of `rrs3.ik` (static: CPython keeps a pointer to it).
+struct MethodDef(pyo3::ffi::PyMethodDef);
+// SAFETY: the entry is never written after initialisation; its pointers are to statics.
+unsafe impl Sync for MethodDef {}
+
+static IK_DEF: MethodDef = MethodDef(pyo3::ffi::PyMethodDef {
+    ml_name: c"ik".as_ptr(),
+    ml_meth: pyo3::ffi::PyMethodDefPointer {
+        PyCFunctionWithKeywords: ik_c,
+    },
+    ml_flags: pyo3::ffi::METH_VARARGS | pyo3::ffi::METH_KEYWORDS,
+    ml_doc: IK_DOC.as_ptr(),
+});
+
+/// The function object `ik` of module `m`.
+fn ik_function<'py>(m: &Bound<'py, PyModule>) -> PyResult<Bound<'py, PyAny>> {
+    let py = m.py();
+    let name = m.name()?;
+    // SAFETY: a static method entry; the module and its name are live references.
+    unsafe {
+        Bound::from_owned_ptr_or_err(
+            py,
+            pyo3::ffi::PyCFunction_NewEx(
+                &IK_DEF.0 as *const _ as *mut _,
+                m.as_ptr(),
+                name.as_ptr(),
+            ),
+        )
+    }
+}
+
+/// Inverse kinematics (see [`IK_DOC`]).
 fn ik<'py>(
     py: Python<'py>,
-    model: &PyModel,
-    x: &Bound<'py, PyAny>,
-    mode: Option<&Bound<'py, PyAny>>,
+    args: &Bound<'py, PyTuple>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
+    let names = [intern!(py, "model"), intern!(py, "x"), intern!(py, "mode")];
+    let [model, x, mode] = arguments("ik", names, 2, args, kwargs)?;
+    let (Some(model), Some(x)) = (model, x) else {
+        unreachable!("arguments() checks the required ones")
+    };
+    let model = model
+        .cast_into::<PyModel>()
+        .map_err(|_| PyTypeError::new_err("model: expected an rrs3.Model"))?;
+    let model = model.get();
+    let x = &x;
+    let mode = mode.as_ref();
     let x = rows(x, "x", 3, true)?;
     let m = &model.inner;
     let n = x.n();
@@ -636,14 +833,14 @@ fn ik<'py>(
                 [
                     small_array(py, &theta),
                     small_array(py, &phi),
-                    array_out(py, vec![ok], &[]),
+                    numpy_bool(py, ok)?,
                 ],
             )
         }
         Some(mode) => {
             // Per row: theta (3), phi (3), reachable flag (1).
             let out = for_rows(py, n, 7, |k, row| {
-                let xk = [xs[3 * k], xs[3 * k + 1], xs[3 * k + 2]];
+                let xk = row3(xs, k);
                 match glue::ik_mode(m, &xk, mode) {
                     Ok((t, p)) => {
                         row[..3].copy_from_slice(&t);
@@ -667,7 +864,7 @@ fn ik<'py>(
         }
         None => {
             let out = for_rows(py, n, 56, |k, row| {
-                let xk = [xs[3 * k], xs[3 * k + 1], xs[3 * k + 2]];
+                let xk = row3(xs, k);
                 match glue::ik_all(m, &xk) {
                     Ok(sols) => {
                         for (j, (t, p)) in sols.iter().enumerate() {
@@ -825,16 +1022,8 @@ fn task_inputs<'py>(
     x_ddot: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Rows<'py>, Rows<'py>, Option<Rows<'py>>)> {
     let x = rows(x, "x", 3, true)?;
-    let xd = rows(x_dot, "x_dot", 3, true)?;
-    same_batch(&x, &xd, "x_dot")?;
-    let xdd = match x_ddot {
-        Some(a) if !a.is_none() => {
-            let r = rows(a, "x_ddot", 3, true)?;
-            same_batch(&x, &r, "x_ddot")?;
-            Some(r)
-        }
-        _ => None,
-    };
+    let xd = rows_like(&x, x_dot, "x_dot")?;
+    let xdd = optional_rows_like(&x, x_ddot, "x_ddot")?;
     Ok((x, xd, xdd))
 }
 
@@ -857,10 +1046,8 @@ fn velocity<'py>(
     let (xs, xds) = (x.slice(), xd.slice());
     let xdds = xdd.as_ref().map(Rows::slice);
     let out = for_rows(py, x.n(), 26, |k, row| {
-        let r = 3 * k..3 * k + 3;
-        let get = |s: &[f64]| [s[r.start], s[r.start + 1], s[r.start + 2]];
-        let acc = xdds.map_or([0.0; 3], get);
-        let (v, meas) = glue::velocity(m, &get(xs), &get(xds), &acc, mode)?;
+        let acc = xdds.map_or([0.0; 3], |s| row3(s, k));
+        let (v, meas) = glue::velocity(m, &row3(xs, k), &row3(xds, k), &acc, mode)?;
         for (j, t) in v.iter().enumerate() {
             row[3 * j..3 * j + 3].copy_from_slice(t);
         }
@@ -870,17 +1057,8 @@ fn velocity<'py>(
     let out = unbatched(out, x.batch).or_raise(py)?;
     let shape3 = out_shape(x.batch, &[3]);
     let shape1 = out_shape(x.batch, &[]);
-    let column = |j: usize| -> Py<PyAny> {
-        let v: Vec<f64> = out
-            .chunks_exact(26)
-            .flat_map(|r| r[3 * j..3 * j + 3].to_vec())
-            .collect();
-        array_out(py, v, &shape3).unbind()
-    };
-    let scalar = |j: usize| -> Py<PyAny> {
-        let v: Vec<f64> = out.chunks_exact(26).map(|r| r[j]).collect();
-        array_out(py, v, &shape1).unbind()
-    };
+    let column = |j: usize| block(py, &out, 26, 3 * j..3 * j + 3, &shape3).unbind();
+    let scalar = |j: usize| block(py, &out, 26, j..j + 1, &shape1).unbind();
     Ok(PyVelocity {
         theta_dot: column(0),
         theta_ddot: column(1),
@@ -910,37 +1088,21 @@ fn task_velocity<'py>(
 ) -> PyResult<Bound<'py, PyTuple>> {
     let mode = glue::parse_mode(mode).or_raise(py)?;
     let x = rows(x, "x", 3, true)?;
-    let td = rows(theta_dot, "theta_dot", 3, true)?;
-    same_batch(&x, &td, "theta_dot")?;
-    let tdd = match theta_ddot {
-        Some(a) if !a.is_none() => {
-            let r = rows(a, "theta_ddot", 3, true)?;
-            same_batch(&x, &r, "theta_ddot")?;
-            Some(r)
-        }
-        _ => None,
-    };
+    let td = rows_like(&x, theta_dot, "theta_dot")?;
+    let tdd = optional_rows_like(&x, theta_ddot, "theta_ddot")?;
     let m = &model.inner;
     let (xs, tds) = (x.slice(), td.slice());
     let tdds = tdd.as_ref().map(Rows::slice);
     let out = for_rows(py, x.n(), 6, |k, row| {
-        let r = 3 * k;
-        let get = |s: &[f64]| [s[r], s[r + 1], s[r + 2]];
-        let acc = tdds.map_or([0.0; 3], get);
-        let [a, b] = glue::task_velocity(m, &get(xs), &get(tds), &acc, mode)?;
+        let acc = tdds.map_or([0.0; 3], |s| row3(s, k));
+        let [a, b] = glue::task_velocity(m, &row3(xs, k), &row3(tds, k), &acc, mode)?;
         row[..3].copy_from_slice(&a);
         row[3..].copy_from_slice(&b);
         Ok(())
     });
     let out = unbatched(out, x.batch).or_raise(py)?;
     let shape3 = out_shape(x.batch, &[3]);
-    let column = |j: usize| -> Bound<'py, PyAny> {
-        let v: Vec<f64> = out
-            .chunks_exact(6)
-            .flat_map(|r| r[3 * j..3 * j + 3].to_vec())
-            .collect();
-        array_out(py, v, &shape3)
-    };
+    let column = |j: usize| block(py, &out, 6, 3 * j..3 * j + 3, &shape3);
     PyTuple::new(py, [column(0), column(1)])
 }
 
@@ -985,8 +1147,7 @@ fn inverse_dynamics<'py>(
         return Ok(tau);
     }
     let forces = for_rows(py, n, 9, |k, row| {
-        let r = |s: &[f64]| [s[3 * k], s[3 * k + 1], s[3 * k + 2]];
-        let f = glue::sphere_forces(m, &r(xs), &r(xds), &r(xdds), mode)?;
+        let f = glue::sphere_forces(m, &row3(xs, k), &row3(xds, k), &row3(xdds, k), mode)?;
         for (i, fi) in f.iter().enumerate() {
             row[3 * i..3 * i + 3].copy_from_slice(fi);
         }
@@ -1316,7 +1477,7 @@ fn _rrs3(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("UnreachableError", py.get_type::<UnreachableError>())?;
     m.add("SingularityError", py.get_type::<SingularityError>())?;
     m.add("MODES", PyTuple::new(py, modes())?)?;
-    m.add_function(wrap_pyfunction!(ik, m)?)?;
+    m.add("ik", ik_function(m)?)?;
     m.add_function(wrap_pyfunction!(fk, m)?)?;
     m.add_function(wrap_pyfunction!(velocity, m)?)?;
     m.add_function(wrap_pyfunction!(task_velocity, m)?)?;

@@ -1,5 +1,8 @@
 """ik, fk and velocity against the command line's --json output; shapes, dtypes, errors."""
 
+import inspect
+import pickle
+
 import numpy as np
 import pytest
 
@@ -34,6 +37,31 @@ def test_ik_one_mode_matches_the_command_line(model, mode):
     assert theta.shape == (3,) and ok.shape == () and bool(ok)
     close(theta, sol["theta"])
     close(phi, sol["phi"])
+
+
+def test_ik_arguments_by_position_and_keyword(model):
+    x = np.array([0.9, np.radians(-10), np.radians(15)])
+    ref = rrs3.ik(model, x, "oio")
+    for r in (rrs3.ik(model, x, mode="oio"), rrs3.ik(model=model, x=x, mode="oio"),
+              rrs3.ik(model, x=x, mode="oio")):
+        assert all(np.array_equal(a, b) for a, b in zip(r, ref))
+    assert isinstance(ref[2], np.bool_) and ref[2].shape == ()
+    assert rrs3.ik(model, x, None)[0].shape == rrs3.ik(model, x)[0].shape == (8, 3)
+    assert str(inspect.signature(rrs3.ik)) == "(model, x, mode=None)"
+    assert "Inverse kinematics" in rrs3.ik.__doc__
+    assert pickle.loads(pickle.dumps(rrs3.ik)) is rrs3.ik
+    with pytest.raises(TypeError, match=r"ik\(\) missing required argument 'x'"):
+        rrs3.ik(model)
+    with pytest.raises(TypeError, match=r"ik\(\) missing required argument 'model'"):
+        rrs3.ik(x=x)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'modes'"):
+        rrs3.ik(model, x, modes="ooo")
+    with pytest.raises(TypeError, match="multiple values for argument 'x'"):
+        rrs3.ik(model, x, x=x)
+    with pytest.raises(TypeError, match="from 2 to 3 positional arguments but 4"):
+        rrs3.ik(model, x, "ooo", 1)
+    with pytest.raises(TypeError, match="model: expected an rrs3.Model"):
+        rrs3.ik("model", x)
 
 
 def test_ik_worked_example(model):

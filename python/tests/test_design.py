@@ -125,6 +125,15 @@ def test_sweep_on_a_dask_local_cluster_of_two_worker_processes(design_file, sing
             assert_same_sweep(rd.sweep(d, executor=ex, chunk=13), single)
 
 
+def test_sweep_on_a_multiprocessing_pool(design_file, single):
+    # multiprocessing.Pool.map(fn, iterable) returns a list: the interface of Ray's
+    # ray.util.multiprocessing.Pool.
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(2) as pool:
+        assert_same_sweep(rd.sweep(design_file, executor=pool, chunk=9), single)
+
+
 def test_a_submit_only_executor(design_file, single):
     class SubmitOnly:
         def __init__(self, pool):

@@ -184,7 +184,9 @@ def sweep(design, executor=None, chunk=None):
     """The sweep of ``design`` (a Design, a path or TOML text), as chunks of ``chunk``
     samples (default ``DEFAULT_CHUNK``) mapped over ``executor``:
 
-    - None: a local ``concurrent.futures.ProcessPoolExecutor`` (one process per core);
+    - None: a local ``concurrent.futures.ProcessPoolExecutor`` (one process per core, fresh
+      interpreters: a script that calls this must guard it with
+      ``if __name__ == "__main__":``, as every spawned pool needs);
     - any object with ``map(fn, iterable)``: a ``concurrent.futures`` executor (process or
       thread pool, Dask's ``client.get_executor()``), a ``multiprocessing.Pool``, Ray's
       ``ray.util.multiprocessing.Pool``, or a Dask ``distributed.Client`` (whose ``map``

@@ -18,8 +18,10 @@ peak_power W).
 
 import json
 import os
+from typing import Any, Iterable, List, Optional, Tuple, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _rrs3
 from ._rrs3 import Design
@@ -29,8 +31,11 @@ __all__ = ["Design", "SweepChunk", "SweepResult", "evaluate_chunk", "sweep", "DE
 #: Samples per chunk when ``sweep`` is not told (a few seconds of one worker's time).
 DEFAULT_CHUNK = 256
 
+#: What names a design: a Design, a path, or TOML text.
+DesignLike = Union[Design, str, "os.PathLike[str]"]
 
-def _design(design):
+
+def _design(design: DesignLike) -> Design:
     """A Design from a Design, a path (str or PathLike) or TOML text."""
     if isinstance(design, Design):
         return design
@@ -52,7 +57,16 @@ class SweepChunk:
 
     __slots__ = ("start", "stop", "params", "metrics", "feasible", "reasons")
 
-    def __init__(self, start, stop, params, metrics, feasible, reasons):
+    start: int
+    stop: int
+    params: npt.NDArray[np.float64]
+    metrics: npt.NDArray[np.float64]
+    feasible: npt.NDArray[np.bool_]
+    reasons: List[str]
+
+    def __init__(self, start: int, stop: int, params: npt.NDArray[np.float64],
+                 metrics: npt.NDArray[np.float64], feasible: npt.NDArray[np.bool_],
+                 reasons: Iterable[str]) -> None:
         self.start, self.stop = int(start), int(stop)
         self.params, self.metrics, self.feasible = params, metrics, feasible
         self.reasons = list(reasons)
@@ -70,7 +84,7 @@ class SweepChunk:
         return f"SweepChunk(start={self.start}, stop={self.stop})"
 
 
-def evaluate_chunk(design, start, stop):
+def evaluate_chunk(design: DesignLike, start: int, stop: int) -> SweepChunk:
     """Evaluates samples ``start`` <= k < ``stop`` of the sweep of ``design`` (a Design, a path
     or TOML text), in parallel on this machine's cores with the GIL released: a
     :class:`SweepChunk`. A pure function of (design, start, stop): this is what the workers
@@ -83,7 +97,7 @@ def evaluate_chunk(design, start, stop):
     return SweepChunk(start, stop, params, metrics, feasible, reasons)
 
 
-def _run_chunk(task):
+def _run_chunk(task: Tuple[Design, int, int]) -> SweepChunk:
     """One task (design, start, stop) of an executor: module level, so it pickles."""
     design, start, stop = task
     return evaluate_chunk(design, start, stop)
@@ -110,7 +124,18 @@ class SweepResult:
     ``best_model()`` the model of the best design (what ``best.toml`` holds).
     """
 
-    def __init__(self, design, chunks):
+    design: Design
+    index: npt.NDArray[np.int64]
+    parameters: Tuple[str, ...]
+    params: npt.NDArray[np.float64]
+    metric_names: Tuple[str, ...]
+    metrics: npt.NDArray[np.float64]
+    feasible: npt.NDArray[np.bool_]
+    reasons: List[str]
+    pareto: npt.NDArray[np.int64]
+    best: Optional[int]
+
+    def __init__(self, design: Design, chunks: Iterable[SweepChunk]) -> None:
         self.design = design
         chunks = sorted(chunks, key=lambda c: c.start)
         pos = 0
@@ -136,7 +161,7 @@ class SweepResult:
     def __len__(self):
         return len(self.index)
 
-    def records(self):
+    def records(self) -> np.ndarray:
         """The rows as a structured array: ``sample`` (int64), each parameter (m), each
         measured metric (SI, NaN where undefined), ``feasible`` (bool), ``reason`` (str)."""
         width = max([1, *map(len, self.reasons)])
@@ -153,12 +178,12 @@ class SweepResult:
         out["reason"] = self.reasons
         return out
 
-    def summary(self):
+    def summary(self) -> dict:
         """``{"evaluated", "feasible", "pareto": [{"params", "metrics"}, ...], "best"}``, as
         ``rrs3 design --json`` prints it (SI; undefined metrics are None)."""
         return json.loads(self._summary)
 
-    def best_model(self):
+    def best_model(self) -> Optional[Any]:
         """The model of the best design (masses scaled by the design's rules), or None when
         no design is feasible."""
         if self.best is None:
@@ -180,7 +205,7 @@ def _gather(executor, results):
     return results
 
 
-def sweep(design, executor=None, chunk=None):
+def sweep(design: DesignLike, executor: Any = None, chunk: Optional[int] = None) -> SweepResult:
     """The sweep of ``design`` (a Design, a path or TOML text), as chunks of ``chunk``
     samples (default ``DEFAULT_CHUNK``) mapped over ``executor``:
 

@@ -732,37 +732,27 @@ drops the N axis (the mask of one pose in one mode is a NumPy bool scalar). Rais
 ValueError for a bad mode or shape, TypeError for a bad dtype.";
 
 /// `rrs3.ik` as a plain C function of (args, kwargs) bound to the module (so it pickles by
-/// name): its arguments are matched by [`arguments`], as PyO3's own matching costs ~0.8 µs
-/// per keyword call under this ABI.
-unsafe extern "C" fn ik_c(
+/// name), called through PyO3's trampoline (attachment, panics); its arguments are matched by
+/// [`arguments`], as PyO3's own matching costs ~0.8 µs per keyword call under this ABI.
+///
+/// # Safety
+///
+/// Called by CPython with the thread attached, `args` a tuple and `kwargs` a dict or NULL,
+/// both borrowed for the call.
+unsafe fn ik_c(
+    py: Python<'_>,
     _module: *mut pyo3::ffi::PyObject,
     args: *mut pyo3::ffi::PyObject,
     kwargs: *mut pyo3::ffi::PyObject,
-) -> *mut pyo3::ffi::PyObject {
-    // SAFETY: CPython calls this with the thread attached, `args` a tuple and `kwargs` a dict
-    // or NULL, both borrowed for the call.
-    unsafe {
-        let py = Python::assume_attached();
-        let run = || -> PyResult<Py<PyTuple>> {
-            let args = Bound::from_borrowed_ptr(py, args).cast_into_unchecked::<PyTuple>();
-            let kwargs = Bound::from_borrowed_ptr_or_opt(py, kwargs)
-                .map(|k| k.cast_into_unchecked::<PyDict>());
-            ik(py, &args, kwargs.as_ref()).map(Bound::unbind)
-        };
-        let result =
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)).unwrap_or_else(|_| {
-                Err(pyo3::panic::PanicException::new_err(
-                    "rrs3.ik panicked (a bug: please report it)",
-                ))
-            });
-        match result {
-            Ok(t) => t.into_ptr(),
-            Err(e) => {
-                e.restore(py);
-                std::ptr::null_mut()
-            }
-        }
-    }
+) -> PyResult<*mut pyo3::ffi::PyObject> {
+    // SAFETY: see the function's contract.
+    let (args, kwargs) = unsafe {
+        (
+            Bound::from_borrowed_ptr(py, args).cast_into_unchecked::<PyTuple>(),
+            Bound::from_borrowed_ptr_or_opt(py, kwargs).map(|k| k.cast_into_unchecked::<PyDict>()),
+        )
+    };
+    ik(py, &args, kwargs.as_ref()).map(Bound::into_ptr)
 }
 
 /// The method table entry of `rrs3.ik` (static: CPython keeps a pointer to it).
@@ -773,7 +763,10 @@ unsafe impl Sync for MethodDef {}
 static IK_DEF: MethodDef = MethodDef(pyo3::ffi::PyMethodDef {
     ml_name: c"ik".as_ptr(),
     ml_meth: pyo3::ffi::PyMethodDefPointer {
-        PyCFunctionWithKeywords: ik_c,
+        PyCFunctionWithKeywords: pyo3::impl_::trampoline::get_trampoline_function!(
+            cfunction_with_keywords,
+            ik_c
+        ),
     },
     ml_flags: pyo3::ffi::METH_VARARGS | pyo3::ffi::METH_KEYWORDS,
     ml_doc: IK_DOC.as_ptr(),

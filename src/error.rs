@@ -36,6 +36,16 @@ pub enum ModelError {
         /// The rule it breaks.
         why: String,
     },
+    /// A key is missing, or given together with another form of the same quantity.
+    #[error("{source_name}: {key} {why}")]
+    Keys {
+        /// File name.
+        source_name: String,
+        /// Dotted key, e.g. `platform.com`.
+        key: String,
+        /// What is wrong with it.
+        why: String,
+    },
     /// The geometry cannot be assembled in any pose.
     #[error("{source_name}: geometry assembles nowhere: {detail}")]
     NoAssembly {

@@ -20,13 +20,16 @@
 
 #![warn(missing_docs)]
 
+pub mod actuator;
 pub mod bench;
 pub mod dynamics;
 pub mod error;
 pub mod kinematics;
 pub mod mjcf;
 pub mod model;
+mod model_text;
 pub mod multibody;
+pub mod platform_body;
 pub mod pose;
 pub mod report;
 pub mod simulate;

@@ -244,13 +244,21 @@ fn link_inertial(x: &mut String, indent: &str, link: &Link) -> std::fmt::Result 
     )
 }
 
+/// A platform body's inertial: `diaginertia` when its inertia is diagonal in uvw, else
+/// `fullinertia` (MuJoCo's order Ixx Iyy Izz Ixy Ixz Iyz, the order of `inertia_full`).
 fn platform_inertial(x: &mut String, indent: &str, body: &PlatformBody) -> std::fmt::Result {
+    let i = crate::platform_body::inertia_elements(&body.inertia_uvw());
+    let (key, values) = if i[3] == 0.0 && i[4] == 0.0 && i[5] == 0.0 {
+        ("diaginertia", &i[..3])
+    } else {
+        ("fullinertia", &i[..])
+    };
     writeln!(
         x,
-        "{indent}<inertial pos=\"0 0 {}\" mass=\"{}\" diaginertia=\"{}\"/>",
-        num(body.com_offset),
+        "{indent}<inertial pos=\"{}\" mass=\"{}\" {key}=\"{}\"/>",
+        nums(body.com_uvw().as_slice()),
         num(body.mass),
-        nums(&body.inertia)
+        nums(values)
     )
 }
 
@@ -405,11 +413,12 @@ fn write_mjcf(
     if let Some(payload) = model.payload() {
         writeln!(x, "      <body name=\"payload\">")?;
         platform_inertial(x, "        ", payload)?;
-        let h = payload.com_offset.abs().max(0.02);
+        let c = payload.com_uvw();
+        let h = c.z.abs().max(0.02);
         writeln!(
             x,
-            "        <geom name=\"payload\" type=\"box\" pos=\"0 0 {}\" size=\"{} {} {}\" rgba=\"0.5 0.7 0.5 0.8\"/>",
-            num(payload.com_offset),
+            "        <geom name=\"payload\" type=\"box\" pos=\"{}\" size=\"{} {} {}\" rgba=\"0.5 0.7 0.5 0.8\"/>",
+            nums(c.as_slice()),
             num(0.4 * p),
             num(0.4 * p),
             num(0.5 * h)

@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::Path;
 
+pub use crate::actuator::Actuator;
 use crate::error::ModelError;
+pub use crate::platform_body::PlatformBody;
 
 /// The model of SPEC §2.3 (the IZTECH manipulator and the paper's load case), as TOML.
 pub const DEFAULT_MODEL_TOML: &str = include_str!("default_model.toml");
@@ -53,18 +55,6 @@ pub struct Link {
     pub inertia: f64,
 }
 
-/// A rigid body fixed to the platform frame O7-uvw with its centre of mass on the w axis.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlatformBody {
-    /// Mass (kg).
-    pub mass: f64,
-    /// Distance of the centre of mass from O7 along w (m); may be negative or zero.
-    pub com_offset: f64,
-    /// Principal moments of inertia about the centre of mass, along u, v, w (kg·m²).
-    pub inertia: [f64; 3],
-}
-
 /// A constant external force applied at O7.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -86,6 +76,8 @@ struct ModelFile {
     payload: Option<PlatformBody>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     external_load: Option<ExternalLoad>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    actuator: Option<Actuator>,
 }
 
 /// A validated, immutable 3-RRS model. Build it with [`Model::from_toml_str`],
@@ -123,6 +115,7 @@ impl Model {
                 platform,
                 payload,
                 external_load,
+                actuator: None,
             },
         };
         model.validate("<model>")?;
@@ -156,9 +149,39 @@ impl Model {
         Model::from_toml_str(&text, &name)
     }
 
-    /// The model as TOML text in the file format of SPEC §6.
+    /// The model as TOML text in the file format of SPEC §6, with the alternative key forms
+    /// and an absent `[actuator]` section shown as comments.
     pub fn to_toml(&self) -> String {
-        toml::to_string(&self.file).expect("a model always serializes")
+        let text = toml::to_string(&self.file).expect("a model always serializes");
+        crate::model_text::annotate(&text, self)
+    }
+
+    /// Returns a copy with the given drives (or none); validated again.
+    pub fn with_actuator(&self, actuator: Option<Actuator>) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.actuator = actuator;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with the given platform body; validated again.
+    pub fn with_platform(&self, platform: PlatformBody) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.platform = platform;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with the given lower and upper links; validated again.
+    pub fn with_links(&self, lower: Link, upper: Link) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.lower_link = lower;
+        file.upper_link = upper;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
     }
 
     /// Returns a copy with the given payload (or none); validated again.
@@ -197,7 +220,11 @@ impl Model {
         }
         for body in std::iter::once(&mut f.platform).chain(f.payload.as_mut()) {
             body.mass *= factor;
-            body.inertia.iter_mut().for_each(|i| *i *= factor);
+            body.inertia.iter_mut().flatten().for_each(|i| *i *= factor);
+            body.inertia_full
+                .iter_mut()
+                .flatten()
+                .for_each(|i| *i *= factor);
         }
         let model = Model { file: f };
         model.validate("<model>")?;
@@ -250,6 +277,10 @@ impl Model {
             .external_load
             .map(|l| Vector3::from(l.force))
             .unwrap_or_else(Vector3::zeros)
+    }
+    /// The drives of the active joints (section `[actuator]`), if any.
+    pub fn actuator(&self) -> Option<&Actuator> {
+        self.file.actuator.as_ref()
     }
     /// The external load section, if any.
     pub fn external_load(&self) -> Option<&ExternalLoad> {
@@ -318,19 +349,23 @@ impl Model {
         let bodies = std::iter::once(("platform", &f.platform))
             .chain(f.payload.as_ref().map(|p| ("payload", p)));
         for (name, body) in bodies {
-            positive(&format!("{name}.mass"), body.mass)?;
-            finite(&format!("{name}.com_offset"), body.com_offset)?;
-            for (k, &i) in body.inertia.iter().enumerate() {
-                positive(&format!("{name}.inertia[{k}]"), i)?;
-            }
-            let [a, b, c] = body.inertia;
-            if a + b < c || b + c < a || c + a < b {
-                return Err(err(
-                    &format!("{name}.inertia"),
-                    a.max(b).max(c),
-                    "violates the triangle inequality of principal moments (no rigid body has it)",
-                ));
-            }
+            body.check().map_err(|p| match p.value {
+                Some(value) => ModelError::Invalid {
+                    source_name: source.to_string(),
+                    key: format!("{name}.{}", p.key),
+                    value,
+                    why: p.why,
+                },
+                None => ModelError::Keys {
+                    source_name: source.to_string(),
+                    key: format!("{name}.{}", p.key),
+                    why: p.why,
+                },
+            })?;
+        }
+        if let Some(a) = &f.actuator {
+            a.check()
+                .map_err(|(key, value, why)| err(&format!("actuator.{key}"), value, why))?;
         }
         if let Some(load) = &f.external_load {
             for (k, &v) in load.force.iter().enumerate() {
@@ -459,5 +494,65 @@ mod tests {
         let m = Model::from_toml_str(&text, "m.toml").unwrap();
         assert!(m.payload().is_none());
         assert_eq!(m.external_force(), Vector3::zeros());
+    }
+
+    #[test]
+    fn general_platform_keys_and_the_actuator_round_trip() {
+        let text = DEFAULT_MODEL_TOML
+            .replace("com_offset = 0.150", "com = [0.01, -0.02, 0.15]")
+            .replace(
+                "inertia = [0.27, 0.27, 0.54]",
+                "inertia_full = [0.27, 0.28, 0.54, 0.01, -0.02, 0.005]",
+            )
+            + "\n[actuator]\ngear_ratio = 100.0\nrotor_inertia = 1.2e-4\nviscous = 2.0\ncoulomb = 5.0\npeak_torque = 1500.0\n";
+        let m = Model::from_toml_str(&text, "m.toml").unwrap();
+        assert_eq!(m.platform().com_uvw(), Vector3::new(0.01, -0.02, 0.15));
+        assert_eq!(m.platform().inertia_uvw()[(1, 2)], 0.005);
+        assert_eq!(m.actuator().unwrap().peak_torque, Some(1500.0));
+        let printed = m.to_toml();
+        assert!(printed.contains("# com_offset") && printed.contains("# inertia = "));
+        assert!(!printed.contains("# [actuator]"), "{printed}");
+        assert_eq!(Model::from_toml_str(&printed, "again").unwrap(), m);
+        let d = Model::default().to_toml();
+        assert!(
+            d.contains("# com = [0.0, 0.0, 0.15]") && d.contains("# [actuator]"),
+            "{d}"
+        );
+    }
+
+    #[test]
+    fn both_forms_of_one_quantity_are_an_error() {
+        for (from, to, key) in [
+            (
+                "com_offset = 0.150",
+                "com_offset = 0.150\ncom = [0.0, 0.0, 0.15]",
+                "platform.com",
+            ),
+            (
+                "inertia = [1.0, 0.7, 1.3]",
+                "inertia = [1.0, 0.7, 1.3]\ninertia_full = [1.0, 0.7, 1.3, 0.0, 0.0, 0.0]",
+                "payload.inertia_full",
+            ),
+            ("com_offset = 0.250\n", "", "payload.com_offset"),
+            (
+                "inertia = [0.27, 0.27, 0.54]",
+                "inertia_full = [0.27, 0.27, 0.54, 0.5, 0.0, 0.0]",
+                "platform.inertia_full",
+            ),
+        ] {
+            let text = DEFAULT_MODEL_TOML.replace(from, to);
+            let e = Model::from_toml_str(&text, "m.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(key) && e.contains("m.toml") && !e.contains('\n'),
+                "{e}"
+            );
+        }
+        let text = format!("{DEFAULT_MODEL_TOML}\n[actuator]\nviscous = -1.0\n");
+        let e = Model::from_toml_str(&text, "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("actuator.viscous"), "{e}");
     }
 }

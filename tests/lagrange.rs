@@ -310,7 +310,7 @@ fn sphere_forces_balance_the_platform_at_rest() {
                     moment += (s_i - pose.o7).cross(f_i);
                 }
                 for b in m.platform_bodies() {
-                    moment += (pose.w() * b.com_offset).cross(&Vector3::new(
+                    moment += (pose.rotation * b.com_uvw()).cross(&Vector3::new(
                         0.0,
                         0.0,
                         -b.mass * m.gravity(),
@@ -337,8 +337,8 @@ fn sphere_forces_satisfy_newton_euler_for_the_moving_platform() {
                     std::array::from_fn(|k| Dual2_64::new(q[PSI + k], qd[PSI + k], qdd[PSI + k]));
                 let r = rotation_xyz(psi_t[0], psi_t[1], psi_t[2]);
                 let rot = Matrix3::from_fn(|j, k| r[j][k].re);
-                let w = rot.column(2).into_owned();
-                let w_dd = Vector3::new(r[0][2].v2, r[1][2].v2, r[2][2].v2);
+                // (R c)¨ for a point c fixed in uvw, from the second derivative of R.
+                let r_dd = Matrix3::from_fn(|j, k| r[j][k].v2);
                 let psi_d: [Dual64; 3] =
                     std::array::from_fn(|k| Dual64::new(q[PSI + k], qd[PSI + k]));
                 let psi_dd: [Dual64; 3] =
@@ -359,13 +359,12 @@ fn sphere_forces_satisfy_newton_euler_for_the_moving_platform() {
                     moment += r_i.cross(&sol.sphere_forces[i]);
                 }
                 for b in model.platform_bodies() {
-                    let h = w * b.com_offset;
+                    let h = rot * b.com_uvw();
                     let weight = Vector3::new(0.0, 0.0, -b.mass * g);
                     force += weight;
                     moment += h.cross(&weight);
-                    let a_g = o7_dd + w_dd * b.com_offset;
-                    let i_w =
-                        rot * Matrix3::from_diagonal(&Vector3::from(b.inertia)) * rot.transpose();
+                    let a_g = o7_dd + r_dd * b.com_uvw();
+                    let i_w = rot * b.inertia_uvw() * rot.transpose();
                     inertia_force += a_g * b.mass;
                     inertia_moment +=
                         h.cross(&(a_g * b.mass)) + i_w * alpha + omega.cross(&(i_w * omega));

@@ -395,15 +395,21 @@ fn check_export(model: &Model, z: f64, psi_x: f64, psi_y: f64, mode: WorkingMode
     let platform = body("platform");
     let pi = platform.child("inertial");
     assert_eq!(pi.nums("mass"), vec![model.platform().mass]);
-    assert_eq!(pi.nums("pos"), vec![0.0, 0.0, model.platform().com_offset]);
-    assert_eq!(pi.nums("diaginertia"), model.platform().inertia.to_vec());
+    assert_eq!(
+        pi.nums("pos"),
+        vec![0.0, 0.0, model.platform().com_offset.unwrap()]
+    );
+    assert_eq!(
+        pi.nums("diaginertia"),
+        model.platform().inertia.unwrap().to_vec()
+    );
     if let Some(payload) = model.payload() {
         let pl = platform.child("body");
         assert!(pl.children.iter().all(|c| c.name != "joint"));
         let i = pl.child("inertial");
         assert_eq!(i.nums("mass"), vec![payload.mass]);
-        assert_eq!(i.nums("pos"), vec![0.0, 0.0, payload.com_offset]);
-        assert_eq!(i.nums("diaginertia"), payload.inertia.to_vec());
+        assert_eq!(i.nums("pos"), vec![0.0, 0.0, payload.com_offset.unwrap()]);
+        assert_eq!(i.nums("diaginertia"), payload.inertia.unwrap().to_vec());
     }
 
     // The external force is stored for the check script.
@@ -501,11 +507,7 @@ fn other_geometry_without_payload_or_load() {
             com_distance: 0.4,
             inertia: 0.5,
         },
-        PlatformBody {
-            mass: 12.0,
-            com_offset: -0.05,
-            inertia: [0.2, 0.3, 0.45],
-        },
+        PlatformBody::on_axis(12.0, -0.05, [0.2, 0.3, 0.45]),
         None,
         None,
     )

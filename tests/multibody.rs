@@ -635,9 +635,6 @@ fn body_energies_match_the_energy_expressions_of_spec_4_2() {
         let (t_all, v_all) = mb.energies(s);
         let mut t_plat = 0.0;
         let mut v_plat = 0.0;
-        let (sx, cx) = st.x[1].sin_cos();
-        let cy = st.x[2].cos();
-        let _ = sx;
         for (k, b) in [Some(mb.platform()), mb.payload()]
             .into_iter()
             .flatten()
@@ -649,7 +646,7 @@ fn body_energies_match_the_energy_expressions_of_spec_4_2() {
             let rot = s.pos[k].q.to_rotation_matrix().into_inner();
             t_plat +=
                 0.5 * b.mass * v.norm_squared() + 0.5 * w.dot(&(body.inertia_world(&rot) * w));
-            v_plat += b.mass * g * (st.x[0] + b.com_offset * cx * cy);
+            v_plat += b.mass * g * (st.x[0] + (rot * b.com_uvw()).z);
         }
         let (te, ve) = (t_legs + t_plat, v_legs + v_plat);
         assert!(

@@ -131,7 +131,10 @@ fn positions<T: Scalar>(model: &Model, mode: WorkingMode, x: [T; 3]) -> Vec<[T; 
     }
     for body in model.platform_bodies() {
         let o7 = [o7x, o7y, z];
-        out.push(std::array::from_fn(|k| o7[k] + r[k][2] * body.com_offset));
+        let c = body.com_uvw();
+        out.push(std::array::from_fn(|k| {
+            o7[k] + r[k][0] * c.x + r[k][1] * c.y + r[k][2] * c.z
+        }));
     }
     out
 }

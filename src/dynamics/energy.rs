@@ -69,21 +69,27 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
     let psi_dot = [q_dot[PSI], q_dot[PSI + 1], q_dot[PSI + 2]];
     let r = rotation_xyz(psi[0], psi[1], psi[2]);
     let omega = angular_velocity(psi, psi_dot);
-    let w = [r[0][2], r[1][2], r[2][2]];
-    // ẇ = ω × w.
-    let w_dot = [
-        omega[1] * w[2] - omega[2] * w[1],
-        omega[2] * w[0] - omega[0] * w[2],
-        omega[0] * w[1] - omega[1] * w[0],
-    ];
-    // Rᵀ ω: ω in uvw, so that ωᵀ R I Rᵀ ω = Σ_k I_k (Rᵀω)_k².
+    // Rᵀ ω: ω in uvw, so that ωᵀ R I Rᵀ ω = (Rᵀω)ᵀ I (Rᵀω) with I in uvw.
     let omega_uvw: [T; 3] =
         std::array::from_fn(|k| r[0][k] * omega[0] + r[1][k] * omega[1] + r[2][k] * omega[2]);
     for body in model.platform_bodies() {
-        let v: [T; 3] = std::array::from_fn(|k| q_dot[O7 + k] + w_dot[k] * body.com_offset);
+        // G = O7 + R c: v_G = Ȯ7 + ω × (R c).
+        let c = body.com_uvw();
+        let rc: [T; 3] = std::array::from_fn(|k| r[k][0] * c.x + r[k][1] * c.y + r[k][2] * c.z);
+        let w_x_rc = [
+            omega[1] * rc[2] - omega[2] * rc[1],
+            omega[2] * rc[0] - omega[0] * rc[2],
+            omega[0] * rc[1] - omega[1] * rc[0],
+        ];
+        let v: [T; 3] = std::array::from_fn(|k| q_dot[O7 + k] + w_x_rc[k]);
         t += dot3(&v, &v) * (0.5 * body.mass);
-        for (om, inertia) in omega_uvw.iter().zip(body.inertia) {
-            t += *om * *om * (0.5 * inertia);
+        let inertia = body.inertia_uvw();
+        for a in 0..3 {
+            for b in 0..3 {
+                if inertia[(a, b)] != 0.0 {
+                    t += omega_uvw[a] * omega_uvw[b] * (0.5 * inertia[(a, b)]);
+                }
+            }
         }
     }
     t
@@ -106,10 +112,12 @@ pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
         v -= st * (ll.mass * ll.com_distance * g);
         v -= (st * l1 + sp * ul.com_distance) * (ul.mass * g);
     }
-    // z_Gk = O7z + h_k cos ψx cos ψy.
-    let wz = q[PSI].cos() * q[PSI + 1].cos();
+    // z_G = O7z + (R c)_z, the third row of R = X Y Z times c.
+    let r = rotation_xyz(q[PSI], q[PSI + 1], q[PSI + 2]);
     for body in model.platform_bodies() {
-        v += (q[O7 + 2] + wz * body.com_offset) * (body.mass * g);
+        let c = body.com_uvw();
+        let z = q[O7 + 2] + r[2][0] * c.x + r[2][1] * c.y + r[2][2] * c.z;
+        v += z * (body.mass * g);
     }
     v
 }

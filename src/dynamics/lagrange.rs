@@ -334,25 +334,33 @@ pub fn constraint_bias(model: &Model, q: &Coordinates, q_dot: &Coordinates) -> S
 struct PlatformInertia {
     /// M = Σ m_k (kg).
     mass: f64,
-    /// s = Σ m_k h_k (kg·m), first moment along w.
-    first_moment: f64,
-    /// J = Σ [I_k + m_k h_k² diag(1, 1, 0)] (kg·m²), principal inertia about O7 in uvw.
-    inertia: Vector3<f64>,
+    /// h = Σ m_k c_k (kg·m), first moment about O7 in uvw.
+    first_moment: Vector3<f64>,
+    /// J = Σ [I_k + m_k (|c_k|² 1 − c_k c_kᵀ)] (kg·m²), inertia about O7 in uvw.
+    inertia: Matrix3<f64>,
 }
 
 fn platform_inertia(model: &Model) -> PlatformInertia {
     let mut out = PlatformInertia {
         mass: 0.0,
-        first_moment: 0.0,
-        inertia: Vector3::zeros(),
+        first_moment: Vector3::zeros(),
+        inertia: Matrix3::zeros(),
     };
     for b in model.platform_bodies() {
-        let mh2 = b.mass * b.com_offset * b.com_offset;
+        let c = b.com_uvw();
         out.mass += b.mass;
-        out.first_moment += b.mass * b.com_offset;
-        out.inertia += Vector3::new(b.inertia[0] + mh2, b.inertia[1] + mh2, b.inertia[2]);
+        out.first_moment += c * b.mass;
+        out.inertia +=
+            b.inertia_uvw() + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * b.mass;
     }
     out
+}
+
+/// J_h = ∂(R h)/∂ψ = −R [h]× E_b (m·kg per rad): the rate of the base-frame first moment R h
+/// is ω × R h = R (ω_b × h) = −R [h]× E_b ψ̇.
+#[inline]
+fn first_moment_jacobian(rot: &Matrix3<f64>, h: &Vector3<f64>, eb: &Matrix3<f64>) -> Matrix3<f64> {
+    -rot * h.cross_matrix() * eb
 }
 
 /// Per-leg constants a = I1 + m1 d1² + m2 l1², c₂ = I2 + m2 d2², e = m2 l1 d2 (kg·m²) and the
@@ -380,22 +388,6 @@ fn body_rate_map(sy: f64, cy: f64, sz: f64, cz: f64) -> [Matrix3<f64>; 3] {
     [eb, d_y, d_z]
 }
 
-/// J_w = ∂w/∂ψ (3×3; the ψz column is zero), w = (sy, −sx cy, cx cy).
-#[inline]
-fn normal_jacobian(sx: f64, cx: f64, sy: f64, cy: f64) -> Matrix3<f64> {
-    Matrix3::new(
-        0.0,
-        cy,
-        0.0,
-        -cx * cy,
-        sx * sy,
-        0.0,
-        -sx * cy,
-        -cx * sy,
-        0.0,
-    )
-}
-
 /// The mass matrix M(q) (12×12) of T = ½ q̇ᵀ M q̇ (kg, kg·m, kg·m²).
 pub fn mass_matrix(model: &Model, q: &Coordinates) -> SMatrix<f64, 12, 12> {
     let (a, c2, e, _, _) = leg_constants(model);
@@ -408,12 +400,11 @@ pub fn mass_matrix(model: &Model, q: &Coordinates) -> SMatrix<f64, 12, 12> {
         m[(THETA + i, PHI + i)] = m_tp;
         m[(PHI + i, THETA + i)] = m_tp;
     }
-    let (sx, cx) = q[PSI].sin_cos();
     let (sy, cy) = q[PSI + 1].sin_cos();
     let (sz, cz) = q[PSI + 2].sin_cos();
-    let jw = normal_jacobian(sx, cx, sy, cy) * pi.first_moment;
     let [eb, _, _] = body_rate_map(sy, cy, sz, cz);
-    let n = eb.transpose() * Matrix3::from_diagonal(&pi.inertia) * eb;
+    let jw = first_moment_jacobian(&rotation(q), &pi.first_moment, &eb);
+    let n = eb.transpose() * pi.inertia * eb;
     m.fixed_view_mut::<3, 3>(O7, O7)
         .copy_from(&(Matrix3::identity() * pi.mass));
     m.fixed_view_mut::<3, 3>(O7, PSI).copy_from(&jw);
@@ -448,36 +439,37 @@ pub fn equations_of_motion_lhs(
     }
 
     let pi = platform_inertia(model);
-    let (sx, cx) = q[PSI].sin_cos();
     let (sy, cy) = q[PSI + 1].sin_cos();
     let (sz, cz) = q[PSI + 2].sin_cos();
     let o7_dd = q_ddot.fixed_rows::<3>(O7).into_owned();
     let psi_d = q_dot.fixed_rows::<3>(PSI).into_owned();
     let psi_dd = q_ddot.fixed_rows::<3>(PSI).into_owned();
-    let (dx, dy) = (psi_d.x, psi_d.y);
 
-    // ẅ = J_w ψ̈ + w_xx ψ̇x² + 2 w_xy ψ̇x ψ̇y + w_yy ψ̇y².
-    let jw = normal_jacobian(sx, cx, sy, cy);
-    let w_xx = Vector3::new(0.0, sx * cy, -cx * cy);
-    let w_xy = Vector3::new(0.0, cx * sy, sx * sy);
-    let w_yy = Vector3::new(-sy, sx * cy, -cx * cy);
-    let w_dd = jw * psi_dd + w_xx * (dx * dx) + w_xy * (2.0 * dx * dy) + w_yy * (dy * dy);
+    // (R h)¨ = α × R h + ω × (ω × R h), ω = R E_b ψ̇, α = R (E_b ψ̈ + Ė_b ψ̇).
+    let [eb, d_y, d_z] = body_rate_map(sy, cy, sz, cz);
+    let eb_dot = d_y * psi_d.y + d_z * psi_d.z;
+    let rot = rotation(q);
+    let rh = rot * pi.first_moment;
+    let omega = rot * (eb * psi_d);
+    let alpha = rot * (eb * psi_dd + eb_dot * psi_d);
+    let rh_dd = alpha.cross(&rh) + omega.cross(&omega.cross(&rh));
+    let jh = first_moment_jacobian(&rot, &pi.first_moment, &eb);
 
-    // O7: M Ö7 + s ẅ + ∂V/∂O7 − F, ∂V/∂O7 = (0, 0, M g).
+    // O7: M Ö7 + (R h)¨ + ∂V/∂O7 − F, ∂V/∂O7 = (0, 0, M g).
     let g = model.gravity();
     let f = model.external_force();
-    let o7_eq = o7_dd * pi.mass + w_dd * pi.first_moment + Vector3::new(0.0, 0.0, pi.mass * g) - f;
+    let o7_eq = o7_dd * pi.mass + rh_dd + Vector3::new(0.0, 0.0, pi.mass * g) - f;
 
-    // ψ: N ψ̈ + (Ė_b e_j − D_j ψ̇)·(J ω_b) + (E_bᵀ J Ė_b ψ̇)_j + s J_wᵀ Ö7 + ∂V/∂ψ.
-    let [eb, d_y, d_z] = body_rate_map(sy, cy, sz, cz);
-    let jm = Matrix3::from_diagonal(&pi.inertia);
-    let eb_dot = d_y * psi_d.y + d_z * psi_d.z;
+    // ψ: N ψ̈ + (Ė_b e_j − D_j ψ̇)·(J ω_b) + (E_bᵀ J Ė_b ψ̇)_j + J_hᵀ Ö7 + ∂V/∂ψ, where the
+    // coupling ½·2 Ȯ7ᵀ J_h ψ̇ contributes J_hᵀ Ö7 only (its other terms cancel) and
+    // ∂V/∂ψ = g J_hᵀ ẑ.
+    let jm = pi.inertia;
     let j_omega_b = jm * (eb * psi_d);
     let n = eb.transpose() * jm * eb;
     let d_psi = [Vector3::zeros(), d_y * psi_d, d_z * psi_d];
     let second = eb.transpose() * (jm * (eb_dot * psi_d));
-    let grad_v = Vector3::new(-sx * cy, -cx * sy, 0.0) * (g * pi.first_moment);
-    let coupling = jw.transpose() * o7_dd * pi.first_moment;
+    let grad_v = jh.row(2).transpose() * g;
+    let coupling = jh.transpose() * o7_dd;
     let psi_eq = n * psi_dd
         + Vector3::from_fn(|j, _| (eb_dot.column(j) - d_psi[j]).dot(&j_omega_b))
         + second

@@ -11,9 +11,9 @@
 //!
 //! g⃗ = (0, 0, −g). Leg links turn about a fixed axis a_i, so I_w α reduces to I α along a_i
 //! (I = I1 or I2 about the centre-of-mass axis parallel to the joints) and the gyroscopic term
-//! vanishes. Platform and payload: I_w = R·diag(I)·Rᵀ about their centres of mass.
+//! vanishes. Platform and payload: I_w = R·I·Rᵀ about their centres of mass (I in uvw).
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::TaskState;
 use crate::kinematics::velocity::KinematicState;
@@ -81,7 +81,7 @@ pub fn generalized_loads(
         let a_g = maps.v.acceleration(x_ddot);
         let omega = maps.omega.rate(&ks.x_dot);
         let alpha = maps.omega.acceleration(x_ddot);
-        let i_w = r * Matrix3::from_diagonal(&Vector3::from(body.inertia)) * r.transpose();
+        let i_w = r * body.inertia_uvw() * r.transpose();
         let iw = i_w * omega;
         rhs += maps.v.j.transpose() * (body.mass * (g - a_g));
         rhs -= maps.omega.j.transpose() * (i_w * alpha + omega.cross(&iw));

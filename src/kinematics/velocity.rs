@@ -62,7 +62,7 @@
 //! **Link centres of mass.** Lower link: G = B_i + d1 e(θ), Ġ = d1 θ̇ e′(θ). Upper link:
 //! G = B_i + l1 e(θ) + d2 e(φ), Ġ = l1 θ̇ e′(θ) + d2 φ̇ e′(φ). Angular velocities θ̇ a_i and
 //! φ̇ a_i (a positive angle about a_i turns the link downwards, as e′ = a × e shows).   (V6)
-//! Platform and payload: G = O7 + d·w (d the body's com_offset), through (V4).
+//! Platform and payload: G = O7 + R·c (c the body's centre of mass in uvw), through (V4).
 
 use nalgebra::{Matrix3, RowVector3, Vector3};
 
@@ -569,9 +569,9 @@ fn compute(
         j: j_omega,
         jdot_xdot: pl.alpha2,
     };
-    // Platform-fixed bodies: G = O7 + d·w (V4, A4).
-    let body = |d: f64| {
-        let q = frame.w * d;
+    // Platform-fixed bodies: G = O7 + R·c, c the centre of mass in uvw (V4, A4).
+    let body = |c: Vector3<f64>| {
+        let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
         BodyMaps {
             v: TaskMap {
                 j: point_jacobian(&j_o7, &j_omega, &q),
@@ -655,8 +655,8 @@ fn compute(
         phi,
         lower,
         upper,
-        platform: body(model.platform().com_offset),
-        payload: model.payload().map(|p| body(p.com_offset)),
+        platform: body(model.platform().com_uvw()),
+        payload: model.payload().map(|p| body(p.com_uvw())),
         constraints,
     }
 }

@@ -11,7 +11,7 @@
 //!   checks that they change no torque): a thin rod has its transverse moment equal to I1 and a
 //!   small axial one; I1/10 keeps the mass matrix well conditioned.
 //! - Upper link i: frame Z(α_i)·Y(φ_i), COM at d2 from the elbow, inertia diag(I2/10, I2, I2).
-//! - Platform: frame uvw (R), COM at O7 + dp·w, inertia diag(Ip) in uvw.
+//! - Platform: frame uvw (R), COM at O7 + R·c (c in uvw), inertia I (about the COM, uvw).
 //! - Payload (if the model has one): frame uvw, COM at O7 + offset·w, its inertia in uvw, welded
 //!   to the platform.
 //!
@@ -244,19 +244,11 @@ impl Rrs3 {
             )));
         }
         let pl = model.platform();
-        let dp = pl.com_offset;
-        let platform = body_index(b.add_body(Body::new(
-            "platform",
-            pl.mass,
-            Matrix3::from_diagonal(&Vector3::from(pl.inertia)),
-        )));
-        let payload = model.payload().map(|py| {
-            body_index(b.add_body(Body::new(
-                "payload",
-                py.mass,
-                Matrix3::from_diagonal(&Vector3::from(py.inertia)),
-            )))
-        });
+        let dp = pl.com_uvw();
+        let platform = body_index(b.add_body(Body::new("platform", pl.mass, pl.inertia_uvw())));
+        let payload = model
+            .payload()
+            .map(|py| body_index(b.add_body(Body::new("payload", py.mass, py.inertia_uvw()))));
         let (ex, ey) = (Vector3::x(), Vector3::y());
         let mut base_joint = [0; 3];
         let mut elbow_joint = [0; 3];
@@ -290,23 +282,23 @@ impl Rrs3 {
                 uw,
                 BodyId::Body(platform),
                 Vector3::new(l2 - up.com_distance, 0.0, 0.0),
-                model.platform_joint(i) - Vector3::z() * dp,
+                model.platform_joint(i) - dp,
             ));
         }
         let weld = payload.map(|k| {
-            let off = model.payload().map_or(0.0, |p| p.com_offset);
+            let off = model.payload().map_or(Vector3::zeros(), |p| p.com_uvw());
             b.add_joint(Joint::fixed(
                 "payload weld",
                 BodyId::Body(platform),
                 BodyId::Body(k),
-                Vector3::z() * (off - dp),
+                off - dp,
                 Vector3::zeros(),
                 Matrix3::identity(),
                 Matrix3::identity(),
             ))
         });
         let hinge_driver = base_joint.map(|joint| b.add_driver(Driver::JointAngle { joint }));
-        let o7_in_platform = -Vector3::z() * dp;
+        let o7_in_platform = -dp;
         let task_driver = [
             b.add_driver(Driver::PointCoordinate {
                 body: platform,
@@ -390,7 +382,7 @@ impl Rrs3 {
     }
     /// O7 in the platform's body frame (m).
     pub fn o7_in_platform(&self) -> Vector3<f64> {
-        -Vector3::z() * self.model.platform().com_offset
+        -self.model.platform().com_uvw()
     }
 
     /// The prescribed task coordinates of a state.
@@ -426,10 +418,10 @@ impl Rrs3 {
                 q: qu,
             };
         }
-        let w = rot.column(2).into_owned();
-        pos[self.platform] = Placement::from_matrix(o7 + w * self.model.platform().com_offset, rot);
+        let com = self.model.platform().com_uvw();
+        pos[self.platform] = Placement::from_matrix(o7 + rot * com, rot);
         if let (Some(k), Some(py)) = (self.payload, self.model.payload()) {
-            pos[k] = Placement::from_matrix(o7 + w * py.com_offset, rot);
+            pos[k] = Placement::from_matrix(o7 + rot * py.com_uvw(), rot);
         }
     }
 

@@ -107,7 +107,7 @@ impl TaskDynamics {
         }
         let r = ks.pose.rotation;
         for (body, maps) in model.platform_bodies().zip(ks.platform_bodies()) {
-            let i_w = r * Matrix3::from_diagonal(&Vector3::from(body.inertia)) * r.transpose();
+            let i_w = r * body.inertia_uvw() * r.transpose();
             mass += maps.v.j.transpose() * maps.v.j * body.mass
                 + maps.omega.j.transpose() * i_w * maps.omega.j;
         }

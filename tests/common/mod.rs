@@ -45,6 +45,7 @@ pub fn models() -> Vec<(&'static str, Model)> {
         ("b != p", unequal),
         ("no payload", d.with_payload(None).unwrap()),
         ("no external load", d.with_external_load(None).unwrap()),
+        ("general platform", general_platform_model()),
     ]
 }
 
@@ -164,4 +165,24 @@ pub fn along(st: &TaskState, t: f64) -> TaskState {
         x_ddot: st.x_ddot,
         mode: st.mode,
     }
+}
+
+/// The default model with a platform and payload of general inertial parameters: centres of
+/// mass off the w axis and inertias with products (`com`, `inertia_full`).
+#[allow(dead_code)]
+pub fn general_platform_model() -> Model {
+    let r = nalgebra::Rotation3::from_euler_angles(0.2, -0.35, 0.7).into_inner();
+    let rot = |d: [f64; 3]| {
+        let m = r * nalgebra::Matrix3::from_diagonal(&Vector3::from(d)) * r.transpose();
+        rrs3::platform_body::inertia_elements(&m)
+    };
+    let d = Model::default();
+    let platform =
+        rrs3::model::PlatformBody::general(35.87, [0.03, -0.05, 0.15], rot([0.27, 0.3, 0.54]));
+    let payload =
+        rrs3::model::PlatformBody::general(50.0, [-0.04, 0.02, 0.25], rot([1.0, 0.7, 1.3]));
+    d.with_platform(platform)
+        .unwrap()
+        .with_payload(Some(payload))
+        .unwrap()
 }

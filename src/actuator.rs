@@ -1,0 +1,173 @@
+//! The drives of the three active joints (model section `[actuator]`, the same for every leg).
+//!
+//! A geared motor adds to the rigid-body torque τ_rigid,i of actuator i the joint-side drive
+//! torque
+//!
+//! ```text
+//!   τ_i = τ_rigid,i + N² J_m θ̈_i + b θ̇_i + f_c sign(θ̇_i)        (sign(0) = 0)
+//! ```
+//!
+//! with N the gear ratio (motor turns per joint turn), J_m the rotor inertia on the motor side,
+//! b the viscous and f_c the Coulomb friction on the joint side. On the motor side the speed is
+//! N θ̇ and the torque τ / N (an ideal gear). Rated torque, peak torque and maximum speed are
+//! only used for sizing.
+
+use serde::{Deserialize, Serialize};
+
+/// The drive of each active joint (SI units; joint side unless said otherwise).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Actuator {
+    /// N: motor turns per joint turn (> 0).
+    #[serde(default = "one")]
+    pub gear_ratio: f64,
+    /// J_m: rotor inertia on the motor side (kg·m², ≥ 0); N² J_m at the joint.
+    #[serde(default)]
+    pub rotor_inertia: f64,
+    /// b: viscous friction on the joint side (N·m·s/rad, ≥ 0).
+    #[serde(default)]
+    pub viscous: f64,
+    /// f_c: Coulomb friction on the joint side (N·m, ≥ 0), f_c sign(θ̇), 0 at rest.
+    #[serde(default)]
+    pub coulomb: f64,
+    /// Continuous (rated) torque on the joint side (N·m); sizing only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rated_torque: Option<f64>,
+    /// Peak torque on the joint side (N·m); sizing only, and the default torque limit of
+    /// simulation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_torque: Option<f64>,
+    /// Maximum joint speed (rad/s); sizing only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_speed: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for Actuator {
+    /// A direct drive without friction or rotor inertia (N = 1, everything else 0, no limits).
+    fn default() -> Self {
+        Actuator {
+            gear_ratio: 1.0,
+            rotor_inertia: 0.0,
+            viscous: 0.0,
+            coulomb: 0.0,
+            rated_torque: None,
+            peak_torque: None,
+            max_speed: None,
+        }
+    }
+}
+
+impl Actuator {
+    /// N² J_m: the rotor inertia reflected to the joint (kg·m²).
+    #[inline]
+    pub fn reflected_inertia(&self) -> f64 {
+        self.gear_ratio * self.gear_ratio * self.rotor_inertia
+    }
+
+    /// The joint-side drive torque added to the rigid-body torque (N·m) at joint rate θ̇
+    /// (rad/s) and acceleration θ̈ (rad/s²): N² J_m θ̈ + b θ̇ + f_c sign(θ̇), sign(0) = 0.
+    #[inline]
+    pub fn drive_torque(&self, theta_dot: f64, theta_ddot: f64) -> f64 {
+        self.reflected_inertia() * theta_ddot
+            + self.viscous * theta_dot
+            + self.coulomb * sign(theta_dot)
+    }
+
+    /// The motor-side torque (N·m) of a joint-side torque τ: τ / N.
+    #[inline]
+    pub fn motor_torque(&self, joint_torque: f64) -> f64 {
+        joint_torque / self.gear_ratio
+    }
+
+    /// The motor-side speed (rad/s) of a joint rate θ̇: N θ̇.
+    #[inline]
+    pub fn motor_speed(&self, theta_dot: f64) -> f64 {
+        self.gear_ratio * theta_dot
+    }
+
+    /// Checks the values; on failure the key (within `[actuator]`), its value and the rule.
+    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
+        if !(self.gear_ratio.is_finite() && self.gear_ratio > 0.0) {
+            return Err(("gear_ratio", self.gear_ratio, "must be a finite number > 0"));
+        }
+        for (key, v) in [
+            ("rotor_inertia", self.rotor_inertia),
+            ("viscous", self.viscous),
+            ("coulomb", self.coulomb),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err((key, v, "must be a finite number >= 0"));
+            }
+        }
+        for (key, v) in [
+            ("rated_torque", self.rated_torque),
+            ("peak_torque", self.peak_torque),
+            ("max_speed", self.max_speed),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err((key, v, "must be a finite number > 0"));
+                }
+            }
+        }
+        if let (Some(r), Some(p)) = (self.rated_torque, self.peak_torque) {
+            if r > p {
+                return Err(("rated_torque", r, "exceeds peak_torque"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// sign(v) with sign(0) = 0 (and 0 for NaN).
+#[inline]
+pub fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drive_torque_is_the_sum_of_its_terms() {
+        let a = Actuator {
+            gear_ratio: 100.0,
+            rotor_inertia: 1.2e-4,
+            viscous: 2.0,
+            coulomb: 5.0,
+            ..Actuator::default()
+        };
+        assert!((a.reflected_inertia() - 1.2).abs() < 1e-12);
+        assert_eq!(a.drive_torque(0.0, 0.0), 0.0);
+        assert!((a.drive_torque(0.5, 2.0) - (1.2 * 2.0 + 1.0 + 5.0)).abs() < 1e-12);
+        assert!((a.drive_torque(-0.5, 0.0) - (-1.0 - 5.0)).abs() < 1e-12);
+        assert_eq!(a.motor_speed(0.03), 3.0);
+        assert_eq!(a.motor_torque(600.0), 6.0);
+    }
+
+    #[test]
+    fn bad_values_are_named() {
+        let a = Actuator {
+            gear_ratio: 0.0,
+            ..Actuator::default()
+        };
+        assert_eq!(a.check().unwrap_err().0, "gear_ratio");
+        let a = Actuator {
+            rated_torque: Some(2.0),
+            peak_torque: Some(1.0),
+            ..Actuator::default()
+        };
+        assert_eq!(a.check().unwrap_err().0, "rated_torque");
+    }
+}

@@ -24,6 +24,7 @@ pub mod actuator;
 pub mod bench;
 pub mod dynamics;
 pub mod error;
+pub mod identification;
 pub mod kinematics;
 pub mod mjcf;
 pub mod model;

@@ -47,8 +47,8 @@ pub type RegressorMatrix = SMatrix<f64, 3, N_STANDARD>;
 
 /// Stable names of the standard parameters (the keys of `parameters.csv` expressions).
 pub const STANDARD_NAMES: [&str; N_STANDARD] = [
-    "m1", "h1", "J1", "m2", "h2", "J2", "mp", "hpu", "hpv", "hpw", "Jpxx", "Jpyy", "Jpzz",
-    "Jpxy", "Jpxz", "Jpyz", "Ja", "b", "fc",
+    "m1", "h1", "J1", "m2", "h2", "J2", "mp", "hpu", "hpv", "hpw", "Jpxx", "Jpyy", "Jpzz", "Jpxy",
+    "Jpxz", "Jpyz", "Ja", "b", "fc",
 ];
 
 /// What each standard parameter is, with its unit (same order as [`STANDARD_NAMES`]).
@@ -129,7 +129,8 @@ pub fn platform_about_o7(model: &Model) -> (f64, Vector3<f64>, Matrix3<f64>) {
         let c = b.com_uvw();
         m += b.mass;
         h += c * b.mass;
-        j += b.inertia_uvw() + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * b.mass;
+        j +=
+            b.inertia_uvw() + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * b.mass;
     }
     (m, h, j)
 }
@@ -202,16 +203,24 @@ pub fn regressor(
     let omega = ks.omega.rate(&ks.x_dot);
     let alpha = ks.omega.acceleration(x_ddot);
     let (j_o7, j_om) = (ks.o7.j, ks.omega.j);
-    let (omega_b, alpha_b, a_b) = (r.transpose() * omega, r.transpose() * alpha, r.transpose() * a);
+    let (omega_b, alpha_b, a_b) = (
+        r.transpose() * omega,
+        r.transpose() * alpha,
+        r.transpose() * a,
+    );
     big_g.set_column(PLATFORM, &(j_o7.transpose() * a));
     let om_x = omega.cross_matrix();
     let h_cols = j_o7.transpose() * (alpha.cross_matrix() + om_x * om_x) * r
         - j_om.transpose() * r * a_b.cross_matrix();
-    big_g.fixed_columns_mut::<3>(PLATFORM + 1).copy_from(&h_cols);
+    big_g
+        .fixed_columns_mut::<3>(PLATFORM + 1)
+        .copy_from(&h_cols);
     let j_cols = j_om.transpose()
         * r
         * (inertia_operator(&alpha_b) + omega_b.cross_matrix() * inertia_operator(&omega_b));
-    big_g.fixed_columns_mut::<6>(PLATFORM + 4).copy_from(&j_cols);
+    big_g
+        .fixed_columns_mut::<6>(PLATFORM + 4)
+        .copy_from(&j_cols);
     let g0 = -(j_o7.transpose() * model.external_force());
 
     let lu = ks.theta.j.transpose().lu();

@@ -9,6 +9,7 @@ pub mod drawing;
 pub mod figures;
 pub mod font;
 pub mod html;
+pub mod identification_report;
 pub mod outputs;
 pub mod paper;
 pub mod plot;

@@ -6,6 +6,7 @@ mod cmd_bench;
 mod cmd_dynamics;
 mod cmd_export_mjcf;
 mod cmd_fk;
+mod cmd_identify;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_paper;
@@ -54,6 +55,8 @@ enum Command {
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
     #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
+    /// Identify the dynamic parameters (base parameters, consistent model) from measurements.
+    Identify(cmd_identify::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -111,6 +114,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd_simulate::run(&model, a),
         Command::Fk(a) => cmd_fk::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
+        Command::Identify(a) => cmd_identify::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -1,0 +1,199 @@
+//! Measured joint angles and torques: the CSV `t,theta1,theta2,theta3,tau1,tau2,tau3` (s, rad,
+//! N·m; uniform or not; other columns are ignored), read and checked row by row.
+
+use thiserror::Error;
+
+/// Why identification cannot use its input or cannot finish. `Display` is one line.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum IdentifyError {
+    /// The file could not be read.
+    #[error("{source_name}: cannot read: {message}")]
+    Io {
+        /// File name.
+        source_name: String,
+        /// Operating-system message.
+        message: String,
+    },
+    /// A row of the file is unusable (1-based line number, header = line 1).
+    #[error("{source_name} row {row}: {why}")]
+    BadRow {
+        /// File name.
+        source_name: String,
+        /// Line number in the file.
+        row: usize,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// The data as a whole cannot be used (header, count, excitation, options).
+    #[error("{source_name}: {why}")]
+    BadData {
+        /// File name.
+        source_name: String,
+        /// Why.
+        why: String,
+    },
+    /// No physically consistent model reproduces the identified base parameters.
+    #[error("no physically consistent model reproduces the identified base parameters: {why}")]
+    Inconsistent {
+        /// The broken condition.
+        why: String,
+    },
+}
+
+/// The measured samples, in file order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Measurements {
+    /// Times (s), strictly increasing.
+    pub t: Vec<f64>,
+    /// Active joint angles θ (rad).
+    pub theta: Vec<[f64; 3]>,
+    /// Actuator torques τ (N·m).
+    pub tau: Vec<[f64; 3]>,
+    /// The file line of each sample (for messages).
+    pub line: Vec<usize>,
+}
+
+/// The columns MEAS.csv must have.
+pub const COLUMNS: [&str; 7] = ["t", "theta1", "theta2", "theta3", "tau1", "tau2", "tau3"];
+
+impl Measurements {
+    /// Parses and checks CSV text; `source` names it in messages.
+    pub fn from_csv(text: &str, source: &str) -> Result<Measurements, IdentifyError> {
+        let bad = |why: String| IdentifyError::BadData {
+            source_name: source.to_string(),
+            why,
+        };
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let Some((_, header)) = lines.next() else {
+            return Err(bad(
+                "empty file: expected the header t,theta1,theta2,theta3,tau1,tau2,tau3".into(),
+            ));
+        };
+        let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+        let mut index = [0usize; 7];
+        for (k, c) in COLUMNS.iter().enumerate() {
+            index[k] = names.iter().position(|n| n == c).ok_or_else(|| {
+                bad(format!(
+                    "the header has no column '{c}' (expected t,theta1,theta2,theta3,tau1,tau2,tau3)"
+                ))
+            })?;
+        }
+        let mut m = Measurements::default();
+        for (i, line) in lines {
+            let row = i + 1;
+            let bad_row = |why: String| IdentifyError::BadRow {
+                source_name: source.to_string(),
+                row,
+                why,
+            };
+            let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
+            if fields.len() != names.len() {
+                return Err(bad_row(format!(
+                    "{} fields, the header has {}",
+                    fields.len(),
+                    names.len()
+                )));
+            }
+            let mut v = [0.0; 7];
+            for k in 0..7 {
+                let f = fields[index[k]];
+                v[k] = f
+                    .parse::<f64>()
+                    .map_err(|_| bad_row(format!("{} = '{f}' is not a number", COLUMNS[k])))?;
+                if !v[k].is_finite() {
+                    return Err(bad_row(format!(
+                        "{} = {f} is not a finite number",
+                        COLUMNS[k]
+                    )));
+                }
+            }
+            if let Some(&prev) = m.t.last() {
+                if v[0] <= prev {
+                    return Err(bad_row(format!(
+                        "t = {} does not increase (previous sample at {prev})",
+                        v[0]
+                    )));
+                }
+            }
+            m.t.push(v[0]);
+            m.theta.push([v[1], v[2], v[3]]);
+            m.tau.push([v[4], v[5], v[6]]);
+            m.line.push(row);
+        }
+        Ok(m)
+    }
+
+    /// Reads and checks a CSV file.
+    pub fn from_file(path: &std::path::Path) -> Result<Measurements, IdentifyError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| IdentifyError::Io {
+            source_name: name.clone(),
+            message: e.to_string(),
+        })?;
+        Measurements::from_csv(&text, &name)
+    }
+
+    /// The number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there is no sample.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The CSV text of these measurements (17 significant digits).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("t,theta1,theta2,theta3,tau1,tau2,tau3\n");
+        for k in 0..self.len() {
+            let th = self.theta[k];
+            let ta = self.tau[k];
+            s.push_str(&format!(
+                "{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+                self.t[k], th[0], th[1], th[2], ta[0], ta[1], ta[2]
+            ));
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bad_rows_are_named() {
+        let h = "t,theta1,theta2,theta3,tau1,tau2,tau3\n";
+        let ok = format!("{h}0,0,0,0,1,2,3\n0.1,0,0,0,1,2,3\n");
+        assert_eq!(Measurements::from_csv(&ok, "m.csv").unwrap().len(), 2);
+        for (text, what) in [
+            (
+                format!("{h}0,0,0,0,1,2,3\n0,0,0,0,1,2,3\n"),
+                "row 3: t = 0 does not increase",
+            ),
+            (
+                format!("{h}0,0,0,0,1,NaN,3\n"),
+                "row 2: tau2 = NaN is not a finite",
+            ),
+            (
+                format!("{h}0,0,x,0,1,2,3\n"),
+                "row 2: theta2 = 'x' is not a number",
+            ),
+            (
+                "t,theta1,theta2,tau1,tau2,tau3\n".to_string(),
+                "no column 'theta3'",
+            ),
+        ] {
+            let e = Measurements::from_csv(&text, "m.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(what) && e.starts_with("m.csv"), "{e}");
+        }
+        let m = Measurements::from_csv(&ok, "m.csv").unwrap();
+        assert_eq!(Measurements::from_csv(&m.to_csv(), "again").unwrap().t, m.t);
+    }
+}

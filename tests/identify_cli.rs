@@ -1,0 +1,176 @@
+//! `rrs3 identify` end to end: the files, the `--json` keys, an identified model usable by
+//! other commands, and one-line errors with exit status 2 for bad data.
+
+mod common;
+
+use nalgebra::Vector3;
+
+use common::cli::{fails, rrs3};
+use rrs3::actuator::Actuator;
+use rrs3::identification::synthetic::{measure, Multisine};
+use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::Model;
+
+fn write_data(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf, usize) {
+    let nominal = Model::default()
+        .with_actuator(Some(Actuator {
+            gear_ratio: 50.0,
+            rotor_inertia: 2e-4,
+            viscous: 1.0,
+            coulomb: 3.0,
+            ..Actuator::default()
+        }))
+        .unwrap();
+    let truth = nominal.with_scaled_inertia(1.1).unwrap();
+    let motion = Multisine::random(Vector3::new(0.9, 0.0, 0.0), [0.04, 0.1, 0.1], 0.4, 5, 3);
+    let m = measure(&truth, &motion, WorkingMode::OOO, 10.0, 400.0, 20, 1.0, 5).unwrap();
+    let data = dir.join("meas.csv");
+    std::fs::write(&data, m.to_csv()).unwrap();
+    let model = dir.join("nominal.toml");
+    std::fs::write(&model, nominal.to_toml()).unwrap();
+    (data, model, m.len())
+}
+
+#[test]
+fn identify_writes_its_files_and_json_and_the_model_is_usable() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, n) = write_data(dir.path());
+    let out = dir.path().join("out");
+    let o = rrs3()
+        .args([
+            "identify",
+            "--model",
+            model.to_str().unwrap(),
+            "--data",
+            data.to_str().unwrap(),
+        ])
+        .args(["--out", out.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let keys: Vec<&String> = v.as_object().unwrap().keys().collect();
+    assert_eq!(keys.len(), 4, "{keys:?}");
+    assert_eq!(v["samples"].as_u64().unwrap() as usize, n);
+    assert!(v["condition_number"].as_f64().unwrap() > 1.0);
+    assert_eq!(v["rms_residual_nm"].as_array().unwrap().len(), 3);
+    let base = v["base_parameters"].as_array().unwrap();
+    assert!(base.len() >= 10);
+    for (k, b) in base.iter().enumerate() {
+        let o = b.as_object().unwrap();
+        assert_eq!(o.len(), 4);
+        assert_eq!(o["name"].as_str().unwrap(), format!("b{k:02}"));
+        for key in ["value", "std", "nominal"] {
+            assert!(o[key].as_f64().unwrap().is_finite());
+        }
+    }
+    for f in [
+        "identified.toml",
+        "parameters.csv",
+        "torques.svg",
+        "torques.png",
+        "residuals.svg",
+        "residuals.png",
+        "identify.html",
+    ] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let csv = std::fs::read_to_string(out.join("parameters.csv")).unwrap();
+    assert!(csv.starts_with("name,expression,value,std,nominal\n"));
+    assert_eq!(csv.lines().count(), base.len() + 1);
+    // The identified model is a complete model file for every command.
+    let id = out.join("identified.toml");
+    let m = Model::from_file(&id).unwrap();
+    assert!(m.actuator().is_some());
+    let o = rrs3()
+        .args([
+            "--model",
+            id.to_str().unwrap(),
+            "ik",
+            "--z",
+            "0.9",
+            "--psi-x",
+            "-10",
+            "--psi-y",
+            "15",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let o = rrs3()
+        .args([
+            "dynamics",
+            "--model",
+            id.to_str().unwrap(),
+            "--z",
+            "0.9",
+            "--psi-x",
+            "5",
+            "--psi-y",
+            "3",
+        ])
+        .args(["--rates", "0.1,0.2,0.3", "--accels", "0.1,0.2,0.3"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn bad_data_gets_one_line_naming_the_row_or_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, _) = write_data(dir.path());
+    let text = std::fs::read_to_string(&data).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let out = dir.path().join("out");
+    let run = |name: &str, body: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        fails(&[
+            "identify",
+            "--model",
+            model.to_str().unwrap(),
+            "--data",
+            p.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    // Non-increasing t at file line 11.
+    let mut l = lines.clone();
+    let swapped = l[10].to_string();
+    l[10] = l[9];
+    let e = run("t.csv", l.join("\n"));
+    assert!(
+        e.contains("row 11") && e.contains("does not increase"),
+        "{e}"
+    );
+    let _ = swapped;
+    // NaN at line 21.
+    let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    l[20] = l[20].replacen(',', ",NaN,", 1).replacen(",NaN,", ",NaN", 1);
+    let mut parts: Vec<String> = lines[20].split(',').map(String::from).collect();
+    parts[2] = "NaN".into();
+    l[20] = parts.join(",");
+    let e = run("nan.csv", l.join("\n"));
+    assert!(e.contains("row 21") && e.contains("theta2 = NaN"), "{e}");
+    // Too few samples.
+    let e = run("few.csv", lines[..20].join("\n"));
+    assert!(e.contains("too few samples"), "{e}");
+    // A motion that excites nothing: the machine at rest.
+    let mut body = String::from(lines[0]);
+    for k in 0..400 {
+        let parts: Vec<&str> = lines[1].split(',').collect();
+        body.push_str(&format!("\n{},{}", k as f64 * 0.01, parts[1..].join(",")));
+    }
+    let e = run("rest.csv", body);
+    assert!(e.contains("does not excite"), "{e}");
+    // Angles that no assembly mode fits (line 31).
+    let mut parts: Vec<String> = lines[30].split(',').map(String::from).collect();
+    parts[1] = "3.0".into();
+    parts[2] = "-3.0".into();
+    let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    l[30] = parts.join(",");
+    let e = run("fk.csv", l.join("\n"));
+    assert!(e.contains("row 31"), "{e}");
+    assert!(!out.exists(), "nothing is written on bad data");
+}

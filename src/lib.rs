@@ -26,15 +26,18 @@ pub mod dynamics;
 pub mod error;
 pub mod identification;
 pub mod kinematics;
+pub mod limits;
 pub mod mjcf;
 pub mod model;
 mod model_text;
 pub mod multibody;
+pub mod orientation;
 pub mod platform_body;
 pub mod pose;
 pub mod report;
 pub mod simulate;
 pub mod trajectory;
+pub mod workspace;
 
 pub use error::{KinematicsError, ModelError};
 pub use model::Model;

@@ -13,6 +13,7 @@ use std::path::Path;
 
 pub use crate::actuator::Actuator;
 use crate::error::ModelError;
+use crate::limits::Limits;
 pub use crate::platform_body::PlatformBody;
 
 /// The model of SPEC §2.3 (the IZTECH manipulator and the paper's load case), as TOML.
@@ -68,6 +69,12 @@ pub struct ExternalLoad {
 #[serde(deny_unknown_fields)]
 struct ModelFile {
     gravity: f64,
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "crate::limits::home_pose"
+    )]
+    home: Option<[f64; 3]>,
     geometry: Geometry,
     lower_link: Link,
     upper_link: Link,
@@ -78,6 +85,9 @@ struct ModelFile {
     external_load: Option<ExternalLoad>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     actuator: Option<Actuator>,
+    /// Written by [`Model::to_toml`] as the last section, with absent keys commented.
+    #[serde(default, skip_serializing)]
+    limits: Limits,
 }
 
 /// A validated, immutable 3-RRS model. Build it with [`Model::from_toml_str`],
@@ -116,6 +126,8 @@ impl Model {
                 payload,
                 external_load,
                 actuator: None,
+                home: None,
+                limits: Limits::default(),
             },
         };
         model.validate("<model>")?;
@@ -150,16 +162,35 @@ impl Model {
     }
 
     /// The model as TOML text in the file format of SPEC §6, with the alternative key forms
-    /// and an absent `[actuator]` section shown as comments.
+    /// of the platform bodies and an absent `[actuator]` section shown as comments, and the
+    /// `[limits]` section last (absent keys, and an absent `home`, as comments).
     pub fn to_toml(&self) -> String {
         let text = toml::to_string(&self.file).expect("a model always serializes");
-        crate::model_text::annotate(&text, self)
+        let text = match self.file.home {
+            Some(_) => text,
+            None => text.replacen(
+                "\n",
+                "\n# home = [z, psi_x, psi_y]   # home pose (m, rad); absent: computed from the workspace\n",
+                1,
+            ),
+        };
+        let text = crate::model_text::annotate(&text, self);
+        format!("{text}\n{}", self.file.limits.to_toml_lines())
     }
 
     /// Returns a copy with the given drives (or none); validated again.
     pub fn with_actuator(&self, actuator: Option<Actuator>) -> Result<Model, ModelError> {
         let mut file = self.file.clone();
         file.actuator = actuator;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
+    /// Returns a copy with the given joint limits; validated again.
+    pub fn with_limits(&self, limits: Limits) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.limits = limits;
         let model = Model { file };
         model.validate("<model>")?;
         Ok(model)
@@ -174,6 +205,15 @@ impl Model {
         Ok(model)
     }
 
+    /// Returns a copy with the given home pose [z, ψx, ψy] (m, rad) or none; validated again.
+    pub fn with_home(&self, home: Option<[f64; 3]>) -> Result<Model, ModelError> {
+        let mut file = self.file.clone();
+        file.home = home;
+        let model = Model { file };
+        model.validate("<model>")?;
+        Ok(model)
+    }
+
     /// Returns a copy with the given lower and upper links; validated again.
     pub fn with_links(&self, lower: Link, upper: Link) -> Result<Model, ModelError> {
         let mut file = self.file.clone();
@@ -182,6 +222,17 @@ impl Model {
         let model = Model { file };
         model.validate("<model>")?;
         Ok(model)
+    }
+
+    /// The joint limits of the `[limits]` section (empty when absent).
+    pub fn limits(&self) -> &Limits {
+        &self.file.limits
+    }
+
+    /// The home pose [O7z, ψx, ψy] (m, rad, rad) of the top-level `home` key, if given (see
+    /// [`crate::workspace::home_pose`] for the computed one).
+    pub fn home(&self) -> Option<[f64; 3]> {
+        self.file.home
     }
 
     /// Returns a copy with the given payload (or none); validated again.
@@ -367,6 +418,12 @@ impl Model {
             a.check()
                 .map_err(|(key, value, why)| err(&format!("actuator.{key}"), value, why))?;
         }
+        if let Some(h) = f.home {
+            crate::limits::check_home(h).map_err(|(v, why)| err("home", v, &why))?;
+        }
+        f.limits
+            .validate()
+            .map_err(|(key, v, why)| err(&key, v, &why))?;
         if let Some(load) = &f.external_load {
             for (k, &v) in load.force.iter().enumerate() {
                 finite(&format!("external_load.force[{k}]"), v)?;

@@ -3,7 +3,7 @@
 //!
 //! 1. **Poses.** Forward kinematics of every measured θ. The first sample takes, among the
 //!    assembly modes whose legs are in the requested working mode, the one nearest the home
-//!    pose (the level pose at the middle of the heights where that working mode reaches, see
+//!    pose (the model's `home`, or the computed one of the workspace analysis, see
 //!    [`home_pose`]); each later sample takes the assembly mode nearest the previous pose
 //!    (distance |Δz|/(l1 + l2) + |Δψx| + |Δψy|), so the motion stays on one branch.
 //! 2. **Filtering.** The task coordinates and the torques are put on a uniform grid and
@@ -106,9 +106,22 @@ pub struct Identification {
     pub shrink: f64,
 }
 
-/// The home pose of a working mode: level, at the middle of the heights where the mode
-/// reaches with every leg away from its serial singularity.
+/// The home pose of a working mode: the model's `home` key if given, else the computed home
+/// pose of the workspace analysis ([`crate::workspace::home_pose`]), else the level pose at the
+/// middle of the heights where the mode reaches with every leg away from its serial
+/// singularity.
 pub fn home_pose(model: &Model, mode: WorkingMode) -> Option<Pose> {
+    let given = model.home().or_else(|| {
+        let ev =
+            crate::workspace::Evaluator::new(model, mode, crate::workspace::Thresholds::default())
+                .ok()?;
+        crate::workspace::home_pose(&ev).ok()
+    });
+    if let Some([z, psi_x, psi_y]) = given {
+        if let Ok(p) = Pose::new(model, z, psi_x, psi_y) {
+            return Some(p);
+        }
+    }
     let (lo, hi) = level_height_range(model, mode)?;
     Pose::new(model, 0.5 * (lo + hi), 0.0, 0.0).ok()
 }

@@ -287,6 +287,7 @@ pub fn identify(
     // (Y π is linear in π, so filter(Y) π = filter(Y π): the Coulomb steps and every other
     // component are smoothed exactly as the measured torques were).
     let mut series = vec![vec![0.0; n]; 3 * (r + 1)];
+    #[allow(clippy::needless_range_loop)]
     for k in 0..n {
         let reg = regressor_of_state(nominal, &state(k)).map_err(|e| IdentifyError::BadRow {
             source_name: source.to_string(),
@@ -329,7 +330,7 @@ pub fn identify(
         }
     }
     let cond = condition_number(&w);
-    if !(cond <= MAX_CONDITION) {
+    if cond.is_nan() || cond > MAX_CONDITION {
         return Err(bad(format!(
             "the motion does not excite every base parameter: condition number {cond:.3e} of the scaled base regressor (at most {MAX_CONDITION:.0e}); use an excitation trajectory (rrs3 excite)"
         )));
@@ -652,7 +653,7 @@ fn nelder_mead(f: impl Fn(&[f64]) -> f64, x0: &[f64], step: f64, max_iter: usize
 /// A platform body from mass (kg), first moment h (kg·m, uvw) and inertia about O7
 /// (kg·m², uvw), or `None` when that is not a rigid body.
 fn body_of(mass: f64, h: &Vector3<f64>, j_o7: &Matrix3<f64>) -> Option<PlatformBody> {
-    if !(mass > 0.0) {
+    if mass.is_nan() || mass <= 0.0 {
         return None;
     }
     let c = h / mass;
@@ -669,14 +670,14 @@ pub fn model_of_parameters(
 ) -> Result<(Model, bool), IdentifyError> {
     let inconsistent = |why: String| IdentifyError::Inconsistent { why };
     let link = |name: &str, m: f64, h: f64, j: f64| -> Result<Link, IdentifyError> {
-        if !(m > 0.0) {
+        if m.is_nan() || m <= 0.0 {
             return Err(inconsistent(format!(
                 "{name} mass {m:.6e} kg is not positive"
             )));
         }
         let d = h / m;
         let i = j - m * d * d;
-        if !(i > 0.0) {
+        if i.is_nan() || i <= 0.0 {
             return Err(inconsistent(format!(
                 "{name} inertia about its centre of mass {i:.6e} kg m^2 is not positive"
             )));

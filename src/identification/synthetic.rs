@@ -83,6 +83,7 @@ pub fn true_torques(truth: &Model, state: &TaskState) -> Result<Vector3<f64>, Ki
 
 /// Measurements of `motion` on `truth` at `rate_hz` for `duration` s: θ quantised to
 /// `encoder_bits` bits, τ with Gaussian noise of standard deviation `noise_nm` (N·m), seeded.
+#[allow(clippy::too_many_arguments)]
 pub fn measure(
     truth: &Model,
     motion: &Multisine,

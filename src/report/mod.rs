@@ -1,8 +1,10 @@
 //! Pictures and documents: time-series plots ([`plot`]), line drawings of the mechanism
 //! ([`drawing`]) and self-contained HTML reports ([`html`]).
 //!
-//! Everything renders to SVG and PNG with plotters and the embedded DejaVu Sans font
-//! ([`font`]); no system font, no network. Files are written atomically: to a temporary file
+//! Everything renders to SVG and PNG with plotters. The PNGs are drawn with the DejaVu Sans
+//! font built into the crate ([`font`]), no system font; the SVGs name DejaVu Sans and a
+//! viewer without it substitutes a similar sans-serif (the glyphs are not embedded in them).
+//! No network. Files are written atomically: to a temporary file
 //! beside the target, then renamed, so a failed run never leaves half a file.
 
 pub mod drawing;
@@ -10,10 +12,12 @@ pub mod figures;
 pub mod font;
 pub mod heatmap;
 pub mod html;
+pub mod mujoco;
 pub mod identification_report;
 pub mod outputs;
 pub mod paper;
 pub mod plot;
+pub mod viewer;
 pub mod workspace_figures;
 
 use std::path::{Path, PathBuf};

@@ -13,6 +13,7 @@ mod cmd_paper;
 mod cmd_simulate;
 mod cmd_trajectory;
 mod cmd_velocity;
+mod cmd_view;
 mod cmd_workspace;
 mod common;
 
@@ -58,6 +59,8 @@ enum Command {
     /// Write the mechanism as a MuJoCo MJCF model with an assembled keyframe.
     #[command(long_about = cmd_export_mjcf::LONG_ABOUT)]
     ExportMjcf(cmd_export_mjcf::Args),
+    /// The interactive 3-D view of the machine as one offline HTML file.
+    View(cmd_view::Args),
     /// Identify the dynamic parameters (base parameters, consistent model) from measurements.
     Identify(cmd_identify::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
@@ -118,6 +121,7 @@ fn main() -> ExitCode {
         Command::Simulate(a) => cmd_simulate::run(&model, a),
         Command::Fk(a) => cmd_fk::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
+        Command::View(a) => cmd_view::run(&model, a),
         Command::Identify(a) => cmd_identify::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });

@@ -302,14 +302,24 @@ pub fn params(model: &Model) -> Params {
         upper_link_com_distance: up.com_distance,
         upper_link_inertia: up.inertia,
         platform_mass: pl.mass,
-        platform_com_offset: pl.com_offset,
-        platform_inertia: pl.inertia,
-        payload: model.payload().map(|b| (b.mass, b.com_offset, b.inertia)),
+        // The on-axis form: w component of the centre of mass, diagonal of the inertia in uvw
+        // (exact for bodies given with com_offset and inertia).
+        platform_com_offset: pl.com_uvw().z,
+        platform_inertia: diagonal(pl),
+        payload: model
+            .payload()
+            .map(|b| (b.mass, b.com_uvw().z, diagonal(b))),
         external_force: model.external_load().map(|l| l.force),
     }
 }
 
-/// A validated model from parameters, with the joint limits and home pose of `base`.
+/// The diagonal of a platform body's inertia about its centre of mass in uvw (kg·m²).
+fn diagonal(b: &PlatformBody) -> [f64; 3] {
+    let i = b.inertia_uvw();
+    [i[(0, 0)], i[(1, 1)], i[(2, 2)]]
+}
+
+/// A validated model from parameters, with the joint limits, home pose and drives of `base`.
 pub fn model_from_params(base: &Model, p: &Params) -> Result<Model, Failure> {
     let model = Model::new(
         p.gravity,
@@ -329,19 +339,15 @@ pub fn model_from_params(base: &Model, p: &Params) -> Result<Model, Failure> {
             com_distance: p.upper_link_com_distance,
             inertia: p.upper_link_inertia,
         },
-        PlatformBody {
-            mass: p.platform_mass,
-            com_offset: p.platform_com_offset,
-            inertia: p.platform_inertia,
-        },
-        p.payload.map(|(mass, com_offset, inertia)| PlatformBody {
-            mass,
-            com_offset,
-            inertia,
-        }),
+        PlatformBody::on_axis(p.platform_mass, p.platform_com_offset, p.platform_inertia),
+        p.payload
+            .map(|(mass, com_offset, inertia)| PlatformBody::on_axis(mass, com_offset, inertia)),
         p.external_force.map(|force| ExternalLoad { force }),
     )?;
-    Ok(model.with_limits(*base.limits())?.with_home(base.home())?)
+    Ok(model
+        .with_limits(*base.limits())?
+        .with_home(base.home())?
+        .with_actuator(base.actuator().copied())?)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -20,11 +20,13 @@
 
 #![warn(missing_docs)]
 
+pub mod actuator;
 pub mod analysis;
 pub mod atomic_file;
 pub mod design;
 pub mod dynamics;
 pub mod error;
+pub mod identification;
 pub mod input_file;
 pub mod kinematics;
 pub mod limits;
@@ -32,6 +34,7 @@ pub mod mjcf;
 pub mod model;
 pub mod multibody;
 pub mod orientation;
+pub mod platform_body;
 pub mod pose;
 pub mod report;
 pub mod simulate;

@@ -7,6 +7,7 @@ mod cmd_design;
 mod cmd_dynamics;
 mod cmd_export_mjcf;
 mod cmd_fk;
+mod cmd_identify;
 mod cmd_ik;
 mod cmd_model;
 mod cmd_paper;
@@ -63,6 +64,8 @@ enum Command {
     Design(cmd_design::Args),
     /// The interactive 3-D view of the machine as one offline HTML file.
     View(cmd_view::Args),
+    /// Identify the dynamic parameters (base parameters, consistent model) from measurements.
+    Identify(cmd_identify::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -148,6 +151,7 @@ fn main() -> ExitCode {
         Command::Design(a) => cmd_design::run(&model, a),
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::View(a) => cmd_view::run(&model, a),
+        Command::Identify(a) => cmd_identify::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -19,11 +19,93 @@ use std::f64::consts::PI;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rrs3::kinematics::forward::{elimination_polynomial, forward_kinematics, FkSolution};
+use rrs3::kinematics::forward::{
+    elimination_polynomial, forward_kinematics_gated, FkSolution, FkSolutions,
+};
 use rrs3::kinematics::inverse::{inverse_kinematics, wrap_angle, WorkingMode};
 use rrs3::kinematics::poly;
 use rrs3::model::Geometry;
 use rrs3::{KinematicsError, Model, Pose};
+
+// ---------------------------------------------------------------------------------------------
+// The gate of the proof
+// ---------------------------------------------------------------------------------------------
+
+thread_local! {
+    /// (calls, modes that got the full Newton–Kantorovich test with the gate, without it).
+    static GATE_TALLY: std::cell::Cell<(usize, usize, usize)> = const { std::cell::Cell::new((0, 0, 0)) };
+}
+
+/// `rrs3::kinematics::forward::forward_kinematics`, checked on every call of every test in this
+/// file: the result equals, bit for bit (poses, φ, residuals, multiplicities, flags) or as the
+/// same error, the result with the gate off (every mode through the full Newton–Kantorovich
+/// test). Tallies the full tests of this thread in [`GATE_TALLY`].
+fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
+    let plain = rrs3::kinematics::forward::forward_kinematics(model, theta);
+    let gated = forward_kinematics_gated(model, theta, true);
+    let full = forward_kinematics_gated(model, theta, false);
+    match (&gated, &full) {
+        (Ok((a, na)), Ok((b, nb))) => {
+            assert_eq!(a, b, "theta {theta:?}: the gate changes the result");
+            assert!(na <= nb, "theta {theta:?}: {na} > {nb}");
+            GATE_TALLY.with(|t| {
+                let (c, x, y) = t.get();
+                t.set((c + 1, x + na, y + nb));
+            });
+        }
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "theta {theta:?}"),
+        _ => panic!("theta {theta:?}: gated {gated:?} vs full {full:?}"),
+    }
+    let gated = gated.map(|(s, _)| s);
+    assert_eq!(
+        format!("{plain:?}"),
+        format!("{gated:?}"),
+        "theta {theta:?}: forward_kinematics is not the gated path"
+    );
+    plain
+}
+
+#[test]
+fn the_gate_skips_the_full_proof_at_regular_roots_only() {
+    // Regular θ on several geometries: the gate decides nearly every mode, and (checked in the
+    // wrapper) its answer is the full test's.
+    GATE_TALLY.with(|t| t.set((0, 0, 0)));
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for model in geometries().into_iter().take(12) {
+        for _ in 0..100 {
+            if let Some((t, _)) = random_theta_from_pose(&model, &mut rng) {
+                let _ = forward_kinematics(&model, &t);
+            }
+        }
+    }
+    let (calls, gated, full) = GATE_TALLY.with(|t| t.get());
+    eprintln!("regular: {calls} calls, full tests {gated} gated vs {full} ungated");
+    assert!(calls >= 300 && full >= 4 * calls, "{calls} {full}");
+    // Measured: 104 of 2870 modes (3.6 %) get the full test, those whose Jacobian is
+    // ill-conditioned (reciprocal condition number below 2·SINGULAR_TOL).
+    assert!(gated * 10 <= full, "the gate decides too few modes: {gated} of {full}");
+    // The worked example: no full test at all.
+    let model = Model::default();
+    let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
+    let theta = rrs3::kinematics::inverse::inverse_kinematics_mode(&model, &pose, WorkingMode::OOO)
+        .unwrap()
+        .theta;
+    let (fk, n) = forward_kinematics_gated(&model, &theta, true).unwrap();
+    assert_eq!(n, 0, "{fk:?}");
+    // The reproducers at an exact multiple root and next to folds: the gate hands every
+    // ill-conditioned mode to the full test (the results agree: checked in the wrapper).
+    for t in [
+        [-116.56051986449755, 14.114212526983257, -116.56051986449732],
+        [165.2766230509245, -117.64143935456858, 79.14057071258158],
+        [51.87758134044178, 98.20835044621656, -140.76026991970346],
+    ] {
+        let theta = deg(t);
+        let fk = forward_kinematics(&model, &theta).unwrap();
+        let (_, n) = forward_kinematics_gated(&model, &theta, true).unwrap();
+        let singular = fk.iter().filter(|s| s.singular).count();
+        assert!(singular >= 1 && n >= singular, "{t:?}: {n} full tests, {fk:?}");
+    }
+}
 
 // ---------------------------------------------------------------------------------------------
 // Independent reference

@@ -544,14 +544,18 @@ impl<'a> Legs<'a> {
     ///
     /// Each step turns (c_i, s_i) by δ_i along the tangent and renormalises (the angle moves
     /// by atan δ_i, which keeps the quadratic rate).
-    fn refine(&self, cs: &mut [[f64; 2]; 3]) {
+    ///
+    /// Returns the last step taken ([`LastStep`]), from which [`Legs::gate`] proves a
+    /// well-conditioned root without the full test; `None` if no finite step was taken.
+    fn refine(&self, cs: &mut [[f64; 2]; 3]) -> Option<LastStep> {
         let g = &self.eq.g;
+        let mut last = None;
         for _ in 0..MAX_NEWTON {
             let v = cs.map(v3);
             let dv = cs.map(dv3);
             let f = self.eq.residuals(cs);
             if f[0].abs().max(f[1].abs()).max(f[2].abs()) <= 1e-16 {
-                return;
+                return last;
             }
             let j11 = bilinear(&dv[0], &g[0], &v[1]);
             let j12 = bilinear(&v[0], &g[0], &dv[1]);
@@ -567,19 +571,45 @@ impl<'a> Legs<'a> {
                 (-j22 * j31 * r[0] + j12 * j31 * r[1] + j11 * j22 * r[2]) / det,
             ];
             if !d.iter().all(|x| x.is_finite()) {
-                return;
+                return None;
             }
             for i in 0..3 {
                 let (c, s) = (cs[i][0] - d[i] * cs[i][1], cs[i][1] + d[i] * cs[i][0]);
                 let n = (c * c + s * s).sqrt();
                 cs[i] = [c / n, s / n];
             }
-            if d[0].abs().max(d[1].abs()).max(d[2].abs()) <= 1e-15 {
-                return;
+            let step = d[0].abs().max(d[1].abs()).max(d[2].abs());
+            last = Some(LastStep {
+                j: [j11, j12, j22, j23, j33, j31],
+                det,
+                step,
+            });
+            if step <= 1e-15 {
+                return last;
             }
         }
+        last
     }
 }
+
+/// The last Newton step of [`Legs::refine`]: the closure Jacobian at the point x_k it started
+/// from (its six non-zero entries j11, j12, j22, j23, j33, j31 and its determinant) and the
+/// max-norm of the step δ = −J(x_k)⁻¹ F(x_k) (rad). The refined point x_f is x_k turned by
+/// atan δ_i, so |x_f − x_k|∞ ≤ `step`.
+#[derive(Debug, Clone, Copy)]
+struct LastStep {
+    j: [f64; 6],
+    det: f64,
+    step: f64,
+}
+
+/// The gate ([`Legs::gate`]) proves a root only when its Kantorovich quantity at x_k is below
+/// this (the full test needs ½): a margin, so that the gate never accepts a root the full test
+/// at x_f would reject (at a regular root both are about 1e-15).
+const GATE_H: f64 = 1e-3;
+/// ... and when its lower bound on the reciprocal condition number at x_f is at least this
+/// many times [`SINGULAR_TOL`], so that `singular` is certainly false there.
+const GATE_RCOND_FACTOR: f64 = 2.0;
 
 /// The outcome of the Newton–Kantorovich test at one approximate root.
 #[derive(Debug, Clone, Copy)]
@@ -693,6 +723,66 @@ impl Legs<'_> {
             rcond,
         }
     }
+
+    /// The cheap test that stands in for [`Legs::kantorovich`] at a well-conditioned root: it
+    /// works from the last Newton step of the refinement ([`LastStep`]) and costs about 40 flops
+    /// and two square roots, where the full test re-evaluates the residuals and the Jacobian at
+    /// the refined point and inverts it (about 300). `true` means the refined point x_f is
+    /// certainly an isolated simple root, not flagged singular: exactly what the full test
+    /// would conclude there. `false` decides nothing; the full test then runs.
+    ///
+    /// Why skipping the full test is sound:
+    /// - *Existence and uniqueness.* Newton–Kantorovich at x_k, the point the last step started
+    ///   from, with the bounds of [`Legs::kantorovich`]: the cyclic pattern of J gives adj J in
+    ///   closed form (the products the step itself used), so β = max row sum of |adj J|/|det J|
+    ///   = ‖J(x_k)⁻¹‖∞; η = |δ|∞ + β·32ε max_q Σ|G_q| bounds ‖J(x_k)⁻¹F(x_k)‖∞ with the rounding
+    ///   of F; both are inflated by 1 + 100κε (κ = ‖J‖_F ‖J⁻¹‖_F) for the rounding of the
+    ///   inverse; K = 4 max_q Σ|G_q| on the whole torus. Then h = βKη ≤ [`GATE_H`] (< ½)
+    ///   proves an exact real root x* with |x* − x_k|∞ ≤ 2η, unique within 1/(βK) of x_k; and
+    ///   |x_f − x_k|∞ ≤ |δ|∞ ≤ η, so x* lies within 3η of the reported point.
+    /// - *Not singular.* Each of the six entries of J is (x)ᵀG_q(y) in two angles with x, y
+    ///   among v, v′ (components at most 1, derivatives v′, v″ too), so it moves by at most
+    ///   2 max_q Σ|G_q| per rad: ‖J(x_f) − J(x_k)‖_F ≤ Δ = 2√6 max_q Σ|G_q|·|δ|∞. With
+    ///   a = ‖J(x_k)‖_F and b = ‖J(x_k)⁻¹‖_F = ‖adj J‖_F/|det J|, ‖J(x_f)‖_F ≤ a + Δ and
+    ///   ‖J(x_f)⁻¹‖_F ≤ b/(1 − bΔ) when bΔ < 1, so the full test's reciprocal condition number
+    ///   at x_f is at least (1 − bΔ)/((a + Δ)b). The gate asks this to be at least
+    ///   [`GATE_RCOND_FACTOR`]·[`SINGULAR_TOL`], far beyond the rounding of either computation.
+    /// - *Same answer as the full test.* With h at x_k below [`GATE_H`], the full test's h at
+    ///   x_f is smaller still (the step converged: F(x_f) = O(Kδ²) or at its rounding floor),
+    ///   so it passes too; proven modes with `singular` false are the only modes the gate
+    ///   decides, and [`Found::certify`] then treats them exactly as after the full test.
+    ///
+    /// The gate fails (and the full test runs) only where J is ill-conditioned, the last step
+    /// was large, or the refinement took no finite step.
+    fn gate(&self, last: &LastStep) -> bool {
+        let [j11, j12, j22, j23, j33, j31] = last.j;
+        let det = last.det.abs();
+        let adj = [
+            j22 * j33,
+            j12 * j33,
+            j12 * j23,
+            j23 * j31,
+            j11 * j33,
+            j11 * j23,
+            j22 * j31,
+            j12 * j31,
+            j11 * j22,
+        ];
+        let row = |r: usize| adj[3 * r].abs() + adj[3 * r + 1].abs() + adj[3 * r + 2].abs();
+        let beta0 = row(0).max(row(1)).max(row(2)) / det;
+        let a = last.j.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let b = adj.iter().map(|x| x * x).sum::<f64>().sqrt() / det;
+        let inflate = 1.0 + 100.0 * a * b * f64::EPSILON;
+        let size = self.g_size;
+        let beta = beta0 * inflate;
+        let eta = (last.step + beta0 * 32.0 * f64::EPSILON * size) * inflate;
+        let h = beta * 4.0 * size * eta;
+        let delta = 2.0 * 6f64.sqrt() * size * last.step;
+        let bd = b * delta;
+        h <= GATE_H
+            && bd < 1.0
+            && 1.0 - bd >= GATE_RCOND_FACTOR * SINGULAR_TOL * (a + delta) * b
+    }
 }
 
 /// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
@@ -703,6 +793,8 @@ struct Found {
     multiplicity: [usize; MAX_ASSEMBLY_MODES],
     /// Set by [`Found::certify`].
     singular: [bool; MAX_ASSEMBLY_MODES],
+    /// The last Newton step that produced each mode, for [`Legs::gate`].
+    last: [Option<LastStep>; MAX_ASSEMBLY_MODES],
     len: usize,
 }
 
@@ -714,11 +806,11 @@ impl Found {
 
     /// [`Found::try_add`], also returning the refined (c_i, s_i).
     fn try_add_refined(&mut self, legs: &Legs, mut cs: [[f64; 2]; 3]) -> (Outcome, [[f64; 2]; 3]) {
-        legs.refine(&mut cs);
-        (self.add_refined(legs, cs), cs)
+        let last = legs.refine(&mut cs);
+        (self.add_refined(legs, cs, last), cs)
     }
 
-    fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3]) -> Outcome {
+    fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3], last: Option<LastStep>) -> Outcome {
         let residual = legs.residual(&legs.sphere_centres(&cs));
         if residual.is_nan() || residual > legs.accept {
             return Outcome::Rejected;
@@ -732,6 +824,7 @@ impl Found {
                 if residual < self.residual[m] {
                     self.cs[m] = cs;
                     self.residual[m] = residual;
+                    self.last[m] = last;
                 }
                 return Outcome::Duplicate;
             }
@@ -739,6 +832,7 @@ impl Found {
         if self.len < MAX_ASSEMBLY_MODES {
             self.cs[self.len] = cs;
             self.residual[self.len] = residual;
+            self.last[self.len] = last;
             self.len += 1;
         } else if let Some(worst) =
             (0..self.len).max_by(|&a, &b| self.residual[a].total_cmp(&self.residual[b]))
@@ -748,6 +842,7 @@ impl Found {
             if residual < self.residual[worst] {
                 self.cs[worst] = cs;
                 self.residual[worst] = residual;
+                self.last[worst] = last;
             }
         }
         Outcome::New
@@ -923,8 +1018,11 @@ impl Found {
 
     /// Proves each mode, flags the ill-conditioned ones and collapses what cannot be proven.
     ///
-    /// Every mode gets the Newton–Kantorovich test ([`Legs::kantorovich`]; a few dozen flops).
-    /// A mode that fails it lies where the closure Jacobian is (nearly) singular: an exact
+    /// A mode whose last Newton step passes the gate ([`Legs::gate`], about 40 flops) is a
+    /// proven simple root, not singular; with `gated` false, or where the gate fails (only
+    /// where the closure Jacobian is ill-conditioned), the mode gets the full
+    /// Newton–Kantorovich test ([`Legs::kantorovich`]). Returns how many full tests ran.
+    /// A mode that fails the full test lies where the closure Jacobian is (nearly) singular: an exact
     /// multiple root, which the refinement reaches only to about ε^(1/m) and may have reached
     /// from several roots of the polynomial, or a point next to a fold where a pair of complex
     /// modes passes close to the real torus and Newton stalls at a tiny residual. Such a mode
@@ -934,19 +1032,25 @@ impl Found {
     /// never dropped. Its pose is that of a proven member if there is one, else of the member with
     /// the smallest residual. Groups holding two or more proven roots keep just those (proven
     /// roots are distinct exact solutions).
-    fn certify(&mut self, legs: &Legs) {
+    fn certify(&mut self, legs: &Legs, gated: bool) -> usize {
         let n = self.len;
         let mut proven = [true; MAX_ASSEMBLY_MODES];
         let mut radius = [0.0; MAX_ASSEMBLY_MODES];
+        let mut full_tests = 0;
         for m in 0..n {
+            self.multiplicity[m] = 1;
+            if gated && self.last[m].is_some_and(|last| legs.gate(&last)) {
+                self.singular[m] = false;
+                continue;
+            }
+            full_tests += 1;
             let k = legs.kantorovich(&self.cs[m]);
             proven[m] = k.proven;
             self.singular[m] = k.rcond < SINGULAR_TOL;
-            self.multiplicity[m] = 1;
             radius[m] = (FOLD_MERGE_FACTOR * k.rcond).max(FOLD_MERGE_MIN);
         }
         if proven[..n].iter().all(|&p| p) {
-            return;
+            return full_tests;
         }
         // Union–find over links (unproven u, any m) with |x_u − x_m| ≤ radius[u].
         let mut parent: [usize; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m);
@@ -976,6 +1080,7 @@ impl Found {
             residual: self.residual,
             multiplicity: self.multiplicity,
             singular: self.singular,
+            last: self.last,
             len: 0,
         };
         let push = |out: &mut Found, m: usize, multiplicity: usize, singular: bool| {
@@ -984,6 +1089,7 @@ impl Found {
             out.residual[k] = self.residual[m];
             out.multiplicity[k] = multiplicity;
             out.singular[k] = singular;
+            out.last[k] = self.last[m];
             out.len += 1;
         };
         for g in 0..n {
@@ -1011,6 +1117,7 @@ impl Found {
             }
         }
         *self = out;
+        full_tests
     }
 
     /// [`Found::sweep`] over φ3 ± [`LOCAL_SWEEP_HALF_WIDTH`].
@@ -1054,6 +1161,28 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 /// assert!(fk.iter().all(|s| s.residual <= 1e-12));
 /// ```
 pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
+    solve(model, theta, true).map(|(solutions, _)| solutions)
+}
+
+/// [`forward_kinematics`] with the gate of the proof ([`Legs::gate`]) on (`gated`, as
+/// [`forward_kinematics`] runs) or off (every mode gets the full Newton–Kantorovich test), and
+/// the number of modes that got the full test: for the tests that the gate changes no result.
+/// Not part of the stable interface.
+#[doc(hidden)]
+pub fn forward_kinematics_gated(
+    model: &Model,
+    theta: &[f64; 3],
+    gated: bool,
+) -> Result<(FkSolutions, usize), KinematicsError> {
+    solve(model, theta, gated)
+}
+
+#[inline(always)]
+fn solve(
+    model: &Model,
+    theta: &[f64; 3],
+    gated: bool,
+) -> Result<(FkSolutions, usize), KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
@@ -1067,6 +1196,7 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
         residual: [0.0; MAX_ASSEMBLY_MODES],
         multiplicity: [1; MAX_ASSEMBLY_MODES],
         singular: [false; MAX_ASSEMBLY_MODES],
+        last: [None; MAX_ASSEMBLY_MODES],
         len: 0,
     };
     let mut reversed_res = res;
@@ -1122,11 +1252,11 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
         // root. Search the whole circle on the original equations.
         found.sweep(&legs, -PI, PI, GLOBAL_SWEEP);
     }
-    found.certify(&legs);
+    let full_tests = found.certify(&legs, gated);
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(&legs, &found, theta))
+    Ok((assemble(&legs, &found, theta), full_tests))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.

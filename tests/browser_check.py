@@ -1,12 +1,16 @@
 #!/usr/bin/env python3
-"""Opens the report and the 3-D viewer in headless Chromium and checks what a reader sees.
+"""Opens the report and the 3-D viewer in headless Chromium or Firefox and checks what a reader sees.
 
-Usage: browser_check.py --report DIR/report.html --viewer FILE.html [--chromium PATH]
-                        [--shots DIR]
+Usage: browser_check.py --report DIR/report.html --viewer FILE.html
+                        [--chromium PATH | --firefox PATH] [--shots DIR]
 
-Talks the DevTools protocol over a pipe (--remote-debugging-pipe: commands on fd 3, replies on
-fd 4, NUL-terminated JSON), with the Python standard library only. For each page it checks:
-  * every request the page makes is for the file itself or a data: URI (nothing leaves it);
+Chromium is driven by the DevTools protocol over a pipe (--remote-debugging-pipe: commands on
+fd 3, replies on fd 4, NUL-terminated JSON); Firefox by WebDriver BiDi, which it serves itself
+on a WebSocket (--remote-debugging-port; no geckodriver), through a minimal WebSocket client
+here: the Python standard library only. For each page it checks:
+  * every request the page makes is for the file itself or a data: URI (nothing leaves it):
+    the browser's request events (Firefox's BiDi reports no file: requests) and the page's
+    own Resource Timing list; a probe request made on purpose afterwards must be seen;
   * the console gets no error or warning and no script throws;
   * every figure and the viewer's canvas render: a screenshot of each has enough pixels that
     differ from its background;
@@ -23,6 +27,7 @@ import argparse
 import base64
 import json
 import os
+import socket
 import struct
 import subprocess
 import sys
@@ -196,6 +201,7 @@ class Browser:
 class Page:
     def __init__(self, browser, url, width=1280, height=900):
         self.b = browser
+        self.url = url
         target = browser.send("Target.createTarget", {"url": "about:blank"})["targetId"]
         self.s = browser.send("Target.attachToTarget",
                               {"targetId": target, "flatten": True})["sessionId"]
@@ -245,9 +251,258 @@ class Page:
         self.mouse("mousePressed", x, y)
         self.mouse("mouseReleased", x, y, 0)
 
+    def requests_and_errors(self):
+        return page_events(self.b, self.s, self.url)
+
+
+# ---- WebDriver BiDi over a WebSocket (Firefox) ----------------------------------------------
+
+class WebSocket:
+    """A minimal RFC 6455 client: text frames out (masked), frames in, pings answered."""
+
+    def __init__(self, host, port, path):
+        self.sock = socket.create_connection((host, port), timeout=120)
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall(("GET %s HTTP/1.1\r\nHost: %s:%d\r\nUpgrade: websocket\r\n"
+                           "Connection: Upgrade\r\nSec-WebSocket-Key: %s\r\n"
+                           "Sec-WebSocket-Version: 13\r\n\r\n" % (path, host, port, key)).encode())
+        head = b""
+        while b"\r\n\r\n" not in head:
+            chunk = self.sock.recv(4096)
+            if not chunk:
+                raise RuntimeError("the browser closed the WebSocket during the handshake")
+            head += chunk
+        head, self.buf = head.split(b"\r\n\r\n", 1)
+        if b" 101 " not in head.split(b"\r\n", 1)[0]:
+            raise RuntimeError("WebSocket handshake refused: %s" % head.split(b"\r\n", 1)[0])
+
+    def _send_frame(self, opcode, payload):
+        n = len(payload)
+        if n < 126:
+            header = struct.pack(">BB", 0x80 | opcode, 0x80 | n)
+        elif n < 1 << 16:
+            header = struct.pack(">BBH", 0x80 | opcode, 0x80 | 126, n)
+        else:
+            header = struct.pack(">BBQ", 0x80 | opcode, 0x80 | 127, n)
+        mask = os.urandom(4)
+        masked = bytes(b ^ mask[i & 3] for i, b in enumerate(payload))
+        self.sock.sendall(header + mask + masked)
+
+    def send(self, text):
+        self._send_frame(0x1, text.encode())
+
+    def _take(self, n):
+        while len(self.buf) < n:
+            chunk = self.sock.recv(1 << 16)
+            if not chunk:
+                raise RuntimeError("the browser closed the WebSocket")
+            self.buf += chunk
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def recv(self):
+        message = b""
+        while True:
+            b0, b1 = self._take(2)
+            n = b1 & 0x7F
+            if n == 126:
+                (n,) = struct.unpack(">H", self._take(2))
+            elif n == 127:
+                (n,) = struct.unpack(">Q", self._take(8))
+            mask = self._take(4) if b1 & 0x80 else None
+            payload = self._take(n)
+            if mask:
+                payload = bytes(b ^ mask[i & 3] for i, b in enumerate(payload))
+            opcode = b0 & 0x0F
+            if opcode == 0x9:
+                self._send_frame(0xA, payload)
+                continue
+            if opcode == 0x8:
+                raise RuntimeError("the browser closed the WebSocket")
+            if opcode in (0x0, 0x1, 0x2):
+                message += payload
+                if b0 & 0x80:
+                    return message.decode()
+
+    def close(self):
+        try:
+            self._send_frame(0x8, b"")
+        except OSError:
+            pass
+        self.sock.close()
+
+
+# Preferences that keep Firefox itself quiet: no first-run pages, updates, telemetry, remote
+# settings or captive-portal probes (requests a page did not make).
+FIREFOX_PREFS = {
+    "app.update.auto": False,
+    "app.update.enabled": False,
+    "browser.shell.checkDefaultBrowser": False,
+    "browser.startup.homepage_override.mstone": "ignore",
+    "browser.startup.page": 0,
+    "browser.aboutwelcome.enabled": False,
+    "browser.newtabpage.enabled": False,
+    "browser.safebrowsing.malware.enabled": False,
+    "browser.safebrowsing.phishing.enabled": False,
+    "browser.safebrowsing.downloads.enabled": False,
+    "browser.region.network.url": "",
+    "browser.search.update": False,
+    "datareporting.healthreport.uploadEnabled": False,
+    "datareporting.policy.dataSubmissionEnabled": False,
+    "toolkit.telemetry.enabled": False,
+    "toolkit.telemetry.reportingpolicy.firstRun": False,
+    "extensions.update.enabled": False,
+    "extensions.getAddons.cache.enabled": False,
+    "network.captive-portal-service.enabled": False,
+    "network.connectivity-service.enabled": False,
+    "network.dns.disablePrefetch": True,
+    "network.prefetch-next": False,
+    "services.settings.server": "data:,#remote-settings-off",
+    "messaging-system.rsexperimentloader.enabled": False,
+    "app.normandy.enabled": False,
+    "remote.active-protocols": 1,
+}
+
+
+class Firefox:
+    """Firefox headless, driven by WebDriver BiDi (built into Firefox: no geckodriver)."""
+
+    def __init__(self, firefox, profile):
+        with open(os.path.join(profile, "user.js"), "w") as f:
+            for k, v in FIREFOX_PREFS.items():
+                f.write("user_pref(%s, %s);\n" % (json.dumps(k), json.dumps(v)))
+        self.log = open(os.path.join(profile, "stderr.log"), "w+")
+        self.proc = subprocess.Popen(
+            [firefox, "--headless", "--remote-debugging-port=0", "--profile", profile,
+             "--no-remote", "about:blank"],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=self.log)
+        port, deadline = None, time.time() + 90
+        while port is None and time.time() < deadline:
+            time.sleep(0.2)
+            self.log.seek(0)
+            for line in self.log.read().splitlines():
+                if "WebDriver BiDi listening on ws://" in line:
+                    port = int(line.rsplit(":", 1)[1].strip("/ "))
+            if self.proc.poll() is not None:
+                break
+        if port is None:
+            self.proc.kill()
+            raise RuntimeError("firefox did not open its WebDriver BiDi port")
+        self.ws = WebSocket("127.0.0.1", port, "/session")
+        self.next_id = 0
+        self.events = []
+        self.caps = self.send("session.new", {"capabilities": {}})["capabilities"]
+
+    def send(self, method, params=None, timeout=120):
+        self.next_id += 1
+        mid = self.next_id
+        self.ws.send(json.dumps({"id": mid, "method": method, "params": params or {}}))
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            m = json.loads(self.ws.recv())
+            if m.get("id") == mid:
+                if m.get("type") == "error":
+                    raise RuntimeError("%s: %s: %s" % (method, m.get("error"), m.get("message")))
+                return m.get("result", {})
+            if m.get("type") == "event":
+                self.events.append(m)
+        raise RuntimeError(method + ": no reply")
+
+    def close(self):
+        try:
+            self.send("browser.close", timeout=10)
+        except Exception:
+            pass
+        self.ws.close()
+        try:
+            self.proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        self.log.close()
+
+
+class FirefoxPage:
+    """The same operations as `Page`, over WebDriver BiDi."""
+
+    def __init__(self, browser, url, width=1280, height=900):
+        self.b = browser
+        self.url = url
+        self.width, self.height = width, height
+        self.s = browser.send("browsingContext.create", {"type": "tab"})["context"]
+        browser.send("session.subscribe",
+                     {"events": ["log.entryAdded", "network.beforeRequestSent"],
+                      "contexts": [self.s]})
+        browser.send("browsingContext.setViewport",
+                     {"context": self.s, "viewport": {"width": width, "height": height},
+                      "devicePixelRatio": 1})
+        browser.send("browsingContext.navigate",
+                     {"context": self.s, "url": url, "wait": "complete"})
+        time.sleep(0.3)
+
+    def eval(self, expr):
+        r = self.b.send("script.evaluate", {
+            "expression": "(async () => JSON.stringify(await (%s)))()" % expr,
+            "target": {"context": self.s}, "awaitPromise": True, "resultOwnership": "none"})
+        if r.get("type") != "success":
+            raise RuntimeError("evaluate %s: %s" % (expr, r.get("exceptionDetails")))
+        value = r["result"]
+        return json.loads(value["value"]) if value.get("type") == "string" else None
+
+    def rect(self, selector_expr):
+        return Page.rect(self, selector_expr)
+
+    def set_scale(self, scale):
+        self.b.send("browsingContext.setViewport",
+                    {"context": self.s, "viewport": {"width": self.width, "height": self.height},
+                     "devicePixelRatio": scale})
+
+    def shot(self, rect=None, path=None, scale=1):
+        params = {"context": self.s, "origin": "document"}
+        if rect:
+            params["clip"] = {"type": "box", "x": rect["x"], "y": rect["y"],
+                              "width": rect["width"], "height": rect["height"]}
+        # BiDi screenshots have no scale: render at that device pixel ratio instead.
+        if scale != 1:
+            self.set_scale(scale)
+        png = base64.b64decode(self.b.send("browsingContext.captureScreenshot", params)["data"])
+        if scale != 1:
+            self.set_scale(1)
+        if path:
+            with open(path, "wb") as f:
+                f.write(png)
+        return png
+
+    def mouse(self, kind, x, y, buttons=1):
+        x, y = int(round(x)), int(round(y))
+        steps = [{"type": "pointerMove", "x": x, "y": y, "duration": 0}]
+        if kind == "mousePressed":
+            steps.append({"type": "pointerDown", "button": 0})
+        elif kind == "mouseReleased":
+            steps.append({"type": "pointerUp", "button": 0})
+        self.b.send("input.performActions", {"context": self.s, "actions": [
+            {"type": "pointer", "id": "mouse", "parameters": {"pointerType": "mouse"},
+             "actions": steps}]})
+
+    def click(self, x, y):
+        self.mouse("mousePressed", x, y)
+        self.mouse("mouseReleased", x, y, 0)
+
+    def requests_and_errors(self):
+        requests, errors = [], []
+        for e in self.b.events:
+            m, p = e.get("method"), e.get("params", {})
+            context = p.get("context", p.get("source", {}).get("context"))
+            if context != self.s:
+                continue
+            if m == "network.beforeRequestSent":
+                requests.append(p["request"]["url"])
+            elif m == "log.entryAdded" and p.get("level") in ("error", "warn"):
+                errors.append("%s %s: %s" % (p.get("type"), p.get("level"), p.get("text")))
+        return requests, errors
+
 
 def page_events(browser, session, page_url):
-    """Checks the recorded events of one page: requests and console."""
+    """The recorded events of one Chromium page: its requests and its console errors."""
     requests, errors = [], []
     for e in browser.events:
         if e.get("sessionId") != session:
@@ -263,8 +518,7 @@ def page_events(browser, session, page_url):
             errors.append("exception: %s" % d.get("exception", {}).get("description", d.get("text")))
         elif m == "Log.entryAdded" and p["entry"]["level"] in ("error", "warning"):
             errors.append("log %s: %s" % (p["entry"]["level"], p["entry"]["text"]))
-    outside = [u for u in requests if u != page_url and not u.startswith("data:")]
-    return requests, outside, errors
+    return requests, errors
 
 
 def check_viewer(page, name, shots):
@@ -355,7 +609,7 @@ def check_viewer(page, name, shots):
 
 def check_page(browser, path, name, shots, figures_expected):
     url = "file://" + os.path.abspath(path)
-    page = Page(browser, url)
+    page = (FirefoxPage if isinstance(browser, Firefox) else Page)(browser, url)
     page.shot(None, os.path.join(shots, name + "_full.png"))
     # Figures: every <figure> holds an SVG or an image that renders.
     n = page.eval("document.querySelectorAll('figure').length")
@@ -377,11 +631,35 @@ def check_page(browser, path, name, shots, figures_expected):
         else:
             ok("%s: all %d figures render" % (name, n))
     check_viewer(page, name, shots)
-    requests, outside, errors = page_events(browser, page.s, url)
+    requests, errors = page.requests_and_errors()
+    outside = [u for u in requests if u != url and not u.startswith("data:")]
     if outside:
         fail("%s: requests leave the file: %s" % (name, ", ".join(outside[:5])))
     else:
-        ok("%s: %d request(s), none leaves the file" % (name, len(requests)))
+        kinds = sorted(set("the file" if u == url else u.split(",", 1)[0][:30] for u in requests))
+        ok("%s: %d request(s) (%s), none leaves the file"
+           % (name, len(requests), ", ".join(kinds) or "none"))
+    # What the page itself lists as loaded (the Resource Timing entries: Firefox's WebDriver
+    # BiDi reports no file: requests, this does).
+    loaded = page.eval("performance.getEntriesByType('resource').map(e => e.name)") or []
+    outside = [u for u in loaded if u != url and not u.startswith("data:")]
+    if outside:
+        fail("%s: the page loaded other resources: %s" % (name, ", ".join(outside[:5])))
+    else:
+        ok("%s: the page's resource timing lists %d load(s), none outside the file"
+           % (name, len(loaded)))
+    # The request monitor is live: a request made on purpose (after the checks above, to a
+    # closed local port; not a port browsers ban, such as 9) is seen.
+    with socket.socket() as probe_socket:
+        probe_socket.bind(("127.0.0.1", 0))
+        probe = "http://127.0.0.1:%d/rrs3-request-probe" % probe_socket.getsockname()[1]
+    page.eval("fetch('%s').then(() => 0, () => 0)" % probe)
+    time.sleep(0.5)
+    page.eval("0")  # reads the events that arrived meanwhile
+    if any(u.startswith(probe) for u in page.requests_and_errors()[0]):
+        ok("%s: the request monitor sees a probe request" % name)
+    else:
+        fail("%s: the request monitor missed a probe request to %s" % (name, probe))
     if errors:
         fail("%s: console: %s" % (name, " | ".join(errors[:5])))
     else:
@@ -393,14 +671,21 @@ def main():
     ap.add_argument("--report", required=True)
     ap.add_argument("--viewer", required=True)
     ap.add_argument("--chromium", default="chromium")
+    ap.add_argument("--firefox", help="drive this Firefox (WebDriver BiDi) instead of Chromium")
     ap.add_argument("--shots", default="out/browser")
     a = ap.parse_args()
     os.makedirs(a.shots, exist_ok=True)
     with tempfile.TemporaryDirectory() as profile:
-        browser = Browser(a.chromium, profile)
+        if a.firefox:
+            browser = Firefox(a.firefox, profile)
+        else:
+            browser = Browser(a.chromium, profile)
         try:
-            version = browser.send("Browser.getVersion")
-            ok("browser %s" % version.get("product"))
+            if a.firefox:
+                ok("browser %s %s" % (browser.caps.get("browserName"),
+                                      browser.caps.get("browserVersion")))
+            else:
+                ok("browser %s" % browser.send("Browser.getVersion").get("product"))
             check_page(browser, a.viewer, "viewer", a.shots, 0)
             check_page(browser, a.report, "report", a.shots, 9)
         finally:

@@ -83,7 +83,10 @@ fn the_gate_skips_the_full_proof_at_regular_roots_only() {
     assert!(calls >= 300 && full >= 4 * calls, "{calls} {full}");
     // Measured: 104 of 2870 modes (3.6 %) get the full test, those whose Jacobian is
     // ill-conditioned (reciprocal condition number below 2·SINGULAR_TOL).
-    assert!(gated * 10 <= full, "the gate decides too few modes: {gated} of {full}");
+    assert!(
+        gated * 10 <= full,
+        "the gate decides too few modes: {gated} of {full}"
+    );
     // The worked example: no full test at all.
     let model = Model::default();
     let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
@@ -103,7 +106,10 @@ fn the_gate_skips_the_full_proof_at_regular_roots_only() {
         let fk = forward_kinematics(&model, &theta).unwrap();
         let (_, n) = forward_kinematics_gated(&model, &theta, true).unwrap();
         let singular = fk.iter().filter(|s| s.singular).count();
-        assert!(singular >= 1 && n >= singular, "{t:?}: {n} full tests, {fk:?}");
+        assert!(
+            singular >= 1 && n >= singular,
+            "{t:?}: {n} full tests, {fk:?}"
+        );
     }
 }
 

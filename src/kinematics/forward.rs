@@ -99,8 +99,10 @@
 //! A small residual is not a proof: within ~1e-10° of a fold a pair of complex modes passes so
 //! close to the real torus that Newton stalls at |F| below the tolerance with no real root
 //! nearby, and at an exact multiple root several candidates refine to scattered copies of one
-//! pose. So every accepted mode then gets the Newton–Kantorovich test ([`Legs::kantorovich`]),
-//! which proves an exact real root next to it. What fails (only possible where the closure
+//! pose. So every accepted mode is proven: by a gate on its last Newton step ([`Legs::gate`],
+//! about 40 flops, deciding every mode whose closure Jacobian is well-conditioned), otherwise by
+//! the full Newton–Kantorovich test at the refined point ([`Legs::kantorovich`]); either proves
+//! an exact real root next to it. What fails (only possible where the closure
 //! Jacobian is nearly singular) is merged with the modes around it into one mode, flagged
 //! singular, with the multiplicity of the root from its local structure
 //! ([`Legs::multiplicity`]): one row per distinct pose, never a ghost pair, nothing dropped.
@@ -779,9 +781,7 @@ impl Legs<'_> {
         let h = beta * 4.0 * size * eta;
         let delta = 2.0 * 6f64.sqrt() * size * last.step;
         let bd = b * delta;
-        h <= GATE_H
-            && bd < 1.0
-            && 1.0 - bd >= GATE_RCOND_FACTOR * SINGULAR_TOL * (a + delta) * b
+        h <= GATE_H && bd < 1.0 && 1.0 - bd >= GATE_RCOND_FACTOR * SINGULAR_TOL * (a + delta) * b
     }
 }
 

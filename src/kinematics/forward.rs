@@ -1161,7 +1161,7 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 /// assert!(fk.iter().all(|s| s.residual <= 1e-12));
 /// ```
 pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
-    solve(model, theta, true).map(|(solutions, _)| solutions)
+    solve(model, theta, true, &mut 0)
 }
 
 /// [`forward_kinematics`] with the gate of the proof ([`Legs::gate`]) on (`gated`, as
@@ -1174,15 +1174,18 @@ pub fn forward_kinematics_gated(
     theta: &[f64; 3],
     gated: bool,
 ) -> Result<(FkSolutions, usize), KinematicsError> {
-    solve(model, theta, gated)
+    let mut full_tests = 0;
+    solve(model, theta, gated, &mut full_tests).map(|solutions| (solutions, full_tests))
 }
 
+/// [`forward_kinematics`], counting the full Newton–Kantorovich tests into `full_tests`.
 #[inline(always)]
 fn solve(
     model: &Model,
     theta: &[f64; 3],
     gated: bool,
-) -> Result<(FkSolutions, usize), KinematicsError> {
+    full_tests: &mut usize,
+) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
@@ -1252,11 +1255,11 @@ fn solve(
         // root. Search the whole circle on the original equations.
         found.sweep(&legs, -PI, PI, GLOBAL_SWEEP);
     }
-    let full_tests = found.certify(&legs, gated);
+    *full_tests = found.certify(&legs, gated);
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok((assemble(&legs, &found, theta), full_tests))
+    Ok(assemble(&legs, &found, theta))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted.

@@ -138,24 +138,14 @@ pub enum SingularityKind {
     Serial,
     /// The platform can move with the actuators locked: the joint → task maps are undefined.
     Parallel,
-    /// The multibody mechanism cannot be assembled.
-    MultibodyAssembly,
-    /// The multibody mechanism cannot be built.
-    MultibodyModel,
-    /// A simulation failed.
-    Simulation,
 }
 
 impl SingularityKind {
-    /// The name used in messages: "serial (leg)", "parallel (platform)", "multibody
-    /// assembly", "multibody model", "simulation".
+    /// The name used in messages: "serial (leg)", "parallel (platform)".
     pub fn name(self) -> &'static str {
         match self {
             SingularityKind::Serial => "serial (leg)",
             SingularityKind::Parallel => "parallel (platform)",
-            SingularityKind::MultibodyAssembly => "multibody assembly",
-            SingularityKind::MultibodyModel => "multibody model",
-            SingularityKind::Simulation => "simulation",
         }
     }
 }

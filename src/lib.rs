@@ -22,6 +22,7 @@
 
 pub mod analysis;
 pub mod atomic_file;
+pub mod csv_table;
 pub mod design;
 pub mod dynamics;
 pub mod error;

@@ -161,11 +161,27 @@ pub const MAX_TASK_ACCEL: f64 = 1e5;
 /// Largest task angular acceleration |ψ̈x|, |ψ̈y| of a state (rad/s²).
 pub const MAX_TASK_ANGULAR_ACCEL: f64 = 1e6;
 
+/// A part of a [`TaskState`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TaskPart {
+    /// The coordinates x.
+    Position,
+    /// The rates ẋ.
+    Rate,
+    /// The accelerations ẍ.
+    Acceleration,
+}
+
 impl TaskState {
     /// Ok if every coordinate is finite and every rate and acceleration is within its
     /// physically meaningful range (the `MAX_TASK_` constants); beyond them the dynamics
     /// overflows.
     pub fn check_ranges(&self) -> Result<(), KinematicsError> {
+        self.check_parts().map_err(|(_, e)| e)
+    }
+
+    /// As [`TaskState::check_ranges`], with the part of the state (x, ẋ or ẍ) that fails.
+    pub fn check_parts(&self) -> Result<(), (TaskPart, KinematicsError)> {
         let names = [
             ("z", "psi_x", "psi_y"),
             ("z_dot", "psi_x_dot", "psi_y_dot"),
@@ -176,21 +192,23 @@ impl TaskState {
             (MAX_TASK_SPEED, MAX_TASK_ANGULAR_RATE, "m/s, rad/s"),
             (MAX_TASK_ACCEL, MAX_TASK_ANGULAR_ACCEL, "m/s^2, rad/s^2"),
         ];
+        let parts = [TaskPart::Position, TaskPart::Rate, TaskPart::Acceleration];
         for (k, v) in [self.x, self.x_dot, self.x_ddot].iter().enumerate() {
             let (lin, ang, unit) = limits[k];
             for (j, name) in [names[k].0, names[k].1, names[k].2].into_iter().enumerate() {
                 let value = v[j];
                 if !value.is_finite() {
-                    return Err(KinematicsError::NotFinite { name, value });
+                    return Err((parts[k], KinematicsError::NotFinite { name, value }));
                 }
                 let max = if j == 0 { lin } else { ang };
                 if value.abs() > max {
-                    return Err(KinematicsError::OutOfRange {
+                    let e = KinematicsError::OutOfRange {
                         name,
                         value,
                         max,
                         unit,
-                    });
+                    };
+                    return Err((parts[k], e));
                 }
             }
         }

@@ -23,7 +23,7 @@ use common::{
     coordinates_by_ad, derivatives, models, models_with_zero_gravity, random_state, rel_err,
     static_torques_from_potential,
 };
-use rrs3::analysis::method::{InverseDynamics, Multibody};
+use rrs3::analysis::method::{InverseDynamics, MethodError, Multibody};
 use rrs3::analysis::Method;
 use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
 use rrs3::dynamics::{lagrange, virtual_work, TaskState};
@@ -263,8 +263,8 @@ fn the_methods_agree_over_the_whole_reachable_workspace() {
         for mode in WorkingMode::all() {
             for _ in 0..60 {
                 let (s, sine) = wide_state(&mut rng, &model, mode);
-                let vw = virtual_work::inverse_dynamics(&model, &s);
-                let lag = lagrange::inverse_dynamics(&model, &s);
+                let vw = virtual_work::inverse_dynamics(&model, &s).map_err(MethodError::from);
+                let lag = lagrange::inverse_dynamics(&model, &s).map_err(MethodError::from);
                 let mbd = Multibody.dynamics(&mut ws, &model, &s).map(|d| d.tau);
                 let (Ok(vw), Ok(lag), Ok(mbd)) = (&vw, &lag, &mbd) else {
                     assert!(
@@ -441,10 +441,10 @@ fn every_method_doubles_the_torques_when_masses_and_inertias_double() {
 
 /// Whether `r` is one of the errors a serial singularity may give: the leg is stretched or
 /// folded (`Singular`), or round-off put the sphere just outside the reach (`OutOfReach`).
-fn is_serial_error(r: &Result<Vector3<f64>, KinematicsError>) -> bool {
+fn is_serial_error(r: &Result<Vector3<f64>, MethodError>) -> bool {
     match r {
-        Err(KinematicsError::Singular { kind, .. }) => *kind == rrs3::SingularityKind::Serial,
-        Err(KinematicsError::OutOfReach { .. }) => true,
+        Err(MethodError::Kinematics(KinematicsError::OutOfReach { .. })) => true,
+        Err(e) => e.singularity() == Some(rrs3::SingularityKind::Serial),
         _ => false,
     }
 }
@@ -502,7 +502,7 @@ fn virtual_work_reports_serial_singularities_and_never_panics() {
     for (name, model, x) in cases {
         for mode in WorkingMode::all() {
             for s in [TaskState::at_rest(x, mode), TaskState { x, mode, ..rates }] {
-                let r = virtual_work::inverse_dynamics(&model, &s);
+                let r = virtual_work::inverse_dynamics(&model, &s).map_err(MethodError::from);
                 assert!(is_serial_error(&r), "{name} {mode} x = {x}: {r:?}");
             }
         }
@@ -523,7 +523,10 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
             ] {
                 let r = method.inverse_dynamics(&model, &TaskState::at_rest(x, mode));
                 assert!(
-                    matches!(r, Err(KinematicsError::OutOfReach { .. })),
+                    matches!(
+                        r,
+                        Err(MethodError::Kinematics(KinematicsError::OutOfReach { .. }))
+                    ),
                     "{method} {mode} {x}: {r:?}"
                 );
             }
@@ -531,7 +534,12 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
             let s = TaskState::at_rest(Vector3::new(0.9, 2.0, 2.0), mode);
             let r = method.inverse_dynamics(&model, &s);
             assert!(
-                matches!(r, Err(KinematicsError::TiltOutOfRange { .. })),
+                matches!(
+                    r,
+                    Err(MethodError::Kinematics(
+                        KinematicsError::TiltOutOfRange { .. }
+                    ))
+                ),
                 "{method} {mode}: {r:?}"
             );
             // Non-finite inputs in any of x, ẋ, ẍ.
@@ -550,7 +558,10 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
                 }
                 let r = method.inverse_dynamics(&model, &s);
                 assert!(
-                    matches!(r, Err(KinematicsError::NotFinite { .. })),
+                    matches!(
+                        r,
+                        Err(MethodError::Kinematics(KinematicsError::NotFinite { .. }))
+                    ),
                     "{method} {mode} {s:?}: {r:?}"
                 );
             }
@@ -568,9 +579,11 @@ fn an_out_of_reach_error_names_the_leg_that_cannot_reach() {
         let s = TaskState::at_rest(Vector3::new(z, psi_x, 0.0), WorkingMode::OOO);
         for method in Method::ALL {
             match method.inverse_dynamics(&model, &s) {
-                Err(KinematicsError::OutOfReach {
-                    leg: l, shortfall, ..
-                }) => {
+                Err(MethodError::Kinematics(KinematicsError::OutOfReach {
+                    leg: l,
+                    shortfall,
+                    ..
+                })) => {
                     assert_eq!(l, leg, "{method} ψx = {psi_x}");
                     assert!(shortfall > 0.0 && shortfall < 1e-5, "{method}: {shortfall}");
                 }
@@ -601,8 +614,8 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
                     x_ddot: Vector3::new(0.5, 1.0, -2.0),
                     mode,
                 };
-                let vw = virtual_work::inverse_dynamics(&model, &s);
-                let lag = lagrange::inverse_dynamics(&model, &s);
+                let vw = virtual_work::inverse_dynamics(&model, &s).map_err(MethodError::from);
+                let lag = lagrange::inverse_dynamics(&model, &s).map_err(MethodError::from);
                 let mbd = Multibody.dynamics(&mut ws, &model, &s).map(|d| d.tau);
                 match (&vw, &lag, &mbd) {
                     (Ok(vw), Ok(lag), Ok(mbd)) => {

@@ -391,7 +391,10 @@ fn an_unreachable_row_names_the_row_and_the_leg() {
     let leg = match Method::VirtualWork
         .inverse_dynamics(&model, &TaskState::at_rest(x, WorkingMode::OOO))
     {
-        Err(KinematicsError::OutOfReach { leg, .. }) => leg,
+        Err(rrs3::analysis::method::MethodError::Kinematics(KinematicsError::OutOfReach {
+            leg,
+            ..
+        })) => leg,
         other => panic!("the test pose should be out of reach: {other:?}"),
     };
     assert_eq!(leg, 2);

@@ -8,7 +8,7 @@ use std::path::Path;
 
 /// The layers, lowest first. Modules in one entry are siblings: neither imports the other.
 const LAYERS: &[&[&str]] = &[
-    &["error", "input_file", "limits"],
+    &["error", "input_file", "limits", "csv_table"],
     &["atomic_file"],
     &["model"],
     &["pose"],

@@ -14,7 +14,7 @@ use common::{along, derivatives};
 
 use rrs3::analysis::method::{
     assembly_guess, multibody_dynamics as inverse_dynamics_with_reactions,
-    multibody_inverse_dynamics as inverse_dynamics,
+    multibody_inverse_dynamics as inverse_dynamics, MethodError,
 };
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
@@ -39,7 +39,7 @@ fn id(
     mb: &Manipulator,
     data: &mut ManipulatorData,
     st: &TaskState,
-) -> Result<ManipulatorDynamics, rrs3::KinematicsError> {
+) -> Result<ManipulatorDynamics, MethodError> {
     let g = assembly_guess(mb.model(), st)?;
     Ok(mb.inverse_dynamics(data, st, &g)?)
 }
@@ -49,7 +49,7 @@ fn motion(
     mb: &Manipulator,
     data: &mut ManipulatorData,
     st: &TaskState,
-) -> Result<ManipulatorMotion, rrs3::KinematicsError> {
+) -> Result<ManipulatorMotion, MethodError> {
     let g = assembly_guess(mb.model(), st)?;
     Ok(mb.solve_motion(data, st, &g)?)
 }
@@ -98,7 +98,7 @@ fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Manipulato
                     out.push((st, d));
                     got += 1;
                 }
-                Err(rrs3::KinematicsError::OutOfReach { .. }) => continue,
+                Err(MethodError::Kinematics(rrs3::KinematicsError::OutOfReach { .. })) => continue,
                 Err(e) => panic!("{mode} {st:?}: {e}"),
             }
         }

@@ -7,7 +7,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use super::method::{InverseDynamics, Multibody};
+use super::method::{InverseDynamics, MethodError, Multibody};
 use crate::dynamics::{lagrange, virtual_work, TaskState};
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{
@@ -15,9 +15,9 @@ use crate::kinematics::inverse::{
 };
 use crate::kinematics::velocity::KinematicState;
 use crate::simulate::control::{ComputedTorque, ComputedTorqueGains};
-use crate::simulate::plant::ReducedPlant;
+use crate::simulate::plant::{PlantError, ReducedPlant};
 use crate::simulate::reduced::ReducedModel;
-use crate::simulate::run::{run_closed_loop, SimOptions, SimRun, Stop};
+use crate::simulate::run::{run_closed_loop, SimError, SimOptions, SimRun, Stop};
 use crate::simulate::tracking::start_state;
 use crate::trajectory::Trajectory;
 use crate::workspace::{
@@ -95,11 +95,25 @@ pub fn time_per_call<R>(cfg: &BenchConfig, mut f: impl FnMut() -> R) -> f64 {
     per_call[per_call.len() / 2]
 }
 
+/// Why an entry could not be measured: its first, untimed call failed. Each wraps its cause.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BenchError {
+    /// The kinematics or an analytic method.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// An inverse-dynamics method (the multibody one).
+    #[error(transparent)]
+    Method(#[from] MethodError),
+    /// The simulation could not be set up.
+    #[error("simulation singularity: {0}")]
+    Simulation(#[source] SimError),
+    /// The simulation stopped before its end.
+    #[error(transparent)]
+    Stopped(#[from] PlantError),
+}
+
 /// Runs every entry on `model`.
-pub fn run_all(
-    model: &Model,
-    cfg: &BenchConfig,
-) -> Result<Vec<BenchResult>, crate::KinematicsError> {
+pub fn run_all(model: &Model, cfg: &BenchConfig) -> Result<Vec<BenchResult>, BenchError> {
     let mut out = Vec::new();
     let pose = Pose::new(model, 0.9, (-10f64).to_radians(), 15f64.to_radians())?;
     inverse_kinematics(model, &pose)?;
@@ -216,7 +230,7 @@ pub fn run_all(
     // The workspace entries need a usable home; a model without one skips them.
     match bench_workspace(model, cfg) {
         Ok(entries) => out.extend(entries),
-        Err(WorkspaceError::Kinematics(e)) => return Err(e),
+        Err(WorkspaceError::Kinematics(e)) => return Err(e.into()),
         Err(_) => {}
     }
     out.push(super::design_bench::bench_entry(cfg));
@@ -226,7 +240,7 @@ pub fn run_all(
 /// The `id_multibody_ns` entry: one task state (x, ẋ, ẍ) → τ by the multibody module
 /// (first guess from inverse kinematics included), with the mechanism and its data prepared
 /// outside the timed loop.
-fn bench_multibody(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, KinematicsError> {
+fn bench_multibody(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, MethodError> {
     let mut ws = Multibody.prepare(model)?;
     let state = TaskState {
         x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
@@ -249,14 +263,14 @@ fn bench_multibody(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, Kine
 
 /// The `simulate_reduced_1s_ms` entry: 1 s of the default trajectory under computed-torque
 /// control at 1 kHz on the reduced model (one RK4 step per period), in ms.
-fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, KinematicsError> {
+fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, BenchError> {
     let trajectory = Trajectory::default();
     let mode = WorkingMode::OOO;
     let sim = SimOptions {
         duration: 1.0,
         ..SimOptions::default()
     };
-    let once = || -> Result<SimRun, KinematicsError> {
+    let once = || -> Result<SimRun, BenchError> {
         let mut plant =
             ReducedPlant::new(ReducedModel::new(model, mode), start_state(&trajectory), 1);
         let mut c = ComputedTorque::new(
@@ -264,16 +278,10 @@ fn bench_reduced(model: &Model, cfg: &BenchConfig) -> Result<BenchResult, Kinema
             &trajectory,
             ComputedTorqueGains::default(),
         );
-        let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim).map_err(|e| {
-            KinematicsError::Singular {
-                kind: crate::error::SingularityKind::Simulation,
-                leg: None,
-                measure: None,
-                detail: e.to_string(),
-            }
-        })?;
+        let run = run_closed_loop(&mut plant, &mut c, &trajectory, &sim)
+            .map_err(BenchError::Simulation)?;
         match &run.stopped {
-            Some(Stop::Failed { error, .. }) => Err(error.clone()),
+            Some(Stop::Failed { error, .. }) => Err(error.clone().into()),
             _ => Ok(run),
         }
     };

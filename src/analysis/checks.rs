@@ -4,14 +4,18 @@
 
 use nalgebra::Vector3;
 
-use super::method::{InverseDynamics, Multibody, MultibodyWorkspace};
+use super::method::{InverseDynamics, MethodError, Multibody, MultibodyWorkspace};
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::WorkingMode;
-use crate::multibody::manipulator::Manipulator;
-use crate::multibody::MultibodyError;
+use crate::multibody::manipulator::{Manipulator, ManipulatorError};
 use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
 use crate::{KinematicsError, Model};
+
+/// |a − reference| / |reference| (dimensionless; a zero reference counts as 1e-300).
+pub fn relative_difference(a: &Vector3<f64>, reference: &Vector3<f64>) -> f64 {
+    (a - reference).norm() / reference.norm().max(1e-300)
+}
 
 /// The worst values of the checks over a sampled trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,8 +39,7 @@ impl TrajectoryChecks {
         let mut power = 0.0f64;
         let mut power_scale = 0.0f64;
         for s in samples {
-            let scale = s.tau_virtual_work.norm().max(1e-300);
-            agree = agree.max((s.tau_lagrange - s.tau_virtual_work).norm() / scale);
+            agree = agree.max(relative_difference(&s.tau_lagrange, &s.tau_virtual_work));
             power = power.max(s.power_residual.abs());
             power_scale = power_scale
                 .max(s.actuator_power.abs())
@@ -78,7 +81,10 @@ pub struct MultibodyComparison {
 pub enum ComparisonError {
     /// The multibody mechanism of the model.
     #[error(transparent)]
-    Multibody(#[from] MultibodyError),
+    Multibody(#[from] ManipulatorError),
+    /// The multibody torques of a state.
+    #[error(transparent)]
+    Method(#[from] MethodError),
     /// The sample times of the trajectory.
     #[error(transparent)]
     Trajectory(#[from] crate::trajectory::TrajectoryError),
@@ -111,8 +117,7 @@ impl MultibodyComparison {
             let state: TaskState = traj.state(t, mode);
             let tau_mb = Multibody.torques(model, &mut ws, &state)?;
             let tau_vw = virtual_work::inverse_dynamics(model, &state)?;
-            let d: Vector3<f64> = tau_mb - tau_vw;
-            out.worst = out.worst.max(d.norm() / tau_vw.norm().max(1e-300));
+            out.worst = out.worst.max(relative_difference(&tau_mb, &tau_vw));
             out.times.push(t);
             out.multibody.push(tau_mb);
             out.virtual_work.push(tau_vw);

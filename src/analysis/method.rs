@@ -10,9 +10,35 @@ use nalgebra::Vector3;
 use crate::dynamics::{lagrange, virtual_work, InverseDynamicsFn, TaskState};
 use crate::kinematics::singularity::{check_parallel, check_serial};
 use crate::kinematics::velocity::KinematicState;
-use crate::multibody::manipulator::{Manipulator, ManipulatorData, ManipulatorDynamics};
+use crate::multibody::manipulator::{
+    Manipulator, ManipulatorData, ManipulatorDynamics, ManipulatorError,
+};
 pub use crate::simulate::plant::assembly_guess;
 use crate::{KinematicsError, Model};
+
+/// Why a method gives no torques: the state itself (out of range, out of reach, singular:
+/// the same for every method) or the multibody module (building, assembling or solving the
+/// mechanism). Each wraps its cause; the message is the cause's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MethodError {
+    /// The state, its kinematics or an analytic method.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// The multibody module.
+    #[error(transparent)]
+    Multibody(#[from] ManipulatorError),
+}
+
+impl MethodError {
+    /// The kind of singularity the error reports, if it is one.
+    pub fn singularity(&self) -> Option<crate::error::SingularityKind> {
+        match self {
+            MethodError::Kinematics(KinematicsError::Singular { kind, .. }) => Some(*kind),
+            MethodError::Kinematics(_) => None,
+            MethodError::Multibody(e) => e.singularity(),
+        }
+    }
+}
 
 /// An inverse-dynamics method with the data it prepares once per model.
 pub trait InverseDynamics: Sync {
@@ -20,7 +46,7 @@ pub trait InverseDynamics: Sync {
     type Workspace;
 
     /// The workspace of `model`.
-    fn prepare(&self, model: &Model) -> Result<Self::Workspace, KinematicsError>;
+    fn prepare(&self, model: &Model) -> Result<Self::Workspace, MethodError>;
 
     /// The actuator torques τ (N·m) of `state`.
     fn torques(
@@ -28,7 +54,7 @@ pub trait InverseDynamics: Sync {
         model: &Model,
         workspace: &mut Self::Workspace,
         state: &TaskState,
-    ) -> Result<Vector3<f64>, KinematicsError>;
+    ) -> Result<Vector3<f64>, MethodError>;
 }
 
 /// The checks every method makes before and after it computes τ, so that all of them refuse
@@ -73,7 +99,7 @@ pub struct Multibody;
 
 impl InverseDynamics for Analytic {
     type Workspace = ();
-    fn prepare(&self, _: &Model) -> Result<(), KinematicsError> {
+    fn prepare(&self, _: &Model) -> Result<(), MethodError> {
         Ok(())
     }
     fn torques(
@@ -81,9 +107,9 @@ impl InverseDynamics for Analytic {
         model: &Model,
         _: &mut (),
         state: &TaskState,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, MethodError> {
         check_state(model, state)?;
-        (self.0)(model, state).and_then(finite_torques)
+        Ok((self.0)(model, state).and_then(finite_torques)?)
     }
 }
 
@@ -104,7 +130,7 @@ impl Multibody {
         ws: &mut MultibodyWorkspace,
         model: &Model,
         state: &TaskState,
-    ) -> Result<ManipulatorDynamics, KinematicsError> {
+    ) -> Result<ManipulatorDynamics, MethodError> {
         let guess = assembly_guess(model, state)?;
         Ok(ws.mechanism.inverse_dynamics(&mut ws.data, state, &guess)?)
     }
@@ -112,13 +138,8 @@ impl Multibody {
 
 impl InverseDynamics for Multibody {
     type Workspace = MultibodyWorkspace;
-    fn prepare(&self, model: &Model) -> Result<MultibodyWorkspace, KinematicsError> {
-        let mechanism = Manipulator::new(model).map_err(|e| KinematicsError::Singular {
-            kind: crate::error::SingularityKind::MultibodyAssembly,
-            leg: None,
-            measure: None,
-            detail: e.to_string(),
-        })?;
+    fn prepare(&self, model: &Model) -> Result<MultibodyWorkspace, MethodError> {
+        let mechanism = Manipulator::new(model)?;
         let data = mechanism.data();
         Ok(MultibodyWorkspace { mechanism, data })
     }
@@ -127,11 +148,10 @@ impl InverseDynamics for Multibody {
         model: &Model,
         ws: &mut MultibodyWorkspace,
         state: &TaskState,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, MethodError> {
         check_state(model, state)?;
-        self.dynamics(ws, model, state)
-            .map(|d| d.tau)
-            .and_then(finite_torques)
+        let tau = self.dynamics(ws, model, state)?.tau;
+        Ok(finite_torques(tau)?)
     }
 }
 
@@ -141,7 +161,7 @@ impl InverseDynamics for Multibody {
 pub fn multibody_dynamics(
     model: &Model,
     state: &TaskState,
-) -> Result<ManipulatorDynamics, KinematicsError> {
+) -> Result<ManipulatorDynamics, MethodError> {
     let mut ws = Multibody.prepare(model)?;
     Multibody.dynamics(&mut ws, model, state)
 }
@@ -151,11 +171,11 @@ pub fn multibody_dynamics(
 pub fn multibody_inverse_dynamics(
     model: &Model,
     state: &TaskState,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, MethodError> {
     multibody_dynamics(model, state).map(|d| d.tau)
 }
 
-/// The inverse-dynamics methods, all with the signature `(model, state) -> τ`.
+/// The inverse-dynamics methods by name.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
     /// The principle of virtual work over the analytic Jacobians (SPEC §4.1).
@@ -179,24 +199,20 @@ impl Method {
         }
     }
 
-    /// The method as a plain function `(model, state) -> τ`.
-    pub fn function(self) -> InverseDynamicsFn {
-        match self {
-            Method::VirtualWork => virtual_work::inverse_dynamics,
-            Method::Lagrange => lagrange::inverse_dynamics,
-            Method::Multibody => multibody_inverse_dynamics,
-        }
-    }
-
     /// The actuator torques τ (N·m) of `state` by this method, after the same
     /// [`check_state`] for every method.
     pub fn inverse_dynamics(
         self,
         model: &Model,
         state: &TaskState,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, MethodError> {
         check_state(model, state)?;
-        self.function()(model, state).and_then(finite_torques)
+        let tau = match self {
+            Method::VirtualWork => virtual_work::inverse_dynamics(model, state)?,
+            Method::Lagrange => lagrange::inverse_dynamics(model, state)?,
+            Method::Multibody => multibody_inverse_dynamics(model, state)?,
+        };
+        Ok(finite_torques(tau)?)
     }
 }
 
@@ -226,7 +242,7 @@ pub fn batch<M: InverseDynamics>(
     model: &Model,
     states: &[TaskState],
     progress: impl Fn(usize) + Sync,
-) -> Vec<Result<Vector3<f64>, KinematicsError>> {
+) -> Vec<Result<Vector3<f64>, MethodError>> {
     use rayon::prelude::*;
     states
         .par_chunks(256)
@@ -250,7 +266,7 @@ pub fn inverse_dynamics_batch(
     method: Method,
     states: &[TaskState],
     progress: impl Fn(usize) + Sync,
-) -> Vec<Result<Vector3<f64>, KinematicsError>> {
+) -> Vec<Result<Vector3<f64>, MethodError>> {
     match method {
         Method::VirtualWork => batch(&VIRTUAL_WORK, model, states, progress),
         Method::Lagrange => batch(&LAGRANGE, model, states, progress),

@@ -1,11 +1,13 @@
 //! The analysis layer, on top of the algorithms: the inverse-dynamics methods behind one
-//! interface and their batches ([`method`]), the checks a report shows ([`checks`]) and the
-//! timed entries of `rrs3 bench` ([`bench`]). Reports ([`crate::report`]) render what this
+//! interface and their batches ([`method`]), the checks a report shows ([`checks`]), the
+//! velocity analysis of one configuration ([`velocity`]) and the timed entries of
+//! `rrs3 bench` ([`bench`]). Reports ([`crate::report`]) render what this
 //! layer computes.
 
 pub mod bench;
 pub mod checks;
 pub mod design_bench;
 pub mod method;
+pub mod velocity;
 
 pub use method::{inverse_dynamics_batch, InverseDynamics, Method};

@@ -286,9 +286,7 @@ impl<'a> Evaluator<'a> {
             None => None,
             Some(_) => match workspace::Evaluator::limits_only(model, mode) {
                 Ok(ev) => Some(ev),
-                Err(err) => {
-                    return fail(e, TrajectoryError::Limits(err.to_string()).to_string(), 1.0)
-                }
+                Err(err) => return fail(e, TrajectoryError::Limits(err).to_string(), 1.0),
             },
         };
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
@@ -468,7 +466,7 @@ fn check_pose(
                 t,
                 x: xa,
                 leg: None,
-                why: err.to_string(),
+                error: err,
             },
             None,
         )
@@ -496,7 +494,7 @@ fn check_pose(
                         t,
                         x: xa,
                         leg: Some(i + 1),
-                        why: err.to_string(),
+                        error: err,
                     },
                     None,
                 ))
@@ -597,4 +595,36 @@ pub fn sweep_with_progress(
             e
         })
         .collect())
+}
+
+/// Every constraint of the optimum with its margin and whether it is active (margin within
+/// its tolerance): parameter bounds (m, tolerance 1e-4 of the range), tilt capacity at each
+/// task height (rad, 1e-4 rad), the serial and parallel measures on the motion (1e-3).
+pub fn active_constraints(design: &Design, e: &Evaluation) -> Vec<(String, f64, bool)> {
+    let mut out = Vec::new();
+    for ((p, [lo, hi]), &x) in design.space.iter().zip(&e.params) {
+        let tol = 1e-4 * (hi - lo);
+        out.push((format!("{} >= {lo}", p.name()), x - lo, x - lo <= tol));
+        out.push((format!("{} <= {hi}", p.name()), hi - x, hi - x <= tol));
+    }
+    for (z, m) in design.task.check_heights().iter().zip(e.margins.tilt) {
+        if let Some(m) = m {
+            out.push((format!("tilt capacity at z = {z} m"), m, m.abs() <= 1e-4));
+        }
+    }
+    if let Some(m) = e.margins.serial {
+        out.push((
+            "serial measure on the motion".to_string(),
+            m,
+            m.abs() <= 1e-3,
+        ));
+    }
+    if let Some(m) = e.margins.parallel {
+        out.push((
+            "parallel measure on the motion".to_string(),
+            m,
+            m.abs() <= 1e-3,
+        ));
+    }
+    out
 }

@@ -9,6 +9,7 @@
 pub mod batch;
 pub mod energy;
 pub mod lagrange;
+pub mod states_file;
 pub mod task_space;
 pub mod virtual_work;
 

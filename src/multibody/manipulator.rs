@@ -57,29 +57,30 @@ use super::joint::Joint;
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
-use crate::error::KinematicsError;
 use crate::model::{Model, ALPHA};
 use crate::pose::Pose;
 use crate::state::TaskState;
 
-/// What can go wrong in the manipulator, by stage; each wraps the module's error.
+/// What can go wrong in the manipulator, by stage; each wraps the module's error as its
+/// source. Building the mechanism (`Model`) is told apart from assembling it (`Assembly`:
+/// [`MultibodyError::NotConverged`] carries the iterations and the residual left).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ManipulatorError {
     /// Building the mechanism from the model.
-    #[error(transparent)]
-    Model(MultibodyError),
-    /// Assembly (Newton on the positions; [`MultibodyError::NotConverged`] carries the
-    /// iterations and the residual), velocities and accelerations.
-    #[error(transparent)]
-    Assembly(MultibodyError),
-    /// The multipliers: torques and reactions.
-    #[error(transparent)]
-    Dynamics(MultibodyError),
-    /// Forward dynamics.
-    #[error(transparent)]
-    Simulation(MultibodyError),
+    #[error("multibody model: {0}")]
+    Model(#[source] MultibodyError),
+    /// Assembly (Newton on the positions), velocities and accelerations. A singular solve
+    /// there is a leg (serial) singularity.
+    #[error("{}", stage_message(Stage::Assembly, .0))]
+    Assembly(#[source] MultibodyError),
+    /// The multipliers: torques and reactions. A singular solve is a platform singularity.
+    #[error("{}", stage_message(Stage::Dynamics, .0))]
+    Dynamics(#[source] MultibodyError),
+    /// Forward dynamics. A singular solve is a platform singularity.
+    #[error("{}", stage_message(Stage::Simulation, .0))]
+    Simulation(#[source] MultibodyError),
     /// A task rate or acceleration is NaN or infinite.
-    #[error("{name} = {value} is not finite")]
+    #[error("{name} = {value} is not a finite number")]
     NotFinite {
         /// Which input.
         name: &'static str,
@@ -88,38 +89,50 @@ pub enum ManipulatorError {
     },
 }
 
-impl From<ManipulatorError> for KinematicsError {
-    /// The error as the rest of the crate reports it: a singular solve is a leg singularity
-    /// in the assembly and a platform singularity in the dynamics.
-    fn from(e: ManipulatorError) -> KinematicsError {
-        let (kind, inner) = match e {
-            ManipulatorError::NotFinite { name, value } => {
-                return KinematicsError::NotFinite { name, value }
+impl ManipulatorError {
+    /// The singularity a singular solve stands for: serial (a leg) in the assembly, parallel
+    /// (the platform) in the dynamics; `None` for every other failure.
+    pub fn singularity(&self) -> Option<crate::error::SingularityKind> {
+        use crate::error::SingularityKind;
+        match self {
+            ManipulatorError::Assembly(MultibodyError::Singular { .. }) => {
+                Some(SingularityKind::Serial)
             }
-            ManipulatorError::Model(m) => (crate::error::SingularityKind::MultibodyModel, m),
-            ManipulatorError::Assembly(m) => (crate::error::SingularityKind::Serial, m),
-            ManipulatorError::Dynamics(m) | ManipulatorError::Simulation(m) => {
-                (crate::error::SingularityKind::Parallel, m)
+            ManipulatorError::Dynamics(MultibodyError::Singular { .. })
+            | ManipulatorError::Simulation(MultibodyError::Singular { .. }) => {
+                Some(SingularityKind::Parallel)
             }
-        };
-        match inner {
-            MultibodyError::Singular { .. } => KinematicsError::Singular {
-                kind,
-                leg: None,
-                measure: None,
-                detail: format!("multibody: {inner}"),
-            },
-            MultibodyError::NotFinite { what } => KinematicsError::NotFinite {
-                name: what,
-                value: f64::NAN,
-            },
-            _ => KinematicsError::Singular {
-                kind: crate::error::SingularityKind::MultibodyAssembly,
-                leg: None,
-                measure: None,
-                detail: inner.to_string(),
-            },
+            _ => None,
         }
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Stage {
+    Assembly,
+    Dynamics,
+    Simulation,
+}
+
+/// The one-line message of an error at a stage: a singular solve is named as the singularity
+/// it is (serial in the assembly, parallel in the dynamics), a failed Newton solve as an
+/// assembly failure; every failure of forward dynamics stops the platform's motion.
+fn stage_message(stage: Stage, e: &MultibodyError) -> String {
+    use crate::error::SingularityKind;
+    match e {
+        _ if matches!(stage, Stage::Simulation) => format!(
+            "{} singularity: multibody forward dynamics: {e}",
+            SingularityKind::Parallel
+        ),
+        MultibodyError::Singular { .. } => {
+            let kind = match stage {
+                Stage::Assembly => SingularityKind::Serial,
+                Stage::Dynamics | Stage::Simulation => SingularityKind::Parallel,
+            };
+            format!("{kind} singularity: multibody: {e}")
+        }
+        MultibodyError::NotFinite { what } => format!("{what} = NaN is not a finite number"),
+        _ => format!("multibody assembly singularity: {e}"),
     }
 }
 
@@ -290,15 +303,20 @@ fn rot_zy(alpha: f64, angle: f64) -> UnitQuaternion<f64> {
 
 impl Manipulator {
     /// Builds the mechanism of `model` with the default [`LinkInertiaChoice`].
-    pub fn new(model: &Model) -> Result<Manipulator, MultibodyError> {
+    pub fn new(model: &Model) -> Result<Manipulator, ManipulatorError> {
         Manipulator::with_link_inertia(model, LinkInertiaChoice::default())
     }
 
-    /// Builds the mechanism of `model` with the given unobservable link moments.
+    /// Builds the mechanism of `model` with the given unobservable link moments; a part the
+    /// system builder refuses is a [`ManipulatorError::Model`].
     pub fn with_link_inertia(
         model: &Model,
         choice: LinkInertiaChoice,
-    ) -> Result<Manipulator, MultibodyError> {
+    ) -> Result<Manipulator, ManipulatorError> {
+        Manipulator::build(model, choice).map_err(ManipulatorError::Model)
+    }
+
+    fn build(model: &Model, choice: LinkInertiaChoice) -> Result<Manipulator, MultibodyError> {
         let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -model.gravity()));
         let (l1, l2) = (model.l1(), model.l2());
         let (lo, up) = (model.lower_link(), model.upper_link());

@@ -19,11 +19,24 @@ use crate::dynamics::TaskState;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::kinematics::inverse::WorkingMode;
 use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
-use crate::multibody::manipulator::{AssemblyGuess, Manipulator};
+use crate::multibody::manipulator::{AssemblyGuess, Manipulator, ManipulatorError};
 use crate::multibody::State;
 use crate::pose::Pose;
 use crate::KinematicsError;
 use crate::Model;
+
+/// Why a plant cannot start or advance: the kinematics of a state (the reduced model, the
+/// torques, the first guess of an assembly) or the multibody module. Each wraps its cause;
+/// the message is the cause's.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A state's kinematics or the reduced model.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// The multibody module (assembly, forward dynamics).
+    #[error(transparent)]
+    Multibody(#[from] ManipulatorError),
+}
 
 /// Torques τ(t, state) (N·m) of the stages of one advance; an error stops the run.
 pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError> + 'f;
@@ -34,7 +47,7 @@ pub trait Plant {
     fn state(&self) -> ReducedState;
     /// Integrates from time `t` to `t + dt` (s) under the torques `tau(t, state)`, evaluated
     /// at every integrator stage.
-    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError>;
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), PlantError>;
     /// The constraint drift so far, for plants that have constraints to drift from.
     fn drift(&self) -> Option<DriftReport> {
         None
@@ -69,7 +82,7 @@ impl Plant for ReducedPlant<'_> {
     fn state(&self) -> ReducedState {
         self.state
     }
-    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError> {
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), PlantError> {
         let h = dt / self.substeps as f64;
         let mut s = self.state;
         let mut f = &mut *tau;
@@ -105,7 +118,7 @@ impl<'a> MultibodyPlant<'a> {
         mode: WorkingMode,
         substeps: usize,
         project: bool,
-    ) -> Result<Self, KinematicsError> {
+    ) -> Result<Self, PlantError> {
         let mut data = mechanism.data();
         let state = TaskState {
             x: start.x,
@@ -154,7 +167,7 @@ impl Plant for MultibodyPlant<'_> {
     fn state(&self) -> ReducedState {
         self.current
     }
-    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), KinematicsError> {
+    fn advance(&mut self, t: f64, dt: f64, tau: &mut TorqueFn<'_>) -> Result<(), PlantError> {
         let opts = ForwardOptions {
             dt: dt / self.substeps as f64,
             ..self.options
@@ -186,14 +199,9 @@ impl Plant for MultibodyPlant<'_> {
                 },
                 |_, _| {},
             )
-            .map_err(|e| KinematicsError::Singular {
-                kind: crate::error::SingularityKind::Parallel,
-                leg: None,
-                measure: None,
-                detail: format!("multibody forward dynamics: {e}"),
-            })?;
+            .map_err(ManipulatorError::Simulation)?;
         if let Some(e) = failure {
-            return Err(e);
+            return Err(e.into());
         }
         let d = &mut self.drift;
         d.steps += report.steps;

@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 use super::control::{Controller, Reference};
-use super::plant::Plant;
+use super::plant::{Plant, PlantError};
 use super::reduced::ReducedState;
 use crate::multibody::forward_dynamics::DriftReport;
 use crate::KinematicsError;
@@ -163,7 +163,7 @@ pub enum SimError {
     },
     /// The start state could not be set up (out of reach, singular, assembly failed).
     #[error("cannot start the simulation: {0}")]
-    Start(KinematicsError),
+    Start(#[source] PlantError),
     /// The controller's model could not be built.
     #[error("controller model: {0}")]
     Model(#[from] crate::ModelError),
@@ -258,7 +258,8 @@ pub enum Stop {
         /// Time of the last good sample (s).
         t: f64,
         /// What failed.
-        error: KinematicsError,
+        #[source]
+        error: PlantError,
     },
     /// The tracking error passed the divergence threshold of an open-loop run.
     #[error("t = {t:.4} s: the {coordinate} error {error:.3e} {unit} passed the threshold {threshold:.3e} {unit}")]
@@ -417,7 +418,10 @@ pub fn run_closed_loop(
         let raw = match controller.torque(t, &measured).and_then(finite_torque) {
             Ok(raw) => raw,
             Err(error) => {
-                stopped = Some(Stop::Failed { t, error });
+                stopped = Some(Stop::Failed {
+                    t,
+                    error: error.into(),
+                });
                 break;
             }
         };
@@ -482,7 +486,10 @@ pub fn run_open_loop(
         let raw = match tau(t).and_then(finite_torque) {
             Ok(raw) => raw,
             Err(error) => {
-                stopped = Some(Stop::Failed { t, error });
+                stopped = Some(Stop::Failed {
+                    t,
+                    error: error.into(),
+                });
                 break;
             }
         };

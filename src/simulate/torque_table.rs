@@ -10,19 +10,14 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
+use crate::csv_table::{CsvError, CsvTable};
+
 /// A torque table that cannot be used. Rows are counted from 1 after the header.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum TorqueTableError {
-    /// The CSV itself is malformed.
-    #[error("{source_name}, row {row}: malformed CSV: {message}")]
-    Csv {
-        /// File name.
-        source_name: String,
-        /// Row (1-based after the header; 0 for the header).
-        row: usize,
-        /// The parser's message.
-        message: String,
-    },
+    /// The CSV is malformed or a field is not a finite number.
+    #[error(transparent)]
+    Csv(#[from] CsvError),
     /// The header lacks the needed columns.
     #[error("{source_name}: header lacks {missing} (need t and tau1,tau2,tau3, or the tau1_virtual_work.. columns of rrs3 trajectory)")]
     MissingColumns {
@@ -30,18 +25,6 @@ pub enum TorqueTableError {
         source_name: String,
         /// What is missing.
         missing: String,
-    },
-    /// A field is not a finite number.
-    #[error("{source_name}, row {row}, column {column}: '{text}' is not a finite number")]
-    BadNumber {
-        /// File name.
-        source_name: String,
-        /// Row (1-based after the header).
-        row: usize,
-        /// Column name.
-        column: String,
-        /// The field.
-        text: String,
     },
     /// Times do not increase.
     #[error("{source_name}, row {row}: t = {t} s is not after the previous row (t = {previous} s); times must increase strictly")]
@@ -98,28 +81,20 @@ impl TorqueTable {
     /// Parses CSV text (module docs); `source` names it in errors.
     pub fn from_csv_str(text: &str, source: &str) -> Result<TorqueTable, TorqueTableError> {
         let name = || source.to_string();
-        let mut reader = csv::ReaderBuilder::new()
-            .trim(csv::Trim::All)
-            .from_reader(text.as_bytes());
-        let headers = reader
-            .headers()
-            .map_err(|e| TorqueTableError::Csv {
+        let mut table = CsvTable::new(text.as_bytes(), source)?;
+        let t_col = table
+            .column("t")
+            .ok_or_else(|| TorqueTableError::MissingColumns {
                 source_name: name(),
-                row: 0,
-                message: e.to_string(),
-            })?
-            .clone();
-        let find = |c: &str| headers.iter().position(|h| h == c);
-        let t_col = find("t").ok_or_else(|| TorqueTableError::MissingColumns {
-            source_name: name(),
-            missing: "column 't'".to_string(),
-        })?;
+                missing: "column 't'".to_string(),
+            })?;
         let plain = ["tau1", "tau2", "tau3"];
         let vw = [
             "tau1_virtual_work",
             "tau2_virtual_work",
             "tau3_virtual_work",
         ];
+        let find = |c: &str| table.column(c);
         let (names, cols) = if let [Some(a), Some(b), Some(c)] = plain.map(find) {
             (plain, [a, b, c])
         } else if let [Some(a), Some(b), Some(c)] = vw.map(find) {
@@ -132,31 +107,13 @@ impl TorqueTable {
         };
         let mut t = Vec::new();
         let mut tau = Vec::new();
-        for (k, record) in reader.records().enumerate() {
-            let row = k + 1;
-            let record = record.map_err(|e| TorqueTableError::Csv {
-                source_name: name(),
-                row,
-                message: e.to_string(),
-            })?;
-            let field = |col: usize, column: &str| -> Result<f64, TorqueTableError> {
-                let text = record.get(col).unwrap_or("");
-                text.parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| TorqueTableError::BadNumber {
-                        source_name: name(),
-                        row,
-                        column: column.to_string(),
-                        text: text.to_string(),
-                    })
-            };
-            let time = field(t_col, "t")?;
+        table.for_each_row(|r| {
+            let time = r.number(t_col, "t")?;
             if let Some(&previous) = t.last() {
                 if time <= previous {
                     return Err(TorqueTableError::NotIncreasing {
                         source_name: name(),
-                        row,
+                        row: r.row(),
                         t: time,
                         previous,
                     });
@@ -164,11 +121,12 @@ impl TorqueTable {
             }
             t.push(time);
             tau.push(Vector3::new(
-                field(cols[0], names[0])?,
-                field(cols[1], names[1])?,
-                field(cols[2], names[2])?,
+                r.number(cols[0], names[0])?,
+                r.number(cols[1], names[1])?,
+                r.number(cols[2], names[2])?,
             ));
-        }
+            Ok(())
+        })?;
         if t.len() < 2 {
             return Err(TorqueTableError::TooFewRows {
                 source_name: name(),
@@ -181,6 +139,14 @@ impl TorqueTable {
     /// First and last time (s).
     pub fn span(&self) -> (f64, f64) {
         (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    /// Whether the table covers the times [`start`, `end`] (s), within a round-off of 1e-9
+    /// of max(|end|, 1) s at either end.
+    pub fn covers(&self, start: f64, end: f64) -> bool {
+        let (t0, t1) = self.span();
+        let tol = 1e-9 * end.abs().max(1.0);
+        t0 <= start + tol && t1 >= end - tol
     }
 
     /// Number of rows.

@@ -154,14 +154,7 @@ fn make_plant<'a>(
             substeps,
         )),
         Engine::Multibody => {
-            let mech = slot.insert(Manipulator::new(model).map_err(|e| {
-                SimError::Start(KinematicsError::Singular {
-                    kind: crate::error::SingularityKind::MultibodyAssembly,
-                    leg: None,
-                    measure: None,
-                    detail: e.to_string(),
-                })
-            })?);
+            let mech = slot.insert(Manipulator::new(model).map_err(|e| SimError::Start(e.into()))?);
             Box::new(
                 MultibodyPlant::new(mech, start, mode, substeps, true).map_err(SimError::Start)?,
             )
@@ -420,7 +413,7 @@ pub fn open_loop(
     )?;
     let dt = 1.0 / (options.rate_hz * options.reduced_substeps.max(1) as f64);
     let growth = perturbation_growth(model, trajectory, mode, dt, options.growth_interval)
-        .map_err(SimError::Start)?;
+        .map_err(|e| SimError::Start(e.into()))?;
     let segments = trajectory
         .waypoints()
         .windows(2)
@@ -542,7 +535,7 @@ pub fn pd_gains(
         bandwidth.omega,
         bandwidth.zeta,
     )
-    .map_err(SimError::Start)
+    .map_err(|e| SimError::Start(e.into()))
 }
 
 /// One closed-loop run of `kind` tracking `trajectory` from its start state over its whole

@@ -86,7 +86,7 @@ use nalgebra::Vector3;
 use thiserror::Error;
 
 use crate::dynamics::TaskState;
-use crate::error::num;
+use crate::error::{num, KinematicsError};
 use crate::kinematics::inverse::WorkingMode;
 
 /// Shortest segment between two waypoints (s); see [`min_segment`].
@@ -175,7 +175,7 @@ pub enum TrajectoryError {
         limit: usize,
     },
     /// A pose of the trajectory cannot be reached.
-    #[error("trajectory leaves the workspace at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): {why}", .x[0], .x[1].to_degrees(), .x[2].to_degrees())]
+    #[error("trajectory leaves the workspace at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): {error}", .x[0], .x[1].to_degrees(), .x[2].to_degrees())]
     OutOfWorkspace {
         /// Time (s).
         t: f64,
@@ -183,8 +183,9 @@ pub enum TrajectoryError {
         x: [f64; 3],
         /// Leg that cannot reach (1-based), if the failure is a leg's.
         leg: Option<usize>,
-        /// The kinematic error, one line.
-        why: String,
+        /// Why the pose cannot be reached.
+        #[source]
+        error: KinematicsError,
     },
     /// A leg comes closer to a serial singularity than allowed.
     #[error("trajectory comes too close to a leg singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): leg {leg} {} with |sin(phi - theta)| = {elbow_sine:.4} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), if *stretched { "nearly stretched" } else { "nearly folded" })]
@@ -232,7 +233,7 @@ pub enum TrajectoryError {
     },
     /// The limits of the model cannot be evaluated (the home pose of a `"home"` socket axis).
     #[error("joint limits: {0}")]
-    Limits(String),
+    Limits(#[source] crate::workspace::WorkspaceError),
 }
 
 /// Shortest segment allowed ending at time `t` (s): [`MIN_SEGMENT`], or 1e-12 of |t| when

@@ -136,7 +136,7 @@ pub fn validate_with(
     } else {
         Some(
             crate::workspace::Evaluator::limits_only(model, mode)
-                .map_err(|e| TrajectoryError::Limits(e.to_string()))?,
+                .map_err(TrajectoryError::Limits)?,
         )
     };
     let lc = limit_check.as_ref();
@@ -179,7 +179,7 @@ fn check_pose(
         t: time(),
         x: xa,
         leg: None,
-        why: e.to_string(),
+        error: e,
     })?;
     let s = pose.sphere_centres();
     let mut legs = [LegSolutions::default(); 3];
@@ -188,7 +188,7 @@ fn check_pose(
             t: time(),
             x: xa,
             leg: Some(i + 1),
-            why: e.to_string(),
+            error: e,
         })?;
         if leg.elbow_sine < limits.min_elbow_sine {
             let (theta, phi) = leg.get(mode.0[i]);

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use rrs3::design::evaluate::{home_pose, sweep_with_progress, Evaluation, Evaluator};
+use rrs3::design::evaluate::{
+    active_constraints, home_pose, sweep_with_progress, Evaluation, Evaluator,
+};
 use rrs3::design::optimise::{minimise, Trial};
 use rrs3::design::output::{
     best_row, csv_text, evaluation_json, pareto_rows, summary_json, task_trajectory,
@@ -365,38 +367,6 @@ fn run_optimiser(
         history: opt.history,
         active,
     })
-}
-
-/// Every constraint of the optimum with its margin and whether it is active (margin within
-/// its tolerance): parameter bounds (m, tolerance 1e-4 of the range), tilt capacity at each
-/// task height (rad, 1e-4 rad), the serial and parallel measures on the motion (1e-3).
-fn active_constraints(design: &Design, e: &Evaluation) -> Vec<(String, f64, bool)> {
-    let mut out = Vec::new();
-    for ((p, [lo, hi]), &x) in design.space.iter().zip(&e.params) {
-        let tol = 1e-4 * (hi - lo);
-        out.push((format!("{} >= {lo}", p.name()), x - lo, x - lo <= tol));
-        out.push((format!("{} <= {hi}", p.name()), hi - x, hi - x <= tol));
-    }
-    for (z, m) in design.task.check_heights().iter().zip(e.margins.tilt) {
-        if let Some(m) = m {
-            out.push((format!("tilt capacity at z = {z} m"), m, m.abs() <= 1e-4));
-        }
-    }
-    if let Some(m) = e.margins.serial {
-        out.push((
-            "serial measure on the motion".to_string(),
-            m,
-            m.abs() <= 1e-3,
-        ));
-    }
-    if let Some(m) = e.margins.parallel {
-        out.push((
-            "parallel measure on the motion".to_string(),
-            m,
-            m.abs() <= 1e-3,
-        ));
-    }
-    out
 }
 
 fn optimum_table(design: &Design, o: &OptimiseReport) -> Table {

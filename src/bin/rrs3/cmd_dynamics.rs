@@ -4,26 +4,15 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
+use rrs3::analysis::checks::relative_difference;
 use rrs3::analysis::{inverse_dynamics_batch, Method};
-use rrs3::dynamics::TaskState;
+use rrs3::dynamics::states_file::{read_states_file, STATE_COLUMNS};
 use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::state::{TaskPart, TaskState};
 use rrs3::Model;
 use serde_json::json;
 
 use crate::common::{parse_triple, print_json, write_atomic};
-
-/// The input columns of a states file (SPEC §6), SI units.
-pub const STATE_COLUMNS: [&str; 9] = [
-    "z",
-    "psi_x",
-    "psi_y",
-    "z_dot",
-    "psi_x_dot",
-    "psi_y_dot",
-    "z_ddot",
-    "psi_x_ddot",
-    "psi_y_ddot",
-];
 
 /// Arguments of `rrs3 dynamics`.
 #[derive(clap::Args)]
@@ -120,19 +109,11 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
         x_ddot: Vector3::new(accels[0], accels[1].to_radians(), accels[2].to_radians()),
         mode: a.mode,
     };
-    if let Err(e) = state.check_ranges() {
-        let flag = match &e {
-            rrs3::KinematicsError::OutOfRange { name, .. }
-            | rrs3::KinematicsError::NotFinite { name, .. } => {
-                if name.ends_with("_ddot") {
-                    "--accels"
-                } else if name.ends_with("_dot") {
-                    "--rates"
-                } else {
-                    "--z, --psi-x, --psi-y"
-                }
-            }
-            _ => "state",
+    if let Err((part, e)) = state.check_parts() {
+        let flag = match part {
+            TaskPart::Acceleration => "--accels",
+            TaskPart::Rate => "--rates",
+            TaskPart::Position => "--z, --psi-x, --psi-y",
         };
         bail!("{flag}: {e} (in SI units)");
     }
@@ -173,7 +154,7 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
     if results.len() > 1 {
         let base = results[0].1;
         for (m, tau) in &results[1..] {
-            let rel = (tau - base).norm() / base.norm().max(1e-300);
+            let rel = relative_difference(tau, &base);
             println!(
                 "{:<14} relative difference from {}: {rel:.2e}",
                 m.name(),
@@ -196,74 +177,6 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
     Ok(())
 }
 
-/// Reads a states CSV; errors name the file, the row (1-based, after the header) and the column.
-pub fn read_states(path: &std::path::Path, mode: WorkingMode) -> Result<Vec<TaskState>> {
-    let name = path.display();
-    let (file, _) =
-        rrs3::input_file::open_limited(path, rrs3::input_file::TABLE_LIMIT, "states file")
-            .map_err(|e| anyhow::anyhow!("{name}: cannot open states file: {}", e.reason()))?;
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(std::io::BufReader::new(file));
-    let headers = reader
-        .headers()
-        .with_context(|| format!("{name}: cannot read the header"))?
-        .clone();
-    if headers.is_empty() {
-        bail!(
-            "{name}: empty file (expected the header {})",
-            STATE_COLUMNS.join(",")
-        );
-    }
-    let mut index = [0usize; 9];
-    for (k, col) in STATE_COLUMNS.iter().enumerate() {
-        index[k] = headers.iter().position(|h| h == *col).with_context(|| {
-            format!(
-                "{name}: header lacks column '{col}' (expected {})",
-                STATE_COLUMNS.join(",")
-            )
-        })?;
-    }
-    if let Some(extra) = headers.iter().find(|h| !STATE_COLUMNS.contains(h)) {
-        bail!(
-            "{name}: unknown column '{extra}' (expected {})",
-            STATE_COLUMNS.join(",")
-        );
-    }
-    if let Some(twice) = STATE_COLUMNS
-        .iter()
-        .find(|c| headers.iter().filter(|h| h == *c).count() > 1)
-    {
-        bail!("{name}: column '{twice}' appears more than once in the header");
-    }
-    let mut states = Vec::new();
-    for (row, record) in reader.records().enumerate() {
-        let row = row + 1;
-        let record = record.with_context(|| format!("{name}, row {row}: malformed CSV"))?;
-        let mut v = [0.0; 9];
-        for (k, col) in STATE_COLUMNS.iter().enumerate() {
-            let field = record.get(index[k]).unwrap_or("");
-            v[k] = field
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .with_context(|| {
-                    format!("{name}, row {row}, column {col}: '{field}' is not a finite number")
-                })?;
-        }
-        states.push(TaskState {
-            x: Vector3::new(v[0], v[1], v[2]),
-            x_dot: Vector3::new(v[3], v[4], v[5]),
-            x_ddot: Vector3::new(v[6], v[7], v[8]),
-            mode,
-        });
-    }
-    if states.is_empty() {
-        bail!("{name}: no states after the header");
-    }
-    Ok(states)
-}
-
 fn run_file(
     model: &Model,
     input: &std::path::Path,
@@ -271,7 +184,7 @@ fn run_file(
     method: Method,
     mode: WorkingMode,
 ) -> Result<()> {
-    let states = read_states(input, mode)?;
+    let states = read_states_file(input, mode)?;
     let bar = if states.len() >= 20_000 {
         indicatif::ProgressBar::new(states.len() as u64)
     } else {

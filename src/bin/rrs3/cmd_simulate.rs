@@ -286,8 +286,7 @@ fn open_loop(
         .map_err(|e| anyhow::anyhow!("{name}: cannot read the torque table: {}", e.reason()))?;
     let table = TorqueTable::from_csv_str(&text, &name)?;
     let (t0, t1) = table.span();
-    let tol = 1e-9 * traj.end_time().abs().max(1.0);
-    if t0 > traj.start_time() + tol || t1 < traj.end_time() - tol {
+    if !table.covers(traj.start_time(), traj.end_time()) {
         bail!(
             "{name}: the table covers t = [{t0}, {t1}] s but the trajectory runs over [{}, {}] s",
             traj.start_time(),

@@ -1,14 +1,14 @@
 //! `rrs3 velocity`: velocity and acceleration analysis of one state, task → joint (from
 //! --rates/--accels) or joint → task (from --theta-rates/--theta-accels at a given pose).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use nalgebra::Vector3;
-use rrs3::kinematics::acceleration::task_accelerations;
+use rrs3::analysis::velocity::{RatesGiven, VelocityAnalysis};
 use rrs3::kinematics::forward::forward_kinematics;
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, JointConfiguration, WorkingMode};
 use rrs3::kinematics::singularity::SingularityMeasures;
-use rrs3::kinematics::velocity::{KinematicState, LegConstraints, Motion};
-use rrs3::{KinematicsError, Model, Pose, SingularityKind};
+use rrs3::kinematics::velocity::Motion;
+use rrs3::{Model, Pose};
 use serde_json::json;
 
 use crate::common::{cols, parse_triple, pose_json, pose_line, print_json};
@@ -184,17 +184,17 @@ fn analyse(
 }
 
 fn compute(model: &Model, a: &Args, pose: &Pose, joints: &JointConfiguration) -> Result<Computed> {
-    let (pose, joints) = (*pose, *joints);
-    let measures =
-        SingularityMeasures::from_constraints(model, &LegConstraints::new(model, &pose, &joints));
-    let (x_dot, x_ddot) = match (&a.rates, &a.theta_rates) {
+    let given = match (&a.rates, &a.theta_rates) {
         (Some(r), _) => {
             let r = parse_triple(r, "--rates")?;
             let acc = match &a.accels {
                 Some(s) => parse_triple(s, "--accels")?,
                 None => [0.0; 3],
             };
-            (task_si(r), task_si(acc))
+            RatesGiven::Task {
+                x_dot: task_si(r),
+                x_ddot: task_si(acc),
+            }
         }
         (None, Some(t)) => {
             let td = Vector3::from(parse_triple(t, "--theta-rates")?.map(f64::to_radians));
@@ -202,25 +202,17 @@ fn compute(model: &Model, a: &Args, pose: &Pose, joints: &JointConfiguration) ->
                 Some(s) => Vector3::from(parse_triple(s, "--theta-accels")?.map(f64::to_radians)),
                 None => Vector3::zeros(),
             };
-            task_accelerations(model, &pose, &joints, &td, &tdd)
-                .context("joint -> task map at this pose")?
+            RatesGiven::Joint {
+                theta_dot: td,
+                theta_ddot: tdd,
+            }
         }
         (None, None) => {
             bail!("give the task rates with --rates or the actuator rates with --theta-rates")
         }
     };
-    // Task → joint for every other rate. In the joint → task direction a serial singularity
-    // leaves ẋ, ẍ defined but not the maps from ẋ; report the task rates alone then.
-    let motion = match KinematicState::new(model, &pose, &joints, &x_dot) {
-        Ok(state) => Some(state.motion(&x_ddot)),
-        Err(KinematicsError::Singular { kind, .. })
-            if kind == SingularityKind::Serial && a.rates.is_none() =>
-        {
-            None
-        }
-        Err(e) => return Err(e).context("task -> joint map at this pose"),
-    };
-    Ok((x_dot, x_ddot, motion, measures))
+    let v = VelocityAnalysis::new(model, pose, joints, &given)?;
+    Ok((v.x_dot, v.x_ddot, v.motion, v.measures))
 }
 
 /// (m/s, deg/s, deg/s)-type triple → SI vector.

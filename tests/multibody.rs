@@ -745,33 +745,41 @@ fn a_generic_driven_pendulum_has_the_textbook_torque() {
     // inertia tensor with products of inertia: τ = (I_yy + m d²) θ̈ − m g d cos θ
     // (gravity's moment about y of the COM at d (cos θ, 0, −sin θ)). A second body welded to it
     // adds its mass and inertia as a rigid composite.
-    use rrs3::multibody::{Body, BodyId, Driver, Joint, SystemBuilder};
+    use rrs3::multibody::{Body, BodyId, Driver, HingeEnd, Joint, SystemBuilder, WeldEnd};
     let (m, d, g) = (3.0, 0.4, 9.81);
     let inertia = Matrix3::new(0.2, 0.01, -0.02, 0.01, 0.15, 0.03, -0.02, 0.03, 0.25);
     let mut b = SystemBuilder::new(Vector3::new(0.0, 0.0, -g));
     let link = b.add_body(Body::new("link", m, inertia));
     let hinge = b.add_joint(Joint::revolute(
         "hinge",
-        BodyId::Ground,
-        link,
-        Vector3::zeros(),
-        Vector3::new(-d, 0.0, 0.0),
-        Vector3::y(),
-        Vector3::y(),
-        Vector3::x(),
-        Vector3::x(),
+        HingeEnd {
+            body: BodyId::Ground,
+            point: Vector3::zeros(),
+            axis: Vector3::y(),
+            reference: Vector3::x(),
+        },
+        HingeEnd {
+            body: link,
+            point: Vector3::new(-d, 0.0, 0.0),
+            axis: Vector3::y(),
+            reference: Vector3::x(),
+        },
     ));
     // Weld a point mass-like body (m2, small inertia I2 about its COM) at 0.3 further along x.
     let (m2, i2) = (1.5, 0.01);
     let tip = b.add_body(Body::new("tip", m2, Matrix3::identity() * i2));
     b.add_joint(Joint::fixed(
         "weld",
-        link,
-        tip,
-        Vector3::new(0.3, 0.0, 0.0),
-        Vector3::zeros(),
-        Matrix3::identity(),
-        Matrix3::identity(),
+        WeldEnd {
+            body: link,
+            point: Vector3::new(0.3, 0.0, 0.0),
+            frame: Matrix3::identity(),
+        },
+        WeldEnd {
+            body: tip,
+            point: Vector3::zeros(),
+            frame: Matrix3::identity(),
+        },
     ));
     let angle = b.add_driver(Driver::JointAngle { joint: hinge });
     let sys = b.build().unwrap();

@@ -4,11 +4,11 @@
 
 use nalgebra::Vector3;
 
+use crate::error::SingularityKind;
 use crate::kinematics::acceleration::task_accelerations;
 use crate::kinematics::singularity::SingularityMeasures;
 use crate::kinematics::velocity::{KinematicState, LegConstraints, Motion};
 use crate::state::JointConfiguration;
-use crate::error::SingularityKind;
 use crate::{KinematicsError, Model, Pose};
 
 /// The rates an analysis starts from.

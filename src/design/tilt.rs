@@ -22,7 +22,8 @@ use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
-pub use crate::workspace::capacity::{RAY_END, RAY_STEP, TILT_TOL};
+pub use crate::workspace::capacity::RAY_END;
+pub(crate) use crate::workspace::capacity::{RAY_STEP, TILT_TOL};
 use crate::workspace::{Thresholds, WorkspaceError};
 
 /// Azimuths per height.
@@ -151,7 +152,7 @@ pub fn pose_usable(
     inverse_condition(&a) >= th.min_parallel
 }
 
-/// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ [`TILT_TOL`]; the usable end.
+/// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ `TILT_TOL`; the usable end.
 fn bisect(mut lo: f64, mut hi: f64, usable: impl Fn(f64) -> bool) -> f64 {
     while (hi - lo).abs() > TILT_TOL {
         let mid = 0.5 * (lo + hi);

@@ -1,7 +1,7 @@
 //! Inverse dynamics of many independent task states: the virtual-work torques (SPEC §4.1) of
 //! a slice of states written into a slice of results, on the calling thread
 //! ([`virtual_work_serial`], no heap allocation on success) or over every core in chunks of
-//! [`CHUNK`] states ([`virtual_work_parallel`], rayon). Each result equals
+//! `CHUNK` states ([`virtual_work_parallel`], rayon). Each result equals
 //! [`virtual_work::inverse_dynamics`] of its state, bit for bit.
 
 use nalgebra::Vector3;
@@ -11,7 +11,7 @@ use super::{virtual_work, TaskState};
 use crate::{KinematicsError, Model};
 
 /// States per parallel task of [`virtual_work_parallel`].
-pub const CHUNK: usize = 1024;
+pub(crate) const CHUNK: usize = 1024;
 
 /// τ (N·m) of `states[k]` into `out[k]`, on this thread.
 ///
@@ -28,7 +28,7 @@ pub fn virtual_work_serial(
     }
 }
 
-/// τ (N·m) of `states[k]` into `out[k]`, in chunks of [`CHUNK`] states over rayon's pool.
+/// τ (N·m) of `states[k]` into `out[k]`, in chunks of `CHUNK` states over rayon's pool.
 ///
 /// # Panics
 /// If the slices differ in length.

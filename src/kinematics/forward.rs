@@ -69,7 +69,7 @@
 //! Newton's method on (E12, E23, E31) in (φ1, φ2, φ3) with the analytic Jacobian
 //! ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k. A solution is accepted when
 //! max|(|S_i − S_k|² − 3p²)|, evaluated on the sphere centres in the base frame, is at most
-//! [`ACCEPT_RESIDUAL`]·3p². Duplicates (from the chart overlap, or two candidates refining to
+//! `ACCEPT_RESIDUAL`·3p². Duplicates (from the chart overlap, or two candidates refining to
 //! the same mode) are merged.
 //!
 //! # Where the polynomial is not enough
@@ -125,10 +125,10 @@ pub const MAX_ASSEMBLY_MODES: usize = 16;
 
 /// A solution is accepted when its residual max|(|S_i − S_k|² − 3p²)| ≤ `ACCEPT_RESIDUAL`·3p²
 /// (relative; 8.9e-13 m² for the default machine). Refined solutions are typically at 1e-16.
-pub const ACCEPT_RESIDUAL: f64 = 1e-12;
+pub(crate) const ACCEPT_RESIDUAL: f64 = 1e-12;
 
 /// Two solutions whose upper-link angles all agree within this (rad) are the same mode.
-pub const DUPLICATE_TOL: f64 = 1e-7;
+pub(crate) const DUPLICATE_TOL: f64 = 1e-7;
 
 /// Overlap of the two charts beyond |t| = 1 (t = tan(φ3/2) and s = cot(φ3/2)).
 const CHART_OVERLAP: f64 = 1e-3;
@@ -155,7 +155,7 @@ const GLOBAL_SWEEP: usize = 2048;
 
 /// A mode is flagged singular when 1/(‖J‖_F ‖J⁻¹‖_F) of its closure Jacobian (a reciprocal
 /// condition number, within a factor 3 of σ_min/σ_max) is below this.
-pub const SINGULAR_TOL: f64 = 1e-2;
+pub(crate) const SINGULAR_TOL: f64 = 1e-2;
 
 /// An unproven mode is merged with every mode within this many times its own reciprocal
 /// condition number (rad): near a fold the two merging roots lie about 2σ_min/|J′| apart.
@@ -197,7 +197,7 @@ pub struct FkSolution {
     /// solutions is the number of real roots, with multiplicity, that were found.
     pub multiplicity: usize,
     /// Whether the closure Jacobian ∂(E12, E23, E31)/∂(φ1, φ2, φ3) is ill-conditioned here
-    /// (reciprocal condition number below [`SINGULAR_TOL`]): a fold of the assembly
+    /// (reciprocal condition number below `SINGULAR_TOL`): a fold of the assembly
     /// (parallel singularity) at or near this pose. Always true when `multiplicity` > 1.
     pub singular: bool,
 }

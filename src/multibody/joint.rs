@@ -73,34 +73,49 @@ pub struct Joint {
     pub kind: JointKind,
 }
 
+/// One end of a revolute joint, in the frame of its body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HingeEnd {
+    /// The body (may be the ground).
+    pub body: BodyId,
+    /// Joint point (m).
+    pub point: Vector3<f64>,
+    /// Joint axis (normalised when the system is built).
+    pub axis: Vector3<f64>,
+    /// Zero-angle reference, perpendicular to the axis: the joint angle is the rotation of
+    /// the child's reference from the parent's about the axis.
+    pub reference: Vector3<f64>,
+}
+
+/// One end of a weld, in the frame of its body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WeldEnd {
+    /// The body (may be the ground).
+    pub body: BodyId,
+    /// Joint point (m).
+    pub point: Vector3<f64>,
+    /// Joint frame: columns are its axes (orthonormal, det +1).
+    pub frame: Matrix3<f64>,
+}
+
 /// At most this many equations per joint (a weld).
 pub const MAX_JOINT_ROWS: usize = 6;
 
 impl Joint {
-    /// A revolute joint; see [`JointKind::Revolute`] for the arguments (body frames, m).
-    #[allow(clippy::too_many_arguments)]
-    pub fn revolute(
-        name: &str,
-        parent: BodyId,
-        child: BodyId,
-        parent_point: Vector3<f64>,
-        child_point: Vector3<f64>,
-        parent_axis: Vector3<f64>,
-        child_axis: Vector3<f64>,
-        parent_ref: Vector3<f64>,
-        child_ref: Vector3<f64>,
-    ) -> Joint {
+    /// A revolute joint between the bodies of `parent` and `child`, its point, axis and
+    /// zero-angle reference given in each body's frame (see [`JointKind::Revolute`]).
+    pub fn revolute(name: &str, parent: HingeEnd, child: HingeEnd) -> Joint {
         Joint {
             name: name.to_string(),
-            parent,
-            child,
+            parent: parent.body,
+            child: child.body,
             kind: JointKind::Revolute {
-                parent_point,
-                child_point,
-                parent_axis,
-                child_axis,
-                parent_ref,
-                child_ref,
+                parent_point: parent.point,
+                child_point: child.point,
+                parent_axis: parent.axis,
+                child_axis: child.axis,
+                parent_ref: parent.reference,
+                child_ref: child.reference,
             },
         }
     }
@@ -124,25 +139,18 @@ impl Joint {
         }
     }
 
-    /// A weld; the joint frames are given by rotation matrices in each body's frame.
-    pub fn fixed(
-        name: &str,
-        parent: BodyId,
-        child: BodyId,
-        parent_point: Vector3<f64>,
-        child_point: Vector3<f64>,
-        parent_frame: Matrix3<f64>,
-        child_frame: Matrix3<f64>,
-    ) -> Joint {
+    /// A weld between the bodies of `parent` and `child`: their joint points and joint
+    /// frames (rotation matrices in each body's frame) coincide.
+    pub fn fixed(name: &str, parent: WeldEnd, child: WeldEnd) -> Joint {
         Joint {
             name: name.to_string(),
-            parent,
-            child,
+            parent: parent.body,
+            child: child.body,
             kind: JointKind::Fixed {
-                parent_point,
-                child_point,
-                parent_frame,
-                child_frame,
+                parent_point: parent.point,
+                child_point: child.point,
+                parent_frame: parent.frame,
+                child_frame: child.frame,
             },
         }
     }

@@ -53,7 +53,7 @@ use thiserror::Error;
 use super::body::{Body, BodyId, Placement};
 use super::driver::{Actuator, Driver, Motion, PointForce, Prescribed};
 use super::forward_dynamics::{DriftReport, ForwardOptions, ForwardWorkspace};
-use super::joint::Joint;
+use super::joint::{HingeEnd, Joint, WeldEnd};
 use super::solve::JointReaction;
 use super::system::{State, System, SystemBuilder, Workspace};
 use super::MultibodyError;
@@ -363,25 +363,33 @@ impl Manipulator {
             let (lw, uw) = (BodyId::Body(lower[i]), BodyId::Body(upper[i]));
             base_joint[i] = b.add_joint(Joint::revolute(
                 &format!("base hinge {}", i + 1),
-                BodyId::Ground,
-                lw,
-                model.base_joint(i),
-                Vector3::new(-lo.com_distance, 0.0, 0.0),
-                model.joint_axis(i),
-                ey,
-                model.radial(i),
-                ex,
+                HingeEnd {
+                    body: BodyId::Ground,
+                    point: model.base_joint(i),
+                    axis: model.joint_axis(i),
+                    reference: model.radial(i),
+                },
+                HingeEnd {
+                    body: lw,
+                    point: Vector3::new(-lo.com_distance, 0.0, 0.0),
+                    axis: ey,
+                    reference: ex,
+                },
             ));
             elbow_joint[i] = b.add_joint(Joint::revolute(
                 &format!("elbow {}", i + 1),
-                lw,
-                uw,
-                Vector3::new(l1 - lo.com_distance, 0.0, 0.0),
-                Vector3::new(-up.com_distance, 0.0, 0.0),
-                ey,
-                ey,
-                ex,
-                ex,
+                HingeEnd {
+                    body: lw,
+                    point: Vector3::new(l1 - lo.com_distance, 0.0, 0.0),
+                    axis: ey,
+                    reference: ex,
+                },
+                HingeEnd {
+                    body: uw,
+                    point: Vector3::new(-up.com_distance, 0.0, 0.0),
+                    axis: ey,
+                    reference: ex,
+                },
             ));
             sphere_joint[i] = b.add_joint(Joint::spherical(
                 &format!("sphere {}", i + 1),
@@ -395,12 +403,16 @@ impl Manipulator {
             let off = model.payload().map_or(0.0, |p| p.com_offset);
             b.add_joint(Joint::fixed(
                 "payload weld",
-                BodyId::Body(platform),
-                BodyId::Body(k),
-                Vector3::z() * (off - dp),
-                Vector3::zeros(),
-                Matrix3::identity(),
-                Matrix3::identity(),
+                WeldEnd {
+                    body: BodyId::Body(platform),
+                    point: Vector3::z() * (off - dp),
+                    frame: Matrix3::identity(),
+                },
+                WeldEnd {
+                    body: BodyId::Body(k),
+                    point: Vector3::zeros(),
+                    frame: Matrix3::identity(),
+                },
             ))
         });
         let hinge_driver = base_joint.map(|joint| b.add_driver(Driver::JointAngle { joint }));

@@ -64,7 +64,7 @@ pub mod system;
 
 pub use body::{Body, BodyId, Placement};
 pub use driver::{Actuator, Driver, Motion, PointForce, Prescribed};
-pub use joint::{Joint, JointKind};
+pub use joint::{HingeEnd, Joint, JointKind, WeldEnd};
 pub use system::{State, System, SystemBuilder, Workspace};
 
 use thiserror::Error;

@@ -61,11 +61,11 @@ use super::system::{motion_of, State, System, Workspace};
 use super::MultibodyError;
 
 /// Newton's method stops when every residual is below this (m or rad).
-pub const ASSEMBLY_TOL: f64 = 1e-13;
+pub(crate) const ASSEMBLY_TOL: f64 = 1e-13;
 /// Newton iterations allowed.
-pub const ASSEMBLY_MAX_ITER: usize = 40;
+pub(crate) const ASSEMBLY_MAX_ITER: usize = 40;
 /// LU pivots below this times the largest Jacobian entry count as singular.
-pub const PIVOT_TOL: f64 = 1e-11;
+pub(crate) const PIVOT_TOL: f64 = 1e-11;
 
 /// The outcome of an assembly (position solve).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -369,7 +369,7 @@ impl System {
     }
 
     /// Projects a state onto the joint constraint manifold in the mass metric (module docs):
-    /// Newton iterations on the positions until |Φ| ≤ [`ASSEMBLY_TOL`], then the velocities.
+    /// Newton iterations on the positions until |Φ| ≤ `ASSEMBLY_TOL`, then the velocities.
     pub fn project(
         &self,
         ws: &mut Workspace,

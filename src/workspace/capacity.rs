@@ -3,8 +3,8 @@
 //! - **Tilt capacity** at height z: the largest tilt t such that every orientation with tilt
 //!   ≤ t, at every azimuth, is usable all along the ray from zero tilt. Per azimuth a, the
 //!   ray ψ(t) = [`psi_of_tilt`](crate::orientation::psi_of_tilt)(t, a) is stepped outward from
-//!   t = 0 in steps of [`RAY_STEP`] (0.25°) to the first unusable step, and that bracket is
-//!   bisected to [`TILT_TOL`] (1e-7 rad); the reported tilt is the bracket's usable end. Rays
+//!   t = 0 in steps of `RAY_STEP` (0.25°) to the first unusable step, and that bracket is
+//!   bisected to `TILT_TOL` (1e-7 rad); the reported tilt is the bracket's usable end. Rays
 //!   end at [`RAY_END`] (89°). At least 720 azimuths a_k = −π + 2πk/n, then the worst one is
 //!   refined by golden-section search between its neighbours. 0 when the zero-tilt pose is not
 //!   usable. The stepping is exact up to features narrower than one step along the ray.
@@ -13,7 +13,7 @@
 //!   [`tilt_capacity_min`]: rays stepped only up to the smallest capacity found so far, which
 //!   leaves the capacity and its azimuth unchanged.
 //! - **Heave range**: from the home height, the zero-tilt pose is stepped up and down in 1 mm
-//!   steps to the first unusable height and each end bisected to [`HEAVE_TOL`] (1e-7 m).
+//!   steps to the first unusable height and each end bisected to `HEAVE_TOL` (1e-7 m).
 //! - **Home** (for a model without the `home` key): zero-tilt heights from 0 to l1 + l2 in
 //!   steps of at most 1 mm, the widest run of usable ones (ends bisected to 1e-7 m), its
 //!   midpoint.
@@ -29,15 +29,15 @@ use super::measures::Evaluator;
 use super::WorkspaceError;
 
 /// Largest step along a tilt ray (rad): 0.25°.
-pub const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
+pub(crate) const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
 /// End of every tilt ray (rad): 89°.
 pub const RAY_END: f64 = 89.0 * std::f64::consts::PI / 180.0;
 /// Bisection tolerance of a ray's first unusable tilt (rad).
-pub const TILT_TOL: f64 = 1e-7;
+pub(crate) const TILT_TOL: f64 = 1e-7;
 /// Bisection tolerance of the heave range's ends (m).
-pub const HEAVE_TOL: f64 = 1e-7;
+pub(crate) const HEAVE_TOL: f64 = 1e-7;
 /// Step of the heave and home scans (m).
-pub const HEIGHT_STEP: f64 = 1e-3;
+pub(crate) const HEIGHT_STEP: f64 = 1e-3;
 
 /// Bisects [lo, hi] (f(lo) true, f(hi) false) to a width ≤ tol; returns (lo, hi).
 fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, f64) {
@@ -229,7 +229,7 @@ fn refine(ev: &Evaluator, z: f64, n_azimuth: usize, per_azimuth: Vec<(f64, f64)>
 }
 
 /// The zero-tilt heave range [lo, hi] (m) around the home height: both ends usable, the
-/// heights just beyond them (within [`HEAVE_TOL`]) not.
+/// heights just beyond them (within `HEAVE_TOL`) not.
 pub fn heave_range(ev: &Evaluator) -> Result<[f64; 2], WorkspaceError> {
     let z0 = ev.home()[0];
     let ok = |z: f64| ev.usable(z, 0.0, 0.0);

@@ -8,7 +8,7 @@
 //! with the reference route (`solve_leg` + `SingularityMeasures`) to round-off (tested).
 //!
 //! [`usable_decision`] turns them into a decision that is the reference decision whenever it
-//! is not [`Decision::Undecided`]: every comparison is made with a margin ([`MARGIN`]) far above
+//! is not [`Decision::Undecided`]: every comparison is made with a margin (`MARGIN`) far above
 //! the kernel's round-off, and the parallel test first tries the certified lower bound
 //! σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/σ1³ ≥ |det Â|/‖Â‖_F³ before the closed-form singular
 //! values. The caller falls back to the reference route on [`Decision::Undecided`].
@@ -27,7 +27,7 @@ use crate::pose::Pose;
 
 /// Margin of every fast comparison (dimensionless for the measures, m for the reach): far
 /// above the kernel's round-off (≈ 1e-15) and far below anything a bisection to 1e-7 sees.
-pub const MARGIN: f64 = 1e-9;
+pub(crate) const MARGIN: f64 = 1e-9;
 
 /// The answer of the fast usable test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,16 +36,16 @@ pub enum Decision {
     Usable,
     /// Not usable (the reference test says so too).
     Unusable,
-    /// Within [`MARGIN`] of a threshold or of a leg's reach: ask the reference test.
+    /// Within `MARGIN` of a threshold or of a leg's reach: ask the reference test.
     Undecided,
 }
 
 /// What the kernel computes at a pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Kernel {
-    /// A leg cannot reach (by more than [`MARGIN`] beyond round-off).
+    /// A leg cannot reach (by more than `MARGIN` beyond round-off).
     Unreachable,
-    /// A leg is within [`MARGIN`] of its reach boundary.
+    /// A leg is within `MARGIN` of its reach boundary.
     NearReach,
     /// Every leg reaches: the serial measure min |sin(φ_i − θ_i)| and Â = A·diag(1, 1/p, 1/p).
     Measures {
@@ -79,7 +79,7 @@ pub fn pose_kernel(
 /// [`Pose::new`](crate::Pose::new) at [`psi_of_tilt`](crate::orientation::psi_of_tilt)(t, a),
 /// equal to round-off, tested), and cos ψy = √(w_y² + w_z²), sin ψy = w_x,
 /// cos ψx = w_z / cos ψy, sin ψx = −w_y / cos ψy for the Jacobians. `None` where
-/// [`Pose::new`](crate::Pose::new) could refuse the pose (cos ψx + cos ψy within [`MARGIN`] of
+/// [`Pose::new`](crate::Pose::new) could refuse the pose (cos ψx + cos ψy within `MARGIN` of
 /// its bound 1e-9), or at a tilt of 90° or more.
 #[inline]
 #[must_use]

@@ -20,9 +20,9 @@ use super::map::WorkspaceMap;
 use super::measures::Evaluator;
 
 /// Relative tolerance of a parallel locus point: |det Â| / (‖Â₁‖‖Â₂‖‖Â₃‖).
-pub const PARALLEL_LOCUS_TOL: f64 = 1e-9;
+pub(crate) const PARALLEL_LOCUS_TOL: f64 = 1e-9;
 /// Tolerance of a serial locus point on the normalised discriminant.
-pub const SERIAL_LOCUS_TOL: f64 = 1e-12;
+pub(crate) const SERIAL_LOCUS_TOL: f64 = 1e-12;
 
 /// Which singularity a curve belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -11,7 +11,7 @@
 //!   checks that they change no torque): a thin rod has its transverse moment equal to I1 and a
 //!   small axial one; I1/10 keeps the mass matrix well conditioned.
 //! - Upper link i: frame Z(α_i)·Y(φ_i), COM at d2 from the elbow, inertia diag(I2/10, I2, I2).
-//! - Platform: frame uvw (R), COM at O7 + dp·w, inertia diag(Ip) in uvw.
+//! - Platform: frame uvw (R), COM at O7 + R·c (c in uvw), inertia I (about the COM, uvw).
 //! - Payload (if the model has one): frame uvw, COM at O7 + offset·w, its inertia in uvw, welded
 //!   to the platform.
 //!
@@ -91,7 +91,8 @@ pub enum ManipulatorError {
 
 impl ManipulatorError {
     /// The singularity a singular solve stands for: serial (a leg) in the assembly, parallel
-    /// (the platform) in the dynamics; `None` for every other failure.
+    /// (the platform) in the dynamics and in every failure of forward dynamics; `None` for
+    /// every other failure.
     pub fn singularity(&self) -> Option<crate::error::SingularityKind> {
         use crate::error::SingularityKind;
         match self {
@@ -99,9 +100,7 @@ impl ManipulatorError {
                 Some(SingularityKind::Serial)
             }
             ManipulatorError::Dynamics(MultibodyError::Singular { .. })
-            | ManipulatorError::Simulation(MultibodyError::Singular { .. }) => {
-                Some(SingularityKind::Parallel)
-            }
+            | ManipulatorError::Simulation(_) => Some(SingularityKind::Parallel),
             _ => None,
         }
     }
@@ -342,19 +341,11 @@ impl Manipulator {
             )));
         }
         let pl = model.platform();
-        let dp = pl.com_offset;
-        let platform = body_index(b.add_body(Body::new(
-            "platform",
-            pl.mass,
-            Matrix3::from_diagonal(&Vector3::from(pl.inertia)),
-        )));
-        let payload = model.payload().map(|py| {
-            body_index(b.add_body(Body::new(
-                "payload",
-                py.mass,
-                Matrix3::from_diagonal(&Vector3::from(py.inertia)),
-            )))
-        });
+        let dp = pl.com_uvw();
+        let platform = body_index(b.add_body(Body::new("platform", pl.mass, pl.inertia_uvw())));
+        let payload = model
+            .payload()
+            .map(|py| body_index(b.add_body(Body::new("payload", py.mass, py.inertia_uvw()))));
         let (ex, ey) = (Vector3::x(), Vector3::y());
         let mut base_joint = [0; 3];
         let mut elbow_joint = [0; 3];
@@ -396,16 +387,16 @@ impl Manipulator {
                 uw,
                 BodyId::Body(platform),
                 Vector3::new(l2 - up.com_distance, 0.0, 0.0),
-                model.platform_joint(i) - Vector3::z() * dp,
+                model.platform_joint(i) - dp,
             ));
         }
         let weld = payload.map(|k| {
-            let off = model.payload().map_or(0.0, |p| p.com_offset);
+            let off = model.payload().map_or(Vector3::zeros(), |p| p.com_uvw());
             b.add_joint(Joint::fixed(
                 "payload weld",
                 WeldEnd {
                     body: BodyId::Body(platform),
-                    point: Vector3::z() * (off - dp),
+                    point: off - dp,
                     frame: Matrix3::identity(),
                 },
                 WeldEnd {
@@ -416,7 +407,7 @@ impl Manipulator {
             ))
         });
         let hinge_driver = base_joint.map(|joint| b.add_driver(Driver::JointAngle { joint }));
-        let o7_in_platform = -Vector3::z() * dp;
+        let o7_in_platform = -dp;
         let task_driver = [
             b.add_driver(Driver::PointCoordinate {
                 body: platform,
@@ -500,7 +491,7 @@ impl Manipulator {
     }
     /// O7 in the platform's body frame (m).
     pub fn o7_in_platform(&self) -> Vector3<f64> {
-        -Vector3::z() * self.model.platform().com_offset
+        -self.model.platform().com_uvw()
     }
 
     /// The prescribed task coordinates of a state.
@@ -536,10 +527,10 @@ impl Manipulator {
                 q: qu,
             };
         }
-        let w = rot.column(2).into_owned();
-        pos[self.platform] = Placement::from_matrix(o7 + w * self.model.platform().com_offset, rot);
+        let com = self.model.platform().com_uvw();
+        pos[self.platform] = Placement::from_matrix(o7 + rot * com, rot);
         if let (Some(k), Some(py)) = (self.payload, self.model.payload()) {
-            pos[k] = Placement::from_matrix(o7 + w * py.com_offset, rot);
+            pos[k] = Placement::from_matrix(o7 + rot * py.com_uvw(), rot);
         }
     }
 

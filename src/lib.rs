@@ -23,6 +23,7 @@
 pub mod actuator;
 pub mod analysis;
 pub mod atomic_file;
+pub mod csv_table;
 pub mod design;
 pub mod dynamics;
 pub mod error;

@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use nalgebra::Vector3;
+use rrs3::analysis::method::MethodError;
 use rrs3::analysis::{inverse_dynamics_batch, Method};
 use rrs3::dynamics::{lagrange, TaskState};
 use rrs3::kinematics::forward::forward_kinematics;
@@ -16,7 +17,10 @@ use rrs3::kinematics::singularity::{singularity_measures, PARALLEL_KIND, SERIAL_
 use rrs3::kinematics::velocity::KinematicState;
 use rrs3::mjcf::{MjcfError, MjcfOptions};
 use rrs3::model::{ExternalLoad, Geometry, Link, PlatformBody};
+use rrs3::multibody::manipulator::ManipulatorError;
+use rrs3::multibody::MultibodyError;
 use rrs3::simulate::control::ComputedTorqueGains;
+use rrs3::simulate::plant::PlantError;
 use rrs3::simulate::run::{NoiseStd, SimError, SimOptions, SimRun};
 use rrs3::simulate::torque_table::{TorqueTable, TorqueTableError};
 use rrs3::simulate::tracking::{
@@ -127,7 +131,49 @@ impl Failure {
         x: &[f64; 3],
         mode: WorkingMode,
     ) -> Failure {
-        let mut f = Failure::from_kinematics(e);
+        Failure::from_kinematics(e).at_state(model, x, mode)
+    }
+
+    /// A failure of the multibody module: a singular solve is a serial or parallel
+    /// singularity, a failed assembly an other one, a non-finite input a value error.
+    fn from_multibody(e: &ManipulatorError) -> Failure {
+        let message = e.to_string();
+        if matches!(
+            e,
+            ManipulatorError::NotFinite { .. }
+                | ManipulatorError::Assembly(MultibodyError::NotFinite { .. })
+                | ManipulatorError::Dynamics(MultibodyError::NotFinite { .. })
+        ) {
+            return Failure::new(Kind::Value, message);
+        }
+        Failure {
+            singularity: Some(match e.singularity() {
+                Some(SERIAL_KIND) => "serial",
+                Some(PARALLEL_KIND) => "parallel",
+                None => "other",
+            }),
+            ..Failure::new(Kind::Singularity, message)
+        }
+    }
+
+    fn from_method(e: &MethodError) -> Failure {
+        match e {
+            MethodError::Kinematics(k) => Failure::from_kinematics(k),
+            MethodError::Multibody(m) => Failure::from_multibody(m),
+        }
+    }
+
+    fn from_plant(e: &PlantError) -> Failure {
+        match e {
+            PlantError::Kinematics(k) => Failure::from_kinematics(k),
+            PlantError::Multibody(m) => Failure::from_multibody(m),
+        }
+    }
+
+    /// A singularity at the task state (x, mode) gets its leg and measure from the library's
+    /// singularity measures of that state.
+    fn at_state(self, model: &Model, x: &[f64; 3], mode: WorkingMode) -> Failure {
+        let mut f = self;
         if f.kind == Kind::Singularity {
             if let Ok(pose) = Pose::new(model, x[0], x[1], x[2]) {
                 if let Ok(joints) = inverse_kinematics_mode(model, &pose, mode) {
@@ -212,7 +258,7 @@ impl From<SimError> for Failure {
         match e {
             SimError::Start(k) => Failure {
                 message: format!("cannot start the simulation: {k}"),
-                ..Failure::from_kinematics(&k)
+                ..Failure::from_plant(&k)
             },
             SimError::Model(m) => Failure::new(Kind::Model, format!("controller model: {m}")),
             other => Failure::value(other.to_string()),
@@ -524,7 +570,7 @@ pub fn torques(
     method
         .inverse_dynamics(model, &s)
         .map(|t| [t.x, t.y, t.z])
-        .map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+        .map_err(|e| Failure::from_method(&e).at_state(model, x, mode))
 }
 
 /// τ (N·m) of every state of a batch (rows of three in `x`, `x_dot`, `x_ddot`), written to
@@ -550,7 +596,9 @@ pub fn torques_batch(
             Ok(t) => out.copy_from_slice(t.as_slice()),
             Err(e) => {
                 let xk = [x[3 * k], x[3 * k + 1], x[3 * k + 2]];
-                return Err(Failure::from_kinematics_at(e, model, &xk, mode).at_index(k));
+                return Err(Failure::from_method(e)
+                    .at_state(model, &xk, mode)
+                    .at_index(k));
             }
         }
     }

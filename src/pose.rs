@@ -50,11 +50,29 @@ impl Pose {
         if sum <= 1e-9 {
             return Err(KinematicsError::TiltOutOfRange { sum });
         }
+        Ok(Pose::from_sin_cos(
+            model,
+            z,
+            (psi_x, psi_x.sin_cos()),
+            (psi_y, psi_y.sin_cos()),
+            sum,
+        ))
+    }
+
+    /// [`Pose::new`] given (sin ψ, cos ψ) of both angles (from `sin_cos`) and
+    /// sum = cos ψx + cos ψy (from `cos`), already checked: the same operations, so the same
+    /// bits, for loops over a grid that compute the trigonometry once per row and column.
+    #[inline]
+    pub(crate) fn from_sin_cos(
+        model: &Model,
+        z: f64,
+        (psi_x, (sa, ca)): (f64, (f64, f64)),
+        (psi_y, (sb, cb)): (f64, (f64, f64)),
+        sum: f64,
+    ) -> Pose {
         // The f64 path of `dependent_coordinates` with one sine-cosine pair per angle: from
         // tan ψz = −sin ψx sin ψy / (cos ψx + cos ψy) and |ψz| < 90° (the denominator is
         // positive), cos ψz = 1/√(1 + tan²ψz) and sin ψz = tan ψz · cos ψz.
-        let (sa, ca) = psi_x.sin_cos();
-        let (sb, cb) = psi_y.sin_cos();
         let tan_c = -(sa * sb) / sum;
         let cc = 1.0 / (1.0 + tan_c * tan_c).sqrt();
         let sc = tan_c * cc;
@@ -70,14 +88,14 @@ impl Pose {
             ca * cb,
         );
         let p = model.p();
-        Ok(Pose {
+        Pose {
             o7: Vector3::new(0.5 * p * (r[(0, 0)] - r[(1, 1)]), -(p * r[(1, 0)]), z),
             psi_x,
             psi_y,
             psi_z: tan_c.atan(),
             rotation: r,
             p,
-        })
+        }
     }
 
     /// A pose from a platform placement found otherwise (forward kinematics): O7 (m) and the

@@ -193,6 +193,11 @@ fn workspace_pose_checks_allocate_nothing() {
         ("fast usable", allocations(|| ev.usable(0.9, 0.2, -0.1))),
         ("fast tilt", allocations(|| ev.usable_tilt(0.9, 0.3, 1.1))),
         ("fast tilt ray", allocations(|| ray_capacity(&ev, 0.9, 0.7))),
+        ("map row", {
+            let map = rrs3::workspace::WorkspaceMap::compute(&ev, 0.9, 0.7, 41).unwrap();
+            let mut row = vec![PoseMeasures::UNDEFINED; 41];
+            allocations(|| map.row_into(&ev, 1.0, 7, &mut row))
+        }),
         (
             "kernel",
             allocations(|| {

@@ -532,3 +532,50 @@ fn tilt_kernel_matches_the_pose_kernel_and_the_reference() {
     }
     assert!(compared > 5_000, "{compared}");
 }
+
+/// Bits of every number of a cell (NaN as one value), for exact comparisons.
+fn cell_bits(c: &rrs3::workspace::PoseMeasures) -> Vec<u64> {
+    let mut v = vec![c.z, c.psi_x, c.psi_y, c.tilt, c.azimuth, c.serial, c.parallel];
+    v.extend([c.conditioning, c.speed_ratio_max, c.speed_ratio_min, c.det_a]);
+    v.extend(c.margins);
+    v.extend(c.tau_static);
+    v.extend(c.leg_reach);
+    let mut bits: Vec<u64> = v
+        .iter()
+        .map(|x| if x.is_nan() { u64::MAX } else { x.to_bits() })
+        .collect();
+    bits.extend([
+        u64::from(c.reachable),
+        u64::from(c.usable),
+        c.unreachable_leg as u64,
+    ]);
+    bits.extend(c.margin_legs.iter().map(|&l| l as u64));
+    bits
+}
+
+#[test]
+fn map_cells_equal_the_pose_measures_bit_for_bit() {
+    // The map's one-pass cell against `Evaluator::measure` (the kinematic state, the
+    // generalized loads): on the default model, on b ≠ p and with every limit, at heights
+    // where the legs stretch, fold and lose their reach within the map, and after a
+    // recompute at another height.
+    let mut kinds = [0usize; 3];
+    for (model, zs) in [
+        (Model::default(), vec![0.9, 0.62, 1.36, 1.5]),
+        (b_ne_p(), vec![0.95, 0.7, 1.3]),
+        (limited(SphereAxis::Home), vec![0.9, 0.8]),
+    ] {
+        let ev = default_ev(&model);
+        let mut map = WorkspaceMap::compute(&ev, zs[0], 40f64.to_radians(), 51).unwrap();
+        for &z in &zs {
+            map.recompute(&ev, z);
+            for c in &map.cells {
+                let want = ev.measure(z, c.psi_x, c.psi_y);
+                assert_eq!(cell_bits(c), cell_bits(&want), "z = {z}: {c:?} vs {want:?}");
+                kinds[usize::from(c.reachable) + usize::from(c.usable)] += 1;
+            }
+        }
+    }
+    // Unreachable, reachable and usable cells all occur.
+    assert!(kinds.iter().all(|&k| k > 0), "{kinds:?}");
+}

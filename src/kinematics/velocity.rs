@@ -348,8 +348,17 @@ pub(crate) struct PlatformFrame {
 
 impl PlatformFrame {
     pub(crate) fn new(model: &Model, pose: &Pose) -> PlatformFrame {
-        let (sin_x, cos_x) = pose.psi_x.sin_cos();
-        let (sin_y, cos_y) = pose.psi_y.sin_cos();
+        PlatformFrame::from_sin_cos(model, pose, pose.psi_x.sin_cos(), pose.psi_y.sin_cos())
+    }
+
+    /// [`PlatformFrame::new`] given (sin ψx, cos ψx) and (sin ψy, cos ψy) (from `sin_cos`).
+    #[inline]
+    pub(crate) fn from_sin_cos(
+        model: &Model,
+        pose: &Pose,
+        (sin_x, cos_x): (f64, f64),
+        (sin_y, cos_y): (f64, f64),
+    ) -> PlatformFrame {
         let k = 1.0 + cos_x * cos_y;
         let r = &pose.rotation;
         let u = r.column(0).into_owned();

@@ -12,7 +12,8 @@
 
 use rayon::prelude::*;
 
-use super::measures::{Evaluator, PoseMeasures};
+use super::measures::{tilt_azimuth_of, Evaluator, GridAngle, PoseMeasures};
+use crate::{Model, Pose};
 use super::WorkspaceError;
 
 /// Checks a tilt range T (rad) and a resolution N of a map.
@@ -61,6 +62,10 @@ pub struct WorkspaceMap {
     pub psi: Vec<f64>,
     /// The measures, row-major with ψy fastest.
     pub cells: Vec<PoseMeasures>,
+    /// The grid values with their trigonometry.
+    angles: Vec<GridAngle>,
+    /// Tilt and azimuth (rad) of every node, row-major: they do not depend on the height.
+    orientation: Vec<(f64, f64)>,
 }
 
 impl WorkspaceMap {
@@ -72,30 +77,44 @@ impl WorkspaceMap {
         n: usize,
     ) -> Result<WorkspaceMap, WorkspaceError> {
         check_grid(tilt_max, n)?;
+        let psi = grid(tilt_max, n);
+        let angles: Vec<GridAngle> = psi.iter().map(|&v| GridAngle::new(v)).collect();
+        let orientation = orientations(ev.model(), &angles);
         let mut map = WorkspaceMap {
             z,
             tilt_max,
             n,
-            psi: grid(tilt_max, n),
+            psi,
             cells: vec![PoseMeasures::UNDEFINED; n * n],
+            angles,
+            orientation,
         };
         map.recompute(ev, z);
         Ok(map)
     }
 
-    /// Recomputes the map in place at height z (m): no allocation beyond rayon's own.
+    /// Recomputes the map in place at height z (m), rows in parallel (rayon): every cell
+    /// equal to [`Evaluator::measure`] there, bit for bit; no allocation beyond rayon's own.
     pub fn recompute(&mut self, ev: &Evaluator, z: f64) {
         self.z = z;
-        let psi = &self.psi;
         let n = self.n;
-        self.cells
+        let mut cells = std::mem::take(&mut self.cells);
+        cells
             .par_chunks_mut(n)
             .enumerate()
-            .for_each(|(i, row)| {
-                for (j, cell) in row.iter_mut().enumerate() {
-                    ev.measure_into(z, psi[i], psi[j], cell);
-                }
-            });
+            .for_each(|(i, row)| self.row_into(ev, z, i, row));
+        self.cells = cells;
+    }
+
+    /// Row i (ψx = `psi[i]`) of the map at height z (m) written into `row` (N cells, ψy
+    /// ascending), each cell equal to [`Evaluator::measure`] bit for bit. No allocation.
+    pub fn row_into(&self, ev: &Evaluator, z: f64, i: usize, row: &mut [PoseMeasures]) {
+        let n = self.n;
+        let x = &self.angles[i];
+        let orient = &self.orientation[i * n..(i + 1) * n];
+        for ((cell, y), o) in row.iter_mut().zip(&self.angles).zip(orient) {
+            ev.measure_node(z, x, y, *o, cell);
+        }
     }
 
     /// The cell at (i, j) (ψx index, ψy index).
@@ -115,6 +134,29 @@ impl WorkspaceMap {
     pub fn area(&self) -> f64 {
         usable_area(&self.usable_flags(), self.n, self.tilt_max)
     }
+}
+
+/// Tilt and azimuth (rad) of every node of the grid `angles`², row-major (NaN where the
+/// orientation has no pose).
+fn orientations(model: &Model, angles: &[GridAngle]) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(angles.len() * angles.len());
+    for x in angles {
+        for y in angles {
+            let sum = x.cos + y.cos;
+            out.push(if sum > 1e-9 {
+                tilt_azimuth_of(&Pose::from_sin_cos(
+                    model,
+                    0.0,
+                    (x.psi, x.sin_cos),
+                    (y.psi, y.sin_cos),
+                    sum,
+                ))
+            } else {
+                (f64::NAN, f64::NAN)
+            });
+        }
+    }
+    out
 }
 
 /// The usable flags of an N×N map at height z (the fast check), written into `out`

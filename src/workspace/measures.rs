@@ -14,14 +14,16 @@
 //! - **Usable**: reachable, inside every limit (margins ≥ 0), serial ≥ `min_serial` and
 //!   parallel ≥ `min_parallel`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use super::kernel::{tilt_usable_decision, usable_decision, Decision};
 use super::WorkspaceError;
 use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions};
-use crate::kinematics::singularity::SingularityMeasures;
-use crate::kinematics::velocity::{KinematicState, LegConstraints};
+use crate::kinematics::singularity::{check_serial, SingularityMeasures};
+use crate::kinematics::velocity::{
+    point_jacobian, KinematicState, LegConstraints, LegTrig, PlatformFrame,
+};
 use crate::limits::SphereAxis;
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::tilt_azimuth;
@@ -583,15 +585,7 @@ impl<'m> Evaluator<'m> {
             out.unreachable_leg = 1;
             return;
         };
-        // Tilt and azimuth from w = R e_z (the formulas of crate::orientation::tilt_azimuth).
-        let w = pose.rotation.column(2);
-        let horizontal = (w.x * w.x + w.y * w.y).sqrt();
-        out.tilt = horizontal.atan2(w.z);
-        out.azimuth = if horizontal == 0.0 {
-            0.0
-        } else {
-            w.y.atan2(w.x)
-        };
+        (out.tilt, out.azimuth) = tilt_azimuth_of(&pose);
         let core = self.core(&pose);
         out.leg_reach = core.leg_reach;
         let Some(joints) = core.joints else {
@@ -622,22 +616,116 @@ impl<'m> Evaluator<'m> {
             } else {
                 0.0
             };
-            // J_θᵀ τ = −rhs (as `virtual_work::torques`), solved by the adjugate of the 3×3
-            // J_θᵀ rather than a pivoted LU: equal to round-off, no error path to build.
             let rhs = virtual_work::generalized_loads(self.model, &ks, &Vector3::zeros());
-            let jt = ks.theta.j.transpose();
-            let det = jt.determinant();
-            if det != 0.0 && det.is_finite() {
-                let c0 = jt.column(1).cross(&jt.column(2));
-                let c1 = jt.column(2).cross(&jt.column(0));
-                let c2 = jt.column(0).cross(&jt.column(1));
-                // Rows of the inverse are the cross products over det.
-                let tau = -Vector3::new(c0.dot(&rhs), c1.dot(&rhs), c2.dot(&rhs)) / det;
-                if tau.iter().all(|t| t.is_finite()) {
-                    out.tau_static = [tau.x, tau.y, tau.z];
-                }
+            out.tau_static = static_torques(&ks.theta.j, &rhs);
+        }
+    }
+
+    /// [`Evaluator::measure_into`] at a node of a map grid, with the trigonometry of its
+    /// angles and its tilt and azimuth given (they depend on the orientation only, so a map
+    /// computes them once for every height): the same operations on the same numbers, so the
+    /// same bits (tested), in one pass over the first-order maps that the measures need.
+    ///
+    /// What `measure_into` takes from a [`KinematicState`] at ẋ = 0 is rebuilt here without
+    /// its second-order terms: they are exact zeros at rest, so that subtracting the inertia
+    /// loads (products of zeros) from the generalized load leaves every bit unchanged (the
+    /// load is never −0: it starts at +0 and a sum of nonzero terms that cancels is +0), and
+    /// g − a_G = g exactly. The serial check of the state (|sin(φ_i − θ_i)| < 1e-9, from the
+    /// joint angles) is made only when the elbow sine of the triangle, equal to it within
+    /// 1e-15, is below 1e-6.
+    pub(crate) fn measure_node(
+        &self,
+        z: f64,
+        x: &GridAngle,
+        y: &GridAngle,
+        (tilt, azimuth): (f64, f64),
+        out: &mut PoseMeasures,
+    ) {
+        let model = self.model;
+        let sum = x.cos + y.cos;
+        if !z.is_finite() || sum <= 1e-9 {
+            self.measure_into(z, x.psi, y.psi, out);
+            return;
+        }
+        *out = PoseMeasures::UNDEFINED;
+        (out.z, out.psi_x, out.psi_y) = (z, x.psi, y.psi);
+        (out.tilt, out.azimuth) = (tilt, azimuth);
+        let pose = Pose::from_sin_cos(model, z, (x.psi, x.sin_cos), (y.psi, y.sin_cos), sum);
+        let core = self.core(&pose);
+        out.leg_reach = core.leg_reach;
+        let Some(joints) = core.joints else {
+            out.unreachable_leg = core.unreachable_leg;
+            return;
+        };
+        out.reachable = true;
+        let regular = core.elbow_sine >= 1e-6 || check_serial(&joints).is_ok();
+        let frame = PlatformFrame::from_sin_cos(model, &pose, x.sin_cos, y.sin_cos);
+        let (l1, l2) = (model.l1(), model.l2());
+        let (d1, d2) = (
+            model.lower_link().com_distance,
+            model.upper_link().com_distance,
+        );
+        let (j_omega, _, j_o7) = frame.jacobians(model.p());
+        let mut c = LegConstraints {
+            a: Matrix3::zeros(),
+            b: Vector3::zeros(),
+        };
+        let mut j_theta = Matrix3::zeros();
+        let g = Vector3::new(0.0, 0.0, -model.gravity());
+        let (lower_weight, upper_weight) = (
+            model.lower_link().mass * g,
+            model.upper_link().mass * g,
+        );
+        let mut lower_loads = [Vector3::zeros(); 3];
+        let mut upper_loads = [Vector3::zeros(); 3];
+        for i in 0..3 {
+            // The first-order part of the kinematic state (V5, V6).
+            let leg = LegTrig::new(i, joints.theta[i], joints.phi[i]);
+            let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+            let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
+            let b_i = l1 * leg.sin_pt;
+            c.a.set_row(i, &a_i);
+            c.b[i] = b_i;
+            if regular {
+                let jt = a_i / b_i;
+                let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
+                j_theta.set_row(i, &jt);
+                let lower_v = leg.de_theta * (jt * d1);
+                let upper_v = leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2);
+                lower_loads[i] = lower_v.transpose() * lower_weight;
+                upper_loads[i] = upper_v.transpose() * upper_weight;
             }
         }
+        let sm = SingularityMeasures::from_constraints(model, &c);
+        out.serial = sm.serial;
+        out.parallel = sm.parallel;
+        out.det_a = normalised_det(model, &c.a);
+        (out.margins, out.margin_legs) = self.margins(&pose, &joints);
+        out.usable = self.usable_of(sm.serial, sm.parallel, &out.margins);
+        if !regular {
+            return;
+        }
+        let p = model.p();
+        let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+        let (smax, smin) = extreme_singular_values(&(j_theta * scale));
+        out.speed_ratio_max = smax;
+        out.speed_ratio_min = smin;
+        out.conditioning = if smax > 0.0 && smax.is_finite() {
+            smin / smax
+        } else {
+            0.0
+        };
+        // `virtual_work::generalized_loads` at rest, term by term in its order.
+        let mut rhs = Vector3::zeros();
+        for load in lower_loads.iter().chain(&upper_loads) {
+            rhs += load;
+        }
+        for body in model.platform_bodies() {
+            let j_v = point_jacobian(&j_o7, &j_omega, &(frame.w * body.com_offset));
+            rhs += j_v.transpose() * (body.mass * g);
+        }
+        let rhs = rhs + j_o7.transpose() * model.external_force();
+        out.tau_static = static_torques(&j_theta, &rhs);
     }
 
     /// Why a measured pose is not usable, in words (empty when it is).
@@ -668,6 +756,63 @@ impl<'m> Evaluator<'m> {
         }
         why.join(", ")
     }
+}
+
+/// Tilt and azimuth (rad) of a pose from w = R e_z (the formulas of
+/// [`crate::orientation::tilt_azimuth`]); they depend on the orientation only.
+#[must_use]
+pub fn tilt_azimuth_of(pose: &Pose) -> (f64, f64) {
+    let w = pose.rotation.column(2);
+    let horizontal = (w.x * w.x + w.y * w.y).sqrt();
+    let tilt = horizontal.atan2(w.z);
+    let azimuth = if horizontal == 0.0 {
+        0.0
+    } else {
+        w.y.atan2(w.x)
+    };
+    (tilt, azimuth)
+}
+
+/// One value ψ of a map grid (rad) with its trigonometry as [`Pose::new`] computes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridAngle {
+    /// ψ (rad).
+    pub psi: f64,
+    /// `psi.sin_cos()`.
+    pub sin_cos: (f64, f64),
+    /// `psi.cos()`.
+    pub cos: f64,
+}
+
+impl GridAngle {
+    /// The grid value ψ (rad).
+    #[must_use]
+    pub fn new(psi: f64) -> GridAngle {
+        GridAngle {
+            psi,
+            sin_cos: psi.sin_cos(),
+            cos: psi.cos(),
+        }
+    }
+}
+
+/// The static torques τ (N·m) from J_θᵀ τ = −rhs (as `virtual_work::torques`), solved by the
+/// adjugate of the 3×3 J_θᵀ rather than a pivoted LU: equal to round-off, no error path to
+/// build. NaN where J_θ is singular or the result is not finite.
+fn static_torques(j_theta: &Matrix3<f64>, rhs: &Vector3<f64>) -> [f64; 3] {
+    let jt = j_theta.transpose();
+    let det = jt.determinant();
+    if det != 0.0 && det.is_finite() {
+        let c0 = jt.column(1).cross(&jt.column(2));
+        let c1 = jt.column(2).cross(&jt.column(0));
+        let c2 = jt.column(0).cross(&jt.column(1));
+        // Rows of the inverse are the cross products over det.
+        let tau = -Vector3::new(c0.dot(rhs), c1.dot(rhs), c2.dot(rhs)) / det;
+        if tau.iter().all(|t| t.is_finite()) {
+            return [tau.x, tau.y, tau.z];
+        }
+    }
+    [f64::NAN; 3]
 }
 
 /// The platform corner frame of leg i: R·(cos α_i, sin α_i, 0), R·(−sin α_i, cos α_i, 0), w.

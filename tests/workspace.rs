@@ -219,28 +219,84 @@ fn det_a_by_differences(m: &Model, z: f64, px: f64, py: f64) -> f64 {
     ah.determinant() / rows
 }
 
+/// The normalised IK discriminant of leg i, (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d)
+/// / (2 l1 l2)², from the sphere centre's distance d to the active joint axis.
+fn discriminant(m: &Model, z: f64, p: [f64; 2], i: usize) -> f64 {
+    let pose = Pose::new(m, z, p[0], p[1]).unwrap();
+    let s = pose.sphere_centres()[i];
+    let (c, sn) = LEG_DIRECTIONS[i];
+    let r = s.x * c + s.y * sn - m.b();
+    let d = (r * r + s.z * s.z).sqrt();
+    let (l1, l2) = (m.l1(), m.l2());
+    (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) / (2.0 * l1 * l2).powi(2)
+}
+
+/// Whether consecutive points of every curve are within one cell diagonal and closed curves
+/// end where they start.
+fn assert_ordered(curves: &[Vec<[f64; 2]>], h: f64) {
+    for curve in curves {
+        assert!(curve.len() >= 2, "{curve:?}");
+        for w in curve.windows(2) {
+            let d = ((w[0][0] - w[1][0]).powi(2) + (w[0][1] - w[1][1]).powi(2)).sqrt();
+            assert!(d < 1.5 * h, "gap {d} along a curve");
+        }
+    }
+}
+
 #[test]
 fn loci_lie_on_det_a_zero_by_finite_differences() {
-    for (model, z) in [(Model::default(), 0.9), (b_ne_p(), 0.95)] {
+    // (model, height, parallel curves, closed?, serial curves): at the lower heights the
+    // whole map is reachable and the locus is one closed curve (or four on b ≠ p at 0.5 m);
+    // higher up three open curves run into the unreachable region.
+    let t = 40f64.to_radians();
+    let cases = [
+        (Model::default(), 0.9, 1, true, 0),
+        (Model::default(), 1.2, 3, false, 3),
+        (b_ne_p(), 0.95, 1, true, 0),
+        (b_ne_p(), 0.5, 4, false, 0),
+        (b_ne_p(), 1.25, 3, false, 3),
+    ];
+    for (model, z, count, closed, serial) in cases {
         let ev = default_ev(&model);
-        let map = WorkspaceMap::compute(&ev, z, 40f64.to_radians(), 61).unwrap();
+        let map = WorkspaceMap::compute(&ev, z, t, 61).unwrap();
         let loci = extract_loci(&ev, &map);
-        assert!(!loci.parallel.is_empty(), "no parallel locus at z = {z}");
+        assert_eq!(loci.parallel.len(), count, "parallel curves at z = {z}");
+        assert_eq!(loci.serial.len(), serial, "serial curves at z = {z}");
+        let h = 2.0 * t / 60.0;
+        assert_ordered(&loci.parallel, h);
         let mut n = 0;
         for curve in &loci.parallel {
-            // Ordered along the curve: neighbours are within a few grid steps.
-            let h = 2.0 * 40f64.to_radians() / 60.0;
-            for w in curve.windows(2) {
-                let d = ((w[0][0] - w[1][0]).powi(2) + (w[0][1] - w[1][1]).powi(2)).sqrt();
-                assert!(d < 1.5 * h, "gap {d} along a curve");
+            if closed {
+                assert_eq!(curve.first(), curve.last());
             }
-            for p in curve.iter().step_by(3) {
+            for p in curve {
+                assert!(ev.measure(z, p[0], p[1]).reachable, "{p:?}");
                 let fd = det_a_by_differences(&model, z, p[0], p[1]);
                 assert!(fd.abs() < 1e-7, "det by differences {fd} at {p:?}");
+                assert!(ev.det_a(z, p[0], p[1]).abs() <= 1e-9);
                 n += 1;
             }
         }
         assert!(n > 10);
+        if serial > 0 && !closed {
+            // Open curves end on the reach boundary (inside the map square): the smallest
+            // discriminant is within BOUNDARY_LEVEL (1e-6) of zero there.
+            let mut on_boundary = 0;
+            for curve in &loci.parallel {
+                for p in [curve[0], curve[curve.len() - 1]] {
+                    let worst = (0..3)
+                        .map(|i| discriminant(&model, z, p, i))
+                        .fold(f64::INFINITY, f64::min);
+                    let inside = p.iter().all(|v| v.abs() < t - 1e-9);
+                    assert!(
+                        !inside || (0.0..=1.1e-6).contains(&worst),
+                        "z = {z}, end {p:?}: {worst}"
+                    );
+                    on_boundary += usize::from(inside);
+                }
+            }
+            assert!(on_boundary >= 3, "{on_boundary}");
+        }
         // And the same differences are far from zero at the home orientation.
         assert!(det_a_by_differences(&model, z, 0.0, 0.0).abs() > 0.1);
     }
@@ -248,28 +304,35 @@ fn loci_lie_on_det_a_zero_by_finite_differences() {
 
 #[test]
 fn serial_loci_are_the_reach_boundary() {
-    // High up the legs stretch within the map.
-    let m = Model::default();
-    let ev = Evaluator::new(&m, WorkingMode::OOO, Thresholds::default()).unwrap();
-    let z = 1.36;
-    let map = WorkspaceMap::compute(&ev, z, 40f64.to_radians(), 61).unwrap();
-    let loci = extract_loci(&ev, &map);
-    assert!(!loci.serial.is_empty());
-    for curve in &loci.serial {
-        for p in curve {
-            let pose = Pose::new(&m, z, p[0], p[1]).unwrap();
-            let s = pose.sphere_centres();
-            let worst = (0..3)
-                .map(|i| {
-                    let (c, sn) = LEG_DIRECTIONS[i];
-                    let r = s[i].x * c + s[i].y * sn - m.b();
-                    let d = (r * r + s[i].z * s[i].z).sqrt();
-                    (d - (m.l1() + m.l2()))
-                        .abs()
-                        .min((d - (m.l1() - m.l2()).abs()).abs())
-                })
-                .fold(f64::INFINITY, f64::min);
-            assert!(worst < 1e-9, "{worst} at {p:?}");
+    // High up the legs stretch within the map: the loci are the boundary of the reachable
+    // region, every point on one leg's reach limit with the other two legs reaching.
+    let t = 40f64.to_radians();
+    for (m, z, count) in [
+        (Model::default(), 1.36, 1),
+        (Model::default(), 1.2, 3),
+        (b_ne_p(), 1.25, 3),
+    ] {
+        let ev = Evaluator::new(&m, WorkingMode::OOO, Thresholds::default()).unwrap();
+        let map = WorkspaceMap::compute(&ev, z, t, 61).unwrap();
+        let loci = extract_loci(&ev, &map);
+        assert_eq!(loci.serial.len(), count, "z = {z}");
+        assert_ordered(&loci.serial, 2.0 * t / 60.0);
+        for curve in &loci.serial {
+            for p in curve {
+                let disc: [f64; 3] = std::array::from_fn(|i| discriminant(&m, z, *p, i));
+                let leg = (0..3).min_by(|&a, &b| disc[a].total_cmp(&disc[b])).unwrap();
+                assert!(disc[leg].abs() <= 1e-12, "{disc:?} at {p:?}");
+                assert!((0..3).all(|i| i == leg || disc[i] > 0.0), "{disc:?}");
+                let pose = Pose::new(&m, z, p[0], p[1]).unwrap();
+                let s = pose.sphere_centres();
+                let (c, sn) = LEG_DIRECTIONS[leg];
+                let r = s[leg].x * c + s[leg].y * sn - m.b();
+                let d = (r * r + s[leg].z * s[leg].z).sqrt();
+                let off = (d - (m.l1() + m.l2()))
+                    .abs()
+                    .min((d - (m.l1() - m.l2()).abs()).abs());
+                assert!(off < 1e-9, "{off} at {p:?}");
+            }
         }
     }
 }
@@ -535,8 +598,15 @@ fn tilt_kernel_matches_the_pose_kernel_and_the_reference() {
 
 /// Bits of every number of a cell (NaN as one value), for exact comparisons.
 fn cell_bits(c: &rrs3::workspace::PoseMeasures) -> Vec<u64> {
-    let mut v = vec![c.z, c.psi_x, c.psi_y, c.tilt, c.azimuth, c.serial, c.parallel];
-    v.extend([c.conditioning, c.speed_ratio_max, c.speed_ratio_min, c.det_a]);
+    let mut v = vec![
+        c.z, c.psi_x, c.psi_y, c.tilt, c.azimuth, c.serial, c.parallel,
+    ];
+    v.extend([
+        c.conditioning,
+        c.speed_ratio_max,
+        c.speed_ratio_min,
+        c.det_a,
+    ]);
     v.extend(c.margins);
     v.extend(c.tau_static);
     v.extend(c.leg_reach);

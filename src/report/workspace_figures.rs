@@ -10,7 +10,7 @@ use super::plot::{Figure, Panel, Series};
 use super::{write_atomic, ReportError};
 use crate::kinematics::inverse::WorkingMode;
 use crate::workspace::{
-    extract_loci, tilt_capacity, volume_study, zero_curves, Evaluator, Loci, Thresholds,
+    extract_loci, outline, tilt_capacity, volume_study, Evaluator, Loci, Outlines, Thresholds,
     TiltCapacity, VolumeStudy, WorkspaceMap,
 };
 use crate::Model;
@@ -99,21 +99,14 @@ fn deg_curves(curves: &[Vec<[f64; 2]>]) -> Vec<Vec<(f64, f64)>> {
 pub fn map_heat_map(
     map: &WorkspaceMap,
     loci: &Loci,
+    outlines: &Outlines,
     title: &str,
     unit: &str,
     values: Vec<f64>,
 ) -> HeatMap {
     let t = map.tilt_max.to_degrees();
-    let usable_field: Vec<f64> = map
-        .cells
-        .iter()
-        .map(|c| if c.usable { 1.0 } else { -1.0 })
-        .collect();
-    let mut limit_curves = Vec::new();
-    for k in 0..3 {
-        let field: Vec<f64> = map.cells.iter().map(|c| c.margins[k]).collect();
-        limit_curves.extend(deg_curves(&zero_curves(&map.psi, &field)));
-    }
+    let limit_curves: Vec<Vec<(f64, f64)>> =
+        outlines.limits.iter().flat_map(|c| deg_curves(c)).collect();
     let mut hm = HeatMap::new(
         title,
         ("ψx (deg)", "ψy (deg)", unit),
@@ -137,7 +130,7 @@ pub fn map_heat_map(
         name: "usable outline".into(),
         colour: (255, 255, 255),
         dashed: false,
-        curves: deg_curves(&zero_curves(&map.psi, &usable_field)),
+        curves: deg_curves(&outlines.usable),
     });
     if !limit_curves.is_empty() {
         hm = hm.overlay(Overlay {
@@ -180,6 +173,7 @@ pub fn workspace_section(
     ));
     let map = WorkspaceMap::compute(&ev, home[0], tilt_max, 201).map_err(err)?;
     let loci = extract_loci(&ev, &map);
+    let outlines = outline(&ev, &map);
     let ws_dir = dir.join("workspace");
     std::fs::create_dir_all(&ws_dir).map_err(|e| ReportError::Io {
         path: ws_dir.display().to_string(),
@@ -199,7 +193,7 @@ pub fn workspace_section(
             map.cells.iter().map(|c| c.conditioning).collect(),
         ),
     ] {
-        let hm = map_heat_map(&map, &loci, title, unit, values);
+        let hm = map_heat_map(&map, &loci, &outlines, title, unit, values);
         let svg = hm.to_svg_string()?;
         let png = hm.to_png_bytes()?;
         write_atomic(&ws_dir.join(format!("{stem}.svg")), svg.as_bytes())?;

@@ -13,8 +13,8 @@
 use rayon::prelude::*;
 
 use super::measures::{tilt_azimuth_of, Evaluator, GridAngle, PoseMeasures};
-use crate::{Model, Pose};
 use super::WorkspaceError;
+use crate::{Model, Pose};
 
 /// Checks a tilt range T (rad) and a resolution N of a map.
 pub fn check_grid(tilt_max: f64, n: usize) -> Result<(), WorkspaceError> {

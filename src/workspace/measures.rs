@@ -672,10 +672,8 @@ impl<'m> Evaluator<'m> {
         };
         let mut j_theta = Matrix3::zeros();
         let g = Vector3::new(0.0, 0.0, -model.gravity());
-        let (lower_weight, upper_weight) = (
-            model.lower_link().mass * g,
-            model.upper_link().mass * g,
-        );
+        let (lower_weight, upper_weight) =
+            (model.lower_link().mass * g, model.upper_link().mass * g);
         let mut lower_loads = [Vector3::zeros(); 3];
         let mut upper_loads = [Vector3::zeros(); 3];
         for i in 0..3 {

@@ -9,7 +9,8 @@
 //!   actuator torques, and the *usable* flag.
 //! - [`map`]: N×N maps over (ψx, ψy) at one height, and the usable area connected to the home
 //!   orientation.
-//! - [`loci`]: the singularity curves (parallel: det A = 0; serial: a leg's reach boundary).
+//! - [`loci`]: the singularity curves (parallel: det A = 0; serial: a leg's reach boundary),
+//!   and the outlines of the usable region and of the joint limits.
 //! - [`kernel`]: the fast usable-pose kernel (trigonometry-free serial and parallel measures,
 //!   a certified bound before the closed-form singular values), equal to the reference test.
 //! - [`capacity`]: tilt capacity per azimuth (rays bisected to 1e-7 rad), the zero-tilt heave
@@ -25,7 +26,7 @@ pub use capacity::{
     heave_range, home_pose, ray_capacity, ray_capacity_below, tilt_capacity, tilt_capacity_min,
     usable_volume, volume_study, TiltCapacity, VolumeStudy,
 };
-pub use loci::{extract_loci, zero_curves, Loci, LocusKind};
+pub use loci::{extract_loci, outline, zero_curves, Loci, LocusKind, Outlines};
 pub use map::{usable_area, WorkspaceMap};
 pub use measures::{Evaluator, LimitBreach, PoseMeasures, Thresholds};
 

@@ -8,7 +8,9 @@ use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::report::heatmap::HeatMap;
 
 use rrs3::workspace::map::WorkspaceMap;
-use rrs3::workspace::{extract_loci, tilt_capacity, volume_study, Evaluator, Loci, Thresholds};
+use rrs3::workspace::{
+    extract_loci, outline, tilt_capacity, volume_study, Evaluator, Loci, Outlines, Thresholds,
+};
 use rrs3::Model;
 use serde_json::json;
 
@@ -154,6 +156,7 @@ fn heat_maps(
     ev: &Evaluator,
     map: &WorkspaceMap,
     loci: &Loci,
+    outlines: &Outlines,
     only: Option<&[usize]>,
 ) -> Vec<(String, HeatMap)> {
     let has = ev.has_limits();
@@ -167,7 +170,9 @@ fn heat_maps(
         }
         let values: Vec<f64> = map.cells.iter().map(|c| measure_value(c, k)).collect();
         let title = format!("{title} at z = {:.4} m, mode {}", map.z, ev.mode());
-        let hm = rrs3::report::workspace_figures::map_heat_map(map, loci, &title, unit, values);
+        let hm = rrs3::report::workspace_figures::map_heat_map(
+            map, loci, outlines, &title, unit, values,
+        );
         out.push((format!("map_{key}"), hm));
     }
     out
@@ -247,6 +252,7 @@ fn add_heat_maps(files: &mut Outputs, dir: &Path, maps: Vec<(String, HeatMap)>) 
 fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
     let map = WorkspaceMap::compute(ev, z, tilt_max, n)?;
     let loci = extract_loci(ev, &map);
+    let outlines = outline(ev, &map);
     let area = map.area();
     let tc = tilt_capacity(ev, z, AZIMUTHS)?;
     let summary = json!({
@@ -271,7 +277,7 @@ fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Resu
             dir.join("summary.json"),
             (serde_json::to_string_pretty(&summary)? + "\n").into_bytes(),
         );
-        add_heat_maps(&mut files, dir, heat_maps(ev, &map, &loci, None))?;
+        add_heat_maps(&mut files, dir, heat_maps(ev, &map, &loci, &outlines, None))?;
         let polar = rrs3::report::workspace_figures::polar_figure(&tc);
         files.add(
             dir.join("tilt_capacity_polar.svg"),
@@ -347,7 +353,8 @@ fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
             let z = lo + (hi - lo) * (0.1 + 0.2 * k as f64);
             map.recompute(ev, z);
             let loci = extract_loci(ev, &map);
-            let maps = heat_maps(ev, &map, &loci, Some(&[1, 11]));
+            let outlines = outline(ev, &map);
+            let maps = heat_maps(ev, &map, &loci, &outlines, Some(&[1, 11]));
             let named = maps
                 .into_iter()
                 .map(|(stem, hm)| (format!("slice_{k}_{}", stem.trim_start_matches("map_")), hm))

@@ -156,6 +156,36 @@ fn bad_input_is_one_line_and_exit_2() {
             "--out",
             &out,
         ],
+        vec![
+            "workspace",
+            "--z",
+            "0.9",
+            "--tilt-max",
+            "120",
+            "--out",
+            &out,
+        ],
+        vec![
+            "workspace",
+            "--z",
+            "0.9",
+            "--tilt-max",
+            "nan",
+            "--out",
+            &out,
+        ],
+        vec!["workspace", "--tilt-max", "90", "--json"],
+        vec![
+            "workspace",
+            "--z",
+            "0.9",
+            "--resolution",
+            "-3",
+            "--out",
+            &out,
+        ],
+        vec!["workspace", "--resolution", "0", "--json"],
+        vec!["workspace", "--z", "nan", "--out", &out],
     ] {
         let e = fails(&args);
         assert!(e.starts_with("rrs3: "), "{e}");
@@ -178,6 +208,30 @@ fn bad_input_is_one_line_and_exit_2() {
         (
             format!("{DEFAULT_MODEL_TOML}\n[limits]\ntheta = [0.1, 0.6]\n"),
             "home",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\nelbow = [-0.3, -2.9]\n"),
+            "limits.elbow",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\ntheta = [nan, 0.6]\n"),
+            "limits.theta",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\nsphere_cone = -0.1\n"),
+            "limits.sphere_cone",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\nsphere_cone = 0.6\nsphere_axis = [nan, 0.0, 1.0]\n"),
+            "sphere_axis",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\nsphere_axis = [inf, 0.0, 1.0]\n"),
+            "sphere_axis",
+        ),
+        (
+            format!("{DEFAULT_MODEL_TOML}\n[limits]\nsphere_axis = [1e-320, 0.0, 0.0]\n"),
+            "sphere_axis",
         ),
     ] {
         let model = write_model(dir.path(), &text);

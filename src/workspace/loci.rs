@@ -277,13 +277,15 @@ fn boundary_zero(
     det: &impl Fn([f64; 2]) -> f64,
     reach: &impl Fn([f64; 2]) -> f64,
 ) -> Option<[f64; 2]> {
-    if !(reach(c) > BOUNDARY_LEVEL) {
+    let r = reach(c);
+    if r.is_nan() || r <= BOUNDARY_LEVEL {
         return None;
     }
     let on_boundary = |t: f64| {
         let s = lerp(s1, s2, t);
         let far = [c[0] + 2.0 * (s[0] - c[0]), c[1] + 2.0 * (s[1] - c[1])];
-        if !(reach(far) < BOUNDARY_LEVEL) {
+        let r = reach(far);
+        if r.is_nan() || r >= BOUNDARY_LEVEL {
             return None;
         }
         reach_bracket(c, far, reach, BOUNDARY_LEVEL)

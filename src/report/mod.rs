@@ -12,6 +12,7 @@ pub mod drawing;
 pub mod font;
 pub mod heatmap;
 pub mod html;
+pub mod identification_report;
 pub mod mujoco;
 pub mod paper;
 pub mod plot;

@@ -596,6 +596,16 @@ fn tilt_kernel_matches_the_pose_kernel_and_the_reference() {
     assert!(compared > 5_000, "{compared}");
 }
 
+/// The default model with a platform centre of mass off the w axis and a general inertia.
+fn general_platform() -> Model {
+    let text = DEFAULT_MODEL_TOML.replace(
+        "com_offset = 0.150\ninertia = [0.27, 0.27, 0.54]",
+        "com = [0.03, -0.02, 0.15]\ninertia_full = [0.27, 0.29, 0.54, 0.01, -0.02, 0.015]",
+    );
+    assert!(text.contains("inertia_full"));
+    Model::from_toml_str(&text, "general").unwrap()
+}
+
 /// Bits of every number of a cell (NaN as one value), for exact comparisons.
 fn cell_bits(c: &rrs3::workspace::PoseMeasures) -> Vec<u64> {
     let mut v = vec![
@@ -626,7 +636,8 @@ fn cell_bits(c: &rrs3::workspace::PoseMeasures) -> Vec<u64> {
 #[test]
 fn map_cells_equal_the_pose_measures_bit_for_bit() {
     // The map's one-pass cell against `Evaluator::measure` (the kinematic state, the
-    // generalized loads): on the default model, on b ≠ p and with every limit, at heights
+    // generalized loads): on the default model, on b ≠ p, with every limit and with a
+    // platform centre of mass off the w axis, at heights
     // where the legs stretch, fold and lose their reach within the map, and after a
     // recompute at another height.
     let mut kinds = [0usize; 3];
@@ -634,6 +645,7 @@ fn map_cells_equal_the_pose_measures_bit_for_bit() {
         (Model::default(), vec![0.9, 0.62, 1.36, 1.5]),
         (b_ne_p(), vec![0.95, 0.7, 1.3]),
         (limited(SphereAxis::Home), vec![0.9, 0.8]),
+        (general_platform(), vec![0.9, 1.3]),
     ] {
         let ev = default_ev(&model);
         let mut map = WorkspaceMap::compute(&ev, zs[0], 40f64.to_radians(), 51).unwrap();

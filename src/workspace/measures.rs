@@ -719,7 +719,9 @@ impl<'m> Evaluator<'m> {
             rhs += load;
         }
         for body in model.platform_bodies() {
-            let j_v = point_jacobian(&j_o7, &j_omega, &(frame.w * body.com_offset));
+            let c = body.com_uvw();
+            let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
+            let j_v = point_jacobian(&j_o7, &j_omega, &q);
             rhs += j_v.transpose() * (body.mass * g);
         }
         let rhs = rhs + j_o7.transpose() * model.external_force();

@@ -16,13 +16,15 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::kinematics::inverse::{solve_leg, IkSolution, LegMode, WorkingMode};
+use crate::kinematics::inverse::{solve_leg, IkSolution, LegPlane, Reach, WorkingMode};
 use crate::kinematics::singularity::{inverse_condition, singularity_measures};
 use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
+use crate::workspace::capacity::scan_ray;
 pub use crate::workspace::capacity::{RAY_END, RAY_STEP, TILT_TOL};
+use crate::workspace::kernel::RayCertificate;
 use crate::workspace::{Thresholds, WorkspaceError};
 
 /// Azimuths per height.
@@ -71,10 +73,11 @@ pub fn pose_measures_fast(
     psi_y: f64,
     mode: WorkingMode,
 ) -> Option<(f64, f64)> {
-    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a)| (serial, inverse_condition(&a)))
+    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a, _)| (serial, inverse_condition(&a)))
 }
 
-/// The serial measure and Â = A·diag(1, 1/p, 1/p) of a pose, or `None` if a leg cannot reach.
+/// The serial measure, Â = A·diag(1, 1/p, 1/p) and the legs' distances d_i (m) of a pose, or
+/// `None` if a leg cannot reach.
 #[inline(always)]
 fn kernel(
     model: &Model,
@@ -82,52 +85,40 @@ fn kernel(
     psi_x: f64,
     psi_y: f64,
     mode: WorkingMode,
-) -> Option<(f64, Matrix3<f64>)> {
+) -> Option<(f64, Matrix3<f64>, [f64; 3])> {
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
     let frame = PlatformFrame::new(model, &pose);
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
     let (b, l1, l2) = (model.b(), model.l1(), model.l2());
-    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
-    let tol = 1e-12 * max_reach;
+    let tol = 1e-12 * (l1 + l2);
     let mut a = Matrix3::zeros();
     let mut serial = f64::INFINITY;
+    let mut dist = [0.0; 3];
     for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
         let s = pose.o7 + frame.spheres[i];
-        let rho = c * s.x + sn * s.y - b;
-        let zz = s.z;
-        let d2 = rho * rho + zz * zz;
-        let d = d2.sqrt();
-        if d > max_reach + tol || d < min_reach - tol || d == 0.0 {
+        let leg = LegPlane::new(l1, l2, c * s.x + sn * s.y - b, s.z);
+        // Beyond the reach by more than round-off, or d = 0: no solution. At the edge the
+        // clamped algebra gives the stretched or folded leg.
+        if leg.reach(tol) == Reach::Outside || leg.d == 0.0 {
             return None;
         }
-        let r = 2.0 * l1 * d;
-        let (cos_g, sin_g) = (-2.0 * l1 * rho / r, 2.0 * l1 * zz / r);
-        let cos_d = (-(d2 + l1 * l1 - l2 * l2) / r).clamp(-1.0, 1.0);
-        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
-        let root = disc.max(0.0).sqrt();
-        let sin_d = root / r;
-        serial = serial.min((root / (2.0 * l1 * l2)).min(1.0));
-        let sigma = if mode.0[i] == LegMode::In { 1.0 } else { -1.0 };
-        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
-        let st = sin_g * cos_d + sigma * cos_g * sin_d;
-        // S − E in the leg plane: radial ρ − l1 cos θ, vertical z + l1 sin θ.
-        let (er, ez) = ((rho - l1 * ct) / l2, (zz + l1 * st) / l2);
-        let e_phi = Vector3::new(er * c, er * sn, ez);
+        dist[i] = leg.d;
+        serial = serial.min(leg.elbow_sine);
         let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
-        a.set_row(i, &(e_phi.transpose() * j_s));
+        a.set_row(i, &leg.a_row(mode.0[i], (c, sn), &j_s));
     }
     let p = model.p();
     let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
-    Some((serial, a * scale))
+    Some((serial, a * scale, dist))
 }
 
 /// Whether pose (z, ψx, ψy) is usable in `mode`, joint limits left out. No allocation.
-#[inline]
 ///
 /// The parallel test first tries a certified lower bound of the measure: with σ1 ≥ σ2 ≥ σ3
 /// the singular values of Â, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/σ1³ ≥ |det Â|/‖Â‖_F³. When
 /// the bound clears the threshold (with a margin far above rounding) the pose passes without
 /// the closed-form singular values; otherwise they decide, exactly as in the reference.
+#[inline]
 pub fn pose_usable(
     model: &Model,
     z: f64,
@@ -136,9 +127,12 @@ pub fn pose_usable(
     mode: WorkingMode,
     th: &Thresholds,
 ) -> bool {
-    let Some((serial, a)) = kernel(model, z, psi_x, psi_y, mode) else {
-        return false;
-    };
+    kernel(model, z, psi_x, psi_y, mode).is_some_and(|(serial, a, _)| usable_of(serial, &a, th))
+}
+
+/// The decision of [`pose_usable`] from the kernel's serial measure and Â.
+#[inline(always)]
+fn usable_of(serial: f64, a: &Matrix3<f64>, th: &Thresholds) -> bool {
     // NaN fails too.
     if serial.is_nan() || serial < th.min_serial {
         return false;
@@ -148,23 +142,29 @@ pub fn pose_usable(
     if bound.is_finite() && bound >= th.min_parallel * (1.0 + 1e-9) + 1e-300 {
         return true;
     }
-    inverse_condition(&a) >= th.min_parallel
+    inverse_condition(a) >= th.min_parallel
 }
 
-/// Bisects [lo, hi] (usable at lo, not at hi) to a width ≤ [`TILT_TOL`]; the usable end.
-fn bisect(mut lo: f64, mut hi: f64, usable: impl Fn(f64) -> bool) -> f64 {
-    while (hi - lo).abs() > TILT_TOL {
-        let mid = 0.5 * (lo + hi);
-        if mid == lo || mid == hi {
-            break;
+/// [`pose_usable`] at tilt t (rad) of a ray (ψx, ψy = `psi_of_tilt(t, a)`) with the length
+/// h ≥ 0 of the cell [t, t + h] of the ray that `cert` certifies usable
+/// ([`RayCertificate::length`]: every tilt there passes [`pose_usable`] too); h = 0 when
+/// unusable.
+#[inline]
+fn pose_usable_ahead(
+    model: &Model,
+    z: f64,
+    (psi_x, psi_y): (f64, f64),
+    t: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+    cert: Option<&RayCertificate>,
+) -> (bool, f64) {
+    match kernel(model, z, psi_x, psi_y, mode) {
+        Some((serial, a, d)) if usable_of(serial, &a, th) => {
+            (true, cert.map_or(0.0, |c| c.length(t, &d, &a)))
         }
-        if usable(mid) {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
+        _ => (false, 0.0),
     }
-    lo
 }
 
 /// The capacity of the ray at `azimuth` (rad) of a model without limits, as
@@ -179,9 +179,11 @@ pub fn ray_capacity(
     ray_capacity_below(model, z, azimuth, mode, th, f64::INFINITY)
 }
 
-/// [`ray_capacity`] when it is below `bound`; otherwise some tilt ≥ `bound` (the ray is then
-/// stepped only to the first step at or above `bound`). A ray usable on every step up to one
-/// ≥ `bound` has its capacity beyond that step, so the minimum over rays is unchanged.
+/// [`ray_capacity`] when it is at most `bound`; otherwise some usable tilt > `bound` (the ray
+/// is then stepped only to its first step beyond `bound`). A ray usable on every step up to
+/// one beyond `bound` has its capacity beyond that step, so the minimum over rays is
+/// unchanged. Steps inside a cell certified usable by [`RayCertificate`] are not evaluated
+/// (same answer: see [`crate::workspace::capacity`]).
 pub fn ray_capacity_below(
     model: &Model,
     z: f64,
@@ -190,26 +192,21 @@ pub fn ray_capacity_below(
     th: &Thresholds,
     bound: f64,
 ) -> f64 {
-    let usable = |t: f64| {
-        let (px, py) = psi_of_tilt(t, azimuth);
-        pose_usable(model, z, px, py, mode, th)
-    };
-    if !usable(0.0) {
-        return 0.0;
-    }
-    let steps = (RAY_END / RAY_STEP).ceil() as usize;
-    let mut prev = 0.0;
-    for k in 1..=steps {
-        let t = (k as f64 * RAY_STEP).min(RAY_END);
-        if !usable(t) {
-            return bisect(prev, t, usable);
-        }
-        prev = t;
-        if prev >= bound {
-            return prev;
-        }
-    }
-    RAY_END
+    let cert = RayCertificate::new(model, th);
+    scan_ray(
+        |t| {
+            pose_usable_ahead(
+                model,
+                z,
+                psi_of_tilt(t, azimuth),
+                t,
+                mode,
+                th,
+                cert.as_ref(),
+            )
+        },
+        bound,
+    )
 }
 
 /// The tilt capacity at height `z` (m) in `mode` (rad; module docs). Fails only for a model

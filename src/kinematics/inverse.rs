@@ -14,7 +14,7 @@
 //! elbow-out solution ('o', sin(φ − θ) < 0) and θ = γ + δ the elbow-in one ('i').
 //! Then φ = atan2(−z − l1 sin θ, ρ − l1 cos θ).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
 use crate::error::KinematicsError;
@@ -199,63 +199,162 @@ impl LegCosSin {
     }
 }
 
-/// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame) without angles: the
-/// elbow is an intersection of the circle of radius l1 about the active axis with the circle of
-/// radius l2 about the sphere centre, in the leg plane.
+/// Where a leg's sphere centre is relative to the leg's reach |l1 − l2| ≤ d ≤ l1 + l2, decided
+/// with a tolerance (see [`LegPlane::reach`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Reach {
+    /// d beyond the reach by more than the tolerance (m).
+    Outside,
+    /// d within the tolerance of an end of the reach, or d itself within it of 0.
+    Edge,
+    /// d inside the reach by more than the tolerance.
+    Inside,
+}
+
+/// One leg solved in its plane by the intersection of the circle of radius l1 about the
+/// active axis with the circle of radius l2 about the sphere centre: the one algebra of the
+/// leg behind [`solve_leg_cos_sin`], the workspace kernel and the design kernel.
 ///
-/// With (ρ, z) the leg-plane coordinates of [`solve_leg`], d² = ρ² + z², C = d² + l1² − l2² and
-/// the discriminant Δ = R² − C² = ((l1 + l2)² − d²)(d² − (l1 − l2)²) (R = 2 l1 d; the factored
-/// form keeps Δ accurate near a stretched or folded leg), the two solutions σ = ∓1 are
+/// With (ρ, z) the leg-plane coordinates of the sphere centre, d = √(ρ² + z²), R = 2 l1 d,
+/// C = d² + l1² − l2² and Δ = R² − C² factored as (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d)
+/// (accurate near a stretched or folded leg): cos γ = −2 l1 ρ/R, sin γ = 2 l1 z/R,
+/// cos δ = −C/R (clamped to [−1, 1]), sin δ = √Δ/R, and for σ = −1 (elbow-out, index 0) and
+/// σ = +1 (elbow-in, index 1)
 ///
 /// ```text
-///   cos θ = (ρ C − σ z √Δ) / (2 l1 d²),   sin θ = −(z C + σ ρ √Δ) / (2 l1 d²),
-///   cos β = (d² − l1² − l2²) / (2 l1 l2),  sin β = √Δ / (2 l1 l2),   φ = θ + σ β,
+///   cos θ = cos γ cos δ − σ sin γ sin δ,   sin θ = sin γ cos δ + σ cos γ sin δ,
+///   cos φ = (ρ − l1 cos θ)/l2,              sin φ = −(z + l1 sin θ)/l2,
 /// ```
 ///
-/// (the vector form of θ = γ ∓ δ in the module documentation, multiplied out), and
-/// cos φ, sin φ by the angle-sum formulas. cos²θ + sin²θ = (C² + Δ)/(4 l1² d²) = 1 exactly in
-/// exact arithmetic. The one square root is √Δ. Out of reach (or within round-off of the edge)
-/// the reference [`solve_leg`] decides, so errors are the same.
+/// the upper-link direction (S − E)/l2 being (cos φ, −sin φ) in (radial, vertical) of the leg
+/// plane. The elbow sine |sin(φ − θ)| = √Δ/(2 l1 l2), the serial term of the leg. Nothing is
+/// decided here: the caller reads the edge of the reach from [`LegPlane::reach`] (the values
+/// are finite only for 0 < d, and Δ is clamped at 0 outside the reach).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LegPlane {
+    /// ρ, the radial coordinate of the sphere centre from the active axis (m).
+    rho: f64,
+    /// z, its height (m).
+    z: f64,
+    /// l1 and l2 (m).
+    l1: f64,
+    l2: f64,
+    /// d = √(ρ² + z²) (m).
+    pub d: f64,
+    /// Δ = R² − C² in its factored form (m⁴; negative outside the reach).
+    pub disc: f64,
+    /// cos γ, sin γ, cos δ, sin δ.
+    cg: f64,
+    sg: f64,
+    cd: f64,
+    sd: f64,
+    /// The elbow sine |sin(φ − θ)| = √max(Δ, 0)/(2 l1 l2), at most 1.
+    pub elbow_sine: f64,
+}
+
+impl LegPlane {
+    /// Solves the leg of leg-plane coordinates (ρ, z) (m) and link lengths l1, l2 (m).
+    #[inline(always)]
+    pub(crate) fn new(l1: f64, l2: f64, rho: f64, z: f64) -> LegPlane {
+        let d2 = rho * rho + z * z;
+        let d = d2.sqrt();
+        let r = 2.0 * l1 * d;
+        let (cg, sg) = (-2.0 * l1 * rho / r, 2.0 * l1 * z / r);
+        let cd = (-(d2 + l1 * l1 - l2 * l2) / r).clamp(-1.0, 1.0);
+        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+        let root = disc.max(0.0).sqrt();
+        let sd = root / r;
+        LegPlane {
+            rho,
+            z,
+            l1,
+            l2,
+            d,
+            disc,
+            cg,
+            sg,
+            cd,
+            sd,
+            elbow_sine: (root / (2.0 * l1 * l2)).min(1.0),
+        }
+    }
+
+    /// The leg of leg `leg` (0-based) of `model` for the sphere centre `s` (m, base frame).
+    #[inline(always)]
+    pub(crate) fn of_sphere(model: &Model, leg: usize, s: &Vector3<f64>) -> LegPlane {
+        let (rho, z) = leg_plane_coordinates(model, leg, s);
+        LegPlane::new(model.l1(), model.l2(), rho, z)
+    }
+
+    /// The edge information: [`Reach::Outside`] when d > l1 + l2 + tol or d < |l1 − l2| − tol,
+    /// [`Reach::Edge`] when d is within `tol` (m) of either end or d ≤ tol, else
+    /// [`Reach::Inside`].
+    #[inline(always)]
+    pub(crate) fn reach(&self, tol: f64) -> Reach {
+        let (min_reach, max_reach) = ((self.l1 - self.l2).abs(), self.l1 + self.l2);
+        let d = self.d;
+        if d > max_reach + tol || d < min_reach - tol {
+            Reach::Outside
+        } else if d > max_reach - tol || d < min_reach + tol || d <= tol {
+            Reach::Edge
+        } else {
+            Reach::Inside
+        }
+    }
+
+    /// (cos θ, sin θ, cos φ, sin φ) of the solution of `mode`.
+    #[inline(always)]
+    pub(crate) fn cos_sin(&self, mode: LegMode) -> (f64, f64, f64, f64) {
+        let sigma = if mode == LegMode::In { 1.0 } else { -1.0 };
+        let ct = self.cg * self.cd - sigma * self.sg * self.sd;
+        let st = self.sg * self.cd + sigma * self.cg * self.sd;
+        let cp = (self.rho - self.l1 * ct) / self.l2;
+        let ez = (self.z + self.l1 * st) / self.l2;
+        (ct, st, cp, -ez)
+    }
+
+    /// The row of A of this leg in the solution of `mode`: e(φ)ᵀ J_S with e(φ) = (S − E)/l2 the
+    /// unit upper-link direction in the base frame, (c, s) = (cos α, sin α) of the leg and
+    /// `j_s` the Jacobian of the sphere centre (as `LegConstraints::new` builds the rows).
+    #[inline(always)]
+    pub(crate) fn a_row(
+        &self,
+        mode: LegMode,
+        (c, s): (f64, f64),
+        j_s: &Matrix3<f64>,
+    ) -> nalgebra::RowVector3<f64> {
+        let (_, _, er, minus_ez) = self.cos_sin(mode);
+        let e_phi = Vector3::new(er * c, er * s, -minus_ez);
+        e_phi.transpose() * j_s
+    }
+}
+
+/// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame) without angles: the
+/// elbow is an intersection of the circle of radius l1 about the active axis with the circle of
+/// radius l2 about the sphere centre, in the leg plane ([`LegPlane`]: one square root for d and
+/// one for the discriminant, no trigonometric function).
+///
+/// Strictly inside the reach (Δ > 1e-10 (l1 + l2)⁴) the algebra decides; out of reach, or
+/// within round-off of the edge, the reference [`solve_leg`] decides, so errors are the same.
 #[inline]
 pub fn solve_leg_cos_sin(
     model: &Model,
     leg: usize,
     s: &Vector3<f64>,
 ) -> Result<LegCosSin, KinematicsError> {
-    let (rho, z) = leg_plane_coordinates(model, leg, s);
-    let (l1, l2) = (model.l1(), model.l2());
-    let d2 = rho * rho + z * z;
-    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
-    let disc = (max_reach * max_reach - d2) * (d2 - min_reach * min_reach);
-    // Strictly inside the reach by a margin (relative 1e-10 in Δ): the algebra below; at the
-    // edge, outside, or at d = 0: the reference solver and its tolerances.
-    if disc.is_nan() || disc <= 1e-10 * max_reach.powi(4) || d2 == 0.0 {
+    let sol = LegPlane::of_sphere(model, leg, s);
+    let max_reach = model.l1() + model.l2();
+    if sol.disc.is_nan() || sol.disc <= 1e-10 * max_reach.powi(4) || sol.d == 0.0 {
         return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
     }
-    let root = disc.sqrt();
-    let c = d2 + l1 * l1 - l2 * l2;
-    let inv = 1.0 / (2.0 * l1 * d2);
-    let inv_l = 1.0 / (2.0 * l1 * l2);
-    let cos_b = (d2 - l1 * l1 - l2 * l2) * inv_l;
-    let sin_b = root * inv_l;
-    let (rc, zc, zr, rr) = (rho * c, z * c, z * root, rho * root);
-    // σ = −1 (elbow-out): φ = θ − β; σ = +1 (elbow-in): φ = θ + β.
-    let cos_theta = [(rc + zr) * inv, (rc - zr) * inv];
-    let sin_theta = [(rr - zc) * inv, -(zc + rr) * inv];
-    let cos_phi = [
-        cos_theta[0] * cos_b + sin_theta[0] * sin_b,
-        cos_theta[1] * cos_b - sin_theta[1] * sin_b,
-    ];
-    let sin_phi = [
-        sin_theta[0] * cos_b - cos_theta[0] * sin_b,
-        sin_theta[1] * cos_b + cos_theta[1] * sin_b,
-    ];
+    let (c0, s0, cp0, sp0) = sol.cos_sin(LegMode::Out);
+    let (c1, s1, cp1, sp1) = sol.cos_sin(LegMode::In);
     Ok(LegCosSin {
-        cos_theta,
-        sin_theta,
-        cos_phi,
-        sin_phi,
-        elbow_sine: sin_b.min(1.0),
+        cos_theta: [c0, c1],
+        sin_theta: [s0, s1],
+        cos_phi: [cp0, cp1],
+        sin_phi: [sp0, sp1],
+        elbow_sine: sol.elbow_sine,
     })
 }
 

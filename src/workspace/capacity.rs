@@ -55,6 +55,56 @@ fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, 
     (lo, hi)
 }
 
+/// The ray scan of the definition (module documentation) with certified skips: `check(t)`
+/// returns whether tilt t is usable and a length h ≥ 0 such that every tilt in [t, t + h] is
+/// usable as well. A step or bisection point inside a certified cell is usable without being
+/// evaluated, so the bracket, the bisection and the answer are those of the plain scan
+/// (`check` with h = 0 everywhere). With a finite `bound` (rad) the scan stops at its first
+/// step beyond `bound` and returns that (usable) step.
+pub(crate) fn scan_ray(check: impl Fn(f64) -> (bool, f64), bound: f64) -> f64 {
+    let (ok, h) = check(0.0);
+    if !ok {
+        return 0.0;
+    }
+    let mut reach = h;
+    let steps = (RAY_END / RAY_STEP).ceil() as usize;
+    let mut prev = 0.0;
+    for k in 1..=steps {
+        let t = (k as f64 * RAY_STEP).min(RAY_END);
+        if t > reach {
+            let (ok, h) = check(t);
+            if !ok {
+                // The bisection of `bisect`, with the certified cell.
+                let (mut lo, mut hi) = (prev, t);
+                while (hi - lo).abs() > TILT_TOL {
+                    let mid = 0.5 * (lo + hi);
+                    if mid == lo || mid == hi {
+                        break;
+                    }
+                    if mid <= reach {
+                        lo = mid;
+                        continue;
+                    }
+                    let (ok, h) = check(mid);
+                    if ok {
+                        lo = mid;
+                        reach = mid + h;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                return lo;
+            }
+            reach = t + h;
+        }
+        prev = t;
+        if prev > bound {
+            return prev;
+        }
+    }
+    RAY_END
+}
+
 /// The capacity of one ray: the usable end of the bracketed first unusable tilt (rad), or
 /// [`RAY_END`] when the whole ray is usable; 0 when the zero-tilt pose is not usable.
 #[must_use]
@@ -66,26 +116,25 @@ pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
 /// the ray is still usable (the ray is stepped only to its first step beyond `bound`). The
 /// smallest capacity over rays, and the first ray attaining it, are therefore the same
 /// whether each ray is given the smallest capacity found so far as its bound or none.
+///
+/// For a model without joint limits, steps inside a cell certified usable by
+/// [`super::kernel::RayCertificate`] are not evaluated (the answer is unchanged).
 #[must_use]
 pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
     let sc = azimuth.sin_cos();
-    let usable_tilt = |_: &Evaluator, z: f64, t: f64, a: f64| ev.usable_tilt_with(z, t, a, sc);
-    if !usable_tilt(ev, z, 0.0, azimuth) {
-        return 0.0;
-    }
-    let steps = (RAY_END / RAY_STEP).ceil() as usize;
-    let mut prev = 0.0;
-    for k in 1..=steps {
-        let t = (k as f64 * RAY_STEP).min(RAY_END);
-        if !usable_tilt(ev, z, t, azimuth) {
-            return bisect(prev, t, TILT_TOL, |s| usable_tilt(ev, z, s, azimuth)).0;
-        }
-        prev = t;
-        if prev > bound {
-            return prev;
-        }
-    }
-    RAY_END
+    let cert = ev.ray_certificate();
+    scan_ray(
+        |t| ev.usable_tilt_ahead(z, t, azimuth, sc, cert.as_ref()),
+        bound,
+    )
+}
+
+/// [`ray_capacity_below`] without the certified skips: every step evaluated (the reference
+/// of the certified scan, for tests).
+#[must_use]
+pub fn ray_capacity_stepped(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
+    let sc = azimuth.sin_cos();
+    scan_ray(|t| (ev.usable_tilt_with(z, t, azimuth, sc), 0.0), bound)
 }
 
 /// The tilt capacity at one height.
@@ -108,33 +157,7 @@ pub fn tilt_capacity(
     z: f64,
     n_azimuth: usize,
 ) -> Result<TiltCapacity, WorkspaceError> {
-    if n_azimuth < 720 {
-        return Err(WorkspaceError::BadInput {
-            what: "azimuths",
-            value: n_azimuth as f64,
-            why: "must be at least 720",
-        });
-    }
-    let az =
-        |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n_azimuth as f64;
-    if !ev.usable(z, 0.0, 0.0) {
-        return Ok(TiltCapacity {
-            z,
-            capacity: 0.0,
-            azimuth: 0.0,
-            per_azimuth: (0..n_azimuth).map(|k| (az(k), 0.0)).collect(),
-        });
-    }
-    let mut per_azimuth = vec![(0.0, 0.0); n_azimuth];
-    per_azimuth
-        .par_iter_mut()
-        .with_min_len(8)
-        .enumerate()
-        .for_each(|(k, out)| {
-            let a = az(k);
-            *out = (a, ray_capacity(ev, z, a));
-        });
-    Ok(refine(ev, z, n_azimuth, per_azimuth))
+    scan_azimuths(ev, z, n_azimuth, false)
 }
 
 /// The smallest capacity over `n_azimuth` (≥ 720) azimuths at height z, refined at the worst
@@ -146,6 +169,17 @@ pub fn tilt_capacity_min(
     ev: &Evaluator,
     z: f64,
     n_azimuth: usize,
+) -> Result<TiltCapacity, WorkspaceError> {
+    scan_azimuths(ev, z, n_azimuth, true)
+}
+
+/// The scan of [`tilt_capacity`] (`bounded` false: every ray to its capacity) or of
+/// [`tilt_capacity_min`] (`bounded`: every ray to the smallest capacity found so far).
+fn scan_azimuths(
+    ev: &Evaluator,
+    z: f64,
+    n_azimuth: usize,
+    bounded: bool,
 ) -> Result<TiltCapacity, WorkspaceError> {
     if n_azimuth < 720 {
         return Err(WorkspaceError::BadInput {
@@ -172,9 +206,16 @@ pub fn tilt_capacity_min(
         .enumerate()
         .for_each(|(k, out)| {
             let a = az(k);
-            let c = ray_capacity_below(ev, z, a, f64::from_bits(best.load(Ordering::Relaxed)));
-            // Capacities are ≥ 0, so their bit patterns order as the numbers do.
-            best.fetch_min(c.to_bits(), Ordering::Relaxed);
+            let bound = if bounded {
+                f64::from_bits(best.load(Ordering::Relaxed))
+            } else {
+                f64::INFINITY
+            };
+            let c = ray_capacity_below(ev, z, a, bound);
+            if bounded {
+                // Capacities are ≥ 0, so their bit patterns order as the numbers do.
+                best.fetch_min(c.to_bits(), Ordering::Relaxed);
+            }
             *out = (a, c);
         });
     Ok(refine(ev, z, n_azimuth, per_azimuth))

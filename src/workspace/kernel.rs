@@ -19,7 +19,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::measures::Thresholds;
-use crate::kinematics::inverse::{LegMode, WorkingMode};
+use crate::kinematics::inverse::{LegPlane, Reach, WorkingMode};
 use crate::kinematics::singularity::inverse_condition;
 use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
@@ -90,6 +90,18 @@ pub fn tilt_kernel(
     (sa, ca): (f64, f64),
     mode: WorkingMode,
 ) -> Option<Kernel> {
+    tilt_kernel_with_reach(model, z, (st, ct), (sa, ca), mode).map(|k| k.0)
+}
+
+/// [`tilt_kernel`] and the legs' distances d_i (m) (for [`RayCertificate`]).
+#[inline(always)]
+fn tilt_kernel_with_reach(
+    model: &Model,
+    z: f64,
+    (st, ct): (f64, f64),
+    (sa, ca): (f64, f64),
+    mode: WorkingMode,
+) -> Option<(Kernel, [f64; 3])> {
     let w = Vector3::new(st * ca, st * sa, ct);
     let cos_y = (w.y * w.y + w.z * w.z).sqrt();
     if cos_y.is_nan() || cos_y <= 1e-6 || !z.is_finite() {
@@ -125,56 +137,57 @@ pub fn tilt_kernel(
         spheres: std::array::from_fn(|i| u * (p * dirs[i].0) + v * (p * dirs[i].1)),
     };
     let o7 = Vector3::new(0.5 * p * (r[(0, 0)] - r[(1, 1)]), -(p * r[(1, 0)]), z);
-    Some(kernel_of(model, &o7, &frame, mode))
+    Some(kernel_with_reach(model, &o7, &frame, mode))
 }
 
 /// The kernel of a platform placement (O7 and its frame).
 #[inline(always)]
 fn kernel_of(model: &Model, o7: &Vector3<f64>, frame: &PlatformFrame, mode: WorkingMode) -> Kernel {
+    kernel_with_reach(model, o7, frame, mode).0
+}
+
+/// [`kernel_of`] and the legs' distances d_i = |S_i − B_i| in their planes (m).
+#[inline(always)]
+fn kernel_with_reach(
+    model: &Model,
+    o7: &Vector3<f64>,
+    frame: &PlatformFrame,
+    mode: WorkingMode,
+) -> (Kernel, [f64; 3]) {
+    let mut dist = [0.0; 3];
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
     let (b, l1, l2) = (model.b(), model.l1(), model.l2());
-    let (min_reach, max_reach) = ((l1 - l2).abs(), l1 + l2);
     let mut a = Matrix3::zeros();
     let mut serial = f64::INFINITY;
     let mut near = false;
     for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
         let s = o7 + frame.spheres[i];
-        let rho = c * s.x + sn * s.y - b;
-        let zz = s.z;
-        let d2 = rho * rho + zz * zz;
-        let d = d2.sqrt();
-        if d > max_reach + MARGIN || d < min_reach - MARGIN {
-            return Kernel::Unreachable;
+        let leg = LegPlane::new(l1, l2, c * s.x + sn * s.y - b, s.z);
+        match leg.reach(MARGIN) {
+            Reach::Outside => return (Kernel::Unreachable, dist),
+            Reach::Edge => {
+                near = true;
+                continue;
+            }
+            Reach::Inside => {}
         }
-        if d > max_reach - MARGIN || d < min_reach + MARGIN || d <= MARGIN {
-            near = true;
-            continue;
-        }
-        let r = 2.0 * l1 * d;
-        let (cos_g, sin_g) = (-2.0 * l1 * rho / r, 2.0 * l1 * zz / r);
-        let cos_d = (-(d2 + l1 * l1 - l2 * l2) / r).clamp(-1.0, 1.0);
-        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
-        let root = disc.max(0.0).sqrt();
-        let sin_d = root / r;
-        serial = serial.min((root / (2.0 * l1 * l2)).min(1.0));
-        let sigma = if mode.0[i] == LegMode::In { 1.0 } else { -1.0 };
-        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
-        let st = sin_g * cos_d + sigma * cos_g * sin_d;
-        // S − E in the leg plane: radial ρ − l1 cos θ, vertical z + l1 sin θ.
-        let (er, ez) = ((rho - l1 * ct) / l2, (zz + l1 * st) / l2);
-        let e_phi = Vector3::new(er * c, er * sn, ez);
+        dist[i] = leg.d;
+        serial = serial.min(leg.elbow_sine);
         let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
-        a.set_row(i, &(e_phi.transpose() * j_s));
+        a.set_row(i, &leg.a_row(mode.0[i], (c, sn), &j_s));
     }
     if near {
-        return Kernel::NearReach;
+        return (Kernel::NearReach, dist);
     }
     let p = model.p();
     let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
-    Kernel::Measures {
-        serial,
-        a_hat: a * scale,
-    }
+    (
+        Kernel::Measures {
+            serial,
+            a_hat: a * scale,
+        },
+        dist,
+    )
 }
 
 /// The fast usable test of pose (O7z, ψx, ψy) in `mode` against the thresholds, joint limits
@@ -240,5 +253,167 @@ pub fn decide(kernel: &Kernel, th: &Thresholds) -> Decision {
         Decision::Unusable
     } else {
         Decision::Undecided
+    }
+}
+
+/// Margin of the ray certificate's thresholds: twice [`MARGIN`], so that every tilt it
+/// certifies passes the fast test ([`decide`]) itself, not only the reference one.
+pub const CERT_MARGIN: f64 = 2.0 * MARGIN;
+
+/// A certified bound on how fast the measures can change along a tilt ray of a model without
+/// joint limits: from the kernel at tilt t0 of a ray (azimuth a fixed), a length h ≥ 0 such
+/// that every tilt in [t0, t0 + h] is usable (in exact arithmetic with [`CERT_MARGIN`] to
+/// spare, so the fast and the reference tests both say usable there).
+///
+/// Along the ray the platform turns about the fixed horizontal axis k = (−sin a, cos a, 0):
+/// R(t) = exp(t [k]×), so its angular velocity is k (|k| = 1), and O7(t) =
+/// (−½ p (1 − cos t) cos 2a, ½ p (1 − cos t) sin 2a, z) moves at ½ p sin t. Every bound below
+/// holds for all t in the cell [t0, t1] (t1 < 90°):
+///
+/// 1. **Reach and serial.** |dS_i/dt| ≤ |dO7/dt| + |k × R s_i⁰| ≤ p (1 + ½ sin t) ≤ 1.5 p =: v,
+///    so d_i = |S_i − B_i| (a distance in the leg plane) moves at most v. The elbow sine is
+///    the sine of the triangle angle β(d) opposite d in the triangle (l1, l2, d), which grows
+///    from 0 to π with d, and sin β ≥ s ⟺ d² ∈ [l1² + l2² − 2 l1 l2 √(1 − s²),
+///    l1² + l2² + 2 l1 l2 √(1 − s²)] =: [d_lo², d_hi²]. With s = s_c := max(min_serial +
+///    [`CERT_MARGIN`], 0.01) (d_lo, d_hi shrunk by a relative 1e-9), every leg stays strictly
+///    inside its reach with elbow sine ≥ s_c while t − t0 ≤ h_d := min_i dist(d_i(t0),
+///    ℝ∖[d_lo, d_hi]) / v.
+/// 2. **Parallel.** Â(t) = A·diag(1, 1/p, 1/p) with rows e_iᵀ J_S_i. Upper-link direction:
+///    e·Ṡ = e·Ė = l1 θ̇ (e·τ) with |e·τ| = elbow sine ≥ s_c, so |Ė| ≤ v/s_c and
+///    |ė| ≤ (|Ṡ| + |Ė|)/l2 ≤ E := v (1 + 1/s_c)/l2. Platform terms (tilt_kernel's frame):
+///    w_z = cos ψx cos ψy = cos t, k_ψ = 1 + cos t ∈ [1, 2], |d k_ψ/dt| ≤ 1; (sin ψy, cos ψy)
+///    and (cos ψx, sin ψx) turn at most at 1 and 1/cos t1 =: P (cos ψy ≥ w_z); |u̇|, |v̇|,
+///    |ẇ| ≤ 1. Hence ψ̇z's coefficients −sin ψy/k_ψ, −sin ψx/k_ψ are ≤ 1 with derivatives ≤ 2
+///    and ≤ P + 1; the angular-velocity columns ω_x, ω_y have |ω| ≤ 2 and |ω̇| ≤ 3,
+///    ≤ 2P + 2; the columns of J_S (|s_i| = p, |ṡ_i| ≤ p) are ≤ 2.5 p |ω| with derivatives
+///    ≤ 2.5 p (|ω̇| + |ω|); the ż column is e_z. So |dÂ_i0/dt| ≤ E and
+///    |dÂ_ij/dt| ≤ 2.5 (2E + |ω̇_j| + 2) (j = 1, 2), and L := ‖those bounds‖_F ≥ ‖dÂ/dt‖₂.
+///    By Weyl's inequality σ3(t) ≥ σ3(t0) − L h and σ1(t) ≤ σ1(t0) + L h, so the parallel
+///    measure σ3/σ1 stays ≥ min_parallel + [`CERT_MARGIN`] while
+///    h ≤ h_p := (σ3 − (min_parallel + CERT_MARGIN) σ1) / (L (1 + min_parallel + CERT_MARGIN)).
+///
+/// The certified length is min(h_d, h_p, t1 − t0)·(1 − 1e-9), t1 = min(t0 + h_d, 89°), or 0
+/// where a bound is not positive (σ's from the closed form of the kernel, their round-off
+/// ≈ 1e-15 far below the margin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayCertificate {
+    p: f64,
+    l2: f64,
+    d_lo: f64,
+    d_hi: f64,
+    s_c: f64,
+    parallel: f64,
+}
+
+impl RayCertificate {
+    /// The certificate of a model's rays against `th`; `None` when no tilt can be certified
+    /// (min_serial ≥ 1 − [`CERT_MARGIN`]).
+    #[must_use]
+    pub fn new(model: &Model, th: &Thresholds) -> Option<RayCertificate> {
+        let (l1, l2, p) = (model.l1(), model.l2(), model.p());
+        let s_c = (th.min_serial + CERT_MARGIN).max(0.01);
+        if !(s_c < 1.0 && th.min_parallel.is_finite()) {
+            return None;
+        }
+        let cb = (1.0 - s_c * s_c).sqrt();
+        let (sq, pr) = (l1 * l1 + l2 * l2, 2.0 * l1 * l2 * cb);
+        let d_lo = (sq - pr).max(0.0).sqrt() * (1.0 + 1e-9);
+        let d_hi = (sq + pr).sqrt() * (1.0 - 1e-9);
+        Some(RayCertificate {
+            p,
+            l2,
+            d_lo,
+            d_hi,
+            s_c,
+            parallel: th.min_parallel + CERT_MARGIN,
+        })
+    }
+
+    /// The certified length h (rad) of the cell [t0, t0 + h] from the legs' distances `d` (m)
+    /// and Â of the kernel at tilt t0 (rad) (type documentation).
+    #[must_use]
+    pub fn length(&self, t0: f64, d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
+        let v = 1.5 * self.p;
+        let room = d
+            .iter()
+            .map(|&di| (di - self.d_lo).min(self.d_hi - di))
+            .fold(f64::INFINITY, f64::min);
+        if !(room > 0.0) {
+            return 0.0;
+        }
+        let h_d = room / v;
+        let t1 = (t0 + h_d).min(super::capacity::RAY_END);
+        let big_p = 1.0 / t1.cos();
+        let e = v * (1.0 + 1.0 / self.s_c) / self.l2;
+        let c1 = 2.5 * (2.0 * e + 3.0 + 2.0);
+        let c2 = 2.5 * (2.0 * e + 2.0 * big_p + 2.0 + 2.0);
+        let lip = (3.0 * (e * e + c1 * c1 + c2 * c2)).sqrt();
+        let (s1, s3) = extreme_singular_values(a_hat);
+        let h_p = (s3 - self.parallel * s1) / (lip * (1.0 + self.parallel));
+        let h = h_d.min(h_p).min(t1 - t0) * (1.0 - 1e-9);
+        if h > 0.0 {
+            h
+        } else {
+            0.0
+        }
+    }
+}
+
+/// (σ1, σ3), the largest and smallest singular values of a 3×3 matrix, by the closed form of
+/// [`inverse_condition`] (σ3 = |det| / √(λ1 λ2)); (0, 0) where it has none.
+#[inline]
+#[must_use]
+pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
+    let g = m.transpose() * m;
+    let q = g.trace() / 3.0;
+    let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
+    let dev =
+        (g[(0, 0)] - q).powi(2) + (g[(1, 1)] - q).powi(2) + (g[(2, 2)] - q).powi(2) + 2.0 * off;
+    let pp = (dev / 6.0).sqrt();
+    if !(q.is_finite() && pp.is_finite()) || q <= 0.0 {
+        return (0.0, 0.0);
+    }
+    if pp <= 1e-15 * q {
+        let s = q.sqrt();
+        return (s, s);
+    }
+    let b = (g - Matrix3::identity() * q) / pp;
+    let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
+    let angle = r.acos() / 3.0;
+    let l1 = q + 2.0 * pp * angle.cos();
+    let l3 = q + 2.0 * pp * (angle + 2.0 * std::f64::consts::PI / 3.0).cos();
+    let l2 = 3.0 * q - l1 - l3;
+    let s12 = (l1 * l2.max(0.0)).sqrt();
+    if s12 <= 0.0 {
+        return (l1.max(0.0).sqrt(), 0.0);
+    }
+    (l1.sqrt(), m.determinant().abs() / s12)
+}
+
+/// The fast usable test at tilt t (rad) and azimuth a ((sin a, cos a)) with, when usable and
+/// the kernel decided, the length of the cell [t, t + h] that `cert` certifies usable
+/// ([`RayCertificate::length`]; 0 when undecided or unusable).
+#[inline]
+#[must_use]
+pub fn tilt_usable_certified(
+    model: &Model,
+    z: f64,
+    t: f64,
+    azimuth: (f64, f64),
+    mode: WorkingMode,
+    th: &Thresholds,
+    cert: &RayCertificate,
+) -> (Decision, f64) {
+    match tilt_kernel_with_reach(model, z, t.sin_cos(), azimuth, mode) {
+        None => (Decision::Undecided, 0.0),
+        Some((k, d)) => {
+            let dec = decide(&k, th);
+            match (dec, k) {
+                (Decision::Usable, Kernel::Measures { a_hat, .. }) => {
+                    (dec, cert.length(t, &d, &a_hat))
+                }
+                _ => (dec, 0.0),
+            }
+        }
     }
 }

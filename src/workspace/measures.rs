@@ -16,7 +16,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::kernel::{tilt_usable_decision, usable_decision, Decision};
+use super::kernel::{
+    tilt_usable_certified, tilt_usable_decision, usable_decision, Decision, RayCertificate,
+};
 use super::WorkspaceError;
 use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions};
@@ -512,6 +514,52 @@ impl<'m> Evaluator<'m> {
         }
         let (px, py) = crate::orientation::psi_of_tilt(tilt, azimuth);
         self.usable_reference(z, px, py)
+    }
+
+    /// [`Evaluator::usable_tilt_with`] and a length h ≥ 0 (rad) such that every tilt in
+    /// [tilt, tilt + h] of the ray is usable too, certified by `cert`
+    /// ([`super::kernel::RayCertificate`]); h = 0 for a model with joint limits, without a
+    /// certificate, or where the fast kernel did not decide.
+    #[must_use]
+    pub fn usable_tilt_ahead(
+        &self,
+        z: f64,
+        tilt: f64,
+        azimuth: f64,
+        sc_azimuth: (f64, f64),
+        cert: Option<&RayCertificate>,
+    ) -> (bool, f64) {
+        if let (true, Some(cert)) = (
+            self.theta.is_none() && self.elbow.is_none() && self.cone.is_none(),
+            cert,
+        ) {
+            match tilt_usable_certified(
+                self.model,
+                z,
+                tilt,
+                sc_azimuth,
+                self.mode,
+                &self.thresholds,
+                cert,
+            ) {
+                (Decision::Usable, h) => return (true, h),
+                (Decision::Unusable, _) => return (false, 0.0),
+                (Decision::Undecided, _) => {}
+            }
+            let (px, py) = crate::orientation::psi_of_tilt(tilt, azimuth);
+            return (self.usable_reference(z, px, py), 0.0);
+        }
+        (self.usable_tilt_with(z, tilt, azimuth, sc_azimuth), 0.0)
+    }
+
+    /// The certificate of this evaluator's tilt rays: `None` for a model with joint limits.
+    #[must_use]
+    pub fn ray_certificate(&self) -> Option<RayCertificate> {
+        if self.theta.is_none() && self.elbow.is_none() && self.cone.is_none() {
+            RayCertificate::new(self.model, &self.thresholds)
+        } else {
+            None
+        }
     }
 
     /// The reference usable test: `solve_leg`, the limit margins and

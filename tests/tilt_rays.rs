@@ -1,0 +1,126 @@
+//! The certified tilt rays: the same answers as the plain 0.25° scan, bit for bit, and the
+//! certificate's cells usable when sampled densely.
+
+use rand::{Rng, SeedableRng};
+use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::limits::{Limits, SphereAxis};
+use rrs3::model::DEFAULT_MODEL_TOML;
+use rrs3::orientation::psi_of_tilt;
+use rrs3::workspace::capacity::{ray_capacity_below, ray_capacity_stepped, RAY_END};
+use rrs3::workspace::kernel::{tilt_usable_certified, Decision, RayCertificate};
+use rrs3::workspace::{heave_range, Evaluator, Thresholds};
+use rrs3::Model;
+
+fn with_geometry(b: f64, p: f64, l1: f64, l2: f64) -> Model {
+    let text = DEFAULT_MODEL_TOML
+        .replace("base_radius = 0.544", &format!("base_radius = {b}"))
+        .replace("platform_radius = 0.544", &format!("platform_radius = {p}"))
+        .replace(
+            "lower_link_length = 0.700",
+            &format!("lower_link_length = {l1}"),
+        )
+        .replace(
+            "upper_link_length = 0.900",
+            &format!("upper_link_length = {l2}"),
+        )
+        .replace("home = [0.9, 0.0, 0.0]\n", "");
+    Model::from_toml_str(&text, "geometry").unwrap()
+}
+
+fn models() -> Vec<(Model, Thresholds)> {
+    let th = Thresholds::default();
+    let tight = Thresholds {
+        min_serial: 0.5,
+        min_parallel: 0.2,
+    };
+    let limited = Model::default()
+        .with_limits(Limits {
+            theta: Some([-0.9, -0.3]),
+            elbow: Some([-2.05, -1.6]),
+            sphere_cone: Some(0.5),
+            sphere_axis: Some(SphereAxis::Home),
+        })
+        .unwrap();
+    vec![
+        (Model::default(), th),
+        (with_geometry(0.62, 0.40, 0.7, 0.9), th),
+        (with_geometry(0.45, 0.55, 0.6, 1.0), th),
+        (with_geometry(0.50, 0.30, 0.8, 0.6), tight),
+        (limited, th),
+    ]
+}
+
+/// Every ray of 720 azimuths at three heights, bounded and not: the certified scan equals the
+/// plain scan (every step evaluated) bit for bit, on geometries with b ≠ p, other
+/// thresholds and a model with joint limits (where nothing is certified).
+#[test]
+fn certified_rays_equal_the_stepped_rays() {
+    let mut skipped_any = false;
+    for (model, th) in models() {
+        assert_eq!(model.b() == model.p(), model.b() == 0.544);
+        let ev = Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
+        let [lo, hi] = heave_range(&ev).unwrap();
+        for z in [lo + 0.2 * (hi - lo), ev.home()[0], hi - 0.15 * (hi - lo)] {
+            let mut bound = f64::INFINITY;
+            for k in 0..720 {
+                let a = -std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 720.0;
+                let fast = ray_capacity_below(&ev, z, a, f64::INFINITY);
+                let slow = ray_capacity_stepped(&ev, z, a, f64::INFINITY);
+                assert_eq!(fast.to_bits(), slow.to_bits(), "z {z} a {a}: {fast} {slow}");
+                let fb = ray_capacity_below(&ev, z, a, bound);
+                let sb = ray_capacity_stepped(&ev, z, a, bound);
+                assert_eq!(fb.to_bits(), sb.to_bits(), "bounded, z {z} a {a}");
+                bound = bound.min(fb);
+                assert!(0.0 <= fast && fast <= RAY_END);
+            }
+        }
+        skipped_any |= ev.ray_certificate().is_some();
+    }
+    assert!(skipped_any);
+}
+
+/// The certificate's cells sampled densely: every tilt in [t0, t0 + h] passes the reference
+/// test, and the cells are not empty where the margins are large (the test can fail both
+/// ways), over seeded random rays, heights and thresholds.
+#[test]
+fn certified_cells_are_usable_when_sampled() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ce1_1000);
+    let (mut cells, mut long) = (0, 0);
+    for (model, _) in models().into_iter().take(4) {
+        for _ in 0..300 {
+            let th = Thresholds {
+                min_serial: rng.random_range(0.0..0.6),
+                min_parallel: rng.random_range(0.0..0.3),
+            };
+            let ev = Evaluator::new(&model, WorkingMode::OOO, th);
+            let Ok(ev) = ev else { continue };
+            let cert = RayCertificate::new(&model, &th).unwrap();
+            let z = ev.home()[0] + rng.random_range(-0.25..0.25);
+            let a = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let t0 = rng.random_range(0.0..1.2);
+            let (dec, h) =
+                tilt_usable_certified(&model, z, t0, a.sin_cos(), WorkingMode::OOO, &th, &cert);
+            if dec != Decision::Usable {
+                assert_eq!(h, 0.0);
+                continue;
+            }
+            cells += 1;
+            if h > 0.25f64.to_radians() {
+                long += 1;
+            }
+            for j in 0..=400 {
+                let t = t0 + h * j as f64 / 400.0;
+                let (px, py) = psi_of_tilt(t, a);
+                assert!(
+                    ev.usable_reference(z, px, py),
+                    "z {z} a {a}: {t} in [{t0}, {}] not usable",
+                    t0 + h
+                );
+            }
+        }
+    }
+    assert!(
+        cells > 200 && long > 50,
+        "{cells} cells, {long} longer than a step"
+    );
+}

@@ -124,3 +124,25 @@ fn certified_cells_are_usable_when_sampled() {
         "{cells} cells, {long} longer than a step"
     );
 }
+
+/// Prints certified lengths along a few rays (diagnostic; `--ignored --nocapture`).
+#[test]
+#[ignore]
+fn print_certified_lengths() {
+    let model = Model::default();
+    let th = Thresholds::default();
+    let cert = RayCertificate::new(&model, &th).unwrap();
+    let ev = Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
+    let z = ev.home()[0];
+    for a in [0.0f64, 0.5, 1.0] {
+        let cap = ray_capacity_below(&ev, z, a, f64::INFINITY);
+        let mut line = format!("a {a} cap {:.4}:", cap);
+        for j in 0..10 {
+            let t = cap * j as f64 / 10.0;
+            let (_, h) =
+                tilt_usable_certified(&model, z, t, a.sin_cos(), WorkingMode::OOO, &th, &cert);
+            line += &format!(" {:.4}/{:.5}", t, h);
+        }
+        println!("{line}");
+    }
+}

@@ -267,37 +267,44 @@ pub const CERT_MARGIN: f64 = 2.0 * MARGIN;
 ///
 /// Along the ray the platform turns about the fixed horizontal axis k = (−sin a, cos a, 0):
 /// R(t) = exp(t [k]×), so its angular velocity is k (|k| = 1), and O7(t) =
-/// (−½ p (1 − cos t) cos 2a, ½ p (1 − cos t) sin 2a, z) moves at ½ p sin t. Every bound below
-/// holds for all t in the cell [t0, t1] (t1 < 90°):
+/// (−½ p (1 − cos t) cos 2a, ½ p (1 − cos t) sin 2a, z) moves at ½ p sin t. For a cell
+/// [t0, t1] (t1 < 90°, σ = sin t1, γ = cos t1) every bound below holds for all its tilts:
 ///
-/// 1. **Reach and serial.** |dS_i/dt| ≤ |dO7/dt| + |k × R s_i⁰| ≤ p (1 + ½ sin t) ≤ 1.5 p =: v,
-///    so d_i = |S_i − B_i| (a distance in the leg plane) moves at most v. The elbow sine is
-///    the sine of the triangle angle β(d) opposite d in the triangle (l1, l2, d), which grows
-///    from 0 to π with d, and sin β ≥ s ⟺ d² ∈ [l1² + l2² − 2 l1 l2 √(1 − s²),
-///    l1² + l2² + 2 l1 l2 √(1 − s²)] =: [d_lo², d_hi²]. With s = s_c := max(min_serial +
-///    [`CERT_MARGIN`], 0.01) (d_lo, d_hi shrunk by a relative 1e-9), every leg stays strictly
-///    inside its reach with elbow sine ≥ s_c while t − t0 ≤ h_d := min_i dist(d_i(t0),
-///    ℝ∖[d_lo, d_hi]) / v.
+/// 1. **Reach and serial.** |dS_i/dt| ≤ |dO7/dt| + |k × R s_i⁰| ≤ p (1 + ½ σ) =: v ≤ 1.5 p,
+///    so d_i = |S_i − B_i| (a distance in the leg plane) moves at most v. The elbow sine
+///    sin β(d) is the sine of the angle opposite d in the triangle (l1, l2, d), β growing from
+///    0 to π with d, so sin β ≥ s ⟺ d² ∈ [l1² + l2² − 2 l1 l2 √(1 − s²),
+///    l1² + l2² + 2 l1 l2 √(1 − s²)] =: [d_lo², d_hi²], and on an interval of d the smallest
+///    sin β is at an end. With s_c := max(min_serial + [`CERT_MARGIN`], 0.01) (d_lo, d_hi
+///    shrunk by a relative 1e-9) every leg stays strictly inside its reach with elbow sine
+///    ≥ s_c while t − t0 ≤ h_d := min_i dist(d_i(t0), ℝ∖[d_lo, d_hi]) / (1.5 p); on the cell
+///    the elbow sine of leg i is at least s_i := max(s_c, min sin β over d_i(t0) ± v (t1 − t0)).
 /// 2. **Parallel.** Â(t) = A·diag(1, 1/p, 1/p) with rows e_iᵀ J_S_i. Upper-link direction:
-///    e·Ṡ = e·Ė = l1 θ̇ (e·τ) with |e·τ| = elbow sine ≥ s_c, so |Ė| ≤ v/s_c and
-///    |ė| ≤ (|Ṡ| + |Ė|)/l2 ≤ E := v (1 + 1/s_c)/l2. Platform terms (tilt_kernel's frame):
-///    w_z = cos ψx cos ψy = cos t, k_ψ = 1 + cos t ∈ [1, 2], |d k_ψ/dt| ≤ 1; (sin ψy, cos ψy)
-///    and (cos ψx, sin ψx) turn at most at 1 and 1/cos t1 =: P (cos ψy ≥ w_z); |u̇|, |v̇|,
-///    |ẇ| ≤ 1. Hence ψ̇z's coefficients −sin ψy/k_ψ, −sin ψx/k_ψ are ≤ 1 with derivatives ≤ 2
-///    and ≤ P + 1; the angular-velocity columns ω_x, ω_y have |ω| ≤ 2 and |ω̇| ≤ 3,
-///    ≤ 2P + 2; the columns of J_S (|s_i| = p, |ṡ_i| ≤ p) are ≤ 2.5 p |ω| with derivatives
-///    ≤ 2.5 p (|ω̇| + |ω|); the ż column is e_z. So |dÂ_i0/dt| ≤ E and
-///    |dÂ_ij/dt| ≤ 2.5 (2E + |ω̇_j| + 2) (j = 1, 2), and L := ‖those bounds‖_F ≥ ‖dÂ/dt‖₂.
-///    By Weyl's inequality σ3(t) ≥ σ3(t0) − L h and σ1(t) ≤ σ1(t0) + L h, so the parallel
-///    measure σ3/σ1 stays ≥ min_parallel + [`CERT_MARGIN`] while
-///    h ≤ h_p := (σ3 − (min_parallel + CERT_MARGIN) σ1) / (L (1 + min_parallel + CERT_MARGIN)).
+///    e·Ṡ = e·Ė = l1 θ̇ (e·τ) with |e·τ| = elbow sine ≥ s_i, so |Ė| ≤ v/s_i and
+///    |ė_i| ≤ E_i := v (1 + 1/s_i)/l2. Platform terms (the frame of [`tilt_kernel`]):
+///    w_z = cos ψx cos ψy = cos t, k_ψ = 1 + cos t ≥ 1 + γ, |d k_ψ/dt| ≤ σ; |sin ψy| = |w_x| ≤ σ,
+///    cos ψy ≥ w_z ≥ γ, |sin ψx| ≤ min(1, σ/γ); (sin ψy, cos ψy) and (cos ψx, sin ψx) turn at
+///    most at 1 and P := 1/γ; |u̇|, |v̇|, |ẇ| ≤ 1. So the coefficients of ψ̇z,
+///    c_x = −sin ψy/k_ψ and c_y = −sin ψx/k_ψ, are bounded by |c_x| ≤ σ/(1 + γ),
+///    |ċ_x| ≤ 1/(1 + γ) + σ²/(1 + γ)², |c_y| ≤ min(1, σ/γ)/(1 + γ),
+///    |ċ_y| ≤ P/(1 + γ) + min(1, σ/γ) σ/(1 + γ)²; the angular-velocity columns
+///    ω_x = e_x + w c_x, ω_y = (0, cos ψx, sin ψx) + w c_y have |ω_x| ≤ 1 + |c_x|,
+///    |ω̇_x| ≤ |c_x| + |ċ_x|, |ω_y| ≤ 1 + |c_y|, |ω̇_y| ≤ P + |c_y| + |ċ_y|. The ψ columns of
+///    J_S_i, (½ p ((ω×u)_x − (ω×v)_y), −p (ω×u)_y, 0) + ω × s_i (|s_i| = p, |ṡ_i| ≤ p), are at
+///    most (1 + √2) p |ω| with derivatives at most (1 + √2) p (|ω̇| + |ω|); the ż column is
+///    e_z. So |dÂ_i0/dt| ≤ E_i and |dÂ_ij/dt| ≤ (1 + √2)(E_i |ω_j| + |ω̇_j| + |ω_j|)
+///    (j = 1, 2), and L := ‖those nine bounds‖_F ≥ ‖dÂ/dt‖₂. By Weyl's inequality
+///    σ3(t) ≥ σ3(t0) − L h and σ1(t) ≤ σ1(t0) + L h, so the parallel measure σ3/σ1 stays
+///    ≥ q := min_parallel + [`CERT_MARGIN`] while h ≤ h_p := (σ3 − q σ1) / (L (1 + q)).
 ///
-/// The certified length is min(h_d, h_p, t1 − t0)·(1 − 1e-9), t1 = min(t0 + h_d, 89°), or 0
-/// where a bound is not positive (σ's from the closed form of the kernel, their round-off
-/// ≈ 1e-15 far below the margin).
+/// The certified length is the longer of min(H, h_p(H)) for the cells H = min(h_d, 0.2 rad,
+/// 89° − t0) and H' = min(H, 2 min(H, h_p(H))), times (1 − 1e-9); 0 where a bound is not
+/// positive (σ1, σ3 from the closed form of the kernel: round-off ≈ 1e-15, far below the
+/// margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RayCertificate {
     p: f64,
+    l1: f64,
     l2: f64,
     d_lo: f64,
     d_hi: f64,
@@ -321,6 +328,7 @@ impl RayCertificate {
         let d_hi = (sq + pr).sqrt() * (1.0 - 1e-9);
         Some(RayCertificate {
             p,
+            l1,
             l2,
             d_lo,
             d_hi,
@@ -329,11 +337,52 @@ impl RayCertificate {
         })
     }
 
+    /// The elbow sine of a leg at distance d (m), with a relative 1e-12 taken off for
+    /// round-off.
+    #[inline]
+    fn elbow_sine(&self, d: f64) -> f64 {
+        let (l1, l2) = (self.l1, self.l2);
+        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+        disc.max(0.0).sqrt() / (2.0 * l1 * l2) * (1.0 - 1e-12)
+    }
+
+    /// min(H, h_p(H)) of the cell [t0, t0 + H] (type documentation).
+    fn cell(&self, t0: f64, big_h: f64, d: &[f64; 3], s1: f64, s3: f64) -> f64 {
+        let t1 = t0 + big_h;
+        let (sg, gm) = t1.sin_cos();
+        if !(gm > 0.0) {
+            return 0.0;
+        }
+        let v = self.p * (1.0 + 0.5 * sg);
+        let kmin = 1.0 + gm;
+        let big_p = 1.0 / gm;
+        let sx = (sg / gm).min(1.0);
+        let cx = sg / kmin;
+        let cx_dot = 1.0 / kmin + sg * sg / (kmin * kmin);
+        let cy = sx / kmin;
+        let cy_dot = big_p / kmin + sx * sg / (kmin * kmin);
+        let (om_x, om_x_dot) = (1.0 + cx, cx + cx_dot);
+        let (om_y, om_y_dot) = (1.0 + cy, big_p + cy + cy_dot);
+        const K: f64 = 2.414_213_562_373_095_1 * (1.0 + 1e-12);
+        let mut l2sum = 0.0;
+        for &di in d {
+            let lo = self.elbow_sine(di - v * big_h);
+            let hi = self.elbow_sine(di + v * big_h);
+            let s = lo.min(hi).max(self.s_c);
+            let e = v * (1.0 + 1.0 / s) / self.l2;
+            let b1 = K * (e * om_x + om_x_dot + om_x);
+            let b2 = K * (e * om_y + om_y_dot + om_y);
+            l2sum += e * e + b1 * b1 + b2 * b2;
+        }
+        let lip = l2sum.sqrt() * (1.0 + 1e-12);
+        let h_p = (s3 - self.parallel * s1) / (lip * (1.0 + self.parallel));
+        big_h.min(h_p)
+    }
+
     /// The certified length h (rad) of the cell [t0, t0 + h] from the legs' distances `d` (m)
     /// and Â of the kernel at tilt t0 (rad) (type documentation).
     #[must_use]
     pub fn length(&self, t0: f64, d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
-        let v = 1.5 * self.p;
         let room = d
             .iter()
             .map(|&di| (di - self.d_lo).min(self.d_hi - di))
@@ -341,16 +390,18 @@ impl RayCertificate {
         if !(room > 0.0) {
             return 0.0;
         }
-        let h_d = room / v;
-        let t1 = (t0 + h_d).min(super::capacity::RAY_END);
-        let big_p = 1.0 / t1.cos();
-        let e = v * (1.0 + 1.0 / self.s_c) / self.l2;
-        let c1 = 2.5 * (2.0 * e + 3.0 + 2.0);
-        let c2 = 2.5 * (2.0 * e + 2.0 * big_p + 2.0 + 2.0);
-        let lip = (3.0 * (e * e + c1 * c1 + c2 * c2)).sqrt();
+        let h_d = room / (1.5 * self.p);
+        let big_h = h_d.min(0.2).min(super::capacity::RAY_END - t0);
+        if !(big_h > 0.0) {
+            return 0.0;
+        }
         let (s1, s3) = extreme_singular_values(a_hat);
-        let h_p = (s3 - self.parallel * s1) / (lip * (1.0 + self.parallel));
-        let h = h_d.min(h_p).min(t1 - t0) * (1.0 - 1e-9);
+        let first = self.cell(t0, big_h, d, s1, s3);
+        let mut h = first;
+        if first < big_h && first > 0.0 {
+            h = h.max(self.cell(t0, big_h.min(2.0 * first), d, s1, s3));
+        }
+        let h = h * (1.0 - 1e-9);
         if h > 0.0 {
             h
         } else {

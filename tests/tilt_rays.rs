@@ -146,3 +146,37 @@ fn print_certified_lengths() {
         println!("{line}");
     }
 }
+
+/// CPU seconds of this thread (from /proc; diagnostic only).
+fn thread_cpu() -> f64 {
+    let s = std::fs::read_to_string("/proc/thread-self/stat").unwrap();
+    let f: Vec<&str> = s.rsplit(')').next().unwrap().split_whitespace().collect();
+    (f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap()) / 100.0
+}
+
+/// CPU time of 720 rays, certified and stepped, one thread (diagnostic; `--ignored`).
+#[test]
+#[ignore]
+fn print_ray_cpu_time() {
+    let model = Model::default();
+    let ev = Evaluator::new(&model, WorkingMode::OOO, Thresholds::default()).unwrap();
+    let z = ev.home()[0];
+    let run = |f: &dyn Fn(f64) -> f64| {
+        let c0 = thread_cpu();
+        let mut acc = 0.0;
+        for _ in 0..10 {
+            for k in 0..720 {
+                acc += f(-std::f64::consts::PI + std::f64::consts::TAU * k as f64 / 720.0);
+            }
+        }
+        (thread_cpu() - c0, acc)
+    };
+    let (ts, a1) = run(&|a| ray_capacity_stepped(&ev, z, a, f64::INFINITY));
+    let (tc, a2) = run(&|a| ray_capacity_below(&ev, z, a, f64::INFINITY));
+    println!(
+        "720 rays: stepped {:.2} ms, certified {:.2} ms",
+        ts * 100.0,
+        tc * 100.0
+    );
+    assert_eq!(a1, a2);
+}

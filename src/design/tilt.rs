@@ -24,7 +24,9 @@ use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
 use crate::workspace::capacity::scan_ray;
 pub use crate::workspace::capacity::{RAY_END, RAY_STEP, TILT_TOL};
-use crate::workspace::kernel::RayCertificate;
+use crate::workspace::kernel::{
+    tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
+};
 use crate::workspace::{Thresholds, WorkspaceError};
 
 /// Azimuths per height.
@@ -145,26 +147,38 @@ fn usable_of(serial: f64, a: &Matrix3<f64>, th: &Thresholds) -> bool {
     inverse_condition(a) >= th.min_parallel
 }
 
-/// [`pose_usable`] at tilt t (rad) of a ray (ψx, ψy = `psi_of_tilt(t, a)`) with the length
+/// [`pose_usable`] at tilt t (rad) and azimuth a ((sin a, cos a)) of a ray, with the length
 /// h ≥ 0 of the cell [t, t + h] of the ray that `cert` certifies usable
-/// ([`RayCertificate::length`]: every tilt there passes [`pose_usable`] too); h = 0 when
-/// unusable.
+/// ([`RayCertificate`]: every tilt there passes [`pose_usable`] too; h = 0 without `cert`).
+///
+/// The trigonometry-free kernel of the workspace layer
+/// ([`crate::workspace::kernel::tilt_usable_certified`]) decides where it is clear of the
+/// thresholds by [`crate::workspace::kernel::MARGIN`], far above the round-off of either
+/// kernel, so there its answer is [`pose_usable`]'s; elsewhere [`pose_usable`] decides itself.
 #[inline]
 fn pose_usable_ahead(
     model: &Model,
     z: f64,
-    (psi_x, psi_y): (f64, f64),
-    t: f64,
+    (t, a): (f64, f64),
+    sc: (f64, f64),
     mode: WorkingMode,
     th: &Thresholds,
     cert: Option<&RayCertificate>,
 ) -> (bool, f64) {
-    match kernel(model, z, psi_x, psi_y, mode) {
-        Some((serial, a, d)) if usable_of(serial, &a, th) => {
-            (true, cert.map_or(0.0, |c| c.length(t, &d, &a)))
-        }
-        _ => (false, 0.0),
+    let fast = match cert {
+        Some(cert) => tilt_usable_certified(model, z, t, sc, mode, th, cert),
+        None => (
+            tilt_usable_decision(model, z, t.sin_cos(), sc, mode, th),
+            0.0,
+        ),
+    };
+    match fast {
+        (Decision::Usable, h) => return (true, h),
+        (Decision::Unusable, _) => return (false, 0.0),
+        (Decision::Undecided, _) => {}
     }
+    let (px, py) = psi_of_tilt(t, a);
+    (pose_usable(model, z, px, py, mode, th), 0.0)
 }
 
 /// The capacity of the ray at `azimuth` (rad) of a model without limits, as
@@ -193,17 +207,11 @@ pub fn ray_capacity_below(
     bound: f64,
 ) -> f64 {
     let cert = RayCertificate::new(model, th);
+    let sc = azimuth.sin_cos();
     scan_ray(
-        |t| {
-            pose_usable_ahead(
-                model,
-                z,
-                psi_of_tilt(t, azimuth),
-                t,
-                mode,
-                th,
-                cert.as_ref(),
-            )
+        |t, certify| {
+            let cert = cert.as_ref().filter(|_| certify);
+            pose_usable_ahead(model, z, (t, azimuth), sc, mode, th, cert)
         },
         bound,
     )

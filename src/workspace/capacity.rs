@@ -55,24 +55,27 @@ fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, 
     (lo, hi)
 }
 
-/// The ray scan of the definition (module documentation) with certified skips: `check(t)`
-/// returns whether tilt t is usable and a length h ≥ 0 such that every tilt in [t, t + h] is
-/// usable as well. A step or bisection point inside a certified cell is usable without being
+/// The ray scan of the definition (module documentation) with certified skips:
+/// `check(t, certify)` returns whether tilt t is usable and a length h ≥ 0 such that every
+/// tilt in [t, t + h] is usable as well (asked for with `certify`; 0 otherwise). Certificates
+/// are asked for while they cover at least one step (not within a bisection, whose cells are
+/// far shorter than its bracket). A step or bisection point inside a certified cell is usable without being
 /// evaluated, so the bracket, the bisection and the answer are those of the plain scan
 /// (`check` with h = 0 everywhere). With a finite `bound` (rad) the scan stops at its first
 /// step beyond `bound` and returns that (usable) step.
-pub(crate) fn scan_ray(check: impl Fn(f64) -> (bool, f64), bound: f64) -> f64 {
-    let (ok, h) = check(0.0);
+pub(crate) fn scan_ray(check: impl Fn(f64, bool) -> (bool, f64), bound: f64) -> f64 {
+    let (ok, h) = check(0.0, true);
     if !ok {
         return 0.0;
     }
     let mut reach = h;
+    let mut certify = h >= RAY_STEP;
     let steps = (RAY_END / RAY_STEP).ceil() as usize;
     let mut prev = 0.0;
     for k in 1..=steps {
         let t = (k as f64 * RAY_STEP).min(RAY_END);
         if t > reach {
-            let (ok, h) = check(t);
+            let (ok, h) = check(t, certify);
             if !ok {
                 // The bisection of `bisect`, with the certified cell.
                 let (mut lo, mut hi) = (prev, t);
@@ -85,10 +88,8 @@ pub(crate) fn scan_ray(check: impl Fn(f64) -> (bool, f64), bound: f64) -> f64 {
                         lo = mid;
                         continue;
                     }
-                    let (ok, h) = check(mid);
-                    if ok {
+                    if check(mid, false).0 {
                         lo = mid;
-                        reach = mid + h;
                     } else {
                         hi = mid;
                     }
@@ -96,6 +97,7 @@ pub(crate) fn scan_ray(check: impl Fn(f64) -> (bool, f64), bound: f64) -> f64 {
                 return lo;
             }
             reach = t + h;
+            certify &= h >= RAY_STEP;
         }
         prev = t;
         if prev > bound {
@@ -124,7 +126,7 @@ pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f
     let sc = azimuth.sin_cos();
     let cert = ev.ray_certificate();
     scan_ray(
-        |t| ev.usable_tilt_ahead(z, t, azimuth, sc, cert.as_ref()),
+        |t, certify| ev.usable_tilt_ahead(z, t, azimuth, sc, cert.as_ref().filter(|_| certify)),
         bound,
     )
 }
@@ -134,7 +136,7 @@ pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f
 #[must_use]
 pub fn ray_capacity_stepped(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
     let sc = azimuth.sin_cos();
-    scan_ray(|t| (ev.usable_tilt_with(z, t, azimuth, sc), 0.0), bound)
+    scan_ray(|t, _| (ev.usable_tilt_with(z, t, azimuth, sc), 0.0), bound)
 }
 
 /// The tilt capacity at one height.

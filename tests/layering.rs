@@ -10,6 +10,7 @@ use std::path::Path;
 const LAYERS: &[&[&str]] = &[
     &["error", "input_file", "limits"],
     &["atomic_file"],
+    &["actuator", "platform_body"],
     &["model"],
     &["pose"],
     &["state", "orientation"],

@@ -70,8 +70,9 @@ pub fn scaled_parts(
         upper_link: scale_link(base.upper_link(), s2, rules.links),
         platform: PlatformBody {
             mass: pl.mass * fm,
-            com_offset: pl.com_offset,
-            inertia: pl.inertia.map(|i| i * fi),
+            inertia: pl.inertia.map(|i| i.map(|v| v * fi)),
+            inertia_full: pl.inertia_full.map(|i| i.map(|v| v * fi)),
+            ..*pl
         },
     }
 }
@@ -136,7 +137,10 @@ mod tests {
         // I ∝ m·l²: the inertia about the centre of mass of a slender rod m l²/12.
         assert!((l.inertia - 8.0 * l0.inertia).abs() < 1e-12 * l.inertia);
         assert_eq!(m.platform().mass, 4.0 * base.platform().mass);
-        assert_eq!(m.platform().inertia[2], 16.0 * base.platform().inertia[2]);
+        assert_eq!(
+            m.platform().inertia_uvw()[(2, 2)],
+            16.0 * base.platform().inertia_uvw()[(2, 2)]
+        );
         assert_eq!(m.platform().com_offset, base.platform().com_offset);
         assert_eq!(m.payload(), base.payload());
         assert_eq!(m.external_force(), base.external_force());

@@ -9,7 +9,11 @@
 //!   refined by golden-section search between its neighbours. 0 when the zero-tilt pose is not
 //!   usable. The stepping is exact up to features narrower than one step along the ray.
 //!   Each pose check of a model without joint limits runs the trigonometry-free kernel of
-//!   [`super::kernel`] (equal decisions to the reference test). The 3-D study uses
+//!   [`super::kernel`] (equal decisions to the reference test), and a usable check also
+//!   yields a cell of the ray certified usable by bounds on how fast the measures can change
+//!   ([`super::kernel::RayCertificate`]): steps and bisection points inside it are usable
+//!   without being evaluated, so the answer is the plain scan's, bit for bit (tested against
+//!   [`ray_capacity_stepped`]). The 3-D study uses
 //!   [`tilt_capacity_min`]: rays stepped only up to the smallest capacity found so far, which
 //!   leaves the capacity and its azimuth unchanged.
 //! - **Heave range**: from the home height, the zero-tilt pose is stepped up and down in 1 mm

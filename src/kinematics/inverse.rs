@@ -142,7 +142,7 @@ pub fn solve_leg(
 }
 
 /// Both solutions of one leg as cosines and sines of θ and φ, with no trigonometric function
-/// and one square root (see [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
+/// and two square roots, d and √Δ (see [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
 /// in [`LegSolutions`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegCosSin {

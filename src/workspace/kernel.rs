@@ -350,7 +350,7 @@ impl RayCertificate {
     fn cell(&self, t0: f64, big_h: f64, d: &[f64; 3], s1: f64, s3: f64) -> f64 {
         let t1 = t0 + big_h;
         let (sg, gm) = t1.sin_cos();
-        if !(gm > 0.0) {
+        if gm.is_nan() || gm <= 0.0 {
             return 0.0;
         }
         let v = self.p * (1.0 + 0.5 * sg);
@@ -363,7 +363,7 @@ impl RayCertificate {
         let cy_dot = big_p / kmin + sx * sg / (kmin * kmin);
         let (om_x, om_x_dot) = (1.0 + cx, cx + cx_dot);
         let (om_y, om_y_dot) = (1.0 + cy, big_p + cy + cy_dot);
-        const K: f64 = 2.414_213_562_373_095_1 * (1.0 + 1e-12);
+        const K: f64 = 2.414_213_562_373_095 * (1.0 + 1e-12);
         let mut l2sum = 0.0;
         for &di in d {
             let lo = self.elbow_sine(di - v * big_h);
@@ -387,12 +387,12 @@ impl RayCertificate {
             .iter()
             .map(|&di| (di - self.d_lo).min(self.d_hi - di))
             .fold(f64::INFINITY, f64::min);
-        if !(room > 0.0) {
+        if room.is_nan() || room <= 0.0 {
             return 0.0;
         }
         let h_d = room / (1.5 * self.p);
         let big_h = h_d.min(0.2).min(super::capacity::RAY_END - t0);
-        if !(big_h > 0.0) {
+        if big_h.is_nan() || big_h <= 0.0 {
             return 0.0;
         }
         let (s1, s3) = extreme_singular_values(a_hat);

@@ -71,7 +71,7 @@ fn certified_rays_equal_the_stepped_rays() {
                 let sb = ray_capacity_stepped(&ev, z, a, bound);
                 assert_eq!(fb.to_bits(), sb.to_bits(), "bounded, z {z} a {a}");
                 bound = bound.min(fb);
-                assert!(0.0 <= fast && fast <= RAY_END);
+                assert!((0.0..=RAY_END).contains(&fast));
             }
         }
         skipped_any |= ev.ray_certificate().is_some();

@@ -7,7 +7,6 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use std::hint::black_box;
 
-use rrs3::analysis::Method;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use rrs3::simulate::plant::ReducedPlant;
@@ -24,7 +23,8 @@ fn bench_reduced(c: &mut Criterion) {
     let x_dot = Vector3::new(0.1, 0.3, -0.2);
     let tau = Vector3::new(-600.0, -400.0, -500.0);
     let analytic = ReducedModel::new(&model, mode);
-    let evaluated = ReducedModel::evaluated(&model, mode, Method::VirtualWork.function());
+    let evaluated =
+        ReducedModel::evaluated(&model, mode, rrs3::dynamics::virtual_work::inverse_dynamics);
     c.bench_function("reduced_acceleration_analytic", |b| {
         b.iter(|| analytic.acceleration(black_box(&x), black_box(&x_dot), black_box(&tau)))
     });

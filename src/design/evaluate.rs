@@ -286,7 +286,9 @@ impl<'a> Evaluator<'a> {
             None => None,
             Some(_) => match workspace::Evaluator::limits_only(model, mode) {
                 Ok(ev) => Some(ev),
-                Err(err) => return fail(e, TrajectoryError::Limits(err).to_string(), 1.0),
+                Err(err) => {
+                    return fail(e, TrajectoryError::Limits(Box::new(err)).to_string(), 1.0)
+                }
             },
         };
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
@@ -450,7 +452,7 @@ impl<'a> Evaluator<'a> {
 /// The check of [`crate::trajectory::validate_with`] at one pose, with the same errors
 /// (reach, serial, parallel, then the joint limits of `limits`): the serial and parallel
 /// measures, or the failure (with the measures when the pose is reachable).
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::result_large_err)]
 fn check_pose(
     model: &Model,
     limits: Option<&workspace::Evaluator>,

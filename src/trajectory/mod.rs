@@ -233,7 +233,7 @@ pub enum TrajectoryError {
     },
     /// The limits of the model cannot be evaluated (the home pose of a `"home"` socket axis).
     #[error("joint limits: {0}")]
-    Limits(#[source] crate::workspace::WorkspaceError),
+    Limits(#[source] Box<crate::workspace::WorkspaceError>),
 }
 
 /// Shortest segment allowed ending at time `t` (s): [`MIN_SEGMENT`], or 1e-12 of |t| when

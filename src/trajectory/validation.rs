@@ -136,7 +136,7 @@ pub fn validate_with(
     } else {
         Some(
             crate::workspace::Evaluator::limits_only(model, mode)
-                .map_err(TrajectoryError::Limits)?,
+                .map_err(|e| TrajectoryError::Limits(Box::new(e)))?,
         )
     };
     let lc = limit_check.as_ref();

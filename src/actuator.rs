@@ -11,8 +11,27 @@
 //! b the viscous and f_c the Coulomb friction on the joint side. On the motor side the speed is
 //! N θ̇ and the torque τ / N (an ideal gear). Rated torque, peak torque and maximum speed are
 //! only used for sizing.
+//!
+//! # Coulomb friction in integration
+//!
+//! Inverse dynamics uses sign(θ̇) exactly. Forward dynamics (simulation) cannot: the jump at
+//! θ̇ = 0 makes the equations of motion discontinuous, and a fixed-step integrator chatters
+//! there. The plants therefore integrate the regularised friction
+//!
+//! ```text
+//!   f_c sat(θ̇ / ε),   sat(s) = max(−1, min(1, s)),   ε = COULOMB_SMOOTHING_SPEED = 0.01 rad/s
+//! ```
+//!
+//! which equals f_c sign(θ̇) wherever |θ̇| ≥ ε and differs from it by at most f_c (1 − |θ̇|/ε)
+//! inside the band: a joint near rest sees a steep viscous law (slope f_c/ε) instead of
+//! stiction. Its effect on a run is bounded in `tests/drives.rs`.
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+
+/// ε (rad/s, joint side): the half-width of the band in which the plants replace
+/// f_c sign(θ̇) by the linear f_c θ̇/ε (module documentation).
+pub const COULOMB_SMOOTHING_SPEED: f64 = 0.01;
 
 /// The drive of each active joint (SI units; joint side unless said otherwise).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -75,6 +94,30 @@ impl Actuator {
         self.reflected_inertia() * theta_ddot
             + self.viscous * theta_dot
             + self.coulomb * sign(theta_dot)
+    }
+
+    /// The joint-side friction torque (N·m) at joint rate θ̇ (rad/s): b θ̇ + f_c sign(θ̇).
+    #[inline]
+    pub fn friction_torque(&self, theta_dot: f64) -> f64 {
+        self.viscous * theta_dot + self.coulomb * sign(theta_dot)
+    }
+
+    /// The friction torque (N·m) the plants integrate: b θ̇ + f_c sat(θ̇/ε) with
+    /// ε = [`COULOMB_SMOOTHING_SPEED`] (module documentation).
+    #[inline]
+    pub fn smooth_friction_torque(&self, theta_dot: f64) -> f64 {
+        self.viscous * theta_dot
+            + self.coulomb * (theta_dot / COULOMB_SMOOTHING_SPEED).clamp(-1.0, 1.0)
+    }
+
+    /// The drive torques of the three joints (N·m): N² J_m θ̈ + b θ̇ + f_c sign(θ̇), per joint.
+    #[inline]
+    pub fn drive_torques(
+        &self,
+        theta_dot: &Vector3<f64>,
+        theta_ddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        Vector3::from_fn(|i, _| self.drive_torque(theta_dot[i], theta_ddot[i]))
     }
 
     /// The motor-side torque (N·m) of a joint-side torque τ: τ / N.
@@ -154,6 +197,27 @@ mod tests {
         assert!((a.drive_torque(-0.5, 0.0) - (-1.0 - 5.0)).abs() < 1e-12);
         assert_eq!(a.motor_speed(0.03), 3.0);
         assert_eq!(a.motor_torque(600.0), 6.0);
+    }
+
+    #[test]
+    fn the_smoothed_coulomb_friction_is_exact_outside_its_band_and_bounded_inside() {
+        let a = Actuator {
+            viscous: 2.0,
+            coulomb: 5.0,
+            ..Actuator::default()
+        };
+        let eps = COULOMB_SMOOTHING_SPEED;
+        for k in -400..=400 {
+            let v = k as f64 * eps / 100.0;
+            let d = a.friction_torque(v) - a.smooth_friction_torque(v);
+            if v.abs() >= eps {
+                assert_eq!(d, 0.0, "{v}");
+            } else {
+                assert!(d.abs() <= 5.0 * (1.0 - v.abs() / eps) + 1e-12, "{v}: {d}");
+            }
+        }
+        assert_eq!(a.smooth_friction_torque(0.0), 0.0);
+        assert!((a.smooth_friction_torque(0.5 * eps) - (2.0 * 0.5 * eps + 2.5)).abs() < 1e-12);
     }
 
     #[test]

@@ -15,7 +15,6 @@ use rrs3::dynamics::TaskState;
 use rrs3::identification::base::{base_parameters, base_torques};
 use rrs3::identification::regressor::{regressor_of_state, standard_parameters, STANDARD_NAMES};
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::kinematics::velocity::KinematicState;
 use rrs3::Model;
 
 const SEED: u64 = 0x1d_2026;
@@ -75,17 +74,9 @@ fn rel(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     (a - b).norm() / b.norm().max(1.0)
 }
 
-/// τ by `method` plus the drive torques N² J_m θ̈ + b θ̇ + f_c sign(θ̇) at the state's θ̇, θ̈.
+/// τ by `method`: the drive torques when the model has drives (the methods include them).
 fn torques_with_drives(model: &Model, method: Method, s: &TaskState) -> Vector3<f64> {
-    let mut tau = method.inverse_dynamics(model, s).unwrap();
-    if let Some(a) = model.actuator() {
-        let ks = KinematicState::from_task(model, &s.x, &s.x_dot, s.mode).unwrap();
-        let motion = ks.motion(&s.x_ddot);
-        for i in 0..3 {
-            tau[i] += a.drive_torque(motion.theta_dot[i], motion.theta_ddot[i]);
-        }
-    }
-    tau
+    method.inverse_dynamics(model, s).unwrap()
 }
 
 #[test]

@@ -17,7 +17,8 @@
 //!   ω (base frame) = (ψ̇x + sin ψy ψ̇z, cos ψx ψ̇y − sin ψx cos ψy ψ̇z, sin ψx ψ̇y + cos ψx cos ψy ψ̇z)
 //! ```
 //!
-//! with n_i the joint axis. Potential energy is m·g·z_G for every body (z up).
+//! with n_i the joint axis. Potential energy is m·g·z_G for every body (z up). With an
+//! `[actuator]` section each rotor adds ½ N² J_m θ̇_i² (it turns N times as fast as θ_i).
 
 use crate::model::{Model, ALPHA};
 use crate::pose::{rotation_xyz, Scalar};
@@ -63,6 +64,10 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
         let v2: [T; 3] =
             std::array::from_fn(|k| dir_t[k] * td * l1 + dir_p[k] * pd * ul.com_distance);
         t += dot3(&v1, &v1) * (0.5 * ll.mass) + td * td * (0.5 * ll.inertia);
+        if let Some(drive) = model.actuator() {
+            // The rotor: ½ N² J_m θ̇².
+            t += td * td * (0.5 * drive.reflected_inertia());
+        }
         t += dot3(&v2, &v2) * (0.5 * ul.mass) + pd * pd * (0.5 * ul.inertia);
     }
     let psi = [q[PSI], q[PSI + 1], q[PSI + 2]];

@@ -90,6 +90,12 @@
 //! The nine equations of the passive coordinates (φ, O7, ψ) are Γ_Pᵀ λ = (LHS − Q)_P, a 9×9
 //! system (singular exactly at a parallel singularity); each θ_i equation then gives
 //! τ_i = LHS_θi − (∂Γ_i/∂θ_i)·λ_i.
+//!
+//! # Drives
+//!
+//! With an `[actuator]` section the rotor of drive i turns with θ_i (T_rotor = ½ N² J_m θ̇_i²,
+//! added to a) and its friction is a non-conservative generalized force −(b θ̇_i +
+//! f_c sign θ̇_i) on θ_i, so τ_i is the drive torque at the joint.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
@@ -169,11 +175,17 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
         .solve(&rhs.fixed_rows::<9>(PHI).into_owned())
         .ok_or_else(|| singular(SingularityKind::Parallel, "passive Jacobian", 0.0))?;
 
-    // Active equations: τ_i = LHS_θi − (∂Γ/∂θ_i)ᵀ λ (only leg i's block is non-zero).
-    let tau = Vector3::from_fn(|i, _| {
+    // Active equations: τ_i = LHS_θi − (∂Γ/∂θ_i)ᵀ λ (only leg i's block is non-zero), plus
+    // the drive's friction, a non-conservative generalized force −(b θ̇ + f_c sign θ̇) on θ_i.
+    let mut tau = Vector3::from_fn(|i, _| {
         let col = gq.fixed_view::<3, 1>(3 * i, THETA + i);
         rhs[THETA + i] - col.dot(&lambda.fixed_rows::<3>(3 * i))
     });
+    if let Some(drive) = model.actuator() {
+        for i in 0..3 {
+            tau[i] += drive.friction_torque(qd[THETA + i]);
+        }
+    }
     let sphere_forces = std::array::from_fn(|i| -lambda.fixed_rows::<3>(3 * i).into_owned());
     Ok(LagrangeSolution {
         tau,
@@ -375,7 +387,11 @@ fn leg_constants(model: &Model) -> (f64, f64, f64, f64, f64) {
         model.l1(),
         model.gravity(),
     );
-    let a = ll.inertia + ll.mass * ll.com_distance.powi(2) + ul.mass * l1 * l1;
+    let mut a = ll.inertia + ll.mass * ll.com_distance.powi(2) + ul.mass * l1 * l1;
+    if let Some(drive) = model.actuator() {
+        // The rotor turns with θ: T_rotor = ½ N² J_m θ̇².
+        a += drive.reflected_inertia();
+    }
     let c2 = ul.inertia + ul.mass * ul.com_distance.powi(2);
     let e = ul.mass * l1 * ul.com_distance;
     let g_theta = g * (ll.mass * ll.com_distance + ul.mass * l1);

@@ -24,9 +24,23 @@
 //!   M_x ẍ = J_θᵀ τ + L(0)                                                             (R2)
 //!   τ = M ẍ + h,    M = J_θ⁻ᵀ M_x,    h = −J_θ⁻ᵀ L(0)                                  (R3)
 //! ```
+//!
+//! # Drives
+//!
+//! With an `[actuator]` section τ is the drive torque τ_rigid + N² J_m θ̈ + f(θ̇), f the
+//! friction b θ̇ + f_c sign(θ̇) ([`crate::actuator`]). With θ̇ = J_θ ẋ, θ̈ = J_θ ẍ + J̇_θ ẋ
+//! the drives enter (R1) and L(0) as
+//!
+//! ```text
+//!   M_x += N² J_m J_θᵀ J_θ,    L(0) −= J_θᵀ (N² J_m J̇_θ ẋ + f(θ̇))                          (R5)
+//! ```
+//!
+//! [`TaskDynamics::new`] uses the exact friction (inverse dynamics, control);
+//! [`TaskDynamics::for_integration`] the regularised Coulomb friction of the plants.
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::actuator::Actuator;
 use crate::dynamics::virtual_work::generalized_loads;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
@@ -46,9 +60,41 @@ pub struct TaskDynamics {
 }
 
 impl TaskDynamics {
-    /// M_x (R1), L(0) and J_θ of a prepared kinematic state (whose ẋ is used).
+    /// M_x (R1), L(0) and J_θ of a prepared kinematic state (whose ẋ is used), with the
+    /// drives (R5) and their exact friction.
     #[must_use]
     pub fn new(model: &Model, ks: &KinematicState) -> TaskDynamics {
+        Self::with_friction(model, ks, |a, v| a.friction_torque(v))
+    }
+
+    /// [`TaskDynamics::new`] with the drives' Coulomb friction regularised for integration
+    /// ([`crate::actuator::Actuator::smooth_friction_torque`]).
+    #[must_use]
+    pub fn for_integration(model: &Model, ks: &KinematicState) -> TaskDynamics {
+        Self::with_friction(model, ks, |a, v| a.smooth_friction_torque(v))
+    }
+
+    fn with_friction(
+        model: &Model,
+        ks: &KinematicState,
+        friction: impl Fn(&Actuator, f64) -> f64,
+    ) -> TaskDynamics {
+        let mut td = Self::rigid(model, ks);
+        if let Some(a) = model.actuator() {
+            // (R5).
+            let j = &ks.theta.j;
+            let theta_dot = ks.theta.rate(&ks.x_dot);
+            let r = a.reflected_inertia();
+            td.mass += j.transpose() * j * r;
+            let f = Vector3::from_fn(|i, _| r * ks.theta.jdot_xdot[i] + friction(a, theta_dot[i]));
+            td.bias -= j.transpose() * f;
+        }
+        td
+    }
+
+    /// M_x (R1), L(0) and J_θ of the rigid bodies alone (no drives).
+    #[must_use]
+    pub fn rigid(model: &Model, ks: &KinematicState) -> TaskDynamics {
         // (R1) body by body. Leg links: I_w is the scalar moment about the COM axis
         // parallel to the joints, and J_ω maps onto that axis (ω = θ̇ a_i or φ̇ a_i).
         let mut mass = Matrix3::zeros();

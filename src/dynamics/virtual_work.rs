@@ -12,6 +12,10 @@
 //! g⃗ = (0, 0, −g). Leg links turn about a fixed axis a_i, so I_w α reduces to I α along a_i
 //! (I = I1 or I2 about the centre-of-mass axis parallel to the joints) and the gyroscopic term
 //! vanishes. Platform and payload: I_w = R·I·Rᵀ about their centres of mass (I in uvw).
+//!
+//! With an `[actuator]` section the torque of actuator i is the drive torque at the joint:
+//! the rigid-body τ_i above plus N² J_m θ̈_i + b θ̇_i + f_c sign(θ̇_i) ([`crate::actuator`]),
+//! θ̇ = J_θ ẋ and θ̈ = J_θ ẍ + J̇_θ ẋ from the same velocity maps.
 
 use nalgebra::Vector3;
 
@@ -37,8 +41,22 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
     torques(model, &ks, &state.x_ddot)
 }
 
-/// τ (N·m) for a prepared kinematic state (whose ẋ is used) and the task accelerations ẍ.
+/// τ (N·m) for a prepared kinematic state (whose ẋ is used) and the task accelerations ẍ:
+/// the drive torques when the model has an `[actuator]` section (module documentation).
 pub fn torques(
+    model: &Model,
+    ks: &KinematicState,
+    x_ddot: &Vector3<f64>,
+) -> Result<Vector3<f64>, KinematicsError> {
+    let tau = rigid_torques(model, ks, x_ddot)?;
+    Ok(match model.actuator() {
+        None => tau,
+        Some(a) => tau + a.drive_torques(&ks.theta.rate(&ks.x_dot), &ks.theta.acceleration(x_ddot)),
+    })
+}
+
+/// The rigid-body part of [`torques`] (N·m): the torques without the drives.
+pub fn rigid_torques(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,

@@ -26,6 +26,10 @@
 //!   functions of w alone). ψz, O7x, O7y are left to the constraint solve.
 //! - Actuators on the three base hinges (forward dynamics); the external force at O7 on the
 //!   platform; gravity (0, 0, −g).
+//! - Drives (an `[actuator]` section): the reflected rotor inertia N² J_m is added to the lower
+//!   link's moment about its hinge axis; the friction b θ̇ + f_c sign(θ̇) at the hinge rates is
+//!   added to the inverse-dynamics torques and, regularised ([`crate::actuator`]), subtracted
+//!   from the actuator torques in forward dynamics ([`Manipulator::applied_torques`]).
 //!
 //! # Inverse dynamics of a task state (x, ẋ, ẍ)
 //!
@@ -312,10 +316,17 @@ impl Manipulator {
         let mut lower = [0; 3];
         let mut upper = [0; 3];
         for i in 0..3 {
+            // A drive's rotor turns about the hinge axis (local y) with θ: its reflected
+            // inertia N² J_m adds to the link's moment about that axis (exact for a fixed
+            // axis: the rotor has no other motion).
+            let mut lower_inertia = link_inertia(lo.inertia);
+            if let Some(drive) = model.actuator() {
+                lower_inertia[(1, 1)] += drive.reflected_inertia();
+            }
             lower[i] = body_index(b.add_body(Body::new(
                 &format!("lower link {}", i + 1),
                 lo.mass,
-                link_inertia(lo.inertia),
+                lower_inertia,
             )));
             upper[i] = body_index(b.add_body(Body::new(
                 &format!("upper link {}", i + 1),
@@ -598,7 +609,14 @@ impl Manipulator {
             )
             .map_err(ManipulatorError::Dynamics)?;
         let m = self.system.joint_rows();
-        let tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
+        let mut tau = Vector3::new(data.lambda[m], data.lambda[m + 1], data.lambda[m + 2]);
+        if let Some(drive) = self.model.actuator() {
+            // The drive's friction at the hinge rates of this motion (the rotor inertia is
+            // in the lower links).
+            for i in 0..3 {
+                tau[i] += drive.friction_torque(motion.theta_dot[i]);
+            }
+        }
         let pos = &data.state.pos;
         let sys = &self.system;
         let reaction = |j: usize| sys.joint_reaction(pos, j, &data.lambda);
@@ -625,6 +643,18 @@ impl Manipulator {
     ) -> Result<ManipulatorDynamics, ManipulatorError> {
         let motion = self.solve_motion(data, state, guess)?;
         self.dynamics_of_current(data, motion)
+    }
+
+    /// The torques the hinges receive when the actuators deliver `tau` (N·m) at `state`:
+    /// `tau` less the drives' friction b θ̇ + f_c sat(θ̇/ε), Coulomb friction regularised for
+    /// integration ([`crate::actuator`]); `tau` itself without an `[actuator]` section.
+    pub fn applied_torques(&self, state: &State, tau: &Vector3<f64>) -> Vector3<f64> {
+        let Some(drive) = self.model.actuator() else {
+            return *tau;
+        };
+        let sys = &self.system;
+        let th = self.hinge_driver.map(|d| sys.driver_motion(d, state, None));
+        Vector3::from_fn(|i, _| tau[i] - drive.smooth_friction_torque(th[i].rate))
     }
 
     /// Kinetic and potential energy (J) of the state in `data`.
@@ -680,7 +710,7 @@ impl Manipulator {
                 0.0,
                 steps,
                 opts,
-                |t, _, out| out.copy_from_slice(torques(t).as_slice()),
+                |t, s, out| out.copy_from_slice(self.applied_torques(s, &torques(t)).as_slice()),
                 |t, s| observe(&self.sample(t, s)),
             )
             .map_err(ManipulatorError::Simulation)

@@ -177,7 +177,7 @@ impl Plant for MultibodyPlant<'_> {
                         return;
                     }
                     match tau(ts, &read_task(mech, ts, s)) {
-                        Ok(u) => out.copy_from_slice(u.as_slice()),
+                        Ok(u) => out.copy_from_slice(mech.applied_torques(s, &u).as_slice()),
                         Err(e) => {
                             failure = Some(e);
                             out.fill(0.0);

@@ -22,7 +22,9 @@
 //!
 //! Classical fixed-step RK4 on the first-order system (x, ẋ)' = (ẋ, ẍ(x, ẋ, τ)) with
 //! torques τ(t, state) evaluated at every stage ([`rk4_step`]). Everything is fixed-size; no
-//! step allocates.
+//! step allocates. With an `[actuator]` section the drives are part of the equations (R5 of
+//! [`crate::dynamics::task_space`]) and their Coulomb friction is regularised
+//! ([`crate::actuator`]).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -139,9 +141,17 @@ impl<'a> ReducedModel<'a> {
         tau: &Vector3<f64>,
     ) -> Result<Vector3<f64>, KinematicsError> {
         if matches!(self.formulation, Formulation::Analytic) {
-            return TaskDynamics::new(self.model, &self.kinematics(x, x_dot)?).acceleration(tau);
+            return TaskDynamics::for_integration(self.model, &self.kinematics(x, x_dot)?)
+                .acceleration(tau);
         }
-        let (m, h) = self.mass_and_bias(x, x_dot)?;
+        let (m, mut h) = self.mass_and_bias(x, x_dot)?;
+        if let Some(a) = self.model.actuator().filter(|a| a.coulomb != 0.0) {
+            // The Coulomb friction of h regularised for integration (crate::actuator).
+            let theta_dot = self.kinematics(x, x_dot)?.theta.rate(x_dot);
+            for i in 0..3 {
+                h[i] += a.smooth_friction_torque(theta_dot[i]) - a.friction_torque(theta_dot[i]);
+            }
+        }
         m.lu()
             .solve(&(tau - h))
             .ok_or_else(|| KinematicsError::Singular {

@@ -47,7 +47,8 @@ pub struct Sample {
     pub sphere_forces: [Vector3<f64>; 3],
     /// Σ τ_i θ̇_i (W), virtual-work τ.
     pub actuator_power: f64,
-    /// Σ τ_i θ̇_i + F·Ȯ7 − d/dt(T + V) (W): zero up to round-off.
+    /// Σ τ_i θ̇_i + F·Ȯ7 − d/dt(T + V) − Σ f(θ̇_i) θ̇_i (W), the last sum the power the
+    /// drives' friction dissipates (with an `[actuator]` section): zero up to round-off.
     pub power_residual: f64,
     /// d/dt(T + V) (W), the scale of the residual.
     pub energy_rate: f64,
@@ -76,7 +77,15 @@ pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, Kinem
     let energy_rate = kinetic_energy(model, &q, &qd).eps + potential_energy(model, &q).eps;
     let actuator_power = tau_vw.dot(&motion.theta_dot);
     let o7_dot = Vector3::new(lag.q_dot[O7], lag.q_dot[O7 + 1], lag.q_dot[O7 + 2]);
-    let power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
+    let mut power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
+    if let Some(drive) = model.actuator() {
+        // The drives' friction turns Σ f(θ̇_i) θ̇_i into heat (the rotors' kinetic energy is
+        // in T).
+        let theta_dot = &motion.theta_dot;
+        power_residual -= (0..3)
+            .map(|i| drive.friction_torque(theta_dot[i]) * theta_dot[i])
+            .sum::<f64>();
+    }
     let d = ks.pose;
     Ok(Sample {
         t,

@@ -61,7 +61,10 @@
 //! Fz"/>` and applied by the check script through `xfrc_applied` of the platform body, with
 //! the moment (O7 − COM) × F that moves it from the body's centre of mass to O7. No contacts
 //! (`<flag contact="disable"/>` and `contype = conaffinity = 0` on every geom), no joint
-//! damping, armature, friction loss or limits. The `connect` constraints are MuJoCo's soft
+//! damping, armature, friction loss or limits, except that with an `[actuator]` section the
+//! three actuated hinges `theta_i` carry the drives: `armature` = N² J_m (the reflected rotor
+//! inertia), `damping` = b and `frictionloss` = f_c (MuJoCo's friction loss is a soft
+//! constraint, not an exact f_c sign(θ̇)). The `connect` constraints are MuJoCo's soft
 //! constraints; they are made as stiff as MuJoCo allows: `solref = (timeconst, dampratio)`
 //! from [`MjcfOptions`] and `solimp = (d, d, 0.001, 0.5, 2)` with impedance d close to 1.
 
@@ -353,10 +356,19 @@ fn write_mjcf(
             nums(bi.as_slice()),
             nums(&[half.cos(), 0.0, 0.0, half.sin()])
         )?;
-        writeln!(
-            x,
-            "      <joint name=\"theta_{n}\" type=\"hinge\" pos=\"0 0 0\" axis=\"0 1 0\"/>"
-        )?;
+        match model.actuator() {
+            None => writeln!(
+                x,
+                "      <joint name=\"theta_{n}\" type=\"hinge\" pos=\"0 0 0\" axis=\"0 1 0\"/>"
+            )?,
+            Some(a) => writeln!(
+                x,
+                "      <joint name=\"theta_{n}\" type=\"hinge\" pos=\"0 0 0\" axis=\"0 1 0\" armature=\"{}\" damping=\"{}\" frictionloss=\"{}\"/>",
+                num(a.reflected_inertia()),
+                num(a.viscous),
+                num(a.coulomb)
+            )?,
+        }
         link_inertial(x, "      ", model.lower_link())?;
         writeln!(
             x,

@@ -618,3 +618,41 @@ fn cli_help_documents_the_angle_mapping() {
         "{text}"
     );
 }
+
+/// With an `[actuator]` section the three actuated hinges carry armature = N² J_m, damping = b
+/// and frictionloss = f_c, the elbows nothing; without it no hinge has these attributes (the
+/// default class sets them to 0).
+#[test]
+fn the_drives_are_armature_damping_and_friction_loss_of_the_actuated_hinges() {
+    let drive = rrs3::actuator::Actuator {
+        gear_ratio: 100.0,
+        rotor_inertia: 1.2e-4,
+        viscous: 2.0,
+        coulomb: 5.0,
+        ..Default::default()
+    };
+    let model = Model::default().with_actuator(Some(drive)).unwrap();
+    for (m, with) in [(&model, true), (&Model::default(), false)] {
+        let pose = Pose::new(m, 0.9, 0.1, -0.05).unwrap();
+        let ik = inverse_kinematics_mode(m, &pose, WorkingMode::OOO).unwrap();
+        let xml = export_mjcf(m, &pose, &ik, &MjcfOptions::default()).unwrap();
+        let root = parse_xml(&xml).unwrap();
+        let mut joints = Vec::new();
+        root.child("worldbody").all("joint", &mut joints);
+        let mut actuated = 0;
+        for j in joints {
+            let name = j.attr("name").unwrap();
+            if with && name.starts_with("theta_") {
+                actuated += 1;
+                assert!((j.nums("armature")[0] - 1.2).abs() < 1e-12, "{name}");
+                assert_eq!(j.nums("damping"), vec![2.0]);
+                assert_eq!(j.nums("frictionloss"), vec![5.0]);
+            } else {
+                for key in ["armature", "damping", "frictionloss"] {
+                    assert!(j.attr(key).is_none(), "{name} {key}");
+                }
+            }
+        }
+        assert_eq!(actuated, if with { 3 } else { 0 });
+    }
+}

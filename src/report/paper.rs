@@ -125,6 +125,9 @@ fn write_paper_into(
         })?;
     files.extend(outputs.files.iter().cloned());
     trajectory_section(&mut doc, &traj, mode, opts.rate_hz, &outputs.samples, dir)?;
+    if let Some(drive) = model.actuator() {
+        drives_section(&mut doc, drive, &outputs.samples, dir)?;
+    }
     viewer_section(&mut doc, model, &traj, mode, &outputs.samples)?;
     checks_section(&mut doc, &outputs.samples, dir, &mut headlines)?;
     verification_section(
@@ -380,6 +383,57 @@ fn trajectory_section(
     embed(doc, dir, "torques", "Actuator torques by virtual work (solid) and Lagrange's equations (dashed), and their difference.")?;
     doc.table(&actuator_table(samples));
     Ok(())
+}
+
+/// The drives of an `[actuator]` section: the motor side, the sizing verdicts and the
+/// torque–speed plane (the figure and CSV files come from the trajectory outputs).
+fn drives_section(
+    doc: &mut HtmlDocument,
+    drive: &crate::actuator::Actuator,
+    samples: &[Sample],
+    dir: &Path,
+) -> Result<(), ReportError> {
+    doc.section("Drives and actuator sizing");
+    doc.paragraph(&format!(
+        "The torques above are the drive torques at the joints, τ = τ_rigid + N² J_m θ̈ + b θ̇ + f_c sign(θ̇) with N = {}, N² J_m = {} kg·m², b = {} N·m·s/rad, f_c = {} N·m. Motor side: torque τ/N and speed N θ̇ (drives.csv); limits and operating points in sizing.csv.",
+        drive.gear_ratio,
+        drive.reflected_inertia(),
+        drive.viscous,
+        drive.coulomb
+    ));
+    let sizing = crate::trajectory::sizing::drive_sizing(drive, samples);
+    let mut table = Table::new(&[
+        "drive",
+        "peak |τ| (N·m)",
+        "RMS τ (N·m)",
+        "peak |θ̇| (rad/s)",
+        "peak |τ/N| (N·m)",
+        "peak |N θ̇| (rpm)",
+        "verdict",
+    ])
+    .caption("Drive operating points against the limits of the [actuator] section");
+    for d in &sizing {
+        let [peak, rms, speed] = d.checks;
+        table.push_row(&[
+            d.actuator.to_string(),
+            format!("{:.2}", peak.value),
+            format!("{:.2}", rms.value),
+            format!("{:.3}", speed.value),
+            format!("{:.3}", drive.motor_torque(peak.value)),
+            format!(
+                "{:.1}",
+                drive.motor_speed(speed.value) * 60.0 / std::f64::consts::TAU
+            ),
+            d.verdict(),
+        ]);
+    }
+    doc.table(&table);
+    embed(
+        doc,
+        dir,
+        "torque_speed",
+        "Operating points of each drive in the torque–speed plane over its envelope.",
+    )
 }
 
 fn viewer_section(

@@ -6,6 +6,7 @@ use nalgebra::Vector3;
 
 use super::html::Table;
 use super::plot::{Figure, Panel, Series};
+use crate::actuator::Actuator;
 use crate::trajectory::samples::{actuator_summary, Sample};
 
 fn column(samples: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<f64> {
@@ -82,6 +83,71 @@ pub fn torques_figure(samples: &[Sample]) -> Figure {
     Figure::new("Actuator torques by two methods")
         .panel(tau)
         .panel(diff)
+}
+
+/// The torque–speed plane of each drive (joint side): the operating points (θ̇_i, τ_i) of the
+/// trajectory over the drive's envelope — the peak-torque and maximum-speed box (solid) and
+/// the rated (continuous) torque (dashed), where the section gives them.
+pub fn torque_speed_figure(actuator: &Actuator, samples: &[Sample]) -> Figure {
+    let mut fig = Figure::new("Drive operating points over the torque–speed envelope").columns(3);
+    for i in 0..3 {
+        let speed = column(samples, |s| s.theta[1][i]);
+        let tau = column(samples, |s| s.tau_virtual_work[i]);
+        let mut panel = Panel::new(&format!("drive {}", i + 1), "θ̇ (rad/s)", "τ (N·m)").with(
+            Series::from_xy("operating points", &speed, &tau)
+                .markers()
+                .colour(0),
+        );
+        let peak_speed = speed.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let peak_tau = tau.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // The envelope box: ±peak torque by ±max speed; a missing side drawn just beyond the
+        // operating points and not named.
+        let w = actuator.max_speed.unwrap_or(1.1 * peak_speed);
+        let h = actuator.peak_torque.unwrap_or(1.1 * peak_tau);
+        let label = match (actuator.peak_torque, actuator.max_speed) {
+            (Some(_), Some(_)) => Some("peak torque, max speed"),
+            (Some(_), None) => Some("peak torque"),
+            (None, Some(_)) => Some("max speed"),
+            (None, None) => None,
+        };
+        if let Some(label) = label {
+            let corners = vec![(-w, -h), (w, -h), (w, h), (-w, h), (-w, -h)];
+            panel = panel.with(Series::new(label, corners).colour(3));
+        }
+        if let Some(r) = actuator.rated_torque {
+            // ±rated torque as one dashed line: across at +r, down the speed edge, back at −r.
+            let rated = vec![(-w, r), (w, r), (w, -r), (-w, -r)];
+            panel = panel.with(Series::new("rated torque", rated).dashed().colour(2));
+        }
+        fig = fig.panel(panel);
+    }
+    fig
+}
+
+/// `drives.csv`: every sample's drive torques (joint side, N·m) and the motor side — torque
+/// τ/N (N·m) and speed N θ̇ (rad/s): `t,tau1..3,motor_torque1..3,motor_speed1..3`.
+pub fn drives_csv(actuator: &Actuator, samples: &[Sample]) -> String {
+    let mut out = String::from(
+        "t,tau1,tau2,tau3,motor_torque1,motor_torque2,motor_torque3,motor_speed1,motor_speed2,motor_speed3\n",
+    );
+    for s in samples {
+        let tau = s.tau_virtual_work;
+        let w = s.theta[1];
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{}\n",
+            s.t,
+            tau[0],
+            tau[1],
+            tau[2],
+            actuator.motor_torque(tau[0]),
+            actuator.motor_torque(tau[1]),
+            actuator.motor_torque(tau[2]),
+            actuator.motor_speed(w[0]),
+            actuator.motor_speed(w[1]),
+            actuator.motor_speed(w[2])
+        ));
+    }
+    out
 }
 
 /// The power balance Σ τ θ̇ + F·Ȯ7 = d/dt(T + V) along the trajectory: every term (the

@@ -6,12 +6,14 @@ use std::path::{Path, PathBuf};
 use super::drawing::trajectory_sheet;
 use super::plot::Figure;
 use super::trajectory_figures::{
-    actuator_csv, joints_figure, platform_figure, power_figure, singularity_figure, torques_figure,
+    actuator_csv, drives_csv, joints_figure, platform_figure, power_figure, singularity_figure,
+    torque_speed_figure, torques_figure,
 };
 use super::{check_finite_csv, write_atomic, ReportError};
 use crate::atomic_file::OutputDir;
 use crate::kinematics::inverse::WorkingMode;
 use crate::trajectory::samples::{sample_trajectory, write_csv, Sample};
+use crate::trajectory::sizing::{drive_sizing, sizing_csv};
 use crate::trajectory::{validate, Trajectory};
 use crate::Model;
 
@@ -49,7 +51,9 @@ pub fn save_figure(
 /// Validates, samples and analyses `trajectory` at `rate_hz`, and writes the folder `dir`
 /// as a whole ([`OutputDir`]: an earlier rrs3 result there is replaced, anything else
 /// refused): `trajectory.csv` (every sample), `actuators.csv` (summary), the figures
-/// `platform`, `joints`, `torques`, `power`, `singularity` (SVG + PNG) and `keyframes`.
+/// `platform`, `joints`, `torques`, `power`, `singularity` (SVG + PNG) and `keyframes`; with
+/// an `[actuator]` section also `drives.csv` (motor side), `sizing.csv` and the figure
+/// `torque_speed`.
 pub fn write_trajectory_outputs(
     model: &Model,
     trajectory: &Trajectory,
@@ -97,6 +101,24 @@ pub fn write_trajectory_files(
         (singularity_figure(&samples), "singularity"),
     ] {
         save_figure(&fig, dir, stem, &mut files)?;
+    }
+    if let Some(a) = model.actuator() {
+        // The drives: motor side per sample, the sizing and the torque–speed plane.
+        for (name, text) in [
+            ("drives.csv", drives_csv(a, &samples)),
+            ("sizing.csv", sizing_csv(&drive_sizing(a, &samples))),
+        ] {
+            check_finite_csv(&text, name)?;
+            let path = dir.join(name);
+            write_atomic(&path, text.as_bytes())?;
+            files.push(path);
+        }
+        save_figure(
+            &torque_speed_figure(a, &samples),
+            dir,
+            "torque_speed",
+            &mut files,
+        )?;
     }
     let sheet = trajectory_sheet(model, trajectory, mode, "Key frames of the trajectory")
         .map_err(|e| ReportError::Analysis(e.to_string()))?

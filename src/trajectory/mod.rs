@@ -73,6 +73,7 @@
 pub mod blend;
 mod file;
 pub mod samples;
+pub mod sizing;
 pub mod validation;
 
 pub use blend::septic;

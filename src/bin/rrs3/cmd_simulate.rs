@@ -93,7 +93,8 @@ pub struct Args {
     /// Payload mass error of the controller's model, as a fraction (0.2: 20 % too heavy).
     #[arg(long, value_name = "FRACTION", allow_hyphen_values = true)]
     pub payload_error: Option<f64>,
-    /// Actuator torque limit |tau_i| <= NM (N m); commands beyond it are clipped.
+    /// Actuator torque limit |tau_i| <= NM (N m); commands beyond it are clipped [default: the
+    /// model's actuator peak_torque if it gives one, else no limit].
     #[arg(long, value_name = "NM", allow_hyphen_values = true)]
     pub torque_limit: Option<f64>,
     /// Sensor noise: standard deviation on the measured height O7z (m).
@@ -139,7 +140,10 @@ fn parse_engine(s: &str) -> Result<Engine, String> {
     s.parse()
 }
 
-pub fn run(model: &Model, a: Args) -> Result<()> {
+pub fn run(model: &Model, mut a: Args) -> Result<()> {
+    if a.torque_limit.is_none() {
+        a.torque_limit = model.actuator().and_then(|d| d.peak_torque);
+    }
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
         bail!("--rate {}: must be a rate in Hz in (0, 1e6]", num(a.rate));
     }

@@ -6,6 +6,7 @@ use anyhow::Result;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::report::trajectory_files::write_trajectory_outputs;
 use rrs3::trajectory::samples::actuator_summary;
+use rrs3::trajectory::sizing::drive_sizing;
 use rrs3::trajectory::Trajectory;
 use rrs3::Model;
 
@@ -17,7 +18,10 @@ Example: rrs3 trajectory --out out/trajectory --rate 1000
 Writes trajectory.csv (time, task and dependent coordinates, theta, phi and their rates,
 torques by virtual work and by Lagrange, sphere-joint forces, power residual; SI units),
 actuators.csv, and the figures platform, joints, torques, power, singularity and keyframes
-as SVG and PNG. Without --trajectory the embedded default trajectory is used.")]
+as SVG and PNG. With an [actuator] section in the model the torques are the drive torques,
+and drives.csv (motor-side torque and speed), sizing.csv and the figure torque_speed are
+written too; the output ends with one sizing verdict per drive. Without --trajectory the
+embedded default trajectory is used.")]
 pub struct Args {
     /// Trajectory file (TOML, SI units; see the README) [default: the embedded trajectory].
     #[arg(long, visible_alias = "file", value_name = "T.toml")]
@@ -71,6 +75,23 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
             s.peak_speed.to_degrees(),
             s.peak_power
         );
+    }
+    if let Some(d) = model.actuator() {
+        println!(
+            "{:<9} {:>21} {:>21}",
+            "motor", "peak |tau/N| N m", "peak |N dtheta| rpm"
+        );
+        for (i, s) in actuator_summary(&out.samples).iter().enumerate() {
+            println!(
+                "{:<9} {:>21.3} {:>21.1}",
+                i + 1,
+                d.motor_torque(s.peak_torque),
+                d.motor_speed(s.peak_speed) * 60.0 / std::f64::consts::TAU
+            );
+        }
+        for s in drive_sizing(d, &out.samples) {
+            println!("{}", s.verdict());
+        }
     }
     println!("wrote {} files to {}", out.files.len(), a.out.display());
     Ok(())

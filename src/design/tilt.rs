@@ -24,7 +24,6 @@ use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
 use crate::workspace::capacity::scan_ray;
 pub use crate::workspace::capacity::RAY_END;
-pub(crate) use crate::workspace::capacity::{RAY_STEP, TILT_TOL};
 use crate::workspace::kernel::{
     tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
 };

@@ -1,10 +1,12 @@
 //! The analysis layer, on top of the algorithms: the inverse-dynamics methods behind one
 //! interface and their batches ([`method`]), the checks a report shows ([`checks`]) and the
-//! timed entries of `rrs3 bench` ([`bench`]). Reports ([`crate::report`]) render what this
+//! timed entries of `rrs3 bench` ([`bench`]) and the optimal excitation trajectories of
+//! `rrs3 excite` ([`excitation`]). Reports ([`crate::report`]) render what this
 //! layer computes.
 
 pub mod bench;
 pub mod checks;
+pub mod excitation;
 pub mod design_bench;
 pub mod method;
 

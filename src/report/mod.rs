@@ -9,6 +9,7 @@
 
 pub mod design_figures;
 pub mod drawing;
+pub mod excitation_report;
 pub mod font;
 pub mod heatmap;
 pub mod html;

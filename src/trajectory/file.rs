@@ -5,7 +5,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{Trajectory, TrajectoryError, Waypoint};
+use super::{FourierSeries, Trajectory, TrajectoryError, Waypoint};
 use crate::kinematics::inverse::WorkingMode;
 
 /// The file form of a trajectory.
@@ -13,11 +13,30 @@ use crate::kinematics::inverse::WorkingMode;
 #[serde(deny_unknown_fields)]
 struct TrajectoryFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    kind: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     description: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     mode: Option<String>,
-    #[serde(default, rename = "waypoint")]
+    #[serde(default, rename = "waypoint", skip_serializing_if = "Vec::is_empty")]
     waypoints: Vec<toml::Spanned<WaypointFile>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    start: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    duration: Option<toml::Spanned<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    centre: Option<toml::Spanned<[f64; 3]>>,
+    #[serde(default, rename = "harmonic", skip_serializing_if = "Vec::is_empty")]
+    harmonics: Vec<toml::Spanned<HarmonicFile>>,
+}
+
+/// One `[[harmonic]]` table of a `kind = "fourier"` file: the coefficients of harmonic k
+/// (the k-th table) for (O7z, ψx, ψy).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct HarmonicFile {
+    sin: [f64; 3],
+    cos: [f64; 3],
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
@@ -66,6 +85,8 @@ impl Trajectory {
         // tables, so the pieces parse exactly as the whole.
         let mut description = None;
         let mut mode_text = None;
+        let mut kind = None;
+        let mut fourier_file = None;
         let mut lines: Vec<Option<usize>> = Vec::new();
         let mut raw: Vec<WaypointFile> = Vec::new();
         for (k, (start, piece)) in pieces(text, PIECE_TABLES).into_iter().enumerate() {
@@ -76,8 +97,10 @@ impl Trajectory {
                     message: e.message().trim().replace('\n', " "),
                 })?;
             if k == 0 {
-                description = file.description;
-                mode_text = file.mode;
+                description = file.description.clone();
+                mode_text = file.mode.clone();
+                kind = file.kind.clone();
+                fourier_file = Some(file.clone());
             }
             for w in &file.waypoints {
                 lines.push(Some(line_of(start + w.span().start)));
@@ -94,6 +117,62 @@ impl Trajectory {
                     })?,
             ),
         };
+        let file = fourier_file.expect("a text has at least one piece");
+        let fourier_keys = [
+            ("start", file.start.is_some()),
+            ("duration", file.duration.is_some()),
+            ("centre", file.centre.is_some()),
+            ("[[harmonic]]", !file.harmonics.is_empty()),
+        ];
+        let parse_error = |message: String| TrajectoryError::Parse {
+            source_name: source.to_string(),
+            line: None,
+            message,
+        };
+        match kind.as_deref() {
+            None | Some("waypoints") => {
+                if let Some((key, _)) = fourier_keys.iter().find(|(_, present)| *present) {
+                    return Err(parse_error(format!(
+                        "{key} belongs to kind = \"fourier\"; a waypoint trajectory has none"
+                    )));
+                }
+            }
+            Some("fourier") => {
+                if !raw.is_empty() {
+                    return Err(TrajectoryError::InvalidFourier {
+                        source_name: source.to_string(),
+                        line: lines[0],
+                        why: "a Fourier trajectory has no [[waypoint]] tables".into(),
+                    });
+                }
+                let missing = |key: &str| TrajectoryError::InvalidFourier {
+                    source_name: source.to_string(),
+                    line: None,
+                    why: format!("missing key {key}"),
+                };
+                let duration = file.duration.as_ref().ok_or_else(|| missing("duration"))?;
+                let centre = file.centre.as_ref().ok_or_else(|| missing("centre"))?;
+                let mut flines = vec![
+                    Some(line_of(duration.span().start)),
+                    Some(line_of(centre.span().start)),
+                ];
+                flines.extend(file.harmonics.iter().map(|h| Some(line_of(h.span().start))));
+                let c = centre.get_ref();
+                let series = FourierSeries {
+                    start: file.start.unwrap_or(0.0),
+                    duration: *duration.get_ref(),
+                    centre: nalgebra::Vector3::new(c[0], c[1], c[2]),
+                    sin: file.harmonics.iter().map(|h| h.get_ref().sin.into()).collect(),
+                    cos: file.harmonics.iter().map(|h| h.get_ref().cos.into()).collect(),
+                };
+                return Trajectory::build_fourier(series, &flines, mode, description, source);
+            }
+            Some(other) => {
+                return Err(parse_error(format!(
+                    "kind = \"{other}\" is not a trajectory kind (\"waypoints\" or \"fourier\")"
+                )))
+            }
+        }
         let waypoints = raw
             .iter()
             .map(|w| Waypoint::new(w.t, w.z, w.psi_x, w.psi_y))
@@ -119,7 +198,34 @@ impl Trajectory {
     /// The trajectory as TOML text in the file format (SI), readable by
     /// [`Trajectory::from_toml_str`].
     pub fn to_toml(&self) -> String {
+        if let Some(f) = &self.fourier {
+            let file = TrajectoryFile {
+                kind: Some("fourier".into()),
+                description: self.description.clone(),
+                mode: self.mode.map(|m| m.to_string()),
+                waypoints: Vec::new(),
+                start: Some(f.start),
+                duration: Some(toml::Spanned::new(0..0, f.duration)),
+                centre: Some(toml::Spanned::new(0..0, f.centre.into())),
+                harmonics: f
+                    .sin
+                    .iter()
+                    .zip(&f.cos)
+                    .map(|(a, b)| {
+                        toml::Spanned::new(
+                            0..0,
+                            HarmonicFile {
+                                sin: (*a).into(),
+                                cos: (*b).into(),
+                            },
+                        )
+                    })
+                    .collect(),
+            };
+            return toml::to_string(&file).expect("a trajectory always serializes");
+        }
         let file = TrajectoryFile {
+            kind: None,
             description: self.description.clone(),
             mode: self.mode.map(|m| m.to_string()),
             waypoints: self
@@ -137,6 +243,10 @@ impl Trajectory {
                     )
                 })
                 .collect(),
+            start: None,
+            duration: None,
+            centre: None,
+            harmonics: Vec::new(),
         };
         toml::to_string(&file).expect("a trajectory always serializes")
     }

@@ -72,10 +72,12 @@
 
 pub mod blend;
 mod file;
+pub mod fourier;
 pub mod samples;
 pub mod validation;
 
 pub use blend::septic;
+pub use fourier::{FourierSeries, MAX_HARMONICS};
 pub use validation::{
     validate, validate_with, WorkspaceLimits, WorkspaceReport, MIN_ELBOW_SINE, MIN_PARALLEL_MEASURE,
 };
@@ -137,6 +139,16 @@ pub enum TrajectoryError {
         line: Option<usize>,
         /// 1-based index of the waypoint.
         waypoint: usize,
+        /// The rule it breaks, with the numbers.
+        why: String,
+    },
+    /// A `kind = "fourier"` trajectory breaks a rule.
+    #[error("{source_name}{}: fourier: {why}", line_suffix(*line))]
+    InvalidFourier {
+        /// File name.
+        source_name: String,
+        /// 1-based line of the offending key or harmonic, when known.
+        line: Option<usize>,
         /// The rule it breaks, with the numbers.
         why: String,
     },
@@ -314,6 +326,8 @@ pub struct Trajectory {
     segments: Vec<Segment>,
     mode: Option<WorkingMode>,
     description: Option<String>,
+    /// The series of a `kind = "fourier"` trajectory; its waypoints are then its two ends.
+    fourier: Option<FourierSeries>,
 }
 
 impl Default for Trajectory {
@@ -399,10 +413,87 @@ impl Trajectory {
             segments,
             mode,
             description,
+            fourier: None,
         })
     }
 
-    /// The waypoints, in time order.
+    /// A `kind = "fourier"` trajectory of `series` (module docs of [`fourier`]); `mode` is
+    /// the working mode it is meant for, if any. Errors name `<trajectory>` as the source.
+    pub fn fourier(
+        series: FourierSeries,
+        mode: Option<WorkingMode>,
+        description: Option<String>,
+    ) -> Result<Trajectory, TrajectoryError> {
+        Trajectory::build_fourier(series, &[None; 3], mode, description, "<trajectory>")
+    }
+
+    /// `lines`: the lines of the `duration` key, the `centre` key and of each `[[harmonic]]`.
+    fn build_fourier(
+        series: FourierSeries,
+        lines: &[Option<usize>],
+        mode: Option<WorkingMode>,
+        description: Option<String>,
+        source: &str,
+    ) -> Result<Trajectory, TrajectoryError> {
+        let line = |k: usize| lines.get(k).copied().flatten();
+        let bad = |line: Option<usize>, why: String| TrajectoryError::InvalidFourier {
+            source_name: source.to_string(),
+            line,
+            why,
+        };
+        let k = series.harmonics();
+        if series.cos.len() != k {
+            return Err(bad(None, format!("{k} sine but {} cosine coefficient vectors", series.cos.len())));
+        }
+        if !(1..=MAX_HARMONICS).contains(&k) {
+            return Err(bad(
+                None,
+                format!("{k} [[harmonic]] tables; a Fourier trajectory has 1 to {MAX_HARMONICS}"),
+            ));
+        }
+        if !series.start.is_finite() {
+            return Err(bad(None, format!("start = {} is not a finite number", series.start)));
+        }
+        let min = min_segment(series.start + series.duration);
+        if !(series.duration.is_finite() && series.duration >= min) {
+            return Err(bad(
+                line(0),
+                format!("duration = {} s must be a finite number ≥ {} s", num(series.duration), num(min)),
+            ));
+        }
+        for (j, name) in ["z", "psi_x", "psi_y"].iter().enumerate() {
+            if !series.centre[j].is_finite() {
+                return Err(bad(line(1), format!("centre {name} = {} is not a finite number", series.centre[j])));
+            }
+        }
+        for h in 0..k {
+            for (kind, v) in [("sin", &series.sin[h]), ("cos", &series.cos[h])] {
+                for (j, name) in ["z", "psi_x", "psi_y"].iter().enumerate() {
+                    if !v[j].is_finite() {
+                        return Err(bad(
+                            line(2 + h),
+                            format!("harmonic {}: {kind} {name} = {} is not a finite number", h + 1, v[j]),
+                        ));
+                    }
+                }
+            }
+        }
+        let rest = series.rest_pose();
+        let t0 = series.start;
+        let t1 = series.start + series.duration;
+        let ends = vec![Waypoint { t: t0, x: rest }, Waypoint { t: t1, x: rest }];
+        let mut traj = Trajectory::build(ends, &[None, None], mode, description, source)?;
+        traj.fourier = Some(series);
+        Ok(traj)
+    }
+
+    /// The series of a `kind = "fourier"` trajectory, `None` for waypoints.
+    pub fn fourier_series(&self) -> Option<&FourierSeries> {
+        self.fourier.as_ref()
+    }
+
+    /// The waypoints, in time order. A `kind = "fourier"` trajectory has two: its ends, where
+    /// it rests at the same pose.
     pub fn waypoints(&self) -> &[Waypoint] {
         &self.waypoints
     }
@@ -436,6 +527,12 @@ impl Trajectory {
     /// waypoint. No allocation; a binary search over the waypoint times and one septic.
     #[inline]
     pub fn eval(&self, t: f64) -> TrajectoryPoint {
+        if let Some(f) = &self.fourier {
+            if t.is_nan() {
+                return f.eval(f.start);
+            }
+            return f.eval(t);
+        }
         let n = self.times.len();
         let rest = |x: Vector3<f64>| TrajectoryPoint {
             t,
@@ -506,12 +603,20 @@ impl Trajectory {
 impl fmt::Display for Trajectory {
     /// A short summary: duration, waypoints and mode.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} waypoints over {:.3} s",
-            self.waypoints.len(),
-            self.duration()
-        )?;
+        match &self.fourier {
+            Some(s) => write!(
+                f,
+                "Fourier series of {} harmonics over {:.3} s",
+                s.harmonics(),
+                self.duration()
+            )?,
+            None => write!(
+                f,
+                "{} waypoints over {:.3} s",
+                self.waypoints.len(),
+                self.duration()
+            )?,
+        }
         if let Some(m) = self.mode {
             write!(f, ", mode {m}")?;
         }

@@ -112,12 +112,27 @@ pub fn validate_with(
     limits: &WorkspaceLimits,
 ) -> Result<WorkspaceReport, TrajectoryError> {
     let waypoints = trajectory.waypoints();
+    let fourier = trajectory.fourier_series();
+    // A Fourier trajectory is checked in time, at a step that moves no coordinate by more
+    // than the path steps (from the bound of its speeds).
+    let fourier_steps = fourier.map(|f| {
+        let v = f.speed_bound() * f.duration;
+        (v[0] / CHECK_STEP_Z)
+            .max(v[1] / CHECK_STEP_PSI)
+            .max(v[2] / CHECK_STEP_PSI)
+            .ceil()
+            .max(1.0)
+    });
     // The work is bounded before it starts.
-    let checks: f64 = 1.0
+    let checks: f64 = if let Some(n) = fourier_steps {
+        1.0 + n
+    } else {
+        1.0
         + waypoints
             .windows(2)
             .map(|w| segment_steps(&(w[1].x - w[0].x)))
-            .sum::<f64>();
+            .sum::<f64>()
+    };
     if checks.is_nan() || checks > MAX_CHECKS as f64 {
         return Err(TrajectoryError::TooManyChecks {
             checks,
@@ -149,6 +164,15 @@ pub fn validate_with(
         waypoints[0].x,
         &|| waypoints[0].t,
     )?;
+    if let (Some(f), Some(n)) = (fourier, fourier_steps) {
+        let n = n as usize;
+        for j in 1..=n {
+            let t = f.start + f.duration * j as f64 / n as f64;
+            let x = trajectory.eval(t).x;
+            check_pose(model, mode, limits, lc, &mut report, x, &|| t)?;
+        }
+        return Ok(report);
+    }
     for w in waypoints.windows(2) {
         let dx = w[1].x - w[0].x;
         let n = segment_steps(&dx) as usize;

@@ -5,6 +5,7 @@
 mod cmd_bench;
 mod cmd_design;
 mod cmd_dynamics;
+mod cmd_excite;
 mod cmd_export_mjcf;
 mod cmd_fk;
 mod cmd_identify;
@@ -66,6 +67,8 @@ enum Command {
     View(cmd_view::Args),
     /// Identify the dynamic parameters (base parameters, consistent model) from measurements.
     Identify(cmd_identify::Args),
+    /// Design an excitation trajectory for identification (Fourier series, best conditioned).
+    Excite(cmd_excite::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -152,6 +155,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::View(a) => cmd_view::run(&model, a),
         Command::Identify(a) => cmd_identify::run(&model, a),
+        Command::Excite(a) => cmd_excite::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -14,21 +14,22 @@
 //!   parallel measure ≥ [`MIN_PARALLEL_MEASURE`] (the thresholds of the trajectory check);
 //! - inside the model's `[limits]`;
 //! - with an `[actuator]` section giving them: |τ_i| ≤ peak_torque (the model's own drive
-//!   torques, rigid bodies and drives by the regressor) and |θ̇_i| ≤ max_speed.
+//!   torques, rigid bodies and drives by the regressor) and |θ̇_i| ≤ max_speed (while
+//!   optimising, |τ_i|, |θ̇_i| ≤ limit/(1 + margin)).
 //!
 //! The search is the constrained particle swarm and Nelder–Mead polish of
 //! [`crate::design::optimise::minimise`], started from a seeded random series (amplitudes
 //! halved until it is feasible). The result is checked densely ([`validate`], torques and
-//! speeds at 4× the instants); if it fails there, the largest step λ ∈ [0, 1] from the seed
+//! speeds at [`DENSE`] instants); if it fails there, the largest step λ ∈ [0, 1] from the seed
 //! towards it that passes is taken (bisection).
 
 use nalgebra::{DMatrix, Vector3};
 use thiserror::Error;
 
+use crate::design::optimise::{minimise, OptimiseSettings, Trial};
 use crate::identification::base::{base_parameters, condition_number, BaseParameters};
 use crate::identification::regressor::{regressor, standard_parameters, StandardParameters};
 use crate::identification::sampling::SplitMix64;
-use crate::design::optimise::{minimise, OptimiseSettings, Trial};
 use crate::kinematics::inverse::WorkingMode;
 use crate::kinematics::singularity::singularity_measures;
 use crate::kinematics::velocity::KinematicState;
@@ -39,6 +40,8 @@ use crate::Model;
 
 /// Relative margin on the usability thresholds while optimising on the sampled instants.
 pub const MARGIN: f64 = 0.1;
+/// Instants of the dense check of the torques and speeds of the result.
+pub const DENSE: usize = 2000;
 
 /// Options of [`excite`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -201,10 +204,10 @@ impl Problem<'_> {
                 peak_torque[i] = peak_torque[i].max(tau[i].abs());
                 peak_speed[i] = peak_speed[i].max(theta_dot[i].abs());
                 if let Some(m) = self.peak_torque {
-                    violation += (tau[i].abs() / m - 1.0).max(0.0);
+                    violation += (tau[i].abs() * (1.0 + margin) / m - 1.0).max(0.0);
                 }
                 if let Some(m) = self.max_speed {
-                    violation += (theta_dot[i].abs() / m - 1.0).max(0.0);
+                    violation += (theta_dot[i].abs() * (1.0 + margin) / m - 1.0).max(0.0);
                 }
             }
             let yb = self.base.base_columns(&y.y);
@@ -217,7 +220,11 @@ impl Problem<'_> {
         };
         Evaluation {
             condition,
-            violation: if violation.is_finite() { violation } else { 1e6 },
+            violation: if violation.is_finite() {
+                violation
+            } else {
+                1e6
+            },
             peak_torque,
             peak_speed,
         }
@@ -414,7 +421,7 @@ pub fn excite(model: &Model, opts: &ExciteOptions) -> Result<Excitation, ExciteE
         )
         .ok()?;
         let report = validate(model, &traj, mode).ok()?;
-        let e = problem.evaluate(traj.fourier_series()?, 4 * n, 0.0);
+        let e = problem.evaluate(traj.fourier_series()?, DENSE, 0.0);
         (e.violation == 0.0).then_some((traj, e, report.min_elbow_sine.0, report.min_parallel.0))
     };
     let blend = |lambda: f64| -> Vec<f64> {
@@ -441,10 +448,11 @@ pub fn excite(model: &Model, opts: &ExciteOptions) -> Result<Excitation, ExciteE
             }
         }
     }
-    let (trajectory, e, min_elbow_sine, min_parallel) = best.ok_or_else(|| ExciteError::NoStart {
-        mode,
-        why: "the seeded start fails the dense trajectory check".into(),
-    })?;
+    let (trajectory, e, min_elbow_sine, min_parallel) =
+        best.ok_or_else(|| ExciteError::NoStart {
+            mode,
+            why: "the seeded start fails the dense trajectory check".into(),
+        })?;
     let seed_trajectory = Trajectory::fourier(problem.series(&seed_p), Some(mode), None)
         .map_err(|e| ExciteError::Optimiser(e.to_string()))?;
     Ok(Excitation {

@@ -6,8 +6,8 @@
 
 pub mod bench;
 pub mod checks;
-pub mod excitation;
 pub mod design_bench;
+pub mod excitation;
 pub mod method;
 
 pub use method::{inverse_dynamics_batch, InverseDynamics, Method};

@@ -46,7 +46,10 @@ pub fn motion_figure(ex: &Excitation) -> Figure {
 
 /// The summary lines printed by `rrs3 excite` and written to `summary.txt`.
 pub fn summary(ex: &Excitation) -> String {
-    let f = ex.trajectory.fourier_series().expect("an excitation is a Fourier series");
+    let f = ex
+        .trajectory
+        .fourier_series()
+        .expect("an excitation is a Fourier series");
     let mut s = format!(
         "excitation: {} harmonics over {} s, {} base parameters\n",
         f.harmonics(),

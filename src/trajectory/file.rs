@@ -162,8 +162,16 @@ impl Trajectory {
                     start: file.start.unwrap_or(0.0),
                     duration: *duration.get_ref(),
                     centre: nalgebra::Vector3::new(c[0], c[1], c[2]),
-                    sin: file.harmonics.iter().map(|h| h.get_ref().sin.into()).collect(),
-                    cos: file.harmonics.iter().map(|h| h.get_ref().cos.into()).collect(),
+                    sin: file
+                        .harmonics
+                        .iter()
+                        .map(|h| h.get_ref().sin.into())
+                        .collect(),
+                    cos: file
+                        .harmonics
+                        .iter()
+                        .map(|h| h.get_ref().cos.into())
+                        .collect(),
                 };
                 return Trajectory::build_fourier(series, &flines, mode, description, source);
             }

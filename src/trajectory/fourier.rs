@@ -44,7 +44,12 @@ impl FourierSeries {
     /// F(σ) and its first three derivatives in σ.
     #[inline]
     fn series(&self, sigma: f64) -> [Vector3<f64>; 4] {
-        let mut f = [self.centre, Vector3::zeros(), Vector3::zeros(), Vector3::zeros()];
+        let mut f = [
+            self.centre,
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector3::zeros(),
+        ];
         let two_pi = 2.0 * std::f64::consts::PI;
         for (k, (a, b)) in self.sin.iter().zip(&self.cos).enumerate() {
             let w = two_pi * (k + 1) as f64;
@@ -69,6 +74,8 @@ impl FourierSeries {
         let inv = 1.0 / self.duration;
         let tau = ((t - self.start) * inv).clamp(0.0, 1.0);
         let [s, v, a, j] = septic(tau);
+        // σ = 1 is σ = 0 of the periodic series: the end pose is exactly the start pose.
+        let s = if s >= 1.0 { 0.0 } else { s };
         let (sd, sdd, sddd) = (v * inv, a * inv * inv, j * inv * inv * inv);
         let [f, f1, f2, f3] = self.series(s);
         TrajectoryPoint {
@@ -101,8 +108,14 @@ mod tests {
             start: 0.5,
             duration: 4.0,
             centre: Vector3::new(0.9, 0.01, -0.02),
-            sin: vec![Vector3::new(0.02, 0.1, -0.05), Vector3::new(-0.01, 0.03, 0.07)],
-            cos: vec![Vector3::new(0.01, -0.04, 0.02), Vector3::new(0.005, 0.02, -0.03)],
+            sin: vec![
+                Vector3::new(0.02, 0.1, -0.05),
+                Vector3::new(-0.01, 0.03, 0.07),
+            ],
+            cos: vec![
+                Vector3::new(0.01, -0.04, 0.02),
+                Vector3::new(0.005, 0.02, -0.03),
+            ],
         }
     }
 
@@ -115,8 +128,14 @@ mod tests {
             let (m, p, c) = (f.eval(t - h), f.eval(t + h), f.eval(t));
             let rel = |a: Vector3<f64>, b: Vector3<f64>| (a - b).norm() / b.norm().max(1e-3);
             assert!(rel((p.x - m.x) / (2.0 * h), c.x_dot) < 1e-8, "t = {t}");
-            assert!(rel((p.x_dot - m.x_dot) / (2.0 * h), c.x_ddot) < 1e-7, "t = {t}");
-            assert!(rel((p.x_ddot - m.x_ddot) / (2.0 * h), c.x_jerk) < 1e-6, "t = {t}");
+            assert!(
+                rel((p.x_dot - m.x_dot) / (2.0 * h), c.x_ddot) < 1e-7,
+                "t = {t}"
+            );
+            assert!(
+                rel((p.x_ddot - m.x_ddot) / (2.0 * h), c.x_jerk) < 1e-6,
+                "t = {t}"
+            );
         }
     }
 
@@ -128,7 +147,7 @@ mod tests {
             assert_eq!(p.x_dot, Vector3::zeros(), "t = {t}");
             assert_eq!(p.x_ddot, Vector3::zeros(), "t = {t}");
             assert_eq!(p.x_jerk, Vector3::zeros(), "t = {t}");
-            assert!((p.x - f.rest_pose()).norm() < 1e-15);
+            assert_eq!(p.x, f.rest_pose());
         }
         let bound = f.speed_bound();
         let mut seen = Vector3::<f64>::zeros();

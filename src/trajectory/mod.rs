@@ -443,7 +443,13 @@ impl Trajectory {
         };
         let k = series.harmonics();
         if series.cos.len() != k {
-            return Err(bad(None, format!("{k} sine but {} cosine coefficient vectors", series.cos.len())));
+            return Err(bad(
+                None,
+                format!(
+                    "{k} sine but {} cosine coefficient vectors",
+                    series.cos.len()
+                ),
+            ));
         }
         if !(1..=MAX_HARMONICS).contains(&k) {
             return Err(bad(
@@ -452,18 +458,31 @@ impl Trajectory {
             ));
         }
         if !series.start.is_finite() {
-            return Err(bad(None, format!("start = {} is not a finite number", series.start)));
+            return Err(bad(
+                None,
+                format!("start = {} is not a finite number", series.start),
+            ));
         }
         let min = min_segment(series.start + series.duration);
         if !(series.duration.is_finite() && series.duration >= min) {
             return Err(bad(
                 line(0),
-                format!("duration = {} s must be a finite number ≥ {} s", num(series.duration), num(min)),
+                format!(
+                    "duration = {} s must be a finite number ≥ {} s",
+                    num(series.duration),
+                    num(min)
+                ),
             ));
         }
         for (j, name) in ["z", "psi_x", "psi_y"].iter().enumerate() {
             if !series.centre[j].is_finite() {
-                return Err(bad(line(1), format!("centre {name} = {} is not a finite number", series.centre[j])));
+                return Err(bad(
+                    line(1),
+                    format!(
+                        "centre {name} = {} is not a finite number",
+                        series.centre[j]
+                    ),
+                ));
             }
         }
         for h in 0..k {
@@ -472,7 +491,11 @@ impl Trajectory {
                     if !v[j].is_finite() {
                         return Err(bad(
                             line(2 + h),
-                            format!("harmonic {}: {kind} {name} = {} is not a finite number", h + 1, v[j]),
+                            format!(
+                                "harmonic {}: {kind} {name} = {} is not a finite number",
+                                h + 1,
+                                v[j]
+                            ),
                         ));
                     }
                 }

@@ -127,8 +127,7 @@ pub fn validate_with(
     let checks: f64 = if let Some(n) = fourier_steps {
         1.0 + n
     } else {
-        1.0
-        + waypoints
+        1.0 + waypoints
             .windows(2)
             .map(|w| segment_steps(&(w[1].x - w[0].x)))
             .sum::<f64>()

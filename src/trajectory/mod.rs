@@ -327,7 +327,7 @@ pub struct Trajectory {
     mode: Option<WorkingMode>,
     description: Option<String>,
     /// The series of a `kind = "fourier"` trajectory; its waypoints are then its two ends.
-    fourier: Option<FourierSeries>,
+    fourier: Option<Box<FourierSeries>>,
 }
 
 impl Default for Trajectory {
@@ -506,13 +506,13 @@ impl Trajectory {
         let t1 = series.start + series.duration;
         let ends = vec![Waypoint { t: t0, x: rest }, Waypoint { t: t1, x: rest }];
         let mut traj = Trajectory::build(ends, &[None, None], mode, description, source)?;
-        traj.fourier = Some(series);
+        traj.fourier = Some(Box::new(series));
         Ok(traj)
     }
 
     /// The series of a `kind = "fourier"` trajectory, `None` for waypoints.
     pub fn fourier_series(&self) -> Option<&FourierSeries> {
-        self.fourier.as_ref()
+        self.fourier.as_deref()
     }
 
     /// The waypoints, in time order. A `kind = "fourier"` trajectory has two: its ends, where

@@ -81,7 +81,15 @@ fn short_usage() -> String {
         "usage: rrs3 [--model FILE] <COMMAND> [OPTIONS]   (details: rrs3 --help, rrs3 <COMMAND> --help)\n",
     );
     for sub in cli.get_subcommands() {
-        let about = sub.get_about().map(|a| a.to_string()).unwrap_or_default();
+        // `excite` shares the line of `identify`, whose data it plans.
+        if sub.get_name() == "excite" {
+            continue;
+        }
+        let about = if sub.get_name() == "identify" {
+            "Identify dynamic parameters; rrs3 excite: the motion to measure".to_string()
+        } else {
+            sub.get_about().map(|a| a.to_string()).unwrap_or_default()
+        };
         let mut about = about.trim_end_matches('.').to_string();
         if about.chars().count() > 64 {
             let cut: String = about.chars().take(63).collect();

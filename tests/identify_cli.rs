@@ -174,3 +174,45 @@ fn bad_data_gets_one_line_naming_the_row_or_the_reason() {
     assert!(e.contains("row 31"), "{e}");
     assert!(!out.exists(), "nothing is written on bad data");
 }
+
+/// Every kind of bad data exits with status 2 (not only fails), and a motion that moves but
+/// excites only some base parameters (pure heave) is refused with the reason.
+#[test]
+fn bad_data_exits_with_status_2_and_a_heave_only_motion_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, _) = write_data(dir.path());
+    let nominal = Model::from_file(&model).unwrap();
+    let heave = Multisine::random(Vector3::new(0.9, 0.0, 0.0), [0.04, 0.0, 0.0], 0.4, 5, 3);
+    let m = measure(&nominal, &heave, WorkingMode::OOO, 10.0, 400.0, 20, 0.0, 5).unwrap();
+    let heave_csv = dir.path().join("heave.csv");
+    std::fs::write(&heave_csv, m.to_csv()).unwrap();
+    let text = std::fs::read_to_string(&data).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let few = dir.path().join("few.csv");
+    std::fs::write(&few, lines[..20].join("\n")).unwrap();
+    let mut l: Vec<String> = lines.iter().map(|s| s.to_string()).collect();
+    l.swap(9, 10);
+    let swapped = dir.path().join("swapped.csv");
+    std::fs::write(&swapped, l.join("\n")).unwrap();
+    let out = dir.path().join("out");
+    for (file, expect) in [
+        (&heave_csv, "does not excite"),
+        (&few, "too few samples"),
+        (&swapped, "row 11"),
+    ] {
+        let o = rrs3()
+            .args(["identify", "--model", model.to_str().unwrap(), "--data"])
+            .arg(file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains(expect) && e.trim_end().lines().count() == 1,
+            "{e}"
+        );
+    }
+    assert!(!out.exists(), "nothing is written on bad data");
+}

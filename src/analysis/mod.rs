@@ -1,12 +1,14 @@
 //! The analysis layer, on top of the algorithms: the inverse-dynamics methods behind one
 //! interface and their batches ([`method`]), the checks a report shows ([`checks`]), the
-//! velocity analysis of one configuration ([`velocity`]) and the timed entries of
-//! `rrs3 bench` ([`bench`]). Reports ([`crate::report`]) render what this
+//! velocity analysis of one configuration ([`velocity`]), the optimal excitation trajectories
+//! of `rrs3 excite` ([`excitation`]) and the timed entries of `rrs3 bench` ([`bench`]).
+//! Reports ([`crate::report`]) render what this
 //! layer computes.
 
 pub mod bench;
 pub mod checks;
 pub mod design_bench;
+pub mod excitation;
 pub mod method;
 pub mod velocity;
 

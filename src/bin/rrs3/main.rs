@@ -5,6 +5,7 @@
 mod cmd_bench;
 mod cmd_design;
 mod cmd_dynamics;
+mod cmd_excite;
 mod cmd_export_mjcf;
 mod cmd_fk;
 mod cmd_identify;
@@ -66,6 +67,8 @@ enum Command {
     View(cmd_view::Args),
     /// Identify the dynamic parameters (base parameters, consistent model) from measurements.
     Identify(cmd_identify::Args),
+    /// Design an excitation trajectory for identification (Fourier series, best conditioned).
+    Excite(cmd_excite::Args),
     /// Time the library's hot paths on this machine (ns per call, median of batches).
     Bench(cmd_bench::Args),
 }
@@ -78,7 +81,15 @@ fn short_usage() -> String {
         "usage: rrs3 [--model FILE] <COMMAND> [OPTIONS]   (details: rrs3 --help, rrs3 <COMMAND> --help)\n",
     );
     for sub in cli.get_subcommands() {
-        let about = sub.get_about().map(|a| a.to_string()).unwrap_or_default();
+        // `excite` shares the line of `identify`, whose data it plans.
+        if sub.get_name() == "excite" {
+            continue;
+        }
+        let about = if sub.get_name() == "identify" {
+            "Identify dynamic parameters; rrs3 excite: the motion to measure".to_string()
+        } else {
+            sub.get_about().map(|a| a.to_string()).unwrap_or_default()
+        };
         let mut about = about.trim_end_matches('.').to_string();
         if about.chars().count() > 64 {
             let cut: String = about.chars().take(63).collect();
@@ -152,6 +163,7 @@ fn main() -> ExitCode {
         Command::Bench(a) => cmd_bench::run(&model, a),
         Command::View(a) => cmd_view::run(&model, a),
         Command::Identify(a) => cmd_identify::run(&model, a),
+        Command::Excite(a) => cmd_excite::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
     });
     match result {

@@ -4,15 +4,15 @@
 //! rotor inertia); θ recorded like a 20-bit encoder, τ with seeded noise; identified from the
 //! nominal model; the torques of a different motion predicted.
 //!
-//! The simulator integrates the rigid bodies only (it has no drives yet): the plant is the
-//! reduced model of the true rigid bodies under the controller's torques τ_c, and the recorded
-//! drive torque is τ_c plus the true drives' N² J_m θ̈ + b θ̇ + f_c sign(θ̇) along the simulated
-//! motion (ẍ from the plant's own equations of motion at τ_c). That is the regressor torque
-//! of the true model with its drives at the simulated state, which the test checks.
+//! The plant is the reduced model of the true machine with its drives (rotor inertia, viscous
+//! and Coulomb friction, the Coulomb term regularised for integration as in
+//! `rrs3::actuator`), driven by the controller's drive torques τ_c; the recorded torque is
+//! τ_c, the torque the drives applied. Outside the regularisation band (every |θ̇_i| ≥ ε) that
+//! is the regressor torque of the true machine at the simulated state, which the test checks.
 
 use nalgebra::Vector3;
 
-use rrs3::actuator::Actuator;
+use rrs3::actuator::{Actuator, COULOMB_SMOOTHING_SPEED};
 use rrs3::analysis::excitation::{excite, ExciteOptions};
 use rrs3::dynamics::TaskState;
 use rrs3::identification::base::base_parameters;
@@ -96,8 +96,7 @@ struct Experiment {
 }
 
 fn simulate(truth: &Model, nominal: &Model, excitation: &Trajectory) -> Experiment {
-    let rigid_truth = truth.with_actuator(None).unwrap();
-    let plant_model = ReducedModel::new(&rigid_truth, MODE);
+    let plant_model = ReducedModel::new(truth, MODE);
     let mut plant = ReducedPlant::new(plant_model, start_state(excitation), 1);
     let mut controller = ComputedTorque::new(
         ReducedModel::new(nominal, MODE),
@@ -118,7 +117,8 @@ fn simulate(truth: &Model, nominal: &Model, excitation: &Trajectory) -> Experime
         tau: Vec::new(),
         max_tracking_error: 0.0,
     };
-    let mut worst_rigid = 0.0f64;
+    let coulomb = truth.actuator().unwrap().coulomb;
+    let (mut worst_outside, mut worst_inside, mut outside) = (0.0f64, 0.0f64, 0usize);
     for s in &run.samples {
         let (x, x_dot) = (s.state.x, s.state.x_dot);
         let x_ddot = plant_model.acceleration(&x, &x_dot, &s.tau).unwrap();
@@ -128,17 +128,37 @@ fn simulate(truth: &Model, nominal: &Model, excitation: &Trajectory) -> Experime
             x_ddot,
             mode: MODE,
         };
-        // The regressor torque of the true rigid bodies is the torque the plant was driven by.
-        let rigid = true_torques(&rigid_truth, &state).unwrap();
-        worst_rigid = worst_rigid.max((rigid - s.tau).norm() / s.tau.norm().max(1.0));
+        let theta_dot = plant_model
+            .kinematics(&x, &x_dot)
+            .unwrap()
+            .theta
+            .rate(&x_dot);
+        let exact = true_torques(truth, &state).unwrap();
+        let d = (exact - s.tau).amax();
+        if theta_dot.iter().all(|w| w.abs() >= COULOMB_SMOOTHING_SPEED) {
+            worst_outside = worst_outside.max(d / s.tau.norm().max(1.0));
+            outside += 1;
+        } else {
+            worst_inside = worst_inside.max(d);
+        }
         let pose = Pose::new(truth, x[0], x[1], x[2]).unwrap();
         let ik = inverse_kinematics_mode(truth, &pose, MODE).unwrap();
         e.t.push(s.t);
         e.theta.push(ik.theta);
-        e.tau.push(true_torques(truth, &state).unwrap());
+        e.tau.push(s.tau);
         e.max_tracking_error = e.max_tracking_error.max(s.error().amax());
     }
-    assert!(worst_rigid < 1e-8, "{worst_rigid}");
+    // The applied torque is the true machine's regressor torque outside the band, and within
+    // f_c of it inside the band (the regularisation moves the Coulomb term by at most f_c).
+    assert!(worst_outside < 1e-8, "{worst_outside}");
+    assert!(worst_inside <= coulomb * (1.0 + 1e-9), "{worst_inside}");
+    // Most samples lie outside the band (7403 of 10001 here: the rest phases at both ends and
+    // the reversals lie inside), so the first check covers most of the motion.
+    assert!(
+        outside * 2 > run.samples.len(),
+        "{outside} of {}",
+        run.samples.len()
+    );
     e
 }
 
@@ -202,8 +222,9 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
         cutoff_hz: None,
     };
     // Noise-free (θ still quantised). The Multisine of tests/identify_end_to_end.rs, measured
-    // without simulation, predicts within 0.1 %; this optimised excitation, simulated, gives
-    // 0.17 % (2.0e-2 of the nominal model's error): the bound is set at 0.25 %.
+    // without simulation, predicts within 0.1 %; this optimised excitation, simulated with the
+    // regularised Coulomb band of the plant (which the identified sign(θ̇) model does not have),
+    // gives 0.248 % (1.5e-2 of the nominal model's error): the bound is set at 0.3 %.
     let id = identify(&nominal, &record(&e, 0.0, 1), &opts, "synthetic").unwrap();
     let e0 = prediction_error(&id.model, &truth);
     let nominal_error = prediction_error(&nominal, &truth);
@@ -211,7 +232,7 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
         "excitation condition {:.4e} (seed {:.4e}); tracking error max {:.3e}; noise-free: prediction error {e0:.3e} (nominal model {nominal_error:.3e}), identification condition {:.4e}, cutoff {:.3} Hz",
         ex.condition, ex.seed_condition, e.max_tracking_error, id.condition_number, id.cutoff_hz
     );
-    assert!(e0 < 2.5e-3, "{e0}");
+    assert!(e0 < 3e-3, "{e0}");
     assert!(nominal_error > 0.03, "the test can fail: {nominal_error}");
 
     // With noise: within 2 %, the base parameters within their standard deviations about
@@ -233,8 +254,10 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
     }
     let frac = within1 as f64 / total as f64;
     eprintln!("noise 5 N m: worst prediction error {worst_e:.3e}, {frac:.3} of {total} within 1 sigma, worst |z| {worst_z:.2}");
-    // The target (about 68 % within 1σ, all within 3σ) is not met on this simulated
-    // experiment: the noise-free run already shows a bias of some base parameters (see the
-    // noise-free bound above), so the bounds here guard the measured figures (0.21 within 1σ, worst |z| 4.6).
-    assert!(frac >= 0.1 && worst_z < 6.0, "{frac} {worst_z}");
+    // Measured: 0.842 within 1σ, worst |z| 3.12 (the target is about 68 % and all within 3σ;
+    // the Coulomb band's bias shows in a few parameters). The bounds keep those figures.
+    assert!(
+        (0.55..=0.95).contains(&frac) && worst_z < 3.5,
+        "{frac} {worst_z}"
+    );
 }

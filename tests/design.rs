@@ -12,7 +12,7 @@ use rrs3::design::optimise::{minimise, Trial};
 use rrs3::design::pareto::pareto_front_brute_force;
 use rrs3::design::{Design, Metric};
 
-/// The design file of the issue, with `samples` samples.
+/// The example design file of the README, with `samples` samples.
 fn example(samples: u64) -> String {
     format!(
         r#"base = "iztech"

@@ -377,7 +377,7 @@ pub struct VolumeStudy {
 
 /// The 3-D study: heave range, then at `n_heights` heights over it the usable area of an
 /// `n_map`×`n_map` map over [−T, T]² and the tilt capacity over `n_azimuth` azimuths, and
-/// the volume. The figures are 41 heights, 101×101 maps, 720 azimuths.
+/// the volume. `rrs3 workspace` uses 41 heights, 101×101 maps and 720 azimuths.
 pub fn volume_study(
     ev: &Evaluator,
     tilt_max: f64,

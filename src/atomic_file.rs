@@ -120,34 +120,6 @@ fn commit_temp(tmp: &Path, path: &Path) -> Result<(), WriteError> {
     })
 }
 
-/// The kind of a file, for messages.
-fn kind_of(meta: &std::fs::Metadata) -> &'static str {
-    let t = meta.file_type();
-    if t.is_symlink() {
-        return "symbolic link";
-    }
-    if t.is_dir() {
-        return "directory";
-    }
-    if t.is_file() {
-        return "regular file";
-    }
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if t.is_fifo() {
-            return "FIFO";
-        }
-        if t.is_socket() {
-            return "socket";
-        }
-        if t.is_block_device() || t.is_char_device() {
-            return "device";
-        }
-    }
-    "special file"
-}
-
 /// Writes `bytes` to `path` atomically (module docs).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     // Only a regular file is replaced, and it keeps its permissions.
@@ -156,7 +128,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         Ok(meta) => {
             return Err(WriteError::NotReplaceable {
                 target: path.to_path_buf(),
-                kind: kind_of(&meta),
+                kind: crate::input_file::file_kind(&meta),
                 expected: "regular files",
             })
         }
@@ -219,7 +191,7 @@ fn replaceable_folder(target: &Path) -> Result<Option<Vec<String>>, WriteError> 
     if !meta.file_type().is_dir() {
         return Err(WriteError::NotReplaceable {
             target: target.to_path_buf(),
-            kind: kind_of(&meta),
+            kind: crate::input_file::file_kind(&meta),
             expected: "folders (empty, or written by rrs3)",
         });
     }

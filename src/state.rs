@@ -173,6 +173,21 @@ pub enum TaskPart {
 }
 
 impl TaskState {
+    /// Ok if every component of ẍ is finite; else [`KinematicsError::NotFinite`] naming it.
+    /// (x and ẋ are checked by the kinematics; ẍ only enters the loads.)
+    pub fn check_accelerations_finite(&self) -> Result<(), KinematicsError> {
+        for (name, value) in [
+            ("z_ddot", self.x_ddot[0]),
+            ("psi_x_ddot", self.x_ddot[1]),
+            ("psi_y_ddot", self.x_ddot[2]),
+        ] {
+            if !value.is_finite() {
+                return Err(KinematicsError::NotFinite { name, value });
+            }
+        }
+        Ok(())
+    }
+
     /// Ok if every coordinate is finite and every rate and acceleration is within its
     /// physically meaningful range (the `MAX_TASK_` constants); beyond them the dynamics
     /// overflows.

@@ -27,16 +27,7 @@ use crate::{KinematicsError, Model};
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
 /// [`KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
-    // x and ẋ are checked by the kinematics; ẍ only enters the loads below.
-    for (name, value) in [
-        ("z_ddot", state.x_ddot[0]),
-        ("psi_x_ddot", state.x_ddot[1]),
-        ("psi_y_ddot", state.x_ddot[2]),
-    ] {
-        if !value.is_finite() {
-            return Err(KinematicsError::NotFinite { name, value });
-        }
-    }
+    state.check_accelerations_finite()?;
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     torques(model, &ks, &state.x_ddot)
 }

@@ -150,15 +150,7 @@ fn inertia_operator(v: &Vector3<f64>) -> SMatrix<f64, 3, 6> {
 /// The regressor of a task state. Fails like the inverse dynamics (unreachable, singular,
 /// not finite).
 pub fn regressor_of_state(model: &Model, state: &TaskState) -> Result<Regressor, KinematicsError> {
-    for (name, value) in [
-        ("z_ddot", state.x_ddot[0]),
-        ("psi_x_ddot", state.x_ddot[1]),
-        ("psi_y_ddot", state.x_ddot[2]),
-    ] {
-        if !value.is_finite() {
-            return Err(KinematicsError::NotFinite { name, value });
-        }
-    }
+    state.check_accelerations_finite()?;
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     regressor(model, &ks, &state.x_ddot)
 }

@@ -10,9 +10,11 @@
 //! τ_c, the torque the drives applied. Outside the regularisation band (every |θ̇_i| ≥ ε) that
 //! is the regressor torque of the true machine at the simulated state, which the test checks.
 
+mod machines;
+
 use nalgebra::Vector3;
 
-use rrs3::actuator::{Actuator, COULOMB_SMOOTHING_SPEED};
+use rrs3::actuator::COULOMB_SMOOTHING_SPEED;
 use rrs3::analysis::excitation::{excite, ExciteOptions};
 use rrs3::dynamics::TaskState;
 use rrs3::identification::base::base_parameters;
@@ -22,7 +24,6 @@ use rrs3::identification::regressor::standard_parameters;
 use rrs3::identification::sampling::SplitMix64;
 use rrs3::identification::synthetic::{quantise, true_torques, Multisine};
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
-use rrs3::model::PlatformBody;
 use rrs3::simulate::control::{ComputedTorque, ComputedTorqueGains};
 use rrs3::simulate::plant::ReducedPlant;
 use rrs3::simulate::reduced::ReducedModel;
@@ -31,61 +32,10 @@ use rrs3::simulate::tracking::start_state;
 use rrs3::trajectory::Trajectory;
 use rrs3::{Model, Pose};
 
+use machines::{nominal, truth};
+
 const MODE: WorkingMode = WorkingMode::OOO;
 const RATE_HZ: f64 = 500.0;
-
-fn nominal() -> Model {
-    Model::default()
-        .with_actuator(Some(Actuator {
-            gear_ratio: 100.0,
-            rotor_inertia: 1.2e-4,
-            viscous: 2.0,
-            coulomb: 5.0,
-            ..Actuator::default()
-        }))
-        .unwrap()
-}
-
-/// The "true" machine (as in tests/identify_end_to_end.rs).
-fn truth() -> Model {
-    let d = nominal();
-    let mut lo = *d.lower_link();
-    let mut up = *d.upper_link();
-    lo.mass *= 1.3;
-    lo.com_distance *= 0.8;
-    lo.inertia *= 0.75;
-    up.mass *= 0.7;
-    up.com_distance *= 1.15;
-    up.inertia *= 1.25;
-    let platform = PlatformBody::general(
-        35.87 * 1.2,
-        [0.02, -0.015, 0.12],
-        [0.33, 0.3, 0.58, 0.01, -0.02, 0.015],
-    );
-    let payload = PlatformBody::general(
-        50.0 * 0.75,
-        [-0.01, 0.02, 0.28],
-        [0.8, 0.9, 1.1, -0.03, 0.0, 0.02],
-    );
-    Model::new(
-        d.gravity(),
-        *d.geometry(),
-        lo,
-        up,
-        platform,
-        Some(payload),
-        d.external_load().copied(),
-    )
-    .unwrap()
-    .with_actuator(Some(Actuator {
-        gear_ratio: 100.0,
-        rotor_inertia: 1.5e-4,
-        viscous: 3.1,
-        coulomb: 7.5,
-        ..Actuator::default()
-    }))
-    .unwrap()
-}
 
 /// One simulated experiment: the states and the noise-free drive torques at every sample.
 struct Experiment {

@@ -3,69 +3,17 @@
 //! θ quantised like a 20-bit encoder, τ with seeded noise; identified from the nominal model,
 //! the torques of a different motion are predicted.
 
+mod machines;
+
 use nalgebra::Vector3;
 
-use rrs3::actuator::Actuator;
 use rrs3::dynamics::TaskState;
 use rrs3::identification::estimate::{identify, IdentifyOptions};
 use rrs3::identification::synthetic::{measure, true_torques, Multisine};
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::model::PlatformBody;
 use rrs3::Model;
 
-fn nominal() -> Model {
-    Model::default()
-        .with_actuator(Some(Actuator {
-            gear_ratio: 100.0,
-            rotor_inertia: 1.2e-4,
-            viscous: 2.0,
-            coulomb: 5.0,
-            ..Actuator::default()
-        }))
-        .unwrap()
-}
-
-/// The "true" machine: every mass and inertia changed by up to ±30 %, centres of mass moved,
-/// products of inertia, other friction and rotor inertia.
-fn truth() -> Model {
-    let d = nominal();
-    let mut lo = *d.lower_link();
-    let mut up = *d.upper_link();
-    lo.mass *= 1.3;
-    lo.com_distance *= 0.8;
-    lo.inertia *= 0.75;
-    up.mass *= 0.7;
-    up.com_distance *= 1.15;
-    up.inertia *= 1.25;
-    let platform = PlatformBody::general(
-        35.87 * 1.2,
-        [0.02, -0.015, 0.12],
-        [0.33, 0.3, 0.58, 0.01, -0.02, 0.015],
-    );
-    let payload = PlatformBody::general(
-        50.0 * 0.75,
-        [-0.01, 0.02, 0.28],
-        [0.8, 0.9, 1.1, -0.03, 0.0, 0.02],
-    );
-    Model::new(
-        d.gravity(),
-        *d.geometry(),
-        lo,
-        up,
-        platform,
-        Some(payload),
-        d.external_load().copied(),
-    )
-    .unwrap()
-    .with_actuator(Some(Actuator {
-        gear_ratio: 100.0,
-        rotor_inertia: 1.5e-4,
-        viscous: 3.1,
-        coulomb: 7.5,
-        ..Actuator::default()
-    }))
-    .unwrap()
-}
+use machines::{nominal, truth};
 
 fn excitation(seed: u64) -> Multisine {
     Multisine::random(

@@ -80,7 +80,9 @@ fn hot_paths_allocate_nothing() {
         })
         .collect();
     let mut torques = vec![Ok(Vector3::zeros()); batch.len()];
-    let checks: [(&str, usize); 10] = [
+    let lanes = rrs3::dynamics::batch_simd::VirtualWorkLanes::new(&model);
+    let group = [&batch[0], &batch[1], &batch[2], &batch[3]];
+    let checks: [(&str, usize); 12] = [
         (
             "pose",
             allocations(|| Pose::new(&model, 0.95, 0.1, -0.2).unwrap()),
@@ -96,6 +98,14 @@ fn hot_paths_allocate_nothing() {
         (
             "virtual-work batch, one thread",
             allocations(|| virtual_work_serial(&model, &batch, &mut torques)),
+        ),
+        (
+            "virtual-work batch, a tail of three lanes",
+            allocations(|| virtual_work_serial(&model, &batch[..63], &mut torques[..63])),
+        ),
+        (
+            "virtual-work kernel, one group of four lanes",
+            allocations(|| lanes.group(&group)),
         ),
         (
             "forward kinematics",

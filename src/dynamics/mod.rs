@@ -7,6 +7,7 @@
 //! Z(α_i)·(0, 1, 0), conjugate to θ_i (N·m).
 
 pub mod batch;
+pub mod batch_simd;
 pub mod energy;
 pub mod lagrange;
 pub mod states_file;

@@ -1,0 +1,487 @@
+//! The virtual-work inverse dynamics (SPEC §4.1) of four independent task states at a time,
+//! in structure-of-arrays form: every quantity of the derivation in
+//! [`crate::kinematics::velocity`] and [`crate::kinematics::acceleration`] is held as one
+//! [`f64x4`] (lane k = state k of the group), so that each arithmetic instruction serves four
+//! states. No angle is formed: the legs are solved for the cosines and sines of θ and φ, and
+//! the only trigonometric calls are one vector `sin_cos` each for ψx and ψy.
+//!
+//! # The loads, reduced to joint and platform coordinates
+//!
+//! The generalized load of [`virtual_work::generalized_loads`] is
+//! Σ_bodies J_vᵀ m (g⃗ − a_G) − J_ωᵀ (I_w α + ω × I_w ω), plus J_O7ᵀ F. For a leg link both
+//! Jacobians are outer products (J_v = e′(θ) ⊗ d1 J_θi for the lower link, …), so the link's
+//! share is J_θiᵀ Q_θi + J_φiᵀ Q_φi with scalar joint loads (the link directions e, e′ are
+//! unit vectors, e(θ)·e′(θ) = 0, e′(θ)·e′(φ) = cos(φ − θ), e′(θ)·e(φ) = sin(φ − θ),
+//! e′(φ)·e(θ) = −sin(φ − θ), e′(θ)·g⃗ = g cos θ, e′(φ)·g⃗ = g cos φ):
+//!
+//! ```text
+//!   Q_θi = m1 d1 (g cos θ − d1 θ̈) − I1 θ̈ + m2 l1 (g cos θ − l1 θ̈ − d2 (φ̈ cos(φ−θ) − φ̇² sin(φ−θ)))
+//!   Q_φi = m2 d2 (g cos φ − d2 φ̈ − l1 (θ̈ cos(φ−θ) + θ̇² sin(φ−θ))) − I2 φ̈
+//! ```
+//!
+//! For a body fixed to the platform J_v = J_O7 − [q]× J_ω (q = R c), so
+//! J_vᵀ f = J_O7ᵀ f + J_ωᵀ (q × f), and all platform bodies with the external force add up to
+//! one wrench about O7: J_O7ᵀ F + J_ωᵀ M with F = Σ m (g⃗ − a_G) + F_ext and
+//! M = Σ [q × m (g⃗ − a_G) − R (I α_b + ω_b × I ω_b)] (α_b = Rᵀα, ω_b = Rᵀω, I in uvw).
+//! Then J_θᵀ τ = −rhs is solved by Cramer's rule, and the drives
+//! N² J_m θ̈ + b θ̇ + f_c sign(θ̇) are added when the model has an `[actuator]` section.
+//!
+//! # Which lanes take the scalar path
+//!
+//! A lane is left to [`virtual_work::inverse_dynamics`] (whose result and error it then gets,
+//! unchanged) when any input is not finite, when the tilt is within 1e-6 of its limit, when a
+//! leg is within [`LEG_MARGIN`] of the edge of its reach or [`SERIAL_MARGIN`] of a serial
+//! singularity, when J_θ is within [`PARALLEL_MARGIN`] of singular, when a joint rate is so
+//! small that the sign of the Coulomb term is a matter of rounding, or when a torque is not
+//! finite. Every other lane agrees with the scalar method to rounding.
+
+use nalgebra::{Matrix3, Vector3};
+use wide::f64x4;
+
+use super::{virtual_work, TaskState};
+use crate::model::LEG_DIRECTIONS;
+use crate::state::LegMode;
+use crate::{KinematicsError, Model};
+
+/// Four lanes of f64.
+type F = f64x4;
+
+/// Below this sin²δ (δ the half-opening of a leg's two solutions) a lane takes the scalar
+/// path (the scalar kinematics itself switches to its reference solver at 1e-12).
+pub const LEG_MARGIN: f64 = 1e-8;
+/// Below this |sin(φ − θ)| of some leg a lane takes the scalar path (the scalar kinematics
+/// reports a serial singularity below 1e-9). Towards a serial singularity the rounding of
+/// the leg's second-order terms grows like 1/|sin(φ − θ)|², in the scalar method as here, so
+/// two correct roundings of τ part by more than 1e-13/|sin(φ − θ)| below about this value.
+pub const SERIAL_MARGIN: f64 = 0.05;
+/// Below this |det J_θ| / (|J_θ1| |J_θ2| |J_θ3|) a lane takes the scalar path.
+pub const PARALLEL_MARGIN: f64 = 1e-6;
+/// Below this |θ̇_i| relative to Σ_k |J_θik ẋ_k| (with a Coulomb term) a lane takes the scalar
+/// path, which decides the sign of the friction.
+const SIGN_MARGIN: f64 = 1e-9;
+
+/// A 3-vector of lanes.
+#[derive(Clone, Copy)]
+struct V {
+    x: F,
+    y: F,
+    z: F,
+}
+
+impl V {
+    #[inline(always)]
+    fn new(x: F, y: F, z: F) -> V {
+        V { x, y, z }
+    }
+    #[inline(always)]
+    fn splat(v: &Vector3<f64>) -> V {
+        V::new(F::splat(v.x), F::splat(v.y), F::splat(v.z))
+    }
+    #[inline(always)]
+    fn dot(self, o: V) -> F {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    #[inline(always)]
+    fn cross(self, o: V) -> V {
+        V::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    #[inline(always)]
+    fn scale(self, s: F) -> V {
+        V::new(self.x * s, self.y * s, self.z * s)
+    }
+    #[inline(always)]
+    fn add(self, o: V) -> V {
+        V::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+    #[inline(always)]
+    fn sub(self, o: V) -> V {
+        V::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+/// A body fixed to the platform, in the form the kernel uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Body {
+    /// Mass (kg).
+    mass: f64,
+    /// Centre of mass in uvw (m).
+    com: Vector3<f64>,
+    /// Inertia about the centre of mass in uvw (kg·m²).
+    inertia: Matrix3<f64>,
+}
+
+/// The model's constants as the four-lane kernel reads them, prepared once per batch
+/// ([`VirtualWorkLanes::new`]; no allocation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VirtualWorkLanes {
+    b: f64,
+    p: f64,
+    l1: f64,
+    l2: f64,
+    /// Lower and upper link: mass (kg), centre-of-mass distance (m), inertia (kg·m²).
+    m1: f64,
+    d1: f64,
+    i1: f64,
+    m2: f64,
+    d2: f64,
+    i2: f64,
+    /// g (m/s²), acting along −z.
+    gravity: f64,
+    /// The platform and the payload (if any).
+    bodies: [Body; 2],
+    n_bodies: usize,
+    /// The external force at O7 (N, base frame).
+    force: Vector3<f64>,
+    /// Drives: N² J_m (kg·m²), b (N·m·s/rad), f_c (N·m), if the model has them.
+    drives: Option<(f64, f64, f64)>,
+}
+
+impl VirtualWorkLanes {
+    /// The constants of `model`.
+    pub fn new(model: &Model) -> VirtualWorkLanes {
+        let body = |b: &crate::platform_body::PlatformBody| Body {
+            mass: b.mass,
+            com: b.com_uvw(),
+            inertia: b.inertia_uvw(),
+        };
+        let platform = body(model.platform());
+        let (payload, n_bodies) = match model.payload() {
+            Some(p) => (body(p), 2),
+            None => (platform, 1),
+        };
+        let (lo, up) = (model.lower_link(), model.upper_link());
+        VirtualWorkLanes {
+            b: model.b(),
+            p: model.p(),
+            l1: model.l1(),
+            l2: model.l2(),
+            m1: lo.mass,
+            d1: lo.com_distance,
+            i1: lo.inertia,
+            m2: up.mass,
+            d2: up.com_distance,
+            i2: up.inertia,
+            gravity: model.gravity(),
+            bodies: [platform, payload],
+            n_bodies,
+            force: model.external_force(),
+            drives: model
+                .actuator()
+                .map(|a| (a.reflected_inertia(), a.viscous, a.coulomb)),
+        }
+    }
+
+    /// τ of four states (N·m per lane) and the mask of the lanes whose result is valid (all
+    /// bits set) — the others must take the scalar path (module documentation).
+    #[inline(always)]
+    fn torques(&self, st: &[&TaskState; 4]) -> ([F; 3], F) {
+        macro_rules! lane {
+            (|$s:ident| $e:expr) => {
+                F::new([
+                    {
+                        let $s = st[0];
+                        $e
+                    },
+                    {
+                        let $s = st[1];
+                        $e
+                    },
+                    {
+                        let $s = st[2];
+                        $e
+                    },
+                    {
+                        let $s = st[3];
+                        $e
+                    },
+                ])
+            };
+        }
+        let z = lane!(|s| s.x.x);
+        let psi_x = lane!(|s| s.x.y);
+        let psi_y = lane!(|s| s.x.z);
+        let xd = [
+            lane!(|s| s.x_dot.x),
+            lane!(|s| s.x_dot.y),
+            lane!(|s| s.x_dot.z),
+        ];
+        let xdd = [
+            lane!(|s| s.x_ddot.x),
+            lane!(|s| s.x_ddot.y),
+            lane!(|s| s.x_ddot.z),
+        ];
+        let leg_sign = |m: LegMode| if m == LegMode::In { 1.0 } else { -1.0 };
+        let sigma: [F; 3] = std::array::from_fn(|i| lane!(|s| leg_sign(s.mode.0[i])));
+        let one = F::splat(1.0);
+        let zero = F::splat(0.0);
+        let big = F::splat(f64::MAX);
+        // Every input finite (|v| ≤ MAX is false for NaN and ±∞).
+        let mut ok = z.abs().simd_le(big) & psi_x.abs().simd_le(big) & psi_y.abs().simd_le(big);
+        for k in 0..3 {
+            ok = ok & xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
+        }
+
+        // The pose (as `Pose::from_sin_cos`).
+        let (sa, ca) = psi_x.sin_cos();
+        let (sb, cb) = psi_y.sin_cos();
+        let sum = ca + cb;
+        ok = ok & sum.simd_gt(F::splat(1e-6));
+        let tan_c = -(sa * sb) / sum;
+        let cc = one / (one + tan_c * tan_c).sqrt();
+        let sc = tan_c * cc;
+        let sab = sa * sb;
+        let u = V::new(cb * cc, sab * cc + ca * sc, sa * sc - ca * sb * cc);
+        let v = V::new(-(cb * sc), ca * cc - sab * sc, ca * sb * sc + sa * cc);
+        let w = V::new(sb, -(sa * cb), ca * cb);
+        let p = F::splat(self.p);
+        let half_p = F::splat(0.5 * self.p);
+        let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), z);
+
+        // First order (V1–V3): J_ω = [0 | om_x | om_y], J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)].
+        let k = one + ca * cb;
+        let inv_k = one / k;
+        let dpsi = [-sb * inv_k, -sa * inv_k];
+        let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
+        let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
+        let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
+        let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
+        let (ox_x, ox_y, oy_x, oy_y) = (dox(om_x), dox(om_y), doy(om_x), doy(om_y));
+
+        // Second order (A1–A3) and the platform's full accelerations.
+        let (ad, bd) = (xd[1], xd[2]);
+        let psi_z_dot = dpsi[0] * ad + dpsi[1] * bd;
+        let c2 = -(sab * (cb * ad * ad + ca * bd * bd) + F::splat(2.0) * sum * ad * bd)
+            * (inv_k * inv_k);
+        let omega = om_x.scale(ad).add(om_y.scale(bd));
+        let alpha2 = w
+            .scale(c2)
+            .add(V::new(zero, -sa, ca).scale(ad * bd))
+            .add(omega.cross(w).scale(psi_z_dot));
+        let ru = alpha2.cross(u).add(omega.cross(omega.cross(u)));
+        let rv = alpha2.cross(v).add(omega.cross(omega.cross(v)));
+        let o72 = V::new(half_p * (ru.x - rv.y), -(p * ru.y), zero);
+        let point2 = |q: V| o72.add(alpha2.cross(q)).add(omega.cross(omega.cross(q)));
+        let alpha = om_x.scale(xdd[1]).add(om_y.scale(xdd[2])).add(alpha2);
+        let a_o7 = V::new(
+            ox_x * xdd[1] + ox_y * xdd[2] + o72.x,
+            oy_x * xdd[1] + oy_y * xdd[2] + o72.y,
+            xdd[0],
+        );
+
+        // The legs (V5, A5) and their joint loads.
+        let (l1, l2) = (F::splat(self.l1), F::splat(self.l2));
+        let inv_l2 = F::splat(1.0 / self.l2);
+        let g = F::splat(self.gravity);
+        let (m1d1, d1) = (F::splat(self.m1 * self.d1), F::splat(self.d1));
+        let (m2l1, m2d2, d2) = (
+            F::splat(self.m2 * self.l1),
+            F::splat(self.m2 * self.d2),
+            F::splat(self.d2),
+        );
+        let (i1, i2) = (F::splat(self.i1), F::splat(self.i2));
+        let lsum = self.l1 + self.l2;
+        let ldiff = self.l2 - self.l1;
+        let inv_2l1 = F::splat(0.5 / self.l1);
+        let l_sq = F::splat(self.l1 * self.l1 - self.l2 * self.l2);
+        let mut jt = [V::new(zero, zero, zero); 3];
+        let mut td = [zero; 3];
+        let mut tdd = [zero; 3];
+        let mut rhs = V::new(zero, zero, zero);
+        for i in 0..3 {
+            let (ci, si) = LEG_DIRECTIONS[i];
+            let (fc, fs) = (F::splat(ci), F::splat(si));
+            let pc = F::splat(self.p * ci);
+            let ps = F::splat(self.p * si);
+            let q = u.scale(pc).add(v.scale(ps));
+            let s = o7.add(q);
+            let rho = fc * s.x + fs * s.y - F::splat(self.b);
+            let zeta = s.z;
+            let d2s = rho * rho + zeta * zeta;
+            let d = d2s.sqrt();
+            let inv_d = one / d;
+            let inv_r = inv_2l1 * inv_d;
+            let cos_d = -(d2s + l_sq) * inv_r;
+            let heron = (F::splat(lsum) - d)
+                * (F::splat(ldiff) + d)
+                * (d - F::splat(ldiff))
+                * (F::splat(lsum) + d);
+            let sin_d2 = heron * (inv_r * inv_r);
+            ok = ok & sin_d2.simd_gt(F::splat(LEG_MARGIN));
+            let sin_d = sin_d2.max(zero).sqrt();
+            let (cos_g, sin_g) = (-rho * inv_d, zeta * inv_d);
+            let sg = sigma[i];
+            let ct = cos_g * cos_d - sg * sin_g * sin_d;
+            let st = sin_g * cos_d + sg * cos_g * sin_d;
+            let cp = (rho - l1 * ct) * inv_l2;
+            let sp = (-zeta - l1 * st) * inv_l2;
+            let sin_pt = sp * ct - cp * st;
+            let cos_pt = cp * ct + sp * st;
+            ok = ok & sin_pt.abs().simd_gt(F::splat(SERIAL_MARGIN));
+            let e_phi = V::new(cp * fc, cp * fs, -sp);
+            let de_phi = V::new(-sp * fc, -sp * fs, -cp);
+            // J_S = J_O7 − [q]× J_ω: columns ẑ, (ox_x, oy_x, 0) + om_x × q, (ox_y, oy_y, 0) + om_y × q.
+            let js1 = V::new(ox_x, oy_x, zero).add(om_x.cross(q));
+            let js2 = V::new(ox_y, oy_y, zero).add(om_y.cross(q));
+            let inv_b = one / (l1 * sin_pt);
+            let a = V::new(e_phi.z, e_phi.dot(js1), e_phi.dot(js2));
+            let jti = a.scale(inv_b);
+            let lc = l1 * cos_pt;
+            let jpi = V::new(de_phi.z, de_phi.dot(js1), de_phi.dot(js2))
+                .sub(jti.scale(lc))
+                .scale(inv_l2);
+            let s2 = point2(q);
+            let xdv = V::new(xd[0], xd[1], xd[2]);
+            let xddv = V::new(xdd[0], xdd[1], xdd[2]);
+            let tdi = jti.dot(xdv);
+            let pdi = jpi.dot(xdv);
+            let td2 = tdi * tdi;
+            let t2 = (e_phi.dot(s2) + lc * td2 + l2 * pdi * pdi) * inv_b;
+            let p2 = (de_phi.dot(s2) - lc * t2 - l1 * sin_pt * td2) * inv_l2;
+            let thdd = jti.dot(xddv) + t2;
+            let phdd = jpi.dot(xddv) + p2;
+            let q_theta = m1d1 * (g * ct - d1 * thdd) - i1 * thdd
+                + m2l1 * (g * ct - l1 * thdd - d2 * (phdd * cos_pt - pdi * pdi * sin_pt));
+            let q_phi = m2d2 * (g * cp - d2 * phdd - l1 * (thdd * cos_pt + td2 * sin_pt)) - i2 * phdd;
+            rhs = rhs.add(jti.scale(q_theta)).add(jpi.scale(q_phi));
+            jt[i] = jti;
+            td[i] = tdi;
+            tdd[i] = thdd;
+        }
+
+        // The platform bodies and the external force as one wrench about O7.
+        let gv = V::new(zero, zero, F::splat(-self.gravity));
+        let mut force = V::splat(&self.force);
+        let mut moment = V::new(zero, zero, zero);
+        let omega_b = V::new(omega.dot(u), omega.dot(v), omega.dot(w));
+        let alpha_b = V::new(alpha.dot(u), alpha.dot(v), alpha.dot(w));
+        for body in &self.bodies[..self.n_bodies] {
+            let c = body.com;
+            let q = u
+                .scale(F::splat(c.x))
+                .add(v.scale(F::splat(c.y)))
+                .add(w.scale(F::splat(c.z)));
+            let a_g = a_o7.add(alpha.cross(q)).add(omega.cross(omega.cross(q)));
+            let f = gv.sub(a_g).scale(F::splat(body.mass));
+            let ii = |r: usize, x: V| {
+                V::new(
+                    F::splat(body.inertia[(0, r)]),
+                    F::splat(body.inertia[(1, r)]),
+                    F::splat(body.inertia[(2, r)]),
+                )
+                .dot(x)
+            };
+            let i_alpha = V::new(ii(0, alpha_b), ii(1, alpha_b), ii(2, alpha_b));
+            let i_omega = V::new(ii(0, omega_b), ii(1, omega_b), ii(2, omega_b));
+            let mb = i_alpha.add(omega_b.cross(i_omega));
+            let m_w = u.scale(mb.x).add(v.scale(mb.y)).add(w.scale(mb.z));
+            force = force.add(f);
+            moment = moment.add(q.cross(f)).sub(m_w);
+        }
+        rhs = rhs.add(V::new(
+            force.z,
+            ox_x * force.x + oy_x * force.y + om_x.dot(moment),
+            ox_y * force.x + oy_y * force.y + om_y.dot(moment),
+        ));
+
+        // J_θᵀ τ = −rhs by Cramer's rule: τ_i = −rhs·(jt_j × jt_k) / det, (i, j, k) cyclic.
+        let c0 = jt[1].cross(jt[2]);
+        let c1 = jt[2].cross(jt[0]);
+        let c2v = jt[0].cross(jt[1]);
+        let det = jt[0].dot(c0);
+        let norms = (jt[0].dot(jt[0]) * jt[1].dot(jt[1]) * jt[2].dot(jt[2])).sqrt();
+        ok = ok & det.abs().simd_gt(F::splat(PARALLEL_MARGIN) * norms);
+        let inv_det = -(one / det);
+        let mut tau = [
+            rhs.dot(c0) * inv_det,
+            rhs.dot(c1) * inv_det,
+            rhs.dot(c2v) * inv_det,
+        ];
+        if let Some((refl, visc, coul)) = self.drives {
+            let xdv = V::new(xd[0], xd[1], xd[2]);
+            for i in 0..3 {
+                let mut t = tau[i] + F::splat(refl) * tdd[i] + F::splat(visc) * td[i];
+                if coul != 0.0 {
+                    let scale = (jt[i].x * xdv.x).abs()
+                        + (jt[i].y * xdv.y).abs()
+                        + (jt[i].z * xdv.z).abs();
+                    // A rate that rounding could flip, or zero by cancellation: scalar path.
+                    let exact_zero = scale.simd_le(zero);
+                    ok = ok & (td[i].abs().simd_gt(F::splat(SIGN_MARGIN) * scale) | exact_zero);
+                    let sign = td[i]
+                        .simd_gt(zero)
+                        .select(one, td[i].simd_lt(zero).select(-one, zero));
+                    t += F::splat(coul) * sign;
+                }
+                tau[i] = t;
+            }
+        }
+        for t in &tau {
+            ok = ok & t.abs().simd_le(big);
+        }
+        (tau, ok)
+    }
+}
+
+impl VirtualWorkLanes {
+    /// The kernel's own τ (N·m) of four states, `None` for a lane it leaves to the scalar
+    /// method (module documentation).
+    pub fn group(&self, group: &[&TaskState; 4]) -> [Option<Vector3<f64>>; 4] {
+        let (tau, ok) = self.torques(group);
+        let mask = ok.to_bitmask();
+        let t = tau.map(F::to_array);
+        std::array::from_fn(|k| {
+            (mask & (1 << k) != 0).then(|| Vector3::new(t[0][k], t[1][k], t[2][k]))
+        })
+    }
+}
+
+/// τ (N·m) of `states[k]` into `out[k]` on this thread, four states at a time; equal to
+/// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
+/// fails (module documentation). No heap allocation on success.
+///
+/// # Panics
+/// If the slices differ in length.
+pub fn virtual_work_lanes(
+    lanes: &VirtualWorkLanes,
+    model: &Model,
+    states: &[TaskState],
+    out: &mut [Result<Vector3<f64>, KinematicsError>],
+) {
+    assert_eq!(states.len(), out.len(), "one result per state");
+    let mut s4 = states.chunks_exact(4);
+    let mut o4 = out.chunks_exact_mut(4);
+    for (s, o) in (&mut s4).zip(&mut o4) {
+        let group = [&s[0], &s[1], &s[2], &s[3]];
+        write_group(lanes, model, &group, o);
+    }
+    let (s, o) = (s4.remainder(), o4.into_remainder());
+    if !s.is_empty() {
+        // The tail, padded with its first state; only its own lanes are written.
+        let group = std::array::from_fn(|k| &s[k.min(s.len() - 1)]);
+        write_group(lanes, model, &group, o);
+    }
+}
+
+/// The results of one group of four lanes into `out` (its first `out.len()` lanes).
+#[inline(always)]
+fn write_group(
+    lanes: &VirtualWorkLanes,
+    model: &Model,
+    group: &[&TaskState; 4],
+    out: &mut [Result<Vector3<f64>, KinematicsError>],
+) {
+    let (tau, ok) = lanes.torques(group);
+    let mask = ok.to_bitmask();
+    let t = tau.map(F::to_array);
+    for (k, o) in out.iter_mut().enumerate() {
+        *o = if mask & (1 << k) != 0 {
+            Ok(Vector3::new(t[0][k], t[1][k], t[2][k]))
+        } else {
+            virtual_work::inverse_dynamics(model, group[k])
+        };
+    }
+}

@@ -132,7 +132,8 @@ fn check(
     let want = virtual_work::inverse_dynamics(model, s);
     match (&want, got) {
         (Ok(w), Ok(g)) => {
-            if g == w {
+            // Equal, or the same non-finite values of the scalar path.
+            if format!("{g:?}") == format!("{w:?}") {
                 return;
             }
             let mu = measure(model, s).min(1.0);

@@ -29,7 +29,7 @@
 //! # Which lanes take the scalar path
 //!
 //! A lane is left to [`virtual_work::inverse_dynamics`] (whose result and error it then gets,
-//! unchanged) when any input is not finite, when the tilt is within 1e-6 of its limit, when a
+//! unchanged) when any input is not finite or an angle exceeds [`MAX_ANGLE`], when the tilt is within 1e-6 of its limit, when a
 //! leg is within [`LEG_MARGIN`] of the edge of its reach or [`SERIAL_MARGIN`] of a serial
 //! singularity, when J_θ is within [`PARALLEL_MARGIN`] of singular, when a joint rate is so
 //! small that the sign of the Coulomb term is a matter of rounding, or when a torque is not
@@ -56,6 +56,9 @@ pub const LEG_MARGIN: f64 = 1e-8;
 pub const SERIAL_MARGIN: f64 = 0.05;
 /// Below this |det J_θ| / (|J_θ1| |J_θ2| |J_θ3|) a lane takes the scalar path.
 pub const PARALLEL_MARGIN: f64 = 1e-6;
+/// Beyond this |ψx| or |ψy| (rad) a lane takes the scalar path (its sine and cosine by the
+/// standard library's argument reduction).
+pub const MAX_ANGLE: f64 = 100.0;
 /// Below this |θ̇_i| relative to Σ_k |J_θik ẋ_k| (with a Coulomb term) a lane takes the scalar
 /// path, which decides the sign of the friction.
 const SIGN_MARGIN: f64 = 1e-9;
@@ -219,8 +222,12 @@ impl VirtualWorkLanes {
         let one = F::splat(1.0);
         let zero = F::splat(0.0);
         let big = F::splat(f64::MAX);
-        // Every input finite (|v| ≤ MAX is false for NaN and ±∞).
-        let mut ok = z.abs().simd_le(big) & psi_x.abs().simd_le(big) & psi_y.abs().simd_le(big);
+        // Every input finite (|v| ≤ MAX is false for NaN and ±∞), and the angles within the
+        // range where the vector sin_cos reduces its argument exactly (|ψ| ≤ MAX_ANGLE).
+        let max_angle = F::splat(MAX_ANGLE);
+        let mut ok = z.abs().simd_le(big)
+            & psi_x.abs().simd_le(max_angle)
+            & psi_y.abs().simd_le(max_angle);
         for k in 0..3 {
             ok = ok & xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
         }

@@ -150,7 +150,13 @@ fn check(
 }
 
 /// Checks the kernel's own lanes of one group and the batch results of its states.
-fn check_group(model: &Model, lanes: &VirtualWorkLanes, group: &[TaskState; 4], seen: &mut Seen, what: &str) {
+fn check_group(
+    model: &Model,
+    lanes: &VirtualWorkLanes,
+    group: &[TaskState; 4],
+    seen: &mut Seen,
+    what: &str,
+) {
     let refs = [&group[0], &group[1], &group[2], &group[3]];
     let own = lanes.group(&refs);
     let mut out = vec![Ok(Vector3::zeros()); 4];
@@ -160,7 +166,10 @@ fn check_group(model: &Model, lanes: &VirtualWorkLanes, group: &[TaskState; 4], 
         let want = virtual_work::inverse_dynamics(model, s);
         if let Some(t) = own[k] {
             seen.kernel += 1;
-            assert!(want.is_ok(), "{what}: kernel solved a state the scalar method rejects: {s:?}: {want:?}");
+            assert!(
+                want.is_ok(),
+                "{what}: kernel solved a state the scalar method rejects: {s:?}: {want:?}"
+            );
             assert_eq!(out[k], Ok(t), "{what}: batch and kernel differ");
             if measure(model, s) < 0.1 {
                 seen.near_singular += 1;
@@ -191,20 +200,42 @@ fn random_states_in_every_mode_and_geometry() {
             for _ in 0..250 {
                 // Lanes of different modes in one group, as in a states file.
                 let group = std::array::from_fn(|k| {
-                    let m = if k == 0 { mode } else { WorkingMode::from_index(rng.random_range(0..8)) };
+                    let m = if k == 0 {
+                        mode
+                    } else {
+                        WorkingMode::from_index(rng.random_range(0..8))
+                    };
                     random_state(&mut rng, &model, m)
                 });
-                check_group(&model, &lanes, &group, &mut seen, &format!("{name}, {mode}"));
+                check_group(
+                    &model,
+                    &lanes,
+                    &group,
+                    &mut seen,
+                    &format!("{name}, {mode}"),
+                );
             }
         }
-        assert!(seen.kernel > 1000, "{name}: only {} lanes in the kernel: {seen:?}", seen.kernel);
-        assert!(seen.errors > 100, "{name}: only {} failing lanes: {seen:?}", seen.errors);
+        assert!(
+            seen.kernel > 1000,
+            "{name}: only {} lanes in the kernel: {seen:?}",
+            seen.kernel
+        );
+        assert!(
+            seen.errors > 100,
+            "{name}: only {} failing lanes: {seen:?}",
+            seen.errors
+        );
         total.kernel += seen.kernel;
         total.phi_near_pi += seen.phi_near_pi;
         total.worst = total.worst.max(seen.worst);
         eprintln!("{name}: {seen:?}");
     }
-    assert!(total.phi_near_pi > 50, "φ near ±180° only {} times", total.phi_near_pi);
+    assert!(
+        total.phi_near_pi > 50,
+        "φ near ±180° only {} times",
+        total.phi_near_pi
+    );
     eprintln!("worst relative difference × measure: {:.2e}", total.worst);
 }
 
@@ -227,7 +258,10 @@ fn towards_the_edge_of_the_reach() {
                 let (mut lo, mut hi) = (s.x.x, 2.0 * (model.l1() + model.l2()));
                 for _ in 0..60 {
                     let mid = 0.5 * (lo + hi);
-                    let t = TaskState { x: Vector3::new(mid, s.x.y, s.x.z), ..s };
+                    let t = TaskState {
+                        x: Vector3::new(mid, s.x.y, s.x.z),
+                        ..s
+                    };
                     if virtual_work::inverse_dynamics(&model, &t).is_ok() {
                         lo = mid;
                     } else {
@@ -239,10 +273,19 @@ fn towards_the_edge_of_the_reach() {
                         let h = 10f64.powi(-k);
                         [lo - h, hi + h, lo - 0.5 * h, lo - 3.0 * h]
                     })
-                    .map(|z| TaskState { x: Vector3::new(z, s.x.y, s.x.z), ..s })
+                    .map(|z| TaskState {
+                        x: Vector3::new(z, s.x.y, s.x.z),
+                        ..s
+                    })
                     .collect();
                 for g in walk.chunks_exact(4) {
-                    check_group(&model, &lanes, &[g[0], g[1], g[2], g[3]], &mut seen, &format!("{name}, {mode}, edge"));
+                    check_group(
+                        &model,
+                        &lanes,
+                        &[g[0], g[1], g[2], g[3]],
+                        &mut seen,
+                        &format!("{name}, {mode}, edge"),
+                    );
                 }
             }
         }
@@ -282,7 +325,13 @@ fn non_finite_lanes_are_the_scalar_errors() {
                     1 => s.x_dot[field % 3] = bad,
                     _ => s.x_ddot[field % 3] = bad,
                 }
-                check_group(&model, &lanes, &group, &mut seen, &format!("{bad} in field {field}"));
+                check_group(
+                    &model,
+                    &lanes,
+                    &group,
+                    &mut seen,
+                    &format!("{bad} in field {field}"),
+                );
             }
         }
     }
@@ -308,7 +357,13 @@ fn tails_and_parallel_batches() {
     for n in 0..=13 {
         for start in [0, 1, 2, 3] {
             let slice = &states[start..start + n];
-            let mut out = vec![Err(KinematicsError::NotFinite { name: "unset", value: 0.0 }); n];
+            let mut out = vec![
+                Err(KinematicsError::NotFinite {
+                    name: "unset",
+                    value: 0.0
+                });
+                n
+            ];
             virtual_work_serial(&model, slice, &mut out);
             for (s, o) in slice.iter().zip(&out) {
                 check(&model, s, o, &mut seen, &format!("length {n}"));

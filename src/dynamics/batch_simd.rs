@@ -225,9 +225,8 @@ impl VirtualWorkLanes {
         // Every input finite (|v| ≤ MAX is false for NaN and ±∞), and the angles within the
         // range where the vector sin_cos reduces its argument exactly (|ψ| ≤ MAX_ANGLE).
         let max_angle = F::splat(MAX_ANGLE);
-        let mut ok = z.abs().simd_le(big)
-            & psi_x.abs().simd_le(max_angle)
-            & psi_y.abs().simd_le(max_angle);
+        let mut ok =
+            z.abs().simd_le(big) & psi_x.abs().simd_le(max_angle) & psi_y.abs().simd_le(max_angle);
         for k in 0..3 {
             ok = ok & xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
         }
@@ -352,7 +351,8 @@ impl VirtualWorkLanes {
             let phdd = jpi.dot(xddv) + p2;
             let q_theta = m1d1 * (g * ct - d1 * thdd) - i1 * thdd
                 + m2l1 * (g * ct - l1 * thdd - d2 * (phdd * cos_pt - pdi * pdi * sin_pt));
-            let q_phi = m2d2 * (g * cp - d2 * phdd - l1 * (thdd * cos_pt + td2 * sin_pt)) - i2 * phdd;
+            let q_phi =
+                m2d2 * (g * cp - d2 * phdd - l1 * (thdd * cos_pt + td2 * sin_pt)) - i2 * phdd;
             rhs = rhs.add(jti.scale(q_theta)).add(jpi.scale(q_phi));
             jt[i] = jti;
             td[i] = tdi;
@@ -412,9 +412,8 @@ impl VirtualWorkLanes {
             for i in 0..3 {
                 let mut t = tau[i] + F::splat(refl) * tdd[i] + F::splat(visc) * td[i];
                 if coul != 0.0 {
-                    let scale = (jt[i].x * xdv.x).abs()
-                        + (jt[i].y * xdv.y).abs()
-                        + (jt[i].z * xdv.z).abs();
+                    let scale =
+                        (jt[i].x * xdv.x).abs() + (jt[i].y * xdv.y).abs() + (jt[i].z * xdv.z).abs();
                     // A rate that rounding could flip, or zero by cancellation: scalar path.
                     let exact_zero = scale.simd_le(zero);
                     ok = ok & (td[i].abs().simd_gt(F::splat(SIGN_MARGIN) * scale) | exact_zero);

@@ -29,9 +29,9 @@
 //! # Which lanes take the scalar path
 //!
 //! A lane is left to [`virtual_work::inverse_dynamics`] (whose result and error it then gets,
-//! unchanged) when any input is not finite or an angle exceeds [`MAX_ANGLE`], when the tilt is within 1e-6 of its limit, when a
-//! leg is within [`LEG_MARGIN`] of the edge of its reach or [`SERIAL_MARGIN`] of a serial
-//! singularity, when J_θ is within [`PARALLEL_MARGIN`] of singular, when a joint rate is so
+//! unchanged) when any input is not finite or an angle exceeds [`MAX_ANGLE`], when the tilt
+//! is within 1e-6 of its limit (cos ψx + cos ψy ≤ 1e-6), when a leg is within [`LEG_MARGIN`]
+//! of the edge of its reach or [`SERIAL_MARGIN`] of a serial singularity, when J_θ is within [`PARALLEL_MARGIN`] of singular, when a joint rate is so
 //! small that the sign of the Coulomb term is a matter of rounding, or when a torque is not
 //! finite. Every other lane agrees with the scalar method to rounding.
 
@@ -50,9 +50,9 @@ type F = f64x4;
 /// path (the scalar kinematics itself switches to its reference solver at 1e-12).
 pub const LEG_MARGIN: f64 = 1e-8;
 /// Below this |sin(φ − θ)| of some leg a lane takes the scalar path (the scalar kinematics
-/// reports a serial singularity below 1e-9). Towards a serial singularity the rounding of
-/// the leg's second-order terms grows like 1/|sin(φ − θ)|², in the scalar method as here, so
-/// two correct roundings of τ part by more than 1e-13/|sin(φ − θ)| below about this value.
+/// reports a serial singularity below 1e-9). Towards a serial singularity the difference
+/// between two roundings of τ (this kernel's and the scalar method's) grows about like
+/// 1/|sin(φ − θ)|² (seen in the tests), past 1e-13/|sin(φ − θ)| well below this value.
 pub const SERIAL_MARGIN: f64 = 0.05;
 /// Below this |det J_θ| / (|J_θ1| |J_θ2| |J_θ3|) a lane takes the scalar path.
 pub const PARALLEL_MARGIN: f64 = 1e-6;

@@ -25,6 +25,7 @@ use rrs3::kinematics::forward::{
 use rrs3::kinematics::inverse::{inverse_kinematics, wrap_angle, WorkingMode};
 use rrs3::kinematics::poly;
 use rrs3::model::Geometry;
+use rrs3::state::JointConfiguration;
 use rrs3::{KinematicsError, Model, Pose};
 
 // ---------------------------------------------------------------------------------------------
@@ -62,7 +63,37 @@ fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, Ki
         format!("{gated:?}"),
         "theta {theta:?}: forward_kinematics is not the gated path"
     );
+    if let Ok(fk) = &plain {
+        check_output(theta, fk);
+    }
     plain
+}
+
+/// The output stage against its plain definition, on every call of this file: the joints are
+/// exactly `JointConfiguration::from_angles` of θ and the reported φ (each φ is wrap_angle of
+/// itself), and the order is the stable sort by (−O7z, ψx, ψy, ψz).
+fn check_output(theta: &[f64; 3], fk: &FkSolutions) {
+    for s in fk.iter() {
+        assert_eq!(
+            s.joints,
+            JointConfiguration::from_angles(*theta, s.joints.phi),
+            "theta {theta:?}"
+        );
+        for &p in &s.joints.phi {
+            assert_eq!(p.to_bits(), wrap_angle(p).to_bits(), "theta {theta:?}");
+        }
+    }
+    let key = |s: &FkSolution| [-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z];
+    for w in fk.windows(2) {
+        let (a, b) = (key(&w[0]), key(&w[1]));
+        let ord = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| x.total_cmp(y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal);
+        assert!(ord.is_le(), "theta {theta:?}: not sorted");
+    }
 }
 
 #[test]

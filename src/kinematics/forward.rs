@@ -275,13 +275,25 @@ fn bilinear(x: &[f64; 3], g: &[[f64; 3]; 3], y: &[f64; 3]) -> f64 {
     acc
 }
 
-/// x·y for polynomials given as slices of their exact lengths, added into `out`.
+/// x·y for the polynomials x of 2(4 − m) + 1 and y of 2m + 1 coefficients (m ≤ 4), both
+/// padded to 9: the product has 9. Dispatched to fixed sizes so that each product is
+/// unrolled; the sums are those of [`mul`].
 #[inline]
-fn mul_into(out: &mut [f64], x: &[f64], y: &[f64]) {
-    for (i, &xi) in x.iter().enumerate() {
-        for (o, &yj) in out[i..].iter_mut().zip(y) {
-            *o += xi * yj;
+fn mul_padded(x: &[f64; 9], y: &[f64; 9], m: usize) -> [f64; 9] {
+    #[inline(always)]
+    fn fixed<const A: usize, const B: usize>(x: &[f64; 9], y: &[f64; 9]) -> [f64; 9] {
+        let (xa, yb) = (x.first_chunk::<A>(), y.first_chunk::<B>());
+        match (xa, yb) {
+            (Some(xa), Some(yb)) => mul(xa, yb),
+            _ => [0.0; 9],
         }
+    }
+    match m {
+        0 => fixed::<9, 1>(x, y),
+        1 => fixed::<7, 3>(x, y),
+        2 => fixed::<5, 5>(x, y),
+        3 => fixed::<3, 7>(x, y),
+        _ => fixed::<1, 9>(x, y),
     }
 }
 
@@ -433,10 +445,7 @@ impl DistanceEquations {
             let mut inner = [0.0; 13];
             for j in 0..=k {
                 let m = k - j;
-                let lac = 2 * (4 - m) + 1;
-                let lp = 2 * m + 1;
-                let mut w = [0.0; 9];
-                mul_into(&mut w, &acp[4 - k][j][..lac], &pw[m][..lp]);
+                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
                 mul_add(&mut inner, &q[j], &w);
             }
             mul_add(&mut res, &q[k], &inner);
@@ -1434,6 +1443,39 @@ mod tests {
                     "theta {theta:?} t3 {t3}: {got} vs {want} (scale {scale})"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn fixed_size_products_equal_the_slice_products_bit_for_bit() {
+        // The products of `DistanceEquations::polynomial` against the loop they replace (over
+        // slices of the exact lengths 2(4 − m) + 1 and 2m + 1): the same sums in the same
+        // order, so the polynomial is unchanged to the bit.
+        use rand::{Rng, SeedableRng};
+        fn mul_into(out: &mut [f64], x: &[f64], y: &[f64]) {
+            for (i, &xi) in x.iter().enumerate() {
+                for (o, &yj) in out[i..].iter_mut().zip(y) {
+                    *o += xi * yj;
+                }
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+        for _ in 0..20000 {
+            let m = rng.random_range(0..5usize);
+            let (la, lb) = (2 * (4 - m) + 1, 2 * m + 1);
+            let scale = rng.random_range(-30.0..30.0f64).exp();
+            let mut x = [0.0; 9];
+            let mut y = [0.0; 9];
+            for v in &mut x[..la] {
+                *v = scale * rng.random_range(-1.0..1.0);
+            }
+            for v in &mut y[..lb] {
+                *v = rng.random_range(-1.0..1.0);
+            }
+            let mut want = [0.0; 9];
+            mul_into(&mut want, &x[..la], &y[..lb]);
+            let got = mul_padded(&x, &y, m);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "m {m}");
         }
     }
 

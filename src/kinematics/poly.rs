@@ -512,6 +512,33 @@ struct Domain<'a> {
     w: f64,
 }
 
+/// The sign bits of 17 values as a mask (bit i set when x_i has its sign bit set).
+#[inline]
+fn sign_mask(x: &[f64; MAX_DEGREE + 1]) -> u32 {
+    x.iter()
+        .enumerate()
+        .fold(0u32, |m, (i, v)| m | (u32::from(v.is_sign_negative()) << i))
+}
+
+/// V: the sign changes of (b_0, …, b_n), a zero counting with the sign of its sign bit.
+#[inline]
+fn sign_changes(b: &Coeffs) -> u32 {
+    let m = sign_mask(b);
+    ((m ^ (m >> 1)) & ((1 << MAX_DEGREE) - 1)).count_ones()
+}
+
+/// V′: the sign changes of the differences b_(i+1) − b_i (the Bernstein coefficients of P′
+/// up to a positive factor), a zero counting with the sign of its sign bit.
+#[inline]
+fn difference_sign_changes(b: &Coeffs) -> u32 {
+    let mut d = [0.0; MAX_DEGREE + 1];
+    for i in 0..MAX_DEGREE {
+        d[i] = b[i + 1] - b[i];
+    }
+    let m = sign_mask(&d);
+    ((m ^ (m >> 1)) & ((1 << (MAX_DEGREE - 1)) - 1)).count_ones()
+}
+
 /// Examines the piece [u0, u0 + du] with Bernstein coefficients b; recursion depth ≤ `STACK`.
 fn piece(
     d: &Domain,
@@ -529,15 +556,30 @@ fn piece(
     // Bernstein coefficients of P′ up to a positive factor (bounds the extrema). A zero
     // counts with the sign of its sign bit, which can only over-count (split more).
     let neg = |x: f64| x.is_sign_negative();
-    let mut v = 0u32;
-    let mut vd = 0u32;
-    for i in 0..MAX_DEGREE {
-        v += u32::from(neg(b[i]) != neg(b[i + 1]));
-    }
-    for i in 0..MAX_DEGREE - 1 {
-        vd += u32::from(neg(b[i + 1] - b[i]) != neg(b[i + 2] - b[i + 1]));
-    }
+    let v = sign_changes(b);
     let (s0, s1) = (neg(b[0]), neg(b[MAX_DEGREE]));
+    // The smallest |b_i| and where: P stays farther than it from zero on the piece.
+    let min_of = || {
+        b.iter().enumerate().fold((0, f64::INFINITY), |m, (i, x)| {
+            if x.abs() < m.1 {
+                (i, x.abs())
+            } else {
+                m
+            }
+        })
+    };
+    if v == 0 && min_of().1 > d.tau_max {
+        // One sign and far from zero: no root, no dip. (With V′ = 0 as well this is the
+        // monotone case; either way nothing would be pushed below, even by the cascade.)
+        return;
+    }
+    // V′ only where it decides something: for V ≥ 2 the piece is split (or is a cluster)
+    // whatever V′ is.
+    let vd = if v <= 1 {
+        difference_sign_changes(b)
+    } else {
+        2
+    };
     if v == 0 && vd == 0 {
         // One sign and monotone: no root, no dip.
         return;
@@ -556,13 +598,7 @@ fn piece(
     if v == 0 {
         // No root. A candidate only if |P| comes within the rounding scale of zero at an
         // interior minimum of |P|; the rounding scale Σ|q_j|u^j is largest at u = 1.
-        let (min_at, min_abs) = b.iter().enumerate().fold((0, f64::INFINITY), |m, (i, x)| {
-            if x.abs() < m.1 {
-                (i, x.abs())
-            } else {
-                m
-            }
-        });
+        let (min_at, min_abs) = min_of();
         if min_abs > d.tau_max || min_abs > TOUCH_TOL * eval_abs(q, u0 + du) {
             return;
         }
@@ -921,6 +957,27 @@ mod tests {
             total += a.roots.len();
         }
         assert!(total > 1000, "{total}");
+    }
+
+    #[test]
+    fn sign_change_counts_equal_the_plain_counts() {
+        // The mask counts against the pairwise definition, with zeros of both signs.
+        let naive = |x: &[f64]| {
+            x.windows(2)
+                .filter(|w| w[0].is_sign_negative() != w[1].is_sign_negative())
+                .count() as u32
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(18);
+        for _ in 0..20000 {
+            let b: Coeffs = std::array::from_fn(|_| match rng.random_range(0..6) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => rng.random_range(-1.0..1.0),
+            });
+            assert_eq!(sign_changes(&b), naive(&b), "{b:?}");
+            let d: Vec<f64> = b.windows(2).map(|w| w[1] - w[0]).collect();
+            assert_eq!(difference_sign_changes(&b), naive(&d), "{b:?}");
+        }
     }
 
     #[test]

@@ -102,7 +102,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use super::energy::{O7, PHI, PSI, THETA};
 use super::TaskState;
 use crate::error::KinematicsError;
-use crate::error::SingularityKind;
+use crate::error::{LagrangeJacobian, SingularCause};
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::Model;
 use crate::pose::{rotation_xyz, Pose};
@@ -166,14 +166,10 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
     // Passive equations: Γ_Pᵀ λ = (LHS − Q)_P, P = (φ, O7, ψ) = columns 3..12.
     let gp_t: SMatrix<f64, 9, 9> = gq.fixed_columns::<9>(PHI).transpose();
     let lu = gp_t.lu();
-    check_pivots(
-        &lu.u(),
-        SingularityKind::Parallel,
-        "passive-coordinate constraint Jacobian",
-    )?;
+    check_pivots(&lu.u(), LagrangeJacobian::Passive)?;
     let lambda = lu
         .solve(&rhs.fixed_rows::<9>(PHI).into_owned())
-        .ok_or_else(|| singular(SingularityKind::Parallel, "passive Jacobian", 0.0))?;
+        .ok_or_else(|| solve_failed(LagrangeJacobian::Passive))?;
 
     // Active equations: τ_i = LHS_θi − (∂Γ/∂θ_i)ᵀ λ (only leg i's block is non-zero), plus
     // the drive's friction, a non-conservative generalized force −(b θ̇ + f_c sign θ̇) on θ_i.
@@ -217,12 +213,10 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let ik = inverse_kinematics_mode(model, &pose, state.mode)?;
     if let Some(leg) = ik.leg_singular.iter().position(|&s| s) {
         let e = (ik.phi[leg] - ik.theta[leg]).sin().abs();
-        return Err(KinematicsError::Singular {
-            kind: SingularityKind::Serial,
-            leg: Some(leg + 1),
-            measure: Some(e),
-            detail: format!("leg {}: |sin(phi - theta)| = {e:.3e}", leg + 1),
-        });
+        return Err(KinematicsError::singular(SingularCause::LegFlagged {
+            leg: leg + 1,
+            measure: e,
+        }));
     }
     let mut q = Coordinates::zeros();
     for i in 0..3 {
@@ -240,11 +234,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let gq = constraint_jacobian(model, &q);
     let a_dep = SMatrix::<f64, 9, 9>::from_fn(|r, c| gq[(r, DEP[c])]);
     let lu = a_dep.lu();
-    check_pivots(
-        &lu.u(),
-        SingularityKind::Serial,
-        "dependent-coordinate constraint Jacobian",
-    )?;
+    check_pivots(&lu.u(), LagrangeJacobian::Dependent)?;
     let ind_times = |v: &Vector3<f64>| -> SVector<f64, 9> {
         SVector::<f64, 9>::from_fn(|r, _| (0..3).map(|k| gq[(r, IND[k])] * v[k]).sum())
     };
@@ -253,7 +243,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let mut qd = Coordinates::zeros();
     let dep_rate = lu
         .solve(&(-ind_times(&state.x_dot)))
-        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
+        .ok_or_else(|| solve_failed(LagrangeJacobian::Dependent))?;
     for (k, &j) in DEP.iter().enumerate() {
         qd[j] = dep_rate[k];
     }
@@ -266,7 +256,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, 
     let mut qdd = Coordinates::zeros();
     let dep_acc = lu
         .solve(&(-c - ind_times(&state.x_ddot)))
-        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
+        .ok_or_else(|| solve_failed(LagrangeJacobian::Dependent))?;
     for (k, &j) in DEP.iter().enumerate() {
         qdd[j] = dep_acc[k];
     }
@@ -506,21 +496,12 @@ fn rotation(q: &Coordinates) -> Matrix3<f64> {
     Matrix3::from_fn(|j, k| r[j][k])
 }
 
-fn singular(kind: SingularityKind, what: &str, value: f64) -> KinematicsError {
-    KinematicsError::Singular {
-        kind,
-        leg: None,
-        measure: Some(value),
-        detail: format!("{what} = {value:.3e}"),
-    }
+fn solve_failed(jacobian: LagrangeJacobian) -> KinematicsError {
+    KinematicsError::singular(SingularCause::JacobianSolve { jacobian })
 }
 
 /// Rejects an LU factor whose smallest pivot is below [`PIVOT_RATIO_TOL`] times the largest.
-fn check_pivots(
-    u: &SMatrix<f64, 9, 9>,
-    kind: SingularityKind,
-    what: &str,
-) -> Result<(), KinematicsError> {
+fn check_pivots(u: &SMatrix<f64, 9, 9>, jacobian: LagrangeJacobian) -> Result<(), KinematicsError> {
     let d = u.diagonal();
     let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
         (lo.min(x.abs()), hi.max(x.abs()))
@@ -529,7 +510,10 @@ fn check_pivots(
     if ratio.is_finite() && ratio >= PIVOT_RATIO_TOL {
         Ok(())
     } else {
-        Err(singular(kind, &format!("{what}: pivot ratio"), ratio))
+        Err(KinematicsError::singular(SingularCause::PivotRatio {
+            jacobian,
+            ratio,
+        }))
     }
 }
 

@@ -42,6 +42,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::actuator::Actuator;
 use crate::dynamics::virtual_work::generalized_loads;
+use crate::error::SingularCause;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
@@ -128,12 +129,7 @@ impl TaskDynamics {
         self.mass
             .cholesky()
             .map(|c| c.solve(&rhs))
-            .ok_or_else(|| KinematicsError::Singular {
-                kind: crate::error::SingularityKind::Parallel,
-                leg: None,
-                measure: None,
-                detail: "the task-space mass matrix is not positive definite".to_string(),
-            })
+            .ok_or_else(|| KinematicsError::singular(SingularCause::TaskMassNotPositiveDefinite))
     }
 
     /// τ = J_θ⁻ᵀ (M_x ẍ − L(0)) (R2 solved for τ): the inverse dynamics of this state.
@@ -151,12 +147,7 @@ impl TaskDynamics {
 }
 
 fn j_theta_singular() -> KinematicsError {
-    KinematicsError::Singular {
-        kind: crate::error::SingularityKind::Parallel,
-        leg: None,
-        measure: None,
-        detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
-    }
+    KinematicsError::singular(SingularCause::JThetaLoads)
 }
 
 /// y with J_θᵀ y = b.

@@ -20,7 +20,7 @@
 use nalgebra::Vector3;
 
 use super::TaskState;
-use crate::error::SingularityKind;
+use crate::error::SingularCause;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
 
@@ -59,12 +59,7 @@ pub fn rigid_torques(
         .transpose()
         .lu()
         .solve(&(-rhs))
-        .ok_or_else(|| KinematicsError::Singular {
-            kind: SingularityKind::Parallel,
-            leg: None,
-            measure: None,
-            detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
-        })
+        .ok_or_else(|| KinematicsError::singular(SingularCause::JThetaLoads))
 }
 
 /// Σ over bodies of Jᵀ·(applied + inertia loads), plus J_O7ᵀ F: the task-space generalized

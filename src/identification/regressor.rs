@@ -216,12 +216,7 @@ pub fn regressor(
     let g0 = -(j_o7.transpose() * model.external_force());
 
     let lu = ks.theta.j.transpose().lu();
-    let singular = || KinematicsError::Singular {
-        kind: crate::error::SingularityKind::Parallel,
-        leg: None,
-        measure: None,
-        detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
-    };
+    let singular = || KinematicsError::singular(crate::error::SingularCause::JThetaLoads);
     let mut y = RegressorMatrix::zeros();
     let rigid = lu.solve(&big_g).ok_or_else(singular)?;
     if !rigid.iter().all(|v| v.is_finite()) {

@@ -115,7 +115,7 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::error::SingularityKind;
+use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
@@ -1208,14 +1208,9 @@ fn solve(
     for (coeffs, reversed) in [(&res, false), (&reversed_res, true)] {
         let iso = real_roots(coeffs, -lim, lim);
         if iso.identically_zero {
-            return Err(KinematicsError::Singular {
-                kind: SingularityKind::Parallel,
-                leg: None,
-                measure: None,
-                detail: "forward kinematics degenerate: the elimination polynomial vanishes \
-                         identically (a continuum of assembly modes)"
-                    .to_string(),
-            });
+            return Err(KinematicsError::singular(
+                SingularCause::ForwardEliminationDegenerate,
+            ));
         }
         for &x in iso.roots.as_slice() {
             let attempt = found.try_phi3(&legs, chart_point(x, reversed), false);

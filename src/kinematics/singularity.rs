@@ -22,7 +22,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
-use crate::error::SingularityKind;
+use crate::error::{SingularCause, SingularityKind};
 use crate::kinematics::velocity::LegConstraints;
 use crate::model::Model;
 use crate::pose::Pose;
@@ -125,17 +125,14 @@ pub fn check_serial(joints: &JointConfiguration) -> Result<(), KinematicsError> 
         let d = joints.phi[i] - joints.theta[i];
         let s = d.sin();
         if s.is_nan() || s.abs() < SERIAL_TOL {
-            let shape = if d.cos() > 0.0 { "stretched" } else { "folded" };
-            return Err(KinematicsError::Singular {
-                kind: SingularityKind::Serial,
-                leg: Some(i + 1),
-                measure: Some(s.abs()),
-                detail: format!(
-                    "leg {} is {shape}: |sin(phi - theta)| = {:.3e} < {SERIAL_TOL:.0e}, the joint rates of a task motion are unbounded",
-                    i + 1,
-                    s.abs()
-                ),
-            });
+            return Err(KinematicsError::singular(
+                SingularCause::LegStretchedOrFolded {
+                    leg: i + 1,
+                    stretched: d.cos() > 0.0,
+                    measure: s.abs(),
+                    threshold: SERIAL_TOL,
+                },
+            ));
         }
     }
     Ok(())
@@ -145,14 +142,10 @@ pub fn check_serial(joints: &JointConfiguration) -> Result<(), KinematicsError> 
 pub fn check_parallel(model: &Model, c: &LegConstraints) -> Result<Matrix3<f64>, KinematicsError> {
     let measure = parallel_measure(model, &c.a);
     let singular = || {
-        KinematicsError::Singular {
-        kind: SingularityKind::Parallel,
-        leg: None,
-        measure: Some(measure),
-        detail: format!(
-            "inverse condition number of the normalised constraint Jacobian = {measure:.3e} < {PARALLEL_TOL:.0e}: the platform can move with the actuators locked, so the task rates of a joint motion are undefined"
-        ),
-    }
+        KinematicsError::singular(SingularCause::ConstraintJacobianCondition {
+            measure,
+            threshold: PARALLEL_TOL,
+        })
     };
     if measure.is_nan() || measure < PARALLEL_TOL {
         return Err(singular());
@@ -172,14 +165,11 @@ mod tests {
         let joints = JointConfiguration::from_angles([0.1, 0.2, 0.3], [-0.5, 0.2 + PI, 0.9]);
         assert_eq!(joints.leg_singular, [false, true, false]);
         let e = check_serial(&joints).unwrap_err();
-        let KinematicsError::Singular {
-            kind, leg, measure, ..
-        } = &e
-        else {
+        let KinematicsError::Singular { kind, cause } = &e else {
             panic!("{e}");
         };
-        assert_eq!((*kind, *leg), (SingularityKind::Serial, Some(2)));
-        let m = measure.unwrap();
+        assert_eq!((*kind, cause.leg()), (SingularityKind::Serial, Some(2)));
+        let m = cause.measure().unwrap();
         assert!(m < 1e-15, "{m}");
         assert_eq!(
             e.to_string(),

@@ -37,6 +37,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::reduced::{Formulation, ReducedModel, ReducedState};
 use crate::dynamics::task_space::{static_torques, TaskDynamics};
+use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::velocity::KinematicState;
 use crate::trajectory::Trajectory;
@@ -194,12 +195,7 @@ pub fn joint_inertia(
         .theta
         .j
         .try_inverse()
-        .ok_or_else(|| KinematicsError::Singular {
-            kind: crate::error::SingularityKind::Parallel,
-            leg: None,
-            measure: None,
-            detail: "J_theta is singular".to_string(),
-        })?;
+        .ok_or_else(|| KinematicsError::singular(SingularCause::JThetaInverse))?;
     Ok(j_inv.transpose() * td.mass * j_inv)
 }
 

@@ -30,6 +30,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::dynamics::task_space::TaskDynamics;
 use crate::dynamics::{InverseDynamicsFn, TaskState};
+use crate::error::SingularCause;
 use crate::kinematics::inverse::WorkingMode;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
@@ -152,19 +153,9 @@ impl<'a> ReducedModel<'a> {
                 h[i] += a.smooth_friction_torque(theta_dot[i]) - a.friction_torque(theta_dot[i]);
             }
         }
-        m.lu()
-            .solve(&(tau - h))
-            .ok_or_else(|| KinematicsError::Singular {
-                kind: crate::error::SingularityKind::Parallel,
-                leg: None,
-                measure: None,
-                detail: format!(
-                    "the reduced mass matrix is singular at x = ({:.6} m, {:.4} deg, {:.4} deg)",
-                    x.x,
-                    x.y.to_degrees(),
-                    x.z.to_degrees()
-                ),
-            })
+        m.lu().solve(&(tau - h)).ok_or_else(|| {
+            KinematicsError::singular(SingularCause::ReducedMassMatrix { x: [x.x, x.y, x.z] })
+        })
     }
 }
 

@@ -302,3 +302,46 @@ impl JointConfiguration {
 pub fn leg_is_singular(theta: f64, phi: f64) -> bool {
     (phi - theta).sin().abs() < LEG_SINGULAR_TOL
 }
+
+/// A full configuration of the mechanism: the joint configuration (θ, φ) and the platform
+/// pose. Consistent when every leg-side sphere centre (from θ, φ) meets the platform-side one
+/// (from the pose): [`Configuration::closure_error`] = 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Configuration {
+    /// The joint angles θ, φ (rad) with their mode.
+    pub joints: JointConfiguration,
+    /// The full platform pose.
+    pub pose: Pose,
+}
+
+impl Configuration {
+    /// The configuration of joints `joints` and platform pose `pose`.
+    pub fn new(joints: JointConfiguration, pose: Pose) -> Configuration {
+        Configuration { joints, pose }
+    }
+
+    /// The base joint B_i, elbow E_i and leg-side sphere centre S_i of every leg (m, base
+    /// frame): E_i = B_i + l1 (cos θ_i radial_i − sin θ_i ẑ), S_i = E_i + l2 (cos φ_i
+    /// radial_i − sin φ_i ẑ).
+    pub fn leg_points(&self, model: &crate::model::Model) -> [[Vector3<f64>; 3]; 3] {
+        std::array::from_fn(|i| {
+            let b = model.base_joint(i);
+            let radial = model.radial(i);
+            let (st, ct) = self.joints.theta[i].sin_cos();
+            let (sp, cp) = self.joints.phi[i].sin_cos();
+            let e = b + (radial * ct - Vector3::z() * st) * model.l1();
+            let s = e + (radial * cp - Vector3::z() * sp) * model.l2();
+            [b, e, s]
+        })
+    }
+
+    /// The largest distance between a leg-side sphere centre (from θ, φ) and the
+    /// platform-side one (from the pose) (m): zero for a consistent configuration.
+    pub fn closure_error(&self, model: &crate::model::Model) -> f64 {
+        let legs = self.leg_points(model);
+        let s = self.pose.sphere_centres();
+        (0..3)
+            .map(|i| (legs[i][2] - s[i]).norm())
+            .fold(0.0, f64::max)
+    }
+}

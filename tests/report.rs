@@ -5,10 +5,11 @@ use std::collections::HashSet;
 use std::path::Path;
 
 use rrs3::kinematics::inverse::inverse_kinematics;
-use rrs3::report::drawing::{pose_label, Configuration, Sheet, View};
+use rrs3::report::drawing::{pose_label, Sheet, View};
 use rrs3::report::html::{HtmlDocument, Table};
 use rrs3::report::plot::{Figure, Panel, Series, PALETTE};
 use rrs3::report::ReportError;
+use rrs3::state::{Configuration, JointConfiguration};
 use rrs3::trajectory::Trajectory;
 use rrs3::{Model, Pose};
 
@@ -170,11 +171,7 @@ fn ik_sheet(model: &Model) -> Sheet<'_> {
     let pose = Pose::new(model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
     let mut sheet = Sheet::new(model, "All 8 working modes of x = (0.900 m, −10°, 15°)");
     for s in inverse_kinematics(model, &pose).unwrap() {
-        let c = Configuration {
-            theta: s.theta,
-            phi: s.phi,
-            pose,
-        };
+        let c = Configuration::new(s, pose);
         assert!(c.closure_error(model) < 1e-12);
         sheet = sheet.cell(&pose_label(&c), c);
     }
@@ -215,11 +212,7 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
     let config = |z: f64, a: f64, b: f64, k: usize| {
         let pose = Pose::new(&model, z, a, b).unwrap();
         let sol = inverse_kinematics(&model, &pose).unwrap()[k];
-        Configuration {
-            theta: sol.theta,
-            phi: sol.phi,
-            pose,
-        }
+        Configuration::new(sol, pose)
     };
     let sheet = Sheet::new(&model, "scale")
         .view(View {
@@ -264,20 +257,11 @@ fn inconsistent_configuration_is_rejected() {
     let model = Model::default();
     let pose = Pose::new(&model, 0.9, 0.0, 0.0).unwrap();
     let sol = inverse_kinematics(&model, &pose).unwrap()[0];
-    let mut bad = Configuration {
-        theta: sol.theta,
-        phi: sol.phi,
-        pose,
-    };
-    bad.phi[1] += 0.1;
+    let mut phi = sol.phi;
+    phi[1] += 0.1;
+    let bad = Configuration::new(JointConfiguration::from_angles(sol.theta, phi), pose);
     let e = Sheet::new(&model, "bad")
-        .cell(
-            "fine",
-            Configuration {
-                phi: sol.phi,
-                ..bad
-            },
-        )
+        .cell("fine", Configuration::new(sol, pose))
         .cell("broken", bad)
         .to_svg_string()
         .unwrap_err();
@@ -349,13 +333,17 @@ fn html_report_is_self_contained() {
 fn trajectory_key_frames_sheet() {
     let model = Model::default();
     let traj = Trajectory::default();
-    let sheet = rrs3::report::drawing::trajectory_sheet(
+    let frames = rrs3::analysis::trajectory::KeyFrames::of(
         &model,
         &traj,
         rrs3::kinematics::inverse::WorkingMode::OOO,
-        "Key frames of the default trajectory",
     )
     .unwrap();
+    let sheet = rrs3::report::drawing::trajectory_sheet(
+        &model,
+        &frames,
+        "Key frames of the default trajectory",
+    );
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("frames.svg");
     sheet.save_svg(&path).unwrap();

@@ -10,6 +10,8 @@ pub mod checks;
 pub mod design_bench;
 pub mod excitation;
 pub mod method;
+pub mod paper;
+pub mod trajectory;
 pub mod velocity;
 
 pub use method::{inverse_dynamics_batch, InverseDynamics, Method};

@@ -5,11 +5,12 @@
 
 use std::path::{Path, PathBuf};
 
-use super::drawing::{configuration_at, Sheet};
+use super::drawing::Sheet;
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::trajectory_files::{ensure_dir, save_figure};
 use super::ReportError;
+use crate::analysis::trajectory::configuration_at;
 use crate::design::evaluate::Evaluation;
 use crate::design::optimise::HistoryPoint;
 use crate::design::{Design, Metric, Sense};

@@ -28,53 +28,15 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 use super::font::{ensure_fonts, FAMILY};
 use super::plot::{text_width, Scale};
 use super::{render_png, render_svg, write_atomic, Render, ReportError};
-use crate::error::KinematicsError;
-use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
+use crate::analysis::trajectory::KeyFrames;
+use crate::kinematics::forward::FkSolutions;
 use crate::model::Model;
-use crate::pose::Pose;
-use crate::trajectory::Trajectory;
-
-/// A complete configuration of the mechanism: active angles θ, upper-link angles φ (rad)
-/// and the platform pose.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Configuration {
-    /// θ_i (rad).
-    pub theta: [f64; 3],
-    /// φ_i (rad).
-    pub phi: [f64; 3],
-    /// The platform pose.
-    pub pose: Pose,
-}
-
-impl Configuration {
-    /// The elbow E_i and leg-side sphere centre S_i of every leg (m, base frame).
-    pub fn leg_points(&self, model: &Model) -> [[Vector3<f64>; 3]; 3] {
-        std::array::from_fn(|i| {
-            let b = model.base_joint(i);
-            let radial = model.radial(i);
-            let (st, ct) = self.theta[i].sin_cos();
-            let (sp, cp) = self.phi[i].sin_cos();
-            let e = b + (radial * ct - Vector3::z() * st) * model.l1();
-            let s = e + (radial * cp - Vector3::z() * sp) * model.l2();
-            [b, e, s]
-        })
-    }
-
-    /// The largest distance between a leg-side sphere centre (from θ, φ) and the
-    /// platform-side one (from the pose) (m): zero for a consistent configuration.
-    pub fn closure_error(&self, model: &Model) -> f64 {
-        let legs = self.leg_points(model);
-        let s = self.pose.sphere_centres();
-        (0..3)
-            .map(|i| (legs[i][2] - s[i]).norm())
-            .fold(0.0, f64::max)
-    }
-}
+use crate::state::{Configuration, JointConfiguration, WorkingMode};
 
 /// A configuration's usual label: "mode ooo, z = 0.900 m, ψ = (−10.0°, 15.0°, 1.3°)".
 pub fn pose_label(config: &Configuration) -> String {
     let p = &config.pose;
-    let mode = WorkingMode::of(&config.theta, &config.phi)
+    let mode = WorkingMode::of(&config.joints.theta, &config.joints.phi)
         .map(|m| m.to_string())
         .unwrap_or_else(|| "singular".to_string());
     let deg = |a: f64| signed(a.to_degrees(), 1);
@@ -395,7 +357,12 @@ impl<'a> Sheet<'a> {
             )));
         }
         for (k, (label, c, model)) in self.cells.iter().enumerate() {
-            let finite = c.theta.iter().chain(&c.phi).all(|v| v.is_finite())
+            let finite = c
+                .joints
+                .theta
+                .iter()
+                .chain(&c.joints.phi)
+                .all(|v| v.is_finite())
                 && c.pose.o7.iter().all(|v| v.is_finite());
             let gap = c.closure_error(model);
             if !finite || gap.is_nan() || gap > 1e-6 {
@@ -750,50 +717,24 @@ fn arrow<DB: DrawingBackend>(
     area.draw(&Polygon::new(vec![*b, left, right], colour.filled()))
 }
 
-/// The configuration of task coordinates x = (O7z, ψx, ψy) (m, rad, rad) in working mode
-/// `mode`, by inverse kinematics.
-pub fn configuration_at(
-    model: &Model,
-    x: &Vector3<f64>,
-    mode: WorkingMode,
-) -> Result<Configuration, KinematicsError> {
-    let pose = Pose::new(model, x[0], x[1], x[2])?;
-    let sol = inverse_kinematics_mode(model, &pose, mode)?;
-    Ok(Configuration {
-        theta: sol.theta,
-        phi: sol.phi,
-        pose,
-    })
-}
-
-/// Most waypoints drawn on a key-frame sheet; longer trajectories show an even selection.
-pub const MAX_KEY_FRAMES: usize = 24;
-
-/// A sheet of a trajectory's key frames, one cell per waypoint (at most [`MAX_KEY_FRAMES`],
-/// evenly chosen, first and last included), labelled with the time and the pose (e.g.
-/// "t = 2.20 s" over [`pose_label`]).
-pub fn trajectory_sheet<'a>(
-    model: &'a Model,
-    trajectory: &Trajectory,
-    mode: WorkingMode,
-    title: &str,
-) -> Result<Sheet<'a>, KinematicsError> {
-    let all = trajectory.waypoints();
-    let n = all.len().min(MAX_KEY_FRAMES);
-    let title = if n < all.len() {
-        format!("{title} ({n} of {} waypoints, evenly spread)", all.len())
+/// A sheet of a trajectory's key frames ([`KeyFrames`]), one cell per frame, labelled with
+/// the time and the pose (e.g. "t = 2.20 s" over [`pose_label`]); the title says so when the
+/// frames are a selection of the waypoints.
+pub fn trajectory_sheet<'a>(model: &'a Model, frames: &KeyFrames, title: &str) -> Sheet<'a> {
+    let n = frames.frames.len();
+    let title = if n < frames.waypoints {
+        format!(
+            "{title} ({n} of {} waypoints, evenly spread)",
+            frames.waypoints
+        )
     } else {
         title.to_string()
     };
     let mut sheet = Sheet::new(model, &title);
-    // n ≥ 2 waypoints (a trajectory has at least two): the first, the last and evenly
-    // spaced ones between.
-    let picked = (0..n).map(|k| all[k * (all.len() - 1) / (n - 1).max(1)]);
-    for w in picked {
-        let c = configuration_at(model, &w.x, mode)?;
-        sheet = sheet.cell(&format!("t = {:.2} s\n{}", w.t, pose_label(&c)), c);
+    for (t, c) in &frames.frames {
+        sheet = sheet.cell(&format!("t = {t:.2} s\n{}", pose_label(c)), *c);
     }
-    Ok(sheet)
+    sheet
 }
 
 /// A sheet of every assembly mode of the active joint angles `theta` (rad), one cell per
@@ -802,16 +743,15 @@ pub fn trajectory_sheet<'a>(
 pub fn assembly_modes_sheet<'a>(
     model: &'a Model,
     theta: &[f64; 3],
-    solutions: &crate::kinematics::forward::FkSolutions,
+    solutions: &FkSolutions,
     title: &str,
 ) -> Sheet<'a> {
     let mut sheet = Sheet::new(model, title).columns(4.min(solutions.len().max(1)));
     for (k, s) in solutions.iter().enumerate() {
-        let config = Configuration {
-            theta: *theta,
-            phi: s.joints.phi,
-            pose: s.pose,
-        };
+        let config = Configuration::new(
+            JointConfiguration::from_angles(*theta, s.joints.phi),
+            s.pose,
+        );
         // A multiple or singular mode says so in its title: "assembly mode #3 (double, singular)".
         let note = match (s.multiplicity, s.singular) {
             (1, false) => String::new(),
@@ -850,6 +790,7 @@ impl Render for Sheet<'_> {
 mod tests {
     use super::*;
     use crate::kinematics::inverse::inverse_kinematics;
+    use crate::pose::Pose;
 
     /// The smallest text (px) as the report shows it.
     const MIN_SHOWN_FONT: f64 = 12.0;
@@ -863,11 +804,7 @@ mod tests {
             Sheet::new(model, "Inverse kinematics: the eight working modes").columns(columns);
         for k in 0..n {
             let s = sols[k % sols.len()];
-            let c = Configuration {
-                theta: s.theta,
-                phi: s.phi,
-                pose,
-            };
+            let c = Configuration::new(s, pose);
             let label = if assembly {
                 format!(
                     "assembly mode #{} (multiplicity 2, singular)\n{}",

@@ -11,27 +11,21 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use super::drawing::{assembly_modes_sheet, Configuration, Sheet};
+use super::drawing::{assembly_modes_sheet, Sheet};
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::trajectory_figures::actuator_table;
 use super::trajectory_files::{ensure_dir, save_figure, write_trajectory_files};
 use super::{write_atomic, ReportError};
 use crate::analysis::checks::{MultibodyComparison, TrajectoryChecks};
+pub use crate::analysis::paper::EXAMPLE_X;
+use crate::analysis::paper::{AssemblyModes, SimulationStudies, WorkedExample};
 use crate::atomic_file::OutputDir;
-use crate::kinematics::forward::forward_kinematics;
-use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
-use crate::kinematics::singularity::singularity_measures;
+use crate::state::WorkingMode;
 use crate::trajectory::samples::Sample;
+use crate::trajectory::sizing::DriveSizing;
 use crate::trajectory::Trajectory;
-use crate::{Model, Pose};
-
-/// The worked example of SPEC §3.1: x = (0.900 m, −10°, 15°).
-pub const EXAMPLE_X: [f64; 3] = [
-    0.9,
-    -10.0 * std::f64::consts::PI / 180.0,
-    15.0 * std::f64::consts::PI / 180.0,
-];
+use crate::Model;
 
 /// Options of a paper run.
 #[derive(Debug, Clone)]
@@ -125,8 +119,8 @@ fn write_paper_into(
         })?;
     files.extend(outputs.files.iter().cloned());
     trajectory_section(&mut doc, &traj, mode, opts.rate_hz, &outputs.samples, dir)?;
-    if let Some(drive) = model.actuator() {
-        drives_section(&mut doc, drive, &outputs.samples, dir)?;
+    if let (Some(drive), Some(sizing)) = (model.actuator(), &outputs.sizing) {
+        drives_section(&mut doc, drive, sizing, dir)?;
     }
     viewer_section(&mut doc, model, &traj, mode, &outputs.samples)?;
     checks_section(&mut doc, &outputs.samples, dir, &mut headlines)?;
@@ -178,8 +172,8 @@ fn ik_section(
     files: &mut Vec<PathBuf>,
     headlines: &mut Vec<String>,
 ) -> Result<[f64; 3], ReportError> {
-    let pose = Pose::new(model, EXAMPLE_X[0], EXAMPLE_X[1], EXAMPLE_X[2]).map_err(err)?;
-    let sols = inverse_kinematics(model, &pose).map_err(err)?;
+    let example = WorkedExample::of(model, EXAMPLE_X).map_err(err)?;
+    let pose = example.pose;
     doc.section("Inverse kinematics");
     doc.paragraph(&format!(
         "Pose x = (O7z, ψx, ψy) = (0.900 m, −10°, 15°). The constraints give O7x = {:.6} m, O7y = {:.6} m, ψz = {:.4}°. Each leg has two solutions (elbow-out 'o': sin(φ − θ) < 0; elbow-in 'i'), so the pose has eight.",
@@ -196,9 +190,7 @@ fn ik_section(
         "Inverse kinematics of x = (0.900 m, −10°, 15°): the eight working modes",
     )
     .columns(4);
-    let mut ooo = [0.0; 3];
-    for s in &sols {
-        let m = singularity_measures(model, &pose, s);
+    for (s, m) in &example.modes {
         table.push_row(&[
             s.mode.to_string(),
             deg(s.theta[0]),
@@ -222,18 +214,11 @@ fn ik_section(
             m.serial,
             m.parallel
         ));
-        sheet = sheet.cell(
-            &format!("mode {}", s.mode),
-            Configuration {
-                theta: s.theta,
-                phi: s.phi,
-                pose,
-            },
-        );
-        if s.mode == WorkingMode::OOO {
-            ooo = s.theta;
-        }
     }
+    for c in example.configurations() {
+        sheet = sheet.cell(&format!("mode {}", c.joints.mode), c);
+    }
+    let ooo = example.theta_of(WorkingMode::OOO);
     headlines.push(format!(
         "IK of x = (0.9 m, -10 deg, 15 deg), mode ooo: theta = ({:.4}, {:.4}, {:.4}) deg",
         ooo[0].to_degrees(),
@@ -265,7 +250,8 @@ fn fk_section(
         "Active joint angles θ = ({:.4}°, {:.4}°, {:.4}°), those of mode ooo above. The three distance equations |S_i − S_k|² = 3p² reduce to a polynomial of degree 16 in tan(φ3/2); each real root is refined on the original equations.",
         theta[0].to_degrees(), theta[1].to_degrees(), theta[2].to_degrees()
     ));
-    let sols = forward_kinematics(model, theta).map_err(err)?;
+    let modes = AssemblyModes::of(model, theta).map_err(err)?;
+    let sols = &modes.solutions;
     let mut table = Table::new(&[
         "#",
         "mode",
@@ -310,13 +296,13 @@ fn fk_section(
     let sheet = assembly_modes_sheet(
         model,
         theta,
-        &sols,
+        sols,
         "Forward kinematics: every real assembly mode",
     );
     headlines.push(format!(
         "FK of that theta: {} real assembly modes, worst residual {:.1e} m^2",
         sols.len(),
-        sols.iter().map(|s| s.residual).fold(0.0, f64::max)
+        modes.worst_residual()
     ));
     doc.table(&table);
     let path = dir.join("fk.csv");
@@ -390,7 +376,7 @@ fn trajectory_section(
 fn drives_section(
     doc: &mut HtmlDocument,
     drive: &crate::actuator::Actuator,
-    samples: &[Sample],
+    sizing: &[DriveSizing; 3],
     dir: &Path,
 ) -> Result<(), ReportError> {
     doc.section("Drives and actuator sizing");
@@ -401,7 +387,6 @@ fn drives_section(
         drive.viscous,
         drive.coulomb
     ));
-    let sizing = crate::trajectory::sizing::drive_sizing(drive, samples);
     let mut table = Table::new(&[
         "drive",
         "peak |τ| (N·m)",
@@ -412,7 +397,7 @@ fn drives_section(
         "verdict",
     ])
     .caption("Drive operating points against the limits of the [actuator] section");
-    for d in &sizing {
+    for d in sizing {
         let [peak, rms, speed] = d.checks;
         table.push_row(&[
             d.actuator.to_string(),
@@ -575,9 +560,8 @@ fn simulation_section(
     headlines: &mut Vec<String>,
 ) -> Result<(), ReportError> {
     use crate::report::simulation_figures::{control_figures, tracking_figure};
-    use crate::simulate::tracking::{control, open_loop, ControlOptions, OpenLoopOptions};
     doc.section("Forward dynamics and control");
-    let study = open_loop(model, traj, mode, &OpenLoopOptions::default()).map_err(err)?;
+    let study = SimulationStudies::open_loop(model, traj, mode).map_err(err)?;
     let e = study.reduced.max_abs_error();
     let fig = tracking_figure(&study);
     save_figure(&fig, dir, "open_loop", files)?;
@@ -632,16 +616,7 @@ fn simulation_section(
         e.y.max(e.z).to_degrees()
     ));
 
-    let nominal = control(model, traj, mode, &ControlOptions::default()).map_err(err)?;
-    let mismatch = ControlOptions {
-        payload_error: 0.2,
-        ..ControlOptions::default()
-    };
-    let mismatched = if model.payload().is_some() {
-        Some(control(model, traj, mode, &mismatch).map_err(err)?)
-    } else {
-        None
-    };
+    let (nominal, mismatched) = SimulationStudies::control(model, traj, mode).map_err(err)?;
     let mut ct = Table::new(&[
         "controller",
         "controller's model",

@@ -10,11 +10,12 @@ use super::trajectory_figures::{
     torque_speed_figure, torques_figure,
 };
 use super::{check_finite_csv, write_atomic, ReportError};
+use crate::analysis::trajectory::{KeyFrames, TrajectoryAnalysis};
 use crate::atomic_file::OutputDir;
-use crate::kinematics::inverse::WorkingMode;
-use crate::trajectory::samples::{sample_trajectory, write_csv, Sample};
-use crate::trajectory::sizing::{drive_sizing, sizing_csv};
-use crate::trajectory::{validate, Trajectory};
+use crate::state::WorkingMode;
+use crate::trajectory::samples::{write_csv, Sample};
+use crate::trajectory::sizing::sizing_csv;
+use crate::trajectory::Trajectory;
 use crate::Model;
 
 /// What [`write_trajectory_outputs`] produced.
@@ -22,6 +23,8 @@ use crate::Model;
 pub struct TrajectoryOutputs {
     /// The analysed samples.
     pub samples: Vec<Sample>,
+    /// The drive sizing (`[actuator]` models only).
+    pub sizing: Option<[crate::trajectory::sizing::DriveSizing; 3]>,
     /// Every file written.
     pub files: Vec<PathBuf>,
 }
@@ -78,9 +81,9 @@ pub fn write_trajectory_files(
     rate_hz: f64,
     dir: &Path,
 ) -> Result<TrajectoryOutputs, ReportError> {
-    validate(model, trajectory, mode).map_err(|e| ReportError::Analysis(e.to_string()))?;
-    let samples = sample_trajectory(model, trajectory, mode, rate_hz)
-        .map_err(|e| ReportError::Analysis(e.to_string()))?;
+    let TrajectoryAnalysis { samples, sizing } =
+        TrajectoryAnalysis::of(model, trajectory, mode, rate_hz)
+            .map_err(|e| ReportError::Analysis(e.to_string()))?;
     let csv_text = write_csv(&samples);
     check_finite_csv(&csv_text, "trajectory.csv")?;
     let summary_text = actuator_csv(&samples);
@@ -102,11 +105,11 @@ pub fn write_trajectory_files(
     ] {
         save_figure(&fig, dir, stem, &mut files)?;
     }
-    if let Some(a) = model.actuator() {
+    if let (Some(a), Some(sizing)) = (model.actuator(), &sizing) {
         // The drives: motor side per sample, the sizing and the torque–speed plane.
         for (name, text) in [
             ("drives.csv", drives_csv(a, &samples)),
-            ("sizing.csv", sizing_csv(&drive_sizing(a, &samples))),
+            ("sizing.csv", sizing_csv(sizing)),
         ] {
             check_finite_csv(&text, name)?;
             let path = dir.join(name);
@@ -120,13 +123,17 @@ pub fn write_trajectory_files(
             &mut files,
         )?;
     }
-    let sheet = trajectory_sheet(model, trajectory, mode, "Key frames of the trajectory")
-        .map_err(|e| ReportError::Analysis(e.to_string()))?
-        .columns(4);
+    let frames =
+        KeyFrames::of(model, trajectory, mode).map_err(|e| ReportError::Analysis(e.to_string()))?;
+    let sheet = trajectory_sheet(model, &frames, "Key frames of the trajectory").columns(4);
     let stem = dir.join("keyframes");
     sheet.save_svg(&stem.with_extension("svg"))?;
     sheet.save_png(&stem.with_extension("png"))?;
     files.push(stem.with_extension("svg"));
     files.push(stem.with_extension("png"));
-    Ok(TrajectoryOutputs { samples, files })
+    Ok(TrajectoryOutputs {
+        samples,
+        sizing,
+        files,
+    })
 }

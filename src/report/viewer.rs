@@ -25,16 +25,12 @@
 
 use std::fmt::Write as _;
 
-use nalgebra::Vector3;
-
 use super::html::{escape, HtmlDocument};
-use super::paper::EXAMPLE_X;
 use super::ReportError;
-use crate::analysis::Method;
-use crate::dynamics::TaskState;
-use crate::kinematics::forward::forward_kinematics;
-use crate::kinematics::inverse::{inverse_kinematics, WorkingMode};
-use crate::trajectory::samples::{sample_trajectory, Sample};
+use crate::analysis::paper::ModeSets;
+use crate::analysis::trajectory::TrajectoryAnalysis;
+use crate::state::WorkingMode;
+use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
 use crate::{Model, Pose};
 
@@ -132,13 +128,6 @@ fn analysis(e: impl std::fmt::Display) -> ReportError {
 }
 
 /// Static torques (at rest) of a pose in a mode, if the state is not singular.
-fn static_torque(model: &Model, x: Vector3<f64>, mode: WorkingMode) -> Option<[f64; 3]> {
-    Method::VirtualWork
-        .inverse_dynamics(model, &TaskState::at_rest(x, mode))
-        .ok()
-        .map(Into::into)
-}
-
 impl ViewerData {
     /// The viewer data from analysed trajectory samples (kept at most every
     /// 1/`frame_rate_hz` s, the last one always), the working modes of the pose `x`
@@ -180,9 +169,8 @@ impl ViewerData {
         if frames.last().map(|f| f.t) != Some(last.t) {
             frames.push(last);
         }
-        let pose = Pose::new(model, x[0], x[1], x[2]).map_err(analysis)?;
-        let ik = inverse_kinematics(model, &pose).map_err(analysis)?;
-        let xv = Vector3::from(x);
+        let sets = ModeSets::of(model, x, mode).map_err(analysis)?;
+        let theta = sets.theta;
         let working_modes = ConfigurationSet {
             title: format!(
                 "working modes of x = ({:.3} m, {:.1}°, {:.1}°)",
@@ -191,22 +179,17 @@ impl ViewerData {
                 x[2].to_degrees()
             ),
             torque_note: "static torque (at rest)".into(),
-            members: ik
+            members: sets
+                .working
                 .iter()
-                .map(|s| {
-                    let tau = static_torque(model, xv, s.mode);
+                .map(|(s, tau)| {
                     (
                         format!("mode {}", s.mode),
-                        ViewerFrame::of_pose(&pose, s.theta, s.phi, tau),
+                        ViewerFrame::of_pose(&sets.pose, s.theta, s.phi, *tau),
                     )
                 })
                 .collect(),
         };
-        let theta = ik
-            .iter()
-            .find(|s| s.mode == mode)
-            .map_or(ik[0].theta, |s| s.theta);
-        let fk = forward_kinematics(model, &theta).map_err(analysis)?;
         let assembly_modes = ConfigurationSet {
             title: format!(
                 "assembly modes of θ = ({:.2}°, {:.2}°, {:.2}°)",
@@ -215,18 +198,18 @@ impl ViewerData {
                 theta[2].to_degrees()
             ),
             torque_note: "static torque (at rest)".into(),
-            members: fk
+            members: sets
+                .assembly
                 .iter()
                 .enumerate()
-                .map(|(k, s)| {
-                    let tau = s.mode.and_then(|m| static_torque(model, s.pose.task(), m));
+                .map(|(k, (s, tau))| {
                     let label = match s.mode {
                         Some(m) => format!("#{} (legs {m}, z = {:.3} m)", k + 1, s.pose.o7.z),
                         None => format!("#{} (a leg singular, z = {:.3} m)", k + 1, s.pose.o7.z),
                     };
                     (
                         label,
-                        ViewerFrame::of_pose(&s.pose, theta, s.joints.phi, tau),
+                        ViewerFrame::of_pose(&s.pose, theta, s.joints.phi, *tau),
                     )
                 })
                 .collect(),
@@ -252,17 +235,10 @@ impl ViewerData {
     ) -> Result<ViewerData, ReportError> {
         let mode = mode.or(trajectory.mode()).unwrap_or(WorkingMode::OOO);
         let rate = frame_rate_hz.min(MAX_FRAME_RATE_HZ);
-        let samples = sample_trajectory(model, trajectory, mode, rate).map_err(analysis)?;
+        let samples =
+            TrajectoryAnalysis::samples(model, trajectory, mode, rate).map_err(analysis)?;
         let title = motion_title(trajectory, mode);
-        let example_fits = Pose::new(model, EXAMPLE_X[0], EXAMPLE_X[1], EXAMPLE_X[2])
-            .ok()
-            .and_then(|p| inverse_kinematics(model, &p).ok())
-            .is_some();
-        let x = if example_fits {
-            EXAMPLE_X
-        } else {
-            trajectory.waypoints()[0].x.into()
-        };
+        let x = ModeSets::pose_for(model, trajectory);
         ViewerData::from_samples(model, &samples, &title, mode, x, rate)
     }
 }
@@ -432,6 +408,7 @@ pub fn viewer_page(model: &Model, data: &ViewerData) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::paper::EXAMPLE_X;
 
     #[test]
     fn data_is_compact_and_complete() {
@@ -458,7 +435,7 @@ mod tests {
     fn subsampling_keeps_the_last_sample() {
         let model = Model::default();
         let traj = Trajectory::default();
-        let samples = sample_trajectory(&model, &traj, WorkingMode::OOO, 1000.0).unwrap();
+        let samples = TrajectoryAnalysis::samples(&model, &traj, WorkingMode::OOO, 1000.0).unwrap();
         let data =
             ViewerData::from_samples(&model, &samples, "t", WorkingMode::OOO, EXAMPLE_X, 30.0)
                 .unwrap();

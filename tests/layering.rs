@@ -1,7 +1,9 @@
 //! The crate's modules form layers, and a module imports only from layers below its own
 //! (README, "Architecture"). This test reads every `crate::` path of `src/` (in `use` lines
 //! and inline) and fails on an import from the same or a higher layer; its own unit tests
-//! show that it does fail when such an import is added.
+//! show that it does fail when such an import is added. A second rule keeps `report` a renderer:
+//! outside its tests it uses the analysis layer, the model and state types, the output files
+//! and listed data types, never a function of an algorithm layer.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -115,6 +117,169 @@ fn violations(files: &[(String, String)]) -> Vec<String> {
     out
 }
 
+/// Modules `report` may use as a whole: the analysis layer, whose results it renders, the
+/// model and state types, and the output files.
+const REPORT_MODULES: &[&str] = &[
+    "analysis",
+    "atomic_file",
+    "actuator",
+    "error",
+    "model",
+    "platform_body",
+    "pose",
+    "report",
+    "state",
+];
+
+/// Items of the algorithm layers that `report` may use: data types the analysis hands it
+/// (results, options, inputs) and their file formats. No function that computes.
+const REPORT_DATA: &[&str] = &[
+    "design::Design",
+    "design::Metric",
+    "design::Motion",
+    "design::Sense",
+    "design::evaluate::Evaluation",
+    "design::optimise::HistoryPoint",
+    "identification::base::BaseParameters",
+    "identification::estimate::Identification",
+    "kinematics::forward::FkSolutions",
+    "simulate::run::NoiseStd",
+    "simulate::run::SimRun",
+    "simulate::tracking::ControlStudy",
+    "simulate::tracking::OpenLoopStudy",
+    "trajectory::Trajectory",
+    "trajectory::samples::Sample",
+    "trajectory::samples::actuator_summary",
+    "trajectory::samples::write_csv",
+    "trajectory::sizing::DriveSizing",
+    "trajectory::sizing::sizing_csv",
+    "workspace::Loci",
+    "workspace::Outlines",
+    "workspace::Thresholds",
+    "workspace::TiltCapacity",
+    "workspace::VolumeStudy",
+    "workspace::WorkspaceMap",
+];
+
+/// Computations `report` still makes itself (the workspace section of the paper), to move
+/// into the analysis layer; nothing may be added here.
+const REPORT_PENDING: &[&str] = &[
+    "workspace::Evaluator",
+    "workspace::extract_loci",
+    "workspace::outline",
+    "workspace::tilt_capacity",
+    "workspace::volume_study",
+];
+
+/// Every full `crate::` path of a piece of source outside its `#[cfg(test)]` part (tests may
+/// compute what they check), comments excluded, grouped imports expanded:
+/// `crate::a::{b::C, d}` yields `a::b::C` and `a::d`.
+fn crate_paths(source: &str) -> Vec<String> {
+    let code: String = source
+        .split("#[cfg(test)]")
+        .next()
+        .unwrap_or("")
+        .lines()
+        .map(|l| l.split("//").next().unwrap_or(""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bytes = code.as_bytes();
+    let mut out = Vec::new();
+    let mut from = 0;
+    while let Some(k) = code[from..].find("crate::") {
+        let mut i = from + k + "crate::".len();
+        use_tree(bytes, &mut i, String::new(), &mut out);
+        from = i.max(from + k + 1);
+    }
+    out
+}
+
+/// Reads one use tree at `bytes[*i..]` below `prefix`, appending its full paths to `out`.
+fn use_tree(bytes: &[u8], i: &mut usize, mut path: String, out: &mut Vec<String>) {
+    let skip_ws = |i: &mut usize| {
+        while *i < bytes.len() && bytes[*i].is_ascii_whitespace() {
+            *i += 1;
+        }
+    };
+    loop {
+        skip_ws(i);
+        if bytes.get(*i) == Some(&b'{') {
+            *i += 1;
+            loop {
+                skip_ws(i);
+                match bytes.get(*i) {
+                    None => return,
+                    Some(b'}') => {
+                        *i += 1;
+                        return;
+                    }
+                    Some(b',') => *i += 1,
+                    Some(_) => {
+                        let before = *i;
+                        use_tree(bytes, i, path.clone(), out);
+                        if *i == before {
+                            *i += 1;
+                        }
+                    }
+                }
+            }
+        }
+        let start = *i;
+        while *i < bytes.len() && (bytes[*i].is_ascii_alphanumeric() || bytes[*i] == b'_') {
+            *i += 1;
+        }
+        let ident = std::str::from_utf8(&bytes[start..*i]).unwrap();
+        if ident.is_empty() {
+            if !path.is_empty() {
+                out.push(path);
+            }
+            return;
+        }
+        if ident != "self" {
+            if !path.is_empty() {
+                path.push_str("::");
+            }
+            path.push_str(ident);
+        }
+        if bytes[*i..].starts_with(b"::") {
+            *i += 2;
+        } else {
+            out.push(path);
+            return;
+        }
+    }
+}
+
+/// Whether `path` is `item` or lies below it (`a::B::C` lies below `a::B`).
+fn is_below(path: &str, item: &str) -> bool {
+    path == item || path.starts_with(&format!("{item}::"))
+}
+
+/// Every use in `report` of something that computes, as "file: report uses path".
+fn report_violations(files: &[(String, String)]) -> Vec<String> {
+    let mut out = Vec::new();
+    for (rel, source) in files.iter().filter(|(rel, _)| rel.starts_with("report/")) {
+        for path in crate_paths(source) {
+            let top = path.split("::").next().unwrap_or("");
+            let top = ROOT_REEXPORTS
+                .iter()
+                .find(|(n, _)| *n == top)
+                .map_or(top, |(_, m)| m);
+            let allowed = REPORT_MODULES.contains(&top)
+                || REPORT_DATA
+                    .iter()
+                    .chain(REPORT_PENDING)
+                    .any(|item| is_below(&path, item));
+            if !allowed {
+                out.push(format!(
+                    "{rel}: report uses {path}: compute it in analysis and render the result"
+                ));
+            }
+        }
+    }
+    out
+}
+
 fn collect(dir: &Path, root: &Path, out: &mut Vec<(String, String)>) {
     let mut entries: Vec<_> = std::fs::read_dir(dir)
         .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
@@ -192,4 +357,54 @@ fn checker_reads_grouped_inline_and_reexported_paths() {
         "use crate::analysis::Method;\nuse crate::state::TaskState;\n".to_string(),
     )];
     assert!(violations(&files).is_empty());
+}
+
+#[test]
+fn report_renders_only_what_analysis_computed() {
+    let bad = report_violations(&sources());
+    assert!(bad.is_empty(), "report computes:\n{}", bad.join("\n"));
+}
+
+#[test]
+fn report_checker_fails_on_a_computation_in_report() {
+    let files = vec![(
+        "report/x.rs".to_string(),
+        "use crate::trajectory::samples::{sample_trajectory, Sample};\n\
+         use crate::{Model, Pose};\n\
+         use crate::analysis::paper::WorkedExample;\n\
+         fn f() { crate::kinematics::inverse::inverse_kinematics(m, p); }\n\
+         // crate::simulate::tracking::control is only mentioned\n\
+         #[cfg(test)]\n\
+         mod tests { use crate::kinematics::forward::forward_kinematics; }\n"
+            .to_string(),
+    )];
+    let bad = report_violations(&files);
+    assert_eq!(bad.len(), 2, "{bad:?}");
+    assert!(
+        bad[0].contains("trajectory::samples::sample_trajectory"),
+        "{bad:?}"
+    );
+    assert!(
+        bad[1].contains("kinematics::inverse::inverse_kinematics"),
+        "{bad:?}"
+    );
+    // The same source outside report is not this rule's business.
+    let elsewhere = vec![("analysis/x.rs".to_string(), files[0].1.clone())];
+    assert!(report_violations(&elsewhere).is_empty());
+}
+
+#[test]
+fn crate_paths_expand_nested_groups() {
+    let src = "use crate::workspace::{\n    extract_loci, map::{Cell, self}, Loci,\n};\n\
+               let x = crate::simulate::run::NoiseStd::NONE;\n";
+    assert_eq!(
+        crate_paths(src),
+        [
+            "workspace::extract_loci",
+            "workspace::map::Cell",
+            "workspace::map",
+            "workspace::Loci",
+            "simulate::run::NoiseStd::NONE"
+        ]
+    );
 }

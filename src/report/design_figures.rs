@@ -147,7 +147,7 @@ pub struct SketchItem {
 /// Line sketches of designs at their home pose, at one scale.
 pub fn sketches_sheet<'a>(
     items: &'a [SketchItem],
-    mode: crate::kinematics::inverse::WorkingMode,
+    mode: crate::state::WorkingMode,
 ) -> Result<Sheet<'a>, ReportError> {
     let first = items.first().ok_or_else(|| ReportError::BadInput {
         what: "design sketches".to_string(),

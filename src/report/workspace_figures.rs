@@ -8,7 +8,7 @@ use super::heatmap::{HeatMap, Overlay};
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::{write_atomic, ReportError};
-use crate::kinematics::inverse::WorkingMode;
+use crate::state::WorkingMode;
 use crate::workspace::{
     extract_loci, outline, tilt_capacity, volume_study, Evaluator, Loci, Outlines, Thresholds,
     TiltCapacity, VolumeStudy, WorkspaceMap,

@@ -5,11 +5,12 @@
 
 use std::path::{Path, PathBuf};
 
-use super::drawing::{configuration_at, Sheet};
+use super::drawing::Sheet;
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::trajectory_files::{ensure_dir, save_figure};
 use super::ReportError;
+use crate::analysis::trajectory::configuration_at;
 use crate::design::evaluate::Evaluation;
 use crate::design::optimise::HistoryPoint;
 use crate::design::{Design, Metric, Sense};
@@ -146,7 +147,7 @@ pub struct SketchItem {
 /// Line sketches of designs at their home pose, at one scale.
 pub fn sketches_sheet<'a>(
     items: &'a [SketchItem],
-    mode: crate::kinematics::inverse::WorkingMode,
+    mode: crate::state::WorkingMode,
 ) -> Result<Sheet<'a>, ReportError> {
     let first = items.first().ok_or_else(|| ReportError::BadInput {
         what: "design sketches".to_string(),

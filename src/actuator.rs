@@ -33,20 +33,36 @@ use serde::{Deserialize, Serialize};
 /// f_c sign(θ̇) by the linear f_c θ̇/ε (module documentation).
 pub const COULOMB_SMOOTHING_SPEED: f64 = 0.01;
 
+/// Smallest gear ratio N (motor turns per joint turn): below it τ/N leaves the range of the
+/// other torques.
+pub const MIN_GEAR_RATIO: f64 = 1e-3;
+/// Largest gear ratio N (motor turns per joint turn).
+pub const MAX_GEAR_RATIO: f64 = 1e5;
+/// Largest rotor inertia J_m (kg·m², motor side).
+pub const MAX_ROTOR_INERTIA: f64 = 1e6;
+/// Largest viscous friction b (N·m·s/rad, joint side).
+pub const MAX_VISCOUS: f64 = 1e7;
+/// Largest drive torque (N·m, joint side): Coulomb friction, rated and peak torque.
+pub const MAX_DRIVE_TORQUE: f64 = 1e7;
+/// Largest joint speed limit (rad/s).
+pub const MAX_DRIVE_SPEED: f64 = 1e4;
+
 /// The drive of each active joint (SI units; joint side unless said otherwise).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Actuator {
-    /// N: motor turns per joint turn (> 0).
+    /// N: motor turns per joint turn, in [[`MIN_GEAR_RATIO`], [`MAX_GEAR_RATIO`]].
     #[serde(default = "one")]
     pub gear_ratio: f64,
-    /// J_m: rotor inertia on the motor side (kg·m², ≥ 0); N² J_m at the joint.
+    /// J_m: rotor inertia on the motor side (kg·m², in [0, [`MAX_ROTOR_INERTIA`]]); N² J_m at
+    /// the joint.
     #[serde(default)]
     pub rotor_inertia: f64,
-    /// b: viscous friction on the joint side (N·m·s/rad, ≥ 0).
+    /// b: viscous friction on the joint side (N·m·s/rad, in [0, [`MAX_VISCOUS`]]).
     #[serde(default)]
     pub viscous: f64,
-    /// f_c: Coulomb friction on the joint side (N·m, ≥ 0), f_c sign(θ̇), 0 at rest.
+    /// f_c: Coulomb friction on the joint side (N·m, in [0, [`MAX_DRIVE_TORQUE`]]),
+    /// f_c sign(θ̇), 0 at rest.
     #[serde(default)]
     pub coulomb: f64,
     /// Continuous (rated) torque on the joint side (N·m); sizing only.
@@ -110,6 +126,13 @@ impl Actuator {
             + self.coulomb * (theta_dot / COULOMB_SMOOTHING_SPEED).clamp(-1.0, 1.0)
     }
 
+    /// What the regularisation changes in the friction at joint rate θ̇ (rad/s):
+    /// f_c (sat(θ̇/ε) − sign(θ̇)) (N·m), zero for |θ̇| ≥ ε and at most f_c in magnitude.
+    #[inline]
+    pub fn smoothing_difference(&self, theta_dot: f64) -> f64 {
+        self.smooth_friction_torque(theta_dot) - self.friction_torque(theta_dot)
+    }
+
     /// The drive torques of the three joints (N·m): N² J_m θ̈ + b θ̇ + f_c sign(θ̇), per joint.
     #[inline]
     pub fn drive_torques(
@@ -132,34 +155,53 @@ impl Actuator {
         self.gear_ratio * theta_dot
     }
 
-    /// Checks the values; on failure the key (within `[actuator]`), its value and the rule.
-    pub fn check(&self) -> Result<(), (&'static str, f64, &'static str)> {
-        if !(self.gear_ratio.is_finite() && self.gear_ratio > 0.0) {
-            return Err(("gear_ratio", self.gear_ratio, "must be a finite number > 0"));
-        }
-        for (key, v) in [
-            ("rotor_inertia", self.rotor_inertia),
-            ("viscous", self.viscous),
-            ("coulomb", self.coulomb),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err((key, v, "must be a finite number >= 0"));
-            }
-        }
-        for (key, v) in [
-            ("rated_torque", self.rated_torque),
-            ("peak_torque", self.peak_torque),
-            ("max_speed", self.max_speed),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err((key, v, "must be a finite number > 0"));
-                }
+    /// Checks the values against their ranges (the `MAX_` constants); on failure the key
+    /// (within `[actuator]`), its value and the rule.
+    pub fn check(&self) -> Result<(), (&'static str, f64, String)> {
+        // (key, value, lower bound, whether it is allowed, upper bound, unit)
+        let required = [
+            (
+                "gear_ratio",
+                self.gear_ratio,
+                MIN_GEAR_RATIO,
+                true,
+                MAX_GEAR_RATIO,
+                "",
+            ),
+            (
+                "rotor_inertia",
+                self.rotor_inertia,
+                0.0,
+                true,
+                MAX_ROTOR_INERTIA,
+                " kg m^2",
+            ),
+            ("viscous", self.viscous, 0.0, true, MAX_VISCOUS, " N m s/rad"),
+            ("coulomb", self.coulomb, 0.0, true, MAX_DRIVE_TORQUE, " N m"),
+        ];
+        let optional = [
+            ("rated_torque", self.rated_torque, MAX_DRIVE_TORQUE, " N m"),
+            ("peak_torque", self.peak_torque, MAX_DRIVE_TORQUE, " N m"),
+            ("max_speed", self.max_speed, MAX_DRIVE_SPEED, " rad/s"),
+        ];
+        let given = optional
+            .iter()
+            .filter_map(|&(key, v, max, unit)| v.map(|v| (key, v, 0.0, false, max, unit)));
+        for (key, v, lo, lo_allowed, max, unit) in required.into_iter().chain(given) {
+            let above = if lo_allowed { v >= lo } else { v > lo };
+            if !(v.is_finite() && above && v <= max) {
+                let open = if lo_allowed { '[' } else { '(' };
+                let lo = if lo == 0.0 {
+                    "0".to_string()
+                } else {
+                    format!("{lo:e}")
+                };
+                return Err((key, v, format!("must be a number in {open}{lo}, {max:e}]{unit}")));
             }
         }
         if let (Some(r), Some(p)) = (self.rated_torque, self.peak_torque) {
             if r > p {
-                return Err(("rated_torque", r, "exceeds peak_torque"));
+                return Err(("rated_torque", r, "exceeds peak_torque".to_string()));
             }
         }
         Ok(())
@@ -233,5 +275,30 @@ mod tests {
             ..Actuator::default()
         };
         assert_eq!(a.check().unwrap_err().0, "rated_torque");
+        // Each bound, inclusive or not, and NaN.
+        let with = |f: &dyn Fn(&mut Actuator)| {
+            let mut a = Actuator {
+                peak_torque: Some(10.0),
+                max_speed: Some(3.0),
+                ..Actuator::default()
+            };
+            f(&mut a);
+            a.check()
+        };
+        assert!(with(&|a| a.gear_ratio = MIN_GEAR_RATIO).is_ok());
+        assert!(with(&|a| a.gear_ratio = MAX_GEAR_RATIO).is_ok());
+        assert!(with(&|a| a.rotor_inertia = 0.0).is_ok());
+        assert!(with(&|a| a.coulomb = MAX_DRIVE_TORQUE).is_ok());
+        let e = with(&|a| a.gear_ratio = 0.5 * MIN_GEAR_RATIO).unwrap_err();
+        assert_eq!((e.0, e.2.as_str()), ("gear_ratio", "must be a number in [1e-3, 1e5]"));
+        let e = with(&|a| a.viscous = -1.0).unwrap_err();
+        assert_eq!((e.0, e.2.as_str()), ("viscous", "must be a number in [0, 1e7] N m s/rad"));
+        let e = with(&|a| a.rotor_inertia = f64::NAN).unwrap_err();
+        assert_eq!(e.0, "rotor_inertia");
+        let e = with(&|a| a.max_speed = Some(2.0 * MAX_DRIVE_SPEED)).unwrap_err();
+        assert_eq!((e.0, e.2.as_str()), ("max_speed", "must be a number in (0, 1e4] rad/s"));
+        let e = with(&|a| a.peak_torque = Some(0.0)).unwrap_err();
+        assert_eq!(e.0, "peak_torque");
+        assert_eq!(with(&|a| a.coulomb = 1e308).unwrap_err().0, "coulomb");
     }
 }

@@ -470,7 +470,7 @@ impl Model {
         }
         if let Some(a) = &f.actuator {
             a.check()
-                .map_err(|(key, value, why)| err(&format!("actuator.{key}"), value, why))?;
+                .map_err(|(key, value, why)| err(&format!("actuator.{key}"), value, &why))?;
         }
         if let Some(h) = f.home {
             crate::limits::check_home(h).map_err(|(v, why)| err("home", v, &why))?;

@@ -12,10 +12,11 @@ use rrs3::actuator::{Actuator, COULOMB_SMOOTHING_SPEED};
 use rrs3::analysis::Method;
 use rrs3::dynamics::lagrange;
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::simulate::reduced::ReducedModel;
-use rrs3::simulate::run::Sampling;
+use rrs3::simulate::reduced::{ReducedModel, ReducedState};
+use rrs3::simulate::run::{Sampling, SimOptions};
 use rrs3::simulate::tracking::{
-    control_run, replay_piecewise, ControlOptions, ControllerKind, Engine,
+    control_run, open_loop_run, replay_piecewise, trajectory_torques, ControlOptions,
+    ControllerKind, Engine,
 };
 use rrs3::trajectory::samples::sample_trajectory;
 use rrs3::trajectory::Trajectory;
@@ -101,21 +102,84 @@ fn the_power_balance_accounts_for_rotors_and_friction() {
 }
 
 /// Open-loop replay (restarted at every waypoint, where the machine is at rest) of the
-/// inverse-dynamics torques on both plants. Without Coulomb friction the drives change
-/// nothing in the accuracy (the rigid figures of tests/simulate.rs: 1e-6 m, 1.5e-5 rad).
-/// (With it, every start from rest crosses the regularisation band |θ̇| < ε, and the
-/// open-loop-unstable machine amplifies that difference: its effect is bounded under
-/// control, in the next test.)
+/// feed-forward torques on both plants, with and without Coulomb friction, tracks to the
+/// rigid figures of tests/simulate.rs (1e-6 m, 1.5e-5 rad): the drives change nothing in the
+/// accuracy, because the replayed torques carry the plants' own regularised friction
+/// f_c sat(θ̇/ε). Replaying the exact inverse-dynamics torques (f_c sign(θ̇)) instead leaves
+/// the path: every start from rest crosses the band |θ̇| < ε, where the two frictions differ
+/// by up to f_c, and the open-loop-unstable machine amplifies that (asserted: at least 100
+/// times the consistent replay's error).
 #[test]
 fn open_loop_replay_runs_on_the_drives() {
     let traj = Trajectory::default();
-    for engine in [Engine::Reduced, Engine::Multibody] {
-        let model = with_drive(&Model::default(), 0.0);
-        let run = replay_piecewise(&model, &traj, MODE, engine, 1000.0, 1).unwrap();
-        assert!(run.completed());
-        let e = run.max_abs_error();
-        assert!(e.x <= 1e-6 && e.y.max(e.z) <= 1.5e-5, "{engine:?}: {e}");
+    for coulomb in [0.0, 5.0] {
+        let model = with_drive(&Model::default(), coulomb);
+        for engine in [Engine::Reduced, Engine::Multibody] {
+            let run = replay_piecewise(&model, &traj, MODE, engine, 1000.0, 1).unwrap();
+            assert!(run.completed());
+            let e = run.max_abs_error();
+            eprintln!("open-loop replay, coulomb {coulomb} N m, {engine:?}: error {e}");
+            assert!(
+                e.x <= 1e-6 && e.y.max(e.z) <= 1.5e-5,
+                "{coulomb} {engine:?}: {e}"
+            );
+        }
     }
+    // The feed-forward differs from the exact inverse dynamics by at most f_c, and only
+    // inside the band.
+    let f_c = 5.0;
+    let model = with_drive(&Model::default(), f_c);
+    let mut inside = 0;
+    let mut t = traj.start_time();
+    while t <= traj.end_time() {
+        let s = traj.state(t, MODE);
+        let exact = rrs3::dynamics::virtual_work::inverse_dynamics(&model, &s).unwrap();
+        let ff = trajectory_torques(&model, &traj, MODE, t).unwrap();
+        let w = lagrange::coordinates(&model, &s).unwrap().q_dot;
+        for i in 0..3 {
+            let d = (ff[i] - exact[i]).abs();
+            if w[i].abs() >= COULOMB_SMOOTHING_SPEED {
+                assert!(d <= 1e-9 * exact[i].abs().max(1.0), "t = {t}: {d}");
+            } else {
+                assert!(d <= f_c * (1.0 + 1e-12), "t = {t}: {d}");
+                inside += (d > 0.0) as usize;
+            }
+        }
+        t += 1e-3;
+    }
+    assert!(inside > 0, "no sample inside the band");
+    // The exact torques replayed instead, segment by segment as above (reduced model).
+    let mut worst = 0.0f64;
+    for w in traj.waypoints().windows(2) {
+        let p = traj.eval(w[0].t);
+        let start = ReducedState {
+            x: p.x,
+            x_dot: p.x_dot,
+        };
+        let opts = SimOptions {
+            start_time: w[0].t,
+            duration: w[1].t - w[0].t,
+            rate_hz: 1000.0,
+            ..SimOptions::default()
+        };
+        let mut exact =
+            |t: f64| rrs3::dynamics::virtual_work::inverse_dynamics(&model, &traj.state(t, MODE));
+        let run = open_loop_run(
+            &model,
+            &traj,
+            MODE,
+            Engine::Reduced,
+            &start,
+            &mut exact,
+            &opts,
+            1,
+            None,
+        )
+        .unwrap();
+        worst = worst.max(run.max_abs_error().max());
+    }
+    eprintln!("open-loop replay of the exact sign(θ̇) torques: error {worst:e}");
+    assert!(worst > 100.0 * 1.5e-5, "{worst}");
 }
 
 /// Computed torque with the exact model (continuous sampling) on the drives. Without Coulomb

@@ -279,32 +279,32 @@ fn write_fixtures(dir: &Path) {
     );
     let model = rrs3::Model::default().to_toml();
     w("model.toml", model.clone());
-    w(
-        "inertia308.toml",
-        model.replace("inertia = 2.02", "inertia = 1e308"),
-    );
-    w(
-        "mass308.toml",
-        model.replace("mass = 28.55", "mass = 1e308"),
-    );
-    w(
-        "arr4.toml",
-        model.replace(
+    // The model with one value replaced: (file, the text replaced, its replacement).
+    for (name, from, to) in [
+        ("inertia308.toml", "inertia = 2.02", "inertia = 1e308"),
+        ("mass308.toml", "mass = 28.55", "mass = 1e308"),
+        (
+            "arr4.toml",
             "inertia = [0.27, 0.27, 0.54]",
             "inertia = [0.27, 0.27, 0.54, 99.0]",
         ),
-    );
-    w(
-        "force4.toml",
-        model.replace(
+        (
+            "force4.toml",
             "force = [100.0, 200.0, 150.0]",
             "force = [100.0, 200.0, 150.0, 1.0]",
         ),
-    );
-    w(
-        "len308.toml",
-        model.replace("lower_link_length = 0.7", "lower_link_length = 1e308"),
-    );
+        (
+            "len308.toml",
+            "lower_link_length = 0.7",
+            "lower_link_length = 1e308",
+        ),
+    ] {
+        assert!(model.contains(from), "{from}");
+        w(name, model.replace(from, to));
+    }
+    for &(name, key, value) in ACTUATOR_FIXTURES {
+        w(name, model.clone() + &actuator_section(key, value));
+    }
     w(
         "par.csv",
         format!("{STATE_HEADER}\n0.9,0,1.5707963267948966,0,0,0,0,0,0\n"),
@@ -338,276 +338,112 @@ fn write_fixtures(dir: &Path) {
     let _ = std::os::unix::fs::symlink(dir.join("afile"), dir.join("link"));
 }
 
-/// The reproducers of the original reports, each with what it must now do (exit code).
+/// The reproducers of the original reports: (name, arguments separated by spaces, the output
+/// the case writes, the exit code it must now give).
+const FIXED_CASES: &[(&str, &str, Option<&str>, i32)] = &[
+    ("bare", "", None, 2),
+    ("torque-limit 1e308", "simulate --torque-limit 1e308 --out o1", Some("o1"), 2),
+    ("inertia 1e308", "--model inertia308.toml trajectory --out o2", Some("o2"), 2),
+    ("model /dev/zero", "--model /dev/zero model", None, 2),
+    ("states /dev/zero", "dynamics --states /dev/zero --out x.csv", Some("x.csv"), 2),
+    ("model fifo", "--model fifo model", None, 2),
+    ("model too large", "--model big_model.toml model", None, 2),
+    ("1e6 s trajectory", "trajectory --file long1e6.toml --out o3", Some("o3"), 2),
+    ("1e6 s simulate", "simulate --file long1e6.toml --out o3s", Some("o3s"), 2),
+    ("cross in 3 ms", "trajectory --file cross3ms.toml --out o4", Some("o4"), 2),
+    ("cross in 1 s", "trajectory --file cross1s.toml --out o4b", Some("o4b"), 2),
+    ("parallel vw", "dynamics --states par.csv --out p1.csv --method virtual-work", Some("p1.csv"), 2),
+    ("parallel lagrange", "dynamics --states par.csv --out p2.csv --method lagrange", Some("p2.csv"), 2),
+    ("parallel multibody", "dynamics --states par.csv --out p3.csv --method multibody", Some("p3.csv"), 2),
+    ("big rates", "dynamics --states bigrate.csv --out b.csv", Some("b.csv"), 2),
+    ("accels 1e308", "dynamics --z 0.9 --psi-x 0 --psi-y 0 --accels 1e308,0,0 --json", None, 2),
+    ("noise 1e308", "simulate --noise-psi-dot 1e308 --out o5", Some("o5"), 2),
+    ("mass 1e308", "--model mass308.toml trajectory --out o6", Some("o6"), 2),
+    ("length 1e308 mjcf", "--model len308.toml export-mjcf --out m.xml", Some("m.xml"), 2),
+    ("length 1e308 ik", "--model len308.toml ik --z 0.9 --psi-x 0 --psi-y 0", None, 2),
+    ("1e308 s", "trajectory --file long1e308.toml --out o7", Some("o7"), 2),
+    ("600 waypoints", "trajectory --file many.toml --rate 200 --out o8", Some("o8"), 0),
+    ("foreign folder", "trajectory --rate 100 --out foreign", Some("foreign"), 2),
+    ("out is a file", "trajectory --rate 100 --out afile", Some("afile"), 2),
+    ("out /dev/null", "dynamics --states ok.csv --out /dev/null", None, 2),
+    ("out fifo", "dynamics --states ok.csv --out fifo", Some("fifo"), 2),
+    ("out symlink", "dynamics --states ok.csv --out link", Some("link"), 2),
+    ("array of 4", "--model arr4.toml model", None, 2),
+    ("force of 4", "--model force4.toml model", None, 2),
+    ("rates 1e200", "dynamics --z 0.9 --psi-x 0 --psi-y 0 --rates 1e200,0,0", None, 2),
+    ("tiny segment", "trajectory --file tiny.toml --out o9", Some("o9"), 2),
+    ("1 us segment", "trajectory --file micro.toml --rate 100 --out o10", Some("o10"), 0),
+    ("noise -1", "simulate --noise-psi -1 --out o11", Some("o11"), 2),
+    ("payload 1e308", "simulate --payload-error 1e308 --out o12", Some("o12"), 2),
+    ("seed -1", "simulate --seed -1 --out o13", Some("o13"), 2),
+    ("1 MB key", "--model bigkey.toml model", None, 2),
+    // [actuator] values out of range: each refused with one line naming the key.
+    ("gear ratio 0", "--model act_gear0.toml model", None, 2),
+    ("gear ratio -100", "--model act_gearneg.toml model", None, 2),
+    ("gear ratio 1e308", "--model act_gear308.toml dynamics --z 0.9 --psi-x 0 --psi-y 0", None, 2),
+    ("gear ratio 1e-320", "--model act_geartiny.toml trajectory --out oa1", Some("oa1"), 2),
+    ("rotor inertia nan", "--model act_rotornan.toml model", None, 2),
+    ("rotor inertia 1e308", "--model act_rotor308.toml simulate --out oa2", Some("oa2"), 2),
+    ("viscous -1", "--model act_viscneg.toml model", None, 2),
+    ("viscous inf", "--model act_viscinf.toml export-mjcf --out a.xml", Some("a.xml"), 2),
+    ("coulomb 1e308", "--model act_coul308.toml trajectory --out oa3", Some("oa3"), 2),
+    ("peak torque 0", "--model act_peak0.toml model", None, 2),
+    ("rated torque nan", "--model act_ratednan.toml model", None, 2),
+    ("max speed 1e308", "--model act_speed308.toml trajectory --out oa4", Some("oa4"), 2),
+    ("rated above peak", "--model act_ratedpeak.toml model", None, 2),
+    ("drives in range", "--model act_ok.toml dynamics --z 0.9 --psi-x 3 --psi-y -4 --json", None, 0),
+];
+
+/// The [`FIXED_CASES`] with their exit codes.
 fn fixed_cases() -> Vec<(Case, i32)> {
-    let c = |name: &str, args: &[&str], out: Option<&str>, code: i32| {
-        (
-            Case {
+    FIXED_CASES
+        .iter()
+        .map(|&(name, args, out, code)| {
+            let case = Case {
                 name: name.to_string(),
-                args: s(args),
+                args: args.split_whitespace().map(str::to_string).collect(),
                 out: out.map(PathBuf::from),
-            },
-            code,
-        )
-    };
-    vec![
-        c("bare", &[], None, 2),
-        c(
-            "torque-limit 1e308",
-            &["simulate", "--torque-limit", "1e308", "--out", "o1"],
-            Some("o1"),
-            2,
-        ),
-        c(
-            "inertia 1e308",
-            &["--model", "inertia308.toml", "trajectory", "--out", "o2"],
-            Some("o2"),
-            2,
-        ),
-        c(
-            "model /dev/zero",
-            &["--model", "/dev/zero", "model"],
-            None,
-            2,
-        ),
-        c(
-            "states /dev/zero",
-            &["dynamics", "--states", "/dev/zero", "--out", "x.csv"],
-            Some("x.csv"),
-            2,
-        ),
-        c("model fifo", &["--model", "fifo", "model"], None, 2),
-        c(
-            "model too large",
-            &["--model", "big_model.toml", "model"],
-            None,
-            2,
-        ),
-        c(
-            "1e6 s trajectory",
-            &["trajectory", "--file", "long1e6.toml", "--out", "o3"],
-            Some("o3"),
-            2,
-        ),
-        c(
-            "1e6 s simulate",
-            &["simulate", "--file", "long1e6.toml", "--out", "o3s"],
-            Some("o3s"),
-            2,
-        ),
-        c(
-            "cross in 3 ms",
-            &["trajectory", "--file", "cross3ms.toml", "--out", "o4"],
-            Some("o4"),
-            2,
-        ),
-        c(
-            "cross in 1 s",
-            &["trajectory", "--file", "cross1s.toml", "--out", "o4b"],
-            Some("o4b"),
-            2,
-        ),
-        c(
-            "parallel vw",
-            &[
-                "dynamics",
-                "--states",
-                "par.csv",
-                "--out",
-                "p1.csv",
-                "--method",
-                "virtual-work",
-            ],
-            Some("p1.csv"),
-            2,
-        ),
-        c(
-            "parallel lagrange",
-            &[
-                "dynamics", "--states", "par.csv", "--out", "p2.csv", "--method", "lagrange",
-            ],
-            Some("p2.csv"),
-            2,
-        ),
-        c(
-            "parallel multibody",
-            &[
-                "dynamics",
-                "--states",
-                "par.csv",
-                "--out",
-                "p3.csv",
-                "--method",
-                "multibody",
-            ],
-            Some("p3.csv"),
-            2,
-        ),
-        c(
-            "big rates",
-            &["dynamics", "--states", "bigrate.csv", "--out", "b.csv"],
-            Some("b.csv"),
-            2,
-        ),
-        c(
-            "accels 1e308",
-            &[
-                "dynamics",
-                "--z",
-                "0.9",
-                "--psi-x",
-                "0",
-                "--psi-y",
-                "0",
-                "--accels",
-                "1e308,0,0",
-                "--json",
-            ],
-            None,
-            2,
-        ),
-        c(
-            "noise 1e308",
-            &["simulate", "--noise-psi-dot", "1e308", "--out", "o5"],
-            Some("o5"),
-            2,
-        ),
-        c(
-            "mass 1e308",
-            &["--model", "mass308.toml", "trajectory", "--out", "o6"],
-            Some("o6"),
-            2,
-        ),
-        c(
-            "length 1e308 mjcf",
-            &["--model", "len308.toml", "export-mjcf", "--out", "m.xml"],
-            Some("m.xml"),
-            2,
-        ),
-        c(
-            "length 1e308 ik",
-            &[
-                "--model",
-                "len308.toml",
-                "ik",
-                "--z",
-                "0.9",
-                "--psi-x",
-                "0",
-                "--psi-y",
-                "0",
-            ],
-            None,
-            2,
-        ),
-        c(
-            "1e308 s",
-            &["trajectory", "--file", "long1e308.toml", "--out", "o7"],
-            Some("o7"),
-            2,
-        ),
-        c(
-            "600 waypoints",
-            &[
-                "trajectory",
-                "--file",
-                "many.toml",
-                "--rate",
-                "200",
-                "--out",
-                "o8",
-            ],
-            Some("o8"),
-            0,
-        ),
-        c(
-            "foreign folder",
-            &["trajectory", "--rate", "100", "--out", "foreign"],
-            Some("foreign"),
-            2,
-        ),
-        c(
-            "out is a file",
-            &["trajectory", "--rate", "100", "--out", "afile"],
-            Some("afile"),
-            2,
-        ),
-        c(
-            "out /dev/null",
-            &["dynamics", "--states", "ok.csv", "--out", "/dev/null"],
-            None,
-            2,
-        ),
-        c(
-            "out fifo",
-            &["dynamics", "--states", "ok.csv", "--out", "fifo"],
-            Some("fifo"),
-            2,
-        ),
-        c(
-            "out symlink",
-            &["dynamics", "--states", "ok.csv", "--out", "link"],
-            Some("link"),
-            2,
-        ),
-        c("array of 4", &["--model", "arr4.toml", "model"], None, 2),
-        c("force of 4", &["--model", "force4.toml", "model"], None, 2),
-        c(
-            "rates 1e200",
-            &[
-                "dynamics",
-                "--z",
-                "0.9",
-                "--psi-x",
-                "0",
-                "--psi-y",
-                "0",
-                "--rates",
-                "1e200,0,0",
-            ],
-            None,
-            2,
-        ),
-        c(
-            "tiny segment",
-            &["trajectory", "--file", "tiny.toml", "--out", "o9"],
-            Some("o9"),
-            2,
-        ),
-        c(
-            "1 us segment",
-            &[
-                "trajectory",
-                "--file",
-                "micro.toml",
-                "--rate",
-                "100",
-                "--out",
-                "o10",
-            ],
-            Some("o10"),
-            0,
-        ),
-        c(
-            "noise -1",
-            &["simulate", "--noise-psi", "-1", "--out", "o11"],
-            Some("o11"),
-            2,
-        ),
-        c(
-            "payload 1e308",
-            &["simulate", "--payload-error", "1e308", "--out", "o12"],
-            Some("o12"),
-            2,
-        ),
-        c(
-            "seed -1",
-            &["simulate", "--seed", "-1", "--out", "o13"],
-            Some("o13"),
-            2,
-        ),
-        c("1 MB key", &["--model", "bigkey.toml", "model"], None, 2),
-    ]
+            };
+            (case, code)
+        })
+        .collect()
+}
+
+/// The `[actuator]` fixtures of [`FIXED_CASES`]: (file, the key refused, its value); the key is
+/// absent for the file in range.
+const ACTUATOR_FIXTURES: &[(&str, Option<&str>, &str)] = &[
+    ("act_gear0.toml", Some("gear_ratio"), "0.0"),
+    ("act_gearneg.toml", Some("gear_ratio"), "-100.0"),
+    ("act_gear308.toml", Some("gear_ratio"), "1e308"),
+    ("act_geartiny.toml", Some("gear_ratio"), "1e-320"),
+    ("act_rotornan.toml", Some("rotor_inertia"), "nan"),
+    ("act_rotor308.toml", Some("rotor_inertia"), "1e308"),
+    ("act_viscneg.toml", Some("viscous"), "-1.0"),
+    ("act_viscinf.toml", Some("viscous"), "inf"),
+    ("act_coul308.toml", Some("coulomb"), "1e308"),
+    ("act_peak0.toml", Some("peak_torque"), "0.0"),
+    ("act_ratednan.toml", Some("rated_torque"), "nan"),
+    ("act_speed308.toml", Some("max_speed"), "1e308"),
+    ("act_ratedpeak.toml", Some("rated_torque"), "2000.0"),
+    ("act_ok.toml", None, ""),
+];
+
+/// An `[actuator]` section with every key, `key` (if given) set to `value`.
+fn actuator_section(key: Option<&str>, value: &str) -> String {
+    let mut text = String::from("\n[actuator]\n");
+    for (k, v) in [
+        ("gear_ratio", "100.0"),
+        ("rotor_inertia", "1.2e-4"),
+        ("viscous", "2.0"),
+        ("coulomb", "5.0"),
+        ("rated_torque", "600.0"),
+        ("peak_torque", "1500.0"),
+        ("max_speed", "3.0"),
+    ] {
+        let v = if Some(k) == key { value } else { v };
+        text.push_str(&format!("{k} = {v}\n"));
+    }
+    text
 }
 
 /// A hostile number.
@@ -670,6 +506,9 @@ fn generated_case(rng: &mut ChaCha8Rng, dir: &Path, k: usize) -> Case {
         // Mutated model files, each used by a quick command.
         0 => {
             let mut text = rrs3::Model::default().to_toml();
+            if rng.random_bool(0.5) {
+                text += &actuator_section(None, "");
+            }
             let lines: Vec<String> = text.lines().map(str::to_string).collect();
             let keyed: Vec<usize> = (0..lines.len())
                 .filter(|&i| lines[i].contains(" = "))
@@ -946,6 +785,17 @@ fn hostile_inputs_end_with_exit_0_or_2_and_clean_outputs() {
             case.args
         );
         count.fetch_add(1, Ordering::Relaxed);
+    }
+    // Every refused [actuator] value is named with its key.
+    for &(name, key, value) in ACTUATOR_FIXTURES {
+        let Some(key) = key else { continue };
+        let o = run(&cwd, &s(&["--model", name, "model"]));
+        assert_eq!(o.code, Some(2), "{name}: {}", o.stderr);
+        assert!(
+            o.stderr.contains(&format!("actuator.{key} = ")),
+            "{name} ({key} = {value}): {}",
+            o.stderr
+        );
     }
     // The 1 MB key is cut in the message, the 3 ms and 1 s crossings refused alike.
     let o = run(&cwd, &s(&["--model", "bigkey.toml", "model"]));

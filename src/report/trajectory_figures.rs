@@ -153,8 +153,10 @@ pub fn drives_csv(actuator: &Actuator, samples: &[Sample]) -> String {
 /// The power balance Σ τ θ̇ + F·Ȯ7 = d/dt(T + V) along the trajectory: every term (the
 /// actuators' power, the power F·Ȯ7 of the constant external force `force` (N, base frame)
 /// at the platform centre, their sum, and the rate of change of the mechanical energy) and
-/// the residual.
-pub fn power_figure(samples: &[Sample], force: Vector3<f64>) -> Figure {
+/// the residual. With drives (`actuator`) the friction's dissipation
+/// Σ (b θ̇_i + f_c sign(θ̇_i)) θ̇_i (W, ≥ 0) is a term of its own, and the supply balances
+/// d/dt(T + V) (rotors included) plus the dissipation.
+pub fn power_figure(samples: &[Sample], force: Vector3<f64>, actuator: Option<&Actuator>) -> Figure {
     let t = times(samples);
     // F·Ȯ7 from the platform centre's velocity (Ȯ7x, Ȯ7y from the dependent rates, Ȯ7z
     // the task rate), independently of the residual.
@@ -170,15 +172,42 @@ pub fn power_figure(samples: &[Sample], force: Vector3<f64>) -> Figure {
     let power = Panel::new("Power", "t (s)", "P (W)")
         .series("Σ τ·θ̇ (actuators)", &t, &actuators)
         .series("F·Ȯ7 (external force)", &t, &external)
-        .series("Σ τ·θ̇ + F·Ȯ7", &t, &supplied)
-        .dashed("d(T+V)/dt", &t, &column(samples, |s| s.energy_rate));
-    let residual = Panel::new(
-        "Power-balance residual Σ τ·θ̇ + F·Ȯ7 − d(T+V)/dt",
-        "t (s)",
-        "residual (W)",
-    )
-    .series("residual", &t, &column(samples, |s| s.power_residual));
+        .series("Σ τ·θ̇ + F·Ȯ7", &t, &supplied);
+    let (power, residual_title) = match actuator {
+        None => (
+            power.dashed("d(T+V)/dt", &t, &column(samples, |s| s.energy_rate)),
+            "Power-balance residual Σ τ·θ̇ + F·Ȯ7 − d(T+V)/dt",
+        ),
+        Some(drive) => {
+            let friction = column(samples, |s| friction_power(drive, &s.theta[1]));
+            let demand: Vec<f64> = samples
+                .iter()
+                .zip(&friction)
+                .map(|(s, f)| s.energy_rate + f)
+                .collect();
+            (
+                power
+                    .series("Σ f(θ̇)·θ̇ (friction, dissipated)", &t, &friction)
+                    .dashed("d(T+V)/dt + Σ f(θ̇)·θ̇", &t, &demand),
+                "Power-balance residual Σ τ·θ̇ + F·Ȯ7 − d(T+V)/dt − Σ f(θ̇)·θ̇",
+            )
+        }
+    };
+    let residual = Panel::new(residual_title, "t (s)", "residual (W)").series(
+        "residual",
+        &t,
+        &column(samples, |s| s.power_residual),
+    );
     Figure::new("Power balance").panel(power).panel(residual)
+}
+
+/// Σ f(θ̇_i) θ̇_i (W): the power the drives' friction f(θ̇) = b θ̇ + f_c sign(θ̇) dissipates
+/// at joint rates θ̇ (rad/s).
+pub fn friction_power(drive: &Actuator, theta_dot: &Vector3<f64>) -> f64 {
+    theta_dot
+        .iter()
+        .map(|&w| drive.friction_torque(w) * w)
+        .sum()
 }
 
 /// The singularity measures along the trajectory (1 = far, 0 = singular).
@@ -254,7 +283,7 @@ mod tests {
         let model = Model::default();
         let samples =
             sample_trajectory(&model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
-        let fig = power_figure(&samples, model.external_force());
+        let fig = power_figure(&samples, model.external_force(), None);
         let series = fig.panels()[0].series_list();
         let names: Vec<&str> = series.iter().map(|s| s.name()).collect();
         assert_eq!(
@@ -279,5 +308,54 @@ mod tests {
         assert!(worst < 1e-9, "{worst}");
         assert!(peak_external > 10.0, "{peak_external}");
         assert_eq!(fig.panels()[1].series_list()[0].name(), "residual");
+    }
+
+    /// With drives the friction's dissipation is its own curve, computed here independently
+    /// from b θ̇ + f_c sign(θ̇) of the joint rates, and the supply equals the energy rate plus
+    /// the dissipation to 1e-9 of max(|d(T+V)/dt|, 1 W) at every sample (measured ~1e-13).
+    #[test]
+    fn power_figure_with_drives_shows_the_friction_and_balances() {
+        let drive = Actuator {
+            gear_ratio: 100.0,
+            rotor_inertia: 1.2e-4,
+            viscous: 2.0,
+            coulomb: 5.0,
+            ..Actuator::default()
+        };
+        let model = Model::default().with_actuator(Some(drive)).unwrap();
+        let samples =
+            sample_trajectory(&model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
+        let fig = power_figure(&samples, model.external_force(), model.actuator());
+        let series = fig.panels()[0].series_list();
+        let names: Vec<&str> = series.iter().map(|s| s.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "Σ τ·θ̇ (actuators)",
+                "F·Ȯ7 (external force)",
+                "Σ τ·θ̇ + F·Ȯ7",
+                "Σ f(θ̇)·θ̇ (friction, dissipated)",
+                "d(T+V)/dt + Σ f(θ̇)·θ̇"
+            ]
+        );
+        let mut worst = 0.0f64;
+        let mut peak_friction = 0.0f64;
+        for (k, s) in samples.iter().enumerate() {
+            let w = s.theta[1];
+            // b θ̇² + f_c |θ̇| per joint.
+            let by_hand: f64 = w.iter().map(|&v| 2.0 * v * v + 5.0 * v.abs()).sum();
+            let friction = series[3].points()[k].1;
+            assert!((friction - by_hand).abs() <= 1e-12 * by_hand.abs().max(1.0));
+            assert!(friction >= 0.0, "{friction}");
+            peak_friction = peak_friction.max(friction);
+            let (supplied, demand) = (series[2].points()[k].1, series[4].points()[k].1);
+            worst = worst.max((supplied - demand).abs() / s.energy_rate.abs().max(1.0));
+        }
+        assert!(worst < 1e-9, "{worst}");
+        assert!(peak_friction > 10.0, "{peak_friction}");
+        // Without friction the curve is absent and the figure is the one above.
+        let rigid = Model::default();
+        let plain = power_figure(&samples, rigid.external_force(), rigid.actuator());
+        assert_eq!(plain.panels()[0].series_list().len(), 4);
     }
 }

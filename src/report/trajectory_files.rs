@@ -97,7 +97,10 @@ pub fn write_trajectory_files(
         (platform_figure(&samples), "platform"),
         (joints_figure(&samples), "joints"),
         (torques_figure(&samples), "torques"),
-        (power_figure(&samples, model.external_force()), "power"),
+        (
+            power_figure(&samples, model.external_force(), model.actuator()),
+            "power",
+        ),
         (singularity_figure(&samples), "singularity"),
     ] {
         save_figure(&fig, dir, stem, &mut files)?;

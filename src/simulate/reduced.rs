@@ -149,7 +149,7 @@ impl<'a> ReducedModel<'a> {
             // The Coulomb friction of h regularised for integration (crate::actuator).
             let theta_dot = self.kinematics(x, x_dot)?.theta.rate(x_dot);
             for i in 0..3 {
-                h[i] += a.smooth_friction_torque(theta_dot[i]) - a.friction_torque(theta_dot[i]);
+                h[i] += a.smoothing_difference(theta_dot[i]);
             }
         }
         m.lu()

@@ -8,7 +8,11 @@
 //! The torques τ(t) = ID(x_d(t), ẋ_d(t), ẍ_d(t)) of the trajectory (virtual work), evaluated
 //! exactly at every integrator stage, drive the plant from the trajectory's start state. If
 //! forward and inverse dynamics are consistent, the simulated x(t) reproduces x_d(t) up to the
-//! integration error. Two facts shape the study:
+//! integration error. With Coulomb friction the replayed torques carry the plants' regularised
+//! friction f_c sat(θ̇/ε) instead of f_c sign(θ̇) ([`trajectory_torques`]): the trajectory
+//! starts and stops at rest, so every joint crosses the band |θ̇| < ε, where the exact sign
+//! would push the plant by up to f_c away from the motion it is meant to replay, and the
+//! open-loop-unstable machine amplifies that. Two facts shape the study:
 //!
 //! 1. *This machine is open-loop unstable along the default trajectory.* Holding torques
 //!    give it no stiffness, and gravity on the raised, tilted platform pushes it away from
@@ -40,6 +44,7 @@ use super::run::{
 };
 use crate::dynamics::virtual_work;
 use crate::kinematics::inverse::WorkingMode;
+use crate::kinematics::velocity::KinematicState;
 use crate::model::PlatformBody;
 use crate::multibody::forward_dynamics::DriftReport;
 use crate::multibody::manipulator::Manipulator;
@@ -118,14 +123,28 @@ impl std::str::FromStr for ControllerKind {
     }
 }
 
-/// The inverse-dynamics torques (virtual work, N·m) of the trajectory at time t.
+/// The feed-forward torques (N·m) of the trajectory at time t: the inverse dynamics (virtual
+/// work) of the plants' equations. Without Coulomb friction these are the inverse-dynamics
+/// torques; with it, the friction f_c sign(θ̇) of the inverse dynamics is replaced by the
+/// regularised f_c sat(θ̇/ε) the plants integrate ([`crate::actuator`]), so that the reference
+/// motion solves the plants' equations exactly and the replay is consistent (module docs).
+/// The two differ by at most f_c, and only while a joint's reference rate is within ε of 0.
 pub fn trajectory_torques(
     model: &Model,
     trajectory: &Trajectory,
     mode: WorkingMode,
     t: f64,
 ) -> Result<Vector3<f64>, KinematicsError> {
-    virtual_work::inverse_dynamics(model, &trajectory.state(t, mode))
+    let state = trajectory.state(t, mode);
+    let tau = virtual_work::inverse_dynamics(model, &state)?;
+    match model.actuator().filter(|a| a.coulomb != 0.0) {
+        None => Ok(tau),
+        Some(drive) => {
+            let ks = KinematicState::from_task(model, &state.x, &state.x_dot, mode)?;
+            let theta_dot = ks.theta.rate(&state.x_dot);
+            Ok(tau + theta_dot.map(|w| drive.smoothing_difference(w)))
+        }
+    }
 }
 
 /// The start state of a trajectory: x_d and ẋ_d at its first waypoint.

@@ -7,7 +7,10 @@ use nalgebra::Vector3;
 use rrs3::analysis::checks::relative_difference;
 use rrs3::analysis::{inverse_dynamics_batch, Method};
 use rrs3::dynamics::states_file::{read_states_file, STATE_COLUMNS};
+use rayon::prelude::*;
+use rrs3::actuator::Actuator;
 use rrs3::kinematics::inverse::WorkingMode;
+use rrs3::kinematics::velocity::KinematicState;
 use rrs3::state::{TaskPart, TaskState};
 use rrs3::Model;
 use serde_json::json;
@@ -22,13 +25,15 @@ Examples:
   rrs3 dynamics --z 0.9 --psi-x -10 --psi-y 15 --rates 0.1,20,-10 --accels 0.5,-50,80
 
 A states file has the header z,psi_x,psi_y,z_dot,psi_x_dot,psi_y_dot,z_ddot,psi_x_ddot,psi_y_ddot
-(m, rad, m/s, rad/s, m/s², rad/s²); the output repeats those columns and adds tau1,tau2,tau3 (N m).
-On the command line (--z, --psi-x, --psi-y, --rates, --accels) angles are in degrees.")]
+(m, rad, m/s, rad/s, m/s², rad/s²); the output repeats those columns and adds tau1,tau2,tau3 (N m),
+and with an [actuator] section the motor side motor_torque1..3 (tau/N, N m) and motor_speed1..3
+(N dtheta/dt, rad/s). On the command line (--z, --psi-x, --psi-y, --rates, --accels) angles are in degrees.")]
 pub struct Args {
     /// CSV file of task-space states (SI units), one state per row.
     #[arg(long, value_name = "IN.csv", requires = "out", conflicts_with_all = ["z", "psi_x", "psi_y", "tilt"])]
     pub states: Option<PathBuf>,
-    /// Output CSV file: the input columns plus tau1,tau2,tau3 (N·m).
+    /// Output CSV file: the input columns plus tau1,tau2,tau3 (N·m); with an `[actuator]`
+    /// section also motor_torque1..3 (τ/N, N·m) and motor_speed1..3 (N θ̇, rad/s).
     #[arg(long, value_name = "OUT.csv", requires = "states")]
     pub out: Option<PathBuf>,
     /// Inverse-dynamics method: virtual-work (analytic Jacobians), lagrange (Lagrange's
@@ -126,13 +131,28 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
         results.push((*m, m.inverse_dynamics(model, &state)?));
     }
     let forces = rrs3::dynamics::lagrange::solve(model, &state)?.sphere_forces;
+    // The motor side of the drives: τ/N of every method and N θ̇.
+    let motor = model
+        .actuator()
+        .map(|d| Ok::<_, anyhow::Error>((d, motor_speeds(model, d, &state)?)))
+        .transpose()?;
     if a.json {
         let mut map = serde_json::Map::new();
         for (m, tau) in &results {
             map.insert(m.name().to_string(), json!([tau.x, tau.y, tau.z]));
         }
         let sf: Vec<_> = forces.iter().map(|f| json!([f.x, f.y, f.z])).collect();
-        return print_json(&json!({"mode": a.mode.to_string(), "tau": map, "sphere_forces": sf}));
+        let mut out = json!({"mode": a.mode.to_string(), "tau": map, "sphere_forces": sf});
+        if let Some((d, speed)) = &motor {
+            let mut torque = serde_json::Map::new();
+            for (m, tau) in &results {
+                let t = motor_torques(d, tau);
+                torque.insert(m.name().to_string(), json!([t.x, t.y, t.z]));
+            }
+            out["motor_torque"] = torque.into();
+            out["motor_speed"] = json!([speed.x, speed.y, speed.z]);
+        }
+        return print_json(&out);
     }
     println!(
         "state: z = {z} m, psi = ({psi_x}, {psi_y}) deg; rates ({}, {}, {}) m/s, deg/s; accels ({}, {}, {}) m/s², deg/s²; mode {}",
@@ -161,6 +181,20 @@ fn run_one(model: &Model, a: &Args) -> Result<()> {
                 results[0].0.name()
             );
         }
+    }
+    if let Some((d, speed)) = &motor {
+        println!(
+            "motor side (gear ratio {}): torque tau/N (N m) by method, speed N dtheta/dt (rad/s)",
+            d.gear_ratio
+        );
+        for (m, tau) in &results {
+            let t = motor_torques(d, tau);
+            println!("{:<14} {:>16.9} {:>16.9} {:>16.9}", m.name(), t.x, t.y, t.z);
+        }
+        println!(
+            "{:<14} {:>16.9} {:>16.9} {:>16.9}",
+            "motor speed", speed.x, speed.y, speed.z
+        );
     }
     println!(
         "spherical-joint forces on the platform (N, base frame; from the Lagrange multipliers):"
@@ -198,13 +232,31 @@ fn run_file(
     bar.set_message(format!("{method}"));
     let torques = inverse_dynamics_batch(model, method, &states, |n| bar.inc(n as u64));
     bar.finish_and_clear();
+    // With drives, the motor side of every row: N θ̇ from the joint rates of the state.
+    let drive = model.actuator();
+    let speeds: Vec<_> = match drive {
+        Some(d) => states
+            .par_iter()
+            .map(|s| motor_speeds(model, d, s).ok())
+            .collect(),
+        None => Vec::new(),
+    };
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header: Vec<&str> = STATE_COLUMNS.to_vec();
     header.extend(["tau1", "tau2", "tau3"]);
+    if drive.is_some() {
+        header.extend(MOTOR_COLUMNS);
+    }
     w.write_record(&header)?;
     for (row, (s, tau)) in states.iter().zip(torques).enumerate() {
         let tau = tau.with_context(|| format!("{}, row {}", input.display(), row + 1))?;
-        let values = [s.x, s.x_dot, s.x_ddot, tau];
+        let mut values = vec![s.x, s.x_dot, s.x_ddot, tau];
+        if let Some(d) = drive {
+            // The torques exist, so the state's kinematics do.
+            let speed = speeds[row]
+                .with_context(|| format!("{}, row {}: no joint rates", input.display(), row + 1))?;
+            values.extend([motor_torques(d, &tau), speed]);
+        }
         w.write_record(values.iter().flat_map(|v| v.iter()).map(|x| x.to_string()))?;
     }
     let bytes = w.into_inner().context("cannot finish the CSV")?;
@@ -215,4 +267,30 @@ fn run_file(
         out.display()
     );
     Ok(())
+}
+
+/// The motor-side columns of a states-file output with drives, as in `drives.csv` of
+/// `rrs3 trajectory`: τ/N (N·m) and N θ̇ (rad/s) per actuator.
+const MOTOR_COLUMNS: [&str; 6] = [
+    "motor_torque1",
+    "motor_torque2",
+    "motor_torque3",
+    "motor_speed1",
+    "motor_speed2",
+    "motor_speed3",
+];
+
+/// τ_i / N (N·m) of joint-side torques τ (N·m).
+fn motor_torques(drive: &Actuator, tau: &Vector3<f64>) -> Vector3<f64> {
+    tau.map(|t| drive.motor_torque(t))
+}
+
+/// N θ̇_i (rad/s) at a task state, θ̇ = J_θ ẋ of its kinematics.
+fn motor_speeds(
+    model: &Model,
+    drive: &Actuator,
+    s: &TaskState,
+) -> Result<Vector3<f64>, rrs3::KinematicsError> {
+    let ks = KinematicState::from_task(model, &s.x, &s.x_dot, s.mode)?;
+    Ok(ks.theta.rate(&s.x_dot).map(|w| drive.motor_speed(w)))
 }

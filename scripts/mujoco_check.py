@@ -44,6 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -342,22 +343,48 @@ class Mechanism:
         # Motors: actuator force = gain * ctrl with gain 1.
         return dense.T * m.actuator_gainprm[:, 0]
 
-    def inverse_dynamics(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def inverse_dynamics(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray,
+                         friction: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Actuator torques tau (N m) and connect forces lambda (N) that produce qacc:
-        M qacc + c = B^T tau + J^T lambda + J_O7^T F_ext + qfrc_passive (12 x 12 solve)."""
+        (M + armature) qacc + c = B^T tau + J^T lambda + J_O7^T F_ext + qfrc_passive
+        (+ friction, a joint-space friction-loss force) (12 x 12 solve)."""
         m, d = self.m, self.d
         self.forward(qpos, qvel)
         J = self.constraint_jacobian()
         Bt = self.actuator_matrix()
         jacp = np.zeros((3, m.nv))
         mujoco.mj_jac(m, d, jacp, None, d.xpos[self.platform], self.platform)
+        passive = d.qfrc_passive.copy()  # joint damping -b qvel (drives), else 0
         d.qacc[:] = qacc
         lhs = np.zeros(m.nv)
         mujoco.mj_rne(m, d, 1, lhs)  # M qacc + c(q, qvel), gravity included
-        rhs = lhs - jacp.T @ self.force - d.qfrc_passive
+        # The armature (reflected rotor inertia) is in MuJoCo's joint-space inertia qM but not
+        # in the bodies mj_rne sums over: armature * qacc (zero without drives).
+        lhs = lhs + m.dof_armature * qacc
+        rhs = lhs - jacp.T @ self.force - passive
+        if friction is not None:
+            rhs = rhs - friction
         A = np.hstack([Bt, J.T])
         sol = np.linalg.solve(A, rhs)
         return sol[:3], sol[3:]
+
+    def friction_loss(self, qpos: np.ndarray, qvel: np.ndarray, ctrl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo's friction-loss forces (its DOF friction constraint rows, solved by its own
+        constraint solver in mj_forward) at (qpos, qvel) under actuator torques ctrl and the
+        external force: the joint-space force J_fr^T f (nv) and the row forces f, one per
+        actuated hinge in theta order."""
+        m, d = self.m, self.d
+        self.forward(qpos, qvel)
+        d.ctrl[:] = ctrl
+        self.apply_external_force()
+        mujoco.mj_forward(m, d)
+        rows = np.nonzero(d.efc_type[:d.nefc] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF)[0]
+        J = np.array(d.efc_J[:d.nefc * m.nv]).reshape(d.nefc, m.nv)[rows]
+        f = np.array(d.efc_force[rows])
+        order = [int(np.argmax(np.abs(J[k]))) for k in range(len(rows))]
+        f_by_dof = {dof: f[k] for k, dof in enumerate(order)}
+        f_theta = np.array([f_by_dof.get(v, 0.0) for v in self.theta_v])
+        return J.T @ f, f_theta
 
     def torques_for_task_state(self, ik: dict, state: np.ndarray) -> tuple[np.ndarray, dict]:
         qpos = self.qpos_from_ik(ik)
@@ -648,8 +675,8 @@ def simulate(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, tau_grid: np.ndarray
     return {"times": np.arange(n + 1) * h, "deviation": dev, "gap": gap}
 
 
-def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
-    """Check (c)."""
+def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, full_run: bool = True) -> dict:
+    """Check (c) (and, for the drives, (d); without the uninterrupted run if not full_run)."""
     h1 = traj.timestep()
     h2 = h1 / 2
     n2 = int(round(traj.duration / h2))
@@ -685,11 +712,14 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
     rigid_max = np.max(np.abs(rigid), axis=0)
     ratio = float(np.max(coarse_max) / np.max(fine_max))
     # The uninterrupted open-loop run.
-    full = simulate(mech, rrs3, traj, tau_fine, h2, None)
-    drift = np.max(np.abs(full["deviation"]), axis=1)
-    t_full = full["times"]
+    if full_run:
+        full = simulate(mech, rrs3, traj, tau_fine, h2, None)
+        drift = np.max(np.abs(full["deviation"]), axis=1)
+        t_full = full["times"]
 
     def first_time_over(level):
+        if not full_run:
+            return None
         over = np.nonzero(~(drift <= level))[0]
         return float(t_full[over[0]]) if len(over) else None
     mech.m.opt.timestep = h1
@@ -710,6 +740,168 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory) -> dict:
                           and RATIO_RANGE[0] <= ratio <= RATIO_RANGE[1]
                           and err <= INTERPOLATION_TOL)
     return info
+
+
+# --------------------------------------------------------------------------------------------
+# Checks (d) and (e): the drives
+#
+# The model checked is given the drive DRIVE in an [actuator] section (or keeps its own), and
+# rrs3 export-mjcf writes it on the actuated hinges theta_i as armature = N^2 J_m, damping = b
+# and frictionloss = f_c. Two variants are checked: without Coulomb friction (f_c = 0) and
+# with it.
+#
+# (d) armature and damping are exact in MuJoCo (armature enters its joint-space inertia,
+#     damping its passive force -b qvel), so the torques of (b) and the windowed simulation of
+#     (c) must agree at the same tolerances: TORQUE_REL_TOL, RAW_TOL, RIGID_TOL, RATIO_RANGE.
+#     The simulation covers the first DRIVE_DURATION seconds of the trajectory (two stops at
+#     rest included) to keep the run time modest.
+# (e) Coulomb friction. MuJoCo's frictionloss is a constraint row per hinge, solved with the
+#     connect rows: its force f is bounded by |f| <= f_c and otherwise pushes the hinge's
+#     acceleration towards aref = -b_f qvel with b_f = 2/(dmax tc) from the joint's
+#     solreffriction/solimpfriction (MuJoCo's defaults (0.02, 1) and (0.9, 0.95, ...):
+#     b_f ~ 105 /s), with the regulariser R = (1 - d)/d A (d = 0.9). Away from rest the row
+#     saturates, f = -f_c sign(qvel) exactly, and the torques must agree at TORQUE_REL_TOL
+#     (checked on the random states of (d), where every row must be saturated). Near rest the
+#     row is a stiff damper instead of Coulomb's law (a soft stiction) -- the joint is held
+#     while |theta_ddot + b_f theta_dot| < R f_c, about 0.1 rad/s^2 here -- so a simulation
+#     driven by rrs3's torques (f_c sign(theta_dot), 0 at rest) departs from the trajectory
+#     around each stop by more than the connect softness of (c). Its windowed deviation is
+#     bounded by COULOMB_SIM_TOL, the largest seen (3.3e-6 m|rad at h/2, two runs) with a
+#     margin of 3; a missing or wrong-sign f_c = 5 N m would move a 0.2 s window by ~1e-2 rad.
+
+DRIVE = {"gear_ratio": 100.0, "rotor_inertia": 1.2e-4, "viscous": 2.0, "coulomb": 5.0}
+DRIVE_STATES = 60  # random states of (d) and (e)
+DRIVE_DURATION = 3.0  # s of the trajectory simulated in (d) and (e)
+COULOMB_SIM_TOL = 1e-3  # m, rad: windowed deviation of (e) at step h
+SATURATION_REL = 1e-9  # a friction-loss row follows Coulomb's law when |f + f_c sign(qvel)| <= this f_c
+BAND_MARGIN = 1.5  # rows off Coulomb's law must have |theta_dot| <= this |theta_ddot| / b_f
+
+
+def drive_models(rrs3: Rrs3, workdir: Path) -> dict:
+    """Model files of the checked model with drives: {"viscous": f_c = 0, "coulomb": f_c > 0},
+    the drive the model's own [actuator] section (if it has one, with its f_c or DRIVE's if that
+    is 0) or DRIVE, and the drive used."""
+    text = rrs3.run("model")
+    own = tomllib.loads(text).get("actuator")
+    drive = dict(DRIVE)
+    if own:
+        drive.update({k: float(own[k]) for k in DRIVE if k in own})
+        if drive["coulomb"] == 0.0:
+            drive["coulomb"] = DRIVE["coulomb"]
+    # The model without its [actuator] section (the section runs to the next one or the end).
+    kept, inside = [], False
+    for line in text.splitlines():
+        if line.strip().startswith("["):
+            inside = line.strip() == "[actuator]"
+        if not inside:
+            kept.append(line)
+    base = "\n".join(kept) + "\n"
+    files = {}
+    for name, coulomb in (("viscous", 0.0), ("coulomb", drive["coulomb"])):
+        section = "\n[actuator]\n" + "".join(
+            f"{k} = {v!r}\n" for k, v in {**drive, "coulomb": coulomb}.items())
+        path = workdir / f"drives_{name}.toml"
+        path.write_text(base + section)
+        files[name] = path
+    return {"files": files, "drive": drive}
+
+
+def check_drive_torques(mech_v: Mechanism, rrs3_v: Rrs3, mech_c: Mechanism, rrs3_c: Rrs3,
+                        rng: np.random.Generator, n: int, f_c: float) -> dict:
+    """Checks (d) and (e), torques: MuJoCo's inverse dynamics (armature, damping, and for the
+    Coulomb model the friction-loss forces of its own solve at the state under rrs3's torques)
+    against every method of rrs3 dynamics, on n random states in mode ooo."""
+    mode = "ooo"
+    rows = []
+    while len(rows) < n:
+        s = random_states(rng, 1)[0]
+        try:
+            rows.append((s, rrs3_v.ik(s[:3], mode)))
+        except CheckFailed as e:
+            if "unreachable" not in str(e):
+                raise
+    states = np.array([r[0] for r in rows])
+    worst = {"viscous": {m: 0.0 for m in METHODS}, "coulomb": {m: 0.0 for m in METHODS}}
+    # MuJoCo's friction-loss damping rate b_f = 2 / (dmax tc) of the actuated hinges.
+    tc = float(mech_c.m.dof_solref[mech_c.theta_v[0], 0])
+    dmax = float(mech_c.m.dof_solimp[mech_c.theta_v[0], 1])
+    b_f = 2.0 / (dmax * tc)
+    coulomb_rows, other_rows, outside_band, other_worst = 0, 0, 0, 0.0
+    for name, mech, rrs3 in (("viscous", mech_v, rrs3_v), ("coulomb", mech_c, rrs3_c)):
+        ours = {m: rrs3.dynamics(states, mode, m) for m in METHODS}
+        for k, (s, ik) in enumerate(rows):
+            qpos = mech.qpos_from_ik(ik)
+            qvel, psi_z_dot = mech.solve_qvel(qpos, s[3:6])
+            qacc = mech.solve_qacc(qpos, qvel, psi_z_dot, s[3:6], s[6:9])
+            friction = None
+            coulomb_law = True
+            if name == "coulomb":
+                friction, f_theta = mech.friction_loss(qpos, qvel, ours["lagrange"][k])
+                theta_dot, theta_ddot = qvel[mech.theta_v], qacc[mech.theta_v]
+                law = np.abs(f_theta + f_c * np.sign(theta_dot)) <= SATURATION_REL * f_c
+                coulomb_rows += int(np.sum(law))
+                other_rows += int(np.sum(~law))
+                # Rows off Coulomb's law must be inside the band |theta_dot| < |theta_ddot|/b_f.
+                outside_band += int(np.sum(~law & (np.abs(theta_dot) > BAND_MARGIN * np.abs(theta_ddot) / b_f)))
+                coulomb_law = bool(np.all(law))
+            tau_mj, _ = mech.inverse_dynamics(qpos, qvel, qacc, friction)
+            for method, tau in ours.items():
+                err = float(np.max(np.abs(tau_mj - tau[k])))
+                if coulomb_law:
+                    worst[name][method] = max(worst[name][method], err / np.max(np.abs(tau[k])))
+                else:
+                    other_worst = max(other_worst, err)
+    return {"states": n, "mode": mode,
+            "viscous_torque_rel_err_by_method": worst["viscous"],
+            "coulomb_torque_rel_err_by_method": worst["coulomb"],
+            "friction_damping_rate_per_s": b_f,
+            "friction_rows_coulomb": coulomb_rows,
+            "friction_rows_soft": other_rows,
+            "friction_rows_soft_outside_band": outside_band,
+            "soft_state_torque_diff_max_nm": other_worst,
+            "passed": (max(worst["viscous"].values()) <= TORQUE_REL_TOL
+                       and max(worst["coulomb"].values()) <= TORQUE_REL_TOL
+                       and outside_band == 0 and other_worst <= 2 * f_c * (1 + SATURATION_REL)
+                       and coulomb_rows >= other_rows)}
+
+
+def head_of(traj: Trajectory, duration: float) -> Trajectory:
+    """The first `duration` seconds of a trajectory (whole samples)."""
+    k = int(np.searchsorted(traj.times, duration + 1e-9, side="right"))
+    torques = None if traj.torques is None else traj.torques[:k]
+    return Trajectory(f"{traj.name}, first {traj.times[k - 1]:.2f} s", traj.mode,
+                      traj.times[:k], traj.samples[:k], torques)
+
+
+def check_drive_simulation(mech: Mechanism, rrs3: Rrs3, workdir: Path) -> dict:
+    """Check (d), simulation: the windowed runs of (c) over the first DRIVE_DURATION seconds of
+    the trajectory, on the model with armature and damping."""
+    traj = head_of(trajectory_from_rrs3(rrs3, workdir), DRIVE_DURATION)
+    return check_simulation(mech, rrs3, traj, full_run=False)
+
+
+def check_coulomb_simulation(mech: Mechanism, rrs3: Rrs3, rrs3_viscous: Rrs3, workdir: Path) -> dict:
+    """Check (e), simulation: MuJoCo with friction loss, driven by rrs3's torques (f_c sign) in
+    WINDOW-second windows over the first DRIVE_DURATION seconds at step h, must stay within
+    COULOMB_SIM_TOL of the trajectory; driven by the torques without the Coulomb term (those of
+    the f_c = 0 model) it must not (the check sees the friction)."""
+    traj = head_of(trajectory_from_rrs3(rrs3, workdir), DRIVE_DURATION)
+    h = traj.timestep()
+    n = int(round(traj.duration / h))
+    grid = traj.states(np.arange(2 * n + 1) * (0.5 * h))
+    names = ["z_m", "psi_x_rad", "psi_y_rad"]
+    out = {"trajectory": traj.name, "duration_s": traj.duration, "window_s": WINDOW,
+           "timestep_s": h, "coulomb_tol": COULOMB_SIM_TOL,
+           "friction_solref": [float(v) for v in mech.m.dof_solref[mech.theta_v[0]]],
+           "friction_solimp": [float(v) for v in mech.m.dof_solimp[mech.theta_v[0]]]}
+    for key, runner in (("deviation_max", rrs3), ("deviation_max_without_coulomb", rrs3_viscous)):
+        run = simulate(mech, rrs3, traj, runner.dynamics(grid, traj.mode), h, WINDOW)
+        out[key] = dict(zip(names, map(float, np.max(np.abs(run["deviation"]), axis=0))))
+    mech.m.opt.timestep = h
+    mech.m.eq_solref[:, 0] = 2 * h
+    w, wo = max(out["deviation_max"].values()), max(out["deviation_max_without_coulomb"].values())
+    out["passed"] = bool(w <= COULOMB_SIM_TOL < wo)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -772,6 +964,45 @@ def main(argv=None) -> int:
                   f"open-loop growth rate up to {c['growth_rate_max_per_s']:.1f} /s, uninterrupted "
                   f"run drifts {drift_text}: {'ok' if c['passed'] else 'FAILED'}")
             ok = a["passed"] and b["passed"] and c["passed"]
+            # (d), (e): the drives.
+            dm = drive_models(rrs3, Path(tmp))
+            summary["drive"] = dm["drive"]
+            mechs, runners = {}, {}
+            for name, path in dm["files"].items():
+                runners[name] = Rrs3(args.rrs3, path)
+                xml_d = Path(tmp, f"drives_{name}.xml")
+                runners[name].export_mjcf(xml_d)
+                mechs[name] = Mechanism(xml_d)
+            f_c = dm["drive"]["coulomb"]
+            dt = check_drive_torques(mechs["viscous"], runners["viscous"], mechs["coulomb"],
+                                     runners["coulomb"], rng, DRIVE_STATES, f_c)
+            dv = check_drive_simulation(mechs["viscous"], runners["viscous"], Path(tmp, "dv"))
+            summary["checks"]["d_drive_torques"] = dt
+            summary["checks"]["d_drive_simulation"] = dv
+            vt, ct = dt["viscous_torque_rel_err_by_method"], dt["coulomb_torque_rel_err_by_method"]
+            wv = dv["windowed_deviation_max_h_half"]
+            drive = dm["drive"]
+            print(f"(d) drives (armature {drive['gear_ratio']**2 * drive['rotor_inertia']:g} kg m^2, "
+                  f"damping {drive['viscous']:g} N m s/rad): torques, {dt['states']} random states, max rel. "
+                  f"difference {max(vt.values()):.2e} (Lagrange {vt['lagrange']:.2e}, virtual work "
+                  f"{vt['virtual-work']:.2e}, multibody {vt['multibody']:.2e}; tol {TORQUE_REL_TOL:.0e}); "
+                  f"simulation, {dv['duration_s']:.2f} s in {WINDOW} s windows: max deviation "
+                  f"{max(wv.values()):.1e} m|rad (tol {RAW_TOL:.0e}), h -> h/2 ratio {dv['softness_ratio']:.2f}, "
+                  f"rigid-loop limit {max(dv['rigid_limit_deviation_max'].values()):.1e} (tol {RIGID_TOL:.0e}): "
+                  f"{'ok' if dt_ok(dt, 'viscous') and dv['passed'] else 'FAILED'}")
+            de = check_coulomb_simulation(mechs["coulomb"], runners["coulomb"], runners["viscous"],
+                                          Path(tmp, "dc"))
+            summary["checks"]["e_coulomb_simulation"] = de
+            we, wo = max(de["deviation_max"].values()), max(de["deviation_max_without_coulomb"].values())
+            print(f"(e) Coulomb friction (frictionloss {f_c:g} N m, solreffriction {de['friction_solref']}, "
+                  f"b_f {dt['friction_damping_rate_per_s']:.0f} /s): torques where MuJoCo's row follows "
+                  f"Coulomb's law ({dt['friction_rows_coulomb']} of {dt['friction_rows_coulomb'] + dt['friction_rows_soft']} rows), "
+                  f"max rel. difference {max(ct.values()):.2e} (tol {TORQUE_REL_TOL:.0e}); the other rows "
+                  f"in the band |theta_dot| < {BAND_MARGIN} |theta_ddot|/b_f: {dt['friction_rows_soft'] - dt['friction_rows_soft_outside_band']} of {dt['friction_rows_soft']}; "
+                  f"simulation, {de['duration_s']:.2f} s in {WINDOW} s windows at h: max deviation {we:.1e} m|rad "
+                  f"(tol {COULOMB_SIM_TOL:.0e}; without rrs3's Coulomb term {wo:.1e}): "
+                  f"{'ok' if dt_ok(dt, 'coulomb') and de['passed'] else 'FAILED'}")
+            ok = ok and dt["passed"] and dv["passed"] and de["passed"]
     except (CheckFailed, OSError, ValueError) as e:
         print(f"mujoco_check: {e}", file=sys.stderr)
         summary["error"] = str(e)
@@ -785,6 +1016,14 @@ def main(argv=None) -> int:
     os.replace(tmp_json, args.json)
     print(f"mujoco_check: {'passed' if ok else 'FAILED'} in {summary['runtime_s']:.1f} s; summary in {args.json}")
     return 0 if ok else 1
+
+
+def dt_ok(dt: dict, name: str) -> bool:
+    """Whether the torques of drive variant `name` of check (d)/(e) passed."""
+    worst = max(dt[f"{name}_torque_rel_err_by_method"].values())
+    if name == "viscous":
+        return worst <= TORQUE_REL_TOL
+    return dt["passed"]
 
 
 def model_fingerprint(toml_text: str) -> str:
@@ -842,6 +1081,35 @@ def summary_table(checks: dict) -> list:
             f"{lo:g} to {hi:g}", lo <= r <= hi)
         row("(c) simulation", "open-loop growth rate (information)", c["growth_rate_max_per_s"],
             "1/s")
+    d = checks.get("d_drive_torques")
+    if d:
+        for variant, label in (("viscous", "(d) drives"), ("coulomb", "(e) Coulomb friction")):
+            e = max(d[f"{variant}_torque_rel_err_by_method"].values())
+            row(label, f"torques, MuJoCo vs rrs3, worst relative difference ({d['states']} states)",
+                e, "", f"≤ {TORQUE_REL_TOL:.0e}", e <= TORQUE_REL_TOL)
+        u = d["friction_rows_soft_outside_band"]
+        row("(e) Coulomb friction", "friction-loss rows off Coulomb's law outside the band "
+            f"|θ̇| < {BAND_MARGIN}·|θ̈|/b_f (of {d['friction_rows_soft']})", u, "", "0", u == 0)
+    dv = checks.get("d_drive_simulation")
+    if dv:
+        w = max(dv["windowed_deviation_max_h_half"].values())
+        row("(d) drives", f"deviation, step h/2, {dv['window_s']} s windows, {dv['duration_s']:.1f} s",
+            w, "m|rad", f"≤ {dv['raw_tol']:.0e}", w <= dv["raw_tol"])
+        r = max(dv["rigid_limit_deviation_max"].values())
+        row("(d) drives", "deviation extrapolated to rigid constraints", r, "m|rad",
+            f"≤ {dv['rigid_limit_tol']:.0e}", r <= dv["rigid_limit_tol"])
+        lo, hi = dv["ratio_range"]
+        row("(d) drives", "deviation ratio step h to h/2 (4 expected)", dv["softness_ratio"], "",
+            f"{lo:g} to {hi:g}", lo <= dv["softness_ratio"] <= hi)
+    de = checks.get("e_coulomb_simulation")
+    if de:
+        w = max(de["deviation_max"].values())
+        row("(e) Coulomb friction", f"deviation, step h, {de['window_s']} s windows, "
+            f"{de['duration_s']:.1f} s", w, "m|rad", f"≤ {de['coulomb_tol']:.0e}",
+            w <= de["coulomb_tol"])
+        wo = max(de["deviation_max_without_coulomb"].values())
+        row("(e) Coulomb friction", "the same without rrs3's Coulomb term", wo, "m|rad",
+            f"> {de['coulomb_tol']:.0e}", wo > de["coulomb_tol"])
     return rows
 
 

@@ -118,7 +118,10 @@ fn open_loop_replay_runs_on_the_drives() {
             let run = replay_piecewise(&model, &traj, MODE, engine, 1000.0, 1).unwrap();
             assert!(run.completed());
             let e = run.max_abs_error();
-            eprintln!("open-loop replay, coulomb {coulomb} N m, {engine:?}: error {e}");
+            eprintln!(
+                "open-loop replay, coulomb {coulomb} N m, {engine:?}: error {:?}",
+                e.as_slice()
+            );
             assert!(
                 e.x <= 1e-6 && e.y.max(e.z) <= 1.5e-5,
                 "{coulomb} {engine:?}: {e}"

@@ -24,6 +24,11 @@ Checks (each prints one line; the script exits non-zero if any fails):
 (c) forward simulation: MuJoCo's own integrator (RK4), driven open loop by rrs3's torques
     (`rrs3 dynamics` along the default trajectory of `rrs3 trajectory`) and the external force,
     must follow the trajectory: see the comment above WINDOW for the bounds and why.
+(d) drives: the model with an [actuator] section without Coulomb friction (armature = N^2 J_m,
+    damping = b): the torques of (b) and the windowed simulation of (c) at their tolerances.
+(e) Coulomb friction (frictionloss = f_c), a soft constraint in MuJoCo: the torques where its
+    rows follow Coulomb's law at the tolerance of (b), and the simulation within its own
+    bound; see the comment above DRIVE for the bounds and why.
 
 A JSON summary is written to out/mujoco_check.json (or --json PATH): the model checked (file
 name and the fingerprint of its canonical TOML, which `rrs3 paper` compares with the model it
@@ -745,34 +750,42 @@ def check_simulation(mech: Mechanism, rrs3: Rrs3, traj: Trajectory, full_run: bo
 # --------------------------------------------------------------------------------------------
 # Checks (d) and (e): the drives
 #
-# The model checked is given the drive DRIVE in an [actuator] section (or keeps its own), and
-# rrs3 export-mjcf writes it on the actuated hinges theta_i as armature = N^2 J_m, damping = b
-# and frictionloss = f_c. Two variants are checked: without Coulomb friction (f_c = 0) and
-# with it.
+# The model checked is given the drive DRIVE in an [actuator] section (or keeps its own, with
+# DRIVE's f_c if its own is 0), and rrs3 export-mjcf writes it on the actuated hinges theta_i
+# as armature = N^2 J_m, damping = b and frictionloss = f_c. Two variants are checked: without
+# Coulomb friction (f_c = 0) and with it.
 #
-# (d) armature and damping are exact in MuJoCo (armature enters its joint-space inertia,
+# (d) armature and damping are exact in MuJoCo (armature enters its joint-space inertia qM --
+#     not the bodies mj_rne sums over, so the inverse dynamics adds armature * qacc -- and
 #     damping its passive force -b qvel), so the torques of (b) and the windowed simulation of
 #     (c) must agree at the same tolerances: TORQUE_REL_TOL, RAW_TOL, RIGID_TOL, RATIO_RANGE.
 #     The simulation covers the first DRIVE_DURATION seconds of the trajectory (two stops at
 #     rest included) to keep the run time modest.
-# (e) Coulomb friction. MuJoCo's frictionloss is a constraint row per hinge, solved with the
-#     connect rows: its force f is bounded by |f| <= f_c and otherwise pushes the hinge's
-#     acceleration towards aref = -b_f qvel with b_f = 2/(dmax tc) from the joint's
+# (e) Coulomb friction. MuJoCo's frictionloss is a soft constraint row per hinge, solved with
+#     the connect rows: its force f is bounded by |f| <= f_c and otherwise drives the hinge's
+#     acceleration towards aref = -b_f qvel, with b_f = 2/(dmax tc) from the joint's
 #     solreffriction/solimpfriction (MuJoCo's defaults (0.02, 1) and (0.9, 0.95, ...):
-#     b_f ~ 105 /s), with the regulariser R = (1 - d)/d A (d = 0.9). Away from rest the row
-#     saturates, f = -f_c sign(qvel) exactly, and the torques must agree at TORQUE_REL_TOL
-#     (checked on the random states of (d), where every row must be saturated). Near rest the
-#     row is a stiff damper instead of Coulomb's law (a soft stiction) -- the joint is held
-#     while |theta_ddot + b_f theta_dot| < R f_c, about 0.1 rad/s^2 here -- so a simulation
-#     driven by rrs3's torques (f_c sign(theta_dot), 0 at rest) departs from the trajectory
-#     around each stop by more than the connect softness of (c). Its windowed deviation is
-#     bounded by COULOMB_SIM_TOL, the largest seen (3.3e-6 m|rad at h/2, two runs) with a
-#     margin of 3; a missing or wrong-sign f_c = 5 N m would move a 0.2 s window by ~1e-2 rad.
+#     b_f = 105 /s) and the regulariser R = (1 - d)/d A (d = 0.9). Saturated, it is
+#     f = -f_c sign(a + b_f theta_dot), a the hinge's acceleration without the row: Coulomb's
+#     law for the rate about 1/b_f = 9.5 ms ahead rather than the present one; unsaturated,
+#     near rest, it is a stiff damper (a soft stiction). So:
+#   * torques: on the random states of (d), wherever every row follows Coulomb's law
+#     (f = -f_c sign(theta_dot) to SATURATION_REL), MuJoCo's inverse dynamics with its own
+#     friction-loss forces must agree with rrs3 at TORQUE_REL_TOL; every other row must lie in
+#     the band |theta_dot| <= BAND_MARGIN |theta_ddot| / b_f, and they must be the minority
+#     (3 of 180 rows seen);
+#   * simulation: MuJoCo with friction loss, driven by rrs3's torques (f_c sign(theta_dot),
+#     0 at rest) in WINDOW-second windows over the first DRIVE_DURATION seconds (two stops at
+#     rest), departs from the trajectory around the stops by the friction's softness, not the
+#     connect softness of (c): 3.6e-4 rad, the same at h and h/2 (3.62e-4, 3.63e-4). The
+#     bound COULOMB_SIM_TOL = 1e-3 leaves a margin of about 3; the same run driven by the
+#     torques without rrs3's Coulomb term (those of the f_c = 0 model) deviates by 8.6e-3 and
+#     must exceed the bound, so the check sees the friction and its sign.
 
 DRIVE = {"gear_ratio": 100.0, "rotor_inertia": 1.2e-4, "viscous": 2.0, "coulomb": 5.0}
 DRIVE_STATES = 60  # random states of (d) and (e)
 DRIVE_DURATION = 3.0  # s of the trajectory simulated in (d) and (e)
-COULOMB_SIM_TOL = 1e-3  # m, rad: windowed deviation of (e) at step h
+COULOMB_SIM_TOL = 1e-3  # m, rad: windowed deviation of (e) at step h (seen 3.6e-4)
 SATURATION_REL = 1e-9  # a friction-loss row follows Coulomb's law when |f + f_c sign(qvel)| <= this f_c
 BAND_MARGIN = 1.5  # rows off Coulomb's law must have |theta_dot| <= this |theta_ddot| / b_f
 

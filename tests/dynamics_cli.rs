@@ -630,3 +630,72 @@ fn bad_options_fail_with_one_line() {
         fails(args);
     }
 }
+
+/// With an `[actuator]` section a states file's output adds the motor side, the columns of
+/// `drives.csv` of `rrs3 trajectory`: τ/N from the written torques (exactly) and N θ̇ with θ̇
+/// from Lagrange's own coordinate solve (to 1e-9 relative); the one-state JSON adds
+/// `motor_torque` (per method) and `motor_speed`, and the terminal output their lines.
+#[test]
+fn with_drives_the_motor_side_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let drive = rrs3::actuator::Actuator {
+        gear_ratio: 50.0,
+        rotor_inertia: 2e-4,
+        viscous: 1.5,
+        coulomb: 4.0,
+        ..Default::default()
+    };
+    let model = Model::default().with_actuator(Some(drive)).unwrap();
+    let model_path = dir.path().join("drives.toml");
+    std::fs::write(&model_path, model.to_toml()).unwrap();
+    let model_arg = model_path.to_str().unwrap();
+    let (states, text) = states_file(SEED + 9, 50, &model, WorkingMode::OOO);
+    let input = dir.path().join("states.csv");
+    std::fs::write(&input, text).unwrap();
+    let out = dir.path().join("out.csv");
+    run_file(&input, &out, &["--model", model_arg]);
+    let (header, rows) = read_output(&out);
+    let mut want = expected_header();
+    for side in ["motor_torque", "motor_speed"] {
+        want.extend((1..=3).map(|i| format!("{side}{i}")));
+    }
+    assert_eq!(header, want);
+    for (k, (row, s)) in rows.iter().zip(&states).enumerate() {
+        assert_eq!(row.len(), 18);
+        let tau = Method::VirtualWork.inverse_dynamics(&model, s).unwrap();
+        let theta_dot = lagrange::coordinates(&model, s).unwrap().q_dot;
+        for i in 0..3 {
+            assert!((row[9 + i] - tau[i]).abs() <= 1e-12 * tau.norm(), "row {k}");
+            assert_eq!(row[12 + i], row[9 + i] / 50.0, "row {k}");
+            let speed = 50.0 * theta_dot[i];
+            assert!(
+                (row[15 + i] - speed).abs() <= 1e-9 * speed.abs().max(1.0),
+                "row {k}: {} vs {speed}",
+                row[15 + i]
+            );
+        }
+    }
+    let one = [
+        "--model", model_arg, "dynamics", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15",
+        "--rates", "0.1,20,-10", "--accels", "0.5,-50,80",
+    ];
+    let json = rrs3().args(one).arg("--json").output().unwrap();
+    assert!(json.status.success());
+    let v: Value = serde_json::from_slice(&json.stdout).unwrap();
+    for m in Method::ALL {
+        let tau = &v["tau"][m.name()];
+        let motor = &v["motor_torque"][m.name()];
+        for i in 0..3 {
+            assert_eq!(motor[i].as_f64().unwrap(), tau[i].as_f64().unwrap() / 50.0);
+        }
+    }
+    assert_eq!(v["motor_speed"].as_array().unwrap().len(), 3);
+    let text = rrs3().args(one).output().unwrap();
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(text.contains("motor side (gear ratio 50)"), "{text}");
+    assert!(text.contains("\nmotor speed "), "{text}");
+    // Without the section: no motor side.
+    let plain = rrs3().args(&one[2..]).arg("--json").output().unwrap();
+    let v: Value = serde_json::from_slice(&plain.stdout).unwrap();
+    assert!(v.get("motor_torque").is_none() && v.get("motor_speed").is_none());
+}

@@ -176,7 +176,14 @@ impl Actuator {
                 MAX_ROTOR_INERTIA,
                 " kg m^2",
             ),
-            ("viscous", self.viscous, 0.0, true, MAX_VISCOUS, " N m s/rad"),
+            (
+                "viscous",
+                self.viscous,
+                0.0,
+                true,
+                MAX_VISCOUS,
+                " N m s/rad",
+            ),
             ("coulomb", self.coulomb, 0.0, true, MAX_DRIVE_TORQUE, " N m"),
         ];
         let optional = [
@@ -196,7 +203,11 @@ impl Actuator {
                 } else {
                     format!("{lo:e}")
                 };
-                return Err((key, v, format!("must be a number in {open}{lo}, {max:e}]{unit}")));
+                return Err((
+                    key,
+                    v,
+                    format!("must be a number in {open}{lo}, {max:e}]{unit}"),
+                ));
             }
         }
         if let (Some(r), Some(p)) = (self.rated_torque, self.peak_torque) {
@@ -290,13 +301,22 @@ mod tests {
         assert!(with(&|a| a.rotor_inertia = 0.0).is_ok());
         assert!(with(&|a| a.coulomb = MAX_DRIVE_TORQUE).is_ok());
         let e = with(&|a| a.gear_ratio = 0.5 * MIN_GEAR_RATIO).unwrap_err();
-        assert_eq!((e.0, e.2.as_str()), ("gear_ratio", "must be a number in [1e-3, 1e5]"));
+        assert_eq!(
+            (e.0, e.2.as_str()),
+            ("gear_ratio", "must be a number in [1e-3, 1e5]")
+        );
         let e = with(&|a| a.viscous = -1.0).unwrap_err();
-        assert_eq!((e.0, e.2.as_str()), ("viscous", "must be a number in [0, 1e7] N m s/rad"));
+        assert_eq!(
+            (e.0, e.2.as_str()),
+            ("viscous", "must be a number in [0, 1e7] N m s/rad")
+        );
         let e = with(&|a| a.rotor_inertia = f64::NAN).unwrap_err();
         assert_eq!(e.0, "rotor_inertia");
         let e = with(&|a| a.max_speed = Some(2.0 * MAX_DRIVE_SPEED)).unwrap_err();
-        assert_eq!((e.0, e.2.as_str()), ("max_speed", "must be a number in (0, 1e4] rad/s"));
+        assert_eq!(
+            (e.0, e.2.as_str()),
+            ("max_speed", "must be a number in (0, 1e4] rad/s")
+        );
         let e = with(&|a| a.peak_torque = Some(0.0)).unwrap_err();
         assert_eq!(e.0, "peak_torque");
         assert_eq!(with(&|a| a.coulomb = 1e308).unwrap_err().0, "coulomb");

@@ -676,8 +676,19 @@ fn with_drives_the_motor_side_is_written() {
         }
     }
     let one = [
-        "--model", model_arg, "dynamics", "--z", "0.9", "--psi-x", "-10", "--psi-y", "15",
-        "--rates", "0.1,20,-10", "--accels", "0.5,-50,80",
+        "--model",
+        model_arg,
+        "dynamics",
+        "--z",
+        "0.9",
+        "--psi-x",
+        "-10",
+        "--psi-y",
+        "15",
+        "--rates",
+        "0.1,20,-10",
+        "--accels",
+        "0.5,-50,80",
     ];
     let json = rrs3().args(one).arg("--json").output().unwrap();
     assert!(json.status.success());

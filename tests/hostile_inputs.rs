@@ -338,73 +338,75 @@ fn write_fixtures(dir: &Path) {
     let _ = std::os::unix::fs::symlink(dir.join("afile"), dir.join("link"));
 }
 
-/// The reproducers of the original reports: (name, arguments separated by spaces, the output
-/// the case writes, the exit code it must now give).
-const FIXED_CASES: &[(&str, &str, Option<&str>, i32)] = &[
-    ("bare", "", None, 2),
-    ("torque-limit 1e308", "simulate --torque-limit 1e308 --out o1", Some("o1"), 2),
-    ("inertia 1e308", "--model inertia308.toml trajectory --out o2", Some("o2"), 2),
-    ("model /dev/zero", "--model /dev/zero model", None, 2),
-    ("states /dev/zero", "dynamics --states /dev/zero --out x.csv", Some("x.csv"), 2),
-    ("model fifo", "--model fifo model", None, 2),
-    ("model too large", "--model big_model.toml model", None, 2),
-    ("1e6 s trajectory", "trajectory --file long1e6.toml --out o3", Some("o3"), 2),
-    ("1e6 s simulate", "simulate --file long1e6.toml --out o3s", Some("o3s"), 2),
-    ("cross in 3 ms", "trajectory --file cross3ms.toml --out o4", Some("o4"), 2),
-    ("cross in 1 s", "trajectory --file cross1s.toml --out o4b", Some("o4b"), 2),
-    ("parallel vw", "dynamics --states par.csv --out p1.csv --method virtual-work", Some("p1.csv"), 2),
-    ("parallel lagrange", "dynamics --states par.csv --out p2.csv --method lagrange", Some("p2.csv"), 2),
-    ("parallel multibody", "dynamics --states par.csv --out p3.csv --method multibody", Some("p3.csv"), 2),
-    ("big rates", "dynamics --states bigrate.csv --out b.csv", Some("b.csv"), 2),
-    ("accels 1e308", "dynamics --z 0.9 --psi-x 0 --psi-y 0 --accels 1e308,0,0 --json", None, 2),
-    ("noise 1e308", "simulate --noise-psi-dot 1e308 --out o5", Some("o5"), 2),
-    ("mass 1e308", "--model mass308.toml trajectory --out o6", Some("o6"), 2),
-    ("length 1e308 mjcf", "--model len308.toml export-mjcf --out m.xml", Some("m.xml"), 2),
-    ("length 1e308 ik", "--model len308.toml ik --z 0.9 --psi-x 0 --psi-y 0", None, 2),
-    ("1e308 s", "trajectory --file long1e308.toml --out o7", Some("o7"), 2),
-    ("600 waypoints", "trajectory --file many.toml --rate 200 --out o8", Some("o8"), 0),
-    ("foreign folder", "trajectory --rate 100 --out foreign", Some("foreign"), 2),
-    ("out is a file", "trajectory --rate 100 --out afile", Some("afile"), 2),
-    ("out /dev/null", "dynamics --states ok.csv --out /dev/null", None, 2),
-    ("out fifo", "dynamics --states ok.csv --out fifo", Some("fifo"), 2),
-    ("out symlink", "dynamics --states ok.csv --out link", Some("link"), 2),
-    ("array of 4", "--model arr4.toml model", None, 2),
-    ("force of 4", "--model force4.toml model", None, 2),
-    ("rates 1e200", "dynamics --z 0.9 --psi-x 0 --psi-y 0 --rates 1e200,0,0", None, 2),
-    ("tiny segment", "trajectory --file tiny.toml --out o9", Some("o9"), 2),
-    ("1 us segment", "trajectory --file micro.toml --rate 100 --out o10", Some("o10"), 0),
-    ("noise -1", "simulate --noise-psi -1 --out o11", Some("o11"), 2),
-    ("payload 1e308", "simulate --payload-error 1e308 --out o12", Some("o12"), 2),
-    ("seed -1", "simulate --seed -1 --out o13", Some("o13"), 2),
-    ("1 MB key", "--model bigkey.toml model", None, 2),
+/// The reproducers of the original reports, one a line: name | arguments separated by spaces |
+/// the output the case writes ("-" for none) | the exit code it must now give.
+const FIXED_CASES: &[&str] = &[
+    "bare |  | - | 2",
+    "torque-limit 1e308 | simulate --torque-limit 1e308 --out o1 | o1 | 2",
+    "inertia 1e308 | --model inertia308.toml trajectory --out o2 | o2 | 2",
+    "model /dev/zero | --model /dev/zero model | - | 2",
+    "states /dev/zero | dynamics --states /dev/zero --out x.csv | x.csv | 2",
+    "model fifo | --model fifo model | - | 2",
+    "model too large | --model big_model.toml model | - | 2",
+    "1e6 s trajectory | trajectory --file long1e6.toml --out o3 | o3 | 2",
+    "1e6 s simulate | simulate --file long1e6.toml --out o3s | o3s | 2",
+    "cross in 3 ms | trajectory --file cross3ms.toml --out o4 | o4 | 2",
+    "cross in 1 s | trajectory --file cross1s.toml --out o4b | o4b | 2",
+    "parallel vw | dynamics --states par.csv --out p1.csv --method virtual-work | p1.csv | 2",
+    "parallel lagrange | dynamics --states par.csv --out p2.csv --method lagrange | p2.csv | 2",
+    "parallel multibody | dynamics --states par.csv --out p3.csv --method multibody | p3.csv | 2",
+    "big rates | dynamics --states bigrate.csv --out b.csv | b.csv | 2",
+    "accels 1e308 | dynamics --z 0.9 --psi-x 0 --psi-y 0 --accels 1e308,0,0 --json | - | 2",
+    "noise 1e308 | simulate --noise-psi-dot 1e308 --out o5 | o5 | 2",
+    "mass 1e308 | --model mass308.toml trajectory --out o6 | o6 | 2",
+    "length 1e308 mjcf | --model len308.toml export-mjcf --out m.xml | m.xml | 2",
+    "length 1e308 ik | --model len308.toml ik --z 0.9 --psi-x 0 --psi-y 0 | - | 2",
+    "1e308 s | trajectory --file long1e308.toml --out o7 | o7 | 2",
+    "600 waypoints | trajectory --file many.toml --rate 200 --out o8 | o8 | 0",
+    "foreign folder | trajectory --rate 100 --out foreign | foreign | 2",
+    "out is a file | trajectory --rate 100 --out afile | afile | 2",
+    "out /dev/null | dynamics --states ok.csv --out /dev/null | - | 2",
+    "out fifo | dynamics --states ok.csv --out fifo | fifo | 2",
+    "out symlink | dynamics --states ok.csv --out link | link | 2",
+    "array of 4 | --model arr4.toml model | - | 2",
+    "force of 4 | --model force4.toml model | - | 2",
+    "rates 1e200 | dynamics --z 0.9 --psi-x 0 --psi-y 0 --rates 1e200,0,0 | - | 2",
+    "tiny segment | trajectory --file tiny.toml --out o9 | o9 | 2",
+    "1 us segment | trajectory --file micro.toml --rate 100 --out o10 | o10 | 0",
+    "noise -1 | simulate --noise-psi -1 --out o11 | o11 | 2",
+    "payload 1e308 | simulate --payload-error 1e308 --out o12 | o12 | 2",
+    "seed -1 | simulate --seed -1 --out o13 | o13 | 2",
+    "1 MB key | --model bigkey.toml model | - | 2",
     // [actuator] values out of range: each refused with one line naming the key.
-    ("gear ratio 0", "--model act_gear0.toml model", None, 2),
-    ("gear ratio -100", "--model act_gearneg.toml model", None, 2),
-    ("gear ratio 1e308", "--model act_gear308.toml dynamics --z 0.9 --psi-x 0 --psi-y 0", None, 2),
-    ("gear ratio 1e-320", "--model act_geartiny.toml trajectory --out oa1", Some("oa1"), 2),
-    ("rotor inertia nan", "--model act_rotornan.toml model", None, 2),
-    ("rotor inertia 1e308", "--model act_rotor308.toml simulate --out oa2", Some("oa2"), 2),
-    ("viscous -1", "--model act_viscneg.toml model", None, 2),
-    ("viscous inf", "--model act_viscinf.toml export-mjcf --out a.xml", Some("a.xml"), 2),
-    ("coulomb 1e308", "--model act_coul308.toml trajectory --out oa3", Some("oa3"), 2),
-    ("peak torque 0", "--model act_peak0.toml model", None, 2),
-    ("rated torque nan", "--model act_ratednan.toml model", None, 2),
-    ("max speed 1e308", "--model act_speed308.toml trajectory --out oa4", Some("oa4"), 2),
-    ("rated above peak", "--model act_ratedpeak.toml model", None, 2),
-    ("drives in range", "--model act_ok.toml dynamics --z 0.9 --psi-x 3 --psi-y -4 --json", None, 0),
+    "gear ratio 0 | --model act_gear0.toml model | - | 2",
+    "gear ratio -100 | --model act_gearneg.toml model | - | 2",
+    "gear ratio 1e308 | --model act_gear308.toml dynamics --z 0.9 --psi-x 0 --psi-y 0 | - | 2",
+    "gear ratio 1e-320 | --model act_geartiny.toml trajectory --out oa1 | oa1 | 2",
+    "rotor inertia nan | --model act_rotornan.toml model | - | 2",
+    "rotor inertia 1e308 | --model act_rotor308.toml simulate --out oa2 | oa2 | 2",
+    "viscous -1 | --model act_viscneg.toml model | - | 2",
+    "viscous inf | --model act_viscinf.toml export-mjcf --out a.xml | a.xml | 2",
+    "coulomb 1e308 | --model act_coul308.toml trajectory --out oa3 | oa3 | 2",
+    "peak torque 0 | --model act_peak0.toml model | - | 2",
+    "rated torque nan | --model act_ratednan.toml model | - | 2",
+    "max speed 1e308 | --model act_speed308.toml trajectory --out oa4 | oa4 | 2",
+    "rated above peak | --model act_ratedpeak.toml model | - | 2",
+    "drives in range | --model act_ok.toml dynamics --z 0.9 --psi-x 3 --psi-y -4 --json | - | 0",
 ];
 
 /// The [`FIXED_CASES`] with their exit codes.
 fn fixed_cases() -> Vec<(Case, i32)> {
     FIXED_CASES
         .iter()
-        .map(|&(name, args, out, code)| {
+        .map(|line| {
+            let f: Vec<&str> = line.split(" | ").collect();
+            assert_eq!(f.len(), 4, "{line}");
             let case = Case {
-                name: name.to_string(),
-                args: args.split_whitespace().map(str::to_string).collect(),
-                out: out.map(PathBuf::from),
+                name: f[0].to_string(),
+                args: f[1].split_whitespace().map(str::to_string).collect(),
+                out: (f[2] != "-").then(|| PathBuf::from(f[2])),
             };
-            (case, code)
+            (case, f[3].parse().expect("an exit code"))
         })
         .collect()
 }

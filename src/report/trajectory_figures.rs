@@ -156,7 +156,11 @@ pub fn drives_csv(actuator: &Actuator, samples: &[Sample]) -> String {
 /// the residual. With drives (`actuator`) the friction's dissipation
 /// Σ (b θ̇_i + f_c sign(θ̇_i)) θ̇_i (W, ≥ 0) is a term of its own, and the supply balances
 /// d/dt(T + V) (rotors included) plus the dissipation.
-pub fn power_figure(samples: &[Sample], force: Vector3<f64>, actuator: Option<&Actuator>) -> Figure {
+pub fn power_figure(
+    samples: &[Sample],
+    force: Vector3<f64>,
+    actuator: Option<&Actuator>,
+) -> Figure {
     let t = times(samples);
     // F·Ȯ7 from the platform centre's velocity (Ȯ7x, Ȯ7y from the dependent rates, Ȯ7z
     // the task rate), independently of the residual.
@@ -311,8 +315,8 @@ mod tests {
     }
 
     /// With drives the friction's dissipation is its own curve, computed here independently
-    /// from b θ̇ + f_c sign(θ̇) of the joint rates (peak 9.2 W), and the supply equals the energy rate plus
-    /// the dissipation to 1e-9 of max(|d(T+V)/dt|, 1 W) at every sample (measured ~1e-13).
+    /// from b θ̇ + f_c sign(θ̇) of the joint rates (peak 9.2 W), and the supply equals the
+    /// energy rate plus the dissipation to 1e-9 of max(|d(T+V)/dt|, 1 W) at every sample.
     #[test]
     fn power_figure_with_drives_shows_the_friction_and_balances() {
         let drive = Actuator {

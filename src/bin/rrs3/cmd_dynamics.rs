@@ -4,11 +4,11 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
+use rayon::prelude::*;
+use rrs3::actuator::Actuator;
 use rrs3::analysis::checks::relative_difference;
 use rrs3::analysis::{inverse_dynamics_batch, Method};
 use rrs3::dynamics::states_file::{read_states_file, STATE_COLUMNS};
-use rayon::prelude::*;
-use rrs3::actuator::Actuator;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::velocity::KinematicState;
 use rrs3::state::{TaskPart, TaskState};

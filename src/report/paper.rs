@@ -621,6 +621,9 @@ fn simulation_section(
         format!("diverges (open loop is unstable); stopped at t = {reach:.2} s"),
     ]);
     doc.paragraph("Forward dynamics of the reduced model M_x(x) ẍ = J_θᵀ τ + L(x, ẋ) (from the virtual-work Jacobians) and of the multibody module (index-1 equations, RK4, projection onto the constraints). Feeding the inverse-dynamics torques back open-loop reproduces the trajectory to the integrator's accuracy over each waypoint-to-waypoint segment. Without feedback the machine is unstable (a perturbation grows by many orders of magnitude over the 9 s), so a single open-loop run from t = 0 must leave the trajectory however exact the torques: the last row shows where it does.");
+    if model.actuator().is_some_and(|a| a.coulomb != 0.0) {
+        doc.paragraph(&format!("With the drives' Coulomb friction the replayed torques carry the friction the plants integrate, f_c·sat(θ̇/ε) with ε = {} rad/s, instead of the inverse dynamics' f_c·sign(θ̇) (the two differ by at most f_c, only while a joint's reference rate is within ε of rest): the trajectory then solves the plants' equations, and the replay is consistent.", crate::actuator::COULOMB_SMOOTHING_SPEED));
+    }
     doc.table(&t);
     doc.figure_svg(
         &fig.to_svg_string()?,

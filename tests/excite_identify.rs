@@ -112,15 +112,25 @@ fn simulate(truth: &Model, nominal: &Model, excitation: &Trajectory) -> Experime
     e
 }
 
-/// The experiment recorded: θ quantised to 20 bits, τ with Gaussian noise of `noise_nm`.
-fn record(e: &Experiment, noise_nm: f64, seed: u64) -> Measurements {
+/// The experiment recorded: θ quantised to 20 bits, τ with Gaussian noise of `noise_nm`. The
+/// controller holds each torque over its period [t_k, t_k+1) (zero-order hold); the torque
+/// recorded at t_k is the mean of the applied torque over the period centred on t_k,
+/// (τ_{k−1} + τ_k)/2, as an averaging torque (current) measurement reports it, or, with `held`,
+/// the held command τ_k itself, which below the filter's cutoff is the applied torque half a
+/// period early.
+fn record(e: &Experiment, noise_nm: f64, seed: u64, held: bool) -> Measurements {
     let mut rng = SplitMix64::new(seed);
     let mut m = Measurements::default();
     for k in 0..e.t.len() {
+        let applied = if held || k == 0 {
+            e.tau[k]
+        } else {
+            (e.tau[k - 1] + e.tau[k]) * 0.5
+        };
         m.t.push(e.t[k]);
         m.theta.push(e.theta[k].map(|v| quantise(v, 20)));
         m.tau.push(std::array::from_fn(|i| {
-            e.tau[k][i] + noise_nm * rng.normal()
+            applied[i] + noise_nm * rng.normal()
         }));
         m.line.push(k + 2);
     }
@@ -169,21 +179,37 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
     let e = simulate(&truth, &nominal, &ex.trajectory);
     let opts = IdentifyOptions {
         mode: MODE,
-        cutoff_hz: None,
+        ..IdentifyOptions::default()
     };
-    // Noise-free (θ still quantised). The Multisine of tests/identify_end_to_end.rs, measured
-    // without simulation, predicts within 0.1 %; this optimised excitation, simulated with the
-    // regularised Coulomb band of the plant (which the identified sign(θ̇) model does not have),
-    // gives 0.248 % (1.5e-2 of the nominal model's error): the bound is set at 0.3 %.
-    let id = identify(&nominal, &record(&e, 0.0, 1), &opts, "synthetic").unwrap();
+    // Noise-free (θ still quantised): within 0.1 % of the true torques of the other motion.
+    let id = identify(&nominal, &record(&e, 0.0, 1, false), &opts, "synthetic").unwrap();
     let e0 = prediction_error(&id.model, &truth);
     let nominal_error = prediction_error(&nominal, &truth);
     eprintln!(
-        "excitation condition {:.4e} (seed {:.4e}); tracking error max {:.3e}; noise-free: prediction error {e0:.3e} (nominal model {nominal_error:.3e}), identification condition {:.4e}, cutoff {:.3} Hz",
-        ex.condition, ex.seed_condition, e.max_tracking_error, id.condition_number, id.cutoff_hz
+        "excitation condition {:.4e} (seed {:.4e}); tracking error max {:.3e}; noise-free: prediction error {e0:.3e} (nominal model {nominal_error:.3e}), identification condition {:.4e}, cutoff {:.3} Hz, {} of {} rows at speeds >= {:.4} rad/s",
+        ex.condition,
+        ex.seed_condition,
+        e.max_tracking_error,
+        id.condition_number,
+        id.cutoff_hz,
+        id.rows,
+        3 * id.used,
+        id.min_speed
     );
-    assert!(e0 < 3e-3, "{e0}");
+    assert!(e0 <= 1e-3, "{e0}");
     assert!(nominal_error > 0.03, "the test can fail: {nominal_error}");
+    // What the two precautions do: every row kept (the regularised band of the plant inside
+    // them), or the held commands recorded, the same data miss the target.
+    let all_rows = IdentifyOptions {
+        min_speed: Some(0.0),
+        ..opts
+    };
+    let id_all = identify(&nominal, &record(&e, 0.0, 1, false), &all_rows, "synthetic").unwrap();
+    let e_all = prediction_error(&id_all.model, &truth);
+    let id_held = identify(&nominal, &record(&e, 0.0, 1, true), &opts, "synthetic").unwrap();
+    let e_held = prediction_error(&id_held.model, &truth);
+    eprintln!("noise-free, every row kept: {e_all:.3e}; held torques recorded: {e_held:.3e}");
+    assert!(e_all > 1e-3 && e_held > 1e-3, "{e_all} {e_held}");
 
     // With noise: within 2 %, the base parameters within their standard deviations about
     // 68 % of the time and always within 3σ, over seeds.
@@ -191,7 +217,13 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
     let b_true = base.values(&standard_parameters(&truth));
     let (mut within1, mut total, mut worst_z, mut worst_e) = (0, 0, 0.0f64, 0.0f64);
     for seed in 0..8u64 {
-        let id = identify(&nominal, &record(&e, 5.0, 100 + seed), &opts, "synthetic").unwrap();
+        let id = identify(
+            &nominal,
+            &record(&e, 5.0, 100 + seed, false),
+            &opts,
+            "synthetic",
+        )
+        .unwrap();
         let err = prediction_error(&id.model, &truth);
         worst_e = worst_e.max(err);
         assert!(err < 0.02, "seed {seed}: {err}");
@@ -200,14 +232,10 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
             worst_z = worst_z.max(z.abs());
             within1 += (z.abs() <= 1.0) as usize;
             total += 1;
+            assert!(z.abs() < 3.0, "seed {seed} b{k:02}: z = {z}");
         }
     }
     let frac = within1 as f64 / total as f64;
     eprintln!("noise 5 N m: worst prediction error {worst_e:.3e}, {frac:.3} of {total} within 1 sigma, worst |z| {worst_z:.2}");
-    // Measured: 0.842 within 1σ, worst |z| 3.12 (the target is about 68 % and all within 3σ;
-    // the Coulomb band's bias shows in a few parameters). The bounds keep those figures.
-    assert!(
-        (0.55..=0.95).contains(&frac) && worst_z < 3.5,
-        "{frac} {worst_z}"
-    );
+    assert!((0.55..=0.80).contains(&frac), "{frac}");
 }

@@ -68,6 +68,7 @@ fn noise_free_measurements_predict_another_motion_within_0_1_percent() {
     let opts = IdentifyOptions {
         mode: WorkingMode::OOO,
         cutoff_hz: None,
+        min_speed: None,
     };
     let id = identify(&nominal(), &m, &opts, "synthetic").unwrap();
     let e = prediction_error(&id.model, &truth);
@@ -91,6 +92,7 @@ fn with_noise_predictions_stay_within_2_percent_and_the_deviations_are_honest() 
     let opts = IdentifyOptions {
         mode: WorkingMode::OOO,
         cutoff_hz: None,
+        min_speed: None,
     };
     let (mut within1, mut within3, mut total, mut worst_z, mut worst_e) = (0, 0, 0, 0.0f64, 0.0f64);
     for seed in 0..8u64 {

@@ -12,15 +12,28 @@
 //!    state and each of its columns is filtered again by the same filter, as the torques
 //!    were (Y π is linear in π, so the filtered torques are the filtered columns times π; this
 //!    keeps the Coulomb steps consistent). Samples within 1/f_c of either end are dropped
-//!    (the filter's edge effects); for the least squares the rest is decimated to about
-//!    2.5 f_c, so that the residuals of the samples used are nearly uncorrelated (the filter
-//!    removes everything above f_c) and the standard deviations are honest.
+//!    (the filter's edge effects) and the rest is decimated to 2.5 f_c (parallel filtering
+//!    and decimation: the filter removes everything above f_c, so nothing is lost). Each τ
+//!    is taken as the torque at its t, like θ: a torque command held over each control period
+//!    (zero-order hold) and logged as the held value is, below f_c, the applied torque half a
+//!    period early, which biases the estimate; log the torque applied over the period
+//!    centred on t (its mean) instead.
 //! 3. **Least squares.** W b = τ − τ_F, W stacked from the base regressor
-//!    ([`crate::identification::base`]); ordinary least squares first, then each actuator's rows
-//!    weighted by the inverse of its residual standard deviation σ_i (weighted least squares).
-//!    The covariance of b is σ̂² (WᵀW)⁻¹ of the weighted system, σ̂² its residual variance over
-//!    3M − r degrees of freedom times the correlation factor 1 + 2 Σ_{k≤5} (1 − k/6) ρ_k of
-//!    the residuals left between decimated rows (at least 1); the condition number is that of W with unit-norm columns.
+//!    ([`crate::identification::base`]), one row per drive i and decimated sample. Rows where
+//!    the filtered joint speed |θ̇_i| is below a threshold are left out: near rest Coulomb
+//!    friction is not f_c sign(θ̇) (stiction, the Stribeck dip, a drive's or a simulation's
+//!    regularisation), so those rows would bias the fit. The threshold is
+//!    [`IdentifyOptions::min_speed`], by default [`DEFAULT_MIN_SPEED_FRACTION`] (5 %) of the
+//!    largest |θ̇_i| of the motion; 0 keeps every row. Ordinary least squares first, then each
+//!    drive's rows weighted by the inverse of its residual standard deviation σ_i (weighted
+//!    least squares). The standard deviations account for the correlation the filter gives
+//!    the torque noise: taking the noise as white before filtering (independent between the
+//!    drives), the filtered noise of two rows of drive i lags apart has the correlation ρ of
+//!    [`noise_correlation`] (about 0.1 at the decimation of 2.5 f_c, negative further on), so
+//!    with the weighted system W̃ and R the rows' correlation matrix the covariance of b is the
+//!    sandwich c A (W̃ᵀ R W̃) A, A = (W̃ᵀ W̃)⁻¹, c = |r̃|² / (m − tr(A W̃ᵀ R W̃)) the unbiased
+//!    noise scale from the m weighted residuals r̃ (|r̃|²/(m − r) when R = I). The condition
+//!    number is that of W with unit-norm columns.
 //! 4. **Consistent model.** The standard parameters closest to the nominal ones in the scaled
 //!    norm Σ_j ((π_j − π_nom,j)/s_j)² that reproduce the base parameters exactly, K π = b:
 //!    π = π_nom + S² Kᵀ (K S² Kᵀ)⁻¹ (b − K π_nom), s_j = max(|π_nom,j|, a floor of 1 % of the
@@ -39,7 +52,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::base::{base_parameters, condition_number, BaseParameters};
-use super::filter::{default_cutoff, derivatives, filtfilt, resample_uniform};
+use super::filter::{default_cutoff, derivatives, filtfilt, noise_correlation, resample_uniform};
 use super::measurements::{IdentifyError, Measurements};
 use super::regressor::{
     regressor_of_state, standard_parameters, StandardParameters, DRIVE, N_STANDARD, PLATFORM,
@@ -59,6 +72,11 @@ pub const MIN_SAMPLES: usize = 50;
 /// parameter is not excited.
 pub const MAX_CONDITION: f64 = 1e7;
 
+/// The default speed threshold of the rows, as a fraction of the largest joint speed of the
+/// motion: rows of drive i where |θ̇_i| is below 5 % of the peak |θ̇| (over the three drives)
+/// are left out of the least squares (module documentation, step 3).
+pub const DEFAULT_MIN_SPEED_FRACTION: f64 = 0.05;
+
 /// Options of [`identify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdentifyOptions {
@@ -66,6 +84,22 @@ pub struct IdentifyOptions {
     pub mode: WorkingMode,
     /// Low-pass cutoff (Hz); `None` chooses it from the data ([`default_cutoff`]).
     pub cutoff_hz: Option<f64>,
+    /// Speed threshold (rad/s, joint side): the rows of drive i where the filtered |θ̇_i| is
+    /// below it are left out of the least squares; `None` takes
+    /// [`DEFAULT_MIN_SPEED_FRACTION`] of the largest |θ̇_i| of the motion, `Some(0.0)` keeps
+    /// every row.
+    pub min_speed: Option<f64>,
+}
+
+impl Default for IdentifyOptions {
+    /// Working mode ooo, the default cutoff and the default speed threshold.
+    fn default() -> Self {
+        IdentifyOptions {
+            mode: WorkingMode::OOO,
+            cutoff_hz: None,
+            min_speed: None,
+        }
+    }
 }
 
 /// The result of [`identify`].
@@ -73,10 +107,16 @@ pub struct IdentifyOptions {
 pub struct Identification {
     /// Samples read.
     pub samples: usize,
-    /// Rows (samples) used by the least squares after trimming and decimation.
+    /// Decimated samples used by the least squares (after trimming and decimation, those with
+    /// at least one drive above the speed threshold).
     pub used: usize,
+    /// Rows used by the least squares: one per drive and decimated sample whose |θ̇_i| is at
+    /// least `min_speed`.
+    pub rows: usize,
     /// The low-pass cutoff used (Hz).
     pub cutoff_hz: f64,
+    /// The speed threshold used (rad/s).
+    pub min_speed: f64,
     /// Condition number of the scaled, stacked base regressor.
     pub condition_number: f64,
     /// The base parameters' definition.
@@ -280,13 +320,12 @@ pub fn identify(
     // Step 3: stacked base regressor and weighted least squares.
     let base = base_parameters(nominal, mode, true);
     let r = base.len();
-    let used: Vec<usize> = keep.iter().copied().step_by(step).collect();
-    let mut w = DMatrix::<f64>::zeros(3 * used.len(), r);
-    let mut y = DVector::<f64>::zeros(3 * used.len());
     // The regressor at every grid sample, each of its columns then filtered like the torques
     // (Y π is linear in π, so filter(Y) π = filter(Y π): the Coulomb steps and every other
-    // component are smoothed exactly as the measured torques were).
+    // component are smoothed exactly as the measured torques were). The joint speeds θ̇_i of
+    // the filtered motion (the viscous column) select the rows.
     let mut series = vec![vec![0.0; n]; 3 * (r + 1)];
+    let mut speed = vec![[0.0; 3]; n];
     #[allow(clippy::needless_range_loop)]
     for k in 0..n {
         let reg = regressor_of_state(nominal, &state(k)).map_err(|e| IdentifyError::BadRow {
@@ -300,6 +339,7 @@ pub fn identify(
                 series[i * (r + 1) + c][k] = yb[(i, c)];
             }
             series[i * (r + 1) + r][k] = reg.known[i];
+            speed[k][i] = reg.y[(i, DRIVE + 1)];
         }
     }
     let series: Vec<Vec<f64>> = series.iter().map(|s| filtfilt(s, fs, fc)).collect();
@@ -311,14 +351,43 @@ pub fn identify(
             (k, yb, known)
         })
         .collect();
-    for (s, &k) in used.iter().enumerate() {
+    let peak_speed = keep
+        .iter()
+        .flat_map(|&k| speed[k])
+        .fold(0.0f64, |a, v| a.max(v.abs()));
+    let min_speed = match options.min_speed {
+        None => DEFAULT_MIN_SPEED_FRACTION * peak_speed,
+        Some(v) if v.is_finite() && v >= 0.0 => v,
+        Some(v) => return Err(bad(format!("--min-speed {v} rad/s must be a number >= 0"))),
+    };
+    // The rows: drive i at decimated sample k, when |θ̇_i(k)| ≥ min_speed.
+    let decimated: Vec<usize> = keep.iter().copied().step_by(step).collect();
+    let rows: Vec<(usize, usize)> = decimated
+        .iter()
+        .flat_map(|&k| (0..3).map(move |i| (k, i)))
+        .filter(|&(k, i)| speed[k][i].abs() >= min_speed)
+        .collect();
+    let used = {
+        let mut ks: Vec<usize> = rows.iter().map(|&(k, _)| k).collect();
+        ks.dedup();
+        ks.len()
+    };
+    let fewest = MIN_SAMPLES.max(3 * r);
+    if rows.len() < fewest {
+        return Err(bad(format!(
+            "too few rows at joint speeds of at least {min_speed:.4e} rad/s: {} of {} (at least {fewest}; the peak joint speed is {peak_speed:.4e} rad/s, see --min-speed)",
+            rows.len(),
+            3 * decimated.len()
+        )));
+    }
+    let mut w = DMatrix::<f64>::zeros(rows.len(), r);
+    let mut y = DVector::<f64>::zeros(rows.len());
+    for (s, &(k, i)) in rows.iter().enumerate() {
         let (_, yb, known) = &regressors[k - trim];
-        for i in 0..3 {
-            for c in 0..r {
-                w[(3 * s + i, c)] = yb[(i, c)];
-            }
-            y[3 * s + i] = tf[i][k] - known[i];
+        for c in 0..r {
+            w[(s, c)] = yb[(i, c)];
         }
+        y[s] = tf[i][k] - known[i];
     }
     for c in 0..r {
         if w.column(c).norm() == 0.0 {
@@ -344,47 +413,55 @@ pub fn identify(
     };
     let b_ols = solve(&w, &y);
     let res = &y - &w * &b_ols;
-    let rows = used.len() as f64;
     let sigma: [f64; 3] = std::array::from_fn(|i| {
-        let ss: f64 = (0..used.len()).map(|s| res[3 * s + i].powi(2)).sum();
-        (ss / rows).sqrt().max(1e-12 * y.amax().max(1.0))
+        let (ss, count) = rows
+            .iter()
+            .zip(res.iter())
+            .filter(|((_, d), _)| *d == i)
+            .fold((0.0, 0usize), |(ss, c), (_, e)| (ss + e * e, c + 1));
+        (ss / count.max(1) as f64)
+            .sqrt()
+            .max(1e-12 * y.amax().max(1.0))
     });
     let mut ww = w.clone();
     let mut yw = y.clone();
-    for s in 0..used.len() {
-        for i in 0..3 {
-            ww.row_mut(3 * s + i).scale_mut(1.0 / sigma[i]);
-            yw[3 * s + i] /= sigma[i];
-        }
+    for (s, &(_, i)) in rows.iter().enumerate() {
+        ww.row_mut(s).scale_mut(1.0 / sigma[i]);
+        yw[s] /= sigma[i];
     }
     let b = solve(&ww, &yw);
     let rw = &yw - &ww * &b;
-    let dof = (3 * used.len()).saturating_sub(r).max(1) as f64;
-    // Residual correlation left between the decimated rows inflates the variance by
-    // 1 + 2 Σ_k (1 − k/6) ρ_k over lags k = 1..5 (Bartlett weights; ρ_k the autocorrelation of
-    // each actuator's weighted residuals, averaged), never below 1.
-    let mrows = used.len();
-    let mut inflation = 1.0;
-    for lag in 1..=5usize.min(mrows.saturating_sub(1)) {
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..3 {
-            for s in 0..mrows {
-                den += rw[3 * s + i] * rw[3 * s + i];
-                if s + lag < mrows {
-                    num += rw[3 * s + i] * rw[3 * (s + lag) + i];
+    let a_inv = (ww.transpose() * &ww)
+        .try_inverse()
+        .ok_or_else(|| bad("the information matrix of the base parameters is singular".into()))?;
+    // The filtered noise of rows of one drive is correlated (ρ of the filter, white noise
+    // before filtering); rows of different drives are not. M = W̃ᵀ R W̃ and the covariance is
+    // the sandwich c A M A, A = (W̃ᵀ W̃)⁻¹, with the noise scale c = |r̃|² / (m − tr(A M)), the
+    // unbiased estimate for that correlation (m − r when R = I).
+    let rho = noise_correlation(fs, fc, step);
+    let mut meat = DMatrix::<f64>::zeros(r, r);
+    for (s, &(k, i)) in rows.iter().enumerate() {
+        for (s2, &(k2, i2)) in rows.iter().enumerate().skip(s) {
+            let lag = (k2 - k) / step;
+            if lag >= rho.len() {
+                break;
+            }
+            if i2 != i {
+                continue;
+            }
+            let weight = if s2 == s { rho[0] } else { 2.0 * rho[lag] };
+            // Symmetric: w_s w_s2ᵀ + w_s2 w_sᵀ for distinct rows.
+            for c in 0..r {
+                for c2 in 0..r {
+                    meat[(c, c2)] +=
+                        0.5 * weight * (ww[(s, c)] * ww[(s2, c2)] + ww[(s2, c)] * ww[(s, c2)]);
                 }
             }
         }
-        if den > 0.0 {
-            inflation += 2.0 * (1.0 - lag as f64 / 6.0) * num / den;
-        }
     }
-    let s2 = rw.norm_squared() / dof * inflation.max(1.0);
-    let info = ww.transpose() * &ww;
-    let cov = info
-        .try_inverse()
-        .ok_or_else(|| bad("the information matrix of the base parameters is singular".into()))?
-        * s2;
+    let am = &a_inv * &meat;
+    let effective = (rows.len() as f64 - am.trace()).max(1.0);
+    let cov = &am * &a_inv * (rw.norm_squared() / effective);
     let std = DVector::from_fn(r, |c, _| cov[(c, c)].max(0.0).sqrt());
 
     // Predictions and residuals on every kept sample.
@@ -437,8 +514,10 @@ pub fn identify(
     let (pi, model, merged_payload) = found?;
     Ok(Identification {
         samples: n,
-        used: used.len(),
+        used,
+        rows: rows.len(),
         cutoff_hz: fc,
+        min_speed,
         condition_number: cond,
         base,
         values: b,

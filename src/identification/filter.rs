@@ -11,6 +11,10 @@
 //! signal, (y_{k+1} − y_{k−1})/(2Δt) and (y_{k+1} − 2y_k + y_{k−1})/Δt² (one-sided at the
 //! ends).
 //!
+//! White noise passed through this filter is correlated over about 1/f_c:
+//! [`noise_correlation`] gives its autocorrelation, which the standard deviations of the
+//! identified parameters account for.
+//!
 //! The default cutoff ([`default_cutoff`]) is 4 times the frequency below which 99.9 % of the
 //! power of the detrended, Hann-windowed signals lies, clamped to [0.2 Hz, f_s/8].
 
@@ -79,6 +83,27 @@ pub fn filtfilt(x: &[f64], fs: f64, fc: f64) -> Vec<f64> {
     }
     y.reverse();
     y[pad..pad + n].to_vec()
+}
+
+/// The autocorrelation ρ(j·`step`), j = 0, 1, ..., of white noise sampled at `fs` (Hz) after
+/// [`filtfilt`] at `fc` (Hz): ρ(l) = Σ_t g_t g_{t+l} / Σ_t g_t², g the filter's impulse
+/// response (that of a unit impulse far from the ends), so ρ(0) = 1. Lags run up to 8/f_c
+/// (where the impulse response has decayed below 1e-7 of its peak); beyond, ρ is taken as 0.
+pub fn noise_correlation(fs: f64, fc: f64, step: usize) -> Vec<f64> {
+    let step = step.max(1);
+    let reach = (8.0 * fs / fc).ceil() as usize;
+    // The impulse sits `reach` + the padding of filtfilt away from both ends.
+    let half = reach + (3.0 * fs / fc).ceil() as usize + 1;
+    let mut impulse = vec![0.0; 2 * half + 1];
+    impulse[half] = 1.0;
+    let g = filtfilt(&impulse, fs, fc);
+    let energy: f64 = g.iter().map(|v| v * v).sum();
+    (0..=reach / step)
+        .map(|j| {
+            let l = j * step;
+            g.iter().zip(&g[l..]).map(|(a, b)| a * b).sum::<f64>() / energy
+        })
+        .collect()
 }
 
 /// Central-difference first and second derivatives of `y` on a grid of step `dt` (s).
@@ -236,6 +261,49 @@ mod tests {
         }
         // Zero phase and no start-up transient at the ends of a ramp-free signal.
         assert!((y[0] - x[0]).abs() < 2e-3 && (y[n - 1] - x[n - 1]).abs() < 2e-3);
+    }
+
+    /// ρ of [`noise_correlation`] against the Wiener–Khinchin integral of the filter's power
+    /// response: filtfilt has magnitude |H|² = 1/(1 + (tan(πf/f_s)/tan(πf_c/f_s))⁸) (the
+    /// bilinear Butterworth), so filtered white noise has spectrum |H|⁴ and
+    /// ρ(l) = ∫ |H|⁴ cos(2πfl/f_s) df / ∫ |H|⁴ df over [0, f_s/2].
+    #[test]
+    fn the_noise_correlation_is_that_of_the_filters_power_spectrum() {
+        for (fs, fc, step) in [(500.0, 2.2, 90), (1000.0, 25.0, 7), (400.0, 1.0, 1)] {
+            let rho = noise_correlation(fs, fc, step);
+            assert!((rho[0] - 1.0).abs() < 1e-15);
+            let kc = (std::f64::consts::PI * fc / fs).tan();
+            let m = 400_000;
+            let df = 0.5 * fs / m as f64;
+            let spectrum = |f: f64| {
+                let h2 = 1.0 / (1.0 + ((std::f64::consts::PI * f / fs).tan() / kc).powi(8));
+                h2 * h2
+            };
+            // Midpoint rule (the integrand is smooth and periodic in f with period f_s).
+            let integral = |lag: f64| -> f64 {
+                (0..m)
+                    .map(|k| {
+                        let f = (k as f64 + 0.5) * df;
+                        spectrum(f) * (2.0 * std::f64::consts::PI * f * lag / fs).cos()
+                    })
+                    .sum::<f64>()
+            };
+            let norm = integral(0.0);
+            for (j, r) in rho.iter().enumerate().take(6) {
+                let exact = integral((j * step) as f64) / norm;
+                assert!(
+                    (r - exact).abs() < 1e-6,
+                    "{fs} {fc} lag {}: {r} vs {exact}",
+                    j * step
+                );
+            }
+            // At the decimation of the identification (2.5 f_c) neighbours are weakly
+            // correlated, and the correlation has died out by 8/f_c.
+            if step == (fs / (2.5 * fc)).floor() as usize {
+                assert!(rho[1].abs() < 0.3, "{rho:?}");
+            }
+            assert!(rho.last().unwrap().abs() < 1e-6, "{rho:?}");
+        }
     }
 
     #[test]

@@ -21,7 +21,10 @@ MEAS.csv has the columns t,theta1,theta2,theta3,tau1,tau2,tau3 (s, rad, N m; uni
 The geometry comes from --model (the nominal model); the poses from forward kinematics, the
 first in the assembly mode of --mode nearest the home pose, the others by continuity. Rates and
 accelerations come from a zero-phase 4th-order Butterworth low-pass (run forward and backward)
-and central differences; the same filter is applied to the torques and to the regressor.
+and central differences; the same filter is applied to the torques and to the regressor, whose
+rows are decimated to 2.5 x the cutoff. Rows of a drive slower than --min-speed are left out;
+each drive's rows are weighted by its residual deviation, and the standard deviations account
+for the correlation the filter gives the torque noise (white before filtering).
 Writes identified.toml (a complete model), parameters.csv (name,expression,value,std,nominal),
 torques and residuals (SVG + PNG) and identify.html.")]
 pub struct Args {
@@ -34,6 +37,11 @@ pub struct Args {
     /// Low-pass cutoff (Hz) [default: 4 x the frequency holding 99.9 % of the angles' power].
     #[arg(long, value_name = "HZ")]
     pub cutoff: Option<f64>,
+    /// Leave out of the least squares the rows of drive i where the filtered joint speed
+    /// |theta_dot_i| is below RAD_S (Coulomb friction is ill-defined near rest); 0 keeps every
+    /// row [default: 5 % of the peak joint speed of the motion].
+    #[arg(long, value_name = "RAD_S")]
+    pub min_speed: Option<f64>,
     /// Output directory (created if needed).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -48,6 +56,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     let options = IdentifyOptions {
         mode: a.mode,
         cutoff_hz: a.cutoff,
+        min_speed: a.min_speed,
     };
     let id = identify(model, &m, &options, &source)?;
     let files = write_identification_outputs(&id, &a.out)?;
@@ -70,10 +79,12 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         }));
     }
     println!(
-        "identified {} base parameters from {} samples ({} used; cutoff {:.4} Hz; condition number {:.4e})",
+        "identified {} base parameters from {} samples ({} used, {} rows at joint speeds of at least {:.4e} rad/s; cutoff {:.4} Hz; condition number {:.4e})",
         id.base.len(),
         id.samples,
         id.used,
+        id.rows,
+        id.min_speed,
         id.cutoff_hz,
         id.condition_number
     );

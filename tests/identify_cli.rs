@@ -216,3 +216,63 @@ fn bad_data_exits_with_status_2_and_a_heave_only_motion_is_refused() {
     }
     assert!(!out.exists(), "nothing is written on bad data");
 }
+
+/// `--min-speed`: the rows of drives slower than it are left out (0 keeps every row; the
+/// default leaves out the slowest); a negative value or one above every joint speed is refused
+/// with exit status 2 and the reason.
+#[test]
+fn the_speed_threshold_selects_the_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, _) = write_data(dir.path());
+    let out = dir.path().join("out");
+    let run = |extra: &[&str]| {
+        rrs3()
+            .args(["identify", "--model", model.to_str().unwrap(), "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // "(U used, R rows at joint speeds of at least V rad/s; ..."
+    let counts = |extra: &[&str]| -> (usize, usize, f64) {
+        let o = run(extra);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8(o.stdout).unwrap();
+        let line = text.lines().next().unwrap();
+        let inner = &line[line.find('(').unwrap() + 1..];
+        let words: Vec<&str> = inner.split_whitespace().collect();
+        assert_eq!(
+            (words[1], words[3], words[11]),
+            ("used,", "rows", "rad/s;"),
+            "{line}"
+        );
+        (
+            words[0].parse().unwrap(),
+            words[2].parse().unwrap(),
+            words[10].parse().unwrap(),
+        )
+    };
+    let (used, rows, v) = counts(&["--min-speed", "0"]);
+    assert_eq!((rows, v), (3 * used, 0.0));
+    let (used_d, rows_d, v_d) = counts(&[]);
+    assert!(
+        v_d > 0.0 && rows_d < 3 * used_d && used_d <= used,
+        "{rows_d} {used_d} {v_d}"
+    );
+    let (_, rows_h, v_h) = counts(&["--min-speed", &format!("{}", 4.0 * v_d)]);
+    assert!(v_h == 4.0 * v_d && rows_h < rows_d, "{rows_h} {rows_d}");
+    for (arg, expect) in [
+        ("--min-speed=-0.1", "--min-speed -0.1 rad/s must be"),
+        ("--min-speed=1e3", "too few rows"),
+    ] {
+        let o = run(&[arg]);
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert!(
+            e.contains(expect) && e.trim_end().lines().count() == 1,
+            "{e}"
+        );
+    }
+}

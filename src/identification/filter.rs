@@ -297,10 +297,13 @@ mod tests {
                     j * step
                 );
             }
-            // At the decimation of the identification (2.5 f_c) neighbours are weakly
-            // correlated, and the correlation has died out by 8/f_c.
+            // At the decimation of the identification (2.5 f_c) neighbours keep a
+            // correlation of about 0.33 and the next ones −0.16; it has died out by 8/f_c.
             if step == (fs / (2.5 * fc)).floor() as usize {
-                assert!(rho[1].abs() < 0.3, "{rho:?}");
+                assert!(
+                    (0.3..0.36).contains(&rho[1]) && (-0.2..-0.12).contains(&rho[2]),
+                    "{rho:?}"
+                );
             }
             assert!(rho.last().unwrap().abs() < 1e-6, "{rho:?}");
         }

@@ -31,9 +31,10 @@
 //!    drives), the filtered noise of two rows of drive i lags apart has the correlation ρ of
 //!    [`noise_correlation`] (about 0.33 between neighbours at the decimation of 2.5 f_c, −0.16
 //!    between the next ones, negligible beyond 8/f_c), so with the weighted system W̃ and R
-//!    the rows' correlation matrix the covariance of b is the sandwich c A (W̃ᵀ R W̃) A, A = (W̃ᵀ W̃)⁻¹, c = |r̃|² / (m − tr(A W̃ᵀ R W̃)) the unbiased
-//!    noise scale from the m weighted residuals r̃ (|r̃|²/(m − r) when R = I). The condition
-//!    number is that of W with unit-norm columns.
+//!    the rows' correlation matrix the covariance of b is the sandwich c A (W̃ᵀ R W̃) A,
+//!    A = (W̃ᵀ W̃)⁻¹, with c = |r̃|² / (m − tr(A W̃ᵀ R W̃)) the unbiased noise scale from the m
+//!    weighted residuals r̃ (|r̃|²/(m − r) when R = I). The condition number is that of W with
+//!    unit-norm columns.
 //! 4. **Consistent model.** The standard parameters closest to the nominal ones in the scaled
 //!    norm Σ_j ((π_j − π_nom,j)/s_j)² that reproduce the base parameters exactly, K π = b:
 //!    π = π_nom + S² Kᵀ (K S² Kᵀ)⁻¹ (b − K π_nom), s_j = max(|π_nom,j|, a floor of 1 % of the

@@ -36,6 +36,8 @@ pub struct Pose {
     pub rotation: Matrix3<f64>,
     /// Platform radius p (m), kept to place the sphere centres.
     p: f64,
+    /// (sin ψx, cos ψx) and (sin ψy, cos ψy), as `sin_cos` gives them, for the velocity maps.
+    sin_cos: [(f64, f64); 2],
 }
 
 impl Pose {
@@ -46,17 +48,13 @@ impl Pose {
                 return Err(KinematicsError::NotFinite { name, value });
             }
         }
-        let sum = psi_x.cos() + psi_y.cos();
+        // One sine–cosine pair per angle (`cos` gives the bits of `sin_cos`'s cosine).
+        let (x, y) = (psi_x.sin_cos(), psi_y.sin_cos());
+        let sum = x.1 + y.1;
         if sum <= 1e-9 {
             return Err(KinematicsError::TiltOutOfRange { sum });
         }
-        Ok(Pose::from_sin_cos(
-            model,
-            z,
-            (psi_x, psi_x.sin_cos()),
-            (psi_y, psi_y.sin_cos()),
-            sum,
-        ))
+        Ok(Pose::from_sin_cos(model, z, (psi_x, x), (psi_y, y), sum))
     }
 
     /// [`Pose::new`] given (sin ψ, cos ψ) of both angles (from `sin_cos`) and
@@ -95,7 +93,15 @@ impl Pose {
             psi_z: tan_c.atan(),
             rotation: r,
             p,
+            sin_cos: [(sa, ca), (sb, cb)],
         }
+    }
+
+    /// (sin ψx, cos ψx) and (sin ψy, cos ψy): the bits of `psi_x.sin_cos()` and
+    /// `psi_y.sin_cos()`, computed once with the pose.
+    #[inline]
+    pub(crate) fn psi_sin_cos(&self) -> [(f64, f64); 2] {
+        self.sin_cos
     }
 
     /// A pose from a platform placement found otherwise (forward kinematics): O7 (m) and the
@@ -112,6 +118,7 @@ impl Pose {
             psi_z,
             rotation,
             p: model.p(),
+            sin_cos: [psi_x.sin_cos(), psi_y.sin_cos()],
         }
     }
 
@@ -165,6 +172,29 @@ mod tests {
         assert!((back.psi_x - pose.psi_x).abs() < 1e-14);
         assert!((back.psi_y - pose.psi_y).abs() < 1e-14);
         assert!((back.psi_z - pose.psi_z).abs() < 1e-14);
+    }
+
+    /// `Pose::new` takes cos ψ from `sin_cos`; the grid loops of the workspace maps take it from
+    /// `cos` (`Pose::from_sin_cos`): the same bits, over seeded random angles of every size
+    /// the tilt allows.
+    #[test]
+    fn cos_is_the_cosine_of_sin_cos() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        for k in 0..200_000 {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            let u = (seed >> 11) as f64 / (1u64 << 53) as f64;
+            let scale = [1e-9, 1e-3, 0.1, 1.0, 3.2][k % 5];
+            let psi = (2.0 * u - 1.0) * scale;
+            assert_eq!(psi.cos().to_bits(), psi.sin_cos().1.to_bits(), "{psi}");
+        }
+        let m = Model::default();
+        let (a, b) = (0.3f64, -1.1f64);
+        let pose = Pose::new(&m, 1.0, a, b).unwrap();
+        assert_eq!(pose.psi_sin_cos(), [a.sin_cos(), b.sin_cos()]);
+        let grid = Pose::from_sin_cos(&m, 1.0, (a, a.sin_cos()), (b, b.sin_cos()), a.cos() + b.cos());
+        assert_eq!(grid, pose);
     }
 
     #[test]

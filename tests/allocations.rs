@@ -61,7 +61,7 @@ fn hot_paths_allocate_nothing() {
         mode: WorkingMode::OOO,
     };
     let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
-    let theta = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    let theta = inverse_kinematics(&model, &pose).unwrap().get(0).theta;
     let trajectory = rrs3::trajectory::Trajectory::default();
     let mb = rrs3::multibody::manipulator::Manipulator::new(&model).unwrap();
     let mut data = mb.data();

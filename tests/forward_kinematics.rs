@@ -337,7 +337,7 @@ fn random_theta_from_pose(model: &Model, rng: &mut ChaCha8Rng) -> Option<([f64; 
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
     let sols = inverse_kinematics(model, &pose).ok()?;
     let k = rng.random_range(0..8);
-    Some((sols[k].theta, pose))
+    Some((sols.get(k).theta, pose))
 }
 
 fn fk_phis(fk: &[FkSolution]) -> Vec<[f64; 3]> {
@@ -717,7 +717,7 @@ fn configuration_with_phi(
     let model = model_with(b, p, l1, l2)?;
     let pose = Pose::new(&model, task.0, task.1, task.2).ok()?;
     let ik = inverse_kinematics(&model, &pose).ok()?;
-    let mut theta = ik[0].theta;
+    let mut theta = ik.get(0).theta;
     theta[k] = (-ez).atan2(er - b);
     Some((model, theta, pose))
 }
@@ -774,7 +774,7 @@ fn near_double_root_where_two_modes_merge() {
     // each other like √(λ* − λ) at a configuration whose Jacobian becomes singular.
     let model = Model::default();
     let pose = Pose::new(&model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
-    let theta0 = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    let theta0 = inverse_kinematics(&model, &pose).unwrap().get(0).theta;
     let at = |l: f64| [theta0[0] + l, theta0[1], theta0[2]];
     let count = |l: f64| forward_kinematics(&model, &at(l)).map_or(0, |s| s.len());
     let (mut lo, mut hi) = (0.03, 0.04);
@@ -853,7 +853,7 @@ fn no_real_assembly_is_an_error() {
     );
     // The geometry is not degenerate: other θ assemble.
     let pose = Pose::new(&model, 0.3, 0.1, 0.0).unwrap();
-    let t = inverse_kinematics(&model, &pose).unwrap()[0].theta;
+    let t = inverse_kinematics(&model, &pose).unwrap().get(0).theta;
     assert!(!forward_kinematics(&model, &t).unwrap().is_empty());
 }
 

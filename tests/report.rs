@@ -214,7 +214,7 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
     let model = Model::default();
     let config = |z: f64, a: f64, b: f64, k: usize| {
         let pose = Pose::new(&model, z, a, b).unwrap();
-        let sol = inverse_kinematics(&model, &pose).unwrap()[k];
+        let sol = inverse_kinematics(&model, &pose).unwrap().get(k);
         Configuration {
             theta: sol.theta,
             phi: sol.phi,
@@ -263,7 +263,7 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
 fn inconsistent_configuration_is_rejected() {
     let model = Model::default();
     let pose = Pose::new(&model, 0.9, 0.0, 0.0).unwrap();
-    let sol = inverse_kinematics(&model, &pose).unwrap()[0];
+    let sol = inverse_kinematics(&model, &pose).unwrap().get(0);
     let mut bad = Configuration {
         theta: sol.theta,
         phi: sol.phi,

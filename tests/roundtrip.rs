@@ -152,7 +152,7 @@ fn fk_then_ik_returns_theta() {
                 let Ok(ik) = inverse_kinematics(&model, &pose) else {
                     continue;
                 };
-                ik[rng.random_range(0..8)].theta
+                ik.get(rng.random_range(0..8)).theta
             } else {
                 [0, 1, 2].map(|_| rng.random_range(-PI..PI))
             };
@@ -164,7 +164,7 @@ fn fk_then_ik_returns_theta() {
             for s in fk.iter() {
                 let Some(mode) = s.mode else { continue };
                 let ik = inverse_kinematics(&model, &s.pose).unwrap();
-                let back = ik[mode.index()];
+                let back = ik.configuration(mode);
                 assert_eq!(back.mode, mode);
                 if back.leg_singular.iter().any(|&b| b) {
                     continue;

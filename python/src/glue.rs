@@ -431,7 +431,7 @@ pub type Joints = ([f64; 3], [f64; 3]);
 /// θ and φ (rad) of the eight working modes of x, or the failure (out of reach, bad tilt).
 pub fn ik_all(model: &Model, x: &[f64; 3]) -> Result<[Joints; 8], Failure> {
     let pose = Pose::new(model, x[0], x[1], x[2])?;
-    let sols = inverse_kinematics(model, &pose)?;
+    let sols = inverse_kinematics(model, &pose)?.configurations();
     Ok(sols.map(|s| (s.theta, s.phi)))
 }
 

@@ -17,33 +17,68 @@
 //! the rigid-body τ_i above plus N² J_m θ̈_i + b θ̇_i + f_c sign(θ̇_i) ([`crate::actuator`]),
 //! θ̇ = J_θ ẋ and θ̈ = J_θ ẍ + J̇_θ ẋ from the same velocity maps.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use super::TaskState;
 use crate::error::SingularityKind;
-use crate::kinematics::velocity::KinematicState;
+use crate::kinematics::inverse::JointCosSin;
+use crate::kinematics::velocity::{
+    check_rates, KinematicState, StateCore, TaskMap, TaskSolution,
+};
 use crate::{KinematicsError, Model};
 
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
 /// [`KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
+///
+/// The kinematics are those of [`KinematicState::from_task`] without what the torques do not
+/// need (the joint angles and the maps of each body), and the loads are summed leg by leg in
+/// joint space ([`torques`]).
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
     state.check_accelerations_finite()?;
-    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
-    torques(model, &ks, &state.x_ddot)
+    check_rates(&state.x_dot)?;
+    let t = TaskSolution::new(model, &state.x, state.mode)?;
+    if !t.regular {
+        // Near a leg singularity: the reference route decides (and names the error).
+        let joints = t.ik.configuration(state.mode);
+        let ks = KinematicState::new(model, &t.pose, &joints, &state.x_dot)?;
+        return torques(model, &ks, &state.x_ddot);
+    }
+    let core = StateCore::new(model, &t.frame, &t.legs, &state.x_dot);
+    let maps = LoadMaps {
+        rotation: &t.pose.rotation,
+        x_dot: &state.x_dot,
+        o7: &core.o7(),
+        omega: &core.omega(),
+        theta: &core.theta,
+        phi: &core.phi,
+        cos_sin: &t.cos_sin,
+    };
+    drive_torques(model, &maps, &state.x_ddot)
 }
 
 /// τ (N·m) for a prepared kinematic state (whose ẋ is used) and the task accelerations ẍ:
 /// the drive torques when the model has an `[actuator]` section (module documentation).
+///
+/// The loads of each leg's two links are taken in joint space: with θ̈, φ̈ from the state's
+/// maps, c = cos(φ − θ), s = sin(φ − θ) and g the gravity, the upper link's centre of mass
+/// accelerates along e′(θ) by a_θ = l1 θ̈ + d2 (φ̈ c − φ̇² s) and along e′(φ) by
+/// a_φ = l1 (θ̈ c + θ̇² s) + d2 φ̈, so that the applied and inertia loads on θ_i and φ_i are
+///
+/// ```text
+///   Q_θ = m1 d1 (g cos θ − d1 θ̈) − I1 θ̈ + m2 l1 (g cos θ − a_θ),
+///   Q_φ = m2 d2 (g cos φ − a_φ) − I2 φ̈,
+/// ```
+///
+/// and the legs add J_θᵀ Q_θ + J_φᵀ Q_φ to the generalized load. The platform and the payload
+/// add J_O7ᵀ f + J_ωᵀ (q × f − I_w α − ω × I_w ω) with f = m (g⃗ − a_G) and q = R c, the force
+/// at O7 J_O7ᵀ F. From J_θᵀ τ = −(J_θᵀ Q_θ + rest): τ = −Q_θ − J_θ⁻ᵀ rest, by the adjugate.
+/// Equal to [`rigid_torques_reference`] (plus the drives) to round-off.
 pub fn torques(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
 ) -> Result<Vector3<f64>, KinematicsError> {
-    let tau = rigid_torques(model, ks, x_ddot)?;
-    Ok(match model.actuator() {
-        None => tau,
-        Some(a) => tau + a.drive_torques(&ks.theta.rate(&ks.x_dot), &ks.theta.acceleration(x_ddot)),
-    })
+    drive_torques(model, &LoadMaps::of_state(ks), x_ddot)
 }
 
 /// The rigid-body part of [`torques`] (N·m): the torques without the drives.
@@ -52,19 +87,136 @@ pub fn rigid_torques(
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
 ) -> Result<Vector3<f64>, KinematicsError> {
+    LoadMaps::of_state(ks).rigid_torques(model, x_ddot)
+}
+
+/// What the torques take from a state: the maps of O7, ω, θ and φ, the rotation, ẋ and the
+/// cosines and sines of the joints.
+struct LoadMaps<'a> {
+    rotation: &'a Matrix3<f64>,
+    x_dot: &'a Vector3<f64>,
+    o7: &'a TaskMap,
+    omega: &'a TaskMap,
+    theta: &'a TaskMap,
+    phi: &'a TaskMap,
+    cos_sin: &'a JointCosSin,
+}
+
+/// The rigid torques plus the drives of the model's actuators, if any.
+#[inline(always)]
+fn drive_torques(
+    model: &Model,
+    maps: &LoadMaps,
+    x_ddot: &Vector3<f64>,
+) -> Result<Vector3<f64>, KinematicsError> {
+    let tau = maps.rigid_torques(model, x_ddot)?;
+    Ok(match model.actuator() {
+        None => tau,
+        Some(a) => {
+            tau + a.drive_torques(&maps.theta.rate(maps.x_dot), &maps.theta.acceleration(x_ddot))
+        }
+    })
+}
+
+impl LoadMaps<'_> {
+    /// The maps of a kinematic state.
+    #[inline(always)]
+    fn of_state(ks: &KinematicState) -> LoadMaps<'_> {
+        LoadMaps {
+            rotation: &ks.pose.rotation,
+            x_dot: &ks.x_dot,
+            o7: &ks.o7,
+            omega: &ks.omega,
+            theta: &ks.theta,
+            phi: &ks.phi,
+            cos_sin: &ks.cos_sin,
+        }
+    }
+
+    /// The rigid-body torques (see [`torques`]).
+    #[inline(always)]
+    fn rigid_torques(
+        &self,
+        model: &Model,
+        x_ddot: &Vector3<f64>,
+    ) -> Result<Vector3<f64>, KinematicsError> {
+        let g = model.gravity();
+        let (l1, lower, upper) = (model.l1(), model.lower_link(), model.upper_link());
+        let (d1, d2) = (lower.com_distance, upper.com_distance);
+        let (theta_dot, theta_ddot) = (self.theta.rate(self.x_dot), self.theta.acceleration(x_ddot));
+        let (phi_dot, phi_ddot) = (self.phi.rate(self.x_dot), self.phi.acceleration(x_ddot));
+        let cs = self.cos_sin;
+        let mut q_theta = Vector3::zeros();
+        let mut rest = Vector3::zeros();
+        for i in 0..3 {
+            let (ct, st, cp, sp) = (cs.cos_theta[i], cs.sin_theta[i], cs.cos_phi[i], cs.sin_phi[i]);
+            let (s, c) = (sp * ct - cp * st, cp * ct + sp * st);
+            let (td, tdd, pd, pdd) = (theta_dot[i], theta_ddot[i], phi_dot[i], phi_ddot[i]);
+            let a_t = l1 * tdd + d2 * (pdd * c - pd * pd * s);
+            let a_p = l1 * (tdd * c + td * td * s) + d2 * pdd;
+            q_theta[i] = lower.mass * d1 * (g * ct - d1 * tdd) - lower.inertia * tdd
+                + upper.mass * l1 * (g * ct - a_t);
+            let q_phi = upper.mass * d2 * (g * cp - a_p) - upper.inertia * pdd;
+            rest += self.phi.j.row(i).transpose() * q_phi;
+        }
+        // Platform and payload: forces at O7 and moments about it.
+        let r = self.rotation;
+        let omega = self.omega.rate(self.x_dot);
+        let alpha = self.omega.acceleration(x_ddot);
+        let o7_acc = self.o7.acceleration(x_ddot);
+        let gravity = Vector3::new(0.0, 0.0, -g);
+        let mut force = model.external_force();
+        let mut moment = Vector3::zeros();
+        let (omega_uvw, alpha_uvw) = (r.tr_mul(&omega), r.tr_mul(&alpha));
+        for body in model.platform_bodies() {
+            let q = r * body.com_uvw();
+            let a_g = o7_acc + alpha.cross(&q) + omega.cross(&omega.cross(&q));
+            let f = (gravity - a_g) * body.mass;
+            let i_uvw = body.inertia_uvw();
+            let inertia = r * (i_uvw * alpha_uvw + omega_uvw.cross(&(i_uvw * omega_uvw)));
+            force += f;
+            moment += q.cross(&f) - inertia;
+        }
+        rest += self.o7.j.tr_mul(&force) + self.omega.j.tr_mul(&moment);
+        // J_θᵀ τ = −(J_θᵀ Q_θ + rest): the rows of J_θ⁻ᵀ are the cross products of the rows
+        // of J_θ over its determinant.
+        let j = &self.theta.j;
+        let (r0, r1, r2) = (j.row(0).transpose(), j.row(1).transpose(), j.row(2).transpose());
+        let (c0, c1, c2) = (r1.cross(&r2), r2.cross(&r0), r0.cross(&r1));
+        let det = r0.dot(&c0);
+        if det == 0.0 {
+            return Err(singular_j_theta());
+        }
+        let inv_det = 1.0 / det;
+        Ok(-q_theta - Vector3::new(c0.dot(&rest), c1.dot(&rest), c2.dot(&rest)) * inv_det)
+    }
+}
+
+/// J_θ = B⁻¹A is singular exactly where A is (a parallel singularity).
+fn singular_j_theta() -> KinematicsError {
+    KinematicsError::Singular {
+        kind: SingularityKind::Parallel,
+        leg: None,
+        measure: None,
+        detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
+    }
+}
+
+/// The reference for [`rigid_torques`]: J_θᵀ τ = −[`generalized_loads`] solved by a pivoted
+/// LU decomposition, body by body in the task space (as the torques were computed before the
+/// joint-space form of [`torques`]).
+pub fn rigid_torques_reference(
+    model: &Model,
+    ks: &KinematicState,
+    x_ddot: &Vector3<f64>,
+) -> Result<Vector3<f64>, KinematicsError> {
     let rhs = generalized_loads(model, ks, x_ddot);
-    // J_θᵀ τ = −rhs. J_θ = B⁻¹A is singular exactly where A is (a parallel singularity).
     ks.theta
         .j
         .transpose()
         .lu()
         .solve(&(-rhs))
-        .ok_or_else(|| KinematicsError::Singular {
-            kind: SingularityKind::Parallel,
-            leg: None,
-            measure: None,
-            detail: "J_theta is singular: the actuators cannot balance the loads".to_string(),
-        })
+        .ok_or_else(singular_j_theta)
 }
 
 /// Σ over bodies of Jᵀ·(applied + inertia loads), plus J_O7ᵀ F: the task-space generalized

@@ -143,10 +143,10 @@ pub fn solve_leg(
 
 /// Both solutions of one leg as cosines and sines of θ and φ, with no trigonometric function
 /// and two square roots, d and √Δ (see [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
-/// in [`LegSolutions`].
+/// in [`LegSolutions`]. The angles themselves are formed on demand by [`LegCosSin::angles`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegCosSin {
-    /// cos θ and sin θ of the two solutions.
+    /// cos θ of the two solutions.
     pub cos_theta: [f64; 2],
     /// sin θ of the two solutions.
     pub sin_theta: [f64; 2],
@@ -156,6 +156,29 @@ pub struct LegCosSin {
     pub sin_phi: [f64; 2],
     /// |sin(φ − θ)| (equal for both solutions), as [`LegSolutions::elbow_sine`].
     pub elbow_sine: f64,
+    /// What [`LegCosSin::angles`] forms the angles from.
+    angles: AngleSource,
+}
+
+/// The inputs of the angles of a [`LegCosSin`], so that they are the angles of [`solve_leg`]
+/// bit for bit: the same atan2 of the same numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum AngleSource {
+    /// Solved by the algebra: θ = atan2(sin θ, cos θ) and φ = θ ∓ β (elbow-out, elbow-in)
+    /// with the elbow angle β = atan2(sin β, cos β) ∈ [0, π] of the triangle l1, l2, d
+    /// (sin β unclamped).
+    Elbow { sin: f64, cos: f64 },
+    /// Solved by [`solve_leg`] (at the edge of the reach): its angles.
+    Solved { theta: [f64; 2], phi: [f64; 2] },
+}
+
+impl Default for AngleSource {
+    fn default() -> Self {
+        AngleSource::Solved {
+            theta: [0.0; 2],
+            phi: [0.0; 2],
+        }
+    }
 }
 
 impl LegCosSin {
@@ -176,12 +199,40 @@ impl LegCosSin {
         )
     }
 
-    /// The angles: θ and φ of both solutions in (−π, π] (one atan2 each).
+    /// The angles: θ and φ of both solutions in (−π, π], equal to those of [`solve_leg`] bit
+    /// for bit (three atan2: θ of each solution and the elbow angle).
     pub fn angles(&self) -> LegSolutions {
+        let (theta, phi) = match self.angles {
+            AngleSource::Elbow { sin, cos } => {
+                let beta = sin.atan2(cos);
+                let mut theta = [0.0; 2];
+                let mut phi = [0.0; 2];
+                for (k, sigma) in [(0, -1.0), (1, 1.0)] {
+                    let t = self.sin_theta[k].atan2(self.cos_theta[k]);
+                    theta[k] = wrap_near(t);
+                    phi[k] = wrap_near(t + sigma * beta);
+                }
+                (theta, phi)
+            }
+            AngleSource::Solved { theta, phi } => (theta, phi),
+        };
         LegSolutions {
-            theta: std::array::from_fn(|k| wrap_near(self.sin_theta[k].atan2(self.cos_theta[k]))),
-            phi: std::array::from_fn(|k| wrap_near(self.sin_phi[k].atan2(self.cos_phi[k]))),
+            theta,
+            phi,
             elbow_sine: self.elbow_sine,
+        }
+    }
+
+    /// (θ, φ) of solution `k` (as [`LegCosSin::angles`], two atan2).
+    #[inline]
+    fn angle_pair(&self, k: usize) -> (f64, f64) {
+        match self.angles {
+            AngleSource::Elbow { sin, cos } => {
+                let t = self.sin_theta[k].atan2(self.cos_theta[k]);
+                let sigma = if k == 0 { -1.0 } else { 1.0 };
+                (wrap_near(t), wrap_near(t + sigma * sin.atan2(cos)))
+            }
+            AngleSource::Solved { theta, phi } => (theta[k], phi[k]),
         }
     }
 
@@ -195,6 +246,10 @@ impl LegCosSin {
             cos_phi: p.map(|x| x.1),
             sin_phi: p.map(|x| x.0),
             elbow_sine: legs.elbow_sine,
+            angles: AngleSource::Solved {
+                theta: legs.theta,
+                phi: legs.phi,
+            },
         }
     }
 }
@@ -248,6 +303,8 @@ pub(crate) struct LegPlane {
     sg: f64,
     cd: f64,
     sd: f64,
+    /// √max(Δ, 0) (m²).
+    root: f64,
     /// The elbow sine |sin(φ − θ)| = √max(Δ, 0)/(2 l1 l2), at most 1.
     pub elbow_sine: f64,
 }
@@ -275,6 +332,7 @@ impl LegPlane {
             sg,
             cd,
             sd,
+            root,
             elbow_sine: (root / (2.0 * l1 * l2)).min(1.0),
         }
     }
@@ -336,6 +394,8 @@ impl LegPlane {
 ///
 /// Strictly inside the reach (Δ > 1e-10 (l1 + l2)⁴) the algebra decides; out of reach, or
 /// within round-off of the edge, the reference [`solve_leg`] decides, so errors are the same.
+/// The cosines and sines of θ are those [`solve_leg`] takes its atan2 of, so the angles of
+/// [`LegCosSin::angles`] are its angles.
 #[inline]
 pub fn solve_leg_cos_sin(
     model: &Model,
@@ -343,18 +403,26 @@ pub fn solve_leg_cos_sin(
     s: &Vector3<f64>,
 ) -> Result<LegCosSin, KinematicsError> {
     let sol = LegPlane::of_sphere(model, leg, s);
-    let max_reach = model.l1() + model.l2();
+    let (l1, l2) = (model.l1(), model.l2());
+    let max_reach = l1 + l2;
     if sol.disc.is_nan() || sol.disc <= 1e-10 * max_reach.powi(4) || sol.d == 0.0 {
         return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
     }
     let (c0, s0, cp0, sp0) = sol.cos_sin(LegMode::Out);
     let (c1, s1, cp1, sp1) = sol.cos_sin(LegMode::In);
+    // The elbow angle of the triangle l1, l2, d as `solve_leg` forms it.
+    let d = sol.d;
+    let elbow = AngleSource::Elbow {
+        sin: sol.root / (2.0 * l1 * l2),
+        cos: (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2),
+    };
     Ok(LegCosSin {
         cos_theta: [c0, c1],
         sin_theta: [s0, s1],
         cos_phi: [cp0, cp1],
         sin_phi: [sp0, sp1],
         elbow_sine: sol.elbow_sine,
+        angles: elbow,
     })
 }
 
@@ -424,20 +492,130 @@ pub fn solve_legs_cos_sin(model: &Model, pose: &Pose) -> Result<[LegCosSin; 3], 
     ])
 }
 
+/// All eight inverse-kinematics solutions of a pose: both solutions of each leg as cosines and
+/// sines ([`LegCosSin`]), every working mode a selection of one per leg. The angles are formed
+/// only when asked for ([`IkSolutions::configuration`], [`IkSolutions::configurations`], or
+/// by iterating), equal bit for bit to those of the reference solver [`solve_leg`] with
+/// [`configuration_of_mode`]. Coincident solutions of a singular leg are kept (and flagged), so
+/// there are always eight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IkSolutions {
+    legs: [LegCosSin; 3],
+}
+
+impl IkSolutions {
+    /// The number of solutions, 8 (one per [`WorkingMode`]).
+    pub const LEN: usize = 8;
+
+    /// Both solutions of each leg.
+    #[inline]
+    pub fn legs(&self) -> &[LegCosSin; 3] {
+        &self.legs
+    }
+
+    /// The cosines and sines of the solution of `mode`.
+    #[inline]
+    pub fn cos_sin(&self, mode: WorkingMode) -> JointCosSin {
+        JointCosSin::of_mode(&self.legs, mode)
+    }
+
+    /// The cosines and sines of every solution, in the mode order of [`WorkingMode::all`].
+    #[inline]
+    pub fn all_cos_sin(&self) -> [JointCosSin; 8] {
+        WorkingMode::all().map(|mode| self.cos_sin(mode))
+    }
+
+    /// The solution of `mode` with its angles (six atan2).
+    pub fn configuration(&self, mode: WorkingMode) -> JointConfiguration {
+        let mut theta = [0.0; 3];
+        let mut phi = [0.0; 3];
+        for (i, leg) in self.legs.iter().enumerate() {
+            (theta[i], phi[i]) = leg.angle_pair(usize::from(mode.0[i] == LegMode::In));
+        }
+        JointConfiguration::solved(
+            mode,
+            theta,
+            phi,
+            std::array::from_fn(|i| self.legs[i].singular()),
+        )
+    }
+
+    /// The solution of index `k` ∈ 0..8 in the order of [`WorkingMode::all`], with its angles.
+    pub fn get(&self, k: usize) -> JointConfiguration {
+        self.configuration(WorkingMode::from_index(k))
+    }
+
+    /// Every solution with its angles, in the mode order of [`WorkingMode::all`] (nine atan2).
+    pub fn configurations(&self) -> [JointConfiguration; 8] {
+        let legs = self.legs.map(|leg| leg.angles());
+        WorkingMode::all().map(|mode| configuration_of_mode(&legs, mode))
+    }
+
+    /// The solutions with their angles, in the mode order of [`WorkingMode::all`].
+    pub fn iter(&self) -> std::array::IntoIter<JointConfiguration, 8> {
+        self.configurations().into_iter()
+    }
+
+    /// 8.
+    pub fn len(&self) -> usize {
+        Self::LEN
+    }
+
+    /// Never empty.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+}
+
+impl IntoIterator for IkSolutions {
+    type Item = JointConfiguration;
+    type IntoIter = std::array::IntoIter<JointConfiguration, 8>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
+impl IntoIterator for &IkSolutions {
+    type Item = JointConfiguration;
+    type IntoIter = std::array::IntoIter<JointConfiguration, 8>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.iter()
+    }
+}
+
 /// All eight solutions of a pose in cosine–sine form, in the mode order of
-/// [`WorkingMode::all`]: [`inverse_kinematics`] without trigonometric functions.
+/// [`WorkingMode::all`] (the selections of [`inverse_kinematics`] written out).
 pub fn inverse_kinematics_cos_sin(
     model: &Model,
     pose: &Pose,
 ) -> Result<[JointCosSin; 8], KinematicsError> {
-    let legs = solve_legs_cos_sin(model, pose)?;
-    Ok(WorkingMode::all().map(|mode| JointCosSin::of_mode(&legs, mode)))
+    Ok(inverse_kinematics(model, pose)?.all_cos_sin())
 }
 
-/// All eight inverse-kinematics solutions of a pose, in the mode order of
-/// [`WorkingMode::all`]. Coincident solutions of a singular leg are kept (and flagged), so
-/// the array always has eight entries.
-pub fn inverse_kinematics(
+/// All eight inverse-kinematics solutions of a pose ([`IkSolutions`]: the legs solved without
+/// trigonometric functions, the angles formed on demand). Fails as [`solve_leg`] does for the
+/// first leg that cannot reach.
+#[inline]
+pub fn inverse_kinematics(model: &Model, pose: &Pose) -> Result<IkSolutions, KinematicsError> {
+    Ok(IkSolutions {
+        legs: solve_legs_cos_sin(model, pose)?,
+    })
+}
+
+/// The inverse-kinematics solution of one working mode, with its angles (equal bit for bit to
+/// those of the reference [`solve_leg`] with [`configuration_of_mode`]).
+pub fn inverse_kinematics_mode(
+    model: &Model,
+    pose: &Pose,
+    mode: WorkingMode,
+) -> Result<JointConfiguration, KinematicsError> {
+    Ok(inverse_kinematics(model, pose)?.configuration(mode))
+}
+
+/// The reference inverse kinematics: the eight solutions with their angles by [`solve_leg`]
+/// (three atan2 per leg) and [`configuration_of_mode`], as the library computed them before
+/// [`IkSolutions`]; kept to test the fast route against.
+pub fn inverse_kinematics_reference(
     model: &Model,
     pose: &Pose,
 ) -> Result<[JointConfiguration; 8], KinematicsError> {
@@ -448,21 +626,6 @@ pub fn inverse_kinematics(
         solve_leg(model, 2, &s[2])?,
     ];
     Ok(WorkingMode::all().map(|mode| configuration_of_mode(&legs, mode)))
-}
-
-/// The inverse-kinematics solution of one working mode.
-pub fn inverse_kinematics_mode(
-    model: &Model,
-    pose: &Pose,
-    mode: WorkingMode,
-) -> Result<JointConfiguration, KinematicsError> {
-    let s = pose.sphere_centres();
-    let legs = [
-        solve_leg(model, 0, &s[0])?,
-        solve_leg(model, 1, &s[1])?,
-        solve_leg(model, 2, &s[2])?,
-    ];
-    Ok(configuration_of_mode(&legs, mode))
 }
 
 /// The joint configuration of one working mode from the solutions of the three legs.

@@ -68,11 +68,11 @@ use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
-use crate::kinematics::inverse::inverse_kinematics_mode;
-use crate::kinematics::singularity::{check_parallel, check_serial, SERIAL_TOL};
+use crate::kinematics::inverse::{inverse_kinematics, IkSolutions, JointCosSin};
+use crate::kinematics::singularity::{check_parallel, check_serial};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::Pose;
-use crate::state::{JointConfiguration, LegMode, WorkingMode};
+use crate::state::{JointConfiguration, WorkingMode};
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -157,6 +157,8 @@ pub struct KinematicState {
     pub pose: Pose,
     /// Working mode and joint angles θ, φ (rad) of the state.
     pub joints: JointConfiguration,
+    /// The cosines and sines of the joint angles that every map was computed with.
+    pub cos_sin: JointCosSin,
     /// The task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) (m/s, rad/s, rad/s) the second-order terms are for.
     pub x_dot: Vector3<f64>,
     /// Dependent coordinates (O7x, O7y, ψz) (m, m, rad).
@@ -237,10 +239,11 @@ impl KinematicState {
 
     /// The state from task coordinates x = (O7z, ψx, ψy) (m, rad, rad), task rates ẋ and a
     /// working mode: pose constraints, inverse kinematics and every map. The legs are solved
-    /// in vector form (see `leg_closure_of_mode` in the source: the link directions without
-    /// trigonometric functions), which agrees with
-    /// [`inverse_kinematics_mode`] to rounding; within 1e-6 of the edge of a leg's reach, or
-    /// at a singularity, `inverse_kinematics_mode` itself is used and its errors returned.
+    /// by [`inverse_kinematics`] (cosines and sines of the joint angles without trigonometric
+    /// functions) and the maps computed from those; the joint angles, the same as
+    /// [`inverse_kinematics_mode`](crate::kinematics::inverse::inverse_kinematics_mode)'s, are formed once for [`KinematicState::joints`]. When a
+    /// leg's elbow sine is below 1e-6 the state is [`KinematicState::new`] of the angles, with
+    /// its errors.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
@@ -248,17 +251,15 @@ impl KinematicState {
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
         check_rates(x_dot)?;
-        let pose = Pose::new(model, x.x, x.y, x.z)?;
-        let frame = PlatformFrame::new(model, &pose);
-        match leg_closure_of_mode(model, &pose, &frame, mode) {
-            Some((joints, legs)) => Ok(compute(model, &pose, &frame, &joints, &legs, x_dot)),
-            // Near the edge of a leg's reach, or at a leg singularity: the reference inverse
-            // kinematics decides (and names the error).
-            None => {
-                let joints = inverse_kinematics_mode(model, &pose, mode)?;
-                KinematicState::new(model, &pose, &joints, x_dot)
-            }
+        let t = TaskSolution::new(model, x, mode)?;
+        let joints = t.ik.configuration(mode);
+        if !t.regular {
+            // Near a leg singularity: the reference route decides (and names the error).
+            return KinematicState::new(model, &t.pose, &joints, x_dot);
         }
+        Ok(compute(
+            model, &t.pose, &t.frame, &joints, &t.cos_sin, &t.legs, x_dot,
+        ))
     }
 
     /// The bodies fixed to the platform in the order of [`Model::platform_bodies`]: the
@@ -285,7 +286,7 @@ impl KinematicState {
 }
 
 /// Ok if every task rate is finite.
-fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
+pub(crate) fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
     for (name, value) in [
         ("z_dot", x_dot.x),
         ("psi_x_dot", x_dot.y),
@@ -348,7 +349,8 @@ pub(crate) struct PlatformFrame {
 
 impl PlatformFrame {
     pub(crate) fn new(model: &Model, pose: &Pose) -> PlatformFrame {
-        PlatformFrame::from_sin_cos(model, pose, pose.psi_x.sin_cos(), pose.psi_y.sin_cos())
+        let [x, y] = pose.psi_sin_cos();
+        PlatformFrame::from_sin_cos(model, pose, x, y)
     }
 
     /// [`PlatformFrame::new`] given (sin ψx, cos ψx) and (sin ψy, cos ψy) (from `sin_cos`).
@@ -438,16 +440,6 @@ pub(crate) struct LegTrig {
 }
 
 impl LegTrig {
-    const ZERO: LegTrig = LegTrig {
-        axis: Vector3::new(0.0, 0.0, 0.0),
-        e_theta: Vector3::new(0.0, 0.0, 0.0),
-        de_theta: Vector3::new(0.0, 0.0, 0.0),
-        e_phi: Vector3::new(0.0, 0.0, 0.0),
-        de_phi: Vector3::new(0.0, 0.0, 0.0),
-        sin_pt: 0.0,
-        cos_pt: 0.0,
-    };
-
     /// The trigonometry of leg `leg` at angles θ, φ (rad).
     #[inline]
     pub(crate) fn new(leg: usize, theta: f64, phi: f64) -> LegTrig {
@@ -482,186 +474,280 @@ fn compute_from_angles(
     x_dot: &Vector3<f64>,
 ) -> KinematicState {
     let frame = PlatformFrame::new(model, pose);
-    let legs = std::array::from_fn(|i| LegTrig::new(i, joints.theta[i], joints.phi[i]));
-    compute(model, pose, &frame, joints, &legs, x_dot)
+    let mut cos_sin = JointCosSin {
+        mode: joints.mode,
+        cos_theta: [0.0; 3],
+        sin_theta: [0.0; 3],
+        cos_phi: [0.0; 3],
+        sin_phi: [0.0; 3],
+        leg_singular: joints.leg_singular,
+    };
+    for i in 0..3 {
+        (cos_sin.sin_theta[i], cos_sin.cos_theta[i]) = joints.theta[i].sin_cos();
+        (cos_sin.sin_phi[i], cos_sin.cos_phi[i]) = joints.phi[i].sin_cos();
+    }
+    let legs = cos_sin.leg_trig();
+    compute(model, pose, &frame, joints, &cos_sin, &legs, x_dot)
 }
 
-/// Below this |sin δ| (δ the half-opening of a leg's two solutions) [`leg_closure_of_mode`]
-/// leaves the leg to the reference inverse kinematics.
+impl JointCosSin {
+    /// The trigonometry of the three legs (no trigonometric function).
+    #[inline(always)]
+    pub(crate) fn leg_trig(&self) -> [LegTrig; 3] {
+        std::array::from_fn(|i| {
+            LegTrig::from_sin_cos(
+                i,
+                self.sin_theta[i],
+                self.cos_theta[i],
+                self.sin_phi[i],
+                self.cos_phi[i],
+            )
+        })
+    }
+}
+
+/// Below this elbow sine |sin(φ − θ)| of some leg, [`TaskSolution::regular`] is false and
+/// the maps are left to the reference route (the angles of [`inverse_kinematics_mode`](crate::kinematics::inverse::inverse_kinematics_mode) and
+/// [`KinematicState::new`], with its serial-singularity test and error).
 const CLOSURE_MARGIN: f64 = 1e-6;
 
-/// The legs of one working mode solved in vector form, for [`KinematicState::from_task`]:
-/// the same solution as [`inverse_kinematics_mode`] (SPEC §3.1) but with the link directions
-/// e(θ), e(φ) obtained without trigonometric functions, since the maps need only those
-/// (angles are formed with one atan2 each for [`JointConfiguration`]).
-///
-/// In the leg plane let (ρ, ζ) be the sphere centre relative to B_i and d = |(ρ, ζ)|. In the
-/// notation of the inverse-kinematics module, cos γ = −ρ/d, sin γ = ζ/d and
-/// cos δ = −C/(2 l1 d) with C = d² + l1² − l2², sin δ = √(1 − cos²δ) ≥ 0, and
-/// θ = γ + σδ with σ = −1 elbow-out and +1 elbow-in, so
-///
-/// ```text
-///   cos θ = cos γ cos δ − σ sin γ sin δ,   sin θ = sin γ cos δ + σ cos γ sin δ,
-///   e(φ) = (S − B − l1 e(θ)) / |S − B − l1 e(θ)|.
-/// ```
-///
-/// Returns `None` when some leg is within [`CLOSURE_MARGIN`] of the edge of its reach (or at
-/// a singularity), where the reference solver's tolerances and errors apply instead.
-#[inline(always)]
-fn leg_closure_of_mode(
-    model: &Model,
-    pose: &Pose,
-    frame: &PlatformFrame,
-    mode: WorkingMode,
-) -> Option<(JointConfiguration, [LegTrig; 3])> {
-    let (b, l1, l2) = (model.b(), model.l1(), model.l2());
-    let mut theta = [0.0; 3];
-    let mut phi = [0.0; 3];
-    let mut legs = [LegTrig::ZERO; 3];
-    for i in 0..3 {
-        let (ca, sa) = LEG_DIRECTIONS[i];
-        let s = pose.o7 + frame.spheres[i];
-        let rho = ca * s.x + sa * s.y - b;
-        let zeta = s.z;
-        let d = (rho * rho + zeta * zeta).sqrt();
-        let cos_d = -(d * d + l1 * l1 - l2 * l2) / (2.0 * l1 * d);
-        // 1 − cos²δ in the factored (Heron) form of the inverse kinematics, accurate near a
-        // stretched or folded leg.
-        let sin_d2 =
-            (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) / (2.0 * l1 * d).powi(2);
-        if sin_d2.is_nan() || sin_d2 < CLOSURE_MARGIN * CLOSURE_MARGIN {
-            return None;
-        }
-        let sin_d = sin_d2.sqrt();
-        let (cos_g, sin_g) = (-rho / d, zeta / d);
-        let sigma = if mode.0[i] == LegMode::Out { -1.0 } else { 1.0 };
-        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
-        let st = sin_g * cos_d + sigma * cos_g * sin_d;
-        let (px, pz) = (rho - l1 * ct, -zeta - l1 * st);
-        let len = (px * px + pz * pz).sqrt();
-        let (cp, sp) = (px / len, pz / len);
-        theta[i] = st.atan2(ct);
-        phi[i] = sp.atan2(cp);
-        legs[i] = LegTrig::from_sin_cos(i, st, ct, sp, cp);
-        if legs[i].sin_pt.is_nan() || legs[i].sin_pt.abs() < SERIAL_TOL {
-            return None;
-        }
-    }
-    let joints = JointConfiguration::solved(mode, theta, phi, [false; 3]);
-    Some((joints, legs))
+/// A task state's pose and legs, solved without trigonometric functions of the joint angles:
+/// [`Pose::new`] (the two sine–cosine pairs of ψx, ψy, kept in the pose) and
+/// [`inverse_kinematics`] (the cosines and sines of θ and φ of every leg by the algebra of
+/// its two circles), for [`KinematicState::from_task`] and the virtual-work torques.
+pub(crate) struct TaskSolution {
+    /// The pose of x.
+    pub(crate) pose: Pose,
+    /// Its platform trigonometry.
+    pub(crate) frame: PlatformFrame,
+    /// Every inverse-kinematics solution of the pose.
+    pub(crate) ik: IkSolutions,
+    /// The cosines and sines of the joints of the requested mode.
+    pub(crate) cos_sin: JointCosSin,
+    /// Their leg trigonometry.
+    pub(crate) legs: [LegTrig; 3],
+    /// Whether every elbow sine is at least [`CLOSURE_MARGIN`] (then the maps are computed
+    /// from `legs`; else by the reference route).
+    pub(crate) regular: bool,
 }
 
-/// Every map of the state in one pass: first-order maps (V1–V6) and, right after each, its
-/// second-order term (A1–A6 of [`crate::kinematics::acceleration`]). The caller has checked
-/// that no leg is singular. Inlined so that the state is built in its destination.
+impl TaskSolution {
+    /// Pose and legs of x = (O7z, ψx, ψy) (m, rad, rad) in `mode`. Fails as [`Pose::new`]
+    /// and [`inverse_kinematics`] do.
+    #[inline(always)]
+    pub(crate) fn new(
+        model: &Model,
+        x: &Vector3<f64>,
+        mode: WorkingMode,
+    ) -> Result<TaskSolution, KinematicsError> {
+        let pose = Pose::new(model, x.x, x.y, x.z)?;
+        let frame = PlatformFrame::new(model, &pose);
+        let ik = inverse_kinematics(model, &pose)?;
+        let cos_sin = ik.cos_sin(mode);
+        let legs = cos_sin.leg_trig();
+        // A NaN elbow sine compares false: not regular.
+        let regular = legs.iter().all(|l| l.sin_pt.abs() >= CLOSURE_MARGIN);
+        Ok(TaskSolution {
+            pose,
+            frame,
+            ik,
+            cos_sin,
+            legs,
+            regular,
+        })
+    }
+}
+
+/// The first-order maps of the legs and the platform with their second-order terms (V1–V5,
+/// A1–A5): what every map of a [`KinematicState`] is built from, and what the virtual-work
+/// torques need. The caller has checked that no leg is singular.
+pub(crate) struct StateCore {
+    /// J_ω, J of (O7x, O7y, ψz), J_O7 (V1–V3).
+    pub(crate) j_omega: Matrix3<f64>,
+    pub(crate) j_dep: Matrix3<f64>,
+    pub(crate) j_o7: Matrix3<f64>,
+    /// The platform's second-order terms (A1–A3).
+    pub(crate) pl: PlatformSecondOrder,
+    /// θ and φ maps (V5, A5).
+    pub(crate) theta: TaskMap,
+    pub(crate) phi: TaskMap,
+    /// θ̇_i and φ̇_i at the state's ẋ (rad/s).
+    pub(crate) theta_dot: [f64; 3],
+    pub(crate) phi_dot: [f64; 3],
+    /// Sphere-centre maps (V4, A4).
+    pub(crate) spheres: [TaskMap; 3],
+    /// A and B (V5).
+    pub(crate) constraints: LegConstraints,
+}
+
+impl StateCore {
+    /// The maps at the platform frame `frame`, the legs `legs` and the task rates ẋ.
+    #[inline(always)]
+    pub(crate) fn new(
+        model: &Model,
+        frame: &PlatformFrame,
+        legs: &[LegTrig; 3],
+        x_dot: &Vector3<f64>,
+    ) -> StateCore {
+        let (l1, l2) = (model.l1(), model.l2());
+        let (j_omega, j_dep, j_o7) = frame.jacobians(model.p());
+        let pl = PlatformSecondOrder::new(frame, model.p(), &j_omega, x_dot);
+        let mut core = StateCore {
+            j_omega,
+            j_dep,
+            j_o7,
+            pl,
+            theta: TaskMap::ZERO,
+            phi: TaskMap::ZERO,
+            theta_dot: [0.0; 3],
+            phi_dot: [0.0; 3],
+            spheres: [TaskMap::ZERO; 3],
+            constraints: LegConstraints {
+                a: Matrix3::zeros(),
+                b: Vector3::zeros(),
+            },
+        };
+        for (i, leg) in legs.iter().enumerate() {
+            let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+            // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
+            // φ̇ = (e′(φ)ᵀ J_S ẋ − l1 cos(φ − θ) θ̇) / l2.
+            let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
+            let b_i = l1 * leg.sin_pt;
+            let jt = a_i / b_i;
+            let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
+            core.constraints.a.set_row(i, &a_i);
+            core.constraints.b[i] = b_i;
+            // (A5) at the rates θ̇_i, φ̇_i of this ẋ.
+            let s2 = core.pl.point(&frame.spheres[i]);
+            let (td, pd) = ((jt * x_dot).x, (jp * x_dot).x);
+            let (t2, p2) = leg_second_order(leg, l1, l2, &s2, td, pd);
+            core.theta.j.set_row(i, &jt);
+            core.theta.jdot_xdot[i] = t2;
+            core.phi.j.set_row(i, &jp);
+            core.phi.jdot_xdot[i] = p2;
+            core.theta_dot[i] = td;
+            core.phi_dot[i] = pd;
+            core.spheres[i] = TaskMap {
+                j: j_s,
+                jdot_xdot: s2,
+            };
+        }
+        core
+    }
+
+    /// The platform's angular-velocity map.
+    #[inline(always)]
+    pub(crate) fn omega(&self) -> TaskMap {
+        TaskMap {
+            j: self.j_omega,
+            jdot_xdot: self.pl.alpha2,
+        }
+    }
+
+    /// The map of O7.
+    #[inline(always)]
+    pub(crate) fn o7(&self) -> TaskMap {
+        TaskMap {
+            j: self.j_o7,
+            jdot_xdot: self.pl.o72,
+        }
+    }
+}
+
+/// Every map of the state in one pass: the first- and second-order maps of [`StateCore`]
+/// (V1–V5, A1–A5), then those of the bodies (V4, V6, A4, A6). The caller has checked that
+/// no leg is singular. Inlined so that the state is built in its destination.
 #[inline(always)]
 fn compute(
     model: &Model,
     pose: &Pose,
     frame: &PlatformFrame,
     joints: &JointConfiguration,
+    cos_sin: &JointCosSin,
     legs: &[LegTrig; 3],
     x_dot: &Vector3<f64>,
 ) -> KinematicState {
-    let (l1, l2) = (model.l1(), model.l2());
+    let l1 = model.l1();
     let (d1, d2) = (
         model.lower_link().com_distance,
         model.upper_link().com_distance,
     );
-    let (j_omega, j_dep, j_o7) = frame.jacobians(model.p());
-    let pl = PlatformSecondOrder::new(frame, model.p(), &j_omega, x_dot);
-    let omega = TaskMap {
-        j: j_omega,
-        jdot_xdot: pl.alpha2,
-    };
+    let core = StateCore::new(model, frame, legs, x_dot);
+    let omega = core.omega();
+    let (j_o7, j_omega) = (&core.j_o7, &core.j_omega);
     // Platform-fixed bodies: G = O7 + R·c, c the centre of mass in uvw (V4, A4).
     let body = |c: Vector3<f64>| {
         let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
         BodyMaps {
             v: TaskMap {
-                j: point_jacobian(&j_o7, &j_omega, &q),
-                jdot_xdot: pl.point(&q),
+                j: point_jacobian(j_o7, j_omega, &q),
+                jdot_xdot: core.pl.point(&q),
             },
             omega,
         }
     };
-    let zero_body = BodyMaps {
-        v: TaskMap::ZERO,
-        omega: TaskMap::ZERO,
+    // (V6, A6).
+    let lower_acc = |i: usize| {
+        let leg = &legs[i];
+        link_accel(
+            &leg.e_theta,
+            &leg.de_theta,
+            core.theta_dot[i],
+            core.theta.jdot_xdot[i],
+        )
     };
-    let mut constraints = LegConstraints {
-        a: Matrix3::zeros(),
-        b: Vector3::zeros(),
-    };
-    let (mut theta, mut phi) = (TaskMap::ZERO, TaskMap::ZERO);
-    let mut spheres = [TaskMap::ZERO; 3];
-    let (mut lower, mut upper) = ([zero_body; 3], [zero_body; 3]);
-    for (i, leg) in legs.iter().enumerate() {
-        let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
-        // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
-        // φ̇ = (e′(φ)ᵀ J_S ẋ − l1 cos(φ − θ) θ̇) / l2.
-        let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
-        let b_i = l1 * leg.sin_pt;
-        let jt = a_i / b_i;
-        let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
-        constraints.a.set_row(i, &a_i);
-        constraints.b[i] = b_i;
-        // (A5) at the rates θ̇_i, φ̇_i of this ẋ.
-        let s2 = pl.point(&frame.spheres[i]);
-        let (td, pd) = ((jt * x_dot).x, (jp * x_dot).x);
-        let (t2, p2) = leg_second_order(leg, l1, l2, &s2, td, pd);
-        theta.j.set_row(i, &jt);
-        theta.jdot_xdot[i] = t2;
-        phi.j.set_row(i, &jp);
-        phi.jdot_xdot[i] = p2;
-        spheres[i] = TaskMap {
-            j: j_s,
-            jdot_xdot: s2,
-        };
-        // (V6, A6).
-        let lower_acc = link_accel(&leg.e_theta, &leg.de_theta, td, t2);
-        let upper_acc = link_accel(&leg.e_phi, &leg.de_phi, pd, p2);
-        lower[i] = BodyMaps {
+    let lower = |i: usize| {
+        let leg = &legs[i];
+        let jt = core.theta.j.row(i);
+        BodyMaps {
             v: TaskMap {
                 j: leg.de_theta * (jt * d1),
-                jdot_xdot: lower_acc * d1,
+                jdot_xdot: lower_acc(i) * d1,
             },
             omega: TaskMap {
                 j: leg.axis * jt,
-                jdot_xdot: leg.axis * t2,
+                jdot_xdot: leg.axis * core.theta.jdot_xdot[i],
             },
-        };
-        upper[i] = BodyMaps {
+        }
+    };
+    let upper = |i: usize| {
+        let leg = &legs[i];
+        let (jt, jp) = (core.theta.j.row(i), core.phi.j.row(i));
+        let upper_acc = link_accel(
+            &leg.e_phi,
+            &leg.de_phi,
+            core.phi_dot[i],
+            core.phi.jdot_xdot[i],
+        );
+        BodyMaps {
             v: TaskMap {
                 j: leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2),
-                jdot_xdot: lower_acc * l1 + upper_acc * d2,
+                jdot_xdot: lower_acc(i) * l1 + upper_acc * d2,
             },
             omega: TaskMap {
                 j: leg.axis * jp,
-                jdot_xdot: leg.axis * p2,
+                jdot_xdot: leg.axis * core.phi.jdot_xdot[i],
             },
-        };
-    }
+        }
+    };
     KinematicState {
         pose: *pose,
         joints: *joints,
+        cos_sin: *cos_sin,
         x_dot: *x_dot,
         dependent: TaskMap {
-            j: j_dep,
-            jdot_xdot: pl.dep2,
+            j: core.j_dep,
+            jdot_xdot: core.pl.dep2,
         },
-        o7: TaskMap {
-            j: j_o7,
-            jdot_xdot: pl.o72,
-        },
+        o7: core.o7(),
         omega,
-        spheres,
-        theta,
-        phi,
-        lower,
-        upper,
+        spheres: core.spheres,
+        theta: core.theta,
+        phi: core.phi,
+        lower: std::array::from_fn(lower),
+        upper: std::array::from_fn(upper),
         platform: body(model.platform().com_uvw()),
         payload: model.payload().map(|p| body(p.com_uvw())),
-        constraints,
+        constraints: core.constraints,
     }
 }

@@ -858,7 +858,7 @@ mod tests {
     /// labelled like the report's sheets, in `columns` columns.
     fn sheet(model: &Model, n: usize, columns: usize, assembly: bool) -> Sheet<'_> {
         let pose = Pose::new(model, 0.9, (-10f64).to_radians(), 15f64.to_radians()).unwrap();
-        let sols = inverse_kinematics(model, &pose).unwrap();
+        let sols = inverse_kinematics(model, &pose).unwrap().configurations();
         let mut sheet =
             Sheet::new(model, "Inverse kinematics: the eight working modes").columns(columns);
         for k in 0..n {

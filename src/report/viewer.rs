@@ -181,7 +181,9 @@ impl ViewerData {
             frames.push(last);
         }
         let pose = Pose::new(model, x[0], x[1], x[2]).map_err(analysis)?;
-        let ik = inverse_kinematics(model, &pose).map_err(analysis)?;
+        let ik = inverse_kinematics(model, &pose)
+            .map_err(analysis)?
+            .configurations();
         let xv = Vector3::from(x);
         let working_modes = ConfigurationSet {
             title: format!(

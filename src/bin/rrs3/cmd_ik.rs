@@ -51,7 +51,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         anyhow::bail!("give the orientation with --psi-x and --psi-y, or --tilt and --azimuth");
     };
     let pose = Pose::new(model, a.z, psi_x.to_radians(), psi_y.to_radians())?;
-    let all = inverse_kinematics(model, &pose)?;
+    let all = inverse_kinematics(model, &pose)?.configurations();
     let chosen: Vec<_> = all
         .iter()
         .filter(|s| a.mode.is_none_or(|m| m == s.mode))

@@ -193,7 +193,13 @@ mod tests {
         let (a, b) = (0.3f64, -1.1f64);
         let pose = Pose::new(&m, 1.0, a, b).unwrap();
         assert_eq!(pose.psi_sin_cos(), [a.sin_cos(), b.sin_cos()]);
-        let grid = Pose::from_sin_cos(&m, 1.0, (a, a.sin_cos()), (b, b.sin_cos()), a.cos() + b.cos());
+        let grid = Pose::from_sin_cos(
+            &m,
+            1.0,
+            (a, a.sin_cos()),
+            (b, b.sin_cos()),
+            a.cos() + b.cos(),
+        );
         assert_eq!(grid, pose);
     }
 

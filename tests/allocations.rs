@@ -209,3 +209,39 @@ fn workspace_pose_checks_allocate_nothing() {
         assert_eq!(n, 0, "{name} made {n} heap allocations");
     }
 }
+
+#[test]
+fn kinematics_kernels_allocate_nothing() {
+    use rrs3::kinematics::inverse::inverse_kinematics_mode;
+    let model = Model::default();
+    let state = TaskState {
+        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: Vector3::new(0.1, 0.35, -0.17),
+        x_ddot: Vector3::new(0.5, -0.87, 1.4),
+        mode: WorkingMode::OOO,
+    };
+    let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
+    let ik = inverse_kinematics(&model, &pose).unwrap();
+    let joints = ik.get(0);
+    let ks = KinematicState::from_task(&model, &state.x, &state.x_dot, state.mode).unwrap();
+    let checks = [
+        ("IK angles, all modes", allocations(|| ik.configurations())),
+        ("IK angles, one mode", allocations(|| ik.get(5))),
+        (
+            "IK of one mode",
+            allocations(|| inverse_kinematics_mode(&model, &pose, WorkingMode::OOO).unwrap()),
+        ),
+        (
+            "state from angles",
+            allocations(|| KinematicState::new(&model, &pose, &joints, &state.x_dot).unwrap()),
+        ),
+        ("motion", allocations(|| ks.motion(&state.x_ddot))),
+        (
+            "torques of a state",
+            allocations(|| virtual_work::torques(&model, &ks, &state.x_ddot).unwrap()),
+        ),
+    ];
+    for (name, n) in checks {
+        assert_eq!(n, 0, "{name} made {n} heap allocations");
+    }
+}

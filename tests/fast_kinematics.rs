@@ -302,14 +302,17 @@ fn maps(s: &KinematicState) -> Vec<(String, TaskMap)> {
 /// generalized loads solved by LU, plus the drives.
 fn reference_torques(m: &Model, state: &TaskState) -> Result<Vector3<f64>, String> {
     let pose = Pose::new(m, state.x.x, state.x.y, state.x.z).map_err(|e| e.to_string())?;
-    let joints = inverse_kinematics_reference(m, &pose).map_err(|e| e.to_string())?
-        [state.mode.index()];
+    let joints =
+        inverse_kinematics_reference(m, &pose).map_err(|e| e.to_string())?[state.mode.index()];
     let ks = KinematicState::new(m, &pose, &joints, &state.x_dot).map_err(|e| e.to_string())?;
     let tau = rigid_torques_reference(m, &ks, &state.x_ddot).map_err(|e| e.to_string())?;
     Ok(match m.actuator() {
         None => tau,
         Some(a) => {
-            tau + a.drive_torques(&ks.theta.rate(&ks.x_dot), &ks.theta.acceleration(&state.x_ddot))
+            tau + a.drive_torques(
+                &ks.theta.rate(&ks.x_dot),
+                &ks.theta.acceleration(&state.x_ddot),
+            )
         }
     })
 }
@@ -495,7 +498,10 @@ fn check_torques(m: &Model, name: &str, state: &TaskState, serial: f64, parallel
     // `torques` of the prepared state and of the reference state agree too.
     let ks = KinematicState::from_task(m, &state.x, &state.x_dot, state.mode).unwrap();
     let prepared = virtual_work::torques(m, &ks, &state.x_ddot).unwrap();
-    assert!(rel(prepared.as_slice(), reference.as_slice()) <= tol, "{name}");
+    assert!(
+        rel(prepared.as_slice(), reference.as_slice()) <= tol,
+        "{name}"
+    );
     true
 }
 
@@ -510,7 +516,11 @@ fn states_agree_with_the_reference_maps_in_every_mode() {
                 n += usize::from(check_state(&m, &name, &state, serial));
                 let pose = Pose::new(&m, state.x.x, state.x.y, state.x.z).unwrap();
                 let j = inverse_kinematics_reference(&m, &pose).unwrap()[mode.index()];
-                wide_phi += j.phi.iter().filter(|p| p.abs() > 170f64.to_radians()).count();
+                wide_phi += j
+                    .phi
+                    .iter()
+                    .filter(|p| p.abs() > 170f64.to_radians())
+                    .count();
             }
             assert!(n >= 20, "{name}, mode {mode}: only {n} states compared");
         }
@@ -529,7 +539,10 @@ fn states_agree_with_the_reference_maps_near_serial_singularities() {
                 n += usize::from(check_state(&m, &name, &state, serial));
                 close += usize::from(serial < 1e-3);
             }
-            assert!(n >= 10 && close >= 3, "{name}, mode {mode}: {n} states, {close} close");
+            assert!(
+                n >= 10 && close >= 3,
+                "{name}, mode {mode}: {n} states, {close} close"
+            );
         }
     }
 }
@@ -554,7 +567,10 @@ fn torques_agree_with_the_reference_in_every_mode_and_near_singularities() {
             assert!(n >= 20, "{name}, mode {mode}: only {n} states compared");
         }
     }
-    assert!(near_parallel > 10, "only {near_parallel} states near a parallel singularity");
+    assert!(
+        near_parallel > 10,
+        "only {near_parallel} states near a parallel singularity"
+    );
 }
 
 /// Out of reach, at a leg singularity and with a non-finite input, the fast routes fail with
@@ -570,7 +586,9 @@ fn fast_routes_fail_as_the_reference() {
     ];
     for x in cases {
         let state = TaskState::at_rest(x, WorkingMode::OOO);
-        let fast = virtual_work::inverse_dynamics(&m, &state).unwrap_err().to_string();
+        let fast = virtual_work::inverse_dynamics(&m, &state)
+            .unwrap_err()
+            .to_string();
         assert_eq!(fast, reference_torques(&m, &state).unwrap_err());
         let ks = KinematicState::from_task(&m, &x, &state.x_dot, state.mode).unwrap_err();
         assert_eq!(ks.to_string(), fast);
@@ -578,7 +596,7 @@ fn fast_routes_fail_as_the_reference() {
     // A stretched leg: the height where the first leg leaves the reach.
     let (a, b) = (0.1, -0.05);
     let (mut lo, mut hi) = (0.5 * reach, 2.0 * reach);
-    while hi - lo > 1e-16 * reach {
+    for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         let ok = Pose::new(&m, mid, a, b)
             .map(|p| inverse_kinematics_reference(&m, &p).is_ok())
@@ -593,7 +611,9 @@ fn fast_routes_fail_as_the_reference() {
     let pose = Pose::new(&m, lo, a, b).unwrap();
     let j = inverse_kinematics_reference(&m, &pose).unwrap()[0];
     assert!(j.any_leg_singular(), "{j:?}");
-    let fast = virtual_work::inverse_dynamics(&m, &state).unwrap_err().to_string();
+    let fast = virtual_work::inverse_dynamics(&m, &state)
+        .unwrap_err()
+        .to_string();
     assert_eq!(fast, reference_torques(&m, &state).unwrap_err());
     assert!(fast.contains("serial"), "{fast}");
 }

@@ -22,9 +22,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::TaskState;
 use crate::error::SingularityKind;
 use crate::kinematics::inverse::JointCosSin;
-use crate::kinematics::velocity::{
-    check_rates, KinematicState, StateCore, TaskMap, TaskSolution,
-};
+use crate::kinematics::velocity::{check_rates, KinematicState, StateCore, TaskMap, TaskSolution};
 use crate::{KinematicsError, Model};
 
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
@@ -113,7 +111,10 @@ fn drive_torques(
     Ok(match model.actuator() {
         None => tau,
         Some(a) => {
-            tau + a.drive_torques(&maps.theta.rate(maps.x_dot), &maps.theta.acceleration(x_ddot))
+            tau + a.drive_torques(
+                &maps.theta.rate(maps.x_dot),
+                &maps.theta.acceleration(x_ddot),
+            )
         }
     })
 }
@@ -143,13 +144,19 @@ impl LoadMaps<'_> {
         let g = model.gravity();
         let (l1, lower, upper) = (model.l1(), model.lower_link(), model.upper_link());
         let (d1, d2) = (lower.com_distance, upper.com_distance);
-        let (theta_dot, theta_ddot) = (self.theta.rate(self.x_dot), self.theta.acceleration(x_ddot));
+        let (theta_dot, theta_ddot) =
+            (self.theta.rate(self.x_dot), self.theta.acceleration(x_ddot));
         let (phi_dot, phi_ddot) = (self.phi.rate(self.x_dot), self.phi.acceleration(x_ddot));
         let cs = self.cos_sin;
         let mut q_theta = Vector3::zeros();
         let mut rest = Vector3::zeros();
         for i in 0..3 {
-            let (ct, st, cp, sp) = (cs.cos_theta[i], cs.sin_theta[i], cs.cos_phi[i], cs.sin_phi[i]);
+            let (ct, st, cp, sp) = (
+                cs.cos_theta[i],
+                cs.sin_theta[i],
+                cs.cos_phi[i],
+                cs.sin_phi[i],
+            );
             let (s, c) = (sp * ct - cp * st, cp * ct + sp * st);
             let (td, tdd, pd, pdd) = (theta_dot[i], theta_ddot[i], phi_dot[i], phi_ddot[i]);
             let a_t = l1 * tdd + d2 * (pdd * c - pd * pd * s);
@@ -181,7 +188,11 @@ impl LoadMaps<'_> {
         // J_θᵀ τ = −(J_θᵀ Q_θ + rest): the rows of J_θ⁻ᵀ are the cross products of the rows
         // of J_θ over its determinant.
         let j = &self.theta.j;
-        let (r0, r1, r2) = (j.row(0).transpose(), j.row(1).transpose(), j.row(2).transpose());
+        let (r0, r1, r2) = (
+            j.row(0).transpose(),
+            j.row(1).transpose(),
+            j.row(2).transpose(),
+        );
         let (c0, c1, c2) = (r1.cross(&r2), r2.cross(&r0), r0.cross(&r1));
         let det = r0.dot(&c0);
         if det == 0.0 {

@@ -241,9 +241,9 @@ impl KinematicState {
     /// working mode: pose constraints, inverse kinematics and every map. The legs are solved
     /// by [`inverse_kinematics`] (cosines and sines of the joint angles without trigonometric
     /// functions) and the maps computed from those; the joint angles, the same as
-    /// [`inverse_kinematics_mode`](crate::kinematics::inverse::inverse_kinematics_mode)'s, are formed once for [`KinematicState::joints`]. When a
-    /// leg's elbow sine is below 1e-6 the state is [`KinematicState::new`] of the angles, with
-    /// its errors.
+    /// [`crate::kinematics::inverse::inverse_kinematics_mode`]'s, are formed once for
+    /// [`KinematicState::joints`]. When a leg's elbow sine is below 1e-6 the state is
+    /// [`KinematicState::new`] of the angles, with its errors.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
@@ -507,7 +507,8 @@ impl JointCosSin {
 }
 
 /// Below this elbow sine |sin(φ − θ)| of some leg, [`TaskSolution::regular`] is false and
-/// the maps are left to the reference route (the angles of [`inverse_kinematics_mode`](crate::kinematics::inverse::inverse_kinematics_mode) and
+/// the maps are left to the reference route (the angles of
+/// [`crate::kinematics::inverse::inverse_kinematics_mode`] and
 /// [`KinematicState::new`], with its serial-singularity test and error).
 const CLOSURE_MARGIN: f64 = 1e-6;
 

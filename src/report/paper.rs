@@ -179,7 +179,9 @@ fn ik_section(
     headlines: &mut Vec<String>,
 ) -> Result<[f64; 3], ReportError> {
     let pose = Pose::new(model, EXAMPLE_X[0], EXAMPLE_X[1], EXAMPLE_X[2]).map_err(err)?;
-    let sols = inverse_kinematics(model, &pose).map_err(err)?.configurations();
+    let sols = inverse_kinematics(model, &pose)
+        .map_err(err)?
+        .configurations();
     doc.section("Inverse kinematics");
     doc.paragraph(&format!(
         "Pose x = (O7z, ψx, ψy) = (0.900 m, −10°, 15°). The constraints give O7x = {:.6} m, O7y = {:.6} m, ψz = {:.4}°. Each leg has two solutions (elbow-out 'o': sin(φ − θ) < 0; elbow-in 'i'), so the pose has eight.",

@@ -211,7 +211,7 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
     let model = Model::default();
     let config = |z: f64, a: f64, b: f64, k: usize| {
         let pose = Pose::new(&model, z, a, b).unwrap();
-        let sol = inverse_kinematics(&model, &pose).unwrap()[k];
+        let sol = inverse_kinematics(&model, &pose).unwrap().get(k);
         Configuration::new(sol, pose)
     };
     let sheet = Sheet::new(&model, "scale")
@@ -256,7 +256,7 @@ fn common_scale_puts_the_base_in_the_same_place_in_every_cell() {
 fn inconsistent_configuration_is_rejected() {
     let model = Model::default();
     let pose = Pose::new(&model, 0.9, 0.0, 0.0).unwrap();
-    let sol = inverse_kinematics(&model, &pose).unwrap()[0];
+    let sol = inverse_kinematics(&model, &pose).unwrap().get(0);
     let mut phi = sol.phi;
     phi[1] += 0.1;
     let bad = Configuration::new(JointConfiguration::from_angles(sol.theta, phi), pose);

@@ -38,7 +38,7 @@ impl WorkedExample {
     /// The working modes of x = (O7z, ψx, ψy) (m, rad, rad).
     pub fn of(model: &Model, x: [f64; 3]) -> Result<WorkedExample, KinematicsError> {
         let pose = Pose::new(model, x[0], x[1], x[2])?;
-        let sols = inverse_kinematics(model, &pose)?;
+        let sols = inverse_kinematics(model, &pose)?.configurations();
         Ok(WorkedExample {
             pose,
             modes: sols.map(|s| (s, singularity_measures(model, &pose, &s))),
@@ -119,7 +119,7 @@ impl ModeSets {
     /// The mode sets of x and the assembly modes of the θ of working mode `mode`.
     pub fn of(model: &Model, x: [f64; 3], mode: WorkingMode) -> Result<ModeSets, KinematicsError> {
         let pose = Pose::new(model, x[0], x[1], x[2])?;
-        let ik = inverse_kinematics(model, &pose)?;
+        let ik = inverse_kinematics(model, &pose)?.configurations();
         let xv = Vector3::from(x);
         let working = ik
             .iter()

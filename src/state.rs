@@ -302,3 +302,35 @@ impl JointConfiguration {
 pub fn leg_is_singular(theta: f64, phi: f64) -> bool {
     (phi - theta).sin().abs() < LEG_SINGULAR_TOL
 }
+
+/// The rates (or the accelerations) of every coordinate of the mechanism that a [`Pose`] and
+/// a [`JointConfiguration`] describe: per leg θ̇_i and φ̇_i (rad/s), the platform centre Ȯ7
+/// (m/s, base frame) and the Euler-angle rates ψ̇ = (ψ̇x, ψ̇y, ψ̇z) (rad/s) of SPEC §3.3.
+/// As accelerations the units are rad/s² and m/s².
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CoordinateRates {
+    /// θ̇_i (rad/s) or θ̈_i (rad/s²).
+    pub theta: [f64; 3],
+    /// φ̇_i (rad/s) or φ̈_i (rad/s²).
+    pub phi: [f64; 3],
+    /// Ȯ7 (m/s) or Ö7 (m/s²), base frame.
+    pub o7: Vector3<f64>,
+    /// (ψ̇x, ψ̇y, ψ̇z) (rad/s) or (ψ̈x, ψ̈y, ψ̈z) (rad/s²).
+    pub psi: Vector3<f64>,
+}
+
+/// A configuration of the whole mechanism with the rates and accelerations of all its
+/// coordinates: what a [`TaskState`] determines once the kinematics is solved (the pose
+/// constraints, the inverse kinematics of its mode, and the dependent rates and
+/// accelerations).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MechanismState {
+    /// The platform pose.
+    pub pose: Pose,
+    /// The joint angles θ, φ and the working mode.
+    pub joints: JointConfiguration,
+    /// Rates of every coordinate.
+    pub rate: CoordinateRates,
+    /// Accelerations of every coordinate.
+    pub acceleration: CoordinateRates,
+}

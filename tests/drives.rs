@@ -52,7 +52,9 @@ fn every_method_gives_the_drive_torque_and_they_agree() {
             for _ in 0..5 {
                 let s = random_state(&mut rng, &model, mode);
                 let cs = lagrange::coordinates(&model, &s).unwrap();
-                let expected = Vector3::from_fn(|i, _| a.drive_torque(cs.q_dot[i], cs.q_ddot[i]));
+                let expected = Vector3::from_fn(|i, _| {
+                    a.drive_torque(cs.rate.theta[i], cs.acceleration.theta[i])
+                });
                 let scale = |t: &Vector3<f64>| t.norm().max(1.0);
                 for (k, method) in Method::ALL.into_iter().enumerate() {
                     let tau = method.inverse_dynamics(&model, &s).unwrap();

@@ -14,8 +14,8 @@ use std::f64::consts::PI;
 use common::{coordinates_by_ad, models, random_state, rel_err, static_torques_from_potential};
 use rrs3::dynamics::energy::{angular_velocity, kinetic_energy, potential_energy, O7, PSI};
 use rrs3::dynamics::lagrange::{
-    constraint_bias, constraint_jacobian, coordinates, equations_of_motion_lhs, inverse_dynamics,
-    mass_matrix, solve, Coordinates,
+    constraint_bias, constraint_jacobian, coordinates, equations_of_motion_lhs, generalized,
+    inverse_dynamics, mass_matrix, solve, Coordinates,
 };
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::WorkingMode;
@@ -57,15 +57,15 @@ fn coordinates_match_automatic_differentiation_of_position_code() {
         for mode in WorkingMode::all() {
             for _ in 0..10 {
                 let s = random_state(&mut rng, &model, mode);
-                let cs = coordinates(&model, &s).unwrap();
+                let [cq, cqd, cqdd] = generalized(&coordinates(&model, &s).unwrap());
                 let (q, qd, qdd) = coordinates_by_ad(&model, &s);
                 for j in 0..12 {
                     // θ, φ are wrapped by the inverse kinematics, not by the generic form.
-                    let dq = cs.q[j] - q[j];
+                    let dq = cq[j] - q[j];
                     let dq = dq - 2.0 * PI * (dq / (2.0 * PI)).round();
                     worst[0] = worst[0].max(dq.abs());
-                    worst[1] = worst[1].max((cs.q_dot[j] - qd[j]).abs());
-                    worst[2] = worst[2].max((cs.q_ddot[j] - qdd[j]).abs());
+                    worst[1] = worst[1].max((cqd[j] - qd[j]).abs());
+                    worst[2] = worst[2].max((cqdd[j] - qdd[j]).abs());
                 }
             }
         }

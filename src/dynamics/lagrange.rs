@@ -97,15 +97,18 @@
 //! added to a) and its friction is a non-conservative generalized force −(b θ̇_i +
 //! f_c sign θ̇_i) on θ_i, so τ_i is the drive torque at the joint.
 
+pub mod reference;
+
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::energy::{O7, PHI, PSI, THETA};
 use super::TaskState;
 use crate::error::KinematicsError;
 use crate::error::SingularityKind;
-use crate::kinematics::inverse::inverse_kinematics_mode;
-use crate::model::Model;
+use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin};
+use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::{rotation_xyz, Pose};
+use crate::state::{CoordinateRates, MechanismState};
 
 /// Twelve generalized coordinates q = (θ1..3, φ1..3, O7x, O7y, O7z, ψx, ψy, ψz) (rad, m),
 /// or their rates or accelerations.
@@ -138,146 +141,537 @@ pub struct LagrangeSolution {
     pub q_ddot: Coordinates,
 }
 
-/// q, q̇ and q̈ of all twelve coordinates for a task state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CoordinateState {
-    /// q (rad, m); θ and φ wrapped to (−π, π].
-    pub q: Coordinates,
-    /// q̇ (rad/s, m/s).
-    pub q_dot: Coordinates,
-    /// q̈ (rad/s², m/s²).
-    pub q_ddot: Coordinates,
-}
-
 /// Inverse dynamics by Lagrange's equations: the actuator torques τ (N·m) for a task state
 /// (SPEC §4). Same signature as every other inverse-dynamics method of [`crate::dynamics`].
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
-    solve(model, state).map(|s| s.tau)
+    let consts = LagrangeConstants::new(model);
+    match solve_fast(model, &consts, state) {
+        Some((_, sol)) => Ok(sol.tau),
+        None => reference::solve(model, state).map(|s| s.tau),
+    }
 }
 
 /// Inverse dynamics by Lagrange's equations with multipliers: torques, multipliers, sphere
 /// forces and the generalized coordinates used (see the module documentation).
+///
+/// The twelve-coordinate equations are solved in their block structure (see "Structured
+/// solves" below): the dependent rates from one 3×3 system and a 2×2 projection per leg, the
+/// multipliers from one 6×6 system, with the cosines and sines of the joint angles from the
+/// trigonometry-free inverse kinematics. Within [`FAST_MARGIN`] of a singularity, and for
+/// every error, the direct form [`reference::solve`] is used instead (it applies
+/// [`PIVOT_RATIO_TOL`] and names the error).
+///
+/// # Structured solves
+///
+/// With the joint axis a_i (⊥ the leg plane), n_i = r_i × a_i and e_k the columns of E, the
+/// component of leg i's loop closure along a_i involves only the platform:
+/// a_i·Ȯ7 + (E ψ̇)·n_i = 0 and a_i·Ö7 + (E ψ̈)·n_i = a_i·c_i, one 3×3 system in (O7x, O7y,
+/// ψz) for both. In the leg plane, l1 θ̇ e′(θ) + l2 φ̇ e′(φ) = Ȯ7 + ω × r_i projected on e(φ)
+/// and e′(φ) gives θ̇ and φ̇ (as in [`crate::kinematics::velocity`], eq. V5), and the same
+/// with l1 θ̈ e′(θ) + l2 φ̈ e′(φ) = Ö7 − r_i × (E ψ̈) − c_i for the accelerations.
+///
+/// The φ_i equation of Γ_Pᵀ λ = (LHS − Q)_P fixes λ_i's component along e′(φ_i):
+/// λ_i = μ_i e(φ_i) + (R_φi / l2) e′(φ_i) + ν_i a_i. The O7 and ψ equations,
+/// −Σ λ_i = R_O7 and Σ_i (r_i × e_k)·λ_i = R_ψk, are then six equations in (μ, ν).
 pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, KinematicsError> {
-    let cs = coordinates(model, state)?;
-    let (q, qd, qdd) = (cs.q, cs.q_dot, cs.q_ddot);
-    let gq = constraint_jacobian(model, &q);
-    let rhs = equations_of_motion_lhs(model, &q, &qd, &qdd);
-
-    // Passive equations: Γ_Pᵀ λ = (LHS − Q)_P, P = (φ, O7, ψ) = columns 3..12.
-    let gp_t: SMatrix<f64, 9, 9> = gq.fixed_columns::<9>(PHI).transpose();
-    let lu = gp_t.lu();
-    check_pivots(
-        &lu.u(),
-        SingularityKind::Parallel,
-        "passive-coordinate constraint Jacobian",
-    )?;
-    let lambda = lu
-        .solve(&rhs.fixed_rows::<9>(PHI).into_owned())
-        .ok_or_else(|| singular(SingularityKind::Parallel, "passive Jacobian", 0.0))?;
-
-    // Active equations: τ_i = LHS_θi − (∂Γ/∂θ_i)ᵀ λ (only leg i's block is non-zero), plus
-    // the drive's friction, a non-conservative generalized force −(b θ̇ + f_c sign θ̇) on θ_i.
-    let mut tau = Vector3::from_fn(|i, _| {
-        let col = gq.fixed_view::<3, 1>(3 * i, THETA + i);
-        rhs[THETA + i] - col.dot(&lambda.fixed_rows::<3>(3 * i))
-    });
-    if let Some(drive) = model.actuator() {
-        for i in 0..3 {
-            tau[i] += drive.friction_torque(qd[THETA + i]);
+    let consts = LagrangeConstants::new(model);
+    match solve_fast(model, &consts, state) {
+        Some((joints, sol)) => {
+            let joints = joints.configuration();
+            let mut sol = sol;
+            for i in 0..3 {
+                sol.q[THETA + i] = joints.theta[i];
+                sol.q[PHI + i] = joints.phi[i];
+            }
+            Ok(sol)
         }
+        None => reference::solve(model, state),
     }
-    let sphere_forces = std::array::from_fn(|i| -lambda.fixed_rows::<3>(3 * i).into_owned());
-    Ok(LagrangeSolution {
-        tau,
-        lambda,
-        sphere_forces,
-        q,
-        q_dot: qd,
-        q_ddot: qdd,
+}
+
+/// The mechanism state of a task state: the pose of the pose constraints, the joint angles
+/// of the inverse kinematics of `state.mode`, and the rates and accelerations of every
+/// coordinate, from Γ_q q̇ = 0 and Γ_q q̈ = −(Γ̇_q q̇) with the independent components
+/// (O7z, ψx, ψy) given by ẋ and ẍ (structured as in [`solve`]; [`reference::coordinates`]
+/// near a singularity and for every error).
+pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, KinematicsError> {
+    let Some((pose, joints, trig)) = fast_configuration(model, state) else {
+        return reference::coordinates(model, state);
+    };
+    let Some((rate, acceleration)) = rates(model, &trig, &state.x_dot, &state.x_ddot) else {
+        return reference::coordinates(model, state);
+    };
+    Ok(MechanismState {
+        pose,
+        joints: joints.configuration(),
+        rate,
+        acceleration,
     })
 }
 
-/// q, q̇, q̈ of all twelve coordinates for a task state: q from the pose constraints and the
-/// inverse kinematics of `state.mode`; q̇ and q̈ from Γ_q q̇ = 0 and Γ_q q̈ = −(Γ̇_q q̇) with the
-/// independent components (O7z, ψx, ψy) given by ẋ and ẍ.
-pub fn coordinates(model: &Model, state: &TaskState) -> Result<CoordinateState, KinematicsError> {
-    for (name, v) in [
-        ("z_dot", state.x_dot[0]),
-        ("psi_x_dot", state.x_dot[1]),
-        ("psi_y_dot", state.x_dot[2]),
-        ("z_ddot", state.x_ddot[0]),
-        ("psi_x_ddot", state.x_ddot[1]),
-        ("psi_y_ddot", state.x_ddot[2]),
-    ] {
-        if !v.is_finite() {
-            return Err(KinematicsError::NotFinite { name, value: v });
-        }
-    }
-    let pose = Pose::new(model, state.x[0], state.x[1], state.x[2])?;
-    let ik = inverse_kinematics_mode(model, &pose, state.mode)?;
-    if let Some(leg) = ik.leg_singular.iter().position(|&s| s) {
-        let e = (ik.phi[leg] - ik.theta[leg]).sin().abs();
-        return Err(KinematicsError::Singular {
-            kind: SingularityKind::Serial,
-            leg: Some(leg + 1),
-            measure: Some(e),
-            detail: format!("leg {}: |sin(phi - theta)| = {e:.3e}", leg + 1),
-        });
-    }
+/// The twelve-vectors q, q̇, q̈ (indices of [`super::energy`]) of a mechanism state.
+pub fn generalized(state: &MechanismState) -> [Coordinates; 3] {
+    let p = &state.pose;
+    let j = &state.joints;
     let mut q = Coordinates::zeros();
     for i in 0..3 {
-        q[THETA + i] = ik.theta[i];
-        q[PHI + i] = ik.phi[i];
-        q[O7 + i] = pose.o7[i];
+        q[THETA + i] = j.theta[i];
+        q[PHI + i] = j.phi[i];
+        q[O7 + i] = p.o7[i];
+    }
+    q[PSI] = p.psi_x;
+    q[PSI + 1] = p.psi_y;
+    q[PSI + 2] = p.psi_z;
+    [
+        q,
+        rates_vector(&state.rate),
+        rates_vector(&state.acceleration),
+    ]
+}
+
+/// The twelve-vector q̇ (or q̈) of the rates (or accelerations) of every coordinate.
+fn rates_vector(r: &CoordinateRates) -> Coordinates {
+    let mut v = Coordinates::zeros();
+    for i in 0..3 {
+        v[THETA + i] = r.theta[i];
+        v[PHI + i] = r.phi[i];
+        v[O7 + i] = r.o7[i];
+        v[PSI + i] = r.psi[i];
+    }
+    v
+}
+
+/// Below this |sin(φ_i − θ_i)|, this ratio of the smallest to the largest pivot of the 6×6
+/// multiplier system, or this |det| of the 3×3 dependent-rate system (m), the structured
+/// solves of [`solve`] hand the state to [`reference::solve`].
+pub const FAST_MARGIN: f64 = 1e-6;
+
+/// The model's constants of the Lagrange equations, formed once per model: the per-leg
+/// inertias and gravity moments and the composite platform body.
+#[derive(Debug, Clone, Copy)]
+pub struct LagrangeConstants {
+    /// a, c₂, e (kg·m²) and the gravity moments g (m1 d1 + m2 l1), g m2 d2 (N·m).
+    leg: (f64, f64, f64, f64, f64),
+    platform: PlatformInertia,
+}
+
+impl LagrangeConstants {
+    /// The constants of `model`.
+    pub fn new(model: &Model) -> LagrangeConstants {
+        LagrangeConstants {
+            leg: leg_constants(model),
+            platform: platform_inertia(model),
+        }
+    }
+}
+
+/// Inverse dynamics by Lagrange's equations of a mechanism state whose rates and
+/// accelerations are already known (e.g. from [`crate::kinematics::velocity::KinematicState`]),
+/// so that the kinematics is shared with another method: the left-hand sides and the
+/// multipliers only. `joints` are the cosines and sines of `state.joints`. Falls back to
+/// [`reference::solve`] of `task` as [`solve`] does. The q, q̇, q̈ of the solution are
+/// those of `state`.
+pub fn solve_state(
+    model: &Model,
+    consts: &LagrangeConstants,
+    state: &MechanismState,
+    joints: &JointCosSin,
+    task: &TaskState,
+) -> Result<LagrangeSolution, KinematicsError> {
+    let p = &state.pose;
+    let trig = Trig::new(model, p, p.psi_x.sin_cos(), p.psi_y.sin_cos(), joints);
+    let fast = (min_elbow_sine(&trig) >= FAST_MARGIN)
+        .then(|| multipliers(model, consts, &trig, &state.rate, &state.acceleration))
+        .flatten();
+    match fast {
+        Some((tau, lambda)) => {
+            let [q, q_dot, q_ddot] = generalized(state);
+            Ok(solution(tau, lambda, q, q_dot, q_ddot))
+        }
+        None => reference::solve(model, task),
+    }
+}
+
+/// The cosines and sines of one configuration and the platform's geometry.
+#[derive(Debug, Clone, Copy)]
+struct Trig {
+    /// cos θ_i, sin θ_i, cos φ_i, sin φ_i.
+    ct: [f64; 3],
+    st: [f64; 3],
+    cp: [f64; 3],
+    sp: [f64; 3],
+    /// sin, cos of ψx, ψy, ψz.
+    sx: f64,
+    cx: f64,
+    sy: f64,
+    cy: f64,
+    sz: f64,
+    cz: f64,
+    /// R (platform to base).
+    rot: Matrix3<f64>,
+    /// r_i = R·(p cos α_i, p sin α_i, 0) (m, base frame).
+    r: [Vector3<f64>; 3],
+}
+
+impl Trig {
+    fn new(
+        model: &Model,
+        pose: &Pose,
+        (sx, cx): (f64, f64),
+        (sy, cy): (f64, f64),
+        joints: &JointCosSin,
+    ) -> Trig {
+        // ψz from tan ψz = −sin ψx sin ψy / (cos ψx + cos ψy), |ψz| < 90° (SPEC §2.2).
+        let tan_z = -(sx * sy) / (cx + cy);
+        let cz = 1.0 / (1.0 + tan_z * tan_z).sqrt();
+        let rot = pose.rotation;
+        Trig {
+            ct: joints.cos_theta,
+            st: joints.sin_theta,
+            cp: joints.cos_phi,
+            sp: joints.sin_phi,
+            sx,
+            cx,
+            sy,
+            cy,
+            sz: tan_z * cz,
+            cz,
+            rot,
+            r: std::array::from_fn(|i| rot * model.platform_joint(i)),
+        }
+    }
+
+    /// The columns e_x, e_y, e_z' of E(ψ) (ω = E ψ̇).
+    #[inline]
+    fn euler_columns(&self) -> [Vector3<f64>; 3] {
+        [
+            Vector3::x(),
+            Vector3::new(0.0, self.cx, self.sx),
+            Vector3::new(self.sy, -self.sx * self.cy, self.cx * self.cy),
+        ]
+    }
+
+    /// sin(φ_i − θ_i), cos(φ_i − θ_i).
+    #[inline]
+    fn elbow(&self, i: usize) -> (f64, f64) {
+        (
+            self.sp[i] * self.ct[i] - self.cp[i] * self.st[i],
+            self.cp[i] * self.ct[i] + self.sp[i] * self.st[i],
+        )
+    }
+
+    /// e(θ_i), e′(θ_i), e(φ_i), e′(φ_i) and the joint axis a_i (base frame).
+    #[inline]
+    fn leg_frame(&self, i: usize) -> [Vector3<f64>; 5] {
+        let (c, s) = LEG_DIRECTIONS[i];
+        let (ct, st, cp, sp) = (self.ct[i], self.st[i], self.cp[i], self.sp[i]);
+        [
+            Vector3::new(ct * c, ct * s, -st),
+            Vector3::new(-st * c, -st * s, -ct),
+            Vector3::new(cp * c, cp * s, -sp),
+            Vector3::new(-sp * c, -sp * s, -cp),
+            Vector3::new(-s, c, 0.0),
+        ]
+    }
+}
+
+fn min_elbow_sine(trig: &Trig) -> f64 {
+    (0..3).fold(f64::INFINITY, |m, i| m.min(trig.elbow(i).0.abs()))
+}
+
+/// The pose, the joints' cosines and sines and the trigonometry of a task state, or `None`
+/// for anything the reference must decide (non-finite input, a tilt or leg out of range,
+/// within [`FAST_MARGIN`] of a leg singularity).
+fn fast_configuration(model: &Model, state: &TaskState) -> Option<(Pose, JointCosSin, Trig)> {
+    let all_finite = state
+        .x
+        .iter()
+        .chain(&state.x_dot)
+        .chain(&state.x_ddot)
+        .all(|v| v.is_finite());
+    if !all_finite {
+        return None;
+    }
+    let (psi_x, psi_y) = (state.x[1], state.x[2]);
+    let (sx, cx) = psi_x.sin_cos();
+    let (sy, cy) = psi_y.sin_cos();
+    // The check of `Pose::new`, on the same cosines.
+    let sum = cx + cy;
+    if sum <= 1e-9 {
+        return None;
+    }
+    let pose = Pose::from_sin_cos(model, state.x[0], (psi_x, (sx, cx)), (psi_y, (sy, cy)), sum);
+    let legs = solve_legs_cos_sin(model, &pose).ok()?;
+    let joints = JointCosSin::of_mode(&legs, state.mode);
+    let trig = Trig::new(model, &pose, (sx, cx), (sy, cy), &joints);
+    (min_elbow_sine(&trig) >= FAST_MARGIN).then_some((pose, joints, trig))
+}
+
+/// The fast path of [`solve`]; `None` where [`reference::solve`] must decide.
+#[inline]
+fn solve_fast(
+    model: &Model,
+    consts: &LagrangeConstants,
+    state: &TaskState,
+) -> Option<(JointCosSin, LagrangeSolution)> {
+    let (pose, joints, trig) = fast_configuration(model, state)?;
+    let (rate, acc) = rates(model, &trig, &state.x_dot, &state.x_ddot)?;
+    let (tau, lambda) = multipliers(model, consts, &trig, &rate, &acc)?;
+    // q: the angles θ, φ are filled in by `solve` only (atan2); τ needs none.
+    let mut q = Coordinates::zeros();
+    for k in 0..3 {
+        q[O7 + k] = pose.o7[k];
     }
     q[PSI] = pose.psi_x;
     q[PSI + 1] = pose.psi_y;
     q[PSI + 2] = pose.psi_z;
+    let (q_dot, q_ddot) = (rates_vector(&rate), rates_vector(&acc));
+    Some((joints, solution(tau, lambda, q, q_dot, q_ddot)))
+}
 
-    // Dependent coordinates d = (θ, φ, O7x, O7y, ψz), independent (O7z, ψx, ψy).
-    const DEP: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 11];
-    const IND: [usize; 3] = [8, 9, 10];
-    let gq = constraint_jacobian(model, &q);
-    let a_dep = SMatrix::<f64, 9, 9>::from_fn(|r, c| gq[(r, DEP[c])]);
-    let lu = a_dep.lu();
-    check_pivots(
-        &lu.u(),
-        SingularityKind::Serial,
-        "dependent-coordinate constraint Jacobian",
-    )?;
-    let ind_times = |v: &Vector3<f64>| -> SVector<f64, 9> {
-        SVector::<f64, 9>::from_fn(|r, _| (0..3).map(|k| gq[(r, IND[k])] * v[k]).sum())
+fn solution(
+    tau: Vector3<f64>,
+    lambda: SVector<f64, 9>,
+    q: Coordinates,
+    q_dot: Coordinates,
+    q_ddot: Coordinates,
+) -> LagrangeSolution {
+    LagrangeSolution {
+        tau,
+        lambda,
+        sphere_forces: std::array::from_fn(|i| -lambda.fixed_rows::<3>(3 * i).into_owned()),
+        q,
+        q_dot,
+        q_ddot,
+    }
+}
+
+/// The rates and accelerations of every coordinate from ẋ and ẍ by the structured solves of
+/// [`solve`]; `None` if the 3×3 dependent system is within [`FAST_MARGIN`] of singular.
+#[inline]
+fn rates(
+    model: &Model,
+    trig: &Trig,
+    x_dot: &Vector3<f64>,
+    x_ddot: &Vector3<f64>,
+) -> Option<(CoordinateRates, CoordinateRates)> {
+    let (l1, l2) = (model.l1(), model.l2());
+    let [ex, ey, ez] = trig.euler_columns();
+    // Rows (a_ix, a_iy, e_z'·n_i) of the 3×3 system and the independent parts e_x·n_i,
+    // e_y·n_i (a_iz = 0, so Ȯ7z does not enter).
+    let mut m = Matrix3::zeros();
+    let mut ind = [(0.0, 0.0); 3];
+    for i in 0..3 {
+        let (c, s) = LEG_DIRECTIONS[i];
+        let n = trig.r[i].cross(&Vector3::new(-s, c, 0.0));
+        m[(i, 0)] = -s;
+        m[(i, 1)] = c;
+        m[(i, 2)] = ez.dot(&n);
+        ind[i] = (ex.dot(&n), ey.dot(&n));
+    }
+    let det = m.determinant();
+    if !(det.abs() >= FAST_MARGIN) {
+        return None;
+    }
+    let m_inv = m.try_inverse()?;
+    let legs = |o7: Vector3<f64>, psi: Vector3<f64>, w: &dyn Fn(usize) -> Vector3<f64>| {
+        let mut out = CoordinateRates {
+            theta: [0.0; 3],
+            phi: [0.0; 3],
+            o7,
+            psi,
+        };
+        for i in 0..3 {
+            let [_, _, e_phi, de_phi, _] = trig.leg_frame(i);
+            let (sin_pt, cos_pt) = trig.elbow(i);
+            let wi = w(i);
+            let t = e_phi.dot(&wi) / (l1 * sin_pt);
+            out.theta[i] = t;
+            out.phi[i] = (de_phi.dot(&wi) - l1 * cos_pt * t) / l2;
+        }
+        out
     };
 
-    // Γ_q q̇ = 0  ⇒  A_dep ḋ = −A_ind ẋ.
-    let mut qd = Coordinates::zeros();
-    let dep_rate = lu
-        .solve(&(-ind_times(&state.x_dot)))
-        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
-    for (k, &j) in DEP.iter().enumerate() {
-        qd[j] = dep_rate[k];
-    }
-    for (k, &j) in IND.iter().enumerate() {
-        qd[j] = state.x_dot[k];
-    }
+    // Rates: a_i·Ȯ7 + (E ψ̇)·n_i = 0.
+    let b = Vector3::from_fn(|i, _| -(ind[i].0 * x_dot.y + ind[i].1 * x_dot.z));
+    let d = m_inv * b;
+    let o7_dot = Vector3::new(d.x, d.y, x_dot.x);
+    let psi_dot = Vector3::new(x_dot.y, x_dot.z, d.z);
+    let omega = ex * psi_dot.x + ey * psi_dot.y + ez * psi_dot.z;
+    let rate = legs(o7_dot, psi_dot, &|i| o7_dot + omega.cross(&trig.r[i]));
 
-    // Γ_q q̈ = −c  ⇒  A_dep d̈ = −c − A_ind ẍ.
-    let c = constraint_bias(model, &q, &qd);
-    let mut qdd = Coordinates::zeros();
-    let dep_acc = lu
-        .solve(&(-c - ind_times(&state.x_ddot)))
-        .ok_or_else(|| singular(SingularityKind::Serial, "dependent Jacobian", 0.0))?;
-    for (k, &j) in DEP.iter().enumerate() {
-        qdd[j] = dep_acc[k];
+    // The velocity-quadratic term c_i (module documentation).
+    let (sx, cx, sy, cy) = (trig.sx, trig.cx, trig.sy, trig.cy);
+    let (dx, dy, dz) = (psi_dot.x, psi_dot.y, psi_dot.z);
+    let e_dot_psi_dot = Vector3::new(0.0, -sx, cx) * (dx * dy)
+        + (Vector3::new(0.0, -cx * cy, -sx * cy) * dx + Vector3::new(cy, sx * sy, -cx * sy) * dy)
+            * dz;
+    let c: [Vector3<f64>; 3] = std::array::from_fn(|i| {
+        let (cs, sn) = LEG_DIRECTIONS[i];
+        let (ct, st, cp, sp) = (trig.ct[i], trig.st[i], trig.cp[i], trig.sp[i]);
+        let td2 = rate.theta[i] * rate.theta[i];
+        let pd2 = rate.phi[i] * rate.phi[i];
+        let r = &trig.r[i];
+        let leg = Vector3::new(-ct * cs, -ct * sn, st) * (l1 * td2)
+            + Vector3::new(-cp * cs, -cp * sn, sp) * (l2 * pd2);
+        leg - e_dot_psi_dot.cross(r) - omega.cross(&omega.cross(r))
+    });
+
+    // Accelerations: a_i·Ö7 + (E ψ̈)·n_i = a_i·c_i.
+    let b = Vector3::from_fn(|i, _| {
+        let (cs, sn) = LEG_DIRECTIONS[i];
+        -sn * c[i].x + cs * c[i].y - (ind[i].0 * x_ddot.y + ind[i].1 * x_ddot.z)
+    });
+    let d = m_inv * b;
+    let o7_ddot = Vector3::new(d.x, d.y, x_ddot.x);
+    let psi_ddot = Vector3::new(x_ddot.y, x_ddot.z, d.z);
+    let e_psi_ddot = ex * psi_ddot.x + ey * psi_ddot.y + ez * psi_ddot.z;
+    let acc = legs(o7_ddot, psi_ddot, &|i| {
+        o7_ddot - trig.r[i].cross(&e_psi_ddot) - c[i]
+    });
+    let mut all = rate
+        .theta
+        .iter()
+        .chain(&rate.phi)
+        .chain(&acc.theta)
+        .chain(&acc.phi);
+    all.all(|v| v.is_finite()).then_some((rate, acc))
+}
+
+/// The torques and multipliers from the left-hand sides of a mechanism state (structured
+/// solve of [`solve`]); `None` if the 6×6 system is within [`FAST_MARGIN`] of singular.
+#[inline]
+fn multipliers(
+    model: &Model,
+    consts: &LagrangeConstants,
+    trig: &Trig,
+    rate: &CoordinateRates,
+    acc: &CoordinateRates,
+) -> Option<(Vector3<f64>, SVector<f64, 9>)> {
+    let (l1, l2) = (model.l1(), model.l2());
+    let (legs_lhs, o7_eq, psi_eq) = lhs_structured(model, consts, trig, rate, acc);
+    let e_cols = trig.euler_columns();
+
+    // Columns (e(φ_i); [e_k·(e(φ_i) × r_i)]_k) for μ_i and (a_i; [e_k·(a_i × r_i)]_k) for ν_i;
+    // right-hand sides −R_O7 − Σ k_i and R_ψk − Σ_i e_k·(k_i × r_i), k_i = (R_φi/l2) e′(φ_i).
+    let mut a = [[0.0f64; 7]; 6];
+    let mut force = -o7_eq;
+    let mut moment = psi_eq;
+    let mut known = [Vector3::zeros(); 3];
+    let mut frames = [[Vector3::zeros(); 5]; 3];
+    for i in 0..3 {
+        let f = trig.leg_frame(i);
+        let k = f[3] * (legs_lhs[i].1 / l2);
+        let r = &trig.r[i];
+        force -= k;
+        let kr = k.cross(r);
+        let er = f[2].cross(r);
+        let ar = f[4].cross(r);
+        for row in 0..3 {
+            a[row][i] = f[2][row];
+            a[row][3 + i] = f[4][row];
+            a[3 + row][i] = e_cols[row].dot(&er);
+            a[3 + row][3 + i] = e_cols[row].dot(&ar);
+            moment[row] -= e_cols[row].dot(&kr);
+        }
+        known[i] = k;
+        frames[i] = f;
     }
-    for (k, &j) in IND.iter().enumerate() {
-        qdd[j] = state.x_ddot[k];
+    for row in 0..3 {
+        a[row][6] = force[row];
+        a[3 + row][6] = moment[row];
     }
-    Ok(CoordinateState {
-        q,
-        q_dot: qd,
-        q_ddot: qdd,
-    })
+    let x = solve6(&mut a)?;
+    let mut lambda = SVector::<f64, 9>::zeros();
+    let mut tau = Vector3::zeros();
+    for i in 0..3 {
+        let [_, de_theta, e_phi, _, axis] = frames[i];
+        let li = e_phi * x[i] + known[i] + axis * x[3 + i];
+        lambda.fixed_rows_mut::<3>(3 * i).copy_from(&li);
+        // τ_i = LHS_θi − (∂Γ_i/∂θ_i)·λ_i, ∂Γ_i/∂θ_i = l1 e′(θ_i).
+        tau[i] = legs_lhs[i].0 - l1 * de_theta.dot(&li);
+    }
+    if let Some(drive) = model.actuator() {
+        for i in 0..3 {
+            tau[i] += drive.friction_torque(rate.theta[i]);
+        }
+    }
+    (tau.iter().all(|v| v.is_finite())).then_some((tau, lambda))
+}
+
+/// Gaussian elimination with partial pivoting of the augmented 6×7 system; `None` if the
+/// ratio of the smallest to the largest pivot is below [`FAST_MARGIN`].
+#[inline]
+fn solve6(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    for k in 0..6 {
+        let p = (k..6)
+            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+            .unwrap_or(k);
+        a.swap(k, p);
+        let pivot = a[k][k];
+        lo = lo.min(pivot.abs());
+        hi = hi.max(pivot.abs());
+        for i in k + 1..6 {
+            let f = a[i][k] / pivot;
+            for j in k + 1..7 {
+                a[i][j] -= f * a[k][j];
+            }
+        }
+    }
+    if !(lo >= FAST_MARGIN * hi) {
+        return None;
+    }
+    let mut x = [0.0; 6];
+    for k in (0..6).rev() {
+        let s = (k + 1..6).fold(a[k][6], |s, j| s - a[k][j] * x[j]);
+        x[k] = s / a[k][k];
+    }
+    Some(x)
+}
+
+/// The left-hand sides minus Q_F of [`equations_of_motion_lhs`] from cosines and sines:
+/// per leg (θ_i, φ_i), and the O7 and ψ equations.
+#[inline]
+fn lhs_structured(
+    model: &Model,
+    consts: &LagrangeConstants,
+    trig: &Trig,
+    rate: &CoordinateRates,
+    acc: &CoordinateRates,
+) -> ([(f64, f64); 3], Vector3<f64>, Vector3<f64>) {
+    let (a, c2, e, g_theta, g_phi) = consts.leg;
+    let legs = std::array::from_fn(|i| {
+        // sin, cos of Δ = θ − φ.
+        let (s_pt, c_d) = trig.elbow(i);
+        let s_d = -s_pt;
+        let (td, pd) = (rate.theta[i], rate.phi[i]);
+        let (tdd, pdd) = (acc.theta[i], acc.phi[i]);
+        (
+            a * tdd + e * c_d * pdd + e * s_d * pd * pd - g_theta * trig.ct[i],
+            c2 * pdd + e * c_d * tdd - e * s_d * td * td - g_phi * trig.cp[i],
+        )
+    });
+
+    // In the body frame: ω_b = E_b ψ̇, α_b = E_b ψ̈ + Ė_b ψ̇; (R h)¨ = R (α_b × h + ω_b ×
+    // (ω_b × h)); J_hᵀ v = E_bᵀ (h × Rᵀ v), so J_hᵀ Ö7 + g J_hᵀ ẑ = E_bᵀ (h × Rᵀ (Ö7 + g ẑ)).
+    let pi = &consts.platform;
+    let g = model.gravity();
+    let [eb, d_y, d_z] = body_rate_map(trig.sy, trig.cy, trig.sz, trig.cz);
+    let psi_d = rate.psi;
+    let eb_dot = d_y * psi_d.y + d_z * psi_d.z;
+    let omega_b = eb * psi_d;
+    let alpha_b = eb * acc.psi + eb_dot * psi_d;
+    let h = &pi.first_moment;
+    let rh_dd_b = alpha_b.cross(h) + omega_b.cross(&omega_b.cross(h));
+    let o7_eq = acc.o7 * pi.mass + trig.rot * rh_dd_b + Vector3::new(0.0, 0.0, pi.mass * g)
+        - model.external_force();
+    let j_omega_b = pi.inertia * omega_b;
+    let d_psi = [Vector3::zeros(), d_y * psi_d, d_z * psi_d];
+    let lin = trig.rot.transpose() * (acc.o7 + Vector3::new(0.0, 0.0, g));
+    let psi_eq = eb.transpose() * (pi.inertia * alpha_b + h.cross(&lin))
+        + Vector3::from_fn(|j, _| (eb_dot.column(j) - d_psi[j]).dot(&j_omega_b));
+    (legs, o7_eq, psi_eq)
 }
 
 /// E(ψ): ω = E ψ̇ (base frame), SPEC §3.3. Columns e_x, e_y, e_z'.
@@ -562,10 +956,15 @@ mod tests {
             x_ddot: Vector3::new(-0.5, 1.0, 0.4),
             mode: WorkingMode::OOO,
         };
-        let cs = coordinates(&m, &state).unwrap();
-        let g = constraint_jacobian(&m, &cs.q);
-        assert!((g * cs.q_dot).norm() < 1e-14);
-        let c = constraint_bias(&m, &cs.q, &cs.q_dot);
-        assert!((g * cs.q_ddot + c).norm() < 1e-13);
+        for cs in [
+            coordinates(&m, &state).unwrap(),
+            reference::coordinates(&m, &state).unwrap(),
+        ] {
+            let [q, q_dot, q_ddot] = generalized(&cs);
+            let g = constraint_jacobian(&m, &q);
+            assert!((g * q_dot).norm() < 1e-14);
+            let c = constraint_bias(&m, &q, &q_dot);
+            assert!((g * q_ddot + c).norm() < 1e-13);
+        }
     }
 }

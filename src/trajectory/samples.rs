@@ -3,27 +3,31 @@
 //! spherical-joint forces, and the power balance as a running check.
 //!
 //! Each sample is independent, so sampling runs in parallel (rayon). Per sample: one
-//! [`KinematicState`] feeds the virtual-work torques; the Lagrange path runs on its own
-//! (its coordinates and rates come from its own constraint Jacobian) and gives the
-//! multipliers. The power residual
+//! [`KinematicState`] feeds the virtual-work torques, and its joint angles, rates and
+//! accelerations are the mechanism state of the Lagrange path
+//! ([`lagrange::solve_state`]: the left-hand sides and the multipliers only), with the
+//! cosines and sines of the joint angles from the trigonometry-free inverse kinematics. The
+//! power residual
 //!
 //! ```text
 //!   r(t) = Σ τ_i θ̇_i + F·Ȯ7 − d/dt (T + V)
 //! ```
 //!
 //! uses the virtual-work τ and the energies of [`crate::dynamics::energy`] differentiated
-//! exactly by a dual number along (q, q̇) → (q̇, q̈) of the Lagrange path.
+//! exactly by a dual number along (q, q̇) → (q̇, q̈) of that mechanism state.
 
 use nalgebra::Vector3;
 use num_dual::Dual64;
 use rayon::prelude::*;
 
 use super::Trajectory;
-use crate::dynamics::energy::{kinetic_energy, potential_energy, O7};
-use crate::dynamics::{lagrange, virtual_work, TaskState};
-use crate::kinematics::inverse::WorkingMode;
+use crate::dynamics::energy::{kinetic_energy, potential_energy};
+use crate::dynamics::lagrange::{self, LagrangeConstants};
+use crate::dynamics::{virtual_work, TaskState};
+use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin, WorkingMode};
 use crate::kinematics::singularity::SingularityMeasures;
 use crate::kinematics::velocity::KinematicState;
+use crate::state::{CoordinateRates, MechanismState};
 use crate::{KinematicsError, Model};
 
 /// One instant of an analysed trajectory. SI units, base frame.
@@ -68,15 +72,53 @@ pub struct SampleError {
 
 /// Analyses one state at time `t`.
 pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, KinematicsError> {
+    analyse_with(model, &LagrangeConstants::new(model), t, state)
+}
+
+/// [`analyse`] with the model's Lagrange constants formed once by the caller.
+fn analyse_with(
+    model: &Model,
+    consts: &LagrangeConstants,
+    t: f64,
+    state: &TaskState,
+) -> Result<Sample, KinematicsError> {
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     let motion = ks.motion(&state.x_ddot);
     let tau_vw = virtual_work::torques(model, &ks, &state.x_ddot)?;
-    let lag = lagrange::solve(model, state)?;
-    let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(lag.q[j], lag.q_dot[j]));
-    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(lag.q_dot[j], lag.q_ddot[j]));
+    // The mechanism state of the kinematics above, shared with the Lagrange path.
+    let coordinate_rates =
+        |theta: Vector3<f64>, phi: Vector3<f64>, dep: Vector3<f64>, x: &Vector3<f64>| {
+            CoordinateRates {
+                theta: theta.into(),
+                phi: phi.into(),
+                o7: Vector3::new(dep.x, dep.y, x.x),
+                psi: Vector3::new(x.y, x.z, dep.z),
+            }
+        };
+    let mechanism = MechanismState {
+        pose: ks.pose,
+        joints: ks.joints,
+        rate: coordinate_rates(
+            motion.theta_dot,
+            motion.phi_dot,
+            motion.dependent_dot,
+            &state.x_dot,
+        ),
+        acceleration: coordinate_rates(
+            motion.theta_ddot,
+            motion.phi_ddot,
+            motion.dependent_ddot,
+            &state.x_ddot,
+        ),
+    };
+    let joints = JointCosSin::of_mode(&solve_legs_cos_sin(model, &ks.pose)?, state.mode);
+    let lag = lagrange::solve_state(model, consts, &mechanism, &joints, state)?;
+    let [q0, q1, q2] = lagrange::generalized(&mechanism);
+    let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q0[j], q1[j]));
+    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q1[j], q2[j]));
     let energy_rate = kinetic_energy(model, &q, &qd).eps + potential_energy(model, &q).eps;
     let actuator_power = tau_vw.dot(&motion.theta_dot);
-    let o7_dot = Vector3::new(lag.q_dot[O7], lag.q_dot[O7 + 1], lag.q_dot[O7 + 2]);
+    let o7_dot = mechanism.rate.o7;
     let mut power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
     if let Some(drive) = model.actuator() {
         // The drives' friction turns Σ f(θ̇_i) θ̇_i into heat (the rotors' kinetic energy is
@@ -133,8 +175,10 @@ pub fn sample_trajectory(
             },
         })?
         .collect();
+    let consts = LagrangeConstants::new(model);
     let sample = |t: f64| {
-        analyse(model, t, &trajectory.state(t, mode)).map_err(|error| SampleError { t, error })
+        analyse_with(model, &consts, t, &trajectory.state(t, mode))
+            .map_err(|error| SampleError { t, error })
     };
     // Written in place: one allocation, no per-thread buffers to concatenate.
     let mut samples = vec![Sample::default(); times.len()];

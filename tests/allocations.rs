@@ -1,7 +1,7 @@
 //! The hot paths allocate nothing: a counting global allocator (this test binary only) checks
 //! that inverse and forward kinematics, the velocity maps, both analytic inverse-dynamics
-//! methods, the prepared multibody solve and trajectory evaluation make no heap allocation once
-//! their inputs are prepared.
+//! methods, the prepared multibody solve, trajectory evaluation and the analysis of one
+//! trajectory sample make no heap allocation once their inputs are prepared.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -80,7 +80,8 @@ fn hot_paths_allocate_nothing() {
         })
         .collect();
     let mut torques = vec![Ok(Vector3::zeros()); batch.len()];
-    let checks: [(&str, usize); 10] = [
+    let sample_state = trajectory.state(3.3, WorkingMode::OOO);
+    let checks: [(&str, usize); 13] = [
         (
             "pose",
             allocations(|| Pose::new(&model, 0.95, 0.1, -0.2).unwrap()),
@@ -116,8 +117,20 @@ fn hot_paths_allocate_nothing() {
             allocations(|| lagrange::inverse_dynamics(&model, &state).unwrap()),
         ),
         (
+            "Lagrange, with multipliers",
+            allocations(|| lagrange::solve(&model, &state).unwrap()),
+        ),
+        (
             "trajectory evaluation",
             allocations(|| trajectory.eval(3.3)),
+        ),
+        (
+            "trajectory sample (kinematics, both methods, power balance)",
+            allocations(|| rrs3::trajectory::samples::analyse(&model, 3.3, &sample_state).unwrap()),
+        ),
+        (
+            "Lagrange reference",
+            allocations(|| lagrange::reference::solve(&model, &state).unwrap()),
         ),
         (
             "multibody, prepared",

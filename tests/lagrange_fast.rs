@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 
 use common::models;
 use rrs3::actuator::Actuator;
+use rrs3::dynamics::energy::{energies, kinetic_energy, potential_energy};
 use rrs3::dynamics::lagrange::{self, reference, LagrangeConstants, LagrangeSolution};
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::{
@@ -281,4 +282,30 @@ fn errors_are_those_of_the_reference() {
             format!("{:?}", reference::coordinates(&m, s)),
         );
     }
+}
+
+/// The shared-trigonometry energies are the two energy definitions, bit for bit, values and
+/// time derivatives (dual numbers along q̇, q̈).
+#[test]
+fn energies_are_the_kinetic_and_potential_energies() {
+    use num_dual::Dual64;
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED + 3);
+    let mut checked = 0;
+    for (name, model) in all_models() {
+        for mode in WorkingMode::all() {
+            let s = wide_state(&mut rng, mode);
+            let Ok(sol) = reference::solve(&model, &s) else {
+                continue;
+            };
+            let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(sol.q[j], sol.q_dot[j]));
+            let qd: [Dual64; 12] =
+                std::array::from_fn(|j| Dual64::new(sol.q_dot[j], sol.q_ddot[j]));
+            let (t, v) = energies(&model, &q, &qd);
+            assert_eq!(t, kinetic_energy(&model, &q, &qd), "{name} {mode}");
+            assert_eq!(v, potential_energy(&model, &q), "{name} {mode}");
+            assert!(t.re > 0.0 && t.eps.is_finite() && v.eps.is_finite());
+            checked += 1;
+        }
+    }
+    assert!(checked > 10, "{checked}");
 }

@@ -46,16 +46,51 @@ pub fn angular_velocity<T: Scalar>(psi: [T; 3], psi_dot: [T; 3]) -> [T; 3] {
     [dx + sy * dz, cx * dy - sx * cy * dz, sx * dy + cx * cy * dz]
 }
 
+/// The trigonometry of q that both energies need: sin and cos of every θ_i and φ_i, and R.
+struct EnergyTrig<T: Scalar> {
+    theta: [(T, T); 3],
+    phi: [(T, T); 3],
+    r: [[T; 3]; 3],
+}
+
+impl<T: Scalar> EnergyTrig<T> {
+    #[inline]
+    fn new(q: &[T; 12]) -> Self {
+        EnergyTrig {
+            theta: std::array::from_fn(|i| q[THETA + i].sin_cos()),
+            phi: std::array::from_fn(|i| q[PHI + i].sin_cos()),
+            r: rotation_xyz(q[PSI], q[PSI + 1], q[PSI + 2]),
+        }
+    }
+}
+
 /// Total kinetic energy T (J) of the three legs, the platform and the payload for the
 /// generalized coordinates `q` (rad, m) and rates `q_dot` (rad/s, m/s), computed body by
 /// body as ½ m v_G² + ½ ωᵀ I_w ω with I_w = R I Rᵀ.
 pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) -> T {
+    kinetic(model, &EnergyTrig::new(q), q, q_dot)
+}
+
+/// Total potential energy V = Σ m g z_G (J) of the mechanism for the generalized
+/// coordinates `q` (rad, m); zero at the height of the active joints.
+pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
+    potential(model, &EnergyTrig::new(q), q)
+}
+
+/// Both energies (T, V) (J), as [`kinetic_energy`] and [`potential_energy`] give them, with
+/// the trigonometric functions of q evaluated once.
+pub fn energies<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) -> (T, T) {
+    let trig = EnergyTrig::new(q);
+    (kinetic(model, &trig, q, q_dot), potential(model, &trig, q))
+}
+
+fn kinetic<T: Scalar>(model: &Model, trig: &EnergyTrig<T>, q: &[T; 12], q_dot: &[T; 12]) -> T {
     let (l1, ll, ul) = (model.l1(), model.lower_link(), model.upper_link());
     let mut t = T::zero();
     for (i, alpha) in ALPHA.iter().enumerate() {
         let (sa, ca) = alpha.sin_cos();
-        let (st, ct) = q[THETA + i].sin_cos();
-        let (sp, cp) = q[PHI + i].sin_cos();
+        let (st, ct) = trig.theta[i];
+        let (sp, cp) = trig.phi[i];
         let (td, pd) = (q_dot[THETA + i], q_dot[PHI + i]);
         // d/dt (cos θ u − sin θ e_z) = θ̇ (−sin θ u − cos θ e_z), u = (cos α, sin α, 0).
         let dir_t = [-(st * ca), -(st * sa), -ct];
@@ -72,7 +107,7 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
     }
     let psi = [q[PSI], q[PSI + 1], q[PSI + 2]];
     let psi_dot = [q_dot[PSI], q_dot[PSI + 1], q_dot[PSI + 2]];
-    let r = rotation_xyz(psi[0], psi[1], psi[2]);
+    let r = &trig.r;
     let omega = angular_velocity(psi, psi_dot);
     // Rᵀ ω: ω in uvw, so that ωᵀ R I Rᵀ ω = (Rᵀω)ᵀ I (Rᵀω) with I in uvw.
     let omega_uvw: [T; 3] =
@@ -100,9 +135,7 @@ pub fn kinetic_energy<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) ->
     t
 }
 
-/// Total potential energy V = Σ m g z_G (J) of the mechanism for the generalized
-/// coordinates `q` (rad, m); zero at the height of the active joints.
-pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
+fn potential<T: Scalar>(model: &Model, trig: &EnergyTrig<T>, q: &[T; 12]) -> T {
     let (l1, ll, ul, g) = (
         model.l1(),
         model.lower_link(),
@@ -111,14 +144,14 @@ pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
     );
     let mut v = T::zero();
     for i in 0..3 {
-        let st = q[THETA + i].sin();
-        let sp = q[PHI + i].sin();
+        let st = trig.theta[i].0;
+        let sp = trig.phi[i].0;
         // z_G1 = −d1 sin θ,  z_G2 = −l1 sin θ − d2 sin φ.
         v -= st * (ll.mass * ll.com_distance * g);
         v -= (st * l1 + sp * ul.com_distance) * (ul.mass * g);
     }
     // z_G = O7z + (R c)_z, the third row of R = X Y Z times c.
-    let r = rotation_xyz(q[PSI], q[PSI + 1], q[PSI + 2]);
+    let r = &trig.r;
     for body in model.platform_bodies() {
         let c = body.com_uvw();
         let z = q[O7 + 2] + r[2][0] * c.x + r[2][1] * c.y + r[2][2] * c.z;

@@ -469,8 +469,8 @@ fn rates(
         m[(i, 2)] = ez.dot(&n);
         ind[i] = (ex.dot(&n), ey.dot(&n));
     }
-    let det = m.determinant();
-    if !(det.abs() >= FAST_MARGIN) {
+    let det = m.determinant().abs();
+    if det.is_nan() || det < FAST_MARGIN {
         return None;
     }
     let m_inv = m.try_inverse()?;
@@ -619,7 +619,7 @@ fn solve6(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
             }
         }
     }
-    if !(lo >= FAST_MARGIN * hi) {
+    if lo.is_nan() || lo < FAST_MARGIN * hi {
         return None;
     }
     let mut x = [0.0; 6];

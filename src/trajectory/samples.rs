@@ -21,7 +21,7 @@ use num_dual::Dual64;
 use rayon::prelude::*;
 
 use super::Trajectory;
-use crate::dynamics::energy::{kinetic_energy, potential_energy};
+use crate::dynamics::energy::energies;
 use crate::dynamics::lagrange::{self, LagrangeConstants};
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin, WorkingMode};
@@ -116,7 +116,8 @@ fn analyse_with(
     let [q0, q1, q2] = lagrange::generalized(&mechanism);
     let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q0[j], q1[j]));
     let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q1[j], q2[j]));
-    let energy_rate = kinetic_energy(model, &q, &qd).eps + potential_energy(model, &q).eps;
+    let (kinetic, potential) = energies(model, &q, &qd);
+    let energy_rate = kinetic.eps + potential.eps;
     let actuator_power = tau_vw.dot(&motion.theta_dot);
     let o7_dot = mechanism.rate.o7;
     let mut power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;

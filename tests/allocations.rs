@@ -1,7 +1,7 @@
 //! The hot paths allocate nothing: a counting global allocator (this test binary only) checks
 //! that inverse and forward kinematics, the velocity maps, both analytic inverse-dynamics
-//! methods, the prepared multibody solve and trajectory evaluation make no heap allocation once
-//! their inputs are prepared.
+//! methods, the prepared multibody solve, trajectory evaluation and the analysis of one
+//! trajectory sample make no heap allocation once their inputs are prepared.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -82,7 +82,8 @@ fn hot_paths_allocate_nothing() {
     let mut torques = vec![Ok(Vector3::zeros()); batch.len()];
     let lanes = rrs3::dynamics::batch_simd::VirtualWorkLanes::new(&model);
     let group = [&batch[0], &batch[1], &batch[2], &batch[3]];
-    let checks: [(&str, usize); 12] = [
+    let sample_state = trajectory.state(3.3, WorkingMode::OOO);
+    let checks: &[(&str, usize)] = &[
         (
             "pose",
             allocations(|| Pose::new(&model, 0.95, 0.1, -0.2).unwrap()),
@@ -126,8 +127,20 @@ fn hot_paths_allocate_nothing() {
             allocations(|| lagrange::inverse_dynamics(&model, &state).unwrap()),
         ),
         (
+            "Lagrange, with multipliers",
+            allocations(|| lagrange::solve(&model, &state).unwrap()),
+        ),
+        (
             "trajectory evaluation",
             allocations(|| trajectory.eval(3.3)),
+        ),
+        (
+            "trajectory sample (kinematics, both methods, power balance)",
+            allocations(|| rrs3::trajectory::samples::analyse(&model, 3.3, &sample_state).unwrap()),
+        ),
+        (
+            "Lagrange reference",
+            allocations(|| lagrange::reference::solve(&model, &state).unwrap()),
         ),
         (
             "multibody, prepared",
@@ -164,7 +177,7 @@ fn hot_paths_allocate_nothing() {
         0
     );
     assert!(allocations(|| vec![1u8; 16]) >= 1);
-    for (name, n) in checks {
+    for &(name, n) in checks {
         assert_eq!(n, 0, "{name} made {n} heap allocations");
     }
 }

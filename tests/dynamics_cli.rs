@@ -663,7 +663,7 @@ fn with_drives_the_motor_side_is_written() {
     for (k, (row, s)) in rows.iter().zip(&states).enumerate() {
         assert_eq!(row.len(), 18);
         let tau = Method::VirtualWork.inverse_dynamics(&model, s).unwrap();
-        let theta_dot = lagrange::coordinates(&model, s).unwrap().q_dot;
+        let theta_dot = lagrange::coordinates(&model, s).unwrap().rate.theta;
         for i in 0..3 {
             assert!((row[9 + i] - tau[i]).abs() <= 1e-12 * tau.norm(), "row {k}");
             assert_eq!(row[12 + i], row[9 + i] / 50.0, "row {k}");

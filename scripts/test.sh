@@ -1,7 +1,6 @@
 #!/usr/bin/env bash
 # The whole test suite: the Rust tests (unit, integration, CLI end to end, doc tests) in release
-# mode, the MuJoCo cross-check (which makes its own Python virtual environment), the Pinocchio
-# torque cross-check (pin wheel in target/pinocchio-venv, g++), the report
+# mode, the MuJoCo cross-check (which makes its own Python virtual environment), the report
 # and 3-D viewer in headless Chromium and Firefox (installed with apt-get when missing), and the Python
 # package's tests (pip install ./python and pytest in another virtual environment).
 set -euo pipefail

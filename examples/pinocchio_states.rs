@@ -4,7 +4,15 @@
 //!
 //! ```text
 //! cargo run --release --example pinocchio_states -- OUT.txt
+//! cargo run --release --example pinocchio_states -- --time BATCHES BATCH_SECONDS
 //! ```
+//!
+//! The second form times the virtual-work inverse dynamics of the bench state exactly as
+//! `rrs3 bench` does (`id_virtual_work_ns`: the same call and the same median-of-batches
+//! timer), with the given number and length of batches, and prints
+//! `{"id_virtual_work_ns": ...}`. Many short batches (e.g. 2001 of 50 µs) fit inside one
+//! scheduler time slice, so their median holds up on a loaded machine where `rrs3 bench`'s
+//! 20 ms batches are preempted.
 //!
 //! Three models: the default one (SPEC §2.3, payload and external force included), one with
 //! b ≠ p (p < b), other link data and g = 9.80665 m/s², and one with p > b, no gravity and a
@@ -41,6 +49,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rrs3::analysis::bench::{time_per_call, BenchConfig};
 use rrs3::dynamics::{virtual_work, TaskState};
 use rrs3::kinematics::singularity::SingularityMeasures;
 use rrs3::kinematics::velocity::KinematicState;
@@ -102,10 +111,17 @@ inertia = [0.1, 0.12, 0.15]
 force = [15.0, -30.0, 45.0]
 "#;
 
+const USAGE: &str = "usage: pinocchio_states OUT.txt | pinocchio_states --time BATCHES BATCH_SECONDS";
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let [flag, batches, seconds] = args.as_slice() {
+        if flag == "--time" {
+            return time_bench_state(batches, seconds);
+        }
+    }
     let [out] = args.as_slice() else {
-        eprintln!("usage: pinocchio_states OUT.txt");
+        eprintln!("{USAGE}");
         std::process::exit(2);
     };
     match states_file() {
@@ -122,15 +138,49 @@ fn main() {
     }
 }
 
-/// The whole file.
-fn states_file() -> Result<String, String> {
-    let mut text = String::from("# rrs3 joint states for bench/pinocchio (examples/pinocchio_states.rs)\n");
-    let bench = TaskState {
+/// The moving state of the worked-example pose that `rrs3 bench` times
+/// (`rrs3::analysis::bench::run_all`).
+fn bench_state() -> TaskState {
+    TaskState {
         x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
         x_dot: Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
         x_ddot: Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians()),
         mode: WorkingMode::OOO,
+    }
+}
+
+/// `--time BATCHES BATCH_SECONDS`: `id_virtual_work_ns` of the default model with another
+/// batch configuration.
+fn time_bench_state(batches: &str, seconds: &str) {
+    let (Ok(batches), Ok(batch_seconds)) = (batches.parse::<usize>(), seconds.parse::<f64>()) else {
+        eprintln!("pinocchio_states: --time needs a count and a duration in s ({USAGE})");
+        std::process::exit(2);
     };
+    if batches == 0 || !(batch_seconds > 0.0 && batch_seconds < 10.0) {
+        eprintln!("pinocchio_states: --time needs at least one batch and 0 < BATCH_SECONDS < 10");
+        std::process::exit(2);
+    }
+    let model = Model::default();
+    let state = bench_state();
+    if let Err(e) = virtual_work::inverse_dynamics(&model, &state) {
+        eprintln!("pinocchio_states: {e}");
+        std::process::exit(1);
+    }
+    let cfg = BenchConfig {
+        batches,
+        batch_seconds,
+    };
+    let ns = 1e9
+        * time_per_call(&cfg, || {
+            virtual_work::inverse_dynamics(&model, std::hint::black_box(&state))
+        });
+    println!("{{\"id_virtual_work_ns\": {ns:.1}}}");
+}
+
+/// The whole file.
+fn states_file() -> Result<String, String> {
+    let mut text = String::from("# rrs3 joint states for bench/pinocchio (examples/pinocchio_states.rs)\n");
+    let bench = bench_state();
     let models = [
         ("default", Model::default()),
         ("small_platform", parse(SMALL_PLATFORM, "small_platform")?),

@@ -84,29 +84,44 @@ if [ "$CHECK_ONLY" = 1 ]; then
 fi
 build rrs3_pinocchio_inline ""
 
-echo "== timing, $ROUNDS rounds: rrs3 bench --json, then Pinocchio (library, inline); load: $(cut -d' ' -f1-3 /proc/loadavg)"
+# Two timings per round, alternated: (1) `rrs3 bench --json` against the Pinocchio program
+# with the same timer settings (median of 21 batches of ~20 ms); (2) the same two calls with
+# many short batches (median of 2001 batches of ~50 us, `pinocchio_states --time`, the same
+# timer and call as rrs3 bench), which fit inside a scheduler time slice and so hold up when
+# the machine is loaded.
+SHORT="2001 5e-5"
+echo "== timing, $ROUNDS rounds; load average at start: $(cut -d' ' -f1-3 /proc/loadavg)"
 : > "$OUT/rounds.jsonl"
 for r in $(seq 1 "$ROUNDS"); do
     rrs3=$(target/release/rrs3 bench --json | "$VENV/bin/python" -c 'import json, sys; print(json.load(sys.stdin)["id_virtual_work_ns"])')
     lib=$("$OUT/rrs3_pinocchio" "$OUT/states.txt" | tail -n 1)
     inl=$("$OUT/rrs3_pinocchio_inline" "$OUT/states.txt" | tail -n 1)
-    echo "{\"round\": $r, \"rrs3_id_virtual_work_ns\": $rrs3, \"library\": $lib, \"inline\": $inl, \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >> "$OUT/rounds.jsonl"
-    "$VENV/bin/python" - "$r" "$rrs3" "$lib" "$inl" <<'PY'
+    # shellcheck disable=SC2086
+    set -- $SHORT
+    rrs3_s=$(target/release/examples/pinocchio_states --time "$1" "$2")
+    lib_s=$("$OUT/rrs3_pinocchio" "$OUT/states.txt" --batches "$1" --batch-seconds "$2" | tail -n 1)
+    inl_s=$("$OUT/rrs3_pinocchio_inline" "$OUT/states.txt" --batches "$1" --batch-seconds "$2" | tail -n 1)
+    echo "{\"round\": $r, \"rrs3_bench\": $rrs3, \"library\": $lib, \"inline\": $inl, \"rrs3_short\": $rrs3_s, \"library_short\": $lib_s, \"inline_short\": $inl_s, \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >> "$OUT/rounds.jsonl"
+    tail -n 1 "$OUT/rounds.jsonl" | "$VENV/bin/python" -c '
 import json, sys
-r, rrs3, lib, inl = sys.argv[1], float(sys.argv[2]), json.loads(sys.argv[3]), json.loads(sys.argv[4])
-print(f"round {r}: rrs3 id_virtual_work_ns {rrs3:.0f}; Pinocchio {lib['pinocchio_id_ns']:.0f} ns "
-      f"(RNEA {lib['rnea_ns']:.0f}, Jacobians {lib['jacobians_ns']:.0f}, solve {lib['solve_ns']:.0f}), "
-      f"inline build {inl['pinocchio_id_ns']:.0f} ns")
-PY
+r = json.load(sys.stdin)
+for name, rr, lib, inl in [("20 ms batches", r["rrs3_bench"], r["library"], r["inline"]),
+                           ("50 us batches", r["rrs3_short"]["id_virtual_work_ns"], r["library_short"], r["inline_short"])]:
+    print(f"round {r[\"round\"]}, {name}: rrs3 id_virtual_work_ns {rr:.0f}; Pinocchio {lib[\"pinocchio_id_ns\"]:.0f} ns "
+          f"(RNEA {lib[\"rnea_ns\"]:.0f}, Jacobians {lib[\"jacobians_ns\"]:.0f}, solve {lib[\"solve_ns\"]:.0f}), "
+          f"inline build {inl[\"pinocchio_id_ns\"]:.0f} ns; load {r[\"load\"]}")
+'
 done
 "$VENV/bin/python" - "$OUT/rounds.jsonl" <<'PY'
 import json, statistics, sys
 rounds = [json.loads(line) for line in open(sys.argv[1])]
-med = lambda xs: statistics.median(xs)
-rrs3 = med([r["rrs3_id_virtual_work_ns"] for r in rounds])
-lib = med([r["library"]["pinocchio_id_ns"] for r in rounds])
-inl = med([r["inline"]["pinocchio_id_ns"] for r in rounds])
-best = min(lib, inl)
-print(f"median of {len(rounds)} rounds: rrs3 id_virtual_work_ns {rrs3:.0f} ns; Pinocchio {lib:.0f} ns "
-      f"(library), {inl:.0f} ns (inline); ratio Pinocchio / rrs3 = {best / rrs3:.2f}")
+med = statistics.median
+for name, rk, lk, ik in [("rrs3 bench / 20 ms batches", "rrs3_bench", "library", "inline"),
+                         ("50 us batches", "rrs3_short", "library_short", "inline_short")]:
+    rrs3 = med([r[rk] if rk == "rrs3_bench" else r[rk]["id_virtual_work_ns"] for r in rounds])
+    lib = med([r[lk]["pinocchio_id_ns"] for r in rounds])
+    inl = med([r[ik]["pinocchio_id_ns"] for r in rounds])
+    print(f"{name}, median of {len(rounds)} rounds: rrs3 id_virtual_work_ns {rrs3:.0f} ns; "
+          f"Pinocchio {lib:.0f} ns (library), {inl:.0f} ns (inline); "
+          f"ratio Pinocchio (faster build) / rrs3 = {min(lib, inl) / rrs3:.2f}")
 PY

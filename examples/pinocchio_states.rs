@@ -111,7 +111,8 @@ inertia = [0.1, 0.12, 0.15]
 force = [15.0, -30.0, 45.0]
 "#;
 
-const USAGE: &str = "usage: pinocchio_states OUT.txt | pinocchio_states --time BATCHES BATCH_SECONDS";
+const USAGE: &str =
+    "usage: pinocchio_states OUT.txt | pinocchio_states --time BATCHES BATCH_SECONDS";
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -152,7 +153,8 @@ fn bench_state() -> TaskState {
 /// `--time BATCHES BATCH_SECONDS`: `id_virtual_work_ns` of the default model with another
 /// batch configuration.
 fn time_bench_state(batches: &str, seconds: &str) {
-    let (Ok(batches), Ok(batch_seconds)) = (batches.parse::<usize>(), seconds.parse::<f64>()) else {
+    let (Ok(batches), Ok(batch_seconds)) = (batches.parse::<usize>(), seconds.parse::<f64>())
+    else {
         eprintln!("pinocchio_states: --time needs a count and a duration in s ({USAGE})");
         std::process::exit(2);
     };
@@ -179,7 +181,8 @@ fn time_bench_state(batches: &str, seconds: &str) {
 
 /// The whole file.
 fn states_file() -> Result<String, String> {
-    let mut text = String::from("# rrs3 joint states for bench/pinocchio (examples/pinocchio_states.rs)\n");
+    let mut text =
+        String::from("# rrs3 joint states for bench/pinocchio (examples/pinocchio_states.rs)\n");
     let bench = bench_state();
     let models = [
         ("default", Model::default()),
@@ -196,7 +199,12 @@ fn states_file() -> Result<String, String> {
             for n in 0..STATES_PER_MODE {
                 let state = random_state(model, mode, &mut rng)
                     .ok_or_else(|| format!("{name}: no regular state found in mode {mode}"))?;
-                write_state(&mut text, model, &format!("random{}", m * STATES_PER_MODE + n), &state)?;
+                write_state(
+                    &mut text,
+                    model,
+                    &format!("random{}", m * STATES_PER_MODE + n),
+                    &state,
+                )?;
             }
         }
     }
@@ -247,7 +255,11 @@ fn write_model(text: &mut String, name: &str, model: &Model) {
     let up = model.upper_link();
     let _ = writeln!(text, "model {name}");
     line(text, "gravity", &[model.gravity()]);
-    line(text, "geometry", &[model.b(), model.p(), model.l1(), model.l2()]);
+    line(
+        text,
+        "geometry",
+        &[model.b(), model.p(), model.l1(), model.l2()],
+    );
     line(text, "lower", &[lo.mass, lo.com_distance, lo.inertia]);
     line(text, "upper", &[up.mass, up.com_distance, up.inertia]);
     for body in model.platform_bodies() {
@@ -289,7 +301,12 @@ fn write_state(text: &mut String, model: &Model, label: &str, s: &TaskState) -> 
         v
     };
     let _ = writeln!(text, "state {label} {}", s.mode);
-    let q = coords(&ks.joints.theta, &ks.joints.phi, &o7, [ks.pose.psi_x, ks.pose.psi_y, ks.pose.psi_z]);
+    let q = coords(
+        &ks.joints.theta,
+        &ks.joints.phi,
+        &o7,
+        [ks.pose.psi_x, ks.pose.psi_y, ks.pose.psi_z],
+    );
     line(text, "q", &q);
     let qd = coords(
         m.theta_dot.as_slice(),

@@ -102,26 +102,6 @@ for r in $(seq 1 "$ROUNDS"); do
     lib_s=$("$OUT/rrs3_pinocchio" "$OUT/states.txt" --batches "$1" --batch-seconds "$2" | tail -n 1)
     inl_s=$("$OUT/rrs3_pinocchio_inline" "$OUT/states.txt" --batches "$1" --batch-seconds "$2" | tail -n 1)
     echo "{\"round\": $r, \"rrs3_bench\": $rrs3, \"library\": $lib, \"inline\": $inl, \"rrs3_short\": $rrs3_s, \"library_short\": $lib_s, \"inline_short\": $inl_s, \"load\": \"$(cut -d' ' -f1-3 /proc/loadavg)\"}" >> "$OUT/rounds.jsonl"
-    tail -n 1 "$OUT/rounds.jsonl" | "$VENV/bin/python" -c '
-import json, sys
-r = json.load(sys.stdin)
-for name, rr, lib, inl in [("20 ms batches", r["rrs3_bench"], r["library"], r["inline"]),
-                           ("50 us batches", r["rrs3_short"]["id_virtual_work_ns"], r["library_short"], r["inline_short"])]:
-    print(f"round {r[\"round\"]}, {name}: rrs3 id_virtual_work_ns {rr:.0f}; Pinocchio {lib[\"pinocchio_id_ns\"]:.0f} ns "
-          f"(RNEA {lib[\"rnea_ns\"]:.0f}, Jacobians {lib[\"jacobians_ns\"]:.0f}, solve {lib[\"solve_ns\"]:.0f}), "
-          f"inline build {inl[\"pinocchio_id_ns\"]:.0f} ns; load {r[\"load\"]}")
-'
+    "$VENV/bin/python" bench/pinocchio/summary.py "$OUT/rounds.jsonl" --last
 done
-"$VENV/bin/python" - "$OUT/rounds.jsonl" <<'PY'
-import json, statistics, sys
-rounds = [json.loads(line) for line in open(sys.argv[1])]
-med = statistics.median
-for name, rk, lk, ik in [("rrs3 bench / 20 ms batches", "rrs3_bench", "library", "inline"),
-                         ("50 us batches", "rrs3_short", "library_short", "inline_short")]:
-    rrs3 = med([r[rk] if rk == "rrs3_bench" else r[rk]["id_virtual_work_ns"] for r in rounds])
-    lib = med([r[lk]["pinocchio_id_ns"] for r in rounds])
-    inl = med([r[ik]["pinocchio_id_ns"] for r in rounds])
-    print(f"{name}, median of {len(rounds)} rounds: rrs3 id_virtual_work_ns {rrs3:.0f} ns; "
-          f"Pinocchio {lib:.0f} ns (library), {inl:.0f} ns (inline); "
-          f"ratio Pinocchio (faster build) / rrs3 = {min(lib, inl) / rrs3:.2f}")
-PY
+"$VENV/bin/python" bench/pinocchio/summary.py "$OUT/rounds.jsonl"

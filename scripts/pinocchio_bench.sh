@@ -6,14 +6,15 @@
 # seeded states with rrs3's virtual-work torques (examples/pinocchio_states.rs), compiles
 # bench/pinocchio/rrs3_pinocchio.cpp with g++ and checks that Pinocchio's torques (RNEA on the
 # tree cut at the spherical joints, frame Jacobians of the cut points, a 12x12 solve) equal
-# rrs3's to 1e-9 relative; it exits non-zero when they do not.
+# rrs3's to 1e-9 relative; it exits non-zero when they do not. g++ is installed with apt-get
+# when it is missing (as root).
 #
 #   bash scripts/pinocchio_bench.sh --check      the check only (scripts/test.sh runs it)
 #   bash scripts/pinocchio_bench.sh [ROUNDS]     the check, then ROUNDS (default 3) rounds of
 #                                                `rrs3 bench --json` and the Pinocchio timing,
 #                                                alternated, and the medians and their ratio
 #
-# The C++ side is compiled with CXXFLAGS (default: -O3 -DNDEBUG, no -march=native, like
+# The C++ side is compiled with PINOCCHIO_CXXFLAGS (default: -O3 -DNDEBUG, no -march=native, like
 # rrs3's portable release build), twice for the timing: calling the algorithms instantiated
 # in libpinocchio_default (what Pinocchio's CMake package sets up,
 # PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION) and with them instantiated inline in the
@@ -32,13 +33,18 @@ VENV=target/pinocchio-venv
 OUT=target/pinocchio
 PYTHON=${PYTHON:-python3}
 CXX=${CXX:-g++}
-CXXFLAGS=${CXXFLAGS:--O3 -DNDEBUG}
+CXXFLAGS=${PINOCCHIO_CXXFLAGS:--O3 -DNDEBUG}
 if ! "$PYTHON" -c 'import sys, venv; sys.exit(sys.version_info < (3, 9))' 2>/dev/null; then
     echo "pinocchio_bench: needs Python >= 3.9 with venv; $PYTHON is $("$PYTHON" --version 2>&1 || echo missing); set PYTHON=/path/to/python3" >&2
     exit 2
 fi
+if ! command -v "$CXX" >/dev/null && [ "$CXX" = g++ ] && [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+    echo "== installing g++ (apt-get)"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++ >/dev/null || echo "== apt-get install g++ failed"
+fi
 if ! command -v "$CXX" >/dev/null; then
-    echo "pinocchio_bench: needs a C++17 compiler; $CXX not found (set CXX)" >&2
+    echo "pinocchio_bench: needs a C++17 compiler; $CXX not found (install g++ or set CXX)" >&2
     exit 2
 fi
 mkdir -p "$OUT"

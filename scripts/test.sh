@@ -7,5 +7,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 bash scripts/mujoco_check.sh
+bash scripts/pinocchio_bench.sh --check
 bash scripts/browser_check.sh
 bash scripts/python_test.sh

@@ -130,7 +130,7 @@ fn structured_solve_equals_the_reference_on_random_states() {
                     continue;
                 };
                 n += 1;
-                let e = solution_error(got, want) * measure(&model, &s).max(1e-3).min(1.0);
+                let e = solution_error(got, want) * measure(&model, &s).clamp(1e-3, 1.0);
                 worst = worst.max(e);
                 assert!(e < TOL, "{name} {mode}: {e:.2e}\n{got:?}\n{want:?}");
                 let tau = lagrange::inverse_dynamics(&model, &s).unwrap();
@@ -180,7 +180,7 @@ fn shared_kinematics_path_equals_the_reference() {
                 let legs = solve_legs_cos_sin(&model, &ks.pose).unwrap();
                 let joints = JointCosSin::of_mode(&legs, mode);
                 let got = lagrange::solve_state(&model, &consts, &state, &joints, &s).unwrap();
-                let e = solution_error(&got, &want) * measure(&model, &s).max(1e-3).min(1.0);
+                let e = solution_error(&got, &want) * measure(&model, &s).clamp(1e-3, 1.0);
                 worst = worst.max(e);
                 assert!(e < TOL, "{name} {mode}: {e:.2e}");
                 n += 1;

@@ -228,14 +228,14 @@ impl VirtualWorkLanes {
         let mut ok =
             z.abs().simd_le(big) & psi_x.abs().simd_le(max_angle) & psi_y.abs().simd_le(max_angle);
         for k in 0..3 {
-            ok = ok & xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
+            ok &= xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
         }
 
         // The pose (as `Pose::from_sin_cos`).
         let (sa, ca) = psi_x.sin_cos();
         let (sb, cb) = psi_y.sin_cos();
         let sum = ca + cb;
-        ok = ok & sum.simd_gt(F::splat(1e-6));
+        ok &= sum.simd_gt(F::splat(1e-6));
         let tan_c = -(sa * sb) / sum;
         let cc = one / (one + tan_c * tan_c).sqrt();
         let sc = tan_c * cc;
@@ -316,7 +316,7 @@ impl VirtualWorkLanes {
                 * (d - F::splat(ldiff))
                 * (F::splat(lsum) + d);
             let sin_d2 = heron * (inv_r * inv_r);
-            ok = ok & sin_d2.simd_gt(F::splat(LEG_MARGIN));
+            ok &= sin_d2.simd_gt(F::splat(LEG_MARGIN));
             let sin_d = sin_d2.max(zero).sqrt();
             let (cos_g, sin_g) = (-rho * inv_d, zeta * inv_d);
             let sg = sigma[i];
@@ -326,7 +326,7 @@ impl VirtualWorkLanes {
             let sp = (-zeta - l1 * st) * inv_l2;
             let sin_pt = sp * ct - cp * st;
             let cos_pt = cp * ct + sp * st;
-            ok = ok & sin_pt.abs().simd_gt(F::splat(SERIAL_MARGIN));
+            ok &= sin_pt.abs().simd_gt(F::splat(SERIAL_MARGIN));
             let e_phi = V::new(cp * fc, cp * fs, -sp);
             let de_phi = V::new(-sp * fc, -sp * fs, -cp);
             // J_S = J_O7 − [q]× J_ω: columns ẑ, (ox_x, oy_x, 0) + om_x × q, (ox_y, oy_y, 0) + om_y × q.
@@ -400,7 +400,7 @@ impl VirtualWorkLanes {
         let c2v = jt[0].cross(jt[1]);
         let det = jt[0].dot(c0);
         let norms = (jt[0].dot(jt[0]) * jt[1].dot(jt[1]) * jt[2].dot(jt[2])).sqrt();
-        ok = ok & det.abs().simd_gt(F::splat(PARALLEL_MARGIN) * norms);
+        ok &= det.abs().simd_gt(F::splat(PARALLEL_MARGIN) * norms);
         let inv_det = -(one / det);
         let mut tau = [
             rhs.dot(c0) * inv_det,
@@ -416,7 +416,7 @@ impl VirtualWorkLanes {
                         (jt[i].x * xdv.x).abs() + (jt[i].y * xdv.y).abs() + (jt[i].z * xdv.z).abs();
                     // A rate that rounding could flip, or zero by cancellation: scalar path.
                     let exact_zero = scale.simd_le(zero);
-                    ok = ok & (td[i].abs().simd_gt(F::splat(SIGN_MARGIN) * scale) | exact_zero);
+                    ok &= td[i].abs().simd_gt(F::splat(SIGN_MARGIN) * scale) | exact_zero;
                     let sign = td[i]
                         .simd_gt(zero)
                         .select(one, td[i].simd_lt(zero).select(-one, zero));
@@ -426,7 +426,7 @@ impl VirtualWorkLanes {
             }
         }
         for t in &tau {
-            ok = ok & t.abs().simd_le(big);
+            ok &= t.abs().simd_le(big);
         }
         (tau, ok)
     }

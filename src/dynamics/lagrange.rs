@@ -614,8 +614,9 @@ fn solve6(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
         hi = hi.max(pivot.abs());
         for i in k + 1..6 {
             let f = a[i][k] / pivot;
-            for j in k + 1..7 {
-                a[i][j] -= f * a[k][j];
+            let row_k = a[k];
+            for (aij, akj) in a[i][k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                *aij -= f * akj;
             }
         }
     }

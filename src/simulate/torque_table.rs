@@ -10,7 +10,9 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
+use crate::actuator::MAX_DRIVE_TORQUE;
 use crate::csv_table::{CsvError, CsvTable};
+use crate::error::num;
 
 /// A torque table that cannot be used. Rows are counted from 1 after the header.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -37,6 +39,20 @@ pub enum TorqueTableError {
         t: f64,
         /// The previous row's time (s).
         previous: f64,
+    },
+    /// A torque beyond the largest a drive can be given ([`MAX_DRIVE_TORQUE`]).
+    #[error("{source_name}, row {row}, column {column}: {} N m is outside [-{max:e}, {max:e}] N m", num(*value))]
+    OutOfRange {
+        /// File name.
+        source_name: String,
+        /// Row (1-based after the header).
+        row: usize,
+        /// Column name.
+        column: String,
+        /// The torque (N·m).
+        value: f64,
+        /// The largest magnitude allowed (N·m).
+        max: f64,
     },
     /// Fewer than two rows.
     #[error("{source_name}: need at least 2 rows of torques, found {rows}")]
@@ -120,11 +136,20 @@ impl TorqueTable {
                 }
             }
             t.push(time);
-            tau.push(Vector3::new(
-                r.number(cols[0], names[0])?,
-                r.number(cols[1], names[1])?,
-                r.number(cols[2], names[2])?,
-            ));
+            let mut v = Vector3::zeros();
+            for i in 0..3 {
+                v[i] = r.number(cols[i], names[i])?;
+                if v[i].abs() > MAX_DRIVE_TORQUE {
+                    return Err(TorqueTableError::OutOfRange {
+                        source_name: name(),
+                        row: r.row(),
+                        column: names[i].to_string(),
+                        value: v[i],
+                        max: MAX_DRIVE_TORQUE,
+                    });
+                }
+            }
+            tau.push(v);
             Ok(())
         })?;
         if t.len() < 2 {
@@ -197,6 +222,21 @@ mod tests {
         let csv = "t,tau1_virtual_work,tau2_virtual_work,tau3_virtual_work,tau1_lagrange\n0,1,2,3,9\n1,2,3,4,9\n";
         let tt = TorqueTable::from_csv_str(csv, "trajectory.csv").unwrap();
         assert_eq!(tt.at(0.5), Vector3::new(1.5, 2.5, 3.5));
+    }
+
+    #[test]
+    fn torques_beyond_the_drive_limit_are_rejected() {
+        let e = TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,3\n0.1,1,2,6.27e213\n", "f.csv")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "f.csv, row 2, column tau3: 6.27e213 N m is outside [-1e7, 1e7] N m"
+        );
+        assert!(
+            TorqueTable::from_csv_str("t,tau1,tau2,tau3\n0,1,2,-1e7\n0.1,1,2,1e7\n", "f.csv")
+                .is_ok()
+        );
     }
 
     #[test]

@@ -238,4 +238,37 @@ fn the_excitation_simulated_under_control_identifies_the_true_machine() {
     let frac = within1 as f64 / total as f64;
     eprintln!("noise 5 N m: worst prediction error {worst_e:.3e}, {frac:.3} of {total} within 1 sigma, worst |z| {worst_z:.2}");
     assert!((0.55..=0.80).contains(&frac), "{frac}");
+
+    // Noise draws (3 of 200) whose estimate admits no physically consistent model that
+    // reproduces it exactly (the true platform is near the triangle inequality along a poorly
+    // excited direction): the model takes the nearest consistent base parameters in the
+    // Mahalanobis distance, so it predicts as well as the least-squares estimate itself
+    // (5.1e-4, 4.2e-4, 5.7e-4; moving b toward the nominal values gave 4.6e-3, 4.6e-2, 6.9e-2).
+    for seed in [44u64, 83, 115] {
+        let id = identify(
+            &nominal,
+            &record(&e, 5.0, 100 + seed, false),
+            &opts,
+            "synthetic",
+        )
+        .unwrap();
+        let err = prediction_error(&id.model, &truth);
+        let b_model = base.values(&standard_parameters(&id.model));
+        // |Δb_k| / σ_k ≤ the Mahalanobis distance (Cauchy–Schwarz).
+        let worst_move = (0..base.len())
+            .map(|k| ((b_model[k] - id.values[k]) / id.std[k]).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "seed {seed}: no exact consistent model; nearest at {:.3} sigma (largest |db|/sigma {worst_move:.3}), prediction error {err:.3e}",
+            id.moved_sigma
+        );
+        assert!(
+            id.moved_sigma > 0.0 && id.moved_sigma < 3.0,
+            "{}",
+            id.moved_sigma
+        );
+        assert!(worst_move <= id.moved_sigma * (1.0 + 1e-6), "{worst_move}");
+        assert_eq!(id.shrink, 0.0);
+        assert!(err < 2e-3, "seed {seed}: {err}");
+    }
 }

@@ -183,3 +183,55 @@ fn the_base_parameters_of_the_default_model_with_drives() {
     eprintln!("{}", names.join("\n"));
     assert_eq!(base.len(), 15, "{names:?}");
 }
+
+/// The nearest consistent standard parameters: for base parameters of a consistent model they
+/// reproduce them (within 0.01 σ: the tie-break toward the nominal values, weight 1e-6); for
+/// base parameters moved by ±40 σ, the result is a rigid-body model whose Mahalanobis
+/// distance is no larger than that of the nominal model, the point the barrier method starts
+/// from.
+#[test]
+fn nearest_consistent_parameters_reproduce_consistent_base_parameters() {
+    use rrs3::identification::estimate::{model_of_parameters, nearest_consistent_parameters};
+    let mut checked = 0;
+    for (name, m) in models() {
+        let nominal = m.with_actuator(Some(drive())).unwrap();
+        let base = base_parameters(&nominal, WorkingMode::OOO, true);
+        let pi_nom = standard_parameters(&nominal);
+        let mut pi_true = pi_nom;
+        for j in 0..pi_true.len() {
+            // Every body scaled by 1.2 (still rigid bodies), the drive terms by 1.3.
+            pi_true[j] *= if j < 16 { 1.2 } else { 1.3 };
+        }
+        let (true_model, _) = model_of_parameters(&nominal, &pi_true).unwrap();
+        let b = base.values(&standard_parameters(&true_model));
+        let sigma = b.map(|v| 1e-3 * v.abs().max(1e-3));
+        let info = nalgebra::DMatrix::from_diagonal(&sigma.map(|s| 1.0 / (s * s)));
+        let dist = |pi: &rrs3::identification::regressor::StandardParameters| {
+            let d = base.values(pi) - &b;
+            d.dot(&(&info * &d)).sqrt()
+        };
+        let pi = nearest_consistent_parameters(&base, &pi_nom, &b, &info).unwrap();
+        assert!(model_of_parameters(&nominal, &pi).is_ok(), "{name}");
+        assert!(dist(&pi) < 1e-2, "{name}: {} sigma", dist(&pi));
+
+        let mut bad = b.clone();
+        for k in 0..bad.len() {
+            bad[k] += 40.0 * sigma[k] * if k % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let target = DVector::from(bad);
+        let pi = nearest_consistent_parameters(&base, &pi_nom, &target, &info).unwrap();
+        assert!(model_of_parameters(&nominal, &pi).is_ok(), "{name}");
+        let far = |p: &rrs3::identification::regressor::StandardParameters| {
+            let d = base.values(p) - &target;
+            d.dot(&(&info * &d)).sqrt()
+        };
+        assert!(
+            far(&pi) <= far(&pi_nom),
+            "{name}: {} > {}",
+            far(&pi),
+            far(&pi_nom)
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, models().len());
+}

@@ -46,9 +46,19 @@
 //!    every check of [`Model`] (positive masses, positive link inertias, positive definite
 //!    platform inertia with the triangle inequalities, non-negative drive parameters). If
 //!    the projection is not consistent, the null space of K is searched (Nelder–Mead with a
-//!    penalty on the consistency margins); if no point of it is consistent (noise along a
-//!    poorly excited direction), the reproduced base parameters are moved toward the nominal
-//!    ones by the smallest fraction λ that admits a consistent model, and λ is reported.
+//!    penalty on the consistency margins). If no point of it is consistent (noise along a
+//!    poorly excited direction pushes b just outside the set of consistent base parameters),
+//!    the model takes the nearest consistent base parameters in the Mahalanobis distance of
+//!    the estimate, (K π − b)ᵀ C⁻¹ (K π − b) with C the covariance of b, so it moves b along
+//!    the poorly determined directions only; the constraints (positive definite 2 × 2 blocks
+//!    [J h; h m] of the links, the 4 × 4 pseudo-inertia [½ tr(J) I − J, h; hᵀ, m] of the
+//!    platform-and-payload body, which is positive definite exactly when the mass is positive
+//!    and the inertia positive definite with the triangle inequalities, non-negative drive
+//!    terms) are convex in π, so this is a convex problem, solved by a log-barrier Newton
+//!    method from the nominal parameters ([`nearest_consistent_parameters`]); the distance is
+//!    reported. Should that fail too, the reproduced base parameters are moved toward the
+//!    nominal ones by the smallest fraction λ that admits a consistent model, and λ is
+//!    reported.
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -142,8 +152,13 @@ pub struct Identification {
     pub model: Model,
     /// Whether the payload had to be merged into the platform.
     pub merged_payload: bool,
-    /// λ: the model reproduces b + λ (b_nominal − b) (0 when it reproduces the identified
-    /// base parameters exactly; > 0 only when these admit no physically consistent model).
+    /// When the identified base parameters admit no physically consistent model: the
+    /// Mahalanobis distance √((b_m − b)ᵀ C⁻¹ (b_m − b)) (in standard deviations, C the
+    /// covariance of b) of the base parameters b_m of the model, the nearest consistent ones
+    /// in that distance; 0 when the model reproduces b exactly.
+    pub moved_sigma: f64,
+    /// λ: the model reproduces b + λ (b_nominal − b); 0 unless neither an exact model nor the
+    /// nearest consistent one could be found (a last resort).
     pub shrink: f64,
 }
 
@@ -494,7 +509,21 @@ pub fn identify(
         let pi = consistent_parameters(&base, &pi_nom, &target);
         model_of_parameters(nominal, &pi).map(|(model, merged)| (pi, model, merged))
     };
-    let (mut shrink, mut found) = (0.0, attempt(0.0));
+    let (mut shrink, mut moved_sigma, mut found) = (0.0, 0.0, attempt(0.0));
+    if found.is_err() {
+        let info = cov
+            .clone()
+            .try_inverse()
+            .map(|c| (&c + c.transpose()) * 0.5);
+        if let Some(pi) = info.and_then(|c| nearest_consistent_parameters(&base, &pi_nom, &b, &c)) {
+            if let Ok((model, merged)) = model_of_parameters(nominal, &pi) {
+                let info = cov.clone().try_inverse().expect("inverted above");
+                let d = base.values(&pi) - &b;
+                moved_sigma = d.dot(&(&info * &d)).max(0.0).sqrt();
+                found = Ok((pi, model, merged));
+            }
+        }
+    }
     if let Err(first) = &found {
         let first = first.clone();
         let (mut lo, mut hi) = (0.0, 1.0);
@@ -531,6 +560,7 @@ pub fn identify(
         standard: pi,
         model,
         merged_payload,
+        moved_sigma,
         shrink,
     })
 }
@@ -625,6 +655,164 @@ pub fn consistent_parameters(
         }
     }
     at(&z)
+}
+
+/// The blocks that are positive definite exactly when π is physically consistent (strictly):
+/// [J h; h m] of each link, the pseudo-inertia [½ tr(J) I − J, h; hᵀ, m] of the
+/// platform-and-payload body about O7, and each drive term (1 × 1). Affine in π.
+fn consistency_blocks(pi: &StandardParameters) -> Vec<DMatrix<f64>> {
+    let mut v = Vec::with_capacity(6);
+    for (m, h, j) in [(0, 1, 2), (3, 4, 5)] {
+        v.push(DMatrix::from_row_slice(2, 2, &[pi[j], pi[h], pi[h], pi[m]]));
+    }
+    let jm = super::platform_body_matrix(pi);
+    let sigma = Matrix3::identity() * (0.5 * jm.trace()) - jm;
+    let mut p = DMatrix::zeros(4, 4);
+    for r in 0..3 {
+        for c in 0..3 {
+            p[(r, c)] = sigma[(r, c)];
+        }
+        p[(r, 3)] = pi[PLATFORM + 1 + r];
+        p[(3, r)] = pi[PLATFORM + 1 + r];
+    }
+    p[(3, 3)] = pi[PLATFORM];
+    v.push(p);
+    for k in DRIVE..N_STANDARD {
+        v.push(DMatrix::from_element(1, 1, pi[k]));
+    }
+    v
+}
+
+/// The physically consistent standard parameters whose base parameters are nearest `b` in
+/// the Mahalanobis distance (K π − b)ᵀ `info` (K π − b) (`info` the inverse covariance of b),
+/// ties in the null space of K broken toward the nominal ones (a term 10⁻⁶ Σ_j
+/// ((π_j − π_nom,j)/s_j)²). Convex: a log-barrier method (Newton steps with backtracking on
+/// t q(π) − Σ log det of the [`consistency_blocks`], t from 1 to 10⁹) from the nominal
+/// parameters (made strictly consistent: 0.1 % of the scale added to masses and inertias,
+/// drive terms raised to their scale if not positive). `None` when that start is not strictly
+/// consistent or a Newton system cannot be solved.
+pub fn nearest_consistent_parameters(
+    base: &BaseParameters,
+    pi_nom: &StandardParameters,
+    b: &DVector<f64>,
+    info: &DMatrix<f64>,
+) -> Option<StandardParameters> {
+    const TIE: f64 = 1e-6;
+    let s = scales(pi_nom);
+    let k = &base.k;
+    let zero = consistency_blocks(&StandardParameters::zeros());
+    // d block / d π_j (the blocks are affine in π).
+    let deriv: Vec<Vec<DMatrix<f64>>> = (0..N_STANDARD)
+        .map(|j| {
+            let mut e = StandardParameters::zeros();
+            e[j] = 1.0;
+            consistency_blocks(&e)
+                .iter()
+                .zip(&zero)
+                .map(|(a, z)| a - z)
+                .collect()
+        })
+        .collect();
+    let h_q = k.transpose() * info * k * 2.0
+        + DMatrix::from_fn(N_STANDARD, N_STANDARD, |i, j| {
+            if i == j {
+                2.0 * TIE / (s[i] * s[i])
+            } else {
+                0.0
+            }
+        });
+    let q = |pi: &StandardParameters| {
+        let d = k * DVector::from_column_slice(pi.as_slice()) - b;
+        let tie: f64 = (0..N_STANDARD)
+            .map(|j| ((pi[j] - pi_nom[j]) / s[j]).powi(2))
+            .sum();
+        d.dot(&(info * &d)) + TIE * tie
+    };
+    let grad_q = |pi: &StandardParameters| {
+        let d = k * DVector::from_column_slice(pi.as_slice()) - b;
+        k.transpose() * (info * &d) * 2.0
+            + DVector::from_fn(N_STANDARD, |j, _| {
+                2.0 * TIE * (pi[j] - pi_nom[j]) / (s[j] * s[j])
+            })
+    };
+    let log_det = |pi: &StandardParameters| -> Option<f64> {
+        consistency_blocks(pi).into_iter().try_fold(0.0, |acc, a| {
+            let c = a.cholesky()?;
+            Some(acc + 2.0 * c.l().diagonal().map(f64::ln).sum())
+        })
+    };
+    // The start: the nominal parameters made strictly consistent (a point mass, a thin disc
+    // or a zero drive term lies on the boundary): 0.1 % of the scale added to the masses and
+    // to the inertias (isotropically for the platform), drive terms at least their scale.
+    let mut pi = *pi_nom;
+    for j in [
+        0,
+        2,
+        3,
+        5,
+        PLATFORM,
+        PLATFORM + 4,
+        PLATFORM + 5,
+        PLATFORM + 6,
+    ] {
+        pi[j] += 1e-3 * s[j];
+    }
+    for j in DRIVE..N_STANDARD {
+        if pi[j] <= 0.0 {
+            pi[j] = s[j];
+        }
+    }
+    log_det(&pi)?;
+    let mut t = 1.0;
+    while t <= 1e9 {
+        for _ in 0..100 {
+            let mut g = grad_q(&pi) * t;
+            let mut h = &h_q * t;
+            for (bi, a) in consistency_blocks(&pi).into_iter().enumerate() {
+                let a_inv = a.try_inverse()?;
+                let p: Vec<DMatrix<f64>> =
+                    (0..N_STANDARD).map(|j| &a_inv * &deriv[j][bi]).collect();
+                for j in 0..N_STANDARD {
+                    g[j] -= p[j].trace();
+                    for l in j..N_STANDARD {
+                        let v = (&p[j] * &p[l]).trace();
+                        h[(j, l)] += v;
+                        if l != j {
+                            h[(l, j)] += v;
+                        }
+                    }
+                }
+            }
+            let dx = -h.cholesky()?.solve(&g);
+            let decrement = -g.dot(&dx);
+            if decrement < 1e-10 {
+                break;
+            }
+            let f0 = t * q(&pi) - log_det(&pi)?;
+            let mut a = 1.0;
+            loop {
+                let mut c = pi;
+                for j in 0..N_STANDARD {
+                    c[j] += a * dx[j];
+                }
+                if let Some(ld) = log_det(&c) {
+                    if t * q(&c) - ld <= f0 - 0.25 * a * decrement {
+                        pi = c;
+                        break;
+                    }
+                }
+                a *= 0.5;
+                if a < 1e-12 {
+                    break;
+                }
+            }
+            if a < 1e-12 {
+                break;
+            }
+        }
+        t *= 10.0;
+    }
+    Some(pi)
 }
 
 /// Σ of squared shortfalls of the consistency margins of π (zero when consistent with

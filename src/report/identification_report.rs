@@ -138,6 +138,9 @@ pub fn write_identification_files(
     );
     doc.figure_svg(&residuals.to_svg_string()?, "Residuals.");
     doc.section("Identified model");
+    if id.moved_sigma > 0.0 {
+        doc.paragraph(&format!("The identified base parameters admit no physically consistent model: the model reproduces the nearest consistent ones, at a Mahalanobis distance of {:.3} standard deviations.", id.moved_sigma));
+    }
     if id.shrink > 0.0 {
         doc.paragraph(&format!("The identified base parameters admit no physically consistent model: the model reproduces them moved by {:.1} % toward the nominal ones.", 100.0 * id.shrink));
     }

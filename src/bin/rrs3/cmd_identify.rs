@@ -106,6 +106,12 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         "RMS residual: {:.4}, {:.4}, {:.4} N m",
         id.rms_residual_nm[0], id.rms_residual_nm[1], id.rms_residual_nm[2]
     );
+    if id.moved_sigma > 0.0 {
+        println!(
+            "note: no physically consistent model reproduces these values; identified.toml reproduces the nearest consistent ones, at a Mahalanobis distance of {:.3} standard deviations",
+            id.moved_sigma
+        );
+    }
     if id.shrink > 0.0 {
         println!(
             "note: no physically consistent model reproduces these values; identified.toml reproduces them moved {:.1} % toward the nominal ones",

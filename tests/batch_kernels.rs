@@ -22,7 +22,6 @@ use rrs3::dynamics::{virtual_work, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::singularity::SingularityMeasures;
 use rrs3::kinematics::velocity::KinematicState;
-use rrs3::model::Geometry;
 use rrs3::{KinematicsError, Model};
 
 /// The models of the physics checks, zero gravity, drives with and without Coulomb friction,
@@ -46,29 +45,7 @@ fn models() -> Vec<(String, Model)> {
             d.with_actuator(Some(drive)).unwrap(),
         ));
     }
-    for (b, p, l1, l2) in [
-        (0.5, 0.3, 0.4, 0.9),
-        (0.45, 0.45, 0.8, 0.8),
-        (0.7, 0.2, 0.9, 0.5),
-    ] {
-        let geometry = Geometry {
-            base_radius: b,
-            platform_radius: p,
-            lower_link_length: l1,
-            upper_link_length: l2,
-        };
-        let m = Model::new(
-            d.gravity(),
-            geometry,
-            *d.lower_link(),
-            *d.upper_link(),
-            *d.platform(),
-            d.payload().copied(),
-            d.external_load().copied(),
-        )
-        .unwrap();
-        out.push((format!("b={b} p={p} l1={l1} l2={l2}"), m));
-    }
+    out.extend(common::leg_length_variants(&d));
     out
 }
 

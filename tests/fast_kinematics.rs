@@ -27,7 +27,6 @@ use rrs3::kinematics::inverse::{
 };
 use rrs3::kinematics::singularity::singularity_measures;
 use rrs3::kinematics::velocity::{KinematicState, LegConstraints, TaskMap};
-use rrs3::model::Geometry;
 use rrs3::{Model, Pose};
 
 /// The models of the physics checks plus geometries with l1 < l2, l1 = l2 and l1 > l2.
@@ -37,29 +36,7 @@ fn geometries() -> Vec<(String, Model)> {
         .map(|(n, m)| (n.to_string(), m))
         .collect();
     let d = Model::default();
-    for (b, p, l1, l2) in [
-        (0.5, 0.3, 0.4, 0.9),
-        (0.45, 0.45, 0.8, 0.8),
-        (0.7, 0.2, 0.9, 0.5),
-    ] {
-        let geometry = Geometry {
-            base_radius: b,
-            platform_radius: p,
-            lower_link_length: l1,
-            upper_link_length: l2,
-        };
-        let m = Model::new(
-            d.gravity(),
-            geometry,
-            *d.lower_link(),
-            *d.upper_link(),
-            *d.platform(),
-            d.payload().copied(),
-            d.external_load().copied(),
-        )
-        .unwrap();
-        out.push((format!("b={b} p={p} l1={l1} l2={l2}"), m));
-    }
+    out.extend(common::leg_length_variants(&d));
     out
 }
 

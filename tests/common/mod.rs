@@ -186,3 +186,34 @@ pub fn general_platform_model() -> Model {
         .with_payload(Some(payload))
         .unwrap()
 }
+
+/// `d` with three other leg geometries (b, p, l1, l2 in m): l1 < l2 with b ≠ p, l1 = l2 with
+/// b = p, and l1 > l2 with a small platform; named "b=.. p=.. l1=.. l2=..".
+pub fn leg_length_variants(d: &Model) -> Vec<(String, Model)> {
+    [
+        (0.5, 0.3, 0.4, 0.9),
+        (0.45, 0.45, 0.8, 0.8),
+        (0.7, 0.2, 0.9, 0.5),
+    ]
+    .into_iter()
+    .map(|(b, p, l1, l2)| {
+        let geometry = Geometry {
+            base_radius: b,
+            platform_radius: p,
+            lower_link_length: l1,
+            upper_link_length: l2,
+        };
+        let m = Model::new(
+            d.gravity(),
+            geometry,
+            *d.lower_link(),
+            *d.upper_link(),
+            *d.platform(),
+            d.payload().copied(),
+            d.external_load().copied(),
+        )
+        .unwrap();
+        (format!("b={b} p={p} l1={l1} l2={l2}"), m)
+    })
+    .collect()
+}

@@ -126,7 +126,9 @@ pub enum KinematicsError {
         /// Why it cannot be used.
         why: String,
     },
-    /// A velocity, acceleration or dynamics map is singular at this configuration.
+    /// A velocity or acceleration map, or the forward kinematics, is singular at this
+    /// configuration (the singularities only the dynamics meets are
+    /// `crate::dynamics::error::DynamicsSingularCause`).
     #[error("{kind} singularity: {cause}")]
     Singular {
         /// Which kind of singularity (always `cause.kind()`).
@@ -145,48 +147,20 @@ impl KinematicsError {
             cause,
         }
     }
-}
 
-/// A constraint Jacobian of the twelve-coordinate Lagrange model (`crate::dynamics::lagrange`)
-/// whose LU factor is tested.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum LagrangeJacobian {
-    /// The columns of the passive coordinates (φ, O7, ψ), solved for the multipliers: singular
-    /// at a parallel singularity.
-    Passive,
-    /// The columns of the dependent coordinates (θ, φ, O7x, O7y, ψz), solved for the rates:
-    /// singular at a serial singularity.
-    Dependent,
-}
-
-impl LagrangeJacobian {
-    /// The kind of singularity at which this Jacobian is singular.
-    pub fn kind(self) -> SingularityKind {
+    /// The kind of singularity the error reports, if it is one.
+    pub fn singularity(&self) -> Option<SingularityKind> {
         match self {
-            LagrangeJacobian::Passive => SingularityKind::Parallel,
-            LagrangeJacobian::Dependent => SingularityKind::Serial,
-        }
-    }
-
-    /// Its full name, e.g. "passive-coordinate constraint Jacobian".
-    pub fn name(self) -> &'static str {
-        match self {
-            LagrangeJacobian::Passive => "passive-coordinate constraint Jacobian",
-            LagrangeJacobian::Dependent => "dependent-coordinate constraint Jacobian",
-        }
-    }
-
-    /// Its short name, e.g. "passive Jacobian".
-    pub fn short_name(self) -> &'static str {
-        match self {
-            LagrangeJacobian::Passive => "passive Jacobian",
-            LagrangeJacobian::Dependent => "dependent Jacobian",
+            KinematicsError::Singular { kind, .. } => Some(*kind),
+            _ => None,
         }
     }
 }
 
-/// Which test found a [`KinematicsError::Singular`], with the numbers it compared. Each
-/// cause belongs to one [`SingularityKind`] ([`SingularCause::kind`]).
+/// Which test of the kinematics found a [`KinematicsError::Singular`], with the numbers it
+/// compared. Each cause belongs to one [`SingularityKind`] ([`SingularCause::kind`]). Only
+/// kinematic tests are here; those of the dynamics are
+/// `crate::dynamics::error::DynamicsSingularCause`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SingularCause {
     /// Leg `leg` is stretched or folded: |sin(φ − θ)| below the serial threshold
@@ -201,14 +175,6 @@ pub enum SingularCause {
         /// The threshold it fell below (dimensionless).
         threshold: f64,
     },
-    /// Leg `leg` is flagged singular by the inverse kinematics of the working mode
-    /// (`crate::dynamics::lagrange::coordinates`).
-    LegFlagged {
-        /// Leg number, 1-based.
-        leg: usize,
-        /// |sin(φ − θ)| (dimensionless).
-        measure: f64,
-    },
     /// The inverse condition number of the normalised constraint Jacobian A is below the
     /// parallel threshold (`crate::kinematics::singularity::check_parallel`), or A has no
     /// inverse.
@@ -217,33 +183,6 @@ pub enum SingularCause {
         measure: f64,
         /// The threshold it fell below (dimensionless).
         threshold: f64,
-    },
-    /// The smallest LU pivot of a Lagrange-model constraint Jacobian is below its threshold
-    /// times the largest.
-    PivotRatio {
-        /// Which Jacobian.
-        jacobian: LagrangeJacobian,
-        /// Smallest over largest pivot magnitude (dimensionless; NaN when not finite).
-        ratio: f64,
-    },
-    /// The LU solve with a Lagrange-model constraint Jacobian failed.
-    JacobianSolve {
-        /// Which Jacobian.
-        jacobian: LagrangeJacobian,
-    },
-    /// J_θ (θ̇ = J_θ ẋ) has no inverse, so the actuators cannot balance the loads (inverse
-    /// dynamics, identification regressor).
-    JThetaLoads,
-    /// J_θ has no inverse, so the joint-space mass matrix J_θ⁻ᵀ M_x J_θ⁻¹ of the controller
-    /// does not exist.
-    JThetaInverse,
-    /// The task-space mass matrix M_x is not positive definite (no Cholesky factor).
-    TaskMassNotPositiveDefinite,
-    /// The actuator-space mass matrix M = J_θ⁻ᵀ M_x of the reduced model is singular at the
-    /// task pose `x`.
-    ReducedMassMatrix {
-        /// The task pose (O7z in m, ψx and ψy in rad).
-        x: [f64; 3],
     },
     /// The elimination polynomial of the forward kinematics vanishes identically: a continuum
     /// of assembly modes.
@@ -254,16 +193,8 @@ impl SingularCause {
     /// The kind of singularity this cause reveals.
     pub fn kind(&self) -> SingularityKind {
         match self {
-            SingularCause::LegStretchedOrFolded { .. } | SingularCause::LegFlagged { .. } => {
-                SingularityKind::Serial
-            }
-            SingularCause::PivotRatio { jacobian, .. }
-            | SingularCause::JacobianSolve { jacobian } => jacobian.kind(),
+            SingularCause::LegStretchedOrFolded { .. } => SingularityKind::Serial,
             SingularCause::ConstraintJacobianCondition { .. }
-            | SingularCause::JThetaLoads
-            | SingularCause::JThetaInverse
-            | SingularCause::TaskMassNotPositiveDefinite
-            | SingularCause::ReducedMassMatrix { .. }
             | SingularCause::ForwardEliminationDegenerate => SingularityKind::Parallel,
         }
     }
@@ -271,22 +202,18 @@ impl SingularCause {
     /// The leg (1-based) at fault, when one is named.
     pub fn leg(&self) -> Option<usize> {
         match self {
-            SingularCause::LegStretchedOrFolded { leg, .. }
-            | SingularCause::LegFlagged { leg, .. } => Some(*leg),
+            SingularCause::LegStretchedOrFolded { leg, .. } => Some(*leg),
             _ => None,
         }
     }
 
-    /// The measure that crossed its threshold (|sin(φ − θ)|, inverse condition number or
-    /// pivot ratio; dimensionless), when there is one.
+    /// The measure that crossed its threshold (|sin(φ − θ)| or inverse condition number;
+    /// dimensionless), when there is one.
     pub fn measure(&self) -> Option<f64> {
         match self {
             SingularCause::LegStretchedOrFolded { measure, .. }
-            | SingularCause::LegFlagged { measure, .. }
             | SingularCause::ConstraintJacobianCondition { measure, .. } => Some(*measure),
-            SingularCause::PivotRatio { ratio, .. } => Some(*ratio),
-            SingularCause::JacobianSolve { .. } => Some(0.0),
-            _ => None,
+            SingularCause::ForwardEliminationDegenerate => None,
         }
     }
 }
@@ -304,32 +231,9 @@ impl std::fmt::Display for SingularCause {
                 "leg {leg} is {}: |sin(phi - theta)| = {measure:.3e} < {threshold:.0e}, the joint rates of a task motion are unbounded",
                 if *stretched { "stretched" } else { "folded" }
             ),
-            SingularCause::LegFlagged { leg, measure } => {
-                write!(f, "leg {leg}: |sin(phi - theta)| = {measure:.3e}")
-            }
             SingularCause::ConstraintJacobianCondition { measure, threshold } => write!(
                 f,
                 "inverse condition number of the normalised constraint Jacobian = {measure:.3e} < {threshold:.0e}: the platform can move with the actuators locked, so the task rates of a joint motion are undefined"
-            ),
-            SingularCause::PivotRatio { jacobian, ratio } => {
-                write!(f, "{}: pivot ratio = {ratio:.3e}", jacobian.name())
-            }
-            SingularCause::JacobianSolve { jacobian } => {
-                write!(f, "{} = {:.3e}", jacobian.short_name(), 0.0)
-            }
-            SingularCause::JThetaLoads => {
-                f.write_str("J_theta is singular: the actuators cannot balance the loads")
-            }
-            SingularCause::JThetaInverse => f.write_str("J_theta is singular"),
-            SingularCause::TaskMassNotPositiveDefinite => {
-                f.write_str("the task-space mass matrix is not positive definite")
-            }
-            SingularCause::ReducedMassMatrix { x } => write!(
-                f,
-                "the reduced mass matrix is singular at x = ({:.6} m, {:.4} deg, {:.4} deg)",
-                x[0],
-                x[1].to_degrees(),
-                x[2].to_degrees()
             ),
             SingularCause::ForwardEliminationDegenerate => f.write_str(
                 "forward kinematics degenerate: the elimination polynomial vanishes identically (a continuum of assembly modes)",
@@ -338,7 +242,8 @@ impl std::fmt::Display for SingularCause {
     }
 }
 
-/// The kind of a [`KinematicsError::Singular`].
+/// The kind of a singularity ([`KinematicsError::Singular`],
+/// `crate::dynamics::DynamicsError::Singular`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum SingularityKind {
     /// A leg is stretched or folded: the task → joint maps are unbounded.
@@ -367,85 +272,29 @@ impl std::fmt::Display for SingularityKind {
 mod tests {
     use super::*;
 
-    /// Every singularity message, spelled out as the text it has always had.
-    #[test]
-    fn singularity_messages_are_unchanged() {
-        use LagrangeJacobian::{Dependent, Passive};
-        use SingularCause::*;
-        let cases: [(SingularCause, &str); 13] = [
-            (
-                LegStretchedOrFolded { leg: 2, stretched: false, measure: 1.2344e-12, threshold: 1e-9 },
-                "serial (leg) singularity: leg 2 is folded: |sin(phi - theta)| = 1.234e-12 < 1e-9, the joint rates of a task motion are unbounded",
-            ),
-            (
-                LegStretchedOrFolded { leg: 3, stretched: true, measure: f64::NAN, threshold: 1e-9 },
-                "serial (leg) singularity: leg 3 is stretched: |sin(phi - theta)| = NaN < 1e-9, the joint rates of a task motion are unbounded",
-            ),
-            (
-                LegFlagged { leg: 1, measure: 3.5e-10 },
-                "serial (leg) singularity: leg 1: |sin(phi - theta)| = 3.500e-10",
-            ),
-            (
-                ConstraintJacobianCondition { measure: 2.5e-11, threshold: 1e-9 },
-                "parallel (platform) singularity: inverse condition number of the normalised constraint Jacobian = 2.500e-11 < 1e-9: the platform can move with the actuators locked, so the task rates of a joint motion are undefined",
-            ),
-            (
-                PivotRatio { jacobian: Passive, ratio: 4.0e-12 },
-                "parallel (platform) singularity: passive-coordinate constraint Jacobian: pivot ratio = 4.000e-12",
-            ),
-            (
-                PivotRatio { jacobian: Dependent, ratio: f64::NAN },
-                "serial (leg) singularity: dependent-coordinate constraint Jacobian: pivot ratio = NaN",
-            ),
-            (
-                JacobianSolve { jacobian: Passive },
-                "parallel (platform) singularity: passive Jacobian = 0.000e0",
-            ),
-            (
-                JacobianSolve { jacobian: Dependent },
-                "serial (leg) singularity: dependent Jacobian = 0.000e0",
-            ),
-            (
-                JThetaLoads,
-                "parallel (platform) singularity: J_theta is singular: the actuators cannot balance the loads",
-            ),
-            (JThetaInverse, "parallel (platform) singularity: J_theta is singular"),
-            (
-                TaskMassNotPositiveDefinite,
-                "parallel (platform) singularity: the task-space mass matrix is not positive definite",
-            ),
-            (
-                ReducedMassMatrix { x: [0.95, 0.1, -0.2] },
-                "parallel (platform) singularity: the reduced mass matrix is singular at x = (0.950000 m, 5.7296 deg, -11.4592 deg)",
-            ),
-            (
-                ForwardEliminationDegenerate,
-                "parallel (platform) singularity: forward kinematics degenerate: the elimination polynomial vanishes identically (a continuum of assembly modes)",
-            ),
-        ];
-        for (cause, text) in cases {
-            let e = KinematicsError::singular(cause);
-            assert_eq!(e.to_string(), text);
-            let KinematicsError::Singular { kind, .. } = e else {
-                unreachable!()
-            };
-            assert_eq!(kind, cause.kind());
-        }
-    }
+    // Every singularity message, kinematic and dynamic, is spelled out in
+    // `crate::dynamics::error` (the one module that sees both error types).
 
-    /// The leg and measure a cause reports are the numbers it carries.
+    /// The leg and measure a cause reports are the numbers it carries, and the kind the
+    /// error reports is the cause's.
     #[test]
     fn causes_report_their_leg_and_measure() {
-        let c = SingularCause::LegFlagged {
+        let c = SingularCause::LegStretchedOrFolded {
             leg: 2,
+            stretched: true,
             measure: 0.5,
+            threshold: 1e-9,
         };
         assert_eq!((c.leg(), c.measure()), (Some(2), Some(0.5)));
-        let c = SingularCause::PivotRatio {
-            jacobian: LagrangeJacobian::Passive,
-            ratio: 1e-12,
+        assert_eq!(KinematicsError::singular(c).singularity(), Some(SingularityKind::Serial));
+        let c = SingularCause::ConstraintJacobianCondition {
+            measure: 1e-12,
+            threshold: 1e-9,
         };
         assert_eq!((c.leg(), c.measure()), (None, Some(1e-12)));
-        assert_eq!(SingularCause::JThetaLoads.measure(), None);
+        assert_eq!(KinematicsError::singular(c).singularity(), Some(SingularityKind::Parallel));
+        assert_eq!(SingularCause::ForwardEliminationDegenerate.measure(), None);
+        let e = KinematicsError::NoAssembly { theta: [0.0; 3] };
+        assert_eq!(e.singularity(), None);
     }
 }

@@ -43,6 +43,7 @@ pub mod state;
 pub mod trajectory;
 pub mod workspace;
 
+pub use dynamics::DynamicsError;
 pub use error::{KinematicsError, ModelError, SingularityKind};
 pub use model::Model;
 pub use pose::Pose;

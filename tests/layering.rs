@@ -30,6 +30,7 @@ const LAYERS: &[&[&str]] = &[
 /// Names the crate root re-exports, with the module they come from.
 const ROOT_REEXPORTS: &[(&str, &str)] = &[
     ("KinematicsError", "error"),
+    ("DynamicsError", "dynamics"),
     ("ModelError", "error"),
     ("Model", "model"),
     ("Pose", "pose"),

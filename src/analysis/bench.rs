@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use super::method::{InverseDynamics, MethodError, Multibody};
-use crate::dynamics::{lagrange, virtual_work, TaskState};
+use crate::dynamics::{lagrange, virtual_work, DynamicsError, TaskState};
 use crate::kinematics::forward::forward_kinematics;
 use crate::kinematics::inverse::{
     inverse_kinematics, inverse_kinematics_cos_sin, inverse_kinematics_mode, WorkingMode,
@@ -100,7 +100,7 @@ pub fn time_per_call<R>(cfg: &BenchConfig, mut f: impl FnMut() -> R) -> f64 {
 pub enum BenchError {
     /// The kinematics or an analytic method.
     #[error(transparent)]
-    Kinematics(#[from] KinematicsError),
+    Dynamics(#[from] DynamicsError),
     /// An inverse-dynamics method (the multibody one).
     #[error(transparent)]
     Method(#[from] MethodError),
@@ -110,6 +110,12 @@ pub enum BenchError {
     /// The simulation stopped before its end.
     #[error(transparent)]
     Stopped(#[from] PlantError),
+}
+
+impl From<KinematicsError> for BenchError {
+    fn from(e: KinematicsError) -> BenchError {
+        BenchError::Dynamics(e.into())
+    }
 }
 
 /// Runs every entry on `model`.
@@ -302,7 +308,7 @@ fn bench_batch(
     model: &Model,
     cfg: &BenchConfig,
     state: &TaskState,
-) -> Result<BenchResult, KinematicsError> {
+) -> Result<BenchResult, DynamicsError> {
     use crate::dynamics::batch::virtual_work_parallel;
     const N: usize = 1_000_000;
     let states: Vec<TaskState> = (0..N)

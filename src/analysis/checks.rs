@@ -5,12 +5,12 @@
 use nalgebra::Vector3;
 
 use super::method::{InverseDynamics, MethodError, Multibody, MultibodyWorkspace};
-use crate::dynamics::{virtual_work, TaskState};
+use crate::dynamics::{virtual_work, DynamicsError, TaskState};
 use crate::kinematics::inverse::WorkingMode;
 use crate::multibody::manipulator::{Manipulator, ManipulatorError};
 use crate::trajectory::samples::Sample;
 use crate::trajectory::Trajectory;
-use crate::{KinematicsError, Model};
+use crate::Model;
 
 /// |a − reference| / |reference| (dimensionless; a zero reference counts as 1e-300).
 pub fn relative_difference(a: &Vector3<f64>, reference: &Vector3<f64>) -> f64 {
@@ -90,7 +90,7 @@ pub enum ComparisonError {
     Trajectory(#[from] crate::trajectory::TrajectoryError),
     /// A state of the trajectory.
     #[error(transparent)]
-    Kinematics(#[from] KinematicsError),
+    Dynamics(#[from] DynamicsError),
 }
 
 impl MultibodyComparison {

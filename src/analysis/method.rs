@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use crate::dynamics::{lagrange, virtual_work, InverseDynamicsFn, TaskState};
+use crate::dynamics::{lagrange, virtual_work, DynamicsError, InverseDynamicsFn, TaskState};
 use crate::kinematics::singularity::{check_parallel, check_serial};
 use crate::kinematics::velocity::KinematicState;
 use crate::multibody::manipulator::{
@@ -17,24 +17,30 @@ pub use crate::simulate::plant::assembly_guess;
 use crate::{KinematicsError, Model};
 
 /// Why a method gives no torques: the state itself (out of range, out of reach, singular:
-/// the same for every method) or the multibody module (building, assembling or solving the
-/// mechanism). Each wraps its cause; the message is the cause's.
+/// the same for every method) or an analytic method ([`DynamicsError`]), or the multibody
+/// module (building, assembling or solving the mechanism). Each wraps its cause; the message
+/// is the cause's. A kinematic error is always `Dynamics(DynamicsError::Kinematics(_))`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MethodError {
     /// The state, its kinematics or an analytic method.
     #[error(transparent)]
-    Kinematics(#[from] KinematicsError),
+    Dynamics(#[from] DynamicsError),
     /// The multibody module.
     #[error(transparent)]
     Multibody(#[from] ManipulatorError),
+}
+
+impl From<KinematicsError> for MethodError {
+    fn from(e: KinematicsError) -> MethodError {
+        MethodError::Dynamics(e.into())
+    }
 }
 
 impl MethodError {
     /// The kind of singularity the error reports, if it is one.
     pub fn singularity(&self) -> Option<crate::error::SingularityKind> {
         match self {
-            MethodError::Kinematics(KinematicsError::Singular { kind, .. }) => Some(*kind),
-            MethodError::Kinematics(_) => None,
+            MethodError::Dynamics(e) => e.singularity(),
             MethodError::Multibody(e) => e.singularity(),
         }
     }
@@ -72,14 +78,8 @@ pub fn check_state(model: &Model, state: &TaskState) -> Result<(), KinematicsErr
 }
 
 /// τ unless a component is not finite.
-fn finite_torques(tau: Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
-    match tau.iter().find(|v| !v.is_finite()) {
-        None => Ok(tau),
-        Some(&value) => Err(KinematicsError::NotFinite {
-            name: "actuator torque",
-            value,
-        }),
-    }
+fn finite_torques(tau: Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
+    DynamicsError::check_torques("actuator torque", tau)
 }
 
 /// An analytic method, a plain function `(model, state) -> τ` that prepares nothing.

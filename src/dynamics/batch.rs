@@ -11,7 +11,8 @@ use rayon::prelude::*;
 
 use super::batch_simd::{virtual_work_lanes, VirtualWorkLanes};
 use super::TaskState;
-use crate::{KinematicsError, Model};
+use super::DynamicsError;
+use crate::Model;
 
 /// States per parallel task of [`virtual_work_parallel`].
 pub(crate) const CHUNK: usize = 1024;
@@ -23,7 +24,7 @@ pub(crate) const CHUNK: usize = 1024;
 pub fn virtual_work_serial(
     model: &Model,
     states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     virtual_work_lanes(&VirtualWorkLanes::new(model), model, states, out);
 }
@@ -35,7 +36,7 @@ pub fn virtual_work_serial(
 pub fn virtual_work_parallel(
     model: &Model,
     states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     assert_eq!(states.len(), out.len(), "one result per state");
     let lanes = VirtualWorkLanes::new(model);

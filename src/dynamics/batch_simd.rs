@@ -41,7 +41,8 @@ use wide::f64x4;
 use super::{virtual_work, TaskState};
 use crate::model::LEG_DIRECTIONS;
 use crate::state::LegMode;
-use crate::{KinematicsError, Model};
+use super::DynamicsError;
+use crate::Model;
 
 /// Four lanes of f64.
 type F = f64x4;
@@ -455,7 +456,7 @@ pub fn virtual_work_lanes(
     lanes: &VirtualWorkLanes,
     model: &Model,
     states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     assert_eq!(states.len(), out.len(), "one result per state");
     let mut s4 = states.chunks_exact(4);
@@ -478,7 +479,7 @@ fn write_group(
     lanes: &VirtualWorkLanes,
     model: &Model,
     group: &[&TaskState; 4],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     let (tau, ok) = lanes.torques(group);
     let mask = ok.to_bitmask();

@@ -103,8 +103,7 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::energy::{O7, PHI, PSI, THETA};
 use super::TaskState;
-use crate::error::KinematicsError;
-use crate::error::{LagrangeJacobian, SingularCause};
+use super::error::{DynamicsError, DynamicsSingularCause, LagrangeJacobian};
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::{rotation_xyz, Pose};
@@ -143,7 +142,7 @@ pub struct LagrangeSolution {
 
 /// Inverse dynamics by Lagrange's equations: the actuator torques τ (N·m) for a task state
 /// (SPEC §4). Same signature as every other inverse-dynamics method of [`crate::dynamics`].
-pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
+pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
     let consts = LagrangeConstants::new(model);
     match solve_fast(model, &consts, state) {
         Some((_, sol)) => Ok(sol.tau),
@@ -173,7 +172,7 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
 /// The φ_i equation of Γ_Pᵀ λ = (LHS − Q)_P fixes λ_i's component along e′(φ_i):
 /// λ_i = μ_i e(φ_i) + (R_φi / l2) e′(φ_i) + ν_i a_i. The O7 and ψ equations,
 /// −Σ λ_i = R_O7 and Σ_i (r_i × e_k)·λ_i = R_ψk, are then six equations in (μ, ν).
-pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, KinematicsError> {
+pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, DynamicsError> {
     let consts = LagrangeConstants::new(model);
     match solve_fast(model, &consts, state) {
         Some((joints, sol)) => {
@@ -194,7 +193,7 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
 /// coordinate, from Γ_q q̇ = 0 and Γ_q q̈ = −(Γ̇_q q̇) with the independent components
 /// (O7z, ψx, ψy) given by ẋ and ẍ (structured as in [`solve`]; [`reference::coordinates`]
 /// near a singularity and for every error).
-pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, KinematicsError> {
+pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, DynamicsError> {
     let Some((pose, joints, trig)) = fast_configuration(model, state) else {
         return reference::coordinates(model, state);
     };
@@ -277,7 +276,7 @@ pub fn solve_state(
     state: &MechanismState,
     joints: &JointCosSin,
     task: &TaskState,
-) -> Result<LagrangeSolution, KinematicsError> {
+) -> Result<LagrangeSolution, DynamicsError> {
     let p = &state.pose;
     let trig = Trig::new(model, p, p.psi_x.sin_cos(), p.psi_y.sin_cos(), joints);
     let fast = (min_elbow_sine(&trig) >= FAST_MARGIN)
@@ -901,12 +900,12 @@ fn rotation(q: &Coordinates) -> Matrix3<f64> {
     Matrix3::from_fn(|j, k| r[j][k])
 }
 
-fn solve_failed(jacobian: LagrangeJacobian) -> KinematicsError {
-    KinematicsError::singular(SingularCause::JacobianSolve { jacobian })
+fn solve_failed(jacobian: LagrangeJacobian) -> DynamicsError {
+    DynamicsError::singular(DynamicsSingularCause::JacobianSolve { jacobian })
 }
 
 /// Rejects an LU factor whose smallest pivot is below [`PIVOT_RATIO_TOL`] times the largest.
-fn check_pivots(u: &SMatrix<f64, 9, 9>, jacobian: LagrangeJacobian) -> Result<(), KinematicsError> {
+fn check_pivots(u: &SMatrix<f64, 9, 9>, jacobian: LagrangeJacobian) -> Result<(), DynamicsError> {
     let d = u.diagonal();
     let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &x| {
         (lo.min(x.abs()), hi.max(x.abs()))
@@ -915,7 +914,7 @@ fn check_pivots(u: &SMatrix<f64, 9, 9>, jacobian: LagrangeJacobian) -> Result<()
     if ratio.is_finite() && ratio >= PIVOT_RATIO_TOL {
         Ok(())
     } else {
-        Err(KinematicsError::singular(SingularCause::PivotRatio {
+        Err(DynamicsError::singular(DynamicsSingularCause::PivotRatio {
             jacobian,
             ratio,
         }))

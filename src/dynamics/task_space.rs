@@ -42,9 +42,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::actuator::Actuator;
 use crate::dynamics::virtual_work::generalized_loads;
-use crate::error::SingularCause;
 use crate::kinematics::velocity::KinematicState;
-use crate::{KinematicsError, Model};
+use super::error::{DynamicsError, DynamicsSingularCause};
+use crate::Model;
 
 /// The task-space equations of motion (R2) at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -124,21 +124,21 @@ impl TaskDynamics {
     }
 
     /// ẍ = M_x⁻¹ (J_θᵀ τ + L(0)) (R2) for actuator torques τ (N·m).
-    pub fn acceleration(&self, tau: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    pub fn acceleration(&self, tau: &Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
         let rhs = self.j_theta.transpose() * tau + self.bias;
         self.mass
             .cholesky()
             .map(|c| c.solve(&rhs))
-            .ok_or_else(|| KinematicsError::singular(SingularCause::TaskMassNotPositiveDefinite))
+            .ok_or_else(|| DynamicsError::singular(DynamicsSingularCause::TaskMassNotPositiveDefinite))
     }
 
     /// τ = J_θ⁻ᵀ (M_x ẍ − L(0)) (R2 solved for τ): the inverse dynamics of this state.
-    pub fn torques(&self, x_ddot: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+    pub fn torques(&self, x_ddot: &Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
         solve_jt(&self.j_theta, &(self.mass * x_ddot - self.bias))
     }
 
     /// (M, h) of the actuator-space form τ = M ẍ + h (R3).
-    pub fn actuator_form(&self) -> Result<(Matrix3<f64>, Vector3<f64>), KinematicsError> {
+    pub fn actuator_form(&self) -> Result<(Matrix3<f64>, Vector3<f64>), DynamicsError> {
         let lu = self.j_theta.transpose().lu();
         let m = lu.solve(&self.mass).ok_or_else(j_theta_singular)?;
         let h = lu.solve(&(-self.bias)).ok_or_else(j_theta_singular)?;
@@ -146,12 +146,12 @@ impl TaskDynamics {
     }
 }
 
-fn j_theta_singular() -> KinematicsError {
-    KinematicsError::singular(SingularCause::JThetaLoads)
+fn j_theta_singular() -> DynamicsError {
+    DynamicsError::singular(DynamicsSingularCause::JThetaLoads)
 }
 
 /// y with J_θᵀ y = b.
-fn solve_jt(j_theta: &Matrix3<f64>, b: &Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
+fn solve_jt(j_theta: &Matrix3<f64>, b: &Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
     j_theta
         .transpose()
         .lu()
@@ -162,7 +162,7 @@ fn solve_jt(j_theta: &Matrix3<f64>, b: &Vector3<f64>) -> Result<Vector3<f64>, Ki
 /// The static actuator torques (N·m) that hold the state's pose against gravity and the
 /// external force: τ_g = −J_θ⁻ᵀ (Σ_bodies m J_vᵀ g⃗ + J_O7ᵀ F), g⃗ = (0, 0, −g). Only the
 /// Jacobians of `ks` are used (not its ẋ), so this is the inverse dynamics at rest, ID(x, 0, 0).
-pub fn static_torques(model: &Model, ks: &KinematicState) -> Result<Vector3<f64>, KinematicsError> {
+pub fn static_torques(model: &Model, ks: &KinematicState) -> Result<Vector3<f64>, DynamicsError> {
     let g = Vector3::new(0.0, 0.0, -model.gravity());
     let mut load = ks.o7.j.transpose() * model.external_force();
     for (link, maps) in [

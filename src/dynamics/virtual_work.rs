@@ -20,18 +20,18 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::TaskState;
-use crate::error::SingularCause;
 use crate::kinematics::inverse::JointCosSin;
 use crate::kinematics::velocity::{check_rates, KinematicState, StateCore, TaskMap, TaskSolution};
-use crate::{KinematicsError, Model};
+use super::error::{DynamicsError, DynamicsSingularCause};
+use crate::Model;
 
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
-/// [`KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
+/// [`crate::KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
 ///
 /// The kinematics are those of [`KinematicState::from_task`] without what the torques do not
 /// need (the joint angles and the maps of each body), and the loads are summed leg by leg in
 /// joint space ([`torques`]).
-pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
+pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
     state.check_accelerations_finite()?;
     check_rates(&state.x_dot)?;
     let t = TaskSolution::new(model, &state.x, state.mode)?;
@@ -75,7 +75,7 @@ pub fn torques(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, DynamicsError> {
     drive_torques(model, &LoadMaps::of_state(ks), x_ddot)
 }
 
@@ -84,7 +84,7 @@ pub fn rigid_torques(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, DynamicsError> {
     LoadMaps::of_state(ks).rigid_torques(model, x_ddot)
 }
 
@@ -106,7 +106,7 @@ fn drive_torques(
     model: &Model,
     maps: &LoadMaps,
     x_ddot: &Vector3<f64>,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, DynamicsError> {
     let tau = maps.rigid_torques(model, x_ddot)?;
     Ok(match model.actuator() {
         None => tau,
@@ -140,7 +140,7 @@ impl LoadMaps<'_> {
         &self,
         model: &Model,
         x_ddot: &Vector3<f64>,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, DynamicsError> {
         let g = model.gravity();
         let (l1, lower, upper) = (model.l1(), model.lower_link(), model.upper_link());
         let (d1, d2) = (lower.com_distance, upper.com_distance);
@@ -204,8 +204,8 @@ impl LoadMaps<'_> {
 }
 
 /// J_θ = B⁻¹A is singular exactly where A is (a parallel singularity).
-fn singular_j_theta() -> KinematicsError {
-    KinematicsError::singular(SingularCause::JThetaLoads)
+fn singular_j_theta() -> DynamicsError {
+    DynamicsError::singular(DynamicsSingularCause::JThetaLoads)
 }
 
 /// The reference for [`rigid_torques`]: J_θᵀ τ = −[`generalized_loads`] solved by a pivoted
@@ -215,14 +215,14 @@ pub fn rigid_torques_reference(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, DynamicsError> {
     let rhs = generalized_loads(model, ks, x_ddot);
     ks.theta
         .j
         .transpose()
         .lu()
         .solve(&(-rhs))
-        .ok_or_else(|| KinematicsError::singular(SingularCause::JThetaLoads))
+        .ok_or_else(|| DynamicsError::singular(DynamicsSingularCause::JThetaLoads))
 }
 
 /// Σ over bodies of Jᵀ·(applied + inertia loads), plus J_O7ᵀ F: the task-space generalized

@@ -34,7 +34,8 @@ use crate::actuator::sign;
 use crate::dynamics::TaskState;
 use crate::kinematics::velocity::KinematicState;
 use crate::platform_body::inertia_elements;
-use crate::{KinematicsError, Model};
+use crate::dynamics::error::{DynamicsError, DynamicsSingularCause};
+use crate::Model;
 
 /// The number of standard parameters.
 pub const N_STANDARD: usize = 19;
@@ -149,7 +150,7 @@ fn inertia_operator(v: &Vector3<f64>) -> SMatrix<f64, 3, 6> {
 
 /// The regressor of a task state. Fails like the inverse dynamics (unreachable, singular,
 /// not finite).
-pub fn regressor_of_state(model: &Model, state: &TaskState) -> Result<Regressor, KinematicsError> {
+pub fn regressor_of_state(model: &Model, state: &TaskState) -> Result<Regressor, DynamicsError> {
     state.check_accelerations_finite()?;
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     regressor(model, &ks, &state.x_ddot)
@@ -161,7 +162,7 @@ pub fn regressor(
     model: &Model,
     ks: &KinematicState,
     x_ddot: &Vector3<f64>,
-) -> Result<Regressor, KinematicsError> {
+) -> Result<Regressor, DynamicsError> {
     let g = model.gravity();
     let l1 = model.l1();
     // G: J_θᵀ τ_rigid = G π_rigid + g0 (columns 0..16).
@@ -216,7 +217,7 @@ pub fn regressor(
     let g0 = -(j_o7.transpose() * model.external_force());
 
     let lu = ks.theta.j.transpose().lu();
-    let singular = || KinematicsError::singular(crate::error::SingularCause::JThetaLoads);
+    let singular = || DynamicsError::singular(DynamicsSingularCause::JThetaLoads);
     let mut y = RegressorMatrix::zeros();
     let rigid = lu.solve(&big_g).ok_or_else(singular)?;
     if !rigid.iter().all(|v| v.is_finite()) {

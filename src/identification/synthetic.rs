@@ -9,7 +9,8 @@ use super::regressor::{regressor_of_state, standard_parameters};
 use super::sampling::SplitMix64;
 use crate::dynamics::TaskState;
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
-use crate::{KinematicsError, Model, Pose};
+use crate::dynamics::DynamicsError;
+use crate::{Model, Pose};
 
 /// A multisine motion of x = (O7z, ψx, ψy) (m, rad): x_j(t) = c_j + Σ_k a_jk sin(2π k f0 t + φ_jk),
 /// with its exact derivatives.
@@ -77,7 +78,7 @@ pub fn quantise(theta: f64, bits: u32) -> f64 {
 }
 
 /// The exact torques of `truth` (rigid bodies and drives) at a state (N·m).
-pub fn true_torques(truth: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
+pub fn true_torques(truth: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
     Ok(regressor_of_state(truth, state)?.torques(&standard_parameters(truth)))
 }
 
@@ -93,7 +94,7 @@ pub fn measure(
     encoder_bits: u32,
     noise_nm: f64,
     seed: u64,
-) -> Result<Measurements, KinematicsError> {
+) -> Result<Measurements, DynamicsError> {
     let mut rng = SplitMix64::new(seed);
     let n = (duration * rate_hz).round() as usize + 1;
     let mut m = Measurements::default();

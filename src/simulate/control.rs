@@ -36,12 +36,12 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::reduced::{Formulation, ReducedModel, ReducedState};
+use crate::dynamics::error::{DynamicsError, DynamicsSingularCause};
 use crate::dynamics::task_space::{static_torques, TaskDynamics};
-use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::velocity::KinematicState;
 use crate::trajectory::Trajectory;
-use crate::{KinematicsError, Model};
+use crate::Model;
 
 /// A desired motion: x_d(t), ẋ_d(t), ẍ_d(t) (m, rad; m/s, rad/s; m/s², rad/s²).
 pub trait Reference {
@@ -75,7 +75,7 @@ impl Reference for Trajectory {
 /// A controller: torques (N·m) from the time (s) and the measured state.
 pub trait Controller {
     /// Actuator torques τ for the measured state at time t.
-    fn torque(&mut self, t: f64, measured: &ReducedState) -> Result<Vector3<f64>, KinematicsError>;
+    fn torque(&mut self, t: f64, measured: &ReducedState) -> Result<Vector3<f64>, DynamicsError>;
 }
 
 /// Gains of [`ComputedTorque`] from the natural frequency and damping ratio of the error
@@ -136,7 +136,7 @@ impl<'a, R: Reference> ComputedTorque<'a, R> {
 }
 
 impl<R: Reference> Controller for ComputedTorque<'_, R> {
-    fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, KinematicsError> {
+    fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, DynamicsError> {
         let (xd, vd, ad) = self.reference.at(t);
         let command =
             ad + self.kd.component_mul(&(vd - s.x_dot)) + self.kp.component_mul(&(xd - s.x));
@@ -172,7 +172,7 @@ impl PdGains {
         x: &Vector3<f64>,
         omega: f64,
         zeta: f64,
-    ) -> Result<PdGains, KinematicsError> {
+    ) -> Result<PdGains, DynamicsError> {
         let m = joint_inertia(model, mode, x)?;
         let diag = m.diagonal();
         Ok(PdGains {
@@ -188,14 +188,14 @@ pub fn joint_inertia(
     model: &Model,
     mode: WorkingMode,
     x: &Vector3<f64>,
-) -> Result<Matrix3<f64>, KinematicsError> {
+) -> Result<Matrix3<f64>, DynamicsError> {
     let ks = KinematicState::from_task(model, x, &Vector3::zeros(), mode)?;
     let td = TaskDynamics::new(model, &ks);
     let j_inv = ks
         .theta
         .j
         .try_inverse()
-        .ok_or_else(|| KinematicsError::singular(SingularCause::JThetaInverse))?;
+        .ok_or_else(|| DynamicsError::singular(DynamicsSingularCause::JThetaInverse))?;
     Ok(j_inv.transpose() * td.mass * j_inv)
 }
 
@@ -213,7 +213,7 @@ pub struct JointPd<'a, R: Reference> {
 }
 
 impl<R: Reference> Controller for JointPd<'_, R> {
-    fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, KinematicsError> {
+    fn torque(&mut self, t: f64, s: &ReducedState) -> Result<Vector3<f64>, DynamicsError> {
         let (xd, vd, _) = self.reference.at(t);
         let measured = KinematicState::from_task(self.model, &s.x, &s.x_dot, self.mode)?;
         let desired = KinematicState::from_task(self.model, &xd, &vd, self.mode)?;

@@ -22,24 +22,32 @@ use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWor
 use crate::multibody::manipulator::{AssemblyGuess, Manipulator, ManipulatorError};
 use crate::multibody::State;
 use crate::pose::Pose;
+use crate::dynamics::DynamicsError;
 use crate::KinematicsError;
 use crate::Model;
 
-/// Why a plant cannot start or advance: the kinematics of a state (the reduced model, the
-/// torques, the first guess of an assembly) or the multibody module. Each wraps its cause;
-/// the message is the cause's.
+/// Why a plant cannot start or advance: the kinematics or dynamics of a state (the reduced
+/// model, the torques, the first guess of an assembly) or the multibody module. Each wraps
+/// its cause; the message is the cause's. A kinematic error is always
+/// `Dynamics(DynamicsError::Kinematics(_))`.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
-    /// A state's kinematics or the reduced model.
+    /// A state's kinematics, the reduced model or the torques.
     #[error(transparent)]
-    Kinematics(#[from] KinematicsError),
+    Dynamics(#[from] DynamicsError),
     /// The multibody module (assembly, forward dynamics).
     #[error(transparent)]
     Multibody(#[from] ManipulatorError),
 }
 
 /// Torques τ(t, state) (N·m) of the stages of one advance; an error stops the run.
-pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError> + 'f;
+pub type TorqueFn<'f> = dyn FnMut(f64, &ReducedState) -> Result<Vector3<f64>, DynamicsError> + 'f;
+
+impl From<KinematicsError> for PlantError {
+    fn from(e: KinematicsError) -> PlantError {
+        PlantError::Dynamics(e.into())
+    }
+}
 
 /// A simulated machine.
 pub trait Plant {
@@ -175,7 +183,7 @@ impl Plant for MultibodyPlant<'_> {
         let mech = self.mechanism;
         // The integrator's torque callback cannot fail: keep the first error and report it
         // after the step (the torques of a failed stage are zero and never used).
-        let mut failure: Option<KinematicsError> = None;
+        let mut failure: Option<DynamicsError> = None;
         let report = mech
             .system()
             .simulate(

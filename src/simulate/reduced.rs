@@ -28,9 +28,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use crate::dynamics::error::{DynamicsError, DynamicsSingularCause};
 use crate::dynamics::task_space::TaskDynamics;
 use crate::dynamics::{InverseDynamicsFn, TaskState};
-use crate::error::SingularCause;
 use crate::kinematics::inverse::WorkingMode;
 use crate::kinematics::velocity::KinematicState;
 use crate::{KinematicsError, Model};
@@ -85,7 +85,7 @@ impl<'a> ReducedModel<'a> {
         x: Vector3<f64>,
         x_dot: Vector3<f64>,
         x_ddot: Vector3<f64>,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, DynamicsError> {
         method(
             self.model,
             &TaskState {
@@ -112,7 +112,7 @@ impl<'a> ReducedModel<'a> {
         &self,
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
-    ) -> Result<(Matrix3<f64>, Vector3<f64>), KinematicsError> {
+    ) -> Result<(Matrix3<f64>, Vector3<f64>), DynamicsError> {
         let method = match self.formulation {
             Formulation::Analytic => {
                 return TaskDynamics::new(self.model, &self.kinematics(x, x_dot)?).actuator_form()
@@ -140,7 +140,7 @@ impl<'a> ReducedModel<'a> {
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
         tau: &Vector3<f64>,
-    ) -> Result<Vector3<f64>, KinematicsError> {
+    ) -> Result<Vector3<f64>, DynamicsError> {
         if matches!(self.formulation, Formulation::Analytic) {
             return TaskDynamics::for_integration(self.model, &self.kinematics(x, x_dot)?)
                 .acceleration(tau);
@@ -154,7 +154,7 @@ impl<'a> ReducedModel<'a> {
             }
         }
         m.lu().solve(&(tau - h)).ok_or_else(|| {
-            KinematicsError::singular(SingularCause::ReducedMassMatrix { x: [x.x, x.y, x.z] })
+            DynamicsError::singular(DynamicsSingularCause::ReducedMassMatrix { x: [x.x, x.y, x.z] })
         })
     }
 }
@@ -195,9 +195,9 @@ pub fn rk4_step(
     t: f64,
     s: &ReducedState,
     dt: f64,
-    tau: &mut impl FnMut(f64, &ReducedState) -> Result<Vector3<f64>, KinematicsError>,
-) -> Result<ReducedState, KinematicsError> {
-    let mut f = |t: f64, s: &ReducedState| -> Result<ReducedState, KinematicsError> {
+    tau: &mut impl FnMut(f64, &ReducedState) -> Result<Vector3<f64>, DynamicsError>,
+) -> Result<ReducedState, DynamicsError> {
+    let mut f = |t: f64, s: &ReducedState| -> Result<ReducedState, DynamicsError> {
         let u = tau(t, s)?;
         Ok(ReducedState {
             x: s.x_dot,

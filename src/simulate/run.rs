@@ -21,7 +21,7 @@ use super::control::{Controller, Reference};
 use super::plant::{Plant, PlantError};
 use super::reduced::ReducedState;
 use crate::multibody::forward_dynamics::DriftReport;
-use crate::KinematicsError;
+use crate::dynamics::DynamicsError;
 
 /// A seeded Gaussian noise source (SplitMix64 uniform numbers and the Box–Muller transform),
 /// reproducible across runs and platforms.
@@ -385,14 +385,8 @@ fn reference_state(reference: &dyn Reference, t: f64) -> ReducedState {
 }
 
 /// A torque command with a non-finite component ends the run instead of being applied.
-fn finite_torque(tau: Vector3<f64>) -> Result<Vector3<f64>, KinematicsError> {
-    match tau.iter().find(|v| !v.is_finite()) {
-        None => Ok(tau),
-        Some(&value) => Err(KinematicsError::NotFinite {
-            name: "torque command",
-            value,
-        }),
-    }
+fn finite_torque(tau: Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
+    DynamicsError::check_torques("torque command", tau)
 }
 
 /// Runs `controller` on `plant` (from the plant's current state) against `reference`,
@@ -471,7 +465,7 @@ pub fn run_closed_loop(
 /// see [`super::tracking`]).
 pub fn run_open_loop(
     plant: &mut dyn Plant,
-    tau: &mut dyn FnMut(f64) -> Result<Vector3<f64>, KinematicsError>,
+    tau: &mut dyn FnMut(f64) -> Result<Vector3<f64>, DynamicsError>,
     reference: &dyn Reference,
     opts: &SimOptions,
     stop_error: Option<Vector3<f64>>,

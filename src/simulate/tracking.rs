@@ -49,7 +49,8 @@ use crate::model::PlatformBody;
 use crate::multibody::forward_dynamics::DriftReport;
 use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::Trajectory;
-use crate::{KinematicsError, Model};
+use crate::dynamics::DynamicsError;
+use crate::Model;
 
 /// Which equations simulate the machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -134,7 +135,7 @@ pub fn trajectory_torques(
     trajectory: &Trajectory,
     mode: WorkingMode,
     t: f64,
-) -> Result<Vector3<f64>, KinematicsError> {
+) -> Result<Vector3<f64>, DynamicsError> {
     let state = trajectory.state(t, mode);
     let tau = virtual_work::inverse_dynamics(model, &state)?;
     match model.actuator().filter(|a| a.coulomb != 0.0) {
@@ -191,7 +192,7 @@ pub fn open_loop_run(
     mode: WorkingMode,
     engine: Engine,
     start: &ReducedState,
-    torques: &mut dyn FnMut(f64) -> Result<Vector3<f64>, KinematicsError>,
+    torques: &mut dyn FnMut(f64) -> Result<Vector3<f64>, DynamicsError>,
     opts: &SimOptions,
     substeps: usize,
     stop_error: Option<Vector3<f64>>,
@@ -333,7 +334,7 @@ pub fn perturbation_growth(
     mode: WorkingMode,
     dt: f64,
     interval: f64,
-) -> Result<Vec<(f64, f64)>, KinematicsError> {
+) -> Result<Vec<(f64, f64)>, DynamicsError> {
     const D0: f64 = 1e-9;
     const T_C: f64 = 0.1;
     let plant = ReducedModel::new(model, mode);

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use super::Trajectory;
 use crate::dynamics::energy::energies;
 use crate::dynamics::lagrange::{self, LagrangeConstants};
-use crate::dynamics::{virtual_work, TaskState};
+use crate::dynamics::{virtual_work, DynamicsError, TaskState};
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin, WorkingMode};
 use crate::kinematics::singularity::SingularityMeasures;
 use crate::kinematics::velocity::KinematicState;
@@ -67,11 +67,11 @@ pub struct SampleError {
     /// Time of the sample (s).
     pub t: f64,
     /// What went wrong there.
-    pub error: KinematicsError,
+    pub error: DynamicsError,
 }
 
 /// Analyses one state at time `t`.
-pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, KinematicsError> {
+pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, DynamicsError> {
     analyse_with(model, &LagrangeConstants::new(model), t, state)
 }
 
@@ -81,7 +81,7 @@ fn analyse_with(
     consts: &LagrangeConstants,
     t: f64,
     state: &TaskState,
-) -> Result<Sample, KinematicsError> {
+) -> Result<Sample, DynamicsError> {
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     let motion = ks.motion(&state.x_ddot);
     let tau_vw = virtual_work::torques(model, &ks, &state.x_ddot)?;
@@ -173,7 +173,8 @@ pub fn sample_trajectory(
             error: KinematicsError::NotFinite {
                 name: "rate",
                 value: rate_hz,
-            },
+            }
+            .into(),
         })?
         .collect();
     let consts = LagrangeConstants::new(model);

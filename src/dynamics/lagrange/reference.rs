@@ -15,7 +15,8 @@ use super::{
 };
 use crate::dynamics::energy::{O7, PHI, PSI, THETA};
 use crate::dynamics::TaskState;
-use crate::error::{KinematicsError, LagrangeJacobian, SingularCause};
+use crate::dynamics::error::{DynamicsError, DynamicsSingularCause, LagrangeJacobian};
+use crate::error::KinematicsError;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::Model;
 use crate::pose::Pose;
@@ -23,7 +24,7 @@ use crate::state::{CoordinateRates, MechanismState};
 
 /// Inverse dynamics by Lagrange's equations with multipliers, in the direct form: torques,
 /// multipliers, sphere forces and the generalized coordinates used.
-pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, KinematicsError> {
+pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, DynamicsError> {
     let [q, qd, qdd] = generalized(&coordinates(model, state)?);
     let gq = constraint_jacobian(model, &q);
     let rhs = equations_of_motion_lhs(model, &q, &qd, &qdd);
@@ -61,7 +62,7 @@ pub fn solve(model: &Model, state: &TaskState) -> Result<LagrangeSolution, Kinem
 /// The mechanism state of a task state in the direct form: q from the pose constraints and
 /// the inverse kinematics of `state.mode`; q̇ and q̈ from Γ_q q̇ = 0 and Γ_q q̈ = −(Γ̇_q q̇)
 /// with the independent components (O7z, ψx, ψy) given by ẋ and ẍ.
-pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, KinematicsError> {
+pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, DynamicsError> {
     for (name, v) in [
         ("z_dot", state.x_dot[0]),
         ("psi_x_dot", state.x_dot[1]),
@@ -71,14 +72,14 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, K
         ("psi_y_ddot", state.x_ddot[2]),
     ] {
         if !v.is_finite() {
-            return Err(KinematicsError::NotFinite { name, value: v });
+            return Err(KinematicsError::NotFinite { name, value: v }.into());
         }
     }
     let pose = Pose::new(model, state.x[0], state.x[1], state.x[2])?;
     let ik = inverse_kinematics_mode(model, &pose, state.mode)?;
     if let Some(leg) = ik.leg_singular.iter().position(|&s| s) {
         let e = (ik.phi[leg] - ik.theta[leg]).sin().abs();
-        return Err(KinematicsError::singular(SingularCause::LegFlagged {
+        return Err(DynamicsError::singular(DynamicsSingularCause::LegFlagged {
             leg: leg + 1,
             measure: e,
         }));

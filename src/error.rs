@@ -286,13 +286,19 @@ mod tests {
             threshold: 1e-9,
         };
         assert_eq!((c.leg(), c.measure()), (Some(2), Some(0.5)));
-        assert_eq!(KinematicsError::singular(c).singularity(), Some(SingularityKind::Serial));
+        assert_eq!(
+            KinematicsError::singular(c).singularity(),
+            Some(SingularityKind::Serial)
+        );
         let c = SingularCause::ConstraintJacobianCondition {
             measure: 1e-12,
             threshold: 1e-9,
         };
         assert_eq!((c.leg(), c.measure()), (None, Some(1e-12)));
-        assert_eq!(KinematicsError::singular(c).singularity(), Some(SingularityKind::Parallel));
+        assert_eq!(
+            KinematicsError::singular(c).singularity(),
+            Some(SingularityKind::Parallel)
+        );
         assert_eq!(SingularCause::ForwardEliminationDegenerate.measure(), None);
         let e = KinematicsError::NoAssembly { theta: [0.0; 3] };
         assert_eq!(e.singularity(), None);

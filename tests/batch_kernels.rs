@@ -22,7 +22,7 @@ use rrs3::dynamics::{virtual_work, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::kinematics::singularity::SingularityMeasures;
 use rrs3::kinematics::velocity::KinematicState;
-use rrs3::{KinematicsError, Model};
+use rrs3::{DynamicsError, KinematicsError, Model};
 
 /// The models of the physics checks, zero gravity, drives with and without Coulomb friction,
 /// and three more geometries (l1 < l2, l1 = l2, l1 > l2 with b ≫ p).
@@ -102,7 +102,7 @@ struct Seen {
 fn check(
     model: &Model,
     s: &TaskState,
-    got: &Result<Vector3<f64>, KinematicsError>,
+    got: &Result<Vector3<f64>, DynamicsError>,
     seen: &mut Seen,
     what: &str,
 ) {
@@ -335,10 +335,10 @@ fn tails_and_parallel_batches() {
         for start in [0, 1, 2, 3] {
             let slice = &states[start..start + n];
             let mut out = vec![
-                Err(KinematicsError::NotFinite {
+                Err(DynamicsError::from(KinematicsError::NotFinite {
                     name: "unset",
                     value: 0.0
-                });
+                }));
                 n
             ];
             virtual_work_serial(&model, slice, &mut out);

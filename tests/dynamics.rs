@@ -29,7 +29,7 @@ use rrs3::dynamics::energy::{kinetic_energy, potential_energy, O7};
 use rrs3::dynamics::{lagrange, virtual_work, TaskState};
 use rrs3::kinematics::inverse::{inverse_kinematics_mode, wrap_angle, WorkingMode};
 use rrs3::pose::dependent_coordinates;
-use rrs3::{KinematicsError, Model, Pose};
+use rrs3::{DynamicsError, KinematicsError, Model, Pose};
 
 const SEED: u64 = 0xd7_0a11;
 
@@ -443,7 +443,9 @@ fn every_method_doubles_the_torques_when_masses_and_inertias_double() {
 /// folded (`Singular`), or round-off put the sphere just outside the reach (`OutOfReach`).
 fn is_serial_error(r: &Result<Vector3<f64>, MethodError>) -> bool {
     match r {
-        Err(MethodError::Kinematics(KinematicsError::OutOfReach { .. })) => true,
+        Err(MethodError::Dynamics(DynamicsError::Kinematics(KinematicsError::OutOfReach {
+            ..
+        }))) => true,
         Err(e) => e.singularity() == Some(rrs3::SingularityKind::Serial),
         _ => false,
     }
@@ -525,7 +527,9 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
                 assert!(
                     matches!(
                         r,
-                        Err(MethodError::Kinematics(KinematicsError::OutOfReach { .. }))
+                        Err(MethodError::Dynamics(DynamicsError::Kinematics(
+                            KinematicsError::OutOfReach { .. }
+                        )))
                     ),
                     "{method} {mode} {x}: {r:?}"
                 );
@@ -536,9 +540,9 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
             assert!(
                 matches!(
                     r,
-                    Err(MethodError::Kinematics(
+                    Err(MethodError::Dynamics(DynamicsError::Kinematics(
                         KinematicsError::TiltOutOfRange { .. }
-                    ))
+                    )))
                 ),
                 "{method} {mode}: {r:?}"
             );
@@ -560,7 +564,9 @@ fn unreachable_and_invalid_states_are_errors_for_every_method() {
                 assert!(
                     matches!(
                         r,
-                        Err(MethodError::Kinematics(KinematicsError::NotFinite { .. }))
+                        Err(MethodError::Dynamics(DynamicsError::Kinematics(
+                            KinematicsError::NotFinite { .. }
+                        )))
                     ),
                     "{method} {mode} {s:?}: {r:?}"
                 );
@@ -579,11 +585,11 @@ fn an_out_of_reach_error_names_the_leg_that_cannot_reach() {
         let s = TaskState::at_rest(Vector3::new(z, psi_x, 0.0), WorkingMode::OOO);
         for method in Method::ALL {
             match method.inverse_dynamics(&model, &s) {
-                Err(MethodError::Kinematics(KinematicsError::OutOfReach {
-                    leg: l,
-                    shortfall,
-                    ..
-                })) => {
+                Err(MethodError::Dynamics(DynamicsError::Kinematics(
+                    KinematicsError::OutOfReach {
+                        leg: l, shortfall, ..
+                    },
+                ))) => {
                     assert_eq!(l, leg, "{method} ψx = {psi_x}");
                     assert!(shortfall > 0.0 && shortfall < 1e-5, "{method}: {shortfall}");
                 }

@@ -16,7 +16,7 @@ use common::{models, random_state};
 use rrs3::analysis::Method;
 use rrs3::dynamics::{lagrange, TaskState};
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::{KinematicsError, Model};
+use rrs3::{DynamicsError, KinematicsError, Model};
 
 const SEED: u64 = 0xc11_d7a;
 
@@ -391,10 +391,9 @@ fn an_unreachable_row_names_the_row_and_the_leg() {
     let leg = match Method::VirtualWork
         .inverse_dynamics(&model, &TaskState::at_rest(x, WorkingMode::OOO))
     {
-        Err(rrs3::analysis::method::MethodError::Kinematics(KinematicsError::OutOfReach {
-            leg,
-            ..
-        })) => leg,
+        Err(rrs3::analysis::method::MethodError::Dynamics(DynamicsError::Kinematics(
+            KinematicsError::OutOfReach { leg, .. },
+        ))) => leg,
         other => panic!("the test pose should be out of reach: {other:?}"),
     };
     assert_eq!(leg, 2);

@@ -21,7 +21,7 @@ use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::model::{ExternalLoad, ALPHA};
 use rrs3::pose::{rotation_xyz, Scalar};
-use rrs3::{KinematicsError, Model, Pose};
+use rrs3::{DynamicsError, KinematicsError, Model, Pose};
 
 const SEED: u64 = 0x1a9_2a6e;
 
@@ -419,8 +419,8 @@ fn singular_and_invalid_states_are_errors_not_panics() {
     // z = l1 + l2 every leg is stretched.
     let s = TaskState::at_rest(Vector3::new(m.l1() + m.l2(), 0.0, 0.0), WorkingMode::OOO);
     match solve(&m, &s) {
-        Err(KinematicsError::Singular { kind, .. }) => {
-            assert_eq!(kind, rrs3::SingularityKind::Serial)
+        Err(e) if e.singularity().is_some() => {
+            assert_eq!(e.singularity(), Some(rrs3::SingularityKind::Serial))
         }
         other => panic!("{other:?}"),
     }
@@ -428,11 +428,13 @@ fn singular_and_invalid_states_are_errors_not_panics() {
     s.x_ddot[1] = f64::NAN;
     assert!(matches!(
         solve(&m, &s),
-        Err(KinematicsError::NotFinite { .. })
+        Err(DynamicsError::Kinematics(KinematicsError::NotFinite { .. }))
     ));
     let s = TaskState::at_rest(Vector3::new(3.0, 0.0, 0.0), WorkingMode::OOO);
     assert!(matches!(
         inverse_dynamics(&m, &s),
-        Err(KinematicsError::OutOfReach { .. })
+        Err(DynamicsError::Kinematics(
+            KinematicsError::OutOfReach { .. }
+        ))
     ));
 }

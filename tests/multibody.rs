@@ -98,7 +98,9 @@ fn samples(seed: u64, count: usize, model: &Model) -> Vec<(TaskState, Manipulato
                     out.push((st, d));
                     got += 1;
                 }
-                Err(MethodError::Kinematics(rrs3::KinematicsError::OutOfReach { .. })) => continue,
+                Err(MethodError::Dynamics(rrs3::DynamicsError::Kinematics(
+                    rrs3::KinematicsError::OutOfReach { .. },
+                ))) => continue,
                 Err(e) => panic!("{mode} {st:?}: {e}"),
             }
         }

@@ -10,7 +10,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rrs3::analysis::method::MethodError;
 use rrs3::analysis::{inverse_dynamics_batch, Method};
-use rrs3::dynamics::{lagrange, TaskState};
+use rrs3::dynamics::{lagrange, DynamicsError, TaskState};
 use rrs3::kinematics::forward::forward_kinematics;
 use rrs3::kinematics::inverse::{inverse_kinematics, inverse_kinematics_mode};
 use rrs3::kinematics::singularity::{singularity_measures, PARALLEL_KIND, SERIAL_KIND};
@@ -28,7 +28,7 @@ use rrs3::simulate::tracking::{
 };
 use rrs3::trajectory::samples::{sample_trajectory, Sample, SampleError};
 use rrs3::trajectory::{validate, Trajectory, TrajectoryError, Waypoint};
-use rrs3::{KinematicsError, Model, ModelError, Pose};
+use rrs3::{KinematicsError, Model, ModelError, Pose, SingularityKind};
 
 pub use rrs3::kinematics::inverse::WorkingMode;
 pub use rrs3::model::Model as LibModel;
@@ -107,19 +107,33 @@ impl Failure {
             KinematicsError::TiltOutOfRange { .. } | KinematicsError::NoAssembly { .. } => {
                 Failure::new(Kind::Unreachable, message)
             }
-            KinematicsError::Singular { kind, .. } => Failure {
-                singularity: Some(if *kind == SERIAL_KIND {
-                    "serial"
-                } else if *kind == PARALLEL_KIND {
-                    "parallel"
-                } else {
-                    "other"
-                }),
-                ..Failure::new(Kind::Singularity, message)
-            },
+            KinematicsError::Singular { kind, .. } => Failure::singular(Some(*kind), message),
             KinematicsError::NotFinite { .. }
             | KinematicsError::BadMode { .. }
             | KinematicsError::OutOfRange { .. } => Failure::new(Kind::Value, message),
+        }
+    }
+
+    /// A `SingularityError` with `message`, its `singularity` attribute "serial", "parallel"
+    /// or, without a kind, "other".
+    fn singular(kind: Option<SingularityKind>, message: String) -> Failure {
+        Failure {
+            singularity: Some(match kind {
+                Some(SERIAL_KIND) => "serial",
+                Some(PARALLEL_KIND) => "parallel",
+                None => "other",
+            }),
+            ..Failure::new(Kind::Singularity, message)
+        }
+    }
+
+    /// A failure of the dynamics: a kinematic one as such, a singularity of the dynamics as a
+    /// serial or parallel singularity, a non-finite torque as a value error.
+    fn from_dynamics(e: &DynamicsError) -> Failure {
+        match e {
+            DynamicsError::Kinematics(k) => Failure::from_kinematics(k),
+            DynamicsError::Singular { kind, .. } => Failure::singular(Some(*kind), e.to_string()),
+            DynamicsError::TorqueNotFinite { .. } => Failure::value(e.to_string()),
         }
     }
 
@@ -146,26 +160,19 @@ impl Failure {
         ) {
             return Failure::new(Kind::Value, message);
         }
-        Failure {
-            singularity: Some(match e.singularity() {
-                Some(SERIAL_KIND) => "serial",
-                Some(PARALLEL_KIND) => "parallel",
-                None => "other",
-            }),
-            ..Failure::new(Kind::Singularity, message)
-        }
+        Failure::singular(e.singularity(), message)
     }
 
     fn from_method(e: &MethodError) -> Failure {
         match e {
-            MethodError::Kinematics(k) => Failure::from_kinematics(k),
+            MethodError::Dynamics(d) => Failure::from_dynamics(d),
             MethodError::Multibody(m) => Failure::from_multibody(m),
         }
     }
 
     fn from_plant(e: &PlantError) -> Failure {
         match e {
-            PlantError::Kinematics(k) => Failure::from_kinematics(k),
+            PlantError::Dynamics(d) => Failure::from_dynamics(d),
             PlantError::Multibody(m) => Failure::from_multibody(m),
         }
     }
@@ -248,7 +255,7 @@ impl From<SampleError> for Failure {
         Failure {
             t: Some(e.t),
             message: e.to_string(),
-            ..Failure::from_kinematics(&e.error)
+            ..Failure::from_dynamics(&e.error)
         }
     }
 }
@@ -640,7 +647,7 @@ pub fn sphere_forces(
     let s = task_state(x, x_dot, x_ddot, mode);
     lagrange::solve(model, &s)
         .map(|sol| sol.sphere_forces.map(|f| [f.x, f.y, f.z]))
-        .map_err(|e| Failure::from_kinematics_at(&e, model, x, mode))
+        .map_err(|e| Failure::from_dynamics(&e).at_state(model, x, mode))
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -10,8 +10,8 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::batch_simd::{virtual_work_lanes, VirtualWorkLanes};
-use super::TaskState;
 use super::DynamicsError;
+use super::TaskState;
 use crate::Model;
 
 /// States per parallel task of [`virtual_work_parallel`].

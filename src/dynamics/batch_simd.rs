@@ -38,10 +38,9 @@
 use nalgebra::{Matrix3, Vector3};
 use wide::f64x4;
 
-use super::{virtual_work, TaskState};
+use super::{virtual_work, DynamicsError, TaskState};
 use crate::model::LEG_DIRECTIONS;
 use crate::state::LegMode;
-use super::DynamicsError;
 use crate::Model;
 
 /// Four lanes of f64.

@@ -3,11 +3,14 @@
 //! Lagrange model) found singular, or torques that are not finite.
 //!
 //! The singular causes are split by the layer that detects them. The kinematic ones
-//! ([`SingularCause`](crate::error::SingularCause): a leg stretched or folded, the constraint Jacobian A ill-conditioned,
-//! a degenerate forward elimination) stay in [`KinematicsError`] and reach a dynamics caller
-//! through [`DynamicsError::Kinematics`]; the ones below ([`DynamicsSingularCause`]) are
-//! raised only by dynamics code (this module, and the reduced model, controllers and
-//! regressor built on it), never by the kinematics, so no cause belongs to both layers.
+//! ([`SingularCause`](crate::error::SingularCause): a leg stretched or folded, the constraint
+//! Jacobian A ill-conditioned, a degenerate forward elimination) stay in [`KinematicsError`]
+//! and reach a dynamics caller through [`DynamicsError::Kinematics`]. The ones here
+//! ([`DynamicsSingularCause`]) are raised only by dynamics code (this module, and the reduced
+//! model, controllers and regressor built on it), never by the kinematics: no cause belongs
+//! to both layers. A leg flagged singular by the inverse kinematics that the Lagrange model
+//! takes its coordinates from is a dynamics cause, as that test is made by the Lagrange model
+//! (the kinematics' own leg test is `LegStretchedOrFolded`).
 
 use thiserror::Error;
 
@@ -323,23 +326,35 @@ mod tests {
             nalgebra::Vector3::new(1.0, f64::NAN, f64::INFINITY),
         )
         .unwrap_err();
-        assert_eq!(e.to_string(), "actuator torque = NaN is not a finite number");
+        assert_eq!(
+            e.to_string(),
+            "actuator torque = NaN is not a finite number"
+        );
         assert_eq!(e.singularity(), None);
         let e = DynamicsError::check_torques(
             "torque command",
             nalgebra::Vector3::new(f64::NEG_INFINITY, 0.0, 0.0),
         )
         .unwrap_err();
-        assert_eq!(e.to_string(), "torque command = -inf is not a finite number");
+        assert_eq!(
+            e.to_string(),
+            "torque command = -inf is not a finite number"
+        );
         let fine = nalgebra::Vector3::new(1.0, -2.0, 3.0);
-        assert_eq!(DynamicsError::check_torques("actuator torque", fine), Ok(fine));
+        assert_eq!(
+            DynamicsError::check_torques("actuator torque", fine),
+            Ok(fine)
+        );
         // The kinematic error of the same value reads the same: the text did not change
         // when the variant moved.
         let old = KinematicsError::NotFinite {
             name: "actuator torque",
             value: f64::NAN,
         };
-        assert_eq!(old.to_string(), "actuator torque = NaN is not a finite number");
+        assert_eq!(
+            old.to_string(),
+            "actuator torque = NaN is not a finite number"
+        );
     }
 
     /// A kinematic error keeps its message, its variant and its singularity kind (or none)

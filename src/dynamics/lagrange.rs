@@ -102,8 +102,8 @@ pub mod reference;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::energy::{O7, PHI, PSI, THETA};
-use super::TaskState;
 use super::error::{DynamicsError, DynamicsSingularCause, LagrangeJacobian};
+use super::TaskState;
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::{rotation_xyz, Pose};

@@ -40,10 +40,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::error::{DynamicsError, DynamicsSingularCause};
 use crate::actuator::Actuator;
 use crate::dynamics::virtual_work::generalized_loads;
 use crate::kinematics::velocity::KinematicState;
-use super::error::{DynamicsError, DynamicsSingularCause};
 use crate::Model;
 
 /// The task-space equations of motion (R2) at one state.
@@ -126,10 +126,9 @@ impl TaskDynamics {
     /// ẍ = M_x⁻¹ (J_θᵀ τ + L(0)) (R2) for actuator torques τ (N·m).
     pub fn acceleration(&self, tau: &Vector3<f64>) -> Result<Vector3<f64>, DynamicsError> {
         let rhs = self.j_theta.transpose() * tau + self.bias;
-        self.mass
-            .cholesky()
-            .map(|c| c.solve(&rhs))
-            .ok_or_else(|| DynamicsError::singular(DynamicsSingularCause::TaskMassNotPositiveDefinite))
+        self.mass.cholesky().map(|c| c.solve(&rhs)).ok_or_else(|| {
+            DynamicsError::singular(DynamicsSingularCause::TaskMassNotPositiveDefinite)
+        })
     }
 
     /// τ = J_θ⁻ᵀ (M_x ẍ − L(0)) (R2 solved for τ): the inverse dynamics of this state.

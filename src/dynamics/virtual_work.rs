@@ -19,14 +19,15 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::error::{DynamicsError, DynamicsSingularCause};
 use super::TaskState;
 use crate::kinematics::inverse::JointCosSin;
 use crate::kinematics::velocity::{check_rates, KinematicState, StateCore, TaskMap, TaskSolution};
-use super::error::{DynamicsError, DynamicsSingularCause};
 use crate::Model;
 
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
-/// [`crate::KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
+/// [`crate::KinematicsError::NotFinite`] (as [`DynamicsError::Kinematics`]) if any component
+/// of x, ẋ or ẍ is NaN or infinite.
 ///
 /// The kinematics are those of [`KinematicState::from_task`] without what the torques do not
 /// need (the joint angles and the maps of each body), and the loads are summed leg by leg in

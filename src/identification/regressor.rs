@@ -31,10 +31,10 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use crate::actuator::sign;
+use crate::dynamics::error::{DynamicsError, DynamicsSingularCause};
 use crate::dynamics::TaskState;
 use crate::kinematics::velocity::KinematicState;
 use crate::platform_body::inertia_elements;
-use crate::dynamics::error::{DynamicsError, DynamicsSingularCause};
 use crate::Model;
 
 /// The number of standard parameters.

@@ -7,9 +7,9 @@ use nalgebra::Vector3;
 use super::measurements::Measurements;
 use super::regressor::{regressor_of_state, standard_parameters};
 use super::sampling::SplitMix64;
+use crate::dynamics::DynamicsError;
 use crate::dynamics::TaskState;
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
-use crate::dynamics::DynamicsError;
 use crate::{Model, Pose};
 
 /// A multisine motion of x = (O7z, ψx, ψy) (m, rad): x_j(t) = c_j + Σ_k a_jk sin(2π k f0 t + φ_jk),

@@ -15,6 +15,7 @@
 use nalgebra::Vector3;
 
 use super::reduced::{rk4_step, ReducedModel, ReducedState};
+use crate::dynamics::DynamicsError;
 use crate::dynamics::TaskState;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::kinematics::inverse::WorkingMode;
@@ -22,7 +23,6 @@ use crate::multibody::forward_dynamics::{DriftReport, ForwardOptions, ForwardWor
 use crate::multibody::manipulator::{AssemblyGuess, Manipulator, ManipulatorError};
 use crate::multibody::State;
 use crate::pose::Pose;
-use crate::dynamics::DynamicsError;
 use crate::KinematicsError;
 use crate::Model;
 

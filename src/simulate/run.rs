@@ -20,8 +20,8 @@ use thiserror::Error;
 use super::control::{Controller, Reference};
 use super::plant::{Plant, PlantError};
 use super::reduced::ReducedState;
-use crate::multibody::forward_dynamics::DriftReport;
 use crate::dynamics::DynamicsError;
+use crate::multibody::forward_dynamics::DriftReport;
 
 /// A seeded Gaussian noise source (SplitMix64 uniform numbers and the Box–Muller transform),
 /// reproducible across runs and platforms.

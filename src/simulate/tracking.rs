@@ -43,13 +43,13 @@ use super::run::{
     run_closed_loop, run_open_loop, NoiseStd, Sampling, SimError, SimOptions, SimRun,
 };
 use crate::dynamics::virtual_work;
+use crate::dynamics::DynamicsError;
 use crate::kinematics::inverse::WorkingMode;
 use crate::kinematics::velocity::KinematicState;
 use crate::model::PlatformBody;
 use crate::multibody::forward_dynamics::DriftReport;
 use crate::multibody::manipulator::Manipulator;
 use crate::trajectory::Trajectory;
-use crate::dynamics::DynamicsError;
 use crate::Model;
 
 /// Which equations simulate the machine.

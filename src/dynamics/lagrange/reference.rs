@@ -14,8 +14,8 @@ use super::{
     solve_failed, Coordinates, LagrangeSolution,
 };
 use crate::dynamics::energy::{O7, PHI, PSI, THETA};
-use crate::dynamics::TaskState;
 use crate::dynamics::error::{DynamicsError, DynamicsSingularCause, LagrangeJacobian};
+use crate::dynamics::TaskState;
 use crate::error::KinematicsError;
 use crate::kinematics::inverse::inverse_kinematics_mode;
 use crate::model::Model;

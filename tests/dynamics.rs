@@ -645,3 +645,57 @@ fn near_a_serial_singularity_the_methods_agree_within_its_conditioning() {
     }
     assert!(answered >= 3 * 8 * 10, "only {answered} states answered");
 }
+
+/// A singularity only the dynamics meets keeps its one-line message and its kind through
+/// `MethodError` (no source to add to the command line's error chain), and a kinematic error
+/// keeps its variant, message and kind through both wrappers.
+#[test]
+fn dynamics_errors_keep_their_message_and_kind_through_method_error() {
+    use rrs3::dynamics::error::{DynamicsSingularCause, LagrangeJacobian};
+    use rrs3::error::SingularCause;
+    use std::error::Error as _;
+    let d = DynamicsError::singular(DynamicsSingularCause::PivotRatio {
+        jacobian: LagrangeJacobian::Passive,
+        ratio: 4.0e-12,
+    });
+    let m = MethodError::from(d.clone());
+    assert_eq!(
+        m.to_string(),
+        "parallel (platform) singularity: passive-coordinate constraint Jacobian: pivot ratio = 4.000e-12"
+    );
+    assert_eq!(m.singularity(), Some(rrs3::SingularityKind::Parallel));
+    assert!(m.source().is_none());
+    assert_eq!(m, MethodError::Dynamics(d));
+    let d = DynamicsError::singular(DynamicsSingularCause::LegFlagged {
+        leg: 3,
+        measure: 2.0e-10,
+    });
+    let m = MethodError::from(d);
+    assert_eq!(
+        m.to_string(),
+        "serial (leg) singularity: leg 3: |sin(phi - theta)| = 2.000e-10"
+    );
+    assert_eq!(m.singularity(), Some(rrs3::SingularityKind::Serial));
+    let k = KinematicsError::singular(SingularCause::LegStretchedOrFolded {
+        leg: 1,
+        stretched: true,
+        measure: 1e-12,
+        threshold: 1e-9,
+    });
+    let m = MethodError::from(k.clone());
+    assert_eq!(
+        m,
+        MethodError::Dynamics(DynamicsError::Kinematics(k.clone()))
+    );
+    assert_eq!(m.to_string(), k.to_string());
+    assert_eq!(m.singularity(), Some(rrs3::SingularityKind::Serial));
+    let m = MethodError::from(DynamicsError::TorqueNotFinite {
+        name: "actuator torque",
+        value: f64::INFINITY,
+    });
+    assert_eq!(
+        m.to_string(),
+        "actuator torque = inf is not a finite number"
+    );
+    assert_eq!(m.singularity(), None);
+}

@@ -7,8 +7,7 @@ use nalgebra::Vector3;
 use super::measurements::Measurements;
 use super::regressor::{regressor_of_state, standard_parameters};
 use super::sampling::SplitMix64;
-use crate::dynamics::DynamicsError;
-use crate::dynamics::TaskState;
+use crate::dynamics::{DynamicsError, TaskState};
 use crate::kinematics::inverse::{inverse_kinematics_mode, WorkingMode};
 use crate::{Model, Pose};
 

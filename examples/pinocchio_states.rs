@@ -49,7 +49,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rrs3::analysis::bench::{time_per_call, BenchConfig};
+use rrs3::analysis::bench::{bench_state, time_per_call, BenchConfig};
 use rrs3::dynamics::{virtual_work, TaskState};
 use rrs3::kinematics::singularity::SingularityMeasures;
 use rrs3::kinematics::velocity::KinematicState;
@@ -136,17 +136,6 @@ fn main() {
             eprintln!("pinocchio_states: {e}");
             std::process::exit(1);
         }
-    }
-}
-
-/// The moving state of the worked-example pose that `rrs3 bench` times
-/// (`rrs3::analysis::bench::run_all`).
-fn bench_state() -> TaskState {
-    TaskState {
-        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
-        x_ddot: Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians()),
-        mode: WorkingMode::OOO,
     }
 }
 

@@ -10,34 +10,55 @@ use common::cli::{fails, rrs3};
 use rrs3::design::evaluate::{sweep, Evaluator};
 use rrs3::design::optimise::{minimise, Trial};
 use rrs3::design::pareto::pareto_front_brute_force;
-use rrs3::design::{Design, Metric};
+use rrs3::design::{Design, Metric, EXAMPLE_DESIGN_TOML};
 
-/// The example design file of the README, with `samples` samples.
+/// The embedded example design file (`EXAMPLE_DESIGN_TOML`: the design problem of the
+/// documentation, the one `rrs3 bench` sweeps) with `samples` samples.
 fn example(samples: u64) -> String {
-    format!(
-        r#"base = "iztech"
-best_by = "peak_torque"
-[space]
-base_radius = [0.35, 0.70]
-platform_radius = [0.25, 0.60]
-lower_link_length = [0.45, 0.90]
-upper_link_length = [0.55, 1.00]
-[scaling]
-links = "length"
-platform = "area"
-[task]
-heights = [0.80, 1.00]
-tilt = 0.35
-trajectory = "default"
-[objectives]
-peak_torque = "minimise"
-moving_mass = "minimise"
-tilt_capacity = "maximise"
-[sweep]
-samples = {samples}
-seed = 1
-"#
-    )
+    set(EXAMPLE_DESIGN_TOML, "samples", &samples.to_string())
+}
+
+/// The key of a line of a design file: `key` of `key = value  # comment`, `[section]` of a
+/// section header, "" for a comment or a blank line. (The example has no `#` in a string.)
+fn key_of(line: &str) -> &str {
+    let code = line.split('#').next().unwrap_or("").trim();
+    if code.starts_with('[') {
+        code
+    } else {
+        code.split('=').next().unwrap_or("").trim()
+    }
+}
+
+/// `text` with its one line of key `key` (a name or `[section]`, see [`key_of`]) replaced by
+/// `lines`; panics unless exactly one line has that key.
+fn edit(text: &str, key: &str, lines: &[&str]) -> String {
+    let mut found = 0;
+    let mut out = String::new();
+    for line in text.lines() {
+        if key_of(line) == key {
+            found += 1;
+            lines.iter().for_each(|l| out.push_str(&format!("{l}\n")));
+        } else {
+            out.push_str(&format!("{line}\n"));
+        }
+    }
+    assert_eq!(found, 1, "{found} lines set '{key}' in:\n{text}");
+    out
+}
+
+/// `text` with `key = value` in place of its line of key `key` (comment dropped).
+fn set(text: &str, key: &str, value: &str) -> String {
+    edit(text, key, &[&format!("{key} = {value}")])
+}
+
+/// `text` without its line of key `key`.
+fn remove(text: &str, key: &str) -> String {
+    edit(text, key, &[])
+}
+
+/// `text` with `line` after the header of `[section]`.
+fn after(text: &str, section: &str, line: &str) -> String {
+    edit(text, section, &[section, line])
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
@@ -55,83 +76,86 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let good = example(4);
     let cases: Vec<(String, &str)> = vec![
-        (good.replace("[space]", "colour = 1\n[space]"), "colour"),
+        (edit(&good, "[space]", &["colour = 1", "[space]"]), "colour"),
         (
-            good.replace("base_radius = [0.35", "base_radiuss = [0.35"),
+            edit(&good, "base_radius", &["base_radiuss = [0.35, 0.70]"]),
             "space.base_radiuss",
         ),
         (
-            good.replace("[0.35, 0.70]", "[0.70, 0.35]"),
+            set(&good, "base_radius", "[0.70, 0.35]"),
             "space.base_radius",
         ),
         (
-            good.replace("[0.35, 0.70]", "[0.35, 0.35]"),
+            set(&good, "base_radius", "[0.35, 0.35]"),
             "space.base_radius",
         ),
         (
-            good.replace("[0.35, 0.70]", "[0.35, inf]"),
+            set(&good, "base_radius", "[0.35, inf]"),
             "space.base_radius",
         ),
         (
-            good.replace("[0.35, 0.70]", "[-0.1, 0.70]"),
+            set(&good, "base_radius", "[-0.1, 0.70]"),
             "space.base_radius",
         ),
-        (good.replace("[0.35, 0.70]", "[0.35]"), "space.base_radius"),
-        (good.replace("tilt = 0.35", "tilt = nan"), "task.tilt"),
-        (good.replace("tilt = 0.35", "tilt = 2.0"), "task.tilt"),
+        (set(&good, "base_radius", "[0.35]"), "space.base_radius"),
+        (set(&good, "tilt", "nan"), "task.tilt"),
+        (set(&good, "tilt", "2.0"), "task.tilt"),
         (
-            good.replace("heights = [0.80, 1.00]", "heights = [1.0, 0.8]"),
+            set(&good, "heights", "[1.0, 0.8]"),
             "task.heights",
         ),
         (
-            good.replace("trajectory = \"default\"\n", "")
-                .replace("[objectives]", "[objectives]\npeak_speed = \"minimise\""),
+            after(
+                &remove(&good, "trajectory"),
+                "[objectives]",
+                "peak_speed = \"minimise\"",
+            ),
             "objectives.peak_speed",
         ),
         (
-            good.replace("tilt = 0.35\n", ""),
+            remove(&good, "tilt"),
             "objectives.tilt_capacity",
         ),
-        (good.replace("\"length\"", "\"mass\""), "scaling.links"),
-        (good.replace("\"area\"", "\"volume\""), "scaling.platform"),
+        (set(&good, "links", "\"mass\""), "scaling.links"),
+        (set(&good, "platform", "\"volume\""), "scaling.platform"),
         (
-            good.replace("\"minimise\"\nmoving", "\"smaller\"\nmoving"),
+            set(&good, "peak_torque", "\"smaller\""),
             "objectives.peak_torque",
         ),
         (
-            good.replace("moving_mass = \"minimise\"", "mass = \"minimise\""),
+            edit(&good, "moving_mass", &["mass = \"minimise\""]),
             "objectives.mass",
         ),
         (
-            good.replace("best_by = \"peak_torque\"", "best_by = \"peak_speed\""),
+            set(&good, "best_by", "\"peak_speed\""),
             "best_by",
         ),
-        (good.replace("best_by = \"peak_torque\"\n", ""), "best_by"),
-        (good.replace("samples = 4", "samples = 0"), "sweep.samples"),
-        (good.replace("seed = 1", "seed = -1"), "sweep.seed"),
-        (good.replace("seed = 1", "seed = 1.5"), "seed"),
+        (remove(&good, "best_by"), "best_by"),
+        (set(&good, "samples", "0"), "sweep.samples"),
+        (set(&good, "seed", "-1"), "sweep.seed"),
+        (set(&good, "seed", "1.5"), "seed"),
         (
-            good.replace("base = \"iztech\"", "base = \"missing.toml\""),
+            set(&good, "base", "\"missing.toml\""),
             "base",
         ),
         (
-            good.replace("trajectory = \"default\"", "trajectory = \"none.toml\""),
+            set(&good, "trajectory", "\"none.toml\""),
             "task.trajectory",
         ),
         (
-            good.replace("[task]", "[task]\nmode = \"oxo\""),
+            after(&good, "[task]", "mode = \"oxo\""),
             "task.mode",
         ),
-        (good.replace("[task]", "[task]\nrate = 0"), "task.rate"),
+        (after(&good, "[task]", "rate = 0"), "task.rate"),
         (
-            good.replace("[task]", "[task]\nmin_serial = 1.5"),
+            after(&good, "[task]", "min_serial = 1.5"),
             "task.min_serial",
         ),
         (
-            good.replace("[sweep]", "[optimise]\nparticles = 1\n[sweep]"),
+            edit(&good, "[sweep]", &["[optimise]", "particles = 1", "[sweep]"]),
             "optimise.particles",
         ),
-        (good.replace("[task]\n", ""), "heights"),
+        (remove(&good, "[task]"), "heights"),
     ];
     let out = dir.path().join("out");
     for (k, (text, key)) in cases.iter().enumerate() {
@@ -179,7 +203,7 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
 
 #[test]
 fn chunks_concatenate_to_the_whole_sweep_bit_for_bit() {
-    let text = example(10).replace("trajectory = \"default\"\n", "");
+    let text = remove(&example(10), "trajectory");
     let design = parse(&text);
     let whole = sweep(&design, 0..10).unwrap();
     let mut chunks = sweep(&design, 0..3).unwrap();
@@ -190,9 +214,9 @@ fn chunks_concatenate_to_the_whole_sweep_bit_for_bit() {
         .iter()
         .all(|e| e.metrics.iter().flatten().all(|v| v.is_finite())));
     // Sample k depends on (seed, k) only, not on the sample count.
-    let more = parse(&text.replace("samples = 10", "samples = 99"));
+    let more = parse(&set(&text, "samples", "99"));
     assert_eq!(sweep(&more, 7..8).unwrap()[0], whole[7]);
-    let other = parse(&text.replace("seed = 1", "seed = 2"));
+    let other = parse(&set(&text, "seed", "2"));
     assert_ne!(sweep(&other, 7..8).unwrap()[0].params, whole[7].params);
 }
 
@@ -276,7 +300,7 @@ fn metrics_of_sampled_designs_equal_the_other_commands() {
     }
 
     // Static torques on the grid against `rrs3 dynamics` on a states file of the same poses.
-    let text = example(6).replace("trajectory = \"default\"\n", "");
+    let text = remove(&example(6), "trajectory");
     let design = parse(&text);
     let ev = Evaluator::new(&design);
     let rows = sweep(&design, 0..6).unwrap();
@@ -568,7 +592,7 @@ fn designs_of_a_model_with_limits_agree_with_the_other_commands() {
     let dir = tempfile::tempdir().unwrap();
     let base = rrs3::model::DEFAULT_MODEL_TOML.to_string() + "\n[limits]\ntheta = [-1.4, 0.6]\nelbow = [-2.9, -0.3]\nsphere_cone = 0.6\nsphere_axis = \"home\"\n";
     write(dir.path(), "limited.toml", &base);
-    let text = example(8).replace("base = \"iztech\"", "base = \"limited.toml\"");
+    let text = set(&example(8), "base", "\"limited.toml\"");
     let design = Design::from_toml_str(&text, "d.toml", dir.path()).unwrap();
     let ev = Evaluator::new(&design);
     let rows = sweep(&design, 0..8).unwrap();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::cli::{fails, rrs3};
+use common::cli::{fails, rrs3, WORKED_EXAMPLE_MOTION};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
@@ -452,24 +452,13 @@ fn an_output_in_a_missing_directory_is_an_error() {
     assert!(!out.exists());
 }
 
-/// `rrs3 dynamics` for the single state of the task, as JSON.
-fn single_state_json(extra: &[&str]) -> Value {
+/// `rrs3 BEFORE dynamics WORKED_EXAMPLE_MOTION AFTER`, which must succeed: its standard output.
+fn single_state_stdout(before: &[&str], after: &[&str]) -> String {
     let out = rrs3()
-        .args([
-            "dynamics",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-            "--accels",
-            "0.5,-50,80",
-            "--json",
-        ])
-        .args(extra)
+        .args(before)
+        .arg("dynamics")
+        .args(WORKED_EXAMPLE_MOTION)
+        .args(after)
         .output()
         .unwrap();
     assert!(
@@ -477,7 +466,18 @@ fn single_state_json(extra: &[&str]) -> Value {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    serde_json::from_slice(&out.stdout).unwrap()
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// `rrs3 dynamics` for the single state of the task with `extra` options, as JSON.
+fn single_state_json(extra: &[&str]) -> Value {
+    single_state_json_with(&[], extra)
+}
+
+/// The same with global options `before` (e.g. `--model FILE`).
+fn single_state_json_with(before: &[&str], extra: &[&str]) -> Value {
+    let json = [extra, &["--json"]].concat();
+    serde_json::from_str(&single_state_stdout(before, &json)).unwrap()
 }
 
 /// The state of [`single_state_json`] in SI units.
@@ -562,24 +562,7 @@ fn a_single_state_in_another_mode_and_as_a_table() {
         let want = method.inverse_dynamics(&model, &s).unwrap();
         assert!((got - want).norm() <= 1e-12 * want.norm(), "{method}");
     }
-    let out = rrs3()
-        .args([
-            "dynamics",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-            "--accels",
-            "0.5,-50,80",
-        ])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = single_state_stdout(&[], &[]);
     for method in Method::ALL {
         assert!(text.contains(method.name()), "{text}");
     }
@@ -675,24 +658,8 @@ fn with_drives_the_motor_side_is_written() {
             );
         }
     }
-    let one = [
-        "--model",
-        model_arg,
-        "dynamics",
-        "--z",
-        "0.9",
-        "--psi-x",
-        "-10",
-        "--psi-y",
-        "15",
-        "--rates",
-        "0.1,20,-10",
-        "--accels",
-        "0.5,-50,80",
-    ];
-    let json = rrs3().args(one).arg("--json").output().unwrap();
-    assert!(json.status.success());
-    let v: Value = serde_json::from_slice(&json.stdout).unwrap();
+    let with_model = ["--model", model_arg];
+    let v = single_state_json_with(&with_model, &[]);
     for m in Method::ALL {
         let tau = &v["tau"][m.name()];
         let motor = &v["motor_torque"][m.name()];
@@ -701,12 +668,10 @@ fn with_drives_the_motor_side_is_written() {
         }
     }
     assert_eq!(v["motor_speed"].as_array().unwrap().len(), 3);
-    let text = rrs3().args(one).output().unwrap();
-    let text = String::from_utf8(text.stdout).unwrap();
+    let text = single_state_stdout(&with_model, &[]);
     assert!(text.contains("motor side (gear ratio 50)"), "{text}");
     assert!(text.contains("\nmotor speed "), "{text}");
     // Without the section: no motor side.
-    let plain = rrs3().args(&one[2..]).arg("--json").output().unwrap();
-    let v: Value = serde_json::from_slice(&plain.stdout).unwrap();
+    let v = single_state_json(&[]);
     assert!(v.get("motor_torque").is_none() && v.get("motor_speed").is_none());
 }

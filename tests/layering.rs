@@ -161,16 +161,6 @@ const REPORT_DATA: &[&str] = &[
     "workspace::WorkspaceMap",
 ];
 
-/// Computations `report` still makes itself (the workspace section of the paper), to move
-/// into the analysis layer; nothing may be added here.
-const REPORT_PENDING: &[&str] = &[
-    "workspace::Evaluator",
-    "workspace::extract_loci",
-    "workspace::outline",
-    "workspace::tilt_capacity",
-    "workspace::volume_study",
-];
-
 /// Every full `crate::` path of a piece of source outside its `#[cfg(test)]` part (tests may
 /// compute what they check), comments excluded, grouped imports expanded:
 /// `crate::a::{b::C, d}` yields `a::b::C` and `a::d`.
@@ -266,10 +256,7 @@ fn report_violations(files: &[(String, String)]) -> Vec<String> {
                 .find(|(n, _)| *n == top)
                 .map_or(top, |(_, m)| m);
             let allowed = REPORT_MODULES.contains(&top)
-                || REPORT_DATA
-                    .iter()
-                    .chain(REPORT_PENDING)
-                    .any(|item| is_below(&path, item));
+                || REPORT_DATA.iter().any(|item| is_below(&path, item));
             if !allowed {
                 out.push(format!(
                     "{rel}: report uses {path}: compute it in analysis and render the result"

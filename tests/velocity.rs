@@ -13,6 +13,9 @@
 //! (serial measure < 0.05 or parallel measure < 0.02) are rejected, since there the maps'
 //! conditioning, not their correctness, limits the agreement.
 
+mod common;
+
+use common::cli::WORKED_EXAMPLE_MOTION;
 use nalgebra::{Matrix3, Vector3};
 use num_dual::{Dual2_64, Dual64, HyperDual64};
 use rand::{Rng, SeedableRng};
@@ -714,22 +717,14 @@ fn one_line_error(args: &[&str]) -> String {
 fn cli_task_to_joint_json_matches_the_library() {
     let model = Model::default();
     for mode in ["ooo", "ioi"] {
-        let v = json_of(&[
-            "velocity",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-            "--accels",
-            "0.5,-50,80",
-            "--mode",
-            mode,
-            "--json",
-        ]);
+        let v = json_of(
+            &[
+                &["velocity"][..],
+                &WORKED_EXAMPLE_MOTION,
+                &["--mode", mode, "--json"],
+            ]
+            .concat(),
+        );
         let x = Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians());
         let xd = Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians());
         let xdd = Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians());

@@ -845,6 +845,21 @@ impl From<rrs3::workspace::WorkspaceError> for Failure {
     }
 }
 
+/// The workspace evaluator of `model` in `mode` with the given thresholds on the serial and
+/// parallel measures (each in [0, 1]): the one every workspace function below starts from.
+fn evaluator(
+    model: &Model,
+    mode: WorkingMode,
+    min_serial: f64,
+    min_parallel: f64,
+) -> Result<rrs3::workspace::Evaluator<'_>, Failure> {
+    let thresholds = rrs3::workspace::Thresholds {
+        min_serial,
+        min_parallel,
+    };
+    Ok(rrs3::workspace::Evaluator::new(model, mode, thresholds)?)
+}
+
 /// (capacity, worst azimuth, (azimuth, capacity) per ray), all in rad.
 pub type Capacity = (f64, f64, Vec<(f64, f64)>);
 
@@ -858,15 +873,7 @@ pub fn tilt_capacity(
     min_parallel: f64,
     n_azimuth: usize,
 ) -> Result<Capacity, Failure> {
-    use rrs3::workspace::{Evaluator, Thresholds};
-    let ev = Evaluator::new(
-        model,
-        mode,
-        Thresholds {
-            min_serial,
-            min_parallel,
-        },
-    )?;
+    let ev = evaluator(model, mode, min_serial, min_parallel)?;
     let tc = rrs3::workspace::tilt_capacity(&ev, z, n_azimuth)?;
     Ok((tc.capacity, tc.azimuth, tc.per_azimuth))
 }
@@ -890,18 +897,10 @@ pub fn workspace_map(
     min_serial: f64,
     min_parallel: f64,
 ) -> Result<MapStudy, Failure> {
-    use rrs3::workspace::{Evaluator, Thresholds};
     if !z.is_finite() {
         return Err(Failure::value(format!("z = {z}: not a finite number")));
     }
-    let ev = Evaluator::new(
-        model,
-        mode,
-        Thresholds {
-            min_serial,
-            min_parallel,
-        },
-    )?;
+    let ev = evaluator(model, mode, min_serial, min_parallel)?;
     let map = rrs3::workspace::map::WorkspaceMap::compute(&ev, z, tilt_max, resolution)?;
     let loci = rrs3::workspace::extract_loci(&ev, &map);
     let area = map.area();
@@ -922,15 +921,7 @@ pub fn workspace(
     n_map: usize,
     n_azimuth: usize,
 ) -> Result<(rrs3::workspace::VolumeStudy, [f64; 3]), Failure> {
-    use rrs3::workspace::{Evaluator, Thresholds};
-    let ev = Evaluator::new(
-        model,
-        mode,
-        Thresholds {
-            min_serial,
-            min_parallel,
-        },
-    )?;
+    let ev = evaluator(model, mode, min_serial, min_parallel)?;
     let study = rrs3::workspace::volume_study(&ev, tilt_max, n_heights, n_map, n_azimuth)?;
     Ok((study, ev.home()))
 }

@@ -11,34 +11,27 @@ import pytest
 
 import rrs3
 import rrs3.design as rd
-from conftest import run_cli, cli_json
+from conftest import ROOT, run_cli, cli_json
 
 SAMPLES = 30
-# The example design of the documentation with fewer samples and another seed; the chunk
+
+
+def set_key(text, key, value):
+    """`text` with `key = value` in place of its one line setting `key` (that line's comment
+    dropped); fails unless exactly one line sets `key`. The example has no `#` in a string."""
+    lines = text.splitlines()
+    hits = [k for k, line in enumerate(lines)
+            if line.split("#")[0].partition("=")[0].strip() == key and "=" in line.split("#")[0]]
+    assert len(hits) == 1, (key, hits)
+    lines[hits[0]] = f"{key} = {value}"
+    return "\n".join(lines) + "\n"
+
+
+# The embedded example design (src/design/example_design.toml: the design problem of the
+# documentation, the one `rrs3 bench` sweeps) with fewer samples and another seed; the chunk
 # sizes below do not divide SAMPLES, so the last chunk is a short one.
-DESIGN = f"""
-base = "iztech"
-best_by = "peak_torque"
-[space]
-base_radius = [0.35, 0.70]
-platform_radius = [0.25, 0.60]
-lower_link_length = [0.45, 0.90]
-upper_link_length = [0.55, 1.00]
-[scaling]
-links = "length"
-platform = "area"
-[task]
-heights = [0.80, 1.00]
-tilt = 0.35
-trajectory = "default"
-[objectives]
-peak_torque = "minimise"
-moving_mass = "minimise"
-tilt_capacity = "maximise"
-[sweep]
-samples = {SAMPLES}
-seed = 3
-"""
+EXAMPLE = (ROOT / "src" / "design" / "example_design.toml").read_text()
+DESIGN = set_key(set_key(EXAMPLE, "samples", SAMPLES), "seed", 3)
 
 
 @pytest.fixture(scope="module")
@@ -192,7 +185,7 @@ def test_design_from_text_and_errors(design_file):
     d = rd.Design.from_toml(DESIGN)
     assert d.samples == SAMPLES and d.source == "<design text>"
     with pytest.raises(ValueError, match=r"line \d+.*space.base_radius.*lo = 0.7 must be < hi"):
-        rd.Design.from_toml(DESIGN.replace("[0.35, 0.70]", "[0.70, 0.35]"))
+        rd.Design.from_toml(set_key(DESIGN, "base_radius", "[0.70, 0.35]"))
     with pytest.raises(ValueError, match="unknown field"):
         rd.Design.from_toml(DESIGN + "colour = 1\n")
     with pytest.raises(ValueError, match="cannot read design file"):

@@ -112,6 +112,19 @@ pub enum BenchError {
     Stopped(#[from] PlantError),
 }
 
+/// The moving state of the worked-example pose that the velocity and inverse-dynamics
+/// entries time: x = (0.9 m, −10°, 15°), ẋ = (0.1 m/s, 20°/s, −10°/s),
+/// ẍ = (0.5 m/s², −50°/s², 80°/s²), mode ooo.
+#[must_use]
+pub fn bench_state() -> TaskState {
+    TaskState {
+        x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
+        x_dot: nalgebra::Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
+        x_ddot: nalgebra::Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians()),
+        mode: WorkingMode::OOO,
+    }
+}
+
 /// Runs every entry on `model`.
 pub fn run_all(model: &Model, cfg: &BenchConfig) -> Result<Vec<BenchResult>, BenchError> {
     let mut out = Vec::new();
@@ -153,12 +166,7 @@ pub fn run_all(model: &Model, cfg: &BenchConfig) -> Result<Vec<BenchResult>, Ben
         what: "FK of the worked-example theta, every real assembly mode, refined",
     });
     // One moving state of the worked-example pose, shared by the entries below.
-    let state = TaskState {
-        x: nalgebra::Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: nalgebra::Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians()),
-        x_ddot: nalgebra::Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians()),
-        mode: WorkingMode::OOO,
-    };
+    let state = bench_state();
     KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
     out.push(BenchResult {
         key: "velocity_ns",

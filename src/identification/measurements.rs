@@ -1,7 +1,10 @@
 //! Measured joint angles and torques: the CSV `t,theta1,theta2,theta3,tau1,tau2,tau3` (s, rad,
-//! N·m; uniform or not; other columns are ignored), read and checked row by row.
+//! N·m; uniform or not; other columns are ignored; blank lines skipped), read by the crate's
+//! CSV reader ([`crate::csv_table`]) and checked row by row.
 
 use thiserror::Error;
+
+use crate::csv_table::{CsvError, CsvTable};
 
 /// Why identification cannot use its input or cannot finish. `Display` is one line.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -32,6 +35,9 @@ pub enum IdentifyError {
         /// Why.
         why: String,
     },
+    /// The CSV text itself cannot be read.
+    #[error(transparent)]
+    Csv(#[from] CsvError),
     /// No physically consistent model reproduces the identified base parameters.
     #[error("no physically consistent model reproduces the identified base parameters: {why}")]
     Inconsistent {
@@ -57,49 +63,45 @@ pub struct Measurements {
 pub const COLUMNS: [&str; 7] = ["t", "theta1", "theta2", "theta3", "tau1", "tau2", "tau3"];
 
 impl Measurements {
-    /// Parses and checks CSV text; `source` names it in messages.
+    /// Parses and checks CSV text ([`CsvTable::lenient`]: blank lines are skipped, rows are
+    /// named by their line in the file); `source` names it in messages.
     pub fn from_csv(text: &str, source: &str) -> Result<Measurements, IdentifyError> {
         let bad = |why: String| IdentifyError::BadData {
             source_name: source.to_string(),
             why,
         };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .filter(|(_, l)| !l.trim().is_empty());
-        let Some((_, header)) = lines.next() else {
+        let mut table = CsvTable::lenient(text.as_bytes(), source)?;
+        if table.width() == 0 {
             return Err(bad(
                 "empty file: expected the header t,theta1,theta2,theta3,tau1,tau2,tau3".into(),
             ));
-        };
-        let names: Vec<&str> = header.split(',').map(|s| s.trim()).collect();
+        }
         let mut index = [0usize; 7];
         for (k, c) in COLUMNS.iter().enumerate() {
-            index[k] = names.iter().position(|n| n == c).ok_or_else(|| {
+            index[k] = table.column(c).ok_or_else(|| {
                 bad(format!(
                     "the header has no column '{c}' (expected t,theta1,theta2,theta3,tau1,tau2,tau3)"
                 ))
             })?;
         }
+        let width = table.width();
         let mut m = Measurements::default();
-        for (i, line) in lines {
-            let row = i + 1;
+        table.for_each_row(|r| {
+            let row = r.line();
             let bad_row = |why: String| IdentifyError::BadRow {
                 source_name: source.to_string(),
                 row,
                 why,
             };
-            let fields: Vec<&str> = line.split(',').map(|s| s.trim()).collect();
-            if fields.len() != names.len() {
+            if r.len() != width {
                 return Err(bad_row(format!(
-                    "{} fields, the header has {}",
-                    fields.len(),
-                    names.len()
+                    "{} fields, the header has {width}",
+                    r.len()
                 )));
             }
             let mut v = [0.0; 7];
             for k in 0..7 {
-                let f = fields[index[k]];
+                let f = r.text(index[k]);
                 v[k] = f
                     .parse::<f64>()
                     .map_err(|_| bad_row(format!("{} = '{f}' is not a number", COLUMNS[k])))?;
@@ -122,7 +124,8 @@ impl Measurements {
             m.theta.push([v[1], v[2], v[3]]);
             m.tau.push([v[4], v[5], v[6]]);
             m.line.push(row);
-        }
+            Ok(())
+        })?;
         Ok(m)
     }
 

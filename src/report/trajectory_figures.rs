@@ -282,14 +282,24 @@ mod tests {
     use crate::trajectory::Trajectory;
     use crate::Model;
 
+    /// The default trajectory of `model` sampled at 50 Hz in mode ooo, its power figure with
+    /// the model's drives, and the names of the power panel's curves.
+    fn power_of(model: &Model) -> (Vec<Sample>, Figure, Vec<String>) {
+        let samples =
+            sample_trajectory(model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
+        let fig = power_figure(&samples, model.external_force(), model.actuator());
+        let names = fig.panels()[0]
+            .series_list()
+            .iter()
+            .map(|s| s.name().to_string())
+            .collect();
+        (samples, fig, names)
+    }
+
     #[test]
     fn power_figure_plots_every_term_and_they_balance() {
-        let model = Model::default();
-        let samples =
-            sample_trajectory(&model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
-        let fig = power_figure(&samples, model.external_force(), None);
+        let (samples, fig, names) = power_of(&Model::default());
         let series = fig.panels()[0].series_list();
-        let names: Vec<&str> = series.iter().map(|s| s.name()).collect();
         assert_eq!(
             names,
             [
@@ -327,11 +337,8 @@ mod tests {
             ..Actuator::default()
         };
         let model = Model::default().with_actuator(Some(drive)).unwrap();
-        let samples =
-            sample_trajectory(&model, &Trajectory::default(), WorkingMode::OOO, 50.0).unwrap();
-        let fig = power_figure(&samples, model.external_force(), model.actuator());
+        let (samples, fig, names) = power_of(&model);
         let series = fig.panels()[0].series_list();
-        let names: Vec<&str> = series.iter().map(|s| s.name()).collect();
         assert_eq!(
             names,
             [

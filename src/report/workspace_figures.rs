@@ -8,11 +8,8 @@ use super::heatmap::{HeatMap, Overlay};
 use super::html::{HtmlDocument, Table};
 use super::plot::{Figure, Panel, Series};
 use super::{write_atomic, ReportError};
-use crate::state::WorkingMode;
-use crate::workspace::{
-    extract_loci, outline, tilt_capacity, volume_study, Evaluator, Loci, Outlines, Thresholds,
-    TiltCapacity, VolumeStudy, WorkspaceMap,
-};
+use crate::analysis::workspace_study::{WorkspaceStudy, WorkspaceStudyError};
+use crate::workspace::{Loci, Outlines, TiltCapacity, VolumeStudy, WorkspaceMap};
 use crate::Model;
 
 /// The polar plot of each azimuth's first unusable tilt: (t cos a, t sin a) in degrees, with
@@ -143,13 +140,10 @@ pub fn map_heat_map(
     hm
 }
 
-fn err(e: impl std::fmt::Display) -> ReportError {
-    ReportError::Analysis(e.to_string())
-}
-
 /// The report's "Workspace and singularities" section: maps at the home height (mode ooo,
 /// default thresholds, T = 40°), tilt capacity against azimuth and height, heave range and
-/// volume. A model whose home pose is not usable gets a sentence saying so.
+/// volume ([`WorkspaceStudy`]). A model whose home pose is not usable gets a sentence saying
+/// so.
 pub fn workspace_section(
     doc: &mut HtmlDocument,
     model: &Model,
@@ -158,22 +152,28 @@ pub fn workspace_section(
     headlines: &mut Vec<String>,
 ) -> Result<(), ReportError> {
     doc.section("Workspace and singularities");
-    let ev = match Evaluator::new(model, WorkingMode::OOO, Thresholds::default()) {
-        Ok(ev) => ev,
-        Err(e) => {
+    let study = match WorkspaceStudy::of(model) {
+        Ok(study) => study,
+        Err(WorkspaceStudyError::Unavailable(e)) => {
             doc.paragraph(&format!("No workspace study: {e}."));
             return Ok(());
         }
+        Err(e @ WorkspaceStudyError::Failed(_)) => {
+            return Err(ReportError::Analysis(e.to_string()))
+        }
     };
-    let home = ev.home();
-    let tilt_max = 40f64.to_radians();
+    let WorkspaceStudy {
+        home,
+        map,
+        loci,
+        outlines,
+        capacity: tc,
+        volume: study,
+    } = &study;
     doc.paragraph(&format!(
         "Mode ooo, home pose z = {:.4} m. A pose is usable when it is reachable, inside every joint limit, serial ≥ 0.2 and parallel ≥ 0.05. Maps over ψx, ψy ∈ [−40°, 40°] at the home height; the tilt capacity is the largest tilt reached in every direction (720 azimuths, each ray bisected to 1e-7 rad).",
         home[0]
     ));
-    let map = WorkspaceMap::compute(&ev, home[0], tilt_max, 201).map_err(err)?;
-    let loci = extract_loci(&ev, &map);
-    let outlines = outline(&ev, &map);
     let ws_dir = dir.join("workspace");
     std::fs::create_dir_all(&ws_dir).map_err(|e| ReportError::Io {
         path: ws_dir.display().to_string(),
@@ -193,7 +193,7 @@ pub fn workspace_section(
             map.cells.iter().map(|c| c.conditioning).collect(),
         ),
     ] {
-        let hm = map_heat_map(&map, &loci, &outlines, title, unit, values);
+        let hm = map_heat_map(map, loci, outlines, title, unit, values);
         let svg = hm.to_svg_string()?;
         let png = hm.to_png_bytes()?;
         write_atomic(&ws_dir.join(format!("{stem}.svg")), svg.as_bytes())?;
@@ -202,16 +202,14 @@ pub fn workspace_section(
         files.push(ws_dir.join(format!("{stem}.png")));
         doc.figure_png(&png, &format!("{title}: parallel loci (red), serial loci (black), usable outline (white), limit boundaries (orange)."));
     }
-    let tc = tilt_capacity(&ev, home[0], 720).map_err(err)?;
-    let polar = polar_figure(&tc);
+    let polar = polar_figure(tc);
     polar.save_both(&ws_dir.join("tilt_capacity_polar"))?;
     files.push(ws_dir.join("tilt_capacity_polar.svg"));
     doc.figure_svg(
         &polar.to_svg_string()?,
         "Tilt capacity against azimuth at the home height.",
     );
-    let study = volume_study(&ev, tilt_max, 41, 101, 720).map_err(err)?;
-    let hf = height_figure(&study);
+    let hf = height_figure(study);
     hf.save_both(&ws_dir.join("tilt_capacity_vs_z"))?;
     files.push(ws_dir.join("tilt_capacity_vs_z.svg"));
     doc.figure_svg(

@@ -19,3 +19,19 @@ pub fn fails(args: &[&str]) -> String {
     assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
     err
 }
+
+/// The moving state of the worked example in the command line's units (m, deg):
+/// x = (0.9 m, −10°, 15°), ẋ = (0.1 m/s, 20°/s, −10°/s), ẍ = (0.5 m/s², −50°/s², 80°/s²), for
+/// `rrs3 dynamics` and `rrs3 velocity`.
+pub const WORKED_EXAMPLE_MOTION: [&str; 10] = [
+    "--z",
+    "0.9",
+    "--psi-x",
+    "-10",
+    "--psi-y",
+    "15",
+    "--rates",
+    "0.1,20,-10",
+    "--accels",
+    "0.5,-50,80",
+];

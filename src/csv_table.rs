@@ -129,15 +129,19 @@ impl<R: Read> CsvTable<R> {
         })
     }
 
-    /// Reads the header of a hand-written CSV from `input`: lines holding only white space are
-    /// skipped wherever they are (the header is the first other line), a row may have any
-    /// number of fields (compare [`CsvRow::len`] with [`CsvTable::width`]), and an input with
-    /// no other line has an empty header (width 0). `source` names it in errors.
+    /// Reads the header of a hand-written CSV from `input`: lines end at `\n` (CRLF too),
+    /// lines holding only white space are skipped wherever they are (the header is the first
+    /// other line), a row may have any number of fields (compare [`CsvRow::len`] with
+    /// [`CsvTable::width`]), and an input with no other line has an empty header (width 0).
+    /// `source` names it in errors.
     pub fn lenient(input: R, source: &str) -> Result<CsvTable<R>, CsvError> {
         let mut reader = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .has_headers(false)
             .flexible(true)
+            // Lines end at \n only (a \r before it goes with the trimmed white space), as
+            // `str::lines` splits them: the file lines of the rows stay right with CRLF.
+            .terminator(csv::Terminator::Any(b'\n'))
             .from_reader(input);
         let mut headers = csv::StringRecord::new();
         loop {
@@ -254,12 +258,7 @@ mod tests {
             assert!(rows(&mut t).is_empty());
         }
         let mut strict = CsvTable::new("a,b\n1,2\n  \n".as_bytes(), "s.csv").unwrap();
-        let e = strict
-            .for_each_row(|_| Ok::<(), CsvError>(()))
-            .unwrap_err();
-        assert!(
-            matches!(e, CsvError::Malformed { row: 2, .. }),
-            "{e}"
-        );
+        let e = strict.for_each_row(|_| Ok::<(), CsvError>(())).unwrap_err();
+        assert!(matches!(e, CsvError::Malformed { row: 2, .. }), "{e}");
     }
 }

@@ -100,10 +100,7 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
         (set(&good, "base_radius", "[0.35]"), "space.base_radius"),
         (set(&good, "tilt", "nan"), "task.tilt"),
         (set(&good, "tilt", "2.0"), "task.tilt"),
-        (
-            set(&good, "heights", "[1.0, 0.8]"),
-            "task.heights",
-        ),
+        (set(&good, "heights", "[1.0, 0.8]"), "task.heights"),
         (
             after(
                 &remove(&good, "trajectory"),
@@ -112,10 +109,7 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
             ),
             "objectives.peak_speed",
         ),
-        (
-            remove(&good, "tilt"),
-            "objectives.tilt_capacity",
-        ),
+        (remove(&good, "tilt"), "objectives.tilt_capacity"),
         (set(&good, "links", "\"mass\""), "scaling.links"),
         (set(&good, "platform", "\"volume\""), "scaling.platform"),
         (
@@ -126,33 +120,25 @@ fn bad_design_files_get_one_line_naming_file_line_and_key() {
             edit(&good, "moving_mass", &["mass = \"minimise\""]),
             "objectives.mass",
         ),
-        (
-            set(&good, "best_by", "\"peak_speed\""),
-            "best_by",
-        ),
+        (set(&good, "best_by", "\"peak_speed\""), "best_by"),
         (remove(&good, "best_by"), "best_by"),
         (set(&good, "samples", "0"), "sweep.samples"),
         (set(&good, "seed", "-1"), "sweep.seed"),
         (set(&good, "seed", "1.5"), "seed"),
-        (
-            set(&good, "base", "\"missing.toml\""),
-            "base",
-        ),
-        (
-            set(&good, "trajectory", "\"none.toml\""),
-            "task.trajectory",
-        ),
-        (
-            after(&good, "[task]", "mode = \"oxo\""),
-            "task.mode",
-        ),
+        (set(&good, "base", "\"missing.toml\""), "base"),
+        (set(&good, "trajectory", "\"none.toml\""), "task.trajectory"),
+        (after(&good, "[task]", "mode = \"oxo\""), "task.mode"),
         (after(&good, "[task]", "rate = 0"), "task.rate"),
         (
             after(&good, "[task]", "min_serial = 1.5"),
             "task.min_serial",
         ),
         (
-            edit(&good, "[sweep]", &["[optimise]", "particles = 1", "[sweep]"]),
+            edit(
+                &good,
+                "[sweep]",
+                &["[optimise]", "particles = 1", "[sweep]"],
+            ),
             "optimise.particles",
         ),
         (remove(&good, "[task]"), "heights"),

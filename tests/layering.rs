@@ -155,7 +155,6 @@ const REPORT_DATA: &[&str] = &[
     "trajectory::sizing::sizing_csv",
     "workspace::Loci",
     "workspace::Outlines",
-    "workspace::Thresholds",
     "workspace::TiltCapacity",
     "workspace::VolumeStudy",
     "workspace::WorkspaceMap",

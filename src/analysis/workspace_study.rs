@@ -103,7 +103,10 @@ mod tests {
             (study.map.n, study.map.z, study.map.tilt_max),
             (201, ev.home()[0], 40f64.to_radians())
         );
-        assert_eq!(study.capacity, tilt_capacity(&ev, ev.home()[0], 720).unwrap());
+        assert_eq!(
+            study.capacity,
+            tilt_capacity(&ev, ev.home()[0], 720).unwrap()
+        );
         assert_eq!(study.volume.heights.len(), 41);
         assert!(study.capacity.capacity > 0.0 && study.volume.volume > 0.0);
         let [lo, hi] = study.volume.heave_range;

@@ -198,5 +198,18 @@ mod tests {
         }
         let m = Measurements::from_csv(&ok, "m.csv").unwrap();
         assert_eq!(Measurements::from_csv(&m.to_csv(), "again").unwrap().t, m.t);
+        // Blank lines are skipped and counted, CRLF too: rows are named by their file line.
+        let crlf = format!(
+            "\r\n{}  \r\n0,0,0,0,1,2,3\r\n\r\n0,0,0,0,1,2\r\n",
+            h.trim_end()
+        );
+        let e = Measurements::from_csv(&crlf, "c.csv").unwrap_err();
+        assert_eq!(e.to_string(), "c.csv row 5: 6 fields, the header has 7");
+        assert_eq!(
+            Measurements::from_csv("\n \n", "e.csv")
+                .unwrap_err()
+                .to_string(),
+            "e.csv: empty file: expected the header t,theta1,theta2,theta3,tau1,tau2,tau3"
+        );
     }
 }

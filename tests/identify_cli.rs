@@ -5,7 +5,7 @@ mod common;
 
 use nalgebra::Vector3;
 
-use common::cli::{fails, rrs3};
+use common::cli::{fails, rrs3, WORKED_EXAMPLE_MOTION};
 use rrs3::actuator::Actuator;
 use rrs3::identification::synthetic::{measure, Multisine};
 use rrs3::kinematics::inverse::WorkingMode;
@@ -83,17 +83,8 @@ fn identify_writes_its_files_and_json_and_the_model_is_usable() {
     let m = Model::from_file(&id).unwrap();
     assert!(m.actuator().is_some());
     let o = rrs3()
-        .args([
-            "--model",
-            id.to_str().unwrap(),
-            "ik",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-        ])
+        .args(["--model", id.to_str().unwrap(), "ik"])
+        .args(&WORKED_EXAMPLE_MOTION[..6])
         .output()
         .unwrap();
     assert!(o.status.success());

@@ -756,18 +756,10 @@ fn cli_task_to_joint_json_matches_the_library() {
 
 #[test]
 fn cli_table_prints_the_joint_rates_in_degrees() {
+    // The worked example's pose and rates, no accelerations.
     let out = rrs3()
-        .args([
-            "velocity",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-        ])
+        .arg("velocity")
+        .args(&WORKED_EXAMPLE_MOTION[..8])
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -811,20 +803,14 @@ fn cli_joint_to_task_recovers_the_task_rates() {
         )
     };
     let (td, tdd) = (deg(m.theta_dot), deg(m.theta_ddot));
-    let v = json_of(&[
-        "velocity",
-        "--z",
-        "0.9",
-        "--psi-x",
-        "-10",
-        "--psi-y",
-        "15",
-        "--theta-rates",
-        &td,
-        "--theta-accels",
-        &tdd,
-        "--json",
-    ]);
+    let v = json_of(
+        &[
+            &["velocity"][..],
+            &WORKED_EXAMPLE_MOTION[..6],
+            &["--theta-rates", &td, "--theta-accels", &tdd, "--json"],
+        ]
+        .concat(),
+    );
     assert!(rel_vec(&vec3(&v, "x_dot"), &xd, 1e-9) < 1e-12);
     assert!(rel_vec(&vec3(&v, "x_ddot"), &xdd, 1e-9) < 1e-12);
     assert!(rel_vec(&vec3(&v, "theta_dot"), &m.theta_dot, 1e-9) < 1e-12);

@@ -807,7 +807,13 @@ fn cli_joint_to_task_recovers_the_task_rates() {
         &[
             &["velocity"][..],
             &WORKED_EXAMPLE_MOTION[..6],
-            &["--theta-rates", &td, "--theta-accels", &tdd, "--json"],
+            &[
+                "--theta-rates",
+                td.as_str(),
+                "--theta-accels",
+                tdd.as_str(),
+                "--json",
+            ],
         ]
         .concat(),
     );

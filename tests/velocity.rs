@@ -13,6 +13,9 @@
 //! (serial measure < 0.05 or parallel measure < 0.02) are rejected, since there the maps'
 //! conditioning, not their correctness, limits the agreement.
 
+mod common;
+
+use common::cli::WORKED_EXAMPLE_MOTION;
 use nalgebra::{Matrix3, Vector3};
 use num_dual::{Dual2_64, Dual64, HyperDual64};
 use rand::{Rng, SeedableRng};
@@ -714,22 +717,14 @@ fn one_line_error(args: &[&str]) -> String {
 fn cli_task_to_joint_json_matches_the_library() {
     let model = Model::default();
     for mode in ["ooo", "ioi"] {
-        let v = json_of(&[
-            "velocity",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-            "--accels",
-            "0.5,-50,80",
-            "--mode",
-            mode,
-            "--json",
-        ]);
+        let v = json_of(
+            &[
+                &["velocity"][..],
+                &WORKED_EXAMPLE_MOTION,
+                &["--mode", mode, "--json"],
+            ]
+            .concat(),
+        );
         let x = Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians());
         let xd = Vector3::new(0.1, 20f64.to_radians(), (-10f64).to_radians());
         let xdd = Vector3::new(0.5, (-50f64).to_radians(), 80f64.to_radians());
@@ -761,18 +756,10 @@ fn cli_task_to_joint_json_matches_the_library() {
 
 #[test]
 fn cli_table_prints_the_joint_rates_in_degrees() {
+    // The worked example's pose and rates, no accelerations.
     let out = rrs3()
-        .args([
-            "velocity",
-            "--z",
-            "0.9",
-            "--psi-x",
-            "-10",
-            "--psi-y",
-            "15",
-            "--rates",
-            "0.1,20,-10",
-        ])
+        .arg("velocity")
+        .args(&WORKED_EXAMPLE_MOTION[..8])
         .output()
         .unwrap();
     assert!(out.status.success());
@@ -816,20 +803,20 @@ fn cli_joint_to_task_recovers_the_task_rates() {
         )
     };
     let (td, tdd) = (deg(m.theta_dot), deg(m.theta_ddot));
-    let v = json_of(&[
-        "velocity",
-        "--z",
-        "0.9",
-        "--psi-x",
-        "-10",
-        "--psi-y",
-        "15",
-        "--theta-rates",
-        &td,
-        "--theta-accels",
-        &tdd,
-        "--json",
-    ]);
+    let v = json_of(
+        &[
+            &["velocity"][..],
+            &WORKED_EXAMPLE_MOTION[..6],
+            &[
+                "--theta-rates",
+                td.as_str(),
+                "--theta-accels",
+                tdd.as_str(),
+                "--json",
+            ],
+        ]
+        .concat(),
+    );
     assert!(rel_vec(&vec3(&v, "x_dot"), &xd, 1e-9) < 1e-12);
     assert!(rel_vec(&vec3(&v, "x_ddot"), &xdd, 1e-9) < 1e-12);
     assert!(rel_vec(&vec3(&v, "theta_dot"), &m.theta_dot, 1e-9) < 1e-12);

@@ -301,9 +301,10 @@ fn write_state(text: &mut String, model: &Model, label: &str, s: &TaskState) -> 
         v
     };
     let _ = writeln!(text, "state {label} {}", s.mode);
+    let joints = ks.joints();
     let q = coords(
-        &ks.joints.theta,
-        &ks.joints.phi,
+        &joints.theta,
+        &joints.phi,
         &o7,
         [ks.pose.psi_x, ks.pose.psi_y, ks.pose.psi_z],
     );

@@ -84,7 +84,7 @@ fn measure(model: &Model, s: &TaskState) -> f64 {
 /// The largest |φ_i| (rad) of a state the scalar method solves.
 fn max_abs_phi(model: &Model, s: &TaskState) -> f64 {
     let ks = KinematicState::from_task(model, &s.x, &s.x_dot, s.mode).unwrap();
-    ks.joints.phi.iter().fold(0.0, |a, p| a.max(p.abs()))
+    ks.joints().phi.iter().fold(0.0, |a, p| a.max(p.abs()))
 }
 
 /// Counts of what a comparison saw.

@@ -425,7 +425,7 @@ fn check_state(m: &Model, name: &str, state: &TaskState, serial: f64) -> bool {
         }
         (f, r) => panic!("{name} at {:?}: {f:?} vs {r:?}", state.x),
     };
-    assert_eq!(fast.joints, joints, "{name}");
+    assert_eq!(fast.joints(), joints, "{name}");
     assert_eq!(fast.pose, pose, "{name}");
     let tol = 1e-13 / serial.min(1.0);
     for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(&reference)) {

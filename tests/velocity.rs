@@ -432,11 +432,12 @@ fn state_from_task_agrees_with_the_reference_inverse_kinematics() {
             for s in samples(&model, mode, &mut rng, 40) {
                 let fast = KinematicState::from_task(&model, &s.x, &s.x_dot, mode).unwrap();
                 let reference = KinematicState::new(&model, &s.pose, &s.joints, &s.x_dot).unwrap();
-                assert_eq!(fast.joints.mode, mode);
-                assert_eq!(fast.joints.leg_singular, s.joints.leg_singular);
+                let joints = fast.joints();
+                assert_eq!(joints.mode, mode);
+                assert_eq!(joints.leg_singular, s.joints.leg_singular);
                 for i in 0..3 {
-                    assert!(angle_gap(fast.joints.theta[i], s.joints.theta[i]) < 1e-14);
-                    assert!(angle_gap(fast.joints.phi[i], s.joints.phi[i]) < 1e-14);
+                    assert!(angle_gap(joints.theta[i], s.joints.theta[i]) < 1e-14);
+                    assert!(angle_gap(joints.phi[i], s.joints.phi[i]) < 1e-14);
                 }
                 let d = state_difference(&fast, &reference);
                 assert!(d < 1e-12, "{mode} at {:?}: {d:.3e}", s.x);

@@ -177,11 +177,12 @@ impl Problem<'_> {
                 violation += 1.0;
                 continue;
             };
+            let joints = ks.joints();
             for i in 0..3 {
-                let e = (ks.joints.phi[i] - ks.joints.theta[i]).sin().abs();
+                let e = (joints.phi[i] - joints.theta[i]).sin().abs();
                 violation += (elbow_min - e).max(0.0);
             }
-            let measure = singularity_measures(self.model, &ks.pose, &ks.joints).parallel;
+            let measure = singularity_measures(self.model, &ks.pose, &joints).parallel;
             if measure.is_nan() {
                 violation += 1.0;
                 continue;
@@ -190,7 +191,7 @@ impl Problem<'_> {
             if let Some(b) = self
                 .limits
                 .as_ref()
-                .and_then(|ev| ev.limit_breach(&ks.pose, &ks.joints))
+                .and_then(|ev| ev.limit_breach(&ks.pose, &joints))
             {
                 violation += 0.1 + (b.value - b.value.clamp(b.range[0], b.range[1])).abs();
             }
@@ -270,9 +271,10 @@ pub fn level_room(model: &Model, mode: WorkingMode, z: f64) -> f64 {
         else {
             return false;
         };
+        let joints = ks.joints();
         (0..3).all(|i| {
-            (ks.joints.phi[i] - ks.joints.theta[i]).sin().abs() >= MIN_ELBOW_SINE * (1.0 + MARGIN)
-        }) && singularity_measures(model, &ks.pose, &ks.joints).parallel
+            (joints.phi[i] - joints.theta[i]).sin().abs() >= MIN_ELBOW_SINE * (1.0 + MARGIN)
+        }) && singularity_measures(model, &ks.pose, &joints).parallel
             >= MIN_PARALLEL_MEASURE * (1.0 + MARGIN)
     };
     let mut room = [0.0f64; 2];

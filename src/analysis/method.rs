@@ -66,7 +66,7 @@ pub trait InverseDynamics: Sync {
 pub fn check_state(model: &Model, state: &TaskState) -> Result<(), KinematicsError> {
     state.check_ranges()?;
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
-    check_serial(&ks.joints)?;
+    check_serial(&ks.joints())?;
     check_parallel(model, &ks.constraints)?;
     Ok(())
 }

@@ -170,10 +170,11 @@ pub fn regressor(
     let theta_ddot = ks.theta.acceleration(x_ddot);
     let phi_dot = ks.phi.rate(&ks.x_dot);
     let phi_ddot = ks.phi.acceleration(x_ddot);
+    let joints = ks.joints();
     for i in 0..3 {
         let jt = ks.theta.j.row(i).transpose();
         let jp = ks.phi.j.row(i).transpose();
-        let (th, ph) = (ks.joints.theta[i], ks.joints.phi[i]);
+        let (th, ph) = (joints.theta[i], joints.phi[i]);
         let (td, tdd, pd, pdd) = (theta_dot[i], theta_ddot[i], phi_dot[i], phi_ddot[i]);
         let (s_d, c_d) = (th - ph).sin_cos();
         let mut col = |k: usize, v: Vector3<f64>| {

@@ -226,13 +226,23 @@ impl LegCosSin {
     /// (θ, φ) of solution `k` (as [`LegCosSin::angles`], two atan2).
     #[inline]
     fn angle_pair(&self, k: usize) -> (f64, f64) {
+        self.solution_angles(k)
+            .resolve(self.sin_theta[k], self.cos_theta[k])
+    }
+
+    /// What the angles of solution `k` are formed from, without forming them.
+    #[inline]
+    pub(crate) fn solution_angles(&self, k: usize) -> SolutionAngles {
         match self.angles {
-            AngleSource::Elbow { sin, cos } => {
-                let t = self.sin_theta[k].atan2(self.cos_theta[k]);
-                let sigma = if k == 0 { -1.0 } else { 1.0 };
-                (wrap_near(t), wrap_near(t + sigma * sin.atan2(cos)))
-            }
-            AngleSource::Solved { theta, phi } => (theta[k], phi[k]),
+            AngleSource::Elbow { sin, cos } => SolutionAngles::Elbow {
+                sigma: if k == 0 { -1.0 } else { 1.0 },
+                sin,
+                cos,
+            },
+            AngleSource::Solved { theta, phi } => SolutionAngles::Known {
+                theta: theta[k],
+                phi: phi[k],
+            },
         }
     }
 
@@ -250,6 +260,32 @@ impl LegCosSin {
                 theta: legs.theta,
                 phi: legs.phi,
             },
+        }
+    }
+}
+
+/// The angles (θ, φ) of one leg solution, kept unformed: the inputs of the atan2 that give
+/// the angles of [`solve_leg`] bit for bit, or the angles themselves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum SolutionAngles {
+    /// θ = atan2(sin θ, cos θ) of the solution's cosine and sine, φ = θ + σβ with the elbow
+    /// angle β = atan2(sin, cos) ∈ [0, π] and σ = −1 (elbow-out) or +1 (elbow-in).
+    Elbow { sigma: f64, sin: f64, cos: f64 },
+    /// The angles θ, φ (rad).
+    Known { theta: f64, phi: f64 },
+}
+
+impl SolutionAngles {
+    /// (θ, φ) in (−π, π] (rad), given sin θ and cos θ of the solution (two atan2 for
+    /// [`SolutionAngles::Elbow`], none for [`SolutionAngles::Known`]).
+    #[inline]
+    pub(crate) fn resolve(&self, sin_theta: f64, cos_theta: f64) -> (f64, f64) {
+        match *self {
+            SolutionAngles::Elbow { sigma, sin, cos } => {
+                let t = sin_theta.atan2(cos_theta);
+                (wrap_near(t), wrap_near(t + sigma * sin.atan2(cos)))
+            }
+            SolutionAngles::Known { theta, phi } => (theta, phi),
         }
     }
 }
@@ -360,6 +396,15 @@ impl LegPlane {
         }
     }
 
+    /// Whether the algebra decides this leg of [`solve_leg_cos_sin`]: Δ > 1e-10 (l1 + l2)⁴ and
+    /// d > 0 (else the reference [`solve_leg`] decides, at the edge of the reach or beyond).
+    #[inline(always)]
+    pub(crate) fn decides(&self) -> bool {
+        let max_reach = self.l1 + self.l2;
+        // A NaN discriminant compares false.
+        self.disc > 1e-10 * max_reach.powi(4) && self.d != 0.0
+    }
+
     /// (cos θ, sin θ, cos φ, sin φ) of the solution of `mode`.
     #[inline(always)]
     pub(crate) fn cos_sin(&self, mode: LegMode) -> (f64, f64, f64, f64) {
@@ -404,8 +449,7 @@ pub fn solve_leg_cos_sin(
 ) -> Result<LegCosSin, KinematicsError> {
     let sol = LegPlane::of_sphere(model, leg, s);
     let (l1, l2) = (model.l1(), model.l2());
-    let max_reach = l1 + l2;
-    if sol.disc.is_nan() || sol.disc <= 1e-10 * max_reach.powi(4) || sol.d == 0.0 {
+    if !sol.decides() {
         return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
     }
     let (c0, s0, cp0, sp0) = sol.cos_sin(LegMode::Out);
@@ -584,12 +628,44 @@ impl IntoIterator for &IkSolutions {
 }
 
 /// All eight solutions of a pose in cosine–sine form, in the mode order of
-/// [`WorkingMode::all`] (the selections of [`inverse_kinematics`] written out).
+/// [`WorkingMode::all`]: the selections of [`inverse_kinematics`] written out, equal to its
+/// [`IkSolutions::all_cos_sin`] bit for bit, without the elbow angles that only the angles
+/// need.
+#[inline]
 pub fn inverse_kinematics_cos_sin(
     model: &Model,
     pose: &Pose,
 ) -> Result<[JointCosSin; 8], KinematicsError> {
-    Ok(inverse_kinematics(model, pose)?.all_cos_sin())
+    let s = pose.sphere_centres();
+    // Per leg, (cos θ, sin θ, cos φ, sin φ) of elbow-out and elbow-in, and the singular flag.
+    let mut pairs = [[(0.0, 0.0, 0.0, 0.0); 2]; 3];
+    let mut singular = [false; 3];
+    for (i, s_i) in s.iter().enumerate() {
+        let sol = LegPlane::of_sphere(model, i, s_i);
+        if sol.decides() {
+            pairs[i] = [sol.cos_sin(LegMode::Out), sol.cos_sin(LegMode::In)];
+            singular[i] = sol.elbow_sine < LEG_SINGULAR_TOL;
+        } else {
+            let leg = LegCosSin::of_angles(&solve_leg(model, i, s_i)?);
+            pairs[i] = [leg.get(LegMode::Out), leg.get(LegMode::In)];
+            singular[i] = leg.singular();
+        }
+    }
+    let mut out = [JointCosSin {
+        mode: WorkingMode::OOO,
+        cos_theta: [0.0; 3],
+        sin_theta: [0.0; 3],
+        cos_phi: [0.0; 3],
+        sin_phi: [0.0; 3],
+        leg_singular: singular,
+    }; 8];
+    for (k, o) in out.iter_mut().enumerate() {
+        o.mode = WorkingMode::from_index(k);
+        for (i, pair) in pairs.iter().enumerate() {
+            (o.cos_theta[i], o.sin_theta[i], o.cos_phi[i], o.sin_phi[i]) = pair[(k >> (2 - i)) & 1];
+        }
+    }
+    Ok(out)
 }
 
 /// All eight inverse-kinematics solutions of a pose ([`IkSolutions`]: the legs solved without

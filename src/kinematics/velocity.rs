@@ -68,11 +68,11 @@ use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
-use crate::kinematics::inverse::{inverse_kinematics, IkSolutions, JointCosSin};
+use crate::kinematics::inverse::{inverse_kinematics, IkSolutions, JointCosSin, SolutionAngles};
 use crate::kinematics::singularity::{check_parallel, check_serial};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::Pose;
-use crate::state::{JointConfiguration, WorkingMode};
+use crate::state::{JointConfiguration, LegMode, WorkingMode};
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -151,13 +151,16 @@ impl LegConstraints {
 ///
 /// Every field is a [`TaskMap`] (J, J̇ẋ) or a pair of them per body; frames are the base
 /// frame, units SI. The second-order terms belong to the stored [`KinematicState::x_dot`].
+/// The joint angles themselves are formed only when asked for ([`KinematicState::joints`]):
+/// every map is computed from their cosines and sines ([`KinematicState::cos_sin`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KinematicState {
     /// The platform pose (task and dependent coordinates).
     pub pose: Pose,
-    /// Working mode and joint angles θ, φ (rad) of the state.
-    pub joints: JointConfiguration,
-    /// The cosines and sines of the joint angles that every map was computed with.
+    /// What the joint angles of each leg are formed from ([`KinematicState::joints`]).
+    angles: [SolutionAngles; 3],
+    /// The working mode and the cosines and sines of the joint angles that every map was
+    /// computed with.
     pub cos_sin: JointCosSin,
     /// The task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) (m/s, rad/s, rad/s) the second-order terms are for.
     pub x_dot: Vector3<f64>,
@@ -207,6 +210,20 @@ pub struct Motion {
 }
 
 impl KinematicState {
+    /// Working mode and joint angles θ, φ (rad, in (−π, π]) of the state: for
+    /// [`KinematicState::from_task`] those of
+    /// [`crate::kinematics::inverse::inverse_kinematics_mode`] bit for bit (six atan2, formed
+    /// here), for [`KinematicState::new`] the given ones.
+    pub fn joints(&self) -> JointConfiguration {
+        let cs = &self.cos_sin;
+        let mut theta = [0.0; 3];
+        let mut phi = [0.0; 3];
+        for i in 0..3 {
+            (theta[i], phi[i]) = self.angles[i].resolve(cs.sin_theta[i], cs.cos_theta[i]);
+        }
+        JointConfiguration::solved(cs.mode, theta, phi, cs.leg_singular)
+    }
+
     /// All maps of the state (pose, joints, ẋ). `joints` must be the inverse-kinematics
     /// solution of `pose` (any working mode). Fails with [`KinematicsError::Singular`]
     /// (serial) when a leg is stretched or folded, since J_θ does not exist there.
@@ -241,7 +258,7 @@ impl KinematicState {
     /// working mode: pose constraints, inverse kinematics and every map. The legs are solved
     /// by [`inverse_kinematics`] (cosines and sines of the joint angles without trigonometric
     /// functions) and the maps computed from those; the joint angles, the same as
-    /// [`crate::kinematics::inverse::inverse_kinematics_mode`]'s, are formed once for
+    /// [`crate::kinematics::inverse::inverse_kinematics_mode`]'s, are formed only by
     /// [`KinematicState::joints`]. When a leg's elbow sine is below 1e-6 the state is
     /// [`KinematicState::new`] of the angles, with its errors.
     pub fn from_task(
@@ -252,13 +269,16 @@ impl KinematicState {
     ) -> Result<KinematicState, KinematicsError> {
         check_rates(x_dot)?;
         let t = TaskSolution::new(model, x, mode)?;
-        let joints = t.ik.configuration(mode);
         if !t.regular {
             // Near a leg singularity: the reference route decides (and names the error).
+            let joints = t.ik.configuration(mode);
             return KinematicState::new(model, &t.pose, &joints, x_dot);
         }
+        let legs = t.ik.legs();
+        let angles =
+            std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
         Ok(compute(
-            model, &t.pose, &t.frame, &joints, &t.cos_sin, &t.legs, x_dot,
+            model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot,
         ))
     }
 
@@ -487,7 +507,11 @@ fn compute_from_angles(
         (cos_sin.sin_phi[i], cos_sin.cos_phi[i]) = joints.phi[i].sin_cos();
     }
     let legs = cos_sin.leg_trig();
-    compute(model, pose, &frame, joints, &cos_sin, &legs, x_dot)
+    let angles = std::array::from_fn(|i| SolutionAngles::Known {
+        theta: joints.theta[i],
+        phi: joints.phi[i],
+    });
+    compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
 }
 
 impl JointCosSin {
@@ -663,7 +687,7 @@ fn compute(
     model: &Model,
     pose: &Pose,
     frame: &PlatformFrame,
-    joints: &JointConfiguration,
+    angles: [SolutionAngles; 3],
     cos_sin: &JointCosSin,
     legs: &[LegTrig; 3],
     x_dot: &Vector3<f64>,
@@ -733,7 +757,7 @@ fn compute(
     };
     KinematicState {
         pose: *pose,
-        joints: *joints,
+        angles,
         cos_sin: *cos_sin,
         x_dot: *x_dot,
         dependent: TaskMap {
@@ -745,8 +769,9 @@ fn compute(
         spheres: core.spheres,
         theta: core.theta,
         phi: core.phi,
-        lower: std::array::from_fn(lower),
-        upper: std::array::from_fn(upper),
+        // Written out: `array::from_fn` of the closures is not inlined.
+        lower: [lower(0), lower(1), lower(2)],
+        upper: [upper(0), upper(1), upper(2)],
         platform: body(model.platform().com_uvw()),
         payload: model.payload().map(|p| body(p.com_uvw())),
         constraints: core.constraints,

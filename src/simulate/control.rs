@@ -217,8 +217,8 @@ impl<R: Reference> Controller for JointPd<'_, R> {
         let (xd, vd, _) = self.reference.at(t);
         let measured = KinematicState::from_task(self.model, &s.x, &s.x_dot, self.mode)?;
         let desired = KinematicState::from_task(self.model, &xd, &vd, self.mode)?;
-        let theta = Vector3::from(measured.joints.theta);
-        let theta_d = Vector3::from(desired.joints.theta);
+        let theta = Vector3::from(measured.joints().theta);
+        let theta_d = Vector3::from(desired.joints().theta);
         let e = (theta_d - theta).map(wrap_angle);
         let e_dot = desired.theta.rate(&vd) - measured.theta.rate(&s.x_dot);
         let g = static_torques(self.model, &measured)?;

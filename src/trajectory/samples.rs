@@ -97,7 +97,7 @@ fn analyse_with(
         };
     let mechanism = MechanismState {
         pose: ks.pose,
-        joints: ks.joints,
+        joints: ks.joints(),
         rate: coordinate_rates(
             motion.theta_dot,
             motion.phi_dot,
@@ -139,12 +139,12 @@ fn analyse_with(
             motion.dependent_ddot,
         ],
         theta: [
-            Vector3::from(ks.joints.theta),
+            Vector3::from(mechanism.joints.theta),
             motion.theta_dot,
             motion.theta_ddot,
         ],
         phi: [
-            Vector3::from(ks.joints.phi),
+            Vector3::from(mechanism.joints.phi),
             motion.phi_dot,
             motion.phi_ddot,
         ],

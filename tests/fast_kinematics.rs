@@ -426,6 +426,8 @@ fn check_state(m: &Model, name: &str, state: &TaskState, serial: f64) -> bool {
         (f, r) => panic!("{name} at {:?}: {f:?} vs {r:?}", state.x),
     };
     assert_eq!(fast.joints(), joints, "{name}");
+    assert_eq!(reference.joints(), joints, "{name}");
+    assert_eq!(fast.cos_sin.mode, state.mode, "{name}");
     assert_eq!(fast.pose, pose, "{name}");
     let tol = 1e-13 / serial.min(1.0);
     for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(&reference)) {
@@ -520,6 +522,59 @@ fn states_agree_with_the_reference_maps_near_serial_singularities() {
                 n >= 10 && close >= 3,
                 "{name}, mode {mode}: {n} states, {close} close"
             );
+        }
+    }
+}
+
+/// `inverse_kinematics_cos_sin` (which skips the elbow angles) equals the selections of
+/// `inverse_kinematics` bit for bit and the cosines and sines of the reference angles within
+/// 1e-13 divided by the leg's measure, anywhere and near both singularities, every mode.
+#[test]
+fn cos_sin_solutions_agree_near_singularities() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x15_0005);
+    for (name, m) in geometries() {
+        for near in [
+            Near::Anywhere,
+            Near::SerialSingularity,
+            Near::ParallelSingularity,
+        ] {
+            let (mut n, mut close) = (0, 0);
+            for (state, serial, _) in random_states(&m, WorkingMode::OOO, near, &mut rng, 20) {
+                let pose = Pose::new(&m, state.x.x, state.x.y, state.x.z).unwrap();
+                let (Ok(reference), Ok(fast)) = (
+                    inverse_kinematics_reference(&m, &pose),
+                    inverse_kinematics_cos_sin(&m, &pose),
+                ) else {
+                    panic!("{name}: a state of `random_states` out of reach");
+                };
+                let ik = inverse_kinematics(&m, &pose).unwrap();
+                assert_eq!(ik.all_cos_sin(), fast, "{name}");
+                for (r, f) in reference.iter().zip(&fast) {
+                    assert_eq!((f.mode, f.leg_singular), (r.mode, r.leg_singular));
+                    for i in 0..3 {
+                        let tol = 1e-13 / (r.phi[i] - r.theta[i]).sin().abs().min(1.0);
+                        let (st, ct) = r.theta[i].sin_cos();
+                        let (sp, cp) = r.phi[i].sin_cos();
+                        for (got, want) in [
+                            (f.cos_theta[i], ct),
+                            (f.sin_theta[i], st),
+                            (f.cos_phi[i], cp),
+                            (f.sin_phi[i], sp),
+                        ] {
+                            assert!((got - want).abs() <= tol, "{name}: {got} vs {want}");
+                        }
+                    }
+                }
+                n += 1;
+                close += usize::from(serial < 1e-3);
+            }
+            assert!(n >= 10, "{name}: only {n} poses compared");
+            if matches!(near, Near::SerialSingularity) {
+                assert!(
+                    close >= 3,
+                    "{name}: only {close} poses near a serial singularity"
+                );
+            }
         }
     }
 }

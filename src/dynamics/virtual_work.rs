@@ -21,9 +21,11 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::TaskState;
 use crate::error::SingularCause;
-use crate::kinematics::inverse::JointCosSin;
-use crate::kinematics::velocity::{check_rates, KinematicState, StateCore, TaskMap, TaskSolution};
-use crate::{KinematicsError, Model};
+use crate::kinematics::inverse::{mode_cos_sin, JointCosSin};
+use crate::kinematics::velocity::{
+    check_rates, KinematicState, PlatformFrame, StateCore, TaskMap, TaskSolution, CLOSURE_MARGIN,
+};
+use crate::{KinematicsError, Model, Pose};
 
 /// The actuator torques τ (N·m, conjugate to θ) of a task-space state. Fails with
 /// [`KinematicsError::NotFinite`] if any component of x, ẋ or ẍ is NaN or infinite.
@@ -31,9 +33,44 @@ use crate::{KinematicsError, Model};
 /// The kinematics are those of [`KinematicState::from_task`] without what the torques do not
 /// need (the joint angles and the maps of each body), and the loads are summed leg by leg in
 /// joint space ([`torques`]).
+///
+/// Only the solution of the state's mode is solved ([`mode_cos_sin`]); at the edge of a leg's
+/// reach or near a leg singularity the general route decides, with every solution and the
+/// reference maps ([`KinematicState::new`]), and names the error.
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
     state.check_accelerations_finite()?;
     check_rates(&state.x_dot)?;
+    let pose = Pose::new(model, state.x.x, state.x.y, state.x.z)?;
+    let Some(cos_sin) = mode_cos_sin(model, &pose, state.mode) else {
+        return inverse_dynamics_general(model, state);
+    };
+    let legs = cos_sin.leg_trig();
+    // A NaN elbow sine compares false: the general route.
+    if !legs.iter().all(|l| l.sin_pt.abs() >= CLOSURE_MARGIN) {
+        return inverse_dynamics_general(model, state);
+    }
+    let frame = PlatformFrame::new(model, &pose);
+    let core = StateCore::new(model, &frame, &legs, &state.x_dot);
+    let maps = LoadMaps {
+        rotation: &pose.rotation,
+        x_dot: &state.x_dot,
+        o7: &core.o7(),
+        omega: &core.omega(),
+        theta: &core.theta,
+        phi: &core.phi,
+        cos_sin: &cos_sin,
+    };
+    drive_torques(model, &maps, &state.x_ddot)
+}
+
+/// [`inverse_dynamics`] with every inverse-kinematics solution of the pose
+/// ([`TaskSolution`]): the route at the edge of a leg's reach and near leg singularities.
+#[cold]
+#[inline(never)]
+fn inverse_dynamics_general(
+    model: &Model,
+    state: &TaskState,
+) -> Result<Vector3<f64>, KinematicsError> {
     let t = TaskSolution::new(model, &state.x, state.mode)?;
     if !t.regular {
         // Near a leg singularity: the reference route decides (and names the error).
@@ -257,4 +294,80 @@ pub fn generalized_loads(
         rhs -= maps.omega.j.transpose() * (i_w * alpha + omega.cross(&iw));
     }
     rhs + ks.o7.j.transpose() * model.external_force()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Geometry;
+    use crate::state::WorkingMode;
+
+    /// The default model and two with other leg lengths (b ≠ p, l1 < l2 and l1 > l2).
+    fn models() -> Vec<Model> {
+        let d = Model::default();
+        let mut out = vec![d.clone()];
+        for (b, p, l1, l2) in [(0.5, 0.3, 0.4, 0.9), (0.7, 0.2, 0.9, 0.5)] {
+            let geometry = Geometry {
+                base_radius: b,
+                platform_radius: p,
+                lower_link_length: l1,
+                upper_link_length: l2,
+            };
+            out.push(
+                Model::new(
+                    d.gravity(),
+                    geometry,
+                    *d.lower_link(),
+                    *d.upper_link(),
+                    *d.platform(),
+                    d.payload().copied(),
+                    d.external_load().copied(),
+                )
+                .unwrap(),
+            );
+        }
+        out
+    }
+
+    /// The route that solves one mode gives the bits of the route with every solution, its
+    /// results and its errors, on a grid of heights from inside the workspace to beyond the
+    /// reach (through the edge, where the general route decides) in every mode.
+    #[test]
+    fn the_one_mode_route_is_the_general_route_bit_for_bit() {
+        let (mut ok, mut err, mut edge) = (0, 0, 0);
+        for model in models() {
+            let reach = model.l1() + model.l2();
+            for iz in 0..=160 {
+                let z = reach * (0.2 + 1.0 * iz as f64 / 160.0);
+                for (a, b) in [(0.0, 0.0), (0.2, -0.1), (-0.35, 0.25), (0.05, 0.4)] {
+                    let pose = Pose::new(&model, z, a, b).unwrap();
+                    for mode in WorkingMode::all() {
+                        let state = TaskState {
+                            x: Vector3::new(z, a, b),
+                            x_dot: Vector3::new(0.1, -0.4, 0.3),
+                            x_ddot: Vector3::new(-0.5, 1.2, 0.7),
+                            mode,
+                        };
+                        let fast = inverse_dynamics(&model, &state);
+                        let general = inverse_dynamics_general(&model, &state);
+                        match (&fast, &general) {
+                            (Ok(f), Ok(g)) => {
+                                assert_eq!(f.map(f64::to_bits), g.map(f64::to_bits), "{state:?}");
+                                ok += 1;
+                            }
+                            _ => {
+                                assert_eq!(fast, general, "{state:?}");
+                                err += 1;
+                            }
+                        }
+                        edge += usize::from(mode_cos_sin(&model, &pose, mode).is_none());
+                    }
+                }
+            }
+        }
+        assert!(
+            ok > 2000 && err > 1000 && edge > 1000,
+            "{ok} solved, {err} failed, {edge} left to the general route"
+        );
+    }
 }

@@ -337,6 +337,14 @@ impl LegPlane {
         }
     }
 
+    /// Whether the algebra decides the leg: Δ > 1e-10 (l1 + l2)⁴ and d ≠ 0 (false for a NaN
+    /// Δ). Otherwise the leg is out of reach or within round-off of its edge, and
+    /// [`solve_leg_cos_sin`] takes the reference [`solve_leg`].
+    #[inline(always)]
+    pub(crate) fn algebraic(&self) -> bool {
+        !(self.disc.is_nan() || self.disc <= 1e-10 * (self.l1 + self.l2).powi(4) || self.d == 0.0)
+    }
+
     /// The leg of leg `leg` (0-based) of `model` for the sphere centre `s` (m, base frame).
     #[inline(always)]
     pub(crate) fn of_sphere(model: &Model, leg: usize, s: &Vector3<f64>) -> LegPlane {
@@ -404,8 +412,7 @@ pub fn solve_leg_cos_sin(
 ) -> Result<LegCosSin, KinematicsError> {
     let sol = LegPlane::of_sphere(model, leg, s);
     let (l1, l2) = (model.l1(), model.l2());
-    let max_reach = l1 + l2;
-    if sol.disc.is_nan() || sol.disc <= 1e-10 * max_reach.powi(4) || sol.d == 0.0 {
+    if !sol.algebraic() {
         return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
     }
     let (c0, s0, cp0, sp0) = sol.cos_sin(LegMode::Out);
@@ -478,6 +485,38 @@ impl JointCosSin {
             self.leg_singular,
         )
     }
+}
+
+/// The cosines and sines of the one solution of `mode`, solving each leg for that solution
+/// only; `None` when some leg is not decided by the algebra ([`LegPlane::algebraic`]: out of
+/// reach or within round-off of its edge), where [`inverse_kinematics`] decides. Otherwise equal
+/// bit for bit to `inverse_kinematics(model, pose)?.cos_sin(mode)` (the same [`LegPlane`]
+/// arithmetic).
+#[inline(always)]
+pub(crate) fn mode_cos_sin(model: &Model, pose: &Pose, mode: WorkingMode) -> Option<JointCosSin> {
+    let s = pose.sphere_centres();
+    let mut out = JointCosSin {
+        mode,
+        cos_theta: [0.0; 3],
+        sin_theta: [0.0; 3],
+        cos_phi: [0.0; 3],
+        sin_phi: [0.0; 3],
+        leg_singular: [false; 3],
+    };
+    for (i, s_i) in s.iter().enumerate() {
+        let leg = LegPlane::of_sphere(model, i, s_i);
+        if !leg.algebraic() {
+            return None;
+        }
+        (
+            out.cos_theta[i],
+            out.sin_theta[i],
+            out.cos_phi[i],
+            out.sin_phi[i],
+        ) = leg.cos_sin(mode.0[i]);
+        out.leg_singular[i] = leg.elbow_sine < LEG_SINGULAR_TOL;
+    }
+    Some(out)
 }
 
 /// The three legs of a pose in cosine–sine form ([`solve_leg_cos_sin`]); every working mode
@@ -714,6 +753,38 @@ mod tests {
                 assert!((leg - s_i).norm() < 1e-14, "{}", (leg - s_i).norm());
             }
         }
+    }
+
+    /// The one-mode solution is the selection of that mode from every solution, bit for bit,
+    /// and is left to the general solver exactly where a leg is out of reach or at its edge.
+    #[test]
+    fn one_mode_is_the_selection_of_every_solution() {
+        let m = Model::default();
+        let reach = m.l1() + m.l2();
+        let (mut some, mut none) = (0, 0);
+        for iz in 0..=400 {
+            let z = reach * (0.3 + 0.8 * iz as f64 / 400.0);
+            for (a, b) in [(0.0, 0.0), (0.3, -0.2), (-0.1, 0.45)] {
+                let pose = Pose::new(&m, z, a, b).unwrap();
+                let s = pose.sphere_centres();
+                let algebraic = (0..3).all(|i| LegPlane::of_sphere(&m, i, &s[i]).algebraic());
+                let all = inverse_kinematics(&m, &pose);
+                for mode in WorkingMode::all() {
+                    match mode_cos_sin(&m, &pose, mode) {
+                        Some(one) => {
+                            assert!(algebraic);
+                            assert_eq!(one, all.as_ref().unwrap().cos_sin(mode));
+                            some += 1;
+                        }
+                        None => {
+                            assert!(!algebraic);
+                            none += 1;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(some > 5000 && none > 1000, "{some} solved, {none} not");
     }
 
     #[test]

@@ -510,7 +510,7 @@ impl JointCosSin {
 /// the maps are left to the reference route (the angles of
 /// [`crate::kinematics::inverse::inverse_kinematics_mode`] and
 /// [`KinematicState::new`], with its serial-singularity test and error).
-const CLOSURE_MARGIN: f64 = 1e-6;
+pub(crate) const CLOSURE_MARGIN: f64 = 1e-6;
 
 /// A task state's pose and legs, solved without trigonometric functions of the joint angles:
 /// [`Pose::new`] (the two sine–cosine pairs of ψx, ψy, kept in the pose) and

@@ -449,9 +449,44 @@ impl VirtualWorkLanes {
 /// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
 /// fails (module documentation). No heap allocation on success.
 ///
+/// On an x86-64 processor with AVX2 the kernel runs as compiled for AVX2 (chosen at run time),
+/// elsewhere as compiled for the build's target. The two give the same bits: the arithmetic
+/// is the same sequence of IEEE operations (no fused multiply–add, which Rust never forms by
+/// itself and `wide` uses only when the build's target has it), only its encoding differs.
+///
 /// # Panics
 /// If the slices differ in length.
 pub fn virtual_work_lanes(
+    lanes: &VirtualWorkLanes,
+    model: &Model,
+    states: &[TaskState],
+    out: &mut [Result<Vector3<f64>, KinematicsError>],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
+        // calling a function compiled with it enabled.
+        unsafe { virtual_work_lanes_avx2(lanes, model, states, out) };
+        return;
+    }
+    virtual_work_lanes_portable(lanes, model, states, out);
+}
+
+/// [`virtual_work_lanes`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn virtual_work_lanes_avx2(
+    lanes: &VirtualWorkLanes,
+    model: &Model,
+    states: &[TaskState],
+    out: &mut [Result<Vector3<f64>, KinematicsError>],
+) {
+    virtual_work_lanes_portable(lanes, model, states, out);
+}
+
+/// [`virtual_work_lanes`] for the build's target (inlined into the AVX2 variant).
+#[inline(always)]
+pub(crate) fn virtual_work_lanes_portable(
     lanes: &VirtualWorkLanes,
     model: &Model,
     states: &[TaskState],
@@ -489,5 +524,51 @@ fn write_group(
         } else {
             virtual_work::inverse_dynamics(model, group[k])
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::state::WorkingMode;
+
+    /// The kernel chosen at run time (AVX2 where the processor has it) and the kernel of the
+    /// build's target give the same bits, errors included, over moving states in every mode,
+    /// some beyond the reach and some at rest (Coulomb sign left to the scalar path).
+    #[test]
+    fn the_dispatched_kernel_is_the_portable_kernel_bit_for_bit() {
+        let model = Model::default();
+        let states: Vec<TaskState> = (0..4003)
+            .map(|k| {
+                let t = k as f64 * 1e-3;
+                let rest = if k % 97 == 0 { 0.0 } else { 1.0 };
+                TaskState {
+                    x: Vector3::new(0.8 + 0.8 * t.sin(), 0.3 * (3.0 * t).sin(), -0.2 * t.cos()),
+                    x_dot: Vector3::new(0.1 * t.cos(), 0.6 * (3.0 * t).cos(), 0.15 * t.sin())
+                        * rest,
+                    x_ddot: Vector3::new(-0.1 * t.sin(), -1.8 * (3.0 * t).sin(), 0.15 * t.cos()),
+                    mode: WorkingMode::from_index(k % 8),
+                }
+            })
+            .collect();
+        let lanes = VirtualWorkLanes::new(&model);
+        let mut dispatched = vec![Ok(Vector3::zeros()); states.len()];
+        let mut portable = dispatched.clone();
+        virtual_work_lanes(&lanes, &model, &states, &mut dispatched);
+        virtual_work_lanes_portable(&lanes, &model, &states, &mut portable);
+        let (mut ok, mut err) = (0, 0);
+        for (d, p) in dispatched.iter().zip(&portable) {
+            match (d, p) {
+                (Ok(d), Ok(p)) => {
+                    assert_eq!(d.map(f64::to_bits), p.map(f64::to_bits));
+                    ok += 1;
+                }
+                _ => {
+                    assert_eq!(d, p);
+                    err += 1;
+                }
+            }
+        }
+        assert!(ok > 2000 && err > 100, "{ok} solved, {err} failed");
     }
 }

@@ -34,9 +34,10 @@ use crate::{KinematicsError, Model, Pose};
 /// need (the joint angles and the maps of each body), and the loads are summed leg by leg in
 /// joint space ([`torques`]).
 ///
-/// Only the solution of the state's mode is solved (`mode_cos_sin` of the inverse kinematics); at the edge of a leg's
-/// reach or near a leg singularity the general route decides, with every solution and the
-/// reference maps ([`KinematicState::new`]), and names the error.
+/// Only the solution of the state's mode is solved (`mode_cos_sin` of the inverse
+/// kinematics); at the edge of a leg's reach or near a leg singularity the general route
+/// decides, with every solution and the reference maps ([`KinematicState::new`]), and names
+/// the error.
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, KinematicsError> {
     state.check_accelerations_finite()?;
     check_rates(&state.x_dot)?;

@@ -13,16 +13,18 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use common::models;
+use num_dual::Dual64;
 use rrs3::actuator::Actuator;
-use rrs3::dynamics::energy::{energies, kinetic_energy, potential_energy};
+use rrs3::dynamics::energy::{energies, energy_rate_dual, kinetic_energy, potential_energy};
 use rrs3::dynamics::lagrange::{self, reference, LagrangeConstants, LagrangeSolution};
-use rrs3::dynamics::TaskState;
+use rrs3::dynamics::{virtual_work, TaskState};
 use rrs3::kinematics::inverse::{
     inverse_kinematics_mode, solve_legs_cos_sin, JointCosSin, WorkingMode,
 };
-use rrs3::kinematics::singularity::singularity_measures;
+use rrs3::kinematics::singularity::{singularity_measures, SingularityMeasures};
 use rrs3::kinematics::velocity::KinematicState;
 use rrs3::state::{CoordinateRates, MechanismState};
+use rrs3::trajectory::samples::analyse;
 use rrs3::{Model, Pose};
 
 const SEED: u64 = 0x1a9_fa57;
@@ -146,6 +148,172 @@ fn structured_solve_equals_the_reference_on_random_states() {
     eprintln!("fast vs reference Lagrange: {compared} states, worst {worst:.2e} (x measure)");
 }
 
+/// The mechanism state of a trajectory sample: the pose and joints of `ks` and the rates and
+/// accelerations of its velocity maps.
+fn shared_state(ks: &KinematicState, s: &TaskState) -> MechanismState {
+    let m = ks.motion(&s.x_ddot);
+    let rates =
+        |t: Vector3<f64>, p: Vector3<f64>, d: Vector3<f64>, x: Vector3<f64>| CoordinateRates {
+            theta: t.into(),
+            phi: p.into(),
+            o7: Vector3::new(d.x, d.y, x.x),
+            psi: Vector3::new(x.y, x.z, d.z),
+        };
+    MechanismState {
+        pose: ks.pose,
+        joints: ks.joints,
+        rate: rates(m.theta_dot, m.phi_dot, m.dependent_dot, s.x_dot),
+        acceleration: rates(m.theta_ddot, m.phi_ddot, m.dependent_ddot, s.x_ddot),
+    }
+}
+
+/// The models of [`all_models`] and the leg-length geometries of
+/// [`common::leg_length_variants`], each also with the drives section of [`all_models`].
+fn power_models() -> Vec<(String, Model)> {
+    let mut out: Vec<(String, Model)> = all_models()
+        .into_iter()
+        .map(|(n, m)| (n.to_string(), m))
+        .collect();
+    let drive = out.last().unwrap().1.actuator().copied();
+    for (name, m) in common::leg_length_variants(&Model::default()) {
+        out.push((
+            format!("{name} with drives"),
+            m.with_actuator(drive).unwrap(),
+        ));
+        out.push((name, m));
+    }
+    out
+}
+
+/// The scale of the power terms of a state: |dT/dt| + |dV/dt| by the dual-number energies.
+fn power_scale(model: &Model, state: &MechanismState) -> f64 {
+    let [q, q_dot, q_ddot] = lagrange::generalized(state);
+    let dq: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q[j], q_dot[j]));
+    let dqd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q_dot[j], q_ddot[j]));
+    let (t, v) = energies(model, &dq, &dqd);
+    t.eps.abs() + v.eps.abs()
+}
+
+/// d/dt(T + V) = q̇ᵀ·LHS of `solve_state_power` against the energies of the direct
+/// definitions differentiated by a dual number (`energy_rate_dual`), to 1e-13 of
+/// |dT/dt| + |dV/dt|, over seeded states in every mode on every geometry, drives on and off;
+/// the solution is `solve_state`'s, and the reference route of the solve gives no rate.
+#[test]
+fn energy_rate_of_the_left_hand_sides_equals_the_dual_number_rate() {
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED + 5);
+    let mut worst = 0.0f64;
+    for (name, model) in power_models() {
+        let consts = LagrangeConstants::new(&model);
+        for mode in WorkingMode::all() {
+            let mut n = 0;
+            while n < 20 {
+                let s = wide_state(&mut rng, mode);
+                let Ok(ks) = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode) else {
+                    continue;
+                };
+                let state = shared_state(&ks, &s);
+                let Ok((sol, rate)) =
+                    lagrange::solve_state_power(&model, &consts, &state, &ks.cos_sin, &s)
+                else {
+                    continue;
+                };
+                let plain = lagrange::solve_state(&model, &consts, &state, &ks.cos_sin, &s);
+                assert_eq!(plain, Ok(sol), "{name} {mode}");
+                let Some(rate) = rate else { continue };
+                let [q, q_dot, q_ddot] = lagrange::generalized(&state);
+                let want = energy_rate_dual(&model, &q.into(), &q_dot.into(), &q_ddot.into());
+                let scale = power_scale(&model, &state);
+                let e = (rate - want).abs() / scale.max(1e-300);
+                worst = worst.max(e);
+                assert!(e < TOL, "{name} {mode}: {rate} vs {want} ({e:.2e})");
+                n += 1;
+            }
+        }
+    }
+    eprintln!("energy rate, left-hand sides vs dual numbers: worst {worst:.2e}");
+}
+
+/// A trajectory sample (`samples::analyse`) against the same quantities formed one by one:
+/// every field bit for bit as the kinematic state, the virtual work, `solve_state` with the
+/// joints solved again and the singularity measures give them; the energy rate and the
+/// power residual to 1e-13 of the power scale Σ|τ_i θ̇_i| + |F·Ȯ7| + |dT/dt| + |dV/dt| with
+/// the dual-number energy rate. The residual is itself round-off on that scale.
+#[test]
+fn trajectory_samples_equal_the_quantities_formed_one_by_one() {
+    let mut rng = ChaCha8Rng::seed_from_u64(SEED + 6);
+    let mut worst = [0.0f64; 2];
+    for (name, model) in power_models() {
+        let consts = LagrangeConstants::new(&model);
+        for mode in WorkingMode::all() {
+            let mut n = 0;
+            while n < 10 {
+                let s = wide_state(&mut rng, mode);
+                let got = analyse(&model, 0.25, &s);
+                let Ok(ks) = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode) else {
+                    assert!(got.is_err(), "{name} {mode}");
+                    continue;
+                };
+                let Ok(tau_vw) = virtual_work::torques(&model, &ks, &s.x_ddot) else {
+                    assert!(got.is_err(), "{name} {mode}");
+                    continue;
+                };
+                let state = shared_state(&ks, &s);
+                let joints =
+                    JointCosSin::of_mode(&solve_legs_cos_sin(&model, &ks.pose).unwrap(), mode);
+                let Ok(lag) = lagrange::solve_state(&model, &consts, &state, &joints, &s) else {
+                    assert!(got.is_err(), "{name} {mode}");
+                    continue;
+                };
+                let got = got.unwrap();
+                let m = ks.motion(&s.x_ddot);
+                assert_eq!(got.x, [s.x, s.x_dot, s.x_ddot]);
+                assert_eq!(got.theta[1], m.theta_dot);
+                assert_eq!(got.theta[2], m.theta_ddot);
+                assert_eq!(got.phi[2], m.phi_ddot);
+                assert_eq!(got.dependent[2], m.dependent_ddot);
+                assert_eq!(got.tau_virtual_work, tau_vw, "{name} {mode}");
+                assert_eq!(got.tau_lagrange, lag.tau, "{name} {mode}");
+                assert_eq!(got.sphere_forces, lag.sphere_forces, "{name} {mode}");
+                assert_eq!(
+                    got.singularity,
+                    SingularityMeasures::from_constraints(&model, &ks.constraints)
+                );
+                let theta_dot = m.theta_dot;
+                let actuator_power = tau_vw.dot(&theta_dot);
+                assert_eq!(got.actuator_power, actuator_power);
+                let [q, q_dot, q_ddot] = lagrange::generalized(&state);
+                let rate = energy_rate_dual(&model, &q.into(), &q_dot.into(), &q_ddot.into());
+                let external = model.external_force().dot(&state.rate.o7);
+                let friction: f64 = model.actuator().map_or(0.0, |d| {
+                    (0..3)
+                        .map(|i| d.friction_torque(theta_dot[i]) * theta_dot[i])
+                        .sum()
+                });
+                let residual = actuator_power + external - rate - friction;
+                let scale = (0..3)
+                    .map(|i| (tau_vw[i] * theta_dot[i]).abs())
+                    .sum::<f64>()
+                    + external.abs()
+                    + power_scale(&model, &state);
+                let e = [
+                    (got.energy_rate - rate).abs() / scale,
+                    (got.power_residual - residual).abs() / scale,
+                ];
+                for k in 0..2 {
+                    worst[k] = worst[k].max(e[k]);
+                }
+                assert!(e[0] < TOL && e[1] < TOL, "{name} {mode}: {e:?}");
+                assert!(got.power_residual.abs() < TOL * scale, "{name} {mode}");
+                n += 1;
+            }
+        }
+    }
+    eprintln!(
+        "samples vs one by one: energy rate {:.2e}, residual {:.2e}",
+        worst[0], worst[1]
+    );
+}
+
 /// The Lagrange path of a trajectory sample: the rates and accelerations of the velocity maps
 /// of [`KinematicState`] and the left-hand sides and multipliers of [`lagrange::solve_state`].
 #[test]
@@ -162,21 +330,7 @@ fn shared_kinematics_path_equals_the_reference() {
                     continue;
                 };
                 let ks = KinematicState::from_task(&model, &s.x, &s.x_dot, s.mode).unwrap();
-                let m = ks.motion(&s.x_ddot);
-                let rates = |t: Vector3<f64>, p: Vector3<f64>, d: Vector3<f64>, x: Vector3<f64>| {
-                    CoordinateRates {
-                        theta: t.into(),
-                        phi: p.into(),
-                        o7: Vector3::new(d.x, d.y, x.x),
-                        psi: Vector3::new(x.y, x.z, d.z),
-                    }
-                };
-                let state = MechanismState {
-                    pose: ks.pose,
-                    joints: ks.joints,
-                    rate: rates(m.theta_dot, m.phi_dot, m.dependent_dot, s.x_dot),
-                    acceleration: rates(m.theta_ddot, m.phi_ddot, m.dependent_ddot, s.x_ddot),
-                };
+                let state = shared_state(&ks, &s);
                 let legs = solve_legs_cos_sin(&model, &ks.pose).unwrap();
                 let joints = JointCosSin::of_mode(&legs, mode);
                 let got = lagrange::solve_state(&model, &consts, &state, &joints, &s).unwrap();

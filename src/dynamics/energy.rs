@@ -20,6 +20,8 @@
 //! with n_i the joint axis. Potential energy is m·g·z_G for every body (z up). With an
 //! `[actuator]` section each rotor adds ½ N² J_m θ̇_i² (it turns N times as fast as θ_i).
 
+use num_dual::Dual64;
+
 use crate::model::{Model, ALPHA};
 use crate::pose::{rotation_xyz, Scalar};
 
@@ -82,6 +84,21 @@ pub fn potential_energy<T: Scalar>(model: &Model, q: &[T; 12]) -> T {
 pub fn energies<T: Scalar>(model: &Model, q: &[T; 12], q_dot: &[T; 12]) -> (T, T) {
     let trig = EnergyTrig::new(q);
     (kinetic(model, &trig, q, q_dot), potential(model, &trig, q))
+}
+
+/// d/dt (T + V) (W) at coordinates `q` (rad, m), rates `q_dot` and accelerations `q_ddot`:
+/// [`energies`] differentiated exactly along (q, q̇) → (q̇, q̈) by a dual number. The direct
+/// reference for the closed forms (e.g. `lagrange::solve_state_power`).
+pub fn energy_rate_dual(
+    model: &Model,
+    q: &[f64; 12],
+    q_dot: &[f64; 12],
+    q_ddot: &[f64; 12],
+) -> f64 {
+    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q[j], q_dot[j]));
+    let qdd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q_dot[j], q_ddot[j]));
+    let (kinetic, potential) = energies(model, &qd, &qdd);
+    kinetic.eps + potential.eps
 }
 
 fn kinetic<T: Scalar>(model: &Model, trig: &EnergyTrig<T>, q: &[T; 12], q_dot: &[T; 12]) -> T {

@@ -278,17 +278,33 @@ pub fn solve_state(
     joints: &JointCosSin,
     task: &TaskState,
 ) -> Result<LagrangeSolution, KinematicsError> {
+    solve_state_power(model, consts, state, joints, task).map(|(sol, _)| sol)
+}
+
+/// [`solve_state`] with the rate of change of the total energy d/dt(T + V) (W) from the
+/// same left-hand sides: for a kinetic energy quadratic in q̇ and no explicit time,
+/// q̇ᵀ (d/dt(∂T/∂q̇) − ∂T/∂q + ∂V/∂q) = dT/dt + dV/dt. `None` for the energy rate when the
+/// state was handed to [`reference::solve`] (the caller then forms it otherwise).
+pub fn solve_state_power(
+    model: &Model,
+    consts: &LagrangeConstants,
+    state: &MechanismState,
+    joints: &JointCosSin,
+    task: &TaskState,
+) -> Result<(LagrangeSolution, Option<f64>), KinematicsError> {
     let p = &state.pose;
-    let trig = Trig::new(model, p, p.psi_x.sin_cos(), p.psi_y.sin_cos(), joints);
+    // The pose's stored sine–cosine pairs: the bits of `psi_x.sin_cos()`, `psi_y.sin_cos()`.
+    let [psi_x, psi_y] = p.psi_sin_cos();
+    let trig = Trig::new(model, p, psi_x, psi_y, joints);
     let fast = (min_elbow_sine(&trig) >= FAST_MARGIN)
         .then(|| multipliers(model, consts, &trig, &state.rate, &state.acceleration))
         .flatten();
     match fast {
-        Some((tau, lambda)) => {
+        Some((tau, lambda, energy_rate)) => {
             let [q, q_dot, q_ddot] = generalized(state);
-            Ok(solution(tau, lambda, q, q_dot, q_ddot))
+            Ok((solution(tau, lambda, q, q_dot, q_ddot), Some(energy_rate)))
         }
-        None => reference::solve(model, task),
+        None => reference::solve(model, task).map(|sol| (sol, None)),
     }
 }
 
@@ -416,7 +432,7 @@ fn solve_fast(
 ) -> Option<(JointCosSin, LagrangeSolution)> {
     let (pose, joints, trig) = fast_configuration(model, state)?;
     let (rate, acc) = rates(model, &trig, &state.x_dot, &state.x_ddot)?;
-    let (tau, lambda) = multipliers(model, consts, &trig, &rate, &acc)?;
+    let (tau, lambda, _) = multipliers(model, consts, &trig, &rate, &acc)?;
     // q: the angles θ, φ are filled in by `solve` only (atan2); τ needs none.
     let mut q = Coordinates::zeros();
     for k in 0..3 {
@@ -539,7 +555,8 @@ fn rates(
 }
 
 /// The torques and multipliers from the left-hand sides of a mechanism state (structured
-/// solve of [`solve`]); `None` if the 6×6 system is within [`FAST_MARGIN`] of singular.
+/// solve of [`solve`]), and q̇ᵀ·LHS = d/dt(T + V) (W, see [`solve_state_power`]); `None` if
+/// the 6×6 system is within [`FAST_MARGIN`] of singular.
 #[inline]
 fn multipliers(
     model: &Model,
@@ -547,9 +564,14 @@ fn multipliers(
     trig: &Trig,
     rate: &CoordinateRates,
     acc: &CoordinateRates,
-) -> Option<(Vector3<f64>, SVector<f64, 9>)> {
+) -> Option<(Vector3<f64>, SVector<f64, 9>, f64)> {
     let (l1, l2) = (model.l1(), model.l2());
     let (legs_lhs, o7_eq, psi_eq) = lhs_structured(model, consts, trig, rate, acc);
+    // o7_eq is LHS_O7 − F.
+    let energy_rate = (0..3).fold(
+        rate.o7.dot(&(o7_eq + model.external_force())) + rate.psi.dot(&psi_eq),
+        |sum, i| sum + rate.theta[i] * legs_lhs[i].0 + rate.phi[i] * legs_lhs[i].1,
+    );
     let e_cols = trig.euler_columns();
 
     // Columns (e(φ_i); [e_k·(e(φ_i) × r_i)]_k) for μ_i and (a_i; [e_k·(a_i × r_i)]_k) for ν_i;
@@ -596,7 +618,7 @@ fn multipliers(
             tau[i] += drive.friction_torque(rate.theta[i]);
         }
     }
-    (tau.iter().all(|v| v.is_finite())).then_some((tau, lambda))
+    (tau.iter().all(|v| v.is_finite())).then_some((tau, lambda, energy_rate))
 }
 
 /// Gaussian elimination with partial pivoting of the augmented 6×7 system; `None` if the

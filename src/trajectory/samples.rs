@@ -6,22 +6,24 @@
 //! [`KinematicState`] feeds the virtual-work torques, and its joint angles, rates and
 //! accelerations are the mechanism state of the Lagrange path
 //! ([`lagrange::solve_state`]: the left-hand sides and the multipliers only), with the
-//! cosines and sines of the joint angles from the trigonometry-free inverse kinematics. The
-//! power residual
+//! cosines and sines of the joint angles that the maps were computed with. The power residual
 //!
 //! ```text
 //!   r(t) = Σ τ_i θ̇_i + F·Ȯ7 − d/dt (T + V)
 //! ```
 //!
-//! uses the virtual-work τ and the energies of [`crate::dynamics::energy`] differentiated
-//! exactly by a dual number along (q, q̇) → (q̇, q̈) of that mechanism state.
+//! uses the virtual-work τ and the energy rate d/dt(T + V) = q̇ᵀ·LHS of the Lagrange
+//! left-hand sides ([`lagrange::solve_state_power`]), so that it checks the virtual-work
+//! torques against the Lagrange equations of motion at no extra cost; where the Lagrange
+//! solve falls back to its reference form, the energies of [`crate::dynamics::energy`]
+//! differentiated exactly by a dual number ([`energy_rate_dual`]), which the tests also
+//! hold the closed form to.
 
 use nalgebra::Vector3;
-use num_dual::Dual64;
 use rayon::prelude::*;
 
 use super::Trajectory;
-use crate::dynamics::energy::energies;
+use crate::dynamics::energy::energy_rate_dual;
 use crate::dynamics::lagrange::{self, LagrangeConstants};
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin, WorkingMode};
@@ -111,13 +113,14 @@ fn analyse_with(
             &state.x_ddot,
         ),
     };
-    let joints = JointCosSin::of_mode(&solve_legs_cos_sin(model, &ks.pose)?, state.mode);
-    let lag = lagrange::solve_state(model, consts, &mechanism, &joints, state)?;
-    let [q0, q1, q2] = lagrange::generalized(&mechanism);
-    let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q0[j], q1[j]));
-    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q1[j], q2[j]));
-    let (kinetic, potential) = energies(model, &q, &qd);
-    let energy_rate = kinetic.eps + potential.eps;
+    let joints = joint_cos_sin(model, &ks, state.mode)?;
+    let (lag, energy_rate) =
+        lagrange::solve_state_power(model, consts, &mechanism, &joints, state)?;
+    // The reference Lagrange route gives no energy rate: the energies differentiated then.
+    let energy_rate = energy_rate.unwrap_or_else(|| {
+        let [q, q_dot, q_ddot] = lagrange::generalized(&mechanism);
+        energy_rate_dual(model, &q.into(), &q_dot.into(), &q_ddot.into())
+    });
     let actuator_power = tau_vw.dot(&motion.theta_dot);
     let o7_dot = mechanism.rate.o7;
     let mut power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
@@ -156,6 +159,29 @@ fn analyse_with(
         energy_rate,
         singularity: SingularityMeasures::from_constraints(model, &ks.constraints),
     })
+}
+
+/// The cosines and sines of the joints of `ks` as [`solve_legs_cos_sin`] gives them for its
+/// pose in `mode`: those the maps were computed with when every elbow is regular (the maps of
+/// [`KinematicState::from_task`] then come from that solution, bit for bit), else solved again.
+fn joint_cos_sin(
+    model: &Model,
+    ks: &KinematicState,
+    mode: WorkingMode,
+) -> Result<JointCosSin, KinematicsError> {
+    let c = &ks.cos_sin;
+    // Twice the regularity margin of `from_task` (1e-6): the sines of the angles there differ
+    // from the solver's only in the last bits.
+    let regular = (0..3)
+        .all(|i| (c.sin_phi[i] * c.cos_theta[i] - c.cos_phi[i] * c.sin_theta[i]).abs() >= 2e-6);
+    if regular {
+        Ok(*c)
+    } else {
+        Ok(JointCosSin::of_mode(
+            &solve_legs_cos_sin(model, &ks.pose)?,
+            mode,
+        ))
+    }
 }
 
 /// Samples `trajectory` at `rate_hz` (first and last instants included) in working mode

@@ -74,19 +74,25 @@ pub struct SampleError {
 
 /// Analyses one state at time `t`.
 pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, KinematicsError> {
-    analyse_with(model, &LagrangeConstants::new(model), t, state)
+    let mut sample = Sample::default();
+    analyse_into(model, &LagrangeConstants::new(model), t, state, &mut sample)?;
+    Ok(sample)
 }
 
-/// [`analyse`] with the model's Lagrange constants formed once by the caller.
-fn analyse_with(
+/// [`analyse`] into `out` (left unchanged on error), with the model's Lagrange constants
+/// formed once by the caller.
+fn analyse_into(
     model: &Model,
     consts: &LagrangeConstants,
     t: f64,
     state: &TaskState,
-) -> Result<Sample, KinematicsError> {
-    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
+    out: &mut Sample,
+) -> Result<(), KinematicsError> {
+    // Borrowed where they lie, not moved out of the results (the state is a few kB).
+    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode);
+    let ks = ks.as_ref().map_err(Clone::clone)?;
     let motion = ks.motion(&state.x_ddot);
-    let tau_vw = virtual_work::torques(model, &ks, &state.x_ddot)?;
+    let tau_vw = virtual_work::torques(model, ks, &state.x_ddot)?;
     // The mechanism state of the kinematics above, shared with the Lagrange path.
     let coordinate_rates =
         |theta: Vector3<f64>, phi: Vector3<f64>, dep: Vector3<f64>, x: &Vector3<f64>| {
@@ -113,9 +119,9 @@ fn analyse_with(
             &state.x_ddot,
         ),
     };
-    let joints = joint_cos_sin(model, &ks, state.mode)?;
-    let (lag, energy_rate) =
-        lagrange::solve_state_power(model, consts, &mechanism, &joints, state)?;
+    let joints = joint_cos_sin(model, ks, state.mode)?;
+    let lag = lagrange::solve_state_power(model, consts, &mechanism, &joints, state);
+    let (lag, energy_rate) = lag.as_ref().map_err(Clone::clone)?;
     // The reference Lagrange route gives no energy rate: the energies differentiated then.
     let energy_rate = energy_rate.unwrap_or_else(|| {
         let [q, q_dot, q_ddot] = lagrange::generalized(&mechanism);
@@ -133,7 +139,7 @@ fn analyse_with(
             .sum::<f64>();
     }
     let d = ks.pose;
-    Ok(Sample {
+    *out = Sample {
         t,
         x: [state.x, state.x_dot, state.x_ddot],
         dependent: [
@@ -158,7 +164,8 @@ fn analyse_with(
         power_residual,
         energy_rate,
         singularity: SingularityMeasures::from_constraints(model, &ks.constraints),
-    })
+    };
+    Ok(())
 }
 
 /// The cosines and sines of the joints of `ks` as [`solve_legs_cos_sin`] gives them for its
@@ -203,8 +210,8 @@ pub fn sample_trajectory(
         })?
         .collect();
     let consts = LagrangeConstants::new(model);
-    let sample = |t: f64| {
-        analyse_with(model, &consts, t, &trajectory.state(t, mode))
+    let sample = |t: f64, out: &mut Sample| {
+        analyse_into(model, &consts, t, &trajectory.state(t, mode), out)
             .map_err(|error| SampleError { t, error })
     };
     // Written in place: one allocation, no per-thread buffers to concatenate.
@@ -213,13 +220,11 @@ pub fn sample_trajectory(
         .par_iter_mut()
         .zip(times.par_iter())
         .with_min_len(512)
-        .try_for_each(|(slot, &t)| {
-            *slot = sample(t)?;
-            Ok(())
-        });
+        .try_for_each(|(slot, &t)| sample(t, slot));
     if filled.is_err() {
         // Threads stop at whichever failure they meet first: report the earliest instant.
-        if let Some(e) = times.iter().find_map(|&t| sample(t).err()) {
+        let mut scratch = Sample::default();
+        if let Some(e) = times.iter().find_map(|&t| sample(t, &mut scratch).err()) {
             return Err(e);
         }
     }

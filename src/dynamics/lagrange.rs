@@ -278,7 +278,9 @@ pub fn solve_state(
     task: &TaskState,
 ) -> Result<LagrangeSolution, DynamicsError> {
     let p = &state.pose;
-    let trig = Trig::new(model, p, p.psi_x.sin_cos(), p.psi_y.sin_cos(), joints);
+    // The pose's stored sine–cosine pairs: the bits of `psi_x.sin_cos()`, `psi_y.sin_cos()`.
+    let [psi_x, psi_y] = p.psi_sin_cos();
+    let trig = Trig::new(model, p, psi_x, psi_y, joints);
     let fast = (min_elbow_sine(&trig) >= FAST_MARGIN)
         .then(|| multipliers(model, consts, &trig, &state.rate, &state.acceleration))
         .flatten();

@@ -6,22 +6,22 @@
 //! [`KinematicState`] feeds the virtual-work torques, and its joint angles, rates and
 //! accelerations are the mechanism state of the Lagrange path
 //! ([`lagrange::solve_state`]: the left-hand sides and the multipliers only), with the
-//! cosines and sines of the joint angles from the trigonometry-free inverse kinematics. The
-//! power residual
+//! cosines and sines of the joint angles that the maps were computed with. The power residual
 //!
 //! ```text
 //!   r(t) = Σ τ_i θ̇_i + F·Ȯ7 − d/dt (T + V)
 //! ```
 //!
 //! uses the virtual-work τ and the energies of [`crate::dynamics::energy`] differentiated
-//! exactly by a dual number along (q, q̇) → (q̇, q̈) of that mechanism state.
+//! exactly by a dual number along (q, q̇) → (q̇, q̈) of that mechanism state
+//! ([`energy_rate_dual`]): a check of the torques by energy conservation, independent of
+//! both methods.
 
 use nalgebra::Vector3;
-use num_dual::Dual64;
 use rayon::prelude::*;
 
 use super::Trajectory;
-use crate::dynamics::energy::energies;
+use crate::dynamics::energy::energy_rate_dual;
 use crate::dynamics::lagrange::{self, LagrangeConstants};
 use crate::dynamics::{virtual_work, DynamicsError, TaskState};
 use crate::kinematics::inverse::{solve_legs_cos_sin, JointCosSin, WorkingMode};
@@ -72,19 +72,25 @@ pub struct SampleError {
 
 /// Analyses one state at time `t`.
 pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, DynamicsError> {
-    analyse_with(model, &LagrangeConstants::new(model), t, state)
+    let mut sample = Sample::default();
+    analyse_into(model, &LagrangeConstants::new(model), t, state, &mut sample)?;
+    Ok(sample)
 }
 
-/// [`analyse`] with the model's Lagrange constants formed once by the caller.
-fn analyse_with(
+/// [`analyse`] into `out` (left unchanged on error), with the model's Lagrange constants
+/// formed once by the caller.
+fn analyse_into(
     model: &Model,
     consts: &LagrangeConstants,
     t: f64,
     state: &TaskState,
-) -> Result<Sample, DynamicsError> {
-    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode)?;
+    out: &mut Sample,
+) -> Result<(), DynamicsError> {
+    // Borrowed where they lie, not moved out of the results (the state is a few kB).
+    let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode);
+    let ks = ks.as_ref().map_err(Clone::clone)?;
     let motion = ks.motion(&state.x_ddot);
-    let tau_vw = virtual_work::torques(model, &ks, &state.x_ddot)?;
+    let tau_vw = virtual_work::torques(model, ks, &state.x_ddot)?;
     // The mechanism state of the kinematics above, shared with the Lagrange path.
     let coordinate_rates =
         |theta: Vector3<f64>, phi: Vector3<f64>, dep: Vector3<f64>, x: &Vector3<f64>| {
@@ -111,13 +117,11 @@ fn analyse_with(
             &state.x_ddot,
         ),
     };
-    let joints = JointCosSin::of_mode(&solve_legs_cos_sin(model, &ks.pose)?, state.mode);
+    let joints = joint_cos_sin(model, ks, state.mode)?;
     let lag = lagrange::solve_state(model, consts, &mechanism, &joints, state)?;
-    let [q0, q1, q2] = lagrange::generalized(&mechanism);
-    let q: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q0[j], q1[j]));
-    let qd: [Dual64; 12] = std::array::from_fn(|j| Dual64::new(q1[j], q2[j]));
-    let (kinetic, potential) = energies(model, &q, &qd);
-    let energy_rate = kinetic.eps + potential.eps;
+    // The energies differentiated exactly along the motion: independent of both methods.
+    let [q, q_dot, q_ddot] = lagrange::generalized(&mechanism);
+    let energy_rate = energy_rate_dual(model, &q.into(), &q_dot.into(), &q_ddot.into());
     let actuator_power = tau_vw.dot(&motion.theta_dot);
     let o7_dot = mechanism.rate.o7;
     let mut power_residual = actuator_power + model.external_force().dot(&o7_dot) - energy_rate;
@@ -130,7 +134,7 @@ fn analyse_with(
             .sum::<f64>();
     }
     let d = ks.pose;
-    Ok(Sample {
+    *out = Sample {
         t,
         x: [state.x, state.x_dot, state.x_ddot],
         dependent: [
@@ -155,7 +159,31 @@ fn analyse_with(
         power_residual,
         energy_rate,
         singularity: SingularityMeasures::from_constraints(model, &ks.constraints),
-    })
+    };
+    Ok(())
+}
+
+/// The cosines and sines of the joints of `ks` as [`solve_legs_cos_sin`] gives them for its
+/// pose in `mode`: those the maps were computed with when every elbow is regular (the maps of
+/// [`KinematicState::from_task`] then come from that solution, bit for bit), else solved again.
+fn joint_cos_sin(
+    model: &Model,
+    ks: &KinematicState,
+    mode: WorkingMode,
+) -> Result<JointCosSin, KinematicsError> {
+    let c = &ks.cos_sin;
+    // Twice the regularity margin of `from_task` (1e-6): the sines of the angles there differ
+    // from the solver's only in the last bits.
+    let regular = (0..3)
+        .all(|i| (c.sin_phi[i] * c.cos_theta[i] - c.cos_phi[i] * c.sin_theta[i]).abs() >= 2e-6);
+    if regular {
+        Ok(*c)
+    } else {
+        Ok(JointCosSin::of_mode(
+            &solve_legs_cos_sin(model, &ks.pose)?,
+            mode,
+        ))
+    }
 }
 
 /// Samples `trajectory` at `rate_hz` (first and last instants included) in working mode
@@ -178,8 +206,8 @@ pub fn sample_trajectory(
         })?
         .collect();
     let consts = LagrangeConstants::new(model);
-    let sample = |t: f64| {
-        analyse_with(model, &consts, t, &trajectory.state(t, mode))
+    let sample = |t: f64, out: &mut Sample| {
+        analyse_into(model, &consts, t, &trajectory.state(t, mode), out)
             .map_err(|error| SampleError { t, error })
     };
     // Written in place: one allocation, no per-thread buffers to concatenate.
@@ -188,13 +216,11 @@ pub fn sample_trajectory(
         .par_iter_mut()
         .zip(times.par_iter())
         .with_min_len(512)
-        .try_for_each(|(slot, &t)| {
-            *slot = sample(t)?;
-            Ok(())
-        });
+        .try_for_each(|(slot, &t)| sample(t, slot));
     if filled.is_err() {
         // Threads stop at whichever failure they meet first: report the earliest instant.
-        if let Some(e) = times.iter().find_map(|&t| sample(t).err()) {
+        let mut scratch = Sample::default();
+        if let Some(e) = times.iter().find_map(|&t| sample(t, &mut scratch).err()) {
             return Err(e);
         }
     }

@@ -7,7 +7,9 @@ use rrs3::limits::{Limits, SphereAxis};
 use rrs3::model::DEFAULT_MODEL_TOML;
 use rrs3::orientation::psi_of_tilt;
 use rrs3::workspace::capacity::{ray_capacity_below, ray_capacity_stepped, RAY_END};
-use rrs3::workspace::kernel::{tilt_usable_certified, Decision, RayCertificate};
+use rrs3::workspace::kernel::{
+    singular_value_bounds, tilt_usable_certified, Decision, RayCertificate,
+};
 use rrs3::workspace::{heave_range, Evaluator, Thresholds};
 use rrs3::Model;
 
@@ -123,4 +125,44 @@ fn certified_cells_are_usable_when_sampled() {
         cells > 200 && long > 50,
         "{cells} cells, {long} longer than a step"
     );
+}
+
+/// The certificate's singular-value bounds against nalgebra's SVD over seeded random matrices,
+/// ill-conditioned ones (σ3 down to 1e-9 σ1) and ones with two or three equal singular values:
+/// s1 ≥ σ1 and s3 ≤ σ3 (to round-off, 1e-14 σ1), s1 within 16 % of σ1, s3 within a relative
+/// 1e-9 of σ3 where σ3 is clearly the smallest (σ2 ≥ 2 σ3), and never below 0.85 σ3.
+#[test]
+fn singular_value_bounds_bracket_the_svd() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5b0d);
+    let mut tight = 0;
+    for k in 0..20_000 {
+        let mut m = nalgebra::Matrix3::from_fn(|_, _| rng.random_range(-2.0..2.0));
+        let svd = m.svd(true, true);
+        let mut s = svd.singular_values;
+        match k % 4 {
+            1 => s[2] *= 10f64.powi(-(k % 10)),
+            2 => {
+                let v = s[0];
+                s[1] = v;
+                if k % 8 == 2 {
+                    s[2] = v;
+                }
+            }
+            _ => {}
+        }
+        m = svd.u.unwrap() * nalgebra::Matrix3::from_diagonal(&s) * svd.v_t.unwrap();
+        let sv = m.singular_values();
+        let (hi, lo) = (sv.max(), sv.min());
+        let mid = sv.sum() - hi - lo;
+        let (s1, s3) = singular_value_bounds(&m);
+        assert!(s1 >= hi * (1.0 - 1e-14) && s1 <= hi * 1.16, "{s1} vs {sv}");
+        let r = 1e-14 * hi;
+        assert!(s3 <= lo + r, "{s3} vs {sv}");
+        assert!(s3 >= 0.85 * lo - r, "{s3} vs {sv}");
+        if mid >= 2.0 * lo {
+            tight += 1;
+            assert!(s3 >= lo * (1.0 - 1e-9) - r, "{s3} vs {sv}");
+        }
+    }
+    assert!(tight > 5_000, "{tight}");
 }

@@ -13,7 +13,9 @@ use rayon::prelude::*;
 use super::file::{Design, Motion};
 use super::scaling::{scaled_model, scaled_parts};
 use super::sobol;
-use super::tilt::{pose_measures_fast, pose_usable, tilt_capacity_without_limits, AZIMUTHS};
+use super::tilt::{
+    pose_measures_fast, pose_measures_floor, pose_usable, tilt_capacity_without_limits, AZIMUTHS,
+};
 use super::{DesignError, Metric, Parameter, METRIC_COUNT};
 use crate::dynamics::{virtual_work, TaskState};
 use crate::kinematics::inverse::{solve_leg, IkSolution, WorkingMode};
@@ -295,8 +297,10 @@ impl<'a> Evaluator<'a> {
         let mut reachable = true;
         for &(t, x) in &self.check {
             // The fast kernel decides when it is clear of the thresholds by far more than its
-            // round-off; otherwise the reference check (and its error) decides.
-            if let Some((s, p)) = pose_measures_fast(model, x[0], x[1], x[2], mode) {
+            // round-off; otherwise the reference check (and its error) decides. A parallel
+            // measure certainly above the smallest so far is not needed exactly.
+            let floor = min_parallel.max(th.min_parallel + 1e-12);
+            if let Some((s, p)) = pose_measures_floor(model, x[0], x[1], x[2], mode, floor) {
                 if s >= th.min_serial + 1e-12 && p >= th.min_parallel + 1e-12 && ws.is_none() {
                     min_serial = min_serial.min(s);
                     min_parallel = min_parallel.min(p);

@@ -22,10 +22,10 @@ use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
-use crate::workspace::capacity::scan_ray;
 pub use crate::workspace::capacity::RAY_END;
+use crate::workspace::capacity::{scan_ray, COARSE};
 use crate::workspace::kernel::{
-    tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
+    singular_value_bounds, tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
 };
 use crate::workspace::{Thresholds, WorkspaceError};
 
@@ -76,6 +76,35 @@ pub fn pose_measures_fast(
     mode: WorkingMode,
 ) -> Option<(f64, f64)> {
     kernel(model, z, psi_x, psi_y, mode).map(|(serial, a, _)| (serial, inverse_condition(&a)))
+}
+
+/// [`pose_measures_fast`] with the parallel measure p replaced by a lower bound of it, in
+/// [`floor`, p], wherever the bound without trigonometry
+/// ([`singular_value_bounds`]: σ3/σ1 ≥ s3/s1, less a relative 1e-9 for round-off) is at least
+/// `floor` and 1e-3 (where the closed form of p is accurate to far better than that): a
+/// minimum over poses of the second value, once it is below `floor`, is the minimum of p.
+#[inline]
+pub fn pose_measures_floor(
+    model: &Model,
+    z: f64,
+    psi_x: f64,
+    psi_y: f64,
+    mode: WorkingMode,
+    floor: f64,
+) -> Option<(f64, f64)> {
+    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a, _)| {
+        let (s1, s3) = singular_value_bounds(&a);
+        let lower = if s1 > 0.0 {
+            s3 / s1 * (1.0 - 1e-9)
+        } else {
+            0.0
+        };
+        if lower >= floor && lower >= 1e-3 {
+            (serial, lower)
+        } else {
+            (serial, inverse_condition(&a))
+        }
+    })
 }
 
 /// The serial measure, Â = A·diag(1, 1/p, 1/p) and the legs' distances d_i (m) of a pose, or
@@ -245,9 +274,15 @@ pub fn tilt_capacity_without_limits(
     let n = AZIMUTHS;
     let az = |k: usize| -std::f64::consts::PI + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
     let (mut k_min, mut best_t) = (0, f64::INFINITY);
-    for k in 0..n {
+    // Every `COARSE`-th azimuth first, for a small bound early (fewer rays bisected); ties
+    // go to the smaller index, so the minimum and its first azimuth are those of the scan in
+    // index order (a ray returns its exact capacity when that is at most its bound).
+    let order = (0..n)
+        .step_by(COARSE)
+        .chain((0..n).filter(|k| k % COARSE != 0));
+    for k in order {
         let c = ray_capacity_below(model, z, az(k), mode, th, best_t);
-        if c < best_t {
+        if c < best_t || (c == best_t && k < k_min) {
             (k_min, best_t) = (k, c);
         }
     }
@@ -343,6 +378,58 @@ mod tests {
             }
         }
         assert!(compared > 5_000, "{compared}");
+    }
+
+    /// The floored measures against the exact ones over random poses, modes, geometries and
+    /// floors: the serial measure equal, the parallel one equal or in [floor, p] (and ≥ 1e-3),
+    /// both cases met.
+    #[test]
+    fn floored_measures_bound_the_exact_ones() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        let base = Model::default();
+        let (mut exact, mut floored) = (0, 0);
+        for case in 0..20_000 {
+            let g = crate::model::Geometry {
+                base_radius: rng.random_range(0.3..0.8),
+                platform_radius: rng.random_range(0.2..0.7),
+                lower_link_length: rng.random_range(0.4..1.0),
+                upper_link_length: rng.random_range(0.5..1.1),
+            };
+            let model = if case % 4 == 0 {
+                base.clone()
+            } else {
+                Model::new(
+                    9.81,
+                    g,
+                    *base.lower_link(),
+                    *base.upper_link(),
+                    *base.platform(),
+                    None,
+                    None,
+                )
+                .unwrap()
+            };
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let z = rng.random_range(0.2..1.6);
+            let (px, py) = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+            let floor = rng.random_range(0.0..0.4);
+            let want = pose_measures_fast(&model, z, px, py, mode);
+            let got = pose_measures_floor(&model, z, px, py, mode, floor);
+            match (want, got) {
+                (None, None) => {}
+                (Some((s0, p0)), Some((s1, p1))) => {
+                    assert_eq!(s0.to_bits(), s1.to_bits());
+                    if p0.to_bits() == p1.to_bits() {
+                        exact += 1;
+                    } else {
+                        floored += 1;
+                        assert!(p1 >= floor && p1 >= 1e-3 && p1 <= p0, "{p1} {p0} {floor}");
+                    }
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!(exact > 1_000 && floored > 1_000, "{exact} {floored}");
     }
 
     /// The bounded usable test against the measures, on random poses and thresholds.

@@ -38,6 +38,8 @@ pub(crate) const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
 pub const RAY_END: f64 = 89.0 * std::f64::consts::PI / 180.0;
 /// Bisection tolerance of a ray's first unusable tilt (rad).
 pub(crate) const TILT_TOL: f64 = 1e-7;
+/// The azimuths scanned first by the bounded scans (every `COARSE`-th one).
+pub(crate) const COARSE: usize = 16;
 /// Bisection tolerance of the heave range's ends (m).
 pub(crate) const HEAVE_TOL: f64 = 1e-7;
 /// Step of the heave and home scans (m).
@@ -206,24 +208,38 @@ fn scan_azimuths(
     }
     let best = AtomicU64::new(f64::INFINITY.to_bits());
     let mut per_azimuth = vec![(0.0, 0.0); n_azimuth];
-    per_azimuth
-        .par_iter_mut()
-        .with_min_len(8)
-        .enumerate()
-        .for_each(|(k, out)| {
-            let a = az(k);
-            let bound = if bounded {
-                f64::from_bits(best.load(Ordering::Relaxed))
-            } else {
-                f64::INFINITY
-            };
-            let c = ray_capacity_below(ev, z, a, bound);
-            if bounded {
-                // Capacities are ≥ 0, so their bit patterns order as the numbers do.
-                best.fetch_min(c.to_bits(), Ordering::Relaxed);
-            }
-            *out = (a, c);
-        });
+    let ray = |k: usize, out: &mut (f64, f64)| {
+        let a = az(k);
+        let bound = if bounded {
+            f64::from_bits(best.load(Ordering::Relaxed))
+        } else {
+            f64::INFINITY
+        };
+        let c = ray_capacity_below(ev, z, a, bound);
+        if bounded {
+            // Capacities are ≥ 0, so their bit patterns order as the numbers do.
+            best.fetch_min(c.to_bits(), Ordering::Relaxed);
+        }
+        *out = (a, c);
+    };
+    if bounded {
+        // Every `COARSE`-th azimuth first: a bound near the minimum early, so that fewer rays
+        // are bisected (the minimum and its first azimuth do not depend on the order).
+        for pass in [true, false] {
+            per_azimuth
+                .par_iter_mut()
+                .with_min_len(8)
+                .enumerate()
+                .filter(|(k, _)| (k % COARSE == 0) == pass)
+                .for_each(|(k, out)| ray(k, out));
+        }
+    } else {
+        per_azimuth
+            .par_iter_mut()
+            .with_min_len(8)
+            .enumerate()
+            .for_each(|(k, out)| ray(k, out));
+    }
     Ok(refine(ev, z, n_azimuth, per_azimuth))
 }
 

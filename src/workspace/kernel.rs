@@ -268,7 +268,10 @@ pub const CERT_MARGIN: f64 = 2.0 * MARGIN;
 /// Along the ray the platform turns about the fixed horizontal axis k = (−sin a, cos a, 0):
 /// R(t) = exp(t [k]×), so its angular velocity is k (|k| = 1), and O7(t) =
 /// (−½ p (1 − cos t) cos 2a, ½ p (1 − cos t) sin 2a, z) moves at ½ p sin t. For a cell
-/// [t0, t1] (t1 < 90°, σ = sin t1, γ = cos t1) every bound below holds for all its tilts:
+/// [t0, t1] = [t0, t0 + H] (t1 < 90°) with σ ≥ sin t1 and 0 < γ ≤ cos t1, taken from
+/// sin t0 and cos t0 without trigonometry (sin H ≤ H, 1 − H²/2 ≤ cos H ≤ 1 give
+/// σ := min(1, sin t0 + H cos t0), γ := cos t0 (1 − H²/2) − H sin t0), every bound below
+/// holds for all its tilts (each grows with σ and falls with γ):
 ///
 /// 1. **Reach and serial.** |dS_i/dt| ≤ |dO7/dt| + |k × R s_i⁰| ≤ p (1 + ½ σ) =: v ≤ 1.5 p,
 ///    so d_i = |S_i − B_i| (a distance in the leg plane) moves at most v. The elbow sine
@@ -299,8 +302,12 @@ pub const CERT_MARGIN: f64 = 2.0 * MARGIN;
 ///
 /// The certified length is the longer of min(H, h_p(H)) for the cells H = min(h_d, 0.2 rad,
 /// 89° − t0) and H' = min(H, 2 min(H, h_p(H))), times (1 − 1e-9); 0 where a bound is not
-/// positive (σ1, σ3 from the closed form of the kernel: round-off ≈ 1e-15, far below the
-/// margin).
+/// positive. σ1 and σ3 of Â at t0 enter as bounds without trigonometry: with λ1 ≥ λ2 ≥ λ3 the
+/// eigenvalues of G = ÂᵀÂ, mean q and ∑(λ_k − q)² = 6 r², λ1 ≤ q + 2r; λ3 is the smallest
+/// root of det(λI − G) = λ³ − c2 λ² + c1 λ − c0 (c2 = tr G, c1 = ‖cof Â‖_F², c0 = det² Â),
+/// concave and increasing on [0, λ3], so Newton's iterates from 0 (the first is c0/c1) rise
+/// towards λ3 from below; the fifth of them, less a relative 1e-12, bounds λ3 from below
+/// (round-off ≈ 1e-15 σ1, far below the margin).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RayCertificate {
     p: f64,
@@ -310,6 +317,9 @@ pub struct RayCertificate {
     d_hi: f64,
     s_c: f64,
     parallel: f64,
+    /// 1/(2 l1 l2) (1/m²) and 1/l2 (1/m).
+    inv_2l1l2: f64,
+    inv_l2: f64,
 }
 
 impl RayCertificate {
@@ -334,42 +344,47 @@ impl RayCertificate {
             d_hi,
             s_c,
             parallel: th.min_parallel + CERT_MARGIN,
+            inv_2l1l2: 1.0 / (2.0 * l1 * l2),
+            inv_l2: 1.0 / l2,
         })
     }
 
-    /// The elbow sine of a leg at distance d (m), with a relative 1e-12 taken off for
-    /// round-off.
+    /// (2 l1 l2 sin β)² of a leg at distance d (m), the IK discriminant, clamped at 0 (NaN
+    /// too): the elbow sine is its square root over 2 l1 l2.
     #[inline]
-    fn elbow_sine(&self, d: f64) -> f64 {
+    fn disc(&self, d: f64) -> f64 {
         let (l1, l2) = (self.l1, self.l2);
-        let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
-        disc.max(0.0).sqrt() / (2.0 * l1 * l2) * (1.0 - 1e-12)
+        ((l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d)).max(0.0)
     }
 
-    /// min(H, h_p(H)) of the cell [t0, t0 + H] (type documentation).
-    fn cell(&self, t0: f64, big_h: f64, d: &[f64; 3], s1: f64, s3: f64) -> f64 {
-        let t1 = t0 + big_h;
-        let (sg, gm) = t1.sin_cos();
+    /// min(H, h_p(H)) of the cell [t0, t0 + H], (sin t0, cos t0) = `(st, ct)` (type
+    /// documentation).
+    fn cell(&self, (st, ct): (f64, f64), big_h: f64, d: &[f64; 3], s1: f64, s3: f64) -> f64 {
+        // σ ≥ sin(t0 + H) and γ ≤ cos(t0 + H), with a relative 1e-12 for round-off.
+        let sg = ((st + big_h * ct) * (1.0 + 1e-12)).min(1.0);
+        let gm = (ct * (1.0 - 0.5 * big_h * big_h) - big_h * st) * (1.0 - 1e-12) - 1e-300;
         if gm.is_nan() || gm <= 0.0 {
             return 0.0;
         }
         let v = self.p * (1.0 + 0.5 * sg);
-        let kmin = 1.0 + gm;
+        // 1/k_min and P = 1/γ; the products below round like the quotients (≈ 1e-16).
+        let inv_k = 1.0 / (1.0 + gm);
         let big_p = 1.0 / gm;
-        let sx = (sg / gm).min(1.0);
-        let cx = sg / kmin;
-        let cx_dot = 1.0 / kmin + sg * sg / (kmin * kmin);
-        let cy = sx / kmin;
-        let cy_dot = big_p / kmin + sx * sg / (kmin * kmin);
+        let sx = (sg * big_p).min(1.0);
+        let cx = sg * inv_k;
+        let cx_dot = inv_k + cx * cx;
+        let cy = sx * inv_k;
+        let cy_dot = big_p * inv_k + cy * cx;
         let (om_x, om_x_dot) = (1.0 + cx, cx + cx_dot);
         let (om_y, om_y_dot) = (1.0 + cy, big_p + cy + cy_dot);
         const K: f64 = 2.414_213_562_373_095 * (1.0 + 1e-12);
+        let vh = v * big_h;
         let mut l2sum = 0.0;
         for &di in d {
-            let lo = self.elbow_sine(di - v * big_h);
-            let hi = self.elbow_sine(di + v * big_h);
-            let s = lo.min(hi).max(self.s_c);
-            let e = v * (1.0 + 1.0 / s) / self.l2;
+            // The smaller elbow sine of the interval's ends (the square root is monotone).
+            let disc = self.disc(di - vh).min(self.disc(di + vh));
+            let s = (disc.sqrt() * self.inv_2l1l2 * (1.0 - 1e-12)).max(self.s_c);
+            let e = v * (1.0 + 1.0 / s) * self.inv_l2;
             let b1 = K * (e * om_x + om_x_dot + om_x);
             let b2 = K * (e * om_y + om_y_dot + om_y);
             l2sum += e * e + b1 * b1 + b2 * b2;
@@ -380,9 +395,9 @@ impl RayCertificate {
     }
 
     /// The certified length h (rad) of the cell [t0, t0 + h] from the legs' distances `d` (m)
-    /// and Â of the kernel at tilt t0 (rad) (type documentation).
+    /// and Â of the kernel at tilt t0 (rad), (sin t0, cos t0) = `sc` (type documentation).
     #[must_use]
-    pub fn length(&self, t0: f64, d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
+    pub fn length(&self, t0: f64, sc: (f64, f64), d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
         let room = d
             .iter()
             .map(|&di| (di - self.d_lo).min(self.d_hi - di))
@@ -395,11 +410,11 @@ impl RayCertificate {
         if big_h.is_nan() || big_h <= 0.0 {
             return 0.0;
         }
-        let (s1, s3) = extreme_singular_values(a_hat);
-        let first = self.cell(t0, big_h, d, s1, s3);
+        let (s1, s3) = singular_value_bounds(a_hat);
+        let first = self.cell(sc, big_h, d, s1, s3);
         let mut h = first;
         if first < big_h && first > 0.0 {
-            h = h.max(self.cell(t0, big_h.min(2.0 * first), d, s1, s3));
+            h = h.max(self.cell(sc, big_h.min(2.0 * first), d, s1, s3));
         }
         let h = h * (1.0 - 1e-9);
         if h > 0.0 {
@@ -408,6 +423,44 @@ impl RayCertificate {
             0.0
         }
     }
+}
+
+/// (s1, s3) with s1 ≥ σ1 and s3 ≤ σ3 (up to round-off ≈ 1e-15 σ1), bounds of the
+/// largest and smallest singular values of a 3×3 matrix without trigonometry (the bounds of
+/// [`RayCertificate`]'s documentation); (0, 0) where they are not finite or the matrix is
+/// zero.
+#[inline]
+#[must_use]
+pub fn singular_value_bounds(m: &Matrix3<f64>) -> (f64, f64) {
+    let g = m.transpose() * m;
+    let q = g.trace() / 3.0;
+    let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
+    let dev =
+        (g[(0, 0)] - q).powi(2) + (g[(1, 1)] - q).powi(2) + (g[(2, 2)] - q).powi(2) + 2.0 * off;
+    let lam1 = (q + 2.0 * (dev / 6.0).sqrt()) * (1.0 + 1e-12);
+    // Cofactors of m: the rows of its adjugate's transpose are cross products of its rows.
+    let (r0, r1, r2) = (m.row(0), m.row(1), m.row(2));
+    let (x0, x1, x2) = (r1.cross(&r2), r2.cross(&r0), r0.cross(&r1));
+    let det = r0.dot(&x0);
+    let c0 = det * det;
+    let c1 = x0.norm_squared() + x1.norm_squared() + x2.norm_squared();
+    let c2 = 3.0 * q;
+    if !(lam1.is_finite() && c1.is_finite() && c0.is_finite()) || q <= 0.0 {
+        return (0.0, 0.0);
+    }
+    if c1 <= 0.0 {
+        return (lam1.sqrt(), 0.0);
+    }
+    let mut lam3 = c0 / c1;
+    for _ in 0..4 {
+        let p = ((lam3 - c2) * lam3 + c1) * lam3 - c0;
+        let dp = (3.0 * lam3 - 2.0 * c2) * lam3 + c1;
+        if !(dp > 0.0 && p < 0.0) {
+            break;
+        }
+        lam3 -= p / dp;
+    }
+    (lam1.sqrt(), (lam3 * (1.0 - 1e-12)).max(0.0).sqrt())
 }
 
 /// (σ1, σ3), the largest and smallest singular values of a 3×3 matrix, by the closed form of
@@ -455,13 +508,14 @@ pub fn tilt_usable_certified(
     th: &Thresholds,
     cert: &RayCertificate,
 ) -> (Decision, f64) {
-    match tilt_kernel_with_reach(model, z, t.sin_cos(), azimuth, mode) {
+    let sc = t.sin_cos();
+    match tilt_kernel_with_reach(model, z, sc, azimuth, mode) {
         None => (Decision::Undecided, 0.0),
         Some((k, d)) => {
             let dec = decide(&k, th);
             match (dec, k) {
                 (Decision::Usable, Kernel::Measures { a_hat, .. }) => {
-                    (dec, cert.length(t, &d, &a_hat))
+                    (dec, cert.length(t, sc, &d, &a_hat))
                 }
                 _ => (dec, 0.0),
             }

@@ -120,7 +120,7 @@ use crate::kinematics::inverse::{wrap_angle, WorkingMode};
 use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
-use crate::state::JointConfiguration;
+use crate::state::{JointConfiguration, LegMode, LEG_SINGULAR_TOL};
 
 /// The most assembly modes a θ can have: the degree of the elimination polynomial.
 pub const MAX_ASSEMBLY_MODES: usize = 16;
@@ -1266,7 +1266,12 @@ fn solve(
     Ok(assemble(&legs, &found, theta))
 }
 
-/// Builds the reported solutions from the refined (c_i, s_i), sorted.
+/// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
+/// ψx, ψy, ψz ascending (a stable insertion sort of indices; each solution is written once).
+/// Each leg's mode and serial-singularity flag come from its elbow sine
+/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
+/// ([`elbow_sines`]): the test of [`JointConfiguration::from_angles`] without its two sines
+/// per leg (the tests compare the two on every solution).
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
@@ -1279,45 +1284,52 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         let v = w.cross(&u);
         let rotation = Matrix3::from_columns(&[u, v, w]);
         let phi = [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])));
+        let sines = elbow_sines(&legs.cs_theta, cs);
+        let joints = JointConfiguration::solved(
+            WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
+            *theta,
+            phi,
+            sines.map(|e| e.abs() < LEG_SINGULAR_TOL),
+        );
         FkSolution {
             pose: Pose::from_placement(model, o7, rotation),
-            joints: JointConfiguration::from_angles(*theta, phi),
+            joints,
             residual: found.residual[m],
-            mode: mode_of(&legs.cs_theta, cs),
+            mode: WorkingMode::of_elbow_sines(sines),
             multiplicity: found.multiplicity[m],
             singular: found.singular[m],
         }
     };
+    let n = found.len;
     let first = build(0);
-    let mut out = FkSolutions {
-        items: std::array::from_fn(|m| {
-            if m > 0 && m < found.len {
-                build(m)
-            } else {
-                first
-            }
-        }),
-        len: found.len,
+    let mut built = [first; MAX_ASSEMBLY_MODES];
+    for (m, slot) in built.iter_mut().enumerate().take(n).skip(1) {
+        *slot = build(m);
+    }
+    let key = |m: usize| {
+        let s = &built[m];
+        (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z)
     };
-    let key = |s: &FkSolution| (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z);
-    let items = &mut out.items[..out.len];
-    // Insertion sort: at most 16 items, and no allocation.
-    for i in 1..items.len() {
+    let mut order: [usize; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m);
+    for i in 1..n {
         let mut j = i;
-        while j > 0 && cmp_key(key(&items[j]), key(&items[j - 1])) == std::cmp::Ordering::Less {
-            items.swap(j, j - 1);
+        while j > 0 && cmp_key(key(order[j]), key(order[j - 1])) == std::cmp::Ordering::Less {
+            order.swap(j, j - 1);
             j -= 1;
         }
     }
-    out
+    let mut items = [first; MAX_ASSEMBLY_MODES];
+    for (slot, &m) in items.iter_mut().zip(&order).take(n) {
+        *slot = built[m];
+    }
+    FkSolutions { items, len: n }
 }
 
-/// [`WorkingMode::of`] from unit vectors: leg i is elbow-out when
-/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i < 0, elbow-in when > 0 (SPEC §3.1).
-fn mode_of(cs_theta: &[[f64; 2]; 3], cs_phi: &[[f64; 2]; 3]) -> Option<WorkingMode> {
-    WorkingMode::of_elbow_sines(std::array::from_fn(|i| {
-        cs_phi[i][1] * cs_theta[i][0] - cs_phi[i][0] * cs_theta[i][1]
-    }))
+/// The elbow sines sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i from unit vectors: leg i
+/// is elbow-out when negative, elbow-in when positive (SPEC §3.1).
+#[inline]
+fn elbow_sines(cs_theta: &[[f64; 2]; 3], cs_phi: &[[f64; 2]; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| cs_phi[i][1] * cs_theta[i][0] - cs_phi[i][0] * cs_theta[i][1])
 }
 
 fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Ordering {

@@ -515,9 +515,13 @@ struct Domain<'a> {
 /// The sign bits of 17 values as a mask (bit i set when x_i has its sign bit set).
 #[inline]
 fn sign_mask(x: &[f64; MAX_DEGREE + 1]) -> u32 {
-    x.iter()
-        .enumerate()
-        .fold(0u32, |m, (i, v)| m | (u32::from(v.is_sign_negative()) << i))
+    // Four lanes at a time (one movmskpd per two), the last value alone.
+    let quad = |k: usize| wide::f64x4::from([x[k], x[k + 1], x[k + 2], x[k + 3]]).to_bitmask();
+    quad(0)
+        | quad(4) << 4
+        | quad(8) << 8
+        | quad(12) << 12
+        | u32::from(x[16].is_sign_negative()) << 16
 }
 
 /// V: the sign changes of (b_0, …, b_n), a zero counting with the sign of its sign bit.

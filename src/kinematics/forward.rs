@@ -1270,8 +1270,9 @@ fn solve(
 /// ψx, ψy, ψz ascending (a stable insertion sort of indices; each solution is written once).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
-/// ([`elbow_sines`]): the test of [`JointConfiguration::from_angles`] without its two sines
-/// per leg (the tests compare the two on every solution).
+/// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
+/// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
+/// tests compare the two on every solution).
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
@@ -1285,12 +1286,19 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         let rotation = Matrix3::from_columns(&[u, v, w]);
         let phi = [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])));
         let sines = elbow_sines(&legs.cs_theta, cs);
-        let joints = JointConfiguration::solved(
-            WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
-            *theta,
-            phi,
-            sines.map(|e| e.abs() < LEG_SINGULAR_TOL),
-        );
+        // Away from a serial singularity (every |sine| ≥ 2·LEG_SINGULAR_TOL) the signs and the
+        // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14);
+        // closer, `from_angles` decides, so that an exactly folded leg gets its label.
+        let joints = if sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL) {
+            JointConfiguration::solved(
+                WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
+                *theta,
+                phi,
+                [false; 3],
+            )
+        } else {
+            JointConfiguration::from_angles(*theta, phi)
+        };
         FkSolution {
             pose: Pose::from_placement(model, o7, rotation),
             joints,

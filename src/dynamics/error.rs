@@ -313,7 +313,8 @@ mod tests {
             let DynamicsError::Singular { kind: k, cause: c } = e else {
                 unreachable!()
             };
-            assert_eq!((k, c), (kind, cause));
+            // Debug strings, so that a NaN ratio equals itself.
+            assert_eq!((k, format!("{c:?}")), (kind, format!("{cause:?}")));
         }
     }
 

@@ -161,7 +161,7 @@ fn shared_state(ks: &KinematicState, s: &TaskState) -> MechanismState {
         };
     MechanismState {
         pose: ks.pose,
-        joints: ks.joints,
+        joints: ks.joints(),
         rate: rates(m.theta_dot, m.phi_dot, m.dependent_dot, s.x_dot),
         acceleration: rates(m.theta_ddot, m.phi_ddot, m.dependent_ddot, s.x_ddot),
     }

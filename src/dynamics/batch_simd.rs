@@ -479,7 +479,7 @@ fn virtual_work_lanes_avx2(
     lanes: &VirtualWorkLanes,
     model: &Model,
     states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     virtual_work_lanes_portable(lanes, model, states, out);
 }
@@ -490,7 +490,7 @@ pub(crate) fn virtual_work_lanes_portable(
     lanes: &VirtualWorkLanes,
     model: &Model,
     states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, KinematicsError>],
+    out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
     assert_eq!(states.len(), out.len(), "one result per state");
     let mut s4 = states.chunks_exact(4);

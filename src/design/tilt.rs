@@ -328,6 +328,27 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// A model of random geometry (radii 0.3–0.8 and 0.2–0.7 m, links 0.4–1.0 and
+    /// 0.5–1.1 m) with the bodies of `base`.
+    fn random_model(rng: &mut rand_chacha::ChaCha8Rng, base: &Model) -> Model {
+        let g = crate::model::Geometry {
+            base_radius: rng.random_range(0.3..0.8),
+            platform_radius: rng.random_range(0.2..0.7),
+            lower_link_length: rng.random_range(0.4..1.0),
+            upper_link_length: rng.random_range(0.5..1.1),
+        };
+        Model::new(
+            9.81,
+            g,
+            *base.lower_link(),
+            *base.upper_link(),
+            *base.platform(),
+            None,
+            None,
+        )
+        .unwrap()
+    }
+
     /// The fast measures against `solve_leg` + `singularity_measures`, over random poses,
     /// modes and geometries.
     #[test]
@@ -339,22 +360,7 @@ mod tests {
             let model = if case % 4 == 0 {
                 base.clone()
             } else {
-                let g = crate::model::Geometry {
-                    base_radius: rng.random_range(0.3..0.8),
-                    platform_radius: rng.random_range(0.2..0.7),
-                    lower_link_length: rng.random_range(0.4..1.0),
-                    upper_link_length: rng.random_range(0.5..1.1),
-                };
-                Model::new(
-                    9.81,
-                    g,
-                    *base.lower_link(),
-                    *base.upper_link(),
-                    *base.platform(),
-                    None,
-                    None,
-                )
-                .unwrap()
+                random_model(&mut rng, &base)
             };
             let mode = WorkingMode::from_index(rng.random_range(0..8));
             let z = rng.random_range(0.2..1.6);
@@ -389,25 +395,10 @@ mod tests {
         let base = Model::default();
         let (mut exact, mut floored) = (0, 0);
         for case in 0..20_000 {
-            let g = crate::model::Geometry {
-                base_radius: rng.random_range(0.3..0.8),
-                platform_radius: rng.random_range(0.2..0.7),
-                lower_link_length: rng.random_range(0.4..1.0),
-                upper_link_length: rng.random_range(0.5..1.1),
-            };
             let model = if case % 4 == 0 {
                 base.clone()
             } else {
-                Model::new(
-                    9.81,
-                    g,
-                    *base.lower_link(),
-                    *base.upper_link(),
-                    *base.platform(),
-                    None,
-                    None,
-                )
-                .unwrap()
+                random_model(&mut rng, &base)
             };
             let mode = WorkingMode::from_index(rng.random_range(0..8));
             let z = rng.random_range(0.2..1.6);

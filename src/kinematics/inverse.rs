@@ -489,17 +489,23 @@ pub struct JointCosSin {
 }
 
 impl JointCosSin {
-    /// The mode `mode` of three solved legs.
-    #[inline]
-    pub fn of_mode(legs: &[LegCosSin; 3], mode: WorkingMode) -> JointCosSin {
-        let mut out = JointCosSin {
+    /// Zero cosines and sines with the mode and leg flags given: the start of a fill.
+    #[inline(always)]
+    pub(crate) const fn unset(mode: WorkingMode, leg_singular: [bool; 3]) -> JointCosSin {
+        JointCosSin {
             mode,
             cos_theta: [0.0; 3],
             sin_theta: [0.0; 3],
             cos_phi: [0.0; 3],
             sin_phi: [0.0; 3],
-            leg_singular: [false; 3],
-        };
+            leg_singular,
+        }
+    }
+
+    /// The mode `mode` of three solved legs.
+    #[inline]
+    pub fn of_mode(legs: &[LegCosSin; 3], mode: WorkingMode) -> JointCosSin {
+        let mut out = JointCosSin::unset(mode, [false; 3]);
         for (i, leg) in legs.iter().enumerate() {
             (
                 out.cos_theta[i],
@@ -525,21 +531,14 @@ impl JointCosSin {
 }
 
 /// The cosines and sines of the one solution of `mode`, solving each leg for that solution
-/// only; `None` when some leg is not decided by the algebra ([`LegPlane::algebraic`]: out of
+/// only; `None` when some leg is not decided by the algebra ([`LegPlane::decides`]: out of
 /// reach or within round-off of its edge), where [`inverse_kinematics`] decides. Otherwise equal
 /// bit for bit to `inverse_kinematics(model, pose)?.cos_sin(mode)` (the same [`LegPlane`]
 /// arithmetic).
 #[inline(always)]
 pub(crate) fn mode_cos_sin(model: &Model, pose: &Pose, mode: WorkingMode) -> Option<JointCosSin> {
     let s = pose.sphere_centres();
-    let mut out = JointCosSin {
-        mode,
-        cos_theta: [0.0; 3],
-        sin_theta: [0.0; 3],
-        cos_phi: [0.0; 3],
-        sin_phi: [0.0; 3],
-        leg_singular: [false; 3],
-    };
+    let mut out = JointCosSin::unset(mode, [false; 3]);
     for (i, s_i) in s.iter().enumerate() {
         let leg = LegPlane::of_sphere(model, i, s_i);
         if !leg.decides() {
@@ -683,14 +682,7 @@ pub fn inverse_kinematics_cos_sin(
             singular[i] = leg.singular();
         }
     }
-    let mut out = [JointCosSin {
-        mode: WorkingMode::OOO,
-        cos_theta: [0.0; 3],
-        sin_theta: [0.0; 3],
-        cos_phi: [0.0; 3],
-        sin_phi: [0.0; 3],
-        leg_singular: singular,
-    }; 8];
+    let mut out = [JointCosSin::unset(WorkingMode::OOO, singular); 8];
     for (k, o) in out.iter_mut().enumerate() {
         o.mode = WorkingMode::from_index(k);
         for (i, pair) in pairs.iter().enumerate() {

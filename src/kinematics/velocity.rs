@@ -494,14 +494,7 @@ fn compute_from_angles(
     x_dot: &Vector3<f64>,
 ) -> KinematicState {
     let frame = PlatformFrame::new(model, pose);
-    let mut cos_sin = JointCosSin {
-        mode: joints.mode,
-        cos_theta: [0.0; 3],
-        sin_theta: [0.0; 3],
-        cos_phi: [0.0; 3],
-        sin_phi: [0.0; 3],
-        leg_singular: joints.leg_singular,
-    };
+    let mut cos_sin = JointCosSin::unset(joints.mode, joints.leg_singular);
     for i in 0..3 {
         (cos_sin.sin_theta[i], cos_sin.cos_theta[i]) = joints.theta[i].sin_cos();
         (cos_sin.sin_phi[i], cos_sin.cos_phi[i]) = joints.phi[i].sin_cos();

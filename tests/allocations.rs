@@ -51,15 +51,20 @@ fn allocations<R>(f: impl FnOnce() -> R) -> usize {
     ALLOCATIONS.with(Cell::get) - before
 }
 
-#[test]
-fn hot_paths_allocate_nothing() {
-    let model = Model::default();
-    let state = TaskState {
+/// The worked-example pose in motion (mode ooo) that every hot path here runs at.
+fn moving_state() -> TaskState {
+    TaskState {
         x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
         x_dot: Vector3::new(0.1, 0.35, -0.17),
         x_ddot: Vector3::new(0.5, -0.87, 1.4),
         mode: WorkingMode::OOO,
-    };
+    }
+}
+
+#[test]
+fn hot_paths_allocate_nothing() {
+    let model = Model::default();
+    let state = moving_state();
     let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
     let theta = inverse_kinematics(&model, &pose).unwrap().get(0).theta;
     let trajectory = rrs3::trajectory::Trajectory::default();
@@ -237,12 +242,7 @@ fn workspace_pose_checks_allocate_nothing() {
 fn kinematics_kernels_allocate_nothing() {
     use rrs3::kinematics::inverse::inverse_kinematics_mode;
     let model = Model::default();
-    let state = TaskState {
-        x: Vector3::new(0.9, (-10f64).to_radians(), 15f64.to_radians()),
-        x_dot: Vector3::new(0.1, 0.35, -0.17),
-        x_ddot: Vector3::new(0.5, -0.87, 1.4),
-        mode: WorkingMode::OOO,
-    };
+    let state = moving_state();
     let pose = Pose::new(&model, state.x.x, state.x.y, state.x.z).unwrap();
     let ik = inverse_kinematics(&model, &pose).unwrap();
     let joints = ik.get(0);

@@ -21,6 +21,27 @@ pub use crate::model::{
 };
 use crate::model::{Model, LEG_DIRECTIONS};
 
+/// (sin x, cos x), the bits of `x.sin_cos()`, with one argument reduction where the C library
+/// has `sincos` (glibc: the same kernels as its `sin` and `cos`, which `f64::sin_cos` calls).
+#[inline]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn sincos(x: f64, sin: *mut f64, cos: *mut f64);
+        }
+        let (mut s, mut c) = (0.0, 0.0);
+        // SAFETY: glibc's `sincos` (in libm, which std links on this target) reads x and writes
+        // one f64 through each pointer; both point to live, aligned locals.
+        unsafe { sincos(x, &mut s, &mut c) };
+        (s, c)
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        x.sin_cos()
+    }
+}
+
 /// A full platform pose satisfying the constraints of SPEC §2.2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
@@ -42,6 +63,7 @@ pub struct Pose {
 
 impl Pose {
     /// The pose of task coordinates x = (O7z, ψx, ψy) (m, rad, rad) on `model`.
+    #[inline]
     pub fn new(model: &Model, z: f64, psi_x: f64, psi_y: f64) -> Result<Pose, KinematicsError> {
         for (name, value) in [("z", z), ("psi_x", psi_x), ("psi_y", psi_y)] {
             if !value.is_finite() {
@@ -49,7 +71,7 @@ impl Pose {
             }
         }
         // One sine–cosine pair per angle (`cos` gives the bits of `sin_cos`'s cosine).
-        let (x, y) = (psi_x.sin_cos(), psi_y.sin_cos());
+        let (x, y) = (sin_cos(psi_x), sin_cos(psi_y));
         let sum = x.1 + y.1;
         if sum <= 1e-9 {
             return Err(KinematicsError::TiltOutOfRange { sum });
@@ -128,6 +150,7 @@ impl Pose {
     }
 
     /// The sphere centres S_i = O7 + R·(p cos α_i, p sin α_i, 0) in the base frame (m).
+    #[inline]
     pub fn sphere_centres(&self) -> [Vector3<f64>; 3] {
         std::array::from_fn(|i| {
             let (c, s) = LEG_DIRECTIONS[i];
@@ -188,6 +211,24 @@ mod tests {
             let scale = [1e-9, 1e-3, 0.1, 1.0, 3.2][k % 5];
             let psi = (2.0 * u - 1.0) * scale;
             assert_eq!(psi.cos().to_bits(), psi.sin_cos().1.to_bits(), "{psi}");
+            let (s, c) = sin_cos(psi);
+            assert_eq!(s.to_bits(), psi.sin().to_bits(), "{psi}");
+            assert_eq!(c.to_bits(), psi.cos().to_bits(), "{psi}");
+        }
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            f64::MIN_POSITIVE,
+            1e300,
+            -7.5e5,
+            std::f64::consts::PI,
+        ] {
+            let (s, c) = sin_cos(x);
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (x.sin().to_bits(), x.cos().to_bits())
+            );
         }
         let m = Model::default();
         let (a, b) = (0.3f64, -1.1f64);

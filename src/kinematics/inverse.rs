@@ -73,6 +73,40 @@ fn wrap_near(a: f64) -> f64 {
     }
 }
 
+/// θ and φ (rad, in (−π, π]) of the solution σ = −1 (elbow-out) or +1 (elbow-in) of a leg
+/// with links l1, l2 (m) whose sphere centre has leg-plane coordinates (ρ, z) (m), inside the
+/// reach: the arithmetic of [`solve_leg`], three atan2.
+///
+/// Vector form of θ = γ ∓ δ (one atan2 per angle, no other trigonometry): cos γ = A/R = −ρ/d,
+/// sin γ = B/R = z/d, cos δ = −C/R, sin δ = √(1 − cos²δ) ≥ 0, and
+/// cos θ = cos γ cos δ − σ sin γ sin δ, sin θ = sin γ cos δ + σ cos γ sin δ; φ = θ + σβ with the
+/// elbow angle β ∈ [0, π] of the triangle l1, l2, d.
+#[inline]
+fn reference_pair(l1: f64, l2: f64, rho: f64, z: f64, sigma: f64) -> (f64, f64) {
+    let a = -2.0 * l1 * rho;
+    let b = 2.0 * l1 * z;
+    let c = rho * rho + z * z + l1 * l1 - l2 * l2;
+    let d = (rho * rho + z * z).sqrt();
+    let r = 2.0 * l1 * d;
+    let (cos_g, sin_g) = (a / r, b / r);
+    let cos_d = (-c / r).clamp(-1.0, 1.0);
+    // R² − C² factored like Heron's formula, (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d),
+    // keeps sin δ accurate near a stretched or folded leg, where 1 − cos²δ cancels.
+    let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+    let sin_d = disc.max(0.0).sqrt() / r;
+    // The elbow angle β = |φ − θ| ∈ [0, π] is the same for both solutions (the triangle of
+    // sides l1, l2, d): cos β = (d² − l1² − l2²)/(2 l1 l2) and, from Heron's formula for its
+    // area, sin β = √disc / (2 l1 l2). Elbow-out has φ = θ − β (sin(φ − θ) < 0), elbow-in
+    // φ = θ + β.
+    let sin_b = disc.max(0.0).sqrt() / (2.0 * l1 * l2);
+    let cos_b = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    let beta = sin_b.atan2(cos_b);
+    let ct = cos_g * cos_d - sigma * sin_g * sin_d;
+    let st = sin_g * cos_d + sigma * cos_g * sin_d;
+    let t = st.atan2(ct);
+    (wrap_near(t), wrap_near(t + sigma * beta))
+}
+
 /// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame).
 pub fn solve_leg(
     model: &Model,
@@ -81,9 +115,6 @@ pub fn solve_leg(
 ) -> Result<LegSolutions, KinematicsError> {
     let (rho, z) = leg_plane_coordinates(model, leg, s);
     let (l1, l2) = (model.l1(), model.l2());
-    let a = -2.0 * l1 * rho;
-    let b = 2.0 * l1 * z;
-    let c = rho * rho + z * z + l1 * l1 - l2 * l2;
     // Lengths of a few metres: no overflow, so plain square roots (hypot is several times
     // slower).
     let d = (rho * rho + z * z).sqrt();
@@ -108,31 +139,14 @@ pub fn solve_leg(
             too_far,
         });
     }
-    // Vector form of θ = γ ∓ δ (one atan2 per angle, no other trigonometry):
-    // cos γ = A/R = −ρ/d, sin γ = B/R = z/d, cos δ = −C/R, sin δ = √(1 − cos²δ) ≥ 0, and
-    // cos θ = cos γ cos δ − σ sin γ sin δ, sin θ = sin γ cos δ + σ cos γ sin δ, σ = ∓1.
-    let (cos_g, sin_g) = (a / r, b / r);
-    let cos_d = (-c / r).clamp(-1.0, 1.0);
-    // R² − C² factored like Heron's formula, (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d),
-    // keeps sin δ accurate near a stretched or folded leg, where 1 − cos²δ cancels.
-    let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
-    let sin_d = disc.max(0.0).sqrt() / r;
-    // The elbow angle β = |φ − θ| ∈ [0, π] is the same for both solutions (the triangle of
-    // sides l1, l2, d): cos β = (d² − l1² − l2²)/(2 l1 l2) and, from Heron's formula for its
-    // area, sin β = √disc / (2 l1 l2). Elbow-out has φ = θ − β (sin(φ − θ) < 0), elbow-in
-    // φ = θ + β.
-    let sin_b = disc.max(0.0).sqrt() / (2.0 * l1 * l2);
-    let cos_b = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-    let beta = sin_b.atan2(cos_b);
     let mut theta = [0.0; 2];
     let mut phi = [0.0; 2];
     for (k, sigma) in [(0, -1.0), (1, 1.0)] {
-        let ct = cos_g * cos_d - sigma * sin_g * sin_d;
-        let st = sin_g * cos_d + sigma * cos_g * sin_d;
-        let t = st.atan2(ct);
-        theta[k] = wrap_near(t);
-        phi[k] = wrap_near(t + sigma * beta);
+        (theta[k], phi[k]) = reference_pair(l1, l2, rho, z, sigma);
     }
+    // The elbow sine as `reference_pair` forms it (sin β below).
+    let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
+    let sin_b = disc.max(0.0).sqrt() / (2.0 * l1 * l2);
     let elbow_sine = sin_b.min(1.0);
     Ok(LegSolutions {
         theta,
@@ -141,8 +155,8 @@ pub fn solve_leg(
     })
 }
 
-/// Both solutions of one leg as cosines and sines of θ and φ, with no trigonometric function
-/// and two square roots, d and √Δ (see [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
+/// Both solutions of one leg as cosines and sines of θ and φ, with no trigonometric function,
+/// two square roots (d and √Δ) and two divisions (see [`solve_leg_cos_sin`]). Index 0 is elbow-out, 1 elbow-in, as
 /// in [`LegSolutions`]. The angles themselves are formed on demand by [`LegCosSin::angles`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct LegCosSin {
@@ -161,13 +175,12 @@ pub struct LegCosSin {
 }
 
 /// The inputs of the angles of a [`LegCosSin`], so that they are the angles of [`solve_leg`]
-/// bit for bit: the same atan2 of the same numbers.
+/// bit for bit: the same arithmetic on the same numbers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum AngleSource {
-    /// Solved by the algebra: θ = atan2(sin θ, cos θ) and φ = θ ∓ β (elbow-out, elbow-in)
-    /// with the elbow angle β = atan2(sin β, cos β) ∈ [0, π] of the triangle l1, l2, d
-    /// (sin β unclamped).
-    Elbow { sin: f64, cos: f64 },
+    /// Solved by the algebra: the angles are those of [`reference_pair`] of the link lengths
+    /// l1, l2 (m) and the leg-plane coordinates ρ, z (m) of the sphere centre.
+    Plane { l1: f64, l2: f64, rho: f64, z: f64 },
     /// Solved by [`solve_leg`] (at the edge of the reach): its angles.
     Solved { theta: [f64; 2], phi: [f64; 2] },
 }
@@ -200,22 +213,12 @@ impl LegCosSin {
     }
 
     /// The angles: θ and φ of both solutions in (−π, π], equal to those of [`solve_leg`] bit
-    /// for bit (three atan2: θ of each solution and the elbow angle).
+    /// for bit (formed by its arithmetic, with six atan2).
     pub fn angles(&self) -> LegSolutions {
-        let (theta, phi) = match self.angles {
-            AngleSource::Elbow { sin, cos } => {
-                let beta = sin.atan2(cos);
-                let mut theta = [0.0; 2];
-                let mut phi = [0.0; 2];
-                for (k, sigma) in [(0, -1.0), (1, 1.0)] {
-                    let t = self.sin_theta[k].atan2(self.cos_theta[k]);
-                    theta[k] = wrap_near(t);
-                    phi[k] = wrap_near(t + sigma * beta);
-                }
-                (theta, phi)
-            }
-            AngleSource::Solved { theta, phi } => (theta, phi),
-        };
+        let (mut theta, mut phi) = ([0.0; 2], [0.0; 2]);
+        for k in 0..2 {
+            (theta[k], phi[k]) = self.angle_pair(k);
+        }
         LegSolutions {
             theta,
             phi,
@@ -223,7 +226,7 @@ impl LegCosSin {
         }
     }
 
-    /// (θ, φ) of solution `k` (as [`LegCosSin::angles`], two atan2).
+    /// (θ, φ) of solution `k` (as [`LegCosSin::angles`]).
     #[inline]
     fn angle_pair(&self, k: usize) -> (f64, f64) {
         self.solution_angles(k)
@@ -234,10 +237,12 @@ impl LegCosSin {
     #[inline]
     pub(crate) fn solution_angles(&self, k: usize) -> SolutionAngles {
         match self.angles {
-            AngleSource::Elbow { sin, cos } => SolutionAngles::Elbow {
+            AngleSource::Plane { l1, l2, rho, z } => SolutionAngles::Plane {
                 sigma: if k == 0 { -1.0 } else { 1.0 },
-                sin,
-                cos,
+                l1,
+                l2,
+                rho,
+                z,
             },
             AngleSource::Solved { theta, phi } => SolutionAngles::Known {
                 theta: theta[k],
@@ -264,27 +269,38 @@ impl LegCosSin {
     }
 }
 
-/// The angles (θ, φ) of one leg solution, kept unformed: the inputs of the atan2 that give
-/// the angles of [`solve_leg`] bit for bit, or the angles themselves.
+/// The angles (θ, φ) of one leg solution, kept unformed: the inputs from which the arithmetic
+/// of [`solve_leg`] gives its angles bit for bit, or the angles themselves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum SolutionAngles {
-    /// θ = atan2(sin θ, cos θ) of the solution's cosine and sine, φ = θ + σβ with the elbow
-    /// angle β = atan2(sin, cos) ∈ [0, π] and σ = −1 (elbow-out) or +1 (elbow-in).
-    Elbow { sigma: f64, sin: f64, cos: f64 },
+    /// The solution σ = −1 (elbow-out) or +1 (elbow-in) of the leg of links l1, l2 (m) whose
+    /// sphere centre has leg-plane coordinates ρ, z (m), inside the reach ([`reference_pair`]).
+    Plane {
+        sigma: f64,
+        l1: f64,
+        l2: f64,
+        rho: f64,
+        z: f64,
+    },
     /// The angles θ, φ (rad).
     Known { theta: f64, phi: f64 },
 }
 
 impl SolutionAngles {
-    /// (θ, φ) in (−π, π] (rad), given sin θ and cos θ of the solution (two atan2 for
-    /// [`SolutionAngles::Elbow`], none for [`SolutionAngles::Known`]).
+    /// (θ, φ) in (−π, π] (rad) of a solution whose (sin θ, cos θ) are given (three atan2 for
+    /// [`SolutionAngles::Plane`], which forms the angles from the leg-plane coordinates with
+    /// the arithmetic of [`solve_leg`] and does not need them; none for
+    /// [`SolutionAngles::Known`]).
     #[inline]
-    pub(crate) fn resolve(&self, sin_theta: f64, cos_theta: f64) -> (f64, f64) {
+    pub(crate) fn resolve(&self, _sin_theta: f64, _cos_theta: f64) -> (f64, f64) {
         match *self {
-            SolutionAngles::Elbow { sigma, sin, cos } => {
-                let t = sin_theta.atan2(cos_theta);
-                (wrap_near(t), wrap_near(t + sigma * sin.atan2(cos)))
-            }
+            SolutionAngles::Plane {
+                sigma,
+                l1,
+                l2,
+                rho,
+                z,
+            } => reference_pair(l1, l2, rho, z, sigma),
             SolutionAngles::Known { theta, phi } => (theta, phi),
         }
     }
@@ -308,7 +324,7 @@ pub(crate) enum Reach {
 ///
 /// With (ρ, z) the leg-plane coordinates of the sphere centre, d = √(ρ² + z²), R = 2 l1 d,
 /// C = d² + l1² − l2² and Δ = R² − C² factored as (l1 + l2 − d)(l2 − l1 + d)(l1 − l2 + d)(l1 + l2 + d)
-/// (accurate near a stretched or folded leg): cos γ = −2 l1 ρ/R, sin γ = 2 l1 z/R,
+/// (accurate near a stretched or folded leg): cos γ = −ρ/d, sin γ = z/d,
 /// cos δ = −C/R (clamped to [−1, 1]), sin δ = √Δ/R, and for σ = −1 (elbow-out, index 0) and
 /// σ = +1 (elbow-in, index 1)
 ///
@@ -318,7 +334,10 @@ pub(crate) enum Reach {
 /// ```
 ///
 /// the upper-link direction (S − E)/l2 being (cos φ, −sin φ) in (radial, vertical) of the leg
-/// plane. The elbow sine |sin(φ − θ)| = √Δ/(2 l1 l2), the serial term of the leg. Nothing is
+/// plane. One division, 1/d, gives cos γ, sin γ, cos δ and sin δ (with 1/(2 l1) and 1/l2,
+/// the same for the three legs of a pose). The elbow sine |sin(φ − θ)| = √Δ/(2 l1 l2), the
+/// serial term of the leg, is divided as [`solve_leg`] divides it, so that it and the
+/// decisions made with it (Δ, d, the singular flag) are those of [`solve_leg`]. Nothing is
 /// decided here: the caller reads the edge of the reach from [`LegPlane::reach`] (the values
 /// are finite only for 0 < d, and Δ is clamped at 0 outside the reach).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -339,8 +358,8 @@ pub(crate) struct LegPlane {
     sg: f64,
     cd: f64,
     sd: f64,
-    /// √max(Δ, 0) (m²).
-    root: f64,
+    /// 1/l2 (1/m).
+    inv_l2: f64,
     /// The elbow sine |sin(φ − θ)| = √max(Δ, 0)/(2 l1 l2), at most 1.
     pub elbow_sine: f64,
 }
@@ -351,12 +370,14 @@ impl LegPlane {
     pub(crate) fn new(l1: f64, l2: f64, rho: f64, z: f64) -> LegPlane {
         let d2 = rho * rho + z * z;
         let d = d2.sqrt();
-        let r = 2.0 * l1 * d;
-        let (cg, sg) = (-2.0 * l1 * rho / r, 2.0 * l1 * z / r);
-        let cd = (-(d2 + l1 * l1 - l2 * l2) / r).clamp(-1.0, 1.0);
+        let inv_d = 1.0 / d;
+        // 1/R = 1/(2 l1 d); 0.5/l1 and 1/l2 are loop invariants of the three legs.
+        let inv_r = (0.5 / l1) * inv_d;
+        let (cg, sg) = (-rho * inv_d, z * inv_d);
+        let cd = (-(d2 + (l1 * l1 - l2 * l2)) * inv_r).clamp(-1.0, 1.0);
         let disc = (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d);
         let root = disc.max(0.0).sqrt();
-        let sd = root / r;
+        let sd = root * inv_r;
         LegPlane {
             rho,
             z,
@@ -368,7 +389,7 @@ impl LegPlane {
             sg,
             cd,
             sd,
-            root,
+            inv_l2: 1.0 / l2,
             elbow_sine: (root / (2.0 * l1 * l2)).min(1.0),
         }
     }
@@ -411,8 +432,8 @@ impl LegPlane {
         let sigma = if mode == LegMode::In { 1.0 } else { -1.0 };
         let ct = self.cg * self.cd - sigma * self.sg * self.sd;
         let st = self.sg * self.cd + sigma * self.cg * self.sd;
-        let cp = (self.rho - self.l1 * ct) / self.l2;
-        let ez = (self.z + self.l1 * st) / self.l2;
+        let cp = (self.rho - self.l1 * ct) * self.inv_l2;
+        let ez = (self.z + self.l1 * st) * self.inv_l2;
         (ct, st, cp, -ez)
     }
 
@@ -435,30 +456,39 @@ impl LegPlane {
 /// Solves leg `leg` (0-based) for the sphere centre `s` (m, base frame) without angles: the
 /// elbow is an intersection of the circle of radius l1 about the active axis with the circle of
 /// radius l2 about the sphere centre, in the leg plane ([`LegPlane`]: one square root for d and
-/// one for the discriminant, no trigonometric function).
+/// one for the discriminant, a division for 1/d and one for the elbow sine, no trigonometric
+/// function).
 ///
 /// Strictly inside the reach (Δ > 1e-10 (l1 + l2)⁴) the algebra decides; out of reach, or
 /// within round-off of the edge, the reference [`solve_leg`] decides, so errors are the same.
-/// The cosines and sines of θ are those [`solve_leg`] takes its atan2 of, so the angles of
-/// [`LegCosSin::angles`] are its angles.
+/// The elbow sine and the singular flag are those of [`solve_leg`] bit for bit; the cosines
+/// and sines agree with those of its angles to within round-off (multiplications by 1/d, 1/l2
+/// where it divides). [`LegCosSin::angles`] forms its angles with its arithmetic, so they are
+/// its angles bit for bit.
 #[inline]
 pub fn solve_leg_cos_sin(
     model: &Model,
     leg: usize,
     s: &Vector3<f64>,
 ) -> Result<LegCosSin, KinematicsError> {
+    leg_cos_sin(model, leg, s)
+}
+
+/// [`solve_leg_cos_sin`] inlined into its callers (the three legs of a pose share 1/(2 l1)
+/// and 1/l2, and the legs overlap in the pipeline), the reference kept out of line.
+#[inline(always)]
+fn leg_cos_sin(model: &Model, leg: usize, s: &Vector3<f64>) -> Result<LegCosSin, KinematicsError> {
     let sol = LegPlane::of_sphere(model, leg, s);
-    let (l1, l2) = (model.l1(), model.l2());
     if !sol.decides() {
-        return solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs));
+        return leg_cos_sin_reference(model, leg, s);
     }
     let (c0, s0, cp0, sp0) = sol.cos_sin(LegMode::Out);
     let (c1, s1, cp1, sp1) = sol.cos_sin(LegMode::In);
-    // The elbow angle of the triangle l1, l2, d as `solve_leg` forms it.
-    let d = sol.d;
-    let elbow = AngleSource::Elbow {
-        sin: sol.root / (2.0 * l1 * l2),
-        cos: (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2),
+    let elbow = AngleSource::Plane {
+        l1: sol.l1,
+        l2: sol.l2,
+        rho: sol.rho,
+        z: sol.z,
     };
     Ok(LegCosSin {
         cos_theta: [c0, c1],
@@ -468,6 +498,18 @@ pub fn solve_leg_cos_sin(
         elbow_sine: sol.elbow_sine,
         angles: elbow,
     })
+}
+
+/// The leg by the reference [`solve_leg`], where the algebra does not decide (out of reach or
+/// at its edge).
+#[cold]
+#[inline(never)]
+fn leg_cos_sin_reference(
+    model: &Model,
+    leg: usize,
+    s: &Vector3<f64>,
+) -> Result<LegCosSin, KinematicsError> {
+    solve_leg(model, leg, s).map(|legs| LegCosSin::of_angles(&legs))
 }
 
 /// The cosines and sines of one joint configuration (see [`LegCosSin`]); the angles are
@@ -557,13 +599,13 @@ pub(crate) fn mode_cos_sin(model: &Model, pose: &Pose, mode: WorkingMode) -> Opt
 
 /// The three legs of a pose in cosine–sine form ([`solve_leg_cos_sin`]); every working mode
 /// is a selection from them ([`JointCosSin::of_mode`]).
-#[inline]
+#[inline(always)]
 pub fn solve_legs_cos_sin(model: &Model, pose: &Pose) -> Result<[LegCosSin; 3], KinematicsError> {
     let s = pose.sphere_centres();
     Ok([
-        solve_leg_cos_sin(model, 0, &s[0])?,
-        solve_leg_cos_sin(model, 1, &s[1])?,
-        solve_leg_cos_sin(model, 2, &s[2])?,
+        leg_cos_sin(model, 0, &s[0])?,
+        leg_cos_sin(model, 1, &s[1])?,
+        leg_cos_sin(model, 2, &s[2])?,
     ])
 }
 
@@ -595,9 +637,23 @@ impl IkSolutions {
     }
 
     /// The cosines and sines of every solution, in the mode order of [`WorkingMode::all`].
-    #[inline]
+    #[inline(always)]
     pub fn all_cos_sin(&self) -> [JointCosSin; 8] {
-        WorkingMode::all().map(|mode| self.cos_sin(mode))
+        let legs = &self.legs;
+        let singular = [legs[0].singular(), legs[1].singular(), legs[2].singular()];
+        let mut out = [JointCosSin::unset(WorkingMode::OOO, singular); 8];
+        // Every index and mode a constant once the loops are unrolled.
+        for (k, o) in out.iter_mut().enumerate() {
+            o.mode = MODES[k];
+            for (i, leg) in legs.iter().enumerate() {
+                let j = (k >> (2 - i)) & 1;
+                o.cos_theta[i] = leg.cos_theta[j];
+                o.sin_theta[i] = leg.sin_theta[j];
+                o.cos_phi[i] = leg.cos_phi[j];
+                o.sin_phi[i] = leg.sin_phi[j];
+            }
+        }
+        out
     }
 
     /// The solution of `mode` with its angles (six atan2).
@@ -658,38 +714,32 @@ impl IntoIterator for &IkSolutions {
     }
 }
 
+/// The modes of [`WorkingMode::all`] as a constant.
+const MODES: [WorkingMode; 8] = {
+    let mut modes = [WorkingMode::OOO; 8];
+    let mut k = 0;
+    while k < 8 {
+        let mut i = 0;
+        while i < 3 {
+            if (k >> (2 - i)) & 1 == 1 {
+                modes[k].0[i] = LegMode::In;
+            }
+            i += 1;
+        }
+        k += 1;
+    }
+    modes
+};
+
 /// All eight solutions of a pose in cosine–sine form, in the mode order of
-/// [`WorkingMode::all`]: the selections of [`inverse_kinematics`] written out, equal to its
-/// [`IkSolutions::all_cos_sin`] bit for bit, without the elbow angles that only the angles
-/// need.
+/// [`WorkingMode::all`]: the selections of [`inverse_kinematics`] written out, its
+/// [`IkSolutions::all_cos_sin`].
 #[inline]
 pub fn inverse_kinematics_cos_sin(
     model: &Model,
     pose: &Pose,
 ) -> Result<[JointCosSin; 8], KinematicsError> {
-    let s = pose.sphere_centres();
-    // Per leg, (cos θ, sin θ, cos φ, sin φ) of elbow-out and elbow-in, and the singular flag.
-    let mut pairs = [[(0.0, 0.0, 0.0, 0.0); 2]; 3];
-    let mut singular = [false; 3];
-    for (i, s_i) in s.iter().enumerate() {
-        let sol = LegPlane::of_sphere(model, i, s_i);
-        if sol.decides() {
-            pairs[i] = [sol.cos_sin(LegMode::Out), sol.cos_sin(LegMode::In)];
-            singular[i] = sol.elbow_sine < LEG_SINGULAR_TOL;
-        } else {
-            let leg = LegCosSin::of_angles(&solve_leg(model, i, s_i)?);
-            pairs[i] = [leg.get(LegMode::Out), leg.get(LegMode::In)];
-            singular[i] = leg.singular();
-        }
-    }
-    let mut out = [JointCosSin::unset(WorkingMode::OOO, singular); 8];
-    for (k, o) in out.iter_mut().enumerate() {
-        o.mode = WorkingMode::from_index(k);
-        for (i, pair) in pairs.iter().enumerate() {
-            (o.cos_theta[i], o.sin_theta[i], o.cos_phi[i], o.sin_phi[i]) = pair[(k >> (2 - i)) & 1];
-        }
-    }
-    Ok(out)
+    Ok(inverse_kinematics(model, pose)?.all_cos_sin())
 }
 
 /// All eight inverse-kinematics solutions of a pose ([`IkSolutions`]: the legs solved without
@@ -846,6 +896,11 @@ mod tests {
             }
         }
         assert!(some > 5000 && none > 1000, "{some} solved, {none} not");
+    }
+
+    #[test]
+    fn the_mode_constant_is_the_mode_order() {
+        assert_eq!(MODES, WorkingMode::all());
     }
 
     #[test]

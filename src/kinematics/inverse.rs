@@ -656,7 +656,7 @@ impl IkSolutions {
         out
     }
 
-    /// The solution of `mode` with its angles (six atan2).
+    /// The solution of `mode` with its angles (by the arithmetic of [`solve_leg`], nine atan2).
     pub fn configuration(&self, mode: WorkingMode) -> JointConfiguration {
         let mut theta = [0.0; 3];
         let mut phi = [0.0; 3];
@@ -676,7 +676,8 @@ impl IkSolutions {
         self.configuration(WorkingMode::from_index(k))
     }
 
-    /// Every solution with its angles, in the mode order of [`WorkingMode::all`] (nine atan2).
+    /// Every solution with its angles, in the mode order of [`WorkingMode::all`] (by the
+    /// arithmetic of [`solve_leg`]).
     pub fn configurations(&self) -> [JointConfiguration; 8] {
         let legs = self.legs.map(|leg| leg.angles());
         WorkingMode::all().map(|mode| configuration_of_mode(&legs, mode))

@@ -275,6 +275,37 @@ fn bilinear(x: &[f64; 3], g: &[[f64; 3]; 3], y: &[f64; 3]) -> f64 {
     acc
 }
 
+// The forms of the refinement, written for the pattern of G_ik (G[1][2] = G[2][1] = 0) and
+// of their arguments (1, c, s) and (0, −s, c): the sums of [`bilinear`] in the same order
+// with the products by an exact 0 or 1 left out, so the values are those of [`bilinear`]
+// (up to the sign of an exact zero; a unit test compares them).
+
+/// v_iᵀ G v_k with v = (1, c, s): [`bilinear`]`(&v3(i), g, &v3(k))`.
+#[inline(always)]
+fn form_vv(g: &[[f64; 3]; 3], i: [f64; 2], k: [f64; 2]) -> f64 {
+    let r0 = (g[0][0] + g[0][1] * k[0]) + g[0][2] * k[1];
+    let r1 = g[1][0] + g[1][1] * k[0];
+    let r2 = g[2][0] + g[2][2] * k[1];
+    (r0 + i[0] * r1) + i[1] * r2
+}
+
+/// v_i′ᵀ G v_k: [`bilinear`]`(&dv3(i), g, &v3(k))`, the derivative of [`form_vv`] in φ_i.
+#[inline(always)]
+fn form_dv_v(g: &[[f64; 3]; 3], i: [f64; 2], k: [f64; 2]) -> f64 {
+    let r1 = g[1][0] + g[1][1] * k[0];
+    let r2 = g[2][0] + g[2][2] * k[1];
+    -i[1] * r1 + i[0] * r2
+}
+
+/// v_iᵀ G v_k′: [`bilinear`]`(&v3(i), g, &dv3(k))`, the derivative of [`form_vv`] in φ_k.
+#[inline(always)]
+fn form_v_dv(g: &[[f64; 3]; 3], i: [f64; 2], k: [f64; 2]) -> f64 {
+    let r0 = g[0][1] * -k[1] + g[0][2] * k[0];
+    let r1 = g[1][1] * -k[1];
+    let r2 = g[2][2] * k[0];
+    (r0 + i[0] * r1) + i[1] * r2
+}
+
 /// x·y for the polynomials x of 2(4 − m) + 1 and y of 2m + 1 coefficients (m ≤ 4), both
 /// padded to 9: the product has 9. Dispatched to fixed sizes so that each product is
 /// unrolled; the sums are those of [`mul`].
@@ -337,6 +368,15 @@ impl DistanceEquations {
     /// (E12, E23, E31) at unit vectors (c_i, s_i).
     #[inline]
     fn residuals(&self, cs: &[[f64; 2]; 3]) -> [f64; 3] {
+        std::array::from_fn(|q| {
+            let (i, k) = PAIRS[q];
+            form_vv(&self.g[q], cs[i], cs[k])
+        })
+    }
+
+    /// [`DistanceEquations::residuals`] by the general [`bilinear`] form (the reference).
+    #[cfg(test)]
+    fn residuals_reference(&self, cs: &[[f64; 2]; 3]) -> [f64; 3] {
         let v = cs.map(v3);
         std::array::from_fn(|q| {
             let (i, k) = PAIRS[q];
@@ -562,18 +602,16 @@ impl<'a> Legs<'a> {
         let g = &self.eq.g;
         let mut last = None;
         for _ in 0..MAX_NEWTON {
-            let v = cs.map(v3);
-            let dv = cs.map(dv3);
             let f = self.eq.residuals(cs);
             if f[0].abs().max(f[1].abs()).max(f[2].abs()) <= 1e-16 {
                 return last;
             }
-            let j11 = bilinear(&dv[0], &g[0], &v[1]);
-            let j12 = bilinear(&v[0], &g[0], &dv[1]);
-            let j22 = bilinear(&dv[1], &g[1], &v[2]);
-            let j23 = bilinear(&v[1], &g[1], &dv[2]);
-            let j33 = bilinear(&dv[2], &g[2], &v[0]);
-            let j31 = bilinear(&v[2], &g[2], &dv[0]);
+            let j11 = form_dv_v(&g[0], cs[0], cs[1]);
+            let j12 = form_v_dv(&g[0], cs[0], cs[1]);
+            let j22 = form_dv_v(&g[1], cs[1], cs[2]);
+            let j23 = form_v_dv(&g[1], cs[1], cs[2]);
+            let j33 = form_dv_v(&g[2], cs[2], cs[0]);
+            let j31 = form_v_dv(&g[2], cs[2], cs[0]);
             let det = j11 * j22 * j33 + j12 * j23 * j31;
             let r = [-f[0], -f[1], -f[2]];
             let d = [
@@ -636,12 +674,10 @@ impl Legs<'_> {
     /// has ∂E_ik/∂φ_i = (0, −s_i, c_i)·G_ik v_k and ∂E_ik/∂φ_k = v_iᵀ G_ik (0, −s_k, c_k).
     fn jacobian(&self, cs: &[[f64; 2]; 3]) -> Matrix3<f64> {
         let g = &self.eq.g;
-        let v = cs.map(v3);
-        let dv = cs.map(dv3);
         let mut j = Matrix3::zeros();
         for (q, &(i, k)) in PAIRS.iter().enumerate() {
-            j[(q, i)] = bilinear(&dv[i], &g[q], &v[k]);
-            j[(q, k)] = bilinear(&v[i], &g[q], &dv[k]);
+            j[(q, i)] = form_dv_v(&g[q], cs[i], cs[k]);
+            j[(q, k)] = form_v_dv(&g[q], cs[i], cs[k]);
         }
         j
     }
@@ -963,11 +999,33 @@ impl BackSubstitution {
 
 fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
     let g = &legs.eq.g;
+    let [c3, s3] = cs3;
+    // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3 (G31[1][2] = G31[2][1] = 0:
+    // the sums of `back_substitute_reference` without the products by 0 and 1).
+    let h1 = [
+        (g[2][0][0] + c3 * g[2][1][0]) + s3 * g[2][2][0],
+        g[2][0][1] + c3 * g[2][1][1],
+        g[2][0][2] + s3 * g[2][2][2],
+    ];
+    // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
+    let h2 = [
+        (g[1][0][0] + g[1][0][1] * c3) + g[1][0][2] * s3,
+        g[1][1][0] + g[1][1][1] * c3,
+        g[1][2][0] + g[1][2][2] * s3,
+    ];
+    let phi1 = solve_angle(&h1)?;
+    let phi2 = solve_angle(&h2)?;
+    let e12 = std::array::from_fn(|k| form_vv(&g[0], phi1[k / 2], phi2[k % 2]));
+    Some(BackSubstitution { phi1, phi2, e12 })
+}
+
+/// [`back_substitute`] by the general forms (the reference of the tests).
+#[cfg(test)]
+fn back_substitute_reference(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
+    let g = &legs.eq.g;
     let v = v3(cs3);
-    // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3.
     let h1: [f64; 3] =
         std::array::from_fn(|q| v[0] * g[2][0][q] + v[1] * g[2][1][q] + v[2] * g[2][2][q]);
-    // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
     let h2: [f64; 3] =
         std::array::from_fn(|p| g[1][p][0] * v[0] + g[1][p][1] * v[1] + g[1][p][2] * v[2]);
     let phi1 = solve_angle(&h1)?;
@@ -1267,7 +1325,7 @@ fn solve(
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
-/// ψx, ψy, ψz ascending (a stable insertion sort of indices; each solution is written once).
+/// ψx, ψy, ψz ascending (a stable insertion sort of indices, applied in place).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
 /// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
@@ -1309,26 +1367,41 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         }
     };
     let n = found.len;
-    let first = build(0);
-    let mut built = [first; MAX_ASSEMBLY_MODES];
-    for (m, slot) in built.iter_mut().enumerate().take(n).skip(1) {
+    let mut items = [build(0); MAX_ASSEMBLY_MODES];
+    for (m, slot) in items.iter_mut().enumerate().take(n).skip(1) {
         *slot = build(m);
     }
-    let key = |m: usize| {
-        let s = &built[m];
+    let keys: [(f64, f64, f64, f64); MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| {
+        let s = &items[m];
         (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z)
-    };
+    });
     let mut order: [usize; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m);
     for i in 1..n {
         let mut j = i;
-        while j > 0 && cmp_key(key(order[j]), key(order[j - 1])) == std::cmp::Ordering::Less {
+        while j > 0 && cmp_key(keys[order[j]], keys[order[j - 1]]) == std::cmp::Ordering::Less {
             order.swap(j, j - 1);
             j -= 1;
         }
     }
-    let mut items = [first; MAX_ASSEMBLY_MODES];
-    for (slot, &m) in items.iter_mut().zip(&order).take(n) {
-        *slot = built[m];
+    // Slot k receives solution order[k]: follow each cycle of the permutation in place (each
+    // solution is copied once, plus one per cycle).
+    let mut placed = [false; MAX_ASSEMBLY_MODES];
+    for start in 0..n {
+        if placed[start] || order[start] == start {
+            continue;
+        }
+        let first = items[start];
+        let mut k = start;
+        loop {
+            placed[k] = true;
+            let from = order[k];
+            if from == start {
+                items[k] = first;
+                break;
+            }
+            items[k] = items[from];
+            k = from;
+        }
     }
     FkSolutions { items, len: n }
 }
@@ -1504,6 +1577,81 @@ mod tests {
             let v = poly::eval(&res, t3);
             assert!(v.abs() < 1e-11 * poly::eval_abs(&res, t3), "{v}");
         }
+    }
+
+    #[test]
+    fn structured_forms_equal_the_general_forms() {
+        // The forms written for the pattern of G and of (1, c, s), (0, −s, c) against the
+        // general bilinear form they replace, on random θ (with equal angles, which make
+        // entries of G exactly zero), random geometries and random angles, including the axes
+        // (c or s exactly 0 or ±1). Equal as numbers (a zero may differ in sign).
+        use crate::model::Geometry;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+        let d = Model::default();
+        let mut cases = 0;
+        for trial in 0..4000 {
+            let model = if trial % 4 == 0 {
+                Ok(d.clone())
+            } else {
+                let geometry = Geometry {
+                    base_radius: rng.random_range(0.2..1.0),
+                    platform_radius: rng.random_range(0.1..0.8),
+                    lower_link_length: rng.random_range(0.2..1.2),
+                    upper_link_length: rng.random_range(0.2..1.2),
+                };
+                Model::new(
+                    d.gravity(),
+                    geometry,
+                    *d.lower_link(),
+                    *d.upper_link(),
+                    *d.platform(),
+                    d.payload().copied(),
+                    d.external_load().copied(),
+                )
+            };
+            // Geometries that no pose can assemble are refused by `Model::new`.
+            let Ok(model) = model else { continue };
+            let t = rng.random_range(-PI..PI);
+            let mut theta: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            match trial % 3 {
+                0 => theta = [t; 3],
+                1 => theta[1] = theta[0],
+                _ => {}
+            }
+            let legs = Legs::new(&model, &theta);
+            let g = &legs.eq.g;
+            let axes = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+            let angle = |rng: &mut rand_chacha::ChaCha8Rng| {
+                if rng.random_range(0..5) == 0 {
+                    axes[rng.random_range(0..4)]
+                } else {
+                    let a: f64 = rng.random_range(-PI..PI);
+                    [a.cos(), a.sin()]
+                }
+            };
+            for _ in 0..8 {
+                let cs: [[f64; 2]; 3] = std::array::from_fn(|_| angle(&mut rng));
+                assert_eq!(legs.eq.residuals(&cs), legs.eq.residuals_reference(&cs));
+                for (q, &(i, k)) in PAIRS.iter().enumerate() {
+                    let (vi, vk) = (v3(cs[i]), v3(cs[k]));
+                    let (di, dk) = (dv3(cs[i]), dv3(cs[k]));
+                    assert_eq!(form_vv(&g[q], cs[i], cs[k]), bilinear(&vi, &g[q], &vk));
+                    assert_eq!(form_dv_v(&g[q], cs[i], cs[k]), bilinear(&di, &g[q], &vk));
+                    assert_eq!(form_v_dv(&g[q], cs[i], cs[k]), bilinear(&vi, &g[q], &dk));
+                }
+                let (fast, reference) = (
+                    back_substitute(&legs, cs[2]),
+                    back_substitute_reference(&legs, cs[2]),
+                );
+                assert_eq!(fast.is_some(), reference.is_some());
+                if let (Some(a), Some(b)) = (fast, reference) {
+                    assert_eq!((a.phi1, a.phi2, a.e12), (b.phi1, b.phi2, b.e12));
+                    cases += 1;
+                }
+            }
+        }
+        assert!(cases > 5000, "{cases}");
     }
 
     #[test]

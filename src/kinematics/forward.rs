@@ -1390,13 +1390,13 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         if placed[start] || order[start] == start {
             continue;
         }
-        let first = items[start];
+        let moved = items[start];
         let mut k = start;
         loop {
             placed[k] = true;
             let from = order[k];
             if from == start {
-                items[k] = first;
+                items[k] = moved;
                 break;
             }
             items[k] = items[from];

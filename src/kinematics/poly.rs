@@ -351,22 +351,23 @@ pub(crate) fn real_roots_cascade(c: &[f64], lo: f64, hi: f64) -> Isolation {
     out
 }
 
-/// C(i, j) / C(n, j) for j ≤ i ≤ n = [`MAX_DEGREE`]: b_i = Σ_j C(i, j)/C(n, j) q_j converts the
-/// power coefficients q of P(w u) to its Bernstein coefficients on u ∈ [0, 1].
+/// C(i, j) / C(n, j) for j ≤ i ≤ n = [`MAX_DEGREE`], stored by columns (`t[j][i]`, zero for
+/// i < j): b_i = Σ_j C(i, j)/C(n, j) q_j converts the power coefficients q of P(w u) to its
+/// Bernstein coefficients on u ∈ [0, 1].
 const fn power_to_bernstein() -> [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] {
     let mut t = [[0.0; MAX_DEGREE + 1]; MAX_DEGREE + 1];
     let mut i = 0;
     while i <= MAX_DEGREE {
         let mut j = 0;
         while j <= i {
-            t[i][j] = BINOM[i][j] / BINOM[MAX_DEGREE][j];
+            t[j][i] = BINOM[i][j] / BINOM[MAX_DEGREE][j];
             j += 1;
         }
         i += 1;
     }
     t
 }
-const P2B: [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] = power_to_bernstein();
+const P2B_COLUMNS: [[f64; MAX_DEGREE + 1]; MAX_DEGREE + 1] = power_to_bernstein();
 
 /// Pieces narrower than this fraction of their domain that still hold V ≥ 2 sign changes are
 /// clusters (roots closer than the double-precision resolution of the polynomial).
@@ -543,6 +544,23 @@ fn difference_sign_changes(b: &Coeffs) -> u32 {
     ((m ^ (m >> 1)) & ((1 << (MAX_DEGREE - 1)) - 1)).count_ones()
 }
 
+/// min_i |b_i|, branch-free in four lanes: the value of the minimum that [`piece`] also
+/// locates (NaN never taken, as there).
+#[inline(always)]
+fn min_abs(b: &Coeffs) -> f64 {
+    let less = |a: f64, m: f64| if a < m { a } else { m };
+    let mut m = [f64::INFINITY; 4];
+    for k in 0..4 {
+        for (l, ml) in m.iter_mut().enumerate() {
+            *ml = less(b[4 * k + l].abs(), *ml);
+        }
+    }
+    less(
+        b[MAX_DEGREE].abs(),
+        less(less(m[1], m[0]), less(m[3], m[2])),
+    )
+}
+
 /// Examines the piece [u0, u0 + du] with Bernstein coefficients b; recursion depth ≤ `STACK`.
 fn piece(
     d: &Domain,
@@ -572,7 +590,7 @@ fn piece(
             }
         })
     };
-    if v == 0 && min_of().1 > d.tau_max {
+    if v == 0 && min_abs(b) > d.tau_max {
         // One sign and far from zero: no root, no dip. (With V′ = 0 as well this is the
         // monotone case; either way nothing would be pushed below, even by the cascade.)
         return;
@@ -671,12 +689,39 @@ fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
         q[j] = c[j] * f;
         f *= sigma * w;
     }
-    // b = P2B·q, column by column over the full width (the table is zero above the
-    // diagonal): fixed-length loops the compiler vectorises, in the same order of sums.
+    // b = P2B·q, column by column from the diagonal down (each column written out with its
+    // constant length, a loop the compiler vectorises): the sums of
+    // `bernstein_from_origin_reference`, which runs over the full width, less the products by
+    // the zeros above the diagonal. Those add ±0 to a partial sum that started at +0 and so is
+    // never −0: leaving them out changes no bit.
+    let mut b = [0.0; MAX_DEGREE + 1];
+    macro_rules! columns {
+        ($($j:literal)*) => {$({
+            let (col, qj) = (&P2B_COLUMNS[$j], q[$j]);
+            let mut i = $j;
+            while i < MAX_DEGREE + 1 {
+                b[i] += col[i] * qj;
+                i += 1;
+            }
+        })*};
+    }
+    columns!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    (q, b)
+}
+
+/// [`bernstein_from_origin`] over the full width of the table (the reference of the tests).
+#[cfg(test)]
+fn bernstein_from_origin_reference(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
+    let mut q = [0.0; MAX_DEGREE + 1];
+    let mut f = 1.0;
+    for j in 0..=MAX_DEGREE {
+        q[j] = c[j] * f;
+        f *= sigma * w;
+    }
     let mut b = [0.0; MAX_DEGREE + 1];
     for (j, &qj) in q.iter().enumerate() {
-        for (bi, row) in b.iter_mut().zip(&P2B) {
-            *bi += row[j] * qj;
+        for (i, bi) in b.iter_mut().enumerate() {
+            *bi += P2B_COLUMNS[j][i] * qj;
         }
     }
     (q, b)
@@ -981,6 +1026,32 @@ mod tests {
             assert_eq!(sign_changes(&b), naive(&b), "{b:?}");
             let d: Vec<f64> = b.windows(2).map(|w| w[1] - w[0]).collect();
             assert_eq!(difference_sign_changes(&b), naive(&d), "{b:?}");
+        }
+    }
+
+    #[test]
+    fn triangular_conversion_and_minimum_equal_their_references() {
+        // The conversion from the diagonal down against the full-width sums, bit for bit, and
+        // the branch-free minimum against the located one, on coefficients of every scale with
+        // zeros of both signs (and the worked example's kind: 17 coefficients, both signs of σ).
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        for _ in 0..20000 {
+            let scale = rng.random_range(-40.0..40.0f64).exp();
+            let c: Coeffs = std::array::from_fn(|_| match rng.random_range(0..8) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => scale * rng.random_range(-1.0..1.0),
+            });
+            let sigma = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            let w = rng.random_range(1e-3..2.0);
+            let (q, b) = bernstein_from_origin(&c, sigma, w);
+            let (q_ref, b_ref) = bernstein_from_origin_reference(&c, sigma, w);
+            assert_eq!(q.map(f64::to_bits), q_ref.map(f64::to_bits));
+            assert_eq!(b.map(f64::to_bits), b_ref.map(f64::to_bits), "{c:?}");
+            let located = b
+                .iter()
+                .fold(f64::INFINITY, |m, x| if x.abs() < m { x.abs() } else { m });
+            assert_eq!(min_abs(&b).to_bits(), located.to_bits());
         }
     }
 

@@ -36,15 +36,234 @@
 //! finite. Every other lane agrees with the scalar method to rounding.
 
 use nalgebra::{Matrix3, Vector3};
-use wide::f64x4;
 
 use super::{virtual_work, DynamicsError, TaskState};
 use crate::model::LEG_DIRECTIONS;
 use crate::state::LegMode;
 use crate::Model;
 
-/// Four lanes of f64.
-type F = f64x4;
+/// Four lanes of f64 (lane k: state k of a group), as a plain array whose element-wise
+/// operations the compiler turns into vector instructions: two SSE2 halves for the build's
+/// target, one 256-bit register in the variant compiled for AVX2. Each operation is the IEEE
+/// operation of every lane, rounded once, so that both variants give the same bits.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct F([f64; 4]);
+
+/// Four lane masks: all bits set (true) or none.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct M([u64; 4]);
+
+/// `[f(0), f(1), f(2), f(3)]`, written out so that it is four isomorphic operations.
+macro_rules! lanes {
+    (|$k:ident| $e:expr) => {
+        [
+            {
+                let $k = 0;
+                $e
+            },
+            {
+                let $k = 1;
+                $e
+            },
+            {
+                let $k = 2;
+                $e
+            },
+            {
+                let $k = 3;
+                $e
+            },
+        ]
+    };
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $as:ident, $fa:ident, $op:tt) => {
+        impl std::ops::$tr for F {
+            type Output = F;
+            #[inline(always)]
+            fn $f(self, o: F) -> F {
+                F(lanes!(|k| self.0[k] $op o.0[k]))
+            }
+        }
+        impl std::ops::$as for F {
+            #[inline(always)]
+            fn $fa(&mut self, o: F) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+lane_op!(Add, add, AddAssign, add_assign, +);
+lane_op!(Sub, sub, SubAssign, sub_assign, -);
+lane_op!(Mul, mul, MulAssign, mul_assign, *);
+lane_op!(Div, div, DivAssign, div_assign, /);
+
+impl std::ops::Neg for F {
+    type Output = F;
+    #[inline(always)]
+    fn neg(self) -> F {
+        F(lanes!(|k| -self.0[k]))
+    }
+}
+
+impl std::ops::BitAnd for M {
+    type Output = M;
+    #[inline(always)]
+    fn bitand(self, o: M) -> M {
+        M(lanes!(|k| self.0[k] & o.0[k]))
+    }
+}
+
+impl std::ops::BitAndAssign for M {
+    #[inline(always)]
+    fn bitand_assign(&mut self, o: M) {
+        *self = *self & o;
+    }
+}
+
+impl std::ops::BitOr for M {
+    type Output = M;
+    #[inline(always)]
+    fn bitor(self, o: M) -> M {
+        M(lanes!(|k| self.0[k] | o.0[k]))
+    }
+}
+
+impl M {
+    /// Lane k true ↦ bit k.
+    #[inline(always)]
+    fn to_bitmask(self) -> u32 {
+        let m = self.0;
+        ((m[0] & 1) | (m[1] & 1) << 1 | (m[2] & 1) << 2 | (m[3] & 1) << 3) as u32
+    }
+    /// Per lane: `a` where true, `b` where false.
+    #[inline(always)]
+    fn select(self, a: F, b: F) -> F {
+        F(lanes!(|k| f64::from_bits(
+            (a.0[k].to_bits() & self.0[k]) | (b.0[k].to_bits() & !self.0[k])
+        )))
+    }
+}
+
+/// All bits of a lane where `c` holds.
+#[inline(always)]
+fn mask(c: bool) -> u64 {
+    if c {
+        u64::MAX
+    } else {
+        0
+    }
+}
+
+impl F {
+    #[inline(always)]
+    fn new(v: [f64; 4]) -> F {
+        F(v)
+    }
+    #[inline(always)]
+    fn splat(v: f64) -> F {
+        F([v; 4])
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        self.0
+    }
+    #[inline(always)]
+    fn bits(self) -> [u64; 4] {
+        lanes!(|k| self.0[k].to_bits())
+    }
+    #[inline(always)]
+    fn from_bits(b: [u64; 4]) -> F {
+        F(lanes!(|k| f64::from_bits(b[k])))
+    }
+    #[inline(always)]
+    fn abs(self) -> F {
+        F::from_bits(lanes!(|k| self.bits()[k] & !(1 << 63)))
+    }
+    #[inline(always)]
+    fn sqrt(self) -> F {
+        F(lanes!(|k| self.0[k].sqrt()))
+    }
+    /// The larger of each pair, `o` where they compare unordered (as `maxpd`).
+    #[inline(always)]
+    fn max(self, o: F) -> F {
+        F(lanes!(|k| if self.0[k] > o.0[k] {
+            self.0[k]
+        } else {
+            o.0[k]
+        }))
+    }
+    #[inline(always)]
+    fn simd_le(self, o: F) -> M {
+        M(lanes!(|k| mask(self.0[k] <= o.0[k])))
+    }
+    #[inline(always)]
+    fn simd_lt(self, o: F) -> M {
+        M(lanes!(|k| mask(self.0[k] < o.0[k])))
+    }
+    #[inline(always)]
+    fn simd_gt(self, o: F) -> M {
+        M(lanes!(|k| mask(self.0[k] > o.0[k])))
+    }
+
+    /// (sin x, cos x) of each lane, for |x| ≤ [`MAX_ANGLE`] (other lanes: unspecified values).
+    /// The algorithm and the very operations of `wide`'s `f64x4::sin_cos` (after Agner Fog's
+    /// vector class library; no fused multiply–add): x reduced by the nearest multiple q of π/2
+    /// in three parts, the minimax polynomials of sin and cos on [−π/4, π/4], and q's low bits
+    /// choosing and signing them.
+    #[inline(always)]
+    fn sin_cos(self) -> (F, F) {
+        let c = F::splat;
+        #[inline(always)]
+        fn poly5(x: F, p: [f64; 6]) -> F {
+            let c = F::splat;
+            let x2 = x * x;
+            let x4 = x2 * x2;
+            (c(p[3]) * x + c(p[2])) * x2 + ((c(p[5]) * x + c(p[4])) * x4 + (c(p[1]) * x + c(p[0])))
+        }
+        const P_SIN: [f64; 6] = [
+            -1.66666666666666307295E-1,
+            8.33333333332211858878E-3,
+            -1.98412698295895385996E-4,
+            2.75573136213857245213E-6,
+            -2.50507477628578072866E-8,
+            1.58962301576546568060E-10,
+        ];
+        const P_COS: [f64; 6] = [
+            4.16666666666665929218E-2,
+            -1.38888888888730564116E-3,
+            2.48015872888517045348E-5,
+            -2.75573141792967388112E-7,
+            2.08757008419747316778E-9,
+            -1.13585365213876817300E-11,
+        ];
+        const DP1: f64 = 7.853981554508209228515625E-1 * 2.;
+        const DP2: f64 = 7.94662735614792836714E-9 * 2.;
+        const DP3: f64 = 3.06161699786838294307E-17 * 2.;
+        // 2^52: adding it rounds a number in [0, 2^52) to the nearest integer (ties to even)
+        // and leaves that integer in the low bits of the sum.
+        const ROUND: f64 = 4503599627370496.0;
+        let xa = self.abs();
+        let t = xa * c(2.0 / std::f64::consts::PI) + c(ROUND);
+        let y = t - c(ROUND);
+        let q = t.bits();
+        let x = ((xa - y * c(DP1)) - y * c(DP2)) - y * c(DP3);
+        let x2 = x * x;
+        let s = (x * x2) * poly5(x2, P_SIN) + x;
+        let co = (x2 * x2) * poly5(x2, P_COS) + (c(1.0) - x2 * c(0.5));
+        let swap = M(lanes!(|k| mask(q[k] & 1 != 0)));
+        let sin = swap.select(co, s).bits();
+        let cos = swap.select(s, co).bits();
+        let x_bits = self.bits();
+        let sign = 1u64 << 63;
+        let sin = lanes!(|k| sin[k] ^ (((q[k] << 62) ^ x_bits[k]) & sign));
+        let cos = lanes!(|k| cos[k] ^ ((q[k].wrapping_add(1) & 2) << 62));
+        (F::from_bits(sin), F::from_bits(cos))
+    }
+}
 
 /// Below this sin²δ (δ the half-opening of a leg's two solutions) a lane takes the scalar
 /// path (the scalar kinematics itself switches to its reference solver at 1e-12).
@@ -103,6 +322,13 @@ impl V {
     #[inline(always)]
     fn sub(self, o: V) -> V {
         V::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+    /// The acceleration of the point at `self` from a point of the same rigid body whose
+    /// acceleration is `a0`, the body turning at `omega` and accelerating at `alpha`.
+    #[inline(always)]
+    fn rigid_acceleration(self, a0: V, alpha: V, omega: V) -> V {
+        a0.add(alpha.cross(self))
+            .add(omega.cross(omega.cross(self)))
     }
 }
 
@@ -181,7 +407,7 @@ impl VirtualWorkLanes {
     /// τ of four states (N·m per lane) and the mask of the lanes whose result is valid (all
     /// bits set) — the others must take the scalar path (module documentation).
     #[inline(always)]
-    fn torques(&self, st: &[&TaskState; 4]) -> ([F; 3], F) {
+    fn torques(&self, st: &[&TaskState; 4]) -> ([F; 3], M) {
         macro_rules! lane {
             (|$s:ident| $e:expr) => {
                 F::new([
@@ -270,7 +496,6 @@ impl VirtualWorkLanes {
         let ru = alpha2.cross(u).add(omega.cross(omega.cross(u)));
         let rv = alpha2.cross(v).add(omega.cross(omega.cross(v)));
         let o72 = V::new(half_p * (ru.x - rv.y), -(p * ru.y), zero);
-        let point2 = |q: V| o72.add(alpha2.cross(q)).add(omega.cross(omega.cross(q)));
         let alpha = om_x.scale(xdd[1]).add(om_y.scale(xdd[2])).add(alpha2);
         let a_o7 = V::new(
             ox_x * xdd[1] + ox_y * xdd[2] + o72.x,
@@ -306,6 +531,9 @@ impl VirtualWorkLanes {
             let s = o7.add(q);
             let rho = fc * s.x + fs * s.y - F::splat(self.b);
             let zeta = s.z;
+            // The elbow as the scalar kinematics solves it (`solve_leg`: d, and the discriminant
+            // factored like Heron's formula), so that the two round alike near the edge of the
+            // reach and near serial singularities.
             let d2s = rho * rho + zeta * zeta;
             let d = d2s.sqrt();
             let inv_d = one / d;
@@ -339,7 +567,7 @@ impl VirtualWorkLanes {
             let jpi = V::new(de_phi.z, de_phi.dot(js1), de_phi.dot(js2))
                 .sub(jti.scale(lc))
                 .scale(inv_l2);
-            let s2 = point2(q);
+            let s2 = q.rigid_acceleration(o72, alpha2, omega);
             let xdv = V::new(xd[0], xd[1], xd[2]);
             let xddv = V::new(xdd[0], xdd[1], xdd[2]);
             let tdi = jti.dot(xdv);
@@ -371,7 +599,7 @@ impl VirtualWorkLanes {
                 .scale(F::splat(c.x))
                 .add(v.scale(F::splat(c.y)))
                 .add(w.scale(F::splat(c.z)));
-            let a_g = a_o7.add(alpha.cross(q)).add(omega.cross(omega.cross(q)));
+            let a_g = q.rigid_acceleration(a_o7, alpha, omega);
             let f = gv.sub(a_g).scale(F::splat(body.mass));
             let ii = |r: usize, x: V| {
                 V::new(
@@ -399,8 +627,8 @@ impl VirtualWorkLanes {
         let c1 = jt[2].cross(jt[0]);
         let c2v = jt[0].cross(jt[1]);
         let det = jt[0].dot(c0);
-        let norms = (jt[0].dot(jt[0]) * jt[1].dot(jt[1]) * jt[2].dot(jt[2])).sqrt();
-        ok &= det.abs().simd_gt(F::splat(PARALLEL_MARGIN) * norms);
+        let norms2 = jt[0].dot(jt[0]) * jt[1].dot(jt[1]) * jt[2].dot(jt[2]);
+        ok &= (det * det).simd_gt(F::splat(PARALLEL_MARGIN * PARALLEL_MARGIN) * norms2);
         let inv_det = -(one / det);
         let mut tau = [
             rhs.dot(c0) * inv_det,

@@ -1,8 +1,9 @@
 //! The virtual-work inverse dynamics (SPEC §4.1) of four independent task states at a time,
 //! in structure-of-arrays form: every quantity of the derivation in
 //! [`crate::kinematics::velocity`] and [`crate::kinematics::acceleration`] is held as one
-//! [`f64x4`] (lane k = state k of the group), so that each arithmetic instruction serves four
-//! states. No angle is formed: the legs are solved for the cosines and sines of θ and φ, and
+//! four-lane array (lane k = state k of the group) whose element-wise operations compile to
+//! vector instructions, so that each arithmetic instruction serves four states (two in the
+//! SSE2 code of the build's target). No angle is formed: the legs are solved for the cosines and sines of θ and φ, and
 //! the only trigonometric calls are one vector `sin_cos` each for ψx and ψy.
 //!
 //! # The loads, reduced to joint and platform coordinates
@@ -680,7 +681,7 @@ impl VirtualWorkLanes {
 /// On an x86-64 processor with AVX2 the kernel runs as compiled for AVX2 (chosen at run time),
 /// elsewhere as compiled for the build's target. The two give the same bits: the arithmetic
 /// is the same sequence of IEEE operations (no fused multiply–add, which Rust never forms by
-/// itself and `wide` uses only when the build's target has it), only its encoding differs.
+/// itself), only its encoding (256-bit AVX or 128-bit SSE2 vectors) differs.
 ///
 /// # Panics
 /// If the slices differ in length.

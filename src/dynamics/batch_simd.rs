@@ -215,6 +215,8 @@ impl F {
     /// vector class library; no fused multiply–add): x reduced by the nearest multiple q of π/2
     /// in three parts, the minimax polynomials of sin and cos on [−π/4, π/4], and q's low bits
     /// choosing and signing them.
+    // The coefficients as published, digit for digit.
+    #[allow(clippy::excessive_precision)]
     #[inline(always)]
     fn sin_cos(self) -> (F, F) {
         let c = F::splat;

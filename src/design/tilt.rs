@@ -23,7 +23,7 @@ use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::psi_of_tilt;
 use crate::pose::Pose;
 pub use crate::workspace::capacity::RAY_END;
-use crate::workspace::capacity::{scan_ray, COARSE};
+use crate::workspace::capacity::{scan_ray_covered, RayCover, COARSE};
 use crate::workspace::kernel::{
     singular_value_bounds, tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
 };
@@ -236,13 +236,30 @@ pub fn ray_capacity_below(
     bound: f64,
 ) -> f64 {
     let cert = RayCertificate::new(model, th);
+    ray_scan(model, z, azimuth, mode, th, bound, cert.as_ref(), None)
+}
+
+/// [`ray_capacity_below`] with the certificate of the model's rays, and the cells of earlier
+/// rays of height `z` in `cover` (see [`crate::workspace::capacity`]: the answer is the same).
+#[allow(clippy::too_many_arguments)]
+fn ray_scan(
+    model: &Model,
+    z: f64,
+    azimuth: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+    bound: f64,
+    cert: Option<&RayCertificate>,
+    cover: Option<&mut RayCover>,
+) -> f64 {
     let sc = azimuth.sin_cos();
-    scan_ray(
+    scan_ray_covered(
         |t, certify| {
-            let cert = cert.as_ref().filter(|_| certify);
+            let cert = cert.filter(|_| certify);
             pose_usable_ahead(model, z, (t, azimuth), sc, mode, th, cert)
         },
         bound,
+        cover.map(|c| (c, azimuth)),
     )
 }
 
@@ -280,15 +297,30 @@ pub fn tilt_capacity_without_limits(
     let order = (0..n)
         .step_by(COARSE)
         .chain((0..n).filter(|k| k % COARSE != 0));
+    // The cells certified on each ray serve the next ones (same answers, fewer poses).
+    let cert = RayCertificate::new(model, th);
+    let mut cover = RayCover::new();
+    let mut ray = |a: f64, bound: f64| {
+        ray_scan(
+            model,
+            z,
+            a,
+            mode,
+            th,
+            bound,
+            cert.as_ref(),
+            Some(&mut cover),
+        )
+    };
     for k in order {
-        let c = ray_capacity_below(model, z, az(k), mode, th, best_t);
+        let c = ray(az(k), best_t);
         if c < best_t || (c == best_t && k < k_min) {
             (k_min, best_t) = (k, c);
         }
     }
     // Golden-section refinement between the neighbours of the worst azimuth, step for step
     // as in the workspace layer.
-    let f = |a: f64| ray_capacity(model, z, a, mode, th);
+    let mut f = |a: f64| ray(a, f64::INFINITY);
     let step = 2.0 * std::f64::consts::PI / n as f64;
     let (mut lo, mut hi) = (az(k_min) - step, az(k_min) + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);

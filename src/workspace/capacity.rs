@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
+use super::kernel::RayCertificate;
 use super::map::{grid, usable_area, usable_grid};
 use super::measures::Evaluator;
 use super::WorkspaceError;
@@ -68,42 +69,105 @@ fn bisect(mut lo: f64, mut hi: f64, tol: f64, f: impl Fn(f64) -> bool) -> (f64, 
 /// far shorter than its bracket). A step or bisection point inside a certified cell is usable without being
 /// evaluated, so the bracket, the bisection and the answer are those of the plain scan
 /// (`check` with h = 0 everywhere). With a finite `bound` (rad) the scan stops at its first
-/// step beyond `bound` and returns that (usable) step.
-pub(crate) fn scan_ray(check: impl Fn(f64, bool) -> (bool, f64), bound: f64) -> f64 {
-    let (ok, h) = check(0.0, true);
-    if !ok {
-        return 0.0;
+/// step beyond `bound` and returns that (usable) step, or, within the bisection, at its first
+/// usable point beyond `bound`.
+pub(crate) fn scan_ray(check: impl FnMut(f64, bool) -> (bool, f64), bound: f64) -> f64 {
+    scan_ray_covered(check, bound, None)
+}
+
+/// [`scan_ray`] on the ray at azimuth a (rad) that also skips the tilts certified usable by
+/// the cells of earlier rays in `cover` (see [`RayCover`]) and adds its own cells to it. The
+/// answer is that of [`scan_ray`].
+pub(crate) fn scan_ray_covered(
+    mut check: impl FnMut(f64, bool) -> (bool, f64),
+    bound: f64,
+    cover: Option<(&mut RayCover, f64)>,
+) -> f64 {
+    match cover {
+        None => scan(&mut check, bound, &mut NoCover),
+        Some((cover, azimuth)) => {
+            cover.begin(azimuth);
+            let out = scan(&mut check, bound, cover);
+            cover.finish();
+            out
+        }
     }
-    let mut reach = h;
-    let mut certify = h >= RAY_STEP;
+}
+
+/// Cells of other rays for [`scan`].
+trait Cells {
+    /// The end of a cell that contains tilt t (rad), −∞ if none.
+    fn covered(&mut self, t: f64) -> f64;
+    /// Takes note of the cell [t, t + h] (rad) of the present ray.
+    fn record(&mut self, t: f64, h: f64);
+}
+
+/// No cells.
+struct NoCover;
+
+impl Cells for NoCover {
+    #[inline(always)]
+    fn covered(&mut self, _: f64) -> f64 {
+        f64::NEG_INFINITY
+    }
+    #[inline(always)]
+    fn record(&mut self, _: f64, _: f64) {}
+}
+
+/// The scan of [`scan_ray_covered`].
+#[inline(always)]
+fn scan(
+    check: &mut impl FnMut(f64, bool) -> (bool, f64),
+    bound: f64,
+    cells: &mut impl Cells,
+) -> f64 {
+    let mut reach = cells.covered(0.0);
+    if reach < 0.0 {
+        let (ok, h) = check(0.0, true);
+        if !ok {
+            return 0.0;
+        }
+        if h > 0.0 {
+            cells.record(0.0, h);
+        }
+        reach = h;
+    }
+    let mut certify = reach >= RAY_STEP;
     let steps = (RAY_END / RAY_STEP).ceil() as usize;
     let mut prev = 0.0;
     for k in 1..=steps {
         let t = (k as f64 * RAY_STEP).min(RAY_END);
         if t > reach {
-            let (ok, h) = check(t, certify);
-            if !ok {
-                // The bisection of `bisect`, with the certified cell.
-                let (mut lo, mut hi) = (prev, t);
-                while (hi - lo).abs() > TILT_TOL {
-                    let mid = 0.5 * (lo + hi);
-                    if mid == lo || mid == hi {
-                        break;
+            let end = cells.covered(t);
+            if end >= t {
+                reach = end;
+            } else {
+                let (ok, h) = check(t, certify);
+                if !ok {
+                    // The bisection of `bisect`, with the certified cells.
+                    let (mut lo, mut hi) = (prev, t);
+                    while (hi - lo).abs() > TILT_TOL {
+                        let mid = 0.5 * (lo + hi);
+                        if mid == lo || mid == hi {
+                            break;
+                        }
+                        if mid <= reach || cells.covered(mid) >= mid || check(mid, false).0 {
+                            lo = mid;
+                            if lo > bound {
+                                return lo;
+                            }
+                        } else {
+                            hi = mid;
+                        }
                     }
-                    if mid <= reach {
-                        lo = mid;
-                        continue;
-                    }
-                    if check(mid, false).0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
+                    return lo;
                 }
-                return lo;
+                if h > 0.0 {
+                    cells.record(t, h);
+                }
+                reach = t + h;
+                certify &= h >= RAY_STEP;
             }
-            reach = t + h;
-            certify &= h >= RAY_STEP;
         }
         prev = t;
         if prev > bound {
@@ -111,6 +175,160 @@ pub(crate) fn scan_ray(check: impl Fn(f64, bool) -> (bool, f64), bound: f64) -> 
         }
     }
     RAY_END
+}
+
+/// Most cells a [`RayCover`] keeps.
+const COVER_CAP: usize = 512;
+
+/// A cell certified usable on one ray: tilt t0 (rad), length h (rad), azimuth a0 (rad) and
+/// the rate λ (1/rad) at which it shrinks per radian of azimuth.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct CoverCell {
+    t0: f64,
+    h: f64,
+    a0: f64,
+    lambda: f64,
+}
+
+/// The cells certified usable on earlier rays of one height, reused on the rays beside them.
+///
+/// A [`super::kernel::RayCertificate`] cell [t0, t0 + h] of the ray at azimuth a0 certifies
+/// more than its own ray. Its bounds hold along any path through orientations of tilt in
+/// [0, t0 + H] on which the platform's angular velocity is at most 1, the sphere centres move
+/// at most at v = p (1 + ½ σ) and k_ψ = 1 + cos t changes at most at σ, per unit of path
+/// length, for a path of length at most h (the type's documentation uses nothing else of
+/// the ray). At fixed tilt t0 the rotation R(a) = Z(a) Y(t0) Z(−a) turns with angular
+/// velocity e_z − w (dR/da Rᵀ = [e_z]× − [R e_z]×), of length f = 2 sin(t0/2), O7 moves at
+/// p (1 − cos t0) = p f²/2, the sphere centres at most at p f (1 + f/2), and k_ψ is
+/// constant; so with u = λ a, λ = f (1 + f/2), the azimuth at fixed tilt is such a path
+/// (angular velocity f/λ ≤ 1, sphere centres at most at p ≤ v). Going from (t0, a0) first
+/// along the azimuth to a and then along the ray at a to t, every orientation (t, a) with
+/// t ≥ 0 and |t − t0| + λ |a − a0| ≤ h is usable, in exact arithmetic with the certificate's
+/// margin to spare (λ is taken a relative 1e-9 larger for round-off). On the ray at a the
+/// cell covers [t0 − r, t0 + r], r = h − λ |a − a0|.
+///
+/// A cover keeps the cells of the last ray it was used on (those it made and those of earlier
+/// rays it used), sorted by t0, in fixed-size arrays: no allocation.
+#[derive(Debug, Clone)]
+pub(crate) struct RayCover {
+    /// The cells of the last ray, sorted by t0, and how many.
+    cells: [CoverCell; COVER_CAP],
+    len: usize,
+    /// The cells of `cells` that reach the present ray, with their half-width r on it and
+    /// whether they were used, sorted by t0, and how many.
+    live: [(CoverCell, f64, bool); COVER_CAP],
+    live_len: usize,
+    /// The largest r of `live`.
+    r_max: f64,
+    /// The cells made on the present ray, in increasing t0, and how many.
+    fresh: [CoverCell; COVER_CAP],
+    fresh_len: usize,
+    /// The present ray's azimuth (rad).
+    azimuth: f64,
+}
+
+impl RayCover {
+    /// An empty cover on the heap (for the workspace layer's threads; the design's scan
+    /// keeps one on its stack).
+    pub(crate) fn boxed() -> Box<RayCover> {
+        Box::new(RayCover::new())
+    }
+
+    /// An empty cover.
+    pub(crate) fn new() -> RayCover {
+        RayCover {
+            cells: [CoverCell::default(); COVER_CAP],
+            len: 0,
+            live: [(CoverCell::default(), 0.0, false); COVER_CAP],
+            live_len: 0,
+            r_max: 0.0,
+            fresh: [CoverCell::default(); COVER_CAP],
+            fresh_len: 0,
+            azimuth: 0.0,
+        }
+    }
+
+    /// Starts the ray at `azimuth` (rad).
+    fn begin(&mut self, azimuth: f64) {
+        self.azimuth = azimuth;
+        self.live_len = 0;
+        self.fresh_len = 0;
+        self.r_max = 0.0;
+        for c in &self.cells[..self.len] {
+            let r = c.h - c.lambda * (azimuth - c.a0).abs();
+            if r > 0.0 {
+                self.live[self.live_len] = (*c, r, false);
+                self.live_len += 1;
+                self.r_max = self.r_max.max(r);
+            }
+        }
+    }
+
+    /// Ends the ray: the cells kept are the used live cells and the fresh ones, merged by t0.
+    fn finish(&mut self) {
+        let (mut i, mut j, mut n) = (0, 0, 0);
+        let live = &self.live[..self.live_len];
+        let fresh = &self.fresh[..self.fresh_len];
+        while n < COVER_CAP {
+            while i < live.len() && !live[i].2 {
+                i += 1;
+            }
+            let next = match (live.get(i), fresh.get(j)) {
+                (None, None) => break,
+                (Some(l), Some(f)) if l.0.t0 <= f.t0 => {
+                    i += 1;
+                    l.0
+                }
+                (Some(l), None) => {
+                    i += 1;
+                    l.0
+                }
+                (_, Some(f)) => {
+                    j += 1;
+                    *f
+                }
+            };
+            self.cells[n] = next;
+            n += 1;
+        }
+        self.len = n;
+    }
+}
+
+impl Cells for RayCover {
+    /// The largest end t0 + r of the live cells that contain tilt t (rad), −∞ if none.
+    fn covered(&mut self, t: f64) -> f64 {
+        let live = &mut self.live[..self.live_len];
+        let from = live.partition_point(|c| c.0.t0 < t - self.r_max);
+        let mut best = (f64::NEG_INFINITY, usize::MAX);
+        for (j, (c, r, _)) in live.iter().enumerate().skip(from) {
+            if c.t0 > t + self.r_max {
+                break;
+            }
+            if (t - c.t0).abs() <= *r && c.t0 + r > best.0 {
+                best = (c.t0 + r, j);
+            }
+        }
+        if let Some(c) = live.get_mut(best.1) {
+            c.2 = true;
+        }
+        best.0
+    }
+
+    /// Adds the cell [t0, t0 + h] of the present ray.
+    fn record(&mut self, t0: f64, h: f64) {
+        if self.fresh_len == COVER_CAP {
+            return;
+        }
+        let f = 2.0 * (0.5 * t0).sin();
+        self.fresh[self.fresh_len] = CoverCell {
+            t0,
+            h,
+            a0: self.azimuth,
+            lambda: f * (1.0 + 0.5 * f) * (1.0 + 1e-9),
+        };
+        self.fresh_len += 1;
+    }
 }
 
 /// The capacity of one ray: the usable end of the bracketed first unusable tilt (rad), or
@@ -129,11 +347,24 @@ pub fn ray_capacity(ev: &Evaluator, z: f64, azimuth: f64) -> f64 {
 /// [`super::kernel::RayCertificate`] are not evaluated (the answer is unchanged).
 #[must_use]
 pub fn ray_capacity_below(ev: &Evaluator, z: f64, azimuth: f64, bound: f64) -> f64 {
+    ray_scan(ev, z, azimuth, bound, ev.ray_certificate().as_ref(), None)
+}
+
+/// [`ray_capacity_below`] with the ray certificate `cert` of `ev` and the cells of earlier
+/// rays of height `z` in `cover` (same answer).
+fn ray_scan(
+    ev: &Evaluator,
+    z: f64,
+    azimuth: f64,
+    bound: f64,
+    cert: Option<&RayCertificate>,
+    cover: Option<&mut RayCover>,
+) -> f64 {
     let sc = azimuth.sin_cos();
-    let cert = ev.ray_certificate();
-    scan_ray(
-        |t, certify| ev.usable_tilt_ahead(z, t, azimuth, sc, cert.as_ref().filter(|_| certify)),
+    scan_ray_covered(
+        |t, certify| ev.usable_tilt_ahead(z, t, azimuth, sc, cert.filter(|_| certify)),
         bound,
+        cover.map(|c| (c, azimuth)),
     )
 }
 
@@ -208,14 +439,16 @@ fn scan_azimuths(
     }
     let best = AtomicU64::new(f64::INFINITY.to_bits());
     let mut per_azimuth = vec![(0.0, 0.0); n_azimuth];
-    let ray = |k: usize, out: &mut (f64, f64)| {
+    let cert = ev.ray_certificate();
+    // Each thread's run of consecutive azimuths shares one cover (same answers).
+    let ray = |cover: &mut Box<RayCover>, (k, out): (usize, &mut (f64, f64))| {
         let a = az(k);
         let bound = if bounded {
             f64::from_bits(best.load(Ordering::Relaxed))
         } else {
             f64::INFINITY
         };
-        let c = ray_capacity_below(ev, z, a, bound);
+        let c = ray_scan(ev, z, a, bound, cert.as_ref(), Some(&mut **cover));
         if bounded {
             // Capacities are ≥ 0, so their bit patterns order as the numbers do.
             best.fetch_min(c.to_bits(), Ordering::Relaxed);
@@ -231,14 +464,14 @@ fn scan_azimuths(
                 .with_min_len(8)
                 .enumerate()
                 .filter(|(k, _)| (k % COARSE == 0) == pass)
-                .for_each(|(k, out)| ray(k, out));
+                .for_each_init(RayCover::boxed, ray);
         }
     } else {
         per_azimuth
             .par_iter_mut()
             .with_min_len(8)
             .enumerate()
-            .for_each(|(k, out)| ray(k, out));
+            .for_each_init(RayCover::boxed, ray);
     }
     Ok(refine(ev, z, n_azimuth, per_azimuth))
 }
@@ -256,10 +489,13 @@ fn refine(ev: &Evaluator, z: f64, n_azimuth: usize, per_azimuth: Vec<(f64, f64)>
     let step = 2.0 * std::f64::consts::PI / n_azimuth as f64;
     let (mut lo, mut hi) = (az(k_min) - step, az(k_min) + step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
+    let cert = ev.ray_certificate();
+    let mut cover = RayCover::boxed();
+    let mut ray = |a: f64| ray_scan(ev, z, a, f64::INFINITY, cert.as_ref(), Some(&mut cover));
     let mut x1 = hi - g * (hi - lo);
     let mut x2 = lo + g * (hi - lo);
-    let mut f1 = ray_capacity(ev, z, x1);
-    let mut f2 = ray_capacity(ev, z, x2);
+    let mut f1 = ray(x1);
+    let mut f2 = ray(x2);
     for _ in 0..30 {
         for (x, f) in [(x1, f1), (x2, f2)] {
             if f < best_t {
@@ -270,12 +506,12 @@ fn refine(ev: &Evaluator, z: f64, n_azimuth: usize, per_azimuth: Vec<(f64, f64)>
             hi = x2;
             (x2, f2) = (x1, f1);
             x1 = hi - g * (hi - lo);
-            f1 = ray_capacity(ev, z, x1);
+            f1 = ray(x1);
         } else {
             lo = x1;
             (x1, f1) = (x2, f2);
             x2 = lo + g * (hi - lo);
-            f2 = ray_capacity(ev, z, x2);
+            f2 = ray(x2);
         }
     }
     for (x, f) in [(x1, f1), (x2, f2)] {

@@ -230,30 +230,38 @@ pub fn tilt_usable_decision(
 #[inline]
 #[must_use]
 pub fn decide(kernel: &Kernel, th: &Thresholds) -> Decision {
+    decide_with_bounds(kernel, th).0
+}
+
+/// [`decide`], with the bounds (s1, s3) of [`singular_value_bounds`] on Â when it computed
+/// them. The parallel test first tries s3/s1 ≤ σ3/σ1 (to round-off ≈ 1e-15, far below
+/// `MARGIN`), then the closed-form measure.
+#[inline(always)]
+fn decide_with_bounds(kernel: &Kernel, th: &Thresholds) -> (Decision, Option<(f64, f64)>) {
     let (serial, a) = match kernel {
-        Kernel::Unreachable => return Decision::Unusable,
-        Kernel::NearReach => return Decision::Undecided,
+        Kernel::Unreachable => return (Decision::Unusable, None),
+        Kernel::NearReach => return (Decision::Undecided, None),
         Kernel::Measures { serial, a_hat } => (*serial, a_hat),
     };
     if serial < th.min_serial - MARGIN {
-        return Decision::Unusable;
+        return (Decision::Unusable, None);
     }
     if serial < th.min_serial + MARGIN {
-        return Decision::Undecided;
+        return (Decision::Undecided, None);
     }
-    let f2 = a.norm_squared();
-    let bound = a.determinant().abs() / (f2 * f2.sqrt());
-    if bound.is_finite() && bound >= th.min_parallel + MARGIN {
-        return Decision::Usable;
+    let (s1, s3) = singular_value_bounds(a);
+    if s1 > 0.0 && s3 >= (th.min_parallel + MARGIN) * s1 {
+        return (Decision::Usable, Some((s1, s3)));
     }
     let parallel = inverse_condition(a);
-    if parallel >= th.min_parallel + MARGIN {
+    let decision = if parallel >= th.min_parallel + MARGIN {
         Decision::Usable
     } else if parallel < th.min_parallel - MARGIN {
         Decision::Unusable
     } else {
         Decision::Undecided
-    }
+    };
+    (decision, Some((s1, s3)))
 }
 
 /// Margin of the ray certificate's thresholds: twice [`MARGIN`], so that every tilt it
@@ -398,6 +406,18 @@ impl RayCertificate {
     /// and Â of the kernel at tilt t0 (rad), (sin t0, cos t0) = `sc` (type documentation).
     #[must_use]
     pub fn length(&self, t0: f64, sc: (f64, f64), d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
+        self.length_with_bounds(t0, sc, d, singular_value_bounds(a_hat))
+    }
+
+    /// [`RayCertificate::length`] with the bounds (s1, s3) of [`singular_value_bounds`] on Â.
+    #[inline]
+    fn length_with_bounds(
+        &self,
+        t0: f64,
+        sc: (f64, f64),
+        d: &[f64; 3],
+        (s1, s3): (f64, f64),
+    ) -> f64 {
         let room = d
             .iter()
             .map(|&di| (di - self.d_lo).min(self.d_hi - di))
@@ -410,7 +430,6 @@ impl RayCertificate {
         if big_h.is_nan() || big_h <= 0.0 {
             return 0.0;
         }
-        let (s1, s3) = singular_value_bounds(a_hat);
         let first = self.cell(sc, big_h, d, s1, s3);
         let mut h = first;
         if first < big_h && first > 0.0 {
@@ -511,14 +530,11 @@ pub fn tilt_usable_certified(
     let sc = t.sin_cos();
     match tilt_kernel_with_reach(model, z, sc, azimuth, mode) {
         None => (Decision::Undecided, 0.0),
-        Some((k, d)) => {
-            let dec = decide(&k, th);
-            match (dec, k) {
-                (Decision::Usable, Kernel::Measures { a_hat, .. }) => {
-                    (dec, cert.length(t, sc, &d, &a_hat))
-                }
-                _ => (dec, 0.0),
+        Some((k, d)) => match decide_with_bounds(&k, th) {
+            (Decision::Usable, Some(bounds)) => {
+                (Decision::Usable, cert.length_with_bounds(t, sc, &d, bounds))
             }
-        }
+            (dec, _) => (dec, 0.0),
+        },
     }
 }

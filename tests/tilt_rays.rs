@@ -10,7 +10,7 @@ use rrs3::workspace::capacity::{ray_capacity_below, ray_capacity_stepped, RAY_EN
 use rrs3::workspace::kernel::{
     singular_value_bounds, tilt_usable_certified, Decision, RayCertificate,
 };
-use rrs3::workspace::{heave_range, Evaluator, Thresholds};
+use rrs3::workspace::{heave_range, tilt_capacity, tilt_capacity_min, Evaluator, Thresholds};
 use rrs3::Model;
 
 fn with_geometry(b: f64, p: f64, l1: f64, l2: f64) -> Model {
@@ -125,6 +125,92 @@ fn certified_cells_are_usable_when_sampled() {
         cells > 200 && long > 50,
         "{cells} cells, {long} longer than a step"
     );
+}
+
+/// The scans of 720 azimuths, whose rays reuse the cells certified on the rays beside them
+/// (in parallel, any order): every ray's capacity equals the plain scan's (every step
+/// evaluated, nothing certified) bit for bit, and the bounded scan gives the same tilt
+/// capacity and azimuth, on geometries with b ≠ p, other thresholds and joint limits.
+#[test]
+fn covered_scans_equal_the_stepped_rays() {
+    for (model, th) in models() {
+        let ev = Evaluator::new(&model, WorkingMode::OOO, th).unwrap();
+        let [lo, hi] = heave_range(&ev).unwrap();
+        for z in [lo + 0.2 * (hi - lo), ev.home()[0], hi - 0.15 * (hi - lo)] {
+            let full = tilt_capacity(&ev, z, 720).unwrap();
+            for &(a, c) in &full.per_azimuth {
+                let slow = ray_capacity_stepped(&ev, z, a, f64::INFINITY);
+                assert_eq!(c.to_bits(), slow.to_bits(), "z {z} a {a}: {c} {slow}");
+            }
+            let bounded = tilt_capacity_min(&ev, z, 720).unwrap();
+            assert_eq!(full.capacity.to_bits(), bounded.capacity.to_bits());
+            assert_eq!(full.azimuth.to_bits(), bounded.azimuth.to_bits());
+        }
+    }
+}
+
+/// A certificate's cell [t0, t0 + h] at azimuth a0 certifies the orientations (t, a) with
+/// |t − t0| + λ |a − a0| ≤ h, λ = f (1 + f/2), f = 2 sin(t0/2) (`RayCover`): sampled on
+/// that diamond's edge and inside it, every one passes the reference test, over seeded random
+/// rays, heights and thresholds; many diamonds reach beyond the neighbouring azimuths (so the
+/// test sees the cells that the scans reuse).
+#[test]
+fn certified_cells_cover_the_rays_beside_them() {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0ce1_1001);
+    let (mut cells, mut wide) = (0, 0);
+    let step = std::f64::consts::TAU / 720.0;
+    for (model, _) in models().into_iter().take(4) {
+        for _ in 0..150 {
+            let th = Thresholds {
+                min_serial: rng.random_range(0.0..0.6),
+                min_parallel: rng.random_range(0.0..0.3),
+            };
+            let Ok(ev) = Evaluator::new(&model, WorkingMode::OOO, th) else {
+                continue;
+            };
+            let cert = RayCertificate::new(&model, &th).unwrap();
+            let z = ev.home()[0] + rng.random_range(-0.25..0.25);
+            let a0 = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let t0 = rng.random_range(0.0..1.2);
+            let (dec, h) =
+                tilt_usable_certified(&model, z, t0, a0.sin_cos(), WorkingMode::OOO, &th, &cert);
+            if dec != Decision::Usable || h == 0.0 {
+                continue;
+            }
+            cells += 1;
+            let f = 2.0 * (0.5 * t0).sin();
+            let lambda = f * (1.0 + 0.5 * f);
+            if h > 3.0 * step * lambda {
+                wide += 1;
+            }
+            for j in 0..400 {
+                // On the edge (j even) or inside, on either side in tilt and azimuth.
+                let u: f64 = if j % 2 == 0 {
+                    1.0
+                } else {
+                    rng.random_range(0.0..1.0)
+                };
+                let share = rng.random_range(0.0..1.0);
+                let dt = u * h * share * if j % 4 < 2 { 1.0 } else { -1.0 };
+                let t = t0 + dt;
+                if t < 0.0 {
+                    continue;
+                }
+                let da = if lambda > 0.0 {
+                    u * h * (1.0 - share) / lambda * if j % 3 == 0 { -1.0 } else { 1.0 }
+                } else {
+                    rng.random_range(-3.0..3.0)
+                };
+                let a = a0 + da;
+                let (px, py) = psi_of_tilt(t, a);
+                assert!(
+                    ev.usable_reference(z, px, py),
+                    "z {z}: (t {t}, a {a}) in the cell of ({t0}, {a0}) of length {h} not usable"
+                );
+            }
+        }
+    }
+    assert!(cells > 100 && wide > 50, "{cells} cells, {wide} wide");
 }
 
 /// The certificate's singular-value bounds against nalgebra's SVD over seeded random matrices,

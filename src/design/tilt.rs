@@ -285,6 +285,18 @@ pub fn tilt_capacity_without_limits(
     mode: WorkingMode,
     th: &Thresholds,
 ) -> f64 {
+    tilt_capacity_scan(model, z, mode, th, true)
+}
+
+/// [`tilt_capacity_without_limits`], with the rays sharing their certified cells (`covered`)
+/// or each on its own.
+fn tilt_capacity_scan(
+    model: &Model,
+    z: f64,
+    mode: WorkingMode,
+    th: &Thresholds,
+    covered: bool,
+) -> f64 {
     if !pose_usable(model, z, 0.0, 0.0, mode, th) {
         return 0.0;
     }
@@ -301,16 +313,8 @@ pub fn tilt_capacity_without_limits(
     let cert = RayCertificate::new(model, th);
     let mut cover = RayCover::new();
     let mut ray = |a: f64, bound: f64| {
-        ray_scan(
-            model,
-            z,
-            a,
-            mode,
-            th,
-            bound,
-            cert.as_ref(),
-            Some(&mut cover),
-        )
+        let cover = Some(&mut cover).filter(|_| covered);
+        ray_scan(model, z, a, mode, th, bound, cert.as_ref(), cover)
     };
     for k in order {
         let c = ray(az(k), best_t);
@@ -502,6 +506,38 @@ mod tests {
             }
             assert_eq!(full, worst);
         }
+    }
+
+    /// The tilt capacity with the rays sharing their certified cells equals the one with
+    /// every ray on its own, bit for bit, over seeded random geometries, modes, heights and
+    /// thresholds (infeasible designs included).
+    #[test]
+    fn shared_cells_give_the_same_tilt_capacity() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+        let base = Model::default();
+        let mut positive = 0;
+        for case in 0..24 {
+            let model = if case == 0 {
+                base.clone()
+            } else {
+                random_model(&mut rng, &base)
+            };
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let z = rng.random_range(0.5..1.3) * (model.l1() + model.l2()) * 0.6;
+            let th = Thresholds {
+                min_serial: rng.random_range(0.05..0.4),
+                min_parallel: rng.random_range(0.01..0.2),
+            };
+            let shared = tilt_capacity_scan(&model, z, mode, &th, true);
+            let alone = tilt_capacity_scan(&model, z, mode, &th, false);
+            assert_eq!(
+                shared.to_bits(),
+                alone.to_bits(),
+                "case {case}: {shared} {alone}"
+            );
+            positive += usize::from(shared > 0.05);
+        }
+        assert!(positive >= 6, "{positive}");
     }
 
     /// The fast tilt capacity equals the workspace layer's, bit for bit, on several geometries.

@@ -208,18 +208,23 @@ struct CoverCell {
 /// cell covers [t0 − r, t0 + r], r = h − λ |a − a0|.
 ///
 /// A cover keeps the cells of the last ray it was used on (those it made and those of earlier
-/// rays it used), sorted by t0, in fixed-size arrays: no allocation.
+/// rays it used), sorted by t0, in fixed-size arrays: no allocation. On a ray, the cells that
+/// reach it are sorted by the start t0 − r of their interval, with the running maximum of the
+/// ends t0 + r: the largest end among the intervals that start at or before t is at least t
+/// exactly when some interval contains t, and it is then the farthest certified tilt.
 #[derive(Debug, Clone)]
 pub(crate) struct RayCover {
-    /// The cells of the last ray, sorted by t0, and how many.
-    cells: [CoverCell; COVER_CAP],
+    /// Two buffers of cells sorted by t0: `cells[cur][..len]` are the last ray's.
+    cells: [[CoverCell; COVER_CAP]; 2],
+    cur: usize,
     len: usize,
-    /// The cells of `cells` that reach the present ray, with their half-width r on it and
-    /// whether they were used, sorted by t0, and how many.
-    live: [(CoverCell, f64, bool); COVER_CAP],
+    /// Whether cell j of `cells[cur]` was used on the present ray.
+    used: [bool; COVER_CAP],
+    /// The intervals (start, end, cell) on the present ray, sorted by start, and how many.
+    live: [(f64, f64, u32); COVER_CAP],
     live_len: usize,
-    /// The largest r of `live`.
-    r_max: f64,
+    /// The running maximum of the ends of `live` and the cell attaining it.
+    reach: [(f64, u32); COVER_CAP],
     /// The cells made on the present ray, in increasing t0, and how many.
     fresh: [CoverCell; COVER_CAP],
     fresh_len: usize,
@@ -237,11 +242,13 @@ impl RayCover {
     /// An empty cover.
     pub(crate) fn new() -> RayCover {
         RayCover {
-            cells: [CoverCell::default(); COVER_CAP],
+            cells: [[CoverCell::default(); COVER_CAP]; 2],
+            cur: 0,
             len: 0,
-            live: [(CoverCell::default(), 0.0, false); COVER_CAP],
+            used: [false; COVER_CAP],
+            live: [(0.0, 0.0, 0); COVER_CAP],
             live_len: 0,
-            r_max: 0.0,
+            reach: [(0.0, 0); COVER_CAP],
             fresh: [CoverCell::default(); COVER_CAP],
             fresh_len: 0,
             azimuth: 0.0,
@@ -253,66 +260,82 @@ impl RayCover {
         self.azimuth = azimuth;
         self.live_len = 0;
         self.fresh_len = 0;
-        self.r_max = 0.0;
-        for c in &self.cells[..self.len] {
+        let mut n = 0;
+        for (j, c) in self.cells[self.cur][..self.len].iter().enumerate() {
+            self.used[j] = false;
             let r = c.h - c.lambda * (azimuth - c.a0).abs();
             if r > 0.0 {
-                self.live[self.live_len] = (*c, r, false);
-                self.live_len += 1;
-                self.r_max = self.r_max.max(r);
+                // Insertion by start (the cells come nearly in that order).
+                let item = (c.t0 - r, c.t0 + r, j as u32);
+                let mut k = n;
+                while k > 0 && self.live[k - 1].0 > item.0 {
+                    self.live[k] = self.live[k - 1];
+                    k -= 1;
+                }
+                self.live[k] = item;
+                n += 1;
             }
         }
+        let mut best = (f64::NEG_INFINITY, 0);
+        for (m, &(_, end, j)) in self.live[..n].iter().enumerate() {
+            if end > best.0 {
+                best = (end, j);
+            }
+            self.reach[m] = best;
+        }
+        self.live_len = n;
     }
 
-    /// Ends the ray: the cells kept are the used live cells and the fresh ones, merged by t0.
+    /// Ends the ray: the cells kept are the used ones and the fresh ones, merged by t0.
     fn finish(&mut self) {
-        let (mut i, mut j, mut n) = (0, 0, 0);
-        let live = &self.live[..self.live_len];
-        let fresh = &self.fresh[..self.fresh_len];
-        while n < COVER_CAP {
-            while i < live.len() && !live[i].2 {
-                i += 1;
+        let (cells, out) = {
+            let [a, b] = &mut self.cells;
+            if self.cur == 0 {
+                (&*a, b)
+            } else {
+                (&*b, a)
             }
-            let next = match (live.get(i), fresh.get(j)) {
+        };
+        let used = &self.used;
+        let mut old = cells[..self.len]
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| used[*j])
+            .map(|(_, c)| c)
+            .peekable();
+        let mut fresh = self.fresh[..self.fresh_len].iter().peekable();
+        let mut n = 0;
+        while n < COVER_CAP {
+            let next = match (old.peek(), fresh.peek()) {
                 (None, None) => break,
-                (Some(l), Some(f)) if l.0.t0 <= f.t0 => {
-                    i += 1;
-                    l.0
-                }
-                (Some(l), None) => {
-                    i += 1;
-                    l.0
-                }
-                (_, Some(f)) => {
-                    j += 1;
-                    *f
-                }
+                (Some(o), Some(f)) if o.t0 <= f.t0 => old.next(),
+                (Some(_), None) => old.next(),
+                (_, Some(_)) => fresh.next(),
             };
-            self.cells[n] = next;
+            out[n] = *next.expect("peeked");
             n += 1;
         }
         self.len = n;
+        self.cur = 1 - self.cur;
     }
 }
 
 impl Cells for RayCover {
-    /// The largest end t0 + r of the live cells that contain tilt t (rad), −∞ if none.
+    /// The largest end t0 + r of the intervals that contain tilt t (rad), −∞ if none.
+    #[inline]
     fn covered(&mut self, t: f64) -> f64 {
-        let live = &mut self.live[..self.live_len];
-        let from = live.partition_point(|c| c.0.t0 < t - self.r_max);
-        let mut best = (f64::NEG_INFINITY, usize::MAX);
-        for (j, (c, r, _)) in live.iter().enumerate().skip(from) {
-            if c.t0 > t + self.r_max {
-                break;
-            }
-            if (t - c.t0).abs() <= *r && c.t0 + r > best.0 {
-                best = (c.t0 + r, j);
-            }
+        let live = &self.live[..self.live_len];
+        let m = live.partition_point(|c| c.0 <= t);
+        if m == 0 {
+            return f64::NEG_INFINITY;
         }
-        if let Some(c) = live.get_mut(best.1) {
-            c.2 = true;
+        let (end, j) = self.reach[m - 1];
+        if end >= t {
+            self.used[j as usize] = true;
+            end
+        } else {
+            f64::NEG_INFINITY
         }
-        best.0
     }
 
     /// Adds the cell [t0, t0 + h] of the present ray.

@@ -68,11 +68,13 @@ use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::kinematics::acceleration::{leg_second_order, link_accel, PlatformSecondOrder};
-use crate::kinematics::inverse::{inverse_kinematics, IkSolutions, JointCosSin, SolutionAngles};
+use crate::kinematics::inverse::{
+    inverse_kinematics, IkSolutions, JointCosSin, LegPlane, SolutionAngles,
+};
 use crate::kinematics::singularity::{check_parallel, check_serial};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::pose::Pose;
-use crate::state::{JointConfiguration, LegMode, WorkingMode};
+use crate::state::{JointConfiguration, LegMode, WorkingMode, LEG_SINGULAR_TOL};
 
 /// A linear map from the task rates ẋ = (Ȯ7z, ψ̇x, ψ̇y) to the rate of a 3-vector quantity,
 /// with the second-order term of its acceleration: q̇ = J ẋ, q̈ = J ẍ + J̇ẋ.
@@ -158,7 +160,7 @@ pub struct KinematicState {
     /// The platform pose (task and dependent coordinates).
     pub pose: Pose,
     /// What the joint angles of each leg are formed from ([`KinematicState::joints`]).
-    angles: [SolutionAngles; 3],
+    angles: [StateAngles; 3],
     /// The working mode and the cosines and sines of the joint angles that every map was
     /// computed with.
     pub cos_sin: JointCosSin,
@@ -219,7 +221,9 @@ impl KinematicState {
         let mut theta = [0.0; 3];
         let mut phi = [0.0; 3];
         for i in 0..3 {
-            (theta[i], phi[i]) = self.angles[i].resolve(cs.sin_theta[i], cs.cos_theta[i]);
+            (theta[i], phi[i]) = self.angles[i]
+                .solution()
+                .resolve(cs.sin_theta[i], cs.cos_theta[i]);
         }
         JointConfiguration::solved(cs.mode, theta, phi, cs.leg_singular)
     }
@@ -235,7 +239,7 @@ impl KinematicState {
     ) -> Result<KinematicState, KinematicsError> {
         check_rates(x_dot)?;
         check_serial(joints)?;
-        Ok(compute_from_angles(model, pose, joints, x_dot))
+        Ok(from_angles(model, pose, joints, x_dot, Assembly::InPlace))
     }
 
     /// Recomputes this state in place for another (pose, joints, ẋ), as
@@ -250,17 +254,24 @@ impl KinematicState {
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
         check_serial(joints)?;
-        *self = compute_from_angles(model, pose, joints, x_dot);
+        let (cos_sin, legs) = angles_cos_sin(joints);
+        self.pose = *pose;
+        self.angles = known_angles(joints);
+        self.cos_sin = cos_sin;
+        self.x_dot = *x_dot;
+        self.fill_maps(model, &legs);
         Ok(())
     }
 
     /// The state from task coordinates x = (O7z, ψx, ψy) (m, rad, rad), task rates ẋ and a
     /// working mode: pose constraints, inverse kinematics and every map. The legs are solved
-    /// by [`inverse_kinematics`] (cosines and sines of the joint angles without trigonometric
-    /// functions) and the maps computed from those; the joint angles, the same as
+    /// for the one solution of `mode` by the algebra of their two circles (cosines and sines
+    /// of the joint angles without trigonometric functions, those of [`inverse_kinematics`])
+    /// and the maps computed from those, in place; the joint angles, the same as
     /// [`crate::kinematics::inverse::inverse_kinematics_mode`]'s, are formed only by
-    /// [`KinematicState::joints`]. When a leg's elbow sine is below 1e-6 the state is
-    /// [`KinematicState::new`] of the angles, with its errors.
+    /// [`KinematicState::joints`]. At the edge of a leg's reach, and when a leg's elbow sine is
+    /// below 1e-6, the state is that of [`KinematicState::from_task_reference`], with its
+    /// errors. Equal to [`KinematicState::from_task_reference`] bit for bit.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
@@ -268,18 +279,52 @@ impl KinematicState {
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
         check_rates(x_dot)?;
-        let t = TaskSolution::new(model, x, mode)?;
-        if !t.regular {
-            // Near a leg singularity: the reference route decides (and names the error).
-            let joints = t.ik.configuration(mode);
-            return KinematicState::new(model, &t.pose, &joints, x_dot);
-        }
-        let legs = t.ik.legs();
-        let angles =
-            std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
-        Ok(compute(
-            model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot,
+        let pose = Pose::new(model, x.x, x.y, x.z)?;
+        let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
+            return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
+        };
+        Ok(KinematicState::with_maps(
+            model, pose, angles, cos_sin, &legs, x_dot,
         ))
+    }
+
+    /// Recomputes this state in place for task coordinates x, task rates ẋ and a working
+    /// mode, as [`KinematicState::from_task`] does; for loops that keep one state as a
+    /// workspace. On error the state is left unchanged.
+    pub fn update_from_task(
+        &mut self,
+        model: &Model,
+        x: &Vector3<f64>,
+        x_dot: &Vector3<f64>,
+        mode: WorkingMode,
+    ) -> Result<(), KinematicsError> {
+        check_rates(x_dot)?;
+        let pose = Pose::new(model, x.x, x.y, x.z)?;
+        let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
+            *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
+            return Ok(());
+        };
+        self.pose = pose;
+        self.angles = angles;
+        self.cos_sin = cos_sin;
+        self.x_dot = *x_dot;
+        self.fill_maps(model, &legs);
+        Ok(())
+    }
+
+    /// [`KinematicState::from_task`] by the route with every inverse-kinematics solution
+    /// ([`inverse_kinematics`]) and the maps assembled from their parts, as it was computed
+    /// before the in-place route: the reference that route is tested against. When a leg's
+    /// elbow sine is below 1e-6 the state is [`KinematicState::new`] of the angles, with its
+    /// errors.
+    pub fn from_task_reference(
+        model: &Model,
+        x: &Vector3<f64>,
+        x_dot: &Vector3<f64>,
+        mode: WorkingMode,
+    ) -> Result<KinematicState, KinematicsError> {
+        check_rates(x_dot)?;
+        from_task_general(model, x, x_dot, mode, Assembly::Reference)
     }
 
     /// The bodies fixed to the platform in the order of [`Model::platform_bodies`]: the
@@ -485,26 +530,171 @@ impl LegTrig {
     }
 }
 
-/// [`compute`] with the leg trigonometry taken from the joint angles.
+/// How the maps of a state are assembled: in place ([`KinematicState::fill_maps`]) or from
+/// their parts ([`compute`], the reference). Both give the same bits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Assembly {
+    InPlace,
+    Reference,
+}
+
+/// The cosines and sines of given joint angles (`sin_cos`) and their leg trigonometry.
 #[inline(always)]
-fn compute_from_angles(
-    model: &Model,
-    pose: &Pose,
-    joints: &JointConfiguration,
-    x_dot: &Vector3<f64>,
-) -> KinematicState {
-    let frame = PlatformFrame::new(model, pose);
+fn angles_cos_sin(joints: &JointConfiguration) -> (JointCosSin, [LegTrig; 3]) {
     let mut cos_sin = JointCosSin::unset(joints.mode, joints.leg_singular);
     for i in 0..3 {
         (cos_sin.sin_theta[i], cos_sin.cos_theta[i]) = joints.theta[i].sin_cos();
         (cos_sin.sin_phi[i], cos_sin.cos_phi[i]) = joints.phi[i].sin_cos();
     }
     let legs = cos_sin.leg_trig();
-    let angles = std::array::from_fn(|i| SolutionAngles::Known {
-        theta: joints.theta[i],
-        phi: joints.phi[i],
+    (cos_sin, legs)
+}
+
+/// The given joint angles, as the state keeps them.
+#[inline(always)]
+fn known_angles(joints: &JointConfiguration) -> [StateAngles; 3] {
+    std::array::from_fn(|i| {
+        StateAngles::Solution(SolutionAngles::Known {
+            theta: joints.theta[i],
+            phi: joints.phi[i],
+        })
+    })
+}
+
+/// The state of a pose and its joint angles, the leg trigonometry taken from the angles.
+#[inline(always)]
+fn from_angles(
+    model: &Model,
+    pose: &Pose,
+    joints: &JointConfiguration,
+    x_dot: &Vector3<f64>,
+    assembly: Assembly,
+) -> KinematicState {
+    let (cos_sin, legs) = angles_cos_sin(joints);
+    let angles = known_angles(joints);
+    match assembly {
+        Assembly::InPlace => KinematicState::with_maps(model, *pose, angles, cos_sin, &legs, x_dot),
+        Assembly::Reference => {
+            let frame = PlatformFrame::new(model, pose);
+            compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
+        }
+    }
+}
+
+/// [`KinematicState::from_task`] by every inverse-kinematics solution of the pose
+/// ([`TaskSolution`]), the maps assembled as `assembly` says: the route at the edge of a
+/// leg's reach and near leg singularities, and the reference.
+#[cold]
+#[inline(never)]
+fn from_task_general(
+    model: &Model,
+    x: &Vector3<f64>,
+    x_dot: &Vector3<f64>,
+    mode: WorkingMode,
+    assembly: Assembly,
+) -> Result<KinematicState, KinematicsError> {
+    let t = TaskSolution::new(model, x, mode)?;
+    if !t.regular {
+        // Near a leg singularity: the angles decide (and name the error).
+        let joints = t.ik.configuration(mode);
+        check_serial(&joints)?;
+        return Ok(from_angles(model, &t.pose, &joints, x_dot, assembly));
+    }
+    let legs = t.ik.legs();
+    let angles = std::array::from_fn(|i| {
+        StateAngles::Solution(legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)))
     });
-    compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
+    Ok(match assembly {
+        Assembly::InPlace => {
+            KinematicState::with_maps(model, t.pose, angles, t.cos_sin, &t.legs, x_dot)
+        }
+        Assembly::Reference => compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot),
+    })
+}
+
+/// What the joint angles of one leg of a state are formed from: the inputs of
+/// [`SolutionAngles`], or the leg-plane numbers they are computed from (the elbow angle's
+/// sine and cosine of [`crate::kinematics::inverse::solve_leg_cos_sin`], formed on request).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum StateAngles {
+    Solution(SolutionAngles),
+    /// σ (−1 elbow-out, +1 elbow-in), d (m), Δ (m⁴) and l1, l2 (m) of [`LegPlane`].
+    Plane {
+        sigma: f64,
+        d: f64,
+        disc: f64,
+        l1: f64,
+        l2: f64,
+    },
+}
+
+impl StateAngles {
+    /// The angle inputs, with the elbow sine and cosine formed as
+    /// [`crate::kinematics::inverse::solve_leg_cos_sin`] forms them (the same bits).
+    #[inline]
+    fn solution(&self) -> SolutionAngles {
+        match *self {
+            StateAngles::Solution(s) => s,
+            StateAngles::Plane {
+                sigma,
+                d,
+                disc,
+                l1,
+                l2,
+            } => SolutionAngles::Elbow {
+                sigma,
+                sin: disc.max(0.0).sqrt() / (2.0 * l1 * l2),
+                cos: (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2),
+            },
+        }
+    }
+}
+
+/// The one solution of `mode` of every leg of a pose, by [`LegPlane`] (the arithmetic of
+/// [`inverse_kinematics`], so its cosines and sines bit for bit), with what its angles are
+/// formed from and its leg trigonometry. `None` when some leg is not decided by the algebra
+/// ([`LegPlane::decides`]) or its elbow sine is below [`CLOSURE_MARGIN`]: there the general
+/// route decides.
+#[inline(always)]
+fn mode_legs(
+    model: &Model,
+    pose: &Pose,
+    mode: WorkingMode,
+) -> Option<(JointCosSin, [StateAngles; 3], [LegTrig; 3])> {
+    let s = pose.sphere_centres();
+    let (l1, l2) = (model.l1(), model.l2());
+    let mut cos_sin = JointCosSin::unset(mode, [false; 3]);
+    let mut angles = [StateAngles::Solution(SolutionAngles::Known {
+        theta: 0.0,
+        phi: 0.0,
+    }); 3];
+    for (i, s_i) in s.iter().enumerate() {
+        let leg = LegPlane::of_sphere(model, i, s_i);
+        if !leg.decides() {
+            return None;
+        }
+        let m = mode.0[i];
+        (
+            cos_sin.cos_theta[i],
+            cos_sin.sin_theta[i],
+            cos_sin.cos_phi[i],
+            cos_sin.sin_phi[i],
+        ) = leg.cos_sin(m);
+        cos_sin.leg_singular[i] = leg.elbow_sine < LEG_SINGULAR_TOL;
+        angles[i] = StateAngles::Plane {
+            sigma: if m == LegMode::In { 1.0 } else { -1.0 },
+            d: leg.d,
+            disc: leg.disc,
+            l1,
+            l2,
+        };
+    }
+    let legs = cos_sin.leg_trig();
+    // A NaN elbow sine compares false: the general route.
+    if !legs.iter().all(|l| l.sin_pt.abs() >= CLOSURE_MARGIN) {
+        return None;
+    }
+    Some((cos_sin, angles, legs))
 }
 
 impl JointCosSin {
@@ -576,6 +766,221 @@ impl TaskSolution {
     }
 }
 
+/// The maps of one leg (V4, V5, A4, A5) at the task rates ẋ.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LegMaps {
+    /// The sphere centre's J and second-order term.
+    pub(crate) j_s: Matrix3<f64>,
+    pub(crate) s2: Vector3<f64>,
+    /// The leg's row of A and diagonal entry of B.
+    pub(crate) a: RowVector3<f64>,
+    pub(crate) b: f64,
+    /// The rows of J_θ and J_φ, the rates θ̇, φ̇ (rad/s) and the second-order terms θ₂, φ₂
+    /// (rad/s²).
+    pub(crate) jt: RowVector3<f64>,
+    pub(crate) jp: RowVector3<f64>,
+    pub(crate) td: f64,
+    pub(crate) pd: f64,
+    pub(crate) t2: f64,
+    pub(crate) p2: f64,
+}
+
+impl LegMaps {
+    /// The maps of the leg of trigonometry `leg` whose sphere centre is at offset `sphere`
+    /// from O7, given the platform's J_O7, J_ω and second-order terms.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(crate) fn new(
+        leg: &LegTrig,
+        l1: f64,
+        l2: f64,
+        j_o7: &Matrix3<f64>,
+        j_omega: &Matrix3<f64>,
+        sphere: &Vector3<f64>,
+        pl: &PlatformSecondOrder,
+        x_dot: &Vector3<f64>,
+    ) -> LegMaps {
+        let j_s = point_jacobian(j_o7, j_omega, sphere);
+        // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
+        // φ̇ = (e′(φ)ᵀ J_S ẋ − l1 cos(φ − θ) θ̇) / l2.
+        let a: RowVector3<f64> = leg.e_phi.transpose() * j_s;
+        let b = l1 * leg.sin_pt;
+        let jt = a / b;
+        let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
+        // (A5) at the rates θ̇_i, φ̇_i of this ẋ.
+        let s2 = pl.point(sphere);
+        let (td, pd) = ((jt * x_dot).x, (jp * x_dot).x);
+        let (t2, p2) = leg_second_order(leg, l1, l2, &s2, td, pd);
+        LegMaps {
+            j_s,
+            s2,
+            a,
+            b,
+            jt,
+            jp,
+            td,
+            pd,
+            t2,
+            p2,
+        }
+    }
+
+    /// The lower link's maps (V6, A6): centre of mass at `d1` (m) from B_i along the link.
+    #[inline(always)]
+    fn lower(&self, leg: &LegTrig, d1: f64) -> BodyMaps {
+        BodyMaps {
+            v: TaskMap {
+                j: leg.de_theta * (self.jt * d1),
+                jdot_xdot: self.lower_accel(leg) * d1,
+            },
+            omega: TaskMap {
+                j: leg.axis * self.jt,
+                jdot_xdot: leg.axis * self.t2,
+            },
+        }
+    }
+
+    /// The upper link's maps (V6, A6): centre of mass at `d2` (m) from the elbow along the
+    /// link, l1 (m) the lower link's length.
+    #[inline(always)]
+    fn upper(&self, leg: &LegTrig, l1: f64, d2: f64) -> BodyMaps {
+        let upper_acc = link_accel(&leg.e_phi, &leg.de_phi, self.pd, self.p2);
+        BodyMaps {
+            v: TaskMap {
+                j: leg.de_theta * (self.jt * l1) + leg.de_phi * (self.jp * d2),
+                jdot_xdot: self.lower_accel(leg) * l1 + upper_acc * d2,
+            },
+            omega: TaskMap {
+                j: leg.axis * self.jp,
+                jdot_xdot: leg.axis * self.p2,
+            },
+        }
+    }
+
+    /// θ₂ e′(θ) − θ̇² e(θ) (A6).
+    #[inline(always)]
+    fn lower_accel(&self, leg: &LegTrig) -> Vector3<f64> {
+        link_accel(&leg.e_theta, &leg.de_theta, self.td, self.t2)
+    }
+}
+
+/// The maps of a body fixed to the platform with centre of mass `c` (m, in uvw): G = O7 + R·c
+/// (V4, A4), and the platform's angular-velocity map `omega`.
+#[inline(always)]
+fn platform_body(
+    frame: &PlatformFrame,
+    j_o7: &Matrix3<f64>,
+    j_omega: &Matrix3<f64>,
+    pl: &PlatformSecondOrder,
+    omega: &TaskMap,
+    c: Vector3<f64>,
+) -> BodyMaps {
+    let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
+    BodyMaps {
+        v: TaskMap {
+            j: point_jacobian(j_o7, j_omega, &q),
+            jdot_xdot: pl.point(&q),
+        },
+        omega: *omega,
+    }
+}
+
+impl KinematicState {
+    /// The state of a pose, its joints (`angles`, `cos_sin` and their leg trigonometry
+    /// `legs`) and ẋ, its maps written in place.
+    #[inline(always)]
+    fn with_maps(
+        model: &Model,
+        pose: Pose,
+        angles: [StateAngles; 3],
+        cos_sin: JointCosSin,
+        legs: &[LegTrig; 3],
+        x_dot: &Vector3<f64>,
+    ) -> KinematicState {
+        let zero = BodyMaps {
+            v: TaskMap::ZERO,
+            omega: TaskMap::ZERO,
+        };
+        let mut ks = KinematicState {
+            pose,
+            angles,
+            cos_sin,
+            x_dot: *x_dot,
+            dependent: TaskMap::ZERO,
+            o7: TaskMap::ZERO,
+            omega: TaskMap::ZERO,
+            spheres: [TaskMap::ZERO; 3],
+            theta: TaskMap::ZERO,
+            phi: TaskMap::ZERO,
+            lower: [zero; 3],
+            upper: [zero; 3],
+            platform: zero,
+            payload: None,
+            constraints: LegConstraints {
+                a: Matrix3::zeros(),
+                b: Vector3::zeros(),
+            },
+        };
+        ks.fill_maps(model, legs);
+        ks
+    }
+
+    /// Writes every map of the state in place from its pose, its ẋ and the leg trigonometry
+    /// `legs` of its joints (V1–V6, A1–A6); the caller has checked that no leg is singular.
+    /// The same arithmetic as [`compute`], so the same bits.
+    #[inline(always)]
+    fn fill_maps(&mut self, model: &Model, legs: &[LegTrig; 3]) {
+        let (l1, l2, p) = (model.l1(), model.l2(), model.p());
+        let (d1, d2) = (
+            model.lower_link().com_distance,
+            model.upper_link().com_distance,
+        );
+        let frame = PlatformFrame::new(model, &self.pose);
+        let (j_omega, j_dep, j_o7) = frame.jacobians(p);
+        let x_dot = self.x_dot;
+        let pl = PlatformSecondOrder::new(&frame, p, &j_omega, &x_dot);
+        self.dependent = TaskMap {
+            j: j_dep,
+            jdot_xdot: pl.dep2,
+        };
+        self.o7 = TaskMap {
+            j: j_o7,
+            jdot_xdot: pl.o72,
+        };
+        self.omega = TaskMap {
+            j: j_omega,
+            jdot_xdot: pl.alpha2,
+        };
+        for (i, leg) in legs.iter().enumerate() {
+            let m = LegMaps::new(leg, l1, l2, &j_o7, &j_omega, &frame.spheres[i], &pl, &x_dot);
+            self.constraints.a.set_row(i, &m.a);
+            self.constraints.b[i] = m.b;
+            self.theta.j.set_row(i, &m.jt);
+            self.theta.jdot_xdot[i] = m.t2;
+            self.phi.j.set_row(i, &m.jp);
+            self.phi.jdot_xdot[i] = m.p2;
+            self.spheres[i] = TaskMap {
+                j: m.j_s,
+                jdot_xdot: m.s2,
+            };
+            self.lower[i] = m.lower(leg, d1);
+            self.upper[i] = m.upper(leg, l1, d2);
+        }
+        let omega = self.omega;
+        self.platform = platform_body(
+            &frame,
+            &j_o7,
+            &j_omega,
+            &pl,
+            &omega,
+            model.platform().com_uvw(),
+        );
+        self.payload = model
+            .payload()
+            .map(|b| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw()));
+    }
+}
+
 /// The first-order maps of the legs and the platform with their second-order terms (V1–V5,
 /// A1–A5): what every map of a [`KinematicState`] is built from, and what the virtual-work
 /// torques need. The caller has checked that no leg is singular.
@@ -626,28 +1031,18 @@ impl StateCore {
             },
         };
         for (i, leg) in legs.iter().enumerate() {
-            let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
-            // (V5): A_i = e(φ)ᵀ J_S, θ̇ = A_i ẋ / (l1 sin(φ − θ)),
-            // φ̇ = (e′(φ)ᵀ J_S ẋ − l1 cos(φ − θ) θ̇) / l2.
-            let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
-            let b_i = l1 * leg.sin_pt;
-            let jt = a_i / b_i;
-            let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
-            core.constraints.a.set_row(i, &a_i);
-            core.constraints.b[i] = b_i;
-            // (A5) at the rates θ̇_i, φ̇_i of this ẋ.
-            let s2 = core.pl.point(&frame.spheres[i]);
-            let (td, pd) = ((jt * x_dot).x, (jp * x_dot).x);
-            let (t2, p2) = leg_second_order(leg, l1, l2, &s2, td, pd);
-            core.theta.j.set_row(i, &jt);
-            core.theta.jdot_xdot[i] = t2;
-            core.phi.j.set_row(i, &jp);
-            core.phi.jdot_xdot[i] = p2;
-            core.theta_dot[i] = td;
-            core.phi_dot[i] = pd;
+            let m = LegMaps::new(leg, l1, l2, &j_o7, &j_omega, &frame.spheres[i], &core.pl, x_dot);
+            core.constraints.a.set_row(i, &m.a);
+            core.constraints.b[i] = m.b;
+            core.theta.j.set_row(i, &m.jt);
+            core.theta.jdot_xdot[i] = m.t2;
+            core.phi.j.set_row(i, &m.jp);
+            core.phi.jdot_xdot[i] = m.p2;
+            core.theta_dot[i] = m.td;
+            core.phi_dot[i] = m.pd;
             core.spheres[i] = TaskMap {
-                j: j_s,
-                jdot_xdot: s2,
+                j: m.j_s,
+                jdot_xdot: m.s2,
             };
         }
         core
@@ -680,7 +1075,7 @@ fn compute(
     model: &Model,
     pose: &Pose,
     frame: &PlatformFrame,
-    angles: [SolutionAngles; 3],
+    angles: [StateAngles; 3],
     cos_sin: &JointCosSin,
     legs: &[LegTrig; 3],
     x_dot: &Vector3<f64>,
@@ -693,61 +1088,23 @@ fn compute(
     let core = StateCore::new(model, frame, legs, x_dot);
     let omega = core.omega();
     let (j_o7, j_omega) = (&core.j_o7, &core.j_omega);
-    // Platform-fixed bodies: G = O7 + R·c, c the centre of mass in uvw (V4, A4).
-    let body = |c: Vector3<f64>| {
-        let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
-        BodyMaps {
-            v: TaskMap {
-                j: point_jacobian(j_o7, j_omega, &q),
-                jdot_xdot: core.pl.point(&q),
-            },
-            omega,
-        }
+    // Platform-fixed bodies (V4, A4).
+    let body = |c: Vector3<f64>| platform_body(frame, j_o7, j_omega, &core.pl, &omega, c);
+    // The legs' maps as the core keeps them, for the links (V6, A6).
+    let leg = |i: usize| LegMaps {
+        j_s: core.spheres[i].j,
+        s2: core.spheres[i].jdot_xdot,
+        a: core.constraints.a.row(i).into_owned(),
+        b: core.constraints.b[i],
+        jt: core.theta.j.row(i).into_owned(),
+        jp: core.phi.j.row(i).into_owned(),
+        td: core.theta_dot[i],
+        pd: core.phi_dot[i],
+        t2: core.theta.jdot_xdot[i],
+        p2: core.phi.jdot_xdot[i],
     };
-    // (V6, A6).
-    let lower_acc = |i: usize| {
-        let leg = &legs[i];
-        link_accel(
-            &leg.e_theta,
-            &leg.de_theta,
-            core.theta_dot[i],
-            core.theta.jdot_xdot[i],
-        )
-    };
-    let lower = |i: usize| {
-        let leg = &legs[i];
-        let jt = core.theta.j.row(i);
-        BodyMaps {
-            v: TaskMap {
-                j: leg.de_theta * (jt * d1),
-                jdot_xdot: lower_acc(i) * d1,
-            },
-            omega: TaskMap {
-                j: leg.axis * jt,
-                jdot_xdot: leg.axis * core.theta.jdot_xdot[i],
-            },
-        }
-    };
-    let upper = |i: usize| {
-        let leg = &legs[i];
-        let (jt, jp) = (core.theta.j.row(i), core.phi.j.row(i));
-        let upper_acc = link_accel(
-            &leg.e_phi,
-            &leg.de_phi,
-            core.phi_dot[i],
-            core.phi.jdot_xdot[i],
-        );
-        BodyMaps {
-            v: TaskMap {
-                j: leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2),
-                jdot_xdot: lower_acc(i) * l1 + upper_acc * d2,
-            },
-            omega: TaskMap {
-                j: leg.axis * jp,
-                jdot_xdot: leg.axis * core.phi.jdot_xdot[i],
-            },
-        }
-    };
+    let lower = |i: usize| leg(i).lower(&legs[i], d1);
+    let upper = |i: usize| leg(i).upper(&legs[i], l1, d2);
     KinematicState {
         pose: *pose,
         angles,

@@ -526,6 +526,91 @@ fn states_agree_with_the_reference_maps_near_serial_singularities() {
     }
 }
 
+/// Every number of a state (maps, pose, cosines and sines, ẋ), as bits.
+fn state_bits(s: &KinematicState) -> Vec<u64> {
+    let mut out: Vec<f64> = maps(s).iter().flat_map(|(_, m)| entries(m)).collect();
+    out.extend(s.pose.o7.iter().chain(s.pose.rotation.iter()));
+    out.extend([s.pose.psi_x, s.pose.psi_y, s.pose.psi_z]);
+    let cs = &s.cos_sin;
+    out.extend(cs.cos_theta.iter().chain(&cs.sin_theta));
+    out.extend(cs.cos_phi.iter().chain(&cs.sin_phi));
+    out.extend(s.x_dot.iter());
+    out.into_iter().map(f64::to_bits).collect()
+}
+
+/// `from_task` (the legs solved for the one mode, the maps written in place) and
+/// `update_from_task` equal `from_task_reference` (every solution, the maps assembled from
+/// their parts) bit for bit, their joint angles and errors included: seeded random states in
+/// every mode on every geometry, anywhere, near serial and near parallel singularities, and a
+/// grid of heights through the edge of the reach and beyond it.
+#[test]
+fn from_task_equals_its_reference_bit_for_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x15_0007);
+    let (mut same, mut errors, mut close) = (0, 0, 0);
+    for (name, m) in dynamic_models() {
+        let mut work = KinematicState::from_task(
+            &m,
+            &Vector3::new(0.8 * (m.l1() + m.l2()), 0.0, 0.0),
+            &Vector3::zeros(),
+            WorkingMode::OOO,
+        )
+        .unwrap();
+        let reach = m.l1() + m.l2();
+        for mode in WorkingMode::all() {
+            let mut states: Vec<TaskState> = Vec::new();
+            for near in [
+                Near::Anywhere,
+                Near::SerialSingularity,
+                Near::ParallelSingularity,
+            ] {
+                for (state, serial, _) in random_states(&m, mode, near, &mut rng, 12) {
+                    close += usize::from(serial < 1e-3);
+                    states.push(state);
+                }
+            }
+            for iz in 0..=60 {
+                let z = reach * (0.2 + iz as f64 / 60.0);
+                states.push(TaskState {
+                    x: Vector3::new(z, 0.2, -0.3),
+                    x_dot: Vector3::new(0.1, -0.4, 0.3),
+                    x_ddot: Vector3::zeros(),
+                    mode,
+                });
+            }
+            for s in &states {
+                let fast = KinematicState::from_task(&m, &s.x, &s.x_dot, mode);
+                let reference = KinematicState::from_task_reference(&m, &s.x, &s.x_dot, mode);
+                let before = work;
+                let updated = work.update_from_task(&m, &s.x, &s.x_dot, mode);
+                match (fast, reference) {
+                    (Ok(f), Ok(r)) => {
+                        let bits = state_bits(&r);
+                        assert_eq!(state_bits(&f), bits, "{name}, {mode} at {:?}", s.x);
+                        assert_eq!(state_bits(&work), bits, "{name}, {mode} at {:?}", s.x);
+                        assert!(updated.is_ok());
+                        assert_eq!(f.joints(), r.joints(), "{name}, {mode} at {:?}", s.x);
+                        assert_eq!(work.joints(), r.joints());
+                        assert_eq!(f, r);
+                        same += 1;
+                    }
+                    (Err(f), Err(r)) => {
+                        assert_eq!(f, r, "{name}, {mode} at {:?}", s.x);
+                        assert_eq!(updated, Err(r));
+                        // On error the workspace is left as it was.
+                        assert_eq!(state_bits(&work), state_bits(&before));
+                        errors += 1;
+                    }
+                    (f, r) => panic!("{name}, {mode} at {:?}: {f:?} vs {r:?}", s.x),
+                }
+            }
+        }
+    }
+    assert!(
+        same > 2000 && errors > 300 && close > 50,
+        "{same} states equal, {errors} errors equal, {close} near a serial singularity"
+    );
+}
+
 /// `inverse_kinematics_cos_sin` (which skips the elbow angles) equals the selections of
 /// `inverse_kinematics` bit for bit and the cosines and sines of the reference angles within
 /// 1e-13 divided by the leg's measure, anywhere and near both singularities, every mode.

@@ -254,12 +254,7 @@ impl KinematicState {
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
         check_serial(joints)?;
-        let (cos_sin, legs) = angles_cos_sin(joints);
-        self.pose = *pose;
-        self.angles = known_angles(joints);
-        self.cos_sin = cos_sin;
-        self.x_dot = *x_dot;
-        self.fill_maps(model, &legs);
+        *self = from_angles(model, pose, joints, x_dot, Assembly::InPlace);
         Ok(())
     }
 
@@ -304,11 +299,7 @@ impl KinematicState {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
             return Ok(());
         };
-        self.pose = pose;
-        self.angles = angles;
-        self.cos_sin = cos_sin;
-        self.x_dot = *x_dot;
-        self.fill_maps(model, &legs);
+        *self = KinematicState::with_maps(model, pose, angles, cos_sin, &legs, x_dot);
         Ok(())
     }
 
@@ -530,7 +521,7 @@ impl LegTrig {
     }
 }
 
-/// How the maps of a state are assembled: in place ([`KinematicState::fill_maps`]) or from
+/// How the maps of a state are assembled: in place ([`KinematicState::with_maps`]) or from
 /// their parts ([`compute`], the reference). Both give the same bits.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Assembly {
@@ -615,7 +606,8 @@ fn from_task_general(
 /// What the joint angles of one leg of a state are formed from: the inputs of
 /// [`SolutionAngles`], or the leg-plane numbers they are computed from (the elbow angle's
 /// sine and cosine of [`crate::kinematics::inverse::solve_leg_cos_sin`], formed on request).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Equal when they give the same [`SolutionAngles`].
+#[derive(Debug, Clone, Copy)]
 enum StateAngles {
     Solution(SolutionAngles),
     /// σ (−1 elbow-out, +1 elbow-in), d (m), Δ (m⁴) and l1, l2 (m) of [`LegPlane`].
@@ -626,6 +618,12 @@ enum StateAngles {
         l1: f64,
         l2: f64,
     },
+}
+
+impl PartialEq for StateAngles {
+    fn eq(&self, other: &StateAngles) -> bool {
+        self.solution() == other.solution()
+    }
 }
 
 impl StateAngles {
@@ -887,7 +885,9 @@ fn platform_body(
 
 impl KinematicState {
     /// The state of a pose, its joints (`angles`, `cos_sin` and their leg trigonometry
-    /// `legs`) and ẋ, its maps written in place.
+    /// `legs`) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself. The
+    /// caller has checked that no leg is singular. The same arithmetic as [`compute`], so
+    /// the same bits.
     #[inline(always)]
     fn with_maps(
         model: &Model,
@@ -897,87 +897,76 @@ impl KinematicState {
         legs: &[LegTrig; 3],
         x_dot: &Vector3<f64>,
     ) -> KinematicState {
-        let zero = BodyMaps {
-            v: TaskMap::ZERO,
-            omega: TaskMap::ZERO,
-        };
-        let mut ks = KinematicState {
-            pose,
-            angles,
-            cos_sin,
-            x_dot: *x_dot,
-            dependent: TaskMap::ZERO,
-            o7: TaskMap::ZERO,
-            omega: TaskMap::ZERO,
-            spheres: [TaskMap::ZERO; 3],
-            theta: TaskMap::ZERO,
-            phi: TaskMap::ZERO,
-            lower: [zero; 3],
-            upper: [zero; 3],
-            platform: zero,
-            payload: None,
-            constraints: LegConstraints {
-                a: Matrix3::zeros(),
-                b: Vector3::zeros(),
-            },
-        };
-        ks.fill_maps(model, legs);
-        ks
-    }
-
-    /// Writes every map of the state in place from its pose, its ẋ and the leg trigonometry
-    /// `legs` of its joints (V1–V6, A1–A6); the caller has checked that no leg is singular.
-    /// The same arithmetic as [`compute`], so the same bits.
-    #[inline(always)]
-    fn fill_maps(&mut self, model: &Model, legs: &[LegTrig; 3]) {
         let (l1, l2, p) = (model.l1(), model.l2(), model.p());
         let (d1, d2) = (
             model.lower_link().com_distance,
             model.upper_link().com_distance,
         );
-        let frame = PlatformFrame::new(model, &self.pose);
+        let frame = PlatformFrame::new(model, &pose);
         let (j_omega, j_dep, j_o7) = frame.jacobians(p);
-        let x_dot = self.x_dot;
-        let pl = PlatformSecondOrder::new(&frame, p, &j_omega, &x_dot);
-        self.dependent = TaskMap {
-            j: j_dep,
-            jdot_xdot: pl.dep2,
+        let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
+        let leg = |i: usize| {
+            LegMaps::new(
+                &legs[i],
+                l1,
+                l2,
+                &j_o7,
+                &j_omega,
+                &frame.spheres[i],
+                &pl,
+                x_dot,
+            )
         };
-        self.o7 = TaskMap {
-            j: j_o7,
-            jdot_xdot: pl.o72,
-        };
-        self.omega = TaskMap {
+        let m = [leg(0), leg(1), leg(2)];
+        let omega = TaskMap {
             j: j_omega,
             jdot_xdot: pl.alpha2,
         };
-        for (i, leg) in legs.iter().enumerate() {
-            let m = LegMaps::new(leg, l1, l2, &j_o7, &j_omega, &frame.spheres[i], &pl, &x_dot);
-            self.constraints.a.set_row(i, &m.a);
-            self.constraints.b[i] = m.b;
-            self.theta.j.set_row(i, &m.jt);
-            self.theta.jdot_xdot[i] = m.t2;
-            self.phi.j.set_row(i, &m.jp);
-            self.phi.jdot_xdot[i] = m.p2;
-            self.spheres[i] = TaskMap {
-                j: m.j_s,
-                jdot_xdot: m.s2,
-            };
-            self.lower[i] = m.lower(leg, d1);
-            self.upper[i] = m.upper(leg, l1, d2);
+        let body = |c: Vector3<f64>| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, c);
+        let sphere = |i: usize| TaskMap {
+            j: m[i].j_s,
+            jdot_xdot: m[i].s2,
+        };
+        KinematicState {
+            pose,
+            angles,
+            cos_sin,
+            x_dot: *x_dot,
+            dependent: TaskMap {
+                j: j_dep,
+                jdot_xdot: pl.dep2,
+            },
+            o7: TaskMap {
+                j: j_o7,
+                jdot_xdot: pl.o72,
+            },
+            omega,
+            spheres: [sphere(0), sphere(1), sphere(2)],
+            theta: TaskMap {
+                j: Matrix3::from_rows(&[m[0].jt, m[1].jt, m[2].jt]),
+                jdot_xdot: Vector3::new(m[0].t2, m[1].t2, m[2].t2),
+            },
+            phi: TaskMap {
+                j: Matrix3::from_rows(&[m[0].jp, m[1].jp, m[2].jp]),
+                jdot_xdot: Vector3::new(m[0].p2, m[1].p2, m[2].p2),
+            },
+            lower: [
+                m[0].lower(&legs[0], d1),
+                m[1].lower(&legs[1], d1),
+                m[2].lower(&legs[2], d1),
+            ],
+            upper: [
+                m[0].upper(&legs[0], l1, d2),
+                m[1].upper(&legs[1], l1, d2),
+                m[2].upper(&legs[2], l1, d2),
+            ],
+            platform: body(model.platform().com_uvw()),
+            payload: model.payload().map(|b| body(b.com_uvw())),
+            constraints: LegConstraints {
+                a: Matrix3::from_rows(&[m[0].a, m[1].a, m[2].a]),
+                b: Vector3::new(m[0].b, m[1].b, m[2].b),
+            },
         }
-        let omega = self.omega;
-        self.platform = platform_body(
-            &frame,
-            &j_o7,
-            &j_omega,
-            &pl,
-            &omega,
-            model.platform().com_uvw(),
-        );
-        self.payload = model
-            .payload()
-            .map(|b| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw()));
     }
 }
 

@@ -48,15 +48,7 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
     }
     let frame = PlatformFrame::new(model, &pose);
     let core = StateCore::new(model, &frame, &legs, &state.x_dot);
-    let maps = LoadMaps {
-        rotation: &pose.rotation,
-        x_dot: &state.x_dot,
-        o7: &core.o7(),
-        omega: &core.omega(),
-        theta: &core.theta,
-        phi: &core.phi,
-        cos_sin: &cos_sin,
-    };
+    let maps = LoadMaps::of_core(&core, &pose.rotation, &cos_sin);
     drive_torques(model, &maps, &state.x_ddot)
 }
 
@@ -76,15 +68,7 @@ fn inverse_dynamics_general(
         return torques(model, &ks, &state.x_ddot);
     }
     let core = StateCore::new(model, &t.frame, &t.legs, &state.x_dot);
-    let maps = LoadMaps {
-        rotation: &t.pose.rotation,
-        x_dot: &state.x_dot,
-        o7: &core.o7(),
-        omega: &core.omega(),
-        theta: &core.theta,
-        phi: &core.phi,
-        cos_sin: &t.cos_sin,
-    };
+    let maps = LoadMaps::of_core(&core, &t.pose.rotation, &t.cos_sin);
     drive_torques(model, &maps, &state.x_ddot)
 }
 
@@ -122,15 +106,17 @@ pub fn rigid_torques(
     LoadMaps::of_state(ks).rigid_torques(model, x_ddot)
 }
 
-/// What the torques take from a state: the maps of O7, ω, θ and φ, the rotation, ẋ and the
-/// cosines and sines of the joints.
+/// What the torques take from a state: the maps of O7, ω, θ and φ, the rotation, the
+/// rates θ̇, φ̇ (rad/s) and ω (rad/s) at that ẋ, and the cosines and sines of the joints.
 struct LoadMaps<'a> {
     rotation: &'a Matrix3<f64>,
-    x_dot: &'a Vector3<f64>,
-    o7: &'a TaskMap,
-    omega: &'a TaskMap,
+    o7: TaskMap,
+    omega: TaskMap,
     theta: &'a TaskMap,
     phi: &'a TaskMap,
+    theta_dot: Vector3<f64>,
+    phi_dot: Vector3<f64>,
+    omega_rate: Vector3<f64>,
     cos_sin: &'a JointCosSin,
 }
 
@@ -144,12 +130,7 @@ fn drive_torques(
     let tau = maps.rigid_torques(model, x_ddot)?;
     Ok(match model.actuator() {
         None => tau,
-        Some(a) => {
-            tau + a.drive_torques(
-                &maps.theta.rate(maps.x_dot),
-                &maps.theta.acceleration(x_ddot),
-            )
-        }
+        Some(a) => tau + a.drive_torques(&maps.theta_dot, &maps.theta.acceleration(x_ddot)),
     })
 }
 
@@ -159,12 +140,35 @@ impl LoadMaps<'_> {
     fn of_state(ks: &KinematicState) -> LoadMaps<'_> {
         LoadMaps {
             rotation: &ks.pose.rotation,
-            x_dot: &ks.x_dot,
-            o7: &ks.o7,
-            omega: &ks.omega,
+            o7: ks.o7,
+            omega: ks.omega,
             theta: &ks.theta,
             phi: &ks.phi,
+            theta_dot: ks.theta.rate(&ks.x_dot),
+            phi_dot: ks.phi.rate(&ks.x_dot),
+            omega_rate: ks.omega.rate(&ks.x_dot),
             cos_sin: &ks.cos_sin,
+        }
+    }
+
+    /// The maps of the first-order core of a state at rotation R, with the rates it has
+    /// already formed at its ẋ.
+    #[inline(always)]
+    fn of_core<'a>(
+        core: &'a StateCore,
+        rotation: &'a Matrix3<f64>,
+        cos_sin: &'a JointCosSin,
+    ) -> LoadMaps<'a> {
+        LoadMaps {
+            rotation,
+            o7: core.o7(),
+            omega: core.omega(),
+            theta: &core.theta,
+            phi: &core.phi,
+            theta_dot: Vector3::from(core.theta_dot),
+            phi_dot: Vector3::from(core.phi_dot),
+            omega_rate: core.pl.omega,
+            cos_sin,
         }
     }
 
@@ -178,9 +182,8 @@ impl LoadMaps<'_> {
         let g = model.gravity();
         let (l1, lower, upper) = (model.l1(), model.lower_link(), model.upper_link());
         let (d1, d2) = (lower.com_distance, upper.com_distance);
-        let (theta_dot, theta_ddot) =
-            (self.theta.rate(self.x_dot), self.theta.acceleration(x_ddot));
-        let (phi_dot, phi_ddot) = (self.phi.rate(self.x_dot), self.phi.acceleration(x_ddot));
+        let (theta_dot, theta_ddot) = (self.theta_dot, self.theta.acceleration(x_ddot));
+        let (phi_dot, phi_ddot) = (self.phi_dot, self.phi.acceleration(x_ddot));
         let cs = self.cos_sin;
         let mut q_theta = Vector3::zeros();
         let mut rest = Vector3::zeros();
@@ -202,7 +205,7 @@ impl LoadMaps<'_> {
         }
         // Platform and payload: forces at O7 and moments about it.
         let r = self.rotation;
-        let omega = self.omega.rate(self.x_dot);
+        let omega = self.omega_rate;
         let alpha = self.omega.acceleration(x_ddot);
         let o7_acc = self.o7.acceleration(x_ddot);
         let gravity = Vector3::new(0.0, 0.0, -g);

@@ -273,14 +273,7 @@ impl KinematicState {
         x_dot: &Vector3<f64>,
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
-        check_rates(x_dot)?;
-        let pose = Pose::new(model, x.x, x.y, x.z)?;
-        let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
-            return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
-        };
-        Ok(KinematicState::with_maps(
-            model, pose, angles, cos_sin, &legs, x_dot,
-        ))
+        from_task_in_place(model, x, x_dot, mode)
     }
 
     /// Recomputes this state in place for task coordinates x, task rates ẋ and a working
@@ -295,6 +288,8 @@ impl KinematicState {
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
         let pose = Pose::new(model, x.x, x.y, x.z)?;
+        // Written out rather than through `from_task_in_place`: assigned from a `Result`,
+        // the state would be built aside and copied.
         let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
             return Ok(());
@@ -572,6 +567,25 @@ fn from_angles(
     }
 }
 
+/// [`KinematicState::from_task`]: inlined into its callers so that the state is written
+/// where it is returned.
+#[inline(always)]
+fn from_task_in_place(
+    model: &Model,
+    x: &Vector3<f64>,
+    x_dot: &Vector3<f64>,
+    mode: WorkingMode,
+) -> Result<KinematicState, KinematicsError> {
+    check_rates(x_dot)?;
+    let pose = Pose::new(model, x.x, x.y, x.z)?;
+    let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
+        return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
+    };
+    Ok(KinematicState::with_maps(
+        model, pose, angles, cos_sin, &legs, x_dot,
+    ))
+}
+
 /// [`KinematicState::from_task`] by every inverse-kinematics solution of the pose
 /// ([`TaskSolution`]), the maps assembled as `assembly` says: the route at the edge of a
 /// leg's reach and near leg singularities, and the reference.
@@ -599,7 +613,9 @@ fn from_task_general(
         Assembly::InPlace => {
             KinematicState::with_maps(model, t.pose, angles, t.cos_sin, &t.legs, x_dot)
         }
-        Assembly::Reference => compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot),
+        Assembly::Reference => {
+            compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot)
+        }
     })
 }
 
@@ -1020,7 +1036,16 @@ impl StateCore {
             },
         };
         for (i, leg) in legs.iter().enumerate() {
-            let m = LegMaps::new(leg, l1, l2, &j_o7, &j_omega, &frame.spheres[i], &core.pl, x_dot);
+            let m = LegMaps::new(
+                leg,
+                l1,
+                l2,
+                &j_o7,
+                &j_omega,
+                &frame.spheres[i],
+                &core.pl,
+                x_dot,
+            );
             core.constraints.a.set_row(i, &m.a);
             core.constraints.b[i] = m.b;
             core.theta.j.set_row(i, &m.jt);

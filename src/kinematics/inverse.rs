@@ -426,6 +426,18 @@ impl LegPlane {
         self.disc > 1e-10 * max_reach.powi(4) && self.d != 0.0
     }
 
+    /// What the angles of the solution of `mode` are formed from, without forming them.
+    #[inline(always)]
+    pub(crate) fn solution_angles(&self, mode: LegMode) -> SolutionAngles {
+        SolutionAngles::Plane {
+            sigma: if mode == LegMode::In { 1.0 } else { -1.0 },
+            l1: self.l1,
+            l2: self.l2,
+            rho: self.rho,
+            z: self.z,
+        }
+    }
+
     /// (cos θ, sin θ, cos φ, sin φ) of the solution of `mode`.
     #[inline(always)]
     pub(crate) fn cos_sin(&self, mode: LegMode) -> (f64, f64, f64, f64) {

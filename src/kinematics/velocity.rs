@@ -160,7 +160,7 @@ pub struct KinematicState {
     /// The platform pose (task and dependent coordinates).
     pub pose: Pose,
     /// What the joint angles of each leg are formed from ([`KinematicState::joints`]).
-    angles: [StateAngles; 3],
+    angles: [SolutionAngles; 3],
     /// The working mode and the cosines and sines of the joint angles that every map was
     /// computed with.
     pub cos_sin: JointCosSin,
@@ -221,9 +221,7 @@ impl KinematicState {
         let mut theta = [0.0; 3];
         let mut phi = [0.0; 3];
         for i in 0..3 {
-            (theta[i], phi[i]) = self.angles[i]
-                .solution()
-                .resolve(cs.sin_theta[i], cs.cos_theta[i]);
+            (theta[i], phi[i]) = self.angles[i].resolve(cs.sin_theta[i], cs.cos_theta[i]);
         }
         JointConfiguration::solved(cs.mode, theta, phi, cs.leg_singular)
     }
@@ -538,12 +536,10 @@ fn angles_cos_sin(joints: &JointConfiguration) -> (JointCosSin, [LegTrig; 3]) {
 
 /// The given joint angles, as the state keeps them.
 #[inline(always)]
-fn known_angles(joints: &JointConfiguration) -> [StateAngles; 3] {
-    std::array::from_fn(|i| {
-        StateAngles::Solution(SolutionAngles::Known {
-            theta: joints.theta[i],
-            phi: joints.phi[i],
-        })
+fn known_angles(joints: &JointConfiguration) -> [SolutionAngles; 3] {
+    std::array::from_fn(|i| SolutionAngles::Known {
+        theta: joints.theta[i],
+        phi: joints.phi[i],
     })
 }
 
@@ -606,9 +602,8 @@ fn from_task_general(
         return Ok(from_angles(model, &t.pose, &joints, x_dot, assembly));
     }
     let legs = t.ik.legs();
-    let angles = std::array::from_fn(|i| {
-        StateAngles::Solution(legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)))
-    });
+    let angles =
+        std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
     Ok(match assembly {
         Assembly::InPlace => {
             KinematicState::with_maps(model, t.pose, angles, t.cos_sin, &t.legs, x_dot)
@@ -617,51 +612,6 @@ fn from_task_general(
             compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot)
         }
     })
-}
-
-/// What the joint angles of one leg of a state are formed from: the inputs of
-/// [`SolutionAngles`], or the leg-plane numbers they are computed from (the elbow angle's
-/// sine and cosine of [`crate::kinematics::inverse::solve_leg_cos_sin`], formed on request).
-/// Equal when they give the same [`SolutionAngles`].
-#[derive(Debug, Clone, Copy)]
-enum StateAngles {
-    Solution(SolutionAngles),
-    /// σ (−1 elbow-out, +1 elbow-in), d (m), Δ (m⁴) and l1, l2 (m) of [`LegPlane`].
-    Plane {
-        sigma: f64,
-        d: f64,
-        disc: f64,
-        l1: f64,
-        l2: f64,
-    },
-}
-
-impl PartialEq for StateAngles {
-    fn eq(&self, other: &StateAngles) -> bool {
-        self.solution() == other.solution()
-    }
-}
-
-impl StateAngles {
-    /// The angle inputs, with the elbow sine and cosine formed as
-    /// [`crate::kinematics::inverse::solve_leg_cos_sin`] forms them (the same bits).
-    #[inline]
-    fn solution(&self) -> SolutionAngles {
-        match *self {
-            StateAngles::Solution(s) => s,
-            StateAngles::Plane {
-                sigma,
-                d,
-                disc,
-                l1,
-                l2,
-            } => SolutionAngles::Elbow {
-                sigma,
-                sin: disc.max(0.0).sqrt() / (2.0 * l1 * l2),
-                cos: (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2),
-            },
-        }
-    }
 }
 
 /// The one solution of `mode` of every leg of a pose, by [`LegPlane`] (the arithmetic of
@@ -674,14 +624,13 @@ fn mode_legs(
     model: &Model,
     pose: &Pose,
     mode: WorkingMode,
-) -> Option<(JointCosSin, [StateAngles; 3], [LegTrig; 3])> {
+) -> Option<(JointCosSin, [SolutionAngles; 3], [LegTrig; 3])> {
     let s = pose.sphere_centres();
-    let (l1, l2) = (model.l1(), model.l2());
     let mut cos_sin = JointCosSin::unset(mode, [false; 3]);
-    let mut angles = [StateAngles::Solution(SolutionAngles::Known {
+    let mut angles = [SolutionAngles::Known {
         theta: 0.0,
         phi: 0.0,
-    }); 3];
+    }; 3];
     for (i, s_i) in s.iter().enumerate() {
         let leg = LegPlane::of_sphere(model, i, s_i);
         if !leg.decides() {
@@ -695,13 +644,7 @@ fn mode_legs(
             cos_sin.sin_phi[i],
         ) = leg.cos_sin(m);
         cos_sin.leg_singular[i] = leg.elbow_sine < LEG_SINGULAR_TOL;
-        angles[i] = StateAngles::Plane {
-            sigma: if m == LegMode::In { 1.0 } else { -1.0 },
-            d: leg.d,
-            disc: leg.disc,
-            l1,
-            l2,
-        };
+        angles[i] = leg.solution_angles(m);
     }
     let legs = cos_sin.leg_trig();
     // A NaN elbow sine compares false: the general route.
@@ -908,7 +851,7 @@ impl KinematicState {
     fn with_maps(
         model: &Model,
         pose: Pose,
-        angles: [StateAngles; 3],
+        angles: [SolutionAngles; 3],
         cos_sin: JointCosSin,
         legs: &[LegTrig; 3],
         x_dot: &Vector3<f64>,
@@ -1089,7 +1032,7 @@ fn compute(
     model: &Model,
     pose: &Pose,
     frame: &PlatformFrame,
-    angles: [StateAngles; 3],
+    angles: [SolutionAngles; 3],
     cos_sin: &JointCosSin,
     legs: &[LegTrig; 3],
     x_dot: &Vector3<f64>,

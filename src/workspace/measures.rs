@@ -17,14 +17,16 @@
 use nalgebra::{Matrix3, RowVector3, Vector3};
 
 use super::kernel::{
-    tilt_usable_certified, tilt_usable_decision, usable_decision, Decision, RayCertificate,
+    tilt_usable_certified, tilt_usable_decision, usable_decision, Decision, RayCertificate, MARGIN,
 };
 use super::WorkspaceError;
 use crate::dynamics::virtual_work;
-use crate::kinematics::inverse::{configuration_of_mode, solve_leg, LegSolutions};
-use crate::kinematics::singularity::{check_serial, SingularityMeasures};
+use crate::kinematics::inverse::{
+    configuration_of_mode, solve_leg, solve_leg_cos_sin, JointCosSin, LegCosSin, LegSolutions,
+};
+use crate::kinematics::singularity::SingularityMeasures;
 use crate::kinematics::velocity::{
-    point_jacobian, KinematicState, LegConstraints, LegTrig, PlatformFrame,
+    point_jacobian, KinematicState, LegConstraints, PlatformFrame, CLOSURE_MARGIN,
 };
 use crate::limits::SphereAxis;
 use crate::model::{Model, LEG_DIRECTIONS};
@@ -381,13 +383,7 @@ impl<'m> Evaluator<'m> {
     fn core(&self, pose: &Pose) -> Core {
         let model = self.model;
         let s = pose.sphere_centres();
-        let (l1, l2) = (model.l1(), model.l2());
-        let norm = 1.0 / (2.0 * l1 * l2).powi(2);
-        let leg_reach = std::array::from_fn(|i| {
-            let (rho, z) = leg_plane_coordinates(model, i, &s[i]);
-            let d = (rho * rho + z * z).sqrt();
-            (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) * norm
-        });
+        let leg_reach = leg_reach_of(model, &s);
         let mut legs = [LegSolutions::default(); 3];
         let mut elbow_sine = f64::INFINITY;
         for (i, s_i) in s.iter().enumerate() {
@@ -616,7 +612,8 @@ impl<'m> Evaluator<'m> {
         }
     }
 
-    /// Every measure of the pose (O7z, ψx, ψy) (m, rad, rad).
+    /// Every measure of the pose (O7z, ψx, ψy) (m, rad, rad), by the trigonometry-free path of
+    /// the maps (see [`Evaluator::measure_into`]).
     #[must_use]
     pub fn measure(&self, z: f64, psi_x: f64, psi_y: f64) -> PoseMeasures {
         let mut out = PoseMeasures::UNDEFINED;
@@ -624,8 +621,35 @@ impl<'m> Evaluator<'m> {
         out
     }
 
-    /// [`Evaluator::measure`] written in place.
+    /// [`Evaluator::measure`] written in place: the map cell of the pose
+    /// (`WorkspaceMap` cells equal it bit for bit). Equal to the reference
+    /// [`Evaluator::measure_reference_into`] in reachability, the failing leg, the leg reaches,
+    /// tilt, azimuth, the limit margins and their legs (bit for bit) and the usable flag; the
+    /// singularity measures, det Â, conditioning, speed ratios and static torques agree with it
+    /// to round-off (≤ 1e-13 relative, tested), since they are built from the cosines and sines
+    /// of the circle intersection instead of those of the joint angles.
     pub fn measure_into(&self, z: f64, psi_x: f64, psi_y: f64, out: &mut PoseMeasures) {
+        let (x, y) = (GridAngle::new(psi_x), GridAngle::new(psi_y));
+        let sum = x.cos + y.cos;
+        if !(z.is_finite() && psi_x.is_finite() && psi_y.is_finite()) || sum <= 1e-9 {
+            self.measure_reference_into(z, psi_x, psi_y, out);
+            return;
+        }
+        let pose = Pose::from_sin_cos(self.model, z, (psi_x, x.sin_cos), (psi_y, y.sin_cos), sum);
+        self.measure_node(z, &x, &y, tilt_azimuth_of(&pose), out);
+    }
+
+    /// The reference measures of the pose (O7z, ψx, ψy) (m, rad, rad): the joint angles of
+    /// `solve_leg`, the kinematic state and the generalized loads of the dynamics layer.
+    #[must_use]
+    pub fn measure_reference(&self, z: f64, psi_x: f64, psi_y: f64) -> PoseMeasures {
+        let mut out = PoseMeasures::UNDEFINED;
+        self.measure_reference_into(z, psi_x, psi_y, &mut out);
+        out
+    }
+
+    /// [`Evaluator::measure_reference`] written in place.
+    pub fn measure_reference_into(&self, z: f64, psi_x: f64, psi_y: f64, out: &mut PoseMeasures) {
         *out = PoseMeasures::UNDEFINED;
         (out.z, out.psi_x, out.psi_y) = (z, psi_x, psi_y);
         let Ok(pose) = Pose::new(self.model, z, psi_x, psi_y) else {
@@ -671,16 +695,24 @@ impl<'m> Evaluator<'m> {
 
     /// [`Evaluator::measure_into`] at a node of a map grid, with the trigonometry of its
     /// angles and its tilt and azimuth given (they depend on the orientation only, so a map
-    /// computes them once for every height): the same operations on the same numbers, so the
-    /// same bits (tested), in one pass over the first-order maps that the measures need.
+    /// computes them once for every height). No trigonometric function of the joint angles:
     ///
-    /// What `measure_into` takes from a [`KinematicState`] at ẋ = 0 is rebuilt here without
-    /// its second-order terms: they are exact zeros at rest, so that subtracting the inertia
-    /// loads (products of zeros) from the generalized load leaves every bit unchanged (the
-    /// load is never −0: it starts at +0 and a sum of nonzero terms that cancels is +0), and
-    /// g − a_G = g exactly. The serial check of the state (|sin(φ_i − θ_i)| < 1e-9, from the
-    /// joint angles) is made only when the elbow sine of the triangle, equal to it within
-    /// 1e-15, is below 1e-6.
+    /// - each leg by the intersection of its two circles ([`solve_leg_cos_sin`]: cos θ, sin θ,
+    ///   cos φ, sin φ, its reach decided as `solve_leg` decides it, with the same errors), the
+    ///   leg reaches by the formula of the reference;
+    /// - the joint angles (the atan2 of `solve_leg`, bit for bit) only where a joint limit is
+    ///   set, for the margins, which are then those of the reference bit for bit;
+    /// - the first-order maps of the kinematic state (A, B, J_θ, J_φ) from those cosines and
+    ///   sines, and the static torques by virtual work at ẋ = ẍ = 0: the gravity load of each
+    ///   link, (m g)·(∂p_G/∂x) = (m g · e′)(d J_θ) (lower) and the same with l1 J_θ and d2 J_φ
+    ///   (upper), with no velocity terms (they vanish at rest), then the platform bodies and the
+    ///   external load;
+    /// - the 3×3 singular values in the closed form of the characteristic cubic.
+    ///
+    /// The reference ([`Evaluator::measure_reference_into`]) measures the cell instead where a
+    /// decision could depend on round-off: a leg's elbow sine below 1e-6 (the state's serial
+    /// check), or the serial or parallel measure within 1e-9 of its usable threshold. So
+    /// reachability and the usable flag are always the reference ones.
     pub(crate) fn measure_node(
         &self,
         z: f64,
@@ -692,21 +724,36 @@ impl<'m> Evaluator<'m> {
         let model = self.model;
         let sum = x.cos + y.cos;
         if !z.is_finite() || sum <= 1e-9 {
-            self.measure_into(z, x.psi, y.psi, out);
+            self.measure_reference_into(z, x.psi, y.psi, out);
             return;
         }
         *out = PoseMeasures::UNDEFINED;
         (out.z, out.psi_x, out.psi_y) = (z, x.psi, y.psi);
         (out.tilt, out.azimuth) = (tilt, azimuth);
         let pose = Pose::from_sin_cos(model, z, (x.psi, x.sin_cos), (y.psi, y.sin_cos), sum);
-        let core = self.core(&pose);
-        out.leg_reach = core.leg_reach;
-        let Some(joints) = core.joints else {
-            out.unreachable_leg = core.unreachable_leg;
-            return;
-        };
+        let s = pose.sphere_centres();
+        out.leg_reach = leg_reach_of(model, &s);
+        let mut legs = [LegCosSin::default(); 3];
+        for (i, (leg, s_i)) in legs.iter_mut().zip(&s).enumerate() {
+            match solve_leg_cos_sin(model, i, s_i) {
+                Ok(l) if l.elbow_sine >= CLOSURE_MARGIN => *leg = l,
+                Ok(_) => {
+                    // Near a serial singularity: the state's check decides (reference).
+                    self.measure_reference_into(z, x.psi, y.psi, out);
+                    return;
+                }
+                Err(KinematicsError::OutOfReach { leg, .. }) => {
+                    out.unreachable_leg = leg;
+                    return;
+                }
+                Err(_) => {
+                    out.unreachable_leg = i + 1;
+                    return;
+                }
+            }
+        }
         out.reachable = true;
-        let regular = core.elbow_sine >= 1e-6 || check_serial(&joints).is_ok();
+        let trig = JointCosSin::of_mode(&legs, self.mode).leg_trig();
         let frame = PlatformFrame::from_sin_cos(model, &pose, x.sin_cos, y.sin_cos);
         let (l1, l2) = (model.l1(), model.l2());
         let (d1, d2) = (
@@ -722,38 +769,47 @@ impl<'m> Evaluator<'m> {
         let g = Vector3::new(0.0, 0.0, -model.gravity());
         let (lower_weight, upper_weight) =
             (model.lower_link().mass * g, model.upper_link().mass * g);
-        let mut lower_loads = [Vector3::zeros(); 3];
-        let mut upper_loads = [Vector3::zeros(); 3];
-        for i in 0..3 {
-            // The first-order part of the kinematic state (V5, V6).
-            let leg = LegTrig::new(i, joints.theta[i], joints.phi[i]);
+        let mut rhs = j_o7.transpose() * model.external_force();
+        for (i, leg) in trig.iter().enumerate() {
             let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
             let a_i: RowVector3<f64> = leg.e_phi.transpose() * j_s;
             let b_i = l1 * leg.sin_pt;
             c.a.set_row(i, &a_i);
             c.b[i] = b_i;
-            if regular {
-                let jt = a_i / b_i;
-                let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
-                j_theta.set_row(i, &jt);
-                let lower_v = leg.de_theta * (jt * d1);
-                let upper_v = leg.de_theta * (jt * l1) + leg.de_phi * (jp * d2);
-                lower_loads[i] = lower_v.transpose() * lower_weight;
-                upper_loads[i] = upper_v.transpose() * upper_weight;
-            }
-        }
-        let sm = SingularityMeasures::from_constraints(model, &c);
-        out.serial = sm.serial;
-        out.parallel = sm.parallel;
-        out.det_a = normalised_det(model, &c.a);
-        (out.margins, out.margin_legs) = self.margins(&pose, &joints);
-        out.usable = self.usable_of(sm.serial, sm.parallel, &out.margins);
-        if !regular {
-            return;
+            let jt = a_i / b_i;
+            let jp = (leg.de_phi.transpose() * j_s - jt * (l1 * leg.cos_pt)) / l2;
+            j_theta.set_row(i, &jt);
+            // Lower link: p_G = B + d1 e(θ); upper: p_G = B + l1 e(θ) + d2 e(φ).
+            let w_theta =
+                d1 * leg.de_theta.dot(&lower_weight) + l1 * leg.de_theta.dot(&upper_weight);
+            let w_phi = d2 * leg.de_phi.dot(&upper_weight);
+            rhs += (jt * w_theta + jp * w_phi).transpose();
         }
         let p = model.p();
         let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
-        let (smax, smin) = extreme_singular_values(&(j_theta * scale));
+        let serial = c.b.iter().fold(f64::INFINITY, |m, b| m.min((b / l1).abs()));
+        let (Some((a1, a3)), Some((smax, smin))) = (
+            well_separated_singular_values(&(c.a * scale)),
+            well_separated_singular_values(&(j_theta * scale)),
+        ) else {
+            self.measure_reference_into(z, x.psi, y.psi, out);
+            return;
+        };
+        let parallel = (a3 / a1).clamp(0.0, 1.0);
+        let th = &self.thresholds;
+        if (serial - th.min_serial).abs() < MARGIN || (parallel - th.min_parallel).abs() < MARGIN {
+            self.measure_reference_into(z, x.psi, y.psi, out);
+            return;
+        }
+        out.serial = serial;
+        out.parallel = parallel;
+        out.det_a = normalised_det(model, &c.a);
+        if self.theta.is_some() || self.elbow.is_some() || self.cone.is_some() {
+            let angles = legs.map(|l| l.angles());
+            let joints = configuration_of_mode(&angles, self.mode);
+            (out.margins, out.margin_legs) = self.margins(&pose, &joints);
+        }
+        out.usable = self.usable_of(serial, parallel, &out.margins);
         out.speed_ratio_max = smax;
         out.speed_ratio_min = smin;
         out.conditioning = if smax > 0.0 && smax.is_finite() {
@@ -761,18 +817,12 @@ impl<'m> Evaluator<'m> {
         } else {
             0.0
         };
-        // `virtual_work::generalized_loads` at rest, term by term in its order.
-        let mut rhs = Vector3::zeros();
-        for load in lower_loads.iter().chain(&upper_loads) {
-            rhs += load;
-        }
         for body in model.platform_bodies() {
             let c = body.com_uvw();
             let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
             let j_v = point_jacobian(&j_o7, &j_omega, &q);
             rhs += j_v.transpose() * (body.mass * g);
         }
-        let rhs = rhs + j_o7.transpose() * model.external_force();
         out.tau_static = static_torques(&j_theta, &rhs);
     }
 
@@ -819,6 +869,18 @@ pub fn tilt_azimuth_of(pose: &Pose) -> (f64, f64) {
         w.y.atan2(w.x)
     };
     (tilt, azimuth)
+}
+
+/// The normalised IK discriminant of each leg (see [`PoseMeasures::leg_reach`]) for the
+/// sphere centres `s` (m, base frame).
+fn leg_reach_of(model: &Model, s: &[Vector3<f64>; 3]) -> [f64; 3] {
+    let (l1, l2) = (model.l1(), model.l2());
+    let norm = 1.0 / (2.0 * l1 * l2).powi(2);
+    std::array::from_fn(|i| {
+        let (rho, z) = leg_plane_coordinates(model, i, &s[i]);
+        let d = (rho * rho + z * z).sqrt();
+        (l1 + l2 - d) * (l2 - l1 + d) * (l1 - l2 + d) * (l1 + l2 + d) * norm
+    })
 }
 
 /// One value ψ of a map grid (rad) with its trigonometry as [`Pose::new`] computes it.
@@ -887,11 +949,18 @@ fn normalised_det(model: &Model, a: &Matrix3<f64>) -> f64 {
     }
 }
 
-/// (σ_max, σ_min) of a 3×3 matrix in closed form: the largest two eigenvalues of MᵀM from the
-/// trigonometric solution of its characteristic cubic, σ_min from σ1σ2σ3 = |det M| (accurate
-/// near singularity, where the smallest eigenvalue would lose its digits).
-#[must_use]
-pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
+/// The eigenvalues of MᵀM for a 3×3 M by the trigonometric solution of its characteristic
+/// cubic (λ2 from the trace).
+enum Cubic {
+    /// MᵀM is zero or not finite.
+    Undefined,
+    /// MᵀM is a multiple q of the identity (to 1e-15).
+    Isotropic(f64),
+    /// λ1 ≥ λ2 ≥ λ3 (λ2 clamped at 0).
+    Roots(f64, f64, f64),
+}
+
+fn cubic(m: &Matrix3<f64>) -> Cubic {
     let g = m.transpose() * m;
     let q = g.trace() / 3.0;
     let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
@@ -899,11 +968,10 @@ pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
         (g[(0, 0)] - q).powi(2) + (g[(1, 1)] - q).powi(2) + (g[(2, 2)] - q).powi(2) + 2.0 * off;
     let pp = (dev / 6.0).sqrt();
     if !(q.is_finite() && pp.is_finite()) || q <= 0.0 {
-        return (f64::NAN, f64::NAN);
+        return Cubic::Undefined;
     }
     if pp <= 1e-15 * q {
-        let s = q.sqrt();
-        return (s, s);
+        return Cubic::Isotropic(q);
     }
     let b = (g - Matrix3::identity() * q) / pp;
     let r = (b.determinant() / 2.0).clamp(-1.0, 1.0);
@@ -911,6 +979,11 @@ pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
     let l1 = q + 2.0 * pp * angle.cos();
     let l3 = q + 2.0 * pp * (angle + 2.0 * std::f64::consts::PI / 3.0).cos();
     let l2 = (3.0 * q - l1 - l3).max(0.0);
+    Cubic::Roots(l1, l2, l3)
+}
+
+/// (σ_max, σ_min) from the larger two eigenvalues of MᵀM, σ_min from σ1σ2σ3 = |det M|.
+fn extremes_of(m: &Matrix3<f64>, l1: f64, l2: f64) -> (f64, f64) {
     let s1 = l1.sqrt();
     let s12 = (l1 * l2).sqrt();
     let s3 = if s12 > 0.0 {
@@ -919,6 +992,43 @@ pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
         0.0
     };
     (s1, s3.min(s1))
+}
+
+/// (σ_max, σ_min) of a 3×3 matrix in closed form: the largest two eigenvalues of MᵀM from the
+/// trigonometric solution of its characteristic cubic, σ_min from σ1σ2σ3 = |det M| (accurate
+/// near singularity, where the smallest eigenvalue would lose its digits).
+#[must_use]
+pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
+    match cubic(m) {
+        Cubic::Undefined => (f64::NAN, f64::NAN),
+        Cubic::Isotropic(q) => {
+            let s = q.sqrt();
+            (s, s)
+        }
+        Cubic::Roots(l1, l2, _) => extremes_of(m, l1, l2),
+    }
+}
+
+/// Smallest relative separation λ1 − λ2, λ2 − λ3 (and smallest λ2), as fractions of λ1, at
+/// which [`well_separated_singular_values`] answers.
+const SEPARATION: f64 = 1e-3;
+
+/// [`extreme_singular_values`] where its closed form is well conditioned: `None` where two
+/// eigenvalues of MᵀM lie within [`SEPARATION`]·λ1 of each other (the cubic's double roots, at
+/// which its solution moves by the square root of a change of its coefficients) or λ2 is
+/// below it (where λ2 = 3q − λ1 − λ3 cancels). Elsewhere a relative change δ of M moves the
+/// result by a small multiple of δ/[`SEPARATION`].
+fn well_separated_singular_values(m: &Matrix3<f64>) -> Option<(f64, f64)> {
+    match cubic(m) {
+        Cubic::Roots(l1, l2, l3)
+            if l1 - l2 >= SEPARATION * l1
+                && l2 - l3 >= SEPARATION * l1
+                && l2 >= SEPARATION * l1 =>
+        {
+            Some(extremes_of(m, l1, l2))
+        }
+        _ => None,
+    }
 }
 
 #[cfg(test)]

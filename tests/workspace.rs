@@ -83,7 +83,14 @@ fn map_values_match_the_pose_level_functions() {
         };
         assert!(c.reachable);
         let sm = singularity_measures(&m, &pose, &j);
-        assert_eq!((c.serial, c.parallel), (sm.serial, sm.parallel));
+        // The cells' measures are built from the cosines and sines of the circle intersection,
+        // not of the joint angles (tested against the reference route in
+        // tests/workspace_fast.rs), so they agree with the angle route to round-off: 1e-13,
+        // divided by the singularity measure near a singularity.
+        let near = sm.serial.min(sm.parallel).clamp(1e-300, 1.0);
+        for (a, b) in [(c.serial, sm.serial), (c.parallel, sm.parallel)] {
+            assert!((a - b).abs() * near <= 1e-13, "{a} vs {b}: {c:?}");
+        }
         let usable = sm.serial >= 0.2 && sm.parallel >= 0.05;
         assert_eq!(c.usable, usable);
         assert_eq!(ev.usable(0.9, c.psi_x, c.psi_y), c.usable);

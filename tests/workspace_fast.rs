@@ -118,7 +118,7 @@ fn compare(got: &PoseMeasures, want: &PoseMeasures, worst: &mut Worst, what: &st
             (a - b).abs() / scale * m
         }
     };
-    let mut up = |w: &mut f64, e: f64| {
+    let up = |w: &mut f64, e: f64| {
         assert!(e <= TOL, "{what}: {e:e} > {TOL:e}: {got:?} vs {want:?}");
         *w = w.max(e);
     };

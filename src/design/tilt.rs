@@ -385,6 +385,24 @@ mod tests {
         .unwrap()
     }
 
+    /// Case `case` of the random pose tests: the default model every fourth case, else a
+    /// random geometry; a random working mode, height z (m) and (ψx, ψy) (rad).
+    fn random_pose_case(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        base: &Model,
+        case: usize,
+    ) -> (Model, WorkingMode, f64, f64, f64) {
+        let model = if case % 4 == 0 {
+            base.clone()
+        } else {
+            random_model(rng, base)
+        };
+        let mode = WorkingMode::from_index(rng.random_range(0..8));
+        let z = rng.random_range(0.2..1.6);
+        let (px, py) = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+        (model, mode, z, px, py)
+    }
+
     /// The fast measures against `solve_leg` + `singularity_measures`, over random poses,
     /// modes and geometries.
     #[test]
@@ -393,14 +411,7 @@ mod tests {
         let base = Model::default();
         let mut compared = 0;
         for case in 0..20_000 {
-            let model = if case % 4 == 0 {
-                base.clone()
-            } else {
-                random_model(&mut rng, &base)
-            };
-            let mode = WorkingMode::from_index(rng.random_range(0..8));
-            let z = rng.random_range(0.2..1.6);
-            let (px, py) = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+            let (model, mode, z, px, py) = random_pose_case(&mut rng, &base, case);
             let slow = pose_measures(&model, z, px, py, mode);
             let fast = pose_measures_fast(&model, z, px, py, mode);
             match (slow, fast) {
@@ -431,14 +442,7 @@ mod tests {
         let base = Model::default();
         let (mut exact, mut floored) = (0, 0);
         for case in 0..20_000 {
-            let model = if case % 4 == 0 {
-                base.clone()
-            } else {
-                random_model(&mut rng, &base)
-            };
-            let mode = WorkingMode::from_index(rng.random_range(0..8));
-            let z = rng.random_range(0.2..1.6);
-            let (px, py) = (rng.random_range(-0.8..0.8), rng.random_range(-0.8..0.8));
+            let (model, mode, z, px, py) = random_pose_case(&mut rng, &base, case);
             let floor = rng.random_range(0.0..0.4);
             let want = pose_measures_fast(&model, z, px, py, mode);
             let got = pose_measures_floor(&model, z, px, py, mode, floor);

@@ -66,7 +66,50 @@ fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, Ki
     if let Ok(fk) = &plain {
         check_output(theta, fk);
     }
+    check_against_kept_reference(model, theta, &plain);
     plain
+}
+
+/// The fast kernels of `forward_kinematics` against the kept reference code
+/// (`forward_kinematics_reference`), on every call of this file (random geometries, folds,
+/// multiple roots, φ near ±180°): the same error, or the same number of modes with the same
+/// multiplicities, flags and working modes, and poses, angles and residuals equal to 1e-13
+/// (relative to 1 for angles and to L for lengths).
+fn check_against_kept_reference(
+    model: &Model,
+    theta: &[f64; 3],
+    fast: &Result<FkSolutions, KinematicsError>,
+) {
+    let reference = rrs3::kinematics::forward::forward_kinematics_reference(model, theta);
+    let (fast, reference) = match (fast, &reference) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(a), Err(b)) => {
+            assert_eq!(a.to_string(), b.to_string(), "theta {theta:?}");
+            return;
+        }
+        _ => panic!("theta {theta:?}: fast {fast:?} vs reference {reference:?}"),
+    };
+    assert_eq!(fast.len(), reference.len(), "theta {theta:?}");
+    let length = model.b().max(model.p()).max(model.l1()).max(model.l2());
+    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-13 * scale;
+    for (a, b) in fast.iter().zip(reference.iter()) {
+        let what = format!("theta {theta:?}: fast {a:?} vs reference {b:?}");
+        assert_eq!(a.multiplicity, b.multiplicity, "{what}");
+        assert_eq!(a.singular, b.singular, "{what}");
+        assert_eq!(a.mode, b.mode, "{what}");
+        assert_eq!(a.joints.mode, b.joints.mode, "{what}");
+        assert_eq!(a.joints.leg_singular, b.joints.leg_singular, "{what}");
+        assert_eq!(a.joints.theta, b.joints.theta, "{what}");
+        for i in 0..3 {
+            assert!(close(a.joints.phi[i], b.joints.phi[i], 1.0), "{what}");
+            assert!(close(a.pose.o7[i], b.pose.o7[i], length), "{what}");
+        }
+        assert!(close(a.pose.psi_x, b.pose.psi_x, 1.0), "{what}");
+        assert!(close(a.pose.psi_y, b.pose.psi_y, 1.0), "{what}");
+        assert!(close(a.pose.psi_z, b.pose.psi_z, 1.0), "{what}");
+        assert!((a.pose.rotation - b.pose.rotation).amax() <= 1e-13, "{what}");
+        assert!(close(a.residual, b.residual, length * length), "{what}");
+    }
 }
 
 /// The output stage against its plain definition, on every call of this file: the joints are

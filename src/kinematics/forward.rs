@@ -1228,7 +1228,29 @@ fn chart_point(x: f64, reversed: bool) -> [f64; 2] {
 /// assert!(fk.iter().all(|s| s.residual <= 1e-12));
 /// ```
 pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, KinematicsError> {
-    solve(model, theta, true, &mut 0)
+    solve(model, theta, true, Path::Fast, &mut 0)
+}
+
+/// [`forward_kinematics`] as it was before its output stage and root isolation were made
+/// faster: the upper-link angles by the C library's `atan2` and the roots of the elimination
+/// polynomial by [`crate::kinematics::poly::real_roots_reference`]. The same modes, counts,
+/// flags and multiplicities; poses and angles equal to round-off (the tests compare the two).
+/// Not part of the stable interface.
+#[doc(hidden)]
+pub fn forward_kinematics_reference(
+    model: &Model,
+    theta: &[f64; 3],
+) -> Result<FkSolutions, KinematicsError> {
+    solve(model, theta, true, Path::Reference, &mut 0)
+}
+
+/// Which implementation of the output stage and of the root isolation [`solve`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Path {
+    /// The fast kernels ([`unit_angle`], [`real_roots`]).
+    Fast,
+    /// The kept reference code (`atan2`, [`crate::kinematics::poly::real_roots_reference`]).
+    Reference,
 }
 
 /// [`forward_kinematics`] with the gate of the proof ([`Legs::gate`]) on (`gated`, as
@@ -1242,7 +1264,7 @@ pub fn forward_kinematics_gated(
     gated: bool,
 ) -> Result<(FkSolutions, usize), KinematicsError> {
     let mut full_tests = 0;
-    solve(model, theta, gated, &mut full_tests).map(|solutions| (solutions, full_tests))
+    solve(model, theta, gated, Path::Fast, &mut full_tests).map(|solutions| (solutions, full_tests))
 }
 
 /// [`forward_kinematics`], counting the full Newton–Kantorovich tests into `full_tests`.
@@ -1251,6 +1273,7 @@ fn solve(
     model: &Model,
     theta: &[f64; 3],
     gated: bool,
+    path: Path,
     full_tests: &mut usize,
 ) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
@@ -1321,7 +1344,7 @@ fn solve(
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(&legs, &found, theta))
+    Ok(assemble(&legs, &found, theta, path))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
@@ -1331,7 +1354,7 @@ fn solve(
 /// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
 /// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
 /// tests compare the two on every solution).
-fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
+fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
         let cs = &found.cs[m];
@@ -1342,12 +1365,18 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
         let v = w.cross(&u);
         let rotation = Matrix3::from_columns(&[u, v, w]);
-        let phi = [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])));
         let sines = elbow_sines(&legs.cs_theta, cs);
         // Away from a serial singularity (every |sine| ≥ 2·LEG_SINGULAR_TOL) the signs and the
-        // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14);
-        // closer, `from_angles` decides, so that an exactly folded leg gets its label.
-        let joints = if sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL) {
+        // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14), and
+        // φ may be off by a few ulps ([`unit_angle`]); closer, `from_angles` decides on the
+        // angles of the C library, so that an exactly folded leg gets its label.
+        let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
+        let phi = if clear && path == Path::Fast {
+            cs.map(unit_angle)
+        } else {
+            [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
+        };
+        let joints = if clear {
             JointConfiguration::solved(
                 WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
                 *theta,
@@ -1404,6 +1433,87 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
         }
     }
     FkSolutions { items, len: n }
+}
+
+/// atan(√u)/√u = 1 + u·Σ_j `ATAN_COEFFS[j]` u^j on u ∈ [0, (√2 − 1)²] (Chebyshev
+/// interpolation at 12 nodes, computed in 50-digit arithmetic and rounded: relative error
+/// below 5e-18).
+const ATAN_COEFFS: [f64; 11] = [
+    -0.3333333333333312,
+    0.19999999999940893,
+    -0.14285714279250245,
+    0.11111110744919658,
+    -0.09090896809064027,
+    0.07692045330902225,
+    -0.06662951813629191,
+    0.05846878297330872,
+    -0.05035102456601552,
+    0.03796525745386593,
+    -0.017805397205419446,
+];
+
+/// tan(π/8) = √2 − 1.
+const TAN_PI_8: f64 = std::f64::consts::SQRT_2 - 1.0;
+
+/// Below this ratio |s|/|c| with c < 0, [`unit_angle`] leaves φ to `atan2`.
+const NEAR_PI_RATIO: f64 = 1e-12;
+
+/// π/4, π/2 and π as the doubles `FRAC_PI_4`, `FRAC_PI_2`, `PI` plus these remainders.
+const FRAC_PI_4_LO: f64 = 3.061616997868383e-17;
+const FRAC_PI_2_LO: f64 = 6.123233995736766e-17;
+const PI_LO: f64 = 1.2246467991473532e-16;
+
+/// The angle φ ∈ (−π, π] (rad) of a unit vector (cos φ, sin φ): `wrap_angle(s.atan2(c))` to
+/// within 2ε|φ| (the tests compare the two), without a call into the C library. With
+/// r = min(|c|, |s|)/max(|c|, |s|) ∈ [0, 1], atan r = π/4 + atan((r − 1)/(r + 1)) for
+/// r > tan(π/8), so that the series argument t has |t| ≤ tan(π/8), where
+/// atan t = t + t·u·Q(u), u = t² ([`ATAN_COEFFS`]); then the octant is restored from the order
+/// and the signs of c and s, each constant added with its remainder.
+#[inline]
+fn unit_angle([c, s]: [f64; 2]) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let (ac, as_) = (c.abs(), s.abs());
+    let swap = as_ > ac;
+    let (num, den) = if swap { (ac, as_) } else { (as_, ac) };
+    if den.is_nan() || den == 0.0 || den.is_infinite() {
+        return wrap_angle(s.atan2(c));
+    }
+    let r = num / den;
+    if r < NEAR_PI_RATIO && c < 0.0 {
+        // Within ~1e-12 rad of ±π, where a last-bit difference would move φ across the
+        // branch cut (−π wraps to π): the C library decides.
+        return wrap_angle(s.atan2(c));
+    }
+    let (t, base, base_lo) = if r > TAN_PI_8 {
+        ((r - 1.0) / (r + 1.0), FRAC_PI_4, FRAC_PI_4_LO)
+    } else {
+        (r, 0.0, 0.0)
+    };
+    let k = &ATAN_COEFFS;
+    let u = t * t;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let u8 = u4 * u4;
+    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
+    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
+    let q2 = (k[8] + k[9] * u) + k[10] * u2;
+    let q = (q0 + q1 * u4) + q2 * u8;
+    let mut a = base + (t + (t * (u * q) + base_lo));
+    if swap {
+        a = FRAC_PI_2 + (FRAC_PI_2_LO - a);
+    }
+    if c.is_sign_negative() {
+        a = PI + (PI_LO - a);
+    }
+    if s.is_sign_negative() {
+        a = -a;
+    }
+    // atan2 gives −π for s = −0, c < 0; wrapped, that is π.
+    if a <= -PI {
+        PI
+    } else {
+        a
+    }
 }
 
 /// The elbow sines sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i from unit vectors: leg i
@@ -1652,6 +1762,58 @@ mod tests {
             }
         }
         assert!(cases > 5000, "{cases}");
+    }
+
+    #[test]
+    fn unit_angle_equals_the_library_atan2_to_a_few_ulps() {
+        // Random angles over the circle (and their unit vectors as cos/sin give them), the
+        // octant boundaries and their neighbours, the axes with zeros of both signs, and
+        // vectors not exactly of unit length: within 2 ulps of the wrapped atan2 (relative for
+        // small angles), and always in (−π, π] as `wrap_angle` leaves it.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut worst: f64 = 0.0;
+        let mut check = |c: f64, s: f64| {
+            let got = unit_angle([c, s]);
+            let want = wrap_angle(s.atan2(c));
+            let ulp = f64::EPSILON * want.abs();
+            assert!(
+                (got - want).abs() <= 2.0 * ulp.max(f64::MIN_POSITIVE),
+                "({c}, {s}): {got} vs {want}"
+            );
+            assert_eq!(got.to_bits(), wrap_angle(got).to_bits(), "({c}, {s})");
+            if want != 0.0 {
+                worst = worst.max((got - want).abs() / ulp);
+            }
+        };
+        for _ in 0..400_000 {
+            let a: f64 = rng.random_range(-PI..PI);
+            let (s, c) = a.sin_cos();
+            check(c, s);
+            let r = rng.random_range(0.5..2.0);
+            check(r * c, r * s);
+        }
+        for k in -8..=8 {
+            let a = k as f64 * PI / 8.0;
+            for d in [-1e-12, -1e-15, 0.0, 1e-15, 1e-12] {
+                let (s, c) = (a + d).sin_cos();
+                check(c, s);
+            }
+        }
+        for e in [1e-300, 1e-20, 1e-9, 1e-3] {
+            for (c, s) in [(1.0, e), (1.0, -e), (-1.0, e), (-1.0, -e), (e, 1.0), (-e, -1.0)] {
+                check(c, s);
+            }
+        }
+        for (c, s) in [(1.0, 0.0), (1.0, -0.0), (-1.0, 0.0), (-1.0, -0.0), (0.0, 1.0)] {
+            check(c, s);
+        }
+        for (c, s) in [(-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (0.5, 0.5), (-0.5, -0.5)] {
+            check(c, s);
+        }
+        assert!(worst <= 2.0, "{worst}");
+        assert_eq!(unit_angle([-1.0, -0.0]), PI);
+        assert_eq!(unit_angle([0.0, 0.0]), 0.0);
     }
 
     #[test]

@@ -14,6 +14,8 @@
 //! `RRS3_FK_STRESS=N cargo test --test forward_kinematics` raises the number of random
 //! geometries (default 300) and adds N symmetric-θ cases: 6000 and 3000 have been run clean.
 
+mod common;
+
 use std::f64::consts::PI;
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
@@ -72,9 +74,10 @@ fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, Ki
 
 /// The fast kernels of `forward_kinematics` against the kept reference code
 /// (`forward_kinematics_reference`), on every call of this file (random geometries, folds,
-/// multiple roots, φ near ±180°): the same error, or the same number of modes with the same
-/// multiplicities, flags and working modes, and poses, angles and residuals equal to 1e-13
-/// (relative to 1 for angles and to L for lengths).
+/// multiple roots, φ near ±180°): the same error, or the same number of modes in the same
+/// order with the same multiplicities, flags and working modes, and poses, angles and
+/// residuals equal to 1e-13 (absolute for angles, relative to L and L² for lengths and
+/// residuals).
 fn check_against_kept_reference(
     model: &Model,
     theta: &[f64; 3],
@@ -107,7 +110,10 @@ fn check_against_kept_reference(
         assert!(close(a.pose.psi_x, b.pose.psi_x, 1.0), "{what}");
         assert!(close(a.pose.psi_y, b.pose.psi_y, 1.0), "{what}");
         assert!(close(a.pose.psi_z, b.pose.psi_z, 1.0), "{what}");
-        assert!((a.pose.rotation - b.pose.rotation).amax() <= 1e-13, "{what}");
+        assert!(
+            (a.pose.rotation - b.pose.rotation).amax() <= 1e-13,
+            "{what}"
+        );
         assert!(close(a.residual, b.residual, length * length), "{what}");
     }
 }
@@ -1617,4 +1623,38 @@ fn ghost_modes_next_to_folds_are_not_reported_as_modes() {
             );
         }
     }
+}
+
+#[test]
+fn fast_kernels_equal_the_kept_reference_on_the_leg_length_variants() {
+    // Seeded θ on the default machine and the leg-length variants: uniform over the torus,
+    // from random poses in random working modes, all three equal (exact multiple roots), two
+    // equal, and within 1e-9 rad of all equal (clusters). Each call goes through
+    // `forward_kinematics` above, which compares the fast kernels with
+    // `forward_kinematics_reference` (`check_against_kept_reference`).
+    let d = Model::default();
+    let mut models = vec![d.clone()];
+    models.extend(common::leg_length_variants(&d).into_iter().map(|(_, m)| m));
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let (mut cases, mut modes) = (0, 0);
+    for model in &models {
+        for k in 0..300 {
+            let t = rng.random_range(-PI..PI);
+            let theta = match k % 5 {
+                0 => std::array::from_fn(|_| rng.random_range(-PI..PI)),
+                1 => match random_theta_from_pose(model, &mut rng) {
+                    Some((theta, _)) => theta,
+                    None => continue,
+                },
+                2 => [t; 3],
+                3 => [t, t, rng.random_range(-PI..PI)],
+                _ => std::array::from_fn(|_| t + rng.random_range(-1e-9..1e-9)),
+            };
+            cases += 1;
+            if let Ok(fk) = forward_kinematics(model, &theta) {
+                modes += fk.len();
+            }
+        }
+    }
+    assert!(cases > 1000 && modes > 2000, "{cases} cases, {modes} modes");
 }

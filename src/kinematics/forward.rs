@@ -1231,11 +1231,10 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
     solve(model, theta, true, Path::Fast, &mut 0)
 }
 
-/// [`forward_kinematics`] as it was before its output stage and root isolation were made
-/// faster: the upper-link angles by the C library's `atan2` and the roots of the elimination
-/// polynomial by [`crate::kinematics::poly::real_roots_reference`]. The same modes, counts,
-/// flags and multiplicities; poses and angles equal to round-off (the tests compare the two).
-/// Not part of the stable interface.
+/// [`forward_kinematics`] with the kept reference output stage: the upper-link angles φ_i by
+/// the C library's `atan2` instead of [`unit_angle`]. Everything else is shared, so the modes,
+/// their order, counts, flags, multiplicities, poses and residuals are the same bits, and φ
+/// agrees to within 2ε|φ| (the tests compare the two). Not part of the stable interface.
 #[doc(hidden)]
 pub fn forward_kinematics_reference(
     model: &Model,
@@ -1244,12 +1243,12 @@ pub fn forward_kinematics_reference(
     solve(model, theta, true, Path::Reference, &mut 0)
 }
 
-/// Which implementation of the output stage and of the root isolation [`solve`] uses.
+/// Which implementation of the output stage [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Path {
-    /// The fast kernels ([`unit_angle`], [`real_roots`]).
+    /// φ_i by [`unit_angle`].
     Fast,
-    /// The kept reference code (`atan2`, [`crate::kinematics::poly::real_roots_reference`]).
+    /// φ_i by `atan2` (the kept reference).
     Reference,
 }
 
@@ -1801,14 +1800,33 @@ mod tests {
             }
         }
         for e in [1e-300, 1e-20, 1e-9, 1e-3] {
-            for (c, s) in [(1.0, e), (1.0, -e), (-1.0, e), (-1.0, -e), (e, 1.0), (-e, -1.0)] {
+            for (c, s) in [
+                (1.0, e),
+                (1.0, -e),
+                (-1.0, e),
+                (-1.0, -e),
+                (e, 1.0),
+                (-e, -1.0),
+            ] {
                 check(c, s);
             }
         }
-        for (c, s) in [(1.0, 0.0), (1.0, -0.0), (-1.0, 0.0), (-1.0, -0.0), (0.0, 1.0)] {
+        for (c, s) in [
+            (1.0, 0.0),
+            (1.0, -0.0),
+            (-1.0, 0.0),
+            (-1.0, -0.0),
+            (0.0, 1.0),
+        ] {
             check(c, s);
         }
-        for (c, s) in [(-0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (0.5, 0.5), (-0.5, -0.5)] {
+        for (c, s) in [
+            (-0.0, 1.0),
+            (0.0, -1.0),
+            (-0.0, -1.0),
+            (0.5, 0.5),
+            (-0.5, -0.5),
+        ] {
             check(c, s);
         }
         assert!(worst <= 2.0, "{worst}");

@@ -295,7 +295,7 @@ fn write_state(text: &mut String, model: &Model, label: &str, s: &TaskState) -> 
         &joints.theta,
         &joints.phi,
         &o7,
-        [ks.pose.psi_x, ks.pose.psi_y, ks.pose.psi_z],
+        [ks.pose.psi_x, ks.pose.psi_y, ks.pose.psi_z()],
     );
     line(text, "q", &q);
     let qd = coords(

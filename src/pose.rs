@@ -42,6 +42,15 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// What ψz of a [`Pose`] is formed from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Yaw {
+    /// tan ψz = −sin ψx sin ψy / (cos ψx + cos ψy), |ψz| < 90° (a pose of task coordinates).
+    Tan(f64),
+    /// ψz itself (rad).
+    Angle(f64),
+}
+
 /// A full platform pose satisfying the constraints of SPEC §2.2.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pose {
@@ -51,8 +60,8 @@ pub struct Pose {
     pub psi_x: f64,
     /// ψy (rad).
     pub psi_y: f64,
-    /// ψz (rad), dependent.
-    pub psi_z: f64,
+    /// ψz, dependent: formed on request by [`Pose::psi_z`].
+    yaw: Yaw,
     /// R = X(ψx)·Y(ψy)·Z(ψz): platform frame uvw in the base frame (columns u, v, w).
     pub rotation: Matrix3<f64>,
     /// Platform radius p (m), kept to place the sphere centres.
@@ -112,10 +121,21 @@ impl Pose {
             o7: Vector3::new(0.5 * p * (r[(0, 0)] - r[(1, 1)]), -(p * r[(1, 0)]), z),
             psi_x,
             psi_y,
-            psi_z: tan_c.atan(),
+            yaw: Yaw::Tan(tan_c),
             rotation: r,
             p,
             sin_cos: [(sa, ca), (sb, cb)],
+        }
+    }
+
+    /// ψz (rad), the dependent angle: atan(tan ψz) for a pose of task coordinates (SPEC §2.2,
+    /// in (−90°, 90°)), the extracted angle for a pose of [`Pose::from_placement`]. Formed on
+    /// request, so that the kinematics, which use R alone, do not pay for the arctangent.
+    #[inline]
+    pub fn psi_z(&self) -> f64 {
+        match self.yaw {
+            Yaw::Tan(t) => t.atan(),
+            Yaw::Angle(a) => a,
         }
     }
 
@@ -137,7 +157,7 @@ impl Pose {
             o7,
             psi_x,
             psi_y,
-            psi_z,
+            yaw: Yaw::Angle(psi_z),
             rotation,
             p: model.p(),
             sin_cos: [psi_x.sin_cos(), psi_y.sin_cos()],
@@ -194,7 +214,7 @@ mod tests {
         let back = Pose::from_placement(&m, pose.o7, pose.rotation);
         assert!((back.psi_x - pose.psi_x).abs() < 1e-14);
         assert!((back.psi_y - pose.psi_y).abs() < 1e-14);
-        assert!((back.psi_z - pose.psi_z).abs() < 1e-14);
+        assert!((back.psi_z() - pose.psi_z()).abs() < 1e-14);
     }
 
     /// `Pose::new` takes cos ψ from `sin_cos`; the grid loops of the workspace maps take it from
@@ -248,6 +268,6 @@ mod tests {
     fn level_pose_is_centred() {
         let m = Model::default();
         let pose = Pose::new(&m, 1.0, 0.0, 0.0).unwrap();
-        assert!(pose.o7.x.abs() < 1e-16 && pose.o7.y.abs() < 1e-16 && pose.psi_z == 0.0);
+        assert!(pose.o7.x.abs() < 1e-16 && pose.o7.y.abs() < 1e-16 && pose.psi_z() == 0.0);
     }
 }

@@ -530,7 +530,7 @@ fn states_agree_with_the_reference_maps_near_serial_singularities() {
 fn state_bits(s: &KinematicState) -> Vec<u64> {
     let mut out: Vec<f64> = maps(s).iter().flat_map(|(_, m)| entries(m)).collect();
     out.extend(s.pose.o7.iter().chain(s.pose.rotation.iter()));
-    out.extend([s.pose.psi_x, s.pose.psi_y, s.pose.psi_z]);
+    out.extend([s.pose.psi_x, s.pose.psi_y, s.pose.psi_z()]);
     let cs = &s.cos_sin;
     out.extend(cs.cos_theta.iter().chain(&cs.sin_theta));
     out.extend(cs.cos_phi.iter().chain(&cs.sin_phi));

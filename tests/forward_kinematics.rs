@@ -83,7 +83,7 @@ fn check_output(theta: &[f64; 3], fk: &FkSolutions) {
             assert_eq!(p.to_bits(), wrap_angle(p).to_bits(), "theta {theta:?}");
         }
     }
-    let key = |s: &FkSolution| [-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z];
+    let key = |s: &FkSolution| [-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z()];
     for w in fk.windows(2) {
         let (a, b) = (key(&w[0]), key(&w[1]));
         let ord = a

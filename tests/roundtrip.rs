@@ -117,7 +117,7 @@ fn ik_then_fk_contains_the_pose_in_every_mode() {
                 }
                 assert!((hit.pose.psi_x - pose.psi_x).abs() < 1e-9);
                 assert!((hit.pose.psi_y - pose.psi_y).abs() < 1e-9);
-                assert!((hit.pose.psi_z - pose.psi_z).abs() < 1e-9);
+                assert!((hit.pose.psi_z() - pose.psi_z()).abs() < 1e-9);
                 assert_eq!(hit.mode, Some(sol.mode));
                 worst = worst.max(err);
                 per_mode[sol.mode.index()] += 1;

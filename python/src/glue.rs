@@ -475,7 +475,7 @@ pub fn fk(model: &Model, theta: &[f64; 3]) -> Result<Vec<Assembly>, Failure> {
         .iter()
         .map(|s| Assembly {
             o7: [s.pose.o7.x, s.pose.o7.y, s.pose.o7.z],
-            psi: [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z],
+            psi: [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z()],
             phi: s.joints.phi,
             residual: s.residual,
             mode: s.mode.map(|m| m.to_string()),

@@ -220,7 +220,7 @@ pub fn generalized(state: &MechanismState) -> [Coordinates; 3] {
     }
     q[PSI] = p.psi_x;
     q[PSI + 1] = p.psi_y;
-    q[PSI + 2] = p.psi_z;
+    q[PSI + 2] = p.psi_z();
     [
         q,
         rates_vector(&state.rate),
@@ -425,7 +425,7 @@ fn solve_fast(
     }
     q[PSI] = pose.psi_x;
     q[PSI + 1] = pose.psi_y;
-    q[PSI + 2] = pose.psi_z;
+    q[PSI + 2] = pose.psi_z();
     let (q_dot, q_ddot) = (rates_vector(&rate), rates_vector(&acc));
     Some((joints, solution(tau, lambda, q, q_dot, q_ddot)))
 }

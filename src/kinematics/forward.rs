@@ -1373,7 +1373,7 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3]) -> FkSolutions {
     }
     let keys: [(f64, f64, f64, f64); MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| {
         let s = &items[m];
-        (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z)
+        (-s.pose.o7.z, s.pose.psi_x, s.pose.psi_y, s.pose.psi_z())
     });
     let mut order: [usize; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m);
     for i in 1..n {

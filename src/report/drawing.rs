@@ -45,7 +45,7 @@ pub fn pose_label(config: &Configuration) -> String {
         signed(p.o7.z, 3),
         deg(p.psi_x),
         deg(p.psi_y),
-        deg(p.psi_z)
+        deg(p.psi_z())
     )
 }
 

@@ -177,7 +177,7 @@ fn ik_section(
     doc.section("Inverse kinematics");
     doc.paragraph(&format!(
         "Pose x = (O7z, ψx, ψy) = (0.900 m, −10°, 15°). The constraints give O7x = {:.6} m, O7y = {:.6} m, ψz = {:.4}°. Each leg has two solutions (elbow-out 'o': sin(φ − θ) < 0; elbow-in 'i'), so the pose has eight.",
-        pose.o7.x, pose.o7.y, pose.psi_z.to_degrees()
+        pose.o7.x, pose.o7.y, pose.psi_z().to_degrees()
     ));
     let mut table = Table::new(&[
         "mode", "θ1 (°)", "θ2 (°)", "θ3 (°)", "φ1 (°)", "φ2 (°)", "φ3 (°)", "serial", "parallel",
@@ -276,7 +276,7 @@ fn fk_section(
             format!("{:.6}", p.o7.z),
             deg(p.psi_x),
             deg(p.psi_y),
-            deg(p.psi_z),
+            deg(p.psi_z()),
             format!("{:.1e}", s.residual),
         ]);
         csv.push_str(&format!(
@@ -286,7 +286,7 @@ fn fk_section(
             p.o7.z,
             p.psi_x,
             p.psi_y,
-            p.psi_z,
+            p.psi_z(),
             s.joints.phi[0],
             s.joints.phi[1],
             s.joints.phi[2],

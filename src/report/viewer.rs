@@ -88,7 +88,7 @@ impl ViewerFrame {
         ViewerFrame {
             t: 0.0,
             o7: pose.o7.into(),
-            psi: [pose.psi_x, pose.psi_y, pose.psi_z],
+            psi: [pose.psi_x, pose.psi_y, pose.psi_z()],
             theta,
             phi,
             tau,

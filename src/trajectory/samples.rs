@@ -138,7 +138,7 @@ fn analyse_into(
         t,
         x: [state.x, state.x_dot, state.x_ddot],
         dependent: [
-            Vector3::new(d.o7.x, d.o7.y, d.psi_z),
+            Vector3::new(d.o7.x, d.o7.y, d.psi_z()),
             motion.dependent_dot,
             motion.dependent_ddot,
         ],

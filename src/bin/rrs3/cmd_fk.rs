@@ -92,7 +92,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         "#", "O7 x, y, z (m)", "psi_x, psi_y, psi_z (deg)", "phi_1..3 (deg)", "residual"
     );
     for (k, s) in sols.iter().enumerate() {
-        let psi = [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z];
+        let psi = [s.pose.psi_x, s.pose.psi_y, s.pose.psi_z()];
         let mode = s.mode.map_or_else(|| "-".to_string(), |m| m.to_string());
         let last = if special {
             format!(

@@ -159,7 +159,7 @@ pub fn print_json(value: &serde_json::Value) -> Result<()> {
 pub fn pose_json(pose: &rrs3::Pose) -> serde_json::Value {
     serde_json::json!({
         "x": pose.o7.x, "y": pose.o7.y, "z": pose.o7.z,
-        "psi_x": pose.psi_x, "psi_y": pose.psi_y, "psi_z": pose.psi_z,
+        "psi_x": pose.psi_x, "psi_y": pose.psi_y, "psi_z": pose.psi_z(),
     })
 }
 
@@ -172,6 +172,6 @@ pub fn pose_line(pose: &rrs3::Pose) -> String {
         pose.o7.z,
         pose.psi_x.to_degrees(),
         pose.psi_y.to_degrees(),
-        pose.psi_z.to_degrees()
+        pose.psi_z().to_degrees()
     )
 }

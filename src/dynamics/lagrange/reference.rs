@@ -92,7 +92,7 @@ pub fn coordinates(model: &Model, state: &TaskState) -> Result<MechanismState, D
     }
     q[PSI] = pose.psi_x;
     q[PSI + 1] = pose.psi_y;
-    q[PSI + 2] = pose.psi_z;
+    q[PSI + 2] = pose.psi_z();
 
     // Dependent coordinates d = (θ, φ, O7x, O7y, ψz), independent (O7z, ψx, ψy).
     const DEP: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 11];

@@ -169,12 +169,22 @@ impl Pose {
         Vector3::new(self.o7.z, self.psi_x, self.psi_y)
     }
 
-    /// The sphere centres S_i = O7 + R·(p cos α_i, p sin α_i, 0) in the base frame (m).
+    /// The sphere centres S_i = O7 + R·(p cos α_i, p sin α_i, 0) in the base frame (m): O7
+    /// plus [`Pose::sphere_offsets`].
     #[inline]
     pub fn sphere_centres(&self) -> [Vector3<f64>; 3] {
+        let q = self.sphere_offsets();
+        std::array::from_fn(|i| self.o7 + q[i])
+    }
+
+    /// The offsets R·(p cos α_i, p sin α_i, 0) = p cos α_i·u + p sin α_i·v of the sphere
+    /// centres from O7, base frame (m): the bits of the product with R (whose third term adds
+    /// zeros), shared by the sphere centres and the velocity maps.
+    #[inline(always)]
+    pub(crate) fn sphere_offsets(&self) -> [Vector3<f64>; 3] {
         std::array::from_fn(|i| {
             let (c, s) = LEG_DIRECTIONS[i];
-            self.o7 + self.rotation * Vector3::new(self.p * c, self.p * s, 0.0)
+            self.rotation * Vector3::new(self.p * c, self.p * s, 0.0)
         })
     }
 
@@ -204,6 +214,28 @@ mod tests {
             let r = pose.rotation;
             assert!((r[(1, 0)] - r[(0, 1)]).abs() < 1e-15);
             assert!((r.determinant() - 1.0).abs() < 1e-14);
+        }
+    }
+
+    /// The sphere offsets are R·(p cos α_i, p sin α_i, 0) and, bit for bit, the sums
+    /// p cos α_i·u + p sin α_i·v that the velocity maps formed before they shared them.
+    #[test]
+    fn sphere_offsets_are_the_sums_of_two_columns() {
+        let m = Model::default();
+        for k in 0..2000 {
+            let (a, b) = (
+                0.7 * ((k as f64) * 0.37).sin(),
+                0.7 * ((k as f64) * 0.91).cos(),
+            );
+            let pose = Pose::new(&m, 0.9, a, b).unwrap();
+            let (u, v) = (pose.rotation.column(0), pose.rotation.column(1));
+            let q = pose.sphere_offsets();
+            let s = pose.sphere_centres();
+            for (i, &(c, sn)) in LEG_DIRECTIONS.iter().enumerate() {
+                let sum = u * (m.p() * c) + v * (m.p() * sn);
+                assert_eq!(q[i].map(f64::to_bits), sum.map(f64::to_bits), "{a} {b}");
+                assert_eq!(s[i], pose.o7 + sum);
+            }
         }
     }
 

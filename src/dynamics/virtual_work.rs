@@ -110,14 +110,105 @@ pub fn rigid_torques(
 /// rates θ̇, φ̇ (rad/s) and ω (rad/s) at that ẋ, and the cosines and sines of the joints.
 struct LoadMaps<'a> {
     rotation: &'a Matrix3<f64>,
-    o7: TaskMap,
-    omega: TaskMap,
+    o7: MapRef<'a>,
+    omega: MapRef<'a>,
     theta: &'a TaskMap,
     phi: &'a TaskMap,
     theta_dot: Vector3<f64>,
     phi_dot: Vector3<f64>,
     omega_rate: Vector3<f64>,
     cos_sin: &'a JointCosSin,
+}
+
+/// A task map by reference: J and J̇ẋ.
+#[derive(Clone, Copy)]
+struct MapRef<'a> {
+    j: &'a Matrix3<f64>,
+    jdot_xdot: &'a Vector3<f64>,
+}
+
+impl MapRef<'_> {
+    /// J_O7 ẍ + J̇ẋ of the map of O7, whose J_O7 = [0 ∗ ∗; 0 ∗ ∗; 1 0 0] (V3: O7x, O7y
+    /// depend on ψx, ψy alone, O7z is x₁), without the terms that are exact zeros: the bits
+    /// of [`TaskMap::acceleration`].
+    #[inline(always)]
+    fn o7_acceleration(&self, x_ddot: &Vector3<f64>) -> Vector3<f64> {
+        let (j, second) = (self.j, self.jdot_xdot);
+        debug_assert!(
+            j.column(0).into_owned() == Vector3::z() && j[(2, 1)] == 0.0 && j[(2, 2)] == 0.0
+        );
+        let (a, b) = (x_ddot.y, x_ddot.z);
+        Vector3::new(
+            j[(0, 1)] * a + j[(0, 2)] * b + second.x,
+            j[(1, 1)] * a + j[(1, 2)] * b + second.y,
+            x_ddot.x + second.z,
+        )
+    }
+
+    /// J_ω ẍ + J̇ẋ of the map of ω, whose first column is zero (V2: ω depends on ψ̇x, ψ̇y
+    /// alone), without its terms: the bits of [`TaskMap::acceleration`].
+    #[inline(always)]
+    fn omega_acceleration(&self, x_ddot: &Vector3<f64>) -> Vector3<f64> {
+        let j = self.j;
+        debug_assert!(j.column(0).iter().all(|&x| x == 0.0));
+        j.column(1) * x_ddot.y + j.column(2) * x_ddot.z + self.jdot_xdot
+    }
+}
+
+/// J_O7ᵀ f + J_ωᵀ n (N, N·m) for the maps of O7 and ω of [`MapRef::o7_acceleration`] and
+/// [`MapRef::omega_acceleration`], without the terms that are exact zeros: the bits of
+/// `j_o7.tr_mul(f) + j_omega.tr_mul(n)`.
+#[inline(always)]
+fn platform_load(
+    j_o7: &Matrix3<f64>,
+    j_omega: &Matrix3<f64>,
+    f: &Vector3<f64>,
+    n: &Vector3<f64>,
+) -> Vector3<f64> {
+    let jo = j_o7;
+    Vector3::new(
+        f.z,
+        jo[(0, 1)] * f.x + jo[(1, 1)] * f.y + j_omega.column(1).dot(n),
+        jo[(0, 2)] * f.x + jo[(1, 2)] * f.y + j_omega.column(2).dot(n),
+    )
+}
+
+/// R c (m): the offset from O7 of a body's centre of mass c (uvw), by the third column of R
+/// alone when c lies on w (SPEC §2.1): the bits of `r * c`, whose other terms are zeros.
+#[inline(always)]
+fn body_offset(r: &Matrix3<f64>, c: &Vector3<f64>) -> Vector3<f64> {
+    if c.x == 0.0 && c.y == 0.0 {
+        r.column(2) * c.z
+    } else {
+        r * c
+    }
+}
+
+/// (I a, I b) for a body inertia I (uvw), by its diagonal alone when it is diagonal (SPEC
+/// §2.1): the bits of the full products, whose other terms are zeros.
+#[inline(always)]
+fn inertia_products(
+    i: &Matrix3<f64>,
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    // The inertia is symmetric: its upper triangle decides.
+    if i[(0, 1)] == 0.0 && i[(0, 2)] == 0.0 && i[(1, 2)] == 0.0 {
+        let d = i.diagonal();
+        (d.component_mul(a), d.component_mul(b))
+    } else {
+        (i * a, i * b)
+    }
+}
+
+impl<'a> From<&'a TaskMap> for MapRef<'a> {
+    #[inline(always)]
+    fn from(map: &'a TaskMap) -> Self {
+        MapRef {
+            j: &map.j,
+            jdot_xdot: &map.jdot_xdot,
+        }
+    }
 }
 
 /// The rigid torques plus the drives of the model's actuators, if any.
@@ -140,8 +231,8 @@ impl LoadMaps<'_> {
     fn of_state(ks: &KinematicState) -> LoadMaps<'_> {
         LoadMaps {
             rotation: &ks.pose.rotation,
-            o7: ks.o7,
-            omega: ks.omega,
+            o7: MapRef::from(&ks.o7),
+            omega: MapRef::from(&ks.omega),
             theta: &ks.theta,
             phi: &ks.phi,
             theta_dot: ks.theta.rate(&ks.x_dot),
@@ -161,8 +252,14 @@ impl LoadMaps<'_> {
     ) -> LoadMaps<'a> {
         LoadMaps {
             rotation,
-            o7: core.o7(),
-            omega: core.omega(),
+            o7: MapRef {
+                j: &core.j_o7,
+                jdot_xdot: &core.pl.o72,
+            },
+            omega: MapRef {
+                j: &core.j_omega,
+                jdot_xdot: &core.pl.alpha2,
+            },
             theta: &core.theta,
             phi: &core.phi,
             theta_dot: Vector3::from(core.theta_dot),
@@ -185,6 +282,14 @@ impl LoadMaps<'_> {
         let (theta_dot, theta_ddot) = (self.theta_dot, self.theta.acceleration(x_ddot));
         let (phi_dot, phi_ddot) = (self.phi_dot, self.phi.acceleration(x_ddot));
         let cs = self.cos_sin;
+        // Q_θ and Q_φ with the link constants collected, the same for the three legs:
+        //   Q_θ = g (m1 d1 + m2 l1) cos θ − (m1 d1² + I1 + m2 l1²) θ̈ − m2 l1 d2 (φ̈ c − φ̇² s),
+        //   Q_φ = g m2 d2 cos φ − m2 l1 d2 (θ̈ c + θ̇² s) − (m2 d2² + I2) φ̈.
+        let (m1d1, m2l1, m2d2) = (lower.mass * d1, upper.mass * l1, upper.mass * d2);
+        let (gravity_theta, inertia_theta) =
+            (g * (m1d1 + m2l1), m1d1 * d1 + lower.inertia + m2l1 * l1);
+        let (gravity_phi, inertia_phi) = (g * m2d2, m2d2 * d2 + upper.inertia);
+        let coupling = m2l1 * d2;
         let mut q_theta = Vector3::zeros();
         let mut rest = Vector3::zeros();
         for i in 0..3 {
@@ -196,32 +301,30 @@ impl LoadMaps<'_> {
             );
             let (s, c) = (sp * ct - cp * st, cp * ct + sp * st);
             let (td, tdd, pd, pdd) = (theta_dot[i], theta_ddot[i], phi_dot[i], phi_ddot[i]);
-            let a_t = l1 * tdd + d2 * (pdd * c - pd * pd * s);
-            let a_p = l1 * (tdd * c + td * td * s) + d2 * pdd;
-            q_theta[i] = lower.mass * d1 * (g * ct - d1 * tdd) - lower.inertia * tdd
-                + upper.mass * l1 * (g * ct - a_t);
-            let q_phi = upper.mass * d2 * (g * cp - a_p) - upper.inertia * pdd;
+            q_theta[i] =
+                gravity_theta * ct - inertia_theta * tdd - coupling * (pdd * c - pd * pd * s);
+            let q_phi = gravity_phi * cp - coupling * (tdd * c + td * td * s) - inertia_phi * pdd;
             rest += self.phi.j.row(i).transpose() * q_phi;
         }
         // Platform and payload: forces at O7 and moments about it.
         let r = self.rotation;
         let omega = self.omega_rate;
-        let alpha = self.omega.acceleration(x_ddot);
-        let o7_acc = self.o7.acceleration(x_ddot);
+        let alpha = self.omega.omega_acceleration(x_ddot);
+        let o7_acc = self.o7.o7_acceleration(x_ddot);
         let gravity = Vector3::new(0.0, 0.0, -g);
         let mut force = model.external_force();
         let mut moment = Vector3::zeros();
         let (omega_uvw, alpha_uvw) = (r.tr_mul(&omega), r.tr_mul(&alpha));
         for body in model.platform_bodies() {
-            let q = r * body.com_uvw();
+            let q = body_offset(r, &body.com_uvw());
             let a_g = o7_acc + alpha.cross(&q) + omega.cross(&omega.cross(&q));
             let f = (gravity - a_g) * body.mass;
-            let i_uvw = body.inertia_uvw();
-            let inertia = r * (i_uvw * alpha_uvw + omega_uvw.cross(&(i_uvw * omega_uvw)));
+            let (i_alpha, i_omega) = inertia_products(&body.inertia_uvw(), &alpha_uvw, &omega_uvw);
+            let inertia = r * (i_alpha + omega_uvw.cross(&i_omega));
             force += f;
             moment += q.cross(&f) - inertia;
         }
-        rest += self.o7.j.tr_mul(&force) + self.omega.j.tr_mul(&moment);
+        rest += platform_load(self.o7.j, self.omega.j, &force, &moment);
         // J_θᵀ τ = −(J_θᵀ Q_θ + rest): the rows of J_θ⁻ᵀ are the cross products of the rows
         // of J_θ over its determinant.
         let j = &self.theta.j;
@@ -369,5 +472,84 @@ mod tests {
             ok > 2000 && err > 1000 && edge > 1000,
             "{ok} solved, {err} failed, {edge} left to the general route"
         );
+    }
+
+    /// The products written out without their zero terms ([`MapRef::o7_acceleration`],
+    /// [`MapRef::omega_acceleration`], [`platform_load`], [`body_offset`],
+    /// [`inertia_products`]) are the full products bit for bit, on the maps of seeded random
+    /// states of every mode and geometry and on bodies on and off the w axis.
+    #[test]
+    fn the_written_out_products_are_the_full_products_bit_for_bit() {
+        let bits = |v: Vector3<f64>| v.map(f64::to_bits);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move |lo: f64, hi: f64| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+        };
+        let mut n = 0;
+        for model in models() {
+            let reach = model.l1() + model.l2();
+            for mode in WorkingMode::all() {
+                for _ in 0..200 {
+                    let x = Vector3::new(
+                        uniform(0.3, 0.95) * reach,
+                        uniform(-0.6, 0.6),
+                        uniform(-0.6, 0.6),
+                    );
+                    let x_dot =
+                        Vector3::new(uniform(-1.0, 1.0), uniform(-2.0, 2.0), uniform(-2.0, 2.0));
+                    let Ok(ks) = KinematicState::from_task(&model, &x, &x_dot, mode) else {
+                        continue;
+                    };
+                    let x_ddot = Vector3::new(
+                        uniform(-5.0, 5.0),
+                        uniform(-20.0, 20.0),
+                        uniform(-20.0, 20.0),
+                    );
+                    let (o7, omega) = (MapRef::from(&ks.o7), MapRef::from(&ks.omega));
+                    assert_eq!(
+                        bits(o7.o7_acceleration(&x_ddot)),
+                        bits(ks.o7.acceleration(&x_ddot))
+                    );
+                    assert_eq!(
+                        bits(omega.omega_acceleration(&x_ddot)),
+                        bits(ks.omega.acceleration(&x_ddot))
+                    );
+                    let f =
+                        Vector3::new(uniform(-1e3, 1e3), uniform(-1e3, 1e3), uniform(-1e3, 1e3));
+                    let m =
+                        Vector3::new(uniform(-1e2, 1e2), uniform(-1e2, 1e2), uniform(-1e2, 1e2));
+                    assert_eq!(
+                        bits(platform_load(&ks.o7.j, &ks.omega.j, &f, &m)),
+                        bits(ks.o7.j.tr_mul(&f) + ks.omega.j.tr_mul(&m))
+                    );
+                    let r = &ks.pose.rotation;
+                    let on_axis = Vector3::new(0.0, 0.0, uniform(-0.3, 0.3));
+                    let general =
+                        Vector3::new(uniform(-0.3, 0.3), uniform(-0.3, 0.3), uniform(-0.3, 0.3));
+                    for c in [on_axis, general] {
+                        assert_eq!(bits(body_offset(r, &c)), bits(r * c));
+                    }
+                    let diagonal = Matrix3::from_diagonal(&Vector3::new(
+                        uniform(0.1, 2.0),
+                        uniform(0.1, 2.0),
+                        uniform(0.1, 2.0),
+                    ));
+                    let mut full = diagonal;
+                    for (a, b) in [(0, 1), (0, 2), (1, 2)] {
+                        full[(a, b)] = uniform(-0.05, 0.05);
+                        full[(b, a)] = full[(a, b)];
+                    }
+                    for i in [diagonal, full] {
+                        let (ia, ib) = inertia_products(&i, &f, &m);
+                        assert_eq!((bits(ia), bits(ib)), (bits(i * f), bits(i * m)));
+                    }
+                    n += 1;
+                }
+            }
+        }
+        assert!(n > 3000, "only {n} states");
     }
 }

@@ -405,7 +405,7 @@ impl PlatformFrame {
     /// [`PlatformFrame::new`] given (sin ψx, cos ψx) and (sin ψy, cos ψy) (from `sin_cos`).
     #[inline]
     pub(crate) fn from_sin_cos(
-        model: &Model,
+        _model: &Model,
         pose: &Pose,
         (sin_x, cos_x): (f64, f64),
         (sin_y, cos_y): (f64, f64),
@@ -415,9 +415,7 @@ impl PlatformFrame {
         let u = r.column(0).into_owned();
         let v = r.column(1).into_owned();
         let w = r.column(2).into_owned();
-        let dirs = &LEG_DIRECTIONS;
-        let p = model.p();
-        let spheres = std::array::from_fn(|i| u * (p * dirs[i].0) + v * (p * dirs[i].1));
+        let spheres = pose.sphere_offsets();
         PlatformFrame {
             sin_x,
             cos_x,

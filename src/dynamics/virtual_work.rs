@@ -282,14 +282,6 @@ impl LoadMaps<'_> {
         let (theta_dot, theta_ddot) = (self.theta_dot, self.theta.acceleration(x_ddot));
         let (phi_dot, phi_ddot) = (self.phi_dot, self.phi.acceleration(x_ddot));
         let cs = self.cos_sin;
-        // Q_θ and Q_φ with the link constants collected, the same for the three legs:
-        //   Q_θ = g (m1 d1 + m2 l1) cos θ − (m1 d1² + I1 + m2 l1²) θ̈ − m2 l1 d2 (φ̈ c − φ̇² s),
-        //   Q_φ = g m2 d2 cos φ − m2 l1 d2 (θ̈ c + θ̇² s) − (m2 d2² + I2) φ̈.
-        let (m1d1, m2l1, m2d2) = (lower.mass * d1, upper.mass * l1, upper.mass * d2);
-        let (gravity_theta, inertia_theta) =
-            (g * (m1d1 + m2l1), m1d1 * d1 + lower.inertia + m2l1 * l1);
-        let (gravity_phi, inertia_phi) = (g * m2d2, m2d2 * d2 + upper.inertia);
-        let coupling = m2l1 * d2;
         let mut q_theta = Vector3::zeros();
         let mut rest = Vector3::zeros();
         for i in 0..3 {
@@ -301,9 +293,11 @@ impl LoadMaps<'_> {
             );
             let (s, c) = (sp * ct - cp * st, cp * ct + sp * st);
             let (td, tdd, pd, pdd) = (theta_dot[i], theta_ddot[i], phi_dot[i], phi_ddot[i]);
-            q_theta[i] =
-                gravity_theta * ct - inertia_theta * tdd - coupling * (pdd * c - pd * pd * s);
-            let q_phi = gravity_phi * cp - coupling * (tdd * c + td * td * s) - inertia_phi * pdd;
+            let a_t = l1 * tdd + d2 * (pdd * c - pd * pd * s);
+            let a_p = l1 * (tdd * c + td * td * s) + d2 * pdd;
+            q_theta[i] = lower.mass * d1 * (g * ct - d1 * tdd) - lower.inertia * tdd
+                + upper.mass * l1 * (g * ct - a_t);
+            let q_phi = upper.mass * d2 * (g * cp - a_p) - upper.inertia * pdd;
             rest += self.phi.j.row(i).transpose() * q_phi;
         }
         // Platform and payload: forces at O7 and moments about it.

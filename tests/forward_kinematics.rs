@@ -109,7 +109,7 @@ fn check_against_kept_reference(
         }
         assert!(close(a.pose.psi_x, b.pose.psi_x, 1.0), "{what}");
         assert!(close(a.pose.psi_y, b.pose.psi_y, 1.0), "{what}");
-        assert!(close(a.pose.psi_z, b.pose.psi_z, 1.0), "{what}");
+        assert!(close(a.pose.psi_z(), b.pose.psi_z(), 1.0), "{what}");
         assert!(
             (a.pose.rotation - b.pose.rotation).amax() <= 1e-13,
             "{what}"

@@ -317,7 +317,10 @@ impl KinematicState {
         std::iter::once(&self.platform).chain(self.payload.as_ref())
     }
 
-    /// The rates of the stored ẋ and the accelerations of `x_ddot` (m/s², rad/s²).
+    /// The rates of the stored ẋ and the accelerations of `x_ddot` (m/s², rad/s²). Inlined
+    /// so that a state just returned (`from_task(..).map(|k| k.motion(..))`) is read where it
+    /// lies rather than moved first.
+    #[inline]
     #[must_use]
     pub fn motion(&self, x_ddot: &Vector3<f64>) -> Motion {
         let xd = &self.x_dot;
@@ -563,10 +566,10 @@ fn from_angles(
     }
 }
 
-/// [`KinematicState::from_task`]: inlined into its callers so that the state is written
-/// where it is returned.
+/// [`KinematicState::from_task`] for the build's target: inlined into its callers so that
+/// the state is written where it is returned.
 #[inline(always)]
-fn from_task_in_place(
+pub(crate) fn from_task_in_place(
     model: &Model,
     x: &Vector3<f64>,
     x_dot: &Vector3<f64>,
@@ -881,7 +884,6 @@ impl KinematicState {
             j: j_omega,
             jdot_xdot: pl.alpha2,
         };
-        let body = |c: Vector3<f64>| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, c);
         let sphere = |i: usize| TaskMap {
             j: m[i].j_s,
             jdot_xdot: m[i].s2,
@@ -919,8 +921,27 @@ impl KinematicState {
                 m[1].upper(&legs[1], l1, d2),
                 m[2].upper(&legs[2], l1, d2),
             ],
-            platform: body(model.platform().com_uvw()),
-            payload: model.payload().map(|b| body(b.com_uvw())),
+            // Called, not through a closure: closures are not inlined into a caller compiled
+            // with other target features.
+            platform: platform_body(
+                &frame,
+                &j_o7,
+                &j_omega,
+                &pl,
+                &omega,
+                model.platform().com_uvw(),
+            ),
+            payload: match model.payload() {
+                Some(b) => Some(platform_body(
+                    &frame,
+                    &j_o7,
+                    &j_omega,
+                    &pl,
+                    &omega,
+                    b.com_uvw(),
+                )),
+                None => None,
+            },
             constraints: LegConstraints {
                 a: Matrix3::from_rows(&[m[0].a, m[1].a, m[2].a]),
                 b: Vector3::new(m[0].b, m[1].b, m[2].b),

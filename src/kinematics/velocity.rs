@@ -288,11 +288,11 @@ impl KinematicState {
         let pose = Pose::new(model, x.x, x.y, x.z)?;
         // Written out rather than through `from_task_in_place`: assigned from a `Result`,
         // the state would be built aside and copied.
-        let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
+        let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
             return Ok(());
         };
-        *self = KinematicState::with_maps(model, pose, angles, cos_sin, &legs, x_dot);
+        *self = KinematicState::with_maps(model, pose, angles, cos_sin, x_dot);
         Ok(())
     }
 
@@ -511,10 +511,16 @@ impl LegTrig {
             de_theta: link_dir_prime(&u, st, ct),
             e_phi: link_dir(&u, sp, cp),
             de_phi: link_dir_prime(&u, sp, cp),
-            sin_pt: sp * ct - cp * st,
+            sin_pt: sin_difference(st, ct, sp, cp),
             cos_pt: cp * ct + sp * st,
         }
     }
+}
+
+/// sin(φ − θ) = sin φ cos θ − cos φ sin θ from sin θ, cos θ, sin φ, cos φ.
+#[inline(always)]
+fn sin_difference(st: f64, ct: f64, sp: f64, cp: f64) -> f64 {
+    sp * ct - cp * st
 }
 
 /// How the maps of a state are assembled: in place ([`KinematicState::with_maps`]) or from
@@ -558,7 +564,7 @@ fn from_angles(
     let (cos_sin, legs) = angles_cos_sin(joints);
     let angles = known_angles(joints);
     match assembly {
-        Assembly::InPlace => KinematicState::with_maps(model, *pose, angles, cos_sin, &legs, x_dot),
+        Assembly::InPlace => KinematicState::with_maps(model, *pose, angles, cos_sin, x_dot),
         Assembly::Reference => {
             let frame = PlatformFrame::new(model, pose);
             compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
@@ -577,11 +583,11 @@ pub(crate) fn from_task_in_place(
 ) -> Result<KinematicState, KinematicsError> {
     check_rates(x_dot)?;
     let pose = Pose::new(model, x.x, x.y, x.z)?;
-    let Some((cos_sin, angles, legs)) = mode_legs(model, &pose, mode) else {
+    let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
         return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
     };
     Ok(KinematicState::with_maps(
-        model, pose, angles, cos_sin, &legs, x_dot,
+        model, pose, angles, cos_sin, x_dot,
     ))
 }
 
@@ -608,9 +614,7 @@ fn from_task_general(
     let angles =
         std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
     Ok(match assembly {
-        Assembly::InPlace => {
-            KinematicState::with_maps(model, t.pose, angles, t.cos_sin, &t.legs, x_dot)
-        }
+        Assembly::InPlace => KinematicState::with_maps(model, t.pose, angles, t.cos_sin, x_dot),
         Assembly::Reference => {
             compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot)
         }
@@ -619,15 +623,14 @@ fn from_task_general(
 
 /// The one solution of `mode` of every leg of a pose, by [`LegPlane`] (the arithmetic of
 /// [`inverse_kinematics`], so its cosines and sines bit for bit), with what its angles are
-/// formed from and its leg trigonometry. `None` when some leg is not decided by the algebra
-/// ([`LegPlane::decides`]) or its elbow sine is below [`CLOSURE_MARGIN`]: there the general
-/// route decides.
+/// formed from. `None` when some leg is not decided by the algebra ([`LegPlane::decides`]) or
+/// its elbow sine is below [`CLOSURE_MARGIN`]: there the general route decides.
 #[inline(always)]
 fn mode_legs(
     model: &Model,
     pose: &Pose,
     mode: WorkingMode,
-) -> Option<(JointCosSin, [SolutionAngles; 3], [LegTrig; 3])> {
+) -> Option<(JointCosSin, [SolutionAngles; 3])> {
     let s = pose.sphere_centres();
     let mut cos_sin = JointCosSin::unset(mode, [false; 3]);
     let mut angles = [SolutionAngles::Known {
@@ -649,15 +652,26 @@ fn mode_legs(
         cos_sin.leg_singular[i] = leg.elbow_sine < LEG_SINGULAR_TOL;
         angles[i] = leg.solution_angles(m);
     }
-    let legs = cos_sin.leg_trig();
-    // A NaN elbow sine compares false: the general route.
-    if !legs.iter().all(|l| l.sin_pt.abs() >= CLOSURE_MARGIN) {
+    // A NaN elbow sine compares false: the general route. (The leg trigonometry itself is
+    // formed where the maps are, from the same cosines and sines: the same elbow sines.)
+    if !(0..3).all(|i| cos_sin.elbow_sine(i).abs() >= CLOSURE_MARGIN) {
         return None;
     }
-    Some((cos_sin, angles, legs))
+    Some((cos_sin, angles))
 }
 
 impl JointCosSin {
+    /// sin(φ_i − θ_i) of leg i, as [`LegTrig::sin_pt`] holds it.
+    #[inline(always)]
+    fn elbow_sine(&self, i: usize) -> f64 {
+        sin_difference(
+            self.sin_theta[i],
+            self.cos_theta[i],
+            self.sin_phi[i],
+            self.cos_phi[i],
+        )
+    }
+
     /// The trigonometry of the three legs (no trigonometric function).
     #[inline(always)]
     pub(crate) fn leg_trig(&self) -> [LegTrig; 3] {
@@ -846,19 +860,21 @@ fn platform_body(
 }
 
 impl KinematicState {
-    /// The state of a pose, its joints (`angles`, `cos_sin` and their leg trigonometry
-    /// `legs`) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself. The
+    /// The state of a pose, its joints (`angles` and `cos_sin`, whose leg trigonometry is
+    /// formed here) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself. The
     /// caller has checked that no leg is singular. The same arithmetic as [`compute`], so
-    /// the same bits.
-    #[inline(always)]
+    /// the same bits. Not inlined: returned from a call, the state is written straight into
+    /// the caller's destination (the `Ok` of a `Result`, or `*self`); built inline it would
+    /// be assembled aside and copied there.
+    #[inline(never)]
     fn with_maps(
         model: &Model,
         pose: Pose,
         angles: [SolutionAngles; 3],
         cos_sin: JointCosSin,
-        legs: &[LegTrig; 3],
         x_dot: &Vector3<f64>,
     ) -> KinematicState {
+        let legs = &cos_sin.leg_trig();
         let (l1, l2, p) = (model.l1(), model.l2(), model.p());
         let (d1, d2) = (
             model.lower_link().com_distance,

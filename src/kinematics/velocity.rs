@@ -937,8 +937,8 @@ impl KinematicState {
                 m[1].upper(&legs[1], l1, d2),
                 m[2].upper(&legs[2], l1, d2),
             ],
-            // Called, not through a closure: closures are not inlined into a caller compiled
-            // with other target features.
+            // Called directly, not through a closure shared with the payload: such a closure
+            // is not inlined.
             platform: platform_body(
                 &frame,
                 &j_o7,
@@ -947,17 +947,9 @@ impl KinematicState {
                 &omega,
                 model.platform().com_uvw(),
             ),
-            payload: match model.payload() {
-                Some(b) => Some(platform_body(
-                    &frame,
-                    &j_o7,
-                    &j_omega,
-                    &pl,
-                    &omega,
-                    b.com_uvw(),
-                )),
-                None => None,
-            },
+            payload: model
+                .payload()
+                .map(|b| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
             constraints: LegConstraints {
                 a: Matrix3::from_rows(&[m[0].a, m[1].a, m[2].a]),
                 b: Vector3::new(m[0].b, m[1].b, m[2].b),

@@ -49,12 +49,12 @@ use crate::Model;
 /// operation of every lane, rounded once, so that both variants give the same bits.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
-struct F([f64; 4]);
+pub(crate) struct F([f64; 4]);
 
 /// Four lane masks: all bits set (true) or none.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
-struct M([u64; 4]);
+pub(crate) struct M([u64; 4]);
 
 /// `[f(0), f(1), f(2), f(3)]`, written out so that it is four isomorphic operations.
 macro_rules! lanes {
@@ -136,13 +136,13 @@ impl std::ops::BitOr for M {
 impl M {
     /// Lane k true ↦ bit k.
     #[inline(always)]
-    fn to_bitmask(self) -> u32 {
+    pub(crate) fn to_bitmask(self) -> u32 {
         let m = self.0;
         ((m[0] & 1) | (m[1] & 1) << 1 | (m[2] & 1) << 2 | (m[3] & 1) << 3) as u32
     }
     /// Per lane: `a` where true, `b` where false.
     #[inline(always)]
-    fn select(self, a: F, b: F) -> F {
+    pub(crate) fn select(self, a: F, b: F) -> F {
         F(lanes!(|k| f64::from_bits(
             (a.0[k].to_bits() & self.0[k]) | (b.0[k].to_bits() & !self.0[k])
         )))
@@ -161,36 +161,50 @@ fn mask(c: bool) -> u64 {
 
 impl F {
     #[inline(always)]
-    fn new(v: [f64; 4]) -> F {
+    pub(crate) fn new(v: [f64; 4]) -> F {
         F(v)
     }
     #[inline(always)]
-    fn splat(v: f64) -> F {
+    pub(crate) fn splat(v: f64) -> F {
         F([v; 4])
     }
     #[inline(always)]
-    fn to_array(self) -> [f64; 4] {
+    pub(crate) fn to_array(self) -> [f64; 4] {
         self.0
     }
     #[inline(always)]
-    fn bits(self) -> [u64; 4] {
+    pub(crate) fn bits(self) -> [u64; 4] {
         lanes!(|k| self.0[k].to_bits())
     }
     #[inline(always)]
-    fn from_bits(b: [u64; 4]) -> F {
+    pub(crate) fn from_bits(b: [u64; 4]) -> F {
         F(lanes!(|k| f64::from_bits(b[k])))
     }
     #[inline(always)]
-    fn abs(self) -> F {
+    pub(crate) fn abs(self) -> F {
         F::from_bits(lanes!(|k| self.bits()[k] & !(1 << 63)))
     }
     #[inline(always)]
-    fn sqrt(self) -> F {
+    pub(crate) fn sqrt(self) -> F {
         F(lanes!(|k| self.0[k].sqrt()))
+    }
+    /// The smaller of each pair, `o` where they compare unordered (as `minpd`).
+    #[inline(always)]
+    pub(crate) fn min(self, o: F) -> F {
+        F(lanes!(|k| if self.0[k] < o.0[k] {
+            self.0[k]
+        } else {
+            o.0[k]
+        }))
+    }
+    /// `f` of each lane, one scalar call per lane (for the functions with no vector form).
+    #[inline(always)]
+    pub(crate) fn map_lanes(self, f: impl Fn(f64) -> f64) -> F {
+        F(lanes!(|k| f(self.0[k])))
     }
     /// The larger of each pair, `o` where they compare unordered (as `maxpd`).
     #[inline(always)]
-    fn max(self, o: F) -> F {
+    pub(crate) fn max(self, o: F) -> F {
         F(lanes!(|k| if self.0[k] > o.0[k] {
             self.0[k]
         } else {
@@ -198,15 +212,15 @@ impl F {
         }))
     }
     #[inline(always)]
-    fn simd_le(self, o: F) -> M {
+    pub(crate) fn simd_le(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] <= o.0[k])))
     }
     #[inline(always)]
-    fn simd_lt(self, o: F) -> M {
+    pub(crate) fn simd_lt(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] < o.0[k])))
     }
     #[inline(always)]
-    fn simd_gt(self, o: F) -> M {
+    pub(crate) fn simd_gt(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] > o.0[k])))
     }
 
@@ -218,7 +232,7 @@ impl F {
     // The coefficients as published, digit for digit.
     #[allow(clippy::excessive_precision)]
     #[inline(always)]
-    fn sin_cos(self) -> (F, F) {
+    pub(crate) fn sin_cos(self) -> (F, F) {
         let c = F::splat;
         #[inline(always)]
         fn poly5(x: F, p: [f64; 6]) -> F {
@@ -287,27 +301,27 @@ const SIGN_MARGIN: f64 = 1e-9;
 
 /// A 3-vector of lanes.
 #[derive(Clone, Copy)]
-struct V {
-    x: F,
-    y: F,
-    z: F,
+pub(crate) struct V {
+    pub(crate) x: F,
+    pub(crate) y: F,
+    pub(crate) z: F,
 }
 
 impl V {
     #[inline(always)]
-    fn new(x: F, y: F, z: F) -> V {
+    pub(crate) fn new(x: F, y: F, z: F) -> V {
         V { x, y, z }
     }
     #[inline(always)]
-    fn splat(v: &Vector3<f64>) -> V {
+    pub(crate) fn splat(v: &Vector3<f64>) -> V {
         V::new(F::splat(v.x), F::splat(v.y), F::splat(v.z))
     }
     #[inline(always)]
-    fn dot(self, o: V) -> F {
+    pub(crate) fn dot(self, o: V) -> F {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     #[inline(always)]
-    fn cross(self, o: V) -> V {
+    pub(crate) fn cross(self, o: V) -> V {
         V::new(
             self.y * o.z - self.z * o.y,
             self.z * o.x - self.x * o.z,
@@ -315,21 +329,21 @@ impl V {
         )
     }
     #[inline(always)]
-    fn scale(self, s: F) -> V {
+    pub(crate) fn scale(self, s: F) -> V {
         V::new(self.x * s, self.y * s, self.z * s)
     }
     #[inline(always)]
-    fn add(self, o: V) -> V {
+    pub(crate) fn add(self, o: V) -> V {
         V::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
     #[inline(always)]
-    fn sub(self, o: V) -> V {
+    pub(crate) fn sub(self, o: V) -> V {
         V::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
     /// The acceleration of the point at `self` from a point of the same rigid body whose
     /// acceleration is `a0`, the body turning at `omega` and accelerating at `alpha`.
     #[inline(always)]
-    fn rigid_acceleration(self, a0: V, alpha: V, omega: V) -> V {
+    pub(crate) fn rigid_acceleration(self, a0: V, alpha: V, omega: V) -> V {
         a0.add(alpha.cross(self))
             .add(omega.cross(omega.cross(self)))
     }
@@ -676,14 +690,58 @@ impl VirtualWorkLanes {
     }
 }
 
-/// τ (N·m) of `states[k]` into `out[k]` on this thread, four states at a time; equal to
-/// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
-/// fails (module documentation). No heap allocation on success.
-///
-/// On an x86-64 processor with AVX2 the kernel runs as compiled for AVX2 (chosen at run time),
+/// A computation over four-lane values, run by [`run_lanes`] as compiled for the best
+/// instruction set of the processor. Its `run` must be `#[inline(always)]`, so that it is
+/// compiled into each variant.
+pub(crate) trait LaneKernel {
+    /// What the computation returns.
+    type Output;
+    /// The computation.
+    fn run(self) -> Self::Output;
+}
+
+/// Runs `kernel`: on an x86-64 processor with AVX2 as compiled for AVX2 (chosen at run time),
 /// elsewhere as compiled for the build's target. The two give the same bits: the arithmetic
 /// is the same sequence of IEEE operations (no fused multiply–add, which Rust never forms by
 /// itself), only its encoding (256-bit AVX or 128-bit SSE2 vectors) differs.
+#[inline]
+pub(crate) fn run_lanes<K: LaneKernel>(kernel: K) -> K::Output {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
+        // calling a function compiled with it enabled.
+        return unsafe { run_avx2(kernel) };
+    }
+    kernel.run()
+}
+
+/// [`run_lanes`]'s kernel compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<K: LaneKernel>(kernel: K) -> K::Output {
+    kernel.run()
+}
+
+/// The arguments of [`virtual_work_lanes`].
+struct VirtualWorkJob<'a> {
+    lanes: &'a VirtualWorkLanes,
+    model: &'a Model,
+    states: &'a [TaskState],
+    out: &'a mut [Result<Vector3<f64>, DynamicsError>],
+}
+
+impl LaneKernel for VirtualWorkJob<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        virtual_work_lanes_portable(self.lanes, self.model, self.states, self.out);
+    }
+}
+
+/// τ (N·m) of `states[k]` into `out[k]` on this thread, four states at a time; equal to
+/// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
+/// fails (module documentation). No heap allocation on success. Run by [`run_lanes`] (AVX2
+/// where the processor has it, the same bits either way).
 ///
 /// # Panics
 /// If the slices differ in length.
@@ -693,26 +751,12 @@ pub fn virtual_work_lanes(
     states: &[TaskState],
     out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
-        // calling a function compiled with it enabled.
-        unsafe { virtual_work_lanes_avx2(lanes, model, states, out) };
-        return;
-    }
-    virtual_work_lanes_portable(lanes, model, states, out);
-}
-
-/// [`virtual_work_lanes`] compiled with AVX2 enabled.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn virtual_work_lanes_avx2(
-    lanes: &VirtualWorkLanes,
-    model: &Model,
-    states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, DynamicsError>],
-) {
-    virtual_work_lanes_portable(lanes, model, states, out);
+    run_lanes(VirtualWorkJob {
+        lanes,
+        model,
+        states,
+        out,
+    });
 }
 
 /// [`virtual_work_lanes`] for the build's target (inlined into the AVX2 variant).

@@ -110,11 +110,14 @@ impl WorkspaceMap {
     /// ascending), each cell equal to [`Evaluator::measure`] bit for bit. No allocation.
     pub fn row_into(&self, ev: &Evaluator, z: f64, i: usize, row: &mut [PoseMeasures]) {
         let n = self.n;
-        let x = &self.angles[i];
-        let orient = &self.orientation[i * n..(i + 1) * n];
-        for ((cell, y), o) in row.iter_mut().zip(&self.angles).zip(orient) {
-            ev.measure_node(z, x, y, *o, cell);
-        }
+        super::lanes::measure_row(super::lanes::RowJob {
+            ev,
+            z,
+            x: &self.angles[i],
+            ys: &self.angles,
+            orient: &self.orientation[i * n..(i + 1) * n],
+            out: row,
+        });
     }
 
     /// The cell at (i, j) (ψx index, ψy index).

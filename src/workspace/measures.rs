@@ -636,7 +636,38 @@ impl<'m> Evaluator<'m> {
             return;
         }
         let pose = Pose::from_sin_cos(self.model, z, (psi_x, x.sin_cos), (psi_y, y.sin_cos), sum);
-        self.measure_node(z, &x, &y, tilt_azimuth_of(&pose), out);
+        // The map's kernel on a group of one cell, so that the map cells equal it bit for bit.
+        super::lanes::measure_row(super::lanes::RowJob {
+            ev: self,
+            z,
+            x: &x,
+            ys: std::slice::from_ref(&y),
+            orient: &[tilt_azimuth_of(&pose)],
+            out: std::slice::from_mut(out),
+        });
+    }
+
+    /// The limit margins and their legs (see [`PoseMeasures::margins`]) at a node of a map
+    /// grid, bit for bit those of the reference; `None` where a leg cannot reach.
+    pub(crate) fn node_margins(
+        &self,
+        z: f64,
+        x: &GridAngle,
+        y: &GridAngle,
+    ) -> Option<([f64; 3], [usize; 3])> {
+        let pose = Pose::from_sin_cos(
+            self.model,
+            z,
+            (x.psi, x.sin_cos),
+            (y.psi, y.sin_cos),
+            x.cos + y.cos,
+        );
+        let s = pose.sphere_centres();
+        let mut legs = [LegSolutions::default(); 3];
+        for (i, (leg, s_i)) in legs.iter_mut().zip(&s).enumerate() {
+            *leg = solve_leg_cos_sin(self.model, i, s_i).ok()?.angles();
+        }
+        Some(self.margins(&pose, &configuration_of_mode(&legs, self.mode)))
     }
 
     /// The reference measures of the pose (O7z, ψx, ψy) (m, rad, rad): the joint angles of
@@ -1011,7 +1042,7 @@ pub fn extreme_singular_values(m: &Matrix3<f64>) -> (f64, f64) {
 
 /// Smallest relative separation λ1 − λ2, λ2 − λ3 (and smallest λ2), as fractions of λ1, at
 /// which [`well_separated_singular_values`] answers.
-const SEPARATION: f64 = 1e-3;
+pub(crate) const SEPARATION: f64 = 1e-3;
 
 /// [`extreme_singular_values`] where its closed form is well conditioned: `None` where two
 /// eigenvalues of MᵀM lie within [`SEPARATION`]·λ1 of each other (the cubic's double roots, at

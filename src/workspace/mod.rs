@@ -18,6 +18,7 @@
 
 pub mod capacity;
 pub mod kernel;
+mod lanes;
 pub mod loci;
 pub mod map;
 pub mod measures;

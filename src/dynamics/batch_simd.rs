@@ -197,10 +197,12 @@ impl F {
             o.0[k]
         }))
     }
-    /// `f` of each lane, one scalar call per lane (for the functions with no vector form).
+    /// arccos of each lane (rad, in [0, π]; NaN outside [−1, 1]) by `wide`'s `f64x4::acos`
+    /// (Agner Fog's vector class library: rational approximations of asin on two ranges, a
+    /// few ulp), the same operations in every variant of a kernel.
     #[inline(always)]
-    pub(crate) fn map_lanes(self, f: impl Fn(f64) -> f64) -> F {
-        F(lanes!(|k| f(self.0[k])))
+    pub(crate) fn acos(self) -> F {
+        F(wide::f64x4::from(self.0).acos().to_array())
     }
     /// The larger of each pair, `o` where they compare unordered (as `maxpd`).
     #[inline(always)]

@@ -13,7 +13,7 @@
 //!   by virtual work at rest (the link loads reduced to g cos θ and g cos φ, the platform
 //!   bodies and the external load as one wrench about O7, Cramer's rule);
 //! - σ_max and σ_min of Â and Ĵ from the trigonometric solution of the characteristic cubic
-//!   of MᵀM (one scalar `acos` per lane, the vector `sin_cos` for the two cosines), σ_min
+//!   of MᵀM (the vector `acos` and `sin_cos`), σ_min
 //!   from |det M| = σ1σ2σ3.
 //!
 //! A lane goes to the scalar [`Evaluator::measure_node`] (which decides it, with the reference
@@ -125,12 +125,13 @@ fn singular_values(r: &[V; 3]) -> (F, F, F, M) {
     let mut ok = q.simd_le(big) & pp.simd_le(big) & q.simd_gt(zero);
     ok &= pp.simd_gt(F::splat(1e-15) * q);
     // det(G − qI) of the symmetric G.
-    let det_b = a * (b * cc - g12 * g12) - g01 * (g01 * cc - g12 * g02) + g02 * (g01 * g12 - b * g02);
+    let det_b =
+        a * (b * cc - g12 * g12) - g01 * (g01 * cc - g12 * g02) + g02 * (g01 * g12 - b * g02);
     let inv_pp = F::splat(1.0) / pp;
     let r_cubic = (det_b * (F::splat(0.5) * inv_pp * inv_pp * inv_pp))
         .max(F::splat(-1.0))
         .min(F::splat(1.0));
-    let angle = r_cubic.map_lanes(f64::acos) * F::splat(1.0 / 3.0);
+    let angle = r_cubic.acos() * F::splat(1.0 / 3.0);
     let (sin_a, cos_a) = angle.sin_cos();
     let two_pp = F::splat(2.0) * pp;
     let l1 = q + two_pp * cos_a;
@@ -274,7 +275,11 @@ fn cells(k: &Constants, z: f64, x: &GridAngle, y: [&GridAngle; 4]) -> Cells {
     let c1 = jt[2].cross(jt[0]);
     let c2 = jt[0].cross(jt[1]);
     let inv_det = -(one / jt[0].dot(c0));
-    let tau = [rhs.dot(c0) * inv_det, rhs.dot(c1) * inv_det, rhs.dot(c2) * inv_det];
+    let tau = [
+        rhs.dot(c0) * inv_det,
+        rhs.dot(c1) * inv_det,
+        rhs.dot(c2) * inv_det,
+    ];
     let big = F::splat(f64::MAX);
     for t in &tau {
         ok &= t.abs().simd_le(big);
@@ -378,4 +383,84 @@ impl LaneKernel for RowJob<'_, '_> {
 /// Runs `job` (AVX2 where the processor has it).
 pub(crate) fn measure_row(job: RowJob) {
     run_lanes(job);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::state::WorkingMode;
+    use crate::workspace::map::grid;
+    use crate::workspace::Thresholds;
+
+    fn bits(c: &PoseMeasures) -> Vec<u64> {
+        let mut v = vec![
+            c.z,
+            c.psi_x,
+            c.psi_y,
+            c.tilt,
+            c.azimuth,
+            c.serial,
+            c.parallel,
+            c.conditioning,
+            c.speed_ratio_max,
+            c.speed_ratio_min,
+            c.det_a,
+        ];
+        v.extend(c.margins);
+        v.extend(c.tau_static);
+        v.extend(c.leg_reach);
+        let mut b: Vec<u64> = v.iter().map(|x| x.to_bits()).collect();
+        b.extend([c.reachable, c.usable].map(u64::from));
+        b.push(c.unreachable_leg as u64);
+        b.extend(c.margin_legs.map(|l| l as u64));
+        b
+    }
+
+    /// The kernel decides the great majority of the reachable cells of a map itself (few go
+    /// to the scalar path), and its variant chosen at run time (AVX2 where the processor has it)
+    /// gives the bits of the variant of the build's target, in every mode, at heights where
+    /// legs stretch and lose their reach.
+    #[test]
+    fn the_row_kernel_decides_most_cells_and_its_variants_agree() {
+        let model = Model::default();
+        let (mut decided, mut reachable) = (0usize, 0usize);
+        for mode in WorkingMode::all() {
+            let Ok(ev) = Evaluator::new(&model, mode, Thresholds::default()) else {
+                continue;
+            };
+            let k = Constants::new(&model, &ev);
+            let angles: Vec<GridAngle> = grid(0.7, 43).into_iter().map(GridAngle::new).collect();
+            let orient = vec![(0.1, 0.2); angles.len()];
+            for z in [ev.home()[0], ev.home()[0] + 0.3, ev.home()[0] + 0.55] {
+                for x in &angles {
+                    let mut fast = vec![PoseMeasures::UNDEFINED; angles.len()];
+                    let mut portable = fast.clone();
+                    let job = |out| RowJob {
+                        ev: &ev,
+                        z,
+                        x,
+                        ys: &angles,
+                        orient: &orient,
+                        out,
+                    };
+                    measure_row(job(&mut fast));
+                    job(&mut portable).run();
+                    for (a, b) in fast.iter().zip(&portable) {
+                        assert_eq!(bits(a), bits(b), "{a:?} {b:?}");
+                    }
+                    for (g, out) in angles.chunks(4).zip(fast.chunks(4)) {
+                        let y = std::array::from_fn(|l| &g[l.min(g.len() - 1)]);
+                        let ok = cells(&k, z, x, y).ok;
+                        decided += (0..g.len()).filter(|l| ok & (1 << l) != 0).count();
+                        reachable += out.iter().filter(|c| c.reachable).count();
+                    }
+                }
+            }
+        }
+        // Of the reachable cells, those near a threshold or a singularity go to the scalar path.
+        assert!(
+            reachable > 10_000 && decided * 10 > reachable * 8,
+            "{decided} of {reachable}"
+        );
+    }
 }

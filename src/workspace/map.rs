@@ -107,7 +107,9 @@ impl WorkspaceMap {
     }
 
     /// Row i (ψx = `psi[i]`) of the map at height z (m) written into `row` (N cells, ψy
-    /// ascending), each cell equal to [`Evaluator::measure`] bit for bit. No allocation.
+    /// ascending), each cell equal to [`Evaluator::measure`] bit for bit: four cells at a
+    /// time in vector lanes (AVX2 where the processor has it), a cell the lanes do not decide
+    /// by the scalar path. No allocation.
     pub fn row_into(&self, ev: &Evaluator, z: f64, i: usize, row: &mut [PoseMeasures]) {
         let n = self.n;
         super::lanes::measure_row(super::lanes::RowJob {

@@ -621,8 +621,8 @@ impl<'m> Evaluator<'m> {
         out
     }
 
-    /// [`Evaluator::measure`] written in place: the map cell of the pose
-    /// (`WorkspaceMap` cells equal it bit for bit). Equal to the reference
+    /// [`Evaluator::measure`] written in place: the map cell of the pose, by the map's
+    /// four-lane kernel on this one cell (`WorkspaceMap` cells equal it bit for bit). Equal to the reference
     /// [`Evaluator::measure_reference_into`] in reachability, the failing leg, the leg reaches,
     /// tilt, azimuth, the limit margins and their legs (bit for bit) and the usable flag; the
     /// singularity measures, det Â, conditioning, speed ratios and static torques agree with it
@@ -724,7 +724,8 @@ impl<'m> Evaluator<'m> {
         }
     }
 
-    /// [`Evaluator::measure_into`] at a node of a map grid, with the trigonometry of its
+    /// The scalar cell path: the cells the four-lane kernel of the maps (`super::lanes`)
+    /// leaves to it. [`Evaluator::measure_into`] at a node of a map grid, with the trigonometry of its
     /// angles and its tilt and azimuth given (they depend on the orientation only, so a map
     /// computes them once for every height). No trigonometric function of the joint angles:
     ///

@@ -351,6 +351,67 @@ impl V {
     }
 }
 
+/// Four platform poses and their first-order maps (V1–V3): the columns u, v, w of the
+/// rotation and O7 (m) by the operations of `Pose::from_sin_cos` (so with its bits), and with
+/// J_ω = [0 | om_x | om_y] and J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)] the columns of
+/// the task Jacobians of the platform.
+#[derive(Clone, Copy)]
+pub(crate) struct PlatformLanes {
+    pub(crate) u: V,
+    pub(crate) v: V,
+    pub(crate) w: V,
+    pub(crate) o7: V,
+    /// 1/(1 + cos ψx cos ψy).
+    pub(crate) inv_k: F,
+    /// ∂ψz/∂ψx, ∂ψz/∂ψy.
+    pub(crate) dpsi: [F; 2],
+    pub(crate) om_x: V,
+    pub(crate) om_y: V,
+    pub(crate) ox_x: F,
+    pub(crate) ox_y: F,
+    pub(crate) oy_x: F,
+    pub(crate) oy_y: F,
+}
+
+impl PlatformLanes {
+    /// The poses of platform radius p (m), heights z (m), (sin, cos) of ψx and of ψy and
+    /// sum = cos ψx + cos ψy (> 0 in the lanes that are used).
+    #[inline(always)]
+    pub(crate) fn new(p: f64, z: F, (sa, ca): (F, F), (sb, cb): (F, F), sum: F) -> PlatformLanes {
+        let one = F::splat(1.0);
+        let tan_c = -(sa * sb) / sum;
+        let cc = one / (one + tan_c * tan_c).sqrt();
+        let sc = tan_c * cc;
+        let sab = sa * sb;
+        let u = V::new(cb * cc, sab * cc + ca * sc, sa * sc - ca * sb * cc);
+        let v = V::new(-(cb * sc), ca * cc - sab * sc, ca * sb * sc + sa * cc);
+        let w = V::new(sb, -(sa * cb), ca * cb);
+        let half_p = F::splat(0.5 * p);
+        let p = F::splat(p);
+        let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), z);
+        let inv_k = one / (one + ca * cb);
+        let dpsi = [-sb * inv_k, -sa * inv_k];
+        let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
+        let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
+        let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
+        let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
+        PlatformLanes {
+            u,
+            v,
+            w,
+            o7,
+            inv_k,
+            dpsi,
+            om_x,
+            om_y,
+            ox_x: dox(om_x),
+            ox_y: dox(om_y),
+            oy_x: doy(om_x),
+            oy_y: doy(om_y),
+        }
+    }
+}
+
 /// A body fixed to the platform, in the form the kernel uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Body {
@@ -476,31 +537,28 @@ impl VirtualWorkLanes {
             ok &= xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
         }
 
-        // The pose (as `Pose::from_sin_cos`).
+        // The pose (as `Pose::from_sin_cos`) and its first order (V1–V3).
         let (sa, ca) = psi_x.sin_cos();
         let (sb, cb) = psi_y.sin_cos();
         let sum = ca + cb;
         ok &= sum.simd_gt(F::splat(1e-6));
-        let tan_c = -(sa * sb) / sum;
-        let cc = one / (one + tan_c * tan_c).sqrt();
-        let sc = tan_c * cc;
         let sab = sa * sb;
-        let u = V::new(cb * cc, sab * cc + ca * sc, sa * sc - ca * sb * cc);
-        let v = V::new(-(cb * sc), ca * cc - sab * sc, ca * sb * sc + sa * cc);
-        let w = V::new(sb, -(sa * cb), ca * cb);
+        let PlatformLanes {
+            u,
+            v,
+            w,
+            o7,
+            inv_k,
+            dpsi,
+            om_x,
+            om_y,
+            ox_x,
+            ox_y,
+            oy_x,
+            oy_y,
+        } = PlatformLanes::new(self.p, z, (sa, ca), (sb, cb), sum);
         let p = F::splat(self.p);
         let half_p = F::splat(0.5 * self.p);
-        let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), z);
-
-        // First order (V1–V3): J_ω = [0 | om_x | om_y], J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)].
-        let k = one + ca * cb;
-        let inv_k = one / k;
-        let dpsi = [-sb * inv_k, -sa * inv_k];
-        let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
-        let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
-        let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
-        let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
-        let (ox_x, ox_y, oy_x, oy_y) = (dox(om_x), dox(om_y), doy(om_x), doy(om_y));
 
         // Second order (A1–A3) and the platform's full accelerations.
         let (ad, bd) = (xd[1], xd[2]);

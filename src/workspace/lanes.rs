@@ -29,7 +29,7 @@ use nalgebra::Vector3;
 
 use super::kernel::MARGIN;
 use super::measures::{Evaluator, GridAngle, PoseMeasures, SEPARATION};
-use crate::dynamics::batch_simd::{run_lanes, LaneKernel, F, M, V};
+use crate::dynamics::batch_simd::{run_lanes, LaneKernel, PlatformLanes, F, M, V};
 use crate::kinematics::velocity::CLOSURE_MARGIN;
 use crate::model::LEG_DIRECTIONS;
 use crate::state::LegMode;
@@ -157,25 +157,20 @@ fn cells(k: &Constants, z: f64, x: &GridAngle, y: [&GridAngle; 4]) -> Cells {
     let sum = F::splat(x.cos) + lane(&y, |a| a.cos);
     let mut ok = sum.simd_gt(F::splat(1e-9));
 
-    // The pose (`Pose::from_sin_cos`: the same operations).
-    let tan_c = -(sa * sb) / sum;
-    let cc = one / (one + tan_c * tan_c).sqrt();
-    let sc = tan_c * cc;
-    let u = V::new(cb * cc, sa * sb * cc + ca * sc, sa * sc - ca * sb * cc);
-    let v = V::new(-(cb * sc), ca * cc - sa * sb * sc, ca * sb * sc + sa * cc);
-    let w = V::new(sb, -(sa * cb), ca * cb);
-    let p = F::splat(k.p);
-    let half_p = F::splat(0.5 * k.p);
-    let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), F::splat(z));
-
-    // First order: J_ω = [0 | om_x | om_y], J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)].
-    let inv_k = one / (one + ca * cb);
-    let dpsi = [-sb * inv_k, -sa * inv_k];
-    let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
-    let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
-    let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
-    let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
-    let (ox_x, ox_y, oy_x, oy_y) = (dox(om_x), dox(om_y), doy(om_x), doy(om_y));
+    // The pose (`Pose::from_sin_cos`: the same operations) and its first order.
+    let PlatformLanes {
+        u,
+        v,
+        w,
+        o7,
+        om_x,
+        om_y,
+        ox_x,
+        ox_y,
+        oy_x,
+        oy_y,
+        ..
+    } = PlatformLanes::new(k.p, F::splat(z), (sa, ca), (sb, cb), sum);
 
     // The legs (`LegPlane::new` up to the disc; then the mode's solution).
     let (l1, l2) = (k.l1, k.l2);

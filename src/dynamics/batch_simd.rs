@@ -49,12 +49,12 @@ use crate::Model;
 /// operation of every lane, rounded once, so that both variants give the same bits.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
-struct F([f64; 4]);
+pub(crate) struct F([f64; 4]);
 
 /// Four lane masks: all bits set (true) or none.
 #[derive(Clone, Copy)]
 #[repr(C, align(32))]
-struct M([u64; 4]);
+pub(crate) struct M([u64; 4]);
 
 /// `[f(0), f(1), f(2), f(3)]`, written out so that it is four isomorphic operations.
 macro_rules! lanes {
@@ -136,13 +136,13 @@ impl std::ops::BitOr for M {
 impl M {
     /// Lane k true ↦ bit k.
     #[inline(always)]
-    fn to_bitmask(self) -> u32 {
+    pub(crate) fn to_bitmask(self) -> u32 {
         let m = self.0;
         ((m[0] & 1) | (m[1] & 1) << 1 | (m[2] & 1) << 2 | (m[3] & 1) << 3) as u32
     }
     /// Per lane: `a` where true, `b` where false.
     #[inline(always)]
-    fn select(self, a: F, b: F) -> F {
+    pub(crate) fn select(self, a: F, b: F) -> F {
         F(lanes!(|k| f64::from_bits(
             (a.0[k].to_bits() & self.0[k]) | (b.0[k].to_bits() & !self.0[k])
         )))
@@ -161,36 +161,52 @@ fn mask(c: bool) -> u64 {
 
 impl F {
     #[inline(always)]
-    fn new(v: [f64; 4]) -> F {
+    pub(crate) fn new(v: [f64; 4]) -> F {
         F(v)
     }
     #[inline(always)]
-    fn splat(v: f64) -> F {
+    pub(crate) fn splat(v: f64) -> F {
         F([v; 4])
     }
     #[inline(always)]
-    fn to_array(self) -> [f64; 4] {
+    pub(crate) fn to_array(self) -> [f64; 4] {
         self.0
     }
     #[inline(always)]
-    fn bits(self) -> [u64; 4] {
+    pub(crate) fn bits(self) -> [u64; 4] {
         lanes!(|k| self.0[k].to_bits())
     }
     #[inline(always)]
-    fn from_bits(b: [u64; 4]) -> F {
+    pub(crate) fn from_bits(b: [u64; 4]) -> F {
         F(lanes!(|k| f64::from_bits(b[k])))
     }
     #[inline(always)]
-    fn abs(self) -> F {
+    pub(crate) fn abs(self) -> F {
         F::from_bits(lanes!(|k| self.bits()[k] & !(1 << 63)))
     }
     #[inline(always)]
-    fn sqrt(self) -> F {
+    pub(crate) fn sqrt(self) -> F {
         F(lanes!(|k| self.0[k].sqrt()))
+    }
+    /// The smaller of each pair, `o` where they compare unordered (as `minpd`).
+    #[inline(always)]
+    pub(crate) fn min(self, o: F) -> F {
+        F(lanes!(|k| if self.0[k] < o.0[k] {
+            self.0[k]
+        } else {
+            o.0[k]
+        }))
+    }
+    /// arccos of each lane (rad, in [0, π]; NaN outside [−1, 1]) by `wide`'s `f64x4::acos`
+    /// (Agner Fog's vector class library: rational approximations of asin on two ranges, a
+    /// few ulp), the same operations in every variant of a kernel.
+    #[inline(always)]
+    pub(crate) fn acos(self) -> F {
+        F(wide::f64x4::from(self.0).acos().to_array())
     }
     /// The larger of each pair, `o` where they compare unordered (as `maxpd`).
     #[inline(always)]
-    fn max(self, o: F) -> F {
+    pub(crate) fn max(self, o: F) -> F {
         F(lanes!(|k| if self.0[k] > o.0[k] {
             self.0[k]
         } else {
@@ -198,15 +214,15 @@ impl F {
         }))
     }
     #[inline(always)]
-    fn simd_le(self, o: F) -> M {
+    pub(crate) fn simd_le(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] <= o.0[k])))
     }
     #[inline(always)]
-    fn simd_lt(self, o: F) -> M {
+    pub(crate) fn simd_lt(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] < o.0[k])))
     }
     #[inline(always)]
-    fn simd_gt(self, o: F) -> M {
+    pub(crate) fn simd_gt(self, o: F) -> M {
         M(lanes!(|k| mask(self.0[k] > o.0[k])))
     }
 
@@ -218,7 +234,7 @@ impl F {
     // The coefficients as published, digit for digit.
     #[allow(clippy::excessive_precision)]
     #[inline(always)]
-    fn sin_cos(self) -> (F, F) {
+    pub(crate) fn sin_cos(self) -> (F, F) {
         let c = F::splat;
         #[inline(always)]
         fn poly5(x: F, p: [f64; 6]) -> F {
@@ -287,27 +303,27 @@ const SIGN_MARGIN: f64 = 1e-9;
 
 /// A 3-vector of lanes.
 #[derive(Clone, Copy)]
-struct V {
-    x: F,
-    y: F,
-    z: F,
+pub(crate) struct V {
+    pub(crate) x: F,
+    pub(crate) y: F,
+    pub(crate) z: F,
 }
 
 impl V {
     #[inline(always)]
-    fn new(x: F, y: F, z: F) -> V {
+    pub(crate) fn new(x: F, y: F, z: F) -> V {
         V { x, y, z }
     }
     #[inline(always)]
-    fn splat(v: &Vector3<f64>) -> V {
+    pub(crate) fn splat(v: &Vector3<f64>) -> V {
         V::new(F::splat(v.x), F::splat(v.y), F::splat(v.z))
     }
     #[inline(always)]
-    fn dot(self, o: V) -> F {
+    pub(crate) fn dot(self, o: V) -> F {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     #[inline(always)]
-    fn cross(self, o: V) -> V {
+    pub(crate) fn cross(self, o: V) -> V {
         V::new(
             self.y * o.z - self.z * o.y,
             self.z * o.x - self.x * o.z,
@@ -315,23 +331,84 @@ impl V {
         )
     }
     #[inline(always)]
-    fn scale(self, s: F) -> V {
+    pub(crate) fn scale(self, s: F) -> V {
         V::new(self.x * s, self.y * s, self.z * s)
     }
     #[inline(always)]
-    fn add(self, o: V) -> V {
+    pub(crate) fn add(self, o: V) -> V {
         V::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
     #[inline(always)]
-    fn sub(self, o: V) -> V {
+    pub(crate) fn sub(self, o: V) -> V {
         V::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
     /// The acceleration of the point at `self` from a point of the same rigid body whose
     /// acceleration is `a0`, the body turning at `omega` and accelerating at `alpha`.
     #[inline(always)]
-    fn rigid_acceleration(self, a0: V, alpha: V, omega: V) -> V {
+    pub(crate) fn rigid_acceleration(self, a0: V, alpha: V, omega: V) -> V {
         a0.add(alpha.cross(self))
             .add(omega.cross(omega.cross(self)))
+    }
+}
+
+/// Four platform poses and their first-order maps (V1–V3): the columns u, v, w of the
+/// rotation and O7 (m) by the operations of `Pose::from_sin_cos` (so with its bits), and with
+/// J_ω = [0 | om_x | om_y] and J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)] the columns of
+/// the task Jacobians of the platform.
+#[derive(Clone, Copy)]
+pub(crate) struct PlatformLanes {
+    pub(crate) u: V,
+    pub(crate) v: V,
+    pub(crate) w: V,
+    pub(crate) o7: V,
+    /// 1/(1 + cos ψx cos ψy).
+    pub(crate) inv_k: F,
+    /// ∂ψz/∂ψx, ∂ψz/∂ψy.
+    pub(crate) dpsi: [F; 2],
+    pub(crate) om_x: V,
+    pub(crate) om_y: V,
+    pub(crate) ox_x: F,
+    pub(crate) ox_y: F,
+    pub(crate) oy_x: F,
+    pub(crate) oy_y: F,
+}
+
+impl PlatformLanes {
+    /// The poses of platform radius p (m), heights z (m), (sin, cos) of ψx and of ψy and
+    /// sum = cos ψx + cos ψy (> 0 in the lanes that are used).
+    #[inline(always)]
+    pub(crate) fn new(p: f64, z: F, (sa, ca): (F, F), (sb, cb): (F, F), sum: F) -> PlatformLanes {
+        let one = F::splat(1.0);
+        let tan_c = -(sa * sb) / sum;
+        let cc = one / (one + tan_c * tan_c).sqrt();
+        let sc = tan_c * cc;
+        let sab = sa * sb;
+        let u = V::new(cb * cc, sab * cc + ca * sc, sa * sc - ca * sb * cc);
+        let v = V::new(-(cb * sc), ca * cc - sab * sc, ca * sb * sc + sa * cc);
+        let w = V::new(sb, -(sa * cb), ca * cb);
+        let half_p = F::splat(0.5 * p);
+        let p = F::splat(p);
+        let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), z);
+        let inv_k = one / (one + ca * cb);
+        let dpsi = [-sb * inv_k, -sa * inv_k];
+        let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
+        let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
+        let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
+        let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
+        PlatformLanes {
+            u,
+            v,
+            w,
+            o7,
+            inv_k,
+            dpsi,
+            om_x,
+            om_y,
+            ox_x: dox(om_x),
+            ox_y: dox(om_y),
+            oy_x: doy(om_x),
+            oy_y: doy(om_y),
+        }
     }
 }
 
@@ -460,31 +537,28 @@ impl VirtualWorkLanes {
             ok &= xd[k].abs().simd_le(big) & xdd[k].abs().simd_le(big);
         }
 
-        // The pose (as `Pose::from_sin_cos`).
+        // The pose (as `Pose::from_sin_cos`) and its first order (V1–V3).
         let (sa, ca) = psi_x.sin_cos();
         let (sb, cb) = psi_y.sin_cos();
         let sum = ca + cb;
         ok &= sum.simd_gt(F::splat(1e-6));
-        let tan_c = -(sa * sb) / sum;
-        let cc = one / (one + tan_c * tan_c).sqrt();
-        let sc = tan_c * cc;
         let sab = sa * sb;
-        let u = V::new(cb * cc, sab * cc + ca * sc, sa * sc - ca * sb * cc);
-        let v = V::new(-(cb * sc), ca * cc - sab * sc, ca * sb * sc + sa * cc);
-        let w = V::new(sb, -(sa * cb), ca * cb);
+        let PlatformLanes {
+            u,
+            v,
+            w,
+            o7,
+            inv_k,
+            dpsi,
+            om_x,
+            om_y,
+            ox_x,
+            ox_y,
+            oy_x,
+            oy_y,
+        } = PlatformLanes::new(self.p, z, (sa, ca), (sb, cb), sum);
         let p = F::splat(self.p);
         let half_p = F::splat(0.5 * self.p);
-        let o7 = V::new(half_p * (u.x - v.y), -(p * u.y), z);
-
-        // First order (V1–V3): J_ω = [0 | om_x | om_y], J_O7 = [ẑ | (ox_x, oy_x, 0) | (ox_y, oy_y, 0)].
-        let k = one + ca * cb;
-        let inv_k = one / k;
-        let dpsi = [-sb * inv_k, -sa * inv_k];
-        let om_x = V::new(one + w.x * dpsi[0], w.y * dpsi[0], w.z * dpsi[0]);
-        let om_y = V::new(w.x * dpsi[1], ca + w.y * dpsi[1], sa + w.z * dpsi[1]);
-        let dox = |om: V| half_p * ((om.y * u.z - om.z * u.y) - (om.z * v.x - om.x * v.z));
-        let doy = |om: V| -(p * (om.z * u.x - om.x * u.z));
-        let (ox_x, ox_y, oy_x, oy_y) = (dox(om_x), dox(om_y), doy(om_x), doy(om_y));
 
         // Second order (A1–A3) and the platform's full accelerations.
         let (ad, bd) = (xd[1], xd[2]);
@@ -676,14 +750,58 @@ impl VirtualWorkLanes {
     }
 }
 
-/// τ (N·m) of `states[k]` into `out[k]` on this thread, four states at a time; equal to
-/// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
-/// fails (module documentation). No heap allocation on success.
-///
-/// On an x86-64 processor with AVX2 the kernel runs as compiled for AVX2 (chosen at run time),
+/// A computation over four-lane values, run by [`run_lanes`] as compiled for the best
+/// instruction set of the processor. Its `run` must be `#[inline(always)]`, so that it is
+/// compiled into each variant.
+pub(crate) trait LaneKernel {
+    /// What the computation returns.
+    type Output;
+    /// The computation.
+    fn run(self) -> Self::Output;
+}
+
+/// Runs `kernel`: on an x86-64 processor with AVX2 as compiled for AVX2 (chosen at run time),
 /// elsewhere as compiled for the build's target. The two give the same bits: the arithmetic
 /// is the same sequence of IEEE operations (no fused multiply–add, which Rust never forms by
 /// itself), only its encoding (256-bit AVX or 128-bit SSE2 vectors) differs.
+#[inline]
+pub(crate) fn run_lanes<K: LaneKernel>(kernel: K) -> K::Output {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
+        // calling a function compiled with it enabled.
+        return unsafe { run_avx2(kernel) };
+    }
+    kernel.run()
+}
+
+/// [`run_lanes`]'s kernel compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<K: LaneKernel>(kernel: K) -> K::Output {
+    kernel.run()
+}
+
+/// The arguments of [`virtual_work_lanes`].
+struct VirtualWorkJob<'a> {
+    lanes: &'a VirtualWorkLanes,
+    model: &'a Model,
+    states: &'a [TaskState],
+    out: &'a mut [Result<Vector3<f64>, DynamicsError>],
+}
+
+impl LaneKernel for VirtualWorkJob<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run(self) {
+        virtual_work_lanes_portable(self.lanes, self.model, self.states, self.out);
+    }
+}
+
+/// τ (N·m) of `states[k]` into `out[k]` on this thread, four states at a time; equal to
+/// [`virtual_work::inverse_dynamics`] of each state to rounding, with its very error where it
+/// fails (module documentation). No heap allocation on success. Run by [`run_lanes`] (AVX2
+/// where the processor has it, the same bits either way).
 ///
 /// # Panics
 /// If the slices differ in length.
@@ -693,26 +811,12 @@ pub fn virtual_work_lanes(
     states: &[TaskState],
     out: &mut [Result<Vector3<f64>, DynamicsError>],
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
-        // calling a function compiled with it enabled.
-        unsafe { virtual_work_lanes_avx2(lanes, model, states, out) };
-        return;
-    }
-    virtual_work_lanes_portable(lanes, model, states, out);
-}
-
-/// [`virtual_work_lanes`] compiled with AVX2 enabled.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn virtual_work_lanes_avx2(
-    lanes: &VirtualWorkLanes,
-    model: &Model,
-    states: &[TaskState],
-    out: &mut [Result<Vector3<f64>, DynamicsError>],
-) {
-    virtual_work_lanes_portable(lanes, model, states, out);
+    run_lanes(VirtualWorkJob {
+        lanes,
+        model,
+        states,
+        out,
+    });
 }
 
 /// [`virtual_work_lanes`] for the build's target (inlined into the AVX2 variant).

@@ -14,7 +14,8 @@ use super::file::{Design, Motion};
 use super::scaling::{scaled_model, scaled_parts};
 use super::sobol;
 use super::tilt::{
-    pose_measures_fast, pose_measures_floor, pose_usable, tilt_capacity_without_limits, AZIMUTHS,
+    pose_measures_fast, pose_measures_floor_at, pose_usable, tilt_capacity_without_limits,
+    PoseTrig, AZIMUTHS,
 };
 use super::{DesignError, Metric, Parameter, METRIC_COUNT};
 use crate::dynamics::{virtual_work, TaskState};
@@ -78,8 +79,9 @@ pub struct Evaluator<'a> {
     thresholds: Thresholds,
     /// Task states at the task rate, with their times (trajectory only).
     states: Vec<(f64, TaskState)>,
-    /// Poses of the workspace check with their times (as `rrs3 trajectory` checks them).
-    check: Vec<(f64, Vector3<f64>)>,
+    /// Poses of the workspace check with their times (as `rrs3 trajectory` checks them) and
+    /// their trigonometry (`None` where no model has the pose).
+    check: Vec<(f64, Vector3<f64>, Option<PoseTrig>)>,
     /// Static grid (z, ψx, ψy, tilt, azimuth) when there is no trajectory.
     grid: Vec<[f64; 5]>,
 }
@@ -111,7 +113,10 @@ impl<'a> Evaluator<'a> {
                 times.dedup();
                 check = times
                     .into_iter()
-                    .map(|t| (t, trajectory.eval(t).x))
+                    .map(|t| {
+                        let x = trajectory.eval(t).x;
+                        (t, x, PoseTrig::new(x[0], x[1], x[2]))
+                    })
                     .collect();
             }
             Motion::StaticGrid => {
@@ -295,12 +300,13 @@ impl<'a> Evaluator<'a> {
         };
         let (mut min_serial, mut min_parallel) = (f64::INFINITY, f64::INFINITY);
         let mut reachable = true;
-        for &(t, x) in &self.check {
+        for &(t, x, trig) in &self.check {
             // The fast kernel decides when it is clear of the thresholds by far more than its
             // round-off; otherwise the reference check (and its error) decides. A parallel
             // measure certainly above the smallest so far is not needed exactly.
             let floor = min_parallel.max(th.min_parallel + 1e-12);
-            if let Some((s, p)) = pose_measures_floor(model, x[0], x[1], x[2], mode, floor) {
+            let fast = trig.and_then(|trig| pose_measures_floor_at(model, &trig, mode, floor));
+            if let Some((s, p)) = fast {
                 if s >= th.min_serial + 1e-12 && p >= th.min_parallel + 1e-12 && ws.is_none() {
                     min_serial = min_serial.min(s);
                     min_parallel = min_parallel.min(p);

@@ -14,18 +14,19 @@
 //!   leaves the minimum unchanged;
 //! - with joint limits it calls [`crate::workspace::tilt_capacity`] itself.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Matrix3;
 
 use crate::kinematics::inverse::{solve_leg, IkSolution, LegPlane, Reach, WorkingMode};
 use crate::kinematics::singularity::{inverse_condition, singularity_measures};
 use crate::kinematics::velocity::{point_jacobian, PlatformFrame};
 use crate::model::{Model, LEG_DIRECTIONS};
 use crate::orientation::psi_of_tilt;
-use crate::pose::Pose;
+use crate::pose::{sin_cos, Pose};
 pub use crate::workspace::capacity::RAY_END;
 use crate::workspace::capacity::{scan_ray_covered, RayCover, COARSE};
 use crate::workspace::kernel::{
-    singular_value_bounds, tilt_usable_certified, tilt_usable_decision, Decision, RayCertificate,
+    scaled_columns, singular_value_bounds, tilt_sin_cos, tilt_usable_certified,
+    tilt_usable_decision, Decision, RayCertificate,
 };
 use crate::workspace::{Thresholds, WorkspaceError};
 
@@ -107,6 +108,70 @@ pub fn pose_measures_floor(
     })
 }
 
+/// The trigonometry of a pose (O7z, ψx, ψy) (m, rad, rad), computed once for the many models
+/// of a sweep: the pose of a model is then [`Pose::new`]'s, bit for bit
+/// (`Pose::from_sin_cos`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseTrig {
+    z: f64,
+    /// ψx and (sin ψx, cos ψx), ψy and (sin ψy, cos ψy).
+    x: (f64, (f64, f64)),
+    y: (f64, (f64, f64)),
+    /// cos ψx + cos ψy.
+    sum: f64,
+}
+
+impl PoseTrig {
+    /// The trigonometry of (z, ψx, ψy); `None` where [`Pose::new`] refuses the pose on every
+    /// model (a coordinate not finite, cos ψx + cos ψy ≤ 1e-9).
+    pub fn new(z: f64, psi_x: f64, psi_y: f64) -> Option<PoseTrig> {
+        if !(z.is_finite() && psi_x.is_finite() && psi_y.is_finite()) {
+            return None;
+        }
+        let (x, y) = (sin_cos(psi_x), sin_cos(psi_y));
+        let sum = x.1 + y.1;
+        if sum <= 1e-9 {
+            return None;
+        }
+        Some(PoseTrig {
+            z,
+            x: (psi_x, x),
+            y: (psi_y, y),
+            sum,
+        })
+    }
+
+    /// The pose on `model`: [`Pose::new`]'s.
+    #[inline]
+    pub fn pose(&self, model: &Model) -> Pose {
+        Pose::from_sin_cos(model, self.z, self.x, self.y, self.sum)
+    }
+}
+
+/// [`pose_measures_fast`] at a pose of trigonometry `trig`, with the parallel measure p
+/// replaced by a lower bound of it, in [`floor`, p], wherever the bound without any
+/// eigenvalue, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/‖Â‖_F³ (less a relative 1e-9 for round-off),
+/// is at least `floor` and 1e-3 (where the closed form of p is accurate to far better than
+/// that): a minimum over poses of the second value, once it is below `floor`, is the minimum
+/// of p (as with [`pose_measures_floor`], whose bound is tighter and dearer).
+#[inline]
+pub fn pose_measures_floor_at(
+    model: &Model,
+    trig: &PoseTrig,
+    mode: WorkingMode,
+    floor: f64,
+) -> Option<(f64, f64)> {
+    kernel_at(model, &trig.pose(model), mode).map(|(serial, a, _)| {
+        let f2 = a.norm_squared();
+        let lower = a.determinant().abs() / (f2 * f2.sqrt()) * (1.0 - 1e-9);
+        if lower >= floor && lower >= 1e-3 {
+            (serial, lower)
+        } else {
+            (serial, inverse_condition(&a))
+        }
+    })
+}
+
 /// The serial measure, Â = A·diag(1, 1/p, 1/p) and the legs' distances d_i (m) of a pose, or
 /// `None` if a leg cannot reach.
 #[inline(always)]
@@ -118,7 +183,17 @@ fn kernel(
     mode: WorkingMode,
 ) -> Option<(f64, Matrix3<f64>, [f64; 3])> {
     let pose = Pose::new(model, z, psi_x, psi_y).ok()?;
-    let frame = PlatformFrame::new(model, &pose);
+    kernel_at(model, &pose, mode)
+}
+
+/// [`kernel`] at `pose`.
+#[inline(always)]
+fn kernel_at(
+    model: &Model,
+    pose: &Pose,
+    mode: WorkingMode,
+) -> Option<(f64, Matrix3<f64>, [f64; 3])> {
+    let frame = PlatformFrame::new(model, pose);
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
     let (b, l1, l2) = (model.b(), model.l1(), model.l2());
     let tol = 1e-12 * (l1 + l2);
@@ -138,9 +213,7 @@ fn kernel(
         let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
         a.set_row(i, &leg.a_row(mode.0[i], (c, sn), &j_s));
     }
-    let p = model.p();
-    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
-    Some((serial, a * scale, dist))
+    Some((serial, scaled_columns(a, model.p()), dist))
 }
 
 /// Whether pose (z, ψx, ψy) is usable in `mode`, joint limits left out. No allocation.
@@ -197,7 +270,7 @@ fn pose_usable_ahead(
     let fast = match cert {
         Some(cert) => tilt_usable_certified(model, z, t, sc, mode, th, cert),
         None => (
-            tilt_usable_decision(model, z, t.sin_cos(), sc, mode, th),
+            tilt_usable_decision(model, z, tilt_sin_cos(t), sc, mode, th),
             0.0,
         ),
     };
@@ -461,6 +534,59 @@ mod tests {
             }
         }
         assert!(exact > 1_000 && floored > 1_000, "{exact} {floored}");
+    }
+
+    /// The pose of precomputed trigonometry is `Pose::new`'s bit for bit (and missing exactly
+    /// where `Pose::new` refuses it), and the floored measures at it bound the exact ones: the
+    /// serial measure equal, the parallel one equal or in [floor, p] (and ≥ 1e-3), both cases
+    /// met, over random poses (near the tilt bound cos ψx + cos ψy = 1e-9 too), modes,
+    /// geometries and floors.
+    #[test]
+    fn trig_poses_and_their_floored_measures() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
+        let base = Model::default();
+        let (mut exact, mut floored, mut refused) = (0, 0, 0);
+        for case in 0..20_000 {
+            let (model, mode, z, mut px, mut py) = random_pose_case(&mut rng, &base, case);
+            match case % 50 {
+                0 => px = f64::NAN,
+                1 => py = f64::INFINITY,
+                2 | 3 => {
+                    // cos ψx + cos ψy within round-off of 1e-9.
+                    px = std::f64::consts::PI - rng.random_range(0.0..1e-4);
+                    py = (-px.cos() + 1e-9 * rng.random_range(0.0..2.0)).acos();
+                }
+                _ => {}
+            }
+            let trig = PoseTrig::new(z, px, py);
+            let pose = Pose::new(&model, z, px, py);
+            match (&trig, &pose) {
+                (Some(trig), Ok(pose)) => assert_eq!(&trig.pose(&model), pose),
+                (None, Err(_)) => refused += 1,
+                other => panic!("{other:?} at {z} {px} {py}"),
+            }
+            let Some(trig) = trig else { continue };
+            let floor = rng.random_range(0.0..0.4);
+            let want = pose_measures_fast(&model, z, px, py, mode);
+            let got = pose_measures_floor_at(&model, &trig, mode, floor);
+            match (want, got) {
+                (None, None) => {}
+                (Some((s0, p0)), Some((s1, p1))) => {
+                    assert_eq!(s0.to_bits(), s1.to_bits());
+                    if p0.to_bits() == p1.to_bits() {
+                        exact += 1;
+                    } else {
+                        floored += 1;
+                        assert!(p1 >= floor && p1 >= 1e-3 && p1 <= p0, "{p1} {p0} {floor}");
+                    }
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        assert!(
+            exact > 1_000 && floored > 1_000 && refused > 500,
+            "{exact} {floored} {refused}"
+        );
     }
 
     /// The bounded usable test against the measures, on random poses and thresholds.

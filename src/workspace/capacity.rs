@@ -37,6 +37,17 @@ use super::WorkspaceError;
 pub(crate) const RAY_STEP: f64 = 0.25 * std::f64::consts::PI / 180.0;
 /// End of every tilt ray (rad): 89°.
 pub const RAY_END: f64 = 89.0 * std::f64::consts::PI / 180.0;
+/// Steps of a ray: k·`RAY_STEP` for k = 1..=`ray_steps()`, the last one cut at [`RAY_END`].
+#[inline(always)]
+pub(crate) fn ray_steps() -> usize {
+    (RAY_END / RAY_STEP).ceil() as usize
+}
+
+/// Tilt of step k of a ray (rad): k·`RAY_STEP`, at most [`RAY_END`].
+#[inline(always)]
+pub(crate) fn ray_step(k: usize) -> f64 {
+    (k as f64 * RAY_STEP).min(RAY_END)
+}
 /// Bisection tolerance of a ray's first unusable tilt (rad).
 pub(crate) const TILT_TOL: f64 = 1e-7;
 /// The azimuths scanned first by the bounded scans (every `COARSE`-th one).
@@ -98,6 +109,10 @@ pub(crate) fn scan_ray_covered(
 trait Cells {
     /// The end of a cell that contains tilt t (rad), −∞ if none.
     fn covered(&mut self, t: f64) -> f64;
+    /// [`Cells::covered`] for the steps of a ray, asked in increasing order of t.
+    fn covered_ascending(&mut self, t: f64) -> f64 {
+        self.covered(t)
+    }
     /// Takes note of the cell [t, t + h] (rad) of the present ray.
     fn record(&mut self, t: f64, h: f64);
 }
@@ -133,12 +148,11 @@ fn scan(
         reach = h;
     }
     let mut certify = reach >= RAY_STEP;
-    let steps = (RAY_END / RAY_STEP).ceil() as usize;
     let mut prev = 0.0;
-    for k in 1..=steps {
-        let t = (k as f64 * RAY_STEP).min(RAY_END);
+    for k in 1..=ray_steps() {
+        let t = ray_step(k);
         if t > reach {
-            let end = cells.covered(t);
+            let end = cells.covered_ascending(t);
             if end >= t {
                 reach = end;
             } else {
@@ -200,8 +214,9 @@ struct CoverCell {
 /// the ray). At fixed tilt t0 the rotation R(a) = Z(a) Y(t0) Z(−a) turns with angular
 /// velocity e_z − w (dR/da Rᵀ = [e_z]× − [R e_z]×), of length f = 2 sin(t0/2), O7 moves at
 /// p (1 − cos t0) = p f²/2, the sphere centres at most at p f (1 + f/2), and k_ψ is
-/// constant; so with u = λ a, λ = f (1 + f/2), the azimuth at fixed tilt is such a path
-/// (angular velocity f/λ ≤ 1, sphere centres at most at p ≤ v). Going from (t0, a0) first
+/// constant; so with u = λ a, λ = t0 (1 + t0/2) ≥ f (1 + f/2) (f ≤ t0; no trigonometry), the
+/// azimuth at fixed tilt is such a path (angular velocity f/λ ≤ 1, sphere centres at most at
+/// p ≤ v). Going from (t0, a0) first
 /// along the azimuth to a and then along the ray at a to t, every orientation (t, a) with
 /// t ≥ 0 and |t − t0| + λ |a − a0| ≤ h is usable, in exact arithmetic with the certificate's
 /// margin to spare (λ is taken a relative 1e-9 larger for round-off). On the ray at a the
@@ -223,6 +238,8 @@ pub(crate) struct RayCover {
     /// The intervals (start, end, cell) on the present ray, sorted by start, and how many.
     live: [(f64, f64, u32); COVER_CAP],
     live_len: usize,
+    /// The number of intervals of `live` that start at or before the last step asked for.
+    cursor: usize,
     /// The running maximum of the ends of `live` and the cell attaining it.
     reach: [(f64, u32); COVER_CAP],
     /// The cells made on the present ray, in increasing t0, and how many.
@@ -248,6 +265,7 @@ impl RayCover {
             used: [false; COVER_CAP],
             live: [(0.0, 0.0, 0); COVER_CAP],
             live_len: 0,
+            cursor: 0,
             reach: [(0.0, 0); COVER_CAP],
             fresh: [CoverCell::default(); COVER_CAP],
             fresh_len: 0,
@@ -284,6 +302,7 @@ impl RayCover {
             self.reach[m] = best;
         }
         self.live_len = n;
+        self.cursor = 0;
     }
 
     /// Ends the ray: the cells kept are the used ones and the fresh ones, merged by t0.
@@ -318,14 +337,11 @@ impl RayCover {
         self.len = n;
         self.cur = 1 - self.cur;
     }
-}
 
-impl Cells for RayCover {
-    /// The largest end t0 + r of the intervals that contain tilt t (rad), −∞ if none.
-    #[inline]
-    fn covered(&mut self, t: f64) -> f64 {
-        let live = &self.live[..self.live_len];
-        let m = live.partition_point(|c| c.0 <= t);
+    /// The answer of [`Cells::covered`] at tilt t given the number m of intervals of `live`
+    /// that start at or before t.
+    #[inline(always)]
+    fn covered_at(&mut self, t: f64, m: usize) -> f64 {
         if m == 0 {
             return f64::NEG_INFINITY;
         }
@@ -337,18 +353,39 @@ impl Cells for RayCover {
             f64::NEG_INFINITY
         }
     }
+}
+
+impl Cells for RayCover {
+    /// The largest end t0 + r of the intervals that contain tilt t (rad), −∞ if none.
+    #[inline]
+    fn covered(&mut self, t: f64) -> f64 {
+        let m = self.live[..self.live_len].partition_point(|c| c.0 <= t);
+        self.covered_at(t, m)
+    }
+
+    /// [`Cells::covered`], the intervals that start at or before t found from those of the
+    /// last step (the same count as the binary search of `covered`).
+    #[inline]
+    fn covered_ascending(&mut self, t: f64) -> f64 {
+        let mut m = self.cursor;
+        while m < self.live_len && self.live[m].0 <= t {
+            m += 1;
+        }
+        self.cursor = m;
+        self.covered_at(t, m)
+    }
 
     /// Adds the cell [t0, t0 + h] of the present ray.
     fn record(&mut self, t0: f64, h: f64) {
         if self.fresh_len == COVER_CAP {
             return;
         }
-        let f = 2.0 * (0.5 * t0).sin();
+        // t0 ≥ 2 sin(t0/2) (type documentation).
         self.fresh[self.fresh_len] = CoverCell {
             t0,
             h,
             a0: self.azimuth,
-            lambda: f * (1.0 + 0.5 * f) * (1.0 + 1e-9),
+            lambda: t0 * (1.0 + 0.5 * t0) * (1.0 + 1e-9),
         };
         self.fresh_len += 1;
     }

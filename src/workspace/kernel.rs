@@ -179,15 +179,52 @@ fn kernel_with_reach(
     if near {
         return (Kernel::NearReach, dist);
     }
-    let p = model.p();
-    let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
     (
         Kernel::Measures {
             serial,
-            a_hat: a * scale,
+            a_hat: scaled_columns(a, model.p()),
         },
         dist,
     )
+}
+
+/// Â = A·diag(1, 1/p, 1/p) for a finite A: the entries of the product, each scaled once.
+#[inline(always)]
+pub(crate) fn scaled_columns(mut a: Matrix3<f64>, p: f64) -> Matrix3<f64> {
+    let inv_p = 1.0 / p;
+    for j in 1..3 {
+        for i in 0..3 {
+            a[(i, j)] *= inv_p;
+        }
+    }
+    a
+}
+
+/// (sin t, cos t), the bits of `t.sin_cos()`, looked up for the steps k·`RAY_STEP` of a ray
+/// (and its end, [`super::capacity::RAY_END`]) and computed elsewhere.
+#[inline]
+#[must_use]
+pub fn tilt_sin_cos(t: f64) -> (f64, f64) {
+    use super::capacity::{ray_step, ray_steps, RAY_STEP};
+    use std::sync::LazyLock;
+    // (t, sin t, cos t) of every step, computed once.
+    static STEPS: LazyLock<Box<[(f64, f64, f64)]>> = LazyLock::new(|| {
+        (0..=ray_steps())
+            .map(|k| {
+                let t = ray_step(k);
+                let (s, c) = t.sin_cos();
+                (t, s, c)
+            })
+            .collect()
+    });
+    // The nearest step (a negative or NaN t gives 0, which is not it).
+    let k = (t * (1.0 / RAY_STEP) + 0.5) as usize;
+    if let Some(&(tk, s, c)) = STEPS.get(k) {
+        if tk.to_bits() == t.to_bits() {
+            return (s, c);
+        }
+    }
+    t.sin_cos()
 }
 
 /// The fast usable test of pose (O7z, ψx, ψy) in `mode` against the thresholds, joint limits
@@ -226,10 +263,23 @@ pub fn tilt_usable_decision(
     }
 }
 
-/// The decision of a kernel's measures against the thresholds (module documentation).
+/// The decision of a kernel's measures against the thresholds (module documentation). Where
+/// the serial measure clears its threshold, the parallel test first tries the bound without
+/// any eigenvalue σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/‖Â‖_F³ (its round-off ≈ 1e-15, far below
+/// `MARGIN`), then those of [`singular_value_bounds`] and the closed form.
 #[inline]
 #[must_use]
 pub fn decide(kernel: &Kernel, th: &Thresholds) -> Decision {
+    if let Kernel::Measures { serial, a_hat } = kernel {
+        if *serial >= th.min_serial + MARGIN {
+            let f2 = a_hat.norm_squared();
+            let lower = a_hat.determinant().abs() / (f2 * f2.sqrt());
+            // NaN compares false.
+            if lower >= (th.min_parallel + MARGIN) * (1.0 + 1e-12) {
+                return Decision::Usable;
+            }
+        }
+    }
     decide_with_bounds(kernel, th).0
 }
 
@@ -451,7 +501,7 @@ impl RayCertificate {
 #[inline]
 #[must_use]
 pub fn singular_value_bounds(m: &Matrix3<f64>) -> (f64, f64) {
-    let g = m.transpose() * m;
+    let g = gram(m);
     let q = g.trace() / 3.0;
     let off = g[(0, 1)].powi(2) + g[(0, 2)].powi(2) + g[(1, 2)].powi(2);
     let dev =
@@ -480,6 +530,21 @@ pub fn singular_value_bounds(m: &Matrix3<f64>) -> (f64, f64) {
         lam3 -= p / dp;
     }
     (lam1.sqrt(), (lam3 * (1.0 - 1e-12)).max(0.0).sqrt())
+}
+
+/// G = MᵀM of a 3×3 matrix, each entry summed over the rows in order (symmetric).
+#[inline(always)]
+fn gram(m: &Matrix3<f64>) -> Matrix3<f64> {
+    let e =
+        |i: usize, j: usize| m[(0, i)] * m[(0, j)] + m[(1, i)] * m[(1, j)] + m[(2, i)] * m[(2, j)];
+    let (g01, g02, g12) = (e(0, 1), e(0, 2), e(1, 2));
+    #[rustfmt::skip]
+    let g = Matrix3::new(
+        e(0, 0), g01, g02,
+        g01, e(1, 1), g12,
+        g02, g12, e(2, 2),
+    );
+    g
 }
 
 /// (σ1, σ3), the largest and smallest singular values of a 3×3 matrix, by the closed form of
@@ -527,7 +592,7 @@ pub fn tilt_usable_certified(
     th: &Thresholds,
     cert: &RayCertificate,
 ) -> (Decision, f64) {
-    let sc = t.sin_cos();
+    let sc = tilt_sin_cos(t);
     match tilt_kernel_with_reach(model, z, sc, azimuth, mode) {
         None => (Decision::Undecided, 0.0),
         Some((k, d)) => match decide_with_bounds(&k, th) {
@@ -536,5 +601,51 @@ pub fn tilt_usable_certified(
             }
             (dec, _) => (dec, 0.0),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The looked-up sine and cosine are `sin_cos`'s bits at every step, at the ray's end, next
+    /// to the steps and at random, negative and non-finite tilts.
+    #[test]
+    fn step_sin_cos_is_sin_cos() {
+        use super::super::capacity::{ray_step, ray_steps, RAY_END, RAY_STEP};
+        let bits = |(s, c): (f64, f64)| (s.to_bits(), c.to_bits());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5c05);
+        let mut ts: Vec<f64> = (0..=ray_steps() + 2).map(ray_step).collect();
+        ts.extend((0..ray_steps()).flat_map(|k| {
+            let t = k as f64 * RAY_STEP;
+            [t.next_up(), t.next_down(), t + 0.5 * RAY_STEP]
+        }));
+        ts.extend((0..2000).map(|_| rng.random_range(-0.5..2.0)));
+        ts.extend([RAY_END, -0.0, -RAY_STEP, 1e300, f64::INFINITY]);
+        for t in ts {
+            assert_eq!(bits(tilt_sin_cos(t)), bits(t.sin_cos()), "t = {t}");
+        }
+        assert!(tilt_sin_cos(f64::NAN).0.is_nan());
+    }
+
+    /// The scaled columns and the Gram matrix equal nalgebra's products bit for bit over seeded
+    /// random matrices.
+    #[test]
+    fn scaled_columns_and_gram_equal_the_products() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x6a4);
+        for _ in 0..5000 {
+            let m = Matrix3::from_fn(|_, _| rng.random_range(-3.0..3.0));
+            let p = rng.random_range(0.1..1.0);
+            let scale = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0 / p, 1.0 / p));
+            let want = m * scale;
+            let got = scaled_columns(m, p);
+            let g = gram(&m);
+            let gw = m.transpose() * m;
+            for (i, j) in (0..3).flat_map(|i| (0..3).map(move |j| (i, j))) {
+                assert_eq!(got[(i, j)].to_bits(), want[(i, j)].to_bits());
+                assert_eq!(g[(i, j)].to_bits(), gw[(i, j)].to_bits());
+            }
+        }
     }
 }

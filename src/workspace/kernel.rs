@@ -205,17 +205,16 @@ pub(crate) fn scaled_columns(mut a: Matrix3<f64>, p: f64) -> Matrix3<f64> {
 #[inline]
 #[must_use]
 pub fn tilt_sin_cos(t: f64) -> (f64, f64) {
-    use super::capacity::{ray_step, ray_steps, RAY_STEP};
+    use super::capacity::{ray_step, RAY_STEP};
     use std::sync::LazyLock;
-    // (t, sin t, cos t) of every step, computed once.
-    static STEPS: LazyLock<Box<[(f64, f64, f64)]>> = LazyLock::new(|| {
-        (0..=ray_steps())
-            .map(|k| {
-                let t = ray_step(k);
-                let (s, c) = t.sin_cos();
-                (t, s, c)
-            })
-            .collect()
+    // (t, sin t, cos t) of every step (k beyond the last one gives the end), computed once,
+    // in static memory.
+    static STEPS: LazyLock<[(f64, f64, f64); 512]> = LazyLock::new(|| {
+        std::array::from_fn(|k| {
+            let t = ray_step(k);
+            let (s, c) = t.sin_cos();
+            (t, s, c)
+        })
     });
     // The nearest step (a negative or NaN t gives 0, which is not it).
     let k = (t * (1.0 / RAY_STEP) + 0.5) as usize;

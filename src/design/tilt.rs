@@ -25,8 +25,8 @@ use crate::pose::{sin_cos, Pose};
 pub use crate::workspace::capacity::RAY_END;
 use crate::workspace::capacity::{scan_ray_covered, RayCover, COARSE};
 use crate::workspace::kernel::{
-    scaled_columns, singular_value_bounds, tilt_sin_cos, tilt_usable_certified,
-    tilt_usable_decision, Decision, RayCertificate,
+    scaled_columns, tilt_sin_cos, tilt_usable_certified, tilt_usable_decision, Decision,
+    RayCertificate,
 };
 use crate::workspace::{Thresholds, WorkspaceError};
 
@@ -79,35 +79,6 @@ pub fn pose_measures_fast(
     kernel(model, z, psi_x, psi_y, mode).map(|(serial, a, _)| (serial, inverse_condition(&a)))
 }
 
-/// [`pose_measures_fast`] with the parallel measure p replaced by a lower bound of it, in
-/// [`floor`, p], wherever the bound without trigonometry
-/// ([`singular_value_bounds`]: σ3/σ1 ≥ s3/s1, less a relative 1e-9 for round-off) is at least
-/// `floor` and 1e-3 (where the closed form of p is accurate to far better than that): a
-/// minimum over poses of the second value, once it is below `floor`, is the minimum of p.
-#[inline]
-pub fn pose_measures_floor(
-    model: &Model,
-    z: f64,
-    psi_x: f64,
-    psi_y: f64,
-    mode: WorkingMode,
-    floor: f64,
-) -> Option<(f64, f64)> {
-    kernel(model, z, psi_x, psi_y, mode).map(|(serial, a, _)| {
-        let (s1, s3) = singular_value_bounds(&a);
-        let lower = if s1 > 0.0 {
-            s3 / s1 * (1.0 - 1e-9)
-        } else {
-            0.0
-        };
-        if lower >= floor && lower >= 1e-3 {
-            (serial, lower)
-        } else {
-            (serial, inverse_condition(&a))
-        }
-    })
-}
-
 /// The trigonometry of a pose (O7z, ψx, ψy) (m, rad, rad), computed once for the many models
 /// of a sweep: the pose of a model is then [`Pose::new`]'s, bit for bit
 /// (`Pose::from_sin_cos`).
@@ -153,7 +124,7 @@ impl PoseTrig {
 /// eigenvalue, σ3/σ1 = |det Â|/(σ1²σ2) ≥ |det Â|/‖Â‖_F³ (less a relative 1e-9 for round-off),
 /// is at least `floor` and 1e-3 (where the closed form of p is accurate to far better than
 /// that): a minimum over poses of the second value, once it is below `floor`, is the minimum
-/// of p (as with [`pose_measures_floor`], whose bound is tighter and dearer).
+/// of p.
 #[inline]
 pub fn pose_measures_floor_at(
     model: &Model,
@@ -504,36 +475,6 @@ mod tests {
             }
         }
         assert!(compared > 5_000, "{compared}");
-    }
-
-    /// The floored measures against the exact ones over random poses, modes, geometries and
-    /// floors: the serial measure equal, the parallel one equal or in [floor, p] (and ≥ 1e-3),
-    /// both cases met.
-    #[test]
-    fn floored_measures_bound_the_exact_ones() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
-        let base = Model::default();
-        let (mut exact, mut floored) = (0, 0);
-        for case in 0..20_000 {
-            let (model, mode, z, px, py) = random_pose_case(&mut rng, &base, case);
-            let floor = rng.random_range(0.0..0.4);
-            let want = pose_measures_fast(&model, z, px, py, mode);
-            let got = pose_measures_floor(&model, z, px, py, mode, floor);
-            match (want, got) {
-                (None, None) => {}
-                (Some((s0, p0)), Some((s1, p1))) => {
-                    assert_eq!(s0.to_bits(), s1.to_bits());
-                    if p0.to_bits() == p1.to_bits() {
-                        exact += 1;
-                    } else {
-                        floored += 1;
-                        assert!(p1 >= floor && p1 >= 1e-3 && p1 <= p0, "{p1} {p0} {floor}");
-                    }
-                }
-                other => panic!("{other:?}"),
-            }
-        }
-        assert!(exact > 1_000 && floored > 1_000, "{exact} {floored}");
     }
 
     /// The pose of precomputed trigonometry is `Pose::new`'s bit for bit (and missing exactly

@@ -210,8 +210,9 @@ struct CoverCell {
 /// more than its own ray. Its bounds hold along any path through orientations of tilt in
 /// [0, t0 + H] on which the platform's angular velocity is at most 1, the sphere centres move
 /// at most at v = p (1 + ½ σ) and k_ψ = 1 + cos t changes at most at σ, per unit of path
-/// length, for a path of length at most h (the type's documentation uses nothing else of
-/// the ray). At fixed tilt t0 the rotation R(a) = Z(a) Y(t0) Z(−a) turns with angular
+/// length, for a path of length at most h from (t0, a0) (the type's documentation uses
+/// nothing else of the ray: the lengths of the ψ columns of J_S at t0 that it starts from are
+/// carried along the path by the same derivative bounds). At fixed tilt t0 the rotation R(a) = Z(a) Y(t0) Z(−a) turns with angular
 /// velocity e_z − w (dR/da Rᵀ = [e_z]× − [R e_z]×), of length f = 2 sin(t0/2), O7 moves at
 /// p (1 − cos t0) = p f²/2, the sphere centres at most at p f (1 + f/2), and k_ψ is
 /// constant; so with u = λ a, λ = t0 (1 + t0/2) ≥ f (1 + f/2) (f ≤ t0; no trigonometry), the

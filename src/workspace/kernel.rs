@@ -93,7 +93,8 @@ pub fn tilt_kernel(
     tilt_kernel_with_reach(model, z, (st, ct), (sa, ca), mode).map(|k| k.0)
 }
 
-/// [`tilt_kernel`] and the legs' distances d_i (m) (for [`RayCertificate`]).
+/// [`tilt_kernel`], the legs' distances d_i (m) and the lengths of the ψ columns of their
+/// sphere-centre Jacobians (m/rad) (for [`RayCertificate`]).
 #[inline(always)]
 fn tilt_kernel_with_reach(
     model: &Model,
@@ -101,7 +102,7 @@ fn tilt_kernel_with_reach(
     (st, ct): (f64, f64),
     (sa, ca): (f64, f64),
     mode: WorkingMode,
-) -> Option<(Kernel, [f64; 3])> {
+) -> Option<(Kernel, [f64; 3], ColumnNorms)> {
     let w = Vector3::new(st * ca, st * sa, ct);
     let cos_y = (w.y * w.y + w.z * w.z).sqrt();
     if cos_y.is_nan() || cos_y <= 1e-6 || !z.is_finite() {
@@ -146,15 +147,21 @@ fn kernel_of(model: &Model, o7: &Vector3<f64>, frame: &PlatformFrame, mode: Work
     kernel_with_reach(model, o7, frame, mode).0
 }
 
-/// [`kernel_of`] and the legs' distances d_i = |S_i − B_i| in their planes (m).
+/// |∂S_i/∂ψx| and |∂S_i/∂ψy| of each leg i (m/rad): the lengths of columns 1 and 2 of the
+/// sphere-centre Jacobian J_S_i (whose rows of A are e(φ_i)ᵀ J_S_i).
+pub(crate) type ColumnNorms = [[f64; 2]; 3];
+
+/// [`kernel_of`], the legs' distances d_i = |S_i − B_i| in their planes (m) and the
+/// [`ColumnNorms`] of the legs that reach (0 for the others).
 #[inline(always)]
 fn kernel_with_reach(
     model: &Model,
     o7: &Vector3<f64>,
     frame: &PlatformFrame,
     mode: WorkingMode,
-) -> (Kernel, [f64; 3]) {
+) -> (Kernel, [f64; 3], ColumnNorms) {
     let mut dist = [0.0; 3];
+    let mut cols = [[0.0; 2]; 3];
     let (j_omega, _, j_o7) = frame.jacobians(model.p());
     let (b, l1, l2) = (model.b(), model.l1(), model.l2());
     let mut a = Matrix3::zeros();
@@ -164,7 +171,7 @@ fn kernel_with_reach(
         let s = o7 + frame.spheres[i];
         let leg = LegPlane::new(l1, l2, c * s.x + sn * s.y - b, s.z);
         match leg.reach(MARGIN) {
-            Reach::Outside => return (Kernel::Unreachable, dist),
+            Reach::Outside => return (Kernel::Unreachable, dist, cols),
             Reach::Edge => {
                 near = true;
                 continue;
@@ -174,10 +181,11 @@ fn kernel_with_reach(
         dist[i] = leg.d;
         serial = serial.min(leg.elbow_sine);
         let j_s = point_jacobian(&j_o7, &j_omega, &frame.spheres[i]);
+        cols[i] = [j_s.column(1).norm(), j_s.column(2).norm()];
         a.set_row(i, &leg.a_row(mode.0[i], (c, sn), &j_s));
     }
     if near {
-        return (Kernel::NearReach, dist);
+        return (Kernel::NearReach, dist, cols);
     }
     (
         Kernel::Measures {
@@ -185,6 +193,7 @@ fn kernel_with_reach(
             a_hat: scaled_columns(a, model.p()),
         },
         dist,
+        cols,
     )
 }
 
@@ -352,8 +361,12 @@ pub const CERT_MARGIN: f64 = 2.0 * MARGIN;
 ///    |ω̇_x| ≤ |c_x| + |ċ_x|, |ω_y| ≤ 1 + |c_y|, |ω̇_y| ≤ P + |c_y| + |ċ_y|. The ψ columns of
 ///    J_S_i, (½ p ((ω×u)_x − (ω×v)_y), −p (ω×u)_y, 0) + ω × s_i (|s_i| = p, |ṡ_i| ≤ p), are at
 ///    most (1 + √2) p |ω| with derivatives at most (1 + √2) p (|ω̇| + |ω|); the ż column is
-///    e_z. So |dÂ_i0/dt| ≤ E_i and |dÂ_ij/dt| ≤ (1 + √2)(E_i |ω_j| + |ω̇_j| + |ω_j|)
-///    (j = 1, 2), and L := ‖those nine bounds‖_F ≥ ‖dÂ/dt‖₂. By Weyl's inequality
+///    e_z. On the cell a ψ column c_ij = ∂S_i/∂ψ_j is therefore also at most its length at
+///    t0 plus H times that derivative bound: |c_ij| / p ≤ C_ij := min((1 + √2) |ω_j|,
+///    |c_ij(t0)| / p + H (1 + √2)(|ω̇_j| + |ω_j|)) (the kernel hands the lengths at t0 over).
+///    With Â_ij = e_iᵀ c_ij / p, |dÂ_i0/dt| ≤ E_i and |dÂ_ij/dt| ≤ E_i C_ij +
+///    (1 + √2)(|ω̇_j| + |ω_j|) (j = 1, 2), and L := ‖those nine bounds‖_F ≥ ‖dÂ/dt‖₂. By
+///    Weyl's inequality
 ///    σ3(t) ≥ σ3(t0) − L h and σ1(t) ≤ σ1(t0) + L h, so the parallel measure σ3/σ1 stays
 ///    ≥ q := min_parallel + [`CERT_MARGIN`] while h ≤ h_p := (σ3 − q σ1) / (L (1 + q)).
 ///
@@ -416,7 +429,14 @@ impl RayCertificate {
 
     /// min(H, h_p(H)) of the cell [t0, t0 + H], (sin t0, cos t0) = `(st, ct)` (type
     /// documentation).
-    fn cell(&self, (st, ct): (f64, f64), big_h: f64, d: &[f64; 3], s1: f64, s3: f64) -> f64 {
+    fn cell(
+        &self,
+        (st, ct): (f64, f64),
+        big_h: f64,
+        d: &[f64; 3],
+        cols: &ColumnNorms,
+        (s1, s3): (f64, f64),
+    ) -> f64 {
         // σ ≥ sin(t0 + H) and γ ≤ cos(t0 + H), with a relative 1e-12 for round-off.
         let sg = ((st + big_h * ct) * (1.0 + 1e-12)).min(1.0);
         let gm = (ct * (1.0 - 0.5 * big_h * big_h) - big_h * st) * (1.0 - 1e-12) - 1e-300;
@@ -436,14 +456,20 @@ impl RayCertificate {
         let (om_y, om_y_dot) = (1.0 + cy, big_p + cy + cy_dot);
         const K: f64 = 2.414_213_562_373_095 * (1.0 + 1e-12);
         let vh = v * big_h;
+        // The ψ columns of J_S over p: at most K |ω_j| anywhere, and within H K (|ω̇_j| + |ω_j|)
+        // of their lengths at t0 on the cell.
+        let (dc_x, dc_y) = (K * (om_x_dot + om_x), K * (om_y_dot + om_y));
+        let inv_p = 1.0 / self.p * (1.0 + 1e-12);
         let mut l2sum = 0.0;
-        for &di in d {
+        for (&di, &[n_x, n_y]) in d.iter().zip(cols) {
             // The smaller elbow sine of the interval's ends (the square root is monotone).
             let disc = self.disc(di - vh).min(self.disc(di + vh));
             let s = (disc.sqrt() * self.inv_2l1l2 * (1.0 - 1e-12)).max(self.s_c);
             let e = v * (1.0 + 1.0 / s) * self.inv_l2;
-            let b1 = K * (e * om_x + om_x_dot + om_x);
-            let b2 = K * (e * om_y + om_y_dot + om_y);
+            let c_x = (K * om_x).min((n_x * inv_p + big_h * dc_x) * (1.0 + 1e-12));
+            let c_y = (K * om_y).min((n_y * inv_p + big_h * dc_y) * (1.0 + 1e-12));
+            let b1 = e * c_x + dc_x;
+            let b2 = e * c_y + dc_y;
             l2sum += e * e + b1 * b1 + b2 * b2;
         }
         let lip = l2sum.sqrt() * (1.0 + 1e-12);
@@ -452,20 +478,24 @@ impl RayCertificate {
     }
 
     /// The certified length h (rad) of the cell [t0, t0 + h] from the legs' distances `d` (m)
-    /// and Â of the kernel at tilt t0 (rad), (sin t0, cos t0) = `sc` (type documentation).
+    /// and Â of the kernel at tilt t0 (rad), (sin t0, cos t0) = `sc` (type documentation),
+    /// the ψ columns of J_S bounded by (1 + √2) |ω_j| alone (their lengths at t0 unknown).
     #[must_use]
     pub fn length(&self, t0: f64, sc: (f64, f64), d: &[f64; 3], a_hat: &Matrix3<f64>) -> f64 {
-        self.length_with_bounds(t0, sc, d, singular_value_bounds(a_hat))
+        let unknown = [[f64::INFINITY; 2]; 3];
+        self.length_with_bounds(t0, sc, d, &unknown, singular_value_bounds(a_hat))
     }
 
-    /// [`RayCertificate::length`] with the bounds (s1, s3) of [`singular_value_bounds`] on Â.
+    /// [`RayCertificate::length`] with the bounds (s1, s3) of [`singular_value_bounds`] on Â
+    /// and the [`ColumnNorms`] at t0 (∞ where unknown).
     #[inline]
     fn length_with_bounds(
         &self,
         t0: f64,
         sc: (f64, f64),
         d: &[f64; 3],
-        (s1, s3): (f64, f64),
+        cols: &ColumnNorms,
+        bounds: (f64, f64),
     ) -> f64 {
         let room = d
             .iter()
@@ -479,10 +509,10 @@ impl RayCertificate {
         if big_h.is_nan() || big_h <= 0.0 {
             return 0.0;
         }
-        let first = self.cell(sc, big_h, d, s1, s3);
+        let first = self.cell(sc, big_h, d, cols, bounds);
         let mut h = first;
         if first < big_h && first > 0.0 {
-            h = h.max(self.cell(sc, big_h.min(2.0 * first), d, s1, s3));
+            h = h.max(self.cell(sc, big_h.min(2.0 * first), d, cols, bounds));
         }
         let h = h * (1.0 - 1e-9);
         if h > 0.0 {
@@ -594,10 +624,11 @@ pub fn tilt_usable_certified(
     let sc = tilt_sin_cos(t);
     match tilt_kernel_with_reach(model, z, sc, azimuth, mode) {
         None => (Decision::Undecided, 0.0),
-        Some((k, d)) => match decide_with_bounds(&k, th) {
-            (Decision::Usable, Some(bounds)) => {
-                (Decision::Usable, cert.length_with_bounds(t, sc, &d, bounds))
-            }
+        Some((k, d, cols)) => match decide_with_bounds(&k, th) {
+            (Decision::Usable, Some(bounds)) => (
+                Decision::Usable,
+                cert.length_with_bounds(t, sc, &d, &cols, bounds),
+            ),
             (dec, _) => (dec, 0.0),
         },
     }

@@ -659,6 +659,78 @@ mod tests {
         assert!(tilt_sin_cos(f64::NAN).0.is_nan());
     }
 
+    /// The cells certified with the lengths of the ψ columns at t0 ([`tilt_usable_certified`])
+    /// against those with the worst-case column bound alone ([`RayCertificate::length`]), over
+    /// seeded random geometries of the example design's space, working modes, heights, rays
+    /// and thresholds: sampled densely, every tilt of a cell passes the reference test, and the
+    /// cells are longer on the whole (so the lengths at t0 are what decides them).
+    #[test]
+    fn column_lengths_give_longer_sound_cells() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0xc01e);
+        let base = Model::default();
+        let (mut cells, mut longer, mut sum_new, mut sum_old) = (0, 0, 0.0, 0.0);
+        for _ in 0..160 {
+            let g = crate::model::Geometry {
+                base_radius: rng.random_range(0.35..0.70),
+                platform_radius: rng.random_range(0.25..0.60),
+                lower_link_length: rng.random_range(0.45..0.90),
+                upper_link_length: rng.random_range(0.55..1.00),
+            };
+            let Ok(model) = Model::new(
+                9.81,
+                g,
+                *base.lower_link(),
+                *base.upper_link(),
+                *base.platform(),
+                None,
+                None,
+            ) else {
+                continue;
+            };
+            let mode = WorkingMode::from_index(rng.random_range(0..8));
+            let th = Thresholds {
+                min_serial: rng.random_range(0.05..0.4),
+                min_parallel: rng.random_range(0.01..0.2),
+            };
+            let Ok(ev) = crate::workspace::Evaluator::new(&model, mode, th) else {
+                continue;
+            };
+            let cert = RayCertificate::new(&model, &th).unwrap();
+            for _ in 0..12 {
+                let z = ev.home()[0] + rng.random_range(-0.2..0.2);
+                let a = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+                let t0 = rng.random_range(0.0..0.9);
+                let (dec, h) = tilt_usable_certified(&model, z, t0, a.sin_cos(), mode, &th, &cert);
+                if dec != Decision::Usable {
+                    continue;
+                }
+                let sc = tilt_sin_cos(t0);
+                let Some((Kernel::Measures { a_hat, .. }, d, _)) =
+                    tilt_kernel_with_reach(&model, z, sc, a.sin_cos(), mode)
+                else {
+                    panic!("usable without measures at z {z}, t {t0}, a {a}");
+                };
+                let old = cert.length(t0, sc, &d, &a_hat);
+                cells += 1;
+                longer += usize::from(h > old);
+                (sum_new, sum_old) = (sum_new + h, sum_old + old);
+                for j in 0..=200 {
+                    let t = t0 + h * j as f64 / 200.0;
+                    let (px, py) = crate::orientation::psi_of_tilt(t, a);
+                    assert!(
+                        ev.usable_reference(z, px, py),
+                        "mode {mode}, z {z}, a {a}: {t} in [{t0}, {}] not usable",
+                        t0 + h
+                    );
+                }
+            }
+        }
+        assert!(
+            cells > 300 && longer > cells / 2 && sum_new > 1.15 * sum_old,
+            "{cells} cells, {longer} longer, total {sum_new} against {sum_old}"
+        );
+    }
+
     /// The scaled columns and the Gram matrix equal nalgebra's products bit for bit over seeded
     /// random matrices.
     #[test]

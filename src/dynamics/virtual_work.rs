@@ -23,7 +23,7 @@ use super::error::{DynamicsError, DynamicsSingularCause};
 use super::TaskState;
 use crate::kinematics::inverse::{mode_cos_sin, JointCosSin};
 use crate::kinematics::velocity::{
-    check_rates, KinematicState, PlatformFrame, StateCore, TaskMap, TaskSolution, CLOSURE_MARGIN,
+    check_rates, KinematicState, PlatformFrame, TaskMap, TaskSolution, TorqueCore, CLOSURE_MARGIN,
 };
 use crate::{Model, Pose};
 
@@ -47,7 +47,7 @@ pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>
         return inverse_dynamics_general(model, state);
     }
     let frame = PlatformFrame::new(model, &pose);
-    let core = StateCore::new(model, &frame, &legs, &state.x_dot);
+    let core = TorqueCore::new(model, &frame, &legs, &state.x_dot);
     let maps = LoadMaps::of_core(&core, &pose.rotation, &cos_sin);
     drive_torques(model, &maps, &state.x_ddot)
 }
@@ -67,7 +67,7 @@ fn inverse_dynamics_general(
         let ks = KinematicState::new(model, &t.pose, &joints, &state.x_dot)?;
         return torques(model, &ks, &state.x_ddot);
     }
-    let core = StateCore::new(model, &t.frame, &t.legs, &state.x_dot);
+    let core = TorqueCore::new(model, &t.frame, &t.legs, &state.x_dot);
     let maps = LoadMaps::of_core(&core, &t.pose.rotation, &t.cos_sin);
     drive_torques(model, &maps, &state.x_ddot)
 }
@@ -246,7 +246,7 @@ impl LoadMaps<'_> {
     /// already formed at its ẋ.
     #[inline(always)]
     fn of_core<'a>(
-        core: &'a StateCore,
+        core: &'a TorqueCore,
         rotation: &'a Matrix3<f64>,
         cos_sin: &'a JointCosSin,
     ) -> LoadMaps<'a> {
@@ -262,8 +262,8 @@ impl LoadMaps<'_> {
             },
             theta: &core.theta,
             phi: &core.phi,
-            theta_dot: Vector3::from(core.theta_dot),
-            phi_dot: Vector3::from(core.phi_dot),
+            theta_dot: core.theta_dot,
+            phi_dot: core.phi_dot,
             omega_rate: core.pl.omega,
             cos_sin,
         }

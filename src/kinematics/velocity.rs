@@ -797,6 +797,78 @@ impl LegMaps {
         }
     }
 
+    /// The maps of [`LegMaps::new`] written out on the structure of the platform's maps:
+    /// J_O7 = [0 ∗ ∗; 0 ∗ ∗; 1 0 0] and the zero first column of J_ω (V2, V3), so that J_S
+    /// has the first column ẑ and the first entries of A_i and of e′(φ)ᵀ J_S are e(φ)_z =
+    /// −sin φ and e′(φ)_z = −cos φ; the divisions by B_ii and l2 taken as products with
+    /// their reciprocals (`inv_l2` = 1/l2, 1/m). Equal to [`LegMaps::new`] to round-off (the
+    /// reciprocals move the last bits).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(crate) fn fast(
+        leg: &LegTrig,
+        l1: f64,
+        l2: f64,
+        inv_l2: f64,
+        j_o7: &Matrix3<f64>,
+        j_omega: &Matrix3<f64>,
+        sphere: &Vector3<f64>,
+        pl: &PlatformSecondOrder,
+        x_dot: &Vector3<f64>,
+    ) -> LegMaps {
+        debug_assert!(
+            j_o7.column(0).into_owned() == Vector3::z()
+                && j_o7[(2, 1)] == 0.0
+                && j_o7[(2, 2)] == 0.0
+                && j_omega.column(0).iter().all(|&x| x == 0.0)
+                && pl.o72.z == 0.0
+        );
+        // (V4): columns 1 and 2 of J_S = J_O7 − [q]× J_ω; column 0 is ẑ.
+        let c1 = j_omega.column(1).cross(sphere);
+        let c2 = j_omega.column(2).cross(sphere);
+        let s1 = Vector3::new(j_o7[(0, 1)] + c1.x, j_o7[(1, 1)] + c1.y, c1.z);
+        let s2c = Vector3::new(j_o7[(0, 2)] + c2.x, j_o7[(1, 2)] + c2.y, c2.z);
+        let (e, de) = (&leg.e_phi, &leg.de_phi);
+        // (V5).
+        let a = RowVector3::new(e.z, e.dot(&s1), e.dot(&s2c));
+        let b = l1 * leg.sin_pt;
+        let inv_b = 1.0 / b;
+        let k = l1 * leg.cos_pt;
+        let jt = a * inv_b;
+        let jp = RowVector3::new(
+            (de.z - jt.x * k) * inv_l2,
+            (de.dot(&s1) - jt.y * k) * inv_l2,
+            (de.dot(&s2c) - jt.z * k) * inv_l2,
+        );
+        // (A4) with the zero z of O7's second-order term.
+        let (o, al) = (&pl.omega, &pl.alpha2);
+        let aq = al.cross(sphere);
+        let wwq = o.cross(&o.cross(sphere));
+        let s2 = Vector3::new(
+            pl.o72.x + aq.x + wwq.x,
+            pl.o72.y + aq.y + wwq.y,
+            aq.z + wwq.z,
+        );
+        // (A5).
+        let td = jt.x * x_dot.x + jt.y * x_dot.y + jt.z * x_dot.z;
+        let pd = jp.x * x_dot.x + jp.y * x_dot.y + jp.z * x_dot.z;
+        let td2 = td * td;
+        let t2 = (e.dot(&s2) + k * td2 + l2 * (pd * pd)) * inv_b;
+        let p2 = (de.dot(&s2) - k * t2 - b * td2) * inv_l2;
+        LegMaps {
+            j_s: Matrix3::from_columns(&[Vector3::z(), s1, s2c]),
+            s2,
+            a,
+            b,
+            jt,
+            jp,
+            td,
+            pd,
+            t2,
+            p2,
+        }
+    }
+
     /// The lower link's maps (V6, A6): centre of mass at `d1` (m) from B_i along the link.
     #[inline(always)]
     fn lower(&self, leg: &LegTrig, d1: f64) -> BodyMaps {
@@ -881,11 +953,13 @@ impl KinematicState {
         let frame = PlatformFrame::new(model, &pose);
         let (j_omega, j_dep, j_o7) = frame.jacobians(p);
         let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
+        let inv_l2 = 1.0 / l2;
         let leg = |i: usize| {
-            LegMaps::new(
+            LegMaps::fast(
                 &legs[i],
                 l1,
                 l2,
+                inv_l2,
                 &j_o7,
                 &j_omega,
                 &frame.spheres[i],
@@ -1047,6 +1121,70 @@ impl StateCore {
         TaskMap {
             j: self.j_o7,
             jdot_xdot: self.pl.o72,
+        }
+    }
+}
+
+/// What the virtual-work torques read of a state: the platform's maps (V1–V3, A1–A3) and
+/// the θ and φ maps of the legs (V5, A5) by [`LegMaps::fast`], with the rates θ̇, φ̇ at the
+/// state's ẋ. The maps of [`StateCore`] to round-off, without the sphere-centre maps, the
+/// leg closure and the dependent coordinates' map; each map is formed whole, none filled
+/// row by row. The caller has checked that no leg is singular.
+pub(crate) struct TorqueCore {
+    /// J_ω and J_O7 (V2, V3).
+    pub(crate) j_omega: Matrix3<f64>,
+    pub(crate) j_o7: Matrix3<f64>,
+    /// The platform's second-order terms (A1–A3).
+    pub(crate) pl: PlatformSecondOrder,
+    /// θ and φ maps (V5, A5).
+    pub(crate) theta: TaskMap,
+    pub(crate) phi: TaskMap,
+    /// θ̇ and φ̇ at the state's ẋ (rad/s).
+    pub(crate) theta_dot: Vector3<f64>,
+    pub(crate) phi_dot: Vector3<f64>,
+}
+
+impl TorqueCore {
+    /// The maps at the platform frame `frame`, the legs `legs` and the task rates ẋ.
+    #[inline(always)]
+    pub(crate) fn new(
+        model: &Model,
+        frame: &PlatformFrame,
+        legs: &[LegTrig; 3],
+        x_dot: &Vector3<f64>,
+    ) -> TorqueCore {
+        let (l1, l2) = (model.l1(), model.l2());
+        let inv_l2 = 1.0 / l2;
+        let (j_omega, _, j_o7) = frame.jacobians(model.p());
+        let pl = PlatformSecondOrder::new(frame, model.p(), &j_omega, x_dot);
+        let leg = |i: usize| {
+            LegMaps::fast(
+                &legs[i],
+                l1,
+                l2,
+                inv_l2,
+                &j_o7,
+                &j_omega,
+                &frame.spheres[i],
+                &pl,
+                x_dot,
+            )
+        };
+        let m = [leg(0), leg(1), leg(2)];
+        TorqueCore {
+            j_omega,
+            j_o7,
+            theta: TaskMap {
+                j: Matrix3::from_rows(&[m[0].jt, m[1].jt, m[2].jt]),
+                jdot_xdot: Vector3::new(m[0].t2, m[1].t2, m[2].t2),
+            },
+            phi: TaskMap {
+                j: Matrix3::from_rows(&[m[0].jp, m[1].jp, m[2].jp]),
+                jdot_xdot: Vector3::new(m[0].p2, m[1].p2, m[2].p2),
+            },
+            theta_dot: Vector3::new(m[0].td, m[1].td, m[2].td),
+            phi_dot: Vector3::new(m[0].pd, m[1].pd, m[2].pd),
+            pl,
         }
     }
 }

@@ -6,8 +6,9 @@
 //! demand are the reference angles bit for bit.
 //!
 //! The same for the maps of `KinematicState::from_task` (against `KinematicState::new` of the
-//! reference angles) and the virtual-work torques (against the generalized loads solved by LU,
-//! `rigid_torques_reference`), to 1e-13 relative divided by the serial measure (maps) or by the
+//! reference angles and against `KinematicState::from_task_reference`, whose general leg maps
+//! are kept as they were) and the virtual-work torques (against the generalized loads solved
+//! by LU, `rigid_torques_reference`, of both), to 1e-13 relative divided by the serial measure (maps) or by the
 //! smaller of the serial and parallel measures (torques), over states in every mode, near both
 //! singularities and on geometries with b ≠ p and other link lengths.
 
@@ -439,6 +440,18 @@ fn check_state(m: &Model, name: &str, state: &TaskState, serial: f64) -> bool {
             state.x
         );
     }
+    // The reference route's maps (`from_task_reference`, the general leg maps).
+    let by_reference =
+        KinematicState::from_task_reference(m, &state.x, &state.x_dot, state.mode).unwrap();
+    for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(&by_reference)) {
+        let e = rel(&entries(f), &entries(r));
+        assert!(
+            e <= tol,
+            "{name}, mode {} at {:?}: {what} differs from the reference route by {e:.3e}",
+            state.mode,
+            state.x
+        );
+    }
     let (mf, mr) = (fast.motion(&state.x_ddot), reference.motion(&state.x_ddot));
     for (f, r) in [
         (mf.theta_dot, mr.theta_dot),
@@ -480,6 +493,23 @@ fn check_torques(m: &Model, name: &str, state: &TaskState, serial: f64, parallel
     assert!(
         rel(prepared.as_slice(), reference.as_slice()) <= tol,
         "{name}"
+    );
+    // And the loads of the reference route's maps (`from_task_reference`, the general leg
+    // maps) solved by LU.
+    let rs = KinematicState::from_task_reference(m, &state.x, &state.x_dot, state.mode).unwrap();
+    let mut by_reference_maps = rigid_torques_reference(m, &rs, &state.x_ddot).unwrap();
+    if let Some(a) = m.actuator() {
+        by_reference_maps += a.drive_torques(
+            &rs.theta.rate(&rs.x_dot),
+            &rs.theta.acceleration(&state.x_ddot),
+        );
+    }
+    let e = rel(fast.as_slice(), by_reference_maps.as_slice());
+    assert!(
+        e <= tol,
+        "{name}, mode {} at {:?}: torques {fast} vs {by_reference_maps}: {e:.3e}",
+        state.mode,
+        state.x
     );
     true
 }
@@ -538,13 +568,44 @@ fn state_bits(s: &KinematicState) -> Vec<u64> {
     out.into_iter().map(f64::to_bits).collect()
 }
 
-/// `from_task` (the legs solved for the one mode, the maps written in place) and
-/// `update_from_task` equal `from_task_reference` (every solution, the maps assembled from
-/// their parts) bit for bit, their joint angles and errors included: seeded random states in
-/// every mode on every geometry, anywhere, near serial and near parallel singularities, and a
-/// grid of heights through the edge of the reach and beyond it.
+/// Every number of a state but its maps (pose, cosines and sines, ẋ), as bits.
+fn solution_bits(s: &KinematicState) -> Vec<u64> {
+    let mut out: Vec<f64> = s
+        .pose
+        .o7
+        .iter()
+        .chain(s.pose.rotation.iter())
+        .copied()
+        .collect();
+    out.extend([s.pose.psi_x, s.pose.psi_y, s.pose.psi_z()]);
+    let cs = &s.cos_sin;
+    out.extend(cs.cos_theta.iter().chain(&cs.sin_theta));
+    out.extend(cs.cos_phi.iter().chain(&cs.sin_phi));
+    out.extend(s.x_dot.iter());
+    out.into_iter().map(f64::to_bits).collect()
+}
+
+/// The serial measure of the reference joints of a state (1 where it is out of reach).
+fn serial_measure(m: &Model, s: &TaskState) -> f64 {
+    Pose::new(m, s.x.x, s.x.y, s.x.z)
+        .ok()
+        .and_then(|pose| {
+            let joints = inverse_kinematics_reference(m, &pose).ok()?[s.mode.index()];
+            Some(singularity_measures(m, &pose, &joints).serial)
+        })
+        .unwrap_or(1.0)
+}
+
+/// `from_task` (the legs solved for the one mode, the maps written in place by the leg maps
+/// on the structure of the platform's maps) equals `from_task_reference` (every solution, the
+/// maps assembled from their parts by the general leg maps): the pose, the cosines and sines,
+/// ẋ, the joint angles and the errors bit for bit, every map within 1e-13 relative divided
+/// by the serial measure (the reciprocals of the fast leg maps move the last bits).
+/// `update_from_task` equals `from_task` bit for bit. Seeded random states in every mode on
+/// every geometry, anywhere, near serial and near parallel singularities, and a grid of
+/// heights through the edge of the reach and beyond it.
 #[test]
-fn from_task_equals_its_reference_bit_for_bit() {
+fn from_task_equals_its_reference() {
     let mut rng = ChaCha8Rng::seed_from_u64(0x15_0007);
     let (mut same, mut errors, mut close) = (0, 0, 0);
     for (name, m) in dynamic_models() {
@@ -557,7 +618,7 @@ fn from_task_equals_its_reference_bit_for_bit() {
         .unwrap();
         let reach = m.l1() + m.l2();
         for mode in WorkingMode::all() {
-            let mut states: Vec<TaskState> = Vec::new();
+            let mut states: Vec<(TaskState, f64)> = Vec::new();
             for near in [
                 Near::Anywhere,
                 Near::SerialSingularity,
@@ -565,32 +626,40 @@ fn from_task_equals_its_reference_bit_for_bit() {
             ] {
                 for (state, serial, _) in random_states(&m, mode, near, &mut rng, 12) {
                     close += usize::from(serial < 1e-3);
-                    states.push(state);
+                    states.push((state, serial));
                 }
             }
             for iz in 0..=60 {
                 let z = reach * (0.2 + iz as f64 / 60.0);
-                states.push(TaskState {
+                let state = TaskState {
                     x: Vector3::new(z, 0.2, -0.3),
                     x_dot: Vector3::new(0.1, -0.4, 0.3),
                     x_ddot: Vector3::zeros(),
                     mode,
-                });
+                };
+                states.push((state, serial_measure(&m, &state)));
             }
-            for s in &states {
+            for (s, serial) in &states {
                 let fast = KinematicState::from_task(&m, &s.x, &s.x_dot, mode);
                 let reference = KinematicState::from_task_reference(&m, &s.x, &s.x_dot, mode);
                 let before = work;
                 let updated = work.update_from_task(&m, &s.x, &s.x_dot, mode);
                 match (fast, reference) {
                     (Ok(f), Ok(r)) => {
-                        let bits = state_bits(&r);
-                        assert_eq!(state_bits(&f), bits, "{name}, {mode} at {:?}", s.x);
-                        assert_eq!(state_bits(&work), bits, "{name}, {mode} at {:?}", s.x);
+                        assert_eq!(state_bits(&work), state_bits(&f), "{name}, {mode}");
+                        assert_eq!(solution_bits(&f), solution_bits(&r), "{name}, {mode}");
                         assert!(updated.is_ok());
                         assert_eq!(f.joints(), r.joints(), "{name}, {mode} at {:?}", s.x);
                         assert_eq!(work.joints(), r.joints());
-                        assert_eq!(f, r);
+                        let tol = 1e-13 / serial.min(1.0);
+                        for ((what, a), (_, b)) in maps(&f).iter().zip(&maps(&r)) {
+                            let e = rel(&entries(a), &entries(b));
+                            assert!(
+                                e <= tol,
+                                "{name}, {mode} at {:?}: {what} differs by {e:.3e} (serial {serial:.3e})",
+                                s.x
+                            );
+                        }
                         same += 1;
                     }
                     (Err(f), Err(r)) => {

@@ -263,8 +263,11 @@ impl KinematicState {
     /// and the maps computed from those, in place; the joint angles, the same as
     /// [`crate::kinematics::inverse::inverse_kinematics_mode`]'s, are formed only by
     /// [`KinematicState::joints`]. At the edge of a leg's reach, and when a leg's elbow sine is
-    /// below 1e-6, the state is that of [`KinematicState::from_task_reference`], with its
-    /// errors. Equal to [`KinematicState::from_task_reference`] bit for bit.
+    /// below 1e-6, the state is that of [`KinematicState::from_task_reference`]'s route, with
+    /// its errors. Equal to [`KinematicState::from_task_reference`] in the pose, the cosines
+    /// and sines, the joint angles and the errors bit for bit, and in every map to round-off:
+    /// the legs' maps are formed for the three legs at once, on the structure of the
+    /// platform's maps and with reciprocals, which moves the last bits.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
@@ -521,8 +524,9 @@ fn sin_difference(st: f64, ct: f64, sp: f64, cp: f64) -> f64 {
     sp * ct - cp * st
 }
 
-/// How the maps of a state are assembled: in place ([`KinematicState::with_maps`]) or from
-/// their parts ([`compute`], the reference). Both give the same bits.
+/// How the maps of a state are assembled: in place ([`KinematicState::with_maps`], the legs
+/// by [`LegLanes`] and [`LinkLanes`]) or from their parts ([`compute`], the reference, the
+/// legs by [`LegMaps::new`]). Both agree to round-off.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Assembly {
     InPlace,
@@ -929,11 +933,301 @@ fn platform_body(
     }
 }
 
+/// Three numbers, one per leg (lane i for leg i).
+type Lanes = Vector3<f64>;
+
+/// Lane i of three lanes: leg i's vector.
+#[inline(always)]
+fn lane_vector(v: &[Lanes; 3], i: usize) -> Vector3<f64> {
+    Vector3::new(v[0][i], v[1][i], v[2][i])
+}
+
+/// The maps of [`LegMaps::fast`] (V4, V5, A4, A5) computed for the three legs at once, leg i
+/// in lane i of each number: the same arithmetic, number by number, in the layout the state
+/// keeps J_θ, J_φ and A (by columns, a column holding the three legs).
+struct LegLanes {
+    /// J_S columns 1 and 2, by component (V4), and the second-order terms S₂ (A4).
+    js: [[Lanes; 3]; 2],
+    s2: [Lanes; 3],
+    /// Columns of A, the diagonal of B, columns of J_θ and J_φ (V5).
+    a: [Lanes; 3],
+    b: Lanes,
+    jt: [Lanes; 3],
+    jp: [Lanes; 3],
+    /// θ̇, φ̇ (rad/s) and θ₂, φ₂ (rad/s²) (A5).
+    td: Lanes,
+    pd: Lanes,
+    t2: Lanes,
+    p2: Lanes,
+    /// e(θ), e′(θ), e(φ), e′(φ) by component and the two first components of a.
+    e_theta: [Lanes; 3],
+    de_theta: [Lanes; 3],
+    e_phi: [Lanes; 3],
+    de_phi: [Lanes; 3],
+    axis: [Lanes; 2],
+}
+
+/// A 3×3 map of every leg at once: entry (r, k) holds the lanes of entry (r, k) of the three
+/// legs' matrices.
+type LaneMatrix = [[Lanes; 3]; 3];
+
+/// Lane i of every entry of a lane matrix: leg i's matrix.
+#[inline(always)]
+fn lane_matrix(m: &LaneMatrix, i: usize) -> Matrix3<f64> {
+    Matrix3::new(
+        m[0][0][i], m[0][1][i], m[0][2][i], m[1][0][i], m[1][1][i], m[1][2][i], m[2][0][i],
+        m[2][1][i], m[2][2][i],
+    )
+}
+
+/// The maps of the links of the three legs (V6, A6) of [`LegMaps::lower`] and
+/// [`LegMaps::upper`], leg i in lane i: the same arithmetic, number by number, except that
+/// the angular-velocity maps, whose axis a_i has a zero z, get exact zeros in their third
+/// rows.
+struct LinkLanes {
+    /// Lower and upper links: J_v and J̇ẋ of the centre of mass.
+    lower_v: LaneMatrix,
+    lower_a: [Lanes; 3],
+    upper_v: LaneMatrix,
+    upper_a: [Lanes; 3],
+    /// J_ω rows 0 and 1 (row 2 is zero) and J̇ẋ of ω by its two first components.
+    lower_w: [[Lanes; 3]; 2],
+    upper_w: [[Lanes; 3]; 2],
+    lower_w2: [Lanes; 2],
+    upper_w2: [Lanes; 2],
+}
+
+impl LinkLanes {
+    /// The links' maps of the legs `m`, centres of mass at d1 from B_i and d2 from the elbow
+    /// (m), l1 (m) the lower link's length.
+    #[inline(always)]
+    fn new(m: &LegLanes, l1: f64, d1: f64, d2: f64) -> LinkLanes {
+        let (jt, jp, axis) = (&m.jt, &m.jp, &m.axis);
+        let (de_theta, de_phi) = (&m.de_theta, &m.de_phi);
+        let td2 = m.td.component_mul(&m.td);
+        let pd2 = m.pd.component_mul(&m.pd);
+        let (jt_d1, jt_l1, jp_d2) = (
+            [jt[0] * d1, jt[1] * d1, jt[2] * d1],
+            [jt[0] * l1, jt[1] * l1, jt[2] * l1],
+            [jp[0] * d2, jp[1] * d2, jp[2] * d2],
+        );
+        let lv = |r: usize, c: usize| de_theta[r].component_mul(&jt_d1[c]);
+        let uv = |r: usize, c: usize| {
+            de_theta[r].component_mul(&jt_l1[c]) + de_phi[r].component_mul(&jp_d2[c])
+        };
+        let la = |r: usize| de_theta[r].component_mul(&m.t2) - m.e_theta[r].component_mul(&td2);
+        let ua = |r: usize| de_phi[r].component_mul(&m.p2) - m.e_phi[r].component_mul(&pd2);
+        let lower_acc = [la(0), la(1), la(2)];
+        let upper_acc = [ua(0), ua(1), ua(2)];
+        let w = |r: usize, j: &[Lanes; 3]| {
+            [
+                axis[r].component_mul(&j[0]),
+                axis[r].component_mul(&j[1]),
+                axis[r].component_mul(&j[2]),
+            ]
+        };
+        LinkLanes {
+            lower_v: [
+                [lv(0, 0), lv(0, 1), lv(0, 2)],
+                [lv(1, 0), lv(1, 1), lv(1, 2)],
+                [lv(2, 0), lv(2, 1), lv(2, 2)],
+            ],
+            lower_a: [lower_acc[0] * d1, lower_acc[1] * d1, lower_acc[2] * d1],
+            upper_v: [
+                [uv(0, 0), uv(0, 1), uv(0, 2)],
+                [uv(1, 0), uv(1, 1), uv(1, 2)],
+                [uv(2, 0), uv(2, 1), uv(2, 2)],
+            ],
+            upper_a: [
+                lower_acc[0] * l1 + upper_acc[0] * d2,
+                lower_acc[1] * l1 + upper_acc[1] * d2,
+                lower_acc[2] * l1 + upper_acc[2] * d2,
+            ],
+            lower_w: [w(0, jt), w(1, jt)],
+            upper_w: [w(0, jp), w(1, jp)],
+            lower_w2: [axis[0].component_mul(&m.t2), axis[1].component_mul(&m.t2)],
+            upper_w2: [axis[0].component_mul(&m.p2), axis[1].component_mul(&m.p2)],
+        }
+    }
+
+    /// An angular-velocity map of leg i from its J_ω rows 0 and 1 and J̇ẋ components.
+    #[inline(always)]
+    fn omega(w: &[[Lanes; 3]; 2], w2: &[Lanes; 2], i: usize) -> TaskMap {
+        TaskMap {
+            j: Matrix3::new(
+                w[0][0][i], w[0][1][i], w[0][2][i], w[1][0][i], w[1][1][i], w[1][2][i], 0.0, 0.0,
+                0.0,
+            ),
+            jdot_xdot: Vector3::new(w2[0][i], w2[1][i], 0.0),
+        }
+    }
+
+    /// The lower link of leg i.
+    #[inline(always)]
+    fn lower(&self, i: usize) -> BodyMaps {
+        BodyMaps {
+            v: TaskMap {
+                j: lane_matrix(&self.lower_v, i),
+                jdot_xdot: lane_vector(&self.lower_a, i),
+            },
+            omega: LinkLanes::omega(&self.lower_w, &self.lower_w2, i),
+        }
+    }
+
+    /// The upper link of leg i.
+    #[inline(always)]
+    fn upper(&self, i: usize) -> BodyMaps {
+        BodyMaps {
+            v: TaskMap {
+                j: lane_matrix(&self.upper_v, i),
+                jdot_xdot: lane_vector(&self.upper_a, i),
+            },
+            omega: LinkLanes::omega(&self.upper_w, &self.upper_w2, i),
+        }
+    }
+}
+
+impl LegLanes {
+    /// The legs' maps at the joints' cosines and sines `cs`, given 1/l2 (1/m), the
+    /// platform's J_O7, J_ω and second-order terms, the sphere-centre offsets from O7 (m,
+    /// base frame) and ẋ.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn new(
+        cs: &JointCosSin,
+        model: &Model,
+        inv_l2: f64,
+        j_o7: &Matrix3<f64>,
+        j_omega: &Matrix3<f64>,
+        spheres: &[Vector3<f64>; 3],
+        pl: &PlatformSecondOrder,
+        x_dot: &Vector3<f64>,
+    ) -> LegLanes {
+        debug_assert!(
+            j_o7.column(0).into_owned() == Vector3::z()
+                && j_o7[(2, 1)] == 0.0
+                && j_o7[(2, 2)] == 0.0
+                && j_omega.column(0).iter().all(|&x| x == 0.0)
+                && pl.o72.z == 0.0
+        );
+        let (l1, l2) = (model.l1(), model.l2());
+        let ux = Lanes::from_fn(|i, _| LEG_DIRECTIONS[i].0);
+        let uy = Lanes::from_fn(|i, _| LEG_DIRECTIONS[i].1);
+        let (ct, st) = (Lanes::from(cs.cos_theta), Lanes::from(cs.sin_theta));
+        let (cp, sp) = (Lanes::from(cs.cos_phi), Lanes::from(cs.sin_phi));
+        // e(β) = (cos β u, −sin β), e′(β) = (−sin β u, −cos β), a = (−u_y, u_x, 0).
+        let e_theta = [ct.component_mul(&ux), ct.component_mul(&uy), -st];
+        let de_theta = [(-st).component_mul(&ux), (-st).component_mul(&uy), -ct];
+        let e_phi = [cp.component_mul(&ux), cp.component_mul(&uy), -sp];
+        let de_phi = [(-sp).component_mul(&ux), (-sp).component_mul(&uy), -cp];
+        let axis = [-uy, ux];
+        let sin_pt = sp.component_mul(&ct) - cp.component_mul(&st);
+        let cos_pt = cp.component_mul(&ct) + sp.component_mul(&st);
+        let q = [
+            Lanes::new(spheres[0].x, spheres[1].x, spheres[2].x),
+            Lanes::new(spheres[0].y, spheres[1].y, spheres[2].y),
+            Lanes::new(spheres[0].z, spheres[1].z, spheres[2].z),
+        ];
+        // ω_k × q, lane by lane.
+        let cross = |w: &Vector3<f64>| {
+            [
+                q[2] * w.y - q[1] * w.z,
+                q[0] * w.z - q[2] * w.x,
+                q[1] * w.x - q[0] * w.y,
+            ]
+        };
+        let dot = |a: &[Lanes; 3], b: &[Lanes; 3]| {
+            a[0].component_mul(&b[0]) + a[1].component_mul(&b[1]) + a[2].component_mul(&b[2])
+        };
+        // (V4): columns 1 and 2 of J_S = J_O7 − [q]× J_ω.
+        let column = |k: usize| {
+            let c = cross(&j_omega.column(k).into_owned());
+            [
+                c[0].add_scalar(j_o7[(0, k)]),
+                c[1].add_scalar(j_o7[(1, k)]),
+                c[2],
+            ]
+        };
+        let js = [column(1), column(2)];
+        // (V5).
+        let a = [e_phi[2], dot(&e_phi, &js[0]), dot(&e_phi, &js[1])];
+        let b = sin_pt * l1;
+        let inv_b = Lanes::new(1.0 / b.x, 1.0 / b.y, 1.0 / b.z);
+        let k = cos_pt * l1;
+        let jt = [
+            a[0].component_mul(&inv_b),
+            a[1].component_mul(&inv_b),
+            a[2].component_mul(&inv_b),
+        ];
+        let dp = [de_phi[2], dot(&de_phi, &js[0]), dot(&de_phi, &js[1])];
+        let jp_c = |c: usize| (dp[c] - jt[c].component_mul(&k)) * inv_l2;
+        let jp = [jp_c(0), jp_c(1), jp_c(2)];
+        // (A4) with the zero z of O7's second-order term.
+        let (o, al) = (&pl.omega, &pl.alpha2);
+        let aq = cross(al);
+        let wq = cross(o);
+        let wwq = [
+            wq[2] * o.y - wq[1] * o.z,
+            wq[0] * o.z - wq[2] * o.x,
+            wq[1] * o.x - wq[0] * o.y,
+        ];
+        let s2 = [
+            (aq[0].add_scalar(pl.o72.x)) + wwq[0],
+            (aq[1].add_scalar(pl.o72.y)) + wwq[1],
+            aq[2] + wwq[2],
+        ];
+        // (A5).
+        let rate = |j: &[Lanes; 3]| j[0] * x_dot.x + j[1] * x_dot.y + j[2] * x_dot.z;
+        let (td, pd) = (rate(&jt), rate(&jp));
+        let td2 = td.component_mul(&td);
+        let pd2 = pd.component_mul(&pd);
+        let t2 = (dot(&e_phi, &s2) + k.component_mul(&td2) + pd2 * l2).component_mul(&inv_b);
+        let p2 = (dot(&de_phi, &s2) - k.component_mul(&t2) - b.component_mul(&td2)) * inv_l2;
+        LegLanes {
+            js,
+            s2,
+            a,
+            b,
+            jt,
+            jp,
+            td,
+            pd,
+            t2,
+            p2,
+            e_theta,
+            de_theta,
+            e_phi,
+            de_phi,
+            axis,
+        }
+    }
+
+    /// The sphere centre's map of leg i.
+    #[inline(always)]
+    fn sphere(&self, i: usize) -> TaskMap {
+        TaskMap {
+            j: Matrix3::new(
+                0.0,
+                self.js[0][0][i],
+                self.js[1][0][i],
+                0.0,
+                self.js[0][1][i],
+                self.js[1][1][i],
+                1.0,
+                self.js[0][2][i],
+                self.js[1][2][i],
+            ),
+            jdot_xdot: lane_vector(&self.s2, i),
+        }
+    }
+}
+
 impl KinematicState {
     /// The state of a pose, its joints (`angles` and `cos_sin`, whose leg trigonometry is
-    /// formed here) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself. The
-    /// caller has checked that no leg is singular. The same arithmetic as [`compute`], so
-    /// the same bits. Not inlined: returned from a call, the state is written straight into
+    /// formed here) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself, the
+    /// legs' and links' maps for the three legs at once ([`LegLanes`], [`LinkLanes`]). The
+    /// caller has checked that no leg is singular. The maps of [`compute`] to round-off.
+    /// Not inlined: returned from a call, the state is written straight into
     /// the caller's destination (the `Ok` of a `Result`, or `*self`); built inline it would
     /// be assembled aside and copied there.
     #[inline(never)]
@@ -944,38 +1238,30 @@ impl KinematicState {
         cos_sin: JointCosSin,
         x_dot: &Vector3<f64>,
     ) -> KinematicState {
-        let legs = &cos_sin.leg_trig();
-        let (l1, l2, p) = (model.l1(), model.l2(), model.p());
+        let p = model.p();
+        let frame = PlatformFrame::new(model, &pose);
+        let (j_omega, j_dep, j_o7) = frame.jacobians(p);
+        let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
+        let inv_l2 = 1.0 / model.l2();
         let (d1, d2) = (
             model.lower_link().com_distance,
             model.upper_link().com_distance,
         );
-        let frame = PlatformFrame::new(model, &pose);
-        let (j_omega, j_dep, j_o7) = frame.jacobians(p);
-        let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
-        let inv_l2 = 1.0 / l2;
-        let leg = |i: usize| {
-            LegMaps::fast(
-                &legs[i],
-                l1,
-                l2,
-                inv_l2,
-                &j_o7,
-                &j_omega,
-                &frame.spheres[i],
-                &pl,
-                x_dot,
-            )
-        };
-        let m = [leg(0), leg(1), leg(2)];
+        let m = LegLanes::new(
+            &cos_sin,
+            model,
+            inv_l2,
+            &j_o7,
+            &j_omega,
+            &frame.spheres,
+            &pl,
+            x_dot,
+        );
         let omega = TaskMap {
             j: j_omega,
             jdot_xdot: pl.alpha2,
         };
-        let sphere = |i: usize| TaskMap {
-            j: m[i].j_s,
-            jdot_xdot: m[i].s2,
-        };
+        let links = LinkLanes::new(&m, model.l1(), d1, d2);
         KinematicState {
             pose,
             angles,
@@ -990,25 +1276,17 @@ impl KinematicState {
                 jdot_xdot: pl.o72,
             },
             omega,
-            spheres: [sphere(0), sphere(1), sphere(2)],
+            spheres: [m.sphere(0), m.sphere(1), m.sphere(2)],
             theta: TaskMap {
-                j: Matrix3::from_rows(&[m[0].jt, m[1].jt, m[2].jt]),
-                jdot_xdot: Vector3::new(m[0].t2, m[1].t2, m[2].t2),
+                j: Matrix3::from_columns(&m.jt),
+                jdot_xdot: m.t2,
             },
             phi: TaskMap {
-                j: Matrix3::from_rows(&[m[0].jp, m[1].jp, m[2].jp]),
-                jdot_xdot: Vector3::new(m[0].p2, m[1].p2, m[2].p2),
+                j: Matrix3::from_columns(&m.jp),
+                jdot_xdot: m.p2,
             },
-            lower: [
-                m[0].lower(&legs[0], d1),
-                m[1].lower(&legs[1], d1),
-                m[2].lower(&legs[2], d1),
-            ],
-            upper: [
-                m[0].upper(&legs[0], l1, d2),
-                m[1].upper(&legs[1], l1, d2),
-                m[2].upper(&legs[2], l1, d2),
-            ],
+            lower: [links.lower(0), links.lower(1), links.lower(2)],
+            upper: [links.upper(0), links.upper(1), links.upper(2)],
             // Called directly, not through a closure shared with the payload: such a closure
             // is not inlined.
             platform: platform_body(
@@ -1023,8 +1301,8 @@ impl KinematicState {
                 .payload()
                 .map(|b| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
             constraints: LegConstraints {
-                a: Matrix3::from_rows(&[m[0].a, m[1].a, m[2].a]),
-                b: Vector3::new(m[0].b, m[1].b, m[2].b),
+                a: Matrix3::from_columns(&m.a),
+                b: m.b,
             },
         }
     }

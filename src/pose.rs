@@ -174,7 +174,7 @@ impl Pose {
     #[inline]
     pub fn sphere_centres(&self) -> [Vector3<f64>; 3] {
         let q = self.sphere_offsets();
-        std::array::from_fn(|i| self.o7 + q[i])
+        [self.o7 + q[0], self.o7 + q[1], self.o7 + q[2]]
     }
 
     /// The offsets R·(p cos α_i, p sin α_i, 0) = p cos α_i·u + p sin α_i·v of the sphere

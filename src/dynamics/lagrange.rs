@@ -338,7 +338,12 @@ impl Trig {
             sz: tan_z * cz,
             cz,
             rot,
-            r: std::array::from_fn(|i| rot * model.platform_joint(i)),
+            // Written out: `array::from_fn` of the closure is not always inlined.
+            r: [
+                rot * model.platform_joint(0),
+                rot * model.platform_joint(1),
+                rot * model.platform_joint(2),
+            ],
         }
     }
 
@@ -507,7 +512,7 @@ fn rates(
     let e_dot_psi_dot = Vector3::new(0.0, -sx, cx) * (dx * dy)
         + (Vector3::new(0.0, -cx * cy, -sx * cy) * dx + Vector3::new(cy, sx * sy, -cx * sy) * dy)
             * dz;
-    let c: [Vector3<f64>; 3] = std::array::from_fn(|i| {
+    let c_leg = |i: usize| {
         let (cs, sn) = LEG_DIRECTIONS[i];
         let (ct, st, cp, sp) = (trig.ct[i], trig.st[i], trig.cp[i], trig.sp[i]);
         let td2 = rate.theta[i] * rate.theta[i];
@@ -516,7 +521,9 @@ fn rates(
         let leg = Vector3::new(-ct * cs, -ct * sn, st) * (l1 * td2)
             + Vector3::new(-cp * cs, -cp * sn, sp) * (l2 * pd2);
         leg - e_dot_psi_dot.cross(r) - omega.cross(&omega.cross(r))
-    });
+    };
+    // Written out: `array::from_fn` of the closure is not always inlined.
+    let c: [Vector3<f64>; 3] = [c_leg(0), c_leg(1), c_leg(2)];
 
     // Accelerations: a_i·Ö7 + (E ψ̈)·n_i = a_i·c_i.
     let b = Vector3::from_fn(|i, _| {

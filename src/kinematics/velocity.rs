@@ -933,6 +933,48 @@ fn platform_body(
     }
 }
 
+/// [`platform_body`] on the structure of the platform's maps (those of [`LegMaps::fast`]):
+/// J_P's first column is ẑ and its third row J_O7's zeros plus ω_k × q, P₂'s z has no
+/// O7 term, and q = R c is c_z w when c lies on w (SPEC §2.1). Equal to [`platform_body`]
+/// up to the signs of zeros.
+#[inline(always)]
+fn platform_body_fast(
+    frame: &PlatformFrame,
+    j_o7: &Matrix3<f64>,
+    j_omega: &Matrix3<f64>,
+    pl: &PlatformSecondOrder,
+    omega: &TaskMap,
+    c: Vector3<f64>,
+) -> BodyMaps {
+    let q = if c.x == 0.0 && c.y == 0.0 {
+        frame.w * c.z
+    } else {
+        frame.u * c.x + frame.v * c.y + frame.w * c.z
+    };
+    let c1 = j_omega.column(1).cross(&q);
+    let c2 = j_omega.column(2).cross(&q);
+    let (o, al) = (&pl.omega, &pl.alpha2);
+    let aq = al.cross(&q);
+    let wwq = o.cross(&o.cross(&q));
+    #[rustfmt::skip]
+    let j = Matrix3::new(
+        0.0, j_o7[(0, 1)] + c1.x, j_o7[(0, 2)] + c2.x,
+        0.0, j_o7[(1, 1)] + c1.y, j_o7[(1, 2)] + c2.y,
+        1.0, c1.z, c2.z,
+    );
+    BodyMaps {
+        v: TaskMap {
+            j,
+            jdot_xdot: Vector3::new(
+                pl.o72.x + aq.x + wwq.x,
+                pl.o72.y + aq.y + wwq.y,
+                aq.z + wwq.z,
+            ),
+        },
+        omega: *omega,
+    }
+}
+
 /// Three numbers, one per leg (lane i for leg i).
 type Lanes = Vector3<f64>;
 
@@ -1289,7 +1331,7 @@ impl KinematicState {
             upper: [links.upper(0), links.upper(1), links.upper(2)],
             // Called directly, not through a closure shared with the payload: such a closure
             // is not inlined.
-            platform: platform_body(
+            platform: platform_body_fast(
                 &frame,
                 &j_o7,
                 &j_omega,
@@ -1299,7 +1341,7 @@ impl KinematicState {
             ),
             payload: model
                 .payload()
-                .map(|b| platform_body(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
+                .map(|b| platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
             constraints: LegConstraints {
                 a: Matrix3::from_columns(&m.a),
                 b: m.b,

@@ -22,7 +22,7 @@
 
 use num_dual::Dual64;
 
-use crate::model::{Model, ALPHA};
+use crate::model::Model;
 use crate::pose::{rotation_xyz, Scalar};
 
 /// Index of θ_1 in q (θ_i is at `THETA + i`).
@@ -101,11 +101,24 @@ pub fn energy_rate_dual(
     kinetic.eps + potential.eps
 }
 
+/// `ALPHA[i].sin_cos()` of the legs' angles α_i, bit for bit (a test checks them): constants,
+/// so that no call to the sine is left to the optimiser to fold.
+const ALPHA_SIN_COS: [(f64, f64); 3] = [
+    (0.0, 1.0),
+    (
+        f64::from_bits(0x3feb_b67a_e858_4cab),
+        f64::from_bits(0xbfdf_ffff_ffff_fffc),
+    ),
+    (
+        f64::from_bits(0xbfeb_b67a_e858_4ca8),
+        f64::from_bits(0xbfe0_0000_0000_0004),
+    ),
+];
+
 fn kinetic<T: Scalar>(model: &Model, trig: &EnergyTrig<T>, q: &[T; 12], q_dot: &[T; 12]) -> T {
     let (l1, ll, ul) = (model.l1(), model.lower_link(), model.upper_link());
     let mut t = T::zero();
-    for (i, alpha) in ALPHA.iter().enumerate() {
-        let (sa, ca) = alpha.sin_cos();
+    for (i, &(sa, ca)) in ALPHA_SIN_COS.iter().enumerate() {
         let (st, ct) = trig.theta[i];
         let (sp, cp) = trig.phi[i];
         let (td, pd) = (q_dot[THETA + i], q_dot[PHI + i]);
@@ -175,4 +188,23 @@ fn potential<T: Scalar>(model: &Model, trig: &EnergyTrig<T>, q: &[T; 12]) -> T {
         v += z * (body.mass * g);
     }
     v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ALPHA;
+
+    /// The constant sines and cosines of the legs' angles are those `sin_cos` gives.
+    #[test]
+    fn the_legs_sines_and_cosines_are_those_of_sin_cos() {
+        for (i, &(s, c)) in ALPHA_SIN_COS.iter().enumerate() {
+            let (ws, wc) = std::hint::black_box(ALPHA[i]).sin_cos();
+            assert_eq!(
+                (s.to_bits(), c.to_bits()),
+                (ws.to_bits(), wc.to_bits()),
+                "leg {i}"
+            );
+        }
+    }
 }

@@ -1351,8 +1351,8 @@ impl KinematicState {
 }
 
 /// The first-order maps of the legs and the platform with their second-order terms (V1–V5,
-/// A1–A5): what every map of a [`KinematicState`] is built from, and what the virtual-work
-/// torques need. The caller has checked that no leg is singular.
+/// A1–A5) by the general leg maps ([`LegMaps::new`]): what every map of the reference route
+/// ([`compute`]) is built from. The caller has checked that no leg is singular.
 pub(crate) struct StateCore {
     /// J_ω, J of (O7x, O7y, ψz), J_O7 (V1–V3).
     pub(crate) j_omega: Matrix3<f64>,

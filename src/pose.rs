@@ -66,7 +66,9 @@ pub struct Pose {
     pub rotation: Matrix3<f64>,
     /// Platform radius p (m), kept to place the sphere centres.
     p: f64,
-    /// (sin ψx, cos ψx) and (sin ψy, cos ψy), as `sin_cos` gives them, for the velocity maps.
+    /// (sin ψx, cos ψx) and (sin ψy, cos ψy), for the velocity maps: as `sin_cos` gives them,
+    /// or, for a pose of forward kinematics ([`Pose::from_placement_parts`]), formed from R
+    /// (equal to them to a few ulps).
     sin_cos: [(f64, f64); 2],
 }
 
@@ -140,7 +142,8 @@ impl Pose {
     }
 
     /// (sin ψx, cos ψx) and (sin ψy, cos ψy): the bits of `psi_x.sin_cos()` and
-    /// `psi_y.sin_cos()`, computed once with the pose.
+    /// `psi_y.sin_cos()`, computed once with the pose (for a pose of
+    /// [`Pose::from_placement_parts`], those formed from R, equal to them to a few ulps).
     #[inline]
     pub(crate) fn psi_sin_cos(&self) -> [(f64, f64); 2] {
         self.sin_cos
@@ -161,6 +164,30 @@ impl Pose {
             rotation,
             p: model.p(),
             sin_cos: [psi_x.sin_cos(), psi_y.sin_cos()],
+        }
+    }
+
+    /// [`Pose::from_placement`] with the Euler angles and their sines and cosines formed by the
+    /// caller (forward kinematics, without the C library): O7 (m), the rotation R
+    /// (orthonormal, det +1), `psi` = (ψx, ψy, ψz) (rad, ψy ∈ [−90°, 90°]) and `sin_cos` =
+    /// ((sin ψx, cos ψx), (sin ψy, cos ψy)), all of R to within a few ulps of what
+    /// [`Pose::from_placement`] extracts.
+    #[inline]
+    pub(crate) fn from_placement_parts(
+        model: &Model,
+        o7: Vector3<f64>,
+        rotation: Matrix3<f64>,
+        psi: [f64; 3],
+        sin_cos: [(f64, f64); 2],
+    ) -> Pose {
+        Pose {
+            o7,
+            psi_x: psi[0],
+            psi_y: psi[1],
+            yaw: Yaw::Angle(psi[2]),
+            rotation,
+            p: model.p(),
+            sin_cos,
         }
     }
 

@@ -76,8 +76,16 @@ fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions, Ki
 /// (`forward_kinematics_reference`), on every call of this file (random geometries, folds,
 /// multiple roots, φ near ±180°): the same error, or the same number of modes in the same
 /// order with the same multiplicities, flags and working modes, and poses, angles and
-/// residuals equal to 1e-13 (absolute for angles, relative to L and L² for lengths and
-/// residuals).
+/// residuals equal to 1e-13 (absolute for angles, modulo 2π, relative to L and L² for lengths
+/// and residuals), divided by the reciprocal condition number σ_min/σ_max of the closure
+/// Jacobian (of the independent reference below, at the reference's angles) where it is
+/// below 1: the two routes stop Newton's method at different steps, and the rounding left in
+/// a root grows like the condition number (the Euler angles also divided by cos ψy, their
+/// conditioning as functions of R near gimbal lock). Modes whose first sort key O7z ties to that
+/// tolerance (symmetric θ, where the 120° symmetry maps modes onto modes of equal O7z) may
+/// come in either order within their tie: there each fast mode is matched with a distinct
+/// reference mode of the tie. A leg exactly stretched or folded (elbow sine zero to the
+/// tolerance, flagged serial-singular in both) may get either letter.
 fn check_against_kept_reference(
     model: &Model,
     theta: &[f64; 3],
@@ -94,27 +102,78 @@ fn check_against_kept_reference(
     };
     assert_eq!(fast.len(), reference.len(), "theta {theta:?}");
     let length = model.b().max(model.p()).max(model.l1()).max(model.l2());
-    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-13 * scale;
-    for (a, b) in fast.iter().zip(reference.iter()) {
-        let what = format!("theta {theta:?}: fast {a:?} vs reference {b:?}");
-        assert_eq!(a.multiplicity, b.multiplicity, "{what}");
-        assert_eq!(a.singular, b.singular, "{what}");
-        assert_eq!(a.mode, b.mode, "{what}");
-        assert_eq!(a.joints.mode, b.joints.mode, "{what}");
-        assert_eq!(a.joints.leg_singular, b.joints.leg_singular, "{what}");
-        assert_eq!(a.joints.theta, b.joints.theta, "{what}");
-        for i in 0..3 {
-            assert!(close(a.joints.phi[i], b.joints.phi[i], 1.0), "{what}");
-            assert!(close(a.pose.o7[i], b.pose.o7[i], length), "{what}");
-        }
-        assert!(close(a.pose.psi_x, b.pose.psi_x, 1.0), "{what}");
-        assert!(close(a.pose.psi_y, b.pose.psi_y, 1.0), "{what}");
-        assert!(close(a.pose.psi_z(), b.pose.psi_z(), 1.0), "{what}");
-        assert!(
-            (a.pose.rotation - b.pose.rotation).amax() <= 1e-13,
-            "{what}"
+    let legs = Legs::new(model, theta);
+    let rcond: Vec<f64> = reference
+        .iter()
+        .map(|b| {
+            let sv = legs.jac(&b.joints.phi).singular_values();
+            (sv.min() / sv.max()).min(1.0)
+        })
+        .collect();
+    // Whether fast mode `a` is reference mode `k` to the tolerance of `k`.
+    let same = |a: &FkSolution, k: usize| {
+        let (b, rc) = (&reference[k], rcond[k]);
+        let close = |x: f64, y: f64, scale: f64| (x - y).abs() <= 1e-13 * scale / rc;
+        let close_angle = |x: f64, y: f64| {
+            let d = (x - y).rem_euclid(2.0 * PI);
+            d.min(2.0 * PI - d) <= 1e-13 / rc
+        };
+        // The Euler angles are functions of R conditioned like 1/cos ψy (gimbal lock).
+        let close_euler = |x: f64, y: f64| {
+            let d = (x - y).rem_euclid(2.0 * PI);
+            d.min(2.0 * PI - d) <= 1e-13 / (rc * b.pose.psi_y.cos())
+        };
+        // A leg's letter where its elbow sine sin(φ_i − θ_i) is zero to the tolerance (a leg
+        // exactly stretched or folded, flagged serial-singular in both) is the sign of
+        // round-off: compared elsewhere.
+        // (`mode` is `None` when one is exactly zero.)
+        let zero = |i: usize| (b.joints.phi[i] - b.joints.theta[i]).sin().abs() <= 1e-13 / rc;
+        let letters_agree = (0..3).all(|i| zero(i) || a.joints.mode.0[i] == b.joints.mode.0[i])
+            && ((0..3).any(zero) || a.mode == b.mode);
+        a.multiplicity == b.multiplicity
+            && a.singular == b.singular
+            && letters_agree
+            && a.joints.leg_singular == b.joints.leg_singular
+            && a.joints.theta == b.joints.theta
+            && (0..3).all(|i| {
+                close_angle(a.joints.phi[i], b.joints.phi[i])
+                    && close(a.pose.o7[i], b.pose.o7[i], length)
+            })
+            && close_euler(a.pose.psi_x, b.pose.psi_x)
+            && close_euler(a.pose.psi_y, b.pose.psi_y)
+            && close_euler(a.pose.psi_z(), b.pose.psi_z())
+            && (a.pose.rotation - b.pose.rotation).amax() <= 1e-13 / rc
+            && close(a.residual, b.residual, length * length)
+    };
+    // Ties of O7z among the reference modes: [tie_start[k], tie_end[k]) holds mode k.
+    let n = reference.len();
+    let ties = |k: usize, m: usize| {
+        let tol = 1e-13 * length / rcond[k].min(rcond[m]);
+        (reference[k].pose.o7.z - reference[m].pose.o7.z).abs() <= tol
+    };
+    let mut used = vec![false; n];
+    for (k, a) in fast.iter().enumerate() {
+        let what = format!(
+            "theta {theta:?} (rcond {:e}): fast {a:?} vs reference {:?}",
+            rcond[k], reference[k]
         );
-        assert!(close(a.residual, b.residual, length * length), "{what}");
+        let mut lo = k;
+        while lo > 0 && ties(lo - 1, lo) {
+            lo -= 1;
+        }
+        let mut hi = k + 1;
+        while hi < n && ties(hi - 1, hi) {
+            hi += 1;
+        }
+        let found = if !used[k] && same(a, k) {
+            Some(k)
+        } else {
+            (lo..hi).find(|&m| !used[m] && same(a, m))
+        };
+        let Some(m) = found else {
+            panic!("{what}");
+        };
+        used[m] = true;
     }
 }
 

@@ -172,6 +172,11 @@ const CORANK_TOL: f64 = 1e-4;
 /// below this fraction of the largest singular value of the Jacobian.
 const CUSP_TOL: f64 = 1e-6;
 
+/// [`Legs::refine`] (fast path) stops once βKδ² of its last step is below this (rad): the
+/// root then lies within about 5e-18 rad of the refined point, below the rounding of its
+/// unit vectors (1.1e-16).
+const CONVERGED: f64 = 1e-17;
+
 /// Newton iterations allowed (they converge in 1–3 except next to a double root).
 const MAX_NEWTON: usize = 60;
 
@@ -384,8 +389,34 @@ impl DistanceEquations {
         })
     }
 
-    /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n.
+    /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n, written for
+    /// the pattern of T (rows (1, 0, 1), (1, 0, −1), (0, 2, 0)) and of G (G[1][2] = G[2][1] =
+    /// 0): the sums of [`DistanceEquations::half_angle_reference`] in the same order, with the
+    /// products by 0 left out and those by ±1, 2 (exact) written as such, so the values are
+    /// the same (up to the sign of an exact zero; a unit test compares them).
+    #[inline]
     fn half_angle(&self, q: usize) -> [[f64; 3]; 3] {
+        let g = &self.g[q];
+        let (g00, g01, g02) = (g[0][0], g[0][1], g[0][2]);
+        let (g10, g11, g20, g22) = (g[1][0], g[1][1], g[2][0], g[2][2]);
+        [
+            [
+                ((g00 + g01) + g10) + g11,
+                2.0 * g02,
+                ((g00 - g01) + g10) - g11,
+            ],
+            [2.0 * g20, 4.0 * g22, 2.0 * g20],
+            [
+                ((g00 + g01) - g10) - g11,
+                2.0 * g02,
+                ((g00 - g01) - g10) + g11,
+            ],
+        ]
+    }
+
+    /// [`DistanceEquations::half_angle`] by the general triple product (the reference).
+    #[cfg(test)]
+    fn half_angle_reference(&self, q: usize) -> [[f64; 3]; 3] {
         // Rows of T: coefficients of (1 + t²), (1 − t²), 2t over (1, t, t²).
         const T: [[f64; 3]; 3] = [[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]];
         let g = &self.g[q];
@@ -542,6 +573,9 @@ struct Legs<'a> {
     /// max_q Σ|G_q| (non-dimensional): the scale of the distance equations and of their
     /// derivatives ([`Legs::kantorovich`]).
     g_size: f64,
+    /// [`Path::Fast`]: [`Legs::refine`] stops after a step that leaves the root closer than
+    /// [`CONVERGED`] allows; [`Path::Reference`]: it runs to its plain stopping tests.
+    path: Path,
 }
 
 impl<'a> Legs<'a> {
@@ -563,6 +597,7 @@ impl<'a> Legs<'a> {
             elbow,
             accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
             g_size,
+            path: Path::Fast,
         }
     }
 
@@ -632,9 +667,28 @@ impl<'a> Legs<'a> {
                 j: [j11, j12, j22, j23, j33, j31],
                 det,
                 step,
+                gated: false,
             });
             if step <= 1e-15 {
                 return last;
+            }
+            if self.path == Path::Fast {
+                // The step just taken proves its own convergence (Newton–Kantorovich at the
+                // point it started from, [`Legs::gate`]): with β = ‖J⁻¹‖∞ (the rows of adj J
+                // over |det J|) and K = 4 max_q Σ|G_q|, the root lies within βKδ²/2 (to first
+                // order in h = βKδ) of the new point. Below [`CONVERGED`] another step would
+                // only move it by its rounding. Only at a root that the gate proves (a
+                // well-conditioned one): elsewhere the refinement is the reference's.
+                let row0 = (j22 * j33).abs() + (j12 * j33).abs() + (j12 * j23).abs();
+                let row1 = (j23 * j31).abs() + (j11 * j33).abs() + (j11 * j23).abs();
+                let row2 = (j22 * j31).abs() + (j12 * j31).abs() + (j11 * j22).abs();
+                let beta = row0.max(row1).max(row2) / det.abs();
+                if let Some(l) = last.as_mut() {
+                    if beta * 4.0 * self.g_size * step * step <= CONVERGED && self.gate(l) {
+                        l.gated = true;
+                        return last;
+                    }
+                }
             }
         }
         last
@@ -650,6 +704,8 @@ struct LastStep {
     j: [f64; 6],
     det: f64,
     step: f64,
+    /// Whether [`Legs::refine`] already found that [`Legs::gate`] passes on this step.
+    gated: bool,
 }
 
 /// The gate ([`Legs::gate`]) proves a root only when its Kantorovich quantity at x_k is below
@@ -1106,7 +1162,7 @@ impl Found {
         let mut full_tests = 0;
         for m in 0..n {
             self.multiplicity[m] = 1;
-            if gated && self.last[m].is_some_and(|last| legs.gate(&last)) {
+            if gated && self.last[m].is_some_and(|last| last.gated || legs.gate(&last)) {
                 self.singular[m] = false;
                 continue;
             }
@@ -1231,10 +1287,14 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
     solve(model, theta, true, Path::Fast, &mut 0)
 }
 
-/// [`forward_kinematics`] with the kept reference output stage: the upper-link angles φ_i by
-/// the C library's `atan2` instead of [`unit_angle`]. Everything else is shared, so the modes,
-/// their order, counts, flags, multiplicities, poses and residuals are the same bits, and φ
-/// agrees to within 2ε|φ| (the tests compare the two). Not part of the stable interface.
+/// [`forward_kinematics`] with the kept reference refinement and output stage: Newton's
+/// method runs to its plain stopping tests (no stop on the proof of its last step, see
+/// [`CONVERGED`]), the upper-link angles φ_i are the C library's `atan2` instead of
+/// [`unit_angle`], and the pose is [`Pose::from_placement`] (atan2, asin, sin_cos) instead of
+/// [`pose_of_placement`]. Everything else is shared. The modes, counts, flags and
+/// multiplicities are the same, poses, angles and residuals agree to 1e-13 divided by the
+/// conditioning of the root (the tests compare the two; modes whose O7z ties, as for
+/// symmetric θ, may come in either order within the tie). Not part of the stable interface.
 #[doc(hidden)]
 pub fn forward_kinematics_reference(
     model: &Model,
@@ -1243,12 +1303,14 @@ pub fn forward_kinematics_reference(
     solve(model, theta, true, Path::Reference, &mut 0)
 }
 
-/// Which implementation of the output stage [`solve`] uses.
+/// Which implementation of the refinement and of the output stage [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Path {
-    /// φ_i by [`unit_angle`].
+    /// Newton stopped on the proof of its last step, φ_i by [`unit_angle`], the pose by
+    /// [`pose_of_placement`].
     Fast,
-    /// φ_i by `atan2` (the kept reference).
+    /// Newton to its plain stopping tests, φ_i by `atan2`, the pose by
+    /// [`Pose::from_placement`] (the kept reference).
     Reference,
 }
 
@@ -1281,7 +1343,10 @@ fn solve(
             return Err(KinematicsError::NotFinite { name, value });
         }
     }
-    let legs = Legs::new(model, theta);
+    let legs = Legs {
+        path,
+        ..Legs::new(model, theta)
+    };
     let res = legs.eq.polynomial();
     let mut found = Found {
         cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
@@ -1385,8 +1450,12 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
         } else {
             JointConfiguration::from_angles(*theta, phi)
         };
+        let pose = match path {
+            Path::Fast => pose_of_placement(model, o7, rotation),
+            Path::Reference => Pose::from_placement(model, o7, rotation),
+        };
         FkSolution {
-            pose: Pose::from_placement(model, o7, rotation),
+            pose,
             joints,
             residual: found.residual[m],
             mode: WorkingMode::of_elbow_sines(sines),
@@ -1432,6 +1501,43 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
         }
     }
     FkSolutions { items, len: n }
+}
+
+/// Below this cos²ψy (ψy within 0.06° of ±90°, near gimbal lock), [`pose_of_placement`]
+/// leaves the pose to [`Pose::from_placement`].
+const GIMBAL_COS2: f64 = 1e-6;
+
+/// [`Pose::from_placement`] without the C library's atan2 and sin_cos: with R = X(ψx)·Y(ψy)·Z(ψz),
+/// sin ψy = r02 and ψy = asin r02 as there; cos ψy = √((1 − r02)(1 + r02)); ψx and ψz by
+/// [`unit_angle`] of (r22, −r12) and (r00, −r01) (within 2ε|ψ| of atan2: only their ratios
+/// matter; atan2 itself within 1e-12 rad of ±π, where it is not wrapped); (sin ψx, cos ψx) = (−r12, r22)/√(r12² + r22²). Each within a few ulps of
+/// [`Pose::from_placement`], which decides within [`GIMBAL_COS2`] of gimbal lock.
+#[inline]
+fn pose_of_placement(model: &Model, o7: Vector3<f64>, rotation: Matrix3<f64>) -> Pose {
+    let r = &rotation;
+    let (r02, r12, r22) = (r[(0, 2)], r[(1, 2)], r[(2, 2)]);
+    let n2 = r12 * r12 + r22 * r22;
+    // (A NaN placement goes there too.)
+    if n2.is_nan() || n2 < GIMBAL_COS2 {
+        return Pose::from_placement(model, o7, rotation);
+    }
+    let sy = r02.clamp(-1.0, 1.0);
+    let psi_y = sy.asin();
+    let cy = ((1.0 - sy) * (1.0 + sy)).sqrt();
+    let n = n2.sqrt();
+    let sin_cos = [(-r12 / n, r22 / n), (sy, cy)];
+    // Within ~1e-12 rad of ±π the extraction it replaces (atan2, not wrapped) decides, so
+    // that a last-bit difference cannot move ψ across the branch cut.
+    let angle = |c: f64, s: f64| {
+        if c < 0.0 && s.abs() < NEAR_PI_RATIO * -c {
+            s.atan2(c)
+        } else {
+            unit_angle([c, s])
+        }
+    };
+    let psi_x = angle(r22, -r12);
+    let psi_z = angle(r[(0, 0)], -r[(0, 1)]);
+    Pose::from_placement_parts(model, o7, rotation, [psi_x, psi_y, psi_z], sin_cos)
 }
 
 /// atan(√u)/√u = 1 + u·Σ_j `ATAN_COEFFS[j]` u^j on u ∈ [0, (√2 − 1)²] (Chebyshev
@@ -1742,6 +1848,9 @@ mod tests {
             for _ in 0..8 {
                 let cs: [[f64; 2]; 3] = std::array::from_fn(|_| angle(&mut rng));
                 assert_eq!(legs.eq.residuals(&cs), legs.eq.residuals_reference(&cs));
+                for q in 0..3 {
+                    assert_eq!(legs.eq.half_angle(q), legs.eq.half_angle_reference(q));
+                }
                 for (q, &(i, k)) in PAIRS.iter().enumerate() {
                     let (vi, vk) = (v3(cs[i]), v3(cs[k]));
                     let (di, dk) = (dv3(cs[i]), dv3(cs[k]));

@@ -333,11 +333,13 @@ fn mul_padded(x: &[f64; 9], y: &[f64; 9], m: usize) -> [f64; 9] {
     }
 }
 
-/// x·q for a quadratic q, x padded to 9 coefficients (degree ≤ 6 on input).
-#[inline]
-fn mul_quadratic(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
+/// x·q for a quadratic q, x padded to 9 coefficients of which the first `N` (at most 7) may
+/// be non-zero: the sums of the product with all 7 leading coefficients of x, without the
+/// products by its zero padding (the same values; a unit test compares them).
+#[inline(always)]
+fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
     let mut out = [0.0; 9];
-    for i in 0..7 {
+    for i in 0..N {
         out[i] += x[i] * q[0];
         out[i + 1] += x[i] * q[1];
         out[i + 2] += x[i] * q[2];
@@ -494,21 +496,24 @@ impl DistanceEquations {
             p4[k] += -4.0 * acb2[k] + 2.0 * ac2[k];
         }
         pw[4] = p4;
-        // a^i c^j for i + j = 4 − m, padded to degree 8: acp[i][j].
+        // a^i c^j for i + j = 4 − m, padded to degree 8: acp[i][j] = acp[i][j − 1]·c
+        // (j > 0) or acp[i − 1][0]·a, whose factor has 2(i + j) − 1 coefficients.
         let mut acp = [[[0.0; 9]; 5]; 5];
         acp[0][0][0] = 1.0;
-        for i in 0..5 {
-            for j in 0..5 - i {
-                if i + j == 0 {
-                    continue;
-                }
-                acp[i][j] = if j > 0 {
-                    mul_quadratic(&acp[i][j - 1], &c)
-                } else {
-                    mul_quadratic(&acp[i - 1][j], &a)
-                };
-            }
-        }
+        acp[0][1] = mul_quadratic::<1>(&acp[0][0], &c);
+        acp[0][2] = mul_quadratic::<3>(&acp[0][1], &c);
+        acp[0][3] = mul_quadratic::<5>(&acp[0][2], &c);
+        acp[0][4] = mul_quadratic::<7>(&acp[0][3], &c);
+        acp[1][0] = mul_quadratic::<1>(&acp[0][0], &a);
+        acp[1][1] = mul_quadratic::<3>(&acp[1][0], &c);
+        acp[1][2] = mul_quadratic::<5>(&acp[1][1], &c);
+        acp[1][3] = mul_quadratic::<7>(&acp[1][2], &c);
+        acp[2][0] = mul_quadratic::<3>(&acp[1][0], &a);
+        acp[2][1] = mul_quadratic::<5>(&acp[2][0], &c);
+        acp[2][2] = mul_quadratic::<7>(&acp[2][1], &c);
+        acp[3][0] = mul_quadratic::<5>(&acp[2][0], &a);
+        acp[3][1] = mul_quadratic::<7>(&acp[3][0], &c);
+        acp[4][0] = mul_quadratic::<7>(&acp[3][0], &a);
         // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
         // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
         let mut res = [0.0; 17];
@@ -579,7 +584,7 @@ struct Legs<'a> {
 }
 
 impl<'a> Legs<'a> {
-    fn new(model: &'a Model, theta: &[f64; 3]) -> Legs<'a> {
+    fn new(model: &'a Model, theta: &[f64; 3], path: Path) -> Legs<'a> {
         let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
         let elbow = std::array::from_fn(|i| {
             let [c, s] = cs_theta[i];
@@ -597,7 +602,7 @@ impl<'a> Legs<'a> {
             elbow,
             accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
             g_size,
-            path: Path::Fast,
+            path,
         }
     }
 
@@ -889,6 +894,9 @@ impl Legs<'_> {
 /// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
 struct Found {
     cs: [[[f64; 2]; 3]; MAX_ASSEMBLY_MODES],
+    /// The base-frame sphere centres of each `cs` ([`Legs::sphere_centres`], m), kept from the
+    /// residual test for the output stage.
+    centres: [[Vector3<f64>; 3]; MAX_ASSEMBLY_MODES],
     residual: [f64; MAX_ASSEMBLY_MODES],
     /// Set by [`Found::certify`].
     multiplicity: [usize; MAX_ASSEMBLY_MODES],
@@ -912,7 +920,8 @@ impl Found {
     }
 
     fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3], last: Option<LastStep>) -> Outcome {
-        let residual = legs.residual(&legs.sphere_centres(&cs));
+        let centres = legs.sphere_centres(&cs);
+        let residual = legs.residual(&centres);
         if residual.is_nan() || residual > legs.accept {
             return Outcome::Rejected;
         }
@@ -924,6 +933,7 @@ impl Found {
             if same {
                 if residual < self.residual[m] {
                     self.cs[m] = cs;
+                    self.centres[m] = centres;
                     self.residual[m] = residual;
                     self.last[m] = last;
                 }
@@ -932,6 +942,7 @@ impl Found {
         }
         if self.len < MAX_ASSEMBLY_MODES {
             self.cs[self.len] = cs;
+            self.centres[self.len] = centres;
             self.residual[self.len] = residual;
             self.last[self.len] = last;
             self.len += 1;
@@ -942,6 +953,7 @@ impl Found {
             // 16 with the smallest residuals.
             if residual < self.residual[worst] {
                 self.cs[worst] = cs;
+                self.centres[worst] = centres;
                 self.residual[worst] = residual;
                 self.last[worst] = last;
             }
@@ -1200,6 +1212,7 @@ impl Found {
         }
         let mut out = Found {
             cs: self.cs,
+            centres: self.centres,
             residual: self.residual,
             multiplicity: self.multiplicity,
             singular: self.singular,
@@ -1209,6 +1222,7 @@ impl Found {
         let push = |out: &mut Found, m: usize, multiplicity: usize, singular: bool| {
             let k = out.len;
             out.cs[k] = self.cs[m];
+            out.centres[k] = self.centres[m];
             out.residual[k] = self.residual[m];
             out.multiplicity[k] = multiplicity;
             out.singular[k] = singular;
@@ -1343,13 +1357,11 @@ fn solve(
             return Err(KinematicsError::NotFinite { name, value });
         }
     }
-    let legs = Legs {
-        path,
-        ..Legs::new(model, theta)
-    };
+    let legs = Legs::new(model, theta, path);
     let res = legs.eq.polynomial();
     let mut found = Found {
         cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
+        centres: [[Vector3::zeros(); 3]; MAX_ASSEMBLY_MODES],
         residual: [0.0; MAX_ASSEMBLY_MODES],
         multiplicity: [1; MAX_ASSEMBLY_MODES],
         singular: [false; MAX_ASSEMBLY_MODES],
@@ -1422,7 +1434,7 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
     let model = legs.model;
     let build = |m: usize| {
         let cs = &found.cs[m];
-        let s = legs.sphere_centres(cs);
+        let s = &found.centres[m];
         // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
         let o7 = (s[0] + s[1] + s[2]) / 3.0;
         let u = (s[0] - o7).normalize();
@@ -1687,7 +1699,7 @@ mod tests {
         let m = Model::default();
         let theta = [0.3, -0.7, 1.1];
         let l = characteristic_length(&m);
-        let legs = Legs::new(&m, &theta);
+        let legs = Legs::new(&m, &theta, Path::Fast);
         let eq = legs.eq;
         for phi in [[0.1, 2.0, -1.0], [3.0, -3.0, 0.5], [-1.2, 0.4, 2.9]] {
             let cs = phi.map(|p: f64| [p.cos(), p.sin()]);
@@ -1711,7 +1723,7 @@ mod tests {
     fn polynomial_equals_the_sylvester_resultants() {
         let m = Model::default();
         for theta in [[0.3, -0.7, 1.1], [-0.49, -0.57, -0.77], [1.5, 0.1, -2.0]] {
-            let eq = Legs::new(&m, &theta).eq;
+            let eq = Legs::new(&m, &theta, Path::Fast).eq;
             let res = eq.polynomial();
             let m12 = eq.half_angle(0);
             let m23 = eq.half_angle(1);
@@ -1834,7 +1846,7 @@ mod tests {
                 1 => theta[1] = theta[0],
                 _ => {}
             }
-            let legs = Legs::new(&model, &theta);
+            let legs = Legs::new(&model, &theta, Path::Fast);
             let g = &legs.eq.g;
             let axes = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
             let angle = |rng: &mut rand_chacha::ChaCha8Rng| {
@@ -1851,6 +1863,31 @@ mod tests {
                 for q in 0..3 {
                     assert_eq!(legs.eq.half_angle(q), legs.eq.half_angle_reference(q));
                 }
+                // x·q without the products by the padding of x against the full loop.
+                let quad = [cs[0][0], cs[1][1], -cs[2][0]];
+                let padded = |n: usize| -> [f64; 9] {
+                    std::array::from_fn(|i| {
+                        if i < n {
+                            g[i % 3][i / 3][(i + 1) % 3]
+                        } else {
+                            0.0
+                        }
+                    })
+                };
+                let full = |x: &[f64; 9]| {
+                    let mut out = [0.0; 9];
+                    for i in 0..7 {
+                        out[i] += x[i] * quad[0];
+                        out[i + 1] += x[i] * quad[1];
+                        out[i + 2] += x[i] * quad[2];
+                    }
+                    out
+                };
+                let (x1, x3, x5, x7) = (padded(1), padded(3), padded(5), padded(7));
+                assert_eq!(mul_quadratic::<1>(&x1, &quad), full(&x1));
+                assert_eq!(mul_quadratic::<3>(&x3, &quad), full(&x3));
+                assert_eq!(mul_quadratic::<5>(&x5, &quad), full(&x5));
+                assert_eq!(mul_quadratic::<7>(&x7, &quad), full(&x7));
                 for (q, &(i, k)) in PAIRS.iter().enumerate() {
                     let (vi, vk) = (v3(cs[i]), v3(cs[k]));
                     let (di, dk) = (dv3(cs[i]), dv3(cs[k]));

@@ -1331,7 +1331,8 @@ enum Path {
 /// [`forward_kinematics`] with the gate of the proof ([`Legs::gate`]) on (`gated`, as
 /// [`forward_kinematics`] runs) or off (every mode gets the full Newton–Kantorovich test), and
 /// the number of modes that got the full test: for the tests that the gate changes no result.
-/// Not part of the stable interface.
+/// The refinement is the same either way (it also stops on the gate, see [`CONVERGED`]); only
+/// the proof of the refined modes differs. Not part of the stable interface.
 #[doc(hidden)]
 pub fn forward_kinematics_gated(
     model: &Model,

@@ -91,6 +91,36 @@ impl RootList {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+    /// Reverses the order of the values in place.
+    #[inline]
+    fn reverse(&mut self) {
+        self.xs[..self.len].reverse();
+    }
+    /// Inserts x before position `at` ≤ len; at full capacity the last value is dropped (as
+    /// [`RootList::push`] drops x).
+    #[inline]
+    fn insert(&mut self, at: usize, x: f64) {
+        let end = (self.len + 1).min(MAX_DEGREE);
+        if at >= end {
+            return;
+        }
+        self.xs.copy_within(at..end - 1, at + 1);
+        self.xs[at] = x;
+        self.len = end;
+    }
+    /// Drops each value that `same(x, last)` declares equal to the last value kept before it.
+    #[inline]
+    fn dedup_by(&mut self, same: impl Fn(f64, f64) -> bool) {
+        let mut kept = 0;
+        for i in 0..self.len {
+            let x = self.xs[i];
+            if kept == 0 || !same(x, self.xs[kept - 1]) {
+                self.xs[kept] = x;
+                kept += 1;
+            }
+        }
+        self.len = kept;
+    }
 }
 
 /// The product of two polynomials, c = a·b, with the output size fixed by the caller;
@@ -743,7 +773,82 @@ fn taylor_shift(c: &Coeffs, a: f64) -> Coeffs {
 /// [`ROOT_TOL`] (so to near machine precision, Newton being quadratic)
 /// in the polynomial's own rounding; near-double roots and clusters come back as touching
 /// candidates (a sign-changing cluster also as one root). Roots are ascending and distinct.
+///
+/// Both domains of an interval around 0 push into the one output, which is reversed,
+/// extended and deduplicated in place: the lists of [`real_roots_reference`], bit for bit,
+/// without its copies.
 pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
+    let mut out = Isolation::default();
+    let n = c.len().min(MAX_DEGREE + 1);
+    let mut p = [0.0; MAX_DEGREE + 1];
+    p[..n].copy_from_slice(&c[..n]);
+    if degree(&p).is_none() {
+        out.identically_zero = true;
+        return out;
+    }
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
+        return out;
+    }
+    if lo < 0.0 && hi > 0.0 {
+        // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions. The left domain is
+        // walked from 0 outwards: reversed to ascending order before the right one follows.
+        let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
+        subdivide(&q, b, 0.0, -1.0, -lo, &mut out);
+        out.roots.reverse();
+        out.touching.reverse();
+        if p[0] == 0.0 {
+            out.roots.push(0.0);
+        }
+        let left_touching = out.touching.len();
+        let (q, b) = bernstein_from_origin(&p, 1.0, hi);
+        subdivide(&q, b, 0.0, 1.0, hi, &mut out);
+        // A double root on the split point 0 (see `real_roots_reference`).
+        let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if p[0] != 0.0 && p[0].abs() <= 1e-5 * size {
+            let dp = derivative(&p);
+            let mut x = 0.0;
+            for _ in 0..3 {
+                let (d1, d2) = eval_with_derivative(&dp, x);
+                if d2 != 0.0 {
+                    x -= d1 / d2;
+                }
+            }
+            let near = x.abs() <= 1e-3 * (hi - lo);
+            if near
+                && eval(&p, x).abs() <= TOUCH_TOL * size
+                && !out.touching.as_slice()[left_touching..].contains(&x)
+            {
+                out.touching.insert(left_touching, x);
+            }
+        }
+    } else {
+        // Shift to the end nearer 0 and walk away from it.
+        let (a0, sigma) = if lo >= 0.0 { (lo, 1.0) } else { (hi, -1.0) };
+        let shifted = taylor_shift(&p, a0);
+        let (q, b) = bernstein_from_origin(&shifted, sigma, hi - lo);
+        subdivide(&q, b, a0, sigma, hi - lo, &mut out);
+        if sigma < 0.0 {
+            out.roots.reverse();
+            out.touching.reverse();
+        }
+    }
+    // The ends of the interval (see `real_roots_reference`), then exact zeros reported twice.
+    if eval(&p, hi) == 0.0 {
+        out.roots.push(hi);
+    }
+    if eval(&p, lo) == 0.0 {
+        out.roots.insert(0, lo);
+    }
+    out.roots
+        .dedup_by(|x, y| !((x - y).abs() > 1e-13 * (1.0 + x.abs())));
+    out
+}
+
+/// [`real_roots`] as it was first written, with the roots and candidates of each domain
+/// gathered in lists of their own and merged, reversed and deduplicated by copies: the kept
+/// reference that the tests hold [`real_roots`] to, bit for bit.
+#[doc(hidden)]
+pub fn real_roots_reference(c: &[f64], lo: f64, hi: f64) -> Isolation {
     let mut out = Isolation::default();
     let n = c.len().min(MAX_DEGREE + 1);
     let mut p = [0.0; MAX_DEGREE + 1];
@@ -1053,6 +1158,107 @@ mod tests {
                 .fold(f64::INFINITY, |m, x| if x.abs() < m { x.abs() } else { m });
             assert_eq!(min_abs(&b).to_bits(), located.to_bits());
         }
+    }
+
+    #[test]
+    fn in_place_lists_equal_the_reference_bit_for_bit() {
+        // The in-place gathering of `real_roots` against the copies of `real_roots_reference`:
+        // random coefficients of every scale, products of clustered, double and exact roots
+        // (0 and the interval ends among them), a nearly vanishing constant term (the double
+        // root test at 0), on intervals around 0, on either side of it and touching it.
+        let bits = |l: &RootList| l.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        let mut with_roots = 0;
+        let mut with_touching = 0;
+        for case in 0..6000 {
+            let mut c: Vec<f64> = match case % 3 {
+                0 => {
+                    let scale = rng.random_range(-20.0..20.0f64).exp();
+                    (0..17)
+                        .map(|_| scale * rng.random_range(-1.0..1.0))
+                        .collect()
+                }
+                1 => {
+                    let nreal = rng.random_range(0..=8usize);
+                    let mut real = Vec::new();
+                    for _ in 0..nreal {
+                        let r = match rng.random_range(0..6) {
+                            0 => 0.0,
+                            1 => 1.0,
+                            2 => -1.0,
+                            _ => rng.random_range(-1.2..1.2),
+                        };
+                        real.push(r);
+                        if rng.random_bool(0.3) {
+                            real.push(r + rng.random_range(-1e-3..1e-3) * rng.random::<f64>());
+                        }
+                    }
+                    let complex: Vec<(f64, f64)> = (0..(16 - real.len().min(16)) / 2)
+                        .map(|_| (rng.random_range(-1.5..1.5), rng.random_range(1e-8..1.0)))
+                        .collect();
+                    from_roots(&real, &complex)
+                }
+                _ => {
+                    // Symmetric products put double roots at 0 nearly exactly.
+                    let u = rng.random_range(1e-9..1e-3);
+                    from_roots(&[-0.5, 0.5], &[(0.0, u), (0.3, 0.2), (-0.3, 0.2)])
+                }
+            };
+            c.truncate(17);
+            let (lo, hi) = match rng.random_range(0..5) {
+                0 => (-1.0, 1.0),
+                1 => (-1.001, 1.001),
+                2 => (0.0, rng.random_range(0.1..1.5)),
+                3 => (-rng.random_range(0.1..1.5), 0.0),
+                _ => {
+                    let a = rng.random_range(-1.5..1.5);
+                    (a, a + rng.random_range(0.01..1.0))
+                }
+            };
+            let fast = real_roots(&c, lo, hi);
+            let reference = real_roots_reference(&c, lo, hi);
+            assert_eq!(
+                bits(&fast.roots),
+                bits(&reference.roots),
+                "{c:?} on [{lo}, {hi}]"
+            );
+            assert_eq!(bits(&fast.touching), bits(&reference.touching), "{c:?}");
+            assert_eq!(fast.pieces, reference.pieces);
+            assert_eq!(fast.identically_zero, reference.identically_zero);
+            with_roots += usize::from(!fast.roots.is_empty());
+            with_touching += usize::from(!fast.touching.is_empty());
+        }
+        assert!(
+            with_roots > 3000 && with_touching > 100,
+            "{with_roots} {with_touching}"
+        );
+    }
+
+    #[test]
+    fn list_edits_in_place() {
+        let mut l = RootList::new();
+        for x in [3.0, 1.0, 2.0] {
+            l.push(x);
+        }
+        l.reverse();
+        assert_eq!(l.as_slice(), &[2.0, 1.0, 3.0]);
+        l.insert(0, 0.5);
+        l.insert(4, 9.0);
+        l.insert(2, 1.5);
+        assert_eq!(l.as_slice(), &[0.5, 2.0, 1.5, 1.0, 3.0, 9.0]);
+        l.dedup_by(|x, y| (x - y).abs() < 0.6);
+        assert_eq!(l.as_slice(), &[0.5, 2.0, 1.0, 3.0, 9.0]);
+        // At capacity an insertion drops the last value, and one at the end is dropped.
+        let mut full = RootList::new();
+        for i in 0..MAX_DEGREE {
+            full.push(i as f64);
+        }
+        full.insert(1, -1.0);
+        assert_eq!(full.len(), MAX_DEGREE);
+        assert_eq!(full.as_slice()[..3], [0.0, -1.0, 1.0]);
+        assert_eq!(full.as_slice()[MAX_DEGREE - 1], (MAX_DEGREE - 2) as f64);
+        full.insert(MAX_DEGREE, 99.0);
+        assert!(!full.as_slice().contains(&99.0));
     }
 
     #[test]

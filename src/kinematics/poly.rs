@@ -40,6 +40,8 @@
 //! principle but solves O(n²) small root problems, several times slower than the subdivision,
 //! and is kept as an independent cross-check.
 
+use wide::f64x2;
+
 /// The largest degree handled by [`real_roots`].
 pub const MAX_DEGREE: usize = 16;
 
@@ -192,9 +194,11 @@ pub fn eval_abs(c: &[f64], x: f64) -> f64 {
 
 /// P(x) for exactly 17 coefficients by Estrin's scheme: pairs c_2k + c_2k+1·x, then pairs of
 /// those with x², x⁴, x⁸. Its dependency chain is 5 multiply-adds long instead of Horner's 16,
-/// which is what the root polisher of [`real_roots`] waits on.
+/// which is what the root polisher of [`real_roots`] waits on. The polisher runs it on P and P′
+/// in the two lanes of [`eval17_with_derivative`]; this scalar form is its reference.
+#[cfg(test)]
 #[inline]
-pub(crate) fn eval17(c: &[f64; 17], x: f64) -> f64 {
+fn eval17(c: &[f64; 17], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -206,8 +210,9 @@ pub(crate) fn eval17(c: &[f64; 17], x: f64) -> f64 {
 }
 
 /// P(x) for exactly 16 coefficients by Estrin's scheme (see [`eval17`]).
+#[cfg(test)]
 #[inline]
-pub(crate) fn eval16(c: &[f64; 16], x: f64) -> f64 {
+fn eval16(c: &[f64; 16], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -463,10 +468,30 @@ fn newton_in_bracket(c: &[f64], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) 
     safeguarded_newton(|x| eval_with_derivative(c, x), lo, hi, s_lo, x0, tol)
 }
 
-/// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated by
-/// Estrin's scheme.
-fn newton17(q: &Coeffs, dq: &[f64; 16], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
-    safeguarded_newton(|x| (eval17(q, x), eval16(dq, x)), lo, hi, s_lo, x0, tol)
+/// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated together
+/// by [`eval17_with_derivative`].
+fn newton17(pd: &[f64x2; 17], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    safeguarded_newton(|x| eval17_with_derivative(pd, x), lo, hi, s_lo, x0, tol)
+}
+
+/// (P(x), P′(x)) for the pairs `pd[j]` = (c_j, (j + 1)·c_(j+1)) (the second zero for j = 16):
+/// `eval17` (kept as the scalar reference of the tests) in both lanes at once, the same
+/// operations in the same order. In the second lane, Estrin's scheme for the 16 coefficients
+/// of P′ (`eval16`) gains the term 0·x⁸ of the zero pad, which adds +0 and so changes no bit
+/// of a non-zero value (a −0 becomes +0, which the Newton step treats alike).
+#[inline(always)]
+fn eval17_with_derivative(pd: &[f64x2; 17], x: f64) -> (f64, f64) {
+    let c = pd;
+    let x1 = f64x2::splat(x);
+    let x2 = f64x2::splat(x * x);
+    let x4 = f64x2::splat((x * x) * (x * x));
+    let x8 = x4 * x4;
+    let q0 = (c[0] + c[1] * x1) + (c[2] + c[3] * x1) * x2;
+    let q1 = (c[4] + c[5] * x1) + (c[6] + c[7] * x1) * x2;
+    let q2 = (c[8] + c[9] * x1) + (c[10] + c[11] * x1) * x2;
+    let q3 = (c[12] + c[13] * x1) + (c[14] + c[15] * x1) * x2;
+    let [p, dp] = ((q0 + q1 * x4) + ((q2 + q3 * x4) + c[16] * x8) * x8).to_array();
+    (p, dp)
 }
 
 /// The iteration of [`newton_in_bracket`] for any evaluation x ↦ (P(x), P′(x)).
@@ -520,9 +545,12 @@ fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isola
     for j in 0..MAX_DEGREE {
         dq[j] = (j + 1) as f64 * q[j + 1];
     }
+    let pd: [f64x2; 17] =
+        std::array::from_fn(|j| f64x2::new([q[j], if j < MAX_DEGREE { dq[j] } else { 0.0 }]));
     let domain = Domain {
         q,
         dq: &dq,
+        pd: &pd,
         tau_max: TOUCH_TOL * eval_abs(q, 1.0),
         a0,
         sigma,
@@ -536,6 +564,8 @@ fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isola
 struct Domain<'a> {
     q: &'a Coeffs,
     dq: &'a [f64; MAX_DEGREE],
+    /// The pairs (q_j, coefficient j of P′) of [`eval17_with_derivative`].
+    pd: &'a [f64x2; 17],
     /// TOUCH_TOL·Σ|q_j|: the largest rounding threshold on the domain.
     tau_max: f64,
     a0: f64,
@@ -689,7 +719,7 @@ fn piece(
         };
         let guess = u0 + du * (i as f64 + frac) / MAX_DEGREE as f64;
         let sign_lo = if s0 { -1.0 } else { 1.0 };
-        let u = newton17(q, d.dq, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
+        let u = newton17(d.pd, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
         out.roots.push(to_x(u));
         return;
     } else if du < CLUSTER_WIDTH {
@@ -1232,6 +1262,40 @@ mod tests {
             with_roots > 3000 && with_touching > 100,
             "{with_roots} {with_touching}"
         );
+    }
+
+    #[test]
+    fn paired_estrin_equals_the_two_scalar_evaluations() {
+        // Both lanes of `eval17_with_derivative` against `eval17` on P and `eval16` on P′, bit
+        // for bit (a zero compared by value: the pad may turn −0 into +0), with zero
+        // coefficients of both signs and x across the domain and beyond.
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for _ in 0..20000 {
+            let scale = rng.random_range(-30.0..30.0f64).exp();
+            let q: Coeffs = std::array::from_fn(|_| match rng.random_range(0..8) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => scale * rng.random_range(-1.0..1.0),
+            });
+            let dq: [f64; MAX_DEGREE] = std::array::from_fn(|j| (j + 1) as f64 * q[j + 1]);
+            let pd: [f64x2; 17] = std::array::from_fn(|j| {
+                f64x2::new([q[j], if j < MAX_DEGREE { dq[j] } else { 0.0 }])
+            });
+            let x = match rng.random_range(0..4) {
+                0 => 0.0,
+                1 => rng.random_range(0.0..1.0),
+                2 => rng.random_range(-1.0..0.0),
+                _ => rng.random_range(-3.0..3.0),
+            };
+            let (p, dp) = eval17_with_derivative(&pd, x);
+            assert_eq!(p.to_bits(), eval17(&q, x).to_bits(), "{q:?} {x}");
+            let want = eval16(&dq, x);
+            if want == 0.0 {
+                assert_eq!(dp, 0.0);
+            } else {
+                assert_eq!(dp.to_bits(), want.to_bits(), "{q:?} {x}");
+            }
+        }
     }
 
     #[test]

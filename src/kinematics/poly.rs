@@ -585,11 +585,19 @@ fn sign_mask(x: &[f64; MAX_DEGREE + 1]) -> u32 {
         | u32::from(x[16].is_sign_negative()) << 16
 }
 
+/// The sign changes of (b_0, …, b_n) as a mask: bit i set when b_i and b_(i+1) differ in sign,
+/// a zero counting with the sign of its sign bit.
+#[inline]
+fn sign_change_mask(b: &Coeffs) -> u32 {
+    let m = sign_mask(b);
+    (m ^ (m >> 1)) & ((1 << MAX_DEGREE) - 1)
+}
+
 /// V: the sign changes of (b_0, …, b_n), a zero counting with the sign of its sign bit.
+#[cfg(test)]
 #[inline]
 fn sign_changes(b: &Coeffs) -> u32 {
-    let m = sign_mask(b);
-    ((m ^ (m >> 1)) & ((1 << MAX_DEGREE) - 1)).count_ones()
+    sign_change_mask(b).count_ones()
 }
 
 /// V′: the sign changes of the differences b_(i+1) − b_i (the Bernstein coefficients of P′
@@ -638,7 +646,8 @@ fn piece(
     // Bernstein coefficients of P′ up to a positive factor (bounds the extrema). A zero
     // counts with the sign of its sign bit, which can only over-count (split more).
     let neg = |x: f64| x.is_sign_negative();
-    let v = sign_changes(b);
+    let changes = sign_change_mask(b);
+    let v = changes.count_ones();
     let (s0, s1) = (neg(b[0]), neg(b[MAX_DEGREE]));
     // The smallest |b_i| and where: P stays farther than it from zero on the piece.
     let min_of = || {
@@ -709,9 +718,8 @@ fn piece(
     } else if v == 1 && s0 != s1 && (vd <= 1 || du < TOUCH_WIDTH) {
         // Exactly one root, and at most one extremum, which then cannot be a dip towards
         // zero (module documentation). Start Newton at the zero of the control polygon.
-        let i = (0..MAX_DEGREE)
-            .find(|&i| neg(b[i]) != neg(b[i + 1]))
-            .unwrap_or(0);
+        // The first (here the only) sign change of the control polygon.
+        let i = changes.trailing_zeros() as usize;
         let frac = if b[i + 1] != b[i] {
             (b[i] / (b[i] - b[i + 1])).clamp(0.0, 1.0)
         } else {

@@ -110,13 +110,14 @@ impl RootList {
         self.xs[at] = x;
         self.len = end;
     }
-    /// Drops each value that `same(x, last)` declares equal to the last value kept before it.
+    /// Keeps each value x for which `distinct(x, last)` holds against the last value kept
+    /// before it (the first value always), dropping the others.
     #[inline]
-    fn dedup_by(&mut self, same: impl Fn(f64, f64) -> bool) {
+    fn keep_distinct(&mut self, distinct: impl Fn(f64, f64) -> bool) {
         let mut kept = 0;
         for i in 0..self.len {
             let x = self.xs[i];
-            if kept == 0 || !same(x, self.xs[kept - 1]) {
+            if kept == 0 || distinct(x, self.xs[kept - 1]) {
                 self.xs[kept] = x;
                 kept += 1;
             }
@@ -878,7 +879,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         out.roots.insert(0, lo);
     }
     out.roots
-        .dedup_by(|x, y| !((x - y).abs() > 1e-13 * (1.0 + x.abs())));
+        .keep_distinct(|x, y| (x - y).abs() > 1e-13 * (1.0 + x.abs()));
     out
 }
 
@@ -1318,7 +1319,7 @@ mod tests {
         l.insert(4, 9.0);
         l.insert(2, 1.5);
         assert_eq!(l.as_slice(), &[0.5, 2.0, 1.5, 1.0, 3.0, 9.0]);
-        l.dedup_by(|x, y| (x - y).abs() < 0.6);
+        l.keep_distinct(|x, y| (x - y).abs() >= 0.6);
         assert_eq!(l.as_slice(), &[0.5, 2.0, 1.0, 3.0, 9.0]);
         // At capacity an insertion drops the last value, and one at the end is dropped.
         let mut full = RootList::new();

@@ -111,6 +111,7 @@
 //! depend on the size of the machine.
 
 use std::f64::consts::PI;
+use std::mem::MaybeUninit;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -210,17 +211,27 @@ pub struct FkSolution {
 }
 
 /// The assembly modes of one θ: a fixed-capacity, allocation-free list, sorted by O7z
-/// descending, then ψx, ψy, ψz ascending.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// descending, then ψx, ψy, ψz ascending. Two lists are equal when their solutions are.
+#[derive(Clone, Copy)]
 pub struct FkSolutions {
-    items: [FkSolution; MAX_ASSEMBLY_MODES],
+    /// `items[..len]` are initialised; the slots past them are never written (nor read).
+    items: [MaybeUninit<FkSolution>; MAX_ASSEMBLY_MODES],
     len: usize,
 }
 
 impl FkSolutions {
+    /// The first `len` of `items`, which must all be initialised.
+    fn from_parts(items: [MaybeUninit<FkSolution>; MAX_ASSEMBLY_MODES], len: usize) -> Self {
+        assert!(len <= MAX_ASSEMBLY_MODES);
+        FkSolutions { items, len }
+    }
     /// The solutions as a slice.
     pub fn as_slice(&self) -> &[FkSolution] {
-        &self.items[..self.len]
+        let init = &self.items[..self.len];
+        // SAFETY: every constructor (`from_parts`, from `assemble` and `assemble_reference`)
+        // initialises `items[..len]`, and nothing changes them afterwards; MaybeUninit<T> has
+        // the layout of T, so the initialised prefix is a valid [FkSolution].
+        unsafe { std::slice::from_raw_parts(init.as_ptr().cast::<FkSolution>(), init.len()) }
     }
     /// Number of real assembly modes.
     pub fn len(&self) -> usize {
@@ -233,6 +244,18 @@ impl FkSolutions {
     /// Iterates over the solutions.
     pub fn iter(&self) -> std::slice::Iter<'_, FkSolution> {
         self.as_slice().iter()
+    }
+}
+
+impl PartialEq for FkSolutions {
+    fn eq(&self, other: &Self) -> bool {
+        self.as_slice() == other.as_slice()
+    }
+}
+
+impl std::fmt::Debug for FkSolutions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.as_slice()).finish()
     }
 }
 
@@ -1425,13 +1448,106 @@ fn solve(
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
-/// ψx, ψy, ψz ascending (a stable insertion sort of indices, applied in place).
+/// ψx, ψy, ψz ascending (a stable insertion sort of u8 indices on the keys of the poses):
+/// each row is built once, then copied once into its sorted slot; the slots past the last
+/// row are left unwritten. The rows are those of [`assemble_reference`], bit for bit (a
+/// unit test compares the two).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
 /// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
 /// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
 /// tests compare the two on every solution).
+#[inline(always)]
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
+    let n = found.len;
+    let mut rows = [MaybeUninit::<FkSolution>::uninit(); MAX_ASSEMBLY_MODES];
+    let mut keys = [(0.0, 0.0, 0.0, 0.0); MAX_ASSEMBLY_MODES];
+    for m in 0..n {
+        let row = rows[m].write(solution_row(legs, found, theta, path, m));
+        let p = &row.pose;
+        keys[m] = (-p.o7.z, p.psi_x, p.psi_y, p.psi_z());
+    }
+    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
+    for i in 1..n {
+        let mut j = i;
+        while j > 0
+            && cmp_key(keys[order[j] as usize], keys[order[j - 1] as usize])
+                == std::cmp::Ordering::Less
+        {
+            order.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    let mut out = FkSolutions::from_parts([MaybeUninit::uninit(); MAX_ASSEMBLY_MODES], n);
+    for (slot, &m) in out.items.iter_mut().zip(&order).take(n) {
+        *slot = rows[m as usize];
+    }
+    out
+}
+
+/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags.
+#[inline(always)]
+fn solution_row(
+    legs: &Legs,
+    found: &Found,
+    theta: &[f64; 3],
+    path: Path,
+    m: usize,
+) -> FkSolution {
+    let model = legs.model;
+    let s = &found.centres[m];
+    // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
+    let o7 = (s[0] + s[1] + s[2]) / 3.0;
+    let u = (s[0] - o7).normalize();
+    let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
+    let v = w.cross(&u);
+    let rotation = Matrix3::from_columns(&[u, v, w]);
+    let cs = &found.cs[m];
+    let sines = elbow_sines(&legs.cs_theta, cs);
+    // Away from a serial singularity (every |sine| ≥ 2·LEG_SINGULAR_TOL) the signs and the
+    // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14), and
+    // φ may be off by a few ulps ([`unit_angle`]); closer, `from_angles` decides on the
+    // angles of the C library, so that an exactly folded leg gets its label.
+    let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
+    let phi = if clear && path == Path::Fast {
+        cs.map(unit_angle)
+    } else {
+        [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
+    };
+    let joints = if clear {
+        JointConfiguration::solved(
+            WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
+            *theta,
+            phi,
+            [false; 3],
+        )
+    } else {
+        JointConfiguration::from_angles(*theta, phi)
+    };
+    let pose = match path {
+        Path::Fast => pose_of_placement(model, o7, rotation),
+        Path::Reference => Pose::from_placement(model, o7, rotation),
+    };
+    FkSolution {
+        pose,
+        joints,
+        residual: found.residual[m],
+        mode: WorkingMode::of_elbow_sines(sines),
+        multiplicity: found.multiplicity[m],
+        singular: found.singular[m],
+    }
+}
+
+#[cfg(test)]
+/// [`assemble`] as it was first written (the reference of the tests): each row built in slot
+/// m, then sorted by O7z descending, then ψx, ψy, ψz ascending (a stable insertion sort of
+/// indices, applied in place by following the cycles of the permutation).
+/// Each leg's mode and serial-singularity flag come from its elbow sine
+/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
+/// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
+/// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
+/// tests compare the two on every solution).
+fn assemble_reference(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
         let cs = &found.cs[m];
@@ -1513,7 +1629,7 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
             k = from;
         }
     }
-    FkSolutions { items, len: n }
+    FkSolutions::from_parts(items.map(MaybeUninit::new), n)
 }
 
 /// Below this cos²ψy (ψy within 0.06° of ±90°, near gimbal lock), [`pose_of_placement`]

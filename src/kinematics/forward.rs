@@ -1375,6 +1375,19 @@ fn solve(
     path: Path,
     full_tests: &mut usize,
 ) -> Result<FkSolutions, KinematicsError> {
+    solve_with(model, theta, gated, path, full_tests, assemble)
+}
+
+/// [`solve`] with the output stage `finish` ([`assemble`], or its reference in the tests).
+#[inline(always)]
+fn solve_with(
+    model: &Model,
+    theta: &[f64; 3],
+    gated: bool,
+    path: Path,
+    full_tests: &mut usize,
+    finish: impl Fn(&Legs, &Found, &[f64; 3], Path) -> FkSolutions,
+) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
@@ -1444,7 +1457,7 @@ fn solve(
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(&legs, &found, theta, path))
+    Ok(finish(&legs, &found, theta, path))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
@@ -1921,6 +1934,66 @@ mod tests {
             let v = poly::eval(&res, t3);
             assert!(v.abs() < 1e-11 * poly::eval_abs(&res, t3), "{v}");
         }
+    }
+
+    #[test]
+    fn assemble_equals_its_reference_bit_for_bit() {
+        // The output stage building each row once into its sorted slot against the one that
+        // fills every slot and permutes in place: the same rows in the same order, bit for bit,
+        // on both paths, over random θ (with two or three equal angles, which give ties in
+        // O7z and multiple roots), random geometries, and θ near ±180°.
+        use crate::model::Geometry;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let d = Model::default();
+        let mut rows = 0;
+        for trial in 0..3000 {
+            let model = if trial % 3 == 0 {
+                Ok(d.clone())
+            } else {
+                let geometry = Geometry {
+                    base_radius: rng.random_range(0.2..1.0),
+                    platform_radius: rng.random_range(0.1..0.8),
+                    lower_link_length: rng.random_range(0.2..1.2),
+                    upper_link_length: rng.random_range(0.2..1.2),
+                };
+                Model::new(
+                    d.gravity(),
+                    geometry,
+                    *d.lower_link(),
+                    *d.upper_link(),
+                    *d.platform(),
+                    d.payload().copied(),
+                    d.external_load().copied(),
+                )
+            };
+            let Ok(model) = model else { continue };
+            let t = rng.random_range(-PI..PI);
+            let mut theta: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            match trial % 5 {
+                0 => theta = [t; 3],
+                1 => theta[1] = theta[0],
+                2 => theta[2] = PI - 1e-9 * rng.random_range(0.0..1.0),
+                _ => {}
+            }
+            for path in [Path::Fast, Path::Reference] {
+                let fast = solve_with(&model, &theta, true, path, &mut 0, assemble);
+                let reference = solve_with(&model, &theta, true, path, &mut 0, assemble_reference);
+                match (fast, reference) {
+                    (Ok(a), Ok(b)) => {
+                        assert_eq!(a.len(), b.len());
+                        for (x, y) in a.iter().zip(b.iter()) {
+                            assert_eq!(format!("{x:?}"), format!("{y:?}"), "theta {theta:?}");
+                            assert_eq!(x.residual.to_bits(), y.residual.to_bits());
+                        }
+                        rows += a.len();
+                    }
+                    (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
+                    (a, b) => panic!("theta {theta:?}: {a:?} against {b:?}"),
+                }
+            }
+        }
+        assert!(rows > 10_000, "{rows}");
     }
 
     #[test]

@@ -118,7 +118,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::KinematicsError;
 use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
-use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
+use crate::kinematics::poly::{mul, mul_add, mul_add_lanes, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
 use crate::state::{JointConfiguration, LegMode, LEG_SINGULAR_TOL};
@@ -545,9 +545,9 @@ impl DistanceEquations {
             for j in 0..=k {
                 let m = k - j;
                 let w = mul_padded(&acp[4 - k][j], &pw[m], m);
-                mul_add(&mut inner, &q[j], &w);
+                mul_add_lanes(&mut inner, &q[j], &w);
             }
-            mul_add(&mut res, &q[k], &inner);
+            mul_add_lanes(&mut res, &q[k], &inner);
         }
         res
     }
@@ -1500,13 +1500,7 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
 
 /// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags.
 #[inline(always)]
-fn solution_row(
-    legs: &Legs,
-    found: &Found,
-    theta: &[f64; 3],
-    path: Path,
-    m: usize,
-) -> FkSolution {
+fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usize) -> FkSolution {
     let model = legs.model;
     let s = &found.centres[m];
     // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.

@@ -153,6 +153,34 @@ pub(crate) fn mul_add<const A: usize, const B: usize, const C: usize>(
     }
 }
 
+/// [`mul_add`] in two lanes: for each a_i in turn, acc[i + j] += a_i·b_j over pairs of j
+/// (then the last j alone when B is odd). Each acc[k] receives the same products a_i·b_j
+/// (rounded, then added) in the same order of i as in [`mul_add`], so its bits are the same
+/// (a unit test compares them).
+#[inline(always)]
+pub(crate) fn mul_add_lanes<const A: usize, const B: usize, const C: usize>(
+    acc: &mut [f64; C],
+    a: &[f64; A],
+    b: &[f64; B],
+) {
+    const { assert!(A + B == C + 1, "product size must be A + B - 1") };
+    for (i, &ai) in a.iter().enumerate() {
+        let s = f64x2::splat(ai);
+        let mut j = 0;
+        while j + 2 <= B {
+            let x = f64x2::new([acc[i + j], acc[i + j + 1]]);
+            let y = f64x2::new([b[j], b[j + 1]]);
+            let [r0, r1] = (x + s * y).to_array();
+            acc[i + j] = r0;
+            acc[i + j + 1] = r1;
+            j += 2;
+        }
+        if j < B {
+            acc[i + j] += ai * b[j];
+        }
+    }
+}
+
 /// acc −= a·b, with `C = A + B − 1` checked at compile time.
 #[inline]
 pub(crate) fn mul_sub<const A: usize, const B: usize, const C: usize>(
@@ -1023,6 +1051,41 @@ mod tests {
             c = mul_by(&c, &[u * u + v * v, -2.0 * u, 1.0]);
         }
         c
+    }
+
+    #[test]
+    fn products_in_lanes_equal_the_scalar_products_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
+        fn check<const A: usize, const B: usize, const C: usize>(
+            rng: &mut rand_chacha::ChaCha8Rng,
+        ) {
+            let scale = rng.random_range(-30.0..30.0f64).exp();
+            let mut draw = |zero: bool| {
+                if zero && rng.random_range(0..4) == 0 {
+                    if rng.random_range(0..2) == 0 {
+                        0.0
+                    } else {
+                        -0.0
+                    }
+                } else {
+                    scale * rng.random_range(-1.0..1.0)
+                }
+            };
+            let a: [f64; A] = std::array::from_fn(|_| draw(true));
+            let b: [f64; B] = std::array::from_fn(|_| draw(true));
+            let start: [f64; C] = std::array::from_fn(|_| draw(true));
+            let (mut want, mut got) = (start, start);
+            mul_add(&mut want, &a, &b);
+            mul_add_lanes(&mut got, &a, &b);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+        }
+        for _ in 0..20000 {
+            check::<5, 9, 13>(&mut rng);
+            check::<5, 13, 17>(&mut rng);
+            check::<3, 3, 5>(&mut rng);
+            check::<4, 3, 6>(&mut rng);
+        }
     }
 
     #[test]

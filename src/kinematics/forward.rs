@@ -118,7 +118,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::error::KinematicsError;
 use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
-use crate::kinematics::poly::{mul, mul_add, mul_add_lanes, mul_sub, real_roots};
+use crate::kinematics::poly::{mul, mul_add_lanes, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
 use crate::state::{JointConfiguration, LegMode, LEG_SINGULAR_TOL};
@@ -487,7 +487,7 @@ impl DistanceEquations {
         let mut q = [[0.0; 5]; 5];
         for j1 in 0..3 {
             for j2 in 0..3 {
-                mul_add(&mut q[j1 + j2], &x[j1], &x[j2]);
+                mul_add_lanes(&mut q[j1 + j2], &x[j1], &x[j2]);
                 mul_sub(&mut q[j1 + j2], &y[j1], &z[j2]);
             }
         }

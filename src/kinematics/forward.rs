@@ -1463,7 +1463,7 @@ fn solve_with(
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
 /// ψx, ψy, ψz ascending (a stable insertion sort of u8 indices on the keys of the poses):
 /// each row is built once, then copied once into its sorted slot; the slots past the last
-/// row are left unwritten. The rows are those of [`assemble_reference`], bit for bit (a
+/// row are left unwritten. The rows are those of `assemble_reference`, bit for bit (a
 /// unit test compares the two).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors

@@ -111,13 +111,14 @@
 //! depend on the size of the machine.
 
 use std::f64::consts::PI;
+use std::mem::MaybeUninit;
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::KinematicsError;
 use crate::error::SingularCause;
 use crate::kinematics::inverse::{wrap_angle, WorkingMode};
-use crate::kinematics::poly::{mul, mul_add, mul_sub, real_roots};
+use crate::kinematics::poly::{mul, mul_add_lanes, mul_sub, real_roots};
 use crate::model::Model;
 use crate::pose::Pose;
 use crate::state::{JointConfiguration, LegMode, LEG_SINGULAR_TOL};
@@ -172,6 +173,11 @@ const CORANK_TOL: f64 = 1e-4;
 /// below this fraction of the largest singular value of the Jacobian.
 const CUSP_TOL: f64 = 1e-6;
 
+/// [`Legs::refine`] (fast path) stops once βKδ² of its last step is below this (rad): the
+/// root then lies within about 5e-18 rad of the refined point, below the rounding of its
+/// unit vectors (1.1e-16).
+const CONVERGED: f64 = 1e-17;
+
 /// Newton iterations allowed (they converge in 1–3 except next to a double root).
 const MAX_NEWTON: usize = 60;
 
@@ -205,17 +211,27 @@ pub struct FkSolution {
 }
 
 /// The assembly modes of one θ: a fixed-capacity, allocation-free list, sorted by O7z
-/// descending, then ψx, ψy, ψz ascending.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// descending, then ψx, ψy, ψz ascending. Two lists are equal when their solutions are.
+#[derive(Clone, Copy)]
 pub struct FkSolutions {
-    items: [FkSolution; MAX_ASSEMBLY_MODES],
+    /// `items[..len]` are initialised; the slots past them are never written (nor read).
+    items: [MaybeUninit<FkSolution>; MAX_ASSEMBLY_MODES],
     len: usize,
 }
 
 impl FkSolutions {
+    /// The first `len` of `items`, which must all be initialised.
+    fn from_parts(items: [MaybeUninit<FkSolution>; MAX_ASSEMBLY_MODES], len: usize) -> Self {
+        assert!(len <= MAX_ASSEMBLY_MODES);
+        FkSolutions { items, len }
+    }
     /// The solutions as a slice.
     pub fn as_slice(&self) -> &[FkSolution] {
-        &self.items[..self.len]
+        let init = &self.items[..self.len];
+        // SAFETY: every constructor (`from_parts`, from `assemble` and `assemble_reference`)
+        // initialises `items[..len]`, and nothing changes them afterwards; MaybeUninit<T> has
+        // the layout of T, so the initialised prefix is a valid [FkSolution].
+        unsafe { std::slice::from_raw_parts(init.as_ptr().cast::<FkSolution>(), init.len()) }
     }
     /// Number of real assembly modes.
     pub fn len(&self) -> usize {
@@ -228,6 +244,18 @@ impl FkSolutions {
     /// Iterates over the solutions.
     pub fn iter(&self) -> std::slice::Iter<'_, FkSolution> {
         self.as_slice().iter()
+    }
+}
+
+impl PartialEq for FkSolutions {
+    fn eq(&self, other: &Self) -> bool {
+        self.as_slice() == other.as_slice()
+    }
+}
+
+impl std::fmt::Debug for FkSolutions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.as_slice()).finish()
     }
 }
 
@@ -328,11 +356,13 @@ fn mul_padded(x: &[f64; 9], y: &[f64; 9], m: usize) -> [f64; 9] {
     }
 }
 
-/// x·q for a quadratic q, x padded to 9 coefficients (degree ≤ 6 on input).
-#[inline]
-fn mul_quadratic(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
+/// x·q for a quadratic q, x padded to 9 coefficients of which the first `N` (at most 7) may
+/// be non-zero: the sums of the product with all 7 leading coefficients of x, without the
+/// products by its zero padding (the same values; a unit test compares them).
+#[inline(always)]
+fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
     let mut out = [0.0; 9];
-    for i in 0..7 {
+    for i in 0..N {
         out[i] += x[i] * q[0];
         out[i + 1] += x[i] * q[1];
         out[i + 2] += x[i] * q[2];
@@ -384,8 +414,34 @@ impl DistanceEquations {
         })
     }
 
-    /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n.
+    /// M = Tᵀ G T for pair q: (1 + t_i²)(1 + t_k²) E_ik = Σ M[m][n] t_i^m t_k^n, written for
+    /// the pattern of T (rows (1, 0, 1), (1, 0, −1), (0, 2, 0)) and of G (G[1][2] = G[2][1] =
+    /// 0): the sums of [`DistanceEquations::half_angle_reference`] in the same order, with the
+    /// products by 0 left out and those by ±1, 2 (exact) written as such, so the values are
+    /// the same (up to the sign of an exact zero; a unit test compares them).
+    #[inline]
     fn half_angle(&self, q: usize) -> [[f64; 3]; 3] {
+        let g = &self.g[q];
+        let (g00, g01, g02) = (g[0][0], g[0][1], g[0][2]);
+        let (g10, g11, g20, g22) = (g[1][0], g[1][1], g[2][0], g[2][2]);
+        [
+            [
+                ((g00 + g01) + g10) + g11,
+                2.0 * g02,
+                ((g00 - g01) + g10) - g11,
+            ],
+            [2.0 * g20, 4.0 * g22, 2.0 * g20],
+            [
+                ((g00 + g01) - g10) - g11,
+                2.0 * g02,
+                ((g00 - g01) - g10) + g11,
+            ],
+        ]
+    }
+
+    /// [`DistanceEquations::half_angle`] by the general triple product (the reference).
+    #[cfg(test)]
+    fn half_angle_reference(&self, q: usize) -> [[f64; 3]; 3] {
         // Rows of T: coefficients of (1 + t²), (1 − t²), 2t over (1, t, t²).
         const T: [[f64; 3]; 3] = [[1.0, 0.0, 1.0], [1.0, 0.0, -1.0], [0.0, 2.0, 0.0]];
         let g = &self.g[q];
@@ -431,7 +487,7 @@ impl DistanceEquations {
         let mut q = [[0.0; 5]; 5];
         for j1 in 0..3 {
             for j2 in 0..3 {
-                mul_add(&mut q[j1 + j2], &x[j1], &x[j2]);
+                mul_add_lanes(&mut q[j1 + j2], &x[j1], &x[j2]);
                 mul_sub(&mut q[j1 + j2], &y[j1], &z[j2]);
             }
         }
@@ -463,21 +519,24 @@ impl DistanceEquations {
             p4[k] += -4.0 * acb2[k] + 2.0 * ac2[k];
         }
         pw[4] = p4;
-        // a^i c^j for i + j = 4 − m, padded to degree 8: acp[i][j].
+        // a^i c^j for i + j = 4 − m, padded to degree 8: acp[i][j] = acp[i][j − 1]·c
+        // (j > 0) or acp[i − 1][0]·a, whose factor has 2(i + j) − 1 coefficients.
         let mut acp = [[[0.0; 9]; 5]; 5];
         acp[0][0][0] = 1.0;
-        for i in 0..5 {
-            for j in 0..5 - i {
-                if i + j == 0 {
-                    continue;
-                }
-                acp[i][j] = if j > 0 {
-                    mul_quadratic(&acp[i][j - 1], &c)
-                } else {
-                    mul_quadratic(&acp[i - 1][j], &a)
-                };
-            }
-        }
+        acp[0][1] = mul_quadratic::<1>(&acp[0][0], &c);
+        acp[0][2] = mul_quadratic::<3>(&acp[0][1], &c);
+        acp[0][3] = mul_quadratic::<5>(&acp[0][2], &c);
+        acp[0][4] = mul_quadratic::<7>(&acp[0][3], &c);
+        acp[1][0] = mul_quadratic::<1>(&acp[0][0], &a);
+        acp[1][1] = mul_quadratic::<3>(&acp[1][0], &c);
+        acp[1][2] = mul_quadratic::<5>(&acp[1][1], &c);
+        acp[1][3] = mul_quadratic::<7>(&acp[1][2], &c);
+        acp[2][0] = mul_quadratic::<3>(&acp[1][0], &a);
+        acp[2][1] = mul_quadratic::<5>(&acp[2][0], &c);
+        acp[2][2] = mul_quadratic::<7>(&acp[2][1], &c);
+        acp[3][0] = mul_quadratic::<5>(&acp[2][0], &a);
+        acp[3][1] = mul_quadratic::<7>(&acp[3][0], &c);
+        acp[4][0] = mul_quadratic::<7>(&acp[3][0], &a);
         // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
         // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
         let mut res = [0.0; 17];
@@ -486,9 +545,9 @@ impl DistanceEquations {
             for j in 0..=k {
                 let m = k - j;
                 let w = mul_padded(&acp[4 - k][j], &pw[m], m);
-                mul_add(&mut inner, &q[j], &w);
+                mul_add_lanes(&mut inner, &q[j], &w);
             }
-            mul_add(&mut res, &q[k], &inner);
+            mul_add_lanes(&mut res, &q[k], &inner);
         }
         res
     }
@@ -542,10 +601,13 @@ struct Legs<'a> {
     /// max_q Σ|G_q| (non-dimensional): the scale of the distance equations and of their
     /// derivatives ([`Legs::kantorovich`]).
     g_size: f64,
+    /// [`Path::Fast`]: [`Legs::refine`] stops after a step that leaves the root closer than
+    /// [`CONVERGED`] allows; [`Path::Reference`]: it runs to its plain stopping tests.
+    path: Path,
 }
 
 impl<'a> Legs<'a> {
-    fn new(model: &'a Model, theta: &[f64; 3]) -> Legs<'a> {
+    fn new(model: &'a Model, theta: &[f64; 3], path: Path) -> Legs<'a> {
         let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
         let elbow = std::array::from_fn(|i| {
             let [c, s] = cs_theta[i];
@@ -563,6 +625,7 @@ impl<'a> Legs<'a> {
             elbow,
             accept: ACCEPT_RESIDUAL * 3.0 * model.p() * model.p(),
             g_size,
+            path,
         }
     }
 
@@ -632,9 +695,28 @@ impl<'a> Legs<'a> {
                 j: [j11, j12, j22, j23, j33, j31],
                 det,
                 step,
+                gated: false,
             });
             if step <= 1e-15 {
                 return last;
+            }
+            if self.path == Path::Fast {
+                // The step just taken proves its own convergence (Newton–Kantorovich at the
+                // point it started from, [`Legs::gate`]): with β = ‖J⁻¹‖∞ (the rows of adj J
+                // over |det J|) and K = 4 max_q Σ|G_q|, the root lies within βKδ²/2 (to first
+                // order in h = βKδ) of the new point. Below [`CONVERGED`] another step would
+                // only move it by its rounding. Only at a root that the gate proves (a
+                // well-conditioned one): elsewhere the refinement is the reference's.
+                let row0 = (j22 * j33).abs() + (j12 * j33).abs() + (j12 * j23).abs();
+                let row1 = (j23 * j31).abs() + (j11 * j33).abs() + (j11 * j23).abs();
+                let row2 = (j22 * j31).abs() + (j12 * j31).abs() + (j11 * j22).abs();
+                let beta = row0.max(row1).max(row2) / det.abs();
+                if let Some(l) = last.as_mut() {
+                    if beta * 4.0 * self.g_size * step * step <= CONVERGED && self.gate(l) {
+                        l.gated = true;
+                        return last;
+                    }
+                }
             }
         }
         last
@@ -650,6 +732,8 @@ struct LastStep {
     j: [f64; 6],
     det: f64,
     step: f64,
+    /// Whether [`Legs::refine`] already found that [`Legs::gate`] passes on this step.
+    gated: bool,
 }
 
 /// The gate ([`Legs::gate`]) proves a root only when its Kantorovich quantity at x_k is below
@@ -833,6 +917,9 @@ impl Legs<'_> {
 /// Accepted, refined (c_i, s_i) of the distinct assembly modes found so far.
 struct Found {
     cs: [[[f64; 2]; 3]; MAX_ASSEMBLY_MODES],
+    /// The base-frame sphere centres of each `cs` ([`Legs::sphere_centres`], m), kept from the
+    /// residual test for the output stage.
+    centres: [[Vector3<f64>; 3]; MAX_ASSEMBLY_MODES],
     residual: [f64; MAX_ASSEMBLY_MODES],
     /// Set by [`Found::certify`].
     multiplicity: [usize; MAX_ASSEMBLY_MODES],
@@ -856,7 +943,8 @@ impl Found {
     }
 
     fn add_refined(&mut self, legs: &Legs, cs: [[f64; 2]; 3], last: Option<LastStep>) -> Outcome {
-        let residual = legs.residual(&legs.sphere_centres(&cs));
+        let centres = legs.sphere_centres(&cs);
+        let residual = legs.residual(&centres);
         if residual.is_nan() || residual > legs.accept {
             return Outcome::Rejected;
         }
@@ -868,6 +956,7 @@ impl Found {
             if same {
                 if residual < self.residual[m] {
                     self.cs[m] = cs;
+                    self.centres[m] = centres;
                     self.residual[m] = residual;
                     self.last[m] = last;
                 }
@@ -876,6 +965,7 @@ impl Found {
         }
         if self.len < MAX_ASSEMBLY_MODES {
             self.cs[self.len] = cs;
+            self.centres[self.len] = centres;
             self.residual[self.len] = residual;
             self.last[self.len] = last;
             self.len += 1;
@@ -886,6 +976,7 @@ impl Found {
             // 16 with the smallest residuals.
             if residual < self.residual[worst] {
                 self.cs[worst] = cs;
+                self.centres[worst] = centres;
                 self.residual[worst] = residual;
                 self.last[worst] = last;
             }
@@ -1106,7 +1197,7 @@ impl Found {
         let mut full_tests = 0;
         for m in 0..n {
             self.multiplicity[m] = 1;
-            if gated && self.last[m].is_some_and(|last| legs.gate(&last)) {
+            if gated && self.last[m].is_some_and(|last| last.gated || legs.gate(&last)) {
                 self.singular[m] = false;
                 continue;
             }
@@ -1144,6 +1235,7 @@ impl Found {
         }
         let mut out = Found {
             cs: self.cs,
+            centres: self.centres,
             residual: self.residual,
             multiplicity: self.multiplicity,
             singular: self.singular,
@@ -1153,6 +1245,7 @@ impl Found {
         let push = |out: &mut Found, m: usize, multiplicity: usize, singular: bool| {
             let k = out.len;
             out.cs[k] = self.cs[m];
+            out.centres[k] = self.centres[m];
             out.residual[k] = self.residual[m];
             out.multiplicity[k] = multiplicity;
             out.singular[k] = singular;
@@ -1231,10 +1324,14 @@ pub fn forward_kinematics(model: &Model, theta: &[f64; 3]) -> Result<FkSolutions
     solve(model, theta, true, Path::Fast, &mut 0)
 }
 
-/// [`forward_kinematics`] with the kept reference output stage: the upper-link angles φ_i by
-/// the C library's `atan2` instead of [`unit_angle`]. Everything else is shared, so the modes,
-/// their order, counts, flags, multiplicities, poses and residuals are the same bits, and φ
-/// agrees to within 2ε|φ| (the tests compare the two). Not part of the stable interface.
+/// [`forward_kinematics`] with the kept reference refinement and output stage: Newton's
+/// method runs to its plain stopping tests (no stop on the proof of its last step, see
+/// [`CONVERGED`]), the upper-link angles φ_i are the C library's `atan2` instead of
+/// [`unit_angle`], and the pose is [`Pose::from_placement`] (atan2, asin, sin_cos) instead of
+/// [`pose_of_placement`]. Everything else is shared. The modes, counts, flags and
+/// multiplicities are the same, poses, angles and residuals agree to 1e-13 divided by the
+/// conditioning of the root (the tests compare the two; modes whose O7z ties, as for
+/// symmetric θ, may come in either order within the tie). Not part of the stable interface.
 #[doc(hidden)]
 pub fn forward_kinematics_reference(
     model: &Model,
@@ -1243,19 +1340,22 @@ pub fn forward_kinematics_reference(
     solve(model, theta, true, Path::Reference, &mut 0)
 }
 
-/// Which implementation of the output stage [`solve`] uses.
+/// Which implementation of the refinement and of the output stage [`solve`] uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Path {
-    /// φ_i by [`unit_angle`].
+    /// Newton stopped on the proof of its last step, φ_i by [`unit_angle`], the pose by
+    /// [`pose_of_placement`].
     Fast,
-    /// φ_i by `atan2` (the kept reference).
+    /// Newton to its plain stopping tests, φ_i by `atan2`, the pose by
+    /// [`Pose::from_placement`] (the kept reference).
     Reference,
 }
 
 /// [`forward_kinematics`] with the gate of the proof ([`Legs::gate`]) on (`gated`, as
 /// [`forward_kinematics`] runs) or off (every mode gets the full Newton–Kantorovich test), and
 /// the number of modes that got the full test: for the tests that the gate changes no result.
-/// Not part of the stable interface.
+/// The refinement is the same either way (it also stops on the gate, see [`CONVERGED`]); only
+/// the proof of the refined modes differs. Not part of the stable interface.
 #[doc(hidden)]
 pub fn forward_kinematics_gated(
     model: &Model,
@@ -1275,16 +1375,30 @@ fn solve(
     path: Path,
     full_tests: &mut usize,
 ) -> Result<FkSolutions, KinematicsError> {
+    solve_with(model, theta, gated, path, full_tests, assemble)
+}
+
+/// [`solve`] with the output stage `finish` ([`assemble`], or its reference in the tests).
+#[inline(always)]
+fn solve_with(
+    model: &Model,
+    theta: &[f64; 3],
+    gated: bool,
+    path: Path,
+    full_tests: &mut usize,
+    finish: impl Fn(&Legs, &Found, &[f64; 3], Path) -> FkSolutions,
+) -> Result<FkSolutions, KinematicsError> {
     const NAMES: [&str; 3] = ["theta_1", "theta_2", "theta_3"];
     for (name, &value) in NAMES.iter().zip(theta) {
         if !value.is_finite() {
             return Err(KinematicsError::NotFinite { name, value });
         }
     }
-    let legs = Legs::new(model, theta);
+    let legs = Legs::new(model, theta, path);
     let res = legs.eq.polynomial();
     let mut found = Found {
         cs: [[[0.0; 2]; 3]; MAX_ASSEMBLY_MODES],
+        centres: [[Vector3::zeros(); 3]; MAX_ASSEMBLY_MODES],
         residual: [0.0; MAX_ASSEMBLY_MODES],
         multiplicity: [1; MAX_ASSEMBLY_MODES],
         singular: [false; MAX_ASSEMBLY_MODES],
@@ -1343,21 +1457,108 @@ fn solve(
     if found.len == 0 {
         return Err(KinematicsError::NoAssembly { theta: *theta });
     }
-    Ok(assemble(&legs, &found, theta, path))
+    Ok(finish(&legs, &found, theta, path))
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
-/// ψx, ψy, ψz ascending (a stable insertion sort of indices, applied in place).
+/// ψx, ψy, ψz ascending (a stable insertion sort of u8 indices on the keys of the poses):
+/// each row is built once, then copied once into its sorted slot; the slots past the last
+/// row are left unwritten. The rows are those of `assemble_reference`, bit for bit (a
+/// unit test compares the two).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
 /// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
 /// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
 /// tests compare the two on every solution).
+#[inline(always)]
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
+    let n = found.len;
+    let mut rows = [MaybeUninit::<FkSolution>::uninit(); MAX_ASSEMBLY_MODES];
+    let mut keys = [(0.0, 0.0, 0.0, 0.0); MAX_ASSEMBLY_MODES];
+    for m in 0..n {
+        let row = rows[m].write(solution_row(legs, found, theta, path, m));
+        let p = &row.pose;
+        keys[m] = (-p.o7.z, p.psi_x, p.psi_y, p.psi_z());
+    }
+    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
+    for i in 1..n {
+        let mut j = i;
+        while j > 0
+            && cmp_key(keys[order[j] as usize], keys[order[j - 1] as usize])
+                == std::cmp::Ordering::Less
+        {
+            order.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    let mut out = FkSolutions::from_parts([MaybeUninit::uninit(); MAX_ASSEMBLY_MODES], n);
+    for (slot, &m) in out.items.iter_mut().zip(&order).take(n) {
+        *slot = rows[m as usize];
+    }
+    out
+}
+
+/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags.
+#[inline(always)]
+fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usize) -> FkSolution {
+    let model = legs.model;
+    let s = &found.centres[m];
+    // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
+    let o7 = (s[0] + s[1] + s[2]) / 3.0;
+    let u = (s[0] - o7).normalize();
+    let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
+    let v = w.cross(&u);
+    let rotation = Matrix3::from_columns(&[u, v, w]);
+    let cs = &found.cs[m];
+    let sines = elbow_sines(&legs.cs_theta, cs);
+    // Away from a serial singularity (every |sine| ≥ 2·LEG_SINGULAR_TOL) the signs and the
+    // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14), and
+    // φ may be off by a few ulps ([`unit_angle`]); closer, `from_angles` decides on the
+    // angles of the C library, so that an exactly folded leg gets its label.
+    let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
+    let phi = if clear && path == Path::Fast {
+        cs.map(unit_angle)
+    } else {
+        [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
+    };
+    let joints = if clear {
+        JointConfiguration::solved(
+            WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
+            *theta,
+            phi,
+            [false; 3],
+        )
+    } else {
+        JointConfiguration::from_angles(*theta, phi)
+    };
+    let pose = match path {
+        Path::Fast => pose_of_placement(model, o7, rotation),
+        Path::Reference => Pose::from_placement(model, o7, rotation),
+    };
+    FkSolution {
+        pose,
+        joints,
+        residual: found.residual[m],
+        mode: WorkingMode::of_elbow_sines(sines),
+        multiplicity: found.multiplicity[m],
+        singular: found.singular[m],
+    }
+}
+
+#[cfg(test)]
+/// [`assemble`] as it was first written (the reference of the tests): each row built in slot
+/// m, then sorted by O7z descending, then ψx, ψy, ψz ascending (a stable insertion sort of
+/// indices, applied in place by following the cycles of the permutation).
+/// Each leg's mode and serial-singularity flag come from its elbow sine
+/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
+/// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
+/// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
+/// tests compare the two on every solution).
+fn assemble_reference(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let model = legs.model;
     let build = |m: usize| {
         let cs = &found.cs[m];
-        let s = legs.sphere_centres(cs);
+        let s = &found.centres[m];
         // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
         let o7 = (s[0] + s[1] + s[2]) / 3.0;
         let u = (s[0] - o7).normalize();
@@ -1385,8 +1586,12 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
         } else {
             JointConfiguration::from_angles(*theta, phi)
         };
+        let pose = match path {
+            Path::Fast => pose_of_placement(model, o7, rotation),
+            Path::Reference => Pose::from_placement(model, o7, rotation),
+        };
         FkSolution {
-            pose: Pose::from_placement(model, o7, rotation),
+            pose,
             joints,
             residual: found.residual[m],
             mode: WorkingMode::of_elbow_sines(sines),
@@ -1431,7 +1636,44 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
             k = from;
         }
     }
-    FkSolutions { items, len: n }
+    FkSolutions::from_parts(items.map(MaybeUninit::new), n)
+}
+
+/// Below this cos²ψy (ψy within 0.06° of ±90°, near gimbal lock), [`pose_of_placement`]
+/// leaves the pose to [`Pose::from_placement`].
+const GIMBAL_COS2: f64 = 1e-6;
+
+/// [`Pose::from_placement`] without the C library's atan2 and sin_cos: with R = X(ψx)·Y(ψy)·Z(ψz),
+/// sin ψy = r02 and ψy = asin r02 as there; cos ψy = √((1 − r02)(1 + r02)); ψx and ψz by
+/// [`unit_angle`] of (r22, −r12) and (r00, −r01) (within 2ε|ψ| of atan2: only their ratios
+/// matter; atan2 itself within 1e-12 rad of ±π, where it is not wrapped); (sin ψx, cos ψx) = (−r12, r22)/√(r12² + r22²). Each within a few ulps of
+/// [`Pose::from_placement`], which decides within [`GIMBAL_COS2`] of gimbal lock.
+#[inline]
+fn pose_of_placement(model: &Model, o7: Vector3<f64>, rotation: Matrix3<f64>) -> Pose {
+    let r = &rotation;
+    let (r02, r12, r22) = (r[(0, 2)], r[(1, 2)], r[(2, 2)]);
+    let n2 = r12 * r12 + r22 * r22;
+    // (A NaN placement goes there too.)
+    if n2.is_nan() || n2 < GIMBAL_COS2 {
+        return Pose::from_placement(model, o7, rotation);
+    }
+    let sy = r02.clamp(-1.0, 1.0);
+    let psi_y = sy.asin();
+    let cy = ((1.0 - sy) * (1.0 + sy)).sqrt();
+    let n = n2.sqrt();
+    let sin_cos = [(-r12 / n, r22 / n), (sy, cy)];
+    // Within ~1e-12 rad of ±π the extraction it replaces (atan2, not wrapped) decides, so
+    // that a last-bit difference cannot move ψ across the branch cut.
+    let angle = |c: f64, s: f64| {
+        if c < 0.0 && s.abs() < NEAR_PI_RATIO * -c {
+            s.atan2(c)
+        } else {
+            unit_angle([c, s])
+        }
+    };
+    let psi_x = angle(r22, -r12);
+    let psi_z = angle(r[(0, 0)], -r[(0, 1)]);
+    Pose::from_placement_parts(model, o7, rotation, [psi_x, psi_y, psi_z], sin_cos)
 }
 
 /// atan(√u)/√u = 1 + u·Σ_j `ATAN_COEFFS[j]` u^j on u ∈ [0, (√2 − 1)²] (Chebyshev
@@ -1581,7 +1823,7 @@ mod tests {
         let m = Model::default();
         let theta = [0.3, -0.7, 1.1];
         let l = characteristic_length(&m);
-        let legs = Legs::new(&m, &theta);
+        let legs = Legs::new(&m, &theta, Path::Fast);
         let eq = legs.eq;
         for phi in [[0.1, 2.0, -1.0], [3.0, -3.0, 0.5], [-1.2, 0.4, 2.9]] {
             let cs = phi.map(|p: f64| [p.cos(), p.sin()]);
@@ -1605,7 +1847,7 @@ mod tests {
     fn polynomial_equals_the_sylvester_resultants() {
         let m = Model::default();
         for theta in [[0.3, -0.7, 1.1], [-0.49, -0.57, -0.77], [1.5, 0.1, -2.0]] {
-            let eq = Legs::new(&m, &theta).eq;
+            let eq = Legs::new(&m, &theta, Path::Fast).eq;
             let res = eq.polynomial();
             let m12 = eq.half_angle(0);
             let m23 = eq.half_angle(1);
@@ -1689,6 +1931,66 @@ mod tests {
     }
 
     #[test]
+    fn assemble_equals_its_reference_bit_for_bit() {
+        // The output stage building each row once into its sorted slot against the one that
+        // fills every slot and permutes in place: the same rows in the same order, bit for bit,
+        // on both paths, over random θ (with two or three equal angles, which give ties in
+        // O7z and multiple roots), random geometries, and θ near ±180°.
+        use crate::model::Geometry;
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let d = Model::default();
+        let mut rows = 0;
+        for trial in 0..3000 {
+            let model = if trial % 3 == 0 {
+                Ok(d.clone())
+            } else {
+                let geometry = Geometry {
+                    base_radius: rng.random_range(0.2..1.0),
+                    platform_radius: rng.random_range(0.1..0.8),
+                    lower_link_length: rng.random_range(0.2..1.2),
+                    upper_link_length: rng.random_range(0.2..1.2),
+                };
+                Model::new(
+                    d.gravity(),
+                    geometry,
+                    *d.lower_link(),
+                    *d.upper_link(),
+                    *d.platform(),
+                    d.payload().copied(),
+                    d.external_load().copied(),
+                )
+            };
+            let Ok(model) = model else { continue };
+            let t = rng.random_range(-PI..PI);
+            let mut theta: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            match trial % 5 {
+                0 => theta = [t; 3],
+                1 => theta[1] = theta[0],
+                2 => theta[2] = PI - 1e-9 * rng.random_range(0.0..1.0),
+                _ => {}
+            }
+            for path in [Path::Fast, Path::Reference] {
+                let fast = solve_with(&model, &theta, true, path, &mut 0, assemble);
+                let reference = solve_with(&model, &theta, true, path, &mut 0, assemble_reference);
+                match (fast, reference) {
+                    (Ok(a), Ok(b)) => {
+                        assert_eq!(a.len(), b.len());
+                        for (x, y) in a.iter().zip(b.iter()) {
+                            assert_eq!(format!("{x:?}"), format!("{y:?}"), "theta {theta:?}");
+                            assert_eq!(x.residual.to_bits(), y.residual.to_bits());
+                        }
+                        rows += a.len();
+                    }
+                    (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
+                    (a, b) => panic!("theta {theta:?}: {a:?} against {b:?}"),
+                }
+            }
+        }
+        assert!(rows > 10_000, "{rows}");
+    }
+
+    #[test]
     fn structured_forms_equal_the_general_forms() {
         // The forms written for the pattern of G and of (1, c, s), (0, −s, c) against the
         // general bilinear form they replace, on random θ (with equal angles, which make
@@ -1728,7 +2030,7 @@ mod tests {
                 1 => theta[1] = theta[0],
                 _ => {}
             }
-            let legs = Legs::new(&model, &theta);
+            let legs = Legs::new(&model, &theta, Path::Fast);
             let g = &legs.eq.g;
             let axes = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
             let angle = |rng: &mut rand_chacha::ChaCha8Rng| {
@@ -1742,6 +2044,34 @@ mod tests {
             for _ in 0..8 {
                 let cs: [[f64; 2]; 3] = std::array::from_fn(|_| angle(&mut rng));
                 assert_eq!(legs.eq.residuals(&cs), legs.eq.residuals_reference(&cs));
+                for q in 0..3 {
+                    assert_eq!(legs.eq.half_angle(q), legs.eq.half_angle_reference(q));
+                }
+                // x·q without the products by the padding of x against the full loop.
+                let quad = [cs[0][0], cs[1][1], -cs[2][0]];
+                let padded = |n: usize| -> [f64; 9] {
+                    std::array::from_fn(|i| {
+                        if i < n {
+                            g[i % 3][i / 3][(i + 1) % 3]
+                        } else {
+                            0.0
+                        }
+                    })
+                };
+                let full = |x: &[f64; 9]| {
+                    let mut out = [0.0; 9];
+                    for i in 0..7 {
+                        out[i] += x[i] * quad[0];
+                        out[i + 1] += x[i] * quad[1];
+                        out[i + 2] += x[i] * quad[2];
+                    }
+                    out
+                };
+                let (x1, x3, x5, x7) = (padded(1), padded(3), padded(5), padded(7));
+                assert_eq!(mul_quadratic::<1>(&x1, &quad), full(&x1));
+                assert_eq!(mul_quadratic::<3>(&x3, &quad), full(&x3));
+                assert_eq!(mul_quadratic::<5>(&x5, &quad), full(&x5));
+                assert_eq!(mul_quadratic::<7>(&x7, &quad), full(&x7));
                 for (q, &(i, k)) in PAIRS.iter().enumerate() {
                     let (vi, vk) = (v3(cs[i]), v3(cs[k]));
                     let (di, dk) = (dv3(cs[i]), dv3(cs[k]));

@@ -40,6 +40,8 @@
 //! principle but solves O(n²) small root problems, several times slower than the subdivision,
 //! and is kept as an independent cross-check.
 
+use wide::f64x2;
+
 /// The largest degree handled by [`real_roots`].
 pub const MAX_DEGREE: usize = 16;
 
@@ -91,6 +93,37 @@ impl RootList {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+    /// Reverses the order of the values in place.
+    #[inline]
+    fn reverse(&mut self) {
+        self.xs[..self.len].reverse();
+    }
+    /// Inserts x before position `at` ≤ len; at full capacity the last value is dropped (as
+    /// [`RootList::push`] drops x).
+    #[inline]
+    fn insert(&mut self, at: usize, x: f64) {
+        let end = (self.len + 1).min(MAX_DEGREE);
+        if at >= end {
+            return;
+        }
+        self.xs.copy_within(at..end - 1, at + 1);
+        self.xs[at] = x;
+        self.len = end;
+    }
+    /// Keeps each value x for which `distinct(x, last)` holds against the last value kept
+    /// before it (the first value always), dropping the others.
+    #[inline]
+    fn keep_distinct(&mut self, distinct: impl Fn(f64, f64) -> bool) {
+        let mut kept = 0;
+        for i in 0..self.len {
+            let x = self.xs[i];
+            if kept == 0 || distinct(x, self.xs[kept - 1]) {
+                self.xs[kept] = x;
+                kept += 1;
+            }
+        }
+        self.len = kept;
+    }
 }
 
 /// The product of two polynomials, c = a·b, with the output size fixed by the caller;
@@ -116,6 +149,34 @@ pub(crate) fn mul_add<const A: usize, const B: usize, const C: usize>(
     for (i, &ai) in a.iter().enumerate() {
         for (j, &bj) in b.iter().enumerate() {
             acc[i + j] += ai * bj;
+        }
+    }
+}
+
+/// [`mul_add`] in two lanes: for each a_i in turn, acc[i + j] += a_i·b_j over pairs of j
+/// (then the last j alone when B is odd). Each acc[k] receives the same products a_i·b_j
+/// (rounded, then added) in the same order of i as in [`mul_add`], so its bits are the same
+/// (a unit test compares them).
+#[inline(always)]
+pub(crate) fn mul_add_lanes<const A: usize, const B: usize, const C: usize>(
+    acc: &mut [f64; C],
+    a: &[f64; A],
+    b: &[f64; B],
+) {
+    const { assert!(A + B == C + 1, "product size must be A + B - 1") };
+    for (i, &ai) in a.iter().enumerate() {
+        let s = f64x2::splat(ai);
+        let mut j = 0;
+        while j + 2 <= B {
+            let x = f64x2::new([acc[i + j], acc[i + j + 1]]);
+            let y = f64x2::new([b[j], b[j + 1]]);
+            let [r0, r1] = (x + s * y).to_array();
+            acc[i + j] = r0;
+            acc[i + j + 1] = r1;
+            j += 2;
+        }
+        if j < B {
+            acc[i + j] += ai * b[j];
         }
     }
 }
@@ -162,9 +223,11 @@ pub fn eval_abs(c: &[f64], x: f64) -> f64 {
 
 /// P(x) for exactly 17 coefficients by Estrin's scheme: pairs c_2k + c_2k+1·x, then pairs of
 /// those with x², x⁴, x⁸. Its dependency chain is 5 multiply-adds long instead of Horner's 16,
-/// which is what the root polisher of [`real_roots`] waits on.
+/// which is what the root polisher of [`real_roots`] waits on. The polisher runs it on P and P′
+/// in the two lanes of [`eval17_with_derivative`]; this scalar form is its reference.
+#[cfg(test)]
 #[inline]
-pub(crate) fn eval17(c: &[f64; 17], x: f64) -> f64 {
+fn eval17(c: &[f64; 17], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -176,8 +239,9 @@ pub(crate) fn eval17(c: &[f64; 17], x: f64) -> f64 {
 }
 
 /// P(x) for exactly 16 coefficients by Estrin's scheme (see [`eval17`]).
+#[cfg(test)]
 #[inline]
-pub(crate) fn eval16(c: &[f64; 16], x: f64) -> f64 {
+fn eval16(c: &[f64; 16], x: f64) -> f64 {
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
@@ -433,10 +497,30 @@ fn newton_in_bracket(c: &[f64], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) 
     safeguarded_newton(|x| eval_with_derivative(c, x), lo, hi, s_lo, x0, tol)
 }
 
-/// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated by
-/// Estrin's scheme.
-fn newton17(q: &Coeffs, dq: &[f64; 16], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
-    safeguarded_newton(|x| (eval17(q, x), eval16(dq, x)), lo, hi, s_lo, x0, tol)
+/// [`newton_in_bracket`] for the fixed-size P and P′ of a subdivision domain, evaluated together
+/// by [`eval17_with_derivative`].
+fn newton17(pd: &[f64x2; 17], lo: f64, hi: f64, s_lo: f64, x0: f64, tol: f64) -> f64 {
+    safeguarded_newton(|x| eval17_with_derivative(pd, x), lo, hi, s_lo, x0, tol)
+}
+
+/// (P(x), P′(x)) for the pairs `pd[j]` = (c_j, (j + 1)·c_(j+1)) (the second zero for j = 16):
+/// `eval17` (kept as the scalar reference of the tests) in both lanes at once, the same
+/// operations in the same order. In the second lane, Estrin's scheme for the 16 coefficients
+/// of P′ (`eval16`) gains the term 0·x⁸ of the zero pad, which adds +0 and so changes no bit
+/// of a non-zero value (a −0 becomes +0, which the Newton step treats alike).
+#[inline(always)]
+fn eval17_with_derivative(pd: &[f64x2; 17], x: f64) -> (f64, f64) {
+    let c = pd;
+    let x1 = f64x2::splat(x);
+    let x2 = f64x2::splat(x * x);
+    let x4 = f64x2::splat((x * x) * (x * x));
+    let x8 = x4 * x4;
+    let q0 = (c[0] + c[1] * x1) + (c[2] + c[3] * x1) * x2;
+    let q1 = (c[4] + c[5] * x1) + (c[6] + c[7] * x1) * x2;
+    let q2 = (c[8] + c[9] * x1) + (c[10] + c[11] * x1) * x2;
+    let q3 = (c[12] + c[13] * x1) + (c[14] + c[15] * x1) * x2;
+    let [p, dp] = ((q0 + q1 * x4) + ((q2 + q3 * x4) + c[16] * x8) * x8).to_array();
+    (p, dp)
 }
 
 /// The iteration of [`newton_in_bracket`] for any evaluation x ↦ (P(x), P′(x)).
@@ -490,9 +574,12 @@ fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isola
     for j in 0..MAX_DEGREE {
         dq[j] = (j + 1) as f64 * q[j + 1];
     }
+    let pd: [f64x2; 17] =
+        std::array::from_fn(|j| f64x2::new([q[j], if j < MAX_DEGREE { dq[j] } else { 0.0 }]));
     let domain = Domain {
         q,
         dq: &dq,
+        pd: &pd,
         tau_max: TOUCH_TOL * eval_abs(q, 1.0),
         a0,
         sigma,
@@ -506,6 +593,8 @@ fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isola
 struct Domain<'a> {
     q: &'a Coeffs,
     dq: &'a [f64; MAX_DEGREE],
+    /// The pairs (q_j, coefficient j of P′) of [`eval17_with_derivative`].
+    pd: &'a [f64x2; 17],
     /// TOUCH_TOL·Σ|q_j|: the largest rounding threshold on the domain.
     tau_max: f64,
     a0: f64,
@@ -525,11 +614,19 @@ fn sign_mask(x: &[f64; MAX_DEGREE + 1]) -> u32 {
         | u32::from(x[16].is_sign_negative()) << 16
 }
 
+/// The sign changes of (b_0, …, b_n) as a mask: bit i set when b_i and b_(i+1) differ in sign,
+/// a zero counting with the sign of its sign bit.
+#[inline]
+fn sign_change_mask(b: &Coeffs) -> u32 {
+    let m = sign_mask(b);
+    (m ^ (m >> 1)) & ((1 << MAX_DEGREE) - 1)
+}
+
 /// V: the sign changes of (b_0, …, b_n), a zero counting with the sign of its sign bit.
+#[cfg(test)]
 #[inline]
 fn sign_changes(b: &Coeffs) -> u32 {
-    let m = sign_mask(b);
-    ((m ^ (m >> 1)) & ((1 << MAX_DEGREE) - 1)).count_ones()
+    sign_change_mask(b).count_ones()
 }
 
 /// V′: the sign changes of the differences b_(i+1) − b_i (the Bernstein coefficients of P′
@@ -578,7 +675,8 @@ fn piece(
     // Bernstein coefficients of P′ up to a positive factor (bounds the extrema). A zero
     // counts with the sign of its sign bit, which can only over-count (split more).
     let neg = |x: f64| x.is_sign_negative();
-    let v = sign_changes(b);
+    let changes = sign_change_mask(b);
+    let v = changes.count_ones();
     let (s0, s1) = (neg(b[0]), neg(b[MAX_DEGREE]));
     // The smallest |b_i| and where: P stays farther than it from zero on the piece.
     let min_of = || {
@@ -649,9 +747,8 @@ fn piece(
     } else if v == 1 && s0 != s1 && (vd <= 1 || du < TOUCH_WIDTH) {
         // Exactly one root, and at most one extremum, which then cannot be a dip towards
         // zero (module documentation). Start Newton at the zero of the control polygon.
-        let i = (0..MAX_DEGREE)
-            .find(|&i| neg(b[i]) != neg(b[i + 1]))
-            .unwrap_or(0);
+        // The first (here the only) sign change of the control polygon.
+        let i = changes.trailing_zeros() as usize;
         let frac = if b[i + 1] != b[i] {
             (b[i] / (b[i] - b[i + 1])).clamp(0.0, 1.0)
         } else {
@@ -659,7 +756,7 @@ fn piece(
         };
         let guess = u0 + du * (i as f64 + frac) / MAX_DEGREE as f64;
         let sign_lo = if s0 { -1.0 } else { 1.0 };
-        let u = newton17(q, d.dq, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
+        let u = newton17(d.pd, u0, u0 + du, sign_lo, guess, ROOT_TOL * (1.0 + u0));
         out.roots.push(to_x(u));
         return;
     } else if du < CLUSTER_WIDTH {
@@ -743,7 +840,82 @@ fn taylor_shift(c: &Coeffs, a: f64) -> Coeffs {
 /// [`ROOT_TOL`] (so to near machine precision, Newton being quadratic)
 /// in the polynomial's own rounding; near-double roots and clusters come back as touching
 /// candidates (a sign-changing cluster also as one root). Roots are ascending and distinct.
+///
+/// Both domains of an interval around 0 push into the one output, which is reversed,
+/// extended and deduplicated in place: the lists of [`real_roots_reference`], bit for bit,
+/// without its copies.
 pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
+    let mut out = Isolation::default();
+    let n = c.len().min(MAX_DEGREE + 1);
+    let mut p = [0.0; MAX_DEGREE + 1];
+    p[..n].copy_from_slice(&c[..n]);
+    if degree(&p).is_none() {
+        out.identically_zero = true;
+        return out;
+    }
+    if lo.is_nan() || hi.is_nan() || lo >= hi {
+        return out;
+    }
+    if lo < 0.0 && hi > 0.0 {
+        // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions. The left domain is
+        // walked from 0 outwards: reversed to ascending order before the right one follows.
+        let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
+        subdivide(&q, b, 0.0, -1.0, -lo, &mut out);
+        out.roots.reverse();
+        out.touching.reverse();
+        if p[0] == 0.0 {
+            out.roots.push(0.0);
+        }
+        let left_touching = out.touching.len();
+        let (q, b) = bernstein_from_origin(&p, 1.0, hi);
+        subdivide(&q, b, 0.0, 1.0, hi, &mut out);
+        // A double root on the split point 0 (see `real_roots_reference`).
+        let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if p[0] != 0.0 && p[0].abs() <= 1e-5 * size {
+            let dp = derivative(&p);
+            let mut x = 0.0;
+            for _ in 0..3 {
+                let (d1, d2) = eval_with_derivative(&dp, x);
+                if d2 != 0.0 {
+                    x -= d1 / d2;
+                }
+            }
+            let near = x.abs() <= 1e-3 * (hi - lo);
+            if near
+                && eval(&p, x).abs() <= TOUCH_TOL * size
+                && !out.touching.as_slice()[left_touching..].contains(&x)
+            {
+                out.touching.insert(left_touching, x);
+            }
+        }
+    } else {
+        // Shift to the end nearer 0 and walk away from it.
+        let (a0, sigma) = if lo >= 0.0 { (lo, 1.0) } else { (hi, -1.0) };
+        let shifted = taylor_shift(&p, a0);
+        let (q, b) = bernstein_from_origin(&shifted, sigma, hi - lo);
+        subdivide(&q, b, a0, sigma, hi - lo, &mut out);
+        if sigma < 0.0 {
+            out.roots.reverse();
+            out.touching.reverse();
+        }
+    }
+    // The ends of the interval (see `real_roots_reference`), then exact zeros reported twice.
+    if eval(&p, hi) == 0.0 {
+        out.roots.push(hi);
+    }
+    if eval(&p, lo) == 0.0 {
+        out.roots.insert(0, lo);
+    }
+    out.roots
+        .keep_distinct(|x, y| (x - y).abs() > 1e-13 * (1.0 + x.abs()));
+    out
+}
+
+/// [`real_roots`] as it was first written, with the roots and candidates of each domain
+/// gathered in lists of their own and merged, reversed and deduplicated by copies: the kept
+/// reference that the tests hold [`real_roots`] to, bit for bit.
+#[doc(hidden)]
+pub fn real_roots_reference(c: &[f64], lo: f64, hi: f64) -> Isolation {
     let mut out = Isolation::default();
     let n = c.len().min(MAX_DEGREE + 1);
     let mut p = [0.0; MAX_DEGREE + 1];
@@ -879,6 +1051,41 @@ mod tests {
             c = mul_by(&c, &[u * u + v * v, -2.0 * u, 1.0]);
         }
         c
+    }
+
+    #[test]
+    fn products_in_lanes_equal_the_scalar_products_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
+        fn check<const A: usize, const B: usize, const C: usize>(
+            rng: &mut rand_chacha::ChaCha8Rng,
+        ) {
+            let scale = rng.random_range(-30.0..30.0f64).exp();
+            let mut draw = |zero: bool| {
+                if zero && rng.random_range(0..4) == 0 {
+                    if rng.random_range(0..2) == 0 {
+                        0.0
+                    } else {
+                        -0.0
+                    }
+                } else {
+                    scale * rng.random_range(-1.0..1.0)
+                }
+            };
+            let a: [f64; A] = std::array::from_fn(|_| draw(true));
+            let b: [f64; B] = std::array::from_fn(|_| draw(true));
+            let start: [f64; C] = std::array::from_fn(|_| draw(true));
+            let (mut want, mut got) = (start, start);
+            mul_add(&mut want, &a, &b);
+            mul_add_lanes(&mut got, &a, &b);
+            assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
+        }
+        for _ in 0..20000 {
+            check::<5, 9, 13>(&mut rng);
+            check::<5, 13, 17>(&mut rng);
+            check::<3, 3, 5>(&mut rng);
+            check::<4, 3, 6>(&mut rng);
+        }
     }
 
     #[test]
@@ -1053,6 +1260,141 @@ mod tests {
                 .fold(f64::INFINITY, |m, x| if x.abs() < m { x.abs() } else { m });
             assert_eq!(min_abs(&b).to_bits(), located.to_bits());
         }
+    }
+
+    #[test]
+    fn in_place_lists_equal_the_reference_bit_for_bit() {
+        // The in-place gathering of `real_roots` against the copies of `real_roots_reference`:
+        // random coefficients of every scale, products of clustered, double and exact roots
+        // (0 and the interval ends among them), a nearly vanishing constant term (the double
+        // root test at 0), on intervals around 0, on either side of it and touching it.
+        let bits = |l: &RootList| l.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut rng = ChaCha8Rng::seed_from_u64(22);
+        let mut with_roots = 0;
+        let mut with_touching = 0;
+        for case in 0..6000 {
+            let mut c: Vec<f64> = match case % 3 {
+                0 => {
+                    let scale = rng.random_range(-20.0..20.0f64).exp();
+                    (0..17)
+                        .map(|_| scale * rng.random_range(-1.0..1.0))
+                        .collect()
+                }
+                1 => {
+                    let nreal = rng.random_range(0..=8usize);
+                    let mut real = Vec::new();
+                    for _ in 0..nreal {
+                        let r = match rng.random_range(0..6) {
+                            0 => 0.0,
+                            1 => 1.0,
+                            2 => -1.0,
+                            _ => rng.random_range(-1.2..1.2),
+                        };
+                        real.push(r);
+                        if rng.random_bool(0.3) {
+                            real.push(r + rng.random_range(-1e-3..1e-3) * rng.random::<f64>());
+                        }
+                    }
+                    let complex: Vec<(f64, f64)> = (0..(16 - real.len().min(16)) / 2)
+                        .map(|_| (rng.random_range(-1.5..1.5), rng.random_range(1e-8..1.0)))
+                        .collect();
+                    from_roots(&real, &complex)
+                }
+                _ => {
+                    // Symmetric products put double roots at 0 nearly exactly.
+                    let u = rng.random_range(1e-9..1e-3);
+                    from_roots(&[-0.5, 0.5], &[(0.0, u), (0.3, 0.2), (-0.3, 0.2)])
+                }
+            };
+            c.truncate(17);
+            let (lo, hi) = match rng.random_range(0..5) {
+                0 => (-1.0, 1.0),
+                1 => (-1.001, 1.001),
+                2 => (0.0, rng.random_range(0.1..1.5)),
+                3 => (-rng.random_range(0.1..1.5), 0.0),
+                _ => {
+                    let a = rng.random_range(-1.5..1.5);
+                    (a, a + rng.random_range(0.01..1.0))
+                }
+            };
+            let fast = real_roots(&c, lo, hi);
+            let reference = real_roots_reference(&c, lo, hi);
+            assert_eq!(
+                bits(&fast.roots),
+                bits(&reference.roots),
+                "{c:?} on [{lo}, {hi}]"
+            );
+            assert_eq!(bits(&fast.touching), bits(&reference.touching), "{c:?}");
+            assert_eq!(fast.pieces, reference.pieces);
+            assert_eq!(fast.identically_zero, reference.identically_zero);
+            with_roots += usize::from(!fast.roots.is_empty());
+            with_touching += usize::from(!fast.touching.is_empty());
+        }
+        assert!(
+            with_roots > 3000 && with_touching > 100,
+            "{with_roots} {with_touching}"
+        );
+    }
+
+    #[test]
+    fn paired_estrin_equals_the_two_scalar_evaluations() {
+        // Both lanes of `eval17_with_derivative` against `eval17` on P and `eval16` on P′, bit
+        // for bit (a zero compared by value: the pad may turn −0 into +0), with zero
+        // coefficients of both signs and x across the domain and beyond.
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for _ in 0..20000 {
+            let scale = rng.random_range(-30.0..30.0f64).exp();
+            let q: Coeffs = std::array::from_fn(|_| match rng.random_range(0..8) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => scale * rng.random_range(-1.0..1.0),
+            });
+            let dq: [f64; MAX_DEGREE] = std::array::from_fn(|j| (j + 1) as f64 * q[j + 1]);
+            let pd: [f64x2; 17] = std::array::from_fn(|j| {
+                f64x2::new([q[j], if j < MAX_DEGREE { dq[j] } else { 0.0 }])
+            });
+            let x = match rng.random_range(0..4) {
+                0 => 0.0,
+                1 => rng.random_range(0.0..1.0),
+                2 => rng.random_range(-1.0..0.0),
+                _ => rng.random_range(-3.0..3.0),
+            };
+            let (p, dp) = eval17_with_derivative(&pd, x);
+            assert_eq!(p.to_bits(), eval17(&q, x).to_bits(), "{q:?} {x}");
+            let want = eval16(&dq, x);
+            if want == 0.0 {
+                assert_eq!(dp, 0.0);
+            } else {
+                assert_eq!(dp.to_bits(), want.to_bits(), "{q:?} {x}");
+            }
+        }
+    }
+
+    #[test]
+    fn list_edits_in_place() {
+        let mut l = RootList::new();
+        for x in [3.0, 1.0, 2.0] {
+            l.push(x);
+        }
+        l.reverse();
+        assert_eq!(l.as_slice(), &[2.0, 1.0, 3.0]);
+        l.insert(0, 0.5);
+        l.insert(4, 9.0);
+        l.insert(2, 1.5);
+        assert_eq!(l.as_slice(), &[0.5, 2.0, 1.5, 1.0, 3.0, 9.0]);
+        l.keep_distinct(|x, y| (x - y).abs() >= 0.6);
+        assert_eq!(l.as_slice(), &[0.5, 2.0, 1.0, 3.0, 9.0]);
+        // At capacity an insertion drops the last value, and one at the end is dropped.
+        let mut full = RootList::new();
+        for i in 0..MAX_DEGREE {
+            full.push(i as f64);
+        }
+        full.insert(1, -1.0);
+        assert_eq!(full.len(), MAX_DEGREE);
+        assert_eq!(full.as_slice()[..3], [0.0, -1.0, 1.0]);
+        assert_eq!(full.as_slice()[MAX_DEGREE - 1], (MAX_DEGREE - 2) as f64);
+        full.insert(MAX_DEGREE, 99.0);
+        assert!(!full.as_slice().contains(&99.0));
     }
 
     #[test]

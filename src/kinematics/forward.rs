@@ -1930,38 +1930,51 @@ mod tests {
         }
     }
 
+    /// `base` itself when `keep`, else a random geometry (radii 0.2–1.0 and 0.1–0.8 m, links
+    /// 0.2–1.2 m) with the bodies of `base`; `None` for a geometry that no pose can assemble
+    /// (refused by `Model::new`).
+    fn model_of_trial(
+        rng: &mut rand_chacha::ChaCha8Rng,
+        base: &Model,
+        keep: bool,
+    ) -> Option<Model> {
+        use crate::model::Geometry;
+        use rand::Rng;
+        if keep {
+            return Some(base.clone());
+        }
+        let geometry = Geometry {
+            base_radius: rng.random_range(0.2..1.0),
+            platform_radius: rng.random_range(0.1..0.8),
+            lower_link_length: rng.random_range(0.2..1.2),
+            upper_link_length: rng.random_range(0.2..1.2),
+        };
+        Model::new(
+            base.gravity(),
+            geometry,
+            *base.lower_link(),
+            *base.upper_link(),
+            *base.platform(),
+            base.payload().copied(),
+            base.external_load().copied(),
+        )
+        .ok()
+    }
+
     #[test]
     fn assemble_equals_its_reference_bit_for_bit() {
         // The output stage building each row once into its sorted slot against the one that
         // fills every slot and permutes in place: the same rows in the same order, bit for bit,
         // on both paths, over random θ (with two or three equal angles, which give ties in
         // O7z and multiple roots), random geometries, and θ near ±180°.
-        use crate::model::Geometry;
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
         let d = Model::default();
         let mut rows = 0;
         for trial in 0..3000 {
-            let model = if trial % 3 == 0 {
-                Ok(d.clone())
-            } else {
-                let geometry = Geometry {
-                    base_radius: rng.random_range(0.2..1.0),
-                    platform_radius: rng.random_range(0.1..0.8),
-                    lower_link_length: rng.random_range(0.2..1.2),
-                    upper_link_length: rng.random_range(0.2..1.2),
-                };
-                Model::new(
-                    d.gravity(),
-                    geometry,
-                    *d.lower_link(),
-                    *d.upper_link(),
-                    *d.platform(),
-                    d.payload().copied(),
-                    d.external_load().copied(),
-                )
+            let Some(model) = model_of_trial(&mut rng, &d, trial % 3 == 0) else {
+                continue;
             };
-            let Ok(model) = model else { continue };
             let t = rng.random_range(-PI..PI);
             let mut theta: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
             match trial % 5 {
@@ -1996,33 +2009,14 @@ mod tests {
         // general bilinear form they replace, on random θ (with equal angles, which make
         // entries of G exactly zero), random geometries and random angles, including the axes
         // (c or s exactly 0 or ±1). Equal as numbers (a zero may differ in sign).
-        use crate::model::Geometry;
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
         let d = Model::default();
         let mut cases = 0;
         for trial in 0..4000 {
-            let model = if trial % 4 == 0 {
-                Ok(d.clone())
-            } else {
-                let geometry = Geometry {
-                    base_radius: rng.random_range(0.2..1.0),
-                    platform_radius: rng.random_range(0.1..0.8),
-                    lower_link_length: rng.random_range(0.2..1.2),
-                    upper_link_length: rng.random_range(0.2..1.2),
-                };
-                Model::new(
-                    d.gravity(),
-                    geometry,
-                    *d.lower_link(),
-                    *d.upper_link(),
-                    *d.platform(),
-                    d.payload().copied(),
-                    d.external_load().copied(),
-                )
+            let Some(model) = model_of_trial(&mut rng, &d, trial % 4 == 0) else {
+                continue;
             };
-            // Geometries that no pose can assemble are refused by `Model::new`.
-            let Ok(model) = model else { continue };
             let t = rng.random_range(-PI..PI);
             let mut theta: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
             match trial % 3 {

@@ -742,6 +742,22 @@ impl TaskSolution {
     }
 }
 
+/// Whether J_O7, J_ω and the second-order term of O7 have the structure the fast leg maps
+/// rely on: J_O7's first column ẑ and its last row (1, 0, 0), J_ω's first column zero, and no
+/// second-order term in O7z (for the debug assertions of [`LegMaps::fast`] and
+/// [`LegLanes::new`]).
+fn platform_structure_holds(
+    j_o7: &Matrix3<f64>,
+    j_omega: &Matrix3<f64>,
+    pl: &PlatformSecondOrder,
+) -> bool {
+    j_o7.column(0).into_owned() == Vector3::z()
+        && j_o7[(2, 1)] == 0.0
+        && j_o7[(2, 2)] == 0.0
+        && j_omega.column(0).iter().all(|&x| x == 0.0)
+        && pl.o72.z == 0.0
+}
+
 /// The maps of one leg (V4, V5, A4, A5) at the task rates ẋ.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LegMaps {
@@ -820,13 +836,7 @@ impl LegMaps {
         pl: &PlatformSecondOrder,
         x_dot: &Vector3<f64>,
     ) -> LegMaps {
-        debug_assert!(
-            j_o7.column(0).into_owned() == Vector3::z()
-                && j_o7[(2, 1)] == 0.0
-                && j_o7[(2, 2)] == 0.0
-                && j_omega.column(0).iter().all(|&x| x == 0.0)
-                && pl.o72.z == 0.0
-        );
+        debug_assert!(platform_structure_holds(j_o7, j_omega, pl));
         // (V4): columns 1 and 2 of J_S = J_O7 − [q]× J_ω; column 0 is ẑ.
         let c1 = j_omega.column(1).cross(sphere);
         let c2 = j_omega.column(2).cross(sphere);
@@ -1145,13 +1155,7 @@ impl LegLanes {
         pl: &PlatformSecondOrder,
         x_dot: &Vector3<f64>,
     ) -> LegLanes {
-        debug_assert!(
-            j_o7.column(0).into_owned() == Vector3::z()
-                && j_o7[(2, 1)] == 0.0
-                && j_o7[(2, 2)] == 0.0
-                && j_omega.column(0).iter().all(|&x| x == 0.0)
-                && pl.o72.z == 0.0
-        );
+        debug_assert!(platform_structure_holds(j_o7, j_omega, pl));
         let (l1, l2) = (model.l1(), model.l2());
         let ux = Lanes::from_fn(|i, _| LEG_DIRECTIONS[i].0);
         let uy = Lanes::from_fn(|i, _| LEG_DIRECTIONS[i].1);

@@ -1264,16 +1264,93 @@ impl LegLanes {
     }
 }
 
+/// Whether the processor runs the AVX2 copies of the velocity maps and the torque core
+/// ([`KinematicState::with_maps`], [`TorqueCore::new`]): detected once by the standard
+/// library, whose answer is cached (one load and a bit test per call).
+#[inline(always)]
+fn avx2_detected() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 impl KinematicState {
     /// The state of a pose, its joints (`angles` and `cos_sin`, whose leg trigonometry is
     /// formed here) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself, the
     /// legs' and links' maps for the three legs at once ([`LegLanes`], [`LinkLanes`]). The
     /// caller has checked that no leg is singular. The maps of [`compute`] to round-off.
-    /// Not inlined: returned from a call, the state is written straight into
-    /// the caller's destination (the `Ok` of a `Result`, or `*self`); built inline it would
-    /// be assembled aside and copied there.
-    #[inline(never)]
+    /// Run as compiled for AVX2 on an x86-64 processor that has it (chosen at run time),
+    /// elsewhere as compiled for the build's target: the same sequence of IEEE operations
+    /// (no fused multiply–add, which Rust never forms by itself), so the same bits, only
+    /// encoded in 256-bit or 128-bit vectors. The two copies are not inlined: returned
+    /// from a call, the state is written straight into the caller's destination (the `Ok`
+    /// of a `Result`, or `*self`); built inline it would be assembled aside and copied there.
+    #[inline(always)]
     fn with_maps(
+        model: &Model,
+        pose: Pose,
+        angles: [SolutionAngles; 3],
+        cos_sin: JointCosSin,
+        x_dot: &Vector3<f64>,
+    ) -> KinematicState {
+        // One call of the chosen copy (through a pointer), so that the state is written
+        // straight into the destination: with a call in each branch of a test, it is built
+        // aside and copied.
+        type Copy = unsafe fn(
+            &Model,
+            Pose,
+            [SolutionAngles; 3],
+            JointCosSin,
+            &Vector3<f64>,
+        ) -> KinematicState;
+        #[cfg(target_arch = "x86_64")]
+        let copy: Copy = if avx2_detected() {
+            KinematicState::with_maps_avx2
+        } else {
+            KinematicState::with_maps_portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let copy: Copy = KinematicState::with_maps_portable;
+        // SAFETY: `copy` is the AVX2 copy only if the processor supports AVX2 (detected
+        // just above), the one requirement of calling a function compiled with it enabled;
+        // the portable copy has none.
+        unsafe { copy(model, pose, angles, cos_sin, x_dot) }
+    }
+
+    /// [`KinematicState::with_maps`] as compiled for the build's target.
+    #[inline(never)]
+    fn with_maps_portable(
+        model: &Model,
+        pose: Pose,
+        angles: [SolutionAngles; 3],
+        cos_sin: JointCosSin,
+        x_dot: &Vector3<f64>,
+    ) -> KinematicState {
+        KinematicState::with_maps_body(model, pose, angles, cos_sin, x_dot)
+    }
+
+    /// [`KinematicState::with_maps`] as compiled with AVX2 enabled.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline(never)]
+    fn with_maps_avx2(
+        model: &Model,
+        pose: Pose,
+        angles: [SolutionAngles; 3],
+        cos_sin: JointCosSin,
+        x_dot: &Vector3<f64>,
+    ) -> KinematicState {
+        KinematicState::with_maps_body(model, pose, angles, cos_sin, x_dot)
+    }
+
+    /// The computation of [`KinematicState::with_maps`], inlined into each of its copies.
+    #[inline(always)]
+    fn with_maps_body(
         model: &Model,
         pose: Pose,
         angles: [SolutionAngles; 3],

@@ -34,7 +34,62 @@ use crate::{Model, Pose};
 /// The kinematics are those of [`KinematicState::from_task`] without what the torques do not
 /// need (the joint angles and the maps of each body), and the loads are summed leg by leg in
 /// joint space ([`torques`]).
+///
+/// Run as compiled for AVX2 on an x86-64 processor that has it (chosen at run time, the
+/// detection cached by the standard library), elsewhere as compiled for the build's target:
+/// the same sequence of IEEE operations (no fused multiply–add, which Rust never forms by
+/// itself), so the same bits.
 pub fn inverse_dynamics(model: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
+        // calling a function compiled with it enabled.
+        return unsafe { inverse_dynamics_avx2(model, state) };
+    }
+    inverse_dynamics_portable(model, state)
+}
+
+/// [`inverse_dynamics`] as compiled for the build's target, or (`avx2`) as compiled for
+/// AVX2; `None` if AVX2 is asked for and the processor lacks it. Not part of the API: what
+/// the tests compare the two copies with.
+#[doc(hidden)]
+pub fn inverse_dynamics_copy(
+    model: &Model,
+    state: &TaskState,
+    avx2: bool,
+) -> Option<Result<Vector3<f64>, DynamicsError>> {
+    if !avx2 {
+        return Some(inverse_dynamics_portable(model, state));
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the processor supports AVX2 (detected just above), the one requirement of
+        // calling a function compiled with it enabled.
+        return Some(unsafe { inverse_dynamics_avx2(model, state) });
+    }
+    None
+}
+
+/// [`inverse_dynamics`] as compiled for the build's target.
+#[inline(never)]
+fn inverse_dynamics_portable(
+    model: &Model,
+    state: &TaskState,
+) -> Result<Vector3<f64>, DynamicsError> {
+    inverse_dynamics_body(model, state)
+}
+
+/// [`inverse_dynamics`] as compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn inverse_dynamics_avx2(model: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
+    inverse_dynamics_body(model, state)
+}
+
+/// The computation of [`inverse_dynamics`], inlined into each of its copies.
+#[inline(always)]
+fn inverse_dynamics_body(model: &Model, state: &TaskState) -> Result<Vector3<f64>, DynamicsError> {
     state.check_accelerations_finite()?;
     check_rates(&state.x_dot)?;
     let pose = Pose::new(model, state.x.x, state.x.y, state.x.z)?;

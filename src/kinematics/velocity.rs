@@ -1322,6 +1322,56 @@ impl KinematicState {
         unsafe { copy(model, pose, angles, cos_sin, x_dot) }
     }
 
+    /// [`KinematicState::from_task`] with its maps by the copy compiled for the build's
+    /// target, or (`avx2`) by the one compiled for AVX2; `None` if AVX2 is asked for and the
+    /// processor lacks it. Not part of the API: what the tests compare the two copies with.
+    #[doc(hidden)]
+    pub fn from_task_copy(
+        model: &Model,
+        x: &Vector3<f64>,
+        x_dot: &Vector3<f64>,
+        mode: WorkingMode,
+        avx2: bool,
+    ) -> Option<Result<KinematicState, KinematicsError>> {
+        let with_maps = if !avx2 {
+            KinematicState::with_maps_portable
+        } else if avx2_detected() {
+            KinematicState::with_maps_avx2_checked
+        } else {
+            return None;
+        };
+        Some((|| {
+            check_rates(x_dot)?;
+            let pose = Pose::new(model, x.x, x.y, x.z)?;
+            let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+                return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
+            };
+            Ok(with_maps(model, pose, angles, cos_sin, x_dot))
+        })())
+    }
+
+    /// The AVX2 copy for a caller that has checked the processor supports AVX2.
+    fn with_maps_avx2_checked(
+        model: &Model,
+        pose: Pose,
+        angles: [SolutionAngles; 3],
+        cos_sin: JointCosSin,
+        x_dot: &Vector3<f64>,
+    ) -> KinematicState {
+        #[cfg(target_arch = "x86_64")]
+        {
+            assert!(avx2_detected(), "the processor supports AVX2");
+            // SAFETY: the processor supports AVX2 (asserted just above), the one requirement
+            // of calling a function compiled with it enabled.
+            unsafe { KinematicState::with_maps_avx2(model, pose, angles, cos_sin, x_dot) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (model, pose, angles, cos_sin, x_dot);
+            unreachable!("AVX2 is detected only on x86-64")
+        }
+    }
+
     /// [`KinematicState::with_maps`] as compiled for the build's target.
     #[inline(never)]
     fn with_maps_portable(
@@ -1416,9 +1466,19 @@ impl KinematicState {
                 &omega,
                 model.platform().com_uvw(),
             ),
-            payload: model
-                .payload()
-                .map(|b| platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
+            // A `match`, not `Option::map`: in the AVX2 copy the closure is not inlined.
+            #[allow(clippy::manual_map)]
+            payload: match model.payload() {
+                Some(b) => Some(platform_body_fast(
+                    &frame,
+                    &j_o7,
+                    &j_omega,
+                    &pl,
+                    &omega,
+                    b.com_uvw(),
+                )),
+                None => None,
+            },
             constraints: LegConstraints {
                 a: Matrix3::from_columns(&m.a),
                 b: m.b,

@@ -1264,9 +1264,9 @@ impl LegLanes {
     }
 }
 
-/// Whether the processor runs the AVX2 copies of the velocity maps and the torque core
-/// ([`KinematicState::with_maps`], [`TorqueCore::new`]): detected once by the standard
-/// library, whose answer is cached (one load and a bit test per call).
+/// Whether the processor runs the AVX2 copy of the velocity maps
+/// ([`KinematicState::with_maps`]): detected once by the standard library, whose answer is
+/// cached (one load and a bit test per call).
 #[inline(always)]
 fn avx2_detected() -> bool {
     #[cfg(target_arch = "x86_64")]

@@ -267,14 +267,33 @@ impl KinematicState {
     /// its errors. Equal to [`KinematicState::from_task_reference`] in the pose, the cosines
     /// and sines, the joint angles and the errors bit for bit, and in every map to round-off:
     /// the legs' maps are formed for the three legs at once, on the structure of the
-    /// platform's maps and with reciprocals, which moves the last bits.
+    /// platform's maps and with reciprocals, which moves the last bits. Run as compiled for
+    /// AVX2 on an x86-64 processor that has it (chosen at run time), elsewhere as compiled
+    /// for the build's target, with the same bits ([`KinematicState::with_maps`]).
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
-        from_task_in_place(model, x, x_dot, mode)
+        type Variant = unsafe fn(
+            &Model,
+            &Vector3<f64>,
+            &Vector3<f64>,
+            WorkingMode,
+        ) -> Result<KinematicState, KinematicsError>;
+        #[cfg(target_arch = "x86_64")]
+        let copy: Variant = if avx2_detected() {
+            from_task_avx2
+        } else {
+            from_task_portable
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let copy: Variant = from_task_portable;
+        // SAFETY: `copy` is the AVX2 copy only if the processor supports AVX2 (detected
+        // just above), the one requirement of calling a function compiled with it enabled;
+        // the portable copy has none.
+        unsafe { copy(model, x, x_dot, mode) }
     }
 
     /// Recomputes this state in place for task coordinates x, task rates ẋ and a working
@@ -289,7 +308,7 @@ impl KinematicState {
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
         let pose = Pose::new(model, x.x, x.y, x.z)?;
-        // Written out rather than through `from_task_in_place`: assigned from a `Result`,
+        // Written out rather than through `from_task`: assigned from a `Result`,
         // the state would be built aside and copied.
         let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
@@ -574,10 +593,10 @@ fn from_angles(
     }
 }
 
-/// [`KinematicState::from_task`] for the build's target: inlined into its callers so that
-/// the state is written where it is returned.
-#[inline(always)]
-pub(crate) fn from_task_in_place(
+/// [`KinematicState::from_task`] as compiled for the build's target, its maps by the
+/// portable copy.
+#[inline(never)]
+fn from_task_portable(
     model: &Model,
     x: &Vector3<f64>,
     x_dot: &Vector3<f64>,
@@ -588,7 +607,27 @@ pub(crate) fn from_task_in_place(
     let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
         return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
     };
-    Ok(KinematicState::with_maps(
+    Ok(KinematicState::with_maps_portable(
+        model, pose, angles, cos_sin, x_dot,
+    ))
+}
+
+/// [`KinematicState::from_task`] as compiled with AVX2 enabled, its maps by the AVX2 copy.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+fn from_task_avx2(
+    model: &Model,
+    x: &Vector3<f64>,
+    x_dot: &Vector3<f64>,
+    mode: WorkingMode,
+) -> Result<KinematicState, KinematicsError> {
+    check_rates(x_dot)?;
+    let pose = Pose::new(model, x.x, x.y, x.z)?;
+    let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+        return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
+    };
+    Ok(KinematicState::with_maps_avx2(
         model, pose, angles, cos_sin, x_dot,
     ))
 }
@@ -1264,8 +1303,8 @@ impl LegLanes {
     }
 }
 
-/// Whether the processor runs the AVX2 copy of the velocity maps
-/// ([`KinematicState::with_maps`]): detected once by the standard library, whose answer is
+/// Whether the processor runs the AVX2 copies of the velocity maps
+/// ([`KinematicState::from_task`], [`KinematicState::with_maps`]): detected once by the standard library, whose answer is
 /// cached (one load and a bit test per call).
 #[inline(always)]
 fn avx2_detected() -> bool {
@@ -1301,7 +1340,7 @@ impl KinematicState {
         // One call of the chosen copy (through a pointer), so that the state is written
         // straight into the destination: with a call in each branch of a test, it is built
         // aside and copied.
-        type Copy = unsafe fn(
+        type Variant = unsafe fn(
             &Model,
             Pose,
             [SolutionAngles; 3],
@@ -1309,13 +1348,13 @@ impl KinematicState {
             &Vector3<f64>,
         ) -> KinematicState;
         #[cfg(target_arch = "x86_64")]
-        let copy: Copy = if avx2_detected() {
+        let copy: Variant = if avx2_detected() {
             KinematicState::with_maps_avx2
         } else {
             KinematicState::with_maps_portable
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let copy: Copy = KinematicState::with_maps_portable;
+        let copy: Variant = KinematicState::with_maps_portable;
         // SAFETY: `copy` is the AVX2 copy only if the processor supports AVX2 (detected
         // just above), the one requirement of calling a function compiled with it enabled;
         // the portable copy has none.
@@ -1333,43 +1372,16 @@ impl KinematicState {
         mode: WorkingMode,
         avx2: bool,
     ) -> Option<Result<KinematicState, KinematicsError>> {
-        let with_maps = if !avx2 {
-            KinematicState::with_maps_portable
-        } else if avx2_detected() {
-            KinematicState::with_maps_avx2_checked
-        } else {
-            return None;
-        };
-        Some((|| {
-            check_rates(x_dot)?;
-            let pose = Pose::new(model, x.x, x.y, x.z)?;
-            let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
-                return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
-            };
-            Ok(with_maps(model, pose, angles, cos_sin, x_dot))
-        })())
-    }
-
-    /// The AVX2 copy for a caller that has checked the processor supports AVX2.
-    fn with_maps_avx2_checked(
-        model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
-        x_dot: &Vector3<f64>,
-    ) -> KinematicState {
+        if !avx2 {
+            return Some(from_task_portable(model, x, x_dot, mode));
+        }
         #[cfg(target_arch = "x86_64")]
-        {
-            assert!(avx2_detected(), "the processor supports AVX2");
-            // SAFETY: the processor supports AVX2 (asserted just above), the one requirement
+        if avx2_detected() {
+            // SAFETY: the processor supports AVX2 (detected just above), the one requirement
             // of calling a function compiled with it enabled.
-            unsafe { KinematicState::with_maps_avx2(model, pose, angles, cos_sin, x_dot) }
+            return Some(unsafe { from_task_avx2(model, x, x_dot, mode) });
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = (model, pose, angles, cos_sin, x_dot);
-            unreachable!("AVX2 is detected only on x86-64")
-        }
+        None
     }
 
     /// [`KinematicState::with_maps`] as compiled for the build's target.

@@ -315,6 +315,9 @@ struct Trig {
 }
 
 impl Trig {
+    /// Inlined into both callers: left to the compiler, whether it is depends on how the
+    /// crate is split into code-generation units.
+    #[inline(always)]
     fn new(
         model: &Model,
         pose: &Pose,

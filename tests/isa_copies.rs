@@ -1,6 +1,5 @@
-//! The copies of the velocity maps and of the virtual-work torques compiled for AVX2 and
-//! for the build's target (chosen at run time by `KinematicState::from_task` and
-//! `virtual_work::inverse_dynamics`) give the same bits, errors included: over seeded random
+//! The copies of the virtual-work torques compiled for AVX2 and for the build's target
+//! (chosen at run time by `virtual_work::inverse_dynamics`) give the same bits, errors included: over seeded random
 //! states of every working mode and several geometries, over a wider box that reaches past
 //! the workspace, and at the edge of a leg's reach (a leg stretched or folded, found by
 //! bisection in z). On a processor without AVX2 there is one copy and nothing to compare.
@@ -14,7 +13,6 @@ use rand_chacha::ChaCha8Rng;
 use rrs3::dynamics::virtual_work;
 use rrs3::dynamics::TaskState;
 use rrs3::kinematics::inverse::WorkingMode;
-use rrs3::kinematics::velocity::KinematicState;
 use rrs3::{Model, Pose};
 
 /// The models compared: those of every physics check and three other leg geometries.
@@ -27,24 +25,14 @@ fn models() -> Vec<(String, Model)> {
     all
 }
 
-/// Both copies at `s`, compared bit for bit (the debug form prints every f64 exactly, signs
+/// Both copies of the torques at `s`, compared bit for bit (the debug form prints every f64 exactly, signs
 /// of zeros included). False if the processor has no AVX2.
 fn same_bits(model: &Model, s: &TaskState, what: &str) -> bool {
-    let portable = KinematicState::from_task_copy(model, &s.x, &s.x_dot, s.mode, false)
+    let t_portable = virtual_work::inverse_dynamics_copy(model, s, false)
         .expect("the portable copy always runs");
-    let Some(avx2) = KinematicState::from_task_copy(model, &s.x, &s.x_dot, s.mode, true) else {
+    let Some(t_avx2) = virtual_work::inverse_dynamics_copy(model, s, true) else {
         return false;
     };
-    assert_eq!(
-        format!("{portable:?}"),
-        format!("{avx2:?}"),
-        "{what}: state at {s:?}"
-    );
-    // The dispatching entry is one of the two.
-    let chosen = KinematicState::from_task(model, &s.x, &s.x_dot, s.mode);
-    assert_eq!(format!("{chosen:?}"), format!("{avx2:?}"), "{what}: {s:?}");
-    let t_portable = virtual_work::inverse_dynamics_copy(model, s, false).unwrap();
-    let t_avx2 = virtual_work::inverse_dynamics_copy(model, s, true).unwrap();
     assert_eq!(
         format!("{t_portable:?}"),
         format!("{t_avx2:?}"),

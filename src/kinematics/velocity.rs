@@ -267,33 +267,14 @@ impl KinematicState {
     /// its errors. Equal to [`KinematicState::from_task_reference`] in the pose, the cosines
     /// and sines, the joint angles and the errors bit for bit, and in every map to round-off:
     /// the legs' maps are formed for the three legs at once, on the structure of the
-    /// platform's maps and with reciprocals, which moves the last bits. Run as compiled for
-    /// AVX2 on an x86-64 processor that has it (chosen at run time), elsewhere as compiled
-    /// for the build's target, with the same bits ([`KinematicState::with_maps`]).
+    /// platform's maps and with reciprocals, which moves the last bits.
     pub fn from_task(
         model: &Model,
         x: &Vector3<f64>,
         x_dot: &Vector3<f64>,
         mode: WorkingMode,
     ) -> Result<KinematicState, KinematicsError> {
-        type Variant = unsafe fn(
-            &Model,
-            &Vector3<f64>,
-            &Vector3<f64>,
-            WorkingMode,
-        ) -> Result<KinematicState, KinematicsError>;
-        #[cfg(target_arch = "x86_64")]
-        let copy: Variant = if avx2_detected() {
-            from_task_avx2
-        } else {
-            from_task_portable
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let copy: Variant = from_task_portable;
-        // SAFETY: `copy` is the AVX2 copy only if the processor supports AVX2 (detected
-        // just above), the one requirement of calling a function compiled with it enabled;
-        // the portable copy has none.
-        unsafe { copy(model, x, x_dot, mode) }
+        from_task_in_place(model, x, x_dot, mode)
     }
 
     /// Recomputes this state in place for task coordinates x, task rates ẋ and a working
@@ -308,7 +289,7 @@ impl KinematicState {
     ) -> Result<(), KinematicsError> {
         check_rates(x_dot)?;
         let pose = Pose::new(model, x.x, x.y, x.z)?;
-        // Written out rather than through `from_task`: assigned from a `Result`,
+        // Written out rather than through `from_task_in_place`: assigned from a `Result`,
         // the state would be built aside and copied.
         let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
@@ -593,10 +574,10 @@ fn from_angles(
     }
 }
 
-/// [`KinematicState::from_task`] as compiled for the build's target, its maps by the
-/// portable copy.
-#[inline(never)]
-fn from_task_portable(
+/// [`KinematicState::from_task`] for the build's target: inlined into its callers so that
+/// the state is written where it is returned.
+#[inline(always)]
+pub(crate) fn from_task_in_place(
     model: &Model,
     x: &Vector3<f64>,
     x_dot: &Vector3<f64>,
@@ -607,27 +588,7 @@ fn from_task_portable(
     let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
         return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
     };
-    Ok(KinematicState::with_maps_portable(
-        model, pose, angles, cos_sin, x_dot,
-    ))
-}
-
-/// [`KinematicState::from_task`] as compiled with AVX2 enabled, its maps by the AVX2 copy.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline(never)]
-fn from_task_avx2(
-    model: &Model,
-    x: &Vector3<f64>,
-    x_dot: &Vector3<f64>,
-    mode: WorkingMode,
-) -> Result<KinematicState, KinematicsError> {
-    check_rates(x_dot)?;
-    let pose = Pose::new(model, x.x, x.y, x.z)?;
-    let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
-        return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
-    };
-    Ok(KinematicState::with_maps_avx2(
+    Ok(KinematicState::with_maps(
         model, pose, angles, cos_sin, x_dot,
     ))
 }
@@ -1307,116 +1268,16 @@ impl LegLanes {
     }
 }
 
-/// Whether the processor runs the AVX2 copies of the velocity maps
-/// ([`KinematicState::from_task`], [`KinematicState::with_maps`]): detected once by the standard library, whose answer is
-/// cached (one load and a bit test per call).
-#[inline(always)]
-fn avx2_detected() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
 impl KinematicState {
     /// The state of a pose, its joints (`angles` and `cos_sin`, whose leg trigonometry is
     /// formed here) and ẋ: every map (V1–V6, A1–A6) written once, into the state itself, the
     /// legs' and links' maps for the three legs at once ([`LegLanes`], [`LinkLanes`]). The
     /// caller has checked that no leg is singular. The maps of [`compute`] to round-off.
-    /// Run as compiled for AVX2 on an x86-64 processor that has it (chosen at run time),
-    /// elsewhere as compiled for the build's target: the same sequence of IEEE operations
-    /// (no fused multiply–add, which Rust never forms by itself), so the same bits, only
-    /// encoded in 256-bit or 128-bit vectors. The two copies are not inlined: returned
-    /// from a call, the state is written straight into the caller's destination (the `Ok`
-    /// of a `Result`, or `*self`); built inline it would be assembled aside and copied there.
-    #[inline(always)]
+    /// Not inlined: returned from a call, the state is written straight into
+    /// the caller's destination (the `Ok` of a `Result`, or `*self`); built inline it would
+    /// be assembled aside and copied there.
+    #[inline(never)]
     fn with_maps(
-        model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
-        x_dot: &Vector3<f64>,
-    ) -> KinematicState {
-        // One call of the chosen copy (through a pointer), so that the state is written
-        // straight into the destination: with a call in each branch of a test, it is built
-        // aside and copied.
-        type Variant = unsafe fn(
-            &Model,
-            Pose,
-            [SolutionAngles; 3],
-            JointCosSin,
-            &Vector3<f64>,
-        ) -> KinematicState;
-        #[cfg(target_arch = "x86_64")]
-        let copy: Variant = if avx2_detected() {
-            KinematicState::with_maps_avx2
-        } else {
-            KinematicState::with_maps_portable
-        };
-        #[cfg(not(target_arch = "x86_64"))]
-        let copy: Variant = KinematicState::with_maps_portable;
-        // SAFETY: `copy` is the AVX2 copy only if the processor supports AVX2 (detected
-        // just above), the one requirement of calling a function compiled with it enabled;
-        // the portable copy has none.
-        unsafe { copy(model, pose, angles, cos_sin, x_dot) }
-    }
-
-    /// [`KinematicState::from_task`] with its maps by the copy compiled for the build's
-    /// target, or (`avx2`) by the one compiled for AVX2; `None` if AVX2 is asked for and the
-    /// processor lacks it. Not part of the API: what the tests compare the two copies with.
-    #[doc(hidden)]
-    pub fn from_task_copy(
-        model: &Model,
-        x: &Vector3<f64>,
-        x_dot: &Vector3<f64>,
-        mode: WorkingMode,
-        avx2: bool,
-    ) -> Option<Result<KinematicState, KinematicsError>> {
-        if !avx2 {
-            return Some(from_task_portable(model, x, x_dot, mode));
-        }
-        #[cfg(target_arch = "x86_64")]
-        if avx2_detected() {
-            // SAFETY: the processor supports AVX2 (detected just above), the one requirement
-            // of calling a function compiled with it enabled.
-            return Some(unsafe { from_task_avx2(model, x, x_dot, mode) });
-        }
-        None
-    }
-
-    /// [`KinematicState::with_maps`] as compiled for the build's target.
-    #[inline(never)]
-    fn with_maps_portable(
-        model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
-        x_dot: &Vector3<f64>,
-    ) -> KinematicState {
-        KinematicState::with_maps_body(model, pose, angles, cos_sin, x_dot)
-    }
-
-    /// [`KinematicState::with_maps`] as compiled with AVX2 enabled.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    #[inline(never)]
-    fn with_maps_avx2(
-        model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
-        x_dot: &Vector3<f64>,
-    ) -> KinematicState {
-        KinematicState::with_maps_body(model, pose, angles, cos_sin, x_dot)
-    }
-
-    /// The computation of [`KinematicState::with_maps`], inlined into each of its copies.
-    #[inline(always)]
-    fn with_maps_body(
         model: &Model,
         pose: Pose,
         angles: [SolutionAngles; 3],
@@ -1482,19 +1343,9 @@ impl KinematicState {
                 &omega,
                 model.platform().com_uvw(),
             ),
-            // A `match`, not `Option::map`: in the AVX2 copy the closure is not inlined.
-            #[allow(clippy::manual_map)]
-            payload: match model.payload() {
-                Some(b) => Some(platform_body_fast(
-                    &frame,
-                    &j_o7,
-                    &j_omega,
-                    &pl,
-                    &omega,
-                    b.com_uvw(),
-                )),
-                None => None,
-            },
+            payload: model
+                .payload()
+                .map(|b| platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
             constraints: LegConstraints {
                 a: Matrix3::from_columns(&m.a),
                 b: m.b,

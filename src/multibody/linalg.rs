@@ -6,6 +6,10 @@ use nalgebra::DMatrix;
 /// LU with partial pivoting, P A = L U (L unit lower, stored below the diagonal; U on and above
 /// it). `piv[k]` is the row swapped with row k at step k. Fails with (relative pivot, column)
 /// when a pivot is below `rel_tol` times the largest entry of A.
+// Inlined into its one caller, where the elimination loops are compiled for its use (called
+// out of line, as the crate's split into code-generation units may leave it, it takes 14 %
+// more instructions per multibody solve).
+#[inline(always)]
 pub(crate) fn lu_factor(
     a: &mut DMatrix<f64>,
     n: usize,

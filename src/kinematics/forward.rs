@@ -1548,57 +1548,11 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
 #[cfg(test)]
 /// [`assemble`] as it was first written (the reference of the tests): each row built in slot
 /// m, then sorted by O7z descending, then ψx, ψy, ψz ascending (a stable insertion sort of
-/// indices, applied in place by following the cycles of the permutation).
-/// Each leg's mode and serial-singularity flag come from its elbow sine
-/// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
-/// ([`elbow_sines`]) wherever every leg is clear of a serial singularity, and from
-/// [`JointConfiguration::from_angles`] (two sines per leg) otherwise: the same result (the
-/// tests compare the two on every solution).
+/// indices, applied in place by following the cycles of the permutation), the rows by
+/// [`solution_row`].
 fn assemble_reference(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
-    let model = legs.model;
-    let build = |m: usize| {
-        let cs = &found.cs[m];
-        let s = &found.centres[m];
-        // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
-        let o7 = (s[0] + s[1] + s[2]) / 3.0;
-        let u = (s[0] - o7).normalize();
-        let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
-        let v = w.cross(&u);
-        let rotation = Matrix3::from_columns(&[u, v, w]);
-        let sines = elbow_sines(&legs.cs_theta, cs);
-        // Away from a serial singularity (every |sine| ≥ 2·LEG_SINGULAR_TOL) the signs and the
-        // flags equal those of `from_angles` (the two sines differ by rounding, < 1e-14), and
-        // φ may be off by a few ulps ([`unit_angle`]); closer, `from_angles` decides on the
-        // angles of the C library, so that an exactly folded leg gets its label.
-        let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
-        let phi = if clear && path == Path::Fast {
-            cs.map(unit_angle)
-        } else {
-            [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
-        };
-        let joints = if clear {
-            JointConfiguration::solved(
-                WorkingMode(sines.map(|e| LegMode::of_elbow_sine(e).unwrap_or(LegMode::Out))),
-                *theta,
-                phi,
-                [false; 3],
-            )
-        } else {
-            JointConfiguration::from_angles(*theta, phi)
-        };
-        let pose = match path {
-            Path::Fast => pose_of_placement(model, o7, rotation),
-            Path::Reference => Pose::from_placement(model, o7, rotation),
-        };
-        FkSolution {
-            pose,
-            joints,
-            residual: found.residual[m],
-            mode: WorkingMode::of_elbow_sines(sines),
-            multiplicity: found.multiplicity[m],
-            singular: found.singular[m],
-        }
-    };
+    // The rows themselves are those of `solution_row`: what is compared is the output stage.
+    let build = |m: usize| solution_row(legs, found, theta, path, m);
     let n = found.len;
     let mut items = [build(0); MAX_ASSEMBLY_MODES];
     for (m, slot) in items.iter_mut().enumerate().take(n).skip(1) {

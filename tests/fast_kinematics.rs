@@ -431,27 +431,23 @@ fn check_state(m: &Model, name: &str, state: &TaskState, serial: f64) -> bool {
     assert_eq!(fast.cos_sin.mode, state.mode, "{name}");
     assert_eq!(fast.pose, pose, "{name}");
     let tol = 1e-13 / serial.min(1.0);
-    for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(&reference)) {
-        let e = rel(&entries(f), &entries(r));
-        assert!(
-            e <= tol,
-            "{name}, mode {} at {:?}: {what} differs by {e:.3e} (serial {serial:.3e})",
-            state.mode,
-            state.x
-        );
-    }
+    // Every map of `fast` within `tol` of those of `other`.
+    let close_to = |other: &KinematicState, against: &str| {
+        for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(other)) {
+            let e = rel(&entries(f), &entries(r));
+            assert!(
+                e <= tol,
+                "{name}, mode {} at {:?}: {what} differs from {against} by {e:.3e} (serial {serial:.3e})",
+                state.mode,
+                state.x
+            );
+        }
+    };
+    close_to(&reference, "`KinematicState::new`");
     // The reference route's maps (`from_task_reference`, the general leg maps).
     let by_reference =
         KinematicState::from_task_reference(m, &state.x, &state.x_dot, state.mode).unwrap();
-    for ((what, f), (_, r)) in maps(&fast).iter().zip(&maps(&by_reference)) {
-        let e = rel(&entries(f), &entries(r));
-        assert!(
-            e <= tol,
-            "{name}, mode {} at {:?}: {what} differs from the reference route by {e:.3e}",
-            state.mode,
-            state.x
-        );
-    }
+    close_to(&by_reference, "the reference route");
     let (mf, mr) = (fast.motion(&state.x_ddot), reference.motion(&state.x_ddot));
     for (f, r) in [
         (mf.theta_dot, mr.theta_dot),

@@ -543,3 +543,45 @@ fn sample_counts_are_checked_before_allocating() {
     .to_string();
     assert!(e.contains("at least 1e-9 s"), "{e}");
 }
+
+#[test]
+fn sampling_reports_the_earliest_failing_instant() {
+    use rrs3::trajectory::samples::{analyse, sample_trajectory};
+    // The motion of the workspace test above, unvalidated: it leaves the workspace part way,
+    // after thousands of samples spread over the worker threads.
+    let model = Model::default();
+    let traj = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 1.0, 0.0, 0.0),
+            Waypoint::new(2.0, 1.5, 0.25, 0.0),
+        ],
+        None,
+    )
+    .unwrap();
+    let rate = 5_000.0;
+    let err = sample_trajectory(&model, &traj, WorkingMode::OOO, rate).unwrap_err();
+    // Independently: the first instant, in time order, that one sample alone cannot analyse.
+    let first = traj
+        .sample_times(1.0 / rate)
+        .unwrap()
+        .find(|&t| analyse(&model, t, &traj.state(t, WorkingMode::OOO)).is_err())
+        .expect("the motion leaves the workspace");
+    assert_eq!(err.t, first);
+    assert!(first > 0.5 && first < 2.0, "{first}");
+    // Every instant before it is analysed, and the successful sampling of the part before
+    // it gives the same samples as one-by-one analysis.
+    let ok = Trajectory::new(
+        vec![
+            Waypoint::new(0.0, 1.0, 0.0, 0.0),
+            Waypoint::new(0.5, 1.1, 0.05, 0.0),
+        ],
+        None,
+    )
+    .unwrap();
+    let samples = sample_trajectory(&model, &ok, WorkingMode::OOO, rate).unwrap();
+    let times = ok.sample_times(1.0 / rate).unwrap();
+    assert_eq!(samples.len(), times.len());
+    for (s, t) in samples.iter().zip(times) {
+        assert_eq!(*s, analyse(&model, t, &ok.state(t, WorkingMode::OOO)).unwrap());
+    }
+}

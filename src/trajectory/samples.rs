@@ -17,6 +17,8 @@
 //! ([`energy_rate_dual`]): a check of the torques by energy conservation, independent of
 //! both methods.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -210,14 +212,23 @@ pub fn sample_trajectory(
         analyse_into(model, &consts, t, &trajectory.state(t, mode), out)
             .map_err(|error| SampleError { t, error })
     };
-    // Written in place: one allocation, no per-thread buffers to concatenate.
-    let mut samples = vec![Sample::default(); times.len()];
-    let filled: Result<(), SampleError> = samples
-        .par_iter_mut()
-        .zip(times.par_iter())
+    // Collected in place by the worker threads: one allocation, first touched (and so
+    // faulted in) in parallel, never filled twice. After a failure the remaining instants
+    // are skipped; the earliest failing one is found again below.
+    let failed = AtomicBool::new(false);
+    let mut samples = Vec::new();
+    times
+        .par_iter()
         .with_min_len(512)
-        .try_for_each(|(slot, &t)| sample(t, slot));
-    if filled.is_err() {
+        .map(|&t| {
+            let mut out = Sample::default();
+            if !failed.load(Ordering::Relaxed) && sample(t, &mut out).is_err() {
+                failed.store(true, Ordering::Relaxed);
+            }
+            out
+        })
+        .collect_into_vec(&mut samples);
+    if failed.into_inner() {
         // Threads stop at whichever failure they meet first: report the earliest instant.
         let mut scratch = Sample::default();
         if let Some(e) = times.iter().find_map(|&t| sample(t, &mut scratch).err()) {

@@ -291,11 +291,12 @@ impl KinematicState {
         let pose = Pose::new(model, x.x, x.y, x.z)?;
         // Written out rather than through `from_task_in_place`: assigned from a `Result`,
         // the state would be built aside and copied.
-        let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+        let (mut cos_sin, mut angles) = unset_legs(mode);
+        if !mode_legs(model, &pose, mode, &mut cos_sin, &mut angles) {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
             return Ok(());
-        };
-        *self = KinematicState::with_maps(model, pose, angles, cos_sin, x_dot);
+        }
+        *self = KinematicState::with_maps(model, &pose, &angles, &cos_sin, x_dot);
         Ok(())
     }
 
@@ -341,7 +342,18 @@ impl KinematicState {
 }
 
 /// Ok if every task rate is finite.
+#[inline(always)]
 pub(crate) fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
+    if x_dot.x.is_finite() & x_dot.y.is_finite() & x_dot.z.is_finite() {
+        return Ok(());
+    }
+    rates_error(x_dot)
+}
+
+/// The error of [`check_rates`]: the first task rate that is not finite.
+#[cold]
+#[inline(never)]
+fn rates_error(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
     for (name, value) in [
         ("z_dot", x_dot.x),
         ("psi_x_dot", x_dot.y),
@@ -566,7 +578,7 @@ fn from_angles(
     let (cos_sin, legs) = angles_cos_sin(joints);
     let angles = known_angles(joints);
     match assembly {
-        Assembly::InPlace => KinematicState::with_maps(model, *pose, angles, cos_sin, x_dot),
+        Assembly::InPlace => KinematicState::with_maps(model, pose, &angles, &cos_sin, x_dot),
         Assembly::Reference => {
             let frame = PlatformFrame::new(model, pose);
             compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
@@ -585,11 +597,12 @@ pub(crate) fn from_task_in_place(
 ) -> Result<KinematicState, KinematicsError> {
     check_rates(x_dot)?;
     let pose = Pose::new(model, x.x, x.y, x.z)?;
-    let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+    let (mut cos_sin, mut angles) = unset_legs(mode);
+    if !mode_legs(model, &pose, mode, &mut cos_sin, &mut angles) {
         return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
-    };
+    }
     Ok(KinematicState::with_maps(
-        model, pose, angles, cos_sin, x_dot,
+        model, &pose, &angles, &cos_sin, x_dot,
     ))
 }
 
@@ -616,33 +629,42 @@ fn from_task_general(
     let angles =
         std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
     Ok(match assembly {
-        Assembly::InPlace => KinematicState::with_maps(model, t.pose, angles, t.cos_sin, x_dot),
+        Assembly::InPlace => KinematicState::with_maps(model, &t.pose, &angles, &t.cos_sin, x_dot),
         Assembly::Reference => {
             compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot)
         }
     })
 }
 
+/// The start of a fill by [`mode_legs`]: zero cosines and sines of `mode` and zero angles.
+#[inline(always)]
+fn unset_legs(mode: WorkingMode) -> (JointCosSin, [SolutionAngles; 3]) {
+    let angles = [SolutionAngles::Known {
+        theta: 0.0,
+        phi: 0.0,
+    }; 3];
+    (JointCosSin::unset(mode, [false; 3]), angles)
+}
+
 /// The one solution of `mode` of every leg of a pose, by [`LegPlane`] (the arithmetic of
 /// [`inverse_kinematics`], so its cosines and sines bit for bit), with what its angles are
-/// formed from. `None` when some leg is not decided by the algebra ([`LegPlane::decides`]) or
-/// its elbow sine is below [`CLOSURE_MARGIN`]: there the general route decides.
+/// formed from, written into `cos_sin` and `angles` (filled in place, so that they are not
+/// moved on their way into the state). False when some leg is not decided by the algebra
+/// ([`LegPlane::decides`]) or its elbow sine is below [`CLOSURE_MARGIN`]: there the general
+/// route decides (and what was written is to be dropped).
 #[inline(always)]
 fn mode_legs(
     model: &Model,
     pose: &Pose,
     mode: WorkingMode,
-) -> Option<(JointCosSin, [SolutionAngles; 3])> {
+    cos_sin: &mut JointCosSin,
+    angles: &mut [SolutionAngles; 3],
+) -> bool {
     let s = pose.sphere_centres();
-    let mut cos_sin = JointCosSin::unset(mode, [false; 3]);
-    let mut angles = [SolutionAngles::Known {
-        theta: 0.0,
-        phi: 0.0,
-    }; 3];
     for (i, s_i) in s.iter().enumerate() {
         let leg = LegPlane::of_sphere(model, i, s_i);
         if !leg.decides() {
-            return None;
+            return false;
         }
         let m = mode.0[i];
         (
@@ -656,10 +678,9 @@ fn mode_legs(
     }
     // A NaN elbow sine compares false: the general route. (The leg trigonometry itself is
     // formed where the maps are, from the same cosines and sines: the same elbow sines.)
-    if !(0..3).all(|i| cos_sin.elbow_sine(i).abs() >= CLOSURE_MARGIN) {
-        return None;
-    }
-    Some((cos_sin, angles))
+    // Without short circuits: three comparisons and one branch.
+    let regular = |i: usize| cos_sin.elbow_sine(i).abs() >= CLOSURE_MARGIN;
+    regular(0) & regular(1) & regular(2)
 }
 
 impl JointCosSin {
@@ -1279,13 +1300,13 @@ impl KinematicState {
     #[inline(never)]
     fn with_maps(
         model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
+        pose: &Pose,
+        angles: &[SolutionAngles; 3],
+        cos_sin: &JointCosSin,
         x_dot: &Vector3<f64>,
     ) -> KinematicState {
         let p = model.p();
-        let frame = PlatformFrame::new(model, &pose);
+        let frame = PlatformFrame::new(model, pose);
         let (j_omega, j_dep, j_o7) = frame.jacobians(p);
         let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
         let inv_l2 = 1.0 / model.l2();
@@ -1294,7 +1315,7 @@ impl KinematicState {
             model.upper_link().com_distance,
         );
         let m = LegLanes::new(
-            &cos_sin,
+            cos_sin,
             model,
             inv_l2,
             &j_o7,
@@ -1309,9 +1330,9 @@ impl KinematicState {
         };
         let links = LinkLanes::new(&m, model.l1(), d1, d2);
         KinematicState {
-            pose,
-            angles,
-            cos_sin,
+            pose: *pose,
+            angles: *angles,
+            cos_sin: *cos_sin,
             x_dot: *x_dot,
             dependent: TaskMap {
                 j: j_dep,

@@ -964,10 +964,37 @@ fn platform_body(
     }
 }
 
+/// The terms of (V4) and (A4) at the platform normal w, the offset of a point at unit height
+/// above O7: ω_k × w for the ψx and ψy columns of J_ω (1/rad) and α₂ × w + ω × (ω × w)
+/// (1/s²). A point at c_z w has c_z times them, so the bodies whose centres of mass lie on w
+/// share them.
+struct NormalTerms {
+    /// ω_1 × w and ω_2 × w, columns 1 and 2 of J_ω crossed with w.
+    j1: Vector3<f64>,
+    j2: Vector3<f64>,
+    /// α₂ × w + ω × (ω × w).
+    second: Vector3<f64>,
+}
+
+impl NormalTerms {
+    /// The terms at the platform frame `frame`, J_ω and the second-order terms `pl`.
+    #[inline(always)]
+    fn new(frame: &PlatformFrame, j_omega: &Matrix3<f64>, pl: &PlatformSecondOrder) -> Self {
+        let w = &frame.w;
+        let o = &pl.omega;
+        NormalTerms {
+            j1: j_omega.column(1).cross(w),
+            j2: j_omega.column(2).cross(w),
+            second: pl.alpha2.cross(w) + o.cross(&o.cross(w)),
+        }
+    }
+}
+
 /// [`platform_body`] on the structure of the platform's maps (those of [`LegMaps::fast`]):
 /// J_P's first column is ẑ and its third row J_O7's zeros plus ω_k × q, P₂'s z has no
-/// O7 term, and q = R c is c_z w when c lies on w (SPEC §2.1). Equal to [`platform_body`]
-/// up to the signs of zeros.
+/// O7 term; when c lies on w (SPEC §2.1), q = R c = c_z w and the cross products with q are
+/// c_z times those with w (`normal`, shared by the bodies). Equal to [`platform_body`] to
+/// round-off (c_z (ω × w) for ω × (c_z w) moves the last bits).
 #[inline(always)]
 fn platform_body_fast(
     frame: &PlatformFrame,
@@ -975,13 +1002,30 @@ fn platform_body_fast(
     j_omega: &Matrix3<f64>,
     pl: &PlatformSecondOrder,
     omega: &TaskMap,
+    normal: &NormalTerms,
     c: Vector3<f64>,
 ) -> BodyMaps {
-    let q = if c.x == 0.0 && c.y == 0.0 {
-        frame.w * c.z
-    } else {
-        frame.u * c.x + frame.v * c.y + frame.w * c.z
-    };
+    if c.x == 0.0 && c.y == 0.0 {
+        let (cz, n) = (c.z, normal);
+        #[rustfmt::skip]
+        let j = Matrix3::new(
+            0.0, j_o7[(0, 1)] + cz * n.j1.x, j_o7[(0, 2)] + cz * n.j2.x,
+            0.0, j_o7[(1, 1)] + cz * n.j1.y, j_o7[(1, 2)] + cz * n.j2.y,
+            1.0, cz * n.j1.z, cz * n.j2.z,
+        );
+        return BodyMaps {
+            v: TaskMap {
+                j,
+                jdot_xdot: Vector3::new(
+                    pl.o72.x + cz * n.second.x,
+                    pl.o72.y + cz * n.second.y,
+                    cz * n.second.z,
+                ),
+            },
+            omega: *omega,
+        };
+    }
+    let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
     let c1 = j_omega.column(1).cross(&q);
     let c2 = j_omega.column(2).cross(&q);
     let (o, al) = (&pl.omega, &pl.alpha2);
@@ -1329,6 +1373,7 @@ impl KinematicState {
             jdot_xdot: pl.alpha2,
         };
         let links = LinkLanes::new(&m, model.l1(), d1, d2);
+        let normal = NormalTerms::new(&frame, &j_omega, &pl);
         KinematicState {
             pose: *pose,
             angles: *angles,
@@ -1362,11 +1407,12 @@ impl KinematicState {
                 &j_omega,
                 &pl,
                 &omega,
+                &normal,
                 model.platform().com_uvw(),
             ),
-            payload: model
-                .payload()
-                .map(|b| platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
+            payload: model.payload().map(|b| {
+                platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, &normal, b.com_uvw())
+            }),
             constraints: LegConstraints {
                 a: Matrix3::from_columns(&m.a),
                 b: m.b,

@@ -1273,19 +1273,23 @@ impl LegLanes {
         let dp = [de_phi[2], dot(&de_phi, &js[0]), dot(&de_phi, &js[1])];
         let jp_c = |c: usize| (dp[c] - jt[c].component_mul(&k)) * inv_l2;
         let jp = [jp_c(0), jp_c(1), jp_c(2)];
-        // (A4) with the zero z of O7's second-order term.
+        // (A4) with the zero z of O7's second-order term: α₂ × q + ω × (ω × q) = M q with
+        // M = [α₂]× + ω ωᵀ − |ω|² I, formed once for the three legs (the diagonal as
+        // −(ω_j² + ω_k²), without the cancellation of ω_i² − |ω|²).
         let (o, al) = (&pl.omega, &pl.alpha2);
-        let aq = cross(al);
-        let wq = cross(o);
-        let wwq = [
-            wq[2] * o.y - wq[1] * o.z,
-            wq[0] * o.z - wq[2] * o.x,
-            wq[1] * o.x - wq[0] * o.y,
+        let (xx, yy, zz) = (o.x * o.x, o.y * o.y, o.z * o.z);
+        let (xy, xz, yz) = (o.x * o.y, o.x * o.z, o.y * o.z);
+        #[rustfmt::skip]
+        let mm = [
+            [-(yy + zz), xy - al.z, xz + al.y],
+            [xy + al.z, -(xx + zz), yz - al.x],
+            [xz - al.y, yz + al.x, -(xx + yy)],
         ];
+        let mq = |r: usize| q[0] * mm[r][0] + q[1] * mm[r][1] + q[2] * mm[r][2];
         let s2 = [
-            (aq[0].add_scalar(pl.o72.x)) + wwq[0],
-            (aq[1].add_scalar(pl.o72.y)) + wwq[1],
-            aq[2] + wwq[2],
+            mq(0).add_scalar(pl.o72.x),
+            mq(1).add_scalar(pl.o72.y),
+            mq(2),
         ];
         // (A5).
         let rate = |j: &[Lanes; 3]| j[0] * x_dot.x + j[1] * x_dot.y + j[2] * x_dot.z;

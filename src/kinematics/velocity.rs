@@ -291,11 +291,12 @@ impl KinematicState {
         let pose = Pose::new(model, x.x, x.y, x.z)?;
         // Written out rather than through `from_task_in_place`: assigned from a `Result`,
         // the state would be built aside and copied.
-        let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+        let (mut cos_sin, mut angles) = unset_legs(mode);
+        if !mode_legs(model, &pose, mode, &mut cos_sin, &mut angles) {
             *self = from_task_general(model, x, x_dot, mode, Assembly::InPlace)?;
             return Ok(());
-        };
-        *self = KinematicState::with_maps(model, pose, angles, cos_sin, x_dot);
+        }
+        *self = KinematicState::with_maps(model, &pose, &angles, &cos_sin, x_dot);
         Ok(())
     }
 
@@ -341,7 +342,18 @@ impl KinematicState {
 }
 
 /// Ok if every task rate is finite.
+#[inline(always)]
 pub(crate) fn check_rates(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
+    if x_dot.x.is_finite() & x_dot.y.is_finite() & x_dot.z.is_finite() {
+        return Ok(());
+    }
+    rates_error(x_dot)
+}
+
+/// The error of [`check_rates`]: the first task rate that is not finite.
+#[cold]
+#[inline(never)]
+fn rates_error(x_dot: &Vector3<f64>) -> Result<(), KinematicsError> {
     for (name, value) in [
         ("z_dot", x_dot.x),
         ("psi_x_dot", x_dot.y),
@@ -566,7 +578,7 @@ fn from_angles(
     let (cos_sin, legs) = angles_cos_sin(joints);
     let angles = known_angles(joints);
     match assembly {
-        Assembly::InPlace => KinematicState::with_maps(model, *pose, angles, cos_sin, x_dot),
+        Assembly::InPlace => KinematicState::with_maps(model, pose, &angles, &cos_sin, x_dot),
         Assembly::Reference => {
             let frame = PlatformFrame::new(model, pose);
             compute(model, pose, &frame, angles, &cos_sin, &legs, x_dot)
@@ -585,11 +597,12 @@ pub(crate) fn from_task_in_place(
 ) -> Result<KinematicState, KinematicsError> {
     check_rates(x_dot)?;
     let pose = Pose::new(model, x.x, x.y, x.z)?;
-    let Some((cos_sin, angles)) = mode_legs(model, &pose, mode) else {
+    let (mut cos_sin, mut angles) = unset_legs(mode);
+    if !mode_legs(model, &pose, mode, &mut cos_sin, &mut angles) {
         return from_task_general(model, x, x_dot, mode, Assembly::InPlace);
-    };
+    }
     Ok(KinematicState::with_maps(
-        model, pose, angles, cos_sin, x_dot,
+        model, &pose, &angles, &cos_sin, x_dot,
     ))
 }
 
@@ -616,33 +629,42 @@ fn from_task_general(
     let angles =
         std::array::from_fn(|i| legs[i].solution_angles(usize::from(mode.0[i] == LegMode::In)));
     Ok(match assembly {
-        Assembly::InPlace => KinematicState::with_maps(model, t.pose, angles, t.cos_sin, x_dot),
+        Assembly::InPlace => KinematicState::with_maps(model, &t.pose, &angles, &t.cos_sin, x_dot),
         Assembly::Reference => {
             compute(model, &t.pose, &t.frame, angles, &t.cos_sin, &t.legs, x_dot)
         }
     })
 }
 
+/// The start of a fill by [`mode_legs`]: zero cosines and sines of `mode` and zero angles.
+#[inline(always)]
+fn unset_legs(mode: WorkingMode) -> (JointCosSin, [SolutionAngles; 3]) {
+    let angles = [SolutionAngles::Known {
+        theta: 0.0,
+        phi: 0.0,
+    }; 3];
+    (JointCosSin::unset(mode, [false; 3]), angles)
+}
+
 /// The one solution of `mode` of every leg of a pose, by [`LegPlane`] (the arithmetic of
 /// [`inverse_kinematics`], so its cosines and sines bit for bit), with what its angles are
-/// formed from. `None` when some leg is not decided by the algebra ([`LegPlane::decides`]) or
-/// its elbow sine is below [`CLOSURE_MARGIN`]: there the general route decides.
+/// formed from, written into `cos_sin` and `angles` (filled in place, so that they are not
+/// moved on their way into the state). False when some leg is not decided by the algebra
+/// ([`LegPlane::decides`]) or its elbow sine is below [`CLOSURE_MARGIN`]: there the general
+/// route decides (and what was written is to be dropped).
 #[inline(always)]
 fn mode_legs(
     model: &Model,
     pose: &Pose,
     mode: WorkingMode,
-) -> Option<(JointCosSin, [SolutionAngles; 3])> {
+    cos_sin: &mut JointCosSin,
+    angles: &mut [SolutionAngles; 3],
+) -> bool {
     let s = pose.sphere_centres();
-    let mut cos_sin = JointCosSin::unset(mode, [false; 3]);
-    let mut angles = [SolutionAngles::Known {
-        theta: 0.0,
-        phi: 0.0,
-    }; 3];
     for (i, s_i) in s.iter().enumerate() {
         let leg = LegPlane::of_sphere(model, i, s_i);
         if !leg.decides() {
-            return None;
+            return false;
         }
         let m = mode.0[i];
         (
@@ -656,10 +678,9 @@ fn mode_legs(
     }
     // A NaN elbow sine compares false: the general route. (The leg trigonometry itself is
     // formed where the maps are, from the same cosines and sines: the same elbow sines.)
-    if !(0..3).all(|i| cos_sin.elbow_sine(i).abs() >= CLOSURE_MARGIN) {
-        return None;
-    }
-    Some((cos_sin, angles))
+    // Without short circuits: three comparisons and one branch.
+    let regular = |i: usize| cos_sin.elbow_sine(i).abs() >= CLOSURE_MARGIN;
+    regular(0) & regular(1) & regular(2)
 }
 
 impl JointCosSin {
@@ -943,10 +964,37 @@ fn platform_body(
     }
 }
 
+/// The terms of (V4) and (A4) at the platform normal w, the offset of a point at unit height
+/// above O7: ω_k × w for the ψx and ψy columns of J_ω (1/rad) and α₂ × w + ω × (ω × w)
+/// (1/s²). A point at c_z w has c_z times them, so the bodies whose centres of mass lie on w
+/// share them.
+struct NormalTerms {
+    /// ω_1 × w and ω_2 × w, columns 1 and 2 of J_ω crossed with w.
+    j1: Vector3<f64>,
+    j2: Vector3<f64>,
+    /// α₂ × w + ω × (ω × w).
+    second: Vector3<f64>,
+}
+
+impl NormalTerms {
+    /// The terms at the platform frame `frame`, J_ω and the second-order terms `pl`.
+    #[inline(always)]
+    fn new(frame: &PlatformFrame, j_omega: &Matrix3<f64>, pl: &PlatformSecondOrder) -> Self {
+        let w = &frame.w;
+        let o = &pl.omega;
+        NormalTerms {
+            j1: j_omega.column(1).cross(w),
+            j2: j_omega.column(2).cross(w),
+            second: pl.alpha2.cross(w) + o.cross(&o.cross(w)),
+        }
+    }
+}
+
 /// [`platform_body`] on the structure of the platform's maps (those of [`LegMaps::fast`]):
 /// J_P's first column is ẑ and its third row J_O7's zeros plus ω_k × q, P₂'s z has no
-/// O7 term, and q = R c is c_z w when c lies on w (SPEC §2.1). Equal to [`platform_body`]
-/// up to the signs of zeros.
+/// O7 term; when c lies on w (SPEC §2.1), q = R c = c_z w and the cross products with q are
+/// c_z times those with w (`normal`, shared by the bodies). Equal to [`platform_body`] to
+/// round-off (c_z (ω × w) for ω × (c_z w) moves the last bits).
 #[inline(always)]
 fn platform_body_fast(
     frame: &PlatformFrame,
@@ -954,13 +1002,30 @@ fn platform_body_fast(
     j_omega: &Matrix3<f64>,
     pl: &PlatformSecondOrder,
     omega: &TaskMap,
+    normal: &NormalTerms,
     c: Vector3<f64>,
 ) -> BodyMaps {
-    let q = if c.x == 0.0 && c.y == 0.0 {
-        frame.w * c.z
-    } else {
-        frame.u * c.x + frame.v * c.y + frame.w * c.z
-    };
+    if c.x == 0.0 && c.y == 0.0 {
+        let (cz, n) = (c.z, normal);
+        #[rustfmt::skip]
+        let j = Matrix3::new(
+            0.0, j_o7[(0, 1)] + cz * n.j1.x, j_o7[(0, 2)] + cz * n.j2.x,
+            0.0, j_o7[(1, 1)] + cz * n.j1.y, j_o7[(1, 2)] + cz * n.j2.y,
+            1.0, cz * n.j1.z, cz * n.j2.z,
+        );
+        return BodyMaps {
+            v: TaskMap {
+                j,
+                jdot_xdot: Vector3::new(
+                    pl.o72.x + cz * n.second.x,
+                    pl.o72.y + cz * n.second.y,
+                    cz * n.second.z,
+                ),
+            },
+            omega: *omega,
+        };
+    }
+    let q = frame.u * c.x + frame.v * c.y + frame.w * c.z;
     let c1 = j_omega.column(1).cross(&q);
     let c2 = j_omega.column(2).cross(&q);
     let (o, al) = (&pl.omega, &pl.alpha2);
@@ -1208,19 +1273,23 @@ impl LegLanes {
         let dp = [de_phi[2], dot(&de_phi, &js[0]), dot(&de_phi, &js[1])];
         let jp_c = |c: usize| (dp[c] - jt[c].component_mul(&k)) * inv_l2;
         let jp = [jp_c(0), jp_c(1), jp_c(2)];
-        // (A4) with the zero z of O7's second-order term.
+        // (A4) with the zero z of O7's second-order term: α₂ × q + ω × (ω × q) = M q with
+        // M = [α₂]× + ω ωᵀ − |ω|² I, formed once for the three legs (the diagonal as
+        // −(ω_j² + ω_k²), without the cancellation of ω_i² − |ω|²).
         let (o, al) = (&pl.omega, &pl.alpha2);
-        let aq = cross(al);
-        let wq = cross(o);
-        let wwq = [
-            wq[2] * o.y - wq[1] * o.z,
-            wq[0] * o.z - wq[2] * o.x,
-            wq[1] * o.x - wq[0] * o.y,
+        let (xx, yy, zz) = (o.x * o.x, o.y * o.y, o.z * o.z);
+        let (xy, xz, yz) = (o.x * o.y, o.x * o.z, o.y * o.z);
+        #[rustfmt::skip]
+        let mm = [
+            [-(yy + zz), xy - al.z, xz + al.y],
+            [xy + al.z, -(xx + zz), yz - al.x],
+            [xz - al.y, yz + al.x, -(xx + yy)],
         ];
+        let mq = |r: usize| q[0] * mm[r][0] + q[1] * mm[r][1] + q[2] * mm[r][2];
         let s2 = [
-            (aq[0].add_scalar(pl.o72.x)) + wwq[0],
-            (aq[1].add_scalar(pl.o72.y)) + wwq[1],
-            aq[2] + wwq[2],
+            mq(0).add_scalar(pl.o72.x),
+            mq(1).add_scalar(pl.o72.y),
+            mq(2),
         ];
         // (A5).
         let rate = |j: &[Lanes; 3]| j[0] * x_dot.x + j[1] * x_dot.y + j[2] * x_dot.z;
@@ -1279,13 +1348,13 @@ impl KinematicState {
     #[inline(never)]
     fn with_maps(
         model: &Model,
-        pose: Pose,
-        angles: [SolutionAngles; 3],
-        cos_sin: JointCosSin,
+        pose: &Pose,
+        angles: &[SolutionAngles; 3],
+        cos_sin: &JointCosSin,
         x_dot: &Vector3<f64>,
     ) -> KinematicState {
         let p = model.p();
-        let frame = PlatformFrame::new(model, &pose);
+        let frame = PlatformFrame::new(model, pose);
         let (j_omega, j_dep, j_o7) = frame.jacobians(p);
         let pl = PlatformSecondOrder::new(&frame, p, &j_omega, x_dot);
         let inv_l2 = 1.0 / model.l2();
@@ -1294,7 +1363,7 @@ impl KinematicState {
             model.upper_link().com_distance,
         );
         let m = LegLanes::new(
-            &cos_sin,
+            cos_sin,
             model,
             inv_l2,
             &j_o7,
@@ -1308,10 +1377,11 @@ impl KinematicState {
             jdot_xdot: pl.alpha2,
         };
         let links = LinkLanes::new(&m, model.l1(), d1, d2);
+        let normal = NormalTerms::new(&frame, &j_omega, &pl);
         KinematicState {
-            pose,
-            angles,
-            cos_sin,
+            pose: *pose,
+            angles: *angles,
+            cos_sin: *cos_sin,
             x_dot: *x_dot,
             dependent: TaskMap {
                 j: j_dep,
@@ -1341,11 +1411,12 @@ impl KinematicState {
                 &j_omega,
                 &pl,
                 &omega,
+                &normal,
                 model.platform().com_uvw(),
             ),
-            payload: model
-                .payload()
-                .map(|b| platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, b.com_uvw())),
+            payload: model.payload().map(|b| {
+                platform_body_fast(&frame, &j_o7, &j_omega, &pl, &omega, &normal, b.com_uvw())
+            }),
             constraints: LegConstraints {
                 a: Matrix3::from_columns(&m.a),
                 b: m.b,

@@ -779,6 +779,9 @@ fn piece(
 }
 
 /// Bernstein coefficients on u ∈ [0, 1] of P(σ w u) (σ = ±1), and its power coefficients q.
+/// Inlined into its callers, so that the two arrays are built where they are used instead of
+/// being returned through memory.
+#[inline(always)]
 fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
     let mut q = [0.0; MAX_DEGREE + 1];
     let mut f = 1.0;

@@ -568,7 +568,14 @@ fn safeguarded_newton(
 /// Subdivision on x = a0 + σ·w·u, u ∈ [0, 1]: `q` are the power coefficients of P(a0 + σ w u)
 /// in u and `b` its Bernstein coefficients on [0, 1]. Found roots and candidates are pushed
 /// as x.
-fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isolation) {
+fn subdivide(q: &Coeffs, b: &Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isolation) {
+    let tau_max = TOUCH_TOL * eval_abs(q, 1.0);
+    if sign_change_mask(b) == 0 && min_abs(b) > tau_max {
+        // The first test of `piece` on the whole domain, before the tables below that only
+        // the later tests use: one sign and far from zero, no root and no dip.
+        out.pieces += 1;
+        return;
+    }
     // P′(u) = Σ dq_j u^j, to locate the bottom of a dip.
     let mut dq = [0.0; MAX_DEGREE];
     for j in 0..MAX_DEGREE {
@@ -580,13 +587,13 @@ fn subdivide(q: &Coeffs, b: Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isola
         q,
         dq: &dq,
         pd: &pd,
-        tau_max: TOUCH_TOL * eval_abs(q, 1.0),
+        tau_max,
         a0,
         sigma,
         w,
     };
     let start = out.pieces;
-    piece(&domain, &b, 0.0, 1.0, 0, start, out);
+    piece(&domain, b, 0.0, 1.0, 0, start, out);
 }
 
 /// One domain of [`subdivide`]: x = a0 + σ·w·u, u ∈ [0, 1], with P(x) = Σ q_j u^j.
@@ -863,7 +870,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions. The left domain is
         // walked from 0 outwards: reversed to ascending order before the right one follows.
         let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
-        subdivide(&q, b, 0.0, -1.0, -lo, &mut out);
+        subdivide(&q, &b, 0.0, -1.0, -lo, &mut out);
         out.roots.reverse();
         out.touching.reverse();
         if p[0] == 0.0 {
@@ -871,7 +878,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         }
         let left_touching = out.touching.len();
         let (q, b) = bernstein_from_origin(&p, 1.0, hi);
-        subdivide(&q, b, 0.0, 1.0, hi, &mut out);
+        subdivide(&q, &b, 0.0, 1.0, hi, &mut out);
         // A double root on the split point 0 (see `real_roots_reference`).
         let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if p[0] != 0.0 && p[0].abs() <= 1e-5 * size {
@@ -896,7 +903,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         let (a0, sigma) = if lo >= 0.0 { (lo, 1.0) } else { (hi, -1.0) };
         let shifted = taylor_shift(&p, a0);
         let (q, b) = bernstein_from_origin(&shifted, sigma, hi - lo);
-        subdivide(&q, b, a0, sigma, hi - lo, &mut out);
+        subdivide(&q, &b, a0, sigma, hi - lo, &mut out);
         if sigma < 0.0 {
             out.roots.reverse();
             out.touching.reverse();
@@ -934,13 +941,13 @@ pub fn real_roots_reference(c: &[f64], lo: f64, hi: f64) -> Isolation {
         // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions.
         let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
         let mut left = Isolation::default();
-        subdivide(&q, b, 0.0, -1.0, -lo, &mut left);
+        subdivide(&q, &b, 0.0, -1.0, -lo, &mut left);
         if p[0] == 0.0 {
             out.roots.push(0.0);
         }
         let (q, b) = bernstein_from_origin(&p, 1.0, hi);
         let mut right = Isolation::default();
-        subdivide(&q, b, 0.0, 1.0, hi, &mut right);
+        subdivide(&q, &b, 0.0, 1.0, hi, &mut right);
         out.pieces = left.pieces + right.pieces;
         // The split point 0 is a piece boundary, where the tests inside `subdivide` cannot
         // see a minimum of |P| (both neighbours are monotone). Symmetric inputs put double
@@ -990,7 +997,7 @@ pub fn real_roots_reference(c: &[f64], lo: f64, hi: f64) -> Isolation {
         let (a0, sigma) = if lo >= 0.0 { (lo, 1.0) } else { (hi, -1.0) };
         let shifted = taylor_shift(&p, a0);
         let (q, b) = bernstein_from_origin(&shifted, sigma, hi - lo);
-        subdivide(&q, b, a0, sigma, hi - lo, &mut out);
+        subdivide(&q, &b, a0, sigma, hi - lo, &mut out);
         if sigma < 0.0 {
             for list in [&mut out.roots, &mut out.touching] {
                 let mut rev = RootList::new();

@@ -568,14 +568,30 @@ fn safeguarded_newton(
 /// Subdivision on x = a0 + σ·w·u, u ∈ [0, 1]: `q` are the power coefficients of P(a0 + σ w u)
 /// in u and `b` its Bernstein coefficients on [0, 1]. Found roots and candidates are pushed
 /// as x.
+///
+/// The first test of [`piece`] (one sign, and farther from zero than the rounding scale: no
+/// root, no dip) is made here on the whole domain before [`subdivide_tables`] builds the
+/// tables that only the later tests use; the outcome is that of [`subdivide_tables`] alone,
+/// bit for bit (a unit test compares the two).
 fn subdivide(q: &Coeffs, b: &Coeffs, a0: f64, sigma: f64, w: f64, out: &mut Isolation) {
     let tau_max = TOUCH_TOL * eval_abs(q, 1.0);
     if sign_change_mask(b) == 0 && min_abs(b) > tau_max {
-        // The first test of `piece` on the whole domain, before the tables below that only
-        // the later tests use: one sign and far from zero, no root and no dip.
         out.pieces += 1;
         return;
     }
+    subdivide_tables(q, b, tau_max, a0, sigma, w, out);
+}
+
+/// [`subdivide`] from the tables of P′ on: `tau_max` = [`TOUCH_TOL`]·Σ|q_j|.
+fn subdivide_tables(
+    q: &Coeffs,
+    b: &Coeffs,
+    tau_max: f64,
+    a0: f64,
+    sigma: f64,
+    w: f64,
+    out: &mut Isolation,
+) {
     // P′(u) = Σ dq_j u^j, to locate the bottom of a dip.
     let mut dq = [0.0; MAX_DEGREE];
     for j in 0..MAX_DEGREE {
@@ -1378,6 +1394,53 @@ mod tests {
                 assert_eq!(dp.to_bits(), want.to_bits(), "{q:?} {x}");
             }
         }
+    }
+
+    #[test]
+    fn the_early_discard_of_a_domain_equals_the_full_subdivision() {
+        // `subdivide` (the first test on the whole domain before the tables) against
+        // `subdivide_tables` alone: the same lists bit for bit and the same piece count, on
+        // coefficients of one sign far from zero (discarded at once), of one sign with a tiny
+        // coefficient (a possible dip), and of both signs, with zeros of both signs.
+        let bits = |l: &RootList| l.as_slice().iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut rng = ChaCha8Rng::seed_from_u64(24);
+        let mut discarded = 0;
+        for case in 0..6000 {
+            let scale = rng.random_range(-20.0..20.0f64).exp();
+            let mut c: Coeffs = std::array::from_fn(|_| match rng.random_range(0..10) {
+                0 => 0.0,
+                1 => -0.0,
+                _ => scale * rng.random_range(-1.0..1.0),
+            });
+            if case % 3 != 2 {
+                // P = c0 + (terms small against c0 on the domain): one sign on [0, w].
+                let tail: f64 = c[1..].iter().map(|x| x.abs()).sum();
+                let c0 = tail * rng.random_range(1.0..3.0) + scale;
+                c[0] = if rng.random_bool(0.5) { c0 } else { -c0 };
+                if case % 3 == 1 {
+                    c[0] *= 1e-12;
+                }
+            }
+            let sigma = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+            let w = rng.random_range(0.1..1.5);
+            let (q, b) = bernstein_from_origin(&c, sigma, w);
+            let (mut fast, mut full) = (Isolation::default(), Isolation::default());
+            subdivide(&q, &b, 0.0, sigma, w, &mut fast);
+            subdivide_tables(
+                &q,
+                &b,
+                TOUCH_TOL * eval_abs(&q, 1.0),
+                0.0,
+                sigma,
+                w,
+                &mut full,
+            );
+            assert_eq!(bits(&fast.roots), bits(&full.roots), "{c:?}");
+            assert_eq!(bits(&fast.touching), bits(&full.touching), "{c:?}");
+            assert_eq!(fast.pieces, full.pieces, "{c:?}");
+            discarded += usize::from(fast.pieces == 1 && fast.roots.is_empty());
+        }
+        assert!(discarded > 1000 && discarded < 5000, "{discarded}");
     }
 
     #[test]

@@ -1517,7 +1517,8 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
     // angles of the C library, so that an exactly folded leg gets its label.
     let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
     let phi = if clear && path == Path::Fast {
-        cs.map(unit_angle)
+        let [phi1, phi2] = unit_angle2([cs[0], cs[1]]);
+        [phi1, phi2, unit_angle(cs[2])]
     } else {
         [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
     };
@@ -1618,15 +1619,15 @@ fn pose_of_placement(model: &Model, o7: Vector3<f64>, rotation: Matrix3<f64>) ->
     let sin_cos = [(-r12 / n, r22 / n), (sy, cy)];
     // Within ~1e-12 rad of ±π the extraction it replaces (atan2, not wrapped) decides, so
     // that a last-bit difference cannot move ψ across the branch cut.
-    let angle = |c: f64, s: f64| {
-        if c < 0.0 && s.abs() < NEAR_PI_RATIO * -c {
-            s.atan2(c)
-        } else {
-            unit_angle([c, s])
-        }
-    };
-    let psi_x = angle(r22, -r12);
-    let psi_z = angle(r[(0, 0)], -r[(0, 1)]);
+    let near_pi = |c: f64, s: f64| c < 0.0 && s.abs() < NEAR_PI_RATIO * -c;
+    let (x, z) = ([r22, -r12], [r[(0, 0)], -r[(0, 1)]]);
+    let [mut psi_x, mut psi_z] = unit_angle2([x, z]);
+    if near_pi(x[0], x[1]) {
+        psi_x = x[1].atan2(x[0]);
+    }
+    if near_pi(z[0], z[1]) {
+        psi_z = z[1].atan2(z[0]);
+    }
     Pose::from_placement_parts(model, o7, rotation, [psi_x, psi_y, psi_z], sin_cos)
 }
 
@@ -1709,6 +1710,59 @@ fn unit_angle([c, s]: [f64; 2]) -> f64 {
     } else {
         a
     }
+}
+
+/// [`unit_angle`] of two unit vectors at once, in the two lanes of an `f64x2`: the same
+/// operations on each lane (the branches become selects of values both computed), so the same
+/// bits as two calls of [`unit_angle`] (a unit test compares them). A lane that would leave
+/// φ to `atan2` (a zero, infinite or NaN vector, or within ~1e-12 rad of ±π) sends both to
+/// [`unit_angle`].
+#[inline]
+fn unit_angle2(x: [[f64; 2]; 2]) -> [f64; 2] {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    use wide::f64x2;
+    let c = f64x2::new([x[0][0], x[1][0]]);
+    let s = f64x2::new([x[0][1], x[1][1]]);
+    let (ac, as_) = (c.abs(), s.abs());
+    let swap = as_.simd_gt(ac);
+    let num = swap.bitselect(ac, as_);
+    let den = swap.bitselect(as_, ac);
+    let r = num / den;
+    let zero = f64x2::ZERO;
+    let fallback = den.is_nan()
+        | den.simd_eq(zero)
+        | den.is_inf()
+        | (r.simd_lt(f64x2::splat(NEAR_PI_RATIO)) & c.simd_lt(zero));
+    if fallback.any() {
+        return [unit_angle(x[0]), unit_angle(x[1])];
+    }
+    let one = f64x2::splat(1.0);
+    let far = r.simd_gt(f64x2::splat(TAN_PI_8));
+    let t = far.bitselect((r - one) / (r + one), r);
+    // A cleared lane of the mask gives +0.0, the scalar path's base.
+    let base = far & f64x2::splat(FRAC_PI_4);
+    let base_lo = far & f64x2::splat(FRAC_PI_4_LO);
+    let k = ATAN_COEFFS.map(f64x2::splat);
+    let u = t * t;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let u8 = u4 * u4;
+    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
+    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
+    let q2 = (k[8] + k[9] * u) + k[10] * u2;
+    let q = (q0 + q1 * u4) + q2 * u8;
+    let mut a = base + (t + (t * (u * q) + base_lo));
+    a = swap.bitselect(
+        f64x2::splat(FRAC_PI_2) + (f64x2::splat(FRAC_PI_2_LO) - a),
+        a,
+    );
+    a = c
+        .is_sign_negative()
+        .bitselect(f64x2::splat(PI) + (f64x2::splat(PI_LO) - a), a);
+    a = s.is_sign_negative().bitselect(-a, a);
+    let pi = f64x2::splat(PI);
+    a = a.simd_le(-pi).bitselect(pi, a);
+    a.to_array()
 }
 
 /// The elbow sines sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i from unit vectors: leg i
@@ -2110,6 +2164,75 @@ mod tests {
         assert!(worst <= 2.0, "{worst}");
         assert_eq!(unit_angle([-1.0, -0.0]), PI);
         assert_eq!(unit_angle([0.0, 0.0]), 0.0);
+    }
+
+    #[test]
+    fn unit_angle_in_two_lanes_equals_unit_angle_bit_for_bit() {
+        // Random vectors over the circle (unit and not), the octant boundaries and their
+        // neighbours, the axes with zeros of both signs, near ±π, and vectors that fall back to
+        // atan2 (zero, infinite, NaN), paired at random and with each other.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let mut v: Vec<[f64; 2]> = Vec::new();
+        for _ in 0..20_000 {
+            let a: f64 = rng.random_range(-PI..PI);
+            let (s, c) = a.sin_cos();
+            v.push([c, s]);
+            let r = rng.random_range(0.5..2.0);
+            v.push([r * c, r * s]);
+        }
+        for k in -8..=8 {
+            let a = k as f64 * PI / 8.0;
+            for d in [
+                -1e-11, -1e-12, -1e-13, -1e-15, 0.0, 1e-15, 1e-13, 1e-12, 1e-11,
+            ] {
+                let (s, c) = (a + d).sin_cos();
+                v.push([c, s]);
+            }
+        }
+        for e in [1e-300, 1e-20, 1e-12, 1e-9, 1e-3] {
+            v.extend([
+                [1.0, e],
+                [1.0, -e],
+                [-1.0, e],
+                [-1.0, -e],
+                [e, 1.0],
+                [-e, -1.0],
+            ]);
+        }
+        v.extend([
+            [1.0, 0.0],
+            [1.0, -0.0],
+            [-1.0, 0.0],
+            [-1.0, -0.0],
+            [0.0, 1.0],
+            [-0.0, 1.0],
+            [0.0, -1.0],
+            [-0.0, -1.0],
+            [0.5, 0.5],
+            [-0.5, -0.5],
+            [0.0, 0.0],
+            [f64::INFINITY, 1.0],
+            [1.0, f64::NEG_INFINITY],
+            [f64::NAN, 1.0],
+            [1.0, f64::NAN],
+        ]);
+        let bits = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+        let n = v.len();
+        for k in 0..4 * n {
+            let (a, b) = if k < n {
+                (v[k], v[(k + 1) % n])
+            } else {
+                (v[rng.random_range(0..n)], v[rng.random_range(0..n)])
+            };
+            let got = unit_angle2([a, b]);
+            let want = [unit_angle(a), unit_angle(b)];
+            assert_eq!(
+                got.map(bits),
+                want.map(bits),
+                "{a:?} {b:?}: {got:?} vs {want:?}"
+            );
+        }
     }
 
     #[test]

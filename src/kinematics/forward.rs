@@ -1473,10 +1473,11 @@ fn solve_with(
 #[inline(always)]
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let n = found.len;
+    let phi = unit_angles(found, path);
     let mut rows = [MaybeUninit::<FkSolution>::uninit(); MAX_ASSEMBLY_MODES];
     let mut keys = [(0.0, 0.0, 0.0, 0.0); MAX_ASSEMBLY_MODES];
     for m in 0..n {
-        let row = rows[m].write(solution_row(legs, found, theta, path, m));
+        let row = rows[m].write(solution_row(legs, found, theta, path, m, &phi[m]));
         let p = &row.pose;
         keys[m] = (-p.o7.z, p.psi_x, p.psi_y, p.psi_z());
     }
@@ -1498,9 +1499,45 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
     out
 }
 
-/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags.
+/// [`unit_angle`] of every (c_i, s_i) of `found` (rad), for [`Path::Fast`] (else zeros): the
+/// unit vectors of two modes at a time in three pairs ([`unit_angle2`], the same bits), those
+/// of an odd last mode as a pair and one alone.
 #[inline(always)]
-fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usize) -> FkSolution {
+fn unit_angles(found: &Found, path: Path) -> [[f64; 3]; MAX_ASSEMBLY_MODES] {
+    let mut phi = [[0.0; 3]; MAX_ASSEMBLY_MODES];
+    if path != Path::Fast {
+        return phi;
+    }
+    let n = found.len;
+    let cs = &found.cs;
+    let mut m = 0;
+    while m + 1 < n {
+        let (x, y) = (&cs[m], &cs[m + 1]);
+        let [a0, a1] = unit_angle2([x[0], x[1]]);
+        let [a2, b0] = unit_angle2([x[2], y[0]]);
+        let [b1, b2] = unit_angle2([y[1], y[2]]);
+        phi[m] = [a0, a1, a2];
+        phi[m + 1] = [b0, b1, b2];
+        m += 2;
+    }
+    if m < n {
+        let [a0, a1] = unit_angle2([cs[m][0], cs[m][1]]);
+        phi[m] = [a0, a1, unit_angle(cs[m][2])];
+    }
+    phi
+}
+
+/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags;
+/// `phi_unit` is [`unit_angle`] of the three (c_i, s_i) of mode m (used on [`Path::Fast`]).
+#[inline(always)]
+fn solution_row(
+    legs: &Legs,
+    found: &Found,
+    theta: &[f64; 3],
+    path: Path,
+    m: usize,
+    phi_unit: &[f64; 3],
+) -> FkSolution {
     let model = legs.model;
     let s = &found.centres[m];
     // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
@@ -1517,8 +1554,7 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
     // angles of the C library, so that an exactly folded leg gets its label.
     let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
     let phi = if clear && path == Path::Fast {
-        let [phi1, phi2] = unit_angle2([cs[0], cs[1]]);
-        [phi1, phi2, unit_angle(cs[2])]
+        *phi_unit
     } else {
         [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
     };
@@ -1553,7 +1589,7 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
 /// [`solution_row`].
 fn assemble_reference(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     // The rows themselves are those of `solution_row`: what is compared is the output stage.
-    let build = |m: usize| solution_row(legs, found, theta, path, m);
+    let build = |m: usize| solution_row(legs, found, theta, path, m, &found.cs[m].map(unit_angle));
     let n = found.len;
     let mut items = [build(0); MAX_ASSEMBLY_MODES];
     for (m, slot) in items.iter_mut().enumerate().take(n).skip(1) {

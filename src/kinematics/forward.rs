@@ -114,6 +114,7 @@ use std::f64::consts::PI;
 use std::mem::MaybeUninit;
 
 use nalgebra::{Matrix3, Vector3};
+use wide::f64x2;
 
 use crate::error::KinematicsError;
 use crate::error::SingularCause;
@@ -370,6 +371,34 @@ fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
     out
 }
 
+/// acc += a·b with the coefficients of the product in pairs: acc[p] holds those of t^(2p) and
+/// t^(2p+1). `b_pad` is b (B coefficients) with one zero before it and at least one after
+/// (b_pad[x + 1] = b[x]), so that a pair whose lanes straddle an end of the product of a_i
+/// adds a_i·0 there (for finite a_i, leaving a lane unchanged: an accumulator that starts at
+/// +0.0 never holds −0.0). Each coefficient receives the products a_i·b_(t−i) in ascending i,
+/// as in [`mul_add_lanes`], so the same sums.
+#[inline(always)]
+fn mul_add_pairs<const A: usize, const B: usize, const BP: usize, const P: usize>(
+    acc: &mut [f64x2; P],
+    a: &[f64; A],
+    b_pad: &[f64; BP],
+) {
+    const {
+        assert!(
+            BP >= B + 2 && 2 * P >= A + B - 1,
+            "padding and pairs must cover the product"
+        )
+    };
+    for (i, &ai) in a.iter().enumerate() {
+        let s = f64x2::splat(ai);
+        for p in i / 2..=(i + B - 1) / 2 {
+            // b_pad[x] = b[2p − i], b_pad[x + 1] = b[2p + 1 − i].
+            let x = 2 * p + 1 - i;
+            acc[p] += s * f64x2::new([b_pad[x], b_pad[x + 1]]);
+        }
+    }
+}
+
 impl DistanceEquations {
     /// `cs_theta[i]` = (cos θ_i, sin θ_i); `length` = L.
     fn new(model: &Model, cs_theta: &[[f64; 2]; 3], length: f64) -> DistanceEquations {
@@ -460,8 +489,70 @@ impl DistanceEquations {
         m
     }
 
-    /// Res(t3), ascending coefficients (module documentation, "Elimination").
+    /// Res(t3), ascending coefficients (module documentation, "Elimination"): the sums of
+    /// [`DistanceEquations::polynomial_reference`] in the same order, each coefficient pair
+    /// (2p, 2p + 1) of `inner` and of `res` held in one `f64x2` across all its terms instead of
+    /// loaded and stored for each product ([`mul_add_pairs`]), so the same bits (a unit test
+    /// compares the two).
     fn polynomial(&self) -> [f64; 17] {
+        let (q, pw, acp) = self.elimination_factors();
+        let mut res = [f64x2::ZERO; 9];
+        for k in 0..5 {
+            let mut inner = [f64x2::ZERO; 7];
+            for j in 0..=k {
+                let m = k - j;
+                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
+                let mut w_pad = [0.0; 11];
+                w_pad[1..10].copy_from_slice(&w);
+                mul_add_pairs::<5, 9, 11, 7>(&mut inner, &q[j], &w_pad);
+            }
+            let mut inner_pad = [0.0; 15];
+            for (p, pair) in inner.iter().enumerate() {
+                let [lo, hi] = pair.to_array();
+                inner_pad[1 + 2 * p] = lo;
+                if p < 6 {
+                    inner_pad[2 + 2 * p] = hi;
+                }
+            }
+            mul_add_pairs::<5, 13, 15, 9>(&mut res, &q[k], &inner_pad);
+        }
+        let mut out = [0.0; 17];
+        for (p, pair) in res.iter().enumerate() {
+            let [lo, hi] = pair.to_array();
+            out[2 * p] = lo;
+            if p < 8 {
+                out[2 * p + 1] = hi;
+            }
+        }
+        out
+    }
+
+    /// [`DistanceEquations::polynomial`] by products loaded and stored coefficient by
+    /// coefficient (the reference of the tests).
+    #[cfg(test)]
+    fn polynomial_reference(&self) -> [f64; 17] {
+        let (q, pw, acp) = self.elimination_factors();
+        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
+        // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
+        let mut res = [0.0; 17];
+        for k in 0..5 {
+            let mut inner = [0.0; 13];
+            for j in 0..=k {
+                let m = k - j;
+                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
+                mul_add_lanes(&mut inner, &q[j], &w);
+            }
+            mul_add_lanes(&mut res, &q[k], &inner);
+        }
+        res
+    }
+
+    /// The factors of Res(t3): q_j(t3) (Q = Σ_j q_j t2^j), the power sums P_m and the products
+    /// a^i c^j (module documentation, "Elimination"); Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with
+    /// W_jk = a^(4−k) c^j P_(k−j) (degree 8).
+    #[allow(clippy::type_complexity)]
+    #[inline(always)]
+    fn elimination_factors(&self) -> ([[f64; 5]; 5], [[f64; 9]; 5], [[[f64; 9]; 5]; 5]) {
         let m12 = self.half_angle(0);
         let m23 = self.half_angle(1);
         let m31 = self.half_angle(2);
@@ -537,19 +628,7 @@ impl DistanceEquations {
         acp[3][0] = mul_quadratic::<5>(&acp[2][0], &a);
         acp[3][1] = mul_quadratic::<7>(&acp[3][0], &c);
         acp[4][0] = mul_quadratic::<7>(&acp[3][0], &a);
-        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
-        // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
-        let mut res = [0.0; 17];
-        for k in 0..5 {
-            let mut inner = [0.0; 13];
-            for j in 0..=k {
-                let m = k - j;
-                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
-                mul_add_lanes(&mut inner, &q[j], &w);
-            }
-            mul_add_lanes(&mut res, &q[k], &inner);
-        }
-        res
+        (q, pw, acp)
     }
 }
 
@@ -1756,7 +1835,6 @@ fn unit_angle([c, s]: [f64; 2]) -> f64 {
 #[inline]
 fn unit_angle2(x: [[f64; 2]; 2]) -> [f64; 2] {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-    use wide::f64x2;
     let c = f64x2::new([x[0][0], x[1][0]]);
     let s = f64x2::new([x[0][1], x[1][1]]);
     let (ac, as_) = (c.abs(), s.abs());
@@ -2268,6 +2346,32 @@ mod tests {
                 want.map(bits),
                 "{a:?} {b:?}: {got:?} vs {want:?}"
             );
+        }
+    }
+
+    #[test]
+    fn polynomial_in_coefficient_pairs_equals_its_reference_bit_for_bit() {
+        // Random θ on random geometries, equal angles (exact multiple roots), and angles
+        // near ±180°: every coefficient with the same bits.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
+        let base = Model::default();
+        for trial in 0..400 {
+            let Some(model) = model_of_trial(&mut rng, &base, trial % 4 == 0) else {
+                continue;
+            };
+            let a: f64 = rng.random_range(-PI..PI);
+            let random: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            for theta in [random, [a; 3], [a, a, random[2]], [PI, -PI, PI - 1e-9]] {
+                let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
+                let eq = DistanceEquations::new(&model, &cs_theta, characteristic_length(&model));
+                let (got, want) = (eq.polynomial(), eq.polynomial_reference());
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{theta:?}: {got:?} vs {want:?}"
+                );
+            }
         }
     }
 

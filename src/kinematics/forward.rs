@@ -647,8 +647,9 @@ pub fn elimination_polynomial(model: &Model, theta: &[f64; 3]) -> [f64; 17] {
 }
 
 /// Unit vector (c, s) solving h0 + h1 c + h2 s = 0, both solutions; `None` if there is no
-/// real one (beyond a round-off margin at tangency).
-#[inline]
+/// real one (beyond a round-off margin at tangency). The scalar form of [`solve_angle2`], for
+/// the references of the tests.
+#[cfg(test)]
 fn solve_angle(h: &[f64; 3]) -> Option<[[f64; 2]; 2]> {
     let rho2 = h[1] * h[1] + h[2] * h[2];
     if rho2 == 0.0 {
@@ -1170,23 +1171,53 @@ impl BackSubstitution {
 fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
     let g = &legs.eq.g;
     let [c3, s3] = cs3;
-    // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3 (G31[1][2] = G31[2][1] = 0:
-    // the sums of `back_substitute_reference` without the products by 0 and 1).
-    let h1 = [
-        (g[2][0][0] + c3 * g[2][1][0]) + s3 * g[2][2][0],
-        g[2][0][1] + c3 * g[2][1][1],
-        g[2][0][2] + s3 * g[2][2][2],
+    let lanes = |a: f64, b: f64| f64x2::new([a, b]);
+    let (c3, s3) = (f64x2::splat(c3), f64x2::splat(s3));
+    // Lane 0: E31 = v3ᵀ G31 v1, the coefficients h1 of (1, c1, s1) are G31ᵀ v3; lane 1: E23 =
+    // v2ᵀ G23 v3, the coefficients h2 of (1, c2, s2) are G23 v3 (G[1][2] = G[2][1] = 0: the
+    // sums of `back_substitute_reference` without the products by 0 and 1).
+    let h = [
+        (lanes(g[2][0][0], g[1][0][0]) + c3 * lanes(g[2][1][0], g[1][0][1]))
+            + s3 * lanes(g[2][2][0], g[1][0][2]),
+        lanes(g[2][0][1], g[1][1][0]) + c3 * lanes(g[2][1][1], g[1][1][1]),
+        lanes(g[2][0][2], g[1][2][0]) + s3 * lanes(g[2][2][2], g[1][2][2]),
     ];
-    // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
-    let h2 = [
-        (g[1][0][0] + g[1][0][1] * c3) + g[1][0][2] * s3,
-        g[1][1][0] + g[1][1][1] * c3,
-        g[1][2][0] + g[1][2][2] * s3,
-    ];
-    let phi1 = solve_angle(&h1)?;
-    let phi2 = solve_angle(&h2)?;
-    let e12 = std::array::from_fn(|k| form_vv(&g[0], phi1[k / 2], phi2[k % 2]));
+    let [phi1, phi2] = solve_angle2(&h)?;
+    // E12 on the branches (a, 0) and (a, 1) in the lanes: [`form_vv`] with k = φ2's two
+    // solutions side by side.
+    let g0 = &g[0];
+    let (k0, k1) = (lanes(phi2[0][0], phi2[1][0]), lanes(phi2[0][1], phi2[1][1]));
+    let r0 = (f64x2::splat(g0[0][0]) + f64x2::splat(g0[0][1]) * k0) + f64x2::splat(g0[0][2]) * k1;
+    let r1 = f64x2::splat(g0[1][0]) + f64x2::splat(g0[1][1]) * k0;
+    let r2 = f64x2::splat(g0[2][0]) + f64x2::splat(g0[2][2]) * k1;
+    let e = phi1.map(|i| ((r0 + f64x2::splat(i[0]) * r1) + f64x2::splat(i[1]) * r2).to_array());
+    let e12 = [e[0][0], e[0][1], e[1][0], e[1][1]];
     Some(BackSubstitution { phi1, phi2, e12 })
+}
+
+/// [`solve_angle`] of two equations at once, lane l of `h` holding h_l = (h0, h1, h2): the same
+/// operations in each lane, so the same bits; `None` if either has no real solution.
+#[inline]
+fn solve_angle2(h: &[f64x2; 3]) -> Option<[[[f64; 2]; 2]; 2]> {
+    let zero = f64x2::ZERO;
+    let rho2 = h[1] * h[1] + h[2] * h[2];
+    let disc = rho2 - h[0] * h[0];
+    let negative = disc.simd_lt(zero);
+    if (rho2.simd_eq(zero) | (negative & disc.simd_lt(f64x2::splat(-1e-8) * rho2))).any() {
+        return None;
+    }
+    let sq = negative.bitselect(zero, disc).sqrt();
+    let c0 = -h[0] * h[1] / rho2;
+    let s0 = -h[0] * h[2] / rho2;
+    let dc = -h[2] * sq / rho2;
+    let ds = h[1] * sq / rho2;
+    let [c0, s0, dc, ds] = [c0, s0, dc, ds].map(|x| x.to_array());
+    Some(std::array::from_fn(|l| {
+        [
+            [c0[l] + dc[l], s0[l] + ds[l]],
+            [c0[l] - dc[l], s0[l] - ds[l]],
+        ]
+    }))
 }
 
 /// [`back_substitute`] by the general forms (the reference of the tests).
@@ -2372,6 +2403,41 @@ mod tests {
                     "{theta:?}: {got:?} vs {want:?}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn angle_solutions_in_two_lanes_equal_the_scalar_ones_bit_for_bit() {
+        // Random equations, near tangency on both sides of the round-off margin, exactly
+        // tangent, and degenerate (ρ = 0): both lanes as two scalar calls, None when either is.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        let mut hs: Vec<[f64; 3]> = Vec::new();
+        for _ in 0..20_000 {
+            let h: [f64; 3] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+            hs.push(h);
+            let rho = h[1].hypot(h[2]);
+            for f in [1.0, 1.0 + 1e-9, 1.0 + 1e-8, 1.0 - 1e-12, -1.0] {
+                hs.push([f * rho, h[1], h[2]]);
+            }
+        }
+        hs.extend([
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [-0.0, 0.0, -1.0],
+        ]);
+        let bits = |x: Option<[[f64; 2]; 2]>| x.map(|v| v.map(|c| c.map(f64::to_bits)));
+        for k in 0..hs.len() {
+            let (a, b) = (hs[k], hs[rng.random_range(0..hs.len())]);
+            let lanes = std::array::from_fn(|i| f64x2::new([a[i], b[i]]));
+            let got = solve_angle2(&lanes);
+            let want = solve_angle(&a).zip(solve_angle(&b));
+            assert_eq!(
+                got.map(|[x, y]| (bits(Some(x)), bits(Some(y)))),
+                want.map(|(x, y)| (bits(Some(x)), bits(Some(y)))),
+                "{a:?} {b:?}"
+            );
         }
     }
 

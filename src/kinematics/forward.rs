@@ -377,6 +377,8 @@ fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
 /// adds a_i·0 there (for finite a_i, leaving a lane unchanged: an accumulator that starts at
 /// +0.0 never holds −0.0). Each coefficient receives the products a_i·b_(t−i) in ascending i,
 /// as in [`mul_add_lanes`], so the same sums.
+// The pair index p also places the coefficients of b it multiplies: a range loop says so.
+#[allow(clippy::needless_range_loop)]
 #[inline(always)]
 fn mul_add_pairs<const A: usize, const B: usize, const BP: usize, const P: usize>(
     acc: &mut [f64x2; P],

@@ -114,6 +114,7 @@ use std::f64::consts::PI;
 use std::mem::MaybeUninit;
 
 use nalgebra::{Matrix3, Vector3};
+use wide::f64x2;
 
 use crate::error::KinematicsError;
 use crate::error::SingularCause;
@@ -370,6 +371,36 @@ fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
     out
 }
 
+/// acc += a·b with the coefficients of the product in pairs: acc[p] holds those of t^(2p) and
+/// t^(2p+1). `b_pad` is b (B coefficients) with one zero before it and at least one after
+/// (b_pad[x + 1] = b[x]), so that a pair whose lanes straddle an end of the product of a_i
+/// adds a_i·0 there (for finite a_i, leaving a lane unchanged: an accumulator that starts at
+/// +0.0 never holds −0.0). Each coefficient receives the products a_i·b_(t−i) in ascending i,
+/// as in [`mul_add_lanes`], so the same sums.
+// The pair index p also places the coefficients of b it multiplies: a range loop says so.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn mul_add_pairs<const A: usize, const B: usize, const BP: usize, const P: usize>(
+    acc: &mut [f64x2; P],
+    a: &[f64; A],
+    b_pad: &[f64; BP],
+) {
+    const {
+        assert!(
+            BP >= B + 2 && 2 * P >= A + B - 1,
+            "padding and pairs must cover the product"
+        )
+    };
+    for (i, &ai) in a.iter().enumerate() {
+        let s = f64x2::splat(ai);
+        for p in i / 2..=(i + B - 1) / 2 {
+            // b_pad[x] = b[2p − i], b_pad[x + 1] = b[2p + 1 − i].
+            let x = 2 * p + 1 - i;
+            acc[p] += s * f64x2::new([b_pad[x], b_pad[x + 1]]);
+        }
+    }
+}
+
 impl DistanceEquations {
     /// `cs_theta[i]` = (cos θ_i, sin θ_i); `length` = L.
     fn new(model: &Model, cs_theta: &[[f64; 2]; 3], length: f64) -> DistanceEquations {
@@ -460,8 +491,70 @@ impl DistanceEquations {
         m
     }
 
-    /// Res(t3), ascending coefficients (module documentation, "Elimination").
+    /// Res(t3), ascending coefficients (module documentation, "Elimination"): the sums of
+    /// [`DistanceEquations::polynomial_reference`] in the same order, each coefficient pair
+    /// (2p, 2p + 1) of `inner` and of `res` held in one `f64x2` across all its terms instead of
+    /// loaded and stored for each product ([`mul_add_pairs`]), so the same bits (a unit test
+    /// compares the two).
     fn polynomial(&self) -> [f64; 17] {
+        let (q, pw, acp) = self.elimination_factors();
+        let mut res = [f64x2::ZERO; 9];
+        for k in 0..5 {
+            let mut inner = [f64x2::ZERO; 7];
+            for j in 0..=k {
+                let m = k - j;
+                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
+                let mut w_pad = [0.0; 11];
+                w_pad[1..10].copy_from_slice(&w);
+                mul_add_pairs::<5, 9, 11, 7>(&mut inner, &q[j], &w_pad);
+            }
+            let mut inner_pad = [0.0; 15];
+            for (p, pair) in inner.iter().enumerate() {
+                let [lo, hi] = pair.to_array();
+                inner_pad[1 + 2 * p] = lo;
+                if p < 6 {
+                    inner_pad[2 + 2 * p] = hi;
+                }
+            }
+            mul_add_pairs::<5, 13, 15, 9>(&mut res, &q[k], &inner_pad);
+        }
+        let mut out = [0.0; 17];
+        for (p, pair) in res.iter().enumerate() {
+            let [lo, hi] = pair.to_array();
+            out[2 * p] = lo;
+            if p < 8 {
+                out[2 * p + 1] = hi;
+            }
+        }
+        out
+    }
+
+    /// [`DistanceEquations::polynomial`] by products loaded and stored coefficient by
+    /// coefficient (the reference of the tests).
+    #[cfg(test)]
+    fn polynomial_reference(&self) -> [f64; 17] {
+        let (q, pw, acp) = self.elimination_factors();
+        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
+        // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
+        let mut res = [0.0; 17];
+        for k in 0..5 {
+            let mut inner = [0.0; 13];
+            for j in 0..=k {
+                let m = k - j;
+                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
+                mul_add_lanes(&mut inner, &q[j], &w);
+            }
+            mul_add_lanes(&mut res, &q[k], &inner);
+        }
+        res
+    }
+
+    /// The factors of Res(t3): q_j(t3) (Q = Σ_j q_j t2^j), the power sums P_m and the products
+    /// a^i c^j (module documentation, "Elimination"); Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with
+    /// W_jk = a^(4−k) c^j P_(k−j) (degree 8).
+    #[allow(clippy::type_complexity)]
+    #[inline(always)]
+    fn elimination_factors(&self) -> ([[f64; 5]; 5], [[f64; 9]; 5], [[[f64; 9]; 5]; 5]) {
         let m12 = self.half_angle(0);
         let m23 = self.half_angle(1);
         let m31 = self.half_angle(2);
@@ -537,19 +630,7 @@ impl DistanceEquations {
         acp[3][0] = mul_quadratic::<5>(&acp[2][0], &a);
         acp[3][1] = mul_quadratic::<7>(&acp[3][0], &c);
         acp[4][0] = mul_quadratic::<7>(&acp[3][0], &a);
-        // Res = Σ_k q_k · Σ_{j≤k} q_j W_jk with W_jk = a^(4−k) c^j P_(k−j) (degree 8):
-        // Σ_j q_j² a^(4−j) c^j + Σ_{j<k} q_j q_k a^(4−k) c^j P_(k−j).
-        let mut res = [0.0; 17];
-        for k in 0..5 {
-            let mut inner = [0.0; 13];
-            for j in 0..=k {
-                let m = k - j;
-                let w = mul_padded(&acp[4 - k][j], &pw[m], m);
-                mul_add_lanes(&mut inner, &q[j], &w);
-            }
-            mul_add_lanes(&mut res, &q[k], &inner);
-        }
-        res
+        (q, pw, acp)
     }
 }
 
@@ -568,8 +649,9 @@ pub fn elimination_polynomial(model: &Model, theta: &[f64; 3]) -> [f64; 17] {
 }
 
 /// Unit vector (c, s) solving h0 + h1 c + h2 s = 0, both solutions; `None` if there is no
-/// real one (beyond a round-off margin at tangency).
-#[inline]
+/// real one (beyond a round-off margin at tangency). The scalar form of [`solve_angle2`], for
+/// the references of the tests.
+#[cfg(test)]
 fn solve_angle(h: &[f64; 3]) -> Option<[[f64; 2]; 2]> {
     let rho2 = h[1] * h[1] + h[2] * h[2];
     if rho2 == 0.0 {
@@ -1091,23 +1173,53 @@ impl BackSubstitution {
 fn back_substitute(legs: &Legs, cs3: [f64; 2]) -> Option<BackSubstitution> {
     let g = &legs.eq.g;
     let [c3, s3] = cs3;
-    // E31 = v3ᵀ G31 v1: the coefficients of (1, c1, s1) are G31ᵀ v3 (G31[1][2] = G31[2][1] = 0:
-    // the sums of `back_substitute_reference` without the products by 0 and 1).
-    let h1 = [
-        (g[2][0][0] + c3 * g[2][1][0]) + s3 * g[2][2][0],
-        g[2][0][1] + c3 * g[2][1][1],
-        g[2][0][2] + s3 * g[2][2][2],
+    let lanes = |a: f64, b: f64| f64x2::new([a, b]);
+    let (c3, s3) = (f64x2::splat(c3), f64x2::splat(s3));
+    // Lane 0: E31 = v3ᵀ G31 v1, the coefficients h1 of (1, c1, s1) are G31ᵀ v3; lane 1: E23 =
+    // v2ᵀ G23 v3, the coefficients h2 of (1, c2, s2) are G23 v3 (G[1][2] = G[2][1] = 0: the
+    // sums of `back_substitute_reference` without the products by 0 and 1).
+    let h = [
+        (lanes(g[2][0][0], g[1][0][0]) + c3 * lanes(g[2][1][0], g[1][0][1]))
+            + s3 * lanes(g[2][2][0], g[1][0][2]),
+        lanes(g[2][0][1], g[1][1][0]) + c3 * lanes(g[2][1][1], g[1][1][1]),
+        lanes(g[2][0][2], g[1][2][0]) + s3 * lanes(g[2][2][2], g[1][2][2]),
     ];
-    // E23 = v2ᵀ G23 v3: the coefficients of (1, c2, s2) are G23 v3.
-    let h2 = [
-        (g[1][0][0] + g[1][0][1] * c3) + g[1][0][2] * s3,
-        g[1][1][0] + g[1][1][1] * c3,
-        g[1][2][0] + g[1][2][2] * s3,
-    ];
-    let phi1 = solve_angle(&h1)?;
-    let phi2 = solve_angle(&h2)?;
-    let e12 = std::array::from_fn(|k| form_vv(&g[0], phi1[k / 2], phi2[k % 2]));
+    let [phi1, phi2] = solve_angle2(&h)?;
+    // E12 on the branches (a, 0) and (a, 1) in the lanes: [`form_vv`] with k = φ2's two
+    // solutions side by side.
+    let g0 = &g[0];
+    let (k0, k1) = (lanes(phi2[0][0], phi2[1][0]), lanes(phi2[0][1], phi2[1][1]));
+    let r0 = (f64x2::splat(g0[0][0]) + f64x2::splat(g0[0][1]) * k0) + f64x2::splat(g0[0][2]) * k1;
+    let r1 = f64x2::splat(g0[1][0]) + f64x2::splat(g0[1][1]) * k0;
+    let r2 = f64x2::splat(g0[2][0]) + f64x2::splat(g0[2][2]) * k1;
+    let e = phi1.map(|i| ((r0 + f64x2::splat(i[0]) * r1) + f64x2::splat(i[1]) * r2).to_array());
+    let e12 = [e[0][0], e[0][1], e[1][0], e[1][1]];
     Some(BackSubstitution { phi1, phi2, e12 })
+}
+
+/// [`solve_angle`] of two equations at once, lane l of `h` holding h_l = (h0, h1, h2): the same
+/// operations in each lane, so the same bits; `None` if either has no real solution.
+#[inline]
+fn solve_angle2(h: &[f64x2; 3]) -> Option<[[[f64; 2]; 2]; 2]> {
+    let zero = f64x2::ZERO;
+    let rho2 = h[1] * h[1] + h[2] * h[2];
+    let disc = rho2 - h[0] * h[0];
+    let negative = disc.simd_lt(zero);
+    if (rho2.simd_eq(zero) | (negative & disc.simd_lt(f64x2::splat(-1e-8) * rho2))).any() {
+        return None;
+    }
+    let sq = negative.bitselect(zero, disc).sqrt();
+    let c0 = -h[0] * h[1] / rho2;
+    let s0 = -h[0] * h[2] / rho2;
+    let dc = -h[2] * sq / rho2;
+    let ds = h[1] * sq / rho2;
+    let [c0, s0, dc, ds] = [c0, s0, dc, ds].map(|x| x.to_array());
+    Some(std::array::from_fn(|l| {
+        [
+            [c0[l] + dc[l], s0[l] + ds[l]],
+            [c0[l] - dc[l], s0[l] - ds[l]],
+        ]
+    }))
 }
 
 /// [`back_substitute`] by the general forms (the reference of the tests).
@@ -1473,10 +1585,11 @@ fn solve_with(
 #[inline(always)]
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let n = found.len;
+    let phi = unit_angles(found, path);
     let mut rows = [MaybeUninit::<FkSolution>::uninit(); MAX_ASSEMBLY_MODES];
     let mut keys = [(0.0, 0.0, 0.0, 0.0); MAX_ASSEMBLY_MODES];
     for m in 0..n {
-        let row = rows[m].write(solution_row(legs, found, theta, path, m));
+        let row = rows[m].write(solution_row(legs, found, theta, path, m, &phi[m]));
         let p = &row.pose;
         keys[m] = (-p.o7.z, p.psi_x, p.psi_y, p.psi_z());
     }
@@ -1498,9 +1611,45 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
     out
 }
 
-/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags.
+/// [`unit_angle`] of every (c_i, s_i) of `found` (rad), for [`Path::Fast`] (else zeros): the
+/// unit vectors of two modes at a time in three pairs ([`unit_angle2`], the same bits), those
+/// of an odd last mode as a pair and one alone.
 #[inline(always)]
-fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usize) -> FkSolution {
+fn unit_angles(found: &Found, path: Path) -> [[f64; 3]; MAX_ASSEMBLY_MODES] {
+    let mut phi = [[0.0; 3]; MAX_ASSEMBLY_MODES];
+    if path != Path::Fast {
+        return phi;
+    }
+    let n = found.len;
+    let cs = &found.cs;
+    let mut m = 0;
+    while m + 1 < n {
+        let (x, y) = (&cs[m], &cs[m + 1]);
+        let [a0, a1] = unit_angle2([x[0], x[1]]);
+        let [a2, b0] = unit_angle2([x[2], y[0]]);
+        let [b1, b2] = unit_angle2([y[1], y[2]]);
+        phi[m] = [a0, a1, a2];
+        phi[m + 1] = [b0, b1, b2];
+        m += 2;
+    }
+    if m < n {
+        let [a0, a1] = unit_angle2([cs[m][0], cs[m][1]]);
+        phi[m] = [a0, a1, unit_angle(cs[m][2])];
+    }
+    phi
+}
+
+/// Row `m` of [`assemble`]: the pose of the sphere centres, the joints and the flags;
+/// `phi_unit` is [`unit_angle`] of the three (c_i, s_i) of mode m (used on [`Path::Fast`]).
+#[inline(always)]
+fn solution_row(
+    legs: &Legs,
+    found: &Found,
+    theta: &[f64; 3],
+    path: Path,
+    m: usize,
+    phi_unit: &[f64; 3],
+) -> FkSolution {
     let model = legs.model;
     let s = &found.centres[m];
     // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
@@ -1517,7 +1666,7 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
     // angles of the C library, so that an exactly folded leg gets its label.
     let clear = sines.iter().all(|e| e.abs() >= 2.0 * LEG_SINGULAR_TOL);
     let phi = if clear && path == Path::Fast {
-        cs.map(unit_angle)
+        *phi_unit
     } else {
         [0, 1, 2].map(|i| wrap_angle(cs[i][1].atan2(cs[i][0])))
     };
@@ -1552,7 +1701,7 @@ fn solution_row(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path, m: usi
 /// [`solution_row`].
 fn assemble_reference(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     // The rows themselves are those of `solution_row`: what is compared is the output stage.
-    let build = |m: usize| solution_row(legs, found, theta, path, m);
+    let build = |m: usize| solution_row(legs, found, theta, path, m, &found.cs[m].map(unit_angle));
     let n = found.len;
     let mut items = [build(0); MAX_ASSEMBLY_MODES];
     for (m, slot) in items.iter_mut().enumerate().take(n).skip(1) {
@@ -1618,15 +1767,15 @@ fn pose_of_placement(model: &Model, o7: Vector3<f64>, rotation: Matrix3<f64>) ->
     let sin_cos = [(-r12 / n, r22 / n), (sy, cy)];
     // Within ~1e-12 rad of ±π the extraction it replaces (atan2, not wrapped) decides, so
     // that a last-bit difference cannot move ψ across the branch cut.
-    let angle = |c: f64, s: f64| {
-        if c < 0.0 && s.abs() < NEAR_PI_RATIO * -c {
-            s.atan2(c)
-        } else {
-            unit_angle([c, s])
-        }
-    };
-    let psi_x = angle(r22, -r12);
-    let psi_z = angle(r[(0, 0)], -r[(0, 1)]);
+    let near_pi = |c: f64, s: f64| c < 0.0 && s.abs() < NEAR_PI_RATIO * -c;
+    let (x, z) = ([r22, -r12], [r[(0, 0)], -r[(0, 1)]]);
+    let [mut psi_x, mut psi_z] = unit_angle2([x, z]);
+    if near_pi(x[0], x[1]) {
+        psi_x = x[1].atan2(x[0]);
+    }
+    if near_pi(z[0], z[1]) {
+        psi_z = z[1].atan2(z[0]);
+    }
     Pose::from_placement_parts(model, o7, rotation, [psi_x, psi_y, psi_z], sin_cos)
 }
 
@@ -1709,6 +1858,58 @@ fn unit_angle([c, s]: [f64; 2]) -> f64 {
     } else {
         a
     }
+}
+
+/// [`unit_angle`] of two unit vectors at once, in the two lanes of an `f64x2`: the same
+/// operations on each lane (the branches become selects of values both computed), so the same
+/// bits as two calls of [`unit_angle`] (a unit test compares them). A lane that would leave
+/// φ to `atan2` (a zero, infinite or NaN vector, or within ~1e-12 rad of ±π) sends both to
+/// [`unit_angle`].
+#[inline]
+fn unit_angle2(x: [[f64; 2]; 2]) -> [f64; 2] {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let c = f64x2::new([x[0][0], x[1][0]]);
+    let s = f64x2::new([x[0][1], x[1][1]]);
+    let (ac, as_) = (c.abs(), s.abs());
+    let swap = as_.simd_gt(ac);
+    let num = swap.bitselect(ac, as_);
+    let den = swap.bitselect(as_, ac);
+    let r = num / den;
+    let zero = f64x2::ZERO;
+    let fallback = den.is_nan()
+        | den.simd_eq(zero)
+        | den.is_inf()
+        | (r.simd_lt(f64x2::splat(NEAR_PI_RATIO)) & c.simd_lt(zero));
+    if fallback.any() {
+        return [unit_angle(x[0]), unit_angle(x[1])];
+    }
+    let one = f64x2::splat(1.0);
+    let far = r.simd_gt(f64x2::splat(TAN_PI_8));
+    let t = far.bitselect((r - one) / (r + one), r);
+    // A cleared lane of the mask gives +0.0, the scalar path's base.
+    let base = far & f64x2::splat(FRAC_PI_4);
+    let base_lo = far & f64x2::splat(FRAC_PI_4_LO);
+    let k = ATAN_COEFFS.map(f64x2::splat);
+    let u = t * t;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let u8 = u4 * u4;
+    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
+    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
+    let q2 = (k[8] + k[9] * u) + k[10] * u2;
+    let q = (q0 + q1 * u4) + q2 * u8;
+    let mut a = base + (t + (t * (u * q) + base_lo));
+    a = swap.bitselect(
+        f64x2::splat(FRAC_PI_2) + (f64x2::splat(FRAC_PI_2_LO) - a),
+        a,
+    );
+    a = c
+        .is_sign_negative()
+        .bitselect(f64x2::splat(PI) + (f64x2::splat(PI_LO) - a), a);
+    a = s.is_sign_negative().bitselect(-a, a);
+    let pi = f64x2::splat(PI);
+    a = a.simd_le(-pi).bitselect(pi, a);
+    a.to_array()
 }
 
 /// The elbow sines sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i from unit vectors: leg i
@@ -2110,6 +2311,136 @@ mod tests {
         assert!(worst <= 2.0, "{worst}");
         assert_eq!(unit_angle([-1.0, -0.0]), PI);
         assert_eq!(unit_angle([0.0, 0.0]), 0.0);
+    }
+
+    #[test]
+    fn unit_angle_in_two_lanes_equals_unit_angle_bit_for_bit() {
+        // Random vectors over the circle (unit and not), the octant boundaries and their
+        // neighbours, the axes with zeros of both signs, near ±π, and vectors that fall back to
+        // atan2 (zero, infinite, NaN), paired at random and with each other.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(31);
+        let mut v: Vec<[f64; 2]> = Vec::new();
+        for _ in 0..20_000 {
+            let a: f64 = rng.random_range(-PI..PI);
+            let (s, c) = a.sin_cos();
+            v.push([c, s]);
+            let r = rng.random_range(0.5..2.0);
+            v.push([r * c, r * s]);
+        }
+        for k in -8..=8 {
+            let a = k as f64 * PI / 8.0;
+            for d in [
+                -1e-11, -1e-12, -1e-13, -1e-15, 0.0, 1e-15, 1e-13, 1e-12, 1e-11,
+            ] {
+                let (s, c) = (a + d).sin_cos();
+                v.push([c, s]);
+            }
+        }
+        for e in [1e-300, 1e-20, 1e-12, 1e-9, 1e-3] {
+            v.extend([
+                [1.0, e],
+                [1.0, -e],
+                [-1.0, e],
+                [-1.0, -e],
+                [e, 1.0],
+                [-e, -1.0],
+            ]);
+        }
+        v.extend([
+            [1.0, 0.0],
+            [1.0, -0.0],
+            [-1.0, 0.0],
+            [-1.0, -0.0],
+            [0.0, 1.0],
+            [-0.0, 1.0],
+            [0.0, -1.0],
+            [-0.0, -1.0],
+            [0.5, 0.5],
+            [-0.5, -0.5],
+            [0.0, 0.0],
+            [f64::INFINITY, 1.0],
+            [1.0, f64::NEG_INFINITY],
+            [f64::NAN, 1.0],
+            [1.0, f64::NAN],
+        ]);
+        let bits = |x: f64| if x.is_nan() { u64::MAX } else { x.to_bits() };
+        let n = v.len();
+        for k in 0..4 * n {
+            let (a, b) = if k < n {
+                (v[k], v[(k + 1) % n])
+            } else {
+                (v[rng.random_range(0..n)], v[rng.random_range(0..n)])
+            };
+            let got = unit_angle2([a, b]);
+            let want = [unit_angle(a), unit_angle(b)];
+            assert_eq!(
+                got.map(bits),
+                want.map(bits),
+                "{a:?} {b:?}: {got:?} vs {want:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn polynomial_in_coefficient_pairs_equals_its_reference_bit_for_bit() {
+        // Random θ on random geometries, equal angles (exact multiple roots), and angles
+        // near ±180°: every coefficient with the same bits.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(37);
+        let base = Model::default();
+        for trial in 0..400 {
+            let Some(model) = model_of_trial(&mut rng, &base, trial % 4 == 0) else {
+                continue;
+            };
+            let a: f64 = rng.random_range(-PI..PI);
+            let random: [f64; 3] = std::array::from_fn(|_| rng.random_range(-PI..PI));
+            for theta in [random, [a; 3], [a, a, random[2]], [PI, -PI, PI - 1e-9]] {
+                let cs_theta = theta.map(|t| [t.cos(), t.sin()]);
+                let eq = DistanceEquations::new(&model, &cs_theta, characteristic_length(&model));
+                let (got, want) = (eq.polynomial(), eq.polynomial_reference());
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "{theta:?}: {got:?} vs {want:?}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn angle_solutions_in_two_lanes_equal_the_scalar_ones_bit_for_bit() {
+        // Random equations, near tangency on both sides of the round-off margin, exactly
+        // tangent, and degenerate (ρ = 0): both lanes as two scalar calls, None when either is.
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        let mut hs: Vec<[f64; 3]> = Vec::new();
+        for _ in 0..20_000 {
+            let h: [f64; 3] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+            hs.push(h);
+            let rho = h[1].hypot(h[2]);
+            for f in [1.0, 1.0 + 1e-9, 1.0 + 1e-8, 1.0 - 1e-12, -1.0] {
+                hs.push([f * rho, h[1], h[2]]);
+            }
+        }
+        hs.extend([
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [-0.0, 0.0, -1.0],
+        ]);
+        let bits = |x: Option<[[f64; 2]; 2]>| x.map(|v| v.map(|c| c.map(f64::to_bits)));
+        for k in 0..hs.len() {
+            let (a, b) = (hs[k], hs[rng.random_range(0..hs.len())]);
+            let lanes = std::array::from_fn(|i| f64x2::new([a[i], b[i]]));
+            let got = solve_angle2(&lanes);
+            let want = solve_angle(&a).zip(solve_angle(&b));
+            assert_eq!(
+                got.map(|[x, y]| (bits(Some(x)), bits(Some(y)))),
+                want.map(|(x, y)| (bits(Some(x)), bits(Some(y)))),
+                "{a:?} {b:?}"
+            );
+        }
     }
 
     #[test]

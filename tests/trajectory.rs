@@ -582,6 +582,9 @@ fn sampling_reports_the_earliest_failing_instant() {
     let times = ok.sample_times(1.0 / rate).unwrap();
     assert_eq!(samples.len(), times.len());
     for (s, t) in samples.iter().zip(times) {
-        assert_eq!(*s, analyse(&model, t, &ok.state(t, WorkingMode::OOO)).unwrap());
+        assert_eq!(
+            *s,
+            analyse(&model, t, &ok.state(t, WorkingMode::OOO)).unwrap()
+        );
     }
 }

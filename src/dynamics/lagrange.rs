@@ -611,9 +611,57 @@ fn multipliers(
 }
 
 /// Gaussian elimination with partial pivoting of the augmented 6×7 system; `None` if the
-/// ratio of the smallest to the largest pivot is below [`FAST_MARGIN`].
+/// ratio of the smallest to the largest pivot is below [`FAST_MARGIN`]. Each elimination step
+/// has its bounds fixed at compile time ([`eliminate`]), so that it unrolls; the operations
+/// and their order per entry are those of [`solve6_reference`] (a test compares the two bit
+/// for bit).
 #[inline]
 fn solve6(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    eliminate::<0>(a, &mut lo, &mut hi);
+    eliminate::<1>(a, &mut lo, &mut hi);
+    eliminate::<2>(a, &mut lo, &mut hi);
+    eliminate::<3>(a, &mut lo, &mut hi);
+    eliminate::<4>(a, &mut lo, &mut hi);
+    eliminate::<5>(a, &mut lo, &mut hi);
+    if lo.is_nan() || lo < FAST_MARGIN * hi {
+        return None;
+    }
+    let mut x = [0.0; 6];
+    for k in (0..6).rev() {
+        let s = (k + 1..6).fold(a[k][6], |s, j| s - a[k][j] * x[j]);
+        x[k] = s / a[k][k];
+    }
+    Some(x)
+}
+
+/// Step `K` of [`solve6`]: the pivot of column `K` (the last largest |a_iK|, i ≥ K, as
+/// `max_by` picks it), the row swap, the pivot range and the elimination below it.
+#[inline(always)]
+fn eliminate<const K: usize>(a: &mut [[f64; 7]; 6], lo: &mut f64, hi: &mut f64) {
+    let mut p = K;
+    for i in K + 1..6 {
+        // `max_by` keeps the later of equal elements.
+        if a[i][K].abs().total_cmp(&a[p][K].abs()).is_ge() {
+            p = i;
+        }
+    }
+    a.swap(K, p);
+    let pivot = a[K][K];
+    *lo = lo.min(pivot.abs());
+    *hi = hi.max(pivot.abs());
+    let row_k = a[K];
+    for row in a.iter_mut().skip(K + 1) {
+        let f = row[K] / pivot;
+        for j in K + 1..7 {
+            row[j] -= f * row_k[j];
+        }
+    }
+}
+
+/// [`solve6`] with the loops of run-time bounds (the kept reference).
+#[cfg(test)]
+fn solve6_reference(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
     for k in 0..6 {
         let p = (k..6)
@@ -936,6 +984,79 @@ fn check_pivots(u: &SMatrix<f64, 9, 9>, jacobian: LagrangeJacobian) -> Result<()
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The unrolled elimination against the kept loops, bit for bit: random systems, ties of
+    /// pivots (equal magnitudes of either sign), zeros, near-singular and singular systems.
+    #[test]
+    fn unrolled_elimination_equals_its_reference_bit_for_bit() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut solved, mut refused) = (0, 0);
+        for case in 0..20_000 {
+            let mut a = [[0.0f64; 7]; 6];
+            for row in a.iter_mut() {
+                for v in row.iter_mut() {
+                    *v = next();
+                }
+            }
+            match case % 5 {
+                // Ties: entries of equal magnitude, either sign, in the pivot columns.
+                1 => {
+                    for row in a.iter_mut() {
+                        for v in row.iter_mut().take(6) {
+                            *v = (*v * 3.0).round() * 0.5;
+                        }
+                    }
+                }
+                // A near-singular system: row 5 close to a combination of rows 0 and 1.
+                2 => {
+                    let eps = 10f64.powf(-12.0 * next().abs());
+                    let (r0, r1) = (a[0], a[1]);
+                    for (j, v) in a[5].iter_mut().enumerate() {
+                        *v = r0[j] - 2.0 * r1[j] + eps * *v;
+                    }
+                }
+                // Exact zeros and a zero column.
+                3 => {
+                    for row in a.iter_mut() {
+                        row[2] = 0.0;
+                        if next() > 0.0 {
+                            row[4] = 0.0;
+                        }
+                    }
+                }
+                // Very different scales per row.
+                4 => {
+                    for row in a.iter_mut() {
+                        let s = 10f64.powf(8.0 * next());
+                        for v in row.iter_mut() {
+                            *v *= s;
+                        }
+                    }
+                }
+                _ => {}
+            }
+            let (mut fast, mut kept) = (a, a);
+            let (x, y) = (solve6(&mut fast), solve6_reference(&mut kept));
+            let bits = |v: Option<[f64; 6]>| v.map(|v| v.map(f64::to_bits));
+            assert_eq!(bits(x), bits(y), "case {case}");
+            for (r, q) in fast.iter().zip(&kept) {
+                assert_eq!(r.map(f64::to_bits), q.map(f64::to_bits), "case {case}");
+            }
+            if x.is_some() {
+                solved += 1;
+            } else {
+                refused += 1;
+            }
+        }
+        // Both outcomes are exercised.
+        assert!(solved > 5_000 && refused > 500, "{solved} {refused}");
+    }
     use crate::kinematics::inverse::WorkingMode;
 
     #[test]

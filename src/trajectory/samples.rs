@@ -74,20 +74,18 @@ pub struct SampleError {
 
 /// Analyses one state at time `t`.
 pub fn analyse(model: &Model, t: f64, state: &TaskState) -> Result<Sample, DynamicsError> {
-    let mut sample = Sample::default();
-    analyse_into(model, &LagrangeConstants::new(model), t, state, &mut sample)?;
-    Ok(sample)
+    analyse_with(model, &LagrangeConstants::new(model), t, state)
 }
 
-/// [`analyse`] into `out` (left unchanged on error), with the model's Lagrange constants
-/// formed once by the caller.
-fn analyse_into(
+/// [`analyse`] with the model's Lagrange constants formed once by the caller; the sample is
+/// built where the caller keeps it (no zeroed slot written over).
+#[inline(always)]
+fn analyse_with(
     model: &Model,
     consts: &LagrangeConstants,
     t: f64,
     state: &TaskState,
-    out: &mut Sample,
-) -> Result<(), DynamicsError> {
+) -> Result<Sample, DynamicsError> {
     // Borrowed where they lie, not moved out of the results (the state is a few kB).
     let ks = KinematicState::from_task(model, &state.x, &state.x_dot, state.mode);
     let ks = ks.as_ref().map_err(Clone::clone)?;
@@ -136,7 +134,7 @@ fn analyse_into(
             .sum::<f64>();
     }
     let d = ks.pose;
-    *out = Sample {
+    Ok(Sample {
         t,
         x: [state.x, state.x_dot, state.x_ddot],
         dependent: [
@@ -161,8 +159,7 @@ fn analyse_into(
         power_residual,
         energy_rate,
         singularity: SingularityMeasures::from_constraints(model, &ks.constraints),
-    };
-    Ok(())
+    })
 }
 
 /// The cosines and sines of the joints of `ks` as [`solve_legs_cos_sin`] gives them for its
@@ -208,8 +205,8 @@ pub fn sample_trajectory(
         })?
         .collect();
     let consts = LagrangeConstants::new(model);
-    let sample = |t: f64, out: &mut Sample| {
-        analyse_into(model, &consts, t, &trajectory.state(t, mode), out)
+    let sample = |t: f64| {
+        analyse_with(model, &consts, t, &trajectory.state(t, mode))
             .map_err(|error| SampleError { t, error })
     };
     // Collected in place by the worker threads: one allocation, first touched (and so
@@ -221,17 +218,18 @@ pub fn sample_trajectory(
         .par_iter()
         .with_min_len(512)
         .map(|&t| {
-            let mut out = Sample::default();
-            if !failed.load(Ordering::Relaxed) && sample(t, &mut out).is_err() {
-                failed.store(true, Ordering::Relaxed);
+            if failed.load(Ordering::Relaxed) {
+                return Sample::default();
             }
-            out
+            sample(t).unwrap_or_else(|_| {
+                failed.store(true, Ordering::Relaxed);
+                Sample::default()
+            })
         })
         .collect_into_vec(&mut samples);
     if failed.into_inner() {
         // Threads stop at whichever failure they meet first: report the earliest instant.
-        let mut scratch = Sample::default();
-        if let Some(e) = times.iter().find_map(|&t| sample(t, &mut scratch).err()) {
+        if let Some(e) = times.iter().find_map(|&t| sample(t).err()) {
             return Err(e);
         }
     }

@@ -281,19 +281,25 @@ fn bad_files_give_one_line_errors() {
         .starts_with("/nonexistent/traj.toml: cannot read trajectory file"));
 }
 
-#[test]
-fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
-    let model = Model::default();
-    // A tilt about x raises the spheres of legs 2 and 3 unequally; going high, one leg
-    // runs out of reach first. Find it independently by a fine scan of IK.
-    let traj = Trajectory::new(
+/// From 1.0 m to 1.5 m while tilting to ψx = 0.25 rad in 2 s: it leaves the workspace on the
+/// way.
+fn rising_tilted() -> Trajectory {
+    Trajectory::new(
         vec![
             Waypoint::new(0.0, 1.0, 0.0, 0.0),
             Waypoint::new(2.0, 1.5, 0.25, 0.0),
         ],
         None,
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn trajectory_out_of_the_workspace_is_rejected_with_time_and_leg() {
+    let model = Model::default();
+    // A tilt about x raises the spheres of legs 2 and 3 unequally; going high, one leg
+    // runs out of reach first. Find it independently by a fine scan of IK.
+    let traj = rising_tilted();
     let limits = WorkspaceLimits {
         min_elbow_sine: 0.0,
         min_parallel: 0.0,
@@ -550,14 +556,7 @@ fn sampling_reports_the_earliest_failing_instant() {
     // The motion of the workspace test above, unvalidated: it leaves the workspace part way,
     // after thousands of samples spread over the worker threads.
     let model = Model::default();
-    let traj = Trajectory::new(
-        vec![
-            Waypoint::new(0.0, 1.0, 0.0, 0.0),
-            Waypoint::new(2.0, 1.5, 0.25, 0.0),
-        ],
-        None,
-    )
-    .unwrap();
+    let traj = rising_tilted();
     let rate = 5_000.0;
     let err = sample_trajectory(&model, &traj, WorkingMode::OOO, rate).unwrap_err();
     // Independently: the first instant, in time order, that one sample alone cannot analyse.

@@ -624,6 +624,13 @@ fn solve6(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
     eliminate::<3>(a, &mut lo, &mut hi);
     eliminate::<4>(a, &mut lo, &mut hi);
     eliminate::<5>(a, &mut lo, &mut hi);
+    back_substitute6(a, lo, hi)
+}
+
+/// The solution of the eliminated system `a` (upper triangular in its first six columns),
+/// `None` if the smallest pivot `lo` is below [`FAST_MARGIN`] times the largest `hi`.
+#[inline(always)]
+fn back_substitute6(a: &[[f64; 7]; 6], lo: f64, hi: f64) -> Option<[f64; 6]> {
     if lo.is_nan() || lo < FAST_MARGIN * hi {
         return None;
     }
@@ -679,15 +686,7 @@ fn solve6_reference(a: &mut [[f64; 7]; 6]) -> Option<[f64; 6]> {
             }
         }
     }
-    if lo.is_nan() || lo < FAST_MARGIN * hi {
-        return None;
-    }
-    let mut x = [0.0; 6];
-    for k in (0..6).rev() {
-        let s = (k + 1..6).fold(a[k][6], |s, j| s - a[k][j] * x[j]);
-        x[k] = s / a[k][k];
-    }
-    Some(x)
+    back_substitute6(a, lo, hi)
 }
 
 /// The left-hand sides minus Q_F of [`equations_of_motion_lhs`] from cosines and sines:
@@ -989,13 +988,9 @@ mod tests {
     /// pivots (equal magnitudes of either sign), zeros, near-singular and singular systems.
     #[test]
     fn unrolled_elimination_equals_its_reference_bit_for_bit() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_6e11);
+        let mut next = || rng.random_range(-1.0..1.0);
         let (mut solved, mut refused) = (0, 0);
         for case in 0..20_000 {
             let mut a = [[0.0f64; 7]; 6];

@@ -1807,6 +1807,26 @@ const FRAC_PI_4_LO: f64 = 3.061616997868383e-17;
 const FRAC_PI_2_LO: f64 = 6.123233995736766e-17;
 const PI_LO: f64 = 1.2246467991473532e-16;
 
+/// base + atan t for the reduced argument t (|t| ≤ tan(π/8)): t + t·u·Q(u), u = t², Q of the
+/// coefficients `k` ([`ATAN_COEFFS`]) by Estrin's scheme, with `base_lo` the remainder of
+/// `base`. One sequence of operations for a scalar and for each lane of [`f64x2`] (the two
+/// copies of [`unit_angle`] share its bits).
+#[inline(always)]
+fn atan_reduced<T>(t: T, base: T, base_lo: T, k: &[T; 11]) -> T
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Mul<Output = T>,
+{
+    let u = t * t;
+    let u2 = u * u;
+    let u4 = u2 * u2;
+    let u8 = u4 * u4;
+    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
+    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
+    let q2 = (k[8] + k[9] * u) + k[10] * u2;
+    let q = (q0 + q1 * u4) + q2 * u8;
+    base + (t + (t * (u * q) + base_lo))
+}
+
 /// The angle φ ∈ (−π, π] (rad) of a unit vector (cos φ, sin φ): `wrap_angle(s.atan2(c))` to
 /// within 2ε|φ| (the tests compare the two), without a call into the C library. With
 /// r = min(|c|, |s|)/max(|c|, |s|) ∈ [0, 1], atan r = π/4 + atan((r − 1)/(r + 1)) for
@@ -1833,16 +1853,7 @@ fn unit_angle([c, s]: [f64; 2]) -> f64 {
     } else {
         (r, 0.0, 0.0)
     };
-    let k = &ATAN_COEFFS;
-    let u = t * t;
-    let u2 = u * u;
-    let u4 = u2 * u2;
-    let u8 = u4 * u4;
-    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
-    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
-    let q2 = (k[8] + k[9] * u) + k[10] * u2;
-    let q = (q0 + q1 * u4) + q2 * u8;
-    let mut a = base + (t + (t * (u * q) + base_lo));
+    let mut a = atan_reduced(t, base, base_lo, &ATAN_COEFFS);
     if swap {
         a = FRAC_PI_2 + (FRAC_PI_2_LO - a);
     }
@@ -1889,16 +1900,7 @@ fn unit_angle2(x: [[f64; 2]; 2]) -> [f64; 2] {
     // A cleared lane of the mask gives +0.0, the scalar path's base.
     let base = far & f64x2::splat(FRAC_PI_4);
     let base_lo = far & f64x2::splat(FRAC_PI_4_LO);
-    let k = ATAN_COEFFS.map(f64x2::splat);
-    let u = t * t;
-    let u2 = u * u;
-    let u4 = u2 * u2;
-    let u8 = u4 * u4;
-    let q0 = (k[0] + k[1] * u) + (k[2] + k[3] * u) * u2;
-    let q1 = (k[4] + k[5] * u) + (k[6] + k[7] * u) * u2;
-    let q2 = (k[8] + k[9] * u) + k[10] * u2;
-    let q = (q0 + q1 * u4) + q2 * u8;
-    let mut a = base + (t + (t * (u * q) + base_lo));
+    let mut a = atan_reduced(t, base, base_lo, &ATAN_COEFFS.map(f64x2::splat));
     a = swap.bitselect(
         f64x2::splat(FRAC_PI_2) + (f64x2::splat(FRAC_PI_2_LO) - a),
         a,

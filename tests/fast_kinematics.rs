@@ -476,20 +476,20 @@ fn check_torques(m: &Model, name: &str, state: &TaskState, serial: f64, parallel
         (f, r) => panic!("{name} at {:?}: {f:?} vs {r:?}", state.x),
     };
     let tol = 1e-13 / serial.min(parallel).min(1.0);
-    let e = rel(fast.as_slice(), reference.as_slice());
-    assert!(
-        e <= tol,
-        "{name}, mode {} at {:?}: torques {fast} vs {reference}: {e:.3e} (serial {serial:.3e}, parallel {parallel:.3e})",
-        state.mode,
-        state.x
-    );
+    let agree = |what: &str, a: &Vector3<f64>, b: &Vector3<f64>| {
+        let e = rel(a.as_slice(), b.as_slice());
+        assert!(
+            e <= tol,
+            "{name}, mode {} at {:?}: {what} {a} vs {b}: {e:.3e} (serial {serial:.3e}, parallel {parallel:.3e})",
+            state.mode,
+            state.x
+        );
+    };
+    agree("torques", &fast, &reference);
     // `torques` of the prepared state and of the reference state agree too.
     let ks = KinematicState::from_task(m, &state.x, &state.x_dot, state.mode).unwrap();
     let prepared = virtual_work::torques(m, &ks, &state.x_ddot).unwrap();
-    assert!(
-        rel(prepared.as_slice(), reference.as_slice()) <= tol,
-        "{name}"
-    );
+    agree("prepared-state torques", &prepared, &reference);
     // And the loads of the reference route's maps (`from_task_reference`, the general leg
     // maps) solved by LU.
     let rs = KinematicState::from_task_reference(m, &state.x, &state.x_dot, state.mode).unwrap();
@@ -500,13 +500,7 @@ fn check_torques(m: &Model, name: &str, state: &TaskState, serial: f64, parallel
             &rs.theta.acceleration(&state.x_ddot),
         );
     }
-    let e = rel(fast.as_slice(), by_reference_maps.as_slice());
-    assert!(
-        e <= tol,
-        "{name}, mode {} at {:?}: torques {fast} vs {by_reference_maps}: {e:.3e}",
-        state.mode,
-        state.x
-    );
+    agree("torques on the reference maps", &fast, &by_reference_maps);
     true
 }
 

@@ -1573,9 +1573,10 @@ fn solve_with(
 }
 
 /// Builds the reported solutions from the refined (c_i, s_i), sorted by O7z descending, then
-/// ψx, ψy, ψz ascending (a stable insertion sort of u8 indices on the keys of the poses):
-/// each row is built once, then copied once into its sorted slot; the slots past the last
-/// row are left unwritten. The rows are those of `assemble_reference`, bit for bit (a
+/// ψx, ψy, ψz ascending: where the heights are distinct ([`height_order`]) each row is built
+/// in its sorted slot; otherwise (a stable insertion sort of u8 indices on the keys of the
+/// poses) each row is built once, then copied once into its sorted slot. The slots past the
+/// last row are left unwritten. The rows are those of `assemble_reference`, bit for bit (a
 /// unit test compares the two).
 /// Each leg's mode and serial-singularity flag come from its elbow sine
 /// sin(φ_i − θ_i) = sin φ_i cos θ_i − cos φ_i sin θ_i formed from the unit vectors
@@ -1586,6 +1587,15 @@ fn solve_with(
 fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolutions {
     let n = found.len;
     let phi = unit_angles(found, path);
+    if let Some(order) = height_order(found) {
+        // Distinct heights decide the order alone: each row is built in its sorted slot.
+        let mut out = FkSolutions::from_parts([MaybeUninit::uninit(); MAX_ASSEMBLY_MODES], n);
+        for (slot, &m) in out.items.iter_mut().zip(&order).take(n) {
+            let m = m as usize;
+            slot.write(solution_row(legs, found, theta, path, m, &phi[m]));
+        }
+        return out;
+    }
     let mut rows = [MaybeUninit::<FkSolution>::uninit(); MAX_ASSEMBLY_MODES];
     let mut keys = [(0.0, 0.0, 0.0, 0.0); MAX_ASSEMBLY_MODES];
     for m in 0..n {
@@ -1609,6 +1619,33 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
         *slot = rows[m as usize];
     }
     out
+}
+
+/// The order of [`assemble`] when it is decided by O7z alone: the modes sorted by O7z
+/// descending (`total_cmp` of −O7z, as the first key of [`cmp_key`]), O7z formed from the
+/// sphere centres as [`solution_row`] forms it (so the same bits). `None` when two heights
+/// compare equal, where the angles decide.
+#[inline(always)]
+fn height_order(found: &Found) -> Option<[u8; MAX_ASSEMBLY_MODES]> {
+    let n = found.len;
+    let mut key = [0.0; MAX_ASSEMBLY_MODES];
+    for (k, s) in key.iter_mut().zip(&found.centres).take(n) {
+        *k = -(((s[0].z + s[1].z) + s[2].z) / 3.0);
+    }
+    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && key[order[j] as usize].total_cmp(&key[order[j - 1] as usize]).is_lt() {
+            order.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    let tie = (1..n).any(|k| {
+        key[order[k] as usize]
+            .total_cmp(&key[order[k - 1] as usize])
+            .is_eq()
+    });
+    (!tie).then_some(order)
 }
 
 /// [`unit_angle`] of every (c_i, s_i) of `found` (rad), for [`Path::Fast`] (else zeros): the
@@ -1923,9 +1960,9 @@ fn elbow_sines(cs_theta: &[[f64; 2]; 3], cs_phi: &[[f64; 2]; 3]) -> [f64; 3] {
 
 fn cmp_key(a: (f64, f64, f64, f64), b: (f64, f64, f64, f64)) -> std::cmp::Ordering {
     a.0.total_cmp(&b.0)
-        .then(a.1.total_cmp(&b.1))
-        .then(a.2.total_cmp(&b.2))
-        .then(a.3.total_cmp(&b.3))
+        .then_with(|| a.1.total_cmp(&b.1))
+        .then_with(|| a.2.total_cmp(&b.2))
+        .then_with(|| a.3.total_cmp(&b.3))
 }
 
 #[cfg(test)]
@@ -2127,7 +2164,7 @@ mod tests {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
         let d = Model::default();
-        let mut rows = 0;
+        let (mut rows, mut ties) = (0, 0);
         for trial in 0..3000 {
             let Some(model) = model_of_trial(&mut rng, &d, trial % 3 == 0) else {
                 continue;
@@ -2151,6 +2188,9 @@ mod tests {
                             assert_eq!(x.residual.to_bits(), y.residual.to_bits());
                         }
                         rows += a.len();
+                        // Equal heights: the order that the angles decide.
+                        let z = |s: &FkSolution| s.pose.o7.z.to_bits();
+                        ties += a.windows(2).filter(|w| z(&w[0]) == z(&w[1])).count();
                     }
                     (Err(a), Err(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}")),
                     (a, b) => panic!("theta {theta:?}: {a:?} against {b:?}"),
@@ -2158,6 +2198,7 @@ mod tests {
             }
         }
         assert!(rows > 10_000, "{rows}");
+        assert!(ties > 100, "{ties}");
     }
 
     #[test]

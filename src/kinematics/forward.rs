@@ -372,31 +372,39 @@ fn mul_quadratic<const N: usize>(x: &[f64; 9], q: &[f64; 3]) -> [f64; 9] {
 }
 
 /// acc += a·b with the coefficients of the product in pairs: acc[p] holds those of t^(2p) and
-/// t^(2p+1). `b_pad` is b (B coefficients) with one zero before it and at least one after
-/// (b_pad[x + 1] = b[x]), so that a pair whose lanes straddle an end of the product of a_i
-/// adds a_i·0 there (for finite a_i, leaving a lane unchanged: an accumulator that starts at
-/// +0.0 never holds −0.0). Each coefficient receives the products a_i·b_(t−i) in ascending i,
-/// as in [`mul_add_lanes`], so the same sums.
-// The pair index p also places the coefficients of b it multiplies: a range loop says so.
+/// t^(2p+1). b is given padded, b_pad[x + 1] = b[x] with one zero before it and zeros after
+/// (so that a pair whose lanes straddle an end of the product of a_i adds a_i·0 there, for
+/// finite a_i leaving a lane unchanged: an accumulator that starts at +0.0 never holds
+/// −0.0), as its even pairs `b_even[k]` = (b_pad[2k], b_pad[2k + 1]); the odd pairs
+/// (b_pad[2k + 1], b_pad[2k + 2]) are formed from two even ones in registers, so that no
+/// pair is read from memory across two scalar stores. Each coefficient receives the products
+/// a_i·b_(t−i) in ascending i, as in [`mul_add_lanes`], so the same sums.
+// The pair index p also places the pairs of b it multiplies: a range loop says so.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
-fn mul_add_pairs<const A: usize, const B: usize, const BP: usize, const P: usize>(
+fn mul_add_pairs<const A: usize, const B: usize, const K: usize, const P: usize>(
     acc: &mut [f64x2; P],
     a: &[f64; A],
-    b_pad: &[f64; BP],
+    b_even: &[f64x2; K],
 ) {
     const {
         assert!(
-            BP >= B + 2 && 2 * P >= A + B - 1,
+            2 * K >= B + 3 && 2 * P >= A + B - 1,
             "padding and pairs must cover the product"
         )
     };
     for (i, &ai) in a.iter().enumerate() {
         let s = f64x2::splat(ai);
         for p in i / 2..=(i + B - 1) / 2 {
-            // b_pad[x] = b[2p − i], b_pad[x + 1] = b[2p + 1 − i].
+            // (b_pad[x], b_pad[x + 1]) = (b[2p − i], b[2p + 1 − i]).
             let x = 2 * p + 1 - i;
-            acc[p] += s * f64x2::new([b_pad[x], b_pad[x + 1]]);
+            let pair = if x % 2 == 0 {
+                b_even[x / 2]
+            } else {
+                let (lo, hi) = (b_even[x / 2].to_array(), b_even[x / 2 + 1].to_array());
+                f64x2::new([lo[1], hi[0]])
+            };
+            acc[p] += s * pair;
         }
     }
 }
@@ -494,8 +502,8 @@ impl DistanceEquations {
     /// Res(t3), ascending coefficients (module documentation, "Elimination"): the sums of
     /// [`DistanceEquations::polynomial_reference`] in the same order, each coefficient pair
     /// (2p, 2p + 1) of `inner` and of `res` held in one `f64x2` across all its terms instead of
-    /// loaded and stored for each product ([`mul_add_pairs`]), so the same bits (a unit test
-    /// compares the two).
+    /// loaded and stored for each product ([`mul_add_pairs`], its second factor passed as
+    /// pairs formed in registers), so the same bits (a unit test compares the two).
     fn polynomial(&self) -> [f64; 17] {
         let (q, pw, acp) = self.elimination_factors();
         let mut res = [f64x2::ZERO; 9];
@@ -504,19 +512,22 @@ impl DistanceEquations {
             for j in 0..=k {
                 let m = k - j;
                 let w = mul_padded(&acp[4 - k][j], &pw[m], m);
-                let mut w_pad = [0.0; 11];
-                w_pad[1..10].copy_from_slice(&w);
-                mul_add_pairs::<5, 9, 11, 7>(&mut inner, &q[j], &w_pad);
+                // The even pairs of (0, w_0, …, w_8, 0, 0).
+                let w_even: [f64x2; 6] = std::array::from_fn(|k| match k {
+                    0 => f64x2::new([0.0, w[0]]),
+                    5 => f64x2::ZERO,
+                    _ => f64x2::new([w[2 * k - 1], w[2 * k]]),
+                });
+                mul_add_pairs::<5, 9, 6, 7>(&mut inner, &q[j], &w_even);
             }
-            let mut inner_pad = [0.0; 15];
-            for (p, pair) in inner.iter().enumerate() {
-                let [lo, hi] = pair.to_array();
-                inner_pad[1 + 2 * p] = lo;
-                if p < 6 {
-                    inner_pad[2 + 2 * p] = hi;
-                }
-            }
-            mul_add_pairs::<5, 13, 15, 9>(&mut res, &q[k], &inner_pad);
+            // The even pairs of (0, c_0, …, c_12, 0, 0) for the 13 coefficients c of `inner`
+            // (its 14th lane, a zero, left out): (c_(2k−1), c_2k) from two of its pairs.
+            let inner_even: [f64x2; 8] = std::array::from_fn(|k| match k {
+                0 => f64x2::new([0.0, inner[0].to_array()[0]]),
+                7 => f64x2::ZERO,
+                _ => f64x2::new([inner[k - 1].to_array()[1], inner[k].to_array()[0]]),
+            });
+            mul_add_pairs::<5, 13, 8, 9>(&mut res, &q[k], &inner_even);
         }
         let mut out = [0.0; 17];
         for (p, pair) in res.iter().enumerate() {
@@ -1635,7 +1646,11 @@ fn height_order(found: &Found) -> Option<[u8; MAX_ASSEMBLY_MODES]> {
     let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
     for i in 1..n {
         let mut j = i;
-        while j > 0 && key[order[j] as usize].total_cmp(&key[order[j - 1] as usize]).is_lt() {
+        while j > 0
+            && key[order[j] as usize]
+                .total_cmp(&key[order[j - 1] as usize])
+                .is_lt()
+        {
             order.swap(j, j - 1);
             j -= 1;
         }

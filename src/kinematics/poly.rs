@@ -832,6 +832,36 @@ fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
     (q, b)
 }
 
+/// [`bernstein_from_origin`] for two domains at once, domain k = (σ_k, w_k) in lane k: the
+/// same operations in each lane, so the same bits (a unit test compares them), at the cost of
+/// one conversion. Returns (q, b) of both domains.
+#[inline(always)]
+fn bernstein_from_origin2(c: &Coeffs, sigma: [f64; 2], w: [f64; 2]) -> ([Coeffs; 2], [Coeffs; 2]) {
+    let sw = f64x2::new([sigma[0] * w[0], sigma[1] * w[1]]);
+    let mut q = [f64x2::ZERO; MAX_DEGREE + 1];
+    let mut f = f64x2::splat(1.0);
+    for j in 0..=MAX_DEGREE {
+        q[j] = f64x2::splat(c[j]) * f;
+        f *= sw;
+    }
+    let mut b = [f64x2::ZERO; MAX_DEGREE + 1];
+    macro_rules! columns {
+        ($($j:literal)*) => {$({
+            let (col, qj) = (&P2B_COLUMNS[$j], q[$j]);
+            let mut i = $j;
+            while i < MAX_DEGREE + 1 {
+                b[i] += f64x2::splat(col[i]) * qj;
+                i += 1;
+            }
+        })*};
+    }
+    columns!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    let lane = |x: &[f64x2; MAX_DEGREE + 1], k: usize| -> Coeffs {
+        std::array::from_fn(|j| x[j].to_array()[k])
+    };
+    ([lane(&q, 0), lane(&q, 1)], [lane(&b, 0), lane(&b, 1)])
+}
+
 /// [`bernstein_from_origin`] over the full width of the table (the reference of the tests).
 #[cfg(test)]
 fn bernstein_from_origin_reference(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
@@ -883,9 +913,10 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
         return out;
     }
     if lo < 0.0 && hi > 0.0 {
-        // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions. The left domain is
-        // walked from 0 outwards: reversed to ascending order before the right one follows.
-        let (q, b) = bernstein_from_origin(&p, -1.0, -lo);
+        // [lo, 0] as P(−|lo| u) and [0, hi] as P(hi u): exact conversions, both at once. The
+        // left domain is walked from 0 outwards: reversed to ascending order before the right
+        // one follows.
+        let ([q, q_right], [b, b_right]) = bernstein_from_origin2(&p, [-1.0, 1.0], [-lo, hi]);
         subdivide(&q, &b, 0.0, -1.0, -lo, &mut out);
         out.roots.reverse();
         out.touching.reverse();
@@ -893,8 +924,7 @@ pub fn real_roots(c: &[f64], lo: f64, hi: f64) -> Isolation {
             out.roots.push(0.0);
         }
         let left_touching = out.touching.len();
-        let (q, b) = bernstein_from_origin(&p, 1.0, hi);
-        subdivide(&q, &b, 0.0, 1.0, hi, &mut out);
+        subdivide(&q_right, &b_right, 0.0, 1.0, hi, &mut out);
         // A double root on the split point 0 (see `real_roots_reference`).
         let size = p.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if p[0] != 0.0 && p[0].abs() <= 1e-5 * size {
@@ -1264,7 +1294,8 @@ mod tests {
 
     #[test]
     fn triangular_conversion_and_minimum_equal_their_references() {
-        // The conversion from the diagonal down against the full-width sums, bit for bit, and
+        // The conversion from the diagonal down against the full-width sums, bit for bit (alone
+        // and for two domains in lanes), and
         // the branch-free minimum against the located one, on coefficients of every scale with
         // zeros of both signs (and the worked example's kind: 17 coefficients, both signs of σ).
         let mut rng = ChaCha8Rng::seed_from_u64(21);
@@ -1281,6 +1312,20 @@ mod tests {
             let (q_ref, b_ref) = bernstein_from_origin_reference(&c, sigma, w);
             assert_eq!(q.map(f64::to_bits), q_ref.map(f64::to_bits));
             assert_eq!(b.map(f64::to_bits), b_ref.map(f64::to_bits), "{c:?}");
+            // Two domains in lanes, this one in either lane.
+            let other = (-sigma, rng.random_range(1e-3..2.0));
+            let swap = rng.random_bool(0.5);
+            let (k, sigmas, ws) = if swap {
+                (1, [other.0, sigma], [other.1, w])
+            } else {
+                (0, [sigma, other.0], [w, other.1])
+            };
+            let (q2, b2) = bernstein_from_origin2(&c, sigmas, ws);
+            assert_eq!(q2[k].map(f64::to_bits), q.map(f64::to_bits));
+            assert_eq!(b2[k].map(f64::to_bits), b.map(f64::to_bits), "{c:?}");
+            let (q_other, b_other) = bernstein_from_origin(&c, sigmas[1 - k], ws[1 - k]);
+            assert_eq!(q2[1 - k].map(f64::to_bits), q_other.map(f64::to_bits));
+            assert_eq!(b2[1 - k].map(f64::to_bits), b_other.map(f64::to_bits));
             let located = b
                 .iter()
                 .fold(f64::INFINITY, |m, x| if x.abs() < m { x.abs() } else { m });

@@ -1614,17 +1614,7 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
         let p = &row.pose;
         keys[m] = (-p.o7.z, p.psi_x, p.psi_y, p.psi_z());
     }
-    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
-    for i in 1..n {
-        let mut j = i;
-        while j > 0
-            && cmp_key(keys[order[j] as usize], keys[order[j - 1] as usize])
-                == std::cmp::Ordering::Less
-        {
-            order.swap(j, j - 1);
-            j -= 1;
-        }
-    }
+    let order = stable_order(n, |a, b| cmp_key(keys[a], keys[b]).is_lt());
     let mut out = FkSolutions::from_parts([MaybeUninit::uninit(); MAX_ASSEMBLY_MODES], n);
     for (slot, &m) in out.items.iter_mut().zip(&order).take(n) {
         *slot = rows[m as usize];
@@ -1634,33 +1624,47 @@ fn assemble(legs: &Legs, found: &Found, theta: &[f64; 3], path: Path) -> FkSolut
 
 /// The order of [`assemble`] when it is decided by O7z alone: the modes sorted by O7z
 /// descending (`total_cmp` of −O7z, as the first key of [`cmp_key`]), O7z formed from the
-/// sphere centres as [`solution_row`] forms it (so the same bits). `None` when two heights
-/// compare equal, where the angles decide.
+/// sphere centres by [`mean3`] as in [`solution_row`] (so the same bits). `None` when two
+/// heights compare equal, where the angles decide.
 #[inline(always)]
 fn height_order(found: &Found) -> Option<[u8; MAX_ASSEMBLY_MODES]> {
     let n = found.len;
     let mut key = [0.0; MAX_ASSEMBLY_MODES];
     for (k, s) in key.iter_mut().zip(&found.centres).take(n) {
-        *k = -(((s[0].z + s[1].z) + s[2].z) / 3.0);
+        *k = -mean3(s[0].z, s[1].z, s[2].z);
     }
-    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
-    for i in 1..n {
-        let mut j = i;
-        while j > 0
-            && key[order[j] as usize]
-                .total_cmp(&key[order[j - 1] as usize])
-                .is_lt()
-        {
-            order.swap(j, j - 1);
-            j -= 1;
-        }
-    }
+    let order = stable_order(n, |a, b| key[a].total_cmp(&key[b]).is_lt());
     let tie = (1..n).any(|k| {
         key[order[k] as usize]
             .total_cmp(&key[order[k - 1] as usize])
             .is_eq()
     });
     (!tie).then_some(order)
+}
+
+/// The indices 0..n in the order of a stable insertion sort by `less` (on indices); the
+/// entries past n are left as they are.
+#[inline(always)]
+fn stable_order(n: usize, less: impl Fn(usize, usize) -> bool) -> [u8; MAX_ASSEMBLY_MODES] {
+    let mut order: [u8; MAX_ASSEMBLY_MODES] = std::array::from_fn(|m| m as u8);
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && less(order[j] as usize, order[j - 1] as usize) {
+            order.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    order
+}
+
+/// (a + b + c)/3 summed left to right: the centroid O7 of the sphere centres, as a vector in
+/// [`solution_row`] and by its height alone in [`height_order`], with the same bits.
+#[inline(always)]
+fn mean3<T>(a: T, b: T, c: T) -> T
+where
+    T: std::ops::Add<Output = T> + std::ops::Div<f64, Output = T>,
+{
+    ((a + b) + c) / 3.0
 }
 
 /// [`unit_angle`] of every (c_i, s_i) of `found` (rad), for [`Path::Fast`] (else zeros): the
@@ -1705,7 +1709,7 @@ fn solution_row(
     let model = legs.model;
     let s = &found.centres[m];
     // O7 = centroid, u = (S1 − O7)/|.|, w = (S2 − S1) × (S3 − S1) normalised, v = w × u.
-    let o7 = (s[0] + s[1] + s[2]) / 3.0;
+    let o7 = mean3(s[0], s[1], s[2]);
     let u = (s[0] - o7).normalize();
     let w = (s[1] - s[0]).cross(&(s[2] - s[0])).normalize();
     let v = w.cross(&u);

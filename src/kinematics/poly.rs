@@ -806,60 +806,57 @@ fn piece(
 /// being returned through memory.
 #[inline(always)]
 fn bernstein_from_origin(c: &Coeffs, sigma: f64, w: f64) -> (Coeffs, Coeffs) {
-    let mut q = [0.0; MAX_DEGREE + 1];
-    let mut f = 1.0;
+    bernstein_lanes(c, sigma * w, |x| x)
+}
+
+/// [`bernstein_from_origin`] for two domains at once, domain k = (σ_k, w_k) in lane k: the
+/// same operations in each lane ([`bernstein_lanes`]), so the same bits (a unit test compares
+/// them), at the cost of one conversion. Returns (q, b) of both domains.
+#[inline(always)]
+fn bernstein_from_origin2(c: &Coeffs, sigma: [f64; 2], w: [f64; 2]) -> ([Coeffs; 2], [Coeffs; 2]) {
+    let sw = f64x2::new([sigma[0] * w[0], sigma[1] * w[1]]);
+    let (q, b) = bernstein_lanes(c, sw, f64x2::splat);
+    let lane = |x: &[f64x2; MAX_DEGREE + 1], k: usize| -> Coeffs {
+        std::array::from_fn(|j| x[j].to_array()[k])
+    };
+    ([lane(&q, 0), lane(&q, 1)], [lane(&b, 0), lane(&b, 1)])
+}
+
+/// The conversion of [`bernstein_from_origin`] with σw = `sw`, for a scalar or for each lane
+/// of [`f64x2`] (`splat` makes a lane value of a number): q_j = c_j (σw)^j, then b = P2B·q,
+/// column by column from the diagonal down (each column written out with its constant
+/// length, a loop the compiler vectorises): the sums of `bernstein_from_origin_reference`,
+/// which runs over the full width, less the products by the zeros above the diagonal. Those
+/// add ±0 to a partial sum that started at +0 and so is never −0: leaving them out changes
+/// no bit.
+#[inline(always)]
+fn bernstein_lanes<T>(
+    c: &Coeffs,
+    sw: T,
+    splat: impl Fn(f64) -> T,
+) -> ([T; MAX_DEGREE + 1], [T; MAX_DEGREE + 1])
+where
+    T: Copy + std::ops::Mul<Output = T> + std::ops::AddAssign + std::ops::MulAssign,
+{
+    let mut q = [splat(0.0); MAX_DEGREE + 1];
+    let mut f = splat(1.0);
     for j in 0..=MAX_DEGREE {
-        q[j] = c[j] * f;
-        f *= sigma * w;
+        q[j] = splat(c[j]) * f;
+        f *= sw;
     }
-    // b = P2B·q, column by column from the diagonal down (each column written out with its
-    // constant length, a loop the compiler vectorises): the sums of
-    // `bernstein_from_origin_reference`, which runs over the full width, less the products by
-    // the zeros above the diagonal. Those add ±0 to a partial sum that started at +0 and so is
-    // never −0: leaving them out changes no bit.
-    let mut b = [0.0; MAX_DEGREE + 1];
+    let mut b = [splat(0.0); MAX_DEGREE + 1];
     macro_rules! columns {
         ($($j:literal)*) => {$({
             let (col, qj) = (&P2B_COLUMNS[$j], q[$j]);
             let mut i = $j;
             while i < MAX_DEGREE + 1 {
-                b[i] += col[i] * qj;
+                b[i] += splat(col[i]) * qj;
                 i += 1;
             }
         })*};
     }
     columns!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
     (q, b)
-}
-
-/// [`bernstein_from_origin`] for two domains at once, domain k = (σ_k, w_k) in lane k: the
-/// same operations in each lane, so the same bits (a unit test compares them), at the cost of
-/// one conversion. Returns (q, b) of both domains.
-#[inline(always)]
-fn bernstein_from_origin2(c: &Coeffs, sigma: [f64; 2], w: [f64; 2]) -> ([Coeffs; 2], [Coeffs; 2]) {
-    let sw = f64x2::new([sigma[0] * w[0], sigma[1] * w[1]]);
-    let mut q = [f64x2::ZERO; MAX_DEGREE + 1];
-    let mut f = f64x2::splat(1.0);
-    for j in 0..=MAX_DEGREE {
-        q[j] = f64x2::splat(c[j]) * f;
-        f *= sw;
-    }
-    let mut b = [f64x2::ZERO; MAX_DEGREE + 1];
-    macro_rules! columns {
-        ($($j:literal)*) => {$({
-            let (col, qj) = (&P2B_COLUMNS[$j], q[$j]);
-            let mut i = $j;
-            while i < MAX_DEGREE + 1 {
-                b[i] += f64x2::splat(col[i]) * qj;
-                i += 1;
-            }
-        })*};
-    }
-    columns!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
-    let lane = |x: &[f64x2; MAX_DEGREE + 1], k: usize| -> Coeffs {
-        std::array::from_fn(|j| x[j].to_array()[k])
-    };
-    ([lane(&q, 0), lane(&q, 1)], [lane(&b, 0), lane(&b, 1)])
 }
 
 /// [`bernstein_from_origin`] over the full width of the table (the reference of the tests).

@@ -124,7 +124,7 @@ pub fn solve_leg(
     // accept round-off at the boundary (a leg exactly stretched or folded).
     let tol = 1e-12 * max_reach;
     if d > max_reach + tol || d < min_reach - tol || r == 0.0 {
-        let too_far = d > max_reach || r == 0.0 && d < min_reach;
+        let too_far = d > max_reach;
         let shortfall = if d > max_reach {
             d - max_reach
         } else {
@@ -937,6 +937,36 @@ mod tests {
                 assert!((shortfall - (3.0 - 1.475)).abs() < 1e-12);
             }
             e => panic!("{e}"),
+        }
+    }
+
+    /// A sphere centre inside the leg's least reach |l1 − l2| is too close, not too far:
+    /// whether it lies on the active axis itself (d = 0) or next to it.
+    #[test]
+    fn sphere_inside_the_least_reach_cannot_be_folded_to() {
+        let m = Model::default();
+        let min_reach = (m.l1() - m.l2()).abs();
+        let axis = m.radial(0) * m.b();
+        for offset in [0.0, 0.3 * min_reach] {
+            let s = axis + Vector3::z() * offset;
+            match solve_leg(&m, 0, &s).unwrap_err() {
+                e @ KinematicsError::OutOfReach {
+                    leg,
+                    shortfall,
+                    distance,
+                    too_far,
+                    ..
+                } => {
+                    assert_eq!((leg, too_far), (1, false), "{e}");
+                    assert!((distance - offset).abs() < 1e-15, "{e}");
+                    assert!((shortfall - (min_reach - offset)).abs() < 1e-15, "{e}");
+                    assert!(
+                        e.to_string().contains("leg 1 cannot fold close enough"),
+                        "{e}"
+                    );
+                }
+                e => panic!("{e}"),
+            }
         }
     }
 

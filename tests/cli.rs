@@ -83,6 +83,86 @@ fn bad_inputs_fail_with_one_clear_line() {
     assert!(e.contains("/nonexistent/m.toml"), "{e}");
 }
 
+/// Standard output that cannot be written (a full device) ends the run with one line and
+/// exit 2, as any other error; standard error that cannot be written does not turn an error
+/// into a crash (an abort, exit 134).
+#[test]
+fn unwritable_standard_streams_end_with_exit_2() {
+    let full = || {
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    let run = |args: &[&str], stdout: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_rrs3"));
+        c.args(args);
+        if stdout {
+            c.stdout(full());
+        } else {
+            c.stderr(full());
+        }
+        c.output().unwrap()
+    };
+    let ik = ["ik", "--z", "0.9", "--psi-x", "0", "--psi-y", "0"];
+    for args in [&["model"][..], &ik] {
+        let out = run(args, true);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(
+            err.trim_end(),
+            "rrs3: error: cannot write to standard output: No space left on device (os error 28)",
+            "{args:?}"
+        );
+    }
+    let unreachable = ["ik", "--z", "9", "--psi-x", "0", "--psi-y", "0"];
+    assert_eq!(run(&unreachable, false).status.code(), Some(2));
+    assert_eq!(run(&["model"], false).status.code(), Some(0));
+}
+
+/// A negative number after a space is a value in every command, so it reaches the range
+/// check of its option with the message of the form with `=`.
+#[test]
+fn negative_numbers_after_a_space_reach_the_range_checks() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let out = out.to_str().unwrap();
+    for (command, option, value) in [
+        ("trajectory", "--rate", "-5"),
+        ("excite", "--duration", "-1"),
+        ("export-mjcf", "--timestep", "-1"),
+    ] {
+        let spaced = fails(&[command, "--out", out, option, value]);
+        assert!(
+            spaced.contains(option) && !spaced.contains("unexpected argument"),
+            "{spaced}"
+        );
+        let joined = format!("{option}={value}");
+        assert_eq!(fails(&[command, "--out", out, &joined]), spaced);
+    }
+    assert!(!std::path::Path::new(out).exists());
+}
+
+/// A rate that would take more samples than the limit is refused with that cause, not as a
+/// rate that is not a finite number.
+#[test]
+fn too_many_samples_are_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t");
+    let e = fails(&[
+        "trajectory",
+        "--rate",
+        "1e6",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        e.contains("samples, more than the limit of 1000000") && !e.contains("not a finite"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}
+
 #[test]
 fn bad_model_files_are_named_with_the_key() {
     let dir = tempfile::tempdir().unwrap();

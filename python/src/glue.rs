@@ -704,6 +704,7 @@ pub fn analyse_trajectory(
         )));
     }
     validate(model, traj, mode)?;
+    traj.sample_times(1.0 / rate_hz).map(drop)?;
     Ok(sample_trajectory(model, traj, mode, rate_hz)?)
 }
 

@@ -84,6 +84,9 @@ def test_trajectory_errors(model):
         rrs3.trajectory(model, np.array([[0.0, 0.9, 0.0, 0.0]]))
     with pytest.raises(ValueError, match="rate"):
         rrs3.trajectory(model, rate=-1.0)
+    # 9 s at 1 MHz: more samples than the limit, named as such.
+    with pytest.raises(ValueError, match="samples, more than the limit of 1000000"):
+        rrs3.trajectory(model, rate=1e6)
     with pytest.raises(ValueError, match=r"expected shape \(4,\) or \(N, 4\)"):
         rrs3.trajectory(model, np.zeros((3, 3)))
     starts_out = np.array([[0.0, 1.6, 0.0, 0.0], [1.0, 0.9, 0.0, 0.0]])

@@ -78,20 +78,23 @@ impl TrajectoryAnalysis {
         rate_hz: f64,
     ) -> Result<TrajectoryAnalysis, TrajectoryAnalysisError> {
         validate(model, trajectory, mode)?;
+        trajectory.sample_times(1.0 / rate_hz).map(drop)?;
         let samples = sample_trajectory(model, trajectory, mode, rate_hz)?;
         let sizing = model.actuator().map(|a| drive_sizing(a, &samples));
         Ok(TrajectoryAnalysis { samples, sizing })
     }
 
     /// The samples of `trajectory` at `rate_hz` (Hz) without the validation (a trajectory
-    /// shown as it is, e.g. by the 3-D viewer).
+    /// shown as it is, e.g. by the 3-D viewer). A rate that gives no valid sampling (too
+    /// many samples, [`Trajectory::sample_times`]) is [`TrajectoryAnalysisError::Invalid`].
     pub fn samples(
         model: &Model,
         trajectory: &Trajectory,
         mode: WorkingMode,
         rate_hz: f64,
-    ) -> Result<Vec<Sample>, SampleError> {
-        sample_trajectory(model, trajectory, mode, rate_hz)
+    ) -> Result<Vec<Sample>, TrajectoryAnalysisError> {
+        trajectory.sample_times(1.0 / rate_hz).map(drop)?;
+        Ok(sample_trajectory(model, trajectory, mode, rate_hz)?)
     }
 }
 

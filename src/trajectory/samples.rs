@@ -186,7 +186,11 @@ fn joint_cos_sin(
 }
 
 /// Samples `trajectory` at `rate_hz` (first and last instants included) in working mode
-/// `mode`, in parallel. The first failing instant is returned as the error.
+/// `mode`, in parallel. The first failing instant is returned as the error. The rate is
+/// expected to give a valid sampling ([`Trajectory::sample_times`], which
+/// [`crate::analysis::trajectory::TrajectoryAnalysis`] checks first and reports with its own
+/// message); one that does not is reported at the start time as a rate that is not a finite
+/// number.
 pub fn sample_trajectory(
     model: &Model,
     trajectory: &Trajectory,

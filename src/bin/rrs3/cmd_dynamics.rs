@@ -261,11 +261,11 @@ fn run_file(
     }
     let bytes = w.into_inner().context("cannot finish the CSV")?;
     write_atomic(out, &bytes)?;
-    eprintln!(
+    crate::say(&format!(
         "rrs3: wrote {} rows of torques ({method}) to {}",
         states.len(),
         out.display()
-    );
+    ));
     Ok(())
 }
 

@@ -47,7 +47,7 @@ pub struct Args {
     /// < 0) or 'i' elbow-in.
     #[arg(long, default_value = "ooo")]
     pub mode: WorkingMode,
-    /// Simulation time step written to <option timestep> (s).
+    /// Simulation time step written to <option timestep> (s, in [1e-7, 1]).
     #[arg(long, default_value_t = MjcfOptions::default().timestep)]
     pub timestep: f64,
 }
@@ -56,6 +56,7 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
     let (psi_x, psi_y) =
         crate::common::psi_or_tilt(Some(a.psi_x), Some(a.psi_y), a.tilt, a.azimuth)?;
     let (psi_x, psi_y) = (psi_x.unwrap_or(a.psi_x), psi_y.unwrap_or(a.psi_y));
+    crate::common::check_range("--timestep", Some(a.timestep), 1e-7, 1.0, "s")?;
     let pose = Pose::new(model, a.z, psi_x.to_radians(), psi_y.to_radians())?;
     let joints = inverse_kinematics_mode(model, &pose, a.mode)?;
     let defaults = MjcfOptions::default();

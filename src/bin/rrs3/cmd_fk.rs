@@ -50,11 +50,11 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         } else {
             sheet.save_svg(path)?;
         }
-        eprintln!(
+        crate::say(&format!(
             "rrs3: drew {} assembly modes to {}",
             sols.len(),
             path.display()
-        );
+        ));
     }
     if a.json {
         // A leg exactly stretched or folded has no mode: "mode" is then null.

@@ -106,7 +106,7 @@ fn usage_error(e: clap::Error) -> ExitCode {
     if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
         && std::env::args_os().len() <= 1
     {
-        eprint!("{}", short_usage());
+        say(short_usage().trim_end());
         return ExitCode::from(2);
     }
     if matches!(
@@ -131,25 +131,78 @@ fn usage_error(e: clap::Error) -> ExitCode {
         .collect();
     let message = message.join(" ");
     let message = message.strip_prefix("error: ").unwrap_or(&message);
-    eprintln!("rrs3: usage error: {message} (see rrs3 --help)");
+    say(&format!("rrs3: usage error: {message} (see rrs3 --help)"));
     ExitCode::from(2)
+}
+
+/// Writes one line to standard error, ignoring a failure to write it (a full or closed
+/// standard error must not turn an error into a crash).
+pub(crate) fn say(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
+/// The operating system's reason when a panic is the one `print!` raises because standard
+/// output cannot be written (a full disk, a closed pipe); `None` for any other panic.
+fn stdout_failure(message: &str) -> Option<&str> {
+    message.strip_prefix("failed printing to stdout: ")
+}
+
+/// The text of a panic's payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_default()
+}
+
+/// The command line parsed with negative numbers accepted as values after a space in every
+/// command (`--rate -5` reaches the range check of --rate, as `--rate=-5` does).
+fn parse_cli() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let command = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
+    Cli::from_arg_matches(&command.try_get_matches()?)
 }
 
 fn main() -> ExitCode {
     std::panic::set_hook(Box::new(|info| {
-        let msg = info
-            .payload()
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| info.payload().downcast_ref::<String>().cloned())
-            .unwrap_or_default();
-        eprintln!("rrs3: internal error: {msg} (please report this with the command line)");
+        let msg = panic_text(info.payload());
+        match stdout_failure(&msg) {
+            Some(reason) => say(&format!(
+                "rrs3: error: cannot write to standard output: {reason}"
+            )),
+            None => say(&format!(
+                "rrs3: internal error: {msg} (please report this with the command line)"
+            )),
+        }
     }));
-    let cli = match Cli::try_parse() {
+    let cli = match parse_cli() {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
     };
-    let result = common::load_model(cli.model.as_deref()).and_then(|model| match cli.command {
+    // A failure to write standard output unwinds from `print!`: its line is said by the hook,
+    // the outputs being written are dropped on the way (no half-written file is kept), and the
+    // exit code is that of any other error.
+    let result = match std::panic::catch_unwind(|| run(cli)) {
+        Ok(result) => result,
+        Err(payload) if stdout_failure(&panic_text(payload.as_ref())).is_some() => {
+            return ExitCode::from(2)
+        }
+        Err(payload) => std::panic::resume_unwind(payload),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            say(&format!("rrs3: error: {}", common::one_line(&e)));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Runs the command of `cli` on its model.
+fn run(cli: Cli) -> anyhow::Result<()> {
+    common::load_model(cli.model.as_deref()).and_then(|model| match cli.command {
         Command::Model(a) => cmd_model::run(&model, a),
         Command::Ik(a) => cmd_ik::run(&model, a),
         Command::Velocity(a) => cmd_velocity::run(&model, a),
@@ -165,12 +218,5 @@ fn main() -> ExitCode {
         Command::Identify(a) => cmd_identify::run(&model, a),
         Command::Excite(a) => cmd_excite::run(&model, a),
         Command::ExportMjcf(a) => cmd_export_mjcf::run(&model, a),
-    });
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("rrs3: error: {}", common::one_line(&e));
-            ExitCode::from(2)
-        }
-    }
+    })
 }

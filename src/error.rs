@@ -14,6 +14,16 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `value` for a message that says it is below `threshold`: four decimals, or as many more as
+/// it takes for the printed value to be below the printed threshold (0.19999 is not printed
+/// as 0.2000 against a threshold of 0.2).
+pub fn num_below(value: f64, threshold: f64) -> String {
+    (4..=17)
+        .map(|d| format!("{value:.d$}"))
+        .find(|text| value >= threshold || text.parse::<f64>().is_ok_and(|v| v < threshold))
+        .unwrap_or_else(|| format!("{value}"))
+}
+
 /// A model file that cannot be used.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ModelError {
@@ -90,8 +100,9 @@ pub enum KinematicsError {
         /// Its unit.
         unit: &'static str,
     },
-    /// The tilt is so large that cos ψx + cos ψy ≤ 0 and ψz is undefined (SPEC §2.2).
-    #[error("tilt out of range: cos(psi_x) + cos(psi_y) = {sum:.3e} <= 0, psi_z is undefined")]
+    /// The tilt is so large that cos ψx + cos ψy ≤ 1e-9 and ψz is undefined (SPEC §2.2; at 0
+    /// exactly, and within round-off of it).
+    #[error("tilt out of range: cos(psi_x) + cos(psi_y) = {sum:.3e} <= 1e-9, psi_z is undefined")]
     TiltOutOfRange {
         /// cos ψx + cos ψy.
         sum: f64,
@@ -274,6 +285,25 @@ mod tests {
 
     // Every singularity message, kinematic and dynamic, is spelled out in
     // `crate::dynamics::error` (the one module that sees both error types).
+
+    /// A value printed as below its threshold is printed below it; four decimals otherwise.
+    #[test]
+    fn values_below_a_threshold_print_below_it() {
+        assert_eq!(num_below(0.19999, 0.2), "0.19999");
+        assert_eq!(num_below(0.1999999999, 0.2), "0.1999999999");
+        assert_eq!(num_below(0.1234567, 0.2), "0.1235");
+        assert_eq!(num_below(0.25, 0.2), "0.2500");
+        assert_eq!(num_below(0.0, 1e-9), "0.0000");
+        for k in 0..2000 {
+            let threshold = 1e-9 * 1.37f64.powi(k % 60);
+            let value = threshold * (1.0 - 1e-15 * (k + 1) as f64);
+            let text = num_below(value, threshold);
+            assert!(
+                text.parse::<f64>().unwrap() < threshold,
+                "{value} {threshold} {text}"
+            );
+        }
+    }
 
     /// The leg and measure a cause reports are the numbers it carries, and the kind the
     /// error reports is the cause's.

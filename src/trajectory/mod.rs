@@ -201,7 +201,7 @@ pub enum TrajectoryError {
         error: KinematicsError,
     },
     /// A leg comes closer to a serial singularity than allowed.
-    #[error("trajectory comes too close to a leg singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): leg {leg} {} with |sin(phi - theta)| = {elbow_sine:.4} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), if *stretched { "nearly stretched" } else { "nearly folded" })]
+    #[error("trajectory comes too close to a leg singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): leg {leg} {} with |sin(phi - theta)| = {} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), if *stretched { "nearly stretched" } else { "nearly folded" }, crate::error::num_below(*elbow_sine, *threshold))]
     LegSingular {
         /// Time (s).
         t: f64,
@@ -217,7 +217,7 @@ pub enum TrajectoryError {
         stretched: bool,
     },
     /// The platform comes closer to a parallel singularity than allowed.
-    #[error("trajectory comes too close to a parallel (platform) singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): measure 1/cond = {measure:.4} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees())]
+    #[error("trajectory comes too close to a parallel (platform) singularity at t = {t:.4} s (x = ({:.4} m, {:.3}°, {:.3}°)): measure 1/cond = {} < {threshold}", .x[0], .x[1].to_degrees(), .x[2].to_degrees(), crate::error::num_below(*measure, *threshold))]
     ParallelSingular {
         /// Time (s).
         t: f64,

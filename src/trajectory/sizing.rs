@@ -78,11 +78,11 @@ impl DriveSizing {
             .filter(|c| c.exceeded())
             .map(|c| {
                 format!(
-                    "{} {:.2} {} exceeds {:.2} {} by {:.1} %{}",
+                    "{} {} {} exceeds {} {} by {:.1} %{}",
                     c.name,
-                    c.value,
+                    figure(c.value),
                     c.unit(),
-                    c.limit.unwrap_or(f64::NAN),
+                    figure(c.limit.unwrap_or(f64::NAN)),
                     c.unit(),
                     100.0 * (c.ratio().unwrap_or(f64::NAN) - 1.0),
                     c.when()
@@ -104,15 +104,26 @@ impl DriveSizing {
         match tightest {
             None => format!("drive {i}: no limits given (peak_torque, rated_torque, max_speed)"),
             Some(c) => format!(
-                "drive {i}: ok, tightest {} {:.2} of {:.2} {} ({:.1} % of the limit{})",
+                "drive {i}: ok, tightest {} {} of {} {} ({:.1} % of the limit{})",
                 c.name,
-                c.value,
-                c.limit.unwrap_or(f64::NAN),
+                figure(c.value),
+                figure(c.limit.unwrap_or(f64::NAN)),
                 c.unit(),
                 100.0 * c.ratio().unwrap_or(f64::NAN),
                 c.when()
             ),
         }
+    }
+}
+
+/// A value or limit of a verdict: two decimals, or three significant digits below 0.1 (a
+/// limit of 0.001 rad/s is not printed as 0.00).
+fn figure(x: f64) -> String {
+    if !x.is_finite() || x == 0.0 || x.abs() >= 0.1 {
+        format!("{x:.2}")
+    } else {
+        let decimals = (2.0 - x.abs().log10().floor()).clamp(2.0, 17.0) as usize;
+        format!("{x:.decimals$}")
     }
 }
 
@@ -200,6 +211,27 @@ mod tests {
                 s
             })
             .collect()
+    }
+
+    /// Verdict figures keep three significant digits below 0.1.
+    #[test]
+    fn small_limits_keep_their_digits() {
+        assert_eq!(figure(8.0), "8.00");
+        assert_eq!(figure(0.1), "0.10");
+        assert_eq!(figure(0.001), "0.00100");
+        assert_eq!(figure(0.0123), "0.0123");
+        assert_eq!(figure(-0.05), "-0.0500");
+        assert_eq!(figure(0.0), "0.00");
+        assert_eq!(figure(f64::NAN), "NaN");
+        let a = Actuator {
+            max_speed: Some(0.001),
+            ..Actuator::default()
+        };
+        let verdict = drive_sizing(&a, &samples())[0].verdict();
+        assert!(
+            verdict.starts_with("drive 1: TOO SMALL: peak speed 2.00 rad/s exceeds 0.00100 rad/s"),
+            "{verdict}"
+        );
     }
 
     #[test]

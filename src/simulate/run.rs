@@ -187,6 +187,14 @@ impl SimOptions {
             return bad("rate", self.rate_hz, "must be a rate in Hz in (0, 1e7]");
         }
         let samples = self.duration * self.rate_hz;
+        if self.duration > 0.0 && samples < 1.0 {
+            // One interval would end past the trajectory by more than its whole duration.
+            return bad(
+                "rate",
+                self.rate_hz,
+                "gives no full sampling interval within the duration (the rate must be at least 1/duration)",
+            );
+        }
         if samples.is_nan() || samples >= crate::trajectory::MAX_SAMPLES as f64 {
             return Err(SimError::TooManySamples {
                 duration: self.duration,
@@ -562,6 +570,10 @@ mod tests {
         assert!(ok.validate().is_ok());
         for bad in [
             SimOptions { rate_hz: 0.0, ..ok },
+            SimOptions {
+                rate_hz: 0.99 / ok.duration,
+                ..ok
+            },
             SimOptions {
                 duration: f64::NAN,
                 ..ok

@@ -241,6 +241,26 @@ fn replaceable_folder(target: &Path) -> Result<Option<Vec<String>>, WriteError> 
     Ok(Some(present))
 }
 
+/// Deletes the earlier result moved aside to `aside`: the entries `names` (each listed by
+/// its manifest, so written by rrs3; a subfolder such as `workspace/` is removed with its
+/// contents), then the folder itself. Anything not listed that appeared since the check is
+/// kept, and so is the folder holding it.
+fn remove_listed(aside: &Path, names: &[String]) {
+    for name in names {
+        let path = aside.join(name);
+        match std::fs::symlink_metadata(&path) {
+            Ok(meta) if meta.file_type().is_dir() => {
+                let _ = std::fs::remove_dir_all(&path);
+            }
+            Ok(_) => {
+                let _ = std::fs::remove_file(&path);
+            }
+            Err(_) => {}
+        }
+    }
+    let _ = std::fs::remove_dir(aside);
+}
+
 impl OutputDir {
     /// Checks that `target` may be written (absent, empty, or an earlier rrs3 result) and
     /// creates the temporary folder beside it (and the target's parent folders if needed).
@@ -332,10 +352,7 @@ impl OutputDir {
                     let _ = std::fs::rename(&aside, &self.target);
                     return Err(rename_err(source));
                 }
-                for f in old_files {
-                    let _ = std::fs::remove_file(aside.join(f));
-                }
-                let _ = std::fs::remove_dir(&aside);
+                remove_listed(&aside, &old_files);
             }
         }
         self.committed = true;
@@ -413,11 +430,27 @@ mod tests {
         out.commit().unwrap();
         assert_eq!(names(&target), ["c.csv", MANIFEST]);
         assert_eq!(names(&base), ["run"]);
+        // A result with a subfolder is replaced whole: no old folder is left beside it.
+        let out = OutputDir::begin(&target).unwrap();
+        std::fs::create_dir_all(out.path().join("sub").join("deeper")).unwrap();
+        std::fs::write(out.path().join("sub").join("deeper").join("d.csv"), "4").unwrap();
+        out.commit().unwrap();
+        assert_eq!(names(&target), [MANIFEST, "sub"]);
+        for _ in 0..2 {
+            let out = OutputDir::begin(&target).unwrap();
+            std::fs::create_dir(out.path().join("sub")).unwrap();
+            std::fs::write(out.path().join("sub").join("e.csv"), "5").unwrap();
+            std::fs::write(out.path().join("c.csv"), "3").unwrap();
+            out.commit().unwrap();
+            assert_eq!(names(&target), ["c.csv", MANIFEST, "sub"]);
+            assert_eq!(names(&target.join("sub")), ["e.csv"]);
+            assert_eq!(names(&base), ["run"]);
+        }
         // A file rrs3 did not write makes the folder foreign: refused, nothing touched.
         std::fs::write(target.join("mine.txt"), "mine").unwrap();
         let e = OutputDir::begin(&target).unwrap_err();
         assert!(matches!(e, WriteError::ForeignFolder { .. }), "{e}");
-        assert_eq!(names(&target), ["c.csv", "mine.txt", MANIFEST]);
+        assert_eq!(names(&target), ["c.csv", "mine.txt", MANIFEST, "sub"]);
         // A regular file as the folder: refused.
         let file = base.join("file");
         std::fs::write(&file, "x").unwrap();

@@ -6,6 +6,8 @@
 //! | input | limit | holds comfortably |
 //! |---|---|---|
 //! | model file (TOML) | [`MODEL_LIMIT`] = 1 MiB | a model is about 1 kB |
+//! | design file (TOML) | [`DESIGN_LIMIT`] = 1 MiB | a design is about 2 kB |
+//! | MuJoCo cross-check summary (JSON) | [`MUJOCO_LIMIT`] = 1 MiB | a summary is about 5 kB |
 //! | trajectory file (TOML) | [`TRAJECTORY_LIMIT`] = 256 MiB | 10⁶ waypoints ≈ 60 MB |
 //! | states or torque table (CSV) | [`TABLE_LIMIT`] = 2 GiB | 10⁷ rows ≈ 1 GB |
 
@@ -16,6 +18,10 @@ use thiserror::Error;
 
 /// Largest model file read (bytes).
 pub const MODEL_LIMIT: u64 = 1 << 20;
+/// Largest design file read (bytes).
+pub const DESIGN_LIMIT: u64 = 1 << 20;
+/// Largest MuJoCo cross-check summary read (bytes).
+pub const MUJOCO_LIMIT: u64 = 1 << 20;
 /// Largest trajectory file read (bytes).
 pub const TRAJECTORY_LIMIT: u64 = 256 << 20;
 /// Largest states file or torque table read (bytes).

@@ -334,6 +334,12 @@ fn write_fixtures(dir: &Path) {
     std::fs::create_dir_all(dir.join("foreign")).unwrap();
     std::fs::write(dir.join("foreign/mine.txt"), "mine").unwrap();
     let _ = Command::new("mkfifo").arg(dir.join("fifo")).status();
+    // A sparse 3 GB file (no disk blocks) and a summary that is not JSON.
+    std::fs::File::create(dir.join("sparse3g.bin"))
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    std::fs::write(dir.join("bad.json"), "{not json").unwrap();
     #[cfg(unix)]
     let _ = std::os::unix::fs::symlink(dir.join("afile"), dir.join("link"));
 }
@@ -391,6 +397,20 @@ const FIXED_CASES: &[&str] = &[
     "rated torque nan | --model act_ratednan.toml model | - | 2",
     "max speed 1e308 | --model act_speed308.toml trajectory --out oa4 | oa4 | 2",
     "rated above peak | --model act_ratedpeak.toml model | - | 2",
+    // Design files and MuJoCo summaries through the guarded reader; a --mujoco FILE given
+    // must exist and be JSON.
+    "design /dev/zero | design --file /dev/zero --out od1 | od1 | 2",
+    "design fifo | design --file fifo --out od2 | od2 | 2",
+    "design 3 GB | design --file sparse3g.bin --out od3 | od3 | 2",
+    "mujoco /dev/zero | paper --rate 50 --mujoco /dev/zero --out op1 | op1 | 2",
+    "mujoco /dev/urandom | paper --rate 50 --mujoco /dev/urandom --out op2 | op2 | 2",
+    "mujoco fifo | paper --rate 50 --mujoco fifo --out op3 | op3 | 2",
+    "mujoco 3 GB | paper --rate 50 --mujoco sparse3g.bin --out op4 | op4 | 2",
+    "mujoco missing | paper --rate 50 --mujoco none.json --out op5 | op5 | 2",
+    "mujoco not JSON | paper --rate 50 --mujoco bad.json --out op6 | op6 | 2",
+    // Folders written as a whole: one rrs3 did not write is refused, untouched.
+    "workspace foreign | workspace --z 0.9 --resolution 3 --out foreign | foreign | 2",
+    "workspace 3-D foreign | workspace --resolution 3 --out foreign | foreign | 2",
     "drives in range | --model act_ok.toml dynamics --z 0.9 --psi-x 3 --psi-y -4 --json | - | 0",
 ];
 

@@ -8,14 +8,10 @@ use common::cli::{fails, rrs3};
 fn paper_writes_a_self_contained_report_with_its_files() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("paper");
+    // No summary at the default place: the report says so.
     let run = rrs3()
-        .args([
-            "paper",
-            "--out",
-            out.to_str().unwrap(),
-            "--mujoco",
-            "/nonexistent.json",
-        ])
+        .args(["paper", "--out", out.to_str().unwrap()])
+        .env("RRS3_MUJOCO_CHECK", "/nonexistent.json")
         .output()
         .unwrap();
     assert!(
@@ -218,15 +214,7 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     )
     .unwrap();
     // The embedded trajectory leaves this model's workspace: one line says so and what to do.
-    let err = fails(&[
-        "--model",
-        m,
-        "paper",
-        "--out",
-        out.to_str().unwrap(),
-        "--mujoco",
-        "/none.json",
-    ]);
+    let err = fails(&["--model", m, "paper", "--out", out.to_str().unwrap()]);
     assert!(err.contains("--trajectory"), "{err}");
     let run = rrs3()
         .args([
@@ -258,4 +246,74 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
         html.contains("is of another model (embedded default")
             && !html.contains("<caption>MuJoCo cross-check</caption>")
     );
+}
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_mujoco_file_given_must_exist_and_be_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let o = out.to_str().unwrap();
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{not json").unwrap();
+    let big = dir.path().join("big.json");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let missing = dir.path().join("missing.json");
+    for (file, why) in [
+        (missing.to_str().unwrap(), "no such file"),
+        (bad.to_str().unwrap(), "key must be a string"),
+        (big.to_str().unwrap(), "larger than the limit"),
+        ("/dev/zero", "not a regular file"),
+        ("/dev/urandom", "not a regular file"),
+    ] {
+        let started = std::time::Instant::now();
+        let err = fails(&["paper", "--rate", "50", "--mujoco", file, "--out", o]);
+        assert!(
+            err.contains(file) && err.contains("MuJoCo summary") && err.contains(why),
+            "{err}"
+        );
+        // Refused before the analysis.
+        assert!(
+            started.elapsed() < std::time::Duration::from_secs(5),
+            "{file}"
+        );
+        assert!(!out.exists());
+    }
+    assert_eq!(names_in(dir.path()), ["bad.json", "big.json"]);
+    // The help says so.
+    let help = rrs3().args(["paper", "--help"]).output().unwrap();
+    let help = String::from_utf8(help.stdout).unwrap();
+    assert!(help.contains("must exist and be JSON"), "{help}");
+}
+
+#[test]
+fn rerunning_paper_into_its_folder_leaves_nothing_beside_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("P");
+    for _ in 0..2 {
+        let run = rrs3()
+            .args(["paper", "--rate", "50", "--out", out.to_str().unwrap()])
+            .env("RRS3_MUJOCO_CHECK", dir.path().join("none.json"))
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert_eq!(names_in(dir.path()), ["P"]);
+        assert!(out.join("workspace").is_dir());
+    }
 }

@@ -273,10 +273,12 @@ impl Design {
     /// from the file's directory.
     pub fn from_file(path: &Path) -> Result<Design, DesignError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| DesignError::Io {
-            source_name: name.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            crate::input_file::read_text(path, crate::input_file::DESIGN_LIMIT, "design file")
+                .map_err(|e| DesignError::Io {
+                    source_name: name.clone(),
+                    message: e.reason(),
+                })?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Design::from_toml_str(&text, &name, &dir)
     }

@@ -56,6 +56,10 @@ pub enum ReportError {
     /// state); the message says where and why.
     #[error("{0}")]
     Analysis(String),
+    /// An input file the caller named cannot be used (missing, not regular, too large,
+    /// malformed); the message names the file and says why.
+    #[error("{0}")]
+    Input(String),
     /// The input cannot be drawn (no data, sizes out of range).
     #[error("cannot render {what}: {why}")]
     BadInput {

@@ -59,10 +59,20 @@ impl MujocoSummary {
     /// Reads the summary at `path` and compares its model with `model`.
     pub fn load(path: &Path, model: &Model) -> MujocoSummary {
         let p = path.to_path_buf();
-        let text = match std::fs::read_to_string(path) {
+        // Read through the guarded reader: a device, a FIFO or a huge file is refused at
+        // once instead of being read without end.
+        let text = match crate::input_file::read_text(
+            path,
+            crate::input_file::MUJOCO_LIMIT,
+            "MuJoCo summary",
+        ) {
             Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Self::Absent(p),
-            Err(e) => return Self::Unreadable(p, e.to_string()),
+            Err(crate::input_file::InputError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
+                return Self::Absent(p)
+            }
+            Err(e) => return Self::Unreadable(p, e.reason()),
         };
         let v: Value = match serde_json::from_str(&text) {
             Ok(v) => v,

@@ -37,7 +37,9 @@ pub struct PaperOptions {
     /// Sampling rate of the multibody verification along the trajectory (Hz).
     pub multibody_rate_hz: f64,
     /// The MuJoCo cross-check summary (JSON written by scripts/mujoco_check.py); `None`:
-    /// [`super::mujoco::default_summary_path`]. Shown only when it is of this model.
+    /// [`super::mujoco::default_summary_path`], which may be absent. Shown only when it is
+    /// of this model. A file named here must exist and be readable JSON: otherwise
+    /// [`write_paper`] fails before it writes anything.
     pub mujoco_summary: Option<PathBuf>,
     /// The trajectory to analyse (default: the embedded one, made for the default model).
     pub trajectory: Option<Trajectory>,
@@ -79,9 +81,12 @@ fn deg(v: f64) -> String {
 /// Runs the whole analysis of `model` and writes the report into `opts.out`.
 /// The folder is written as a whole ([`OutputDir`]): an earlier rrs3 result there is
 /// replaced, a folder holding anything else refused.
+/// A MuJoCo summary named in `opts` that is absent or unreadable is an error (the default
+/// place may be empty).
 pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, ReportError> {
+    let mujoco = mujoco_summary(model, opts)?;
     let out = OutputDir::begin(&opts.out)?;
-    let mut outputs = write_paper_into(model, opts, out.path())?;
+    let mut outputs = write_paper_into(model, opts, &mujoco, out.path())?;
     for f in &mut outputs.files {
         *f = out.final_name(f);
     }
@@ -90,9 +95,35 @@ pub fn write_paper(model: &Model, opts: &PaperOptions) -> Result<PaperOutputs, R
     Ok(outputs)
 }
 
+/// The MuJoCo summary of a run: the file named in `opts`, which must be there and be JSON,
+/// else the one at the default place, which may be absent.
+fn mujoco_summary(
+    model: &Model,
+    opts: &PaperOptions,
+) -> Result<super::mujoco::MujocoSummary, ReportError> {
+    use super::mujoco::MujocoSummary;
+    let Some(path) = &opts.mujoco_summary else {
+        return Ok(MujocoSummary::load(
+            &super::mujoco::default_summary_path(),
+            model,
+        ));
+    };
+    let summary = MujocoSummary::load(path, model);
+    let why = match &summary {
+        MujocoSummary::Absent(_) => "no such file".to_string(),
+        MujocoSummary::Unreadable(_, why) => why.clone(),
+        _ => return Ok(summary),
+    };
+    Err(ReportError::Input(format!(
+        "{}: cannot read the MuJoCo summary: {why}",
+        path.display()
+    )))
+}
+
 fn write_paper_into(
     model: &Model,
     opts: &PaperOptions,
+    mujoco: &super::mujoco::MujocoSummary,
     dir: &Path,
 ) -> Result<PaperOutputs, ReportError> {
     let started = Instant::now();
@@ -130,6 +161,7 @@ fn write_paper_into(
         &traj,
         mode,
         opts,
+        mujoco,
         dir,
         &mut files,
         &mut headlines,
@@ -498,6 +530,7 @@ fn verification_section(
     traj: &Trajectory,
     mode: WorkingMode,
     opts: &PaperOptions,
+    summary: &super::mujoco::MujocoSummary,
     dir: &Path,
     files: &mut Vec<PathBuf>,
     headlines: &mut Vec<String>,
@@ -538,14 +571,7 @@ fn verification_section(
         "multibody vs virtual work along the trajectory: worst relative difference {worst:.1e}"
     ));
 
-    let summary = super::mujoco::MujocoSummary::load(
-        &opts
-            .mujoco_summary
-            .clone()
-            .unwrap_or_else(super::mujoco::default_summary_path),
-        model,
-    );
-    super::mujoco::mujoco_section(doc, model, &summary);
+    super::mujoco::mujoco_section(doc, model, summary);
     headlines.push(summary.headline());
     Ok(())
 }

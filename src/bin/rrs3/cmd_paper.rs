@@ -28,7 +28,8 @@ pub struct Args {
     #[arg(long, value_name = "T.toml")]
     pub trajectory: Option<PathBuf>,
     /// MuJoCo cross-check summary (written by bash scripts/mujoco_check.sh [--model FILE]);
-    /// shown only when it records this model [default: $RRS3_MUJOCO_CHECK, else
+    /// shown only when it records this model. A FILE given here must exist and be JSON
+    /// (an error otherwise); the default may be absent [default: $RRS3_MUJOCO_CHECK, else
     /// out/mujoco_check.json of the source tree rrs3 was built from].
     #[arg(long, value_name = "FILE")]
     pub mujoco: Option<PathBuf>,

@@ -644,3 +644,90 @@ fn designs_of_a_model_with_limits_agree_with_the_other_commands() {
         "no feasible design with limits"
     );
 }
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_design_file_too_large_or_not_regular_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = out.to_str().unwrap();
+    // A sparse file of 3 GB: refused by its size, not read.
+    let big = dir.path().join("big.toml");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let started = std::time::Instant::now();
+    let err = fails(&["design", "--file", big.to_str().unwrap(), "--out", o]);
+    assert!(
+        err.contains("big.toml") && err.contains("larger than the limit"),
+        "{err}"
+    );
+    assert!(started.elapsed() < std::time::Duration::from_secs(5));
+    #[cfg(unix)]
+    {
+        let err = fails(&["design", "--file", "/dev/zero", "--out", o]);
+        assert!(
+            err.contains("/dev/zero") && err.contains("not a regular file"),
+            "{err}"
+        );
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn the_design_folder_is_written_as_a_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "design.toml", &example(4));
+    let f = file.to_str().unwrap();
+    // A folder rrs3 did not write: refused before the sweep, untouched.
+    let ud = dir.path().join("ud");
+    std::fs::create_dir(&ud).unwrap();
+    std::fs::write(ud.join("designs.csv"), "old\n").unwrap();
+    let err = fails(&["design", "--file", f, "--out", ud.to_str().unwrap()]);
+    assert!(err.contains("no rrs3"), "{err}");
+    assert_eq!(names_in(&ud), ["designs.csv"]);
+    assert_eq!(
+        std::fs::read_to_string(ud.join("designs.csv")).unwrap(),
+        "old\n"
+    );
+    // Written twice into the same folder: the new result replaces the old one whole, with a
+    // manifest listing every file, and nothing is left beside it.
+    let out = dir.path().join("out");
+    for _ in 0..2 {
+        let run = rrs3()
+            .args(["design", "--file", f, "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let stdout = String::from_utf8(run.stdout).unwrap();
+        assert!(stdout.contains(&format!("open {}", out.join("design.html").display())));
+        let names = names_in(&out);
+        for n in [
+            "designs.csv",
+            "pareto.csv",
+            "design.html",
+            "rrs3-manifest.txt",
+        ] {
+            assert!(names.contains(&n.to_string()), "{n} missing: {names:?}");
+        }
+        let manifest = std::fs::read_to_string(out.join("rrs3-manifest.txt")).unwrap();
+        for n in names.iter().filter(|n| *n != "rrs3-manifest.txt") {
+            assert!(manifest.lines().any(|l| l == n), "{n} not listed");
+        }
+        assert_eq!(names_in(dir.path()), ["design.toml", "out", "ud"]);
+    }
+}

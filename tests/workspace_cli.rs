@@ -346,3 +346,60 @@ fn tilt_and_azimuth_select_the_same_pose_as_psi() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// The names in `dir`, sorted.
+fn names_in(dir: &std::path::Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_failed_run_leaves_the_output_folder_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder rrs3 did not write, with a directory where a figure would go: refused whole,
+    // before anything is written.
+    let ud = dir.path().join("ud");
+    std::fs::create_dir(&ud).unwrap();
+    std::fs::write(ud.join("map.csv"), "old\n").unwrap();
+    std::fs::create_dir(ud.join("map_usable.svg")).unwrap();
+    let u = ud.to_str().unwrap();
+    for args in [
+        &["workspace", "--z", "0.9", "--resolution", "3", "--out", u][..],
+        &["workspace", "--resolution", "3", "--out", u][..],
+    ] {
+        let err = fails(args);
+        assert!(err.contains("ud") && err.contains("no rrs3"), "{err}");
+        assert_eq!(names_in(&ud), ["map.csv", "map_usable.svg"]);
+        assert_eq!(
+            std::fs::read_to_string(ud.join("map.csv")).unwrap(),
+            "old\n"
+        );
+        assert_eq!(names_in(dir.path()), ["ud"]);
+    }
+    // An earlier result is replaced whole, with its manifest, and nothing is left beside it.
+    let ws = dir.path().join("ws");
+    let w = ws.to_str().unwrap();
+    for _ in 0..2 {
+        let o = rrs3()
+            .args(["workspace", "--z", "0.9", "--resolution", "5", "--out", w])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let names = names_in(&ws);
+        assert!(names.contains(&"map.csv".to_string()), "{names:?}");
+        let manifest = std::fs::read_to_string(ws.join("rrs3-manifest.txt")).unwrap();
+        for n in names.iter().filter(|n| *n != "rrs3-manifest.txt") {
+            assert!(manifest.lines().any(|l| l == n), "{n} not listed");
+        }
+        assert_eq!(names_in(dir.path()), ["ud", "ws"]);
+    }
+    // A run refused after the folder was checked (bad option) leaves the result as it was.
+    let before = names_in(&ws);
+    fails(&["workspace", "--z", "0.9", "--resolution", "2", "--out", w]);
+    assert_eq!(names_in(&ws), before);
+    assert_eq!(names_in(dir.path()), ["ud", "ws"]);
+}

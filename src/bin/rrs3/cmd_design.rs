@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
+use rrs3::atomic_file::OutputDir;
 use rrs3::design::evaluate::{
     active_constraints, home_pose, sweep_with_progress, Evaluation, Evaluator,
 };
@@ -82,6 +83,10 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
         }
     };
 
+    // The folder is written as a whole: the earlier result or the complete new one. It is
+    // checked before the sweep, so that a folder that cannot be written is refused at once.
+    let out = OutputDir::begin(&a.out)?;
+
     let start = Instant::now();
     let bar = indicatif::ProgressBar::new(design.samples);
     bar.set_style(
@@ -101,14 +106,12 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
         Some((metric, sense)) => Some(run_optimiser(&evaluator, &evaluations, metric, sense)?),
     };
 
-    // Files.
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create the output directory", a.out.display()))?;
+    // Files, into the temporary folder (named by their final names).
     let mut files = Vec::new();
     let mut put = |name: &str, text: &str| -> Result<()> {
-        let p = a.out.join(name);
+        let p = out.path().join(name);
         write_atomic(&p, text.as_bytes())?;
-        files.push(p);
+        files.push(out.final_name(&p));
         Ok(())
     };
     put(
@@ -223,7 +226,10 @@ pub fn run(_model: &Model, a: Args) -> Result<()> {
             .map(|(o, t)| (o.metric, o.sense, o.history.as_slice(), t)),
         seconds,
     };
-    files.extend(write_design_report(&page, &a.out)?);
+    for f in write_design_report(&page, out.path())? {
+        files.push(out.final_name(&f));
+    }
+    out.commit()?;
 
     if a.json {
         let mut v = summary_json(&design, &evaluations);

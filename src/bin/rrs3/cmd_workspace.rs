@@ -1,9 +1,10 @@
 //! `rrs3 workspace`: maps of every pose measure at one height, or the whole 3-D workspace.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
+use rrs3::atomic_file::OutputDir;
 use rrs3::kinematics::inverse::WorkingMode;
 use rrs3::report::heatmap::HeatMap;
 
@@ -139,11 +140,14 @@ pub fn run(model: &Model, a: Args) -> Result<()> {
         min_parallel: a.min_parallel,
     };
     let ev = Evaluator::new(model, a.mode, thresholds)?;
+    // The folder is written as a whole: the earlier result or the complete new one. It is
+    // checked before the work, so that a folder that cannot be written is refused at once.
+    let out = a.out.as_deref().map(OutputDir::begin).transpose()?;
     let tilt_max = a.tilt_max.to_radians();
     let n = a.resolution as usize;
     match a.z {
-        Some(z) => one_height(&ev, z, tilt_max, n, &a),
-        None => whole(&ev, tilt_max, n, &a),
+        Some(z) => one_height(&ev, z, tilt_max, n, &a, out),
+        None => whole(&ev, tilt_max, n, &a, out),
     }
 }
 
@@ -218,38 +222,39 @@ fn loci_csv(loci: &Loci) -> String {
     s
 }
 
-/// Files prepared in memory, written only once all of them exist.
-struct Outputs(Vec<(PathBuf, Vec<u8>)>);
+/// Files prepared in memory by name, written only once all of them exist.
+struct Outputs(Vec<(String, Vec<u8>)>);
 
 impl Outputs {
-    fn add(&mut self, path: PathBuf, bytes: Vec<u8>) {
-        self.0.push((path, bytes));
+    fn add(&mut self, name: &str, bytes: Vec<u8>) {
+        self.0.push((name.to_string(), bytes));
     }
-    fn write(self) -> Result<()> {
-        for (p, b) in self.0 {
-            write_atomic(&p, &b)?;
+    /// Writes every file into the folder and moves it into place ([`OutputDir`]).
+    fn write(self, out: OutputDir) -> Result<()> {
+        for (name, b) in self.0 {
+            write_atomic(&out.path().join(name), &b)?;
         }
+        out.commit()?;
         Ok(())
     }
 }
 
-fn prepare_dir(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create the output directory", out.display()))
-}
-
-fn add_heat_maps(files: &mut Outputs, dir: &Path, maps: Vec<(String, HeatMap)>) -> Result<()> {
+fn add_heat_maps(files: &mut Outputs, maps: Vec<(String, HeatMap)>) -> Result<()> {
     for (stem, hm) in maps {
-        files.add(
-            dir.join(format!("{stem}.svg")),
-            hm.to_svg_string()?.into_bytes(),
-        );
-        files.add(dir.join(format!("{stem}.png")), hm.to_png_bytes()?);
+        files.add(&format!("{stem}.svg"), hm.to_svg_string()?.into_bytes());
+        files.add(&format!("{stem}.png"), hm.to_png_bytes()?);
     }
     Ok(())
 }
 
-fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
+fn one_height(
+    ev: &Evaluator,
+    z: f64,
+    tilt_max: f64,
+    n: usize,
+    a: &Args,
+    out: Option<OutputDir>,
+) -> Result<()> {
     let map = WorkspaceMap::compute(ev, z, tilt_max, n)?;
     let loci = extract_loci(ev, &map);
     let outlines = outline(ev, &map);
@@ -268,23 +273,22 @@ fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Resu
         "min_serial": ev.thresholds().min_serial,
         "min_parallel": ev.thresholds().min_parallel,
     });
-    if let Some(dir) = &a.out {
-        prepare_dir(dir)?;
+    if let Some(out) = out {
         let mut files = Outputs(Vec::new());
-        files.add(dir.join("map.csv"), map_csv(&map).into_bytes());
-        files.add(dir.join("loci.csv"), loci_csv(&loci).into_bytes());
+        files.add("map.csv", map_csv(&map).into_bytes());
+        files.add("loci.csv", loci_csv(&loci).into_bytes());
         files.add(
-            dir.join("summary.json"),
+            "summary.json",
             (serde_json::to_string_pretty(&summary)? + "\n").into_bytes(),
         );
-        add_heat_maps(&mut files, dir, heat_maps(ev, &map, &loci, &outlines, None))?;
+        add_heat_maps(&mut files, heat_maps(ev, &map, &loci, &outlines, None))?;
         let polar = rrs3::report::workspace_figures::polar_figure(&tc);
         files.add(
-            dir.join("tilt_capacity_polar.svg"),
+            "tilt_capacity_polar.svg",
             polar.to_svg_string()?.into_bytes(),
         );
-        files.add(dir.join("tilt_capacity_polar.png"), polar.to_png_bytes()?);
-        files.write()?;
+        files.add("tilt_capacity_polar.png", polar.to_png_bytes()?);
+        files.write(out)?;
     }
     if a.json {
         return print_json(&summary);
@@ -312,7 +316,7 @@ fn one_height(ev: &Evaluator, z: f64, tilt_max: f64, n: usize, a: &Args) -> Resu
     Ok(())
 }
 
-fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
+fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args, out: Option<OutputDir>) -> Result<()> {
     let study = volume_study(ev, tilt_max, 41, 101, AZIMUTHS)?;
     let by_z: Vec<[f64; 2]> = study.capacities.iter().map(|c| [c.z, c.capacity]).collect();
     let summary = json!({
@@ -328,24 +332,20 @@ fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
         "min_serial": ev.thresholds().min_serial,
         "min_parallel": ev.thresholds().min_parallel,
     });
-    if let Some(dir) = &a.out {
-        prepare_dir(dir)?;
+    if let Some(out) = out {
         let mut files = Outputs(Vec::new());
         files.add(
-            dir.join("summary.json"),
+            "summary.json",
             (serde_json::to_string_pretty(&summary)? + "\n").into_bytes(),
         );
         let mut csv = String::from("z,area_rad2,tilt_capacity_rad,tilt_capacity_azimuth_rad\n");
         for (c, area) in study.capacities.iter().zip(&study.areas) {
             let _ = writeln!(csv, "{},{},{},{}", c.z, area, c.capacity, c.azimuth);
         }
-        files.add(dir.join("heights.csv"), csv.into_bytes());
+        files.add("heights.csv", csv.into_bytes());
         let fig = rrs3::report::workspace_figures::height_figure(&study);
-        files.add(
-            dir.join("tilt_capacity_vs_z.svg"),
-            fig.to_svg_string()?.into_bytes(),
-        );
-        files.add(dir.join("tilt_capacity_vs_z.png"), fig.to_png_bytes()?);
+        files.add("tilt_capacity_vs_z.svg", fig.to_svg_string()?.into_bytes());
+        files.add("tilt_capacity_vs_z.png", fig.to_png_bytes()?);
         // Slices at five heights across the heave range.
         let [lo, hi] = study.heave_range;
         let mut map = WorkspaceMap::compute(ev, lo, tilt_max, n)?;
@@ -359,9 +359,9 @@ fn whole(ev: &Evaluator, tilt_max: f64, n: usize, a: &Args) -> Result<()> {
                 .into_iter()
                 .map(|(stem, hm)| (format!("slice_{k}_{}", stem.trim_start_matches("map_")), hm))
                 .collect();
-            add_heat_maps(&mut files, dir, named)?;
+            add_heat_maps(&mut files, named)?;
         }
-        files.write()?;
+        files.write(out)?;
     }
     if a.json {
         return print_json(&summary);

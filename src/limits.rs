@@ -167,14 +167,115 @@ fn check_axis(a: [f64; 3]) -> Result<(), (f64, String)> {
     }
 }
 
+/// Reads the value of the key `key` as an array of exactly `N` numbers (integers are taken as
+/// numbers): a longer or shorter array, or an element that is not a number, is an error
+/// naming the key (and the element), never truncated. Every fixed-length array of the model
+/// and trajectory files is read with it.
+pub(crate) fn exact_numbers<'de, D: Deserializer<'de>, const N: usize>(
+    d: D,
+    key: &'static str,
+) -> Result<[f64; N], D::Error> {
+    d.deserialize_seq(ExactNumbers::<N> { key })
+}
+
+/// The visitor of [`exact_numbers`].
+struct ExactNumbers<const N: usize> {
+    key: &'static str,
+}
+
+/// One element of an array read by [`exact_numbers`]: a number, or what else it is.
+enum Element {
+    Number(f64),
+    Other(String),
+}
+
+impl<'de> Deserialize<'de> for Element {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Element;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Element, E> {
+                Ok(Element::Number(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Element, E> {
+                Ok(Element::Number(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Element, E> {
+                Ok(Element::Number(v as f64))
+            }
+            fn visit_bool<E>(self, v: bool) -> Result<Element, E> {
+                Ok(Element::Other(format!("{v}")))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Element, E> {
+                Ok(Element::Other(format!("{v:?}")))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Element, A::Error> {
+                while a.next_element::<serde::de::IgnoredAny>()?.is_some() {}
+                Ok(Element::Other("an array".into()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> Result<Element, A::Error> {
+                while a
+                    .next_entry::<serde::de::IgnoredAny, serde::de::IgnoredAny>()?
+                    .is_some()
+                {}
+                Ok(Element::Other("a table".into()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl<'de, const N: usize> serde::de::Visitor<'de> for ExactNumbers<N> {
+    type Value = [f64; N];
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(f, "{} to be an array of exactly {N} numbers", self.key)
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; N], A::Error> {
+        let mut out = [0.0; N];
+        let mut n = 0;
+        while let Some(e) = seq.next_element::<Element>()? {
+            match e {
+                Element::Number(v) if n < N => out[n] = v,
+                Element::Number(_) => {}
+                Element::Other(what) => {
+                    return Err(serde::de::Error::custom(format!(
+                    "{}[{n}] = {what} is not a number (expected an array of exactly {N} numbers)",
+                    self.key
+                )))
+                }
+            }
+            n += 1;
+        }
+        if n != N {
+            return Err(serde::de::Error::custom(format!(
+                "{}: expected an array of exactly {N} numbers, found {n} element{}",
+                self.key,
+                if n == 1 { "" } else { "s" }
+            )));
+        }
+        Ok(out)
+    }
+}
+
 fn theta_range<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
-    let r = <[f64; 2]>::deserialize(d)?;
+    let r = exact_numbers::<D, 2>(d, "limits.theta")?;
     check_range("limits.theta", r).map_err(|(_, w)| serde::de::Error::custom(w))?;
     Ok(Some(r))
 }
 
 fn elbow_range<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
-    let r = <[f64; 2]>::deserialize(d)?;
+    let r = exact_numbers::<D, 2>(d, "limits.elbow")?;
     check_range("limits.elbow", r).map_err(|(_, w)| serde::de::Error::custom(w))?;
     Ok(Some(r))
 }
@@ -240,7 +341,7 @@ pub fn check_home(home: [f64; 3]) -> Result<(), (f64, String)> {
 
 /// Deserializes the top-level `home` key with [`check_home`].
 pub(crate) fn home_pose<'de, D: Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
-    let h = <[f64; 3]>::deserialize(d)?;
+    let h = exact_numbers::<D, 3>(d, "home")?;
     check_home(h).map_err(|(_, w)| serde::de::Error::custom(w))?;
     Ok(Some(h))
 }
@@ -258,5 +359,60 @@ mod tests {
         assert!(check_axis([0.0, f64::INFINITY, 0.0]).is_err());
         assert!(check_axis([0.0, 0.0, 2.0]).is_ok());
         assert!(check_cone(0.0).is_err() && check_cone(4.0).is_err() && check_cone(0.5).is_ok());
+    }
+
+    /// A table with one array `a`, read with [`exact_numbers`].
+    #[derive(Debug, Deserialize)]
+    struct Two {
+        #[serde(deserialize_with = "two")]
+        #[allow(dead_code)]
+        a: [f64; 2],
+    }
+
+    fn two<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+        exact_numbers(d, "a")
+    }
+
+    #[test]
+    fn fixed_length_arrays_are_exact_and_numeric() {
+        assert_eq!(
+            toml::from_str::<Two>("a = [1, -2.5]").unwrap().a,
+            [1.0, -2.5]
+        );
+        for (text, message) in [
+            (
+                "a = [1.0, 2.0, 3.0]",
+                "a: expected an array of exactly 2 numbers, found 3 elements",
+            ),
+            (
+                "a = [1.0]",
+                "a: expected an array of exactly 2 numbers, found 1 element",
+            ),
+            (
+                "a = []",
+                "a: expected an array of exactly 2 numbers, found 0 elements",
+            ),
+            ("a = [1.0, 2.0, \"x\"]", "a[2] = \"x\" is not a number"),
+            ("a = [1.0, [1, 2]]", "a[1] = an array is not a number"),
+            ("a = [true, 2.0]", "a[0] = true is not a number"),
+            ("a = [1.0, { b = 1 }]", "a[1] = a table is not a number"),
+            (
+                "a = \"x\"",
+                "expected a to be an array of exactly 2 numbers",
+            ),
+        ] {
+            let e = toml::from_str::<Two>(text).unwrap_err();
+            assert!(e.message().contains(message), "{text}: {}", e.message());
+            assert!(e.span().is_some(), "{text}");
+        }
+        // The limits section reads its ranges so.
+        let e = toml::from_str::<Limits>("theta = [-1.4, 0.6, 0.7]").unwrap_err();
+        assert!(e
+            .message()
+            .starts_with("limits.theta: expected an array of exactly 2"));
+        let e = toml::from_str::<Limits>("elbow = [-2.9, -0.3, \"zz\"]").unwrap_err();
+        assert!(e
+            .message()
+            .starts_with("limits.elbow[2] = \"zz\" is not a number"));
     }
 }

@@ -64,16 +64,14 @@ pub struct Link {
 #[serde(deny_unknown_fields)]
 pub struct ExternalLoad {
     /// Force in the base frame (N).
-    #[serde(deserialize_with = "exact_triple")]
+    #[serde(deserialize_with = "exact_force")]
     pub force: [f64; 3],
 }
 
-/// An array of exactly three numbers (a longer or shorter one is an error, not truncated).
-fn exact_triple<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
-    let v: Vec<f64> = Vec::deserialize(d)?;
-    let n = v.len();
-    <[f64; 3]>::try_from(v)
-        .map_err(|_| serde::de::Error::invalid_length(n, &"an array of exactly 3 numbers"))
+/// The `force` of `[external_load]`: exactly three numbers
+/// ([`crate::limits::exact_numbers`]).
+fn exact_force<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    crate::limits::exact_numbers(d, "external_load.force")
 }
 
 /// Largest length of a model (m): radii, link lengths and centre-of-mass offsets.

@@ -29,14 +29,14 @@ pub struct PlatformBody {
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
-        deserialize_with = "exact_triple"
+        deserialize_with = "exact_com"
     )]
     pub com: Option<[f64; 3]>,
     /// Principal moments of inertia about the centre of mass, along u, v, w (kg·m²).
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
-        deserialize_with = "exact_triple"
+        deserialize_with = "exact_inertia"
     )]
     pub inertia: Option<[f64; 3]>,
     /// General inertia about the centre of mass in uvw, [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]
@@ -44,28 +44,26 @@ pub struct PlatformBody {
     #[serde(
         default,
         skip_serializing_if = "Option::is_none",
-        deserialize_with = "exact_six"
+        deserialize_with = "exact_inertia_full"
     )]
     pub inertia_full: Option<[f64; 6]>,
 }
 
-/// A present array of exactly three numbers (a longer or shorter one is an error, not
-/// truncated).
-fn exact_triple<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
-    let v: Vec<f64> = Vec::deserialize(d)?;
-    let n = v.len();
-    <[f64; 3]>::try_from(v)
-        .map(Some)
-        .map_err(|_| serde::de::Error::invalid_length(n, &"an array of exactly 3 numbers"))
+/// A present `com` ([`crate::limits::exact_numbers`]: exactly three numbers).
+fn exact_com<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+    crate::limits::exact_numbers(d, "com").map(Some)
 }
 
-/// A present array of exactly six numbers.
-fn exact_six<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 6]>, D::Error> {
-    let v: Vec<f64> = Vec::deserialize(d)?;
-    let n = v.len();
-    <[f64; 6]>::try_from(v)
-        .map(Some)
-        .map_err(|_| serde::de::Error::invalid_length(n, &"an array of exactly 6 numbers"))
+/// A present `inertia` (exactly three numbers).
+fn exact_inertia<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 3]>, D::Error> {
+    crate::limits::exact_numbers(d, "inertia").map(Some)
+}
+
+/// A present `inertia_full` (exactly six numbers).
+fn exact_inertia_full<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<Option<[f64; 6]>, D::Error> {
+    crate::limits::exact_numbers(d, "inertia_full").map(Some)
 }
 
 /// Why a platform body's keys or values cannot be used: the offending key (relative to the

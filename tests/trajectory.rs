@@ -283,6 +283,46 @@ fn bad_files_give_one_line_errors() {
 
 /// From 1.0 m to 1.5 m while tilting to ψx = 0.25 rad in 2 s: it leaves the workspace on the
 /// way.
+/// The arrays of a Fourier file hold exactly three numbers: a longer array, even one with
+/// elements that are not numbers, is refused with the line and the key, not truncated.
+#[test]
+fn fourier_arrays_hold_exactly_three_numbers() {
+    let file = "kind = \"fourier\"\nduration = 8.0\ncentre = [0.9, 0.0, 0.0]\n\n\
+                [[harmonic]]\nsin = [0.02, 0.05, -0.04]\ncos = [0.01, 0.0, 0.03]\n";
+    assert!(Trajectory::from_toml_str(file, "traj.toml").is_ok());
+    for (from, to, expect) in [
+        (
+            "centre = [0.9, 0.0, 0.0]",
+            "centre = [0.9,0,0,1]",
+            "traj.toml, line 3: centre: expected an array of exactly 3 numbers, found 4 elements",
+        ),
+        (
+            "centre = [0.9, 0.0, 0.0]",
+            "centre = [0.9, 0.0]",
+            "traj.toml, line 3: centre: expected an array of exactly 3 numbers, found 2 elements",
+        ),
+        (
+            "sin = [0.02, 0.05, -0.04]",
+            "sin = [0.02,0.05,-0.04,\"garbage\",[1,2]]",
+            "traj.toml, line 6: harmonic.sin[3] = \"garbage\" is not a number",
+        ),
+        (
+            "cos = [0.01, 0.0, 0.03]",
+            "cos = [0.01, 0.0, 0.03, 0.0]",
+            "traj.toml, line 7: harmonic.cos: expected an array of exactly 3 numbers, found 4",
+        ),
+        (
+            "cos = [0.01, 0.0, 0.03]",
+            "cos = [0.01, \"x\", 0.03]",
+            "traj.toml, line 7: harmonic.cos[1] = \"x\" is not a number",
+        ),
+    ] {
+        assert!(file.contains(from), "{from}");
+        let msg = parse_err(&file.replace(from, to));
+        assert!(msg.starts_with(expect), "{to}: {msg}");
+    }
+}
+
 fn rising_tilted() -> Trajectory {
     Trajectory::new(
         vec![

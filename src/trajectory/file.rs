@@ -25,7 +25,7 @@ struct TrajectoryFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     duration: Option<toml::Spanned<f64>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    centre: Option<toml::Spanned<[f64; 3]>>,
+    centre: Option<toml::Spanned<Centre>>,
     #[serde(default, rename = "harmonic", skip_serializing_if = "Vec::is_empty")]
     harmonics: Vec<toml::Spanned<HarmonicFile>>,
 }
@@ -35,8 +35,32 @@ struct TrajectoryFile {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct HarmonicFile {
+    #[serde(deserialize_with = "sin_coefficients")]
     sin: [f64; 3],
+    #[serde(deserialize_with = "cos_coefficients")]
     cos: [f64; 3],
+}
+
+/// The `centre` of a Fourier file: exactly three numbers
+/// ([`crate::limits::exact_numbers`]).
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(transparent)]
+struct Centre([f64; 3]);
+
+impl<'de> Deserialize<'de> for Centre {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        crate::limits::exact_numbers(d, "centre").map(Centre)
+    }
+}
+
+/// The `sin` of a `[[harmonic]]` table: exactly three numbers.
+fn sin_coefficients<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    crate::limits::exact_numbers(d, "harmonic.sin")
+}
+
+/// The `cos` of a `[[harmonic]]` table: exactly three numbers.
+fn cos_coefficients<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    crate::limits::exact_numbers(d, "harmonic.cos")
 }
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
@@ -157,7 +181,7 @@ impl Trajectory {
                     Some(line_of(centre.span().start)),
                 ];
                 flines.extend(file.harmonics.iter().map(|h| Some(line_of(h.span().start))));
-                let c = centre.get_ref();
+                let c = centre.get_ref().0;
                 let series = FourierSeries {
                     start: file.start.unwrap_or(0.0),
                     duration: *duration.get_ref(),
@@ -214,7 +238,7 @@ impl Trajectory {
                 waypoints: Vec::new(),
                 start: Some(f.start),
                 duration: Some(toml::Spanned::new(0..0, f.duration)),
-                centre: Some(toml::Spanned::new(0..0, f.centre.into())),
+                centre: Some(toml::Spanned::new(0..0, Centre(f.centre.into()))),
                 harmonics: f
                     .sin
                     .iter()

@@ -183,6 +183,19 @@ impl<R: Read> CsvTable<R> {
         self.headers.iter().position(|h| h == name)
     }
 
+    /// The first column name of the header that is not in `allowed`.
+    pub fn unknown_column(&self, allowed: &[&str]) -> Option<&str> {
+        self.headers().find(|h| !allowed.contains(h))
+    }
+
+    /// The first of `columns` that appears more than once in the header.
+    pub fn duplicate_column<'a>(&self, columns: &[&'a str]) -> Option<&'a str> {
+        columns
+            .iter()
+            .copied()
+            .find(|c| self.headers().filter(|h| h == c).count() > 1)
+    }
+
     /// Calls `f` on every row in order; stops at the first error (of the CSV or of `f`).
     pub fn for_each_row<E: From<CsvError>>(
         &mut self,
@@ -260,5 +273,18 @@ mod tests {
         let mut strict = CsvTable::new("a,b\n1,2\n  \n".as_bytes(), "s.csv").unwrap();
         let e = strict.for_each_row(|_| Ok::<(), CsvError>(())).unwrap_err();
         assert!(matches!(e, CsvError::Malformed { row: 2, .. }), "{e}");
+    }
+
+    /// A header column outside the allowed ones, and a column written twice, are found.
+    #[test]
+    fn unknown_and_duplicate_columns_are_found() {
+        let t = CsvTable::new("a,b,a,c\n".as_bytes(), "h.csv").unwrap();
+        assert_eq!(t.unknown_column(&["a", "b"]), Some("c"));
+        assert_eq!(t.unknown_column(&["a", "b", "c"]), None);
+        assert_eq!(t.duplicate_column(&["b", "c", "a"]), Some("a"));
+        assert_eq!(t.duplicate_column(&["b", "c"]), None);
+        let t = CsvTable::lenient("\n b , a \n".as_bytes(), "h.csv").unwrap();
+        assert_eq!(t.unknown_column(&["a", "b"]), None);
+        assert_eq!(t.duplicate_column(&["a", "b"]), None);
     }
 }

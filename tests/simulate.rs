@@ -592,6 +592,45 @@ fn cli_errors_are_one_line_and_leave_no_output() {
     assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none());
 }
 
+/// A torque table whose header names a column it reads twice (`t`, or a torque column) is
+/// refused with one line and exit status 2, instead of reading the first copy.
+#[test]
+fn cli_torque_table_with_a_column_twice_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj_file = short_trajectory(dir.path());
+    let out = dir.path().join("out");
+    for (name, text, column) in [
+        ("t2.csv", "t,tau1,tau2,tau3,t\n0,1,2,3,5\n1,1,2,3,6\n", "t"),
+        (
+            "vw2.csv",
+            "t,tau1_virtual_work,tau2_virtual_work,tau3_virtual_work,tau3_virtual_work\n0,1,2,3,4\n1,1,2,3,4\n",
+            "tau3_virtual_work",
+        ),
+    ] {
+        let table = dir.path().join(name);
+        std::fs::write(&table, text).unwrap();
+        let o = rrs3()
+            .args(["simulate", "--file"])
+            .arg(&traj_file)
+            .arg("--torques")
+            .arg(&table)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        assert!(
+            e.contains(&format!(
+                "{name}: column '{column}' appears more than once in the header"
+            )),
+            "{e}"
+        );
+        assert!(!out.join("simulation.csv").exists());
+    }
+}
+
 #[test]
 fn cli_help_explains_the_options() {
     let o = rrs3().args(["simulate", "--help"]).output().unwrap();

@@ -111,16 +111,13 @@ pub fn read_states(
                 column: col,
             })?;
     }
-    if let Some(extra) = table.headers().find(|h| !STATE_COLUMNS.contains(h)) {
+    if let Some(extra) = table.unknown_column(&STATE_COLUMNS) {
         return Err(StatesFileError::UnknownColumn {
             source_name: name(),
             column: extra.to_string(),
         });
     }
-    if let Some(twice) = STATE_COLUMNS
-        .iter()
-        .find(|c| table.headers().filter(|h| h == *c).count() > 1)
-    {
+    if let Some(twice) = table.duplicate_column(&STATE_COLUMNS) {
         return Err(StatesFileError::Duplicate {
             source_name: name(),
             column: twice,

@@ -3,7 +3,8 @@
 //!
 //! The CSV has a header row and one row per time sample, SI units (s, N·m). Columns:
 //! `t` and either `tau1,tau2,tau3` or, as in the `trajectory.csv` that `rrs3 trajectory`
-//! writes, `tau1_virtual_work,tau2_virtual_work,tau3_virtual_work`. Other columns are ignored.
+//! writes, `tau1_virtual_work,tau2_virtual_work,tau3_virtual_work`, each once. Other columns are
+//! ignored.
 //! Times must increase strictly. Between rows τ(t) is interpolated linearly; outside the
 //! table it is held at the first or last row.
 
@@ -27,6 +28,14 @@ pub enum TorqueTableError {
         source_name: String,
         /// What is missing.
         missing: String,
+    },
+    /// A column that is read appears more than once in the header.
+    #[error("{source_name}: column '{column}' appears more than once in the header")]
+    Duplicate {
+        /// File name.
+        source_name: String,
+        /// The column.
+        column: String,
     },
     /// Times do not increase.
     #[error("{source_name}, row {row}: t = {t} s is not after the previous row (t = {previous} s); times must increase strictly")]
@@ -121,6 +130,12 @@ impl TorqueTable {
                 missing: "torque columns".to_string(),
             });
         };
+        if let Some(twice) = table.duplicate_column(&["t", names[0], names[1], names[2]]) {
+            return Err(TorqueTableError::Duplicate {
+                source_name: name(),
+                column: twice.to_string(),
+            });
+        }
         let mut t = Vec::new();
         let mut tau = Vec::new();
         table.for_each_row(|r| {
@@ -253,6 +268,17 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lacks column 't'"), "{e}");
+        for header in ["t,tau1,tau2,tau3,t", "t,tau1,tau2,tau2,tau3"] {
+            let text = format!("{header}\n0,1,2,3,4\n1,1,2,3,4\n");
+            let e = TorqueTable::from_csv_str(&text, "f.csv")
+                .unwrap_err()
+                .to_string();
+            let column = if header.ends_with(",t") { "t" } else { "tau2" };
+            assert_eq!(
+                e,
+                format!("f.csv: column '{column}' appears more than once in the header")
+            );
+        }
         let e = TorqueTable::from_csv_str("t,tau1,tau2\n0,1,2\n", "f.csv")
             .unwrap_err()
             .to_string();

@@ -267,3 +267,97 @@ fn the_speed_threshold_selects_the_rows() {
         );
     }
 }
+
+/// The header of the measurement file holds each column once and no other column, the torques
+/// lie within ±1e7 N·m, and only a regular file of at most 2 GiB is read: a duplicate, an
+/// unknown column, a torque beyond the bound, a device, a FIFO and a file too large each get
+/// one line naming the file and the reason, with exit status 2, before anything is computed.
+#[test]
+fn bad_headers_torques_and_files_are_refused_before_reading_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, _) = write_data(dir.path());
+    let text = std::fs::read_to_string(&data).unwrap();
+    let (header, rows) = text.split_once('\n').unwrap();
+    assert_eq!(header, "t,theta1,theta2,theta3,tau1,tau2,tau3");
+    let out = dir.path().join("out");
+    let run = |file: &std::path::Path| {
+        let o = rrs3()
+            .args(["identify", "--model", model.to_str().unwrap(), "--data"])
+            .arg(file)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        let e = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{file:?}: {e}");
+        assert!(!e.contains("panicked"), "{e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        e
+    };
+    let write = |name: &str, body: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+    // theta1 twice: the first copy used to be read, the run failing later on.
+    let twice: String = rows
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            format!("{},{},{}\n", f[0], f[1], f[1..].join(","))
+        })
+        .collect();
+    let p = write(
+        "twice.csv",
+        format!("t,theta1,theta1,theta2,theta3,tau1,tau2,tau3\n{twice}"),
+    );
+    let e = run(&p);
+    assert!(
+        e.contains("twice.csv: column 'theta1' appears more than once in the header"),
+        "{e}"
+    );
+    // An unknown column, even with the seven needed ones.
+    let extra: String = rows.lines().map(|l| format!("{l},1\n")).collect();
+    let p = write("extra.csv", format!("{header},current\n{extra}"));
+    let e = run(&p);
+    assert!(
+        e.contains("extra.csv: unknown column 'current' in the header"),
+        "{e}"
+    );
+    // A torque beyond 1e7 N m at file line 6.
+    let mut l: Vec<String> = text.lines().map(String::from).collect();
+    let mut f: Vec<String> = l[5].split(',').map(String::from).collect();
+    f[5] = "2.5e9".into();
+    l[5] = f.join(",");
+    let p = write("huge.csv", l.join("\n"));
+    let e = run(&p);
+    assert!(
+        e.contains("huge.csv row 6: tau2 = 2500000000 N m is outside [-1e7, 1e7] N m"),
+        "{e}"
+    );
+    // Files that are not read: a device, a FIFO (that would block), a sparse 3 GB file.
+    #[cfg(unix)]
+    {
+        let e = run(std::path::Path::new("/dev/zero"));
+        assert!(e.contains("/dev/zero: cannot read: it is a device"), "{e}");
+        let fifo = dir.path().join("fifo");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let e = run(&fifo);
+        assert!(e.contains("it is a FIFO, not a regular file"), "{e}");
+    }
+    let big = dir.path().join("big.csv");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
+    let e = run(&big);
+    assert!(
+        e.contains("3221225472 bytes is larger than the limit of 2147483648 bytes"),
+        "{e}"
+    );
+    assert!(!out.exists(), "nothing is written on bad data");
+}

@@ -1,10 +1,15 @@
 //! Measured joint angles and torques: the CSV `t,theta1,theta2,theta3,tau1,tau2,tau3` (s, rad,
-//! N·m; uniform or not; other columns are ignored; blank lines skipped), read by the crate's
-//! CSV reader ([`crate::csv_table`]) and checked row by row.
+//! N·m; columns in any order, each once, no other column; times strictly increasing, uniform or
+//! not; torques within ±[`MAX_DRIVE_TORQUE`]; blank lines skipped), a regular file of at most
+//! [`TABLE_LIMIT`] bytes, read by the crate's CSV reader ([`crate::csv_table`]) and checked row
+//! by row.
 
 use thiserror::Error;
 
+use crate::actuator::MAX_DRIVE_TORQUE;
 use crate::csv_table::{CsvError, CsvTable};
+use crate::error::num;
+use crate::input_file::{read_text, TABLE_LIMIT};
 
 /// Why identification cannot use its input or cannot finish. `Display` is one line.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -84,6 +89,16 @@ impl Measurements {
                 ))
             })?;
         }
+        if let Some(extra) = table.unknown_column(&COLUMNS) {
+            return Err(bad(format!(
+                "unknown column '{extra}' in the header (expected t,theta1,theta2,theta3,tau1,tau2,tau3)"
+            )));
+        }
+        if let Some(twice) = table.duplicate_column(&COLUMNS) {
+            return Err(bad(format!(
+                "column '{twice}' appears more than once in the header"
+            )));
+        }
         let width = table.width();
         let mut m = Measurements::default();
         table.for_each_row(|r| {
@@ -112,6 +127,15 @@ impl Measurements {
                     )));
                 }
             }
+            for k in 4..7 {
+                if v[k].abs() > MAX_DRIVE_TORQUE {
+                    return Err(bad_row(format!(
+                        "{} = {} N m is outside [-{MAX_DRIVE_TORQUE:e}, {MAX_DRIVE_TORQUE:e}] N m",
+                        COLUMNS[k],
+                        num(v[k])
+                    )));
+                }
+            }
             if let Some(&prev) = m.t.last() {
                 if v[0] <= prev {
                     return Err(bad_row(format!(
@@ -129,13 +153,15 @@ impl Measurements {
         Ok(m)
     }
 
-    /// Reads and checks a CSV file.
+    /// Reads and checks a CSV file: a regular file of at most [`TABLE_LIMIT`] bytes (a
+    /// device, a FIFO or a directory is refused before anything is read).
     pub fn from_file(path: &std::path::Path) -> Result<Measurements, IdentifyError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| IdentifyError::Io {
-            source_name: name.clone(),
-            message: e.to_string(),
-        })?;
+        let text =
+            read_text(path, TABLE_LIMIT, "measurement file").map_err(|e| IdentifyError::Io {
+                source_name: name.clone(),
+                message: e.reason(),
+            })?;
         Measurements::from_csv(&text, &name)
     }
 
@@ -173,6 +199,8 @@ mod tests {
         let h = "t,theta1,theta2,theta3,tau1,tau2,tau3\n";
         let ok = format!("{h}0,0,0,0,1,2,3\n0.1,0,0,0,1,2,3\n");
         assert_eq!(Measurements::from_csv(&ok, "m.csv").unwrap().len(), 2);
+        let at_limit = format!("{h}0,0,0,0,1e7,-1e7,3\n");
+        assert_eq!(Measurements::from_csv(&at_limit, "m.csv").unwrap().len(), 1);
         for (text, what) in [
             (
                 format!("{h}0,0,0,0,1,2,3\n0,0,0,0,1,2,3\n"),
@@ -189,6 +217,18 @@ mod tests {
             (
                 "t,theta1,theta2,tau1,tau2,tau3\n".to_string(),
                 "no column 'theta3'",
+            ),
+            (
+                format!("{h}0,0,0,0,1,2,-1.5e7\n"),
+                "row 2: tau3 = -15000000 N m is outside [-1e7, 1e7] N m",
+            ),
+            (
+                "t,theta1,theta1,theta2,theta3,tau1,tau2,tau3\n0,0,0,0,0,1,2,3\n".to_string(),
+                "m.csv: column 'theta1' appears more than once in the header",
+            ),
+            (
+                "t,theta1,theta2,theta3,tau1,tau2,tau3,extra\n0,0,0,0,1,2,3,4\n".to_string(),
+                "m.csv: unknown column 'extra' in the header",
             ),
         ] {
             let e = Measurements::from_csv(&text, "m.csv")

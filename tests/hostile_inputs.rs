@@ -298,6 +298,21 @@ fn write_fixtures(dir: &Path) {
             "lower_link_length = 0.7",
             "lower_link_length = 1e308",
         ),
+        (
+            "home4.toml",
+            "home = [0.9, 0.0, 0.0]",
+            "home = [0.9, 0.0, 0.0, \"x\"]",
+        ),
+        (
+            "theta3.toml",
+            "# theta = [-1.4, 0.6]",
+            "theta = [-1.4, 0.6, 0.7]  #",
+        ),
+        (
+            "elbow3.toml",
+            "# elbow = [-2.9, -0.3]",
+            "elbow = [-2.9, -0.3, \"zz\"]  #",
+        ),
     ] {
         assert!(model.contains(from), "{from}");
         w(name, model.replace(from, to));
@@ -314,6 +329,29 @@ fn write_fixtures(dir: &Path) {
         format!("{STATE_HEADER}\n0.9,0,0,1e200,0,0,0,0,0\n0.9,0,0,0,0,0,1e308,1e308,1e308\n"),
     );
     w("ok.csv", format!("{STATE_HEADER}\n0.9,0,0,0,0,0,0,0,0\n"));
+    let fourier = "kind = \"fourier\"\nduration = 8.0\ncentre = [0.9, 0.0, 0.0]\n\n\
+                   [[harmonic]]\nsin = [0.02, 0.05, -0.04]\ncos = [0.01, 0.0, 0.03]\n";
+    w("centre4.toml", fourier.replace("0.0, 0.0]", "0.0, 0.0, 1]"));
+    w(
+        "sin5.toml",
+        fourier.replace("-0.04]", "-0.04, \"garbage\", [1, 2]]"),
+    );
+    let meas = "t,theta1,theta2,theta3,tau1,tau2,tau3";
+    w(
+        "meas_twice.csv",
+        "t,theta1,theta1,theta2,theta3,tau1,tau2,tau3\n0,0,0,0,0,1,2,3\n".to_string(),
+    );
+    w("meas_extra.csv", format!("{meas},x\n0,0,0,0,1,2,3,4\n"));
+    w("meas_huge.csv", format!("{meas}\n0,0,0,0,1,2,3e8\n"));
+    w(
+        "tau_t2.csv",
+        "t,tau1,tau2,tau3,t\n0,1,2,3,0\n1,1,2,3,1\n".to_string(),
+    );
+    // Sparse: 3 GB of size, no blocks.
+    std::fs::File::create(dir.join("sparse3g.csv"))
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
     w(
         "bigkey.toml",
         format!("{} = 1\n\u{1}\u{7}", "k".repeat(1 << 20)),
@@ -412,6 +450,20 @@ const FIXED_CASES: &[&str] = &[
     "workspace foreign | workspace --z 0.9 --resolution 3 --out foreign | foreign | 2",
     "workspace 3-D foreign | workspace --resolution 3 --out foreign | foreign | 2",
     "drives in range | --model act_ok.toml dynamics --z 0.9 --psi-x 3 --psi-y -4 --json | - | 0",
+    // Fixed-length arrays with extra elements, even non-numbers, are refused, not truncated.
+    "home of 4 | --model home4.toml model | - | 2",
+    "theta of 3 | --model theta3.toml model | - | 2",
+    "elbow of 3 | --model elbow3.toml model | - | 2",
+    "centre of 4 | trajectory --file centre4.toml --rate 50 --out of1 | of1 | 2",
+    "sin of 5 | trajectory --file sin5.toml --rate 50 --out of2 | of2 | 2",
+    // Measurement files: duplicate or unknown columns, torques beyond 1e7 N m, unread files.
+    "meas theta1 twice | identify --data meas_twice.csv --out oi1 | oi1 | 2",
+    "meas extra column | identify --data meas_extra.csv --out oi2 | oi2 | 2",
+    "meas torque 3e8 | identify --data meas_huge.csv --out oi3 | oi3 | 2",
+    "meas /dev/zero | identify --data /dev/zero --out oi4 | oi4 | 2",
+    "meas fifo | identify --data fifo --out oi5 | oi5 | 2",
+    "meas sparse 3 GB | identify --data sparse3g.csv --out oi6 | oi6 | 2",
+    "torques t twice | simulate --torques tau_t2.csv --out os1 | os1 | 2",
 ];
 
 /// The [`FIXED_CASES`] with their exit codes.
@@ -818,6 +870,53 @@ fn hostile_inputs_end_with_exit_0_or_2_and_clean_outputs() {
             "{name} ({key} = {value}): {}",
             o.stderr
         );
+    }
+    // The refused arrays and measurement files are named with the line and key, or the column.
+    for (args, expect) in [
+        (
+            "--model home4.toml model",
+            "home4.toml, line 2: home[3] = \"x\" is not a number",
+        ),
+        (
+            "--model theta3.toml model",
+            "theta3.toml, line 47: limits.theta: expected an array of exactly 2 numbers, found 3",
+        ),
+        (
+            "--model elbow3.toml model",
+            "elbow3.toml, line 48: limits.elbow[2] = \"zz\" is not a number",
+        ),
+        (
+            "trajectory --file centre4.toml --out of1",
+            "centre4.toml, line 3: centre: expected an array of exactly 3 numbers, found 4",
+        ),
+        (
+            "trajectory --file sin5.toml --out of2",
+            "sin5.toml, line 6: harmonic.sin[3] = \"garbage\" is not a number",
+        ),
+        (
+            "identify --data meas_twice.csv --out oi1",
+            "meas_twice.csv: column 'theta1' appears more than once",
+        ),
+        (
+            "identify --data meas_extra.csv --out oi2",
+            "meas_extra.csv: unknown column 'x'",
+        ),
+        (
+            "identify --data meas_huge.csv --out oi3",
+            "meas_huge.csv row 2: tau3 = 300000000 N m is outside [-1e7, 1e7] N m",
+        ),
+        (
+            "identify --data sparse3g.csv --out oi6",
+            "larger than the limit of 2147483648 bytes",
+        ),
+        (
+            "simulate --torques tau_t2.csv --out os1",
+            "tau_t2.csv: column 't' appears more than once",
+        ),
+    ] {
+        let o = run(&cwd, &args.split(' ').map(String::from).collect::<Vec<_>>());
+        assert_eq!(o.code, Some(2), "{args}: {}", o.stderr);
+        assert!(o.stderr.contains(expect), "{args}: {}", o.stderr);
     }
     // The 1 MB key is cut in the message, the 3 ms and 1 s crossings refused alike.
     let o = run(&cwd, &s(&["--model", "bigkey.toml", "model"]));

@@ -403,3 +403,27 @@ fn a_failed_run_leaves_the_output_folder_as_it_was() {
     assert_eq!(names_in(&ws), before);
     assert_eq!(names_in(dir.path()), ["ud", "ws"]);
 }
+
+/// At a height where even the level pose is not usable the map has no usable area, and the
+/// table says why instead of leaving a bare capacity of 0.
+#[test]
+fn a_height_without_a_usable_level_pose_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |z: &str| {
+        let out = dir.path().join(format!("w{z}"));
+        let out = rrs3()
+            .args(["workspace", "--z", z, "--resolution", "5", "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let text = run("5");
+    assert!(
+        text.contains("the level pose (0, 0) is not usable at this height: leg 1 cannot reach"),
+        "{text}"
+    );
+    let text = run("0.9");
+    assert!(!text.contains("is not usable"), "{text}");
+}

@@ -300,6 +300,14 @@ fn one_height(
         a.tilt_max
     );
     println!("usable area connected to (0, 0): {area:.6} rad^2");
+    let level = ev.measure(z, 0.0, 0.0);
+    if !level.usable {
+        // Nothing is connected to a level pose that is itself not usable: say why.
+        println!(
+            "the level pose (0, 0) is not usable at this height: {}",
+            ev.why_not_usable(&level)
+        );
+    }
     println!(
         "tilt capacity: {:.4} deg (worst azimuth {:.4} deg)",
         tc.capacity.to_degrees(),

@@ -14,6 +14,16 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// A length for a message (m): six decimals for ordinary lengths, scientific notation with
+/// six decimals below 1 mm or from 1000 km on (a micrometre link is not printed as 0.000000).
+pub fn length(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v:.6}")
+    } else {
+        format!("{v:.6e}")
+    }
+}
+
 /// `value` for a message that says it is below `threshold`: four decimals, or as many more as
 /// it takes for the printed value to be below the printed threshold (0.19999 is not printed
 /// as 0.2000 against a threshold of 0.2).
@@ -108,7 +118,7 @@ pub enum KinematicsError {
         sum: f64,
     },
     /// Leg `leg` (1-based) cannot reach its sphere centre.
-    #[error("pose unreachable: leg {leg} {} by {shortfall:.6} m (sphere at {distance:.6} m from the active axis, reach {min_reach:.6}..{max_reach:.6} m)", if *too_far { "falls short" } else { "cannot fold close enough" })]
+    #[error("pose unreachable: leg {leg} {} by {} m (sphere at {} m from the active axis, reach {}..{} m)", if *too_far { "falls short" } else { "cannot fold close enough" }, length(*shortfall), length(*distance), length(*min_reach), length(*max_reach))]
     OutOfReach {
         /// Leg number, 1-based.
         leg: usize,
@@ -285,6 +295,17 @@ mod tests {
 
     // Every singularity message, kinematic and dynamic, is spelled out in
     // `crate::dynamics::error` (the one module that sees both error types).
+
+    /// Lengths keep six significant decimals at every scale.
+    #[test]
+    fn lengths_keep_their_digits() {
+        assert_eq!(length(0.016583), "0.016583");
+        assert_eq!(length(1.475), "1.475000");
+        assert_eq!(length(0.0), "0.000000");
+        assert_eq!(length(2e-9), "2.000000e-9");
+        assert_eq!(length(1e300), "1.000000e300");
+        assert_eq!(length(f64::INFINITY), "inf");
+    }
 
     /// A value printed as below its threshold is printed below it; four decimals otherwise.
     #[test]

@@ -119,10 +119,12 @@ fn violations(files: &[(String, String)]) -> Vec<String> {
 }
 
 /// Modules `report` may use as a whole: the analysis layer, whose results it renders, the
-/// model and state types, and the output files.
+/// model and state types, the output files and the guarded reading of the input files it
+/// shows (the MuJoCo summary).
 const REPORT_MODULES: &[&str] = &[
     "analysis",
     "atomic_file",
+    "input_file",
     "actuator",
     "error",
     "model",

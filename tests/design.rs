@@ -6,7 +6,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::cli::{fails, rrs3};
+use common::cli::{fails, names_in, rrs3, sparse_3gb};
 use rrs3::design::evaluate::{sweep, Evaluator};
 use rrs3::design::optimise::{minimise, Trial};
 use rrs3::design::pareto::pareto_front_brute_force;
@@ -645,16 +645,6 @@ fn designs_of_a_model_with_limits_agree_with_the_other_commands() {
     );
 }
 
-/// The names in `dir`, sorted.
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn a_design_file_too_large_or_not_regular_is_refused_at_once() {
     let dir = tempfile::tempdir().unwrap();
@@ -662,10 +652,7 @@ fn a_design_file_too_large_or_not_regular_is_refused_at_once() {
     let o = out.to_str().unwrap();
     // A sparse file of 3 GB: refused by its size, not read.
     let big = dir.path().join("big.toml");
-    std::fs::File::create(&big)
-        .unwrap()
-        .set_len(3 << 30)
-        .unwrap();
+    sparse_3gb(&big);
     let started = std::time::Instant::now();
     let err = fails(&["design", "--file", big.to_str().unwrap(), "--out", o]);
     assert!(

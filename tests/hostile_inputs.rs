@@ -347,11 +347,6 @@ fn write_fixtures(dir: &Path) {
         "tau_t2.csv",
         "t,tau1,tau2,tau3,t\n0,1,2,3,0\n1,1,2,3,1\n".to_string(),
     );
-    // Sparse: 3 GB of size, no blocks.
-    std::fs::File::create(dir.join("sparse3g.csv"))
-        .unwrap()
-        .set_len(3 << 30)
-        .unwrap();
     w(
         "bigkey.toml",
         format!("{} = 1\n\u{1}\u{7}", "k".repeat(1 << 20)),
@@ -462,7 +457,7 @@ const FIXED_CASES: &[&str] = &[
     "meas torque 3e8 | identify --data meas_huge.csv --out oi3 | oi3 | 2",
     "meas /dev/zero | identify --data /dev/zero --out oi4 | oi4 | 2",
     "meas fifo | identify --data fifo --out oi5 | oi5 | 2",
-    "meas sparse 3 GB | identify --data sparse3g.csv --out oi6 | oi6 | 2",
+    "meas sparse 3 GB | identify --data sparse3g.bin --out oi6 | oi6 | 2",
     "torques t twice | simulate --torques tau_t2.csv --out os1 | os1 | 2",
 ];
 
@@ -906,7 +901,7 @@ fn hostile_inputs_end_with_exit_0_or_2_and_clean_outputs() {
             "meas_huge.csv row 2: tau3 = 300000000 N m is outside [-1e7, 1e7] N m",
         ),
         (
-            "identify --data sparse3g.csv --out oi6",
+            "identify --data sparse3g.bin --out oi6",
             "larger than the limit of 2147483648 bytes",
         ),
         (

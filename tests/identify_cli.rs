@@ -3,9 +3,11 @@
 
 mod common;
 
+use std::path::Path;
+
 use nalgebra::Vector3;
 
-use common::cli::{fails, rrs3, WORKED_EXAMPLE_MOTION};
+use common::cli::{fails, rrs3, sparse_3gb, WORKED_EXAMPLE_MOTION};
 use rrs3::actuator::Actuator;
 use rrs3::identification::synthetic::{measure, Multisine};
 use rrs3::kinematics::inverse::WorkingMode;
@@ -166,6 +168,23 @@ fn bad_data_gets_one_line_naming_the_row_or_the_reason() {
     assert!(!out.exists(), "nothing is written on bad data");
 }
 
+/// Runs `rrs3 identify` on the model file `model` and the measurements `file` into `out`,
+/// expects exit status 2, and returns stderr, checked to be one line without a panic.
+fn identify_fails(model: &Path, file: &Path, out: &Path) -> String {
+    let o = rrs3()
+        .args(["identify", "--model", model.to_str().unwrap(), "--data"])
+        .arg(file)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(2), "{file:?}: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+    assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+    e
+}
+
 /// Every kind of bad data exits with status 2 (not only fails), and a motion that moves but
 /// excites only some base parameters (pure heave) is refused with the reason.
 #[test]
@@ -191,19 +210,8 @@ fn bad_data_exits_with_status_2_and_a_heave_only_motion_is_refused() {
         (&few, "too few samples"),
         (&swapped, "row 11"),
     ] {
-        let o = rrs3()
-            .args(["identify", "--model", model.to_str().unwrap(), "--data"])
-            .arg(file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let e = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{e}");
-        assert!(
-            e.contains(expect) && e.trim_end().lines().count() == 1,
-            "{e}"
-        );
+        let e = identify_fails(&model, file, &out);
+        assert!(e.contains(expect), "{e}");
     }
     assert!(!out.exists(), "nothing is written on bad data");
 }
@@ -280,20 +288,7 @@ fn bad_headers_torques_and_files_are_refused_before_reading_on() {
     let (header, rows) = text.split_once('\n').unwrap();
     assert_eq!(header, "t,theta1,theta2,theta3,tau1,tau2,tau3");
     let out = dir.path().join("out");
-    let run = |file: &std::path::Path| {
-        let o = rrs3()
-            .args(["identify", "--model", model.to_str().unwrap(), "--data"])
-            .arg(file)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .unwrap();
-        let e = String::from_utf8_lossy(&o.stderr).into_owned();
-        assert_eq!(o.status.code(), Some(2), "{file:?}: {e}");
-        assert!(!e.contains("panicked"), "{e}");
-        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
-        e
-    };
+    let run = |file: &std::path::Path| identify_fails(&model, file, &out);
     let write = |name: &str, body: String| {
         let p = dir.path().join(name);
         std::fs::write(&p, body).unwrap();
@@ -350,10 +345,7 @@ fn bad_headers_torques_and_files_are_refused_before_reading_on() {
         assert!(e.contains("it is a FIFO, not a regular file"), "{e}");
     }
     let big = dir.path().join("big.csv");
-    std::fs::File::create(&big)
-        .unwrap()
-        .set_len(3 << 30)
-        .unwrap();
+    sparse_3gb(&big);
     let e = run(&big);
     assert!(
         e.contains("3221225472 bytes is larger than the limit of 2147483648 bytes"),

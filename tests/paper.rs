@@ -2,7 +2,7 @@
 //! non-trivial, the report is self-contained, and the headline checks hold.
 
 mod common;
-use common::cli::{fails, rrs3};
+use common::cli::{fails, names_in, rrs3, sparse_3gb};
 
 #[test]
 fn paper_writes_a_self_contained_report_with_its_files() {
@@ -248,16 +248,6 @@ fn paper_runs_on_another_geometry_with_its_own_trajectory() {
     );
 }
 
-/// The names in `dir`, sorted.
-fn names_in(dir: &std::path::Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
 #[test]
 fn a_mujoco_file_given_must_exist_and_be_json() {
     let dir = tempfile::tempdir().unwrap();
@@ -266,10 +256,7 @@ fn a_mujoco_file_given_must_exist_and_be_json() {
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, "{not json").unwrap();
     let big = dir.path().join("big.json");
-    std::fs::File::create(&big)
-        .unwrap()
-        .set_len(3 << 30)
-        .unwrap();
+    sparse_3gb(&big);
     let missing = dir.path().join("missing.json");
     for (file, why) in [
         (missing.to_str().unwrap(), "no such file"),

@@ -2,7 +2,7 @@
 //! line); and --tilt/--azimuth wherever --psi-x/--psi-y are accepted.
 
 mod common;
-use common::cli::{fails, rrs3};
+use common::cli::{fails, names_in, rrs3};
 use rrs3::model::DEFAULT_MODEL_TOML;
 use serde_json::Value;
 
@@ -345,16 +345,6 @@ fn tilt_and_azimuth_select_the_same_pose_as_psi() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-/// The names in `dir`, sorted.
-fn names_in(dir: &std::path::Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! Running the `rrs3` binary from the integration tests.
 
+use std::path::Path;
+
 use assert_cmd::Command;
 
 /// The `rrs3` binary of this build.
@@ -18,6 +20,25 @@ pub fn fails(args: &[&str]) -> String {
     );
     assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
     err
+}
+
+/// The names in `dir`, sorted.
+pub fn names_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A sparse file of 3 GB at `path` (its size without its disk blocks): an input larger than
+/// every limit of `rrs3::input_file`, which must be refused by its size, not read.
+pub fn sparse_3gb(path: &Path) {
+    std::fs::File::create(path)
+        .unwrap()
+        .set_len(3 << 30)
+        .unwrap();
 }
 
 /// The moving state of the worked example in the command line's units (m, deg):

@@ -91,7 +91,8 @@ impl Measurements {
         }
         if let Some(extra) = table.unknown_column(&COLUMNS) {
             return Err(bad(format!(
-                "unknown column '{extra}' in the header (expected t,theta1,theta2,theta3,tau1,tau2,tau3)"
+                "unknown column '{extra}' in the header (expected {})",
+                COLUMNS.join(",")
             )));
         }
         if let Some(twice) = table.duplicate_column(&COLUMNS) {
